@@ -1,0 +1,39 @@
+"""The one exception hierarchy of pidexp.
+
+Every message is a single line: the command line prints ``error: <message>``
+and exits with a non-zero code instead of showing a traceback.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+class PidexpError(Exception):
+    """Base of all pidexp errors; ``str(e)`` is one line for the CLI."""
+
+
+class ConfigError(PidexpError):
+    """Bad YAML, unknown key, out-of-range value or malformed override (exit 2)."""
+
+
+class ExperimentError(PidexpError):
+    """Unknown scenario or variant, or an unusable run folder (exit 2)."""
+
+
+class SimulationDiverged(PidexpError):
+    """The simulated state became NaN or implausibly large during a run."""
+
+
+class QPFailure(PidexpError):
+    """The contact QP could not be solved.
+
+    Attributes:
+        problem: The QP that was given to the solver.
+        solution: What the solver returned (may be ``None``).
+    """
+
+    def __init__(self, message: str, problem: Any = None, solution: Any = None):
+        super().__init__(message)
+        self.problem = problem
+        self.solution = solution
