@@ -132,7 +132,9 @@ class RunRecorder:
     def __exit__(self, exc_type, exc, tb) -> None:
         self.close()
 
-    def log_tick(self, t: float, row: dict[str, Any], messages: dict[str, dict] | None = None) -> None:
+    def log_tick(
+        self, t: float, row: dict[str, Any], messages: dict[str, dict] | None = None
+    ) -> None:
         """Append one CSV row and one MCAP message per topic at simulated time `t` [s]."""
         if self._csv is None or self._mcap is None:
             raise RuntimeError("RunRecorder is not open; use it as a context manager")
@@ -188,7 +190,7 @@ class RunRecorder:
 
 
 def read_mcap(path: str | Path) -> dict[str, list[tuple[int, dict]]]:
-    """Every message of an MCAP file: topic -> [(log_time [ns], decoded JSON), ...] in time order."""
+    """Every message of an MCAP file: topic -> [(log_time [ns], JSON dict), ...], time order."""
     out: dict[str, list[tuple[int, dict]]] = {}
     with open(path, "rb") as f:
         reader = make_reader(f)

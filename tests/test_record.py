@@ -93,7 +93,7 @@ def test_csv_columns_values_blanks(tmp_path):
     assert lines[2].split(",")[2:5] == ["LF", "0", ""]
     df = pd.read_csv(tmp_path / "timeseries.csv")
     assert len(df) == 5
-    assert df["base_z"].tolist() == [tick(i)[1]["base_z"] for i in range(5)]  # exact, repr precision
+    assert df["base_z"].tolist() == [tick(i)[1]["base_z"] for i in range(5)]  # repr: exact
     assert df["cone_LF"].isna().tolist() == [False, True, False, True, False]
     assert df["swing_leg"].isna().sum() == 3
 

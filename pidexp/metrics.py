@@ -1,0 +1,290 @@
+"""Scalar results of one run, computed from its ``timeseries.csv``.
+
+Friction-cone usage (measured in MuJoCo and predicted by the contact QP),
+foot slip, falls, task tracking, contact-force prediction error, external
+force estimation error, QP failures and timing. Every value is a plain
+float / int / bool, ``None`` when the run has no ticks it applies to, or a
+dict of those keyed by foot.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+FEET = ("LF", "RF", "LH", "RH")  # = pidexp.robot.FEET; not imported to keep this module light
+QP_OK = frozenset({"solved", "skipped", "off"})
+TRACKED_NORMS = ("fext_hat_norm", "gravity_norm", "f_motion_norm", "gravity_comp")
+METRICS_NAME = "metrics.json"
+
+
+def column(df: pd.DataFrame, name: str) -> np.ndarray:
+    """Column `name` as floats (blank / text -> NaN); all NaN when the column is absent."""
+    if name not in df:
+        return np.full(len(df), np.nan)
+    return pd.to_numeric(df[name], errors="coerce").to_numpy(dtype=float)
+
+
+def vector(df: pd.DataFrame, prefix: str) -> np.ndarray:
+    """Columns ``<prefix>_x/_y/_z`` stacked, (n, 3)."""
+    return np.stack([column(df, f"{prefix}_{a}") for a in "xyz"], axis=1)
+
+
+def flag(df: pd.DataFrame, name: str) -> np.ndarray:
+    """0/1 column as bools; blank or absent -> False."""
+    return np.nan_to_num(column(df, name), nan=0.0) > 0.5
+
+
+def finite_max(values: np.ndarray) -> float | None:
+    values = values[np.isfinite(values)]
+    return float(values.max()) if values.size else None
+
+
+def finite_min(values: np.ndarray) -> float | None:
+    values = values[np.isfinite(values)]
+    return float(values.min()) if values.size else None
+
+
+def finite_p99(values: np.ndarray) -> float | None:
+    values = values[np.isfinite(values)]
+    return float(np.percentile(values, 99)) if values.size else None
+
+
+def finite_median(values: np.ndarray) -> float | None:
+    values = values[np.isfinite(values)]
+    return float(np.median(values)) if values.size else None
+
+
+def finite_rms(values: np.ndarray) -> float | None:
+    values = values[np.isfinite(values)]
+    return float(np.sqrt(np.mean(values**2))) if values.size else None
+
+
+def push_mask(df: pd.DataFrame) -> np.ndarray:
+    """Ticks with a non-zero applied external force, (n,) bool."""
+    return np.nan_to_num(np.linalg.norm(vector(df, "fext"), axis=1)) > 0.0
+
+
+def stance_mask(df: pd.DataFrame, foot: str) -> np.ndarray:
+    """Ticks where the controller treats `foot` as a stance foot."""
+    return flag(df, f"stance_{foot}")
+
+
+def loaded_mask(df: pd.DataFrame, foot: str) -> np.ndarray:
+    """Ticks where `foot` is a stance foot and MuJoCo reports its contact."""
+    return stance_mask(df, foot) & flag(df, f"contact_{foot}")
+
+
+def swing_mask(df: pd.DataFrame) -> np.ndarray:
+    """Ticks with a swing leg (non-blank ``swing_leg``)."""
+    if "swing_leg" not in df:
+        return np.zeros(len(df), dtype=bool)
+    leg = df["swing_leg"]
+    return (leg.notna() & leg.astype(str).str.strip().ne("")).to_numpy()
+
+
+def runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """Maximal runs of True in `mask` as half-open index ranges [start, stop)."""
+    edges = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
+    return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)))
+
+
+def compute_slip(df: pd.DataFrame, foot: str) -> float | None:
+    """Largest horizontal displacement [m] of `foot`'s contact point from where its
+    stance phase began, over its continuous stance phases; None without stance."""
+    stance = stance_mask(df, foot)
+    xy = vector(df, f"foot_{foot}")[:, :2]
+    worst = None
+    for start, stop in runs(stance):
+        phase = xy[start:stop]
+        phase = phase[np.isfinite(phase).all(axis=1)]
+        if len(phase):
+            slip = float(np.linalg.norm(phase - phase[0], axis=1).max())
+            worst = slip if worst is None else max(worst, slip)
+    return worst
+
+
+def cone_metrics(df: pd.DataFrame) -> dict[str, Any]:
+    """Friction-cone usage |f_t| / (mu f_n) of stance feet: measured over ticks with
+    MuJoCo contact, predicted over the controller's stance ticks; blanks ignored."""
+    out: dict[str, Any] = {}
+    push = push_mask(df)
+    kinds = (("measured", "cone", loaded_mask), ("pred", "cone_pred", stance_mask))
+    for kind, prefix, mask in kinds:
+        per_foot = {f: column(df, f"{prefix}_{f}")[mask(df, f)] for f in FEET}
+        pushed = [column(df, f"{prefix}_{f}")[mask(df, f) & push] for f in FEET]
+        pooled = np.concatenate(list(per_foot.values()))
+        out[f"cone_max_{kind}"] = finite_max(pooled)
+        out[f"cone_p99_{kind}"] = finite_p99(pooled)
+        out[f"cone_max_{kind}_push"] = finite_max(np.concatenate(pushed))
+        out[f"cone_max_{kind}_foot"] = {f: finite_max(v) for f, v in per_foot.items()}
+        out[f"cone_p99_{kind}_foot"] = {f: finite_p99(v) for f, v in per_foot.items()}
+        if kind == "measured":
+            finite = pooled[np.isfinite(pooled)]
+            out["cone_over_fraction"] = float(np.mean(finite > 1.0)) if finite.size else None
+    return out
+
+
+def fall_metrics(df: pd.DataFrame, fall_height: float, fall_tilt_deg: float) -> dict[str, Any]:
+    """Fall: base lower than `fall_height` [m] above the initial ground, or roll / pitch
+    beyond `fall_tilt_deg` [deg]. The initial ground is the mean foot height at the first tick."""
+    z0 = column(df, "base_z")[:1]
+    feet_z0 = np.array([column(df, f"foot_{f}_z")[0] if len(df) else np.nan for f in FEET])
+    ground = float(np.nanmean(feet_z0)) if np.isfinite(feet_z0).any() else 0.0
+    height = column(df, "base_z") - ground
+    tilt = np.degrees(np.maximum(np.abs(column(df, "base_roll")), np.abs(column(df, "base_pitch"))))
+    too_low = np.nan_to_num(height, nan=np.inf) < fall_height
+    fallen = too_low | (np.nan_to_num(tilt) > fall_tilt_deg)
+    first = np.flatnonzero(fallen)
+    return {
+        "fall": bool(first.size),
+        "fall_time": float(column(df, "t")[first[0]]) if first.size else None,
+        "ground_z0": ground,
+        "base_height0": float(z0[0] - ground) if z0.size and np.isfinite(z0[0]) else None,
+        "base_height_min": finite_min(height),
+        "tilt_max_deg": finite_max(tilt),
+    }
+
+
+def tracking_metrics(df: pd.DataFrame) -> dict[str, Any]:
+    """Torso position error [m] and swing-foot error [m] against their references."""
+    err = vector(df, "base") - vector(df, "torso_des")  # (n, 3)
+    dev = np.linalg.norm(err, axis=1)
+    swinging = swing_mask(df)
+    swing_dev = np.linalg.norm(vector(df, "swing") - vector(df, "swing_des"), axis=1)[swinging]
+    return {
+        "torso_dev_max": finite_max(dev),
+        "torso_dev_rms": finite_rms(dev),
+        "torso_dev_max_axis": {a: finite_max(np.abs(err[:, i])) for i, a in enumerate("xyz")},
+        "swing_dev_max": finite_max(swing_dev),
+        "swing_min_height": finite_min(column(df, "swing_z")[swinging]),
+    }
+
+
+def force_metrics(df: pd.DataFrame) -> dict[str, Any]:
+    """Contact-force prediction error [N] and external-force estimation error [N]."""
+    error = {f: np.linalg.norm(vector(df, f"grf_pred_{f}") - vector(df, f"grf_{f}"), axis=1)
+             for f in FEET}
+    pooled = np.concatenate([error[f][loaded_mask(df, f)] for f in FEET])
+    push = push_mask(df)
+    fext_err = np.linalg.norm(vector(df, "fext_hat") - vector(df, "fext"), axis=1)[push]
+    return {
+        "grf_pred_error_max": finite_max(pooled),
+        "grf_pred_error_rms": finite_rms(pooled),
+        "fext_hat_error_rms": finite_rms(fext_err),
+        "fext_hat_error_max": finite_max(fext_err),
+        "push_ticks": int(push.sum()),
+    }
+
+
+def qp_metrics(df: pd.DataFrame) -> dict[str, Any]:
+    """QP outcomes: failures are statuses other than solved / skipped / off."""
+    status = df["qp_status"].dropna().astype(str) if "qp_status" in df else pd.Series([], dtype=str)
+    counts = status.value_counts()
+    return {
+        "qp_failures": int(sum(n for s, n in counts.items() if s not in QP_OK)),
+        "qp_status_counts": {str(s): int(n) for s, n in sorted(counts.items())},
+    }
+
+
+def effort_metrics(df: pd.DataFrame) -> dict[str, Any]:
+    """Base-row torque residual [N, Nm], force-norm terms of Fig. 5 and timing [us]."""
+    out: dict[str, Any] = {
+        "tau_base_norm_max": finite_max(column(df, "tau_base_norm")),
+        "tick_us_median": finite_median(column(df, "tick_us")),
+        "qp_us_median": finite_median(column(df, "qp_us")),
+    }
+    for name in TRACKED_NORMS:
+        values = column(df, name)
+        out[f"{name}_max"] = finite_max(values)
+        out[f"{name}_final"] = float(values[-1]) if len(values) else None
+    return out
+
+
+def compute_metrics(
+    df: pd.DataFrame, cfg: Any = None, fall_height: float = 0.25, fall_tilt_deg: float = 45.0
+) -> dict[str, Any]:
+    """All metrics of one run from its timeseries (see the module docstring).
+
+    `cfg` (the run's resolved config, optional) adds ``duration_planned`` [s] and
+    ``completed`` (the ticks reach ``cfg.duration`` to within 1.5 control periods).
+    """
+    t = column(df, "t")
+    metrics: dict[str, Any] = {
+        "ticks": int(len(df)),
+        "duration": float(t[-1] - t[0]) if len(t) else 0.0,
+        "t_end": float(t[-1]) if len(t) else None,
+    }
+    for part in (cone_metrics, tracking_metrics, force_metrics, qp_metrics, effort_metrics):
+        metrics.update(part(df))
+    metrics.update(fall_metrics(df, fall_height, fall_tilt_deg))
+    slip = {foot: compute_slip(df, foot) for foot in FEET}
+    metrics["slip_foot"] = slip
+    metrics["slip_max"] = max((s for s in slip.values() if s is not None), default=None)
+    planned = getattr(cfg, "duration", None)
+    if planned is not None:
+        period = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+        metrics["duration_planned"] = float(planned)
+        metrics["completed"] = bool(len(t)) and t[-1] >= planned - 1.5 * period
+    return clean(metrics)
+
+
+def clean(value: Any) -> Any:
+    """JSON-safe copy: numpy scalars -> Python, NaN / inf -> None, recursively."""
+    if isinstance(value, dict):
+        return {str(k): clean(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [clean(v) for v in value]
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        return float(value) if math.isfinite(value) else None
+    return value
+
+
+def write_json_atomic(path: str | Path, payload: dict) -> Path:
+    """Write `payload` as JSON to `path` via a tmp file in the same folder and os.replace."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as f:
+            json.dump(clean(payload), f, indent=2, allow_nan=False)
+            f.write("\n")
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def write_metrics(
+    path: str | Path, metrics: dict[str, Any], status: str = "complete", reason: str | None = None
+) -> Path:
+    """Write metrics.json atomically, with the run's `status` ("complete" or why not) first."""
+    return write_json_atomic(path, {"status": status, "reason": reason, **_without_status(metrics)})
+
+
+def _without_status(metrics: dict[str, Any]) -> dict[str, Any]:
+    return {k: v for k, v in metrics.items() if k not in ("status", "reason")}
+
+
+def load_metrics(run_dir: str | Path) -> dict[str, Any]:
+    """metrics.json of a run folder; a missing or unreadable file gives a dict whose
+    ``status`` says so (never raises), so a verdict can report the variant as missing."""
+    path = Path(run_dir) / METRICS_NAME
+    if not path.is_file():
+        return {"status": "missing", "reason": f"no {METRICS_NAME} in {run_dir}"}
+    try:
+        return json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        return {"status": "unreadable", "reason": f"{path}: {exc}"}
