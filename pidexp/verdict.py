@@ -1,0 +1,217 @@
+"""Expectations of an experiment checked against its variants' metrics.
+
+Each expectation ``metric op value`` (or ``metric op <other variant's metric>``)
+gets one outcome:
+
+- ``holds``: the comparison is true;
+- ``fails``: it is false;
+- ``not_reproduced``: it is false and the config marks it as a known failure
+  (counts as OK: the paper's claim is documented as not reproduced here);
+- ``unexpected_pass``: it is true although marked as a known failure (NOT OK,
+  like a strict xfail: the known-failure note is stale);
+- ``missing``: the metric is absent / null, or the variant did not complete.
+"""
+
+from __future__ import annotations
+
+import math
+import operator
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+from pidexp.metrics import load_metrics, write_json_atomic
+
+__all__ = ["ExpectationResult", "Verdict", "evaluate", "load_metrics", "lookup", "write_verdict"]
+
+OPS = {"<": operator.lt, "<=": operator.le, ">": operator.gt, ">=": operator.ge, "==": operator.eq}
+OK_OUTCOMES = frozenset({"holds", "not_reproduced"})
+DEFAULT_VARIANT = "default"
+
+
+@dataclass(frozen=True)
+class ExpectationResult:
+    """One expectation and what was measured."""
+
+    metric: str
+    variant: str
+    op: str
+    measured: Any  # the variant's metric value (None when missing)
+    target: Any  # `value`, or the `other` variant's metric value
+    other: str | None
+    outcome: str
+    description: str = ""
+    known_failure: str | None = None
+    reason: str | None = None  # why the outcome is `missing`
+
+    @property
+    def ok(self) -> bool:
+        return self.outcome in OK_OUTCOMES
+
+    def line(self) -> str:
+        """One human-readable line, e.g. ``HOLDS  with_fx: cone_max_measured = 0.63 < 1.0``."""
+        tag = self.outcome.replace("_", " ").upper()
+        head = f"{tag:<16}{self.variant}: {self.metric}"
+        if self.outcome == "missing":
+            text = f"{head} {self.op} {self._target_text()} — missing: {self.reason}"
+        else:
+            text = f"{head} = {_fmt(self.measured)} {self.op} {self._target_text()}"
+        if self.description:
+            text += f"  ({self.description})"
+        if self.known_failure:
+            text += f"  [known failure: {self.known_failure}]"
+        return text
+
+    def _target_text(self) -> str:
+        if self.other is None:
+            return _fmt(self.target)
+        return f"{self.other} {_fmt(self.target)}" if self.target is not None else self.other
+
+    def to_dict(self) -> dict[str, Any]:
+        return {**asdict(self), "ok": self.ok}
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """All expectations of one experiment; `ok` when each holds or is a known failure."""
+
+    experiment: str
+    items: tuple[ExpectationResult, ...]
+
+    @property
+    def ok(self) -> bool:
+        return all(item.ok for item in self.items)
+
+    @property
+    def exit_code(self) -> int:
+        return 0 if self.ok else 1
+
+    @property
+    def label(self) -> str:
+        """``reproduced`` | ``not reproduced`` (ok, with known failures) | ``failed``;
+        ``no expectations`` when the config states none."""
+        if not self.items:
+            return "no expectations"
+        if not self.ok:
+            return "failed"
+        if any(item.outcome == "not_reproduced" for item in self.items):
+            return "not reproduced"
+        return "reproduced"
+
+    def variant_outcome(self, variant: str) -> str | None:
+        """Short outcome of one variant's expectations (for figure titles); None without any."""
+        items = [item for item in self.items if item.variant == variant]
+        for outcome in ("missing", "fails", "unexpected_pass"):
+            if any(item.outcome == outcome for item in items):
+                return outcome.replace("_", " ")
+        known = [item.known_failure for item in items if item.outcome == "not_reproduced"]
+        if known:
+            return f"not reproduced: {known[0]}"
+        return "holds" if items else None
+
+    def summary_lines(self) -> list[str]:
+        return [item.line() for item in self.items] + [f"{self.experiment}: {self.label}"]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "experiment": self.experiment,
+            "label": self.label,
+            "ok": self.ok,
+            "exit_code": self.exit_code,
+            "items": [item.to_dict() for item in self.items],
+        }
+
+
+def lookup(metrics: dict[str, Any], dotted: str) -> Any:
+    """Value at a dotted key path (``slip_foot.LF``); None when any part is absent."""
+    value: Any = metrics
+    for key in dotted.split("."):
+        if not isinstance(value, dict) or key not in value:
+            return None
+        value = value[key]
+    return value
+
+
+def _usable(value: Any) -> bool:
+    """A number or bool a comparison can use (not None, NaN, a dict or text)."""
+    if isinstance(value, bool):
+        return True
+    return isinstance(value, (int, float)) and not math.isnan(value)
+
+
+def _compare(measured: Any, op: str, target: Any) -> bool:
+    if op == "==" and isinstance(measured, float) and isinstance(target, float):
+        return math.isclose(measured, target, rel_tol=1e-9, abs_tol=1e-12)
+    return bool(OPS[op](measured, target))
+
+
+def _variant_problem(name: str, metrics: dict[str, Any] | None) -> str | None:
+    """Why a variant's metrics cannot be used, or None."""
+    if metrics is None:
+        return f"variant {name} has no metrics (not run)"
+    status = metrics.get("status")
+    if status != "complete":
+        reason = metrics.get("reason")
+        return f"variant {name} {status or 'has no status'}" + (f": {reason}" if reason else "")
+    return None
+
+
+def _resolve_variant(variant: str | None, metrics_by_variant: dict[str, dict]) -> str:
+    if variant is not None:
+        return variant
+    if len(metrics_by_variant) == 1:
+        return next(iter(metrics_by_variant))
+    return DEFAULT_VARIANT
+
+
+def evaluate_one(expect: Any, metrics_by_variant: dict[str, dict]) -> ExpectationResult:
+    """Outcome of one expectation (attributes as in ``cfg.expect[i]``)."""
+    if expect.op not in OPS:
+        raise ValueError(
+            f"expectation on {expect.metric}: unknown op {expect.op!r}, use one of {list(OPS)}"
+        )
+    variant = _resolve_variant(expect.variant, metrics_by_variant)
+    other = getattr(expect, "other", None)
+    known = getattr(expect, "known_failure", None)
+    common = dict(metric=expect.metric, variant=variant, op=expect.op, other=other,
+                  description=getattr(expect, "description", "") or "", known_failure=known)
+
+    problem = _variant_problem(variant, metrics_by_variant.get(variant))
+    measured = None if problem else lookup(metrics_by_variant[variant], expect.metric)
+    if problem is None and not _usable(measured):
+        problem = f"{variant} has no value for {expect.metric}"
+    target = getattr(expect, "value", None)
+    if other is not None:
+        other_problem = _variant_problem(other, metrics_by_variant.get(other))
+        target = None if other_problem else lookup(metrics_by_variant[other], expect.metric)
+        if problem is None and other_problem is None and not _usable(target):
+            other_problem = f"{other} has no value for {expect.metric}"
+        problem = problem or other_problem
+    if problem:
+        return ExpectationResult(measured=measured, target=target, outcome="missing",
+                                 reason=problem, **common)
+
+    holds = _compare(measured, expect.op, target)
+    if known:
+        outcome = "unexpected_pass" if holds else "not_reproduced"
+    else:
+        outcome = "holds" if holds else "fails"
+    return ExpectationResult(measured=measured, target=target, outcome=outcome, **common)
+
+
+def evaluate(cfg: Any, metrics_by_variant: dict[str, dict]) -> Verdict:
+    """Check every ``cfg.expect`` entry against `metrics_by_variant` (variant -> metrics.json)."""
+    items = tuple(evaluate_one(e, metrics_by_variant) for e in (getattr(cfg, "expect", None) or []))
+    return Verdict(experiment=cfg.name, items=items)
+
+
+def write_verdict(path: str | Path, verdict: Verdict) -> Path:
+    """Write verdict.json atomically."""
+    return write_json_atomic(path, {**verdict.to_dict(), "summary": verdict.summary_lines()})
+
+
+def _fmt(value: Any) -> str:
+    if isinstance(value, float):
+        text = f"{value:.4g}"
+        return text if any(c in text for c in ".ena") else text + ".0"  # 1.0, not 1
+    return str(value)
