@@ -1,0 +1,71 @@
+"""Cartesian impedance tasks in the unconstrained space (Section III-B).
+
+A task knows its error, its Jacobian and its impedance; the controller combines
+tasks in a hierarchy. The force is F = h_c + Lambda_c xdd_d - D xd~ - K x~,
+with x~ = x - x_d (READING-NOTES correction 4).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+
+
+class TaskReference(NamedTuple):
+    """Desired position, velocity and acceleration of a task.
+
+    For the 6-D torso task the position is (p [m], R (3, 3)); velocity and
+    acceleration are [linear; angular] in the world frame.
+    """
+
+    pos: object
+    vel: np.ndarray
+    acc: np.ndarray
+
+
+class TaskState(NamedTuple):
+    """Error and Jacobian of a task at the current state."""
+
+    J: np.ndarray  # (d, n)
+    drift: np.ndarray  # (d,) J-dot q-dot
+    error: np.ndarray  # (d,) x~ = x - x_d
+    error_dot: np.ndarray  # (d,) xd~
+
+
+@dataclass(frozen=True)
+class ImpedanceTask:
+    """A task with stiffness K and damping D (d x d, symmetric, from the config)."""
+
+    name: str
+    K: np.ndarray
+    D: np.ndarray
+
+    @property
+    def dim(self) -> int:
+        return self.K.shape[0]
+
+    def compute_force(
+        self, state: TaskState, Lambda: np.ndarray, h_c: np.ndarray, acc_des: np.ndarray
+    ) -> np.ndarray:
+        """Impedance force F = h_c + Lambda_c xdd_d - D xd~ - K x~ [N, Nm]."""
+        return h_c + Lambda @ acc_des - self.D @ state.error_dot - self.K @ state.error
+
+
+def point_task_state(
+    pos: np.ndarray, J: np.ndarray, drift: np.ndarray, v: np.ndarray, ref: TaskReference
+) -> TaskState:
+    """Error of a 3-D point task (the swing foot)."""
+    return TaskState(J=J, drift=drift, error=pos - ref.pos, error_dot=J @ v - ref.vel)
+
+
+def pose_task_state(
+    pos: np.ndarray, rot: np.ndarray, J: np.ndarray, drift: np.ndarray, v: np.ndarray,
+    ref: TaskReference,
+) -> TaskState:
+    """Error of the 6-D torso task: position and rotation log3(R R_d^T), world frame."""
+    p_des, R_des = ref.pos
+    error = np.concatenate([pos - p_des, pin.log3(rot @ R_des.T)])
+    return TaskState(J=J, drift=drift, error=error, error_dot=J @ v - ref.vel)

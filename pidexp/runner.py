@@ -1,0 +1,272 @@
+"""Simulate one resolved config: the control loop, its log, its metrics.
+
+Every `control.dt` the controller reads MuJoCo's state (converted once, in
+`pidexp.state`), computes joint torques, and MuJoCo holds them for
+control.dt / sim.dt physics steps. Each tick is one CSV row and one MCAP
+message per topic; metrics.json is written last, atomically, so a run folder
+with metrics.json is complete.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from functools import lru_cache
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+import pandas as pd
+
+from experiments import SCENARIOS
+from pidexp.config import ExperimentConfig, dump_config
+from pidexp.control.contact_qp import ConeSpec, contact_frame
+from pidexp.control.controller import (
+    ControllerSettings,
+    ControlOutput,
+    HierarchicalController,
+    References,
+)
+from pidexp.control.dynamics import ModelErrors, perturbed_model
+from pidexp.control.tasks import ImpedanceTask
+from pidexp.errors import ExperimentError, SimulationDiverged
+from pidexp.metrics import compute_metrics, write_metrics
+from pidexp.record import RunRecorder
+from pidexp.robot import FEET, PinocchioRobot, load_pinocchio
+from pidexp.sim.terrain import Terrain
+from pidexp.sim.world import FootContact, Push, World
+from pidexp.state import rpy_of_quat_xyzw
+
+MAX_SPEED = 50.0  # [m/s or rad/s] a generalised velocity beyond this is divergence
+FALL_HEIGHT = 0.25  # [m] torso height above the ground that counts as a fall
+FALL_TILT_DEG = 45.0  # [deg] torso roll or pitch that counts as a fall
+
+
+class RunResult(NamedTuple):
+    run_dir: Path
+    metrics: dict
+    status: str  # complete | failed
+    wall_s: float
+
+
+@lru_cache(maxsize=1)
+def robot_model() -> PinocchioRobot:
+    return load_pinocchio()
+
+
+def controller_settings(cfg: ExperimentConfig) -> ControllerSettings:
+    c = cfg.controller
+    est = getattr(c, "estimator", None)
+    return ControllerSettings(
+        torso=ImpedanceTask("torso", c.torso.K(), c.torso.D()),
+        swing=ImpedanceTask("swing", c.swing.K(), c.swing.D()),
+        cone=ConeSpec(
+            mu=c.mu,
+            margin=c.friction_margin,
+            inscribed=c.pyramid == "inscribed",
+            min_normal=c.min_normal_force,
+        ),
+        dt=cfg.control.dt,
+        epsilon=c.epsilon,
+        tangential_weight=c.tangential_weight,
+        slack_weight=c.slack_weight,
+        use_fext_hat=c.use_fext_hat,
+        constrained_space=c.constrained_space,
+        consistent_nullspace=c.nullspace == "consistent",
+        consistent_prediction=c.contact_prediction == "consistent",
+        estimator_cutoff_hz=est.cutoff_hz if est is not None else 30.0,
+        estimator_acceleration=est.use_acceleration if est is not None else True,
+        solver=c.solver,
+    )
+
+
+def pushes_of(cfg: ExperimentConfig) -> list[Push]:
+    return [
+        Push(
+            start=d.start,
+            duration=d.duration,
+            force=np.asarray(d.force, dtype=float),
+            torque=np.asarray(d.torque, dtype=float),
+            body=d.body,
+            offset=np.asarray(d.offset, dtype=float),
+        )
+        for d in cfg.disturbances
+    ]
+
+
+class Simulation:
+    """World, scenario and controller of one config, stepped tick by tick."""
+
+    def __init__(self, cfg: ExperimentConfig):
+        if cfg.scenario not in SCENARIOS:
+            raise ExperimentError(
+                f"{cfg.name}: scenario {cfg.scenario!r} is unknown; known: {sorted(SCENARIOS)}"
+            )
+        self.cfg = cfg
+        self.robot = robot_model()
+        self.terrain = Terrain.from_config(cfg.terrain)
+        self.world = World(self.robot, self.terrain, cfg.sim)
+        for push in cfg.disturbances:
+            if push.body not in self.world.body_names:
+                raise ExperimentError(
+                    f"{cfg.name}: disturbances: body {push.body!r} is not a robot body; "
+                    f"bodies: {', '.join(self.world.body_names)}"
+                )
+        self.scenario = SCENARIOS[cfg.scenario](cfg, self.robot, self.terrain)
+        errors = ModelErrors(cfg.controller.model.mass_scale, tuple(cfg.controller.model.com_offset))
+        model = None
+        if errors != ModelErrors():
+            model = perturbed_model(self.robot, errors)
+        self.controller = HierarchicalController(self.robot, controller_settings(cfg), model)
+        self.pushes = pushes_of(cfg)
+        self.substeps = int(round(cfg.control.dt / cfg.sim.dt))
+        self.ticks = int(round(cfg.duration / cfg.control.dt))
+        self.world.reset(*self.scenario.initial_state())
+
+    def tick(self) -> tuple[float, References, ControlOutput, dict[str, FootContact], np.ndarray]:
+        """One control tick: control at t, then physics to t + control.dt."""
+        t = self.world.time
+        q, v = self.world.state()
+        ref = self.scenario.references(t)
+        out = self.controller.step(q, v, ref)
+        wrench = self.world.applied_wrench(self.pushes, t)
+        self.world.step(out.tau_joints, self.substeps, self.pushes)
+        qn, vn = self.world.state()
+        if not (np.all(np.isfinite(qn)) and np.all(np.isfinite(vn))) or np.abs(vn).max() > MAX_SPEED:
+            raise SimulationDiverged(f"simulation diverged at t = {self.world.time:.4f} s")
+        return t, ref, out, self.world.foot_contacts(), wrench
+
+    def fallen(self) -> bool:
+        q, _ = self.world.state()
+        ground = self.terrain.height(q[0], q[1])
+        roll, pitch, _ = rpy_of_quat_xyzw(q[3:7]) - rpy_of_quat_xyzw(self.scenario.q0[3:7])
+        tilt = math.degrees(max(abs(roll), abs(pitch)))
+        return q[2] - ground < FALL_HEIGHT or tilt > FALL_TILT_DEG
+
+
+def tick_record(
+    sim: Simulation, t: float, ref: References, out: ControlOutput,
+    contacts: dict[str, FootContact], wrench: np.ndarray,
+) -> tuple[dict, dict]:
+    """The CSV row and MCAP messages of one tick (columns in docs/INTERFACES.md)."""
+    terms = out.terms
+    base_rpy = _rpy(terms.base_rot)
+    torso_des = ref.torso.pos[0]
+    row: dict = {"t": t}
+    row.update(zip(("base_x", "base_y", "base_z"), terms.base_pos))
+    row.update(zip(("base_roll", "base_pitch", "base_yaw"), base_rpy))
+    row.update(zip(("torso_des_x", "torso_des_y", "torso_des_z"), torso_des))
+    row["swing_leg"] = ref.swing_leg or ""
+    swing_pos = terms.foot_pos[ref.swing_leg] if ref.swing_leg else [None] * 3
+    swing_des = ref.swing.pos if ref.swing is not None else [None] * 3
+    row.update(zip(("swing_x", "swing_y", "swing_z"), swing_pos))
+    row.update(zip(("swing_des_x", "swing_des_y", "swing_des_z"), swing_des))
+    mu_sim, mu_ctrl = sim.cfg.sim.friction, sim.cfg.controller.mu
+    contact_msg = {}
+    for leg in FEET:
+        stance = leg in ref.stance
+        measured = contacts[leg]
+        pred = out.contact_force.get(leg)
+        row[f"stance_{leg}"] = int(stance)
+        row[f"contact_{leg}"] = int(measured.in_contact)
+        row.update(zip((f"foot_{leg}_x", f"foot_{leg}_y", f"foot_{leg}_z"), terms.foot_pos[leg]))
+        row.update(zip((f"grf_{leg}_x", f"grf_{leg}_y", f"grf_{leg}_z"), measured.force))
+        pred_xyz = pred if pred is not None else [None] * 3
+        row.update(zip((f"grf_pred_{leg}_x", f"grf_pred_{leg}_y", f"grf_pred_{leg}_z"), pred_xyz))
+        row[f"cone_{leg}"] = measured.cone_usage if measured.in_contact else None
+        cone_pred = None
+        if pred is not None:
+            frame = contact_frame(ref.normals[leg])
+            local = frame @ pred
+            cone_pred = (
+                float(np.hypot(local[0], local[1]) / (mu_ctrl * local[2])) if local[2] > 0 else None
+            )
+        row[f"cone_pred_{leg}"] = cone_pred
+        contact_msg[leg] = {
+            "stance": stance, "in_contact": measured.in_contact,
+            "force": measured.force, "force_pred": pred_xyz, "cone": row[f"cone_{leg}"],
+            "cone_pred": cone_pred,
+        }
+    row.update(zip(("fext_x", "fext_y", "fext_z"), wrench[:3]))
+    row.update(zip(("fext_hat_x", "fext_hat_y", "fext_hat_z"), out.fext_hat[:3]))
+    for name, tau in zip(sim.robot.joint_names, out.tau_joints):
+        row[f"tau_{name}"] = tau
+    tau_base_norm = float(np.linalg.norm(out.tau[:6]))
+    row["tau_base_norm"] = tau_base_norm
+    row["gravity_comp"] = ref.gravity_scale
+    row["f_motion_norm"] = float(np.linalg.norm(out.F_2))
+    row["fext_hat_norm"] = float(np.linalg.norm(out.fext_hat))
+    row["gravity_norm"] = out.gravity_norm
+    if out.fext_hat_swing is not None:
+        row.update(zip(("fext_hat_swing_x", "fext_hat_swing_y", "fext_hat_swing_z"),
+                       out.fext_hat_swing))
+    else:
+        row.update({"fext_hat_swing_x": None, "fext_hat_swing_y": None, "fext_hat_swing_z": None})
+    row["qp_status"] = out.qp_status
+    row["qp_us"] = out.timing_us["qp_build_us"] + out.timing_us["qp_solve_us"]
+    row["tick_us"] = out.timing_us["tick_us"]
+    q, v = sim.world.state()
+    messages = {
+        "/state": {"t": t, "q": q, "v": v, "base_rpy": base_rpy},
+        "/reference": {
+            "torso_pos": torso_des, "swing_leg": ref.swing_leg or "",
+            "swing_pos": swing_des, "stance": list(ref.stance),
+            "gravity_comp": ref.gravity_scale,
+        },
+        "/torque": {
+            "joints": list(sim.robot.joint_names), "tau": out.tau_joints,
+            "tau_u": out.tau_u, "tau_c": out.tau_c, "tau_base_norm": tau_base_norm,
+        },
+        "/contact": contact_msg,
+        "/estimate": {"fext_hat": out.fext_hat, "fext_hat_swing": out.fext_hat_swing,
+                      "F_2": out.F_2, "F_1": out.F_1},
+        "/disturbance": {"wrench": wrench},
+        "/qp": {"status": out.qp_status, "F_c": out.F_c, "slack": out.slack,
+                "eta": out.eta, "timing_us": out.timing_us},
+    }
+    return row, messages
+
+
+def _rpy(R: np.ndarray) -> np.ndarray:
+    import pinocchio as pin
+
+    return pin.rpy.matrixToRpy(R)
+
+
+def run_variant(
+    cfg: ExperimentConfig, out_dir: Path, progress: Callable[[float], None] | None = None
+) -> RunResult:
+    """Simulate `cfg` and write config.yaml, run.mcap, timeseries.csv, then metrics.json."""
+    wall0 = time.perf_counter()
+    out_dir = Path(out_dir)
+    sim = Simulation(cfg)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    metrics_path = out_dir / "metrics.json"
+    if metrics_path.exists():
+        metrics_path.unlink()
+    (out_dir / "config.yaml").write_text(dump_config(cfg))
+    status, reason, fail_time = "complete", None, None
+    with RunRecorder(out_dir) as recorder:
+        for _ in range(sim.ticks):
+            try:
+                t, ref, out, contacts, wrench = sim.tick()
+            except SimulationDiverged as exc:
+                status, reason, fail_time = "failed", str(exc), sim.world.time
+                break
+            row, messages = tick_record(sim, t, ref, out, contacts, wrench)
+            recorder.log_tick(t, row, messages)
+            if progress is not None:
+                progress(t + cfg.control.dt)
+            if sim.fallen():
+                break
+    df = pd.read_csv(out_dir / "timeseries.csv")
+    metrics = compute_metrics(df, cfg, fall_height=FALL_HEIGHT, fall_tilt_deg=FALL_TILT_DEG)
+    metrics["qp_failures_controller"] = sim.controller.qp_failures
+    if fail_time is not None:
+        metrics["fail_time"] = fail_time
+    wall = time.perf_counter() - wall0
+    metrics["wall_s"] = wall
+    metrics["realtime_factor"] = (len(df) * cfg.control.dt) / wall if wall > 0 else None
+    write_metrics(metrics_path, metrics, status=status, reason=reason)
+    return RunResult(run_dir=out_dir, metrics=metrics, status=status, wall_s=wall)

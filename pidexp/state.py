@@ -1,0 +1,100 @@
+"""Robot state in one convention (pinocchio's), converted at the MuJoCo boundary only.
+
+pinocchio free-flyer: q = [p_world (3), quat xyzw (4), joints (12, pinocchio order)],
+v = [v_base in the base frame (3), omega in the base frame (3), joint rates].
+MuJoCo free joint:    qpos = [p_world (3), quat wxyz (4), joints (MuJoCo order)],
+qvel = [v_base in the world frame (3), omega in the base frame (3), joint rates].
+
+So v_mj = T v_pin with T = blockdiag(R, I_3, Perm), R the base orientation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+
+
+@dataclass(frozen=True)
+class StateMap:
+    """Index maps between the pinocchio and MuJoCo generalised coordinates."""
+
+    qpos_of_pin_joint: np.ndarray  # (12,) MuJoCo qpos index of each pinocchio joint
+    dof_of_pin_joint: np.ndarray  # (12,) MuJoCo dof index of each pinocchio joint
+    actuator_of_pin_joint: np.ndarray  # (12,) MuJoCo actuator id of each pinocchio joint
+    free_qpos: int  # start of the free joint in qpos
+    free_dof: int  # start of the free joint in qvel
+
+    @classmethod
+    def build(cls, model: pin.Model, mj_model: mujoco.MjModel) -> StateMap:
+        names = [model.names[j] for j in range(2, model.njoints)]
+        qpos, dofs, acts = [], [], []
+        for name in names:
+            jid = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_JOINT, name)
+            aid = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
+            if jid < 0 or aid < 0:
+                raise ValueError(f"joint or actuator {name!r} missing in the MuJoCo model")
+            qpos.append(mj_model.jnt_qposadr[jid])
+            dofs.append(mj_model.jnt_dofadr[jid])
+            acts.append(aid)
+        root = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_JOINT, "root")
+        arrays = [np.array(a, dtype=int) for a in (qpos, dofs, acts)]
+        for a in arrays:
+            a.setflags(write=False)
+        return cls(*arrays, int(mj_model.jnt_qposadr[root]), int(mj_model.jnt_dofadr[root]))
+
+    def to_pin(self, qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """MuJoCo (qpos, qvel) -> pinocchio (q, v)."""
+        fq, fv = self.free_qpos, self.free_dof
+        q = np.empty(19)
+        q[:3] = qpos[fq : fq + 3]
+        w, x, y, z = qpos[fq + 3 : fq + 7]
+        q[3:7] = (x, y, z, w)
+        q[7:] = qpos[self.qpos_of_pin_joint]
+        R = quat_wxyz_to_matrix(qpos[fq + 3 : fq + 7])
+        v = np.empty(18)
+        v[:3] = R.T @ qvel[fv : fv + 3]
+        v[3:6] = qvel[fv + 3 : fv + 6]
+        v[6:] = qvel[self.dof_of_pin_joint]
+        return q, v
+
+    def to_mujoco(self, q: np.ndarray, v: np.ndarray, qpos: np.ndarray, qvel: np.ndarray) -> None:
+        """pinocchio (q, v) -> MuJoCo (qpos, qvel), written in place."""
+        fq, fv = self.free_qpos, self.free_dof
+        qpos[fq : fq + 3] = q[:3]
+        x, y, z, w = q[3:7]
+        qpos[fq + 3 : fq + 7] = (w, x, y, z)
+        qpos[self.qpos_of_pin_joint] = q[7:]
+        R = pin.Quaternion(np.array(q[3:7])).normalized().toRotationMatrix()
+        qvel[fv : fv + 3] = R @ v[:3]
+        qvel[fv + 3 : fv + 6] = v[3:6]
+        qvel[self.dof_of_pin_joint] = v[6:]
+
+    def velocity_transform(self, q: np.ndarray, nv_mj: int) -> np.ndarray:
+        """T with qvel = T v (shape (nv_mj, 18)); Jacobians map as J_pin = J_mj T."""
+        T = np.zeros((nv_mj, 18))
+        R = pin.Quaternion(np.array(q[3:7])).normalized().toRotationMatrix()
+        fv = self.free_dof
+        T[fv : fv + 3, 0:3] = R
+        T[fv + 3 : fv + 6, 3:6] = np.eye(3)
+        T[self.dof_of_pin_joint, np.arange(6, 18)] = 1.0
+        return T
+
+    def joint_torques_to_ctrl(self, tau_joints: np.ndarray, ctrl: np.ndarray) -> None:
+        """Write 12 joint torques (pinocchio joint order) into MuJoCo's ctrl."""
+        ctrl[self.actuator_of_pin_joint] = tau_joints
+
+
+def quat_wxyz_to_matrix(quat: np.ndarray) -> np.ndarray:
+    """Rotation matrix of a MuJoCo (w, x, y, z) quaternion."""
+    mat = np.empty(9)
+    mujoco.mju_quat2Mat(mat, np.asarray(quat, dtype=float))
+    return mat.reshape(3, 3)
+
+
+def rpy_of_quat_xyzw(quat: np.ndarray) -> np.ndarray:
+    """Roll, pitch, yaw [rad] of a pinocchio (x, y, z, w) quaternion."""
+    R = pin.Quaternion(np.array(quat)).normalized().toRotationMatrix()
+    return pin.rpy.matrixToRpy(R)
