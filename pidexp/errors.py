@@ -12,6 +12,9 @@ from typing import Any
 class PidexpError(Exception):
     """Base of all pidexp errors; ``str(e)`` is one line for the CLI."""
 
+    def __str__(self) -> str:
+        return " ".join(super().__str__().splitlines())
+
 
 class ConfigError(PidexpError):
     """Bad YAML, unknown key, out-of-range value or malformed override (exit 2)."""
