@@ -1,0 +1,140 @@
+"""The ``pidexp`` command line: argument handling only (see pidexp.experiment)."""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Iterator
+from pathlib import Path
+from typing import NoReturn, Optional
+
+import typer
+
+from pidexp.errors import ConfigError, ExperimentError, PidexpError
+
+app = typer.Typer(
+    help="Reproduce Xin et al. (ICRA 2018) projected-inverse-dynamics experiments in MuJoCo.",
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+)
+
+
+def _fail(exc: PidexpError) -> NoReturn:
+    """Print ``error: <message>`` on stderr; exit 2 for bad input, 1 otherwise."""
+    typer.echo(f"error: {' '.join(str(exc).split())}", err=True)
+    raise typer.Exit(2 if isinstance(exc, (ConfigError, ExperimentError)) else 1)
+
+
+@contextlib.contextmanager
+def _progress_bars() -> Iterator:
+    """A progress-bar factory in simulated seconds, with ETA, drawn on stderr."""
+    from rich.console import Console
+    from rich.progress import (
+        BarColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
+
+    columns = (
+        TextColumn("{task.description}"),
+        BarColumn(),
+        TextColumn("{task.completed:6.2f}/{task.total:.2f} s sim"),
+        TimeElapsedColumn(),
+        TextColumn("eta"),
+        TimeRemainingColumn(),
+    )
+    with Progress(*columns, console=Console(stderr=True)) as bars:
+
+        def factory(label: str, total: float):
+            task = bars.add_task(label, total=total)
+            return lambda t_sim: bars.update(task, completed=min(t_sim, total))
+
+        yield factory
+
+
+@app.command("list")
+def list_configs(
+    configs: Path = typer.Option(Path("configs"), "--configs", help="Folder searched recursively."),
+) -> None:
+    """One line per experiment YAML: name and description."""
+    from pidexp.config import load_config
+
+    if not configs.is_dir():
+        _fail(ExperimentError(f"{configs}: no such folder"))
+    files = sorted(p for p in configs.rglob("*") if p.suffix in (".yaml", ".yml") and p.is_file())
+    loaded, bad = [], False
+    for path in files:
+        try:
+            loaded.append(load_config(path))
+        except PidexpError as exc:
+            typer.echo(f"error: {exc}", err=True)
+            bad = True
+    width = max((len(cfg.name) for cfg in loaded), default=0)
+    for cfg in loaded:
+        typer.echo(f"{cfg.name:<{width}}  {cfg.description}".rstrip())
+    if bad:
+        raise typer.Exit(2)
+
+
+@app.command()
+def run(
+    configs: list[Path] = typer.Argument(..., metavar="CONFIG...", help="Experiment YAML files."),
+    out: Optional[Path] = typer.Option(None, "--out", help="Experiment folder (one CONFIG only)."),
+    overrides: list[str] = typer.Option([], "--set", help="dotted.key=value (YAML value)."),
+    variant: Optional[str] = typer.Option(None, "--variant", help="Run only this variant."),
+    duration: Optional[float] = typer.Option(None, "--duration", help="Simulated time [s]."),
+    short: bool = typer.Option(False, "--quick", help="Run the short CI horizon ci.duration."),
+) -> None:
+    """Simulate experiments, draw their figures and judge their expectations."""
+    from pidexp.experiment import plan_experiments, run_experiment
+
+    try:
+        if short and duration is not None:
+            raise ConfigError("--quick and --duration exclude each other")
+        plans = plan_experiments(configs, out, overrides, variant, duration, short)
+    except PidexpError as exc:
+        _fail(exc)
+    code = 0
+    for cfg, exp_dir in plans:
+        try:
+            with _progress_bars() as factory:
+                verdict, paths = run_experiment(cfg, exp_dir, factory)
+        except PidexpError as exc:
+            _fail(exc)
+        typer.echo(f"{cfg.name}: figure {paths.figure}, verdict {paths.verdict}")
+        for line in verdict.summary_lines():
+            typer.echo(f"  {line}")
+        code = max(code, verdict.exit_code)
+    raise typer.Exit(code)
+
+
+@app.command()
+def plot(run_dir: Path = typer.Argument(..., help="Experiment folder of a finished run.")) -> None:
+    """Re-draw an experiment's figure from its CSVs, without simulating."""
+    from pidexp.experiment import plot_run_dir
+
+    try:
+        typer.echo(str(plot_run_dir(run_dir)))
+    except PidexpError as exc:
+        _fail(exc)
+
+
+@app.command()
+def check(run_dir: Path = typer.Argument(..., help="Experiment folder of a finished run.")) -> None:
+    """Re-evaluate the expectations from metrics.json; exit 0 when all hold."""
+    from pidexp.experiment import check_run_dir
+
+    try:
+        verdict, path = check_run_dir(run_dir)
+    except PidexpError as exc:
+        _fail(exc)
+    for line in verdict.summary_lines():
+        typer.echo(line)
+    typer.echo(f"verdict {path}")
+    raise typer.Exit(verdict.exit_code)
+
+
+if __name__ == "__main__":
+    app()
