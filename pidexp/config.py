@@ -104,7 +104,8 @@ class BlocksConfig(_Model):
             raise _Problem("size", list(self.size), "must be [min, max] with 0 < min <= max")
         x0, x1, y0, y1 = self.region
         if not (x0 < x1 and y0 < y1):
-            raise _Problem("region", list(self.region), "must be [x0, x1, y0, y1] with x0 < x1, y0 < y1")
+            allowed = "must be [x0, x1, y0, y1] with x0 < x1 and y0 < y1"
+            raise _Problem("region", list(self.region), allowed)
         return self
 
 
@@ -540,7 +541,8 @@ def apply_overrides(data: dict, overrides: Iterable[str]) -> dict:
             schema = _schema_at(parts[:i])
             in_variant_names = i == 1 and parts[0] == "variants"
             if _is_model(schema) and part not in schema.model_fields:
-                raise ConfigError(f"--set {item}: {'.'.join(parts[: i + 1])}: {_unknown_key(part, schema)}")
+                key = _dotted(parts[: i + 1])
+                raise ConfigError(f"--set {item}: {key}: {_unknown_key(part, schema)}")
             if not _is_model(schema) and not in_variant_names:
                 raise ConfigError(f"--set {item}: {here} has no key '{part}'")
             if last:
@@ -592,7 +594,8 @@ def load_config_dict(data: Any, source: str, overrides: Iterable[str] = ()) -> E
     if data is None:
         raise ConfigError(f"{source}: empty config: expected a mapping of config keys")
     if not isinstance(data, dict):
-        raise ConfigError(f"{source}: top level is {type(data).__name__}: expected a mapping of config keys")
+        kind = type(data).__name__
+        raise ConfigError(f"{source}: top level is {kind}: expected a mapping of config keys")
     data = apply_overrides(data, overrides)
     if "name" not in data and _NAME.match(Path(source).stem):
         data["name"] = Path(source).stem

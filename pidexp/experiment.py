@@ -114,7 +114,9 @@ def run_experiment(
     _write_atomic(out_dir / "config.yaml", dump_config(cfg))
     variant_dirs: dict[str, Path] = {}
     for name, variant_cfg in configs.items():
-        progress = progress_factory(f"{cfg.name}/{name}", variant_cfg.duration) if progress_factory else None
+        progress = None
+        if progress_factory is not None:
+            progress = progress_factory(f"{cfg.name}/{name}", variant_cfg.duration)
         variant_dirs[name] = out_dir / name
         runner.run_variant(variant_cfg, variant_dirs[name], progress=progress)
     result = verdict.evaluate(cfg, read_metrics(variant_dirs))

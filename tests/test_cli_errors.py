@@ -64,10 +64,12 @@ def folders(root: Path) -> list[Path]:
     "args, fragments",
     [
         (["nope.yaml"], ["nope.yaml", "no such file"]),
-        (["push.yaml", "--set", "contol.mu=1"], ["unknown key 'contol'", "did you mean 'control'?"]),
+        (["push.yaml", "--set", "contol.mu=1"],
+         ["unknown key 'contol'", "did you mean 'control'?"]),
         (["push.yaml", "--set", "controller.mu=-1"], ["controller.mu", "-1", "must be > 0"]),
         (["push.yaml", "--set", "controller.mu"], ["expected dotted.key=value"]),
-        (["push.yaml", "--set", "variants.with_fx.sim.dt=0"], ["variants.with_fx.sim.dt", "must be > 0"]),
+        (["push.yaml", "--set", "variants.with_fx.sim.dt=0"],
+         ["variants.with_fx.sim.dt", "must be > 0"]),
         (["push.yaml", "--variant", "with_fz"], ["with_fz", "without_fx, with_fx"]),
         (["push.yaml", "--quick", "--duration", "1"], ["--quick", "--duration"]),
         (["push.yaml", "--duration", "-1"], ["duration", "must be"]),
@@ -223,7 +225,8 @@ def test_run_out_quick_and_variant(cli, experiment, tmp_path, fakes):
     assert [p.start for p in cfg.disturbances] == [1.0]
     evaluated_cfg, metrics = fakes["evaluate"][0]
     assert list(metrics) == ["with_fx"]
-    assert [e.other for e in evaluated_cfg.expect] == [None]  # the expectation on without_fx is dropped
+    # the expectation comparing with without_fx is dropped
+    assert [e.other for e in evaluated_cfg.expect] == [None]
     assert (tmp_path / "o" / "push.png").is_file()
     assert not (tmp_path / "results").exists()
 

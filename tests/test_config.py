@@ -96,7 +96,8 @@ def test_minimal_file_gets_documented_defaults(tmp_path):
 
 def test_gains_are_numpy_matrices():
     cfg = load({"name": "g"})
-    np.testing.assert_array_equal(cfg.controller.torso.K(), np.diag([1500, 1500, 2000, 400, 400, 300]))
+    torso_k = np.diag([1500, 1500, 2000, 400, 400, 300])
+    np.testing.assert_array_equal(cfg.controller.torso.K(), torso_k)
     np.testing.assert_array_equal(cfg.controller.swing.D(), 40 * np.eye(3))
     full = load(FULL).controller.torso.K()
     assert full.shape == (6, 6) and full[0, 1] == 1.0
@@ -171,35 +172,50 @@ BAD = [
     ({"controller": {"mu": 0}}, "controller.mu: 0: must be > 0"),
     ({"controller": {"friction_margin": 1.0}}, "controller.friction_margin: 1.0: must be < 1"),
     ({"controller": {"friction_margin": -0.1}}, "controller.friction_margin: -0.1: must be >= 0"),
-    ({"controller": {"use_fext_hat": "yes"}}, "controller.use_fext_hat: 'yes': must be true or false"),
+    ({"controller": {"use_fext_hat": "yes"}},
+     "controller.use_fext_hat: 'yes': must be true or false"),
     ({"controller": {"pyramid": "round"}}, "controller.pyramid: 'round': must be one of"),
     ({"terrain": {"slope_deg": 90}}, "terrain.slope_deg: 90: must be < 90"),
     ({"terrain": {"slope_deg": -1}}, "terrain.slope_deg: -1: must be >= 0"),
-    ({"terrain": {"kind": "hills"}}, "terrain.kind: 'hills': must be one of 'flat', 'slope' or 'blocks'"),
-    ({"terrain": {"blocks": {"height": [0.1, 0.05]}}}, "terrain.blocks.height: [0.1, 0.05]: must be [min, max]"),
-    ({"controller": {"gravity_comp": {"start": 1.5}}}, "controller.gravity_comp.start: 1.5: must be <= 1"),
-    ({"controller": {"gravity_comp": {"end": -0.5}}}, "controller.gravity_comp.end: -0.5: must be >= 0"),
+    ({"terrain": {"kind": "hills"}},
+     "terrain.kind: 'hills': must be one of 'flat', 'slope' or 'blocks'"),
+    ({"terrain": {"blocks": {"height": [0.1, 0.05]}}},
+     "terrain.blocks.height: [0.1, 0.05]: must be [min, max]"),
+    ({"controller": {"gravity_comp": {"start": 1.5}}},
+     "controller.gravity_comp.start: 1.5: must be <= 1"),
+    ({"controller": {"gravity_comp": {"end": -0.5}}},
+     "controller.gravity_comp.end: -0.5: must be >= 0"),
     ({"controller": {"gravity_comp": {"t_start": 2.0, "t_end": 1.0}}},
      "controller.gravity_comp.t_end: 1.0: must be >= t_start (2.0)"),
     ({"controller": {"torso": {"stiffness": [1, 2, 3]}}},
      "controller.torso.stiffness: [1, 2, 3]: must be a list of 6 non-negative numbers"),
-    ({"controller": {"swing": {"stiffness": [1, -2, 3]}}}, "controller.swing.stiffness: [1, -2, 3]"),
-    ({"controller": {"swing": {"damping": [1, float("nan"), 3]}}}, "controller.swing.damping: [1, nan, 3]"),
+    ({"controller": {"swing": {"stiffness": [1, -2, 3]}}},
+     "controller.swing.stiffness: [1, -2, 3]"),
+    ({"controller": {"swing": {"damping": [1, float("nan"), 3]}}},
+     "controller.swing.damping: [1, nan, 3]"),
     ({"controller": {"swing": {"damping": [[1, 0, 0], [0.5, 1, 0], [0, 0, 1]]}}}, "not symmetric"),
-    ({"controller": {"swing": {"stiffness": [[1, 2, 0], [2, 1, 0], [0, 0, 1]]}}}, "negative eigenvalue"),
-    ({"controller": {"swing": {"damping": [[1, 0], [0, 1]]}}}, "symmetric positive semi-definite 3x3"),
-    ({"stance": {"swing_leg": "XY"}}, "stance.swing_leg: 'XY': must be one of 'LF', 'RF', 'LH' or 'RH'"),
-    ({"disturbances": [{"start": 6.0, "duration": 1.0}]}, "disturbances.0.start: 6.0: must be < duration (6.0)"),
-    ({"disturbances": [{"start": 1.0, "duration": 0.0}]}, "disturbances.0.duration: 0.0: must be > 0"),
+    ({"controller": {"swing": {"stiffness": [[1, 2, 0], [2, 1, 0], [0, 0, 1]]}}},
+     "negative eigenvalue"),
+    ({"controller": {"swing": {"damping": [[1, 0], [0, 1]]}}},
+     "symmetric positive semi-definite 3x3"),
+    ({"stance": {"swing_leg": "XY"}},
+     "stance.swing_leg: 'XY': must be one of 'LF', 'RF', 'LH' or 'RH'"),
+    ({"disturbances": [{"start": 6.0, "duration": 1.0}]},
+     "disturbances.0.start: 6.0: must be < duration (6.0)"),
+    ({"disturbances": [{"start": 1.0, "duration": 0.0}]},
+     "disturbances.0.duration: 0.0: must be > 0"),
     ({"disturbances": [{"start": 1.0, "duration": 1.0, "force": [0, 80]}]},
      "disturbances.0.force: [0, 80]: must be a list of 3 numbers"),
-    ({"disturbances": [{"start": 1.0, "duration": 1.0, "offset": [0, 0, 0, 0]}]}, "disturbances.0.offset"),
+    ({"disturbances": [{"start": 1.0, "duration": 1.0, "offset": [0, 0, 0, 0]}]},
+     "disturbances.0.offset"),
     ({"disturbances": [{"duration": 1.0}]}, "disturbances.0.start: missing: required key"),
     ({"expect": [{"metric": "m", "op": "!=", "value": 1}]}, "expect.0.op: '!=': must be one of"),
-    ({"expect": [{"metric": "m", "op": "<"}]}, "expect.0.value: None: give exactly one of value or other"),
+    ({"expect": [{"metric": "m", "op": "<"}]},
+     "expect.0.value: None: give exactly one of value or other"),
     ({"expect": [{"metric": "m", "op": "<", "value": 1, "known_failure": 7}]},
      "expect.0.known_failure: 7: must be a string"),
-    ({"expect": [{"metric": "m", "op": "<", "value": 1, "other": "a"}]}, "give exactly one of value or other"),
+    ({"expect": [{"metric": "m", "op": "<", "value": 1, "other": "a"}]},
+     "give exactly one of value or other"),
     ({"name": "a/b"}, "name: 'a/b': must be a folder name"),
     ({"variants": {"a": {}}, "expect": [{"metric": "m", "op": "<", "value": 1}]},
      "expect.0.variant: None: must be one of ['a']"),
@@ -208,7 +224,8 @@ BAD = [
     ({"variants": {"a": {}}, "expect": [{"metric": "m", "variant": "a", "op": "<", "other": "c"}]},
      "expect.0.other: 'c': must be one of ['a']"),
     ({"variants": {"a": {"controller": {"mu": -1}}}}, "variants.a.controller.mu: -1: must be > 0"),
-    ({"variants": {"a": {"controler": {}}}}, "variants.a.controler: unknown key 'controler' (did you mean"),
+    ({"variants": {"a": {"controler": {}}}},
+     "variants.a.controler: unknown key 'controler' (did you mean"),
     ({"variants": {"a": {"variants": {}}}}, "variants.a.variants: {}: cannot be set by a variant"),
     ({"variants": {"a.b": {}}}, "variants.'a.b': 'a.b': variant names use letters"),
     ({"variants": {"a": []}}, "variants.a: []: must be a mapping"),
@@ -263,11 +280,22 @@ def test_overrides_set_nested_keys_and_list_items():
 
 
 def test_overrides_create_missing_sections_and_variants():
-    data = apply_overrides({"name": "t"}, ["controller.gravity_comp.start=0.5", "variants.low.sim.friction=0.3",
-                                           "disturbances.0.start=1"])
+    data = apply_overrides({"name": "t"}, [
+        "controller.gravity_comp.start=0.5",
+        "variants.low.sim.friction=0.3",
+        "disturbances.0.start=1",
+    ])
     assert data["controller"] == {"gravity_comp": {"start": 0.5}}
     assert data["variants"] == {"low": {"sim": {"friction": 0.3}}}
     assert data["disturbances"] == [{"start": 1}]
+
+
+def test_variant_list_override_starts_from_the_base_list():
+    cfg = load(FULL, ["variants.with_fx.disturbances.0.force.1=-80"])
+    pushes = variant_configs(cfg)["with_fx"].disturbances
+    assert [p.force for p in pushes] == [(0, -80, 0), (0, 0, 0)]
+    assert [p.start for p in pushes] == [1.0, 3.0]
+    assert cfg.disturbances[0].force == (0, 80, 0)
 
 
 def test_overrides_do_not_mutate_input():
@@ -400,7 +428,9 @@ junk = st.one_of(
 )
 
 
-@settings(max_examples=300, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(
+    max_examples=300, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow]
+)
 @given(st.data())
 def test_mutated_configs_load_or_raise_config_error(data):
     config = copy.deepcopy(FULL)
