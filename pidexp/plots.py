@@ -30,6 +30,8 @@ PUSH_COLOR = "tab:green"
 ACTUAL_COLOR = "tab:blue"
 DESIRED_COLOR = "tab:red"
 GRF_COLOR = "navy"
+MAX_ARROW = 0.3  # [m] longest force arrow in a top view
+CONE_YMAX = 2.0  # cone-usage axes stop here: beyond it a foot is far outside its cone
 STYLE = {
     "font.size": 10,
     "axes.titlesize": 11,
@@ -155,7 +157,7 @@ def cone_usage_panel(ax, df: pd.DataFrame) -> None:
     ax.text(t[-1], 1.0, "cone edge ", va="bottom", ha="right", fontsize=8.5)
     ax.set_xlabel("time [s]")
     ax.set_ylabel("cone usage |f_t| / (μ f_n) [-]")
-    ax.set_ylim(0.0, max(1.15, ax.get_ylim()[1]))
+    ax.set_ylim(0.0, min(max(1.15, ax.get_ylim()[1]), CONE_YMAX))
 
 
 def ground_projection_panel(ax, df: pd.DataFrame) -> None:
@@ -178,7 +180,6 @@ def ground_projection_panel(ax, df: pd.DataFrame) -> None:
     scale = force_scale(df)
     draw_push_arrow(ax, df, tick, scale)
     draw_grf_arrows(ax, df, tick, stance, feet, scale)
-    ax.set_aspect("equal", adjustable="datalim")
     ax.margins(0.12)
     ax.set_xlabel("x [m] (forward)")
     ax.set_ylabel("y [m] (left)")
@@ -199,14 +200,14 @@ def torso_zoom(ax, df: pd.DataFrame, tick: int) -> None:
     base, des = vector(df, "base"), vector(df, "torso_des")
     origin = des[0, :2] if np.isfinite(des[0, :2]).all() else base[0, :2]
     push_y = np.nan_to_num(vector(df, "fext")[tick, 1])
-    inset = ax.inset_axes([0.33, 0.07 if push_y >= 0 else 0.57, 0.34, 0.36])
+    inset = ax.inset_axes([0.35, 0.1 if push_y >= 0 else 0.62, 0.3, 0.26])
     for path, color, ls in ((des, DESIRED_COLOR, "--"), (base, ACTUAL_COLOR, "-")):
         xy = 100 * (path[:, :2] - origin)
         inset.plot(xy[:, 0], xy[:, 1], lw=1.5, color=color, ls=ls)
         inset.plot(*xy[tick], "o", ms=5, color=color)
     inset.set_aspect("equal", adjustable="datalim")
     inset.margins(0.25)
-    inset.set_title("torso path, zoom [cm]", fontsize=8.5)
+    inset.set_xlabel("torso path, zoom [cm]", fontsize=8.5, labelpad=1)
     inset.tick_params(labelsize=7.5)
     inset.patch.set_alpha(0.9)
 
@@ -323,27 +324,36 @@ def force_scale(df: pd.DataFrame) -> float:
     return 0.2 / largest if largest > 0 else 0.0
 
 
+def draw_arrow(ax, tail: np.ndarray, force: np.ndarray, scale: float, **style) -> np.ndarray:
+    """Arrow for the horizontal part of `force` [N] at `tail` [m], at most MAX_ARROW long;
+    its tip counts towards the axes' data limits. Returns the tip."""
+    vec = scale * force[:2]
+    length = np.linalg.norm(vec)
+    if length > MAX_ARROW:
+        vec *= MAX_ARROW / length
+    tip = tail + vec
+    ax.annotate("", xy=tip, xytext=tail, arrowprops=dict(arrowstyle="-|>", **style))
+    ax.update_datalim([tip])
+    return tip
+
+
 def draw_push_arrow(ax, df: pd.DataFrame, tick: int, scale: float) -> None:
     force = vector(df, "fext")[tick]
     if not (scale and np.isfinite(force).all() and np.linalg.norm(force[:2]) > 0):
         return
-    base = vector(df, "base")[tick, :2]
-    ax.annotate("", xy=base + scale * force[:2], xytext=base,
-                arrowprops=dict(arrowstyle="-|>", color=PUSH_COLOR, lw=3, mutation_scale=22))
-    ax.annotate(f"{np.linalg.norm(force):.0f} N", base + scale * force[:2], xytext=(8, 0),
-                textcoords="offset points", color=PUSH_COLOR, fontweight="bold", va="center")
+    tip = draw_arrow(ax, vector(df, "base")[tick, :2], force, scale, color=PUSH_COLOR, lw=3,
+                     mutation_scale=22)
+    ax.annotate(f"{np.linalg.norm(force):.0f} N", tip, xytext=(8, 0), textcoords="offset points",
+                color=PUSH_COLOR, fontweight="bold", va="center")
 
 
 def draw_grf_arrows(ax, df: pd.DataFrame, tick: int, stance: list[str],
                     feet: dict[str, np.ndarray], scale: float) -> None:
     """Horizontal part of each stance foot's measured contact force, at the feet."""
-    if not scale:
-        return
     grf = vector_at(df, "grf", tick)
     for foot in stance:
-        if np.isfinite(grf[foot]).all():
-            ax.annotate("", xy=feet[foot][:2] + scale * grf[foot][:2], xytext=feet[foot][:2],
-                        arrowprops=dict(arrowstyle="-|>", color=GRF_COLOR, lw=1.8))
+        if scale and np.isfinite(grf[foot]).all():
+            draw_arrow(ax, feet[foot][:2], grf[foot], scale, color=GRF_COLOR, lw=1.8)
 
 
 def share_ylim(axes) -> None:
@@ -357,13 +367,13 @@ def share_ylim(axes) -> None:
 
 
 def share_limits(axes) -> None:
-    """Same x and y range on a row of top views."""
+    """Same x and y range, equal axis scales, on a row of top views."""
     live = [ax for ax in axes if ax.has_data()]
+    if not live:
+        return
+    lo = np.min([ax.dataLim.min for ax in live], axis=0)
+    hi = np.max([ax.dataLim.max for ax in live], axis=0)
     for ax in live:
+        ax.update_datalim([lo, hi])
+        ax.set_aspect("equal", adjustable="datalim")
         ax.autoscale_view()
-    if live:
-        xs = [ax.get_xlim() for ax in live]
-        ys = [ax.get_ylim() for ax in live]
-        for ax in live:
-            ax.set_xlim(min(x[0] for x in xs), max(x[1] for x in xs))
-            ax.set_ylim(min(y[0] for y in ys), max(y[1] for y in ys))
