@@ -225,6 +225,13 @@ class ModelErrorConfig(_Model):
     com_offset: Vec3 = (0.0, 0.0, 0.0)  # [m] base body frame
 
 
+class EstimatorConfig(_Model):
+    """External-force estimate, Eq. (21): the task acceleration is filtered finite differences."""
+
+    cutoff_hz: PosReal = 30.0  # [Hz] first-order low-pass on the task acceleration
+    use_acceleration: StrictBool = True  # include Lambda xdd~ in the estimate
+
+
 class ControllerConfig(_Model):
     mu: PosReal = 0.6
     friction_margin: Annotated[float, Strict(), Field(ge=0, lt=1)] = 0.0
@@ -242,6 +249,7 @@ class ControllerConfig(_Model):
     swing: SwingImpedance = SwingImpedance()
     gravity_comp: GravityCompConfig = GravityCompConfig()
     model: ModelErrorConfig = ModelErrorConfig()
+    estimator: EstimatorConfig = EstimatorConfig()
 
 
 class StanceConfig(_Model):
@@ -250,6 +258,8 @@ class StanceConfig(_Model):
     swing_start: NonNegReal = 1.0  # [s]
     swing_time: PosReal = 1.0  # [s]
     torso_offset: Vec3 = (0.0, 0.0, 0.0)  # [m]
+    torso_shift: Fraction = 1.0  # share of the way to the support triangle's centroid
+
 
 
 class Disturbance(_Model):

@@ -97,16 +97,34 @@ def runs(mask: np.ndarray) -> list[tuple[int, int]]:
 
 
 def compute_slip(df: pd.DataFrame, foot: str) -> float | None:
-    """Largest horizontal displacement [m] of `foot`'s contact point from where its
-    stance phase began, over its continuous stance phases; None without stance."""
+    """Largest sliding distance [m] of `foot` within one of its stance phases.
+
+    With `slidevel_<foot>_x/y/z` columns (tangential velocity of the material
+    point at the contact [m/s]), the slide is the integral of that velocity from
+    the phase's start, so a foot sphere that rolls without sliding has none.
+    Without them, the contact point's horizontal displacement from where the
+    phase began (which counts rolling as slip). None without stance.
+    """
     stance = stance_mask(df, foot)
-    xy = vector(df, f"foot_{foot}")[:, :2]
+    if f"slidevel_{foot}_x" in df.columns:
+        dt = np.diff(column(df, "t"), prepend=np.nan)
+        dt[0] = dt[1] if len(dt) > 1 else 0.0
+        vel = vector(df, f"slidevel_{foot}") * dt[:, None]
+        track = None
+    else:
+        vel, track = None, vector(df, f"foot_{foot}")[:, :2]
     worst = None
     for start, stop in runs(stance):
-        phase = xy[start:stop]
-        phase = phase[np.isfinite(phase).all(axis=1)]
-        if len(phase):
-            slip = float(np.linalg.norm(phase - phase[0], axis=1).max())
+        if vel is not None:
+            step = vel[start:stop]
+            step = np.where(np.isfinite(step), step, 0.0)
+            phase = np.cumsum(step, axis=0)
+            slip = float(np.linalg.norm(phase, axis=1).max()) if len(phase) else None
+        else:
+            phase = track[start:stop]
+            phase = phase[np.isfinite(phase).all(axis=1)]
+            slip = float(np.linalg.norm(phase - phase[0], axis=1).max()) if len(phase) else None
+        if slip is not None:
             worst = slip if worst is None else max(worst, slip)
     return worst
 

@@ -57,7 +57,6 @@ def robot_model() -> PinocchioRobot:
 
 def controller_settings(cfg: ExperimentConfig) -> ControllerSettings:
     c = cfg.controller
-    est = getattr(c, "estimator", None)
     return ControllerSettings(
         torso=ImpedanceTask("torso", c.torso.K(), c.torso.D()),
         swing=ImpedanceTask("swing", c.swing.K(), c.swing.D()),
@@ -75,8 +74,8 @@ def controller_settings(cfg: ExperimentConfig) -> ControllerSettings:
         constrained_space=c.constrained_space,
         consistent_nullspace=c.nullspace == "consistent",
         consistent_prediction=c.contact_prediction == "consistent",
-        estimator_cutoff_hz=est.cutoff_hz if est is not None else 30.0,
-        estimator_acceleration=est.use_acceleration if est is not None else True,
+        estimator_cutoff_hz=c.estimator.cutoff_hz,
+        estimator_acceleration=c.estimator.use_acceleration,
         solver=c.solver,
     )
 
@@ -162,7 +161,8 @@ def tick_record(
     swing_des = ref.swing.pos if ref.swing is not None else [None] * 3
     row.update(zip(("swing_x", "swing_y", "swing_z"), swing_pos))
     row.update(zip(("swing_des_x", "swing_des_y", "swing_des_z"), swing_des))
-    mu_sim, mu_ctrl = sim.cfg.sim.friction, sim.cfg.controller.mu
+    mu_ctrl = sim.cfg.controller.mu
+    v_now = out.v
     contact_msg = {}
     for leg in FEET:
         stance = leg in ref.stance
@@ -174,6 +174,10 @@ def tick_record(
         row.update(zip((f"grf_{leg}_x", f"grf_{leg}_y", f"grf_{leg}_z"), measured.force))
         pred_xyz = pred if pred is not None else [None] * 3
         row.update(zip((f"grf_pred_{leg}_x", f"grf_pred_{leg}_y", f"grf_pred_{leg}_z"), pred_xyz))
+        n = ref.normals[leg]
+        vel = terms.J_foot[leg] @ v_now
+        row.update(zip((f"slidevel_{leg}_x", f"slidevel_{leg}_y", f"slidevel_{leg}_z"),
+                       vel - (vel @ n) * n))
         row[f"cone_{leg}"] = measured.cone_usage if measured.in_contact else None
         cone_pred = None
         if pred is not None:

@@ -82,6 +82,7 @@ class ControlOutput(NamedTuple):
     qp_status: str  # solved | off | fallback
     gravity_norm: float  # |gravity part of the torso's h_c| [N, Nm]
     terms: RobotTerms
+    v: np.ndarray  # (n,) the velocity the tick was computed at
     timing_us: dict[str, float]
 
 
@@ -219,5 +220,5 @@ class HierarchicalController:
             tau=tau, tau_joints=tau_joints, tau_u=tau_u, tau_c=tau_c, F_1=F_1, F_2=F_2,
             fext_hat=fext_hat, fext_hat_swing=fext_hat_swing, contact_force=contact_force,
             eta=eta, F_c=F_c, slack=slack, qp_status=qp_status, gravity_norm=gravity_norm,
-            terms=terms, timing_us=timing,
+            terms=terms, v=v, timing_us=timing,
         )

@@ -1,0 +1,158 @@
+name: fig04_push
+description: 'Fig. 4: push on the torso, contact QP with and without the estimated
+  external force'
+scenario: stand
+figure: fig04
+duration: 6.0
+variant: with_fx
+sim:
+  dt: 0.0005
+  friction: 0.5
+  noslip_iterations: 20
+  impratio: 10.0
+control:
+  dt: 0.0025
+terrain:
+  kind: flat
+  slope_deg: 0.0
+  seed: 0
+  blocks:
+    count: 20
+    height:
+    - 0.02
+    - 0.08
+    size:
+    - 0.15
+    - 0.4
+    region:
+    - 0.5
+    - 3.0
+    - -0.6
+    - 0.6
+robot:
+  base_height: 0.45
+controller:
+  mu: 0.45
+  friction_margin: 0.0
+  pyramid: inscribed
+  epsilon: 1.0e-10
+  tangential_weight: 0.0
+  slack_weight: 1000000.0
+  min_normal_force: 0.0
+  use_fext_hat: true
+  constrained_space: true
+  nullspace: consistent
+  contact_prediction: consistent
+  solver: piqp
+  torso:
+    stiffness:
+    - 1500.0
+    - 1500.0
+    - 2000.0
+    - 400.0
+    - 400.0
+    - 300.0
+    damping:
+    - 150.0
+    - 150.0
+    - 180.0
+    - 40.0
+    - 40.0
+    - 30.0
+  swing:
+    stiffness:
+    - 800.0
+    - 800.0
+    - 800.0
+    damping:
+    - 40.0
+    - 40.0
+    - 40.0
+  gravity_comp:
+    start: 1.0
+    end: 1.0
+    t_start: 0.0
+    t_end: 0.0
+  model:
+    mass_scale: 1.0
+    com_offset:
+    - 0.0
+    - 0.0
+    - 0.0
+  estimator:
+    cutoff_hz: 30.0
+    use_acceleration: true
+stance:
+  swing_leg: null
+  swing_lift:
+  - 0.0
+  - 0.0
+  - 0.1
+  swing_start: 1.0
+  swing_time: 1.0
+  torso_offset:
+  - 0.0
+  - 0.0
+  - 0.0
+  torso_shift: 1.0
+disturbances:
+- start: 1.0
+  duration: 3.0
+  force:
+  - 45.0
+  - 45.0
+  - 0.0
+  torque:
+  - 0.0
+  - 0.0
+  - 0.0
+  body: base
+  offset:
+  - 0.0
+  - 0.0
+  - 0.0
+expect:
+- metric: cone_max_measured
+  variant: with_fx
+  op: <
+  value: 0.95
+  other: null
+  known_failure: during the push RH is held at 0.90 of its cone (the QP's mu = 0.45
+    of 0.5), but when the step push ends at t = 4 s the estimate still holds the push
+    for a few ticks and RH reaches 0.98
+  description: with F-hat_x every stance foot stays inside its cone, with margin (MuJoCo's
+    measured forces)
+- metric: cone_max_measured
+  variant: without_fx
+  op: '>='
+  value: 0.99
+  other: null
+  known_failure: with the consistent prediction the torso impedance force that balances
+    the push is already in tau_u, so leaving F-hat_x out changes eta little; here
+    it errs on the safe side (max 0.86)
+  description: without F-hat_x a foot's force reaches the edge of its cone
+- metric: cone_max_measured
+  variant: without_fx
+  op: '>'
+  value: null
+  other: with_fx
+  known_failure: 'same cause: without F-hat_x the max is 0.86, with it 0.98 (at the
+    push''s release)'
+  description: leaving F-hat_x out of the QP uses more of the friction cone
+- metric: slip_max
+  variant: with_fx
+  op: <
+  value: 0.003
+  other: null
+  known_failure: null
+  description: with F-hat_x no stance foot slides more than 3 mm
+- metric: fall
+  variant: with_fx
+  op: ==
+  value: 0.0
+  other: null
+  known_failure: null
+  description: the robot keeps standing
+variants: {}
+ci:
+  duration: 2.0
