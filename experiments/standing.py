@@ -73,6 +73,8 @@ class StandScenario:
         self.R0 = data.oMf[robot.base_frame].rotation.copy()
         stance = cfg.stance
         self.swing_leg = stance.swing_leg
+        self._data = robot.model.createData()
+        self._liftoff: np.ndarray | None = None
         self.shift = np.zeros(3)
         if self.swing_leg is not None:
             support = [self.foot0[leg] for leg in FEET if leg != self.swing_leg]
@@ -84,7 +86,15 @@ class StandScenario:
     def initial_state(self) -> tuple[np.ndarray, np.ndarray]:
         return self.q0.copy(), np.zeros(self.robot.model.nv)
 
-    def references(self, t: float) -> References:
+    def _foot_point(self, q: np.ndarray, leg: str) -> np.ndarray:
+        """Contact point [m] of `leg` at configuration q (sphere bottom along the normal)."""
+        data = self._data
+        pin.framesForwardKinematics(self.robot.model, data, q)
+        centre = data.oMf[self.robot.foot_frames[leg]].translation
+        return centre - self.robot.foot_radius * self.normals[leg]
+
+    def references(self, t: float, q: np.ndarray | None = None) -> References:
+        """References at time t [s]; q (pinocchio) fixes the swing foot's lift-off point."""
         stance_cfg = self.cfg.stance
         torso = TaskReference(pos=(self.base0.copy(), self.R0), vel=ZERO6, acc=ZERO6)
         swing_leg, swing = None, None
@@ -104,8 +114,13 @@ class StandScenario:
                 Ts = stance_cfg.swing_time
                 s, ds, dds = min_jerk((t - stance_cfg.swing_start) / Ts)
                 lift = np.asarray(stance_cfg.swing_lift, dtype=float)
+                if self._liftoff is None:
+                    # The foot sphere rolls while the torso shifts: lift off from where it is.
+                    self._liftoff = (
+                        self._foot_point(q, swing_leg) if q is not None else self.foot0[swing_leg]
+                    )
                 swing = TaskReference(
-                    pos=self.foot0[swing_leg] + s * lift, vel=ds / Ts * lift, acc=dds / Ts**2 * lift
+                    pos=self._liftoff + s * lift, vel=ds / Ts * lift, acc=dds / Ts**2 * lift
                 )
         return References(
             stance=stance,

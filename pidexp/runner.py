@@ -127,7 +127,7 @@ class Simulation:
         """One control tick: control at t, then physics to t + control.dt."""
         t = self.world.time
         q, v = self.world.state()
-        ref = self.scenario.references(t)
+        ref = self.scenario.references(t, q)
         out = self.controller.step(q, v, ref)
         wrench = self.world.applied_wrench(self.pushes, t)
         self.world.step(out.tau_joints, self.substeps, self.pushes)
