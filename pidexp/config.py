@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import copy
 import difflib
+import functools
 import math
 import re
 import types
@@ -47,6 +48,13 @@ _NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$")
 _VARIANT_NAME = re.compile(r"^[A-Za-z0-9_-]+$")
 _PLAIN_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
 _NOT_IN_VARIANTS = ("name", "variant", "variants", "expect")
+
+
+@functools.lru_cache(maxsize=1)
+def _available_solvers() -> tuple[str, ...]:
+    import qpsolvers
+
+    return tuple(qpsolvers.available_solvers)
 
 
 class _Problem(ValueError):
@@ -251,6 +259,14 @@ class ControllerConfig(_Model):
     model: ModelErrorConfig = ModelErrorConfig()
     estimator: EstimatorConfig = EstimatorConfig()
 
+    @field_validator("solver")
+    @classmethod
+    def _solver(cls, value: str) -> str:
+        available = _available_solvers()
+        if value not in available:
+            raise ValueError(f"must be a QP solver installed for qpsolvers: {', '.join(available)}")
+        return value
+
 
 class StanceConfig(_Model):
     swing_leg: Optional[Literal["LF", "RF", "LH", "RH"]] = None
@@ -335,6 +351,9 @@ class ExperimentConfig(_Model):
 
     @model_validator(mode="after")
     def _cross_checks(self) -> ExperimentConfig:
+        if self.duration < self.control.dt:
+            allowed = f"must be at least one control period (control.dt = {self.control.dt})"
+            raise _Problem("duration", self.duration, allowed)
         ratio = self.control.dt / self.sim.dt
         if ratio < 1 - DT_TOL or abs(ratio - round(ratio)) > DT_TOL * ratio:
             raise _Problem(
