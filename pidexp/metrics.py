@@ -23,6 +23,14 @@ FEET = ("LF", "RF", "LH", "RH")  # = pidexp.robot.FEET; not imported to keep thi
 QP_OK = frozenset({"solved", "skipped", "off"})
 TRACKED_NORMS = ("fext_hat_norm", "gravity_norm", "f_motion_norm", "gravity_comp")
 METRICS_NAME = "metrics.json"
+TIMING_KEYS = ("wall_s", "realtime_factor", "tick_us_median", "qp_us_median")
+"""Wall-clock metrics: they differ between reruns of one config; leave them out to compare."""
+TIMING_COLUMN_SUFFIX = "_us"  # timeseries.csv columns ending in this are wall-clock timings
+
+
+def without_timing(metrics: dict[str, Any]) -> dict[str, Any]:
+    """`metrics` without TIMING_KEYS: what two runs of one config must agree on exactly."""
+    return {k: v for k, v in metrics.items() if k not in TIMING_KEYS}
 
 
 def column(df: pd.DataFrame, name: str) -> np.ndarray:
