@@ -185,13 +185,41 @@ def tracking_metrics(df: pd.DataFrame) -> dict[str, Any]:
     dev = np.linalg.norm(err, axis=1)
     swinging = swing_mask(df)
     swing_dev = np.linalg.norm(vector(df, "swing") - vector(df, "swing_des"), axis=1)[swinging]
+    push = push_mask(df)
+    axis = {a: finite_max(np.abs(err[:, i])) for i, a in enumerate("xyz")}
+    ratio = axis["y"] / axis["x"] if axis["x"] and axis["y"] is not None else None
     return {
         "torso_dev_max": finite_max(dev),
         "torso_dev_rms": finite_rms(dev),
-        "torso_dev_max_axis": {a: finite_max(np.abs(err[:, i])) for i, a in enumerate("xyz")},
+        "torso_dev_max_axis": axis,
+        "torso_dev_ratio_yx": ratio,
+        "torso_dev_max_push": finite_max(dev[push]),
         "swing_dev_max": finite_max(swing_dev),
+        "swing_dev_max_push": finite_max(np.linalg.norm(
+            vector(df, "swing") - vector(df, "swing_des"), axis=1)[swinging & push]),
         "swing_min_height": finite_min(column(df, "swing_z")[swinging]),
+        "swing_scrape_ticks": swing_scrape_ticks(df),
     }
+
+
+SCRAPE_CLEARANCE = 0.01  # [m] target this far from its lift-off point: the foot must be free
+
+
+def swing_scrape_ticks(df: pd.DataFrame) -> int | None:
+    """Ticks where MuJoCo reports contact at the swing foot while its target is more than
+    SCRAPE_CLEARANCE from where the lift began (a raised foot touching the ground);
+    None without a swing leg."""
+    swinging = swing_mask(df)
+    if not swinging.any():
+        return None
+    des = vector(df, "swing_des")
+    legs = df["swing_leg"].astype(str).to_numpy()
+    count = 0
+    for start, stop in runs(swinging):
+        leg = legs[start]
+        away = np.linalg.norm(des[start:stop] - des[start], axis=1) > SCRAPE_CLEARANCE
+        count += int((flag(df, f"contact_{leg}")[start:stop] & away).sum())
+    return count
 
 
 def force_metrics(df: pd.DataFrame) -> dict[str, Any]:
@@ -231,6 +259,7 @@ def effort_metrics(df: pd.DataFrame) -> dict[str, Any]:
         values = column(df, name)
         out[f"{name}_max"] = finite_max(values)
         out[f"{name}_final"] = float(values[-1]) if len(values) else None
+        out[f"{name}_initial"] = float(values[0]) if len(values) else None
     return out
 
 

@@ -8,6 +8,7 @@ figure (`FIGURES`); an unknown or absent figure name gets the generic
 
 from __future__ import annotations
 
+import inspect
 from pathlib import Path
 from typing import Any, Callable
 
@@ -57,7 +58,8 @@ def plot_experiment(exp_dir: str | Path, cfg: Any, variant_dirs: dict[str, Path]
     path = Path(exp_dir) / f"{cfg.name}.png"
     path.parent.mkdir(parents=True, exist_ok=True)
     with plt.rc_context(STYLE):
-        fig = draw(frames, titles)
+        takes_cfg = len(inspect.signature(draw).parameters) > 2
+        fig = draw(frames, titles, cfg) if takes_cfg else draw(frames, titles)
         heading = cfg.name + (f" — {cfg.description}" if getattr(cfg, "description", "") else "")
         fig.suptitle(heading, fontsize=12, fontweight="bold")
         fig.savefig(path, dpi=DPI)
@@ -135,7 +137,7 @@ def plot_timeseries(frames: Frames, titles: dict[str, str]) -> Figure:
     return fig
 
 
-FIGURES: dict[str, Callable[[Frames, dict[str, str]], Figure]] = {
+FIGURES: dict[str, Callable[..., Figure]] = {
     "fig04": plot_fig04,
     "timeseries": plot_timeseries,
 }
@@ -377,3 +379,13 @@ def share_limits(axes) -> None:
         ax.update_datalim([lo, hi])
         ax.set_aspect("equal", adjustable="datalim")
         ax.autoscale_view()
+
+
+def _register_figures() -> None:
+    """The standing figures live in `pidexp.figures` (they use the panels above)."""
+    from pidexp.figures import standing
+
+    FIGURES.update(standing.FIGURES)
+
+
+_register_figures()

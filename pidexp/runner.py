@@ -25,10 +25,10 @@ from pidexp.control.contact_qp import ConeSpec, contact_frame
 from pidexp.control.controller import (
     ControllerSettings,
     ControlOutput,
-    HierarchicalController,
     References,
 )
 from pidexp.control.dynamics import ModelErrors, perturbed_model
+from pidexp.control.fast import make_controller
 from pidexp.control.tasks import ImpedanceTask
 from pidexp.errors import ExperimentError, SimulationDiverged
 from pidexp.metrics import compute_metrics, write_metrics
@@ -117,7 +117,9 @@ class Simulation:
         model = None
         if errors != ModelErrors():
             model = perturbed_model(self.robot, errors)
-        self.controller = HierarchicalController(self.robot, controller_settings(cfg), model)
+        self.controller = make_controller(
+            self.robot, controller_settings(cfg), model, fast=cfg.controller.fast
+        )
         self.pushes = pushes_of(cfg)
         self.substeps = int(round(cfg.control.dt / cfg.sim.dt))
         self.ticks = int(round(cfg.duration / cfg.control.dt))

@@ -1,0 +1,67 @@
+# Fig. 10 of Xin et al. (ICRA 2018): standing on a 15 deg slope without and with
+# the constrained-space controller (tau_c of Eq. (13), the contact-force QP).
+#
+# Scenario (the paper gives only the angle; the rest are our choices):
+# - The ground is a plane tilted 15 deg about y, rising along +x (the robot faces
+#   uphill), with friction mu = 0.5 (the same smooth floor as Fig. 4). Holding a
+#   body on it needs |f_t| / f_n >= tan(15 deg) = 0.27 on average, 54 % of the cone.
+# - The QP assumes mu = 0.45, 10 % below the true value (the paper's safety margin).
+# - The torso holds its initial pose (parallel to the slope) with the default
+#   impedance; nothing pushes the robot.
+# - without_constrained: tau_c = 0, so the contact forces are whatever tau_u's
+#   torso task and gravity compensation leave to the ground (the earlier
+#   controller the paper compares with). with_constrained: tau = tau_u + tau_c.
+name: fig10_slope_stand
+description: "Fig. 10: standing on a 15° slope without and with the constrained-space controller"
+scenario: stand
+figure: fig10
+duration: 6.0
+sim:
+  friction: 0.5
+terrain:
+  kind: slope
+  slope_deg: 15.0
+controller:
+  mu: 0.45
+variants:
+  without_constrained:
+    controller: {constrained_space: false}
+  with_constrained:
+    controller: {constrained_space: true}
+expect:
+  - metric: cone_max_measured
+    variant: without_constrained
+    op: ">"
+    value: 1.0
+    description: "without tau_c a foot's measured contact force leaves its friction cone"
+    known_failure: >-
+      with tau_c = 0 the hind feet carry 95 N each and use 0.82 of their cone, the front feet
+      0.25; nothing leaves the cone at mu = 0.5 (on a 15 deg slope the average need is 0.54)
+  - metric: slip_max
+    variant: without_constrained
+    op: ">"
+    value: 0.003
+    description: "without tau_c the feet slide on the slope (more than 3 mm) or the robot falls"
+    known_failure: "the forces stay inside the cones (max 0.82), so the feet hold: slip < 0.001 mm"
+  - metric: cone_max_measured
+    variant: without_constrained
+    op: ">"
+    other: with_constrained
+    description: "without tau_c the most loaded foot uses more of its cone than with it"
+  - metric: cone_max_measured
+    variant: with_constrained
+    op: "<"
+    value: 1.0
+    description: "with tau_c every stance foot's measured force stays inside its cone"
+  - metric: slip_max
+    variant: with_constrained
+    op: "<"
+    value: 0.003
+    description: "with tau_c no stance foot slides more than 3 mm"
+  - metric: fall
+    variant: with_constrained
+    op: "=="
+    value: 0
+    description: "with tau_c the robot keeps standing"
+ci:
+  duration: 1.0

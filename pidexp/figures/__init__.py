@@ -1,0 +1,1 @@
+"""Paper figures beyond `pidexp.plots`' own, registered into `pidexp.plots.FIGURES`."""

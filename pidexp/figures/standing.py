@@ -1,0 +1,395 @@
+"""Figures of the standing experiments: Figs. 5, 6, 7, 8, 10 and 11(a).
+
+Each function takes ``{variant: DataFrame | None}``, the panel titles (with the
+verdict's outcome) and the experiment config, and returns a Figure, as the
+functions of `pidexp.plots` do.
+"""
+
+from __future__ import annotations
+
+import math
+import textwrap
+from typing import Any
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Ellipse, Patch, Polygon
+
+from pidexp import plots as P
+from pidexp.metrics import FEET, column, flag, loaded_mask, push_mask, runs, swing_mask, vector
+
+CONE_COLOR = "tab:green"
+NORM_COLORS = {"fext_hat_norm": "tab:blue", "f_motion_norm": "tab:red",
+               "gravity_norm": "goldenrod"}
+NORM_LABELS = {"fext_hat_norm": "estimated external force |F̂_x|",
+               "f_motion_norm": "motion controller force |F_2|",
+               "gravity_norm": "gravity compensation term"}
+SAGITTAL_COLOR, CORONAL_COLOR = "tab:blue", "tab:red"
+WRAP = 62  # characters per title line
+
+
+def wrap(text: str, width: int = WRAP) -> str:
+    return "\n".join(textwrap.wrap(text, width)) if text else text
+
+
+def panel_title(ax, variant_title: str, what: str) -> None:
+    ax.set_title(f"{wrap(variant_title)}\n{what}", fontsize=10)
+
+
+# Fig. 5
+
+
+def plot_fig05(frames: P.Frames, titles: dict[str, str], cfg: Any = None) -> Figure:
+    """Fig. 5: norms of F̂_x, the motion force and the gravity term over time (top), the
+    gravity-compensation scale, and the measured cone usage (bottom)."""
+    fig, axes = plt.subplots(2, len(frames), figsize=(7.5 * len(frames) + 2.6, 8.5),
+                             squeeze=False, sharex="col", layout="constrained",
+                             gridspec_kw={"height_ratios": [1.4, 1]})
+    for col, (name, df) in enumerate(frames.items()):
+        top, bottom = axes[0, col], axes[1, col]
+        panel_title(top, titles[name], "force norms of the torso task [N, Nm]")
+        bottom.set_title("friction-cone usage of the stance feet")
+        if df is None:
+            P.no_data(top), P.no_data(bottom)
+            continue
+        t = column(df, "t")
+        for key, color in NORM_COLORS.items():
+            top.plot(t, column(df, key), color=color, lw=2)
+        top.set_ylabel("force norm [N]")
+        scale = top.twinx()
+        scale.plot(t, 100 * column(df, "gravity_comp"), color="0.4", lw=1.2, ls=":")
+        scale.set_ylabel("gravity compensation in the model [%]", color="0.4")
+        scale.set_ylim(-5, 105)
+        scale.grid(False)
+        P.cone_usage_panel(bottom, df)
+    handles = [Line2D([], [], color=c, lw=2.5, label=NORM_LABELS[k])
+               for k, c in NORM_COLORS.items()]
+    handles.append(Line2D([], [], color="0.4", lw=1.2, ls=":", label="gravity compensation [%]"))
+    P.outside_legend(axes[0, -1], handles)
+    P.outside_legend(axes[1, -1], P.cone_legend(False))
+    axes[0, -1].get_legend().set_bbox_to_anchor((1.12, 1.0))
+    return fig
+
+
+# Fig. 6
+
+TORSO_HALF = (0.2655, 0.135)  # [m] half length / width of ANYmal's base box (MuJoCo model)
+
+
+def variant_K(cfg: Any, name: str) -> np.ndarray | None:
+    """The torso's linear 2-D stiffness (x, y) of variant `name`, (2, 2)."""
+    from pidexp.config import select_variant
+
+    try:
+        return select_variant(cfg, name).controller.torso.K()[:2, :2]
+    except Exception:  # noqa: BLE001 - a figure without its config still draws
+        return None
+
+
+def ellipsoid_panel(ax, df: pd.DataFrame, K: np.ndarray | None, K_ref: float) -> None:
+    """Top view: feet, support polygon, torso box, push at its point of action, and the
+    torso's stiffness ellipse (semi-axes proportional to the stiffness, red)."""
+    tick = P.reference_tick(df)
+    feet = P.vector_at(df, "foot", 0)
+    ax.add_patch(Polygon(P.support_polygon([feet[f][:2] for f in FEET]), closed=True,
+                         fc="0.92", ec="0.55", lw=1))
+    for foot in FEET:
+        ax.plot(*feet[foot][:2], "o", ms=9, color=P.FOOT_COLORS[foot])
+        ax.annotate(foot, feet[foot][:2], xytext=(-6, 7), textcoords="offset points", ha="right")
+    base = vector(df, "base")[0, :2]
+    yaw = column(df, "base_yaw")[0]
+    c, s_ = math.cos(yaw), math.sin(yaw)
+    R = np.array([[c, -s_], [s_, c]])
+    hx, hy = TORSO_HALF
+    box = (R @ np.array([[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy]]).T).T + base
+    ax.add_patch(Polygon(box, closed=True, fill=False, ec="0.3", lw=1.5))
+    if K is not None:
+        values, vectors = np.linalg.eigh(K)
+        scale = 0.12 / K_ref
+        angle = math.degrees(math.atan2(vectors[1, 1], vectors[0, 1]))
+        ax.add_patch(Ellipse(base, 2 * scale * values[1], 2 * scale * values[0], angle=angle,
+                             fill=False, ec="tab:red", lw=2.2))
+        ax.text(base[0], base[1] - hy - 0.01, f"K_x = {K[0, 0]:.0f} N/m\nK_y = {K[1, 1]:.0f} N/m",
+                ha="center", va="top", color="tab:red", fontsize=9)
+    force = vector(df, "fext")[tick]
+    if np.linalg.norm(force[:2]) > 0:
+        corner = base + R @ np.array([hx, hy])
+        vec = 0.2 * force[:2] / np.linalg.norm(force[:2])
+        ax.annotate("", xy=corner, xytext=corner - vec,
+                    arrowprops=dict(arrowstyle="-|>", color=P.PUSH_COLOR, lw=3,
+                                    mutation_scale=22))
+        ax.annotate(f"{np.linalg.norm(force):.0f} N", corner - vec, xytext=(0, 6),
+                    textcoords="offset points", color=P.PUSH_COLOR, fontweight="bold",
+                    ha="center")
+        ax.update_datalim([corner - vec])
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.margins(0.1)
+    ax.set_xlabel("x [m] (forward, sagittal)")
+    ax.set_ylabel("y [m] (left, coronal)")
+
+
+def sagittal_coronal_panel(ax, df: pd.DataFrame) -> None:
+    """Torso x (sagittal, blue) and y (coronal, red) relative to the first target [cm]:
+    desired solid, actual dashed (as in the paper)."""
+    t = column(df, "t")
+    base, des = vector(df, "base"), vector(df, "torso_des")
+    origin = des[0]
+    P.shade_pushes(ax, df)
+    lines = []
+    for i, color, lw, label in ((0, SAGITTAL_COLOR, 3.5, "sagittal"),
+                                (1, CORONAL_COLOR, 1.8, "coronal")):
+        ax.plot(t, 100 * (des[:, i] - origin[i]), color=color, lw=1.5)
+        ax.plot(t, 100 * (base[:, i] - origin[i]), color=color, lw=lw, ls="--")
+        lines.append(f"{label}: {100 * np.nanmax(np.abs(base[:, i] - des[:, i])):.1f} cm")
+    ax.text(0.02, 0.04, "max deflection\n" + "\n".join(lines), transform=ax.transAxes,
+            va="bottom", fontweight="bold", bbox=dict(fc="white", ec="0.7", alpha=0.9))
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("torso position − initial target [cm]")
+
+
+def plot_fig06(frames: P.Frames, titles: dict[str, str], cfg: Any = None) -> Figure:
+    """Fig. 6: stiffness ellipse of the torso (top view, (a)/(c)) and its sagittal and
+    coronal position, desired vs actual ((b)/(d)), one column per variant."""
+    fig, axes = plt.subplots(2, len(frames), figsize=(5.8 * len(frames) + 2.4, 10),
+                             squeeze=False, layout="constrained",
+                             gridspec_kw={"height_ratios": [1.25, 1]})
+    Ks = {name: variant_K(cfg, name) if cfg is not None else None for name in frames}
+    K_ref = max((float(np.linalg.eigvalsh(K)[-1]) for K in Ks.values() if K is not None),
+                default=1.0)
+    for col, (name, df) in enumerate(frames.items()):
+        top, bottom = axes[0, col], axes[1, col]
+        panel_title(top, titles[name], "stiffness ellipse of the torso (top view)")
+        bottom.set_title("torso position: sagittal (x) and coronal (y)")
+        if df is None:
+            P.no_data(top), P.no_data(bottom)
+            continue
+        ellipsoid_panel(top, df, Ks[name], K_ref)
+        sagittal_coronal_panel(bottom, df)
+    P.share_limits(axes[0])
+    P.share_ylim(axes[1])
+    P.outside_legend(axes[0, -1], [
+        Patch(fc="0.92", ec="0.55", label="support polygon"),
+        Patch(fill=False, ec="0.3", label="torso"),
+        Line2D([], [], color="tab:red", lw=2.2, label="stiffness ellipse\n(axes ∝ K)"),
+        Line2D([], [], color=P.PUSH_COLOR, lw=3, label="push at the corner")])
+    P.outside_legend(axes[1, -1], [
+        Line2D([], [], color=SAGITTAL_COLOR, lw=2.5, label="sagittal x"),
+        Line2D([], [], color=CORONAL_COLOR, lw=2.5, label="coronal y"),
+        Line2D([], [], color="k", lw=1.5, label="desired"),
+        Line2D([], [], color="k", lw=1.8, ls="--", label="actual"),
+        Patch(color=P.PUSH_COLOR, alpha=0.2, label="push applied")])
+    return fig
+
+
+# Fig. 7
+
+
+def swing_panel(ax, df: pd.DataFrame) -> None:
+    """Swing foot x, y, z relative to its stance position [cm]: desired solid, actual dashed."""
+    t = column(df, "t")
+    swinging = swing_mask(df)
+    act, des = vector(df, "swing"), vector(df, "swing_des")
+    first = np.flatnonzero(swinging)
+    if not first.size:
+        ax.text(0.5, 0.5, "no swing leg", transform=ax.transAxes, ha="center")
+        return
+    origin = des[first[0]]
+    P.shade_pushes(ax, df)
+    for i, (axis, color) in enumerate(P.AXIS_COLORS.items()):
+        ax.plot(t, 100 * (des[:, i] - origin[i]), color=color, lw=1.5)
+        ax.plot(t, 100 * (act[:, i] - origin[i]), color=color, lw=1.8, ls="--")
+    err = np.linalg.norm(act - des, axis=1)
+    push = push_mask(df) & swinging
+    if push.any():
+        ax.text(0.02, 0.95, f"max |error| during the push: {1000 * np.nanmax(err[push]):.1f} mm",
+                transform=ax.transAxes, va="top", fontweight="bold")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("swing foot − lift-off point [cm]")
+
+
+def torso_xy_panel(ax, df: pd.DataFrame) -> None:
+    """Torso x, y relative to the first target [cm]: desired solid, actual dashed."""
+    t = column(df, "t")
+    base, des = vector(df, "base"), vector(df, "torso_des")
+    origin = des[0]
+    P.shade_pushes(ax, df)
+    for i, (axis, color) in enumerate(list(P.AXIS_COLORS.items())[:2]):
+        ax.plot(t, 100 * (des[:, i] - origin[i]), color=color, lw=1.5)
+        ax.plot(t, 100 * (base[:, i] - origin[i]), color=color, lw=1.8, ls="--")
+    err = np.linalg.norm(base - des, axis=1)
+    push = push_mask(df)
+    if push.any():
+        ax.text(0.02, 0.95, f"max |error| during the push: {100 * np.nanmax(err[push]):.1f} cm",
+                transform=ax.transAxes, va="top", fontweight="bold")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("torso − initial target [cm]")
+
+
+def plot_fig07(frames: P.Frames, titles: dict[str, str], cfg: Any = None) -> Figure:
+    """Fig. 7: (a) torso x/y and (b) swing-foot x/y/z, desired vs actual, push shaded."""
+    fig, axes = plt.subplots(2, len(frames), figsize=(7.5 * len(frames) + 2.4, 8.5),
+                             squeeze=False, sharex="col", layout="constrained")
+    for col, (name, df) in enumerate(frames.items()):
+        panel_title(axes[0, col], titles[name], "(a) torso position (secondary task)")
+        axes[1, col].set_title("(b) swing-foot position (primary task)")
+        if df is None:
+            P.no_data(axes[0, col]), P.no_data(axes[1, col])
+            continue
+        torso_xy_panel(axes[0, col], df)
+        swing_panel(axes[1, col], df)
+        axes[0, col].set_xlabel("")
+    handles = [Line2D([], [], color=c, lw=2.5, label=a) for a, c in P.AXIS_COLORS.items()]
+    handles += [Line2D([], [], color="k", lw=1.5, label="desired"),
+                Line2D([], [], color="k", lw=1.8, ls="--", label="actual"),
+                Patch(color=P.PUSH_COLOR, alpha=0.2, label="push on the torso")]
+    P.outside_legend(axes[0, -1], handles)
+    return fig
+
+
+# Fig. 10 and Fig. 11(a)
+
+
+def slope_frame(cfg: Any) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """Terrain normal, up-slope tangent, simulated friction and the QP's mu."""
+    theta = math.radians(cfg.terrain.slope_deg) if cfg and cfg.terrain.kind == "slope" else 0.0
+    normal = np.array([-math.sin(theta), 0.0, math.cos(theta)])
+    tangent = np.array([math.cos(theta), 0.0, math.sin(theta)])
+    friction = cfg.sim.friction if cfg else 0.8
+    mu = cfg.controller.mu if cfg else 0.6
+    return normal, tangent, friction, mu
+
+
+def contact_components(df: pd.DataFrame, foot: str, normal: np.ndarray, tangent: np.ndarray):
+    """Measured contact force of `foot` as (signed |f_t|, f_n) [N]: the sign is that of
+    the up-slope component, so the cone's edges are |f_t| = mu f_n."""
+    f = vector(df, f"grf_{foot}")
+    fn = f @ normal
+    ft_vec = f - fn[:, None] * normal
+    sign = np.where(ft_vec @ tangent >= 0, 1.0, -1.0)
+    return sign * np.linalg.norm(ft_vec, axis=1), fn
+
+
+def cone_picture(ax, df: pd.DataFrame, foot: str, cfg: Any, fn_max: float) -> None:
+    """One foot's measured contact force against its friction cone, in the contact plane:
+    the history (grey), the tick of highest cone usage (arrow) and the final tick (dot)."""
+    normal, tangent, friction, mu = slope_frame(cfg)
+    ft, fn = contact_components(df, foot, normal, tangent)
+    loaded = loaded_mask(df, foot)
+    top = 1.15 * fn_max
+    ax.add_patch(Polygon([[0, 0], [friction * top, top], [-friction * top, top]], closed=True,
+                         fc=CONE_COLOR, alpha=0.18, ec=CONE_COLOR, lw=1.5))
+    ax.plot([0, mu * top], [0, top], color=CONE_COLOR, ls="--", lw=1)
+    ax.plot([0, -mu * top], [0, top], color=CONE_COLOR, ls="--", lw=1)
+    if loaded.any():
+        ax.plot(np.where(loaded, ft, np.nan), np.where(loaded, fn, np.nan), color="0.55", lw=0.8)
+        usage = np.where(loaded, column(df, f"cone_{foot}"), np.nan)
+        worst = int(np.nanargmax(usage))
+        color = "tab:red" if usage[worst] > 1 else P.GRF_COLOR
+        ax.annotate("", xy=(ft[worst], fn[worst]), xytext=(0, 0),
+                    arrowprops=dict(arrowstyle="-|>", color=color, lw=2))
+        last = np.flatnonzero(loaded)[-1]
+        ax.plot(ft[last], fn[last], "o", color=P.GRF_COLOR, ms=5)
+        ax.set_title(f"{foot}: max usage {usage[worst]:.2f}\nat t = {column(df, 't')[worst]:.2f} s",
+                     color=P.FOOT_COLORS[foot], fontsize=9.5)
+    else:
+        ax.text(0.5, 0.5, "never loaded", transform=ax.transAxes, ha="center")
+        ax.set_title(foot, color=P.FOOT_COLORS[foot], fontsize=9.5)
+    ax.set_xlim(-friction * top * 1.05, friction * top * 1.05)
+    ax.set_ylim(0, top)
+    ax.set_xlabel("f_t [N] (+ up the slope)", fontsize=8.5)
+    ax.tick_params(labelsize=7.5)
+
+
+def slip_curves(df: pd.DataFrame, foot: str) -> np.ndarray:
+    """[m] integrated sliding distance of `foot` since the start of its stance phase,
+    per tick (NaN outside stance), as `pidexp.metrics.compute_slip` measures it."""
+    t = column(df, "t")
+    dt = np.diff(t, prepend=np.nan)
+    dt[0] = dt[1] if len(dt) > 1 else 0.0
+    step = np.nan_to_num(vector(df, f"slidevel_{foot}") * dt[:, None])
+    out = np.full(len(df), np.nan)
+    for start, stop in runs(flag(df, f"stance_{foot}")):
+        out[start:stop] = np.linalg.norm(np.cumsum(step[start:stop], axis=0), axis=1)
+    return out
+
+
+def slip_panel(ax, df: pd.DataFrame, limit: float = 0.003) -> None:
+    t = column(df, "t")
+    P.shade_pushes(ax, df)
+    for foot, color in P.FOOT_COLORS.items():
+        ax.plot(t, 1000 * slip_curves(df, foot), color=color, lw=1.5)
+    ax.axhline(1000 * limit, color="black", lw=1.2, ls=":")
+    ax.text(t[-1], 1000 * limit, f"{1000 * limit:.0f} mm ", va="bottom", ha="right", fontsize=8.5)
+    ax.set_yscale("symlog", linthresh=0.01)
+    ax.set_ylim(0, max(ax.get_ylim()[1], 10))
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("slip since stance began [mm]")
+
+
+def cone_figure(frames: P.Frames, titles: dict[str, str], cfg: Any, pictures: bool) -> Figure:
+    """Per variant: each foot's force in its cone (optional), cone usage and slip over time."""
+    n = len(frames)
+    fig = plt.figure(figsize=(7.2 * n + 2.4, 11.5 if pictures else 8), layout="constrained")
+    subfigs = np.atleast_1d(fig.subfigures(1, n, wspace=0.03))
+    fn_max = max((np.nanmax(column(df, f"grf_{f}_z")) for df in frames.values()
+                  if df is not None for f in FEET), default=1.0)
+    rows = [0.9, 1, 1] if pictures else [1, 1]
+    time_axes = []
+    for sub, (name, df) in zip(subfigs, frames.items()):
+        grid = sub.add_gridspec(len(rows), 4, height_ratios=rows)
+        sub.suptitle(wrap(titles[name], 70), fontsize=11)
+        r = 0
+        if pictures:
+            for i, foot in enumerate(FEET):
+                ax = sub.add_subplot(grid[0, i])
+                if df is None:
+                    P.no_data(ax)
+                else:
+                    cone_picture(ax, df, foot, cfg, fn_max)
+                if i == 0:
+                    ax.set_ylabel("f_n [N]")
+            r = 1
+        cone_ax = sub.add_subplot(grid[r, :])
+        slip_ax = sub.add_subplot(grid[r + 1, :], sharex=cone_ax)
+        cone_ax.set_title("friction-cone usage (measured: solid, QP: dashed)")
+        slip_ax.set_title("slip of the stance feet (integrated sliding velocity)")
+        if df is None:
+            P.no_data(cone_ax), P.no_data(slip_ax)
+        else:
+            P.cone_usage_panel(cone_ax, df)
+            slip_panel(slip_ax, df)
+        time_axes.append((cone_ax, slip_ax))
+    for row in zip(*time_axes):
+        P.share_ylim(row)
+    has_push = any(df is not None and push_mask(df).any() for df in frames.values())
+    handles = P.cone_legend(has_push)
+    if pictures:
+        _, _, friction, mu = slope_frame(cfg)
+        handles += [Patch(fc=CONE_COLOR, alpha=0.3, ec=CONE_COLOR,
+                          label=f"friction cone (μ = {friction:g})"),
+                    Line2D([], [], color=CONE_COLOR, ls="--", label=f"QP's cone (μ = {mu:g})"),
+                    Line2D([], [], color="0.55", lw=0.8, label="contact force history"),
+                    Line2D([], [], color=P.GRF_COLOR, lw=2, label="at max usage (red: outside)"),
+                    Line2D([], [], color=P.GRF_COLOR, marker="o", ls="", label="at the end")]
+    time_axes[-1][0].legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0),
+                            borderaxespad=0, fontsize=8)
+    return fig
+
+
+def plot_fig10(frames: P.Frames, titles: dict[str, str], cfg: Any = None) -> Figure:
+    """Fig. 10: per foot, the contact force against its friction cone; cone usage and slip
+    over time; (a) without, (b) with the constrained-space controller."""
+    return cone_figure(frames, titles, cfg, pictures=True)
+
+
+def plot_fig11(frames: P.Frames, titles: dict[str, str], cfg: Any = None) -> Figure:
+    """Fig. 11(a): pushes on the slope: forces in the cones, cone usage, slip, pushes."""
+    fig = cone_figure(frames, titles, cfg, pictures=True)
+    return fig
+
+
+FIGURES = {"fig05": plot_fig05, "fig06": plot_fig06, "fig07": plot_fig07, "fig10": plot_fig10,
+           "fig11": plot_fig11}

@@ -1,0 +1,139 @@
+name: fig05_gravity_ramp
+description: 'Fig. 5: gravity compensation ramped 100 % -> 0 % on the slope, high
+  gains'
+scenario: stand
+figure: fig05
+duration: 8.0
+variant: null
+sim:
+  dt: 0.0005
+  friction: 0.5
+  noslip_iterations: 20
+  impratio: 10.0
+control:
+  dt: 0.0025
+terrain:
+  kind: slope
+  slope_deg: 15.0
+  seed: 0
+  blocks:
+    count: 20
+    height:
+    - 0.02
+    - 0.08
+    size:
+    - 0.15
+    - 0.4
+    region:
+    - 0.5
+    - 3.0
+    - -0.6
+    - 0.6
+robot:
+  base_height: 0.45
+controller:
+  mu: 0.45
+  friction_margin: 0.0
+  pyramid: inscribed
+  epsilon: 1.0e-10
+  tangential_weight: 0.0
+  slack_weight: 1000000.0
+  min_normal_force: 0.0
+  use_fext_hat: true
+  constrained_space: true
+  nullspace: consistent
+  contact_prediction: consistent
+  solver: piqp
+  torso:
+    stiffness:
+    - 15000.0
+    - 15000.0
+    - 20000.0
+    - 4000.0
+    - 4000.0
+    - 3000.0
+    damping:
+    - 870.0
+    - 870.0
+    - 1000.0
+    - 126.0
+    - 126.0
+    - 95.0
+  swing:
+    stiffness:
+    - 800.0
+    - 800.0
+    - 800.0
+    damping:
+    - 40.0
+    - 40.0
+    - 40.0
+  gravity_comp:
+    start: 1.0
+    end: 0.0
+    t_start: 1.0
+    t_end: 6.0
+  model:
+    mass_scale: 1.0
+    com_offset:
+    - 0.0
+    - 0.0
+    - 0.0
+  estimator:
+    cutoff_hz: 30.0
+    use_acceleration: true
+stance:
+  swing_leg: null
+  swing_lift:
+  - 0.0
+  - 0.0
+  - 0.1
+  swing_start: 1.0
+  swing_time: 1.0
+  torso_offset:
+  - 0.0
+  - 0.0
+  - 0.0
+  torso_shift: 1.0
+disturbances: []
+expect:
+- metric: fext_hat_norm_final
+  variant: null
+  op: '>'
+  value: 240.0
+  other: null
+  known_failure: null
+  description: at 0 % compensation the estimate has absorbed most of the missing weight
+    (> 80 % of m g = 299 N)
+- metric: fext_hat_norm_initial
+  variant: null
+  op: <
+  value: 30.0
+  other: null
+  known_failure: null
+  description: at 100 % compensation the estimate is small (< 10 % of m g)
+- metric: cone_max_measured
+  variant: null
+  op: <
+  value: 1.0
+  other: null
+  known_failure: null
+  description: every stance foot's measured contact force stays inside its cone, at
+    0 % too
+- metric: slip_max
+  variant: null
+  op: <
+  value: 0.003
+  other: null
+  known_failure: null
+  description: no stance foot slides more than 3 mm
+- metric: fall
+  variant: null
+  op: ==
+  value: 0.0
+  other: null
+  known_failure: null
+  description: the robot keeps standing
+variants: {}
+ci:
+  duration: 1.5

@@ -1,0 +1,149 @@
+name: fig10_slope_stand
+description: 'Fig. 10: standing on a 15° slope without and with the constrained-space
+  controller'
+scenario: stand
+figure: fig10
+duration: 6.0
+variant: without_constrained
+sim:
+  dt: 0.0005
+  friction: 0.5
+  noslip_iterations: 20
+  impratio: 10.0
+control:
+  dt: 0.0025
+terrain:
+  kind: slope
+  slope_deg: 15.0
+  seed: 0
+  blocks:
+    count: 20
+    height:
+    - 0.02
+    - 0.08
+    size:
+    - 0.15
+    - 0.4
+    region:
+    - 0.5
+    - 3.0
+    - -0.6
+    - 0.6
+robot:
+  base_height: 0.45
+controller:
+  mu: 0.45
+  friction_margin: 0.0
+  pyramid: inscribed
+  epsilon: 1.0e-10
+  tangential_weight: 0.0
+  slack_weight: 1000000.0
+  min_normal_force: 0.0
+  use_fext_hat: true
+  constrained_space: false
+  nullspace: consistent
+  contact_prediction: consistent
+  solver: piqp
+  torso:
+    stiffness:
+    - 1500.0
+    - 1500.0
+    - 2000.0
+    - 400.0
+    - 400.0
+    - 300.0
+    damping:
+    - 150.0
+    - 150.0
+    - 180.0
+    - 40.0
+    - 40.0
+    - 30.0
+  swing:
+    stiffness:
+    - 800.0
+    - 800.0
+    - 800.0
+    damping:
+    - 40.0
+    - 40.0
+    - 40.0
+  gravity_comp:
+    start: 1.0
+    end: 1.0
+    t_start: 0.0
+    t_end: 0.0
+  model:
+    mass_scale: 1.0
+    com_offset:
+    - 0.0
+    - 0.0
+    - 0.0
+  estimator:
+    cutoff_hz: 30.0
+    use_acceleration: true
+stance:
+  swing_leg: null
+  swing_lift:
+  - 0.0
+  - 0.0
+  - 0.1
+  swing_start: 1.0
+  swing_time: 1.0
+  torso_offset:
+  - 0.0
+  - 0.0
+  - 0.0
+  torso_shift: 1.0
+disturbances: []
+expect:
+- metric: cone_max_measured
+  variant: without_constrained
+  op: '>'
+  value: 1.0
+  other: null
+  known_failure: with tau_c = 0 the hind feet carry 95 N each and use 0.82 of their
+    cone, the front feet 0.25; nothing leaves the cone at mu = 0.5 (on a 15 deg slope
+    the average need is 0.54)
+  description: without tau_c a foot's measured contact force leaves its friction cone
+- metric: slip_max
+  variant: without_constrained
+  op: '>'
+  value: 0.003
+  other: null
+  known_failure: 'the forces stay inside the cones (max 0.82), so the feet hold: slip
+    < 0.001 mm'
+  description: without tau_c the feet slide on the slope (more than 3 mm) or the robot
+    falls
+- metric: cone_max_measured
+  variant: without_constrained
+  op: '>'
+  value: null
+  other: with_constrained
+  known_failure: null
+  description: without tau_c the most loaded foot uses more of its cone than with
+    it
+- metric: cone_max_measured
+  variant: with_constrained
+  op: <
+  value: 1.0
+  other: null
+  known_failure: null
+  description: with tau_c every stance foot's measured force stays inside its cone
+- metric: slip_max
+  variant: with_constrained
+  op: <
+  value: 0.003
+  other: null
+  known_failure: null
+  description: with tau_c no stance foot slides more than 3 mm
+- metric: fall
+  variant: with_constrained
+  op: ==
+  value: 0.0
+  other: null
+  known_failure: null
+  description: with tau_c the robot keeps standing
+variants: {}
+ci:
+  duration: 1.0
