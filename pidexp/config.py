@@ -253,6 +253,9 @@ class ControllerConfig(_Model):
     nullspace: Literal["consistent", "printed"] = "consistent"
     contact_prediction: Literal["consistent", "printed"] = "consistent"
     solver: StrictStr = "piqp"
+    # fast: pidexp.control.fast (Cholesky solves, kept piqp problem; the same results to 1e-9,
+    # tests/test_fast_path.py); false runs the reference implementation of pidexp.control
+    fast: StrictBool = True
     torso: TorsoImpedance = TorsoImpedance()
     swing: SwingImpedance = SwingImpedance()
     gravity_comp: GravityCompConfig = GravityCompConfig()

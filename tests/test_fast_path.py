@@ -1,0 +1,127 @@
+"""The fast controller (pidexp.control.fast) computes what the reference controller computes.
+
+Tolerances:
+- everything before the QP (tau_u, eta, F_2, the estimate F-hat_x, the gravity
+  term) agrees to EXACT = 1e-9 [N, Nm]: the same formulas, other factorisations.
+- the QP outputs (tau_c, tau, predicted contact forces) agree to EXACT when the
+  unconstrained optimum F_c = 0 satisfies the cones (the fast path returns it
+  exactly, the reference's interior-point solve to ~1e-11). When a cone (or its
+  slack, weight 1e6) is active, the optimum is only determined to the solver's
+  tolerance: both sides are solved with piqp at TIGHT tolerances and compared to
+  QP_REL = 1e-6 relative to the torque's size (observed: 1e-12 to 1e-8).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+import qpsolvers
+
+import pidexp.control.controller as reference
+from pidexp.config import load_config_dict
+from pidexp.control.contact_qp import ContactSolution
+from pidexp.control.fast import FastHierarchicalController, make_controller
+from pidexp.runner import Simulation, controller_settings
+
+EXACT = 1e-9
+QP_REL = 1e-6
+TIGHT = dict(eps_abs=1e-12, eps_rel=1e-12, eps_duality_gap_abs=1e-12, eps_duality_gap_rel=1e-12)
+
+FOUR = {}
+THREE = {"stance": {"swing_leg": "LF", "swing_start": 0.0}}
+PUSH = {"disturbances": [{"start": 0.0, "duration": 1.0, "force": [45.0, 45.0, 0.0]}]}
+
+
+@pytest.fixture
+def tight(monkeypatch):
+    """Both QPs solved by piqp at TIGHT tolerances."""
+
+    def solve(qp, solver="piqp"):
+        sol = qpsolvers.solve_problem(qp.problem, solver="piqp", **TIGHT)
+        F_c = sol.x[: qp.k]
+        return ContactSolution(F_c, sol.x[qp.k :], qp.eta - qp.R @ F_c, 0.0, bool(sol.found))
+
+    monkeypatch.setattr(reference, "solve_contact_qp", solve)
+    monkeypatch.setattr(FastHierarchicalController, "piqp_settings", TIGHT)
+
+
+def _sim(data: dict, overrides=()) -> Simulation:
+    return Simulation(load_config_dict(data, "bench", overrides))
+
+
+def assert_same(a, b) -> None:
+    """Reference output a and fast output b of one tick."""
+    for name in ("tau_u", "eta", "F_2", "fext_hat"):
+        np.testing.assert_allclose(getattr(b, name), getattr(a, name), rtol=0, atol=EXACT,
+                                   err_msg=name)
+    assert abs(a.gravity_norm - b.gravity_norm) < EXACT
+    assert (a.F_1 is None) == (b.F_1 is None)
+    if a.F_1 is not None:
+        np.testing.assert_allclose(b.F_1, a.F_1, rtol=0, atol=EXACT)
+        np.testing.assert_allclose(b.fext_hat_swing, a.fext_hat_swing, rtol=0, atol=EXACT)
+    assert a.qp_status == b.qp_status
+    assert set(a.contact_force) == set(b.contact_force)
+    scale = max(1.0, float(np.abs(a.tau).max()))
+    atol = EXACT if not np.any(b.F_c) else QP_REL * scale
+    np.testing.assert_allclose(b.tau_c, a.tau_c, rtol=0, atol=atol, err_msg="tau_c")
+    np.testing.assert_allclose(b.tau, a.tau, rtol=0, atol=atol, err_msg="tau")
+    for leg in a.contact_force:
+        np.testing.assert_allclose(b.contact_force[leg], a.contact_force[leg], rtol=0,
+                                   atol=atol * 10, err_msg=f"contact force {leg}")
+    assert np.abs(b.tau[:6]).max() < 1e-8  # admissible: zero base rows
+
+
+@pytest.mark.parametrize("data", [FOUR, THREE, PUSH], ids=["four_feet", "three_feet", "push"])
+def test_bench_states_agree(tight, data):
+    """Forty ticks of each bench scenario, both controllers fed the same states."""
+    sim = _sim(data)
+    settings = controller_settings(sim.cfg)
+    ref_c = reference.HierarchicalController(sim.robot, settings)
+    fast_c = FastHierarchicalController(sim.robot, settings)
+    for _ in range(40):
+        q, v = sim.world.state()
+        refs = sim.scenario.references(sim.world.time)
+        assert_same(ref_c.step(q, v, refs), fast_c.step(q, v, refs))
+        if data is THREE and sim.world.time > 0.02:  # this stance diverges from 0.03 s on
+            break
+        sim.tick()
+
+
+def _random_state(rng, q0):
+    q = q0.copy()
+    q[:3] += rng.normal(0.0, 0.01, 3)
+    R = pin.exp3(rng.normal(0.0, 0.05, 3)) @ pin.Quaternion(q0[3:7]).toRotationMatrix()
+    q[3:7] = pin.Quaternion(R).coeffs()
+    q[7:] += rng.normal(0.0, 0.05, 12)
+    return q, rng.normal(0.0, 0.3, 18)
+
+
+@pytest.mark.parametrize("data", [FOUR, THREE], ids=["four_feet", "three_feet"])
+@pytest.mark.parametrize(
+    "overrides",
+    [(), ("controller.nullspace=printed", "controller.contact_prediction=printed"),
+     ("controller.tangential_weight=0.01",), ("controller.use_fext_hat=false",)],
+    ids=["default", "printed", "tangential", "no_fext"],
+)
+def test_random_states_agree(tight, data, overrides):
+    """Twelve random states near standing with random velocities, two ticks each."""
+    sim = _sim(data, overrides)
+    settings = controller_settings(sim.cfg)
+    q0, _ = sim.world.state()
+    refs = sim.scenario.references(0.0)
+    rng = np.random.default_rng(len(refs.stance) + len(overrides))
+    for _ in range(12):
+        q, v = _random_state(rng, q0)
+        ref_c = reference.HierarchicalController(sim.robot, settings)
+        fast_c = FastHierarchicalController(sim.robot, settings)
+        for _ in range(2):  # the second tick uses the estimator's finite difference
+            assert_same(ref_c.step(q, v, refs), fast_c.step(q, v, refs))
+            v = v + rng.normal(0.0, 0.01, 18)
+
+
+def test_make_controller_switch():
+    sim = _sim(FOUR)
+    settings = controller_settings(sim.cfg)
+    assert type(make_controller(sim.robot, settings, fast=True)) is FastHierarchicalController
+    assert type(make_controller(sim.robot, settings, fast=False)) is reference.HierarchicalController
