@@ -9,7 +9,7 @@ from typing import NoReturn, Optional
 
 import typer
 
-from pidexp.errors import ConfigError, ExperimentError, PidexpError
+from pidexp.errors import ConfigError, ExperimentError, PidexpError, RunInterrupted
 
 app = typer.Typer(
     help="Reproduce Xin et al. (ICRA 2018) projected-inverse-dynamics experiments in MuJoCo.",
@@ -20,9 +20,22 @@ app = typer.Typer(
 
 
 def _fail(exc: PidexpError) -> NoReturn:
-    """Print ``error: <message>`` on stderr; exit 2 for bad input, 1 otherwise."""
+    """Print ``error: <message>`` on stderr; exit 2 for bad input, 128 + signal when
+    interrupted, 1 otherwise."""
     typer.echo(f"error: {' '.join(str(exc).split())}", err=True)
+    if isinstance(exc, RunInterrupted):
+        raise typer.Exit(exc.exit_code)
     raise typer.Exit(2 if isinstance(exc, (ConfigError, ExperimentError)) else 1)
+
+
+def _report_unfinished(variant_dirs: dict[str, Path], indent: str = "") -> int:
+    """One line per run that is not complete; 1 if there is one, else 0."""
+    from pidexp.experiment import unfinished_runs
+
+    unfinished = unfinished_runs(variant_dirs)
+    for name, what in unfinished.items():
+        typer.echo(f"{indent}{name}: {what}")
+    return 1 if unfinished else 0
 
 
 @contextlib.contextmanager
@@ -106,7 +119,7 @@ def run(
         typer.echo(f"{cfg.name}: figure {paths.figure}, verdict {paths.verdict}")
         for line in verdict.summary_lines():
             typer.echo(f"  {line}")
-        code = max(code, verdict.exit_code)
+        code = max(code, verdict.exit_code, _report_unfinished(paths.variant_dirs, "  "))
     raise typer.Exit(code)
 
 
@@ -124,16 +137,18 @@ def plot(run_dir: Path = typer.Argument(..., help="Experiment folder of a finish
 @app.command()
 def check(run_dir: Path = typer.Argument(..., help="Experiment folder of a finished run.")) -> None:
     """Re-evaluate the expectations from metrics.json; exit 0 when all hold."""
-    from pidexp.experiment import check_run_dir
+    from pidexp.experiment import check_run_dir, load_run_dir
 
     try:
         verdict, path = check_run_dir(run_dir)
+        variant_dirs = load_run_dir(run_dir)[1]
     except PidexpError as exc:
         _fail(exc)
     for line in verdict.summary_lines():
         typer.echo(line)
+    unfinished = _report_unfinished(variant_dirs)
     typer.echo(f"verdict {path}")
-    raise typer.Exit(verdict.exit_code)
+    raise typer.Exit(max(verdict.exit_code, unfinished))
 
 
 if __name__ == "__main__":

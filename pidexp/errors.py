@@ -40,3 +40,19 @@ class QPFailure(PidexpError):
         super().__init__(message)
         self.problem = problem
         self.solution = solution
+
+
+class RunInterrupted(PidexpError):
+    """SIGINT / SIGTERM stopped a run; its logs are finished and marked ``interrupted``.
+
+    Attributes:
+        signum: The signal received; the command line exits with ``128 + signum``.
+    """
+
+    def __init__(self, message: str, signum: int):
+        super().__init__(message)
+        self.signum = signum
+
+    @property
+    def exit_code(self) -> int:
+        return 128 + self.signum

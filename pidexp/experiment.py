@@ -26,7 +26,9 @@ from pidexp.config import (
     variant_configs,
     with_duration,
 )
-from pidexp.errors import ExperimentError
+from pidexp.errors import ExperimentError, RunInterrupted
+from pidexp.interrupt import catch_stop_signals
+from pidexp.lock import lock_output
 
 Progress = Callable[[float], None]
 ProgressFactory = Callable[[str, float], Optional[Progress]]
@@ -86,6 +88,11 @@ def plan_experiments(
         elif duration is not None:
             cfg = with_duration(cfg, duration)
         plans.append((cfg, out if out is not None else Path("results") / cfg.name))
+    from pidexp import runner
+
+    for cfg, _ in plans:
+        for variant_cfg in variant_configs(cfg, cfg.name).values():
+            runner.check_runnable(variant_cfg)
     dirs = [str(d.resolve()) for _, d in plans]
     for cfg, d in plans:
         if dirs.count(str(d.resolve())) > 1:
@@ -111,17 +118,27 @@ def run_experiment(
     out_dir = Path(out_dir)
     configs = variant_configs(cfg, cfg.name)
     out_dir.mkdir(parents=True, exist_ok=True)
-    _write_atomic(out_dir / "config.yaml", dump_config(cfg))
-    variant_dirs: dict[str, Path] = {}
-    for name, variant_cfg in configs.items():
-        progress = None
-        if progress_factory is not None:
-            progress = progress_factory(f"{cfg.name}/{name}", variant_cfg.duration)
-        variant_dirs[name] = out_dir / name
-        runner.run_variant(variant_cfg, variant_dirs[name], progress=progress)
-    result = verdict.evaluate(cfg, read_metrics(variant_dirs))
-    verdict_path = verdict.write_verdict(out_dir / "verdict.json", result)
-    figure = plots.plot_experiment(out_dir, cfg, variant_dirs, verdict=result)
+    with lock_output(out_dir), catch_stop_signals() as stop:
+        (out_dir / "verdict.json").unlink(missing_ok=True)
+        _write_atomic(out_dir / "config.yaml", dump_config(cfg))
+        variant_dirs: dict[str, Path] = {}
+        for name, variant_cfg in configs.items():
+            progress = None
+            if progress_factory is not None:
+                progress = progress_factory(f"{cfg.name}/{name}", variant_cfg.duration)
+            variant_dirs[name] = out_dir / name
+            runner.run_variant(variant_cfg, variant_dirs[name], progress=progress)
+            if stop.requested:
+                break
+        result = verdict.evaluate(cfg, read_metrics(variant_dirs))
+        verdict_path = verdict.write_verdict(out_dir / "verdict.json", result)
+        if stop.requested:
+            raise RunInterrupted(
+                f"{out_dir}: interrupted by {stop.name}; runs marked interrupted, "
+                f"verdict {verdict_path}",
+                stop.signum,
+            )
+        figure = plots.plot_experiment(out_dir, cfg, variant_dirs, verdict=result)
     return result, ExperimentPaths(out_dir, variant_dirs, Path(figure), Path(verdict_path))
 
 
@@ -162,6 +179,18 @@ def read_metrics(variant_dirs: dict[str, Path]) -> dict[str, dict]:
         except (OSError, ValueError) as exc:
             raise ExperimentError(f"{path}: unreadable: {exc}") from None
     return metrics
+
+
+def unfinished_runs(variant_dirs: dict[str, Path]) -> dict[str, str]:
+    """Variant -> ``"<status>: <reason>"`` for every run whose metrics.json is not complete."""
+    from pidexp.metrics import load_metrics
+
+    out = {}
+    for name, d in variant_dirs.items():
+        m = load_metrics(d)
+        if m.get("status") != "complete":
+            out[name] = f"{m.get('status') or 'no status'}: {m.get('reason') or 'no reason given'}"
+    return out
 
 
 def plot_run_dir(run_dir: str | Path) -> Path:

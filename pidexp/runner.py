@@ -31,6 +31,7 @@ from pidexp.control.dynamics import ModelErrors, perturbed_model
 from pidexp.control.fast import make_controller
 from pidexp.control.tasks import ImpedanceTask
 from pidexp.errors import ExperimentError, SimulationDiverged
+from pidexp.interrupt import catch_stop_signals
 from pidexp.metrics import compute_metrics, write_metrics
 from pidexp.record import RunRecorder
 from pidexp.robot import FEET, PinocchioRobot, load_pinocchio
@@ -46,7 +47,7 @@ FALL_TILT_DEG = 45.0  # [deg] torso roll or pitch that counts as a fall
 class RunResult(NamedTuple):
     run_dir: Path
     metrics: dict
-    status: str  # complete | failed
+    status: str  # complete | failed | interrupted
     wall_s: float
 
 
@@ -133,10 +134,18 @@ class Simulation:
         out = self.controller.step(q, v, ref)
         wrench = self.world.applied_wrench(self.pushes, t)
         self.world.step(out.tau_joints, self.substeps, self.pushes)
-        qn, vn = self.world.state()
-        if not (np.all(np.isfinite(qn)) and np.all(np.isfinite(vn))) or np.abs(vn).max() > MAX_SPEED:
-            raise SimulationDiverged(f"simulation diverged at t = {self.world.time:.4f} s")
+        self.check_state()
         return t, ref, out, self.world.foot_contacts(), wrench
+
+    def check_state(self) -> None:
+        """Raise SimulationDiverged when the state is non-finite or faster than MAX_SPEED."""
+        qn, vn = self.world.state()
+        at = f"simulation diverged at t = {self.world.time:.4f} s"
+        if not (np.all(np.isfinite(qn)) and np.all(np.isfinite(vn))):
+            raise SimulationDiverged(f"{at}: non-finite state")
+        i = int(np.argmax(np.abs(vn)))
+        if abs(vn[i]) > MAX_SPEED:
+            raise SimulationDiverged(f"{at}: |v[{i}]| = {abs(vn[i]):.3g} > {MAX_SPEED:g}")
 
     def fallen(self) -> bool:
         q, _ = self.world.state()
@@ -240,6 +249,11 @@ def _rpy(R: np.ndarray) -> np.ndarray:
     return pin.rpy.matrixToRpy(R)
 
 
+def check_runnable(cfg: ExperimentConfig) -> None:
+    """Raise ExperimentError for what only the simulation knows (scenario, push bodies)."""
+    Simulation(cfg)
+
+
 def run_variant(
     cfg: ExperimentConfig, out_dir: Path, progress: Callable[[float], None] | None = None
 ) -> RunResult:
@@ -253,8 +267,10 @@ def run_variant(
         metrics_path.unlink()
     (out_dir / "config.yaml").write_text(dump_config(cfg))
     status, reason, fail_time = "complete", None, None
-    with RunRecorder(out_dir) as recorder:
+    with catch_stop_signals() as stop, RunRecorder(out_dir) as recorder:
         for _ in range(sim.ticks):
+            if stop.requested:
+                break
             try:
                 t, ref, out, contacts, wrench = sim.tick()
             except SimulationDiverged as exc:
@@ -266,7 +282,9 @@ def run_variant(
                 progress(t + cfg.control.dt)
             if sim.fallen():
                 break
-    df = pd.read_csv(out_dir / "timeseries.csv")
+    if stop.requested and status == "complete":
+        status, reason = "interrupted", f"{stop.name} at t = {sim.world.time:.4f} s"
+    df = pd.read_csv(out_dir / "timeseries.csv") if recorder.ticks else pd.DataFrame()
     metrics = compute_metrics(df, cfg, fall_height=FALL_HEIGHT, fall_tilt_deg=FALL_TILT_DEG)
     metrics["qp_failures_controller"] = sim.controller.qp_failures
     if fail_time is not None:

@@ -169,7 +169,7 @@ def fakes(monkeypatch):
         out_dir.mkdir(parents=True)
         (out_dir / "config.yaml").write_text(pidexp.config.dump_config(cfg))
         (out_dir / "timeseries.csv").write_text("t\n0\n")
-        (out_dir / "metrics.json").write_text(json.dumps({"cone_max": 0.5}))
+        (out_dir / "metrics.json").write_text(json.dumps({"status": "complete", "cone_max": 0.5}))
         progress(cfg.duration)
         calls["run"].append((cfg, out_dir))
 
@@ -188,7 +188,7 @@ def fakes(monkeypatch):
         return path
 
     modules = {
-        "runner": {"run_variant": run_variant},
+        "runner": {"run_variant": run_variant, "check_runnable": lambda cfg: None},
         "plots": {"plot_experiment": plot_experiment},
         "verdict": {"evaluate": evaluate, "write_verdict": write_verdict},
     }
@@ -234,7 +234,8 @@ def test_run_out_quick_and_variant(cli, experiment, tmp_path, fakes):
 def test_run_exit_1_when_an_expectation_fails_and_check_agrees(cli, experiment, tmp_path, fakes):
     assert cli("run", experiment, "--duration", "2").exit_code == 0
     exp_dir = tmp_path / "results" / "push"
-    (exp_dir / "with_fx" / "metrics.json").write_text(json.dumps({"cone_max": 3.0}))
+    (exp_dir / "with_fx" / "metrics.json").write_text(
+        json.dumps({"status": "complete", "cone_max": 3.0}))
     result = cli("check", exp_dir)
     assert result.exit_code == 1 and "something fails" in result.stdout
     assert json.loads((exp_dir / "verdict.json").read_text()) == {"ok": False}

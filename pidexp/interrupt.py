@@ -1,0 +1,67 @@
+"""Ctrl-C and SIGTERM during a run: finish the logs and mark the run interrupted.
+
+Inside :func:`catch_stop_signals` the first SIGINT or SIGTERM only records the
+signal; the run loop checks :attr:`StopRequest.requested` every control tick,
+stops, closes the MCAP and CSV and writes metrics.json with ``status:
+interrupted``. A second signal raises ``KeyboardInterrupt`` (the files are still
+closed, but no metrics.json is written). SIGKILL cannot be caught: it leaves a
+run folder without metrics.json, which every tool reads as "did not finish".
+"""
+
+from __future__ import annotations
+
+import contextlib
+import signal
+import threading
+from collections.abc import Iterator
+
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+class StopRequest:
+    """The stop signal received while :func:`catch_stop_signals` was active, if any."""
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+
+    @property
+    def requested(self) -> bool:
+        return self.signum is not None
+
+    @property
+    def name(self) -> str:
+        return signal.Signals(self.signum).name if self.signum is not None else ""
+
+
+_active: StopRequest | None = None
+
+
+@contextlib.contextmanager
+def catch_stop_signals() -> Iterator[StopRequest]:
+    """Record SIGINT / SIGTERM instead of dying; nested blocks share one request.
+
+    Signal handlers can only be installed from the main thread: elsewhere the
+    request never fires and the signals keep their previous handlers.
+    """
+    global _active
+    if _active is not None:
+        yield _active
+        return
+    stop = StopRequest()
+    if threading.current_thread() is not threading.main_thread():
+        yield stop
+        return
+
+    def handler(signum: int, frame: object) -> None:
+        if stop.requested:
+            raise KeyboardInterrupt
+        stop.signum = signum
+
+    previous = {s: signal.signal(s, handler) for s in STOP_SIGNALS}
+    _active = stop
+    try:
+        yield stop
+    finally:
+        _active = None
+        for s, old in previous.items():
+            signal.signal(s, old)
