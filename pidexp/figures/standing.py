@@ -340,7 +340,11 @@ def cone_figure(frames: P.Frames, titles: dict[str, str], cfg: Any, pictures: bo
     time_axes = []
     for sub, (name, df) in zip(subfigs, frames.items()):
         grid = sub.add_gridspec(len(rows), 4, height_ratios=rows)
-        sub.suptitle(wrap(titles[name], 70), fontsize=11)
+        title = titles[name]
+        if df is not None and cfg is not None and column(df, "t")[-1] < cfg.duration - 0.01:
+            title += f" — the run ended at t = {column(df, 't')[-1]:.2f} s (diverged or fell)"
+        sub.suptitle(wrap(title, 70), fontsize=11, color="tab:red" if title != titles[name]
+                     else "black")
         r = 0
         if pictures:
             for i, foot in enumerate(FEET):

@@ -1,0 +1,213 @@
+name: fig11_slope_interaction
+description: 'Fig. 11(a): pushes from four directions while standing on the 15° slope'
+scenario: stand
+figure: fig11
+duration: 9.5
+variant: null
+sim:
+  dt: 0.0005
+  friction: 0.5
+  noslip_iterations: 20
+  impratio: 10.0
+control:
+  dt: 0.0025
+terrain:
+  kind: slope
+  slope_deg: 15.0
+  seed: 0
+  blocks:
+    count: 20
+    height:
+    - 0.02
+    - 0.08
+    size:
+    - 0.15
+    - 0.4
+    region:
+    - 0.5
+    - 3.0
+    - -0.6
+    - 0.6
+robot:
+  base_height: 0.45
+controller:
+  mu: 0.45
+  friction_margin: 0.0
+  pyramid: inscribed
+  epsilon: 1.0e-10
+  tangential_weight: 0.0
+  slack_weight: 1000000.0
+  min_normal_force: 0.0
+  use_fext_hat: true
+  constrained_space: true
+  nullspace: consistent
+  contact_prediction: consistent
+  solver: piqp
+  torso:
+    stiffness:
+    - 1500.0
+    - 1500.0
+    - 2000.0
+    - 400.0
+    - 400.0
+    - 300.0
+    damping:
+    - 150.0
+    - 150.0
+    - 180.0
+    - 40.0
+    - 40.0
+    - 30.0
+  swing:
+    stiffness:
+    - 800.0
+    - 800.0
+    - 800.0
+    damping:
+    - 40.0
+    - 40.0
+    - 40.0
+  gravity_comp:
+    start: 1.0
+    end: 1.0
+    t_start: 0.0
+    t_end: 0.0
+  model:
+    mass_scale: 1.0
+    com_offset:
+    - 0.0
+    - 0.0
+    - 0.0
+  estimator:
+    cutoff_hz: 30.0
+    use_acceleration: true
+stance:
+  swing_leg: null
+  swing_lift:
+  - 0.0
+  - 0.0
+  - 0.1
+  swing_start: 1.0
+  swing_time: 1.0
+  torso_offset:
+  - 0.0
+  - 0.0
+  - 0.0
+  torso_shift: 1.0
+disturbances:
+- start: 1.0
+  duration: 1.0
+  force:
+  - 50.0
+  - 0.0
+  - 0.0
+  torque:
+  - 0.0
+  - 0.0
+  - 0.0
+  body: base
+  offset:
+  - 0.0
+  - 0.0
+  - 0.0
+- start: 3.0
+  duration: 1.0
+  force:
+  - -50.0
+  - 0.0
+  - 0.0
+  torque:
+  - 0.0
+  - 0.0
+  - 0.0
+  body: base
+  offset:
+  - 0.0
+  - 0.0
+  - 0.0
+- start: 5.0
+  duration: 1.0
+  force:
+  - 0.0
+  - 50.0
+  - 0.0
+  torque:
+  - 0.0
+  - 0.0
+  - 0.0
+  body: base
+  offset:
+  - 0.0
+  - 0.0
+  - 0.0
+- start: 7.0
+  duration: 1.0
+  force:
+  - 0.0
+  - -50.0
+  - 0.0
+  torque:
+  - 0.0
+  - 0.0
+  - 0.0
+  body: base
+  offset:
+  - 0.0
+  - 0.0
+  - 0.0
+expect:
+- metric: cone_max_measured
+  variant: push_15N
+  op: <
+  value: 1.0
+  other: null
+  known_failure: null
+  description: every stance foot's measured contact force stays inside its cone
+- metric: slip_max
+  variant: push_15N
+  op: <
+  value: 0.003
+  other: null
+  known_failure: null
+  description: no stance foot slides more than 3 mm
+- metric: fall
+  variant: push_15N
+  op: ==
+  value: 0.0
+  other: null
+  known_failure: null
+  description: the robot keeps standing
+variants:
+  push_50N: {}
+  push_15N:
+    disturbances:
+    - start: 1.0
+      duration: 1.0
+      force:
+      - 15.0
+      - 0.0
+      - 0.0
+      body: base
+    - start: 3.0
+      duration: 1.0
+      force:
+      - -15.0
+      - 0.0
+      - 0.0
+      body: base
+    - start: 5.0
+      duration: 1.0
+      force:
+      - 0.0
+      - 15.0
+      - 0.0
+      body: base
+    - start: 7.0
+      duration: 1.0
+      force:
+      - 0.0
+      - -15.0
+      - 0.0
+      body: base
+ci:
+  duration: 1.5
