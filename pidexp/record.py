@@ -28,6 +28,24 @@ SCHEMA_PREFIX = "pidexp."
 
 def to_jsonable(value: Any) -> Any:
     """Plain-Python copy of `value`: arrays -> lists, numpy scalars -> Python, NaN/inf -> None."""
+    kind = type(value)  # exact-type fast paths first; they return what the generic path would
+    if kind is float:
+        return value if value - value == 0.0 else None
+    if kind is dict:
+        return {str(k): to_jsonable(v) for k, v in value.items()}
+    if kind is np.ndarray and value.dtype.kind in "biuf":
+        if value.dtype.kind != "f" or np.isfinite(value).all():
+            return value.tolist()
+        return to_jsonable(value.tolist())
+    if kind is list and all(type(v) is float and v - v == 0.0 for v in value):
+        return list(value)
+    if kind is str or kind is bool or kind is int or value is None:
+        return value
+    return _to_jsonable(value)
+
+
+def _to_jsonable(value: Any) -> Any:
+    """The generic conversion behind `to_jsonable`."""
     if isinstance(value, dict):
         return {str(k): to_jsonable(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
@@ -74,6 +92,10 @@ def time_ns(t: float) -> int:
 
 def format_cell(value: Any) -> str:
     """CSV text of one cell: floats at repr precision, None/NaN blank, bools 0/1."""
+    kind = type(value)
+    if kind is float or kind is np.float64:
+        value = float(value)
+        return "" if value != value else repr(value)
     if value is None:
         return ""
     if isinstance(value, (bool, np.bool_)):
