@@ -1,0 +1,224 @@
+name: fig06_stiffness_ellipsoid
+description: 'Fig. 6: isotropic vs coronally stiffer torso, push at a torso corner'
+scenario: stand
+figure: fig06
+duration: 4.0
+variant: null
+sim:
+  dt: 0.0005
+  friction: 0.8
+  noslip_iterations: 20
+  impratio: 10.0
+control:
+  dt: 0.0025
+terrain:
+  kind: flat
+  slope_deg: 0.0
+  seed: 0
+  blocks:
+    count: 20
+    height:
+    - 0.02
+    - 0.08
+    size:
+    - 0.15
+    - 0.4
+    region:
+    - 0.5
+    - 3.0
+    - -0.6
+    - 0.6
+robot:
+  base_height: 0.45
+controller:
+  mu: 0.6
+  friction_margin: 0.0
+  pyramid: inscribed
+  epsilon: 1.0e-10
+  tangential_weight: 0.0
+  slack_weight: 1000000.0
+  min_normal_force: 0.0
+  use_fext_hat: true
+  constrained_space: true
+  nullspace: consistent
+  contact_prediction: consistent
+  solver: piqp
+  fast: true
+  torso:
+    stiffness:
+    - 1500.0
+    - 1500.0
+    - 2000.0
+    - 400.0
+    - 400.0
+    - 300.0
+    damping:
+    - 150.0
+    - 150.0
+    - 180.0
+    - 40.0
+    - 40.0
+    - 30.0
+  swing:
+    stiffness:
+    - 800.0
+    - 800.0
+    - 800.0
+    damping:
+    - 40.0
+    - 40.0
+    - 40.0
+  gravity_comp:
+    start: 1.0
+    end: 1.0
+    t_start: 0.0
+    t_end: 0.0
+  model:
+    mass_scale: 1.0
+    com_offset:
+    - 0.0
+    - 0.0
+    - 0.0
+  estimator:
+    cutoff_hz: 30.0
+    use_acceleration: true
+stance:
+  swing_leg: null
+  swing_lift:
+  - 0.0
+  - 0.0
+  - 0.1
+  swing_start: 1.0
+  swing_time: 1.0
+  torso_offset:
+  - 0.0
+  - 0.0
+  - 0.0
+  torso_shift: 1.0
+disturbances:
+- start: 1.0
+  duration: 1.5
+  force:
+  - -40.0
+  - -40.0
+  - 0.0
+  torque:
+  - 0.0
+  - 0.0
+  - 0.0
+  body: base
+  offset:
+  - 0.2655
+  - 0.135
+  - 0.08
+expect:
+- metric: torso_dev_max_axis.y
+  variant: coronal_stiff
+  op: <
+  value: null
+  other: isotropic
+  known_failure: null
+  description: the coronal (y) deflection shrinks with the shaped ellipsoid
+- metric: torso_dev_ratio_yx
+  variant: isotropic
+  op: '>'
+  value: 0.67
+  other: null
+  known_failure: null
+  description: 'isotropic: sagittal and coronal deflections have about the same size
+    (y/x > 2/3)'
+- metric: torso_dev_ratio_yx
+  variant: coronal_stiff
+  op: <
+  value: 0.5
+  other: null
+  known_failure: null
+  description: 'coronal_stiff: the coronal deflection is less than half the sagittal
+    one (K ratio 3)'
+- metric: torso_dev_max_axis.x
+  variant: coronal_stiff
+  op: '>'
+  value: 0.02
+  other: null
+  known_failure: null
+  description: 'coronal_stiff: the sagittal deflection is not reduced (still > 2 cm,
+    as F / K_x = 2.7 cm)'
+- metric: cone_max_measured
+  variant: coronal_stiff
+  op: <
+  value: 1.0
+  other: null
+  known_failure: null
+  description: measured contact forces stay inside the cones
+- metric: cone_max_measured
+  variant: isotropic
+  op: <
+  value: 1.0
+  other: null
+  known_failure: null
+  description: measured contact forces stay inside the cones
+- metric: slip_max
+  variant: coronal_stiff
+  op: <
+  value: 0.003
+  other: null
+  known_failure: null
+  description: no stance foot slides more than 3 mm
+- metric: slip_max
+  variant: isotropic
+  op: <
+  value: 0.003
+  other: null
+  known_failure: null
+  description: no stance foot slides more than 3 mm
+- metric: fall
+  variant: isotropic
+  op: ==
+  value: 0.0
+  other: null
+  known_failure: null
+  description: the robot keeps standing
+- metric: fall
+  variant: coronal_stiff
+  op: ==
+  value: 0.0
+  other: null
+  known_failure: null
+  description: the robot keeps standing
+variants:
+  isotropic:
+    controller:
+      torso:
+        stiffness:
+        - 1500
+        - 1500
+        - 2000
+        - 400
+        - 400
+        - 300
+        damping:
+        - 150
+        - 150
+        - 180
+        - 40
+        - 40
+        - 30
+  coronal_stiff:
+    controller:
+      torso:
+        stiffness:
+        - 1500
+        - 4500
+        - 2000
+        - 400
+        - 400
+        - 300
+        damping:
+        - 150
+        - 260
+        - 180
+        - 40
+        - 40
+        - 30
+ci:
+  duration: 1.5

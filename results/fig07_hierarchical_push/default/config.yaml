@@ -1,0 +1,160 @@
+name: fig07_hierarchical_push
+description: 'Fig. 7: swing foot held in the air while the torso is pushed'
+scenario: stand
+figure: fig07
+duration: 5.0
+variant: null
+sim:
+  dt: 0.0005
+  friction: 0.8
+  noslip_iterations: 20
+  impratio: 10.0
+control:
+  dt: 0.0025
+terrain:
+  kind: flat
+  slope_deg: 0.0
+  seed: 0
+  blocks:
+    count: 20
+    height:
+    - 0.02
+    - 0.08
+    size:
+    - 0.15
+    - 0.4
+    region:
+    - 0.5
+    - 3.0
+    - -0.6
+    - 0.6
+robot:
+  base_height: 0.45
+controller:
+  mu: 0.6
+  friction_margin: 0.0
+  pyramid: inscribed
+  epsilon: 1.0e-10
+  tangential_weight: 0.0
+  slack_weight: 1000000.0
+  min_normal_force: 0.0
+  use_fext_hat: true
+  constrained_space: true
+  nullspace: consistent
+  contact_prediction: consistent
+  solver: piqp
+  fast: true
+  torso:
+    stiffness:
+    - 1500.0
+    - 1500.0
+    - 2000.0
+    - 400.0
+    - 400.0
+    - 300.0
+    damping:
+    - 150.0
+    - 150.0
+    - 180.0
+    - 40.0
+    - 40.0
+    - 30.0
+  swing:
+    stiffness:
+    - 800.0
+    - 800.0
+    - 800.0
+    damping:
+    - 40.0
+    - 40.0
+    - 40.0
+  gravity_comp:
+    start: 1.0
+    end: 1.0
+    t_start: 0.0
+    t_end: 0.0
+  model:
+    mass_scale: 1.0
+    com_offset:
+    - 0.0
+    - 0.0
+    - 0.0
+  estimator:
+    cutoff_hz: 30.0
+    use_acceleration: true
+stance:
+  swing_leg: RF
+  swing_lift:
+  - 0.05
+  - 0.0
+  - 0.1
+  swing_start: 1.0
+  swing_time: 1.0
+  torso_offset:
+  - 0.0
+  - 0.0
+  - 0.0
+  torso_shift: 1.0
+disturbances:
+- start: 2.5
+  duration: 0.5
+  force:
+  - 30.0
+  - 30.0
+  - 0.0
+  torque:
+  - 0.0
+  - 0.0
+  - 0.0
+  body: base
+  offset:
+  - 0.0
+  - 0.0
+  - 0.0
+expect:
+- metric: torso_dev_max_push
+  variant: null
+  op: '>'
+  value: 0.01
+  other: null
+  known_failure: null
+  description: the torso yields to the push (more than 1 cm)
+- metric: swing_dev_max_push
+  variant: null
+  op: <
+  value: 0.005
+  other: null
+  known_failure: null
+  description: the swing foot keeps tracking its target during the push (within 5
+    mm)
+- metric: swing_scrape_ticks
+  variant: null
+  op: ==
+  value: 0.0
+  other: null
+  known_failure: null
+  description: the raised foot never touches the ground
+- metric: cone_max_measured
+  variant: null
+  op: <
+  value: 1.0
+  other: null
+  known_failure: null
+  description: the stance feet's measured contact forces stay inside their cones
+- metric: slip_max
+  variant: null
+  op: <
+  value: 0.003
+  other: null
+  known_failure: null
+  description: no stance foot slides more than 3 mm
+- metric: fall
+  variant: null
+  op: ==
+  value: 0.0
+  other: null
+  known_failure: null
+  description: the robot keeps standing
+variants: {}
+ci:
+  duration: 1.5
