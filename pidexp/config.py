@@ -44,6 +44,7 @@ Fraction = Annotated[float, Strict(), Field(ge=0, le=1)]
 
 MATRIX_TOL = 1e-9  # relative tolerance of the symmetry and PSD checks
 DT_TOL = 1e-9  # relative tolerance of "control.dt is a whole multiple of sim.dt"
+MAX_SUBSTEPS = 10_000  # physics steps per control tick: more is a typo, not an experiment
 _NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$")
 _VARIANT_NAME = re.compile(r"^[A-Za-z0-9_-]+$")
 _PLAIN_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
@@ -362,6 +363,9 @@ class ExperimentConfig(_Model):
             raise _Problem(
                 "control.dt", self.control.dt, f"must be a whole multiple of sim.dt ({self.sim.dt})"
             )
+        if ratio > MAX_SUBSTEPS * (1 + DT_TOL):
+            allowed = f"must be >= control.dt / {MAX_SUBSTEPS} ({self.control.dt / MAX_SUBSTEPS:g})"
+            raise _Problem("sim.dt", self.sim.dt, allowed)
         for i, push in enumerate(self.disturbances):
             if push.start >= self.duration:
                 raise _Problem(
