@@ -151,5 +151,23 @@ def check(run_dir: Path = typer.Argument(..., help="Experiment folder of a finis
     raise typer.Exit(max(verdict.exit_code, unfinished))
 
 
+@app.command()
+def bench(
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
+    ticks: int = typer.Option(500, "--ticks", min=1, help="Timed control ticks per stance."),
+    loops: bool = typer.Option(True, "--loops/--no-loops", help="Also time full logged runs."),
+    loop_duration: Optional[float] = typer.Option(
+        None, "--loop-duration", min=0.01, help="Simulated time of the timed runs [s]."
+    ),
+) -> None:
+    """Time the control tick (reference and fast path) and the logged loop."""
+    import json
+
+    from pidexp.bench import format_bench, run_bench
+
+    result = run_bench(ticks=ticks, loops=loops, loop_duration=loop_duration)
+    typer.echo(json.dumps(result) if as_json else format_bench(result))
+
+
 if __name__ == "__main__":
     app()
