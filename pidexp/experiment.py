@@ -90,9 +90,13 @@ def plan_experiments(
         plans.append((cfg, out if out is not None else Path("results") / cfg.name))
     from pidexp import runner
 
-    for cfg, _ in plans:
-        for variant_cfg in variant_configs(cfg, cfg.name).values():
-            runner.check_runnable(variant_cfg)
+    for path, (cfg, _) in zip(config_paths, plans):
+        for name, variant_cfg in variant_configs(cfg, str(path)).items():
+            try:
+                runner.check_runnable(variant_cfg)
+            except ExperimentError as exc:
+                where = f"variants.{name}." if cfg.variants else ""
+                raise ExperimentError(f"{path}: {where}{exc}") from None
     dirs = [str(d.resolve()) for _, d in plans]
     for cfg, d in plans:
         if dirs.count(str(d.resolve())) > 1:

@@ -250,7 +250,16 @@ def _rpy(R: np.ndarray) -> np.ndarray:
 
 
 def check_runnable(cfg: ExperimentConfig) -> None:
-    """Raise ExperimentError for what only the simulation knows (scenario, push bodies)."""
+    """Raise ExperimentError ``<key>: <value>: <allowed>`` for what only the simulation
+    knows (the scenario registry, the robot's bodies), before anything is written."""
+    if cfg.scenario not in SCENARIOS:
+        raise ExperimentError(f"scenario: {cfg.scenario!r}: must be one of {sorted(SCENARIOS)}")
+    bodies = World(robot_model(), Terrain.from_config(cfg.terrain), cfg.sim).body_names
+    for i, push in enumerate(cfg.disturbances):
+        if push.body not in bodies:
+            raise ExperimentError(
+                f"disturbances.{i}.body: {push.body!r}: must be a robot body: {', '.join(bodies)}"
+            )
     Simulation(cfg)
 
 
