@@ -293,6 +293,38 @@ class Disturbance(_Model):
     offset: Vec3 = (0.0, 0.0, 0.0)  # [m] body frame
 
 
+class PushTarget(_Model):
+    """Where a random push acts: a robot body and a point on it (body frame)."""
+
+    body: StrictStr = "base"
+    offset: Vec3 = (0.0, 0.0, 0.0)  # [m] body frame
+
+
+class RandomPushesConfig(_Model):
+    """Seeded random pushes, one per equal slot of `window`, cycling through `targets`
+    (expanded by `experiments.random_pushes.expand_random_pushes`)."""
+
+    seed: Annotated[StrictInt, Field(ge=0)] = 0
+    count: Annotated[StrictInt, Field(ge=0)] = 0
+    window: tuple[NonNegReal, NonNegReal] = (1.0, 5.0)  # [s] first start, last end
+    duration: tuple[PosReal, PosReal] = (0.3, 0.6)  # [s] min, max of each push
+    force: tuple[NonNegReal, NonNegReal] = (20.0, 40.0)  # [N] min, max magnitude
+    vertical: Fraction = 0.0  # largest |f_z| / |f|; the horizontal direction is uniform
+    targets: tuple[PushTarget, ...] = (PushTarget(),)
+
+    @model_validator(mode="after")
+    def _ranges(self) -> RandomPushesConfig:
+        for key in ("window", "duration", "force"):
+            lo, hi = getattr(self, key)
+            if hi < lo:
+                raise _Problem(key, [lo, hi], "must be [min, max] with min <= max")
+        if self.window[1] == self.window[0] and self.count:
+            raise _Problem("window", list(self.window), "must have end > start")
+        if not self.targets:
+            raise _Problem("targets", [], "needs at least one target")
+        return self
+
+
 class Expectation(_Model):
     """``metric op value`` or ``metric op <other variant's metric>``."""
 
@@ -331,6 +363,7 @@ class ExperimentConfig(_Model):
     controller: ControllerConfig = ControllerConfig()
     stance: StanceConfig = StanceConfig()
     disturbances: tuple[Disturbance, ...] = ()
+    random_pushes: RandomPushesConfig = RandomPushesConfig()
     expect: tuple[Expectation, ...] = ()
     variants: dict[StrictStr, dict[StrictStr, Any]] = Field(default_factory=dict)
     ci: CIConfig = CIConfig()

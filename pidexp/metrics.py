@@ -238,6 +238,32 @@ def force_metrics(df: pd.DataFrame) -> dict[str, Any]:
     }
 
 
+def estimate_metrics(df: pd.DataFrame) -> dict[str, Any]:
+    """Fig. 8: estimate vs applied force [N] per target, over the ticks its pushes act:
+    the torso estimate F-hat_x against the pushes on ``base`` (``fext_body_base_*``), the
+    swing-foot estimate against the pushes on the swing leg's shank; the relative error
+    is rms |estimate - applied| / rms |applied|. None without such pushes."""
+    out: dict[str, Any] = {}
+    legs = df["swing_leg"].astype(str).str.strip() if "swing_leg" in df else ()
+    leg = next((x for x in legs if x in FEET), None)
+    pairs = {"torso": ("fext_hat", "fext_body_base"),
+             "swing": ("fext_hat_swing", f"fext_body_{leg}_SHANK" if leg else None)}
+    for name, (estimate, applied) in pairs.items():
+        out[f"fext_hat_error_rms_{name}"] = out[f"fext_hat_rel_error_{name}"] = None
+        if applied is None or f"{applied}_x" not in df:
+            continue
+        force = vector(df, applied)
+        acting = np.nan_to_num(np.linalg.norm(force, axis=1)) > 0
+        if not acting.any():
+            continue
+        err = np.linalg.norm(vector(df, estimate) - force, axis=1)[acting]
+        rms = finite_rms(err)
+        size = finite_rms(np.linalg.norm(force, axis=1)[acting])
+        out[f"fext_hat_error_rms_{name}"] = rms
+        out[f"fext_hat_rel_error_{name}"] = rms / size if rms is not None and size else None
+    return out
+
+
 def qp_metrics(df: pd.DataFrame) -> dict[str, Any]:
     """QP outcomes: failures are statuses other than solved / skipped / off."""
     status = df["qp_status"].dropna().astype(str) if "qp_status" in df else pd.Series([], dtype=str)
@@ -277,7 +303,8 @@ def compute_metrics(
         "duration": float(t[-1] - t[0]) if len(t) else 0.0,
         "t_end": float(t[-1]) if len(t) else None,
     }
-    for part in (cone_metrics, tracking_metrics, force_metrics, qp_metrics, effort_metrics):
+    for part in (cone_metrics, tracking_metrics, force_metrics, estimate_metrics, qp_metrics,
+                 effort_metrics):
         metrics.update(part(df))
     metrics.update(fall_metrics(df, fall_height, fall_tilt_deg))
     slip = {foot: compute_slip(df, foot) for foot in FEET}

@@ -20,6 +20,7 @@ import numpy as np
 import pandas as pd
 
 from experiments import SCENARIOS
+from experiments.random_pushes import all_disturbances
 from pidexp.config import ExperimentConfig, dump_config
 from pidexp.control.contact_qp import ConeSpec, contact_frame
 from pidexp.control.controller import (
@@ -91,7 +92,7 @@ def pushes_of(cfg: ExperimentConfig) -> list[Push]:
             body=d.body,
             offset=np.asarray(d.offset, dtype=float),
         )
-        for d in cfg.disturbances
+        for d in all_disturbances(cfg)
     ]
 
 
@@ -107,7 +108,7 @@ class Simulation:
         self.robot = robot_model()
         self.terrain = Terrain.from_config(cfg.terrain)
         self.world = World(self.robot, self.terrain, cfg.sim)
-        for push in cfg.disturbances:
+        for push in all_disturbances(cfg):
             if push.body not in self.world.body_names:
                 raise ExperimentError(
                     f"{cfg.name}: disturbances: body {push.body!r} is not a robot body; "
@@ -122,6 +123,7 @@ class Simulation:
             self.robot, controller_settings(cfg), model, fast=cfg.controller.fast
         )
         self.pushes = pushes_of(cfg)
+        self.push_bodies = sorted({push.body for push in self.pushes})
         self.substeps = int(round(cfg.control.dt / cfg.sim.dt))
         self.ticks = int(round(cfg.duration / cfg.control.dt))
         self.world.reset(*self.scenario.initial_state())
@@ -204,6 +206,9 @@ def tick_record(
             "cone_pred": cone_pred,
         }
     row.update(zip(("fext_x", "fext_y", "fext_z"), wrench[:3]))
+    for body in sim.push_bodies:
+        force = sum((p.force for p in sim.pushes if p.body == body and p.active(t)), np.zeros(3))
+        row.update(zip((f"fext_body_{body}_{a}" for a in "xyz"), force))
     row.update(zip(("fext_hat_x", "fext_hat_y", "fext_hat_z"), out.fext_hat[:3]))
     for name, tau in zip(sim.robot.joint_names, out.tau_joints):
         row[f"tau_{name}"] = tau

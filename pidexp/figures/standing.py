@@ -249,6 +249,67 @@ def plot_fig07(frames: P.Frames, titles: dict[str, str], cfg: Any = None) -> Fig
     return fig
 
 
+# Fig. 8
+
+
+def force_pair_panel(ax, df: pd.DataFrame, applied: str, estimate: str, label: str) -> None:
+    """Applied force on one body (solid, ground truth) vs its estimate (dashed), x/y/z [N];
+    the pushes on this body shaded."""
+    t = column(df, "t")
+    force = vector(df, applied) if f"{applied}_x" in df else np.zeros((len(df), 3))
+    acting = np.nan_to_num(np.linalg.norm(force, axis=1)) > 0
+    for start, stop in runs(acting):
+        ax.axvspan(t[start], t[stop - 1], color=P.PUSH_COLOR, alpha=0.15, lw=0)
+    est = vector(df, estimate)
+    for i, (axis, color) in enumerate(P.AXIS_COLORS.items()):
+        ax.plot(t, force[:, i], color=color, lw=1.6)
+        ax.plot(t, est[:, i], color=color, lw=1.2, ls="--")
+    if acting.any():
+        err = np.linalg.norm(est - force, axis=1)[acting]
+        size = np.linalg.norm(force, axis=1)[acting]
+        rel = np.sqrt(np.nanmean(err**2)) / np.sqrt(np.mean(size**2))
+        rms = np.sqrt(np.nanmean(err**2))
+        ax.text(0.02, 0.95, f"{label}: rms |error| while pushed = {rms:.1f} N"
+                f" ({100 * rel:.0f} % of the applied rms)", transform=ax.transAxes, va="top",
+                fontweight="bold", bbox=dict(fc="white", ec="0.7", alpha=0.9))
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("force [N]")
+
+
+def plot_fig08(frames: P.Frames, titles: dict[str, str], cfg: Any = None) -> Figure:
+    """Fig. 8: force on (a) the swing leg and (b) the torso over time, applied vs estimated."""
+    fig, axes = plt.subplots(3, len(frames), figsize=(8.5 * len(frames) + 2.4, 11),
+                             squeeze=False, sharex="col", layout="constrained",
+                             gridspec_kw={"height_ratios": [1, 1, 0.8]})
+    for col, (name, df) in enumerate(frames.items()):
+        panel_title(axes[0, col], titles[name], "(a) force on the swing foot")
+        axes[1, col].set_title("(b) force on the torso")
+        axes[2, col].set_title("stance: friction-cone usage (measured: solid, QP: dashed)")
+        if df is None:
+            for ax in axes[:, col]:
+                P.no_data(ax)
+            continue
+        legs = [x for x in df.get("swing_leg", pd.Series([], dtype=str)).astype(str) if x in FEET]
+        leg = legs[0] if legs else None
+        if leg:
+            force_pair_panel(axes[0, col], df, f"fext_body_{leg}_SHANK", "fext_hat_swing",
+                             f"{leg} foot")
+        else:
+            axes[0, col].text(0.5, 0.5, "no swing leg", transform=axes[0, col].transAxes)
+        force_pair_panel(axes[1, col], df, "fext_body_base", "fext_hat", "torso")
+        P.cone_usage_panel(axes[2, col], df)
+        for ax in axes[:2, col]:
+            ax.set_xlabel("")
+    P.share_ylim(axes[0:2, :].ravel())
+    handles = [Line2D([], [], color=c, lw=2.5, label=a) for a, c in P.AXIS_COLORS.items()]
+    handles += [Line2D([], [], color="k", lw=1.6, label="applied (ground truth)"),
+                Line2D([], [], color="k", lw=1.2, ls="--", label="estimated (Eq. 21)"),
+                Patch(color=P.PUSH_COLOR, alpha=0.2, label="push on this body")]
+    P.outside_legend(axes[0, -1], handles)
+    P.outside_legend(axes[2, -1], P.cone_legend(True))
+    return fig
+
+
 # Fig. 10 and Fig. 11(a)
 
 
@@ -395,5 +456,5 @@ def plot_fig11(frames: P.Frames, titles: dict[str, str], cfg: Any = None) -> Fig
     return fig
 
 
-FIGURES = {"fig05": plot_fig05, "fig06": plot_fig06, "fig07": plot_fig07, "fig10": plot_fig10,
-           "fig11": plot_fig11}
+FIGURES = {"fig05": plot_fig05, "fig06": plot_fig06, "fig07": plot_fig07, "fig08": plot_fig08,
+           "fig10": plot_fig10, "fig11": plot_fig11}
