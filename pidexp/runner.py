@@ -285,6 +285,7 @@ def run_variant(
         for _ in range(sim.ticks):
             if stop.requested:
                 break
+            fell = sim.fallen()  # on the state this tick's row logs, so metrics see the fall
             try:
                 t, ref, out, contacts, wrench = sim.tick()
             except SimulationDiverged as exc:
@@ -294,7 +295,7 @@ def run_variant(
             recorder.log_tick(t, row, messages)
             if progress is not None:
                 progress(t + cfg.control.dt)
-            if sim.fallen():
+            if fell:
                 break
     if stop.requested and status == "complete":
         status, reason = "interrupted", f"{stop.name} at t = {sim.world.time:.4f} s"
