@@ -1,4 +1,4 @@
-"""The paper's hierarchical controller: one tick from state to joint torques.
+r"""The paper's hierarchical controller: one tick from state to joint torques.
 
 tau = M_g [P (J_1^T F_1 + N_1 J_2^T F_2)] + M_g J_c^T F_c        (Eq. 12, 15)
       \_____________ tau_u ______________/   \__ tau_c __/
