@@ -58,13 +58,21 @@ def _progress_bars() -> Iterator:
         TextColumn("eta"),
         TimeRemainingColumn(),
     )
-    with Progress(*columns, console=Console(stderr=True)) as bars:
+    bars = None  # started by the first run, so a refusal before it stays one line
 
-        def factory(label: str, total: float):
-            task = bars.add_task(label, total=total)
-            return lambda t_sim: bars.update(task, completed=min(t_sim, total))
+    def factory(label: str, total: float):
+        nonlocal bars
+        if bars is None:
+            bars = Progress(*columns, console=Console(stderr=True))
+            bars.start()
+        task = bars.add_task(label, total=total)
+        return lambda t_sim: bars.update(task, completed=min(t_sim, total))
 
+    try:
         yield factory
+    finally:
+        if bars is not None:
+            bars.stop()
 
 
 @app.command("list")
