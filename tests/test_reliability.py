@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 from mcap.reader import make_reader
 from typer.testing import CliRunner
@@ -177,8 +177,8 @@ MUTATED_BASE = {
                              "damping": [150, 150, 180, 40, 40, 30]},
                    "gravity_comp": {"start": 0.5, "end": 1.0, "t_start": 0.0, "t_end": 0.04},
                    "model": {"mass_scale": 1.1, "com_offset": [0.01, 0, 0]}},
-    "stance": {"swing_leg": "LF", "swing_start": 0.0, "swing_time": 0.5},
-    "disturbances": [{"start": 0.0, "duration": 0.03, "force": [0, 30, 0], "body": "LF_SHANK"}],
+    "stance": {"swing_leg": "LF", "swing_start": 1.0, "swing_time": 0.5},
+    "disturbances": [{"start": 0.0, "duration": 0.03, "force": [0, 30, 0], "body": "base"}],
     "expect": [{"metric": "fall", "variant": "a", "op": "==", "value": 0.0}],
     "variants": {"a": {}, "b": {"controller": {"use_fext_hat": False}}},
 }
@@ -219,6 +219,7 @@ def test_mutated_configs_run_or_are_refused_never_a_traceback(no_figures, data):
         assert result.exception is None or isinstance(result.exception, SystemExit), (
             f"traceback for {config}: {result.exception!r}"
         )
+        event(f"exit {result.exit_code}")
         if result.exit_code == 2:
             assert_clean_refusal(result)
             assert not out.exists()
