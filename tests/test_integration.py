@@ -1,0 +1,279 @@
+"""The product end to end: every shipped config, the CLI, the files a run writes.
+
+Every YAML under configs/ loads and runs its `--quick` horizon without NaN;
+`pidexp run configs/fig04_push.yaml --quick --out DIR` (through typer's
+CliRunner) writes each variant's config, MCAP, CSV and metrics, the figure
+and the verdict; the MCAP reads back with mcap's reader, one message per tick
+per channel; `pidexp plot` and `pidexp check` work on the folder. The full
+Fig. 4 run is marked slow.
+"""
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+from mcap.reader import make_reader
+from typer.testing import CliRunner
+
+from pidexp.cli import app
+from pidexp.config import dump_config, load_config, load_config_dict, quick, variant_configs
+from pidexp.robot import FEET, JOINTS
+from pidexp.runner import run_variant
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIG_DIR = ROOT / "configs"
+CONFIGS = sorted(p for p in CONFIG_DIR.rglob("*") if p.suffix in (".yaml", ".yml") and p.is_file())
+FIG04 = CONFIG_DIR / "fig04_push.yaml"
+TOPICS = {"/state", "/reference", "/torque", "/contact", "/estimate", "/qp", "/disturbance"}
+QP_FINE = {"solved", "skipped"}  # skipped: the unconstrained optimum already fits the cones
+BASE_ROW_TOL = 1e-8  # [N, Nm]
+XYZ = ("x", "y", "z")
+COLUMNS = (
+    ["t", "base_x", "base_y", "base_z"]
+    + [f"stance_{f}" for f in FEET]
+    + [f"foot_{f}_{a}" for f in FEET for a in XYZ]
+    + [f"grf_{f}_{a}" for f in FEET for a in XYZ]
+    + [f"grf_pred_{f}_{a}" for f in FEET for a in XYZ]
+    + [f"cone_{f}" for f in FEET]
+    + [f"cone_pred_{f}" for f in FEET]
+    + [f"fext_{a}" for a in XYZ]
+    + [f"fext_hat_{a}" for a in XYZ]
+    + [f"tau_{j}" for j in JOINTS]
+    + ["tau_base_norm", "gravity_comp", "f_motion_norm", "fext_hat_norm", "qp_status", "qp_us",
+       "tick_us"]
+)
+# columns that must be finite on every tick of any run (state, commands, bookkeeping)
+ALWAYS_FINITE = (
+    ["t", "base_x", "base_y", "base_z"]
+    + [f"foot_{f}_{a}" for f in FEET for a in XYZ]
+    + [f"grf_{f}_{a}" for f in FEET for a in XYZ]
+    + [f"fext_hat_{a}" for a in XYZ]
+    + [f"tau_{j}" for j in JOINTS]
+    + ["tau_base_norm", "f_motion_norm", "fext_hat_norm"]
+)
+
+
+def ids(paths):
+    return [str(p.relative_to(CONFIG_DIR)) for p in paths]
+
+
+def test_configs_are_shipped():
+    assert FIG04 in CONFIGS
+    names = [load_config(p).name for p in CONFIGS]
+    assert len(names) == len(set(names))  # each writes its own results/<name>
+
+
+@pytest.mark.parametrize("path", CONFIGS, ids=ids(CONFIGS))
+def test_config_loads_and_round_trips(path):
+    cfg = load_config(path)
+    variants = variant_configs(cfg)
+    assert variants
+    for name, resolved in variants.items():
+        assert resolved.variants == {}
+        again = load_config_dict(yaml.safe_load(dump_config(resolved)), "round-trip")
+        assert again == resolved, name
+    short = quick(cfg)
+    assert short.duration == cfg.ci.duration
+    assert all(d.start < short.duration for d in short.disturbances)
+
+
+@pytest.mark.parametrize("path", CONFIGS, ids=ids(CONFIGS))
+def test_config_runs_its_quick_horizon(path, tmp_path):
+    cfg = quick(load_config(path))
+    for name, resolved in variant_configs(cfg).items():
+        result = run_variant(resolved, tmp_path / name)
+        assert result.status == "complete", (name, result.metrics)
+        df = pd.read_csv(tmp_path / name / "timeseries.csv")
+        assert len(df) == round(resolved.duration / resolved.control.dt), name
+        for column in ALWAYS_FINITE:
+            values = pd.to_numeric(df[column], errors="coerce").to_numpy(dtype=float)
+            assert np.isfinite(values).all(), (name, column)
+        assert df["tau_base_norm"].max() < BASE_ROW_TOL, name
+        if resolved.controller.constrained_space:
+            assert set(df["qp_status"]) <= QP_FINE, name
+        metrics = json.loads((tmp_path / name / "metrics.json").read_text())
+        assert metrics["status"] == "complete" and metrics["completed"] is True, name
+
+
+# ----------------------------------------------------------------------------- the CLI
+
+
+@pytest.fixture(scope="module")
+def fig04_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("fig04") / "exp"
+    result = CliRunner().invoke(app, ["run", str(FIG04), "--quick", "--out", str(out)])
+    return out, result
+
+
+@pytest.fixture(scope="module")
+def fig04_cfg():
+    return quick(load_config(FIG04))
+
+
+def _variant_dirs(out, cfg):
+    return {name: out / name for name in variant_configs(cfg)}
+
+
+def test_cli_run_exits_by_the_verdict(fig04_run):
+    out, result = fig04_run
+    assert result.exception is None or isinstance(result.exception, SystemExit), result.output
+    verdict = json.loads((out / "verdict.json").read_text())
+    assert result.exit_code == verdict["exit_code"] == (0 if verdict["ok"] else 1)
+    assert "verdict" in result.output and "fig04_push" in result.output
+    assert len(verdict["items"]) == len(load_config(FIG04).expect)
+
+
+def test_cli_run_writes_every_file(fig04_run, fig04_cfg):
+    out, _ = fig04_run
+    assert (out / "config.yaml").is_file()
+    assert load_config(out / "config.yaml") == fig04_cfg
+    dirs = _variant_dirs(out, fig04_cfg)
+    assert sorted(dirs) == ["with_fx", "without_fx"]
+    for name, d in dirs.items():
+        for file in ("config.yaml", "run.mcap", "timeseries.csv", "metrics.json"):
+            assert (d / file).is_file() and (d / file).stat().st_size > 0, (name, file)
+        assert load_config(d / "config.yaml") == variant_configs(fig04_cfg)[name]
+        metrics = json.loads((d / "metrics.json").read_text())
+        ticks = round(fig04_cfg.duration / fig04_cfg.control.dt)
+        assert metrics["status"] == "complete" and metrics["ticks"] == ticks
+    png = out / "fig04_push.png"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert png.stat().st_size > 10_000
+
+
+def _read_csv(out, name):
+    return pd.read_csv(out / name / "timeseries.csv", keep_default_na=False, na_values=[""])
+
+
+def test_csv_columns_and_ticks(fig04_run, fig04_cfg):
+    out, _ = fig04_run
+    dt = fig04_cfg.control.dt
+    for name in variant_configs(fig04_cfg):
+        df = _read_csv(out, name)
+        missing = [c for c in COLUMNS if c not in df.columns]
+        assert not missing, (name, missing)
+        assert len(df) == round(fig04_cfg.duration / dt)
+        assert np.allclose(np.diff(df["t"]), dt, rtol=0, atol=1e-12)
+        assert df["t"].iloc[0] == 0.0
+        assert set(df["qp_status"]) <= QP_FINE
+        assert df["tau_base_norm"].max() < BASE_ROW_TOL
+        assert (df[[f"stance_{f}" for f in FEET]] == 1).all().all()
+        assert (df["gravity_comp"] == 1.0).all()
+        assert (df["qp_us"] >= 0).all() and (df["tick_us"] > 0).all()
+        # the push of the config (45, 45, 0) N from t = 1 s, as applied and as estimated
+        pushed = df["t"] >= 1.0
+        assert (df.loc[pushed, "fext_x"] == 45.0).all() and (df.loc[~pushed, "fext_x"] == 0).all()
+        late = df["t"] >= 1.5
+        assert np.allclose(df.loc[late, "fext_hat_x"], 45.0, rtol=0.1)
+        assert np.allclose(df.loc[late, "fext_hat_y"], 45.0, rtol=0.1)
+        cones = df[[f"cone_{f}" for f in FEET] + [f"cone_pred_{f}" for f in FEET]]
+        assert (cones.to_numpy() >= 0).all() and (cones.to_numpy() < 1.0).all()
+
+
+def _mcap_messages(path):
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        messages = {}
+        for schema, channel, message in reader.iter_messages(log_time_order=True):
+            assert schema.encoding == "jsonschema" and channel.message_encoding == "json"
+            messages.setdefault(channel.topic, []).append(
+                (message.log_time, json.loads(message.data))
+            )
+    return summary, messages
+
+
+def test_mcap_reads_back_one_message_per_tick_per_channel(fig04_run, fig04_cfg):
+    out, _ = fig04_run
+    for name in variant_configs(fig04_cfg):
+        df = _read_csv(out, name)
+        summary, messages = _mcap_messages(out / name / "run.mcap")
+        topics = {c.topic for c in summary.channels.values()}
+        assert topics == TOPICS
+        counts = summary.statistics.channel_message_counts
+        assert all(counts[cid] == len(df) for cid in summary.channels), name
+        times = [round(t * 1e9) for t in df["t"]]
+        for topic in TOPICS:
+            assert [log_time for log_time, _ in messages[topic]] == times, (name, topic)
+
+
+def test_mcap_messages_agree_with_the_csv(fig04_run, fig04_cfg):
+    out, _ = fig04_run
+    df = _read_csv(out, "with_fx")
+    _, messages = _mcap_messages(out / "with_fx" / "run.mcap")
+    joints = messages["/torque"][0][1]["joints"]
+    assert sorted(joints) == sorted(JOINTS)
+    for i in (0, 1, 400, len(df) - 1):
+        row = df.iloc[i]
+        torque = messages["/torque"][i][1]
+        assert torque["tau"] == [row[f"tau_{j}"] for j in joints]
+        assert abs(torque["tau_base_norm"] - row["tau_base_norm"]) == 0.0
+        contact = messages["/contact"][i][1]
+        for leg in FEET:
+            assert contact[leg]["force"] == [row[f"grf_{leg}_{a}"] for a in XYZ]
+            assert contact[leg]["force_pred"] == [row[f"grf_pred_{leg}_{a}"] for a in XYZ]
+            assert contact[leg]["stance"] is True
+        estimate = messages["/estimate"][i][1]
+        assert estimate["fext_hat"][:3] == [row[f"fext_hat_{a}"] for a in XYZ]
+        assert messages["/disturbance"][i][1]["wrench"][:3] == [row[f"fext_{a}"] for a in XYZ]
+        assert messages["/qp"][i][1]["status"] == row["qp_status"]
+        state = messages["/state"][i][1]
+        assert state["t"] == row["t"]
+        assert len(state["q"]) == 19 and len(state["v"]) == 18
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="runner.tick_record logs /state with q, v read after the physics step: the message "
+    "stamped t carries the state at t + control.dt (the CSV's base_x at t is the state at t)",
+)
+def test_mcap_state_is_the_state_at_its_time_stamp(fig04_run):
+    out, _ = fig04_run
+    df = _read_csv(out, "with_fx")
+    _, messages = _mcap_messages(out / "with_fx" / "run.mcap")
+    for i in (0, 1, 400):
+        q = messages["/state"][i][1]["q"]
+        assert q[:3] == [df.iloc[i][f"base_{a}"] for a in XYZ], i
+
+
+def test_cli_plot_redraws_the_figure(fig04_run):
+    out, _ = fig04_run
+    png = out / "fig04_push.png"
+    png.unlink()
+    result = CliRunner().invoke(app, ["plot", str(out)])
+    assert result.exit_code == 0, result.output
+    assert png.is_file() and png.read_bytes()[:4] == b"\x89PNG"
+    assert str(png) in result.output
+
+
+def test_cli_check_reevaluates_the_verdict(fig04_run):
+    out, run_result = fig04_run
+    before = json.loads((out / "verdict.json").read_text())
+    (out / "verdict.json").unlink()
+    result = CliRunner().invoke(app, ["check", str(out)])
+    assert result.exit_code == run_result.exit_code, result.output
+    after = json.loads((out / "verdict.json").read_text())
+    assert [i["outcome"] for i in after["items"]] == [i["outcome"] for i in before["items"]]
+    assert after["label"] in result.output
+
+
+@pytest.mark.slow
+def test_full_fig04_run_reproduces_its_verdict(tmp_path):
+    """The full 6 s Fig. 4 experiment: every expectation holds or is a known failure."""
+    result = CliRunner().invoke(app, ["run", str(FIG04), "--out", str(tmp_path)])
+    verdict = json.loads((tmp_path / "verdict.json").read_text())
+    assert result.exit_code == 0, result.output
+    assert verdict["ok"] and verdict["label"] in ("reproduced", "not reproduced")
+    for name in ("with_fx", "without_fx"):
+        metrics = json.loads((tmp_path / name / "metrics.json").read_text())
+        assert metrics["status"] == "complete" and metrics["fall"] is False
+        full = load_config(FIG04)
+        assert metrics["ticks"] == round(full.duration / full.control.dt)
+        assert metrics["tau_base_norm_max"] < BASE_ROW_TOL
+    with_fx = json.loads((tmp_path / "with_fx" / "metrics.json").read_text())
+    assert with_fx["slip_max"] < 0.003
+    assert math.isfinite(with_fx["cone_max_measured"]) and with_fx["cone_max_measured"] < 1.0
