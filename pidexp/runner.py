@@ -40,7 +40,10 @@ from pidexp.sim.terrain import Terrain
 from pidexp.sim.world import FootContact, Push, World
 from pidexp.state import rpy_of_quat_xyzw
 
-MAX_SPEED = 50.0  # [m/s or rad/s] a generalised velocity beyond this is divergence
+# [m/s or rad/s] a generalised velocity beyond this is numerical divergence. Legs that
+# whip past the actuators' 15 rad/s are physics (a robot losing its footing), not divergence:
+# they end as falls.
+MAX_SPEED = 1000.0
 FALL_HEIGHT = 0.25  # [m] torso height above the ground that counts as a fall
 FALL_TILT_DEG = 45.0  # [deg] torso roll or pitch that counts as a fall
 

@@ -237,7 +237,7 @@ def test_mutated_configs_run_or_are_refused_never_a_traceback(no_figures, data):
 
 def test_divergence_is_a_failed_run_with_reason_time_and_readable_logs(tmp_path, no_figures):
     (tmp_path / "blowup.yaml").write_text(
-        "duration: 0.5\ndisturbances: [{start: 0.05, duration: 0.2, force: [100000, 0, 0]}]\n"
+        "duration: 0.5\ndisturbances: [{start: 0.05, duration: 0.2, force: [10000000, 0, 0]}]\n"
         'expect: [{metric: fall, op: "==", value: 0.0}]\n'
     )
     result = invoke("run", tmp_path / "blowup.yaml", "--out", tmp_path / "out")

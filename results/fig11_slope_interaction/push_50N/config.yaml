@@ -43,6 +43,7 @@ controller:
   nullspace: consistent
   contact_prediction: consistent
   solver: piqp
+  fast: true
   torso:
     stiffness:
     - 1500.0
@@ -155,6 +156,25 @@ disturbances:
   - 0.0
   - 0.0
   - 0.0
+random_pushes:
+  seed: 0
+  count: 0
+  window:
+  - 1.0
+  - 5.0
+  duration:
+  - 0.3
+  - 0.6
+  force:
+  - 20.0
+  - 40.0
+  vertical: 0.0
+  targets:
+  - body: base
+    offset:
+    - 0.0
+    - 0.0
+    - 0.0
 expect:
 - metric: cone_max_measured
   variant: push_15N
@@ -177,6 +197,23 @@ expect:
   other: null
   known_failure: null
   description: the robot keeps standing
+- metric: fall
+  variant: push_50N
+  op: ==
+  value: 0.0
+  other: null
+  known_failure: 'the downhill 50 N push (t = 3 s) needs more tangential force than
+    the QP''s cones allow on the slope (mu 0.45 inscribed: 0.318 per axis, the slope
+    alone takes 0.268); the front feet reach their cone edge, slide (1.2 m) and the
+    robot falls at t = 3.59 s'
+  description: '50 N pushes: the robot keeps standing'
+- metric: slip_max
+  variant: push_50N
+  op: <
+  value: 0.003
+  other: null
+  known_failure: 'same cause: the feet slide 1.2 m before the fall'
+  description: '50 N pushes: no stance foot slides more than 3 mm'
 variants: {}
 ci:
   duration: 1.5
