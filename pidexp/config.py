@@ -125,10 +125,6 @@ class TerrainConfig(_Model):
     blocks: BlocksConfig = BlocksConfig()
 
 
-class RobotConfig(_Model):
-    base_height: PosReal = 0.45  # [m]
-
-
 def _check_gain(value: Any, d: int, psd_name: str) -> Any:
     """A diagonal list of length d (entries >= 0) or a symmetric PSD d x d matrix."""
     allowed = f"must be a list of {d} non-negative numbers or a symmetric {psd_name} {d}x{d} matrix"
@@ -359,7 +355,6 @@ class ExperimentConfig(_Model):
     sim: SimConfig = SimConfig()
     control: ControlConfig = ControlConfig()
     terrain: TerrainConfig = TerrainConfig()
-    robot: RobotConfig = RobotConfig()
     controller: ControllerConfig = ControllerConfig()
     stance: StanceConfig = StanceConfig()
     disturbances: tuple[Disturbance, ...] = ()

@@ -135,6 +135,7 @@ class Simulation:
         """One control tick: control at t, then physics to t + control.dt."""
         t = self.world.time
         q, v = self.world.state()
+        self.state_at_tick = (q, v)  # the state this tick's control was computed at
         ref = self.scenario.references(t, q)
         out = self.controller.step(q, v, ref)
         wrench = self.world.applied_wrench(self.pushes, t)
@@ -229,7 +230,7 @@ def tick_record(
     row["qp_status"] = out.qp_status
     row["qp_us"] = out.timing_us["qp_build_us"] + out.timing_us["qp_solve_us"]
     row["tick_us"] = out.timing_us["tick_us"]
-    q, v = sim.world.state()
+    q, v = sim.state_at_tick
     messages = {
         "/state": {"t": t, "q": q, "v": v, "base_rpy": base_rpy},
         "/reference": {

@@ -226,11 +226,6 @@ def test_mcap_messages_agree_with_the_csv(fig04_run, fig04_cfg):
         assert len(state["q"]) == 19 and len(state["v"]) == 18
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="runner.tick_record logs /state with q, v read after the physics step: the message "
-    "stamped t carries the state at t + control.dt (the CSV's base_x at t is the state at t)",
-)
 def test_mcap_state_is_the_state_at_its_time_stamp(fig04_run):
     out, _ = fig04_run
     df = _read_csv(out, "with_fx")

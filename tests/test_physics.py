@@ -215,18 +215,3 @@ def test_printed_nullspace_loses_the_robot_when_a_foot_lifts(three_feet):
         return
     worst = max(float(np.linalg.norm(k.base - k.base_des)) for k in run.ticks)
     assert run.fallen or worst > 5 * SWING_TOL
-
-
-@pytest.mark.xfail(
-    strict=True,
-    reason="robot.base_height is validated and documented (INTERFACES: initial torso height "
-    "above the ground) but nothing reads it: every run starts the torso at 0.4876 m",
-)
-def test_robot_base_height_sets_the_initial_torso_height():
-    heights = {}
-    for base_height in (0.42, 0.48):
-        cfg = load_config_dict({"name": "t", "robot": {"base_height": base_height}}, "t")
-        q, _ = Simulation(cfg).world.state()
-        heights[base_height] = q[2]
-    assert heights[0.42] == pytest.approx(0.42, abs=0.005)
-    assert heights[0.48] == pytest.approx(0.48, abs=0.005)

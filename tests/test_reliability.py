@@ -170,7 +170,6 @@ MUTATED_BASE = {
     "terrain": {"kind": "blocks", "seed": 1,
                 "blocks": {"count": 2, "height": [0.01, 0.02], "size": [0.1, 0.2],
                            "region": [1.0, 2.0, -0.5, 0.5]}},
-    "robot": {"base_height": 0.45},
     "controller": {"mu": 0.6, "friction_margin": 0.1, "pyramid": "outer",
                    "torso": {"stiffness": [1500, 1500, 2000, 400, 400, 300],
                              "damping": [150, 150, 180, 40, 40, 30]},
