@@ -209,16 +209,28 @@ class HierarchicalController:
                 F_c = self._last_F_c.get(ref.stance, np.zeros(k))
                 qp_status = "fallback"
             timing["qp_solve_us"] = (time.perf_counter() - t5) * 1e6
-        tau_c = tau_map @ F_c
-        lam = eta - R @ F_c
-        contact_force = {leg: lam[3 * i : 3 * i + 3] for i, leg in enumerate(ref.stance)}
-
-        tau = tau_u + tau_c
-        tau_joints = np.clip(tau[6:], -self.robot.effort_limit, self.robot.effort_limit)
-        timing["tick_us"] = (time.perf_counter() - t0) * 1e6
-        return ControlOutput(
-            tau=tau, tau_joints=tau_joints, tau_u=tau_u, tau_c=tau_c, F_1=F_1, F_2=F_2,
-            fext_hat=fext_hat, fext_hat_swing=fext_hat_swing, contact_force=contact_force,
-            eta=eta, F_c=F_c, slack=slack, qp_status=qp_status, gravity_norm=gravity_norm,
-            terms=terms, v=v, timing_us=timing,
+        return assemble_output(
+            self.robot, ref, tau_u, tau_map, eta, R, F_c, slack, qp_status, F_1, F_2,
+            fext_hat, fext_hat_swing, gravity_norm, terms, v, timing, t0,
         )
+
+
+def assemble_output(
+    robot: PinocchioRobot, ref: References, tau_u: np.ndarray, tau_map: np.ndarray,
+    eta: np.ndarray, R: np.ndarray, F_c: np.ndarray, slack: np.ndarray, qp_status: str,
+    F_1, F_2, fext_hat, fext_hat_swing, gravity_norm: float, terms: RobotTerms,
+    v: np.ndarray, timing: dict[str, float], t0: float,
+) -> ControlOutput:
+    """tau = tau_u + M_g J_c^T F_c, the predicted lambda = eta - R F_c, and the tick's record."""
+    tau_c = tau_map @ F_c
+    lam = eta - R @ F_c
+    contact_force = {leg: lam[3 * i : 3 * i + 3] for i, leg in enumerate(ref.stance)}
+    tau = tau_u + tau_c
+    tau_joints = np.clip(tau[6:], -robot.effort_limit, robot.effort_limit)
+    timing["tick_us"] = (time.perf_counter() - t0) * 1e6
+    return ControlOutput(
+        tau=tau, tau_joints=tau_joints, tau_u=tau_u, tau_c=tau_c, F_1=F_1, F_2=F_2,
+        fext_hat=fext_hat, fext_hat_swing=fext_hat_swing, contact_force=contact_force,
+        eta=eta, F_c=F_c, slack=slack, qp_status=qp_status, gravity_norm=gravity_norm,
+        terms=terms, v=v, timing_us=timing,
+    )

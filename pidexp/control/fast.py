@@ -39,6 +39,7 @@ from pidexp.control.contact_qp import (
 )
 from pidexp.control.controller import (
     ControllerSettings,
+    assemble_output,
     ControlOutput,
     HierarchicalController,
     References,
@@ -303,18 +304,9 @@ class FastHierarchicalController(HierarchicalController):
                     F_c = self._last_F_c.get(ref.stance, np.zeros(k))
                     slack = np.zeros(len(ref.stance))
                     qp_status = "fallback"
-        tau_c = tau_map @ F_c
-        lam = eta - R @ F_c
-        contact_force = {leg: lam[3 * i : 3 * i + 3] for i, leg in enumerate(ref.stance)}
-
-        tau = tau_u + tau_c
-        tau_joints = np.clip(tau[6:], -self.robot.effort_limit, self.robot.effort_limit)
-        timing["tick_us"] = (time.perf_counter() - t0) * 1e6
-        return ControlOutput(
-            tau=tau, tau_joints=tau_joints, tau_u=tau_u, tau_c=tau_c, F_1=F_1, F_2=F_2,
-            fext_hat=fext_hat, fext_hat_swing=fext_hat_swing, contact_force=contact_force,
-            eta=eta, F_c=F_c, slack=slack, qp_status=qp_status, gravity_norm=gravity_norm,
-            terms=terms, v=v, timing_us=timing,
+        return assemble_output(
+            self.robot, ref, tau_u, tau_map, eta, R, F_c, slack, qp_status, F_1, F_2,
+            fext_hat, fext_hat_swing, gravity_norm, terms, v, timing, t0,
         )
 
     def _solve_qp(
