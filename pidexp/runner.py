@@ -104,18 +104,17 @@ class Simulation:
 
     def __init__(self, cfg: ExperimentConfig):
         if cfg.scenario not in SCENARIOS:
-            raise ExperimentError(
-                f"{cfg.name}: scenario {cfg.scenario!r} is unknown; known: {sorted(SCENARIOS)}"
-            )
+            raise ExperimentError(f"scenario: {cfg.scenario!r}: must be one of {sorted(SCENARIOS)}")
         self.cfg = cfg
         self.robot = robot_model()
         self.terrain = Terrain.from_config(cfg.terrain)
         self.world = World(self.robot, self.terrain, cfg.sim)
-        for push in all_disturbances(cfg):
-            if push.body not in self.world.body_names:
+        bodies = self.world.body_names
+        for i, push in enumerate(all_disturbances(cfg)):
+            if push.body not in bodies:
+                key = f"disturbances.{i}.body" if i < len(cfg.disturbances) else "random_pushes"
                 raise ExperimentError(
-                    f"{cfg.name}: disturbances: body {push.body!r} is not a robot body; "
-                    f"bodies: {', '.join(self.world.body_names)}"
+                    f"{key}: {push.body!r}: must be a robot body: {', '.join(bodies)}"
                 )
         self.scenario = SCENARIOS[cfg.scenario](cfg, self.robot, self.terrain)
         errors = ModelErrors(cfg.controller.model.mass_scale, tuple(cfg.controller.model.com_offset))
@@ -261,14 +260,6 @@ def _rpy(R: np.ndarray) -> np.ndarray:
 def check_runnable(cfg: ExperimentConfig) -> None:
     """Raise ExperimentError ``<key>: <value>: <allowed>`` for what only the simulation
     knows (the scenario registry, the robot's bodies), before anything is written."""
-    if cfg.scenario not in SCENARIOS:
-        raise ExperimentError(f"scenario: {cfg.scenario!r}: must be one of {sorted(SCENARIOS)}")
-    bodies = World(robot_model(), Terrain.from_config(cfg.terrain), cfg.sim).body_names
-    for i, push in enumerate(cfg.disturbances):
-        if push.body not in bodies:
-            raise ExperimentError(
-                f"disturbances.{i}.body: {push.body!r}: must be a robot body: {', '.join(bodies)}"
-            )
     Simulation(cfg)
 
 
