@@ -22,7 +22,7 @@ import pandas as pd
 from experiments import SCENARIOS
 from experiments.random_pushes import all_disturbances
 from pidexp.config import ExperimentConfig, dump_config
-from pidexp.control.contact_qp import ConeSpec, contact_frame
+from pidexp.control.contact_qp import ConeSpec, contact_frame, cone_usage
 from pidexp.control.controller import (
     ControllerSettings,
     ControlOutput,
@@ -128,6 +128,7 @@ class Simulation:
         self.push_bodies = sorted({push.body for push in self.pushes})
         self.substeps = int(round(cfg.control.dt / cfg.sim.dt))
         self.ticks = int(round(cfg.duration / cfg.control.dt))
+        self._frames: dict[bytes, np.ndarray] = {}
         self.world.reset(*self.scenario.initial_state())
 
     def tick(self) -> tuple[float, References, ControlOutput, dict[str, FootContact], np.ndarray]:
@@ -141,6 +142,14 @@ class Simulation:
         self.world.step(out.tau_joints, self.substeps, self.pushes)
         self.check_state()
         return t, ref, out, self.world.foot_contacts(), wrench
+
+    def contact_frame(self, normal: np.ndarray) -> np.ndarray:
+        """The contact frame of a terrain normal, built once per normal."""
+        key = normal.tobytes()
+        frame = self._frames.get(key)
+        if frame is None:
+            frame = self._frames[key] = contact_frame(normal)
+        return frame
 
     def check_state(self) -> None:
         """Raise SimulationDiverged when the state is non-finite or faster than MAX_SPEED."""
@@ -197,11 +206,8 @@ def tick_record(
         row[f"cone_{leg}"] = measured.cone_usage if measured.in_contact else None
         cone_pred = None
         if pred is not None:
-            frame = contact_frame(ref.normals[leg])
-            local = frame @ pred
-            cone_pred = (
-                float(np.hypot(local[0], local[1]) / (mu_ctrl * local[2])) if local[2] > 0 else None
-            )
+            usage = cone_usage(pred, sim.contact_frame(n), mu_ctrl)
+            cone_pred = usage if math.isfinite(usage) else None
         row[f"cone_pred_{leg}"] = cone_pred
         contact_msg[leg] = {
             "stance": stance, "in_contact": measured.in_contact,
