@@ -64,6 +64,8 @@ class World:
         }
         self._leg_of_geom = {g: leg for leg, g in self.foot_geom.items()}
         self.body_names = tuple(self.model.body(i).name for i in range(1, self.model.nbody))
+        self._body_ids: dict[str, int] = {}
+        self._pushed = False  # whether xfrc_applied holds a push from the last step
 
     @property
     def time(self) -> float:
@@ -71,6 +73,7 @@ class World:
 
     def reset(self, q: np.ndarray, v: np.ndarray) -> None:
         mujoco.mj_resetData(self.model, self.data)
+        self._pushed = False
         self.map.to_mujoco(q, v, self.data.qpos, self.data.qvel)
         mujoco.mj_forward(self.model, self.data)
 
@@ -96,16 +99,30 @@ class World:
         return total
 
     def _apply_pushes(self, pushes: list[Push]) -> None:
-        self.data.xfrc_applied[:] = 0.0
-        t = self.time
-        for push in pushes:
-            if not push.active(t):
-                continue
-            bid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, push.body)
-            point = self.data.xpos[bid] + self.data.xmat[bid].reshape(3, 3) @ push.offset
-            lever = point - self.data.xipos[bid]
-            self.data.xfrc_applied[bid, :3] += push.force
-            self.data.xfrc_applied[bid, 3:] += push.torque + np.cross(lever, push.force)
+        data = self.data
+        t = data.time
+        active = [push for push in pushes if push.active(t)]
+        if not active and not self._pushed:
+            return
+        data.xfrc_applied[:] = 0.0
+        self._pushed = bool(active)
+        for push in active:
+            bid = self._body_id(push.body)
+            point = data.xpos[bid] + data.xmat[bid].reshape(3, 3) @ push.offset
+            lx, ly, lz = point - data.xipos[bid]
+            fx, fy, fz = push.force
+            data.xfrc_applied[bid, :3] += push.force
+            data.xfrc_applied[bid, 3:] += push.torque + np.array(
+                [ly * fz - lz * fy, lz * fx - lx * fz, lx * fy - ly * fx]
+            )
+
+    def _body_id(self, name: str) -> int:
+        bid = self._body_ids.get(name)
+        if bid is None:
+            bid = self._body_ids[name] = mujoco.mj_name2id(
+                self.model, mujoco.mjtObj.mjOBJ_BODY, name
+            )
+        return bid
 
     def foot_contacts(self) -> dict[str, FootContact]:
         """Measured contact force at each foot (summed over its contacts)."""
