@@ -48,7 +48,7 @@ MAX_SUBSTEPS = 10_000  # physics steps per control tick: more is a typo, not an 
 _NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$")
 _VARIANT_NAME = re.compile(r"^[A-Za-z0-9_-]+$")
 _PLAIN_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
-_NOT_IN_VARIANTS = ("name", "variant", "variants", "expect")
+_NOT_IN_VARIANTS = ("name", "variant", "variants", "expect", "sweep")
 
 
 @functools.lru_cache(maxsize=1)
@@ -345,6 +345,34 @@ class CIConfig(_Model):
     duration: PosReal = 2.0  # [s] horizon used by --quick
 
 
+
+class SweepPlotConfig(_Model):
+    """How `pidexp sweep` draws a study (pidexp.sweep_plots); keys are grid keys."""
+
+    kind: Literal["polar", "lines", "region"] = "lines"
+    x: Optional[StrictStr] = None  # lines / region: x axis; polar: a force-vector key
+    y: Optional[StrictStr] = None  # lines: one line per value; region: y axis
+    facet: Optional[StrictStr] = None  # one panel (row) per value
+    metrics: tuple[StrictStr, ...] = ("cone_max_measured",)  # sweep.csv columns drawn
+
+
+class SweepConfig(_Model):
+    """A study: the Cartesian product of `grid` (dotted key -> values), run by `pidexp sweep`."""
+
+    grid: dict[StrictStr, Annotated[list[Any], Field(min_length=1)]] = Field(default_factory=dict)
+    plot: Optional[SweepPlotConfig] = None
+
+    @model_validator(mode="after")
+    def _plot_keys(self) -> SweepConfig:
+        if self.plot is not None:
+            for field in ("x", "y", "facet"):
+                key = getattr(self.plot, field)
+                if key is not None and key not in self.grid:
+                    allowed = f"must be a key of sweep.grid: {', '.join(self.grid) or '(none)'}"
+                    raise _Problem(("plot", field), key, allowed)
+        return self
+
+
 class ExperimentConfig(_Model):
     name: StrictStr
     description: StrictStr = ""
@@ -362,6 +390,7 @@ class ExperimentConfig(_Model):
     expect: tuple[Expectation, ...] = ()
     variants: dict[StrictStr, dict[StrictStr, Any]] = Field(default_factory=dict)
     ci: CIConfig = CIConfig()
+    sweep: SweepConfig = SweepConfig()
 
     @field_validator("name")
     @classmethod
