@@ -341,6 +341,27 @@ class Expectation(_Model):
         return self
 
 
+class CameraConfig(_Model):
+    """Render camera: MuJoCo's free camera, looking at the torso plus `lookat`."""
+
+    distance: PosReal = 2.0  # [m] from the look-at point
+    azimuth: Real = 135.0  # [deg] about world z, 0 looks along +x
+    elevation: Annotated[float, Strict(), Field(ge=-90, le=90)] = -20.0  # [deg], < 0 from above
+    lookat: Vec3 = (0.0, 0.0, -0.15)  # [m] offset from the torso position (world frame)
+
+
+class RenderConfig(_Model):
+    """Offscreen rendering (pidexp.render): snapshots and an optional video of the run."""
+
+    enabled: StrictBool = False  # `pidexp run --render` sets it
+    times: tuple[NonNegReal, ...] = ()  # [s] snapshot_<t>.png at these simulated times
+    width: Annotated[StrictInt, Field(ge=16, le=4096)] = 640  # [px]
+    height: Annotated[StrictInt, Field(ge=16, le=4096)] = 480  # [px]
+    camera: CameraConfig = CameraConfig()
+    video: Literal["none", "gif", "mp4"] = "none"
+    fps: Annotated[float, Strict(), Field(gt=0, le=200)] = 20.0  # video frames per simulated s
+
+
 class CIConfig(_Model):
     duration: PosReal = 2.0  # [s] horizon used by --quick
 
@@ -390,6 +411,7 @@ class ExperimentConfig(_Model):
     expect: tuple[Expectation, ...] = ()
     variants: dict[StrictStr, dict[StrictStr, Any]] = Field(default_factory=dict)
     ci: CIConfig = CIConfig()
+    render: RenderConfig = RenderConfig()
     sweep: SweepConfig = SweepConfig()
 
     @field_validator("name")
