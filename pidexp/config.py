@@ -366,7 +366,6 @@ class CIConfig(_Model):
     duration: PosReal = 2.0  # [s] horizon used by --quick
 
 
-
 class SweepPlotConfig(_Model):
     """How `pidexp sweep` draws a study (pidexp.sweep_plots); keys are grid keys."""
 
@@ -377,10 +376,30 @@ class SweepPlotConfig(_Model):
     metrics: tuple[StrictStr, ...] = ("cone_max_measured",)  # sweep.csv columns drawn
 
 
+class PolarGrid(_Model):
+    """Grid values of a 3-vector key in polar form: every magnitude x every direction."""
+
+    magnitude: Annotated[list[NonNegReal], Field(min_length=1)]  # [N] (or the key's unit)
+    direction_deg: Annotated[list[Real], Field(min_length=1)]  # [deg] from +x towards +y
+    z: Real = 0.0
+
+    def values(self) -> list[list[float]]:
+        """[m cos(a), m sin(a), z] for every (magnitude, direction), rounded to 1e-9."""
+        out = []
+        for m in self.magnitude:
+            for a in self.direction_deg:
+                r = math.radians(a)
+                out.append([round(m * math.cos(r), 9) + 0.0, round(m * math.sin(r), 9) + 0.0,
+                            self.z])
+        return out
+
+
 class SweepConfig(_Model):
     """A study: the Cartesian product of `grid` (dotted key -> values), run by `pidexp sweep`."""
 
-    grid: dict[StrictStr, Annotated[list[Any], Field(min_length=1)]] = Field(default_factory=dict)
+    grid: dict[StrictStr, Annotated[list[Any], Field(min_length=1)] | PolarGrid] = Field(
+        default_factory=dict
+    )
     plot: Optional[SweepPlotConfig] = None
 
     @model_validator(mode="after")
