@@ -56,3 +56,7 @@ class RunInterrupted(PidexpError):
     @property
     def exit_code(self) -> int:
         return 128 + self.signum
+
+
+class RenderUnavailable(ExperimentError):
+    """Rendering was asked for but cannot work here (no OpenGL, no ffmpeg); names the fix."""
