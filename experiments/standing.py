@@ -93,8 +93,11 @@ class StandScenario:
         centre = data.oMf[self.robot.foot_frames[leg]].translation
         return centre - self.robot.foot_radius * self.normals[leg]
 
-    def references(self, t: float, q: np.ndarray | None = None) -> References:
-        """References at time t [s]; q (pinocchio) fixes the swing foot's lift-off point."""
+    def references(
+        self, t: float, q: np.ndarray | None = None, v: np.ndarray | None = None
+    ) -> References:
+        """References at time t [s]; q (pinocchio) fixes the swing foot's lift-off point
+        (v, the velocity, is not needed while standing)."""
         stance_cfg = self.cfg.stance
         torso = TaskReference(pos=(self.base0.copy(), self.R0), vel=ZERO6, acc=ZERO6)
         swing_leg, swing = None, None

@@ -136,7 +136,7 @@ class Simulation:
         t = self.world.time
         q, v = self.world.state()
         self.state_at_tick = (q, v)  # the state this tick's control was computed at
-        ref = self.scenario.references(t, q)
+        ref = self.scenario.references(t, q, v)
         out = self.controller.step(q, v, ref)
         wrench = self.world.applied_wrench(self.pushes, t)
         self.world.step(out.tau_joints, self.substeps, self.pushes)
@@ -232,6 +232,9 @@ def tick_record(
                        out.fext_hat_swing))
     else:
         row.update({"fext_hat_swing_x": None, "fext_hat_swing_y": None, "fext_hat_swing_z": None})
+    scenario_columns = getattr(sim.scenario, "tick_columns", None)
+    if scenario_columns is not None:  # e.g. the walk's gait phase and touch-downs
+        row.update(scenario_columns())
     row["qp_status"] = out.qp_status
     row["qp_us"] = out.timing_us["qp_build_us"] + out.timing_us["qp_solve_us"]
     row["tick_us"] = out.timing_us["tick_us"]
