@@ -160,6 +160,34 @@ def check(run_dir: Path = typer.Argument(..., help="Experiment folder of a finis
 
 
 @app.command()
+def sweep(
+    config: Path = typer.Argument(..., help="Experiment or study YAML (its sweep: block)."),
+    grid: list[str] = typer.Option([], "--grid", help="dotted.key=v1,v2,... (YAML values)."),
+    workers: int = typer.Option(1, "--workers", min=1, help="Runs at once."),
+    backend: str = typer.Option("local", "--backend", help="local | dask."),
+    scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Dask scheduler address."),
+    out: Optional[Path] = typer.Option(None, "--out", help="Sweep folder."),
+    retry_failed: bool = typer.Option(False, "--retry-failed", help="Run failed runs again."),
+    short: bool = typer.Option(False, "--quick", help="Run the short CI horizon ci.duration."),
+    variant: Optional[str] = typer.Option(None, "--variant", help="Run only this variant."),
+) -> None:
+    """Run the Cartesian product of a grid of config keys; one row per run in sweep.csv."""
+    from pidexp.sweep import plan_sweep, progress_bar, run_sweep
+
+    try:
+        plan = plan_sweep(config, grid, out, variant, short)
+        with progress_bar(plan.cfg.name) as bar:
+            result = run_sweep(plan, workers, backend, scheduler, retry_failed, bar)
+    except PidexpError as exc:
+        _fail(exc)
+    failed = sum(row["status"] != "complete" for row in result.rows)
+    typer.echo(f"{plan.cfg.name}: {len(result.rows)} runs ({result.ran} run now, "
+               f"{result.skipped} already done, {failed} not complete), {result.csv}"
+               + (f", plot {result.plot}" if result.plot else ""))
+    raise typer.Exit(1 if failed else 0)
+
+
+@app.command()
 def bench(
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
     ticks: int = typer.Option(500, "--ticks", min=1, help="Timed control ticks per stance."),

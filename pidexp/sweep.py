@@ -1,0 +1,482 @@
+"""`pidexp sweep`: the Cartesian product of a grid of dotted config keys, run in parallel.
+
+Folder layout::
+
+    <out>/config.yaml              the study config as run (its sweep block included)
+    <out>/<point>/config.yaml      the experiment config of one grid point (variants included)
+    <out>/<point>/<variant>/...    one run (pidexp.runner.run_variant)
+    <out>/<point>/verdict.json     the point's expectations
+    <out>/sweep.csv                a row per run, rewritten atomically after each finished run
+    <out>/<name>.png               the study's plot (pidexp.sweep_plots)
+
+A point's folder name is built from its overrides (``key-value`` joined by ``__``),
+so the same grid always lands in the same folders: a sweep started again skips
+every run whose metrics.json says ``complete`` for the same resolved config, and
+retries runs that ``failed`` only when asked to.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import hashlib
+import io
+import itertools
+import json
+import os
+import re
+from collections.abc import Callable, Iterator, Sequence
+from pathlib import Path
+from typing import Any, NamedTuple, Optional
+
+from pidexp.config import (
+    ExperimentConfig,
+    PolarGrid,
+    _yaml_load,
+    apply_overrides,
+    dump_config,
+    load_config,
+    load_config_dict,
+    quick,
+    variant_configs,
+)
+from pidexp.errors import ConfigError, ExperimentError, RunInterrupted
+from pidexp.interrupt import catch_stop_signals
+from pidexp.lock import lock_output
+from pidexp.metrics import load_metrics
+
+KEY_METRICS = (
+    "completed", "fall", "fall_time", "cone_max_measured", "cone_max_pred", "slip_max",
+    "torso_dev_max", "fext_hat_error_rms",
+)
+HOLD_SLIP = 0.003  # [m] a run "holds" when it completes, does not fall and slides less
+SWEEP_CSV = "sweep.csv"
+MAX_NAME = 120  # characters of a point's folder name before it is shortened with a hash
+BACKENDS = ("local", "dask")
+
+Progress = Callable[[int, int, int], None]
+"""``progress(done, failed, total)`` after every finished run (runs still to do only)."""
+
+
+class SweepRun(NamedTuple):
+    point: str  # folder name of the grid point
+    variant: str
+    cfg: ExperimentConfig  # fully resolved config of the run
+    run_dir: Path
+
+
+class SweepPlan(NamedTuple):
+    cfg: ExperimentConfig  # the study config (sweep block with the --grid keys merged in)
+    source: str
+    out_dir: Path
+    grid: dict[str, list]  # dotted key -> values, in order
+    points: dict[str, tuple[tuple[str, Any], ...]]  # point -> ((key, value), ...)
+    point_configs: dict[str, ExperimentConfig]
+    runs: list[SweepRun]
+
+
+class SweepResult(NamedTuple):
+    rows: list[dict[str, Any]]
+    csv: Path
+    plot: Optional[Path]
+    ran: int  # runs simulated by this call
+    skipped: int  # runs already complete (or failed, without --retry-failed)
+
+
+# ----------------------------------------------------------------------------- planning
+
+
+def parse_grid(items: Sequence[str]) -> dict[str, list]:
+    """``key=v1,v2,...`` options -> {key: [values]}; values are YAML (``[0,40,0],[40,0,0]``)."""
+    grid: dict[str, list] = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        key = key.strip()
+        if not sep or not key or not text.strip():
+            raise ConfigError(f"--grid {item!r}: expected dotted.key=value1,value2,...")
+        values = _yaml_load(f"[{text}]", f"--grid {key}")
+        if not values:
+            raise ConfigError(f"--grid {item!r}: no values")
+        if key in grid:
+            raise ConfigError(f"--grid {key}: given twice")
+        grid[key] = values
+    return grid
+
+
+def _grid_values(value: Any) -> list:
+    return value.values() if isinstance(value, PolarGrid) else list(value)
+
+
+def _value_text(value: Any) -> str:
+    """A grid value as the YAML (JSON) text of an override and of its sweep.csv cell."""
+    return json.dumps(value, separators=(",", ":"))
+
+
+def point_name(overrides: Sequence[tuple[str, Any]]) -> str:
+    """Folder name of a grid point: ``key-value`` pieces joined by ``__``, filesystem-safe."""
+    if not overrides:
+        return "base"
+    pieces = []
+    for key, value in overrides:
+        text = re.sub(r"[^A-Za-z0-9.+-]+", "_", _value_text(value)).strip("_") or "_"
+        pieces.append(f"{key}-{text}")
+    name = "__".join(pieces)
+    if len(name) > MAX_NAME:
+        digest = hashlib.sha1(name.encode()).hexdigest()[:10]
+        name = f"{name[:MAX_NAME - 11]}_{digest}"
+    return name
+
+
+def _check_key(key: str, values: list, data: dict) -> None:
+    """Refuse a key that is not in the schema (the message of apply_overrides, as --grid)."""
+    try:
+        apply_overrides(data, [f"{key}={_value_text(values[0])}"])
+    except ConfigError as exc:
+        raise ConfigError(str(exc).replace("--set ", "--grid ", 1)) from None
+
+
+def plan_sweep(
+    config_path: str | Path,
+    grid_items: Sequence[str] = (),
+    out: Optional[Path] = None,
+    variant: Optional[str] = None,
+    short: bool = False,
+) -> SweepPlan:
+    """Load the study, expand its grid and validate every run before anything is written.
+
+    The grid is the config's ``sweep.grid`` with the ``--grid`` keys added (a key in
+    both takes the ``--grid`` values). Raises ConfigError / ExperimentError (one line).
+    """
+    from pidexp import runner
+    from pidexp.experiment import restrict_variants
+
+    source = str(config_path)
+    cfg = load_config(config_path)
+    extra = parse_grid(grid_items)
+    data = cfg.model_dump(mode="json")
+    grid = {k: _grid_values(v) for k, v in cfg.sweep.grid.items()}
+    for key, values in extra.items():
+        _check_key(key, values, data)
+        grid[key] = values
+        data["sweep"]["grid"][key] = values
+    for key, values in grid.items():
+        _check_key(key, values, data)
+    cfg = load_config_dict(data, source)
+    base = cfg
+    if variant is not None:
+        base = restrict_variants(base, [variant])
+    if short:
+        base = quick(base)
+    base_data = base.model_dump(mode="json")
+    base_data["sweep"] = {}  # a run's config does not depend on the rest of the grid
+
+    points: dict[str, tuple] = {}
+    point_configs: dict[str, ExperimentConfig] = {}
+    runs: list[SweepRun] = []
+    out_dir = Path(out) if out is not None else Path("results") / "ablations" / cfg.name
+    for combo in itertools.product(*grid.values()):
+        overrides = tuple(zip(grid, combo))
+        name = point_name(overrides)
+        if name in points:
+            name = f"{name}_{hashlib.sha1(repr(overrides).encode()).hexdigest()[:10]}"
+        label = ", ".join(f"{k}={_value_text(v)}" for k, v in overrides) or "base"
+        texts = [f"{k}={_value_text(v)}" for k, v in overrides]
+        point_cfg = load_config_dict(apply_overrides(base_data, texts), f"{source} ({label})")
+        points[name], point_configs[name] = overrides, point_cfg
+        for vname, vcfg in variant_configs(point_cfg, source).items():
+            try:
+                runner.check_runnable(vcfg)
+            except ExperimentError as exc:
+                raise ExperimentError(f"{source} ({label}): {exc}") from None
+            runs.append(SweepRun(name, vname, vcfg, out_dir / name / vname))
+    return SweepPlan(cfg, source, out_dir, grid, points, point_configs, runs)
+
+
+# ----------------------------------------------------------------------------- running
+
+
+def execute_run(config_text: str, run_dir: str) -> dict[str, Any]:
+    """Simulate one run in this process (a pool or Dask worker); returns its metrics."""
+    from pidexp import runner
+
+    cfg = load_config_dict(_yaml_load(config_text, run_dir), run_dir)
+    result = runner.run_variant(cfg, Path(run_dir))
+    return load_metrics(result.run_dir)
+
+
+def previous_state(run: SweepRun) -> str:
+    """``complete`` / ``failed`` / ``interrupted`` / ``missing`` / ``stale`` (other config)."""
+    metrics = load_metrics(run.run_dir)
+    status = metrics.get("status")
+    if status not in ("complete", "failed", "interrupted"):
+        return "missing"
+    try:
+        same = (run.run_dir / "config.yaml").read_text(encoding="utf-8") == dump_config(run.cfg)
+    except OSError:
+        same = False
+    return status if same else "stale"
+
+
+def _row(plan: SweepPlan, run: SweepRun, metrics: dict, verdict_label: str) -> dict[str, Any]:
+    row: dict[str, Any] = {"point": run.point, "variant": run.variant}
+    for key, value in plan.points[run.point]:
+        row[key] = _value_text(value)
+    status = metrics.get("status", "pending")
+    row.update(status=status, verdict=verdict_label, wall_s=metrics.get("wall_s"))
+    row["holds"] = None if status != "complete" else bool(
+        metrics.get("completed") and not metrics.get("fall")
+        and (metrics.get("slip_max") or 0.0) < HOLD_SLIP
+    )
+    for key in KEY_METRICS:
+        row[key] = metrics.get(key)
+    row["reason"] = metrics.get("reason")
+    return row
+
+
+def write_csv_atomic(path: Path, rows: list[dict[str, Any]]) -> Path:
+    """sweep.csv via a tmp file in the same folder and os.replace (blank for None)."""
+    columns: list[str] = []
+    for row in rows:
+        columns += [k for k in row if k not in columns]
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, columns, lineterminator="\n")
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({k: _cell(v) for k, v in row.items()})
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(buffer.getvalue(), encoding="utf-8")
+    os.replace(tmp, path)
+    return path
+
+
+def _cell(value: Any) -> Any:
+    if value is None:
+        return ""
+    if isinstance(value, bool):
+        return int(value)
+    if isinstance(value, float):
+        return repr(value)
+    return value
+
+
+def read_sweep_csv(path: str | Path) -> list[dict[str, str]]:
+    with open(path, newline="", encoding="utf-8") as f:
+        return list(csv.DictReader(f))
+
+
+@contextlib.contextmanager
+def _executor(backend: str, workers: int, scheduler: Optional[str]) -> Iterator[Any]:
+    """Something with ``submit(fn, *args) -> future`` and ``as_completed(futures)``, or None
+    (run inline, in this process)."""
+    if backend == "dask":
+        try:
+            from distributed import Client
+            from distributed import as_completed as dask_completed
+        except ImportError:
+            raise ExperimentError(
+                "--backend dask needs the dask extra: python -m pip install -e '.[dask]'"
+            ) from None
+        try:
+            client = Client(scheduler, timeout=30) if scheduler else Client(
+                n_workers=workers, threads_per_worker=1
+            )
+        except (OSError, TimeoutError) as exc:
+            raise ExperimentError(f"--scheduler {scheduler}: cannot connect: {exc}") from None
+        with client:
+            yield _DaskPool(client, dask_completed)
+        return
+    if workers <= 1:
+        yield None
+        return
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
+    try:
+        yield _LocalPool(pool)
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+class _LocalPool:
+    def __init__(self, pool: Any):
+        self.pool = pool
+
+    def submit(self, fn: Callable, *args: Any) -> Any:
+        return self.pool.submit(fn, *args)
+
+    def as_completed(self, futures: list) -> Iterator[Any]:
+        from concurrent.futures import as_completed
+
+        return as_completed(futures)
+
+    def cancel(self, futures: list) -> None:
+        for f in futures:
+            f.cancel()
+
+
+class _DaskPool:
+    def __init__(self, client: Any, as_completed: Callable):
+        self.client, self._as_completed = client, as_completed
+
+    def submit(self, fn: Callable, *args: Any) -> Any:
+        return self.client.submit(fn, *args, pure=False)
+
+    def as_completed(self, futures: list) -> Iterator[Any]:
+        return self._as_completed(futures)
+
+    def cancel(self, futures: list) -> None:
+        self.client.cancel(futures)
+
+
+def run_sweep(
+    plan: SweepPlan,
+    workers: int = 1,
+    backend: str = "local",
+    scheduler: Optional[str] = None,
+    retry_failed: bool = False,
+    progress: Optional[Progress] = None,
+) -> SweepResult:
+    """Run every run of the plan not already done, then write sweep.csv, verdicts, the plot.
+
+    Raises:
+        RunInterrupted: SIGINT / SIGTERM; finished runs are in sweep.csv.
+        ExperimentError: the output folder is locked, or the back end is unusable.
+    """
+    from pidexp import verdict as verdicts
+
+    if backend not in BACKENDS:
+        raise ExperimentError(f"--backend {backend!r}: must be one of {', '.join(BACKENDS)}")
+    if backend != "dask" and scheduler:
+        raise ExperimentError("--scheduler needs --backend dask")
+    out = plan.out_dir
+    out.mkdir(parents=True, exist_ok=True)
+    with lock_output(out), catch_stop_signals() as stop:
+        _write_text_atomic(out / "config.yaml", dump_config(plan.cfg))
+        for name, point_cfg in plan.point_configs.items():
+            (out / name).mkdir(exist_ok=True)
+            _write_text_atomic(out / name / "config.yaml", dump_config(point_cfg))
+        metrics: dict[int, dict] = {}
+        todo: list[int] = []
+        for i, run in enumerate(plan.runs):
+            state = previous_state(run)
+            if state == "complete" or (state == "failed" and not retry_failed):
+                metrics[i] = load_metrics(run.run_dir)
+            else:
+                todo.append(i)
+        skipped = len(plan.runs) - len(todo)
+        csv_path = out / SWEEP_CSV
+
+        def flush() -> list[dict[str, Any]]:
+            rows = _rows(plan, metrics, verdicts)
+            write_csv_atomic(csv_path, rows)
+            return rows
+
+        flush()
+        done = failed = 0
+
+        def finished(i: int, m: dict) -> None:
+            nonlocal done, failed
+            metrics[i] = m
+            done += 1
+            failed += m.get("status") != "complete"
+            flush()
+            if progress is not None:
+                progress(done, failed, len(todo))
+
+        if progress is not None:
+            progress(0, 0, len(todo))
+        with _executor(backend, workers, scheduler) as pool:
+            if pool is None:
+                for i in todo:
+                    if stop.requested:
+                        break
+                    run = plan.runs[i]
+                    finished(i, execute_run(dump_config(run.cfg), str(run.run_dir)))
+            else:
+                futures = {}
+                for i in todo:
+                    run = plan.runs[i]
+                    futures[pool.submit(execute_run, dump_config(run.cfg), str(run.run_dir))] = i
+                for future in pool.as_completed(list(futures)):
+                    try:
+                        m = future.result()
+                    except Exception as exc:  # noqa: BLE001 (a worker's error fails its run only)
+                        m = {"status": "failed", "reason": " ".join(f"{exc!r}".split())}
+                    finished(futures[future], m)
+                    if stop.requested:
+                        pool.cancel(list(futures))
+                        break
+        rows = flush()
+        if stop.requested:
+            raise RunInterrupted(
+                f"{out}: interrupted by {stop.name} after {done} of {len(todo)} runs; "
+                f"finished runs are in {csv_path}; start the sweep again to resume",
+                stop.signum,
+            )
+        plot = None
+        if plan.cfg.sweep.plot is not None or plan.grid:
+            from pidexp.sweep_plots import plot_sweep
+
+            plot = plot_sweep(out / f"{plan.cfg.name}.png", plan, rows)
+    return SweepResult(rows, csv_path, plot, done, skipped)
+
+
+def _rows(plan: SweepPlan, metrics: dict[int, dict], verdicts: Any) -> list[dict[str, Any]]:
+    """One row per run; a point whose runs all finished gets its verdict (and verdict.json)."""
+    labels: dict[str, str] = {}
+    for name, point_cfg in plan.point_configs.items():
+        indices = [i for i, r in enumerate(plan.runs) if r.point == name]
+        if all(i in metrics for i in indices):
+            by_variant = {plan.runs[i].variant: metrics[i] for i in indices}
+            result = verdicts.evaluate(point_cfg, by_variant)
+            verdicts.write_verdict(plan.out_dir / name / "verdict.json", result)
+            labels[name] = result.label
+    rows = []
+    for i, run in enumerate(plan.runs):
+        m = metrics.get(i, {"status": "pending"})
+        rows.append(_row(plan, run, m, labels.get(run.point, "")))
+    return rows
+
+
+def _write_text_atomic(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, path)
+
+
+@contextlib.contextmanager
+def progress_bar(label: str) -> Iterator[Progress]:
+    """A bar over runs on stderr: done / failed / remaining, elapsed and ETA."""
+    from rich.console import Console
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress as Bar,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
+
+    bar = Bar(
+        TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+        TextColumn("runs, {task.fields[failed]} failed, {task.fields[remaining]} remaining"),
+        TimeElapsedColumn(), TextColumn("eta"), TimeRemainingColumn(),
+        console=Console(stderr=True),
+    )
+    task = None
+
+    def update(done: int, failed: int, total: int) -> None:
+        nonlocal task
+        if task is None and total == 0:
+            return
+        if task is None:
+            bar.start()
+            task = bar.add_task(label, total=max(total, 1), failed=0, remaining=total)
+        bar.update(task, completed=done, failed=failed, remaining=total - done)
+
+    try:
+        yield update
+    finally:
+        if task is not None:
+            bar.stop()

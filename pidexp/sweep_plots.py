@@ -1,0 +1,209 @@
+"""The plot of a sweep, drawn from its sweep.csv rows (`sweep.plot` of the study config).
+
+- ``polar``: a force-vector key as direction (angle) and magnitude (radius); colour
+  the first metric, marker the survival (dot: stands, cross: falls or fails);
+  one polar panel per value of ``facet``.
+- ``lines``: each metric against ``x``, one line per value of ``y``; a row per ``facet``.
+- ``region``: ``x`` against ``y``, green where the robot holds (complete, no fall,
+  slip < HOLD_SLIP), red where not, the first metric written in each cell; a panel
+  per ``facet``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from pidexp.plots import DPI, STYLE  # noqa: E402
+
+CONE_CMAP = "viridis"
+CONE_RANGE = (0.0, 1.2)  # colour scale of cone usage: beyond 1 a foot left its cone
+HOLD_COLORS = {True: "#7fc97f", False: "#f0027f", None: "0.8"}
+
+
+def plot_sweep(path: Path, plan: Any, rows: list[dict[str, Any]]) -> Path:
+    """Draw the study's plot into `path` (PNG) from run rows (`pidexp.sweep._row`)."""
+    spec = plan.cfg.sweep.plot
+    keys = list(plan.grid)
+    kind = spec.kind if spec is not None else ("region" if len(keys) >= 2 else "lines")
+    x = (spec.x if spec is not None else None) or (keys[0] if keys else None)
+    rest = [k for k in keys if k != x]
+    y = spec.y if spec is not None and spec.y else (rest[0] if rest and kind != "polar" else None)
+    rest = [k for k in rest if k != y]
+    facet = spec.facet if spec is not None and spec.facet else (rest[0] if rest else None)
+    metrics = list(spec.metrics) if spec is not None else ["cone_max_measured"]
+    draw = {"polar": _polar, "lines": _lines, "region": _region}[kind]
+    with plt.rc_context(STYLE):
+        fig = draw(rows, x, y, facet, metrics)
+        title = plan.cfg.name + (f" — {plan.cfg.description}" if plan.cfg.description else "")
+        fig.suptitle(title, fontsize=12, fontweight="bold")
+        fig.savefig(path, dpi=DPI)
+        plt.close(fig)
+    return path
+
+
+def value(row: dict[str, Any], key: str | None) -> Any:
+    """A row's grid value (sweep.csv stores JSON text)."""
+    if key is None:
+        return None
+    text = row.get(key)
+    try:
+        return json.loads(text) if isinstance(text, str) else text
+    except ValueError:
+        return text
+
+
+def number(row: dict[str, Any], key: str) -> float:
+    v = row.get(key)
+    if isinstance(v, bool):
+        return float(v)
+    try:
+        return float(v) if v not in (None, "") else math.nan
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def holds(row: dict[str, Any]) -> bool | None:
+    v = row.get("holds")
+    if v in (None, ""):
+        return None
+    return bool(int(v)) if isinstance(v, str) else bool(v)
+
+
+def _groups(rows: list[dict[str, Any]], facet: str | None) -> dict[str, list[dict[str, Any]]]:
+    """Rows per facet value (and per variant when there are several)."""
+    variants = {r["variant"] for r in rows}
+    out: dict[str, list] = {}
+    for r in rows:
+        parts = [f"{facet} = {_short(value(r, facet))}"] if facet else []
+        if len(variants) > 1:
+            parts.append(f"variant {r['variant']}")
+        out.setdefault(", ".join(parts) or "all runs", []).append(r)
+    return out
+
+
+def _short(v: Any) -> str:
+    if isinstance(v, float):
+        return f"{v:g}"
+    if isinstance(v, bool):
+        return str(v).lower()
+    return json.dumps(v) if isinstance(v, list) else str(v)
+
+
+def _polar(rows, x, y, facet, metrics) -> plt.Figure:
+    groups = _groups(rows, facet)
+    metric = metrics[0]
+    fig, axes = plt.subplots(1, len(groups), figsize=(5.2 * len(groups) + 1.5, 5.6),
+                             subplot_kw={"projection": "polar"}, squeeze=False,
+                             layout="constrained")
+    scatter = None
+    for ax, (label, group) in zip(axes[0], groups.items()):
+        for r in group:
+            vec = value(r, x)
+            if not isinstance(vec, list) or len(vec) < 2:
+                continue
+            angle, radius = math.atan2(vec[1], vec[0]), math.hypot(vec[0], vec[1])
+            ok = holds(r) and not number(r, "fall") > 0
+            c = number(r, metric)
+            scatter = ax.scatter([angle], [radius], c=[c if math.isfinite(c) else np.nan],
+                                 cmap=CONE_CMAP, vmin=CONE_RANGE[0], vmax=CONE_RANGE[1],
+                                 s=170 if ok else 130, marker="o" if ok else "X",
+                                 edgecolors="black" if ok else "red", linewidths=1.0)
+            if math.isfinite(c):
+                ax.annotate(f"{c:.2f}", (angle, radius), xytext=(0, 9),
+                            textcoords="offset points", ha="center", fontsize=7.5)
+        ax.set_title(f"{label}\nangle: push direction, radius: |{x}|", fontsize=10)
+        ax.set_rlabel_position(112)
+    if scatter is not None:
+        fig.colorbar(scatter, ax=axes[0].tolist(), shrink=0.75, label=f"{metric} [-]")
+    fig.text(0.01, 0.01, "dot: stands (holds)   red cross: falls, slides or fails",
+             fontsize=8.5)
+    return fig
+
+
+def _lines(rows, x, y, facet, metrics) -> plt.Figure:
+    groups = _groups(rows, facet)
+    fig, axes = plt.subplots(len(groups), len(metrics), figsize=(4.8 * len(metrics) + 1.8,
+                             3.6 * len(groups) + 0.6), squeeze=False, layout="constrained")
+    for row_axes, (label, group) in zip(axes, groups.items()):
+        series: dict[str, list] = {}
+        for r in group:
+            series.setdefault(_short(value(r, y)) if y else "", []).append(r)
+        for ax, metric in zip(row_axes, metrics):
+            for name, rs in series.items():
+                rs = sorted(rs, key=lambda r: _sort_key(value(r, x)))
+                xs = [_numeric(value(r, x)) for r in rs]
+                ys = [number(r, metric) for r in rs]
+                line, = ax.plot(xs, ys, marker="o", label=f"{y} = {name}" if y else None)
+                for xv, yv, r in zip(xs, ys, rs):
+                    if not holds(r):
+                        ax.plot([xv], [yv], "X", color="red", ms=9)
+            ax.set_xlabel(x or "")
+            ax.set_ylabel(metric)
+            ax.set_title(label if len(groups) > 1 else metric, fontsize=10)
+            if metric.startswith("cone"):
+                ax.axhline(1.0, color="black", ls=":", lw=1.2)
+            if y:
+                ax.legend(fontsize=8)
+    fig.text(0.01, 0.005, "red cross: the robot does not hold (falls, slides > 3 mm or fails)",
+             fontsize=8.5)
+    return fig
+
+
+def _region(rows, x, y, facet, metrics) -> plt.Figure:
+    groups = _groups(rows, facet)
+    metric = metrics[0]
+    fig, axes = plt.subplots(1, len(groups), figsize=(4.8 * len(groups) + 1.0, 4.6),
+                             squeeze=False, layout="constrained")
+    for ax, (label, group) in zip(axes[0], groups.items()):
+        xs = sorted({_short(value(r, x)) for r in group}, key=_sort_text)
+        ys = sorted({_short(value(r, y)) for r in group}, key=_sort_text)
+        for r in group:
+            i, j = xs.index(_short(value(r, x))), ys.index(_short(value(r, y)))
+            ax.add_patch(plt.Rectangle((i - 0.5, j - 0.5), 1, 1, color=HOLD_COLORS[holds(r)]))
+            c = number(r, metric)
+            text = "holds" if holds(r) else "falls" if number(r, "fall") > 0 else "slides"
+            if r.get("status") not in ("complete", None):
+                text = str(r.get("status"))
+            if math.isfinite(c):
+                text += f"\n{metric.split('_')[0]} {c:.2f}"
+            ax.text(i, j, text, ha="center", va="center", fontsize=8)
+        ax.set_xticks(range(len(xs)), xs)
+        ax.set_yticks(range(len(ys)), ys)
+        ax.set_xlim(-0.5, len(xs) - 0.5)
+        ax.set_ylim(-0.5, len(ys) - 0.5)
+        ax.set_xlabel(x or "")
+        ax.set_ylabel(y or "")
+        ax.grid(False)
+        ax.set_title(label, fontsize=10)
+    fig.text(0.01, 0.005, f"green: holds (no fall, slip < 3 mm); cell text: {metric}",
+             fontsize=8.5)
+    return fig
+
+
+def _numeric(v: Any) -> float:
+    if isinstance(v, bool):
+        return float(v)
+    if isinstance(v, (int, float)):
+        return float(v)
+    return math.nan
+
+
+def _sort_key(v: Any) -> tuple:
+    n = _numeric(v)
+    return (0, n, "") if math.isfinite(n) else (1, 0.0, json.dumps(v))
+
+
+def _sort_text(text: str) -> tuple:
+    try:
+        return (0, float(text), "")
+    except ValueError:
+        return (1, 0.0, text)
