@@ -5,5 +5,6 @@ controller its references each tick (see `experiments.standing`).
 """
 
 from experiments.standing import StandScenario
+from experiments.walking import WalkScenario
 
-SCENARIOS = {"stand": StandScenario}
+SCENARIOS = {"stand": StandScenario, "walk": WalkScenario}

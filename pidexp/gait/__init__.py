@@ -1,0 +1,1 @@
+"""Static walking: stance schedule, footholds, swing trajectories, touch-down detection."""

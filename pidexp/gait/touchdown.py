@@ -1,0 +1,73 @@
+"""Touch-down detection without force sensing (Section IV-E).
+
+A swing foot whose actual velocity departs from the expected one by more than a
+threshold has struck something: it becomes a stance foot at the next tick. The
+kind of a touch-down compares where it happened with the plan:
+
+- ``early``: more than the tolerance above the planned foothold height (the foot
+  met an obstacle, e.g. a block, before the end of its trajectory);
+- ``planned``: within the tolerance of the planned height;
+- ``late``: more than the tolerance below it (the trajectory ended in the air and
+  the foot found the ground while searching downwards);
+- ``none``: the search reached its depth limit without a detection (the foot is
+  made a stance foot anyway, the walk goes on).
+
+Detection is armed on the descending half of the swing: while the foot rises
+from lift-off it leaves a contact rather than making one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+KINDS = ("planned", "early", "late", "none")
+
+
+class Touchdown(NamedTuple):
+    leg: str
+    t: float  # [s] tick at which it was detected
+    kind: str  # one of KINDS
+    height_error: float  # [m] foot height - planned foothold height at detection
+    velocity_error: float  # [m/s] |v - v_des| at detection
+
+
+def velocity_error(v_actual: np.ndarray, v_desired: np.ndarray) -> float:
+    """|v - v_des| [m/s] of the swing foot's contact point."""
+    return float(np.linalg.norm(np.asarray(v_actual) - np.asarray(v_desired)))
+
+
+def classify(height_error: float, tolerance: float) -> str:
+    """early / planned / late from the foot height minus the planned height [m]."""
+    if height_error > tolerance:
+        return "early"
+    if height_error < -tolerance:
+        return "late"
+    return "planned"
+
+
+@dataclass(frozen=True)
+class TouchdownDetector:
+    threshold: float  # [m/s] velocity error that is an impact
+    tolerance: float  # [m] planned-height band
+    search_depth: float  # [m] below the planned height before giving up
+
+    def check(
+        self, leg: str, t: float, armed: bool, pos: np.ndarray, v_actual: np.ndarray,
+        z_desired: float, v_desired: np.ndarray, planned_z: float,
+    ) -> Touchdown | None:
+        """A Touchdown when this tick's swing-foot state is one, else None.
+
+        `pos`, `v_actual`: the foot's contact point [m] and velocity [m/s]; `z_desired`,
+        `v_desired`: the trajectory's height [m] and velocity [m/s]; `planned_z`: planned
+        foothold height [m]; `armed`: the swing is in its descending half.
+        """
+        err = velocity_error(v_actual, v_desired)
+        height_error = float(pos[2] - planned_z)
+        if armed and err > self.threshold:
+            return Touchdown(leg, t, classify(height_error, self.tolerance), height_error, err)
+        if planned_z - z_desired > self.search_depth:
+            return Touchdown(leg, t, "none", height_error, err)
+        return None
