@@ -270,6 +270,10 @@ def check_runnable(cfg: ExperimentConfig) -> None:
     """Raise ExperimentError ``<key>: <value>: <allowed>`` for what only the simulation
     knows (the scenario registry, the robot's bodies), before anything is written."""
     Simulation(cfg)
+    if cfg.render.enabled:
+        from pidexp.render import require_gl
+
+        require_gl(cfg.render)
 
 
 def run_variant(
@@ -284,6 +288,14 @@ def run_variant(
     if metrics_path.exists():
         metrics_path.unlink()
     (out_dir / "config.yaml").write_text(dump_config(cfg))
+    for pattern in ("snapshot_*.png", "run.gif", "run.mp4"):  # a rerun's pictures are its own
+        for old in out_dir.glob(pattern):
+            old.unlink()
+    renderer = None
+    if cfg.render.enabled:  # pidexp.render (and OpenGL) only when asked for
+        from pidexp.render import RunRenderer
+
+        renderer = RunRenderer(sim, out_dir)
     status, reason, fail_time = "complete", None, None
     with catch_stop_signals() as stop, RunRecorder(out_dir) as recorder:
         for _ in range(sim.ticks):
@@ -297,10 +309,14 @@ def run_variant(
                 break
             row, messages = tick_record(sim, t, ref, out, contacts, wrench)
             recorder.log_tick(t, row, messages)
+            if renderer is not None:
+                renderer.after_tick(t, ref, contacts)
             if progress is not None:
                 progress(t + cfg.control.dt)
             if fell:
                 break
+    if renderer is not None:
+        renderer.close()
     if stop.requested and status == "complete":
         status, reason = "interrupted", f"{stop.name} at t = {sim.world.time:.4f} s"
     df = pd.read_csv(out_dir / "timeseries.csv") if recorder.ticks else pd.DataFrame()
