@@ -107,10 +107,15 @@ def run(
     variant: Optional[str] = typer.Option(None, "--variant", help="Run only this variant."),
     duration: Optional[float] = typer.Option(None, "--duration", help="Simulated time [s]."),
     short: bool = typer.Option(False, "--quick", help="Run the short CI horizon ci.duration."),
+    render: bool = typer.Option(
+        False, "--render", help="Render snapshots / video as the config's render: block says."
+    ),
 ) -> None:
     """Simulate experiments, draw their figures and judge their expectations."""
     from pidexp.experiment import plan_experiments, run_experiment
 
+    if render:
+        overrides = [*overrides, "render.enabled=true"]
     try:
         if short and duration is not None:
             raise ConfigError("--quick and --duration exclude each other")
