@@ -193,6 +193,52 @@ def sweep(
 
 
 @app.command()
+def report(
+    results: Path = typer.Argument(Path("results"), help="Results folder."),
+    embed: bool = typer.Option(False, "--embed", help="Inline the images (one HTML file)."),
+) -> None:
+    """Write RESULTS/REPORT.md and RESULTS/report.html: figures, claims, verdicts, sweeps."""
+    from pidexp.report import write_report
+
+    try:
+        md, page = write_report(results, embed)
+    except PidexpError as exc:
+        _fail(exc)
+    typer.echo(f"{md}\n{page}")
+
+
+@app.command()
+def verdicts(
+    write: bool = typer.Option(False, "--write", help="Store the verdicts as the reference."),
+    check: bool = typer.Option(False, "--check", help="Fail when a verdict differs from it."),
+    configs: str = typer.Option("configs/fig*.yaml", "--configs", help="Glob of figure configs."),
+    reference: Path = typer.Option(Path("results/verdicts.json"), "--reference"),
+    out: Path = typer.Option(Path("results/quick"), "--out", help="Folder of the quick runs."),
+) -> None:
+    """Run the figure configs with --quick; write or check their verdicts (exit 1: changed)."""
+    from pidexp import regression
+
+    try:
+        if write == check:
+            raise ConfigError("give exactly one of --write and --check")
+        paths = regression.figure_configs(configs)
+        with _progress_bars() as factory:
+            entries = regression.quick_verdicts(paths, out, factory, typer.echo)
+        if write:
+            typer.echo(f"wrote {regression.write_reference(entries, reference)}")
+            raise typer.Exit(0)
+        every = configs == regression.FIGURE_GLOB
+        problems = regression.check(entries, reference, every)
+    except PidexpError as exc:
+        _fail(exc)
+    for line in problems:
+        typer.echo(f"error: {line}", err=True)
+    if not problems:
+        typer.echo(f"{len(entries)} figures: verdicts as in {reference}")
+    raise typer.Exit(1 if problems else 0)
+
+
+@app.command()
 def bench(
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
     ticks: int = typer.Option(500, "--ticks", min=1, help="Timed control ticks per stance."),

@@ -53,6 +53,8 @@ HOLD_SLIP = 0.003  # [m] a run "holds" when it completes, does not fall and slid
 SWEEP_CSV = "sweep.csv"
 MAX_NAME = 120  # characters of a point's folder name before it is shortened with a hash
 BACKENDS = ("local", "dask")
+SINGLE_THREAD = {k: "1" for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
+"""One BLAS thread per pool worker: `--workers N` runs N processes, not N times the cores."""
 
 Progress = Callable[[int, int, int], None]
 """``progress(done, failed, total)`` after every finished run (runs still to do only)."""
@@ -291,11 +293,18 @@ def _executor(backend: str, workers: int, scheduler: Optional[str]) -> Iterator[
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
+    saved = {k: os.environ.get(k) for k in SINGLE_THREAD}
+    os.environ.update(SINGLE_THREAD)  # read by each spawned worker's BLAS at import
     pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
     try:
         yield _LocalPool(pool)
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
 
 
 class _LocalPool:

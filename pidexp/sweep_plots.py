@@ -120,12 +120,12 @@ def _polar(rows, x, y, facet, metrics) -> plt.Figure:
             if math.isfinite(c):
                 ax.annotate(f"{c:.2f}", (angle, radius), xytext=(0, 9),
                             textcoords="offset points", ha="center", fontsize=7.5)
-        ax.set_title(f"{label}\nangle: push direction, radius: |{x}|", fontsize=10)
+        ax.set_title(f"{label}\nangle: direction, radius: |{x}|", fontsize=10, pad=22)
         ax.set_rlabel_position(112)
     if scatter is not None:
         fig.colorbar(scatter, ax=axes[0].tolist(), shrink=0.75, label=f"{metric} [-]")
-    fig.text(0.01, 0.01, "dot: stands (holds)   red cross: falls, slides or fails",
-             fontsize=8.5)
+    fig.supxlabel("dot: the robot holds   red cross: it falls, slides > 3 mm or the run fails;"
+                  "  numbers: " + metric, fontsize=9)
     return fig
 
 
@@ -147,14 +147,14 @@ def _lines(rows, x, y, facet, metrics) -> plt.Figure:
                     if not holds(r):
                         ax.plot([xv], [yv], "X", color="red", ms=9)
             ax.set_xlabel(x or "")
-            ax.set_ylabel(metric)
+            ax.set_ylabel(metric + (" [m]" if metric.startswith("slip") else ""))
             ax.set_title(label if len(groups) > 1 else metric, fontsize=10)
             if metric.startswith("cone"):
                 ax.axhline(1.0, color="black", ls=":", lw=1.2)
             if y:
                 ax.legend(fontsize=8)
-    fig.text(0.01, 0.005, "red cross: the robot does not hold (falls, slides > 3 mm or fails)",
-             fontsize=8.5)
+    fig.supxlabel("red cross: the robot does not hold (falls, slides > 3 mm or the run fails)",
+                  fontsize=9)
     return fig
 
 
@@ -184,8 +184,8 @@ def _region(rows, x, y, facet, metrics) -> plt.Figure:
         ax.set_ylabel(y or "")
         ax.grid(False)
         ax.set_title(label, fontsize=10)
-    fig.text(0.01, 0.005, f"green: holds (no fall, slip < 3 mm); cell text: {metric}",
-             fontsize=8.5)
+    fig.supxlabel(f"green: the robot holds (no fall, slip < 3 mm); cell text: {metric}",
+                  fontsize=9)
     return fig
 
 

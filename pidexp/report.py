@@ -1,0 +1,251 @@
+"""`pidexp report`: one page over a results folder, as Markdown and as HTML.
+
+For each experiment folder (``<results>/<name>/verdict.json``): its figure, the
+paper's claims (the expectations' descriptions) with their outcomes, the verdict
+and the key metrics of each variant. For each sweep folder (``sweep.csv``
+anywhere below): its plot and a summary table of its runs. The pages open from
+the file (relative image links, or ``embed=True`` for one self-contained HTML
+file with the images inlined as base64).
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import json
+import math
+import os
+from pathlib import Path
+from typing import Any, NamedTuple, Optional
+
+from pidexp.errors import ExperimentError
+
+REPORT_MD = "REPORT.md"
+REPORT_HTML = "report.html"
+FIGURE_METRICS = (
+    "cone_max_measured", "cone_max_pred", "slip_max", "fall", "torso_dev_max",
+    "swing_dev_max", "fext_hat_error_rms",
+)
+SWEEP_COLUMNS = ("status", "verdict", "holds", "cone_max_measured", "slip_max", "fall",
+                 "wall_s")
+VERDICT_TEXT = {"reproduced": "reproduced", "not reproduced": "not reproduced",
+                "failed": "failed", "no expectations": "no expectations"}
+
+
+class Table(NamedTuple):
+    header: list[str]
+    rows: list[list[str]]
+
+
+class Section(NamedTuple):
+    title: str
+    kind: str  # figure | sweep
+    image: Optional[Path]  # relative to the results folder
+    verdict: Optional[str]
+    paragraphs: list[str]
+    tables: list[tuple[str, Table]]  # (caption, table)
+
+
+def fmt(value: Any) -> str:
+    if value is None or value == "":
+        return "–"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        return "–" if not math.isfinite(value) else f"{value:.3g}"
+    if isinstance(value, str):
+        try:
+            number = float(value)
+        except ValueError:
+            return value
+        return fmt(number) if any(c in value for c in ".eE") else value
+    return str(value)
+
+
+def figure_section(results: Path, exp_dir: Path) -> Section:
+    """An experiment folder: figure, claims with outcomes, verdict, key metrics."""
+    verdict = json.loads((exp_dir / "verdict.json").read_text(encoding="utf-8"))
+    name = verdict.get("experiment", exp_dir.name)
+    description = _description(exp_dir)
+    claims = Table(["variant", "claim (paper)", "metric", "measured", "op", "target", "outcome"],
+                   [])
+    notes = []
+    for item in verdict.get("items", []):
+        target = item.get("target")
+        target_text = f"{item['other']} {fmt(target)}" if item.get("other") else fmt(target)
+        claims.rows.append([item.get("variant", ""), item.get("description", ""),
+                            item.get("metric", ""), fmt(item.get("measured")), item.get("op", ""),
+                            target_text, item.get("outcome", "").replace("_", " ")])
+        if item.get("known_failure"):
+            notes.append(f"{item.get('variant')}: {item.get('metric')}: {item['known_failure']}")
+    metric_names = list(FIGURE_METRICS)
+    for item in verdict.get("items", []):
+        if item.get("metric") not in metric_names and "." not in item.get("metric", ""):
+            metric_names.append(item["metric"])
+    metrics = Table(["variant", "status"] + metric_names, [])
+    for variant_dir in sorted(d for d in exp_dir.iterdir() if (d / "metrics.json").is_file()):
+        m = json.loads((variant_dir / "metrics.json").read_text(encoding="utf-8"))
+        metrics.rows.append([variant_dir.name, m.get("status", "")]
+                            + [fmt(m.get(k)) for k in metric_names])
+    image = exp_dir / f"{name}.png"
+    paragraphs = [description] if description else []
+    paragraphs += [f"Known failure — {n}" for n in notes]
+    tables = [("The paper's claims", claims)]
+    if metrics.rows:
+        tables.append(("Key metrics", metrics))
+    return Section(name, "figure", image.relative_to(results) if image.is_file() else None,
+                   verdict.get("label"), paragraphs, tables)
+
+
+def sweep_section(results: Path, sweep_dir: Path) -> Section:
+    """A sweep folder: its plot, a count of what held, a table of its runs."""
+    from pidexp.sweep import read_sweep_csv
+
+    rows = read_sweep_csv(sweep_dir / "sweep.csv")
+    fixed = {"point", "variant", "reason", "run_dir"} | set(SWEEP_COLUMNS)
+    metric_like = {"completed", "fall_time", "cone_max_pred", "torso_dev_max",
+                   "fext_hat_error_rms"}
+    keys = [k for k in (rows[0] if rows else {}) if k not in fixed | metric_like]
+    variants = sorted({r["variant"] for r in rows})
+    header = keys + (["variant"] if len(variants) > 1 else []) + list(SWEEP_COLUMNS)
+    table = Table(header, [])
+    for r in rows:
+        table.rows.append([r.get(k, "") for k in keys]
+                          + ([r["variant"]] if len(variants) > 1 else [])
+                          + [_sweep_cell(c, r.get(c, "")) for c in SWEEP_COLUMNS])
+    holding = sum(r.get("holds") == "1" for r in rows)
+    complete = sum(r.get("status") == "complete" for r in rows)
+    wall = sum(float(r["wall_s"]) for r in rows if r.get("wall_s"))
+    name = sweep_dir.name
+    description = _description(sweep_dir)
+    paragraphs = ([description] if description else []) + [
+        f"{len(rows)} runs over {', '.join(keys) or 'no grid keys'}: {complete} complete, "
+        f"the robot holds (no fall, slip < 3 mm) in {holding}; {wall:.0f} s of run time."
+    ]
+    image = sweep_dir / f"{name}.png"
+    return Section(name, "sweep", image.relative_to(results) if image.is_file() else None, None,
+                   paragraphs, [("Runs", table)])
+
+
+def _description(folder: Path) -> str:
+    """The `description` of the folder's config.yaml (read as plain YAML: an older run's
+    config may not validate against today's schema)."""
+    import yaml
+
+    try:
+        data = yaml.safe_load((folder / "config.yaml").read_text(encoding="utf-8"))
+    except (OSError, yaml.YAMLError):
+        return ""
+    text = data.get("description") if isinstance(data, dict) else None
+    return text if isinstance(text, str) else ""
+
+
+def _sweep_cell(column: str, text: str) -> str:
+    if column in ("holds", "fall"):
+        return {"1": "yes", "0": "no", "True": "yes", "False": "no"}.get(text, text or "–")
+    return fmt(text)
+
+
+def collect(results: Path) -> list[Section]:
+    """Sections for every experiment folder, then every sweep folder, by name."""
+    if not results.is_dir():
+        raise ExperimentError(f"{results}: no such results folder")
+    figures = sorted(p.parent for p in results.glob("*/verdict.json")
+                     if not (p.parent / "sweep.csv").is_file())
+    sweeps = sorted(p.parent for p in results.rglob("sweep.csv"))
+    sections = [figure_section(results, d) for d in figures]
+    sections += [sweep_section(results, d) for d in sweeps]
+    if not sections:
+        raise ExperimentError(
+            f"{results}: no experiment folders (verdict.json) or sweeps (sweep.csv) to report"
+        )
+    return sections
+
+
+def render_markdown(sections: list[Section]) -> str:
+    lines = ["# pidexp report", "",
+             "Generated by `pidexp report` from the results folder: each paper figure with its "
+             "claims, verdict and key metrics, then each sweep.", ""]
+    lines += ["| | verdict |", "|---|---|"]
+    lines += [f"| [{s.title}](#{_anchor(s.title)}) | {s.verdict or 'sweep'} |" for s in sections]
+    lines.append("")
+    for s in sections:
+        heading = f"## {s.title}" + (f" — {s.verdict}" if s.verdict else " (sweep)")
+        lines += [f'<a id="{_anchor(s.title)}"></a>', "", heading, ""]
+        if s.image is not None:
+            lines += [f"![{s.title}]({s.image.as_posix()})", ""]
+        for p in s.paragraphs:
+            lines += [_md_escape(p), ""]
+        for caption, table in s.tables:
+            lines += [f"**{caption}**", "", _md_table(table), ""]
+    return "\n".join(lines)
+
+
+def _anchor(title: str) -> str:
+    return "".join(c if c.isalnum() else "-" for c in title.lower())
+
+
+def _md_escape(text: str) -> str:
+    return text.replace("|", "\\|").replace("\n", " ")
+
+
+def _md_table(table: Table) -> str:
+    out = ["| " + " | ".join(table.header) + " |", "|" + "---|" * len(table.header)]
+    out += ["| " + " | ".join(_md_escape(str(c)) for c in row) + " |" for row in table.rows]
+    return "\n".join(out)
+
+
+CSS = """body{font-family:system-ui,sans-serif;max-width:1200px;margin:2em auto;padding:0 1em}
+table{border-collapse:collapse;margin:.5em 0 1.5em;font-size:.85em}
+td,th{border:1px solid #ccc;padding:.25em .5em;text-align:left}th{background:#f2f2f2}
+img{max-width:100%;border:1px solid #ddd}.v{padding:.1em .5em;border-radius:.3em}
+.reproduced{background:#c8efc8}.not-reproduced{background:#fde8b0}.failed{background:#f6c0c0}
+.no-expectations{background:#e0e0e0}"""
+
+
+def render_html(sections: list[Section], results: Path, embed: bool) -> str:
+    e = html.escape
+    parts = ["<!DOCTYPE html><html><head><meta charset='utf-8'><title>pidexp report</title>",
+             f"<style>{CSS}</style></head><body><h1>pidexp report</h1>",
+             "<p>Each paper figure with its claims, verdict and key metrics, then each sweep."
+             "</p><table><tr><th></th><th>verdict</th></tr>"]
+    for s in sections:
+        parts.append(f"<tr><td><a href='#{_anchor(s.title)}'>{e(s.title)}</a></td>"
+                     f"<td>{_badge(s.verdict) if s.verdict else 'sweep'}</td></tr>")
+    parts.append("</table>")
+    for s in sections:
+        parts.append(f"<h2 id='{_anchor(s.title)}'>{e(s.title)} "
+                     f"{_badge(s.verdict) if s.verdict else '(sweep)'}</h2>")
+        if s.image is not None:
+            src = s.image.as_posix()
+            if embed:
+                data = base64.b64encode((results / s.image).read_bytes()).decode()
+                src = f"data:image/png;base64,{data}"
+            parts.append(f"<p><img src='{e(src)}' alt='{e(s.title)}'></p>")
+        parts += [f"<p>{e(p)}</p>" for p in s.paragraphs]
+        for caption, table in s.tables:
+            parts.append(f"<p><b>{e(caption)}</b></p><table><tr>"
+                         + "".join(f"<th>{e(h)}</th>" for h in table.header) + "</tr>")
+            parts += ["<tr>" + "".join(f"<td>{e(str(c))}</td>" for c in row) + "</tr>"
+                      for row in table.rows]
+            parts.append("</table>")
+    parts.append("</body></html>")
+    return "\n".join(parts)
+
+
+def _badge(label: str) -> str:
+    css = label.replace(" ", "-")
+    return f"<span class='v {css}'>{html.escape(VERDICT_TEXT.get(label, label))}</span>"
+
+
+def write_report(results: str | Path = "results", embed: bool = False) -> tuple[Path, Path]:
+    """Write ``<results>/REPORT.md`` and ``<results>/report.html``; returns both paths."""
+    results = Path(results)
+    sections = collect(results)
+    md, page = results / REPORT_MD, results / REPORT_HTML
+    for path, text in ((md, render_markdown(sections)),
+                       (page, render_html(sections, results, embed))):
+        tmp = path.with_name(f".{path.name}.tmp")
+        tmp.write_text(text, encoding="utf-8")
+        os.replace(tmp, path)
+    return md, page
