@@ -60,11 +60,40 @@ def plot_experiment(exp_dir: str | Path, cfg: Any, variant_dirs: dict[str, Path]
     with plt.rc_context(STYLE):
         takes_cfg = len(inspect.signature(draw).parameters) > 2
         fig = draw(frames, titles, cfg) if takes_cfg else draw(frames, titles)
+        if getattr(cfg, "figure", None) in SNAPSHOT_FIGURES:
+            add_snapshots(fig, variant_dirs)
         heading = cfg.name + (f" — {cfg.description}" if getattr(cfg, "description", "") else "")
         fig.suptitle(heading, fontsize=12, fontweight="bold")
         fig.savefig(path, dpi=DPI)
         plt.close(fig)
     return path
+
+
+def add_snapshots(fig: Figure, variant_dirs: dict[str, Path]) -> None:
+    """A column of the variants' rendered snapshots (``snapshot_*.png``, pidexp.render) to
+    the right of the plots, as the paper's figures show the robot; nothing when none exist."""
+    shots = [(name, path) for name, d in variant_dirs.items()
+             for path in sorted(Path(d).glob("snapshot_*.png"))]
+    if not shots:
+        return
+    images = [plt.imread(path) for _, path in shots]
+    width, height = fig.get_size_inches()
+    aspect = max(im.shape[1] / im.shape[0] for im in images)
+    strip = min(0.5 * width, 0.94 * height / len(shots) * aspect)
+    fig.set_size_inches(width + strip, height)
+    left = width / (width + strip)
+    engine = fig.get_layout_engine()
+    if engine is not None and hasattr(engine, "set") and "rect" in engine.get():
+        engine.set(rect=(0, 0, left, 1))
+    else:
+        fig.subplots_adjust(right=left * 0.95)
+    cell = 0.94 / len(shots)
+    for i, ((name, path), image) in enumerate(zip(shots, images)):
+        ax = fig.add_axes((left, 0.94 - (i + 1) * cell, 1 - left, cell * 0.93))
+        ax.imshow(image)
+        ax.set_axis_off()
+        ax.set_title(f"{name}: rendered at t = {path.stem.removeprefix('snapshot_')} s",
+                     fontsize=10)
 
 
 def read_timeseries(run_dir: Path) -> pd.DataFrame | None:
@@ -137,6 +166,7 @@ def plot_timeseries(frames: Frames, titles: dict[str, str]) -> Figure:
     return fig
 
 
+SNAPSHOT_FIGURES = ("fig04", "fig09", "fig10", "fig11")  # the paper shows the robot beside them
 FIGURES: dict[str, Callable[..., Figure]] = {
     "fig04": plot_fig04,
     "timeseries": plot_timeseries,
