@@ -10,8 +10,12 @@ from its velocity error (pidexp.gait.touchdown); four feet then carry the
 robot for `walk.load_time` before the next shift.
 
 The robot starts in the standing pose of `experiments.standing`. Its torso
-keeps its initial orientation (parallel to the slope on the slope) and its
-initial height above the weighted average of the feet.
+keeps its initial orientation (parallel to the slope on the slope) and is held
+vertically above the weighted average of the feet, at the initial distance from
+the ground plane: support is about the gravity line, and on the 15° slope a
+torso held along the normal would put its centre of mass 0.13 m downhill of the
+support triangle's centroid. During the `walk.start` seconds of standing it
+moves there from the initial pose (minimum jerk).
 """
 
 from __future__ import annotations
@@ -48,7 +52,8 @@ class WalkScenario:
         mean0 = np.mean(list(feet0.values()), axis=0)
         self.offsets = {leg: feet0[leg] - mean0 for leg in FEET}  # nominal, from the feet's mean
         self.base0 = self.q0[:3].copy()
-        self.height = self.base0 - mean0  # torso above the feet's mean
+        # vertically above the feet's weighted mean, at the initial normal distance
+        self.height = np.array([0.0, 0.0, normal @ (self.base0 - mean0) / normal[2]])
         pin.framesForwardKinematics(robot.model, self._data, self.q0)
         self.R0 = self._data.oMf[robot.base_frame].rotation.copy()
         self.velocity = np.asarray(self.walk.velocity, dtype=float)
@@ -58,7 +63,7 @@ class WalkScenario:
         )
         self.phase: GaitPhase = self.schedule.first_phase()
         self.torso_from = self.base0.copy()
-        self.torso_to = self.base0.copy()
+        self.torso_to = self.torso_target(feet0, None)
         self.swing: SwingTrajectory | None = None
         self.touchdowns: list[Touchdown] = []
         self._tick_touchdown: Touchdown | None = None
@@ -86,9 +91,10 @@ class WalkScenario:
             vel[leg] = twist.linear.copy()
         return pos, vel
 
-    def torso_target(self, feet: dict[str, np.ndarray], swing_leg: str) -> np.ndarray:
-        """Weighted average of the feet (the swing leg's weight shrunk by walk.torso_shift)."""
-        a = self.walk.torso_shift
+    def torso_target(self, feet: dict[str, np.ndarray], swing_leg: str | None) -> np.ndarray:
+        """Weighted average of the feet (the swing leg's weight shrunk by walk.torso_shift;
+        equal weights without a swing leg), plus the torso's height."""
+        a = self.walk.torso_shift if swing_leg is not None else 0.0
         w = {leg: (1 - a) / 4 + (a / 3 if leg != swing_leg else 0.0) for leg in FEET}
         return sum(w[leg] * feet[leg] for leg in FEET) + self.height
 
@@ -121,7 +127,7 @@ class WalkScenario:
             touchdown = self.detector.check(
                 leg, t, armed=tau >= phase.duration / 2, pos=feet[leg], v_actual=vel[leg],
                 z_desired=float(ref.pos[2]), v_desired=ref.vel,
-                planned_z=float(self.swing.foothold[2]),
+                planned_z=float(self.swing.foothold[2]), searching=tau >= phase.duration,
             )
             if touchdown is not None:
                 self.touchdowns.append(touchdown)
@@ -140,8 +146,8 @@ class WalkScenario:
         feet, vel = self._feet(q, v)
         self._advance(t, feet, vel)
         phase = self.phase
-        if phase.kind == "shift":
-            T = phase.duration
+        if phase.kind in ("stand", "shift"):
+            T = max(phase.duration, 1e-9)
             s, ds, dds = min_jerk((t - phase.t_start) / T)
             delta = self.torso_to - self.torso_from
             torso = TaskReference(

@@ -56,18 +56,19 @@ class TouchdownDetector:
 
     def check(
         self, leg: str, t: float, armed: bool, pos: np.ndarray, v_actual: np.ndarray,
-        z_desired: float, v_desired: np.ndarray, planned_z: float,
+        z_desired: float, v_desired: np.ndarray, planned_z: float, searching: bool = False,
     ) -> Touchdown | None:
         """A Touchdown when this tick's swing-foot state is one, else None.
 
         `pos`, `v_actual`: the foot's contact point [m] and velocity [m/s]; `z_desired`,
         `v_desired`: the trajectory's height [m] and velocity [m/s]; `planned_z`: planned
-        foothold height [m]; `armed`: the swing is in its descending half.
+        foothold height [m]; `armed`: the swing is in its descending half; `searching`: past
+        the end of its trajectory.
         """
         err = velocity_error(v_actual, v_desired)
         height_error = float(pos[2] - planned_z)
         if armed and err > self.threshold:
             return Touchdown(leg, t, classify(height_error, self.tolerance), height_error, err)
-        if planned_z - z_desired > self.search_depth:
+        if searching and planned_z - z_desired > self.search_depth:
             return Touchdown(leg, t, "none", height_error, err)
         return None
