@@ -371,10 +371,10 @@ class Expectation(_Model):
 class CameraConfig(_Model):
     """Render camera: MuJoCo's free camera, looking at the torso plus `lookat`."""
 
-    distance: PosReal = 2.0  # [m] from the look-at point
+    distance: PosReal = 1.9  # [m] from the look-at point
     azimuth: Real = 135.0  # [deg] about world z, 0 looks along +x
-    elevation: Annotated[float, Strict(), Field(ge=-90, le=90)] = -20.0  # [deg], < 0 from above
-    lookat: Vec3 = (0.0, 0.0, -0.15)  # [m] offset from the torso position (world frame)
+    elevation: Annotated[float, Strict(), Field(ge=-90, le=90)] = -18.0  # [deg], < 0 from above
+    lookat: Vec3 = (0.0, 0.0, -0.22)  # [m] offset from the torso position (world frame)
 
 
 class RenderConfig(_Model):

@@ -370,12 +370,12 @@ def annotate(image, text: str):
 
     from PIL import Image, ImageDraw, ImageFont
 
-    size = max(11, image.width // 58)
+    size = max(12, image.width // 40)
     try:
         font = ImageFont.load_default(size=size)
     except TypeError:  # Pillow < 10.1
         font = ImageFont.load_default()
-    chars = max(20, int(image.width / (0.52 * size)))
+    chars = max(20, int(image.width / (0.5 * size)))
     lines = textwrap.wrap(text, chars)
     band = (size + 4) * len(lines) + 6
     out = Image.new("RGB", (image.width, image.height + band), "white")
