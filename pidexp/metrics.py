@@ -310,6 +310,10 @@ def compute_metrics(
     slip = {foot: compute_slip(df, foot) for foot in FEET}
     metrics["slip_foot"] = slip
     metrics["slip_max"] = max((s for s in slip.values() if s is not None), default=None)
+    if "gait_phase" in df:  # a walk (scenario walk): the walking metrics of pidexp.gait.metrics
+        from pidexp.gait.metrics import walking_metrics
+
+        metrics.update(walking_metrics(df, cfg, fell=metrics["fall"]))
     planned = getattr(cfg, "duration", None)
     if planned is not None:
         period = float(np.median(np.diff(t))) if len(t) > 1 else 0.0

@@ -1,0 +1,102 @@
+"""Walking metrics from a walk's ``timeseries.csv`` (added to metrics.json by
+`pidexp.metrics.compute_metrics` when the run has gait columns).
+
+| metric | meaning |
+|---|---|
+| `walk_distance` | [m] torso displacement along the commanded direction (horizontal), first to last tick |
+| `walk_speed_mean` | [m/s] walk_distance / time walked (from `walk.start`) |
+| `walk_speed_cmd` | [m/s] the commanded speed |
+| `falls` | 1 when the run ended in a fall, else 0 |
+| `steps_completed` | touch-downs (each ends one step) |
+| `touchdowns` | per kind: planned, early, late, none |
+| `stance_phases` | continuous stance phases of all feet |
+| `slip_stance_mean`, `slip_stance_max` | [m] sliding of a foot's contact point within one stance phase |
+| `slipping_stance_phases` | stance phases that slid more than SLIP_EVENT |
+| `walk_scrape_ticks` | ticks with contact at the swing foot while its target is more than SCRAPE_CLEARANCE from its lift-off point and above its planned foothold |
+| `tau_max` | [Nm] largest joint torque commanded |
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from pidexp.gait.touchdown import KINDS
+from pidexp.metrics import FEET, column, flag, runs, stance_mask, swing_mask, vector
+
+SLIP_EVENT = 0.01  # [m] a stance phase sliding more than this is a slip (a 3 cm foot's third)
+SCRAPE_CLEARANCE = 0.01  # [m]
+
+
+def stance_slips(df: pd.DataFrame) -> list[float]:
+    """Sliding distance [m] of every continuous stance phase of every foot (integral of the
+    contact point's tangential velocity, `slidevel_<F>_*`)."""
+    t = column(df, "t")
+    dt = np.diff(t, prepend=np.nan)
+    dt[0] = dt[1] if len(dt) > 1 else 0.0
+    slips = []
+    for foot in FEET:
+        step = np.nan_to_num(vector(df, f"slidevel_{foot}") * dt[:, None])
+        for start, stop in runs(stance_mask(df, foot)):
+            phase = np.cumsum(step[start:stop], axis=0)
+            slips.append(float(np.linalg.norm(phase, axis=1).max()) if len(phase) else 0.0)
+    return slips
+
+
+def touchdown_counts(df: pd.DataFrame) -> dict[str, int]:
+    counts = dict.fromkeys(KINDS, 0)
+    for foot in FEET:
+        name = f"touchdown_{foot}"
+        if name not in df:
+            continue
+        kinds = df[name].dropna().astype(str).str.strip()
+        for kind, n in kinds[kinds != ""].value_counts().items():
+            counts[kind] = counts.get(kind, 0) + int(n)
+    return counts
+
+
+def walk_scrape_ticks(df: pd.DataFrame) -> int:
+    swinging = swing_mask(df)
+    des = vector(df, "swing_des")
+    planned_z = column(df, "foothold_z")
+    legs = df["swing_leg"].astype(str).to_numpy() if "swing_leg" in df else []
+    count = 0
+    for start, stop in runs(swinging):
+        leg = legs[start]
+        away = np.linalg.norm(des[start:stop] - des[start], axis=1) > SCRAPE_CLEARANCE
+        above = np.nan_to_num(des[start:stop, 2] - planned_z[start:stop]) > SCRAPE_CLEARANCE
+        count += int((flag(df, f"contact_{leg}")[start:stop] & away & above).sum())
+    return count
+
+
+def walking_metrics(df: pd.DataFrame, cfg: Any = None, fell: bool = False) -> dict[str, Any]:
+    """The walking metrics of the module docstring."""
+    walk = getattr(cfg, "walk", None)
+    v_cmd = np.asarray(walk.velocity if walk is not None else (0.0, 0.0), dtype=float)
+    speed_cmd = float(np.linalg.norm(v_cmd))
+    direction = v_cmd / speed_cmd if speed_cmd > 0 else np.array([1.0, 0.0])
+    base = vector(df, "base")[:, :2]
+    t = column(df, "t")
+    distance = float((base[-1] - base[0]) @ direction) if len(df) else None
+    walked = (t[-1] - (walk.start if walk is not None else t[0])) if len(df) else 0.0
+    slips = stance_slips(df)
+    counts = touchdown_counts(df)
+    tau_cols = [c for c in df.columns if c.startswith("tau_") and c != "tau_base_norm"
+                and not c.endswith("_us")]
+    return {
+        "walk_distance": distance,
+        "walk_speed_mean": distance / walked if distance is not None and walked > 0 else None,
+        "walk_speed_cmd": speed_cmd,
+        "falls": int(bool(fell)),
+        "steps_completed": int(sum(counts.values())),
+        "touchdowns": counts,
+        "stance_phases": len(slips),
+        "slip_stance_mean": float(np.mean(slips)) if slips else None,
+        "slip_stance_max": float(np.max(slips)) if slips else None,
+        "slipping_stance_phases": int(sum(s > SLIP_EVENT for s in slips)),
+        "walk_scrape_ticks": walk_scrape_ticks(df),
+        "tau_max": float(np.nanmax(np.abs(df[tau_cols].to_numpy(dtype=float))))
+        if tau_cols else None,
+    }
