@@ -67,3 +67,6 @@ expect:
     description: "the robot keeps standing"
 ci:
   duration: 2.0
+# `pidexp run --render`: a snapshot near the end of the push, seen across its direction.
+render:
+  times: [3.5]

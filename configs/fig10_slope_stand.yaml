@@ -65,3 +65,7 @@ expect:
     description: "with tau_c the robot keeps standing"
 ci:
   duration: 1.0
+# `pidexp run --render`: a snapshot of the steady stance, from downhill.
+render:
+  times: [3.0]
+  camera: {distance: 2.2, azimuth: 60.0, elevation: -15.0}
