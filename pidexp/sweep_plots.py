@@ -26,7 +26,7 @@ from pidexp.plots import DPI, STYLE  # noqa: E402
 
 CONE_CMAP = "viridis"
 CONE_RANGE = (0.0, 1.2)  # colour scale of cone usage: beyond 1 a foot left its cone
-HOLD_COLORS = {True: "#7fc97f", False: "#f0027f", None: "0.8"}
+HOLD_COLORS = {True: "#9fd89f", False: "#f4a6a6", None: "0.85"}
 
 
 def plot_sweep(path: Path, plan: Any, rows: list[dict[str, Any]]) -> Path:

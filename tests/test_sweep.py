@@ -1,0 +1,194 @@
+"""Sweeps (grid expansion, resume, workers, Dask), the report page and the verdict check."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from pidexp.cli import app
+from pidexp.sweep import plan_sweep, point_name, read_sweep_csv, run_sweep
+
+TINY = """\
+name: tiny
+description: "a tiny study"
+duration: 0.1
+sim: {friction: 0.5}
+expect:
+  - {metric: fall, op: "==", value: 0, description: "the robot keeps standing"}
+sweep:
+  grid:
+    controller.mu: [0.4, 0.6]
+    controller.use_fext_hat: [true, false]
+  plot: {kind: region, x: controller.mu, y: controller.use_fext_hat}
+ci: {duration: 0.05}
+"""
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("study") / "tiny.yaml"
+    path.write_text(TINY)
+    return path
+
+
+@pytest.fixture(scope="module")
+def finished_sweep(study: Path, tmp_path_factory) -> Path:
+    """The 2 x 2 study, end to end through the CLI with two workers."""
+    out = tmp_path_factory.mktemp("sweeps") / "tiny"
+    result = CliRunner().invoke(app, ["sweep", str(study), "--workers", "2", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    return out
+
+
+def test_grid_expansion_is_the_cartesian_product(study: Path, tmp_path: Path) -> None:
+    plan = plan_sweep(study, ["sim.friction=0.3,0.8"], tmp_path)
+    assert len(plan.runs) == 2 * 2 * 2
+    assert list(plan.grid) == ["controller.mu", "controller.use_fext_hat", "sim.friction"]
+    combos = {(r.cfg.controller.mu, r.cfg.controller.use_fext_hat, r.cfg.sim.friction)
+              for r in plan.runs}
+    assert len(combos) == 8
+    names = [r.point for r in plan.runs]
+    assert len(set(names)) == 8
+    assert names[0] == "controller.mu-0.4__controller.use_fext_hat-true__sim.friction-0.3"
+    assert plan_sweep(study, ["sim.friction=0.3,0.8"], tmp_path).runs[5].point == names[5]
+    assert all(r.cfg.sweep.grid == {} for r in plan.runs)  # runs do not carry the grid
+    assert not tmp_path.joinpath("tiny").exists()
+
+
+def test_point_names_are_filesystem_safe() -> None:
+    name = point_name((("disturbances.0.force", [40.0, -0.5, 0]), ("controller.solver", "a b/c")))
+    assert name == "disturbances.0.force-40.0_-0.5_0__controller.solver-a_b_c"
+    assert len(point_name((("x", "y" * 500),))) <= 120
+
+
+def test_polar_grid_and_vector_values(study: Path, tmp_path: Path) -> None:
+    cfg = study.parent / "polar.yaml"
+    cfg.write_text(
+        "duration: 0.1\ndisturbances: [{start: 0.0, duration: 0.1}]\nsweep:\n  grid:\n"
+        "    disturbances.0.force: {magnitude: [10, 20], direction_deg: [0, 90]}\n"
+    )
+    forces = [r.cfg.disturbances[0].force for r in plan_sweep(cfg, (), tmp_path).runs]
+    assert forces == [(10.0, 0.0, 0.0), (0.0, 10.0, 0.0), (20.0, 0.0, 0.0), (0.0, 20.0, 0.0)]
+    grid = ["disturbances.0.force=[0,30,0],[30,0,0]"]
+    forces = [r.cfg.disturbances[0].force for r in plan_sweep(cfg, grid, tmp_path).runs]
+    assert forces == [(0.0, 30.0, 0.0), (30.0, 0.0, 0.0)]
+
+
+@pytest.mark.parametrize("grid, message", [
+    ("controller.mux=1,2", "--grid controller.mux=1: controller.mux: unknown key 'mux'"),
+    ("controller.mu=-1", "controller.mu: -1: must be > 0"),
+    ("controller.mu", "expected dotted.key=value1,value2"),
+])
+def test_bad_grid_is_refused_before_any_run(study: Path, tmp_path: Path, grid: str,
+                                            message: str) -> None:
+    out = tmp_path / "out"
+    result = CliRunner().invoke(app, ["sweep", str(study), "--grid", grid, "--out", str(out)])
+    assert result.exit_code == 2
+    assert message in result.output
+    assert len(result.output.strip().splitlines()) == 1
+    assert not out.exists()
+
+
+def test_two_by_two_sweep_with_two_workers(finished_sweep: Path) -> None:
+    rows = read_sweep_csv(finished_sweep / "sweep.csv")
+    assert len(rows) == 4
+    assert {r["status"] for r in rows} == {"complete"}
+    assert {r["verdict"] for r in rows} == {"reproduced"}
+    assert {(r["controller.mu"], r["controller.use_fext_hat"]) for r in rows} == {
+        ("0.4", "true"), ("0.4", "false"), ("0.6", "true"), ("0.6", "false")}
+    for r in rows:
+        assert float(r["wall_s"]) > 0 and r["holds"] == "1" and float(r["cone_max_measured"]) < 1
+        run_dir = finished_sweep / r["point"] / r["variant"]
+        assert json.loads((run_dir / "metrics.json").read_text())["status"] == "complete"
+        assert (finished_sweep / r["point"] / "verdict.json").is_file()
+    assert (finished_sweep / "tiny.png").stat().st_size > 10_000
+    assert not list(finished_sweep.glob(".*.tmp"))
+
+
+def test_resume_skips_complete_runs_and_retries_failed_only_when_asked(
+    study: Path, finished_sweep: Path, tmp_path: Path
+) -> None:
+    out = tmp_path / "tiny"
+    plan = plan_sweep(study, (), out)
+    assert run_sweep(plan).ran == 4
+    mtimes = {r.run_dir: (r.run_dir / "metrics.json").stat().st_mtime_ns for r in plan.runs}
+    again = run_sweep(plan)
+    assert (again.ran, again.skipped) == (0, 4)
+    assert {r.run_dir: (r.run_dir / "metrics.json").stat().st_mtime_ns for r in plan.runs} == mtimes
+
+    failed = plan.runs[1].run_dir / "metrics.json"
+    failed.write_text(json.dumps({"status": "failed", "reason": "test"}))
+    (plan.runs[2].run_dir / "metrics.json").unlink()  # a run killed before it finished
+    result = run_sweep(plan)
+    assert result.ran == 1 and [r["status"] for r in result.rows].count("failed") == 1
+    result = run_sweep(plan, retry_failed=True)
+    assert result.ran == 1 and {r["status"] for r in result.rows} == {"complete"}
+
+    changed = plan_sweep(study, ["sim.friction=0.6"], out)  # other configs: run again
+    assert run_sweep(changed).ran == 4
+
+
+def test_dask_backend_on_a_local_cluster(study: Path, tmp_path: Path) -> None:
+    distributed = pytest.importorskip("distributed")
+    plan = plan_sweep(study, ["controller.use_fext_hat=true"], tmp_path / "tiny")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        result = run_sweep(plan, backend="dask", scheduler=cluster.scheduler_address)
+    assert result.ran == 2
+    assert [r["status"] for r in result.rows] == ["complete", "complete"]
+    assert all((r.run_dir / "metrics.json").is_file() for r in plan.runs)
+
+
+def test_report_on_a_small_results_folder(finished_sweep: Path, study: Path,
+                                          tmp_path: Path) -> None:
+    results = tmp_path / "results"
+    run = CliRunner().invoke(app, ["run", str(study), "--out", str(results / "tiny_fig")])
+    assert run.exit_code == 0, run.output
+    sweeps = results / "ablations"
+    sweeps.mkdir()
+    (sweeps / "tiny").mkdir()
+    for name in ("sweep.csv", "tiny.png", "config.yaml"):
+        (sweeps / "tiny" / name).write_bytes((finished_sweep / name).read_bytes())
+    result = CliRunner().invoke(app, ["report", str(results)])
+    assert result.exit_code == 0, result.output
+    md = (results / "REPORT.md").read_text()
+    assert "## tiny — reproduced" in md
+    assert "the robot keeps standing" in md and "holds" in md
+    assert "![tiny](tiny_fig/tiny.png)" in md
+    assert "## tiny (sweep)" in md and "![tiny](ablations/tiny/tiny.png)" in md
+    assert md.count("| 0.4 | true |") == 1
+    page = (results / "report.html").read_text()
+    assert "<img src='tiny_fig/tiny.png'" in page
+    for link in ("tiny_fig/tiny.png", "ablations/tiny/tiny.png"):
+        assert (results / link).is_file()
+    assert CliRunner().invoke(app, ["report", str(results), "--embed"]).exit_code == 0
+    assert "data:image/png;base64," in (results / "report.html").read_text()
+    empty = CliRunner().invoke(app, ["report", str(tmp_path / "nothing")])
+    assert empty.exit_code == 2 and "no such results folder" in empty.output
+
+
+def test_verdicts_check_detects_a_changed_verdict(study: Path, tmp_path: Path) -> None:
+    figure = tmp_path / "figtiny.yaml"
+    figure.write_text(TINY.replace("name: tiny", "name: figtiny"))
+    ref = tmp_path / "verdicts.json"
+    common = ["--configs", str(tmp_path / "fig*.yaml"), "--reference", str(ref),
+              "--out", str(tmp_path / "quick")]
+    written = CliRunner().invoke(app, ["verdicts", "--write", *common])
+    assert written.exit_code == 0, written.output
+    entry = json.loads(ref.read_text())["figures"]["figtiny"]
+    assert entry["label"] == "reproduced" and entry["duration"] == 0.05
+    assert (tmp_path / "quick" / "figtiny" / "figtiny.png").is_file()
+    same = CliRunner().invoke(app, ["verdicts", "--check", *common])
+    assert same.exit_code == 0, same.output
+
+    data = json.loads(ref.read_text())
+    data["figures"]["figtiny"]["items"][0]["outcome"] = "not_reproduced"
+    data["figures"]["figtiny"]["label"] = "not reproduced"
+    ref.write_text(json.dumps(data))
+    changed = CliRunner().invoke(app, ["verdicts", "--check", *common])
+    assert changed.exit_code == 1
+    assert ("figtiny: verdict changed at the quick horizon: verdict 'not reproduced' -> "
+            "'reproduced'; default: fall ==: not_reproduced -> holds") in changed.output
