@@ -412,10 +412,11 @@ def share_limits(axes) -> None:
 
 
 def _register_figures() -> None:
-    """The standing figures live in `pidexp.figures` (they use the panels above)."""
-    from pidexp.figures import standing
+    """The standing and walking figures live in `pidexp.figures` (they use the panels above)."""
+    from pidexp.figures import standing, walking
 
     FIGURES.update(standing.FIGURES)
+    FIGURES.update(walking.FIGURES)
 
 
 _register_figures()

@@ -1,0 +1,160 @@
+"""Figures of the walks: Fig. 9 (random blocks) and Fig. 11(b) (up the 15° slope).
+
+One column per variant: the torso's path seen from above with the feet's
+touch-downs and the blocks, the feet's heights over time with every touch-down
+marked by its kind, the swing foot's velocity error against the touch-down
+threshold, and the stance feet's friction-cone usage.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch, Rectangle
+
+from pidexp import plots as P
+from pidexp.figures.standing import panel_title
+from pidexp.metrics import FEET, column, flag, vector
+
+TOUCHDOWN_STYLE = {  # kind: marker, colour, label
+    "planned": ("o", "tab:green", "planned touch-down"),
+    "early": ("v", "tab:red", "early touch-down (obstacle)"),
+    "late": ("s", "tab:orange", "late touch-down (searched down)"),
+    "none": ("X", "black", "search gave up"),
+}
+BLOCK_COLOR = "0.8"
+
+
+def touchdown_events(df: pd.DataFrame) -> list[tuple[str, str, int]]:
+    """(foot, kind, tick) of every touch-down in the timeseries."""
+    events = []
+    for foot in FEET:
+        name = f"touchdown_{foot}"
+        if name not in df:
+            continue
+        kinds = df[name].astype(object).where(df[name].notna(), "").astype(str).str.strip()
+        for tick in np.flatnonzero(kinds.to_numpy() != ""):
+            events.append((foot, kinds.iloc[tick], int(tick)))
+    return events
+
+
+def blocks_of(cfg: Any) -> list:
+    if cfg is None or getattr(cfg.terrain, "kind", "flat") != "blocks":
+        return []
+    from pidexp.sim.terrain import random_blocks
+
+    return list(random_blocks(cfg.terrain.blocks, cfg.terrain.seed))
+
+
+def path_panel(ax, df: pd.DataFrame, cfg: Any) -> None:
+    """Top view: blocks, feet tracks, touch-downs by kind, torso actual and desired."""
+    for block in blocks_of(cfg):
+        (cx, cy), (sx, sy) = block.centre, block.size
+        ax.add_patch(Rectangle((cx - sx / 2, cy - sy / 2), sx, sy, fc=BLOCK_COLOR, ec="0.5",
+                               lw=0.8, zorder=0))
+        ax.text(cx, cy, f"{100 * block.height:.0f}", ha="center", va="center", fontsize=7,
+                color="0.35", zorder=1)
+    for foot, color in P.FOOT_COLORS.items():
+        xy = vector(df, f"foot_{foot}")
+        ax.plot(xy[:, 0], xy[:, 1], color=color, lw=0.8, alpha=0.6)
+    for foot, kind, tick in touchdown_events(df):
+        marker, color, _ = TOUCHDOWN_STYLE.get(kind, TOUCHDOWN_STYLE["none"])
+        p = vector(df, f"foot_{foot}")[tick]
+        ax.plot(p[0], p[1], marker=marker, color=color, ms=7, mec="k", mew=0.6, ls="")
+    base, des = vector(df, "base"), vector(df, "torso_des")
+    ax.plot(des[:, 0], des[:, 1], color=P.DESIRED_COLOR, lw=1.3, ls="--")
+    ax.plot(base[:, 0], base[:, 1], color=P.ACTUAL_COLOR, lw=1.8)
+    ax.plot(base[-1, 0], base[-1, 1], marker=">", color=P.ACTUAL_COLOR, ms=8)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_aspect("equal", adjustable="datalim")
+
+
+def heights_panel(ax, df: pd.DataFrame) -> None:
+    """Feet heights over time with touch-downs marked by kind; the swing target dashed."""
+    t = column(df, "t")
+    for foot, color in P.FOOT_COLORS.items():
+        ax.plot(t, column(df, f"foot_{foot}_z"), color=color, lw=1.3)
+    ax.plot(t, column(df, "swing_des_z"), color="0.25", lw=0.9, ls="--")
+    for foot, kind, tick in touchdown_events(df):
+        marker, color, _ = TOUCHDOWN_STYLE.get(kind, TOUCHDOWN_STYLE["none"])
+        ax.plot(t[tick], column(df, f"foot_{foot}_z")[tick], marker=marker, color=color, ms=7,
+                mec="k", mew=0.6, ls="")
+    ax.set_ylabel("foot contact-point height [m]")
+
+
+def verr_panel(ax, df: pd.DataFrame, threshold: float | None) -> None:
+    """Swing foot |v - v_des| against the touch-down threshold."""
+    t = column(df, "t")
+    ax.plot(t, column(df, "swing_verr"), color="tab:brown", lw=1.1)
+    if threshold is not None:
+        ax.axhline(threshold, color="k", ls=":", lw=1.2)
+        ax.text(t[0], threshold, " touch-down threshold", va="bottom", fontsize=8.5)
+    for foot, kind, tick in touchdown_events(df):
+        marker, color, _ = TOUCHDOWN_STYLE.get(kind, TOUCHDOWN_STYLE["none"])
+        ax.axvline(t[tick], color=color, lw=0.7, alpha=0.6)
+    ax.set_ylabel("swing foot |v − v_des| [m/s]")
+    top = np.nanmax(column(df, "swing_verr")) if np.isfinite(column(df, "swing_verr")).any() else 1
+    ax.set_ylim(0, min(max(2.5 * (threshold or 0.1), 1.1 * top), 1.0))
+
+
+def cone_panel(ax, df: pd.DataFrame) -> None:
+    """Measured cone usage of the stance feet in contact (QP prediction dashed)."""
+    t = column(df, "t")
+    for foot, color in P.FOOT_COLORS.items():
+        stance = flag(df, f"stance_{foot}")
+        ax.plot(t, np.where(stance, column(df, f"cone_{foot}"), np.nan), color=color, lw=1.2)
+        ax.plot(t, np.where(stance, column(df, f"cone_pred_{foot}"), np.nan), color=color,
+                lw=0.9, ls="--", alpha=0.7)
+    ax.axhline(1.0, color="k", lw=1.2, ls=":")
+    ax.set_ylim(0, P.CONE_YMAX)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("|f_t| / (μ f_n)")
+
+
+def legend_handles() -> list:
+    handles = [Line2D([], [], color=c, lw=2.5, label=f) for f, c in P.FOOT_COLORS.items()]
+    handles += [Line2D([], [], marker=m, color=c, mec="k", ls="", ms=8, label=label)
+                for m, c, label in TOUCHDOWN_STYLE.values()]
+    handles += [Line2D([], [], color=P.ACTUAL_COLOR, lw=2, label="torso actual"),
+                Line2D([], [], color=P.DESIRED_COLOR, lw=1.5, ls="--", label="torso desired"),
+                Line2D([], [], color="0.25", lw=1, ls="--", label="swing-foot target"),
+                Line2D([], [], color="k", lw=1.2, ls="--", label="cone: QP prediction"),
+                Line2D([], [], color="k", lw=1.2, ls=":", label="threshold / cone edge"),
+                Patch(fc=BLOCK_COLOR, ec="0.5", label="block (height in cm)")]
+    return handles
+
+
+def plot_walk(frames: P.Frames, titles: dict[str, str], cfg: Any = None) -> Figure:
+    """Figs. 9 and 11(b): torso path, feet heights and touch-downs, detection, cone usage."""
+    n = len(frames)
+    fig, axes = plt.subplots(4, n, figsize=(8.0 * n + 2.8, 15), squeeze=False,
+                             layout="constrained",
+                             gridspec_kw={"height_ratios": [1.5, 1.1, 0.8, 0.9]})
+    threshold = cfg.walk.touchdown_threshold if cfg is not None else None
+    for col, (name, df) in enumerate(frames.items()):
+        ax_path, ax_h, ax_v, ax_c = axes[:, col]
+        panel_title(ax_path, titles[name], "torso path and touch-downs (top view)")
+        ax_h.set_title("feet heights; touch-downs by kind")
+        ax_v.set_title("touch-down detection: swing-foot velocity error")
+        ax_c.set_title("friction-cone usage of the stance feet (measured, MuJoCo)")
+        if df is None:
+            for ax in axes[:, col]:
+                P.no_data(ax)
+            continue
+        path_panel(ax_path, df, cfg)
+        heights_panel(ax_h, df)
+        verr_panel(ax_v, df, threshold)
+        cone_panel(ax_c, df)
+        for ax in (ax_h, ax_v):
+            ax.sharex(ax_c)
+    P.outside_legend(axes[0, -1], legend_handles())
+    return fig
+
+
+FIGURES = {"fig09": plot_walk, "fig11b": plot_walk}
