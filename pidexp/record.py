@@ -172,6 +172,19 @@ class RunRecorder:
             )
         self._ticks += 1
 
+    def add_channel(self, topic: str, schema_name: str, schema: dict) -> None:
+        """Register `topic` with a given JSON schema and name (e.g. Foxglove's well-known
+        ``foxglove.SceneUpdate``) instead of the one inferred from its first message."""
+        if self._mcap is None:
+            raise RuntimeError("RunRecorder is not open; use it as a context manager")
+        schema_id = self._mcap.register_schema(
+            name=schema_name, encoding=SchemaEncoding.JSONSchema,
+            data=json.dumps(schema, separators=(",", ":")).encode(),
+        )
+        self._channels[topic] = self._mcap.register_channel(
+            topic=topic, message_encoding=MessageEncoding.JSON, schema_id=schema_id,
+        )
+
     def close(self) -> None:
         """Finish the MCAP (summary, index) and flush the CSV; safe to call twice."""
         try:
