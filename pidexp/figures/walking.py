@@ -67,8 +67,8 @@ def path_panel(ax, df: pd.DataFrame, cfg: Any) -> None:
         p = vector(df, f"foot_{foot}")[tick]
         ax.plot(p[0], p[1], marker=marker, color=color, ms=7, mec="k", mew=0.6, ls="")
     base, des = vector(df, "base"), vector(df, "torso_des")
-    ax.plot(des[:, 0], des[:, 1], color=P.DESIRED_COLOR, lw=1.3, ls="--")
-    ax.plot(base[:, 0], base[:, 1], color=P.ACTUAL_COLOR, lw=1.8)
+    ax.plot(base[:, 0], base[:, 1], color=P.ACTUAL_COLOR, lw=2.2)
+    ax.plot(des[:, 0], des[:, 1], color=P.DESIRED_COLOR, lw=1.0, ls="--")
     ax.plot(base[-1, 0], base[-1, 1], marker=">", color=P.ACTUAL_COLOR, ms=8)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
