@@ -212,11 +212,11 @@ def previous_state(run: SweepRun) -> str:
     status = metrics.get("status")
     if status not in ("complete", "failed", "interrupted"):
         return "missing"
-    try:
-        same = (run.run_dir / "config.yaml").read_text(encoding="utf-8") == dump_config(run.cfg)
-    except OSError:
-        same = False
-    return status if same else "stale"
+    try:  # read back through the schema: keys added since (with defaults) change nothing
+        stored = load_config(run.run_dir / "config.yaml").model_dump(mode="json")
+    except ConfigError:
+        return "stale"
+    return status if stored == run.cfg.model_dump(mode="json") else "stale"
 
 
 def _row(plan: SweepPlan, run: SweepRun, metrics: dict, verdict_label: str) -> dict[str, Any]:

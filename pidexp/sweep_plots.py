@@ -122,6 +122,8 @@ def _polar(rows, x, y, facet, metrics) -> plt.Figure:
                             textcoords="offset points", ha="center", fontsize=7.5)
         ax.set_title(f"{label}\nangle: direction, radius: |{x}|", fontsize=10, pad=22)
         ax.set_rlabel_position(112)
+        radii = [math.hypot(*value(r, x)[:2]) for r in group if isinstance(value(r, x), list)]
+        ax.set_rlim(0, 1.15 * max(radii, default=1.0) or 1.0)
     if scatter is not None:
         fig.colorbar(scatter, ax=axes[0].tolist(), shrink=0.75, label=f"{metric} [-]")
     fig.supxlabel("dot: the robot holds   red cross: it falls, slides > 3 mm or the run fails;"

@@ -6,6 +6,7 @@ import json
 from pathlib import Path
 
 import pytest
+import yaml
 from typer.testing import CliRunner
 
 from pidexp.cli import app
@@ -118,6 +119,12 @@ def test_resume_skips_complete_runs_and_retries_failed_only_when_asked(
     again = run_sweep(plan)
     assert (again.ran, again.skipped) == (0, 4)
     assert {r.run_dir: (r.run_dir / "metrics.json").stat().st_mtime_ns for r in plan.runs} == mtimes
+
+    stored = plan.runs[0].run_dir / "config.yaml"  # written before a key with a default existed
+    data = yaml.safe_load(stored.read_text())
+    del data["controller"]["estimator"]
+    stored.write_text(yaml.safe_dump(data))
+    assert run_sweep(plan).ran == 0
 
     failed = plan.runs[1].run_dir / "metrics.json"
     failed.write_text(json.dumps({"status": "failed", "reason": "test"}))
