@@ -19,7 +19,7 @@ from matplotlib.patches import Patch, Rectangle
 
 from pidexp import plots as P
 from pidexp.figures.standing import panel_title
-from pidexp.metrics import FEET, column, flag, vector
+from pidexp.metrics import FEET, column, fall_metrics, flag, vector
 
 TOUCHDOWN_STYLE = {  # kind: marker, colour, label
     "planned": ("o", "tab:green", "planned touch-down"),
@@ -28,6 +28,8 @@ TOUCHDOWN_STYLE = {  # kind: marker, colour, label
     "none": ("X", "black", "search gave up"),
 }
 BLOCK_COLOR = "0.8"
+FALL_VIEW = 0.25  # [s] a fallen run's axes show it until this long before the fall
+FALL_HEIGHT, FALL_TILT_DEG = 0.25, 45.0  # = pidexp.runner's fall criterion
 
 
 def touchdown_events(df: pd.DataFrame) -> list[tuple[str, str, int]]:
@@ -117,6 +119,23 @@ def cone_panel(ax, df: pd.DataFrame) -> None:
     ax.set_ylabel("|f_t| / (μ f_n)")
 
 
+def view_until_fall(ax_path, ax_h, df: pd.DataFrame, fall_time: float) -> None:
+    """Limit the path and height axes to the walk up to FALL_VIEW before the fall (the
+    tumble itself would squeeze it into a corner)."""
+    before = column(df, "t") < fall_time - FALL_VIEW
+    if before.sum() < 2:
+        return
+    points = np.vstack([vector(df, f"foot_{f}")[before] for f in FEET] + [vector(df, "base")[before]])
+    lo, hi = np.nanmin(points, axis=0), np.nanmax(points, axis=0)
+    pad = 0.1
+    ax_path.set_xlim(lo[0] - pad, hi[0] + pad)
+    ax_path.set_ylim(lo[1] - pad, hi[1] + pad)
+    z = np.concatenate([column(df, f"foot_{f}_z")[before] for f in FEET])
+    ax_h.set_ylim(np.nanmin(z) - 0.02, np.nanmax(z) + 0.05)
+    ax_path.set_title(ax_path.get_title() + f"\n(the robot falls at t = {fall_time:.2f} s; "
+                      f"axes show the walk until {FALL_VIEW:g} s before)", fontsize=10)
+
+
 def legend_handles() -> list:
     handles = [Line2D([], [], color=c, lw=2.5, label=f) for f, c in P.FOOT_COLORS.items()]
     handles += [Line2D([], [], marker=m, color=c, mec="k", ls="", ms=8, label=label)
@@ -147,10 +166,16 @@ def plot_walk(frames: P.Frames, titles: dict[str, str], cfg: Any = None) -> Figu
             for ax in axes[:, col]:
                 P.no_data(ax)
             continue
+        fall_time = fall_metrics(df, FALL_HEIGHT, FALL_TILT_DEG)["fall_time"]
         path_panel(ax_path, df, cfg)
         heights_panel(ax_h, df)
         verr_panel(ax_v, df, threshold)
         cone_panel(ax_c, df)
+        if fall_time is not None:
+            view_until_fall(ax_path, ax_h, df, fall_time)
+            for ax in (ax_h, ax_v, ax_c):
+                ax.axvline(fall_time, color="k", lw=1.5)
+                ax.text(fall_time, ax.get_ylim()[1], " fall", va="top", fontsize=9)
         for ax in (ax_h, ax_v):
             ax.sharex(ax_c)
     P.outside_legend(axes[0, -1], legend_handles())

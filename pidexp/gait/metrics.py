@@ -3,8 +3,8 @@
 
 | metric | meaning |
 |---|---|
-| `walk_distance` | [m] torso displacement along the commanded direction (horizontal), first to last tick |
-| `walk_speed_mean` | [m/s] walk_distance / time walked (from `walk.start`) |
+| `walk_distance` | [m] torso displacement along the commanded direction (horizontal), from `walk.start` (the end of standing) to the last tick |
+| `walk_speed_mean` | [m/s] walk_distance / the time it took |
 | `walk_speed_cmd` | [m/s] the commanded speed |
 | `falls` | 1 when the run ended in a fall, else 0 |
 | `steps_completed` | touch-downs (each ends one step) |
@@ -79,8 +79,11 @@ def walking_metrics(df: pd.DataFrame, cfg: Any = None, fell: bool = False) -> di
     direction = v_cmd / speed_cmd if speed_cmd > 0 else np.array([1.0, 0.0])
     base = vector(df, "base")[:, :2]
     t = column(df, "t")
-    distance = float((base[-1] - base[0]) @ direction) if len(df) else None
-    walked = (t[-1] - (walk.start if walk is not None else t[0])) if len(df) else 0.0
+    start = walk.start if walk is not None else (t[0] if len(t) else 0.0)
+    first = int(np.searchsorted(t, start - 1e-9)) if len(t) else 0
+    walking = len(df) and first < len(df)
+    distance = float((base[-1] - base[first]) @ direction) if walking else None
+    walked = float(t[-1] - t[first]) if walking else 0.0
     slips = stance_slips(df)
     counts = touchdown_counts(df)
     tau_cols = [c for c in df.columns if c.startswith("tau_") and c != "tau_base_norm"
