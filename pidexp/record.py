@@ -125,6 +125,7 @@ class RunRecorder:
         self._columns: list[str] | None = None
         self._column_set: frozenset[str] = frozenset()
         self._channels: dict[str, int] = {}
+        self._plain: set[str] = set()
         self._ticks = 0
         self._csv_file = None
         self._csv = None
@@ -163,7 +164,7 @@ class RunRecorder:
         self._write_row(row)
         log_time = time_ns(t)
         for topic, message in (messages or {}).items():
-            data = to_jsonable(message)
+            data = message if topic in self._plain else to_jsonable(message)
             channel_id = self._channel(topic, data)
             payload = json.dumps(data, separators=(",", ":"), allow_nan=False).encode()
             self._mcap.add_message(
@@ -172,9 +173,12 @@ class RunRecorder:
             )
         self._ticks += 1
 
-    def add_channel(self, topic: str, schema_name: str, schema: dict) -> None:
+    def add_channel(self, topic: str, schema_name: str, schema: dict, plain: bool = False) -> None:
         """Register `topic` with a given JSON schema and name (e.g. Foxglove's well-known
-        ``foxglove.SceneUpdate``) instead of the one inferred from its first message."""
+        ``foxglove.SceneUpdate``) instead of the one inferred from its first message.
+        `plain`: its messages are already plain finite JSON values (no `to_jsonable` pass)."""
+        if plain:
+            self._plain.add(topic)
         if self._mcap is None:
             raise RuntimeError("RunRecorder is not open; use it as a context manager")
         schema_id = self._mcap.register_schema(

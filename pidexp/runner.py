@@ -32,6 +32,7 @@ from pidexp.control.dynamics import ModelErrors, perturbed_model
 from pidexp.control.fast import make_controller
 from pidexp.control.tasks import ImpedanceTask
 from pidexp.errors import ExperimentError, SimulationDiverged
+from pidexp.foxglove import FoxgloveScene
 from pidexp.interrupt import catch_stop_signals
 from pidexp.metrics import compute_metrics, write_metrics
 from pidexp.record import RunRecorder
@@ -297,7 +298,9 @@ def run_variant(
 
         renderer = RunRenderer(sim, out_dir)
     status, reason, fail_time = "complete", None, None
+    scene = FoxgloveScene(sim)
     with catch_stop_signals() as stop, RunRecorder(out_dir) as recorder:
+        scene.register(recorder)
         for _ in range(sim.ticks):
             if stop.requested:
                 break
@@ -308,6 +311,7 @@ def run_variant(
                 status, reason, fail_time = "failed", str(exc), sim.world.time
                 break
             row, messages = tick_record(sim, t, ref, out, contacts, wrench)
+            messages.update(scene.messages(t, ref, contacts))
             recorder.log_tick(t, row, messages)
             if renderer is not None:
                 renderer.after_tick(t, ref, contacts)

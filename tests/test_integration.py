@@ -19,6 +19,7 @@ import yaml
 from mcap.reader import make_reader
 from typer.testing import CliRunner
 
+from pidexp import foxglove
 from pidexp.cli import app
 from pidexp.config import dump_config, load_config, load_config_dict, quick, variant_configs
 from pidexp.robot import FEET, JOINTS
@@ -193,11 +194,13 @@ def test_mcap_reads_back_one_message_per_tick_per_channel(fig04_run, fig04_cfg):
         df = _read_csv(out, name)
         summary, messages = _mcap_messages(out / name / "run.mcap")
         topics = {c.topic for c in summary.channels.values()}
-        assert topics == TOPICS
+        assert topics == TOPICS | set(foxglove.TOPICS)  # the 3D scene: tests/test_render.py
         counts = summary.statistics.channel_message_counts
-        assert all(counts[cid] == len(df) for cid in summary.channels), name
+        per_tick = TOPICS | {foxglove.TOPIC_TF}
+        assert all(counts[cid] == len(df) for cid, c in summary.channels.items()
+                   if c.topic in per_tick), name
         times = [round(t * 1e9) for t in df["t"]]
-        for topic in TOPICS:
+        for topic in per_tick:
             assert [log_time for log_time, _ in messages[topic]] == times, (name, topic)
 
 
