@@ -256,5 +256,22 @@ def bench(
     typer.echo(json.dumps(result) if as_json else format_bench(result))
 
 
+@app.command("inspect")
+def inspect_command(
+    mcap: Path = typer.Argument(..., help="An MCAP file (a run folder's run.mcap)."),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
+) -> None:
+    """Channels, schemas, message counts, time range and each channel's fields of an MCAP."""
+    import json
+
+    from pidexp.inspect import format_report, inspect_mcap
+
+    try:
+        report = inspect_mcap(mcap)
+    except PidexpError as exc:
+        _fail(exc)
+    typer.echo(json.dumps(report.to_dict()) if as_json else format_report(report))
+
+
 if __name__ == "__main__":
     app()

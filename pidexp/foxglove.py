@@ -219,7 +219,7 @@ def geom_primitives(model: mujoco.MjModel, geoms: list[int], rgba) -> dict[str, 
     """Cubes / spheres / cylinders of MuJoCo primitive geoms, in their body's frame."""
     out: dict[str, list] = {"cubes": [], "spheres": [], "cylinders": []}
     for g in geoms:
-        kind, size = model.geom_type[g], model.geom_size[g]
+        kind, size = int(model.geom_type[g]), model.geom_size[g]
         p = pose(model.geom_pos[g], model.geom_quat[g])
         c = color(rgba)
         if kind == mujoco.mjtGeom.mjGEOM_BOX:
