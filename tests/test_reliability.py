@@ -128,7 +128,7 @@ BAD_INPUT = [
     ("just text\n", [], ["top level is str"]),
     ("sim: {dt: .nan}\n", [], ["sim.dt", "nan", "finite"]),
     ("controller: {mu: .inf}\n", [], ["controller.mu", "inf", "finite"]),
-    ("scenario: walk\n", [], ["scenario", "'walk'", "must be one of ['stand']"]),
+    ("scenario: fly\n", [], ["scenario", "'fly'", "must be one of ['stand', 'walk']"]),
     ("disturbances: [{start: 0.1, duration: 0.1, body: head}]\n", [],
      ["disturbances.0.body", "'head'", "must be a robot body", "LF_SHANK"]),
     ("controller: {solver: osqp}\n", [], ["controller.solver", "'osqp'", "piqp"]),
