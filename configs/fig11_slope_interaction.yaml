@@ -75,7 +75,7 @@ expect:
     known_failure: "same cause: the feet slide 1.2 m before the fall"
 ci:
   duration: 1.5
-# `pidexp run --render`: a snapshot during the downhill push (the 50 N feet are sliding), from downhill.
+# `pidexp run --render`: a snapshot during the downhill push (the 50 N feet are sliding), from the side.
 render:
   times: [3.3]
-  camera: {distance: 2.2, azimuth: 60.0, elevation: -15.0}
+  camera: {distance: 2.0, azimuth: 80.0, elevation: -12.0}
