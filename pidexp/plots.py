@@ -9,6 +9,7 @@ figure (`FIGURES`); an unknown or absent figure name gets the generic
 from __future__ import annotations
 
 import inspect
+import textwrap
 from pathlib import Path
 from typing import Any, Callable
 
@@ -124,13 +125,14 @@ def plot_fig04(frames: Frames, titles: dict[str, str]) -> Figure:
                              layout="constrained")
     for col, (name, df) in enumerate(frames.items()):
         top, bottom = axes[0, col], axes[1, col]
-        top.set_title(f"{titles[name]}\nfriction-cone usage of the stance feet")
-        bottom.set_title(f"{titles[name]}\ntorso ground projection (top view)")
+        title = textwrap.fill(titles[name], 80)  # a known failure's reason is long
+        top.set_title(f"{title}\nfriction-cone usage of the stance feet")
+        bottom.set_title(f"{name}\ntorso ground projection (top view)")
         if df is None:
             no_data(top), no_data(bottom)
             continue
         t_drawn = column(df, "t")[reference_tick(df)]
-        bottom.set_title(f"{titles[name]}\ntorso ground projection (top view), "
+        bottom.set_title(f"{name}\ntorso ground projection (top view), "
                          f"feet and forces at t = {t_drawn:.2f} s")
         cone_usage_panel(top, df)
         ground_projection_panel(bottom, df)

@@ -325,7 +325,10 @@ class RunRenderer:
     def save_png(self, image: np.ndarray, path: Path, stamp: str) -> None:
         from PIL import Image
 
-        annotate(Image.fromarray(image), f"{stamp}   {self.legend}").save(path, optimize=True)
+        picture = annotate(Image.fromarray(image), f"{stamp}   {self.legend}")
+        picture = picture.quantize(colors=256, method=Image.Quantize.MEDIANCUT,
+                                   dither=Image.Dither.NONE)  # a palette PNG: half the bytes
+        picture.save(path, optimize=True)
 
     def close(self) -> dict:
         """Write the video (if any), free the GL context; returns counts and timing."""
