@@ -168,7 +168,7 @@ def plot_timeseries(frames: Frames, titles: dict[str, str]) -> Figure:
     return fig
 
 
-SNAPSHOT_FIGURES = ("fig04", "fig09", "fig10", "fig11")  # the paper shows the robot beside them
+SNAPSHOT_FIGURES = ("fig04", "fig09", "fig10", "fig11", "fig11b")  # the paper shows the robot
 FIGURES: dict[str, Callable[..., Figure]] = {
     "fig04": plot_fig04,
     "timeseries": plot_timeseries,
