@@ -71,5 +71,9 @@ expect:
     op: "=="
     value: 0
     description: "no stance foot slides more than 1 cm within a stance phase"
+  - metric: tau_max
+    op: "<"
+    value: 80.0
+    description: "stance-set changes need no torque beyond ANYmal's 80 Nm actuator limit"
 ci:
   duration: 3.0

@@ -60,6 +60,11 @@ expect:
     op: "<"
     value: 1.0
     description: "the stance feet's measured contact forces stay inside their cones"
+  - metric: tau_max
+    variant: shift_60
+    op: "<"
+    value: 80.0
+    description: "no joint torque reaches ANYmal's 80 Nm actuator limit"
   - metric: falls
     variant: shift_100
     op: "=="

@@ -162,6 +162,13 @@ expect:
   other: null
   known_failure: null
   description: the stance feet's measured contact forces stay inside their cones
+- metric: tau_max
+  variant: shift_60
+  op: <
+  value: 80.0
+  other: null
+  known_failure: null
+  description: no joint torque reaches ANYmal's 80 Nm actuator limit
 - metric: falls
   variant: shift_100
   op: ==

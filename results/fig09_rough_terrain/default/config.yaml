@@ -168,6 +168,13 @@ expect:
   other: null
   known_failure: null
   description: no stance foot slides more than 1 cm within a stance phase
+- metric: tau_max
+  variant: null
+  op: <
+  value: 80.0
+  other: null
+  known_failure: null
+  description: stance-set changes need no torque beyond ANYmal's 80 Nm actuator limit
 variants: {}
 ci:
   duration: 3.0
