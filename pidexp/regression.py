@@ -103,7 +103,9 @@ def load_reference(path: Path = REFERENCE) -> dict[str, dict]:
     try:
         return json.loads(path.read_text(encoding="utf-8"))["figures"]
     except FileNotFoundError:
-        raise ExperimentError(f"{path}: missing; create it with `pidexp verdicts --write`") from None
+        raise ExperimentError(
+            f"{path}: missing; create it with `pidexp verdicts --write`"
+        ) from None
     except (OSError, ValueError, KeyError) as exc:
         raise ExperimentError(f"{path}: unreadable: {exc}") from None
 

@@ -43,6 +43,7 @@ from pidexp.config import (
 from pidexp.errors import ConfigError, ExperimentError, RunInterrupted
 from pidexp.interrupt import catch_stop_signals
 from pidexp.lock import lock_output
+from pidexp.workers import BACKENDS, open_executor
 from pidexp.metrics import load_metrics
 
 KEY_METRICS = (
@@ -52,9 +53,6 @@ KEY_METRICS = (
 HOLD_SLIP = 0.003  # [m] a run "holds" when it completes, does not fall and slides less
 SWEEP_CSV = "sweep.csv"
 MAX_NAME = 120  # characters of a point's folder name before it is shortened with a hash
-BACKENDS = ("local", "dask")
-SINGLE_THREAD = {k: "1" for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
-"""One BLAS thread per pool worker: `--workers N` runs N processes, not N times the cores."""
 
 Progress = Callable[[int, int, int], None]
 """``progress(done, failed, total)`` after every finished run (runs still to do only)."""
@@ -266,78 +264,6 @@ def read_sweep_csv(path: str | Path) -> list[dict[str, str]]:
         return list(csv.DictReader(f))
 
 
-@contextlib.contextmanager
-def _executor(backend: str, workers: int, scheduler: Optional[str]) -> Iterator[Any]:
-    """Something with ``submit(fn, *args) -> future`` and ``as_completed(futures)``, or None
-    (run inline, in this process)."""
-    if backend == "dask":
-        try:
-            from distributed import Client
-            from distributed import as_completed as dask_completed
-        except ImportError:
-            raise ExperimentError(
-                "--backend dask needs the dask extra: python -m pip install -e '.[dask]'"
-            ) from None
-        try:
-            client = Client(scheduler, timeout=30) if scheduler else Client(
-                n_workers=workers, threads_per_worker=1
-            )
-        except (OSError, TimeoutError) as exc:
-            raise ExperimentError(f"--scheduler {scheduler}: cannot connect: {exc}") from None
-        with client:
-            yield _DaskPool(client, dask_completed)
-        return
-    if workers <= 1:
-        yield None
-        return
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
-
-    saved = {k: os.environ.get(k) for k in SINGLE_THREAD}
-    os.environ.update(SINGLE_THREAD)  # read by each spawned worker's BLAS at import
-    pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
-    try:
-        yield _LocalPool(pool)
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
-        for k, v in saved.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
-
-
-class _LocalPool:
-    def __init__(self, pool: Any):
-        self.pool = pool
-
-    def submit(self, fn: Callable, *args: Any) -> Any:
-        return self.pool.submit(fn, *args)
-
-    def as_completed(self, futures: list) -> Iterator[Any]:
-        from concurrent.futures import as_completed
-
-        return as_completed(futures)
-
-    def cancel(self, futures: list) -> None:
-        for f in futures:
-            f.cancel()
-
-
-class _DaskPool:
-    def __init__(self, client: Any, as_completed: Callable):
-        self.client, self._as_completed = client, as_completed
-
-    def submit(self, fn: Callable, *args: Any) -> Any:
-        return self.client.submit(fn, *args, pure=False)
-
-    def as_completed(self, futures: list) -> Iterator[Any]:
-        return self._as_completed(futures)
-
-    def cancel(self, futures: list) -> None:
-        self.client.cancel(futures)
-
-
 def run_sweep(
     plan: SweepPlan,
     workers: int = 1,
@@ -395,7 +321,7 @@ def run_sweep(
 
         if progress is not None:
             progress(0, 0, len(todo))
-        with _executor(backend, workers, scheduler) as pool:
+        with open_executor(backend, workers, scheduler) as pool:
             if pool is None:
                 for i in todo:
                     if stop.requested:

@@ -1,0 +1,90 @@
+"""Where sweep runs execute: inline, a local process pool, or a Dask cluster.
+
+`open_executor` yields None (run inline, in this process) or a pool with
+``submit(fn, *args) -> future``, ``as_completed(futures)`` and ``cancel(futures)``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+from collections.abc import Callable, Iterator
+from typing import Any, Optional
+
+from pidexp.errors import ExperimentError
+
+BACKENDS = ("local", "dask")
+SINGLE_THREAD = {k: "1" for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
+"""One BLAS thread per pool worker: `--workers N` runs N processes, not N times the cores."""
+
+
+@contextlib.contextmanager
+def open_executor(backend: str, workers: int, scheduler: Optional[str]) -> Iterator[Any]:
+    """A pool for `backend` (`--workers` processes, or a Dask client), or None for one local
+    worker (run inline)."""
+    if backend == "dask":
+        try:
+            from distributed import Client
+            from distributed import as_completed as dask_completed
+        except ImportError:
+            raise ExperimentError(
+                "--backend dask needs the dask extra: python -m pip install -e '.[dask]'"
+            ) from None
+        try:
+            client = Client(scheduler, timeout=30) if scheduler else Client(
+                n_workers=workers, threads_per_worker=1
+            )
+        except (OSError, TimeoutError) as exc:
+            raise ExperimentError(f"--scheduler {scheduler}: cannot connect: {exc}") from None
+        with client:
+            yield _DaskPool(client, dask_completed)
+        return
+    if workers <= 1:
+        yield None
+        return
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    saved = {k: os.environ.get(k) for k in SINGLE_THREAD}
+    os.environ.update(SINGLE_THREAD)  # read by each spawned worker's BLAS at import
+    pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
+    try:
+        yield _LocalPool(pool)
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+class _LocalPool:
+    def __init__(self, pool: Any):
+        self.pool = pool
+
+    def submit(self, fn: Callable, *args: Any) -> Any:
+        return self.pool.submit(fn, *args)
+
+    def as_completed(self, futures: list) -> Iterator[Any]:
+        from concurrent.futures import as_completed
+
+        return as_completed(futures)
+
+    def cancel(self, futures: list) -> None:
+        for f in futures:
+            f.cancel()
+
+
+class _DaskPool:
+    def __init__(self, client: Any, as_completed: Callable):
+        self.client, self._as_completed = client, as_completed
+
+    def submit(self, fn: Callable, *args: Any) -> Any:
+        return self.client.submit(fn, *args, pure=False)
+
+    def as_completed(self, futures: list) -> Iterator[Any]:
+        return self._as_completed(futures)
+
+    def cancel(self, futures: list) -> None:
+        self.client.cancel(futures)
