@@ -246,3 +246,13 @@ def test_full_flat_walk(tmp_path):
     assert not m["fall"] and m["steps_completed"] >= 9
     assert m["touchdowns"]["planned"] == m["steps_completed"]
     assert m["walk_speed_mean"] > 0.03 and m["slipping_stance_phases"] == 0
+
+
+def test_printed_nullspace_loses_the_walk_at_the_first_lift_off(tmp_path):
+    """With the printed kinematic N_1 = I - J_1^+ J_1 the torso task's force leaks into the
+    swing foot: the robot falls within half a second of LH's lift-off (at 1.1 s); the
+    consistent N_1 (the default, test above) walks on."""
+    data = {"name": "walk_printed", "scenario": "walk", "duration": 2.0,
+            "controller": {"nullspace": "printed"}}
+    m = run_variant(load_config_dict(data, "walk_printed.yaml"), tmp_path).metrics
+    assert m["fall"] and m["fall_time"] < 1.6
