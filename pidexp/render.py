@@ -113,6 +113,8 @@ def render_spec(sim) -> mujoco.MjSpec:
     """The simulated robot and terrain with colours, a checker floor, a light and a sky."""
     cfg = sim.cfg
     spec = mujoco_robot_spec(friction=cfg.sim.friction)
+    for leg in FEET:
+        spec.body(f"{leg}_FOOT").geoms[0].name = f"{leg}_foot"
     sim.terrain.add_to_spec(spec, friction=cfg.sim.friction)
     spec.compiler.discardvisual = False  # keep the textures and materials added here
     spec.visual.global_.offwidth = max(cfg.render.width, 640)
@@ -250,7 +252,12 @@ class RunRenderer:
         self.frames: list = []
         self.snapshots: list[Path] = []
         self.frame_seconds: list[float] = []
-        self.foot_geom = {leg: sim.world.foot_geom[leg] for leg in FEET}
+        if self.model.nq != sim.world.model.nq:
+            raise RuntimeError("render model and simulated model differ in nq")
+        self.foot_geom = {
+            leg: mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, f"{leg}_foot")
+            for leg in FEET
+        }
         self.mu = sim.cfg.sim.friction
         self.legend = LEGEND.format(f=FORCE_SCALE * 1e3, p=PUSH_SCALE * 1e3, mu=self.mu)
 
