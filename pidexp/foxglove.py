@@ -125,6 +125,7 @@ GRF_RGBA = {"r": 0.0, "g": 0.8, "b": 1.0, "a": 1.0}
 PUSH_RGBA = {"r": 0.9, "g": 0.05, "b": 0.85, "a": 1.0}
 ACTUAL_RGBA = {"r": 0.12, "g": 0.47, "b": 0.71, "a": 1.0}
 DESIRED_RGBA = {"r": 0.84, "g": 0.15, "b": 0.16, "a": 1.0}
+SHELL_RGBA = {**ACTUAL_RGBA, "a": 0.45}
 _IDENTITY = {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}
 _X, _Z = (1.0, 0.0, 0.0), (0.0, 0.0, 1.0)
 
@@ -336,10 +337,10 @@ class FoxgloveScene:
                     a = arrow(point, FORCE_SCALE * np.asarray(contact.force), GRF_RGBA)
                     if a is not None:
                         arrows.append(a)
-            if leg == ref.swing_leg:
-                spheres.append(sphere(centre, 0.044, ACTUAL_RGBA))
+            if leg == ref.swing_leg:  # a translucent shell around the foot, the target inside
+                spheres.append(sphere(centre, 0.084, SHELL_RGBA))
                 if ref.swing is not None:
-                    spheres.append(sphere(ref.swing.pos, 0.044, DESIRED_RGBA))
+                    spheres.append(sphere(ref.swing.pos, 0.036, DESIRED_RGBA))
         base = self.data.xpos[self.base_id]
         spheres.append(sphere(base, 0.06, ACTUAL_RGBA))
         spheres.append(sphere(ref.torso.pos[0], 0.06, DESIRED_RGBA))

@@ -316,10 +316,10 @@ class RunRenderer:
                 if contact.in_contact:
                     draw.arrow(point, point + FORCE_SCALE * np.asarray(contact.force), GRF_RGBA,
                                width=0.02)
-            if leg == ref.swing_leg:
-                draw.sphere(centre, 0.022, ACTUAL_RGBA)
+            if leg == ref.swing_leg:  # a translucent shell around the foot, the target inside
+                draw.sphere(centre, 0.042, (*ACTUAL_RGBA[:3], 0.45))
                 if ref.swing is not None:
-                    draw.sphere(np.asarray(ref.swing.pos, float), 0.022, DESIRED_RGBA)
+                    draw.sphere(np.asarray(ref.swing.pos, float), 0.018, DESIRED_RGBA)
         draw.sphere(base, 0.03, ACTUAL_RGBA)
         draw.sphere(np.asarray(ref.torso.pos[0], float), 0.03, DESIRED_RGBA)
         for push in self.sim.pushes:
