@@ -223,8 +223,10 @@ def test_short_walk_on_flat_ground(tmp_path):
     assert m["tau_max"] < 80.0  # ANYmal's effort limit
     assert m["qp_failures"] == 0
     df = pd.read_csv(tmp_path / "timeseries.csv")
-    first_stride = LEAD * WalkConfig().velocity[0] * GaitSchedule.from_config(WalkConfig()).cycle_time
-    assert df["foot_LH_x"].iloc[-1] - df["foot_LH_x"].iloc[0] == pytest.approx(first_stride, abs=0.01)
+    walk = WalkConfig()
+    first_stride = LEAD * walk.velocity[0] * GaitSchedule.from_config(walk).cycle_time
+    lh_x = df["foot_LH_x"]
+    assert lh_x.iloc[-1] - lh_x.iloc[0] == pytest.approx(first_stride, abs=0.01)
     assert {"gait_phase", "gait_step", "swing_verr", "foothold_z",
             *(f"touchdown_{f}" for f in FEET)} <= set(df.columns)
     assert set(df["gait_phase"]) == {"stand", "shift", "swing", "load"}

@@ -125,9 +125,11 @@ def view_until_fall(ax_path, ax_h, df: pd.DataFrame, fall_time: float) -> None:
     before = column(df, "t") < fall_time - FALL_VIEW
     if before.sum() < 2:
         return
-    points = np.vstack([vector(df, f"foot_{f}")[before] for f in FEET] + [vector(df, "base")[before]])
+    tracks = [vector(df, f"foot_{f}")[before] for f in FEET] + [vector(df, "base")[before]]
+    points = np.vstack(tracks)
     lo, hi = np.nanmin(points, axis=0), np.nanmax(points, axis=0)
     pad = 0.1
+    ax_path.set_aspect("equal", adjustable="box")
     ax_path.set_xlim(lo[0] - pad, hi[0] + pad)
     ax_path.set_ylim(lo[1] - pad, hi[1] + pad)
     z = np.concatenate([column(df, f"foot_{f}_z")[before] for f in FEET])

@@ -3,16 +3,16 @@
 
 | metric | meaning |
 |---|---|
-| `walk_distance` | [m] torso displacement along the commanded direction (horizontal), from `walk.start` (the end of standing) to the last tick |
+| `walk_distance` | [m] torso displacement along the command (horizontal), `walk.start` to the end |
 | `walk_speed_mean` | [m/s] walk_distance / the time it took |
 | `walk_speed_cmd` | [m/s] the commanded speed |
 | `falls` | 1 when the run ended in a fall, else 0 |
 | `steps_completed` | touch-downs (each ends one step) |
 | `touchdowns` | per kind: planned, early, late, none |
 | `stance_phases` | continuous stance phases of all feet |
-| `slip_stance_mean`, `slip_stance_max` | [m] sliding of a foot's contact point within one stance phase |
+| `slip_stance_mean`, `slip_stance_max` | [m] sliding of a contact point within a stance phase |
 | `slipping_stance_phases` | stance phases that slid more than SLIP_EVENT |
-| `walk_scrape_ticks` | ticks with contact at the swing foot while its target is more than SCRAPE_CLEARANCE from its lift-off point and above its planned foothold |
+| `walk_scrape_ticks` | swing-foot contact, target > SCRAPE_CLEARANCE off lift-off and plan |
 | `tau_max` | [Nm] largest joint torque commanded |
 """
 

@@ -27,7 +27,9 @@ import numpy as np
 from pidexp.control.tasks import TaskReference
 
 
-def quintic(p0: float, v0: float, p1: float, v1: float, T: float, t: float) -> tuple[float, float, float]:
+def quintic(
+    p0: float, v0: float, p1: float, v1: float, T: float, t: float
+) -> tuple[float, float, float]:
     """Quintic on [0, T] from (p0, v0, acc 0) to (p1, v1, acc 0): value, rate, acceleration at t."""
     t = min(max(t, 0.0), T)
     # p(t) = c0 + c1 t + c3 t^3 + c4 t^4 + c5 t^5 (c2 = 0: zero initial acceleration)
