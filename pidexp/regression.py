@@ -59,7 +59,7 @@ def quick_verdicts(
     for path, (cfg, _) in zip(paths, plans):
         verdict, paths_written = run_experiment(cfg, out / cfg.name, progress_factory)
         entries[cfg.name] = verdict_entry(path, cfg.duration, verdict)
-        log(f"{cfg.name}: {verdict.label} ({paths_written.figure})")
+        log(f"{cfg.name}: verdict at {cfg.duration:g} s: {verdict.label} ({paths_written.figure})")
     return entries
 
 
