@@ -228,12 +228,18 @@ def verdicts(
             typer.echo(f"wrote {regression.write_reference(entries, reference)}")
             raise typer.Exit(0)
         every = configs == regression.FIGURE_GLOB
-        problems = regression.check(entries, reference, every)
+        problems, notes = regression.check(entries, reference, every)
     except PidexpError as exc:
         _fail(exc)
+    for line in notes:
+        typer.echo(f"note: {line}")
     for line in problems:
         typer.echo(f"error: {line}", err=True)
-    if not problems:
+    if problems:
+        typer.echo(f"if intended: pidexp verdicts --write, and commit {reference}", err=True)
+    elif notes:
+        typer.echo(f"update the reference: pidexp verdicts --write, and commit {reference}")
+    else:
         typer.echo(f"{len(entries)} figures: verdicts as in {reference}")
     raise typer.Exit(1 if problems else 0)
 

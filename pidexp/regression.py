@@ -69,18 +69,20 @@ def write_reference(entries: dict[str, dict], path: Path = REFERENCE) -> Path:
 
 def compare(
     entries: dict[str, dict], reference: dict[str, dict], every_figure: bool = True
-) -> list[str]:
-    """One line per figure whose verdict differs from the reference (empty: all agree).
+) -> tuple[list[str], list[str]]:
+    """``(problems, notes)``: one problem line per figure whose verdict label or the outcome
+    of an expectation in both differs from the reference (none: all agree), one note per
+    figure or expectation that is new or gone (no reference to regress from).
 
-    With `every_figure`, a reference figure that was not run is a problem too.
+    With `every_figure`, a reference figure that was not run is a note too.
     """
-    problems = []
+    problems, notes = [], []
     for name, entry in entries.items():
         ref = reference.get(name)
         if ref is None:
-            problems.append(f"{name}: not in the reference; run `pidexp verdicts --write`")
+            notes.append(f"{name}: new figure, not in the reference")
             continue
-        changes = []
+        changes, added = [], []
         if entry["label"] != ref["label"]:
             changes.append(f"verdict {ref['label']!r} -> {entry['label']!r}")
         if entry.get("duration") != ref.get("duration"):
@@ -89,14 +91,17 @@ def compare(
         new = {(i["variant"], i["metric"], i["op"]): i["outcome"] for i in entry["items"]}
         for key in list(old) + [k for k in new if k not in old]:
             if old.get(key) != new.get(key):
-                what = f"{key[0]}: {key[1]} {key[2]}"
-                changes.append(f"{what}: {old.get(key, 'absent')} -> {new.get(key, 'absent')}")
+                line = f"{key[0]}: {key[1]} {key[2]}: {old.get(key, 'absent')} -> " + str(
+                    new.get(key, "absent"))
+                (changes if key in old and key in new else added).append(line)
         if changes:
             problems.append(f"{name}: verdict changed at the quick horizon: " + "; ".join(changes))
+        if added:
+            notes.append(f"{name}: expectations added or removed: " + "; ".join(added))
     for name in reference if every_figure else ():
         if name not in entries:
-            problems.append(f"{name}: in the reference but not run (its config is gone?)")
-    return problems
+            notes.append(f"{name}: in the reference but not run (its config is gone?)")
+    return problems, notes
 
 
 def load_reference(path: Path = REFERENCE) -> dict[str, dict]:
@@ -110,6 +115,8 @@ def load_reference(path: Path = REFERENCE) -> dict[str, dict]:
         raise ExperimentError(f"{path}: unreadable: {exc}") from None
 
 
-def check(entries: dict[str, dict], path: Path = REFERENCE, every_figure: bool = True) -> list[str]:
+def check(
+    entries: dict[str, dict], path: Path = REFERENCE, every_figure: bool = True
+) -> tuple[list[str], list[str]]:
     return compare(entries, load_reference(path), every_figure)
 

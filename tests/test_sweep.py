@@ -192,6 +192,14 @@ def test_verdicts_check_detects_a_changed_verdict(study: Path, tmp_path: Path) -
     assert same.exit_code == 0, same.output
 
     data = json.loads(ref.read_text())
+    added = json.loads(ref.read_text())
+    added["figures"]["figtiny"]["items"] = []  # an expectation added since: a note, not an error
+    ref.write_text(json.dumps(added))
+    noted = CliRunner().invoke(app, ["verdicts", "--check", *common])
+    assert noted.exit_code == 0, noted.output
+    assert "note: figtiny: expectations added or removed: default: fall ==: absent -> holds" in (
+        noted.output)
+
     data["figures"]["figtiny"]["items"][0]["outcome"] = "not_reproduced"
     data["figures"]["figtiny"]["label"] = "not reproduced"
     ref.write_text(json.dumps(data))
