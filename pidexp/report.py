@@ -110,7 +110,7 @@ def sweep_section(results: Path, sweep_dir: Path) -> Section:
     header = keys + (["variant"] if len(variants) > 1 else []) + list(SWEEP_COLUMNS)
     table = Table(header, [])
     for r in rows:
-        table.rows.append([r.get(k, "") for k in keys]
+        table.rows.append([_grid_cell(r.get(k, "")) for k in keys]
                           + ([r["variant"]] if len(variants) > 1 else [])
                           + [_sweep_cell(c, r.get(c, "")) for c in SWEEP_COLUMNS])
     holding = sum(r.get("holds") == "1" for r in rows)
@@ -138,6 +138,17 @@ def _description(folder: Path) -> str:
         return ""
     text = data.get("description") if isinstance(data, dict) else None
     return text if isinstance(text, str) else ""
+
+
+def _grid_cell(text: str) -> str:
+    """A grid value (JSON text) for a table: vectors with 3 significant digits."""
+    try:
+        v = json.loads(text)
+    except ValueError:
+        return text
+    if isinstance(v, list) and all(isinstance(x, (int, float)) for x in v):
+        return "[" + ", ".join(f"{x:.3g}" for x in v) + "]"
+    return text
 
 
 def _sweep_cell(column: str, text: str) -> str:
