@@ -9,6 +9,11 @@ Tolerances:
   slack, weight 1e6) is active, the optimum is only determined to the solver's
   tolerance: both sides are solved with piqp at TIGHT tolerances and compared to
   QP_REL = 1e-6 relative to the torque's size (observed: 1e-12 to 1e-8).
+- when a slack is positive (a cone that cannot be met, e.g. the tick a foot lifts
+  without a torso shift), the objective is dominated by the slack's cost and
+  fixes tau_c only to the solver's tolerance relative to that cost (seen: tau_c
+  1.9e-3 Nm apart while the objectives agree to 1e-12): the slacks and the
+  objective values are compared instead, to QP_REL.
 """
 
 from __future__ import annotations
@@ -20,12 +25,13 @@ import qpsolvers
 
 import pidexp.control.controller as reference
 from pidexp.config import load_config_dict
-from pidexp.control.contact_qp import ContactSolution
+from pidexp.control.contact_qp import ContactSolution, contact_frame
 from pidexp.control.fast import FastHierarchicalController, make_controller
 from pidexp.runner import Simulation, controller_settings
 
 EXACT = 1e-9
 QP_REL = 1e-6
+SLACK_ACTIVE = 1e-6  # [N] a slack above this: the cones cannot all be met
 TIGHT = dict(eps_abs=1e-12, eps_rel=1e-12, eps_duality_gap_abs=1e-12, eps_duality_gap_rel=1e-12)
 
 FOUR = {}
@@ -50,8 +56,18 @@ def _sim(data: dict, overrides=()) -> Simulation:
     return Simulation(load_config_dict(data, "bench", overrides))
 
 
-def assert_same(a, b) -> None:
-    """Reference output a and fast output b of one tick."""
+def qp_objective(out, settings, refs) -> float:
+    """The value of Eq. (25)'s objective at a tick's solution."""
+    value = out.tau_c @ out.tau_c + settings.epsilon * out.F_c @ out.F_c
+    value += settings.slack_weight * (out.slack @ out.slack + out.slack.sum())
+    for leg, lam in out.contact_force.items():
+        tangential = contact_frame(refs.normals[leg])[:2] @ lam
+        value += settings.tangential_weight * tangential @ tangential
+    return float(value)
+
+
+def assert_same(a, b, settings, refs) -> None:
+    """Reference output a and fast output b of one tick (settings and refs of both)."""
     for name in ("tau_u", "eta", "F_2", "fext_hat"):
         np.testing.assert_allclose(getattr(b, name), getattr(a, name), rtol=0, atol=EXACT,
                                    err_msg=name)
@@ -64,6 +80,14 @@ def assert_same(a, b) -> None:
     assert set(a.contact_force) == set(b.contact_force)
     scale = max(1.0, float(np.abs(a.tau).max()))
     atol = EXACT if not np.any(b.F_c) else QP_REL * scale
+    if max(a.slack.max(), b.slack.max()) > SLACK_ACTIVE:
+        # A cone cannot be met: the objective is dominated by the slack's cost (1e6 s + 1e6 s^2)
+        # and fixes tau_c only to the solver's tolerance relative to it. Compare the optimum.
+        np.testing.assert_allclose(b.slack, a.slack, rtol=QP_REL, atol=SLACK_ACTIVE)
+        obj_a, obj_b = qp_objective(a, settings, refs), qp_objective(b, settings, refs)
+        assert abs(obj_a - obj_b) <= QP_REL * max(1.0, abs(obj_a)), (obj_a, obj_b)
+        assert np.abs(b.tau[:6]).max() < 1e-8
+        return
     np.testing.assert_allclose(b.tau_c, a.tau_c, rtol=0, atol=atol, err_msg="tau_c")
     np.testing.assert_allclose(b.tau, a.tau, rtol=0, atol=atol, err_msg="tau")
     for leg in a.contact_force:
@@ -82,7 +106,7 @@ def test_bench_states_agree(tight, data):
     for _ in range(40):
         q, v = sim.world.state()
         refs = sim.scenario.references(sim.world.time)
-        assert_same(ref_c.step(q, v, refs), fast_c.step(q, v, refs))
+        assert_same(ref_c.step(q, v, refs), fast_c.step(q, v, refs), settings, refs)
         if data is THREE and sim.world.time > 0.02:  # this stance diverges from 0.03 s on
             break
         sim.tick()
@@ -116,7 +140,7 @@ def test_random_states_agree(tight, data, overrides):
         ref_c = reference.HierarchicalController(sim.robot, settings)
         fast_c = FastHierarchicalController(sim.robot, settings)
         for _ in range(2):  # the second tick uses the estimator's finite difference
-            assert_same(ref_c.step(q, v, refs), fast_c.step(q, v, refs))
+            assert_same(ref_c.step(q, v, refs), fast_c.step(q, v, refs), settings, refs)
             v = v + rng.normal(0.0, 0.01, 18)
 
 
@@ -125,3 +149,32 @@ def test_make_controller_switch():
     settings = controller_settings(sim.cfg)
     assert type(make_controller(sim.robot, settings, fast=True)) is FastHierarchicalController
     assert type(make_controller(sim.robot, settings, fast=False)) is reference.HierarchicalController
+
+
+@pytest.mark.parametrize("perturbed", [False, True], ids=["model", "perturbed_model"])
+def test_fast_terms_match_pinocchio_frames(perturbed):
+    """FastTerms (joint Jacobians and their time variation, compiled) against the
+    reference TermsComputer (pinocchio's frame Jacobians and classical accelerations)."""
+    from pidexp.control.dynamics import ModelErrors, TermsComputer, perturbed_model
+    from pidexp.control.fast import FastTerms
+    from pidexp.robot import FEET
+
+    sim = _sim(FOUR)
+    model = perturbed_model(sim.robot, ModelErrors(1.2, (0.02, -0.01, 0.0))) if perturbed else None
+    slow, fast = TermsComputer(sim.robot, model), FastTerms(sim.robot, model)
+    rng = np.random.default_rng(3)
+    q0, _ = sim.world.state()
+    for _ in range(10):
+        q, v = _random_state(rng, q0)
+        v = v * 10.0  # fast swings: the drift terms matter
+        normals = {leg: n / np.linalg.norm(n) for leg, n in
+                   zip(FEET, rng.normal([0, 0, 1], 0.3, (4, 3)))}
+        a = slow.compute(q, v, normals, 0.7)
+        b = fast.compute(q, v, normals, 0.7)
+        for name in ("M", "h", "g", "base_pos", "base_rot", "J_base", "drift_base"):
+            np.testing.assert_allclose(getattr(b, name), getattr(a, name), rtol=0, atol=1e-11,
+                                       err_msg=name)
+        for name in ("foot_pos", "J_foot", "drift_foot"):
+            for leg in FEET:
+                np.testing.assert_allclose(getattr(b, name)[leg], getattr(a, name)[leg],
+                                           rtol=0, atol=1e-11, err_msg=f"{name} {leg}")

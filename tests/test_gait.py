@@ -252,9 +252,11 @@ def test_full_flat_walk(tmp_path):
 
 def test_printed_nullspace_loses_the_walk_at_the_first_lift_off(tmp_path):
     """With the printed kinematic N_1 = I - J_1^+ J_1 the torso task's force leaks into the
-    swing foot: the robot falls within half a second of LH's lift-off (at 1.1 s); the
-    consistent N_1 (the default, test above) walks on."""
+    swing foot: the robot falls within a second of LH's lift-off (at 1.1 s); the
+    consistent N_1 (the default, test above) walks on. When exactly it falls is chaotic in
+    round-off: 1.31 s with the reference controller, 1.51 s and 1.70 s with two builds of
+    the fast path that agree with it to 1e-12 per tick."""
     data = {"name": "walk_printed", "scenario": "walk", "duration": 2.0,
             "controller": {"nullspace": "printed"}}
     m = run_variant(load_config_dict(data, "walk_printed.yaml"), tmp_path).metrics
-    assert m["fall"] and m["fall_time"] < 1.6
+    assert m["fall"] and 1.1 < m["fall_time"] < 2.0

@@ -4,8 +4,11 @@
 returns (tests/test_fast_path.py checks it to 1e-9 on bench and random states);
 only the arithmetic differs:
 
-- no SVD pseudo-inverses: every inverse is a Cholesky factorisation (raw LAPACK
-  through scipy, about 10x less call overhead than `numpy.linalg` here).
+- one pinocchio call (`computeAllTerms`) and one compiled call (`kernel.tick`, numba)
+  per tick: foot and torso Jacobians and drifts from the joint Jacobians and their
+  time variation, then the arithmetic below, the estimate (Eq. 21) and the
+  contact-force prediction, in plain loops over 18 x 18 matrices.
+- no SVD pseudo-inverses: every inverse is a Cholesky factorisation.
   With G_c = J_c J_cᵀ: J_c^+ = J_cᵀ G_c⁻¹, (J_cᵀ)^+ = G_c⁻¹ J_c, P = I - J_c^+ J_c.
 - W = M_c⁻¹ P without M_c: W = M⁻¹ - M⁻¹ J_cᵀ (J_c M⁻¹ J_cᵀ)⁻¹ J_c M⁻¹ (the
   constrained inverse inertia, = Z (Zᵀ M Z)⁻¹ Zᵀ for a null-space basis Z of
@@ -29,7 +32,6 @@ import time
 import numpy as np
 import piqp
 import pinocchio as pin
-from scipy.linalg import lapack
 
 from pidexp.control.contact_qp import (
     build_contact_qp,
@@ -37,6 +39,7 @@ from pidexp.control.contact_qp import (
     contact_frame,
     solve_contact_qp,
 )
+from pidexp.control import kernel
 from pidexp.control.controller import (
     ControllerSettings,
     assemble_output,
@@ -44,8 +47,8 @@ from pidexp.control.controller import (
     HierarchicalController,
     References,
 )
-from pidexp.control.dynamics import LWA, RobotTerms, skew
-from pidexp.control.tasks import TaskState
+from pidexp.control.dynamics import RobotTerms
+from pidexp.control.tasks import TaskReference
 from pidexp.errors import QPFailure
 from pidexp.robot import FEET, PinocchioRobot
 
@@ -54,77 +57,74 @@ class _Singular(Exception):
     """A Cholesky factorisation failed: the fast path hands the tick to the reference."""
 
 
-def _chol(A: np.ndarray) -> np.ndarray:
-    """Upper Cholesky factor of a symmetric positive-definite A (its upper triangle is read)."""
-    c, info = lapack.dpotrf(A, lower=0, clean=0)
-    if info != 0:
-        raise _Singular
-    return c
-
-
-def _cho_solve(c: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """A⁻¹ B from the upper Cholesky factor of A."""
-    x, info = lapack.dpotrs(c, B, lower=0)
-    if info != 0:
-        raise _Singular
-    return x
-
-
 class FastTerms:
-    """`RobotTerms` as `TermsComputer.compute` gives them, with fewer calls and cached foot offsets."""
+    """`RobotTerms` as `TermsComputer.compute` gives them: one pinocchio call
+    (`computeAllTerms`) and one compiled call (`kernel.robot_terms`) per tick.
+
+    The frame Jacobians and classical accelerations come from pinocchio's joint
+    Jacobians `data.J` and their time variation `data.dJ`, read through views of
+    `data` kept from construction (pinocchio updates them in place).
+    """
 
     def __init__(self, robot: PinocchioRobot, model: pin.Model | None = None):
         self.robot = robot
         self.model = model if model is not None else robot.model
-        self.data = self.model.createData()
-        self._zero = np.zeros(self.model.nv)
-        self._lower = np.tril_indices(self.model.nv, -1)
-        self._feet = [(leg, robot.foot_frames[leg]) for leg in FEET]
-        self._offsets: dict[bytes, tuple] = {}  # normal -> (d, [d]x, d as floats)
+        model = self.model
+        self.data = data = model.createData()
+        frames = [robot.foot_frames[leg] for leg in FEET] + [robot.base_frame]
+        joints = [model.frames[f].parentJoint for f in frames]
+        for f in frames:
+            if not np.allclose(model.frames[f].placement.rotation, np.eye(3)):
+                raise ValueError(f"frame {model.frames[f].name}: FastTerms needs frames "
+                                 "parallel to their joint")
+        self._local = np.array([model.frames[f].placement.translation for f in frames])
+        self._masks = np.zeros((len(frames), model.nv), dtype=np.bool_)
+        for row, joint in enumerate(joints):
+            for j in model.supports[joint]:
+                if j > 0:
+                    idx, nv = model.joints[j].idx_v, model.joints[j].nv
+                    self._masks[row, idx : idx + nv] = True
+        pin.computeAllTerms(model, data, pin.neutral(model), np.zeros(model.nv))
+        self._views = (data.M, data.J, data.dJ)
+        self._rots = tuple(data.oMi[j].rotation for j in joints)
+        self._trans = tuple(data.oMi[j].translation for j in joints)
+        self._nle, self._g = data.nle, data.g
+        self._offsets: dict[bytes, np.ndarray] = {}  # normals -> (4, 3) d = -r n per foot
 
-    def _offset(self, normal: np.ndarray) -> tuple:
-        key = np.asarray(normal, dtype=float).tobytes()
+    def offsets(self, normals: dict[str, np.ndarray], key: bytes | None = None) -> np.ndarray:
+        """(4, 3) contact point minus foot centre, d = -r n, FEET order; `key`: the
+        normals' bytes in FEET order when the caller has them."""
+        if key is None:
+            key = b"".join(np.asarray(normals[leg], dtype=float).tobytes() for leg in FEET)
         hit = self._offsets.get(key)
         if hit is None:
-            d = -self.robot.foot_radius * np.asarray(normal, dtype=float)
-            hit = (d, skew(d), tuple(float(x) for x in d))
+            hit = -self.robot.foot_radius * np.array([normals[leg] for leg in FEET], dtype=float)
             self._offsets[key] = hit
         return hit
+
+    def compute_arrays(
+        self, q: np.ndarray, v: np.ndarray, normals: dict[str, np.ndarray], gravity_scale: float
+    ) -> tuple[RobotTerms, np.ndarray, np.ndarray]:
+        """The terms, and the (4, 3, n) foot Jacobians and (4, 3) drifts in FEET order."""
+        pin.computeAllTerms(self.model, self.data, q, v)
+        M_upper, J, dJ = self._views
+        M, foot_pos, J_feet, drift_feet, base_pos, base_rot, J_base, drift_base = (
+            kernel.robot_terms(M_upper, J, dJ, v, self._rots, self._trans, self._local,
+                               self._masks, self.offsets(normals))
+        )
+        g = self._g.copy()
+        h = self._nle - (1.0 - gravity_scale) * g
+        terms = RobotTerms(
+            M=M, h=h, g=g, foot_pos=dict(zip(FEET, foot_pos)), J_foot=dict(zip(FEET, J_feet)),
+            drift_foot=dict(zip(FEET, drift_feet)), base_pos=base_pos, base_rot=base_rot,
+            J_base=J_base, drift_base=drift_base,
+        )
+        return terms, J_feet, drift_feet
 
     def compute(
         self, q: np.ndarray, v: np.ndarray, normals: dict[str, np.ndarray], gravity_scale: float
     ) -> RobotTerms:
-        model, data = self.model, self.data
-        pin.computeAllTerms(model, data, q, v)
-        M = data.M.copy()
-        M[self._lower] = M.T[self._lower]
-        g = data.g.copy()
-        h = data.nle - (1.0 - gravity_scale) * g
-        pin.forwardKinematics(model, data, q, v, self._zero)
-        pin.updateFramePlacements(model, data)
-        foot_pos, J_foot, drift_foot = {}, {}, {}
-        oMf = data.oMf
-        for leg, fid in self._feet:
-            d, d_skew, (d0, d1, d2) = self._offset(normals[leg])
-            J6 = pin.getFrameJacobian(model, data, fid, LWA)
-            acc = pin.getFrameClassicalAcceleration(model, data, fid, LWA)
-            foot_pos[leg] = oMf[fid].translation + d
-            J_foot[leg] = J6[:3] - d_skew @ J6[3:]
-            w0, w1, w2 = acc.angular
-            a = acc.linear
-            a[0] += w1 * d2 - w2 * d1
-            a[1] += w2 * d0 - w0 * d2
-            a[2] += w0 * d1 - w1 * d0
-            drift_foot[leg] = a
-        bid = self.robot.base_frame
-        J_base = pin.getFrameJacobian(model, data, bid, LWA)
-        acc = pin.getFrameClassicalAcceleration(model, data, bid, LWA)
-        base = oMf[bid]
-        return RobotTerms(
-            M=M, h=h, g=g, foot_pos=foot_pos, J_foot=J_foot, drift_foot=drift_foot,
-            base_pos=base.translation.copy(), base_rot=base.rotation.copy(), J_base=J_base,
-            drift_base=acc.vector.copy(),
-        )
+        return self.compute_arrays(q, v, normals, gravity_scale)[0]
 
 
 class _StanceQP:
@@ -164,10 +164,20 @@ class FastHierarchicalController(HierarchicalController):
         super().__init__(robot, settings, model)
         self.fast_terms = FastTerms(robot, model)
         self._qps: dict[tuple, _StanceQP] = {}
-        self._eye = np.eye(self.fast_terms.model.nv)
+        self._rows: dict[tuple[str, ...], np.ndarray] = {}
+        z3 = np.zeros(3)
+        self._no_swing = TaskReference(z3, z3, z3)
+        self._est = np.zeros(kernel.EST_SIZE)  # est_torso and est_swing, as `kernel.tick` keeps them
+        est = self.est_torso
+        self._params = np.array([est.alpha, est.dt, est.use_acceleration,
+                                 settings.consistent_nullspace, settings.consistent_prediction,
+                                 settings.use_fext_hat], dtype=float)
 
-    def _stance_qp(self, ref: References) -> _StanceQP:
-        key = (ref.stance, tuple(np.asarray(ref.normals[leg], float).tobytes() for leg in ref.stance))
+    def _stance_qp(self, ref: References, normal_bytes: dict[str, bytes] | None = None
+                   ) -> _StanceQP:
+        if normal_bytes is None:
+            normal_bytes = {leg: np.asarray(n, float).tobytes() for leg, n in ref.normals.items()}
+        key = (ref.stance, tuple(normal_bytes[leg] for leg in ref.stance))
         qp = self._qps.get(key)
         if qp is None:
             qp = _StanceQP([contact_frame(ref.normals[leg]) for leg in ref.stance], self.settings)
@@ -175,123 +185,75 @@ class FastHierarchicalController(HierarchicalController):
         return qp
 
     def step(self, q: np.ndarray, v: np.ndarray, ref: References) -> ControlOutput:
-        if not ref.stance:
-            return super().step(q, v, ref)
-        try:
-            return self._step(q, v, ref)
-        except _Singular:
-            return super().step(q, v, ref)
+        if ref.stance:
+            try:
+                return self._step(q, v, ref)
+            except _Singular:
+                pass
+        self._load_estimators()  # the reference tick reads and updates their state
+        out = super().step(q, v, ref)
+        self._store_estimators()
+        return out
+
+    def _stance_rows(self, stance: tuple[str, ...]) -> np.ndarray:
+        rows = self._rows.get(stance)
+        if rows is None:
+            rows = self._rows[stance] = np.array([FEET.index(leg) for leg in stance])
+        return rows
 
     def _step(self, q: np.ndarray, v: np.ndarray, ref: References) -> ControlOutput:
         s = self.settings
+        ft = self.fast_terms
         timing = {}
         t0 = time.perf_counter()
-        terms = self.fast_terms.compute(q, v, ref.normals, ref.gravity_scale)
-        M, h = terms.M, terms.h
+        pin.computeAllTerms(ft.model, ft.data, q, v)
         t1 = time.perf_counter()
-        timing["dynamics_us"] = (t1 - t0) * 1e6
-
-        J_c = np.vstack([terms.J_foot[leg] for leg in ref.stance])  # (k, n)
-        drift_c = np.concatenate([terms.drift_foot[leg] for leg in ref.stance])
-        Jc_T_pinv = _cho_solve(_chol(J_c @ J_c.T), J_c)  # (k, n) = (J_c^T)^+
-        c_M = _chol(M)
-        Minv = _cho_solve(c_M, self._eye)
-        X = Minv @ J_c.T  # (n, k)
-        W = Minv - X @ _cho_solve(_chol(J_c @ X), X.T)  # (n, n) = M_c^-1 P
-
-        def P_dot(x):
-            return x - Jc_T_pinv.T @ (J_c @ x)
-
-        def Mc_inv_dot(x):
-            y = Jc_T_pinv.T @ (J_c @ x)  # (I - P) x
-            return W @ x + y - W @ (M @ y)
-
-        Pdq = -Jc_T_pinv.T @ drift_c
-        bias = W @ h - Pdq + W @ (M @ Pdq)  # M_c^-1 (P h - P-dot q-dot)
-
-        torso_ref = ref.torso
-        p_des, R_des = torso_ref.pos
-        J_2 = terms.J_base
-        error = np.concatenate([terms.base_pos - p_des, pin.log3(terms.base_rot @ R_des.T)])
-        vel_2 = J_2 @ v
-        torso_state = TaskState(J=J_2, drift=terms.drift_base, error=error,
-                                error_dot=vel_2 - torso_ref.vel)
-        W_J2T = W @ J_2.T  # (n, 6)
-        c_2 = _chol(J_2 @ W_J2T)
-        Lambda_2 = _cho_solve(c_2, np.eye(6))
-        h_c2 = Lambda_2 @ (J_2 @ bias - terms.drift_base)
-        F_2 = s.torso.compute_force(torso_state, Lambda_2, h_c2, torso_ref.acc)
-        gravity = ref.gravity_scale * terms.g
-        gravity_norm = float(np.linalg.norm(Lambda_2 @ (J_2 @ (W @ gravity))))
-
-        JT_F2 = J_2.T @ F_2
-        if ref.swing_leg is not None and ref.swing is not None:
-            leg = ref.swing_leg
-            J_1 = terms.J_foot[leg]
-            vel_1 = J_1 @ v
-            swing_state = TaskState(J=J_1, drift=terms.drift_foot[leg],
-                                    error=terms.foot_pos[leg] - ref.swing.pos,
-                                    error_dot=vel_1 - ref.swing.vel)
-            c_1 = _chol(J_1 @ W @ J_1.T)
-            Lambda_1 = _cho_solve(c_1, np.eye(3))
-            h_c1 = Lambda_1 @ (J_1 @ bias - swing_state.drift)
-            F_1 = s.swing.compute_force(swing_state, Lambda_1, h_c1, ref.swing.acc)
-            if s.consistent_nullspace:
-                N1_JT_F2 = JT_F2 - J_1.T @ (Lambda_1 @ (J_1 @ (W @ JT_F2)))
-            else:
-                N1_JT_F2 = JT_F2 - J_1.T @ _cho_solve(_chol(J_1 @ J_1.T), J_1 @ JT_F2)
-            tau_star = J_1.T @ F_1 + N1_JT_F2
-            J_a = np.vstack([J_1, J_2])
-        else:
-            swing_state, F_1, J_1, Lambda_1, vel_1 = None, None, None, None, None
-            tau_star = JT_F2
-            J_a = J_2
-
-        J_a_W = J_a @ W  # (d, n)
-        N_u = self._eye - J_a.T @ _cho_solve(_chol(J_a_W @ J_a.T), J_a_W)  # (n, n)
-        E = N_u[:6]  # the non-zero rows of (I - B) N_u
-        NE = N_u @ _cho_solve(_chol(E @ E.T), E).T  # (n, 6): M_g x = x - NE x[:6]
-        x = P_dot(tau_star)
-        tau_u = x - NE @ x[:6]
-        t2 = time.perf_counter()
-        timing["tasks_us"] = (t2 - t1) * 1e6
-
-        fext_hat = self.est_torso.update(torso_state, vel_2, torso_ref.acc, Lambda_2)
         if ref.swing_leg != self._swing_leg:
-            self.est_swing.reset()
+            self._est[kernel.EST_SWING] = 0.0  # est_swing.reset()
             self._swing_leg = ref.swing_leg
-        fext_hat_swing = None
-        if swing_state is not None:
-            fext_hat_swing = self.est_swing.update(swing_state, vel_1, ref.swing.acc, Lambda_1)
-        if s.use_fext_hat:
-            Jx_F = J_2.T @ fext_hat
-            if fext_hat_swing is not None:
-                Jx_F = Jx_F + J_1.T @ fext_hat_swing
+        swing = ref.swing if ref.swing_leg is not None else None
+        if swing is not None:
+            swing_row, swing_ref = FEET.index(ref.swing_leg), swing
         else:
-            Jx_F = np.zeros(M.shape[0])
-        t3 = time.perf_counter()
-        timing["estimate_us"] = (t3 - t2) * 1e6
+            swing_row, swing_ref = -1, self._no_swing
+        normals = ref.normals
+        normal_bytes = {leg: np.asarray(normals[leg], float).tobytes() for leg in FEET}
+        offsets = ft.offsets(normals, b"".join(normal_bytes.values()))
+        qp = self._stance_qp(ref, normal_bytes) if s.constrained_space else None
+        cone_A, cone_b = (qp.A, qp.b) if qp is not None else self._no_cones(len(ref.stance))
+        p_des, R_des = ref.torso.pos
+        M_upper, J, dJ = ft._views
+        ok, t, res = kernel.tick(
+            M_upper, J, dJ, ft._nle, ft._g, v, ft._rots, ft._trans, ft._local, ft._masks,
+            offsets, self._stance_rows(ref.stance), swing_row,
+            ref.gravity_scale, p_des, R_des, ref.torso.vel, ref.torso.acc,
+            swing_ref.pos, swing_ref.vel, swing_ref.acc,
+            s.torso.K, s.torso.D, s.swing.K, s.swing.D, self._est, self._params, cone_A, cone_b,
+        )
+        if not ok:
+            raise _Singular
+        (_, tau_u, eta, F_2, F_1, fext_hat, fext_hat_swing, _, _, _, _,
+         gravity_norm, inside, tau_map, R) = res
+        if swing is None:
+            F_1 = fext_hat_swing = None
+        terms = RobotTerms(
+            M=t[0], h=t[1], g=t[2], foot_pos=dict(zip(FEET, t[3])), J_foot=dict(zip(FEET, t[4])),
+            drift_foot=dict(zip(FEET, t[5])), base_pos=t[6], base_rot=t[7], J_base=t[8],
+            drift_base=t[9],
+        )
+        t2 = time.perf_counter()
+        timing["dynamics_us"] = (t1 - t0) * 1e6  # pinocchio; the compiled rest is in tasks_us
+        timing["tasks_us"] = (t2 - t1) * 1e6  # with the estimate and the force prediction
+        timing["estimate_us"] = 0.0
 
-        tau_map = J_c.T - NE @ J_c[:, :6].T  # (n, k) = M_g J_c^T
-        if s.consistent_prediction:
-            qdd = Mc_inv_dot(P_dot(tau_u + Jx_F - h) + Pdq)
-            eta = Jc_T_pinv @ (M @ qdd + h - tau_u - Jx_F)
-            R = Jc_T_pinv @ (tau_map - M @ (W @ tau_map))
-        else:
-            qdd = Mc_inv_dot(tau_u - P_dot(h) + Pdq)
-            u = M @ qdd + h - Jx_F
-            eta = Jc_T_pinv @ (u - P_dot(u))
-            R = Jc_T_pinv @ tau_map
-
-        k = J_c.shape[0]
+        k = eta.shape[0]
         F_c = np.zeros(k)
         slack = np.zeros(len(ref.stance))
         qp_status = "off"
         timing["qp_build_us"] = 0.0
         timing["qp_solve_us"] = 0.0
-        if s.constrained_space:
-            qp = self._stance_qp(ref)
-            if s.tangential_weight == 0.0 and np.all(qp.A @ eta <= qp.b):
+        if qp is not None:
+            if s.tangential_weight == 0.0 and inside:
                 qp_status = "solved"  # F_c = 0, s = 0 is feasible: the exact optimum
                 self._last_F_c[ref.stance] = F_c
             else:
@@ -308,6 +270,21 @@ class FastHierarchicalController(HierarchicalController):
             self.robot, ref, tau_u, tau_map, eta, R, F_c, slack, qp_status, F_1, F_2,
             fext_hat, fext_hat_swing, gravity_norm, terms, v, timing, t0,
         )
+
+    def _no_cones(self, m: int) -> tuple[np.ndarray, np.ndarray]:
+        return np.zeros((0, 3 * m)), np.zeros(0)
+
+    def _load_estimators(self) -> None:
+        """Copy the compiled tick's estimator state into `est_torso` and `est_swing`."""
+        for est, (has, prev, acc) in ((self.est_torso, _TORSO), (self.est_swing, _SWING)):
+            est._prev_vel = self._est[prev].copy() if self._est[has] else None
+            est._acc = self._est[acc].copy()
+
+    def _store_estimators(self) -> None:
+        for est, (has, prev, acc) in ((self.est_torso, _TORSO), (self.est_swing, _SWING)):
+            self._est[has] = est._prev_vel is not None
+            self._est[prev] = est._prev_vel if est._prev_vel is not None else 0.0
+            self._est[acc] = est._acc
 
     def _solve_qp(
         self, qp: _StanceQP, eta: np.ndarray, R: np.ndarray, tau_map: np.ndarray, timing: dict
@@ -350,6 +327,11 @@ class FastHierarchicalController(HierarchicalController):
         timing["qp_solve_us"] = (time.perf_counter() - start) * 1e6
         found = status == piqp.PIQP_SOLVED and bool(np.all(np.isfinite(x)))
         return x[:k].copy(), x[k:].copy(), found
+
+
+# (has a previous velocity, that velocity, the filtered acceleration) in kernel.tick's state
+_TORSO = (0, slice(1, 7), slice(7, 13))
+_SWING = (13, slice(14, 17), slice(17, 20))
 
 
 def make_controller(

@@ -1,0 +1,380 @@
+"""Compiled (numba) arithmetic of the fast controller tick.
+
+Two functions do the work of a tick after pinocchio's `computeAllTerms`:
+
+- `robot_terms`: contact-point and torso Jacobians and drifts from pinocchio's
+  joint Jacobians `data.J` and their time variation `data.dJ` (both world frame,
+  at the world origin), without a frame call per foot.
+- `tick_algebra`: projections, the two impedance tasks, M_g, the estimate
+  F-hat_x (Eq. 21) and the contact-force prediction, the formulas of
+  `pidexp.control.fast` (its docstring derives them) in one compiled call.
+
+Everything here is plain loops over small dense matrices (n = 18): for these
+sizes a compiled loop beats a numpy call, whose overhead (~2 µs) exceeds its
+arithmetic. Compiled once per machine (numba's cache, next to this file).
+A failed Cholesky factorisation returns ok = False; the caller then hands
+the tick to the reference implementation.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+_OPTS = dict(cache=True, fastmath=False, nogil=True)
+
+
+@njit(**_OPTS)
+def cholesky(A):
+    """Lower Cholesky factor L of a symmetric positive-definite A (lower triangle read)."""
+    n = A.shape[0]
+    L = np.zeros((n, n))
+    for j in range(n):
+        s = A[j, j]
+        for k in range(j):
+            s -= L[j, k] * L[j, k]
+        if not s > 0.0:
+            return L, False
+        d = np.sqrt(s)
+        L[j, j] = d
+        for i in range(j + 1, n):
+            s = A[i, j]
+            for k in range(j):
+                s -= L[i, k] * L[j, k]
+            L[i, j] = s / d
+    return L, True
+
+
+@njit(**_OPTS)
+def cho_solve(L, B):
+    """A⁻¹ B for A = L Lᵀ; B is (n, m). Row operations, so the inner loops run along rows."""
+    n, m = B.shape
+    X = np.empty((n, m))
+    for i in range(n):  # L Y = B
+        for c in range(m):
+            X[i, c] = B[i, c]
+        for k in range(i):
+            f = L[i, k]
+            for c in range(m):
+                X[i, c] -= f * X[k, c]
+        f = 1.0 / L[i, i]
+        for c in range(m):
+            X[i, c] *= f
+    for i in range(n - 1, -1, -1):  # Lᵀ X = Y
+        for k in range(i + 1, n):
+            f = L[k, i]
+            for c in range(m):
+                X[i, c] -= f * X[k, c]
+        f = 1.0 / L[i, i]
+        for c in range(m):
+            X[i, c] *= f
+    return X
+
+
+@njit(**_OPTS)
+def cho_inverse(L):
+    return cho_solve(L, np.eye(L.shape[0]))
+
+
+@njit(**_OPTS)
+def _cross(a, b):
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
+
+
+@njit(**_OPTS)
+def _point(J, dJ, v, mask, p_frame, p_point):
+    """Jacobian and drift (J-dot q-dot, q-dd = 0) of a point p_point that moves with the
+    frame at p_frame in translation only (a world-fixed offset, as the foot sphere's
+    lowest point): drift = a_frame + alpha x (p_point - p_frame)."""
+    n = J.shape[1]
+    Jp = np.zeros((3, n))
+    omega = np.zeros(3)
+    alpha = np.zeros(3)
+    vel = np.zeros(3)  # origin-based linear velocity of the supporting chain
+    acc = np.zeros(3)
+    for j in range(n):
+        if mask[j]:
+            a0, a1, a2 = J[3, j], J[4, j], J[5, j]
+            Jp[0, j] = J[0, j] - (p_point[1] * a2 - p_point[2] * a1)
+            Jp[1, j] = J[1, j] - (p_point[2] * a0 - p_point[0] * a2)
+            Jp[2, j] = J[2, j] - (p_point[0] * a1 - p_point[1] * a0)
+            for r in range(3):
+                omega[r] += J[3 + r, j] * v[j]
+                alpha[r] += dJ[3 + r, j] * v[j]
+                vel[r] += J[r, j] * v[j]
+                acc[r] += dJ[r, j] * v[j]
+    v_frame = vel - _cross(p_frame, omega)
+    drift = acc - _cross(p_point, alpha) + _cross(omega, v_frame)
+    return Jp, drift, alpha
+
+
+@njit(**_OPTS)
+def robot_terms(M_upper, J, dJ, v, rots, trans, local, masks, offsets):
+    """M (symmetric), the contact points and the torso of one state.
+
+    rots, trans: (5, 3, 3), (5, 3) world placement of the parent joint of each foot
+    frame (FEET order) and of the base frame (last); local: (5, 3) frame origins in
+    their joint; masks: (5, n) the columns of each frame's supporting chain;
+    offsets: (4, 3) contact point minus foot centre, world (d = -r n).
+    """
+    n = M_upper.shape[0]
+    M = np.empty((n, n))
+    for i in range(n):
+        for j in range(i, n):
+            M[i, j] = M_upper[i, j]
+            M[j, i] = M_upper[i, j]
+    foot_pos = np.empty((4, 3))
+    J_feet = np.empty((4, 3, n))
+    drift_feet = np.empty((4, 3))
+    for f in range(4):
+        centre = rots[f] @ local[f] + trans[f]
+        point = centre + offsets[f]
+        Jp, drift, _ = _point(J, dJ, v, masks[f], centre, point)
+        foot_pos[f] = point
+        J_feet[f] = Jp
+        drift_feet[f] = drift
+    base_rot = rots[4].copy()
+    base_pos = rots[4] @ local[4] + trans[4]
+    Jp, drift, alpha = _point(J, dJ, v, masks[4], base_pos, base_pos)
+    J_base = np.zeros((6, n))
+    J_base[:3] = Jp
+    for j in range(n):
+        if masks[4, j]:
+            J_base[3:, j] = J[3:, j]
+    drift_base = np.concatenate((drift, alpha))
+    return M, foot_pos, J_feet, drift_feet, base_pos, base_rot, J_base, drift_base
+
+
+@njit(**_OPTS)
+def _estimate(K, D, Lam, error, error_dot, vel, acc_des, prev_vel, acc, has_prev, alpha, dt,
+              use_acc):
+    """Eq. (21) as `ExternalForceEstimator.update`: returns (force, filtered acceleration)."""
+    acc = acc.copy()
+    if has_prev:
+        raw = (vel - prev_vel) / dt
+        acc = acc + alpha * (raw - acc)
+    force = D @ error_dot + K @ error
+    if use_acc:
+        force = force + Lam @ (acc - acc_des)
+    return force, acc
+
+
+@njit(**_OPTS)
+def _failed(n):
+    z = np.zeros(3)
+    return (False, np.zeros(n), z, z, z, z, z, z, z, z, z, 0.0, False, np.zeros((n, 1)),
+            np.zeros((1, 1)))
+
+
+@njit(**_OPTS)
+def tick_algebra(
+    M, h, gravity, J_c, drift_c, v,
+    J_2, drift_2, err_2, vel_des_2, acc_des_2, K_2, D_2, est_2, est_acc_2, est_prev_2,
+    swing, J_1, drift_1, err_1, vel_des_1, acc_des_1, K_1, D_1, est_1, est_acc_1, est_prev_1,
+    consistent_nullspace, consistent_prediction, use_fext_hat, cone_A, cone_b,
+):
+    """One tick's arithmetic from the model terms to tau_u, tau_map, eta and R.
+
+    est_*: (has previous velocity, alpha, dt, use acceleration) of each estimator,
+    with its filtered acceleration and previous task velocity. Returns ok = False
+    when a factorisation fails.
+    """
+    n = M.shape[0]
+    k = J_c.shape[0]
+    eye = np.eye(n)
+    none3 = np.zeros(3)
+    L, ok = cholesky(J_c @ J_c.T)
+    if not ok:
+        return _failed(n)
+    Jc_T_pinv = cho_solve(L, J_c)  # (k, n) = (J_c^T)^+
+    Lm, ok_m = cholesky(M)
+    if not ok_m:
+        return _failed(n)
+    X = cho_solve(Lm, np.ascontiguousarray(J_c.T))  # (n, k) = M^-1 J_c^T
+    Minv = cho_inverse(Lm)
+    Ls, ok_s = cholesky(J_c @ X)
+    if not ok_s:
+        return _failed(n)
+    W = Minv - X @ cho_solve(Ls, X.T)  # M_c^-1 P
+    Pt = Jc_T_pinv.T  # (n, k)
+
+    Pdq = -(Pt @ drift_c)
+    bias = W @ h - Pdq + W @ (M @ Pdq)  # M_c^-1 (P h - P-dot q-dot)
+
+    vel_2 = J_2 @ v
+    err_dot_2 = vel_2 - vel_des_2
+    L2, ok2 = cholesky(J_2 @ (W @ J_2.T))
+    if not ok2:
+        return _failed(n)
+    Lambda_2 = cho_inverse(L2)
+    h_c2 = Lambda_2 @ (J_2 @ bias - drift_2)
+    F_2 = h_c2 + Lambda_2 @ acc_des_2 - D_2 @ err_dot_2 - K_2 @ err_2
+    gw = Lambda_2 @ (J_2 @ (W @ gravity))
+    gravity_norm = np.sqrt(np.sum(gw * gw))
+    JT_F2 = J_2.T @ F_2
+
+    F_1 = none3
+    vel_1 = none3
+    Lambda_1 = np.zeros((3, 3))
+    err_dot_1 = none3
+    if swing:
+        vel_1 = J_1 @ v
+        err_dot_1 = vel_1 - vel_des_1
+        L1, ok1 = cholesky(J_1 @ (W @ J_1.T))
+        if not ok1:
+            return _failed(n)
+        Lambda_1 = cho_inverse(L1)
+        h_c1 = Lambda_1 @ (J_1 @ bias - drift_1)
+        F_1 = h_c1 + Lambda_1 @ acc_des_1 - D_1 @ err_dot_1 - K_1 @ err_1
+        if consistent_nullspace:
+            N1_JT_F2 = JT_F2 - J_1.T @ (Lambda_1 @ (J_1 @ (W @ JT_F2)))
+        else:
+            L11, ok11 = cholesky(J_1 @ J_1.T)
+            if not ok11:
+                return _failed(n)
+            y = np.ascontiguousarray(cho_solve(L11, (J_1 @ JT_F2).reshape(3, 1))[:, 0])
+            N1_JT_F2 = JT_F2 - J_1.T @ y
+        tau_star = J_1.T @ F_1 + N1_JT_F2
+        J_a = np.vstack((J_1, J_2))
+    else:
+        tau_star = JT_F2
+        J_a = J_2.copy()
+
+    J_a_W = J_a @ W
+    La, oka = cholesky(J_a_W @ J_a.T)
+    if not oka:
+        return _failed(n)
+    N_u = eye - J_a.T @ cho_solve(La, J_a_W)
+    E = np.ascontiguousarray(N_u[:6])  # the non-zero rows of (I - B) N_u
+    Le, oke = cholesky(E @ E.T)
+    if not oke:
+        return _failed(n)
+    NE = N_u @ cho_solve(Le, E).T  # (n, 6): M_g x = x - NE x[:6]
+    x = tau_star - Pt @ (J_c @ tau_star)  # P tau*
+    tau_u = x - NE @ x[:6]
+
+    fext_2, acc_2 = _estimate(K_2, D_2, Lambda_2, err_2, err_dot_2, vel_2, acc_des_2,
+                              est_prev_2, est_acc_2, est_2[0] > 0.5, est_2[1], est_2[2],
+                              est_2[3] > 0.5)
+    fext_1 = none3
+    acc_1 = est_acc_1
+    if swing:
+        fext_1, acc_1 = _estimate(K_1, D_1, Lambda_1, err_1, err_dot_1, vel_1, acc_des_1,
+                                  est_prev_1, est_acc_1, est_1[0] > 0.5, est_1[1], est_1[2],
+                                  est_1[3] > 0.5)
+    Jx_F = np.zeros(n)
+    if use_fext_hat:
+        Jx_F = J_2.T @ fext_2
+        if swing:
+            Jx_F = Jx_F + J_1.T @ fext_1
+
+    tau_map = J_c.T - NE @ np.ascontiguousarray(J_c[:, :6]).T  # (n, k) = M_g J_c^T
+    if consistent_prediction:
+        r = tau_u + Jx_F - h
+        p = r - Pt @ (J_c @ r) + Pdq  # P (tau_u + Jx_F - h) + P-dot q-dot
+        y = Pt @ (J_c @ p)
+        qdd = W @ p + y - W @ (M @ y)  # M_c^-1 p
+        eta = Jc_T_pinv @ (M @ qdd + h - tau_u - Jx_F)
+        R = Jc_T_pinv @ (tau_map - M @ (W @ tau_map))
+    else:
+        p = tau_u - (h - Pt @ (J_c @ h)) + Pdq
+        y = Pt @ (J_c @ p)
+        qdd = W @ p + y - W @ (M @ y)
+        u = M @ qdd + h - Jx_F
+        eta = Jc_T_pinv @ (Pt @ (J_c @ u))
+        R = Jc_T_pinv @ tau_map
+    inside = True  # eta satisfies the cones: F_c = 0 is feasible
+    for i in range(cone_A.shape[0]):
+        s = 0.0
+        for j in range(k):
+            s += cone_A[i, j] * eta[j]
+        if s > cone_b[i]:
+            inside = False
+            break
+    return (True, tau_u, eta, F_2, F_1, fext_2, fext_1, acc_2, acc_1, vel_2, vel_1,
+            gravity_norm, inside, tau_map, R)
+
+
+@njit(**_OPTS)
+def log3(R):
+    """Rotation vector of R (pinocchio's log3) and whether the angle is below 3 rad
+    (near pi the axis is ill-conditioned; the caller then uses the reference path)."""
+    c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
+    c = min(1.0, max(-1.0, c))
+    theta = np.arccos(c)
+    if theta < 1e-6:
+        t = 0.5 + theta * theta / 12.0
+    else:
+        t = theta / (2.0 * np.sin(theta))
+    w = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]]) * t
+    return w, theta < 3.0
+
+
+# est, the two estimators' state that `tick` updates in place: [0] torso has a previous
+# velocity, [1:7] that velocity, [7:13] its filtered acceleration; [13], [14:17], [17:20]
+# the same for the swing foot.
+EST_SIZE = 20
+EST_SWING = slice(13, 20)  # the swing estimator's part (Python side only)
+
+
+@njit(**_OPTS)
+def tick(
+    M_upper, J, dJ, nle, g_full, v, rots, trans, local, masks, offsets,
+    stance_rows, swing_row, gravity_scale,
+    p_des, R_des, vel_des_2, acc_des_2, pos_des_1, vel_des_1, acc_des_1,
+    K_2, D_2, K_1, D_1, est, params, cone_A, cone_b,
+):
+    """A whole tick after `computeAllTerms`: `robot_terms`, the task errors, `tick_algebra`.
+
+    stance_rows: FEET indices of the stance feet; swing_row: FEET index of the swing
+    foot or -1; est (EST_SIZE,): estimator state, updated in place on success;
+    params: (alpha, dt, use acceleration, consistent N_1, consistent prediction,
+    use F-hat). Returns (ok, terms tuple as `robot_terms` plus h and g, the
+    `tick_algebra` result without its ok).
+    """
+    M, foot_pos, J_feet, drift_feet, base_pos, base_rot, J_base, drift_base = robot_terms(
+        M_upper, J, dJ, v, rots, trans, local, masks, offsets
+    )
+    n = M.shape[0]
+    g = g_full.copy()
+    h = nle - (1.0 - gravity_scale) * g
+    m = stance_rows.shape[0]
+    J_c = np.empty((3 * m, n))
+    drift_c = np.empty(3 * m)
+    for i in range(m):
+        J_c[3 * i : 3 * i + 3] = J_feet[stance_rows[i]]
+        drift_c[3 * i : 3 * i + 3] = drift_feet[stance_rows[i]]
+    w, ok_log = log3(base_rot @ R_des.T)
+    err_2 = np.concatenate((base_pos - p_des, w))
+    swing = swing_row >= 0
+    if swing:
+        J_1 = J_feet[swing_row].copy()
+        drift_1 = drift_feet[swing_row].copy()
+        err_1 = foot_pos[swing_row] - pos_des_1
+    else:
+        J_1 = np.zeros((3, n))
+        drift_1 = np.zeros(3)
+        err_1 = np.zeros(3)
+    alpha, dt, use_acc = params[0], params[1], params[2]
+    flags_2 = np.array([est[0], alpha, dt, use_acc])
+    flags_1 = np.array([est[13], alpha, dt, use_acc])
+    res = tick_algebra(
+        M, h, gravity_scale * g, J_c, drift_c, v,
+        J_base, drift_base, err_2, vel_des_2, acc_des_2, K_2, D_2, flags_2,
+        est[7:13].copy(), est[1:7].copy(),
+        swing, J_1, drift_1, err_1, vel_des_1, acc_des_1, K_1, D_1, flags_1,
+        est[17:20].copy(), est[14:17].copy(),
+        params[3] > 0.5, params[4] > 0.5, params[5] > 0.5, cone_A, cone_b,
+    )
+    ok = res[0] and ok_log
+    if ok:
+        est[0] = 1.0
+        est[1:7] = res[9]
+        est[7:13] = res[7]
+        if swing:
+            est[13] = 1.0
+            est[14:17] = res[10]
+            est[17:20] = res[8]
+    terms = (M, h, g, foot_pos, J_feet, drift_feet, base_pos, base_rot, J_base, drift_base)
+    return ok, terms, res
