@@ -110,9 +110,12 @@ def run(
     render: bool = typer.Option(
         False, "--render", help="Render snapshots / video as the config's render: block says."
     ),
+    workers: int = typer.Option(
+        1, "--workers", min=1, help="Runs at once (processes); every variant is one run."
+    ),
 ) -> None:
     """Simulate experiments, draw their figures and judge their expectations."""
-    from pidexp.experiment import plan_experiments, run_experiment
+    from pidexp.experiment import plan_experiments, run_experiment, run_experiments
 
     if render:
         overrides = [*overrides, "render.enabled=true"]
@@ -123,10 +126,18 @@ def run(
     except PidexpError as exc:
         _fail(exc)
     code = 0
-    for cfg, exp_dir in plans:
+    if workers > 1:
         try:
-            with _progress_bars() as factory:
-                verdict, paths = run_experiment(cfg, exp_dir, factory)
+            done = run_experiments(plans, workers, typer.echo)
+        except PidexpError as exc:
+            _fail(exc)
+    for i, (cfg, exp_dir) in enumerate(plans):
+        try:
+            if workers > 1:
+                verdict, paths = done[i]
+            else:
+                with _progress_bars() as factory:
+                    verdict, paths = run_experiment(cfg, exp_dir, factory)
         except PidexpError as exc:
             _fail(exc)
         typer.echo(f"{cfg.name}: figure {paths.figure}, verdict {paths.verdict}")

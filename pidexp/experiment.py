@@ -117,14 +117,13 @@ def run_experiment(
 
     Returns the Verdict of ``pidexp.verdict.evaluate`` and the paths written.
     """
-    from pidexp import plots, runner, verdict
+    from pidexp import runner
 
     out_dir = Path(out_dir)
     configs = variant_configs(cfg, cfg.name)
     out_dir.mkdir(parents=True, exist_ok=True)
     with lock_output(out_dir), catch_stop_signals() as stop:
-        (out_dir / "verdict.json").unlink(missing_ok=True)
-        _write_atomic(out_dir / "config.yaml", dump_config(cfg))
+        _start_experiment(cfg, out_dir)
         variant_dirs: dict[str, Path] = {}
         for name, variant_cfg in configs.items():
             progress = None
@@ -134,16 +133,120 @@ def run_experiment(
             runner.run_variant(variant_cfg, variant_dirs[name], progress=progress)
             if stop.requested:
                 break
-        result = verdict.evaluate(cfg, read_metrics(variant_dirs))
-        verdict_path = verdict.write_verdict(out_dir / "verdict.json", result)
         if stop.requested:
+            verdict_path = _judge(cfg, out_dir, variant_dirs)[1]
             raise RunInterrupted(
                 f"{out_dir}: interrupted by {stop.name}; runs marked interrupted, "
                 f"verdict {verdict_path}",
                 stop.signum,
             )
-        figure = plots.plot_experiment(out_dir, cfg, variant_dirs, verdict=result)
-    return result, ExperimentPaths(out_dir, variant_dirs, Path(figure), Path(verdict_path))
+        return finish_experiment(cfg, out_dir, variant_dirs)
+
+
+def _start_experiment(cfg: ExperimentConfig, out_dir: Path) -> None:
+    (out_dir / "verdict.json").unlink(missing_ok=True)
+    _write_atomic(out_dir / "config.yaml", dump_config(cfg))
+
+
+def _judge(cfg: ExperimentConfig, out_dir: Path, variant_dirs: dict[str, Path]) -> tuple[Any, Path]:
+    from pidexp import verdict
+
+    result = verdict.evaluate(cfg, read_metrics(variant_dirs))
+    return result, Path(verdict.write_verdict(out_dir / "verdict.json", result))
+
+
+def finish_experiment(
+    cfg: ExperimentConfig, out_dir: Path, variant_dirs: dict[str, Path]
+) -> tuple[Any, ExperimentPaths]:
+    """The verdict and the figure of an experiment whose variants have run."""
+    from pidexp import plots
+
+    result, verdict_path = _judge(cfg, out_dir, variant_dirs)
+    figure = plots.plot_experiment(out_dir, cfg, variant_dirs, verdict=result)
+    return result, ExperimentPaths(out_dir, variant_dirs, Path(figure), verdict_path)
+
+
+def _finish_in_worker(config_text: str, out_dir: str, variants: list[str]) -> tuple[Any, Any]:
+    """`finish_experiment` in a pool worker, from the config's YAML text."""
+    from pidexp.sweep import _yaml_load
+
+    cfg = load_config_dict(_yaml_load(config_text, out_dir), out_dir)
+    dirs = {name: Path(out_dir) / name for name in variants}
+    return finish_experiment(cfg, Path(out_dir), dirs)
+
+
+def run_experiments(
+    plans: Sequence[tuple[ExperimentConfig, Path]],
+    workers: int,
+    echo: Callable[[str], None] = print,
+) -> list[tuple[Any, ExperimentPaths]]:
+    """`run_experiment` for every plan on `workers` processes.
+
+    Every variant of every experiment is one job, longest simulated time first; an
+    experiment's verdict and figure are one more job once its variants are done.
+    `echo` gets one line per finished run. SIGINT / SIGTERM: the running jobs end
+    their runs as interrupted, the waiting ones are dropped, then RunInterrupted.
+    """
+    import contextlib
+
+    from pidexp.sweep import execute_run
+    from pidexp.workers import open_executor
+
+    with contextlib.ExitStack() as stack:
+        for _, out_dir in plans:
+            Path(out_dir).mkdir(parents=True, exist_ok=True)
+            stack.enter_context(lock_output(Path(out_dir)))
+        stop = stack.enter_context(catch_stop_signals())
+        jobs = []  # (simulated seconds, plan index, variant name, variant config)
+        variant_dirs: list[dict[str, Path]] = []
+        for i, (cfg, out_dir) in enumerate(plans):
+            _start_experiment(cfg, Path(out_dir))
+            configs = variant_configs(cfg, cfg.name)
+            variant_dirs.append({name: Path(out_dir) / name for name in configs})
+            jobs += [(c.duration, i, name, c) for name, c in configs.items()]
+        jobs.sort(key=lambda job: -job[0])
+        waiting = [len(dirs) for dirs in variant_dirs]
+        results: list = [None] * len(plans)
+        with open_executor("local", workers, None) as pool:
+            if pool is None:
+                raise ExperimentError("run_experiments needs workers >= 2")
+            futures = {}
+            for _, i, name, c in jobs:
+                run_dir = str(variant_dirs[i][name])
+                futures[pool.submit(execute_run, dump_config(c), run_dir)] = ("run", i, name)
+            pending = set(futures)
+            while pending:
+                future = next(iter(pool.as_completed(list(pending))))
+                pending.discard(future)
+                kind, i, name = futures[future]
+                cfg, out_dir = plans[i]
+                if kind == "finish":
+                    results[i] = future.result()
+                    continue
+                try:
+                    m = future.result()
+                except Exception as exc:  # noqa: BLE001 (a worker's error fails its run only)
+                    m = {"status": "failed", "reason": " ".join(f"{exc!r}".split())}
+                echo(f"{cfg.name}/{name}: {m.get('status', '?')}"
+                     + (f" ({m['wall_s']:.1f} s)" if "wall_s" in m else ""))
+                if stop.requested:
+                    pool.cancel(list(pending))
+                    break
+                waiting[i] -= 1
+                if waiting[i] == 0:
+                    done = pool.submit(_finish_in_worker, dump_config(cfg), str(out_dir),
+                                       list(variant_dirs[i]))
+                    futures[done] = ("finish", i, None)
+                    pending.add(done)
+        if stop.requested:
+            for i, (cfg, out_dir) in enumerate(plans):
+                if results[i] is None:
+                    _judge(cfg, Path(out_dir), variant_dirs[i])
+            raise RunInterrupted(
+                f"interrupted by {stop.name}; runs marked interrupted, verdicts written",
+                stop.signum,
+            )
+    return results
 
 
 def load_run_dir(run_dir: str | Path) -> tuple[ExperimentConfig, dict[str, Path]]:

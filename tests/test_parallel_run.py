@@ -1,0 +1,58 @@
+"""`pidexp run CONFIG... --workers 2`: the same runs, verdicts and figures as one worker.
+
+Real runs through the CLI in a process pool (spawned workers); the metrics agree
+exactly apart from TIMING_KEYS, since every run is deterministic.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+from typer.testing import CliRunner
+
+from pidexp.cli import app
+from pidexp.metrics import without_timing
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIGS = [ROOT / "configs" / "fig04_push.yaml", ROOT / "configs" / "fig07_hierarchical_push.yaml"]
+
+
+def _run(cwd: Path, *extra: str) -> str:
+    old = os.getcwd()
+    os.chdir(cwd)
+    try:
+        result = CliRunner().invoke(
+            app, ["run", *map(str, CONFIGS), "--duration", "0.4", *extra]
+        )
+    finally:
+        os.chdir(old)
+    assert result.exit_code in (0, 1), result.output  # 1: an expectation fails at 0.4 s
+    return result.output
+
+
+def _metrics(folder: Path) -> dict:
+    return {
+        str(p.relative_to(folder / "results")): without_timing(json.loads(p.read_text()))
+        for p in sorted(folder.glob("results/*/*/metrics.json"))
+    }
+
+
+def test_two_workers_match_one(tmp_path):
+    one, two = tmp_path / "one", tmp_path / "two"
+    one.mkdir()
+    two.mkdir()
+    _run(one)
+    out = _run(two, "--workers", "2")
+    m1, m2 = _metrics(one), _metrics(two)
+    assert sorted(m1) == ["fig04_push/with_fx/metrics.json", "fig04_push/without_fx/metrics.json",
+                          "fig07_hierarchical_push/default/metrics.json"]
+    assert m1 == m2
+    for name in ("fig04_push", "fig07_hierarchical_push"):
+        v1 = json.loads((one / "results" / name / "verdict.json").read_text())
+        v2 = json.loads((two / "results" / name / "verdict.json").read_text())
+        assert v1 == v2
+        assert (two / "results" / name / f"{name}.png").stat().st_size > 10_000
+    assert "fig04_push/with_fx: complete" in out
+    assert "fig07_hierarchical_push: figure" in out
