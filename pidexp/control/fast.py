@@ -165,6 +165,7 @@ class FastHierarchicalController(HierarchicalController):
         self.fast_terms = FastTerms(robot, model)
         self._qps: dict[tuple, _StanceQP] = {}
         self._rows: dict[tuple[str, ...], np.ndarray] = {}
+        self._layouts: dict[int, tuple] = {}  # k -> kernel.out_layout
         z3 = np.zeros(3)
         self._no_swing = TaskReference(z3, z3, z3)
         self._est = np.zeros(kernel.EST_SIZE)  # est_torso and est_swing, as `kernel.tick` keeps them
@@ -223,23 +224,34 @@ class FastHierarchicalController(HierarchicalController):
         cone_A, cone_b = (qp.A, qp.b) if qp is not None else self._no_cones(len(ref.stance))
         p_des, R_des = ref.torso.pos
         M_upper, J, dJ = ft._views
-        ok, t, res = kernel.tick(
+        k = 3 * len(ref.stance)
+        layout = self._layouts.get(k)
+        if layout is None:
+            layout = self._layouts[k] = kernel.out_layout(ft.model.nv, k)
+        fields, size = layout
+        buf = np.empty(size)
+        ok, inside, written = kernel.tick(
             M_upper, J, dJ, ft._nle, ft._g, v, ft._rots, ft._trans, ft._local, ft._masks,
             offsets, self._stance_rows(ref.stance), swing_row,
             ref.gravity_scale, p_des, R_des, ref.torso.vel, ref.torso.acc,
             swing_ref.pos, swing_ref.vel, swing_ref.acc,
             s.torso.K, s.torso.D, s.swing.K, s.swing.D, self._est, self._params, cone_A, cone_b,
+            buf,
         )
         if not ok:
             raise _Singular
-        (_, tau_u, eta, F_2, F_1, fext_hat, fext_hat_swing, _, _, _, _,
-         gravity_norm, inside, tau_map, R) = res
+        assert written == size
+        (M, h, g, foot_pos, J_feet, drift_feet, base_pos, base_rot, J_base, drift_base, tau_u,
+         eta, F_2, F_1, fext_hat, fext_hat_swing, gravity_norm, tau_map, R) = (
+            buf[a:b].reshape(shape) for _, a, b, shape in fields
+        )
+        gravity_norm = float(gravity_norm)
         if swing is None:
             F_1 = fext_hat_swing = None
         terms = RobotTerms(
-            M=t[0], h=t[1], g=t[2], foot_pos=dict(zip(FEET, t[3])), J_foot=dict(zip(FEET, t[4])),
-            drift_foot=dict(zip(FEET, t[5])), base_pos=t[6], base_rot=t[7], J_base=t[8],
-            drift_base=t[9],
+            M=M, h=h, g=g, foot_pos=dict(zip(FEET, foot_pos)), J_foot=dict(zip(FEET, J_feet)),
+            drift_foot=dict(zip(FEET, drift_feet)), base_pos=base_pos, base_rot=base_rot,
+            J_base=J_base, drift_base=drift_base,
         )
         t2 = time.perf_counter()
         timing["dynamics_us"] = (t1 - t0) * 1e6  # pinocchio; the compiled rest is in tasks_us

@@ -182,7 +182,6 @@ def tick_algebra(
     """
     n = M.shape[0]
     k = J_c.shape[0]
-    eye = np.eye(n)
     none3 = np.zeros(3)
     L, ok = cholesky(J_c @ J_c.T)
     if not ok:
@@ -245,12 +244,15 @@ def tick_algebra(
     La, oka = cholesky(J_a_W @ J_a.T)
     if not oka:
         return _failed(n)
-    N_u = eye - J_a.T @ cho_solve(La, J_a_W)
-    E = np.ascontiguousarray(N_u[:6])  # the non-zero rows of (I - B) N_u
+    Y = cho_solve(La, J_a_W)  # N_u = I - J_a^T Y
+    E = -(np.ascontiguousarray(J_a[:, :6]).T @ Y)  # the non-zero rows N_u[:6] of (I - B) N_u
+    for i in range(6):
+        E[i, i] += 1.0
     Le, oke = cholesky(E @ E.T)
     if not oke:
         return _failed(n)
-    NE = N_u @ cho_solve(Le, E).T  # (n, 6): M_g x = x - NE x[:6]
+    Z = np.ascontiguousarray(cho_solve(Le, E).T)  # (n, 6) = E^T (E E^T)^-1
+    NE = Z - J_a.T @ (Y @ Z)  # (n, 6) = N_u Z: M_g x = x - NE x[:6]
     x = tau_star - Pt @ (J_c @ tau_star)  # P tau*
     tau_u = x - NE @ x[:6]
 
@@ -276,7 +278,9 @@ def tick_algebra(
         y = Pt @ (J_c @ p)
         qdd = W @ p + y - W @ (M @ y)  # M_c^-1 p
         eta = Jc_T_pinv @ (M @ qdd + h - tau_u - Jx_F)
-        R = Jc_T_pinv @ (tau_map - M @ (W @ tau_map))
+        # Jc_T_pinv (tau_map - M W tau_map), with M W = I - J_c^T S^-1 X^T and
+        # Jc_T_pinv J_c^T = I: R = S^-1 X^T tau_map
+        R = cho_solve(Ls, X.T @ tau_map)
     else:
         p = tau_u - (h - Pt @ (J_c @ h)) + Pdq
         y = Pt @ (J_c @ p)
@@ -318,20 +322,46 @@ EST_SIZE = 20
 EST_SWING = slice(13, 20)  # the swing estimator's part (Python side only)
 
 
+def out_layout(n: int, k: int) -> tuple[list[tuple[str, int, int, tuple]], int]:
+    """Where `tick` writes each result in its output buffer: (name, start, stop, shape)
+    in writing order, and the buffer's size; n: velocity dimension, k: 3 x stance feet."""
+    shapes = [
+        ("M", (n, n)), ("h", (n,)), ("g", (n,)), ("foot_pos", (4, 3)), ("J_feet", (4, 3, n)),
+        ("drift_feet", (4, 3)), ("base_pos", (3,)), ("base_rot", (3, 3)), ("J_base", (6, n)),
+        ("drift_base", (6,)), ("tau_u", (n,)), ("eta", (k,)), ("F_2", (6,)), ("F_1", (3,)),
+        ("fext_hat", (6,)), ("fext_hat_swing", (3,)), ("gravity_norm", ()),
+        ("tau_map", (n, k)), ("R", (k, k)),
+    ]
+    layout, start = [], 0
+    for name, shape in shapes:
+        stop = start + int(np.prod(shape))
+        layout.append((name, start, stop, shape))
+        start = stop
+    return layout, start
+
+
+@njit(**_OPTS)
+def _put(out, start, a):
+    flat = np.ascontiguousarray(a).ravel()
+    out[start : start + flat.size] = flat
+    return start + flat.size
+
+
 @njit(**_OPTS)
 def tick(
     M_upper, J, dJ, nle, g_full, v, rots, trans, local, masks, offsets,
     stance_rows, swing_row, gravity_scale,
     p_des, R_des, vel_des_2, acc_des_2, pos_des_1, vel_des_1, acc_des_1,
-    K_2, D_2, K_1, D_1, est, params, cone_A, cone_b,
+    K_2, D_2, K_1, D_1, est, params, cone_A, cone_b, out,
 ):
     """A whole tick after `computeAllTerms`: `robot_terms`, the task errors, `tick_algebra`.
 
     stance_rows: FEET indices of the stance feet; swing_row: FEET index of the swing
     foot or -1; est (EST_SIZE,): estimator state, updated in place on success;
     params: (alpha, dt, use acceleration, consistent N_1, consistent prediction,
-    use F-hat). Returns (ok, terms tuple as `robot_terms` plus h and g, the
-    `tick_algebra` result without its ok).
+    use F-hat); out: the results, written as `out_layout` says (one buffer: each
+    array handed back to Python costs more than its arithmetic). Returns (ok,
+    whether F_c = 0 satisfies the cones, the number of values written).
     """
     M, foot_pos, J_feet, drift_feet, base_pos, base_rot, J_base, drift_base = robot_terms(
         M_upper, J, dJ, v, rots, trans, local, masks, offsets
@@ -359,7 +389,8 @@ def tick(
     alpha, dt, use_acc = params[0], params[1], params[2]
     flags_2 = np.array([est[0], alpha, dt, use_acc])
     flags_1 = np.array([est[13], alpha, dt, use_acc])
-    res = tick_algebra(
+    (ok, tau_u, eta, F_2, F_1, fext_2, fext_1, acc_2, acc_1, vel_2, vel_1, gravity_norm,
+     inside, tau_map, R) = tick_algebra(
         M, h, gravity_scale * g, J_c, drift_c, v,
         J_base, drift_base, err_2, vel_des_2, acc_des_2, K_2, D_2, flags_2,
         est[7:13].copy(), est[1:7].copy(),
@@ -367,14 +398,33 @@ def tick(
         est[17:20].copy(), est[14:17].copy(),
         params[3] > 0.5, params[4] > 0.5, params[5] > 0.5, cone_A, cone_b,
     )
-    ok = res[0] and ok_log
-    if ok:
-        est[0] = 1.0
-        est[1:7] = res[9]
-        est[7:13] = res[7]
-        if swing:
-            est[13] = 1.0
-            est[14:17] = res[10]
-            est[17:20] = res[8]
-    terms = (M, h, g, foot_pos, J_feet, drift_feet, base_pos, base_rot, J_base, drift_base)
-    return ok, terms, res
+    ok = ok and ok_log
+    if not ok:
+        return False, False, 0
+    est[0] = 1.0
+    est[1:7] = vel_2
+    est[7:13] = acc_2
+    if swing:
+        est[13] = 1.0
+        est[14:17] = vel_1
+        est[17:20] = acc_1
+    o = _put(out, 0, M)
+    o = _put(out, o, h)
+    o = _put(out, o, g)
+    o = _put(out, o, foot_pos)
+    o = _put(out, o, J_feet)
+    o = _put(out, o, drift_feet)
+    o = _put(out, o, base_pos)
+    o = _put(out, o, base_rot)
+    o = _put(out, o, J_base)
+    o = _put(out, o, drift_base)
+    o = _put(out, o, tau_u)
+    o = _put(out, o, eta)
+    o = _put(out, o, F_2)
+    o = _put(out, o, F_1)
+    o = _put(out, o, fext_2)
+    o = _put(out, o, fext_1)
+    out[o] = gravity_norm
+    o = _put(out, o + 1, tau_map)
+    o = _put(out, o, R)
+    return True, inside, o
