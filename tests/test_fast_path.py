@@ -3,12 +3,14 @@
 Tolerances:
 - everything before the QP (tau_u, eta, F_2, the estimate F-hat_x, the gravity
   term) agrees to EXACT = 1e-9 [N, Nm]: the same formulas, other factorisations.
-- the QP outputs (tau_c, tau, predicted contact forces) agree to EXACT when the
-  unconstrained optimum F_c = 0 satisfies the cones (the fast path returns it
-  exactly, the reference's interior-point solve to ~1e-11). When a cone (or its
-  slack, weight 1e6) is active, the optimum is only determined to the solver's
-  tolerance: both sides are solved with piqp at TIGHT tolerances and compared to
-  QP_REL = 1e-6 relative to the torque's size (observed: 1e-12 to 1e-8).
+- the QP outputs (tau_c, tau, predicted contact forces) agree to QP_REL = 1e-6
+  relative to the torque's size: the reference's interior-point solution is only
+  as exact as its tolerance (both sides solved with piqp at TIGHT tolerances).
+  When the unconstrained optimum F_c = 0 satisfies the cones the fast path returns
+  it exactly; the reference is then usually within ~1e-11, but its interior point
+  can stop 3e-5 Nm off (objective 1e-9 above the optimum 0, seen in the walk):
+  there, the objective values are compared to QP_REL and the torques to the
+  square root of that.
 - when a slack is positive (a cone that cannot be met, e.g. the tick a foot lifts
   without a torso shift), the objective is dominated by the slack's cost and
   fixes tau_c only to the solver's tolerance relative to that cost (seen: tau_c
@@ -56,10 +58,12 @@ def _sim(data: dict, overrides=()) -> Simulation:
     return Simulation(load_config_dict(data, "bench", overrides))
 
 
-def qp_objective(out, settings, refs) -> float:
-    """The value of Eq. (25)'s objective at a tick's solution."""
+def qp_objective(out, settings, refs, slack: bool = True) -> float:
+    """The value of Eq. (25)'s objective at a tick's solution, with its slack's cost
+    when `slack` (1e6 per N: a slack that round-off leaves at -1e-10 N adds -1e-4)."""
     value = out.tau_c @ out.tau_c + settings.epsilon * out.F_c @ out.F_c
-    value += settings.slack_weight * (out.slack @ out.slack + out.slack.sum())
+    if slack:
+        value += settings.slack_weight * (out.slack @ out.slack + out.slack.sum())
     for leg, lam in out.contact_force.items():
         tangential = contact_frame(refs.normals[leg])[:2] @ lam
         value += settings.tangential_weight * tangential @ tangential
@@ -78,22 +82,30 @@ def assert_same(a, b, settings, refs) -> None:
         np.testing.assert_allclose(b.fext_hat_swing, a.fext_hat_swing, rtol=0, atol=EXACT)
     assert a.qp_status == b.qp_status
     assert set(a.contact_force) == set(b.contact_force)
-    scale = max(1.0, float(np.abs(a.tau).max()))
-    atol = EXACT if not np.any(b.F_c) else QP_REL * scale
+    assert np.abs(b.tau[:6]).max() < 1e-8  # admissible: zero base rows
     if max(a.slack.max(), b.slack.max()) > SLACK_ACTIVE:
         # A cone cannot be met: the objective is dominated by the slack's cost (1e6 s + 1e6 s^2)
         # and fixes tau_c only to the solver's tolerance relative to it. Compare the optimum.
         np.testing.assert_allclose(b.slack, a.slack, rtol=QP_REL, atol=SLACK_ACTIVE)
         obj_a, obj_b = qp_objective(a, settings, refs), qp_objective(b, settings, refs)
         assert abs(obj_a - obj_b) <= QP_REL * max(1.0, abs(obj_a)), (obj_a, obj_b)
-        assert np.abs(b.tau[:6]).max() < 1e-8
         return
+    obj_a, obj_b = (qp_objective(x, settings, refs, slack=False) for x in (a, b))
+    obj_tol = QP_REL * max(1.0, abs(obj_a))
+    assert abs(obj_a - obj_b) <= obj_tol, (obj_a, obj_b)
+    if b.qp_status == "solved" and not np.any(b.F_c):
+        # The fast path skipped the solver: F_c = 0 is the exact optimum (eta inside the
+        # cones). The reference's interior point is off it by its objective's tolerance
+        # (seen: |tau_c| 3e-5 Nm, F_c 1 N along the null space of M_g J_c^T, objective 1e-9).
+        np.testing.assert_array_equal(b.tau, b.tau_u)
+        atol = np.sqrt(obj_tol)
+    else:
+        atol = QP_REL * max(1.0, float(np.abs(a.tau).max()))
     np.testing.assert_allclose(b.tau_c, a.tau_c, rtol=0, atol=atol, err_msg="tau_c")
     np.testing.assert_allclose(b.tau, a.tau, rtol=0, atol=atol, err_msg="tau")
     for leg in a.contact_force:
         np.testing.assert_allclose(b.contact_force[leg], a.contact_force[leg], rtol=0,
                                    atol=atol * 10, err_msg=f"contact force {leg}")
-    assert np.abs(b.tau[:6]).max() < 1e-8  # admissible: zero base rows
 
 
 @pytest.mark.parametrize("data", [FOUR, THREE, PUSH], ids=["four_feet", "three_feet", "push"])
@@ -178,3 +190,24 @@ def test_fast_terms_match_pinocchio_frames(perturbed):
             for leg in FEET:
                 np.testing.assert_allclose(getattr(b, name)[leg], getattr(a, name)[leg],
                                            rtol=0, atol=1e-11, err_msg=f"{name} {leg}")
+
+
+def test_walk_agrees_tick_by_tick_through_swing_changes_and_fallbacks(tight):
+    """2.6 s of the flat walk (stand, shift, LH's swing, load, shift, the next swing): the
+    fast controller drives, the reference is fed the same states. Every 25th tick the
+    fast controller takes its reference fallback, which must pick up and hand back the
+    estimators' state (Eq. 21's filter)."""
+    sim = _sim({"name": "walk", "scenario": "walk"})
+    settings = controller_settings(sim.cfg)
+    ref_c = reference.HierarchicalController(sim.robot, settings)
+    fast_c = FastHierarchicalController(sim.robot, settings)
+    swing_legs = set()
+    for i in range(int(round(2.6 / sim.cfg.control.dt))):
+        q, v = sim.world.state()
+        refs = sim.scenario.references(sim.world.time, q, v)
+        a = ref_c.step(q, v, refs)
+        b = fast_c.reference_step(q, v, refs) if i % 25 == 24 else fast_c.step(q, v, refs)
+        assert_same(a, b, settings, refs)
+        swing_legs.add(refs.swing_leg)
+        sim.world.step(b.tau_joints, sim.substeps, sim.pushes)
+    assert len(swing_legs - {None}) >= 2 and None in swing_legs

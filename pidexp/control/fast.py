@@ -191,6 +191,10 @@ class FastHierarchicalController(HierarchicalController):
                 return self._step(q, v, ref)
             except _Singular:
                 pass
+        return self.reference_step(q, v, ref)
+
+    def reference_step(self, q: np.ndarray, v: np.ndarray, ref: References) -> ControlOutput:
+        """This tick by the reference implementation, on this controller's state."""
         self._load_estimators()  # the reference tick reads and updates their state
         out = super().step(q, v, ref)
         self._store_estimators()
