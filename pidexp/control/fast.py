@@ -28,6 +28,7 @@ tick to the reference implementation.
 from __future__ import annotations
 
 import time
+from typing import NamedTuple
 
 import numpy as np
 import piqp
@@ -155,6 +156,16 @@ class _StanceQP:
         self.solver: piqp.DenseSolver | None = None
 
 
+class _StancePlan(NamedTuple):
+    normals: dict  # the References.normals it was made for
+    arrays: tuple  # their arrays, FEET order
+    rows: np.ndarray  # FEET indices of the stance feet
+    offsets: np.ndarray  # (4, 3) d = -r n
+    qp: _StanceQP | None  # None: constrained_space off
+    cones: tuple  # (A, b) of the cone rows, A lambda <= b (none without the QP)
+    layout: tuple  # kernel.out_layout for this stance
+
+
 class FastHierarchicalController(HierarchicalController):
     """`HierarchicalController` with the fast arithmetic; same constructor, same `step`."""
 
@@ -164,8 +175,7 @@ class FastHierarchicalController(HierarchicalController):
         super().__init__(robot, settings, model)
         self.fast_terms = FastTerms(robot, model)
         self._qps: dict[tuple, _StanceQP] = {}
-        self._rows: dict[tuple[str, ...], np.ndarray] = {}
-        self._layouts: dict[int, tuple] = {}  # k -> kernel.out_layout
+        self._plans: dict[tuple, _StancePlan] = {}
         z3 = np.zeros(3)
         self._no_swing = TaskReference(z3, z3, z3)
         self._est = np.zeros(kernel.EST_SIZE)  # est_torso and est_swing, as `kernel.tick` keeps them
@@ -200,16 +210,36 @@ class FastHierarchicalController(HierarchicalController):
         self._store_estimators()
         return out
 
-    def _stance_rows(self, stance: tuple[str, ...]) -> np.ndarray:
-        rows = self._rows.get(stance)
-        if rows is None:
-            rows = self._rows[stance] = np.array([FEET.index(leg) for leg in stance])
-        return rows
+    def _plan(self, ref: References) -> _StancePlan:
+        """What a tick needs of its stance set and terrain normals, made once per pair.
+
+        Found by the identity of `ref.normals` (scenarios keep one dict and hand a
+        new one when a normal changes; a normal changed in place is not seen)."""
+        normals = ref.normals
+        plan = self._plans.get((ref.stance, id(normals)))
+        if plan is not None and plan.normals is normals and all(
+            a is normals[leg] for a, leg in zip(plan.arrays, FEET)
+        ):
+            return plan
+        ft = self.fast_terms
+        normal_bytes = {leg: np.asarray(normals[leg], float).tobytes() for leg in FEET}
+        k = 3 * len(ref.stance)
+        qp = self._stance_qp(ref, normal_bytes) if self.settings.constrained_space else None
+        plan = _StancePlan(
+            normals=normals,
+            arrays=tuple(normals[leg] for leg in FEET),
+            rows=np.array([FEET.index(leg) for leg in ref.stance]),
+            offsets=ft.offsets(normals, b"".join(normal_bytes.values())),
+            qp=qp,
+            cones=(qp.A, qp.b) if qp is not None else (np.zeros((0, k)), np.zeros(0)),
+            layout=kernel.out_layout(ft.model.nv, k),
+        )
+        self._plans[(ref.stance, id(normals))] = plan
+        return plan
 
     def _step(self, q: np.ndarray, v: np.ndarray, ref: References) -> ControlOutput:
         s = self.settings
         ft = self.fast_terms
-        timing = {}
         t0 = time.perf_counter()
         pin.computeAllTerms(ft.model, ft.data, q, v)
         t1 = time.perf_counter()
@@ -221,35 +251,25 @@ class FastHierarchicalController(HierarchicalController):
             swing_row, swing_ref = FEET.index(ref.swing_leg), swing
         else:
             swing_row, swing_ref = -1, self._no_swing
-        normals = ref.normals
-        normal_bytes = {leg: np.asarray(normals[leg], float).tobytes() for leg in FEET}
-        offsets = ft.offsets(normals, b"".join(normal_bytes.values()))
-        qp = self._stance_qp(ref, normal_bytes) if s.constrained_space else None
-        cone_A, cone_b = (qp.A, qp.b) if qp is not None else self._no_cones(len(ref.stance))
+        plan = self._plan(ref)
+        fields, size = plan.layout
         p_des, R_des = ref.torso.pos
         M_upper, J, dJ = ft._views
-        k = 3 * len(ref.stance)
-        layout = self._layouts.get(k)
-        if layout is None:
-            layout = self._layouts[k] = kernel.out_layout(ft.model.nv, k)
-        fields, size = layout
         buf = np.empty(size)
         ok, inside, written = kernel.tick(
             M_upper, J, dJ, ft._nle, ft._g, v, ft._rots, ft._trans, ft._local, ft._masks,
-            offsets, self._stance_rows(ref.stance), swing_row,
-            ref.gravity_scale, p_des, R_des, ref.torso.vel, ref.torso.acc,
-            swing_ref.pos, swing_ref.vel, swing_ref.acc,
-            s.torso.K, s.torso.D, s.swing.K, s.swing.D, self._est, self._params, cone_A, cone_b,
-            buf,
+            plan.offsets, plan.rows, swing_row, ref.gravity_scale, p_des, R_des,
+            ref.torso.vel, ref.torso.acc, swing_ref.pos, swing_ref.vel, swing_ref.acc,
+            s.torso.K, s.torso.D, s.swing.K, s.swing.D, self._est, self._params, *plan.cones,
+            self.robot.effort_limit, buf,
         )
         if not ok:
             raise _Singular
         assert written == size
         (M, h, g, foot_pos, J_feet, drift_feet, base_pos, base_rot, J_base, drift_base, tau_u,
-         eta, F_2, F_1, fext_hat, fext_hat_swing, gravity_norm, tau_map, R) = (
-            buf[a:b].reshape(shape) for _, a, b, shape in fields
+         eta, F_2, F_1, fext_hat, fext_hat_swing, gravity_norm, tau_map, R, tau, tau_joints) = (
+            buf[a:b] if len(shape) == 1 else buf[a:b].reshape(shape) for _, a, b, shape in fields
         )
-        gravity_norm = float(gravity_norm)
         if swing is None:
             F_1 = fext_hat_swing = None
         terms = RobotTerms(
@@ -258,37 +278,40 @@ class FastHierarchicalController(HierarchicalController):
             J_base=J_base, drift_base=drift_base,
         )
         t2 = time.perf_counter()
-        timing["dynamics_us"] = (t1 - t0) * 1e6  # pinocchio; the compiled rest is in tasks_us
-        timing["tasks_us"] = (t2 - t1) * 1e6  # with the estimate and the force prediction
-        timing["estimate_us"] = 0.0
-
+        timing = {
+            "dynamics_us": (t1 - t0) * 1e6,  # pinocchio; the compiled rest is in tasks_us
+            "tasks_us": (t2 - t1) * 1e6,  # with the estimate and the force prediction
+            "estimate_us": 0.0, "qp_build_us": 0.0, "qp_solve_us": 0.0,
+        }
         k = eta.shape[0]
-        F_c = np.zeros(k)
-        slack = np.zeros(len(ref.stance))
-        qp_status = "off"
-        timing["qp_build_us"] = 0.0
-        timing["qp_solve_us"] = 0.0
-        if qp is not None:
-            if s.tangential_weight == 0.0 and inside:
-                qp_status = "solved"  # F_c = 0, s = 0 is feasible: the exact optimum
+        m = len(ref.stance)
+        qp = plan.qp
+        if qp is None or (s.tangential_weight == 0.0 and inside):
+            # F_c = 0: with the QP on, s = 0 is feasible and this is its exact optimum
+            F_c = np.zeros(k)
+            if qp is not None:
                 self._last_F_c[ref.stance] = F_c
-            else:
-                F_c, slack, found = self._solve_qp(qp, eta, R, tau_map, timing)
-                if found:
-                    qp_status = "solved"
-                    self._last_F_c[ref.stance] = F_c
-                else:
-                    self.qp_failures += 1
-                    F_c = self._last_F_c.get(ref.stance, np.zeros(k))
-                    slack = np.zeros(len(ref.stance))
-                    qp_status = "fallback"
+            timing["tick_us"] = (time.perf_counter() - t0) * 1e6
+            return ControlOutput(
+                tau=tau, tau_joints=tau_joints, tau_u=tau_u, tau_c=np.zeros_like(tau), F_1=F_1,
+                F_2=F_2, fext_hat=fext_hat, fext_hat_swing=fext_hat_swing,
+                contact_force={leg: eta[3 * i : 3 * i + 3] for i, leg in enumerate(ref.stance)},
+                eta=eta, F_c=F_c, slack=np.zeros(m), qp_status="off" if qp is None else "solved",
+                gravity_norm=float(gravity_norm), terms=terms, v=v, timing_us=timing,
+            )
+        F_c, slack, found = self._solve_qp(qp, eta, R, tau_map, timing)
+        if found:
+            qp_status = "solved"
+            self._last_F_c[ref.stance] = F_c
+        else:
+            self.qp_failures += 1
+            F_c = self._last_F_c.get(ref.stance, np.zeros(k))
+            slack = np.zeros(m)
+            qp_status = "fallback"
         return assemble_output(
             self.robot, ref, tau_u, tau_map, eta, R, F_c, slack, qp_status, F_1, F_2,
-            fext_hat, fext_hat_swing, gravity_norm, terms, v, timing, t0,
+            fext_hat, fext_hat_swing, float(gravity_norm), terms, v, timing, t0,
         )
-
-    def _no_cones(self, m: int) -> tuple[np.ndarray, np.ndarray]:
-        return np.zeros((0, 3 * m)), np.zeros(0)
 
     def _load_estimators(self) -> None:
         """Copy the compiled tick's estimator state into `est_torso` and `est_swing`."""

@@ -330,7 +330,7 @@ def out_layout(n: int, k: int) -> tuple[list[tuple[str, int, int, tuple]], int]:
         ("drift_feet", (4, 3)), ("base_pos", (3,)), ("base_rot", (3, 3)), ("J_base", (6, n)),
         ("drift_base", (6,)), ("tau_u", (n,)), ("eta", (k,)), ("F_2", (6,)), ("F_1", (3,)),
         ("fext_hat", (6,)), ("fext_hat_swing", (3,)), ("gravity_norm", ()),
-        ("tau_map", (n, k)), ("R", (k, k)),
+        ("tau_map", (n, k)), ("R", (k, k)), ("tau", (n,)), ("tau_joints", (n - 6,)),
     ]
     layout, start = [], 0
     for name, shape in shapes:
@@ -352,14 +352,15 @@ def tick(
     M_upper, J, dJ, nle, g_full, v, rots, trans, local, masks, offsets,
     stance_rows, swing_row, gravity_scale,
     p_des, R_des, vel_des_2, acc_des_2, pos_des_1, vel_des_1, acc_des_1,
-    K_2, D_2, K_1, D_1, est, params, cone_A, cone_b, out,
+    K_2, D_2, K_1, D_1, est, params, cone_A, cone_b, effort_limit, out,
 ):
     """A whole tick after `computeAllTerms`: `robot_terms`, the task errors, `tick_algebra`.
 
     stance_rows: FEET indices of the stance feet; swing_row: FEET index of the swing
     foot or -1; est (EST_SIZE,): estimator state, updated in place on success;
     params: (alpha, dt, use acceleration, consistent N_1, consistent prediction,
-    use F-hat); out: the results, written as `out_layout` says (one buffer: each
+    use F-hat); effort_limit: (n - 6,) joint torque limits [Nm], for tau_joints with
+    F_c = 0; out: the results, written as `out_layout` says (one buffer: each
     array handed back to Python costs more than its arithmetic). Returns (ok,
     whether F_c = 0 satisfies the cones, the number of values written).
     """
@@ -427,4 +428,7 @@ def tick(
     out[o] = gravity_norm
     o = _put(out, o + 1, tau_map)
     o = _put(out, o, R)
-    return True, inside, o
+    o = _put(out, o, tau_u)  # tau with F_c = 0; the caller redoes it after a QP solve
+    for j in range(n - 6):
+        out[o + j] = min(max(tau_u[6 + j], -effort_limit[j]), effort_limit[j])
+    return True, inside, o + n - 6
