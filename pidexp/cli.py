@@ -252,13 +252,26 @@ def bench(
     loop_duration: Optional[float] = typer.Option(
         None, "--loop-duration", min=0.01, help="Simulated time of the timed runs [s]."
     ),
+    placo_python: Optional[str] = typer.Option(
+        None, "--placo-python", envvar="PIDEXP_PLACO_PYTHON",
+        help="Python of a venv with placo: time its dynamics QP beside (benchmarks/README.md).",
+    ),
+    scaling: bool = typer.Option(
+        True, "--scaling/--no-scaling", help="Tick vs stance feet / tasks; sweep vs workers."
+    ),
+    sweep_runs: int = typer.Option(4, "--sweep-runs", min=1, help="Runs of the scaling sweep."),
+    sweep_duration: float = typer.Option(
+        1.0, "--sweep-duration", min=0.01, help="Simulated time of each sweep run [s]."
+    ),
 ) -> None:
-    """Time the control tick (reference and fast path) and the logged loop."""
+    """Time the control tick (reference and fast path, placo's QP), scaling and the loop."""
     import json
 
     from pidexp.bench import format_bench, run_bench
 
-    result = run_bench(ticks=ticks, loops=loops, loop_duration=loop_duration)
+    result = run_bench(ticks=ticks, loops=loops, loop_duration=loop_duration,
+                       placo_python=placo_python or None, scaling=scaling,
+                       sweep_runs=sweep_runs, sweep_duration=sweep_duration)
     typer.echo(json.dumps(result) if as_json else format_bench(result))
 
 

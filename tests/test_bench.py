@@ -1,32 +1,159 @@
-"""`pidexp bench --json` prints one JSON object with the keys README.md documents."""
+"""`pidexp bench --json` prints one JSON object with the keys README.md documents.
+
+Real runs, a few ticks: structure and sanity only, never a time.
+"""
 
 import json
+import math
+import os
+import re
+import shutil
+from pathlib import Path
 
+import pinocchio as pin
+import pytest
 from typer.testing import CliRunner
 
+from pidexp import bench
 from pidexp.cli import app
+from pidexp.robot import FEET, load_pinocchio
 
 PATHS = ("reference", "fast")
 PARTS = ("dynamics", "tasks", "estimate", "qp_build", "qp_solve", "other")
+SHORT = ["--ticks", "20", "--loop-duration", "0.05",
+         "--sweep-runs", "2", "--sweep-duration", "0.05"]
 
 
-def test_bench_json_keys():
-    result = CliRunner().invoke(app, ["bench", "--json", "--ticks", "20", "--loop-duration", "0.05"])
+def _placo_python() -> str | None:
+    """A python with placo: $PIDEXP_PLACO_PYTHON, else the venv benchmarks/README.md sets up."""
+    for candidate in (os.environ.get(bench.PLACO_ENV), "/opt/placo-venv/bin/python"):
+        if candidate and shutil.which(candidate):
+            return candidate
+    return None
+
+
+def _positive(x) -> bool:
+    return isinstance(x, float) and math.isfinite(x) and x > 0
+
+
+def test_bench_json_keys(monkeypatch):
+    monkeypatch.delenv(bench.PLACO_ENV, raising=False)
+    result = CliRunner().invoke(app, ["bench", "--json", *SHORT])
     assert result.exit_code == 0, result.output
     data = json.loads(result.output)
-    assert set(data) == {"machine", "ticks", "tick", "loop", "runs_per_minute"}
+    assert set(data) == {"machine", "ticks", "tick", "placo", "scaling", "loop", "runs_per_minute"}
     assert data["ticks"] == 20
     assert set(data["tick"]) == {"four_feet", "three_feet_swing", "push"}
     for stance in data["tick"].values():
         assert {"stance_feet", "swing_task", "speedup", *PATHS} <= set(stance)
+        assert "placo" not in stance
         for path in PATHS:
             assert {"median_us", "p90_us", "qp_status", "parts"} <= set(stance[path])
+            assert _positive(stance[path]["median_us"])
             assert set(stance[path]["parts"]) == set(PARTS)
             for part in stance[path]["parts"].values():
                 assert set(part) == {"median_us", "p90_us"}
     assert data["tick"]["three_feet_swing"]["stance_feet"] == 3
+    # no placo python: skipped, with the note saying how to enable it
+    assert set(data["placo"]) == {"skipped"}
+    note = data["placo"]["skipped"]
+    assert "--placo-python" in note and bench.PLACO_ENV in note
     assert set(data["loop"]) == {"standing_2s", "raised_foot_2s"}
     for paths in data["loop"].values():
         for path in PATHS:
             assert {"realtime_factor", "wall_s", "simulated_s", "status"} <= set(paths[path])
     assert {"runs_per_minute", "wall_s", "experiment"} <= set(data["runs_per_minute"])
+
+
+def test_bench_scaling(monkeypatch):
+    monkeypatch.delenv(bench.PLACO_ENV, raising=False)
+    result = CliRunner().invoke(app, ["bench", "--json", "--no-loops", *SHORT])
+    assert result.exit_code == 0, result.output
+    data = json.loads(result.output)
+    assert "loop" not in data
+    tick = data["scaling"]["tick"]
+    assert set(tick) == set(bench.SCALING_CASES)
+    feet = {name: len(stance) for name, (stance, _) in bench.SCALING_CASES.items()}
+    for name, r in tick.items():
+        assert r["stance_feet"] == feet[name]
+        assert r["tasks"] == 1 + r["swing_task"]
+        for path in PATHS:
+            assert {"median_us", "p90_us", "qp_status"} == set(r[path])
+            assert _positive(r[path]["median_us"]) and r[path]["p90_us"] >= r[path]["median_us"]
+    assert {r["stance_feet"] for r in tick.values()} == {4, 3, 2}
+    sweep = data["scaling"]["sweep"]
+    assert sweep["runs"] == 2 and sweep["simulated_s"] == 0.05
+    assert set(sweep["workers"]) == {"1", "2"}
+    for r in sweep["workers"].values():
+        assert {"wall_s", "runs_per_minute", "run_wall_s_sum", "statuses", "speedup"} == set(r)
+        assert _positive(r["wall_s"]) and _positive(r["speedup"])
+        assert r["statuses"] == ["complete"]
+    assert sweep["workers"]["1"]["speedup"] == 1.0
+
+
+def test_bench_text_notes_placo_skipped(monkeypatch):
+    monkeypatch.delenv(bench.PLACO_ENV, raising=False)
+    result = CliRunner().invoke(app, ["bench", "--no-loops", "--no-scaling", "--ticks", "5"])
+    assert result.exit_code == 0, result.output
+    assert bench.PLACO_HINT in result.output.splitlines()
+    assert "scaling" not in result.output
+
+
+def test_placo_urdf_is_pidexps_model():
+    """The URDF the peer reads builds pidexp's model: same dofs, mass and foot frames."""
+    robot = load_pinocchio()
+    model = pin.buildModelFromXML(bench.placo_urdf_text(), pin.JointModelFreeFlyer())
+    assert (model.nq, model.nv) == (robot.model.nq, robot.model.nv)
+    assert [model.names[j] for j in range(model.njoints)] == list(robot.model.names)
+    assert math.isclose(sum(i.mass for i in model.inertias), robot.total_mass)
+    data, ref = model.createData(), robot.model.createData()
+    q = pin.neutral(model)
+    pin.framesForwardKinematics(model, data, q)
+    pin.framesForwardKinematics(robot.model, ref, q)
+    for leg in FEET:
+        mine = data.oMf[model.getFrameId(f"{leg}_FOOT_CENTRE")].translation
+        theirs = ref.oMf[robot.foot_frames[leg]].translation
+        assert max(abs(mine - theirs)) < 1e-12
+    assert "<visual>" not in bench.placo_urdf_text()
+
+
+def test_placo_bad_python_is_an_error_not_a_crash(tmp_path):
+    missing = str(tmp_path / "no-python")
+    peer = bench.run_placo(missing, {}, 1, 0.6, 0.0025)
+    assert set(peer) == {"error"} and missing in peer["error"]
+    assert bench._placo_summary(missing, peer) == {"python": missing, "error": peer["error"]}
+
+
+@pytest.mark.skipif(_placo_python() is None, reason="no python with placo (benchmarks/README.md)")
+def test_bench_with_placo_peer(monkeypatch):
+    monkeypatch.delenv(bench.PLACO_ENV, raising=False)
+    result = CliRunner().invoke(app, ["bench", "--json", "--no-loops", "--placo-python",
+                                      _placo_python(), *SHORT])
+    assert result.exit_code == 0, result.output
+    data = json.loads(result.output)
+    placo = data["placo"]
+    assert "error" not in placo, placo
+    assert {"python", "placo_version", "pinocchio_version", "ticks", "cases"} <= set(placo)
+    assert set(placo["cases"]) == set(bench.PLACO_STANCES) | {
+        f"scaling_{n}" for n in bench.SCALING_CASES}
+    for name in bench.PLACO_STANCES:
+        r = data["tick"][name]["placo"]
+        assert r["success"] is True and _positive(r["median_us"])
+    for r in data["scaling"]["tick"].values():
+        assert r["placo"]["success"] is True and _positive(r["placo"]["median_us"])
+    four = placo["cases"]["four_feet"]
+    # the same model and state, and a solve that carries the robot: Newton holds, and
+    # standing still on four feet the contact forces carry the weight (~30 kg x 9.81)
+    assert four["contacts"] == 4 and four["frame_error_m"] < 1e-9
+    assert math.isclose(four["mass_kg"], load_pinocchio().total_mass)
+    assert abs(four["weight_carried"] - 1.0) < 0.05
+    for r in placo["cases"].values():
+        assert r["newton_residual_N"] < 1e-6 and r["tau_base_max_abs"] < 1e-6
+    assert placo["cases"]["three_feet_swing"]["contacts"] == 3
+    assert placo["cases"]["three_feet_swing"]["swing_task"] is True
+
+
+def test_peer_script_is_standalone():
+    """benchmarks/placo_peer.py runs in a venv of its own: it never imports pidexp."""
+    text = Path(bench.PEER_SCRIPT).read_text()
+    assert not re.search(r"^\s*(import|from)\s+pidexp", text, re.M)
