@@ -147,7 +147,7 @@ def bench_scaling_tick(ticks: int) -> tuple[dict, Simulation, np.ndarray, np.nda
         }
         for path, cls in PATH_CLASSES:
             r = time_path(sim, cls, q, v, ref, ticks)
-            out[name][path] = {k: r[k] for k in ("median_us", "p90_us", "qp_status")}
+            out[name][path] = r
     return out, sim, q, v, cases
 
 
@@ -295,7 +295,7 @@ def run_bench(
     loop_duration: float | None = None,
     placo_python: str | None = None,
     scaling: bool = True,
-    sweep_runs: int = 4,
+    sweep_runs: int = 6,
     sweep_duration: float = 1.0,
 ) -> dict:
     """Everything `pidexp bench` prints, as one JSON-able dict.
@@ -308,6 +308,7 @@ def run_bench(
             "processor": platform.processor() or platform.machine(),
             "cpus": os.cpu_count(),
             "python": platform.python_version(),
+            "load_average_1m": os.getloadavg()[0],  # other work on the machine at the start
         },
         "ticks": ticks,
         "tick": {name: bench_tick(data, t, ticks) for name, (data, t) in STANCES.items()},
@@ -381,8 +382,10 @@ def _placo_summary(python: str, peer: dict) -> dict:
 
 def format_bench(result: dict) -> str:
     """A plain-text table of `run_bench`'s result."""
-    lines = [f"machine: {result['machine']['processor']}, {result['machine']['cpus']} cpus, "
-             f"python {result['machine']['python']}", f"control tick [us] ({result['ticks']} ticks)"]
+    m = result["machine"]
+    load = f", load average {m['load_average_1m']:.2f} at start" if "load_average_1m" in m else ""
+    lines = [f"machine: {m['processor']}, {m['cpus']} cpus, python {m['python']}{load}",
+             f"control tick [us] ({result['ticks']} ticks)"]
     header = f"  {'stance':18s} {'path':9s} {'median':>8s} {'p90':>8s}  " + " ".join(
         f"{k:>9s}" for k in (*PARTS, "other")
     ) + "  qp"
@@ -416,12 +419,13 @@ def format_bench(result: dict) -> str:
         lines.append("scaling: tick [us] median (p90) vs stance feet and tasks, "
                      "settled four-feet state")
         lines.append(f"  {'case':14s} {'feet':>4s} {'tasks':>5s} {'reference':>18s} {'fast':>18s}"
-                     + (f" {'placo':>18s}" if with_placo else ""))
+                     + (f" {'placo':>18s}" if with_placo else "") + "  fast qp_solve")
         for name, r in tick.items():
             cells = [f"{r[p]['median_us']:8.1f} ({r[p]['p90_us']:7.1f})"
                      for p in ("reference", "fast", "placo") if p in r]
             lines.append(f"  {name:14s} {r['stance_feet']:4d} {r['tasks']:5d} "
-                         + " ".join(f"{c:>18s}" for c in cells))
+                         + " ".join(f"{c:>18s}" for c in cells)
+                         + f"  {r['fast']['parts']['qp_solve']['median_us']:8.1f}")
         sweep = result["scaling"]["sweep"]
         lines.append(f"scaling: sweep of {sweep['runs']} runs x {sweep['simulated_s']:g} s "
                      "simulated")

@@ -259,7 +259,7 @@ def bench(
     scaling: bool = typer.Option(
         True, "--scaling/--no-scaling", help="Tick vs stance feet / tasks; sweep vs workers."
     ),
-    sweep_runs: int = typer.Option(4, "--sweep-runs", min=1, help="Runs of the scaling sweep."),
+    sweep_runs: int = typer.Option(6, "--sweep-runs", min=1, help="Runs of the scaling sweep."),
     sweep_duration: float = typer.Option(
         1.0, "--sweep-duration", min=0.01, help="Simulated time of each sweep run [s]."
     ),

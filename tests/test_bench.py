@@ -78,7 +78,8 @@ def test_bench_scaling(monkeypatch):
         assert r["stance_feet"] == feet[name]
         assert r["tasks"] == 1 + r["swing_task"]
         for path in PATHS:
-            assert {"median_us", "p90_us", "qp_status"} == set(r[path])
+            assert {"median_us", "p90_us", "qp_status", "parts"} == set(r[path])
+            assert set(r[path]["parts"]) == set(PARTS)
             assert _positive(r[path]["median_us"]) and r[path]["p90_us"] >= r[path]["median_us"]
     assert {r["stance_feet"] for r in tick.values()} == {4, 3, 2}
     sweep = data["scaling"]["sweep"]
