@@ -183,6 +183,7 @@ def bench_sweep(runs: int, duration: float, workers: tuple[int, ...] = (1, 2)) -
                 "runs_per_minute": 60.0 * len(result.rows) / wall,
                 "run_wall_s_sum": float(sum(row["wall_s"] or 0.0 for row in result.rows)),
                 "statuses": statuses,
+                "load_average_1m": os.getloadavg()[0],  # at the end: other work competing
             }
     first = out["workers"][str(workers[0])]["wall_s"]
     for n in workers:
@@ -431,7 +432,9 @@ def format_bench(result: dict) -> str:
                      "simulated")
         for n, r in sweep["workers"].items():
             lines.append(f"  workers {n}: {r['wall_s']:6.2f} s wall, {r['runs_per_minute']:5.1f} "
-                         f"runs/min, speedup {r['speedup']:.2f}x ({', '.join(r['statuses'])})")
+                         f"runs/min, speedup {r['speedup']:.2f}x ({', '.join(r['statuses'])}; "
+                         f"runs {r['run_wall_s_sum']:.2f} s summed, "
+                         f"load {r['load_average_1m']:.2f})")
     if "loop" in result:
         lines.append("loop with logging (real-time factor = simulated / wall)")
         for name, paths in result["loop"].items():

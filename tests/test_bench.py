@@ -86,7 +86,8 @@ def test_bench_scaling(monkeypatch):
     assert sweep["runs"] == 2 and sweep["simulated_s"] == 0.05
     assert set(sweep["workers"]) == {"1", "2"}
     for r in sweep["workers"].values():
-        assert {"wall_s", "runs_per_minute", "run_wall_s_sum", "statuses", "speedup"} == set(r)
+        assert {"wall_s", "runs_per_minute", "run_wall_s_sum", "statuses", "speedup",
+                "load_average_1m"} == set(r)
         assert _positive(r["wall_s"]) and _positive(r["speedup"])
         assert r["statuses"] == ["complete"]
     assert sweep["workers"]["1"]["speedup"] == 1.0
