@@ -242,6 +242,8 @@ def placo_case(sim: Simulation, q: np.ndarray, v: np.ndarray, refs: References) 
 def run_placo(python: str, cases: dict, ticks: int, mu: float, dt: float,
               timeout: float = 600.0) -> dict:
     """Run benchmarks/placo_peer.py with `python` on `cases`; its JSON, or {"error": ...}."""
+    if not PEER_SCRIPT.is_file():
+        return {"error": f"{PEER_SCRIPT} not found (it is in a source checkout of pidexp)"}
     with tempfile.TemporaryDirectory() as tmp:
         urdf = Path(tmp) / "anymal_pidexp.urdf"
         urdf.write_text(placo_urdf_text())
