@@ -77,6 +77,19 @@ def cho_inverse(L):
 
 
 @njit(**_OPTS)
+def mv(A, x):
+    """A @ x as a plain loop: for these sizes a BLAS call costs more than its arithmetic."""
+    n, m = A.shape
+    y = np.empty(n)
+    for i in range(n):
+        acc = 0.0
+        for k in range(m):
+            acc += A[i, k] * x[k]
+        y[i] = acc
+    return y
+
+
+@njit(**_OPTS)
 def _cross(a, b):
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
                      a[0] * b[1] - a[1] * b[0]])
@@ -128,14 +141,14 @@ def robot_terms(M_upper, J, dJ, v, rots, trans, local, masks, offsets):
     J_feet = np.empty((4, 3, n))
     drift_feet = np.empty((4, 3))
     for f in range(4):
-        centre = rots[f] @ local[f] + trans[f]
+        centre = mv(rots[f], local[f]) + trans[f]
         point = centre + offsets[f]
         Jp, drift, _ = _point(J, dJ, v, masks[f], centre, point)
         foot_pos[f] = point
         J_feet[f] = Jp
         drift_feet[f] = drift
     base_rot = rots[4].copy()
-    base_pos = rots[4] @ local[4] + trans[4]
+    base_pos = mv(rots[4], local[4]) + trans[4]
     Jp, drift, alpha = _point(J, dJ, v, masks[4], base_pos, base_pos)
     J_base = np.zeros((6, n))
     J_base[:3] = Jp
@@ -154,9 +167,9 @@ def _estimate(K, D, Lam, error, error_dot, vel, acc_des, prev_vel, acc, has_prev
     if has_prev:
         raw = (vel - prev_vel) / dt
         acc = acc + alpha * (raw - acc)
-    force = D @ error_dot + K @ error
+    force = mv(D, error_dot) + mv(K, error)
     if use_acc:
-        force = force + Lam @ (acc - acc_des)
+        force = force + mv(Lam, acc - acc_des)
     return force, acc
 
 
@@ -198,43 +211,43 @@ def tick_algebra(
     W = Minv - X @ cho_solve(Ls, X.T)  # M_c^-1 P
     Pt = Jc_T_pinv.T  # (n, k)
 
-    Pdq = -(Pt @ drift_c)
-    bias = W @ h - Pdq + W @ (M @ Pdq)  # M_c^-1 (P h - P-dot q-dot)
+    Pdq = -mv(Pt, drift_c)
+    bias = mv(W, h) - Pdq + mv(W, mv(M, Pdq))  # M_c^-1 (P h - P-dot q-dot)
 
-    vel_2 = J_2 @ v
+    vel_2 = mv(J_2, v)
     err_dot_2 = vel_2 - vel_des_2
     L2, ok2 = cholesky(J_2 @ (W @ J_2.T))
     if not ok2:
         return _failed(n)
     Lambda_2 = cho_inverse(L2)
-    h_c2 = Lambda_2 @ (J_2 @ bias - drift_2)
-    F_2 = h_c2 + Lambda_2 @ acc_des_2 - D_2 @ err_dot_2 - K_2 @ err_2
-    gw = Lambda_2 @ (J_2 @ (W @ gravity))
+    h_c2 = mv(Lambda_2, mv(J_2, bias) - drift_2)
+    F_2 = h_c2 + mv(Lambda_2, acc_des_2) - mv(D_2, err_dot_2) - mv(K_2, err_2)
+    gw = mv(Lambda_2, mv(J_2, mv(W, gravity)))
     gravity_norm = np.sqrt(np.sum(gw * gw))
-    JT_F2 = J_2.T @ F_2
+    JT_F2 = mv(J_2.T, F_2)
 
     F_1 = none3
     vel_1 = none3
     Lambda_1 = np.zeros((3, 3))
     err_dot_1 = none3
     if swing:
-        vel_1 = J_1 @ v
+        vel_1 = mv(J_1, v)
         err_dot_1 = vel_1 - vel_des_1
         L1, ok1 = cholesky(J_1 @ (W @ J_1.T))
         if not ok1:
             return _failed(n)
         Lambda_1 = cho_inverse(L1)
-        h_c1 = Lambda_1 @ (J_1 @ bias - drift_1)
-        F_1 = h_c1 + Lambda_1 @ acc_des_1 - D_1 @ err_dot_1 - K_1 @ err_1
+        h_c1 = mv(Lambda_1, mv(J_1, bias) - drift_1)
+        F_1 = h_c1 + mv(Lambda_1, acc_des_1) - mv(D_1, err_dot_1) - mv(K_1, err_1)
         if consistent_nullspace:
-            N1_JT_F2 = JT_F2 - J_1.T @ (Lambda_1 @ (J_1 @ (W @ JT_F2)))
+            N1_JT_F2 = JT_F2 - mv(J_1.T, mv(Lambda_1, mv(J_1, mv(W, JT_F2))))
         else:
             L11, ok11 = cholesky(J_1 @ J_1.T)
             if not ok11:
                 return _failed(n)
-            y = np.ascontiguousarray(cho_solve(L11, (J_1 @ JT_F2).reshape(3, 1))[:, 0])
-            N1_JT_F2 = JT_F2 - J_1.T @ y
-        tau_star = J_1.T @ F_1 + N1_JT_F2
+            y = cho_solve(L11, mv(J_1, JT_F2).reshape(3, 1))[:, 0]
+            N1_JT_F2 = JT_F2 - mv(J_1.T, y)
+        tau_star = mv(J_1.T, F_1) + N1_JT_F2
         J_a = np.vstack((J_1, J_2))
     else:
         tau_star = JT_F2
@@ -253,8 +266,8 @@ def tick_algebra(
         return _failed(n)
     Z = np.ascontiguousarray(cho_solve(Le, E).T)  # (n, 6) = E^T (E E^T)^-1
     NE = Z - J_a.T @ (Y @ Z)  # (n, 6) = N_u Z: M_g x = x - NE x[:6]
-    x = tau_star - Pt @ (J_c @ tau_star)  # P tau*
-    tau_u = x - NE @ x[:6]
+    x = tau_star - mv(Pt, mv(J_c, tau_star))  # P tau*
+    tau_u = x - mv(NE, x[:6])
 
     fext_2, acc_2 = _estimate(K_2, D_2, Lambda_2, err_2, err_dot_2, vel_2, acc_des_2,
                               est_prev_2, est_acc_2, est_2[0] > 0.5, est_2[1], est_2[2],
@@ -267,26 +280,26 @@ def tick_algebra(
                                   est_1[3] > 0.5)
     Jx_F = np.zeros(n)
     if use_fext_hat:
-        Jx_F = J_2.T @ fext_2
+        Jx_F = mv(J_2.T, fext_2)
         if swing:
-            Jx_F = Jx_F + J_1.T @ fext_1
+            Jx_F = Jx_F + mv(J_1.T, fext_1)
 
     tau_map = J_c.T - NE @ np.ascontiguousarray(J_c[:, :6]).T  # (n, k) = M_g J_c^T
     if consistent_prediction:
         r = tau_u + Jx_F - h
-        p = r - Pt @ (J_c @ r) + Pdq  # P (tau_u + Jx_F - h) + P-dot q-dot
-        y = Pt @ (J_c @ p)
-        qdd = W @ p + y - W @ (M @ y)  # M_c^-1 p
-        eta = Jc_T_pinv @ (M @ qdd + h - tau_u - Jx_F)
+        p = r - mv(Pt, mv(J_c, r)) + Pdq  # P (tau_u + Jx_F - h) + P-dot q-dot
+        y = mv(Pt, mv(J_c, p))
+        qdd = mv(W, p) + y - mv(W, mv(M, y))  # M_c^-1 p
+        eta = mv(Jc_T_pinv, mv(M, qdd) + h - tau_u - Jx_F)
         # Jc_T_pinv (tau_map - M W tau_map), with M W = I - J_c^T S^-1 X^T and
         # Jc_T_pinv J_c^T = I: R = S^-1 X^T tau_map
         R = cho_solve(Ls, X.T @ tau_map)
     else:
-        p = tau_u - (h - Pt @ (J_c @ h)) + Pdq
-        y = Pt @ (J_c @ p)
-        qdd = W @ p + y - W @ (M @ y)
-        u = M @ qdd + h - Jx_F
-        eta = Jc_T_pinv @ (Pt @ (J_c @ u))
+        p = tau_u - (h - mv(Pt, mv(J_c, h))) + Pdq
+        y = mv(Pt, mv(J_c, p))
+        qdd = mv(W, p) + y - mv(W, mv(M, y))
+        u = mv(M, qdd) + h - Jx_F
+        eta = mv(Jc_T_pinv, mv(Pt, mv(J_c, u)))
         R = Jc_T_pinv @ tau_map
     inside = True  # eta satisfies the cones: F_c = 0 is feasible
     for i in range(cone_A.shape[0]):
