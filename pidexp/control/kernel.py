@@ -174,6 +174,21 @@ def _estimate(K, D, Lam, error, error_dot, vel, acc_des, prev_vel, acc, has_prev
 
 
 @njit(**_OPTS)
+def _impedance(J, drift, error, vel_des, acc_des, K, D, W, bias, v):
+    """One Cartesian impedance task in the unconstrained space: ok, Lambda_c,
+    F = h_c + Lambda_c xdd_d - D xd~ - K x~, the task velocity J v and xd~."""
+    vel = mv(J, v)
+    error_dot = vel - vel_des
+    L, ok = cholesky(J @ (W @ J.T))
+    if not ok:
+        return False, L, vel, vel, error_dot
+    Lambda = cho_inverse(L)  # (J M_c^-1 P J^T)^-1
+    h_c = mv(Lambda, mv(J, bias) - drift)
+    F = h_c + mv(Lambda, acc_des) - mv(D, error_dot) - mv(K, error)
+    return True, Lambda, F, vel, error_dot
+
+
+@njit(**_OPTS)
 def _failed(n):
     z = np.zeros(3)
     return (False, np.zeros(n), z, z, z, z, z, z, z, z, z, 0.0, False, np.zeros((n, 1)),
@@ -214,14 +229,11 @@ def tick_algebra(
     Pdq = -mv(Pt, drift_c)
     bias = mv(W, h) - Pdq + mv(W, mv(M, Pdq))  # M_c^-1 (P h - P-dot q-dot)
 
-    vel_2 = mv(J_2, v)
-    err_dot_2 = vel_2 - vel_des_2
-    L2, ok2 = cholesky(J_2 @ (W @ J_2.T))
+    ok2, Lambda_2, F_2, vel_2, err_dot_2 = _impedance(
+        J_2, drift_2, err_2, vel_des_2, acc_des_2, K_2, D_2, W, bias, v
+    )
     if not ok2:
         return _failed(n)
-    Lambda_2 = cho_inverse(L2)
-    h_c2 = mv(Lambda_2, mv(J_2, bias) - drift_2)
-    F_2 = h_c2 + mv(Lambda_2, acc_des_2) - mv(D_2, err_dot_2) - mv(K_2, err_2)
     gw = mv(Lambda_2, mv(J_2, mv(W, gravity)))
     gravity_norm = np.sqrt(np.sum(gw * gw))
     JT_F2 = mv(J_2.T, F_2)
@@ -231,14 +243,11 @@ def tick_algebra(
     Lambda_1 = np.zeros((3, 3))
     err_dot_1 = none3
     if swing:
-        vel_1 = mv(J_1, v)
-        err_dot_1 = vel_1 - vel_des_1
-        L1, ok1 = cholesky(J_1 @ (W @ J_1.T))
+        ok1, Lambda_1, F_1, vel_1, err_dot_1 = _impedance(
+            J_1, drift_1, err_1, vel_des_1, acc_des_1, K_1, D_1, W, bias, v
+        )
         if not ok1:
             return _failed(n)
-        Lambda_1 = cho_inverse(L1)
-        h_c1 = mv(Lambda_1, mv(J_1, bias) - drift_1)
-        F_1 = h_c1 + mv(Lambda_1, acc_des_1) - mv(D_1, err_dot_1) - mv(K_1, err_1)
         if consistent_nullspace:
             N1_JT_F2 = JT_F2 - mv(J_1.T, mv(Lambda_1, mv(J_1, mv(W, JT_F2))))
         else:
