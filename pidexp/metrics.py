@@ -158,22 +158,35 @@ def cone_metrics(df: pd.DataFrame) -> dict[str, Any]:
     return out
 
 
-def fall_metrics(df: pd.DataFrame, fall_height: float, fall_tilt_deg: float) -> dict[str, Any]:
-    """Fall: base lower than `fall_height` [m] above the initial ground, or roll / pitch
-    beyond `fall_tilt_deg` [deg]. The initial ground is the mean foot height at the first tick."""
+def fall_metrics(
+    df: pd.DataFrame, fall_height: float, fall_tilt_deg: float, terrain: Any = None
+) -> dict[str, Any]:
+    """Fall, as the run loop ends a run (`pidexp.runner.Simulation.fallen`): the base lower
+    than `fall_height` [m] above the ground under it, or its roll or pitch more than
+    `fall_tilt_deg` [deg] from the first tick's. `terrain` (a `pidexp.sim.terrain.Terrain`)
+    gives the ground under the base; without it, the plane of the feet at the first tick."""
     z0 = column(df, "base_z")[:1]
     feet_z0 = np.array([column(df, f"foot_{f}_z")[0] if len(df) else np.nan for f in FEET])
-    ground = float(np.nanmean(feet_z0)) if np.isfinite(feet_z0).any() else 0.0
+    ground0 = float(np.nanmean(feet_z0)) if np.isfinite(feet_z0).any() else 0.0
+    if terrain is not None:
+        xs, ys = column(df, "base_x"), column(df, "base_y")
+        ground = np.array([terrain.height(x, y) if np.isfinite(x + y) else np.nan
+                           for x, y in zip(xs, ys)])
+    else:
+        ground = np.full(len(df), ground0)
     height = column(df, "base_z") - ground
-    tilt = np.degrees(np.maximum(np.abs(column(df, "base_roll")), np.abs(column(df, "base_pitch"))))
+    roll, pitch = column(df, "base_roll"), column(df, "base_pitch")
+    if len(df):
+        roll, pitch = roll - roll[0], pitch - pitch[0]
+    tilt = np.degrees(np.maximum(np.abs(roll), np.abs(pitch)))
     too_low = np.nan_to_num(height, nan=np.inf) < fall_height
     fallen = too_low | (np.nan_to_num(tilt) > fall_tilt_deg)
     first = np.flatnonzero(fallen)
     return {
         "fall": bool(first.size),
         "fall_time": float(column(df, "t")[first[0]]) if first.size else None,
-        "ground_z0": ground,
-        "base_height0": float(z0[0] - ground) if z0.size and np.isfinite(z0[0]) else None,
+        "ground_z0": ground0,
+        "base_height0": float(z0[0] - ground[0]) if z0.size and np.isfinite(z0[0]) else None,
         "base_height_min": finite_min(height),
         "tilt_max_deg": finite_max(tilt),
     }
@@ -306,7 +319,12 @@ def compute_metrics(
     for part in (cone_metrics, tracking_metrics, force_metrics, estimate_metrics, qp_metrics,
                  effort_metrics):
         metrics.update(part(df))
-    metrics.update(fall_metrics(df, fall_height, fall_tilt_deg))
+    terrain = None
+    if getattr(cfg, "terrain", None) is not None:
+        from pidexp.sim.terrain import Terrain
+
+        terrain = Terrain.from_config(cfg.terrain)
+    metrics.update(fall_metrics(df, fall_height, fall_tilt_deg, terrain))
     slip = {foot: compute_slip(df, foot) for foot in FEET}
     metrics["slip_foot"] = slip
     metrics["slip_max"] = max((s for s in slip.values() if s is not None), default=None)

@@ -206,3 +206,28 @@ def test_load_metrics_of_a_run_that_wrote_none(tmp_path):
     assert load_metrics(tmp_path)["status"] == "missing"
     (tmp_path / "metrics.json").write_text("{not json")
     assert load_metrics(tmp_path)["status"] == "unreadable"
+
+
+def test_fall_on_a_slope_is_measured_from_the_ground_under_the_base():
+    """As the run loop decides (runner.Simulation.fallen): height above the terrain under
+    the base, tilt from the first tick's. A robot standing pitched on a 15° slope and
+    sliding 1 m down it at its standing height has not fallen (measured from the plane it
+    started on it would have: 0.27 m lower at the end); sinking to 0.2 m above the slope
+    has."""
+    from pidexp.config import load_config_dict
+
+    cfg = load_config_dict({"terrain": {"kind": "slope", "slope_deg": 15.0}}, "slope")
+    slope = math.tan(math.radians(15.0))
+    df = standing()
+    df["base_x"] = np.linspace(0.0, -1.0, len(df))
+    df["base_z"] = 0.45 + df["base_x"] * slope
+    df["base_pitch"] = -math.radians(15.0)
+    for f in FEET:
+        df[f"foot_{f}_z"] = 0.0
+    m = compute_metrics(df, cfg)
+    assert m["fall"] is False and m["tilt_max_deg"] == pytest.approx(0.0)
+    assert m["base_height_min"] == pytest.approx(0.45)
+    assert compute_metrics(df)["fall"] is True  # no terrain: the plane of the first tick
+    df.loc[300:, "base_z"] = 0.2 + df["base_x"][300:] * slope
+    m = compute_metrics(df, cfg)
+    assert m["fall"] is True and m["fall_time"] == pytest.approx(300 * DT)

@@ -20,6 +20,7 @@ from matplotlib.patches import Patch, Rectangle
 from pidexp import plots as P
 from pidexp.figures.standing import panel_title
 from pidexp.metrics import FEET, column, fall_metrics, flag, vector
+from pidexp.sim.terrain import Terrain
 
 TOUCHDOWN_STYLE = {  # kind: marker, colour, label
     "planned": ("o", "tab:green", "planned touch-down"),
@@ -158,6 +159,7 @@ def plot_walk(frames: P.Frames, titles: dict[str, str], cfg: Any = None) -> Figu
                              layout="constrained",
                              gridspec_kw={"height_ratios": [1.5, 1.1, 0.8, 0.9]})
     threshold = cfg.walk.touchdown_threshold if cfg is not None else None
+    terrain = Terrain.from_config(cfg.terrain) if cfg is not None else None
     for col, (name, df) in enumerate(frames.items()):
         ax_path, ax_h, ax_v, ax_c = axes[:, col]
         panel_title(ax_path, titles[name], "torso path and touch-downs (top view)")
@@ -168,7 +170,7 @@ def plot_walk(frames: P.Frames, titles: dict[str, str], cfg: Any = None) -> Figu
             for ax in axes[:, col]:
                 P.no_data(ax)
             continue
-        fall_time = fall_metrics(df, FALL_HEIGHT, FALL_TILT_DEG)["fall_time"]
+        fall_time = fall_metrics(df, FALL_HEIGHT, FALL_TILT_DEG, terrain)["fall_time"]
         path_panel(ax_path, df, cfg)
         heights_panel(ax_h, df)
         verr_panel(ax_v, df, threshold)
