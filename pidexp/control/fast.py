@@ -170,6 +170,7 @@ class FastHierarchicalController(HierarchicalController):
     """`HierarchicalController` with the fast arithmetic; same constructor, same `step`."""
 
     piqp_settings: dict = {}  # piqp settings (e.g. eps_abs) for the tests; solver defaults if empty
+    kernel_stop: int = kernel.FULL  # pidexp bench: cut the compiled work short (see kernel.STAGES)
 
     def __init__(self, robot: PinocchioRobot, settings: ControllerSettings, model=None):
         super().__init__(robot, settings, model)
@@ -261,7 +262,7 @@ class FastHierarchicalController(HierarchicalController):
             plan.offsets, plan.rows, swing_row, ref.gravity_scale, p_des, R_des,
             ref.torso.vel, ref.torso.acc, swing_ref.pos, swing_ref.vel, swing_ref.acc,
             s.torso.K, s.torso.D, s.swing.K, s.swing.D, self._est, self._params, *plan.cones,
-            self.robot.effort_limit, buf,
+            self.robot.effort_limit, buf, self.kernel_stop,
         )
         if not ok:
             raise _Singular

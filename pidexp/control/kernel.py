@@ -23,6 +23,13 @@ from numba import njit
 
 _OPTS = dict(cache=True, fastmath=False, nogil=True)
 
+# Where `tick` may stop early (for `pidexp bench`'s breakdown of the compiled work); in order.
+TERMS, PROJECTIONS, TASKS, ADMISSIBLE, ESTIMATE, FULL = range(6)
+STAGES = {  # bench name -> the stage its work ends with
+    "robot_terms": TERMS, "projections": PROJECTIONS, "tasks": TASKS,
+    "admissible": ADMISSIBLE, "estimate": ESTIMATE, "prediction_output": FULL,
+}
+
 
 @njit(**_OPTS)
 def cholesky(A):
@@ -200,13 +207,14 @@ def tick_algebra(
     M, h, gravity, J_c, drift_c, v,
     J_2, drift_2, err_2, vel_des_2, acc_des_2, K_2, D_2, est_2, est_acc_2, est_prev_2,
     swing, J_1, drift_1, err_1, vel_des_1, acc_des_1, K_1, D_1, est_1, est_acc_1, est_prev_1,
-    consistent_nullspace, consistent_prediction, use_fext_hat, cone_A, cone_b,
+    consistent_nullspace, consistent_prediction, use_fext_hat, cone_A, cone_b, stop=FULL,
 ):
     """One tick's arithmetic from the model terms to tau_u, tau_map, eta and R.
 
     est_*: (has previous velocity, alpha, dt, use acceleration) of each estimator,
     with its filtered acceleration and previous task velocity. Returns ok = False
-    when a factorisation fails.
+    when a factorisation fails, and when the work is cut short at `stop` (one of
+    STAGES: the benchmark times the stages from their cumulative costs).
     """
     n = M.shape[0]
     k = J_c.shape[0]
@@ -225,6 +233,8 @@ def tick_algebra(
         return _failed(n)
     W = Minv - X @ cho_solve(Ls, X.T)  # M_c^-1 P
     Pt = Jc_T_pinv.T  # (n, k)
+    if stop == PROJECTIONS:
+        return _failed(n)
 
     Pdq = -mv(Pt, drift_c)
     bias = mv(W, h) - Pdq + mv(W, mv(M, Pdq))  # M_c^-1 (P h - P-dot q-dot)
@@ -261,6 +271,8 @@ def tick_algebra(
     else:
         tau_star = JT_F2
         J_a = J_2.copy()
+    if stop == TASKS:
+        return _failed(n)
 
     J_a_W = J_a @ W
     La, oka = cholesky(J_a_W @ J_a.T)
@@ -277,6 +289,8 @@ def tick_algebra(
     NE = Z - J_a.T @ (Y @ Z)  # (n, 6) = N_u Z: M_g x = x - NE x[:6]
     x = tau_star - mv(Pt, mv(J_c, tau_star))  # P tau*
     tau_u = x - mv(NE, x[:6])
+    if stop == ADMISSIBLE:
+        return _failed(n)
 
     fext_2, acc_2 = _estimate(K_2, D_2, Lambda_2, err_2, err_dot_2, vel_2, acc_des_2,
                               est_prev_2, est_acc_2, est_2[0] > 0.5, est_2[1], est_2[2],
@@ -292,6 +306,8 @@ def tick_algebra(
         Jx_F = mv(J_2.T, fext_2)
         if swing:
             Jx_F = Jx_F + mv(J_1.T, fext_1)
+    if stop == ESTIMATE:
+        return _failed(n)
 
     tau_map = J_c.T - NE @ np.ascontiguousarray(J_c[:, :6]).T  # (n, k) = M_g J_c^T
     if consistent_prediction:
@@ -374,7 +390,7 @@ def tick(
     M_upper, J, dJ, nle, g_full, v, rots, trans, local, masks, offsets,
     stance_rows, swing_row, gravity_scale,
     p_des, R_des, vel_des_2, acc_des_2, pos_des_1, vel_des_1, acc_des_1,
-    K_2, D_2, K_1, D_1, est, params, cone_A, cone_b, effort_limit, out,
+    K_2, D_2, K_1, D_1, est, params, cone_A, cone_b, effort_limit, out, stop=FULL,
 ):
     """A whole tick after `computeAllTerms`: `robot_terms`, the task errors, `tick_algebra`.
 
@@ -389,6 +405,8 @@ def tick(
     M, foot_pos, J_feet, drift_feet, base_pos, base_rot, J_base, drift_base = robot_terms(
         M_upper, J, dJ, v, rots, trans, local, masks, offsets
     )
+    if stop == TERMS:
+        return False, False, 0
     n = M.shape[0]
     g = g_full.copy()
     h = nle - (1.0 - gravity_scale) * g
@@ -419,7 +437,7 @@ def tick(
         est[7:13].copy(), est[1:7].copy(),
         swing, J_1, drift_1, err_1, vel_des_1, acc_des_1, K_1, D_1, flags_1,
         est[17:20].copy(), est[14:17].copy(),
-        params[3] > 0.5, params[4] > 0.5, params[5] > 0.5, cone_A, cone_b,
+        params[3] > 0.5, params[4] > 0.5, params[5] > 0.5, cone_A, cone_b, stop,
     )
     ok = ok and ok_log
     if not ok:
