@@ -63,9 +63,12 @@ class World:
             for leg in FEET
         }
         self._leg_of_geom = {g: leg for leg, g in self.foot_geom.items()}
+        self._foot_geom_ids = np.array(sorted(self._leg_of_geom))
+        self._local = np.zeros(6)  # mj_contactForce's output
         self.body_names = tuple(self.model.body(i).name for i in range(1, self.model.nbody))
         self._body_ids: dict[str, int] = {}
         self._pushed = False  # whether xfrc_applied holds a push from the last step
+        self._state: tuple[np.ndarray, np.ndarray] | None = None  # state() since the last step
 
     @property
     def time(self) -> float:
@@ -74,19 +77,46 @@ class World:
     def reset(self, q: np.ndarray, v: np.ndarray) -> None:
         mujoco.mj_resetData(self.model, self.data)
         self._pushed = False
+        self._state = None
         self.map.to_mujoco(q, v, self.data.qpos, self.data.qvel)
         mujoco.mj_forward(self.model, self.data)
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
-        """The robot's state in pinocchio's convention."""
-        return self.map.to_pin(self.data.qpos, self.data.qvel)
+        """The robot's state in pinocchio's convention (fresh copies).
+
+        Converted once per `step` / `reset` and cached: the loop asks for the state
+        after a step three times (divergence check, fall check, the next tick). Code
+        that writes `data.qpos` / `data.qvel` itself calls `reset` or `forget_state`."""
+        if self._state is None:
+            self._state = self.map.to_pin(self.data.qpos, self.data.qvel)
+        q, v = self._state
+        return q.copy(), v.copy()
+
+    def forget_state(self) -> None:
+        """Drop the cached state (after writing MuJoCo's qpos / qvel directly)."""
+        self._state = None
 
     def step(self, tau_joints: np.ndarray, n_steps: int, pushes: list[Push]) -> None:
-        """Hold `tau_joints` (pinocchio joint order) for n_steps physics steps."""
+        """Hold `tau_joints` (pinocchio joint order) for n_steps physics steps.
+
+        Without a push acting in these steps (and none left in xfrc_applied) MuJoCo
+        takes all n_steps in one call; otherwise the pushes are set step by step."""
+        self._state = None
         self.map.joint_torques_to_ctrl(tau_joints, self.data.ctrl)
+        if not self._pushed and not self._push_within(pushes, n_steps):
+            mujoco.mj_step(self.model, self.data, nstep=n_steps)
+            return
         for _ in range(n_steps):
             self._apply_pushes(pushes)
             mujoco.mj_step(self.model, self.data)
+
+    def _push_within(self, pushes: list[Push], n_steps: int) -> bool:
+        """Whether a push may act during the next n_steps physics steps (one step of
+        margin either side, so float rounding of the step times cannot hide one)."""
+        dt = self.model.opt.timestep
+        t0 = self.data.time - dt
+        t1 = self.data.time + (n_steps + 1) * dt
+        return any(p.start <= t1 and p.start + p.duration > t0 for p in pushes)
 
     def applied_wrench(self, pushes: list[Push], t: float | None = None) -> np.ndarray:
         """Sum of the active pushes' forces and torques [N, Nm], world (ground truth)."""
@@ -125,31 +155,58 @@ class World:
         return bid
 
     def foot_contacts(self) -> dict[str, FootContact]:
-        """Measured contact force at each foot (summed over its contacts)."""
-        force = {leg: np.zeros(3) for leg in FEET}
+        """Measured contact force at each foot (summed over its contacts).
+
+        Only the foot contacts are visited: they are found in MuJoCo's contact arrays
+        with one numpy comparison (not one Python object per contact), and each is
+        reduced with the same arithmetic, in the same order, as contact by contact."""
+        data, model = self.data, self.model
+        contact = data.contact
+        found = self._foot_contact_list(contact.geom)
+        frames = contact.frame if found else None
+        local = self._local
+        force: dict[str, np.ndarray] = {}
         frame: dict[str, np.ndarray] = {}
-        local = np.zeros(6)
-        for i in range(self.data.ncon):
-            con = self.data.contact[i]
-            for geom, sign in ((con.geom2, 1.0), (con.geom1, -1.0)):
-                leg = self._leg_of_geom.get(int(geom))
-                if leg is None:
-                    continue
-                mujoco.mj_contactForce(self.model, self.data, i, local)
-                R = con.frame.reshape(3, 3)  # rows: normal (geom1 -> geom2), t1, t2
-                force[leg] += sign * (R.T @ local[:3])
-                if leg not in frame:
-                    n = sign * R[0]
-                    frame[leg] = np.vstack([sign * R[1], R[2], n])
+        for i, leg, sign in found:
+            mujoco.mj_contactForce(model, data, i, local)
+            R = frames[i].reshape(3, 3)  # rows: normal (geom1 -> geom2), t1, t2
+            total = force.get(leg)
+            if total is None:
+                total = force[leg] = np.zeros(3)
+            total += sign * (R.T @ local[:3])
+            if leg not in frame:
+                axes = frame[leg] = np.empty((3, 3))
+                axes[0] = sign * R[1]
+                axes[1] = R[2]
+                axes[2] = sign * R[0]
         out = {}
         for leg in FEET:
-            if leg in frame:
-                f_local = frame[leg] @ force[leg]
-                usage = (
-                    float(np.hypot(f_local[0], f_local[1]) / (self.friction * f_local[2]))
-                    if f_local[2] > 1e-9 else float("inf")
-                )
-                out[leg] = FootContact(True, force[leg], frame[leg], usage)
-            else:
+            axes = frame.get(leg)
+            if axes is None:
                 out[leg] = FootContact(False, np.zeros(3), np.eye(3), float("nan"))
+                continue
+            f_local = axes @ force[leg]
+            usage = (
+                float(np.hypot(f_local[0], f_local[1]) / (self.friction * f_local[2]))
+                if f_local[2] > 1e-9 else float("inf")
+            )
+            out[leg] = FootContact(True, force[leg], axes, usage)
         return out
+
+    def _foot_contact_list(self, geom: np.ndarray) -> list[tuple[int, str, float]]:
+        """(contact index, leg, sign) of each foot in MuJoCo's contacts, in the order the
+        contacts come (geom2 before geom1 within one contact); sign +1 when the foot is geom2."""
+        if not len(geom):
+            return []
+        is_foot = np.isin(geom, self._foot_geom_ids)
+        if not is_foot.any():
+            return []
+        leg_of = self._leg_of_geom
+        found = []
+        for i in np.flatnonzero(is_foot.any(axis=1)).tolist():
+            g1, g2 = geom[i].tolist()
+            for g, sign in ((g2, 1.0), (g1, -1.0)):
+                leg = leg_of.get(g)
+                if leg is not None:
+                    found.append((i, leg, sign))
+        return found
