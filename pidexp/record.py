@@ -28,20 +28,46 @@ SCHEMA_PREFIX = "pidexp."
 
 def to_jsonable(value: Any) -> Any:
     """Plain-Python copy of `value`: arrays -> lists, numpy scalars -> Python, NaN/inf -> None."""
-    kind = type(value)  # exact-type fast paths first; they return what the generic path would
-    if kind is float:
-        return value if value - value == 0.0 else None
-    if kind is dict:
-        return {str(k): to_jsonable(v) for k, v in value.items()}
-    if kind is np.ndarray and value.dtype.kind in "biuf":
-        if value.dtype.kind != "f" or np.isfinite(value).all():
-            return value.tolist()
-        return to_jsonable(value.tolist())
-    if kind is list and all(type(v) is float and v - v == 0.0 for v in value):
+    convert = _JSONABLE.get(type(value))  # exact-type fast paths; same result as the generic path
+    return convert(value) if convert is not None else _to_jsonable(value)
+
+
+def _float_jsonable(value: float) -> float | None:
+    return value if value - value == 0.0 else None
+
+
+def _float64_jsonable(value: np.float64) -> float | None:
+    value = float(value)
+    return value if value - value == 0.0 else None
+
+
+def _dict_jsonable(value: dict) -> dict:
+    return {k if type(k) is str else str(k): to_jsonable(v) for k, v in value.items()}
+
+
+def _array_jsonable(value: np.ndarray) -> Any:
+    if value.dtype.kind not in "biuf":
+        return _to_jsonable(value)
+    if value.dtype.kind != "f" or np.isfinite(value).all():
+        return value.tolist()
+    return to_jsonable(value.tolist())
+
+
+def _list_jsonable(value: list) -> list:
+    if all(type(v) is float and v - v == 0.0 for v in value):
         return list(value)
-    if kind is str or kind is bool or kind is int or value is None:
-        return value
-    return _to_jsonable(value)
+    return [to_jsonable(v) for v in value]
+
+
+def _same(value: Any) -> Any:
+    return value
+
+
+_JSONABLE = {
+    float: _float_jsonable, np.float64: _float64_jsonable, dict: _dict_jsonable,
+    np.ndarray: _array_jsonable, list: _list_jsonable, str: _same, bool: _same, int: _same,
+    type(None): _same,
+}
 
 
 def _to_jsonable(value: Any) -> Any:
@@ -106,6 +132,30 @@ def format_cell(value: Any) -> str:
         value = float(value)
         return "" if math.isnan(value) else repr(value)
     return str(value)
+
+
+def _float_cell(value: float) -> str:
+    return "" if value != value else float.__repr__(value)
+
+
+def _bool_cell(value: bool) -> str:
+    return "1" if value else "0"
+
+
+def _none_cell(value: None) -> str:
+    return ""
+
+
+_CELL = {  # exact-type fast paths of format_cell (np.float64 is a float: float.__repr__ works)
+    float: _float_cell, np.float64: _float_cell, int: int.__repr__, bool: _bool_cell,
+    type(None): _none_cell, str: str.__str__,
+}
+
+
+def format_row(row: dict[str, Any], columns: list[str]) -> list[str]:
+    """The CSV cells of `row` in `columns` order (`format_cell` of each, blank when absent)."""
+    get, cell = row.get, _CELL.get
+    return [(cell(type(v)) or format_cell)(v) for v in map(get, columns)]
 
 
 class RunRecorder:
@@ -206,13 +256,13 @@ class RunRecorder:
             self._columns = list(row)
             self._column_set = frozenset(self._columns)
             self._csv.writerow(self._columns)
-        extra = [k for k in row if k not in self._column_set]
-        if extra:
+        if not row.keys() <= self._column_set:
+            extra = [k for k in row if k not in self._column_set]
             raise KeyError(
                 f"tick {self._ticks} has columns {extra} not in the first row; "
                 "the CSV columns are fixed by the first row"
             )
-        self._csv.writerow([format_cell(row.get(c)) for c in self._columns])
+        self._csv.writerow(format_row(row, self._columns))
 
     def _channel(self, topic: str, first_message: dict) -> int:
         if topic not in self._channels:

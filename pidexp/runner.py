@@ -127,6 +127,8 @@ class Simulation:
         )
         self.pushes = pushes_of(cfg)
         self.push_bodies = sorted({push.body for push in self.pushes})
+        self.push_columns = {body: _names(f"fext_body_{body}") for body in self.push_bodies}
+        self.tau_columns = tuple(f"tau_{name}" for name in self.robot.joint_names)
         self.substeps = int(round(cfg.control.dt / cfg.sim.dt))
         self.ticks = int(round(cfg.duration / cfg.control.dt))
         self._frames: dict[bytes, np.ndarray] = {}
@@ -155,10 +157,13 @@ class Simulation:
     def check_state(self) -> None:
         """Raise SimulationDiverged when the state is non-finite or faster than MAX_SPEED."""
         qn, vn = self.world.state()
+        speed = np.abs(vn)
+        if speed.max() <= MAX_SPEED and np.isfinite(qn).all():  # the common case, one test
+            return
         at = f"simulation diverged at t = {self.world.time:.4f} s"
         if not (np.all(np.isfinite(qn)) and np.all(np.isfinite(vn))):
             raise SimulationDiverged(f"{at}: non-finite state")
-        i = int(np.argmax(np.abs(vn)))
+        i = int(np.argmax(speed))
         if abs(vn[i]) > MAX_SPEED:
             raise SimulationDiverged(f"{at}: |v[{i}]| = {abs(vn[i]):.3g} > {MAX_SPEED:g}")
 
@@ -170,6 +175,39 @@ class Simulation:
         return q[2] - ground < FALL_HEIGHT or tilt > FALL_TILT_DEG
 
 
+_XYZ = ("_x", "_y", "_z")
+
+
+def _names(prefix: str) -> tuple[str, str, str]:
+    """``<prefix>_x``, ``_y``, ``_z``."""
+    return tuple(prefix + a for a in _XYZ)
+
+
+class _LegColumns(NamedTuple):
+    """CSV column names of one foot, built once rather than every tick."""
+
+    stance: str
+    contact: str
+    foot: tuple[str, str, str]
+    grf: tuple[str, str, str]
+    grf_pred: tuple[str, str, str]
+    slidevel: tuple[str, str, str]
+    cone: str
+    cone_pred: str
+
+
+_LEG_COLUMNS = {
+    leg: _LegColumns(f"stance_{leg}", f"contact_{leg}", _names(f"foot_{leg}"),
+                     _names(f"grf_{leg}"), _names(f"grf_pred_{leg}"),
+                     _names(f"slidevel_{leg}"), f"cone_{leg}", f"cone_pred_{leg}")
+    for leg in FEET
+}
+_NONE3 = (None, None, None)
+_BASE, _RPY = _names("base"), ("base_roll", "base_pitch", "base_yaw")
+_TORSO_DES, _SWING, _SWING_DES = _names("torso_des"), _names("swing"), _names("swing_des")
+_FEXT, _FEXT_HAT, _FEXT_HAT_SWING = _names("fext"), _names("fext_hat"), _names("fext_hat_swing")
+
+
 def tick_record(
     sim: Simulation, t: float, ref: References, out: ControlOutput,
     contacts: dict[str, FootContact], wrench: np.ndarray,
@@ -179,49 +217,21 @@ def tick_record(
     base_rpy = _rpy(terms.base_rot)
     torso_des = ref.torso.pos[0]
     row: dict = {"t": t}
-    row.update(zip(("base_x", "base_y", "base_z"), terms.base_pos))
-    row.update(zip(("base_roll", "base_pitch", "base_yaw"), base_rpy))
-    row.update(zip(("torso_des_x", "torso_des_y", "torso_des_z"), torso_des))
+    row.update(zip(_BASE, terms.base_pos.tolist()))
+    row.update(zip(_RPY, base_rpy.tolist()))
+    row.update(zip(_TORSO_DES, torso_des))
     row["swing_leg"] = ref.swing_leg or ""
     swing_pos = terms.foot_pos[ref.swing_leg] if ref.swing_leg else [None] * 3
     swing_des = ref.swing.pos if ref.swing is not None else [None] * 3
-    row.update(zip(("swing_x", "swing_y", "swing_z"), swing_pos))
-    row.update(zip(("swing_des_x", "swing_des_y", "swing_des_z"), swing_des))
-    mu_ctrl = sim.cfg.controller.mu
-    v_now = out.v
-    contact_msg = {}
-    for leg in FEET:
-        stance = leg in ref.stance
-        measured = contacts[leg]
-        pred = out.contact_force.get(leg)
-        row[f"stance_{leg}"] = int(stance)
-        row[f"contact_{leg}"] = int(measured.in_contact)
-        row.update(zip((f"foot_{leg}_x", f"foot_{leg}_y", f"foot_{leg}_z"), terms.foot_pos[leg]))
-        row.update(zip((f"grf_{leg}_x", f"grf_{leg}_y", f"grf_{leg}_z"), measured.force))
-        pred_xyz = pred if pred is not None else [None] * 3
-        row.update(zip((f"grf_pred_{leg}_x", f"grf_pred_{leg}_y", f"grf_pred_{leg}_z"), pred_xyz))
-        n = ref.normals[leg]
-        vel = terms.J_foot[leg] @ v_now
-        row.update(zip((f"slidevel_{leg}_x", f"slidevel_{leg}_y", f"slidevel_{leg}_z"),
-                       vel - (vel @ n) * n))
-        row[f"cone_{leg}"] = measured.cone_usage if measured.in_contact else None
-        cone_pred = None
-        if pred is not None:
-            usage = cone_usage(pred, sim.contact_frame(n), mu_ctrl)
-            cone_pred = usage if math.isfinite(usage) else None
-        row[f"cone_pred_{leg}"] = cone_pred
-        contact_msg[leg] = {
-            "stance": stance, "in_contact": measured.in_contact,
-            "force": measured.force, "force_pred": pred_xyz, "cone": row[f"cone_{leg}"],
-            "cone_pred": cone_pred,
-        }
-    row.update(zip(("fext_x", "fext_y", "fext_z"), wrench[:3]))
-    for body in sim.push_bodies:
+    row.update(zip(_SWING, swing_pos))
+    row.update(zip(_SWING_DES, swing_des))
+    contact_msg = _leg_columns(sim, row, ref, out, contacts)
+    row.update(zip(_FEXT, wrench[:3].tolist()))
+    for body, columns in sim.push_columns.items():
         force = sum((p.force for p in sim.pushes if p.body == body and p.active(t)), np.zeros(3))
-        row.update(zip((f"fext_body_{body}_{a}" for a in "xyz"), force))
-    row.update(zip(("fext_hat_x", "fext_hat_y", "fext_hat_z"), out.fext_hat[:3]))
-    for name, tau in zip(sim.robot.joint_names, out.tau_joints):
-        row[f"tau_{name}"] = tau
+        row.update(zip(columns, force))
+    row.update(zip(_FEXT_HAT, out.fext_hat[:3].tolist()))
+    row.update(zip(sim.tau_columns, out.tau_joints.tolist()))
     tau_base_norm = float(np.linalg.norm(out.tau[:6]))
     row["tau_base_norm"] = tau_base_norm
     row["gravity_comp"] = ref.gravity_scale
@@ -229,10 +239,9 @@ def tick_record(
     row["fext_hat_norm"] = float(np.linalg.norm(out.fext_hat))
     row["gravity_norm"] = out.gravity_norm
     if out.fext_hat_swing is not None:
-        row.update(zip(("fext_hat_swing_x", "fext_hat_swing_y", "fext_hat_swing_z"),
-                       out.fext_hat_swing))
+        row.update(zip(_FEXT_HAT_SWING, out.fext_hat_swing))
     else:
-        row.update({"fext_hat_swing_x": None, "fext_hat_swing_y": None, "fext_hat_swing_z": None})
+        row.update(zip(_FEXT_HAT_SWING, _NONE3))
     scenario_columns = getattr(sim.scenario, "tick_columns", None)
     if scenario_columns is not None:  # e.g. the walk's gait phase and touch-downs
         row.update(scenario_columns())
@@ -259,6 +268,44 @@ def tick_record(
                 "eta": out.eta, "timing_us": out.timing_us},
     }
     return row, messages
+
+
+def _leg_columns(
+    sim: Simulation, row: dict, ref: References, out: ControlOutput,
+    contacts: dict[str, FootContact],
+) -> dict[str, dict]:
+    """Add each foot's columns to `row`; return the feet's ``/contact`` message."""
+    terms = out.terms
+    mu_ctrl = sim.cfg.controller.mu
+    v_now = out.v
+    contact_msg = {}
+    for leg in FEET:
+        names = _LEG_COLUMNS[leg]
+        stance = leg in ref.stance
+        measured = contacts[leg]
+        pred = out.contact_force.get(leg)
+        row[names.stance] = int(stance)
+        row[names.contact] = int(measured.in_contact)
+        row.update(zip(names.foot, terms.foot_pos[leg].tolist()))
+        row.update(zip(names.grf, measured.force.tolist()))
+        pred_xyz = pred if pred is not None else [None] * 3
+        row.update(zip(names.grf_pred, pred.tolist() if pred is not None else _NONE3))
+        n = ref.normals[leg]
+        vel = terms.J_foot[leg] @ v_now
+        row.update(zip(names.slidevel, (vel - (vel @ n) * n).tolist()))
+        cone = measured.cone_usage if measured.in_contact else None
+        row[names.cone] = cone
+        cone_pred = None
+        if pred is not None:
+            usage = cone_usage(pred, sim.contact_frame(n), mu_ctrl)
+            cone_pred = usage if math.isfinite(usage) else None
+        row[names.cone_pred] = cone_pred
+        contact_msg[leg] = {
+            "stance": stance, "in_contact": measured.in_contact,
+            "force": measured.force, "force_pred": pred_xyz, "cone": cone,
+            "cone_pred": cone_pred,
+        }
+    return contact_msg
 
 
 def _rpy(R: np.ndarray) -> np.ndarray:
