@@ -12,16 +12,26 @@ from __future__ import annotations
 import csv
 import json
 import math
+import struct
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import numpy as np
+import zstandard
+from mcap.data_stream import RecordBuilder
+from mcap.opcode import Opcode
 from mcap.reader import make_reader
+from mcap.records import (
+    Channel, Chunk, ChunkIndex, DataEnd, Footer, Header, MessageIndex, Schema, Statistics,
+    SummaryOffset,
+)
 from mcap.well_known import MessageEncoding, SchemaEncoding
-from mcap.writer import CompressionType, Writer
+from mcap.writer import MCAP0_MAGIC
 
 CSV_NAME = "timeseries.csv"
+_NEEDS_QUOTES = frozenset('"\r\n')  # with a comma inside a cell: csv.writer quotes the cell
 MCAP_NAME = "run.mcap"
 SCHEMA_PREFIX = "pidexp."
 
@@ -46,15 +56,20 @@ def _dict_jsonable(value: dict) -> dict:
 
 
 def _array_jsonable(value: np.ndarray) -> Any:
-    if value.dtype.kind not in "biuf":
-        return _to_jsonable(value)
-    if value.dtype.kind != "f" or np.isfinite(value).all():
+    kind = value.dtype.kind
+    if kind == "f":
+        values = value.tolist()
+        total = sum(values)  # finite only when every value is (else: NaN/inf -> None below)
+        return values if total - total == 0.0 else to_jsonable(values)
+    if kind in "biu":
         return value.tolist()
-    return to_jsonable(value.tolist())
+    return _to_jsonable(value)
 
 
 def _list_jsonable(value: list) -> list:
     if all(type(v) is float and v - v == 0.0 for v in value):
+        return list(value)
+    if all(type(v) is str for v in value):
         return list(value)
     return [to_jsonable(v) for v in value]
 
@@ -158,6 +173,169 @@ def format_row(row: dict[str, Any], columns: list[str]) -> list[str]:
     return [(cell(type(v)) or format_cell)(v) for v in map(get, columns)]
 
 
+_MESSAGE_HEAD = struct.Struct("<BQHIQQ")  # opcode, record length, channel, sequence, 2 times
+_MESSAGE_FIELDS = 2 + 4 + 8 + 8  # the message record's bytes before its data
+
+
+class McapWriter:
+    """A chunked, zstd-compressed MCAP writer for many small messages.
+
+    It writes the same bytes as ``mcap.writer.Writer(stream)`` with its defaults
+    (1 MiB chunks, zstd, every index, schemas / channels / statistics / summary
+    offsets repeated in the summary, CRCs of the chunks and the summary), and uses
+    the mcap package's record classes for every record but the messages. A message
+    costs one struct.pack and a bytearray append rather than a record object and
+    six writes: at 9 messages per control tick that is most of the writer's time.
+    """
+
+    def __init__(self, stream: BinaryIO, chunk_size: int = 1024 * 1024):
+        self._stream = stream
+        self._chunk_size = chunk_size
+        self._chunk = bytearray()  # the records of the open chunk, uncompressed
+        self._chunk_messages = 0
+        self._chunk_times = (0, 0)
+        self._chunk_index: dict[int, list[tuple[int, int]]] = {}  # channel -> (time, offset)
+        self._chunk_indexes: list[ChunkIndex] = []
+        self._schemas: dict[int, Schema] = {}
+        self._channels: dict[int, Channel] = {}
+        self._counts: dict[int, int] = {}  # messages per channel, in first-message order
+        self._messages = 0
+        self._times = (0, 0)  # first and last log time of the file
+
+    def start(self, profile: str = "", library: str = "") -> None:
+        self._stream.write(MCAP0_MAGIC)
+        self._write_records(Header(profile, library))
+
+    def register_schema(self, name: str, encoding: str, data: bytes) -> int:
+        schema = Schema(id=len(self._schemas) + 1, data=data, encoding=encoding, name=name)
+        self._schemas[schema.id] = schema
+        self._chunk += _record_bytes(schema)
+        self._maybe_finish_chunk()
+        return schema.id
+
+    def register_channel(self, topic: str, message_encoding: str, schema_id: int) -> int:
+        channel = Channel(id=len(self._channels) + 1, topic=topic,
+                          message_encoding=message_encoding, metadata={}, schema_id=schema_id)
+        self._channels[channel.id] = channel
+        self._chunk += _record_bytes(channel)
+        self._maybe_finish_chunk()
+        return channel.id
+
+    def add_message(self, channel_id: int, log_time: int, data: bytes, publish_time: int,
+                    sequence: int = 0) -> None:
+        chunk = self._chunk
+        index = self._chunk_index.get(channel_id)
+        if index is None:
+            index = self._chunk_index[channel_id] = []
+        index.append((log_time, len(chunk)))
+        chunk += _MESSAGE_HEAD.pack(Opcode.MESSAGE, _MESSAGE_FIELDS + len(data), channel_id,
+                                    sequence, log_time, publish_time)
+        chunk += data
+        if self._chunk_messages:
+            start, end = self._chunk_times
+            self._chunk_times = (min(start, log_time), max(end, log_time))
+        else:
+            self._chunk_times = (log_time, log_time)
+        self._chunk_messages += 1
+        if self._messages:
+            start, end = self._times
+            self._times = (min(start, log_time), max(end, log_time))
+        else:
+            self._times = (log_time, log_time)
+        self._messages += 1
+        self._counts[channel_id] = self._counts.get(channel_id, 0) + 1
+        if len(chunk) > self._chunk_size:
+            self._finish_chunk()
+
+    def finish(self) -> None:
+        """The last chunk, the data end, the summary section and the footer."""
+        self._finish_chunk()
+        self._write_records(DataEnd(0))
+        summary_start = self._stream.tell()
+        summary = RecordBuilder()
+        offsets = []
+        groups = (
+            (Opcode.SCHEMA, self._schemas.values()),
+            (Opcode.CHANNEL, self._channels.values()),
+            (Opcode.STATISTICS, [self._statistics()]),
+            (Opcode.CHUNK_INDEX, self._chunk_indexes),
+            (Opcode.ATTACHMENT_INDEX, []),
+            (Opcode.METADATA_INDEX, []),
+        )
+        for opcode, records in groups:
+            group_start = summary.count
+            for record in records:
+                record.write(summary)
+            offsets.append(SummaryOffset(opcode, summary_start + group_start,
+                                         summary.count - group_start))
+        offset_start = summary_start + summary.count
+        for offset in offsets:
+            offset.write(summary)
+        data = summary.end()
+        crc = zlib.crc32(struct.pack("<BQQQ", Opcode.FOOTER, 8 + 8 + 4,
+                                     summary_start if data else 0, offset_start),
+                         zlib.crc32(data))
+        self._stream.write(data)
+        self._write_records(Footer(summary_start if data else 0, offset_start, crc))
+        self._stream.write(MCAP0_MAGIC)
+
+    def _statistics(self) -> Statistics:
+        return Statistics(
+            attachment_count=0, channel_count=len(self._channels),
+            channel_message_counts=self._counts, chunk_count=len(self._chunk_indexes),
+            message_count=self._messages, message_end_time=self._times[1],
+            message_start_time=self._times[0], metadata_count=0,
+            schema_count=len(self._schemas),
+        )
+
+    def _maybe_finish_chunk(self) -> None:
+        if len(self._chunk) > self._chunk_size:
+            self._finish_chunk()
+
+    def _finish_chunk(self) -> None:
+        """Compress the open chunk and write it with its message indexes (none without
+        messages: schemas and channels then stay for the next chunk, as mcap's Writer does)."""
+        if not self._chunk_messages:
+            return
+        data = bytes(self._chunk)
+        compressed = zstandard.compress(data)
+        start, end = self._chunk_times
+        chunk = Chunk(compression="zstd", data=compressed, message_start_time=start,
+                      message_end_time=end, uncompressed_crc=zlib.crc32(data),
+                      uncompressed_size=len(data))
+        chunk_offset = self._stream.tell()
+        chunk_bytes = _record_bytes(chunk)
+        self._stream.write(chunk_bytes)
+        index_start = self._stream.tell()
+        records = RecordBuilder()
+        offsets = {}
+        for channel_id, entries in self._chunk_index.items():
+            offsets[channel_id] = index_start + records.count
+            MessageIndex(channel_id=channel_id, records=entries).write(records)
+        index_bytes = records.end()
+        self._stream.write(index_bytes)
+        self._chunk_indexes.append(ChunkIndex(
+            message_start_time=start, message_end_time=end, chunk_start_offset=chunk_offset,
+            chunk_length=len(chunk_bytes), message_index_offsets=offsets,
+            message_index_length=len(index_bytes), compression="zstd",
+            compressed_size=len(compressed), uncompressed_size=len(data),
+        ))
+        self._chunk = bytearray()
+        self._chunk_messages = 0
+        self._chunk_index = {}
+
+    def _write_records(self, *records) -> None:
+        for record in records:
+            self._stream.write(_record_bytes(record))
+
+
+def _record_bytes(record) -> bytes:
+    """One mcap record, serialised by its own write method."""
+    builder = RecordBuilder()
+    record.write(builder)
+    return builder.end()
+
+
 class RunRecorder:
     """Context manager writing ``timeseries.csv`` and ``run.mcap`` into `run_dir`.
 
@@ -180,7 +358,7 @@ class RunRecorder:
         self._csv_file = None
         self._csv = None
         self._mcap_file = None
-        self._mcap: Writer | None = None
+        self._mcap: McapWriter | None = None
 
     @property
     def columns(self) -> list[str]:
@@ -195,7 +373,7 @@ class RunRecorder:
         self._csv_file = open(self.csv_path, "w", newline="", buffering=self._csv_buffer)
         self._csv = csv.writer(self._csv_file, lineterminator="\n")
         self._mcap_file = open(self.mcap_path, "wb")
-        self._mcap = Writer(self._mcap_file, compression=CompressionType.ZSTD)
+        self._mcap = McapWriter(self._mcap_file)
         self._mcap.start(profile="", library="pidexp")
         return self
 
@@ -208,15 +386,21 @@ class RunRecorder:
     def log_tick(
         self, t: float, row: dict[str, Any], messages: dict[str, dict] | None = None
     ) -> None:
-        """Append one CSV row and one MCAP message per topic at simulated time `t` [s]."""
+        """Append one CSV row and one MCAP message per topic at simulated time `t` [s].
+
+        A message is a dict (written as JSON) or, on a channel registered with
+        `add_channel`, its JSON payload already encoded (bytes)."""
         if self._csv is None or self._mcap is None:
             raise RuntimeError("RunRecorder is not open; use it as a context manager")
         self._write_row(row)
         log_time = time_ns(t)
         for topic, message in (messages or {}).items():
-            data = message if topic in self._plain else to_jsonable(message)
-            channel_id = self._channel(topic, data)
-            payload = json.dumps(data, separators=(",", ":"), allow_nan=False).encode()
+            if type(message) is bytes:  # already the JSON payload (a channel of add_channel)
+                channel_id, payload = self._channels[topic], message
+            else:
+                data = message if topic in self._plain else to_jsonable(message)
+                channel_id = self._channel(topic, data)
+                payload = json.dumps(data, separators=(",", ":"), allow_nan=False).encode()
             self._mcap.add_message(
                 channel_id, log_time=log_time, data=payload,
                 publish_time=log_time, sequence=self._ticks,
@@ -262,7 +446,12 @@ class RunRecorder:
                 f"tick {self._ticks} has columns {extra} not in the first row; "
                 "the CSV columns are fixed by the first row"
             )
-        self._csv.writerow(format_row(row, self._columns))
+        cells = format_row(row, self._columns)
+        line = ",".join(cells)
+        if line.count(",") == len(cells) - 1 > 0 and not _NEEDS_QUOTES.intersection(line):
+            self._csv_file.write(line + "\n")  # what csv.writer writes when nothing is quoted
+        else:
+            self._csv.writerow(cells)
 
     def _channel(self, topic: str, first_message: dict) -> int:
         if topic not in self._channels:
