@@ -20,6 +20,7 @@ Channels written by `FoxgloveScene` (alongside the ``pidexp.*`` time series):
 
 from __future__ import annotations
 
+import json
 import math
 from typing import Any
 
@@ -249,6 +250,22 @@ def geom_primitives(model: mujoco.MjModel, geoms: list[int], rgba) -> dict[str, 
     return out
 
 
+_STAMP = "\x00"  # the timestamp's place in the /tf template (json.dumps escapes a NUL)
+
+
+def tf_template(bodies: list[str]) -> str:
+    """%-template of the ``/tf`` JSON text (as `json.dumps` writes it, no spaces): per body
+    translation x y z and rotation x y z w as number texts; `_STAMP` marks the timestamp."""
+    parts = []
+    for name in bodies:
+        child = json.dumps(name).replace("%", "%%")
+        parts.append('{"timestamp":' + _STAMP + ',"parent_frame_id":"world","child_frame_id":'
+                     + child
+                     + ',"translation":{"x":%s,"y":%s,"z":%s},'
+                     '"rotation":{"x":%s,"y":%s,"z":%s,"w":%s}}')
+    return '{"transforms":[' + ",".join(parts) + "]}"
+
+
 class FoxgloveScene:
     """Builds the ``/tf`` and ``/scene/*`` messages of each tick of a `Simulation`."""
 
@@ -266,20 +283,28 @@ class FoxgloveScene:
         self.push_body = {p.body: mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, p.body)
                           for p in sim.pushes}
         self.next_static = self.next_forces = 0.0
+        self._tf_template = tf_template(self.body_names)
+        self._tf_values = np.full(7 * len(self.body_ids), np.nan)  # last tick's, rounded
+        self._tf_text = [""] * len(self._tf_values)
 
     def register(self, recorder) -> None:
         """Give the recorder the Foxglove channels (schema names and JSON schemas)."""
         for topic, name in TOPICS.items():
             recorder.add_channel(topic, name, SCHEMAS[name], plain=True)
 
-    def messages(self, t: float, ref, contacts, q=None, v=None) -> dict[str, dict]:
+    def messages(self, t: float, ref, contacts, q=None, v=None,
+                 encoded: bool = False) -> dict[str, dict | bytes]:
         """The tick's messages at time `t` [s]; body poses of the state (q, v) the tick was
-        computed at (pinocchio convention, default ``sim.state_at_tick``)."""
+        computed at (pinocchio convention, default ``sim.state_at_tick``).
+
+        `encoded`: ``/tf`` as its JSON payload (bytes, what the recorder would write for
+        the dict), built from a template that reformats only the numbers that changed."""
         if q is None:
             q, v = self.sim.state_at_tick
         self.sim.world.map.to_mujoco(q, v, self.data.qpos, self.data.qvel)
         mujoco.mj_kinematics(self.model, self.data)
-        out = {TOPIC_TF: self.transforms(t)}
+        tf = self._tf_payload(t) if encoded else None
+        out = {TOPIC_TF: tf if tf is not None else self.transforms(t)}
         if t + 1e-9 >= self.next_forces:
             out[TOPIC_FORCES] = self.forces(t, ref, contacts)
             self.next_forces += FORCES_PERIOD
@@ -299,6 +324,30 @@ class FoxgloveScene:
              "rotation": {"x": q[1], "y": q[2], "z": q[3], "w": q[0]}}
             for name, p, q in zip(self.body_names, pos, quat)
         ]}
+
+    def _tf_payload(self, t: float) -> bytes | None:
+        """``json.dumps(self.transforms(t), separators=(",", ":"))`` as bytes, or None when a
+        pose is not finite (the caller then logs the dict, which the recorder rejects).
+
+        The 7 numbers per body (translation x y z, rotation x y z w) are rounded as in
+        `transforms`; a number's text is kept from the last tick when its value (and
+        sign) did not change, which at 5 decimals is most of them in a stance."""
+        ids = self.body_ids
+        values = np.empty((len(ids), 7))
+        values[:, :3] = self.data.xpos[ids]
+        quat = self.data.xquat[ids]
+        values[:, 3:6] = quat[:, 1:]
+        values[:, 6] = quat[:, 0]
+        values = np.round(values, DIGITS).ravel()
+        if not np.isfinite(values).all():
+            return None
+        changed = (values != self._tf_values) | (np.signbit(values) != np.signbit(self._tf_values))
+        text = self._tf_text
+        for i in np.flatnonzero(changed).tolist():
+            text[i] = repr(float(values[i]))
+        self._tf_values = values
+        ts = '{"sec":%d,"nsec":%d}' % tuple(stamp(t).values())
+        return (self._tf_template % tuple(text)).replace(_STAMP, ts).encode()
 
     def static_scene(self, t: float) -> dict:
         model = self.model

@@ -358,7 +358,7 @@ def run_variant(
                 status, reason, fail_time = "failed", str(exc), sim.world.time
                 break
             row, messages = tick_record(sim, t, ref, out, contacts, wrench)
-            messages.update(scene.messages(t, ref, contacts))
+            messages.update(scene.messages(t, ref, contacts, encoded=True))
             recorder.log_tick(t, row, messages)
             if renderer is not None:
                 renderer.after_tick(t, ref, contacts)
