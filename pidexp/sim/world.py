@@ -40,6 +40,10 @@ class FootContact(NamedTuple):
     cone_usage: float  # |f_t| / (mu f_n), nan when not in contact
 
 
+_FRAME_ROWS = [1, 2, 0]  # a foot's frame from MuJoCo's contact frame (n, t1, t2): t1, t2, n
+_FRAME_SIGNS = {s: np.array([[s], [1.0], [s]]) for s in (1.0, -1.0)}  # the foot as geom1: flip
+
+
 class World:
     """MuJoCo model and data with the name maps to the controller's model."""
 
@@ -63,7 +67,6 @@ class World:
             for leg in FEET
         }
         self._leg_of_geom = {g: leg for leg, g in self.foot_geom.items()}
-        self._foot_geom_ids = np.array(sorted(self._leg_of_geom))
         self._local = np.zeros(6)  # mj_contactForce's output
         self.body_names = tuple(self.model.body(i).name for i in range(1, self.model.nbody))
         self._body_ids: dict[str, int] = {}
@@ -157,9 +160,9 @@ class World:
     def foot_contacts(self) -> dict[str, FootContact]:
         """Measured contact force at each foot (summed over its contacts).
 
-        Only the foot contacts are visited: they are found in MuJoCo's contact arrays
-        with one numpy comparison (not one Python object per contact), and each is
-        reduced with the same arithmetic, in the same order, as contact by contact."""
+        Only the foot contacts are visited (found from MuJoCo's contact geom array,
+        not one Python object per contact), each reduced with the same arithmetic,
+        in the same order, as contact by contact."""
         data, model = self.data, self.model
         contact = data.contact
         found = self._foot_contact_list(contact.geom)
@@ -174,39 +177,29 @@ class World:
             if total is None:
                 total = force[leg] = np.zeros(3)
             total += sign * (R.T @ local[:3])
-            if leg not in frame:
-                axes = frame[leg] = np.empty((3, 3))
-                axes[0] = sign * R[1]
-                axes[1] = R[2]
-                axes[2] = sign * R[0]
+            if leg not in frame:  # rows sign * t1, t2, sign * normal
+                frame[leg] = R[_FRAME_ROWS] * _FRAME_SIGNS[sign]
         out = {}
         for leg in FEET:
             axes = frame.get(leg)
             if axes is None:
                 out[leg] = FootContact(False, np.zeros(3), np.eye(3), float("nan"))
                 continue
-            f_local = axes @ force[leg]
-            usage = (
-                float(np.hypot(f_local[0], f_local[1]) / (self.friction * f_local[2]))
-                if f_local[2] > 1e-9 else float("inf")
-            )
+            fx, fy, fz = (axes @ force[leg]).tolist()
+            usage = float(np.hypot(fx, fy)) / (self.friction * fz) if fz > 1e-9 else float("inf")
             out[leg] = FootContact(True, force[leg], axes, usage)
         return out
 
     def _foot_contact_list(self, geom: np.ndarray) -> list[tuple[int, str, float]]:
         """(contact index, leg, sign) of each foot in MuJoCo's contacts, in the order the
         contacts come (geom2 before geom1 within one contact); sign +1 when the foot is geom2."""
-        if not len(geom):
-            return []
-        is_foot = np.isin(geom, self._foot_geom_ids)
-        if not is_foot.any():
-            return []
         leg_of = self._leg_of_geom
         found = []
-        for i in np.flatnonzero(is_foot.any(axis=1)).tolist():
-            g1, g2 = geom[i].tolist()
-            for g, sign in ((g2, 1.0), (g1, -1.0)):
-                leg = leg_of.get(g)
-                if leg is not None:
-                    found.append((i, leg, sign))
+        for i, (g1, g2) in enumerate(geom.tolist()):
+            leg = leg_of.get(g2)
+            if leg is not None:
+                found.append((i, leg, 1.0))
+            leg = leg_of.get(g1)
+            if leg is not None:
+                found.append((i, leg, -1.0))
         return found
