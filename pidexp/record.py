@@ -31,7 +31,6 @@ from mcap.well_known import MessageEncoding, SchemaEncoding
 from mcap.writer import MCAP0_MAGIC
 
 CSV_NAME = "timeseries.csv"
-_NEEDS_QUOTES = frozenset('"\r\n')  # with a comma inside a cell: csv.writer quotes the cell
 MCAP_NAME = "run.mcap"
 SCHEMA_PREFIX = "pidexp."
 
@@ -101,6 +100,49 @@ def _to_jsonable(value: Any) -> Any:
         value = float(value)
         return value if math.isfinite(value) else None
     return value
+
+
+def json_payload(message: Any) -> bytes:
+    """``json.dumps(to_jsonable(message))`` (compact, no NaN) as bytes, faster.
+
+    The C encoder writes numpy arrays (through `_numpy_json`), numpy floats (as floats)
+    and tuples itself, which is the plain copy's JSON as long as every value is finite
+    and every dict key a str; otherwise (it raises on NaN / inf / an unknown type) the
+    plain copy is made after all."""
+    if _str_keys(message):
+        try:
+            return json.dumps(message, separators=(",", ":"), allow_nan=False,
+                              default=_numpy_json).encode()
+        except (ValueError, TypeError):
+            pass
+    return json.dumps(to_jsonable(message), separators=(",", ":"), allow_nan=False).encode()
+
+
+def _numpy_json(value: Any) -> Any:
+    """What the JSON encoder cannot write itself, as `to_jsonable` converts it (finite)."""
+    kind = type(value)
+    if kind is np.ndarray and value.dtype.kind in "biuf":
+        return value.tolist()
+    if isinstance(value, np.bool_):
+        return bool(value)
+    if isinstance(value, np.integer):
+        return int(value)
+    raise TypeError(f"{kind.__name__} is left to to_jsonable")
+
+
+def _str_keys(value: Any) -> bool:
+    """Whether every dict in `value` (nested in dicts and lists) has str keys only: a
+    bool or None key is "true" / "null" to the encoder but "True" / "None" to to_jsonable."""
+    kind = type(value)
+    if kind is dict:
+        return all(type(k) is str for k in value) and all(
+            _str_keys(v) for v in value.values() if type(v) in _CONTAINERS)
+    if kind is list or kind is tuple:
+        return all(_str_keys(v) for v in value if type(v) in _CONTAINERS)
+    return True
+
+
+_CONTAINERS = (dict, list, tuple)
 
 
 def json_schema(value: Any) -> dict:
@@ -395,10 +437,15 @@ class RunRecorder:
         self._write_row(row)
         log_time = time_ns(t)
         for topic, message in (messages or {}).items():
+            channel_id = self._channels.get(topic)
             if type(message) is bytes:  # already the JSON payload (a channel of add_channel)
-                channel_id, payload = self._channels[topic], message
-            else:
-                data = message if topic in self._plain else to_jsonable(message)
+                payload = message
+            elif topic in self._plain:
+                payload = json.dumps(message, separators=(",", ":"), allow_nan=False).encode()
+            elif channel_id is not None:
+                payload = json_payload(message)
+            else:  # a topic's first message: its schema is inferred from the plain copy
+                data = to_jsonable(message)
                 channel_id = self._channel(topic, data)
                 payload = json.dumps(data, separators=(",", ":"), allow_nan=False).encode()
             self._mcap.add_message(
@@ -448,7 +495,8 @@ class RunRecorder:
             )
         cells = format_row(row, self._columns)
         line = ",".join(cells)
-        if line.count(",") == len(cells) - 1 > 0 and not _NEEDS_QUOTES.intersection(line):
+        if (line.count(",") == len(cells) - 1 > 0
+                and '"' not in line and "\n" not in line and "\r" not in line):
             self._csv_file.write(line + "\n")  # what csv.writer writes when nothing is quoted
         else:
             self._csv.writerow(cells)

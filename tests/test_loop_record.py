@@ -129,3 +129,18 @@ def test_csv_rows_are_what_csv_writer_writes(tmp_path):
     with RunRecorder(tmp_path / "one") as rec:  # one column: a blank cell is quoted
         rec.log_tick(0.0, {"a": None}, {})
     assert (tmp_path / "one" / "timeseries.csv").read_text() == 'a\n""\n'
+
+
+@pytest.mark.parametrize("value", [*VALUES, {True: 1.0}, {None: [1]}, {"a": [{False: 2}]},
+                                   {"a": ({"b": np.float32(1.5)},)}, {"s": {1, 2}}],
+                         ids=range(len(VALUES) + 5))
+def test_json_payload_is_the_json_of_the_plain_copy(value):
+    from pidexp.record import json_payload
+
+    try:
+        expected = json.dumps(to_jsonable(value), separators=(",", ":"), allow_nan=False)
+    except (TypeError, ValueError) as exc:
+        with pytest.raises(type(exc)):
+            json_payload(value)
+        return
+    assert json_payload(value) == expected.encode()
