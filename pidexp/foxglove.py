@@ -342,9 +342,9 @@ class FoxgloveScene:
         if not np.isfinite(values).all():
             return None
         changed = (values != self._tf_values) | (np.signbit(values) != np.signbit(self._tf_values))
-        text = self._tf_text
+        text, numbers = self._tf_text, values.tolist()
         for i in np.flatnonzero(changed).tolist():
-            text[i] = repr(float(values[i]))
+            text[i] = float.__repr__(numbers[i])
         self._tf_values = values
         ts = '{"sec":%d,"nsec":%d}' % tuple(stamp(t).values())
         return (self._tf_template % tuple(text)).replace(_STAMP, ts).encode()

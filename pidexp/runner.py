@@ -132,6 +132,7 @@ class Simulation:
         self.substeps = int(round(cfg.control.dt / cfg.sim.dt))
         self.ticks = int(round(cfg.duration / cfg.control.dt))
         self._frames: dict[bytes, np.ndarray] = {}
+        self._q0_rpy: tuple[bytes, np.ndarray] | None = None
         self.world.reset(*self.scenario.initial_state())
 
     def tick(self) -> tuple[float, References, ControlOutput, dict[str, FootContact], np.ndarray]:
@@ -145,6 +146,13 @@ class Simulation:
         self.world.step(out.tau_joints, self.substeps, self.pushes)
         self.check_state()
         return t, ref, out, self.world.foot_contacts(), wrench
+
+    def _initial_rpy(self) -> np.ndarray:
+        """Roll, pitch, yaw of the scenario's initial orientation (computed once per q0)."""
+        key = self.scenario.q0[3:7].tobytes()
+        if self._q0_rpy is None or self._q0_rpy[0] != key:
+            self._q0_rpy = (key, rpy_of_quat_xyzw(self.scenario.q0[3:7]))
+        return self._q0_rpy[1]
 
     def contact_frame(self, normal: np.ndarray) -> np.ndarray:
         """The contact frame of a terrain normal, built once per normal."""
@@ -170,7 +178,7 @@ class Simulation:
     def fallen(self) -> bool:
         q, _ = self.world.state()
         ground = self.terrain.height(q[0], q[1])
-        roll, pitch, _ = rpy_of_quat_xyzw(q[3:7]) - rpy_of_quat_xyzw(self.scenario.q0[3:7])
+        roll, pitch, _ = rpy_of_quat_xyzw(q[3:7]) - self._initial_rpy()
         tilt = math.degrees(max(abs(roll), abs(pitch)))
         return q[2] - ground < FALL_HEIGHT or tilt > FALL_TILT_DEG
 
@@ -232,11 +240,11 @@ def tick_record(
         row.update(zip(columns, force))
     row.update(zip(_FEXT_HAT, out.fext_hat[:3].tolist()))
     row.update(zip(sim.tau_columns, out.tau_joints.tolist()))
-    tau_base_norm = float(np.linalg.norm(out.tau[:6]))
+    tau_base_norm = _norm(out.tau[:6])
     row["tau_base_norm"] = tau_base_norm
     row["gravity_comp"] = ref.gravity_scale
-    row["f_motion_norm"] = float(np.linalg.norm(out.F_2))
-    row["fext_hat_norm"] = float(np.linalg.norm(out.fext_hat))
+    row["f_motion_norm"] = _norm(out.F_2)
+    row["fext_hat_norm"] = _norm(out.fext_hat)
     row["gravity_norm"] = out.gravity_norm
     if out.fext_hat_swing is not None:
         row.update(zip(_FEXT_HAT_SWING, out.fext_hat_swing))
@@ -306,6 +314,13 @@ def _leg_columns(
             "cone_pred": cone_pred,
         }
     return contact_msg
+
+
+def _norm(x: np.ndarray) -> float:
+    """``float(np.linalg.norm(x))`` of a real vector by numpy's own arithmetic for it
+    (sqrt of x.x over the raveled array), without its argument handling."""
+    x = x.ravel(order="K")
+    return math.sqrt(x.dot(x))
 
 
 def _rpy(R: np.ndarray) -> np.ndarray:
