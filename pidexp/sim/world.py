@@ -139,15 +139,14 @@ class World:
             return
         data.xfrc_applied[:] = 0.0
         self._pushed = bool(active)
-        for push in active:
+        for push in active:  # force at the point: torque + (point - CoM) x force
             bid = self._body_id(push.body)
             point = data.xpos[bid] + data.xmat[bid].reshape(3, 3) @ push.offset
-            lx, ly, lz = point - data.xipos[bid]
-            fx, fy, fz = push.force
-            data.xfrc_applied[bid, :3] += push.force
-            data.xfrc_applied[bid, 3:] += push.torque + np.array(
-                [ly * fz - lz * fy, lz * fx - lx * fz, lx * fy - ly * fx]
-            )
+            lx, ly, lz = (point - data.xipos[bid]).tolist()
+            fx, fy, fz = push.force.tolist()
+            tx, ty, tz = push.torque.tolist()
+            data.xfrc_applied[bid] += (fx, fy, fz, tx + (ly * fz - lz * fy),
+                                       ty + (lz * fx - lx * fz), tz + (lx * fy - ly * fx))
 
     def _body_id(self, name: str) -> int:
         bid = self._body_ids.get(name)

@@ -1,0 +1,118 @@
+"""The loop's faster World paths compute what the step-by-step ones did, bit for bit.
+
+The references below are the straightforward forms of each computation (one Python
+object per MuJoCo contact, pushes set before every physics step); the World's fast
+paths must agree with them exactly, since every value ends up in the CSV at full
+precision.
+"""
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from pidexp.config import load_config, load_config_dict
+from pidexp.robot import FEET
+from pidexp.runner import Simulation
+
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+
+
+def reference_foot_contacts(world) -> dict:
+    """Contact by contact: sum each foot's contact forces, first contact's frame."""
+    force = {leg: np.zeros(3) for leg in FEET}
+    frame = {}
+    local = np.zeros(6)
+    for i in range(world.data.ncon):
+        con = world.data.contact[i]
+        for geom, sign in ((con.geom2, 1.0), (con.geom1, -1.0)):
+            leg = world._leg_of_geom.get(int(geom))
+            if leg is None:
+                continue
+            mujoco.mj_contactForce(world.model, world.data, i, local)
+            R = con.frame.reshape(3, 3)
+            force[leg] += sign * (R.T @ local[:3])
+            if leg not in frame:
+                frame[leg] = np.vstack([sign * R[1], R[2], sign * R[0]])
+    out = {}
+    for leg in FEET:
+        if leg in frame:
+            f = frame[leg] @ force[leg]
+            usage = (float(np.hypot(f[0], f[1]) / (world.friction * f[2]))
+                     if f[2] > 1e-9 else float("inf"))
+            out[leg] = (True, force[leg], frame[leg], usage)
+        else:
+            out[leg] = (False, np.zeros(3), np.eye(3), float("nan"))
+    return out
+
+
+def reference_step(world, tau, n_steps, pushes) -> None:
+    """Pushes set before every physics step, with numpy arithmetic throughout."""
+    data = world.data
+    world.map.joint_torques_to_ctrl(tau, data.ctrl)
+    for _ in range(n_steps):
+        data.xfrc_applied[:] = 0.0
+        for push in pushes:
+            if not push.active(data.time):
+                continue
+            bid = mujoco.mj_name2id(world.model, mujoco.mjtObj.mjOBJ_BODY, push.body)
+            point = data.xpos[bid] + data.xmat[bid].reshape(3, 3) @ push.offset
+            lx, ly, lz = point - data.xipos[bid]
+            fx, fy, fz = push.force
+            data.xfrc_applied[bid, :3] += push.force
+            data.xfrc_applied[bid, 3:] += push.torque + np.array(
+                [ly * fz - lz * fy, lz * fx - lx * fz, lx * fy - ly * fx])
+        mujoco.mj_step(world.model, data)
+
+
+@pytest.fixture(scope="module")
+def walk_on_blocks():
+    """Fig. 9's walk among blocks, its first steps."""
+    return load_config(CONFIGS / "fig09_rough_terrain.yaml", ["duration=1.5"])
+
+
+def test_foot_contacts_match_the_contact_by_contact_sum(walk_on_blocks):
+    sim = Simulation(walk_on_blocks)
+    seen = 0
+    for _ in range(sim.ticks):
+        sim.tick()
+        fast, ref = sim.world.foot_contacts(), reference_foot_contacts(sim.world)
+        for leg in FEET:
+            got = fast[leg]
+            assert (got.in_contact, got.force.tobytes(), got.frame.tobytes(), repr(got.cone_usage)) \
+                == (ref[leg][0], ref[leg][1].tobytes(), ref[leg][2].tobytes(), repr(ref[leg][3]))
+            seen += got.in_contact
+    assert seen > 0
+
+
+def test_step_matches_pushes_set_every_physics_step():
+    pushes = [{"start": 0.0113, "duration": 0.0101, "force": [40.0, -30.0, 5.0],
+               "torque": [0.0, 1.0, 0.0], "offset": [0.1, 0.0, 0.05]},  # inside ticks
+              {"start": 0.015, "duration": 0.004, "force": [-7.0, 3.0, 1.0],
+               "torque": [0.5, 0.0, -0.2]},  # a second push on the base meanwhile
+              {"start": 0.03, "duration": 0.0025, "force": [0.0, 60.0, 0.0],
+               "body": "LF_SHANK", "offset": [0.1, 0.02, -0.298]}]  # one tick, on a foot
+    cfg = load_config_dict({"duration": 0.06, "disturbances": pushes}, "push")
+    fast, slow = Simulation(cfg), Simulation(cfg)
+    tau = np.zeros(12)
+    for _ in range(fast.ticks):
+        fast.world.step(tau, fast.substeps, fast.pushes)
+        reference_step(slow.world, tau, slow.substeps, slow.pushes)
+        for name in ("qpos", "qvel", "xfrc_applied"):
+            assert getattr(fast.world.data, name).tobytes() == getattr(slow.world.data, name).tobytes()
+
+
+def test_state_is_converted_after_each_step_and_returned_as_copies():
+    sim = Simulation(load_config_dict({"duration": 0.05}, "state"))
+    world = sim.world
+    for _ in range(3):
+        sim.tick()
+        q, v = world.state()
+        q_ref, v_ref = world.map.to_pin(world.data.qpos, world.data.qvel)
+        assert q.tobytes() == q_ref.tobytes() and v.tobytes() == v_ref.tobytes()
+        q[:] = 0.0  # the caller's copy
+        assert world.state()[0].tobytes() == q_ref.tobytes()
+    world.data.qpos[0] += 0.1  # written directly: forget_state makes state() see it
+    world.forget_state()
+    assert world.state()[0][0] == world.data.qpos[0]
