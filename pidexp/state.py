@@ -10,7 +10,7 @@ So v_mj = T v_pin with T = blockdiag(R, I_3, Perm), R the base orientation.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
@@ -26,6 +26,19 @@ class StateMap:
     actuator_of_pin_joint: np.ndarray  # (12,) MuJoCo actuator id of each pinocchio joint
     free_qpos: int  # start of the free joint in qpos
     free_dof: int  # start of the free joint in qvel
+    q_from_qpos: np.ndarray = field(init=False, repr=False, compare=False)
+    """(19,) qpos index of each entry of q: position, quaternion x y z w, joints."""
+    v_from_qvel: np.ndarray = field(init=False, repr=False, compare=False)
+    """(15,) qvel index of each entry of v[3:]: base angular rate, joint rates."""
+
+    def __post_init__(self) -> None:
+        fq, fv = self.free_qpos, self.free_dof
+        q_from = np.concatenate([np.arange(fq, fq + 3), fq + np.array([4, 5, 6, 3]),
+                                 self.qpos_of_pin_joint])
+        v_from = np.concatenate([np.arange(fv + 3, fv + 6), self.dof_of_pin_joint])
+        for name, index in (("q_from_qpos", q_from), ("v_from_qvel", v_from)):
+            index.setflags(write=False)
+            object.__setattr__(self, name, index)  # derived once; the dataclass is frozen
 
     @classmethod
     def build(cls, model: pin.Model, mj_model: mujoco.MjModel) -> StateMap:
@@ -47,30 +60,21 @@ class StateMap:
 
     def to_pin(self, qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """MuJoCo (qpos, qvel) -> pinocchio (q, v)."""
-        fq, fv = self.free_qpos, self.free_dof
-        q = np.empty(19)
-        q[:3] = qpos[fq : fq + 3]
-        w, x, y, z = qpos[fq + 3 : fq + 7]
-        q[3:7] = (x, y, z, w)
-        q[7:] = qpos[self.qpos_of_pin_joint]
-        R = quat_wxyz_to_matrix(qpos[fq + 3 : fq + 7])
+        fv = self.free_dof
+        q = qpos[self.q_from_qpos]  # position, quaternion as x y z w, joints
+        R = quat_wxyz_to_matrix(qpos[self.free_qpos + 3 : self.free_qpos + 7])
         v = np.empty(18)
         v[:3] = R.T @ qvel[fv : fv + 3]
-        v[3:6] = qvel[fv + 3 : fv + 6]
-        v[6:] = qvel[self.dof_of_pin_joint]
+        v[3:] = qvel[self.v_from_qvel]  # base angular rate, joint rates
         return q, v
 
     def to_mujoco(self, q: np.ndarray, v: np.ndarray, qpos: np.ndarray, qvel: np.ndarray) -> None:
         """pinocchio (q, v) -> MuJoCo (qpos, qvel), written in place."""
-        fq, fv = self.free_qpos, self.free_dof
-        qpos[fq : fq + 3] = q[:3]
-        x, y, z, w = q[3:7]
-        qpos[fq + 3 : fq + 7] = (w, x, y, z)
-        qpos[self.qpos_of_pin_joint] = q[7:]
+        fv = self.free_dof
+        qpos[self.q_from_qpos] = q
         R = pin.Quaternion(np.array(q[3:7])).normalized().toRotationMatrix()
         qvel[fv : fv + 3] = R @ v[:3]
-        qvel[fv + 3 : fv + 6] = v[3:6]
-        qvel[self.dof_of_pin_joint] = v[6:]
+        qvel[self.v_from_qvel] = v[3:]
 
     def velocity_transform(self, q: np.ndarray, nv_mj: int) -> np.ndarray:
         """T with qvel = T v (shape (nv_mj, 18)); Jacobians map as J_pin = J_mj T."""
