@@ -72,6 +72,8 @@ class World:
         self._body_ids: dict[str, int] = {}
         self._pushed = False  # whether xfrc_applied holds a push from the last step
         self._state: tuple[np.ndarray, np.ndarray] | None = None  # state() since the last step
+        d = self.data  # views of MuJoCo's buffers (fixed for the life of data), fetched once
+        self._body_arrays = (d.xpos, d.xmat, d.xipos, d.xfrc_applied)
 
     @property
     def time(self) -> float:
@@ -132,21 +134,21 @@ class World:
         return total
 
     def _apply_pushes(self, pushes: list[Push]) -> None:
-        data = self.data
-        t = data.time
+        t = self.data.time
         active = [push for push in pushes if push.active(t)]
         if not active and not self._pushed:
             return
-        data.xfrc_applied[:] = 0.0
+        xpos, xmat, xipos, xfrc = self._body_arrays
+        xfrc.fill(0.0)
         self._pushed = bool(active)
         for push in active:  # force at the point: torque + (point - CoM) x force
             bid = self._body_id(push.body)
-            point = data.xpos[bid] + data.xmat[bid].reshape(3, 3) @ push.offset
-            lx, ly, lz = (point - data.xipos[bid]).tolist()
+            point = xpos[bid] + xmat[bid].reshape(3, 3) @ push.offset
+            lx, ly, lz = (point - xipos[bid]).tolist()
             fx, fy, fz = push.force.tolist()
             tx, ty, tz = push.torque.tolist()
-            data.xfrc_applied[bid] += (fx, fy, fz, tx + (ly * fz - lz * fy),
-                                       ty + (lz * fx - lx * fz), tz + (lx * fy - ly * fx))
+            xfrc[bid] += (fx, fy, fz, tx + (ly * fz - lz * fy),
+                          ty + (lz * fx - lx * fz), tz + (lx * fy - ly * fx))
 
     def _body_id(self, name: str) -> int:
         bid = self._body_ids.get(name)
@@ -165,17 +167,21 @@ class World:
         data, model = self.data, self.model
         contact = data.contact
         found = self._foot_contact_list(contact.geom)
-        frames = contact.frame if found else None
-        local = self._local
+        frames = contact.frame.reshape(-1, 3, 3) if found else None  # rows: normal, t1, t2
+        local, local_force = self._local, self._local[:3]
         force: dict[str, np.ndarray] = {}
         frame: dict[str, np.ndarray] = {}
-        for i, leg, sign in found:
+        for i, leg, sign in found:  # sum from zero of sign * f (sign * f is f or -f exactly)
             mujoco.mj_contactForce(model, data, i, local)
-            R = frames[i].reshape(3, 3)  # rows: normal (geom1 -> geom2), t1, t2
+            R = frames[i]
+            f = R.T @ local_force  # world force on geom2 (normal from geom1 to geom2)
             total = force.get(leg)
             if total is None:
-                total = force[leg] = np.zeros(3)
-            total += sign * (R.T @ local[:3])
+                force[leg] = f + 0.0 if sign > 0 else 0.0 - f
+            elif sign > 0:
+                total += f
+            else:
+                total -= f
             if leg not in frame:  # rows sign * t1, t2, sign * normal
                 frame[leg] = R[_FRAME_ROWS] * _FRAME_SIGNS[sign]
         out = {}
