@@ -250,6 +250,7 @@ def geom_primitives(model: mujoco.MjModel, geoms: list[int], rgba) -> dict[str, 
     return out
 
 
+_XYZW = [1, 2, 3, 0]  # MuJoCo's quaternion (w, x, y, z) in /tf's order x, y, z, w
 _STAMP = "\x00"  # the timestamp's place in the /tf template (json.dumps escapes a NUL)
 
 
@@ -284,8 +285,8 @@ class FoxgloveScene:
                           for p in sim.pushes}
         self.next_static = self.next_forces = 0.0
         self._tf_template = tf_template(self.body_names)
-        self._tf_values = np.full(7 * len(self.body_ids), np.nan)  # last tick's, rounded
-        self._tf_text = [""] * len(self._tf_values)
+        self._tf_bits = np.full(7 * len(self.body_ids), np.nan).view(np.uint64)  # last tick's
+        self._tf_text = [""] * len(self._tf_bits)
 
     def register(self, recorder) -> None:
         """Give the recorder the Foxglove channels (schema names and JSON schemas)."""
@@ -333,19 +334,16 @@ class FoxgloveScene:
         `transforms`; a number's text is kept from the last tick when its value (and
         sign) did not change, which at 5 decimals is most of them in a stance."""
         ids = self.body_ids
-        values = np.empty((len(ids), 7))
-        values[:, :3] = self.data.xpos[ids]
-        quat = self.data.xquat[ids]
-        values[:, 3:6] = quat[:, 1:]
-        values[:, 6] = quat[:, 0]
+        values = np.concatenate((self.data.xpos[ids], self.data.xquat[ids][:, _XYZW]), axis=1)
         values = np.round(values, DIGITS).ravel()
         if not np.isfinite(values).all():
             return None
-        changed = (values != self._tf_values) | (np.signbit(values) != np.signbit(self._tf_values))
+        bits = values.view(np.uint64)  # equal bits: same value and sign (-0.0 is not 0.0)
+        changed = np.flatnonzero(bits != self._tf_bits).tolist()
         text, numbers = self._tf_text, values.tolist()
-        for i in np.flatnonzero(changed).tolist():
+        for i in changed:
             text[i] = float.__repr__(numbers[i])
-        self._tf_values = values
+        self._tf_bits = bits
         ts = '{"sec":%d,"nsec":%d}' % tuple(stamp(t).values())
         return (self._tf_template % tuple(text)).replace(_STAMP, ts).encode()
 

@@ -234,11 +234,11 @@ def tick_record(
     row.update(zip(_SWING, swing_pos))
     row.update(zip(_SWING_DES, swing_des))
     contact_msg = _leg_columns(sim, row, ref, out, contacts)
-    row.update(zip(_FEXT, wrench[:3].tolist()))
+    row.update(zip(_FEXT, wrench.tolist()))
     for body, columns in sim.push_columns.items():
         force = sum((p.force for p in sim.pushes if p.body == body and p.active(t)), np.zeros(3))
         row.update(zip(columns, force))
-    row.update(zip(_FEXT_HAT, out.fext_hat[:3].tolist()))
+    row.update(zip(_FEXT_HAT, out.fext_hat.tolist()))
     row.update(zip(sim.tau_columns, out.tau_joints.tolist()))
     tau_base_norm = _norm(out.tau[:6])
     row["tau_base_norm"] = tau_base_norm
