@@ -19,9 +19,10 @@ from pathlib import Path
 import numpy as np
 
 from pidexp.config import load_config_dict
+from pidexp.control import kernel
 from pidexp.control.controller import HierarchicalController, References
 from pidexp.control.dynamics import TermsComputer
-from pidexp.control.fast import FastHierarchicalController
+from pidexp.control.fast import FastHierarchicalController, _Singular
 from pidexp.control.tasks import TaskReference
 from pidexp.robot import FEET, _parse_foot_geometry, _urdf_text
 from pidexp.runner import Simulation, controller_settings, run_variant
@@ -96,12 +97,38 @@ def time_path(sim: Simulation, cls: type, q: np.ndarray, v: np.ndarray, refs: Re
     }
 
 
+def kernel_breakdown(sim: Simulation, q: np.ndarray, v: np.ndarray, refs: References,
+                     ticks: int) -> dict:
+    """Median µs of each stage of the fast path's compiled tick (`kernel.STAGES`), from the
+    cumulative cost of the tick stopped after it: `call` is everything before the compiled
+    work (pinocchio, the plan, the call), `prediction_output` includes handing the results
+    to Python. The QP is not in it."""
+    controller = FastHierarchicalController(sim.robot, controller_settings(sim.cfg))
+    controller.step(q, v, refs)
+    cumulative = {}
+    for name, stop in kernel.STAGES.items():
+        controller.kernel_stop = stop
+        samples = []
+        for _ in range(ticks):
+            t0 = time.perf_counter()
+            try:
+                controller._step(q, v, refs)
+            except _Singular:  # stopped early: the kernel returns "not ok"
+                pass
+            samples.append((time.perf_counter() - t0) * 1e6)
+        cumulative[name] = float(np.median(samples))
+    names = list(cumulative)
+    return {n: cumulative[n] - (cumulative[names[i - 1]] if i else 0.0)
+            for i, n in enumerate(names)}
+
+
 def bench_tick(data: dict, t_state: float, ticks: int) -> dict:
     """Per-tick time of the reference and the fast controller at one settled state."""
     sim, q, v, refs = settled_state(data, t_state)
     out = {"stance_feet": len(refs.stance), "swing_task": refs.swing_leg is not None}
     for name, cls in PATH_CLASSES:
         out[name] = time_path(sim, cls, q, v, refs, ticks)
+    out["fast"]["kernel_us"] = kernel_breakdown(sim, q, v, refs, ticks)
     return out
 
 
@@ -399,6 +426,9 @@ def format_bench(result: dict) -> str:
             parts = " ".join(f"{r['parts'][k]['median_us']:9.1f}" for k in (*PARTS, "other"))
             lines.append(f"  {name:18s} {path:9s} {r['median_us']:8.1f} {r['p90_us']:8.1f}  "
                          f"{parts}  {r['qp_status']}")
+            if "kernel_us" in r:
+                stages = ", ".join(f"{k} {x:.1f}" for k, x in r["kernel_us"].items())
+                lines.append(f"  {'':18s} {'':9s} stages: {stages}")
         if "placo" in stance:
             r = stance["placo"]
             lines.append(f"  {name:18s} {'placo':9s} {r['median_us']:8.1f} {r['p90_us']:8.1f}  "

@@ -164,6 +164,7 @@ class _StancePlan(NamedTuple):
     qp: _StanceQP | None  # None: constrained_space off
     cones: tuple  # (A, b) of the cone rows, A lambda <= b (none without the QP)
     layout: tuple  # kernel.out_layout for this stance
+    force_rows: tuple  # (leg, slice of its contact force in lambda), stance order
 
 
 class FastHierarchicalController(HierarchicalController):
@@ -234,6 +235,7 @@ class FastHierarchicalController(HierarchicalController):
             qp=qp,
             cones=(qp.A, qp.b) if qp is not None else (np.zeros((0, k)), np.zeros(0)),
             layout=kernel.out_layout(ft.model.nv, k),
+            force_rows=tuple((leg, slice(3 * i, 3 * i + 3)) for i, leg in enumerate(ref.stance)),
         )
         self._plans[(ref.stance, id(normals))] = plan
         return plan
@@ -294,9 +296,9 @@ class FastHierarchicalController(HierarchicalController):
                 self._last_F_c[ref.stance] = F_c
             timing["tick_us"] = (time.perf_counter() - t0) * 1e6
             return ControlOutput(
-                tau=tau, tau_joints=tau_joints, tau_u=tau_u, tau_c=np.zeros_like(tau), F_1=F_1,
-                F_2=F_2, fext_hat=fext_hat, fext_hat_swing=fext_hat_swing,
-                contact_force={leg: eta[3 * i : 3 * i + 3] for i, leg in enumerate(ref.stance)},
+                tau=tau, tau_joints=tau_joints, tau_u=tau_u, tau_c=np.zeros(tau.shape[0]),
+                F_1=F_1, F_2=F_2, fext_hat=fext_hat, fext_hat_swing=fext_hat_swing,
+                contact_force={leg: eta[rows] for leg, rows in plan.force_rows},
                 eta=eta, F_c=F_c, slack=np.zeros(m), qp_status="off" if qp is None else "solved",
                 gravity_norm=float(gravity_norm), terms=terms, v=v, timing_us=timing,
             )

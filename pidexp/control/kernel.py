@@ -24,9 +24,9 @@ from numba import njit
 _OPTS = dict(cache=True, fastmath=False, nogil=True)
 
 # Where `tick` may stop early (for `pidexp bench`'s breakdown of the compiled work); in order.
-TERMS, PROJECTIONS, TASKS, ADMISSIBLE, ESTIMATE, FULL = range(6)
+ENTRY, TERMS, PROJECTIONS, TASKS, ADMISSIBLE, ESTIMATE, FULL = range(7)
 STAGES = {  # bench name -> the stage its work ends with
-    "robot_terms": TERMS, "projections": PROJECTIONS, "tasks": TASKS,
+    "call": ENTRY, "robot_terms": TERMS, "projections": PROJECTIONS, "tasks": TASKS,
     "admissible": ADMISSIBLE, "estimate": ESTIMATE, "prediction_output": FULL,
 }
 
@@ -402,6 +402,8 @@ def tick(
     array handed back to Python costs more than its arithmetic). Returns (ok,
     whether F_c = 0 satisfies the cones, the number of values written).
     """
+    if stop == ENTRY:
+        return False, False, 0
     M, foot_pos, J_feet, drift_feet, base_pos, base_rot, J_base, drift_base = robot_terms(
         M_upper, J, dJ, v, rots, trans, local, masks, offsets
     )
