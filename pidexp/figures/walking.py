@@ -30,6 +30,7 @@ TOUCHDOWN_STYLE = {  # kind: marker, colour, label
 }
 BLOCK_COLOR = "0.8"
 FALL_VIEW = 0.25  # [s] a fallen run's axes show it until this long before the fall
+LOST_FOOT_SPEED = 1.5  # [m/s] or until a foot first moves this fast (a swing: < 0.5 m/s)
 FALL_HEIGHT, FALL_TILT_DEG = 0.25, 45.0  # = pidexp.runner's fall criterion
 
 
@@ -121,9 +122,21 @@ def cone_panel(ax, df: pd.DataFrame) -> None:
 
 
 def view_until_fall(ax_path, ax_h, df: pd.DataFrame, fall_time: float) -> None:
-    """Limit the path and height axes to the walk up to FALL_VIEW before the fall (the
-    tumble itself would squeeze it into a corner)."""
-    before = column(df, "t") < fall_time - FALL_VIEW
+    """Limit the path and height axes to the walk up to FALL_VIEW before the fall, or to
+    the first tick a foot moves faster than LOST_FOOT_SPEED if that is earlier (the
+    tumble itself, legs whipping, would squeeze the walk into a corner)."""
+    t = column(df, "t")
+    end = fall_time - FALL_VIEW
+    why = f"{FALL_VIEW:g} s before"
+    if len(t) > 1:
+        dt = np.diff(t)
+        speeds = [np.linalg.norm(np.diff(vector(df, f"foot_{f}"), axis=0), axis=1) / dt
+                  for f in FEET]
+        fast = np.flatnonzero(np.nan_to_num(np.max(speeds, axis=0)) > LOST_FOOT_SPEED)
+        if fast.size and t[fast[0]] < end:
+            end = float(t[fast[0]])
+            why = f"t = {end:.2f} s, when a foot first moves faster than {LOST_FOOT_SPEED:g} m/s"
+    before = t < end
     if before.sum() < 2:
         return
     tracks = [vector(df, f"foot_{f}")[before] for f in FEET] + [vector(df, "base")[before]]
@@ -136,7 +149,7 @@ def view_until_fall(ax_path, ax_h, df: pd.DataFrame, fall_time: float) -> None:
     z = np.concatenate([column(df, f"foot_{f}_z")[before] for f in FEET])
     ax_h.set_ylim(np.nanmin(z) - 0.02, np.nanmax(z) + 0.05)
     ax_path.set_title(ax_path.get_title() + f"\n(the robot falls at t = {fall_time:.2f} s; "
-                      f"axes show the walk until {FALL_VIEW:g} s before)", fontsize=10)
+                      f"axes show the walk until {why})", fontsize=10)
 
 
 def legend_handles() -> list:

@@ -178,7 +178,7 @@ expect:
     triangle, to x = 0.15 m while the RH foot stands at x = -0.35 m and 0.13 m lower
     on the slope: the RH leg stretches to its full length (hip to foot 0.60 m, knee
     1.0 -> 0.19 rad at t = 6.73 s), passes through its singularity, the feet slide
-    (0.84 m) and the robot falls at t = 6.99 s. With the torso 60 % of the way (shift_60)
+    (0.80 m) and the robot falls at t = 7.33 s. With the torso 60 % of the way (shift_60)
     the leg keeps its reach'
   description: 'torso over the triangle''s centroid: the robot walks up without falling'
 variants:

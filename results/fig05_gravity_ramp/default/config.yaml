@@ -29,8 +29,6 @@ terrain:
     - 3.0
     - -0.6
     - 0.6
-robot:
-  base_height: 0.45
 controller:
   mu: 0.45
   friction_margin: 0.0
@@ -44,6 +42,7 @@ controller:
   nullspace: consistent
   contact_prediction: consistent
   solver: piqp
+  fast: true
   torso:
     stiffness:
     - 15000.0
@@ -95,7 +94,45 @@ stance:
   - 0.0
   - 0.0
   torso_shift: 1.0
+walk:
+  velocity:
+  - 0.05
+  - 0.0
+  sequence:
+  - LH
+  - LF
+  - RH
+  - RF
+  start: 0.5
+  shift_time: 0.6
+  swing_time: 0.6
+  load_time: 0.2
+  torso_shift: 1.0
+  apex_height: 0.08
+  touchdown_speed: 0.15
+  touchdown_threshold: 0.1
+  touchdown_tolerance: 0.01
+  search_depth: 0.1
 disturbances: []
+random_pushes:
+  seed: 0
+  count: 0
+  window:
+  - 1.0
+  - 5.0
+  duration:
+  - 0.3
+  - 0.6
+  force:
+  - 20.0
+  - 40.0
+  vertical: 0.0
+  targets:
+  - body: base
+    offset:
+    - 0.0
+    - 0.0
+    - 0.0
 expect:
 - metric: fext_hat_norm_final
   variant: null
@@ -137,3 +174,21 @@ expect:
 variants: {}
 ci:
   duration: 1.5
+render:
+  enabled: false
+  times: []
+  width: 640
+  height: 480
+  camera:
+    distance: 1.9
+    azimuth: 135.0
+    elevation: -18.0
+    lookat:
+    - 0.0
+    - 0.0
+    - -0.22
+  video: none
+  fps: 20.0
+sweep:
+  grid: {}
+  plot: null

@@ -28,8 +28,6 @@ terrain:
     - 3.0
     - -0.6
     - 0.6
-robot:
-  base_height: 0.45
 controller:
   mu: 0.6
   friction_margin: 0.0
@@ -95,6 +93,25 @@ stance:
   - 0.0
   - 0.0
   torso_shift: 1.0
+walk:
+  velocity:
+  - 0.05
+  - 0.0
+  sequence:
+  - LH
+  - LF
+  - RH
+  - RF
+  start: 0.5
+  shift_time: 0.6
+  swing_time: 0.6
+  load_time: 0.2
+  torso_shift: 1.0
+  apex_height: 0.08
+  touchdown_speed: 0.15
+  touchdown_threshold: 0.1
+  touchdown_tolerance: 0.01
+  search_depth: 0.1
 disturbances: []
 random_pushes:
   seed: 8
@@ -168,3 +185,21 @@ expect:
 variants: {}
 ci:
   duration: 3.0
+render:
+  enabled: false
+  times: []
+  width: 640
+  height: 480
+  camera:
+    distance: 1.9
+    azimuth: 135.0
+    elevation: -18.0
+    lookat:
+    - 0.0
+    - 0.0
+    - -0.22
+  video: none
+  fps: 20.0
+sweep:
+  grid: {}
+  plot: null
