@@ -2,6 +2,7 @@
 
 import json
 import math
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -231,3 +232,20 @@ def test_fall_on_a_slope_is_measured_from_the_ground_under_the_base():
     df.loc[300:, "base_z"] = 0.2 + df["base_x"][300:] * slope
     m = compute_metrics(df, cfg)
     assert m["fall"] is True and m["fall_time"] == pytest.approx(300 * DT)
+
+
+def test_a_run_the_loop_ends_by_a_fall_reports_that_fall(tmp_path):
+    """On the 15° slope the 50 N downhill push (Fig. 11(a)) slides the robot 1.85 m down
+    and tips it over: the run loop stops at its fall criterion and the metrics, from the
+    logged rows, report that very fall (before they measured height from the start's
+    ground, and a slide down the slope could end a run that counted as no fall)."""
+    from pidexp.config import load_config
+    from pidexp.experiment import variant_configs
+    from pidexp.runner import run_variant
+
+    cfg = load_config(Path(__file__).resolve().parents[1] / "configs" / "fig11_slope_interaction.yaml")
+    run = variant_configs(cfg, "fig11")["push_50N"]
+    m = run_variant(run, tmp_path).metrics
+    assert m["fall"] is True and m["completed"] is False
+    assert m["fall_time"] == pytest.approx(m["t_end"])
+    assert m["slip_max"] > 1.0
