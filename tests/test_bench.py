@@ -10,12 +10,14 @@ import re
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pinocchio as pin
 import pytest
 from typer.testing import CliRunner
 
 from pidexp import bench
 from pidexp.cli import app
+from pidexp.control import kernel
 from pidexp.robot import FEET, load_pinocchio
 
 PATHS = ("reference", "fast")
@@ -54,6 +56,11 @@ def test_bench_json_keys(monkeypatch):
             for part in stance[path]["parts"].values():
                 assert set(part) == {"median_us", "p90_us"}
     assert data["tick"]["three_feet_swing"]["stance_feet"] == 3
+    for stance in data["tick"].values():  # the compiled tick's stages, in order
+        stages = stance["fast"]["kernel_us"]
+        assert list(stages) == list(kernel.STAGES)
+        assert all(np.isfinite(x) for x in stages.values())
+        assert stages["call"] > 0 and sum(stages.values()) > 0
     # no placo python: skipped, with the note saying how to enable it
     assert set(data["placo"]) == {"skipped"}
     note = data["placo"]["skipped"]
