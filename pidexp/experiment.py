@@ -184,8 +184,10 @@ def run_experiments(
 
     Every variant of every experiment is one job, longest simulated time first; an
     experiment's verdict and figure are one more job once its variants are done.
-    `echo` gets one line per finished run. SIGINT / SIGTERM: the running jobs end
-    their runs as interrupted, the waiting ones are dropped, then RunInterrupted.
+    `echo` gets one line per finished run. SIGINT / SIGTERM to the process group (Ctrl-C):
+    the running jobs end their runs as interrupted, the waiting ones are dropped, then
+    RunInterrupted. A signal to this process alone is not passed on (the workers would
+    take a second one from the group as "stop now, no metrics"): their runs finish first.
     """
     import contextlib
 
