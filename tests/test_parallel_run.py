@@ -56,3 +56,35 @@ def test_two_workers_match_one(tmp_path):
         assert (two / "results" / name / f"{name}.png").stat().st_size > 10_000
     assert "fig04_push/with_fx: complete" in out
     assert "fig07_hierarchical_push: figure" in out
+
+
+def test_ctrl_c_stops_every_worker_and_marks_its_run_interrupted(tmp_path):
+    """SIGINT to the process group (what Ctrl-C sends): the runs in the workers end as
+    interrupted, with their metrics.json; exit code 130, no traceback."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "pidexp.cli", "run", *map(str, CONFIGS), "--workers", "2"],
+        cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        start_new_session=True,
+    )
+    try:
+        deadline = time.monotonic() + 120
+        while len([p for p in tmp_path.glob("results/*/*/timeseries.csv")
+                   if p.stat().st_size > 100_000]) < 2:
+            assert proc.poll() is None, proc.communicate()
+            assert time.monotonic() < deadline, "no rows written"
+            time.sleep(0.2)
+        os.killpg(proc.pid, signal.SIGINT)
+        _, stderr = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 130, stderr
+    assert "Traceback" not in stderr and "interrupted by SIGINT" in stderr
+    statuses = [json.loads(p.read_text())["status"]
+                for p in tmp_path.glob("results/*/*/metrics.json")]
+    assert "interrupted" in statuses and set(statuses) <= {"interrupted", "complete"}
