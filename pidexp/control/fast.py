@@ -14,8 +14,10 @@ only the arithmetic differs:
   constrained inverse inertia, = Z (Zᵀ M Z)⁻¹ Zᵀ for a null-space basis Z of
   J_c), and M_c⁻¹ x = W x + (I - W M)(I - P) x for any x.
 - M_g from the 6 non-zero rows E = (N_u)[:6] of (I - B) N_u:
-  [(I - B) N_u]^+ = Eᵀ (E Eᵀ)⁻¹ S, so M_g x = x - N_u Eᵀ (E Eᵀ)⁻¹ x[:6]
-  and M_g is never formed.
+  [(I - B) N_u]^+ = Eᵀ (E Eᵀ)⁻¹ S, so M_g x = x - N_u Eᵀ (E Eᵀ)⁻¹ x[:6];
+  with N_u = I - J_aᵀ Y, neither M_g nor N_u is formed.
+- the QP's map: (J_cᵀ)^+ (τ_map - M W τ_map) = S⁻¹ X τ_map with S = J_c M⁻¹ J_cᵀ,
+  X = J_c M⁻¹ (since M W = I - J_cᵀ S⁻¹ X).
 - the contact QP uses piqp's own `DenseSolver`, one per stance set, set up once
   and then updated; the cone rows and contact frames are cached per stance and
   normals. When the unconstrained optimum (F_c = 0, s = 0, no tangential cost)
@@ -34,13 +36,13 @@ import numpy as np
 import piqp
 import pinocchio as pin
 
+from pidexp.control import kernel
 from pidexp.control.contact_qp import (
     build_contact_qp,
     cone_rows,
     contact_frame,
     solve_contact_qp,
 )
-from pidexp.control import kernel
 from pidexp.control.controller import (
     ControllerSettings,
     assemble_output,
@@ -103,10 +105,10 @@ class FastTerms:
             self._offsets[key] = hit
         return hit
 
-    def compute_arrays(
+    def compute(
         self, q: np.ndarray, v: np.ndarray, normals: dict[str, np.ndarray], gravity_scale: float
-    ) -> tuple[RobotTerms, np.ndarray, np.ndarray]:
-        """The terms, and the (4, 3, n) foot Jacobians and (4, 3) drifts in FEET order."""
+    ) -> RobotTerms:
+        """The terms at (q, v) (the controller's tick computes them inside `kernel.tick`)."""
         pin.computeAllTerms(self.model, self.data, q, v)
         M_upper, J, dJ = self._views
         M, foot_pos, J_feet, drift_feet, base_pos, base_rot, J_base, drift_base = (
@@ -114,18 +116,11 @@ class FastTerms:
                                self._masks, self.offsets(normals))
         )
         g = self._g.copy()
-        h = self._nle - (1.0 - gravity_scale) * g
-        terms = RobotTerms(
-            M=M, h=h, g=g, foot_pos=dict(zip(FEET, foot_pos)), J_foot=dict(zip(FEET, J_feet)),
-            drift_foot=dict(zip(FEET, drift_feet)), base_pos=base_pos, base_rot=base_rot,
-            J_base=J_base, drift_base=drift_base,
+        return RobotTerms(
+            M=M, h=self._nle - (1.0 - gravity_scale) * g, g=g, foot_pos=dict(zip(FEET, foot_pos)),
+            J_foot=dict(zip(FEET, J_feet)), drift_foot=dict(zip(FEET, drift_feet)),
+            base_pos=base_pos, base_rot=base_rot, J_base=J_base, drift_base=drift_base,
         )
-        return terms, J_feet, drift_feet
-
-    def compute(
-        self, q: np.ndarray, v: np.ndarray, normals: dict[str, np.ndarray], gravity_scale: float
-    ) -> RobotTerms:
-        return self.compute_arrays(q, v, normals, gravity_scale)[0]
 
 
 class _StanceQP:
