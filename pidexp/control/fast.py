@@ -160,6 +160,8 @@ class _StancePlan(NamedTuple):
     cones: tuple  # (A, b) of the cone rows, A lambda <= b (none without the QP)
     layout: tuple  # kernel.out_layout for this stance
     force_rows: tuple  # (leg, slice of its contact force in lambda), stance order
+    views: tuple  # (slice, shape or None) of each kernel result but the per-foot ones
+    foot_rows: tuple  # for foot_pos, J_feet, drift_feet: (leg, slice) in FEET order
 
 
 class FastHierarchicalController(HierarchicalController):
@@ -222,6 +224,7 @@ class FastHierarchicalController(HierarchicalController):
         normal_bytes = {leg: np.asarray(normals[leg], float).tobytes() for leg in FEET}
         k = 3 * len(ref.stance)
         qp = self._stance_qp(ref, normal_bytes) if self.settings.constrained_space else None
+        layout = kernel.out_layout(ft.model.nv, k)
         plan = _StancePlan(
             normals=normals,
             arrays=tuple(normals[leg] for leg in FEET),
@@ -229,8 +232,15 @@ class FastHierarchicalController(HierarchicalController):
             offsets=ft.offsets(normals, b"".join(normal_bytes.values())),
             qp=qp,
             cones=(qp.A, qp.b) if qp is not None else (np.zeros((0, k)), np.zeros(0)),
-            layout=kernel.out_layout(ft.model.nv, k),
+            layout=layout,
             force_rows=tuple((leg, slice(3 * i, 3 * i + 3)) for i, leg in enumerate(ref.stance)),
+            views=tuple((slice(a, b), shape if len(shape) != 1 else None)
+                        for name, a, b, shape in layout[0] if name not in _PER_FOOT),
+            foot_rows=tuple(
+                tuple((leg, slice(a + i * (b - a) // 4, a + (i + 1) * (b - a) // 4))
+                      for i, leg in enumerate(FEET))
+                for name, a, b, _ in layout[0] if name in _PER_FOOT
+            ),
         )
         self._plans[(ref.stance, id(normals))] = plan
         return plan
@@ -250,7 +260,7 @@ class FastHierarchicalController(HierarchicalController):
         else:
             swing_row, swing_ref = -1, self._no_swing
         plan = self._plan(ref)
-        fields, size = plan.layout
+        size = plan.layout[1]
         p_des, R_des = ref.torso.pos
         M_upper, J, dJ = ft._views
         buf = np.empty(size)
@@ -264,16 +274,18 @@ class FastHierarchicalController(HierarchicalController):
         if not ok:
             raise _Singular
         assert written == size
-        (M, h, g, foot_pos, J_feet, drift_feet, base_pos, base_rot, J_base, drift_base, tau_u,
-         eta, F_2, F_1, fext_hat, fext_hat_swing, gravity_norm, tau_map, R, tau, tau_joints) = (
-            buf[a:b] if len(shape) == 1 else buf[a:b].reshape(shape) for _, a, b, shape in fields
-        )
+        (M, h, g, base_pos, base_rot, J_base, drift_base, tau_u, eta, F_2, F_1, fext_hat,
+         fext_hat_swing, gravity_norm, tau_map, R, tau, tau_joints) = [
+            buf[sl] if shape is None else buf[sl].reshape(shape) for sl, shape in plan.views
+        ]
+        n = M.shape[0]
         if swing is None:
             F_1 = fext_hat_swing = None
         terms = RobotTerms(
-            M=M, h=h, g=g, foot_pos=dict(zip(FEET, foot_pos)), J_foot=dict(zip(FEET, J_feet)),
-            drift_foot=dict(zip(FEET, drift_feet)), base_pos=base_pos, base_rot=base_rot,
-            J_base=J_base, drift_base=drift_base,
+            M=M, h=h, g=g, foot_pos={leg: buf[sl] for leg, sl in plan.foot_rows[0]},
+            J_foot={leg: buf[sl].reshape(3, n) for leg, sl in plan.foot_rows[1]},
+            drift_foot={leg: buf[sl] for leg, sl in plan.foot_rows[2]}, base_pos=base_pos,
+            base_rot=base_rot, J_base=J_base, drift_base=drift_base,
         )
         t2 = time.perf_counter()
         timing = {
@@ -367,6 +379,7 @@ class FastHierarchicalController(HierarchicalController):
 
 
 # (has a previous velocity, that velocity, the filtered acceleration) in kernel.tick's state
+_PER_FOOT = ("foot_pos", "J_feet", "drift_feet")  # kernel results handed out per leg
 _TORSO = (0, slice(1, 7), slice(7, 13))
 _SWING = (13, slice(14, 17), slice(17, 20))
 
