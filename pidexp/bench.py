@@ -105,18 +105,19 @@ def kernel_breakdown(sim: Simulation, q: np.ndarray, v: np.ndarray, refs: Refere
     to Python. The QP is not in it."""
     controller = FastHierarchicalController(sim.robot, controller_settings(sim.cfg))
     controller.step(q, v, refs)
-    cumulative = {}
-    for name, stop in kernel.STAGES.items():
-        controller.kernel_stop = stop
-        samples = []
-        for _ in range(ticks):
-            t0 = time.perf_counter()
-            try:
-                controller._step(q, v, refs)
-            except _Singular:  # stopped early: the kernel returns "not ok"
-                pass
-            samples.append((time.perf_counter() - t0) * 1e6)
-        cumulative[name] = float(np.median(samples))
+    samples: dict[str, list[float]] = {name: [] for name in kernel.STAGES}
+    block = 50  # ticks of one stage in a row (its caches warm), the stages in turn
+    for _ in range(max(1, ticks // block)):  # so that the machine's drift hits all alike
+        for name, stop in kernel.STAGES.items():
+            controller.kernel_stop = stop
+            for _ in range(min(block, ticks)):
+                t0 = time.perf_counter()
+                try:
+                    controller._step(q, v, refs)
+                except _Singular:  # stopped early: the kernel returns "not ok"
+                    pass
+                samples[name].append((time.perf_counter() - t0) * 1e6)
+    cumulative = {name: float(np.median(x)) for name, x in samples.items()}
     names = list(cumulative)
     return {n: cumulative[n] - (cumulative[names[i - 1]] if i else 0.0)
             for i, n in enumerate(names)}
