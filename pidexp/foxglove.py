@@ -27,6 +27,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from pidexp.overlays import foot_overlays, push_arrows
 from pidexp.robot import FEET
 
 TOPIC_TF = "/tf"
@@ -370,34 +371,24 @@ class FoxgloveScene:
 
     def forces(self, t: float, ref, contacts) -> dict:
         arrows, cylinders, spheres = [], [], []
-        radius = self.sim.robot.foot_radius
-        terrain = self.sim.terrain
-        for leg in FEET:
-            centre = self.data.geom_xpos[self.foot_geom[leg]]
-            normal = terrain.normal(centre[0], centre[1])
-            point = centre - radius * normal
-            contact = contacts[leg]
-            if leg in ref.stance:
-                usage = contact.cone_usage if contact.in_contact else float("nan")
-                cylinders.append(cone(point, normal, self.mu, usage_rgba(usage)))
-                if contact.in_contact:
-                    a = arrow(point, FORCE_SCALE * np.asarray(contact.force), GRF_RGBA)
+        for foot in foot_overlays(self.sim, self.data, self.foot_geom, ref, contacts):
+            if foot.stance:
+                cylinders.append(cone(foot.point, foot.normal, self.mu, usage_rgba(foot.usage)))
+                if foot.force is not None:
+                    a = arrow(foot.point, FORCE_SCALE * foot.force, GRF_RGBA)
                     if a is not None:
                         arrows.append(a)
-            if leg == ref.swing_leg:  # a translucent shell around the foot, the target inside
-                spheres.append(sphere(centre, 0.084, SHELL_RGBA))
-                if ref.swing is not None:
-                    spheres.append(sphere(ref.swing.pos, 0.036, DESIRED_RGBA))
+            if foot.swing:  # a translucent shell around the foot, the target inside
+                spheres.append(sphere(foot.centre, 0.084, SHELL_RGBA))
+                if foot.target is not None:
+                    spheres.append(sphere(foot.target, 0.036, DESIRED_RGBA))
         base = self.data.xpos[self.base_id]
         spheres.append(sphere(base, 0.06, ACTUAL_RGBA))
         spheres.append(sphere(ref.torso.pos[0], 0.06, DESIRED_RGBA))
-        for push in self.sim.pushes:
-            if push.active(t) and np.any(push.force):
-                bid = self.push_body[push.body]
-                at = self.data.xpos[bid] + self.data.xmat[bid].reshape(3, 3) @ push.offset
-                a = arrow(at - PUSH_SCALE * push.force, PUSH_SCALE * push.force, PUSH_RGBA, 0.03)
-                if a is not None:
-                    arrows.append(a)
+        for at, force in push_arrows(self.sim, self.data, t, self.push_body):
+            a = arrow(at - PUSH_SCALE * force, PUSH_SCALE * force, PUSH_RGBA, 0.03)
+            if a is not None:
+                arrows.append(a)
         return {"deletions": [], "entities": [
             entity(t, "world", "forces", arrows=arrows, cylinders=cylinders, spheres=spheres)
         ]}

@@ -27,6 +27,7 @@ import mujoco
 import numpy as np
 
 from pidexp.errors import RenderUnavailable
+from pidexp.overlays import foot_overlays, push_arrows
 from pidexp.robot import FEET, mujoco_robot_spec
 
 FORCE_SCALE = 0.003  # [m/N] contact-force arrows
@@ -258,6 +259,8 @@ class RunRenderer:
             leg: mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, f"{leg}_foot")
             for leg in FEET
         }
+        self.push_body = {p.body: mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, p.body)
+                          for p in sim.pushes}
         self.mu = sim.cfg.sim.friction
         self.legend = LEGEND.format(f=FORCE_SCALE * 1e3, p=PUSH_SCALE * 1e3, mu=self.mu)
 
@@ -303,31 +306,20 @@ class RunRenderer:
 
     def draw_overlays(self, t, ref, contacts, base: np.ndarray) -> None:
         draw = Overlay(self.scene)
-        terrain = self.sim.terrain
-        radius = self.sim.robot.foot_radius
-        for leg in FEET:
-            centre = self.data.geom_xpos[self.foot_geom[leg]]
-            normal = terrain.normal(centre[0], centre[1])
-            point = centre - radius * normal
-            contact = contacts[leg]
-            if leg in ref.stance:
-                usage = contact.cone_usage if contact.in_contact else float("nan")
-                draw.cone(point, normal, self.mu, usage_rgba(usage))
-                if contact.in_contact:
-                    draw.arrow(point, point + FORCE_SCALE * np.asarray(contact.force), GRF_RGBA,
+        for foot in foot_overlays(self.sim, self.data, self.foot_geom, ref, contacts):
+            if foot.stance:
+                draw.cone(foot.point, foot.normal, self.mu, usage_rgba(foot.usage))
+                if foot.force is not None:
+                    draw.arrow(foot.point, foot.point + FORCE_SCALE * foot.force, GRF_RGBA,
                                width=0.02)
-            if leg == ref.swing_leg:  # a translucent shell around the foot, the target inside
-                draw.sphere(centre, 0.042, (*ACTUAL_RGBA[:3], 0.45))
-                if ref.swing is not None:
-                    draw.sphere(np.asarray(ref.swing.pos, float), 0.018, DESIRED_RGBA)
+            if foot.swing:  # a translucent shell around the foot, the target inside
+                draw.sphere(foot.centre, 0.042, (*ACTUAL_RGBA[:3], 0.45))
+                if foot.target is not None:
+                    draw.sphere(foot.target, 0.018, DESIRED_RGBA)
         draw.sphere(base, 0.03, ACTUAL_RGBA)
         draw.sphere(np.asarray(ref.torso.pos[0], float), 0.03, DESIRED_RGBA)
-        for push in self.sim.pushes:
-            if not push.active(t) or not np.any(push.force):
-                continue
-            bid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, push.body)
-            at = self.data.xpos[bid] + self.data.xmat[bid].reshape(3, 3) @ push.offset
-            draw.arrow(at - PUSH_SCALE * push.force, at, PUSH_RGBA, width=0.02)
+        for at, force in push_arrows(self.sim, self.data, t, self.push_body):
+            draw.arrow(at - PUSH_SCALE * force, at, PUSH_RGBA, width=0.02)
 
     def save_png(self, image: np.ndarray, path: Path, stamp: str) -> None:
         from PIL import Image

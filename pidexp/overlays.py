@@ -1,0 +1,53 @@
+"""What the contact and task overlays show at a tick, for both back ends: the MuJoCo
+snapshots (`pidexp.render`) and the Foxglove scene (`pidexp.foxglove`) draw the same
+things, each in its own primitives."""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from pidexp.robot import FEET
+
+
+class FootOverlay(NamedTuple):
+    leg: str
+    centre: np.ndarray  # foot sphere centre [m], world
+    point: np.ndarray  # its lowest point along the terrain normal
+    normal: np.ndarray
+    stance: bool
+    usage: float  # measured friction-cone usage (nan without contact)
+    force: np.ndarray | None  # measured contact force [N], when in contact
+    swing: bool
+    target: np.ndarray | None  # swing-foot reference position [m]
+
+
+def foot_overlays(sim, data, foot_geom: dict[str, int], ref, contacts) -> list[FootOverlay]:
+    """Each foot at the state in `data`: its contact point, cone and force, swing target."""
+    radius = sim.robot.foot_radius
+    out = []
+    for leg in FEET:
+        centre = data.geom_xpos[foot_geom[leg]]
+        normal = sim.terrain.normal(centre[0], centre[1])
+        contact = contacts[leg]
+        swing = leg == ref.swing_leg
+        out.append(FootOverlay(
+            leg=leg, centre=centre, point=centre - radius * normal, normal=normal,
+            stance=leg in ref.stance,
+            usage=contact.cone_usage if contact.in_contact else float("nan"),
+            force=np.asarray(contact.force) if contact.in_contact else None,
+            swing=swing,
+            target=np.asarray(ref.swing.pos, float) if swing and ref.swing is not None else None,
+        ))
+    return out
+
+
+def push_arrows(sim, data, t: float, body_id: dict[str, int]) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(application point [m], force [N]) of each push active at t with a force."""
+    out = []
+    for push in sim.pushes:
+        if push.active(t) and np.any(push.force):
+            bid = body_id[push.body]
+            out.append((data.xpos[bid] + data.xmat[bid].reshape(3, 3) @ push.offset, push.force))
+    return out
