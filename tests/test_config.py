@@ -25,6 +25,7 @@ from pidexp.config import (
     with_duration,
 )
 from pidexp.errors import ConfigError, ExperimentError
+from _trees import key_paths
 
 MINIMAL = "scenario: stand\n"
 
@@ -400,18 +401,6 @@ def test_with_duration_rejects_nonsense():
 # ----------------------------------------------------------------------------- property
 
 
-def _paths(node, prefix=()):
-    """Every (container path, key) in a nested dict/list."""
-    if isinstance(node, dict):
-        for key, value in node.items():
-            yield prefix, key
-            yield from _paths(value, prefix + (key,))
-    elif isinstance(node, list):
-        for i, value in enumerate(node):
-            yield prefix, i
-            yield from _paths(value, prefix + (i,))
-
-
 def _at(node, path):
     for part in path:
         node = node[part]
@@ -435,7 +424,7 @@ junk = st.one_of(
 def test_mutated_configs_load_or_raise_config_error(data):
     config = copy.deepcopy(FULL)
     for _ in range(data.draw(st.integers(1, 4))):
-        paths = list(_paths(config))
+        paths = list(key_paths(config))
         if not paths:
             break
         parent, key = data.draw(st.sampled_from(paths))

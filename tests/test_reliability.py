@@ -32,6 +32,7 @@ from pidexp.cli import app
 from pidexp.config import load_config_dict
 from pidexp.lock import LOCK_NAME, lock_output
 from pidexp.metrics import TIMING_COLUMN_SUFFIX, TIMING_KEYS, without_timing
+from _trees import key_paths
 
 RUNNER = CliRunner()
 
@@ -182,24 +183,13 @@ MUTATED_BASE = {
 }
 
 
-def _paths(node, prefix=()):
-    if isinstance(node, dict):
-        for key, value in node.items():
-            yield prefix, key
-            yield from _paths(value, prefix + (key,))
-    elif isinstance(node, list):
-        for i, value in enumerate(node):
-            yield prefix, i
-            yield from _paths(value, prefix + (i,))
-
-
 @settings(max_examples=40, deadline=None, database=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(st.data())
 def test_mutated_configs_run_or_are_refused_never_a_traceback(no_figures, data):
     config = copy.deepcopy(MUTATED_BASE)
     for _ in range(data.draw(st.integers(1, 3))):
-        parent, key = data.draw(st.sampled_from(list(_paths(config))))
+        parent, key = data.draw(st.sampled_from(list(key_paths(config))))
         container = config
         for part in parent:
             container = container[part]
