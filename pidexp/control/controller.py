@@ -222,17 +222,11 @@ def assemble_output(
     v: np.ndarray, timing: dict[str, float], t0: float,
 ) -> ControlOutput:
     """tau = tau_u + M_g J_c^T F_c, the predicted lambda = eta - R F_c, and the tick's record."""
-    if F_c.any():
-        tau_c = tau_map @ F_c
-        lam = eta - R @ F_c
-        tau = tau_u + tau_c
-    else:  # the same numbers, without the products
-        tau_c = np.zeros_like(tau_u)
-        lam = eta
-        tau = tau_u.copy()
+    tau_c = tau_map @ F_c
+    lam = eta - R @ F_c
     contact_force = {leg: lam[3 * i : 3 * i + 3] for i, leg in enumerate(ref.stance)}
-    limit = robot.effort_limit
-    tau_joints = np.minimum(np.maximum(tau[6:], -limit), limit)  # np.clip, 4x cheaper
+    tau = tau_u + tau_c
+    tau_joints = np.clip(tau[6:], -robot.effort_limit, robot.effort_limit)
     timing["tick_us"] = (time.perf_counter() - t0) * 1e6
     return ControlOutput(
         tau=tau, tau_joints=tau_joints, tau_u=tau_u, tau_c=tau_c, F_1=F_1, F_2=F_2,
