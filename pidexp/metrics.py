@@ -23,6 +23,8 @@ FEET = ("LF", "RF", "LH", "RH")  # = pidexp.robot.FEET; not imported to keep thi
 QP_OK = frozenset({"solved", "skipped", "off"})
 TRACKED_NORMS = ("fext_hat_norm", "gravity_norm", "f_motion_norm", "gravity_comp")
 METRICS_NAME = "metrics.json"
+FALL_HEIGHT = 0.25  # [m] torso height above the ground under it that counts as a fall
+FALL_TILT_DEG = 45.0  # [deg] torso roll or pitch (from the start's) that counts as a fall
 TIMING_KEYS = ("wall_s", "realtime_factor", "tick_us_median", "qp_us_median")
 """Wall-clock metrics: they differ between reruns of one config; leave them out to compare."""
 TIMING_COLUMN_SUFFIX = "_us"  # timeseries.csv columns ending in this are wall-clock timings
@@ -303,7 +305,8 @@ def effort_metrics(df: pd.DataFrame) -> dict[str, Any]:
 
 
 def compute_metrics(
-    df: pd.DataFrame, cfg: Any = None, fall_height: float = 0.25, fall_tilt_deg: float = 45.0
+    df: pd.DataFrame, cfg: Any = None, fall_height: float = FALL_HEIGHT,
+    fall_tilt_deg: float = FALL_TILT_DEG,
 ) -> dict[str, Any]:
     """All metrics of one run from its timeseries (see the module docstring).
 

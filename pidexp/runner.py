@@ -34,7 +34,7 @@ from pidexp.control.tasks import ImpedanceTask
 from pidexp.errors import ExperimentError, SimulationDiverged
 from pidexp.foxglove import FoxgloveScene
 from pidexp.interrupt import catch_stop_signals
-from pidexp.metrics import compute_metrics, write_metrics
+from pidexp.metrics import FALL_HEIGHT, FALL_TILT_DEG, compute_metrics, write_metrics
 from pidexp.record import RunRecorder
 from pidexp.robot import FEET, PinocchioRobot, load_pinocchio
 from pidexp.sim.terrain import Terrain
@@ -45,8 +45,6 @@ from pidexp.state import rpy_of_quat_xyzw
 # whip past the actuators' 15 rad/s are physics (a robot losing its footing), not divergence:
 # they end as falls.
 MAX_SPEED = 1000.0
-FALL_HEIGHT = 0.25  # [m] torso height above the ground that counts as a fall
-FALL_TILT_DEG = 45.0  # [deg] torso roll or pitch that counts as a fall
 
 
 class RunResult(NamedTuple):

@@ -19,7 +19,7 @@ from matplotlib.patches import Patch, Rectangle
 
 from pidexp import plots as P
 from pidexp.figures.standing import panel_title
-from pidexp.metrics import FEET, column, fall_metrics, flag, vector
+from pidexp.metrics import FALL_HEIGHT, FALL_TILT_DEG, FEET, column, fall_metrics, flag, vector
 from pidexp.sim.terrain import Terrain
 
 TOUCHDOWN_STYLE = {  # kind: marker, colour, label
@@ -31,7 +31,6 @@ TOUCHDOWN_STYLE = {  # kind: marker, colour, label
 BLOCK_COLOR = "0.8"
 FALL_VIEW = 0.25  # [s] a fallen run's axes show it until this long before the fall
 LOST_FOOT_SPEED = 1.5  # [m/s] or until a foot first moves this fast (a swing: < 0.5 m/s)
-FALL_HEIGHT, FALL_TILT_DEG = 0.25, 45.0  # = pidexp.runner's fall criterion
 
 
 def touchdown_events(df: pd.DataFrame) -> list[tuple[str, str, int]]:
