@@ -130,7 +130,7 @@ class Simulation:
         self.substeps = int(round(cfg.control.dt / cfg.sim.dt))
         self.ticks = int(round(cfg.duration / cfg.control.dt))
         self._frames: dict[bytes, np.ndarray] = {}
-        self._q0_rpy: tuple[bytes, np.ndarray] | None = None
+        self._q0_rpy = rpy_of_quat_xyzw(self.scenario.q0[3:7])  # the fall check's reference
         self.world.reset(*self.scenario.initial_state())
 
     def tick(self) -> tuple[float, References, ControlOutput, dict[str, FootContact], np.ndarray]:
@@ -144,13 +144,6 @@ class Simulation:
         self.world.step(out.tau_joints, self.substeps, self.pushes)
         self.check_state()
         return t, ref, out, self.world.foot_contacts(), wrench
-
-    def _initial_rpy(self) -> np.ndarray:
-        """Roll, pitch, yaw of the scenario's initial orientation (computed once per q0)."""
-        key = self.scenario.q0[3:7].tobytes()
-        if self._q0_rpy is None or self._q0_rpy[0] != key:
-            self._q0_rpy = (key, rpy_of_quat_xyzw(self.scenario.q0[3:7]))
-        return self._q0_rpy[1]
 
     def contact_frame(self, normal: np.ndarray) -> np.ndarray:
         """The contact frame of a terrain normal, built once per normal."""
@@ -176,7 +169,7 @@ class Simulation:
     def fallen(self) -> bool:
         q, _ = self.world.state()
         ground = self.terrain.height(q[0], q[1])
-        roll, pitch, _ = rpy_of_quat_xyzw(q[3:7]) - self._initial_rpy()
+        roll, pitch, _ = rpy_of_quat_xyzw(q[3:7]) - self._q0_rpy
         tilt = math.degrees(max(abs(roll), abs(pitch)))
         return q[2] - ground < FALL_HEIGHT or tilt > FALL_TILT_DEG
 
