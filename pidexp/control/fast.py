@@ -56,6 +56,9 @@ from pidexp.errors import QPFailure
 from pidexp.robot import FEET, PinocchioRobot
 
 
+_F0, _F1, _F2, _F3 = FEET
+
+
 class _Singular(Exception):
     """A Cholesky factorisation failed: the fast path hands the tick to the reference."""
 
@@ -88,10 +91,12 @@ class FastTerms:
                     idx, nv = model.joints[j].idx_v, model.joints[j].nv
                     self._masks[row, idx : idx + nv] = True
         pin.computeAllTerms(model, data, pin.neutral(model), np.zeros(model.nv))
-        self._views = (data.M, data.J, data.dJ)
-        self._rots = tuple(data.oMi[j].rotation for j in joints)
-        self._trans = tuple(data.oMi[j].translation for j in joints)
+        self._flat_local, self._flat_masks = self._local.ravel(), self._masks.ravel()
         self._nle, self._g = data.nle, data.g
+        self._addresses = kernel.data_addresses(
+            data.M, data.J, data.dJ, data.nle, data.g,
+            [data.oMi[j].rotation for j in joints], [data.oMi[j].translation for j in joints],
+        )
         self._offsets: dict[bytes, np.ndarray] = {}  # normals -> (4, 3) d = -r n per foot
 
     def offsets(self, normals: dict[str, np.ndarray], key: bytes | None = None) -> np.ndarray:
@@ -110,10 +115,9 @@ class FastTerms:
     ) -> RobotTerms:
         """The terms at (q, v) (the controller's tick computes them inside `kernel.tick`)."""
         pin.computeAllTerms(self.model, self.data, q, v)
-        M_upper, J, dJ = self._views
         M, foot_pos, J_feet, drift_feet, base_pos, base_rot, J_base, drift_base = (
-            kernel.robot_terms(M_upper, J, dJ, v, self._rots, self._trans, self._local,
-                               self._masks, self.offsets(normals))
+            kernel.robot_terms_at(self._addresses, v, self._local, self._masks,
+                                  self.offsets(normals))
         )
         g = self._g.copy()
         return RobotTerms(
@@ -156,12 +160,14 @@ class _StancePlan(NamedTuple):
     arrays: tuple  # their arrays, FEET order
     rows: np.ndarray  # FEET indices of the stance feet
     offsets: np.ndarray  # (4, 3) d = -r n
+    flat_offsets: np.ndarray  # the same, raveled for kernel.tick
     qp: _StanceQP | None  # None: constrained_space off
-    cones: tuple  # (A, b) of the cone rows, A lambda <= b (none without the QP)
+    flat_cones: tuple  # (A raveled, b) of the cone rows, A lambda <= b (none without the QP)
     layout: tuple  # kernel.out_layout for this stance
     force_rows: tuple  # (leg, slice of its contact force in lambda), stance order
-    views: tuple  # (slice, shape or None) of each kernel result but the per-foot ones
+    fields: dict  # name -> (slice, shape or None) of each kernel result but the per-foot ones
     foot_rows: tuple  # for foot_pos, J_feet, drift_feet: (leg, slice) in FEET order
+    zero_force: np.ndarray  # F_c = 0 of this stance (read-only), the QP's last solution
 
 
 class FastHierarchicalController(HierarchicalController):
@@ -182,6 +188,8 @@ class FastHierarchicalController(HierarchicalController):
         self._params = np.array([est.alpha, est.dt, est.use_acceleration,
                                  settings.consistent_nullspace, settings.consistent_prediction,
                                  settings.use_fext_hat], dtype=float)
+        gains = (settings.torso.K, settings.torso.D, settings.swing.K, settings.swing.D)
+        self._gains = np.concatenate([np.asarray(x, dtype=float).ravel() for x in gains])
 
     def _stance_qp(self, ref: References, normal_bytes: dict[str, bytes] | None = None
                    ) -> _StanceQP:
@@ -216,31 +224,35 @@ class FastHierarchicalController(HierarchicalController):
         new one when a normal changes; a normal changed in place is not seen)."""
         normals = ref.normals
         plan = self._plans.get((ref.stance, id(normals)))
-        if plan is not None and plan.normals is normals and all(
-            a is normals[leg] for a, leg in zip(plan.arrays, FEET)
-        ):
-            return plan
+        if plan is not None and plan.normals is normals:
+            a0, a1, a2, a3 = plan.arrays  # FEET order
+            if (a0 is normals[_F0] and a1 is normals[_F1] and a2 is normals[_F2]
+                    and a3 is normals[_F3]):
+                return plan
         ft = self.fast_terms
         normal_bytes = {leg: np.asarray(normals[leg], float).tobytes() for leg in FEET}
         k = 3 * len(ref.stance)
         qp = self._stance_qp(ref, normal_bytes) if self.settings.constrained_space else None
         layout = kernel.out_layout(ft.model.nv, k)
+        offsets = ft.offsets(normals, b"".join(normal_bytes.values()))
         plan = _StancePlan(
             normals=normals,
             arrays=tuple(normals[leg] for leg in FEET),
             rows=np.array([FEET.index(leg) for leg in ref.stance]),
-            offsets=ft.offsets(normals, b"".join(normal_bytes.values())),
+            offsets=offsets,
+            flat_offsets=offsets.ravel(),
             qp=qp,
-            cones=(qp.A, qp.b) if qp is not None else (np.zeros((0, k)), np.zeros(0)),
+            flat_cones=(qp.A.ravel(), qp.b) if qp is not None else (np.zeros(0), np.zeros(0)),
             layout=layout,
             force_rows=tuple((leg, slice(3 * i, 3 * i + 3)) for i, leg in enumerate(ref.stance)),
-            views=tuple((slice(a, b), shape if len(shape) != 1 else None)
-                        for name, a, b, shape in layout[0] if name not in _PER_FOOT),
+            fields={name: (slice(a, b), shape if len(shape) != 1 else None)
+                    for name, a, b, shape in layout[0] if name not in _PER_FOOT},
             foot_rows=tuple(
                 tuple((leg, slice(a + i * (b - a) // 4, a + (i + 1) * (b - a) // 4))
                       for i, leg in enumerate(FEET))
                 for name, a, b, _ in layout[0] if name in _PER_FOOT
             ),
+            zero_force=_read_only(np.zeros(k)),
         )
         self._plans[(ref.stance, id(normals))] = plan
         return plan
@@ -251,64 +263,43 @@ class FastHierarchicalController(HierarchicalController):
         t0 = time.perf_counter()
         pin.computeAllTerms(ft.model, ft.data, q, v)
         t1 = time.perf_counter()
-        if ref.swing_leg != self._swing_leg:
+        swing_leg = ref.swing_leg
+        if swing_leg != self._swing_leg:
             self._est[kernel.EST_SWING] = 0.0  # est_swing.reset()
-            self._swing_leg = ref.swing_leg
-        swing = ref.swing if ref.swing_leg is not None else None
-        if swing is not None:
-            swing_row, swing_ref = FEET.index(ref.swing_leg), swing
+            self._swing_leg = swing_leg
+        if swing_leg is not None:
+            swing_row, swing_ref = FEET.index(swing_leg), ref.swing
         else:
             swing_row, swing_ref = -1, self._no_swing
         plan = self._plan(ref)
-        size = plan.layout[1]
         p_des, R_des = ref.torso.pos
-        M_upper, J, dJ = ft._views
-        buf = np.empty(size)
-        ok, inside, written = kernel.tick(
-            M_upper, J, dJ, ft._nle, ft._g, v, ft._rots, ft._trans, ft._local, ft._masks,
-            plan.offsets, plan.rows, swing_row, ref.gravity_scale, p_des, R_des,
-            ref.torso.vel, ref.torso.acc, swing_ref.pos, swing_ref.vel, swing_ref.acc,
-            s.torso.K, s.torso.D, s.swing.K, s.swing.D, self._est, self._params, *plan.cones,
-            self.robot.effort_limit, buf, self.kernel_stop,
+        buf = np.empty(plan.layout[1])
+        ok, inside, _ = kernel.tick(
+            ft._addresses, v, ft._flat_local, ft._flat_masks, plan.flat_offsets, plan.rows,
+            swing_row, ref.gravity_scale, p_des, R_des.ravel(), ref.torso.vel, ref.torso.acc,
+            swing_ref.pos, swing_ref.vel, swing_ref.acc, self._gains, self._est, self._params,
+            *plan.flat_cones, self.robot.effort_limit, buf, self.kernel_stop,
         )
         if not ok:
             raise _Singular
-        assert written == size
-        (M, h, g, base_pos, base_rot, J_base, drift_base, tau_u, eta, F_2, F_1, fext_hat,
-         fext_hat_swing, gravity_norm, tau_map, R, tau, tau_joints) = [
-            buf[sl] if shape is None else buf[sl].reshape(shape) for sl, shape in plan.views
-        ]
-        n = M.shape[0]
-        if swing is None:
-            F_1 = fext_hat_swing = None
-        terms = RobotTerms(
-            M=M, h=h, g=g, foot_pos={leg: buf[sl] for leg, sl in plan.foot_rows[0]},
-            J_foot={leg: buf[sl].reshape(3, n) for leg, sl in plan.foot_rows[1]},
-            drift_foot={leg: buf[sl] for leg, sl in plan.foot_rows[2]}, base_pos=base_pos,
-            base_rot=base_rot, J_base=J_base, drift_base=drift_base,
-        )
         t2 = time.perf_counter()
         timing = {
             "dynamics_us": (t1 - t0) * 1e6,  # pinocchio; the compiled rest is in tasks_us
             "tasks_us": (t2 - t1) * 1e6,  # with the estimate and the force prediction
             "estimate_us": 0.0, "qp_build_us": 0.0, "qp_solve_us": 0.0,
         }
-        k = eta.shape[0]
-        m = len(ref.stance)
         qp = plan.qp
         if qp is None or (s.tangential_weight == 0.0 and inside):
             # F_c = 0: with the QP on, s = 0 is feasible and this is its exact optimum
-            F_c = np.zeros(k)
             if qp is not None:
-                self._last_F_c[ref.stance] = F_c
+                self._last_F_c[ref.stance] = plan.zero_force
+            out = _TickOutput(buf, plan, swing_row >= 0, "off" if qp is None else "solved", v,
+                              timing)
             timing["tick_us"] = (time.perf_counter() - t0) * 1e6
-            return ControlOutput(
-                tau=tau, tau_joints=tau_joints, tau_u=tau_u, tau_c=np.zeros(tau.shape[0]),
-                F_1=F_1, F_2=F_2, fext_hat=fext_hat, fext_hat_swing=fext_hat_swing,
-                contact_force={leg: eta[rows] for leg, rows in plan.force_rows},
-                eta=eta, F_c=F_c, slack=np.zeros(m), qp_status="off" if qp is None else "solved",
-                gravity_norm=float(gravity_norm), terms=terms, v=v, timing_us=timing,
-            )
+            return out
+        view = _TickOutput(buf, plan, swing_row >= 0, "", v, timing)
+        eta, R, tau_map = view.eta, view.R, view.tau_map
+        k = eta.shape[0]
         F_c, slack, found = self._solve_qp(qp, eta, R, tau_map, timing)
         if found:
             qp_status = "solved"
@@ -316,11 +307,12 @@ class FastHierarchicalController(HierarchicalController):
         else:
             self.qp_failures += 1
             F_c = self._last_F_c.get(ref.stance, np.zeros(k))
-            slack = np.zeros(m)
+            slack = np.zeros(len(ref.stance))
             qp_status = "fallback"
         return assemble_output(
-            self.robot, ref, tau_u, tau_map, eta, R, F_c, slack, qp_status, F_1, F_2,
-            fext_hat, fext_hat_swing, float(gravity_norm), terms, v, timing, t0,
+            self.robot, ref, view.tau_u, tau_map, eta, R, F_c, slack, qp_status, view.F_1,
+            view.F_2, view.fext_hat, view.fext_hat_swing, view.gravity_norm, view.terms, v,
+            timing, t0,
         )
 
     def _load_estimators(self) -> None:
@@ -376,6 +368,70 @@ class FastHierarchicalController(HierarchicalController):
         timing["qp_solve_us"] = (time.perf_counter() - start) * 1e6
         found = status == piqp.PIQP_SOLVED and bool(np.all(np.isfinite(x)))
         return x[:k].copy(), x[k:].copy(), found
+
+
+def _read_only(a: np.ndarray) -> np.ndarray:
+    a.setflags(write=False)
+    return a
+
+
+class _TickOutput:
+    """The `ControlOutput` of a fast tick, its fields made from the kernel's result buffer
+    when first read.
+
+    A tick's product is `tau_joints`; the other fields (views of the buffer, the
+    `RobotTerms`, the zero F_c of a skipped QP) are for logs and tests, and making
+    all of them every tick cost more than the projections. Same names, same values
+    as `ControlOutput`; qp_status "" marks a tick whose QP is still to be solved."""
+
+    __slots__ = ("tau_joints", "qp_status", "v", "timing_us", "_buf", "_plan", "_swing",
+                 "__dict__")
+    _fields = ControlOutput._fields
+
+    def __init__(self, buf: np.ndarray, plan: _StancePlan, swing: bool, qp_status: str,
+                 v: np.ndarray, timing: dict[str, float]):
+        self._buf, self._plan, self._swing = buf, plan, swing
+        self.tau_joints = buf[plan.fields["tau_joints"][0]]
+        self.qp_status, self.v, self.timing_us = qp_status, v, timing
+
+    def __getattr__(self, name: str):  # a field not read before
+        if name.startswith("__"):
+            raise AttributeError(name)
+        value = self._make(name)
+        self.__dict__[name] = value
+        return value
+
+    def _make(self, name: str):
+        buf, plan = self._buf, self._plan
+        if name in ("F_1", "fext_hat_swing") and not self._swing:
+            return None
+        if name == "gravity_norm":
+            return float(buf[plan.fields["gravity_norm"][0].start])
+        field = plan.fields.get(name)
+        if field is not None:
+            sl, shape = field
+            return buf[sl] if shape is None else buf[sl].reshape(shape)
+        if name == "tau_c":
+            return np.zeros(self.tau.shape[0])
+        if name == "F_c":
+            return np.zeros(plan.zero_force.shape[0])
+        if name == "slack":
+            return np.zeros(len(plan.force_rows))
+        if name == "contact_force":
+            eta = self.eta
+            return {leg: eta[rows] for leg, rows in plan.force_rows}
+        if name == "terms":
+            n = self.M.shape[0]
+            foot_pos, J_foot, drift_foot = (
+                {leg: buf[sl] for leg, sl in rows} for rows in plan.foot_rows
+            )
+            return RobotTerms(
+                M=self.M, h=self.h, g=self.g, foot_pos=foot_pos,
+                J_foot={leg: J.reshape(3, n) for leg, J in J_foot.items()},
+                drift_foot=drift_foot, base_pos=self.base_pos, base_rot=self.base_rot,
+                J_base=self.J_base, drift_base=self.drift_base,
+            )
+        raise AttributeError(f"{type(self).__name__} has no field {name!r}")
 
 
 # (has a previous velocity, that velocity, the filtered acceleration) in kernel.tick's state

@@ -18,8 +18,10 @@ the tick to the reference implementation.
 
 from __future__ import annotations
 
+import numba
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.extending import intrinsic
 
 _OPTS = dict(cache=True, fastmath=False, nogil=True)
 
@@ -55,27 +57,47 @@ def cholesky(A):
 @njit(**_OPTS)
 def cho_solve(L, B):
     """A⁻¹ B for A = L Lᵀ; B is (n, m). Row operations, so the inner loops run along rows."""
+    X = lower_solve(L, B)  # L Y = B
     n, m = B.shape
-    X = np.empty((n, m))
-    for i in range(n):  # L Y = B
-        for c in range(m):
-            X[i, c] = B[i, c]
-        for k in range(i):
-            f = L[i, k]
-            for c in range(m):
-                X[i, c] -= f * X[k, c]
-        f = 1.0 / L[i, i]
-        for c in range(m):
-            X[i, c] *= f
     for i in range(n - 1, -1, -1):  # Lᵀ X = Y
+        Xi = X[i]
         for k in range(i + 1, n):
             f = L[k, i]
+            Xk = X[k]
             for c in range(m):
-                X[i, c] -= f * X[k, c]
+                Xi[c] -= f * Xk[c]
         f = 1.0 / L[i, i]
         for c in range(m):
-            X[i, c] *= f
+            Xi[c] *= f
     return X
+
+
+@njit(**_OPTS)
+def lower_solve(L, B):
+    """L⁻¹ B for a lower-triangular L; B is (n, m)."""
+    n, m = B.shape
+    X = np.empty((n, m))
+    for i in range(n):
+        Xi = X[i]
+        Bi = B[i]
+        for c in range(m):
+            Xi[c] = Bi[c]
+        for k in range(i):
+            f = L[i, k]
+            Xk = X[k]
+            for c in range(m):
+                Xi[c] -= f * Xk[c]
+        f = 1.0 / L[i, i]
+        for c in range(m):
+            Xi[c] *= f
+    return X
+
+
+@njit(**_OPTS)
+def gram(V):
+    """Vᵀ V, summed row by row of V (exactly symmetric: C[i, j] and C[j, i] add the same
+    products in the same order)."""
+    return t_mm(V, V)
 
 
 @njit(**_OPTS)
@@ -94,6 +116,75 @@ def mv(A, x):
             acc += A[i, k] * x[k]
         y[i] = acc
     return y
+
+
+@njit(**_OPTS)
+def mtv(A, x):
+    """Aᵀ @ x, row by row of A (the inner loop runs along A's rows)."""
+    n, m = A.shape
+    y = np.zeros(m)
+    for k in range(n):
+        a = x[k]
+        row = A[k]
+        for j in range(m):
+            y[j] += row[j] * a
+    return y
+
+
+@njit(**_OPTS)
+def mm(A, B):
+    """A @ B in i-k-j order (the inner loop runs along rows of B and of the result);
+    zero entries of A are skipped."""
+    m, p = A.shape
+    n = B.shape[1]
+    C = np.zeros((m, n))
+    for i in range(m):
+        for k in range(p):
+            a = A[i, k]
+            if a != 0.0:  # the Jacobians' columns off a foot's chain
+                for j in range(n):
+                    C[i, j] += a * B[k, j]
+    return C
+
+
+@njit(**_OPTS)
+def mm_t(A, B):
+    """A @ Bᵀ: dot products of the rows of A and B."""
+    m, p = A.shape
+    n = B.shape[0]
+    C = np.empty((m, n))
+    for i in range(m):
+        Ai = A[i]
+        for j in range(n):
+            Bj = B[j]
+            acc = 0.0
+            for k in range(p):
+                acc += Ai[k] * Bj[k]
+            C[i, j] = acc
+    return C
+
+
+@njit(**_OPTS)
+def t_mm(A, B):
+    """Aᵀ @ B in k-i-j order (the inner loop runs along rows of B and of the result)."""
+    p, m = A.shape
+    n = B.shape[1]
+    C = np.zeros((m, n))
+    for k in range(p):
+        Ak = A[k]
+        Bk = B[k]
+        for i in range(m):
+            a = Ak[i]
+            Ci = C[i]
+            for j in range(n):
+                Ci[j] += a * Bk[j]
+    return C
+
+
+@njit(**_OPTS)
+def tr(A):
+    """Aᵀ, contiguous."""
+    return np.ascontiguousarray(A.T)
 
 
 @njit(**_OPTS)
@@ -181,12 +272,12 @@ def _estimate(K, D, Lam, error, error_dot, vel, acc_des, prev_vel, acc, has_prev
 
 
 @njit(**_OPTS)
-def _impedance(J, drift, error, vel_des, acc_des, K, D, W, bias, v):
-    """One Cartesian impedance task in the unconstrained space: ok, Lambda_c,
-    F = h_c + Lambda_c xdd_d - D xd~ - K x~, the task velocity J v and xd~."""
+def _impedance(J, JW, drift, error, vel_des, acc_des, K, D, bias, v):
+    """One Cartesian impedance task in the unconstrained space (JW = J M_c^-1 P): ok,
+    Lambda_c, F = h_c + Lambda_c xdd_d - D xd~ - K x~, the task velocity J v and xd~."""
     vel = mv(J, v)
     error_dot = vel - vel_des
-    L, ok = cholesky(J @ (W @ J.T))
+    L, ok = cholesky(mm_t(JW, J))
     if not ok:
         return False, L, vel, vel, error_dot
     Lambda = cho_inverse(L)  # (J M_c^-1 P J^T)^-1
@@ -219,75 +310,79 @@ def tick_algebra(
     n = M.shape[0]
     k = J_c.shape[0]
     none3 = np.zeros(3)
-    L, ok = cholesky(J_c @ J_c.T)
+    Jc_T = tr(J_c)
+    L, ok = cholesky(mm(J_c, Jc_T))
     if not ok:
         return _failed(n)
     Jc_T_pinv = cho_solve(L, J_c)  # (k, n) = (J_c^T)^+
     Lm, ok_m = cholesky(M)
     if not ok_m:
         return _failed(n)
-    X = cho_solve(Lm, np.ascontiguousarray(J_c.T))  # (n, k) = M^-1 J_c^T
     Minv = cho_inverse(Lm)
-    Ls, ok_s = cholesky(J_c @ X)
+    XT = mm(J_c, Minv)  # (k, n) = X^T, X = M^-1 J_c^T
+    X = tr(XT)
+    Ls, ok_s = cholesky(mm(J_c, X))  # S = J_c M^-1 J_c^T
     if not ok_s:
         return _failed(n)
-    W = Minv - X @ cho_solve(Ls, X.T)  # M_c^-1 P
-    Pt = Jc_T_pinv.T  # (n, k)
+    W = Minv - gram(lower_solve(Ls, XT))  # M_c^-1 P = M^-1 - X S^-1 X^T
     if stop == PROJECTIONS:
         return _failed(n)
 
-    Pdq = -mv(Pt, drift_c)
+    Pdq = -mtv(Jc_T_pinv, drift_c)  # Pt = Jc_T_pinv^T
     bias = mv(W, h) - Pdq + mv(W, mv(M, Pdq))  # M_c^-1 (P h - P-dot q-dot)
 
+    JW_2 = mm(J_2, W)
     ok2, Lambda_2, F_2, vel_2, err_dot_2 = _impedance(
-        J_2, drift_2, err_2, vel_des_2, acc_des_2, K_2, D_2, W, bias, v
+        J_2, JW_2, drift_2, err_2, vel_des_2, acc_des_2, K_2, D_2, bias, v
     )
     if not ok2:
         return _failed(n)
-    gw = mv(Lambda_2, mv(J_2, mv(W, gravity)))
+    gw = mv(Lambda_2, mv(JW_2, gravity))
     gravity_norm = np.sqrt(np.sum(gw * gw))
-    JT_F2 = mv(J_2.T, F_2)
+    JT_F2 = mtv(J_2, F_2)
 
     F_1 = none3
     vel_1 = none3
     Lambda_1 = np.zeros((3, 3))
     err_dot_1 = none3
     if swing:
+        JW_1 = mm(J_1, W)
         ok1, Lambda_1, F_1, vel_1, err_dot_1 = _impedance(
-            J_1, drift_1, err_1, vel_des_1, acc_des_1, K_1, D_1, W, bias, v
+            J_1, JW_1, drift_1, err_1, vel_des_1, acc_des_1, K_1, D_1, bias, v
         )
         if not ok1:
             return _failed(n)
         if consistent_nullspace:
-            N1_JT_F2 = JT_F2 - mv(J_1.T, mv(Lambda_1, mv(J_1, mv(W, JT_F2))))
+            N1_JT_F2 = JT_F2 - mtv(J_1, mv(Lambda_1, mv(JW_1, JT_F2)))
         else:
-            L11, ok11 = cholesky(J_1 @ J_1.T)
+            L11, ok11 = cholesky(mm_t(J_1, J_1))
             if not ok11:
                 return _failed(n)
             y = cho_solve(L11, mv(J_1, JT_F2).reshape(3, 1))[:, 0]
-            N1_JT_F2 = JT_F2 - mv(J_1.T, y)
-        tau_star = mv(J_1.T, F_1) + N1_JT_F2
+            N1_JT_F2 = JT_F2 - mtv(J_1, y)
+        tau_star = mtv(J_1, F_1) + N1_JT_F2
         J_a = np.vstack((J_1, J_2))
+        J_a_W = np.vstack((JW_1, JW_2))
     else:
         tau_star = JT_F2
         J_a = J_2.copy()
+        J_a_W = JW_2
     if stop == TASKS:
         return _failed(n)
 
-    J_a_W = J_a @ W
-    La, oka = cholesky(J_a_W @ J_a.T)
+    La, oka = cholesky(mm_t(J_a_W, J_a))
     if not oka:
         return _failed(n)
     Y = cho_solve(La, J_a_W)  # N_u = I - J_a^T Y
-    E = -(np.ascontiguousarray(J_a[:, :6]).T @ Y)  # the non-zero rows N_u[:6] of (I - B) N_u
+    E = -t_mm(np.ascontiguousarray(J_a[:, :6]), Y)  # the non-zero rows N_u[:6] of (I - B) N_u
     for i in range(6):
         E[i, i] += 1.0
-    Le, oke = cholesky(E @ E.T)
+    Le, oke = cholesky(mm_t(E, E))
     if not oke:
         return _failed(n)
-    Z = np.ascontiguousarray(cho_solve(Le, E).T)  # (n, 6) = E^T (E E^T)^-1
-    NE = Z - J_a.T @ (Y @ Z)  # (n, 6) = N_u Z: M_g x = x - NE x[:6]
-    x = tau_star - mv(Pt, mv(J_c, tau_star))  # P tau*
+    Z = tr(cho_solve(Le, E))  # (n, 6) = E^T (E E^T)^-1
+    NE = Z - t_mm(J_a, mm(Y, Z))  # (n, 6) = N_u Z: M_g x = x - NE x[:6]
+    x = tau_star - mtv(Jc_T_pinv, mv(J_c, tau_star))  # P tau*
     tau_u = x - mv(NE, x[:6])
     if stop == ADMISSIBLE:
         return _failed(n)
@@ -303,29 +398,29 @@ def tick_algebra(
                                   est_1[3] > 0.5)
     Jx_F = np.zeros(n)
     if use_fext_hat:
-        Jx_F = mv(J_2.T, fext_2)
+        Jx_F = mtv(J_2, fext_2)
         if swing:
-            Jx_F = Jx_F + mv(J_1.T, fext_1)
+            Jx_F = Jx_F + mtv(J_1, fext_1)
     if stop == ESTIMATE:
         return _failed(n)
 
-    tau_map = J_c.T - NE @ np.ascontiguousarray(J_c[:, :6]).T  # (n, k) = M_g J_c^T
+    tau_map = Jc_T - mm_t(NE, np.ascontiguousarray(J_c[:, :6]))  # (n, k) = M_g J_c^T
     if consistent_prediction:
         r = tau_u + Jx_F - h
-        p = r - mv(Pt, mv(J_c, r)) + Pdq  # P (tau_u + Jx_F - h) + P-dot q-dot
-        y = mv(Pt, mv(J_c, p))
+        p = r - mtv(Jc_T_pinv, mv(J_c, r)) + Pdq  # P (tau_u + Jx_F - h) + P-dot q-dot
+        y = mtv(Jc_T_pinv, mv(J_c, p))
         qdd = mv(W, p) + y - mv(W, mv(M, y))  # M_c^-1 p
         eta = mv(Jc_T_pinv, mv(M, qdd) + h - tau_u - Jx_F)
         # Jc_T_pinv (tau_map - M W tau_map), with M W = I - J_c^T S^-1 X^T and
         # Jc_T_pinv J_c^T = I: R = S^-1 X^T tau_map
-        R = cho_solve(Ls, X.T @ tau_map)
+        R = cho_solve(Ls, t_mm(X, tau_map))
     else:
-        p = tau_u - (h - mv(Pt, mv(J_c, h))) + Pdq
-        y = mv(Pt, mv(J_c, p))
+        p = tau_u - (h - mtv(Jc_T_pinv, mv(J_c, h))) + Pdq
+        y = mtv(Jc_T_pinv, mv(J_c, p))
         qdd = mv(W, p) + y - mv(W, mv(M, y))
         u = mv(M, qdd) + h - Jx_F
-        eta = mv(Jc_T_pinv, mv(Pt, mv(J_c, u)))
-        R = Jc_T_pinv @ tau_map
+        eta = mv(Jc_T_pinv, mtv(Jc_T_pinv, mv(J_c, u)))
+        R = mm(Jc_T_pinv, tau_map)
     inside = True  # eta satisfies the cones: F_c = 0 is feasible
     for i in range(cone_A.shape[0]):
         s = 0.0
@@ -336,6 +431,57 @@ def tick_algebra(
             break
     return (True, tau_u, eta, F_2, F_1, fext_2, fext_1, acc_2, acc_1, vel_2, vel_1,
             gravity_norm, inside, tau_map, R)
+
+
+@intrinsic
+def _float_pointer(typingctx, address):
+    """The float64 pointer at an integer address (for `pinocchio_arrays`)."""
+    sig = types.CPointer(types.float64)(types.int64)
+
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], context.get_value_type(signature.return_type))
+
+    return sig, codegen
+
+
+# data_addresses: M, J, dJ, nle, g, then the rotations and the translations of the
+# placements of the joints of the four foot frames (FEET order) and the base frame.
+N_ADDRESSES = 15
+
+
+def data_addresses(M, J, dJ, nle, g, rots, trans) -> np.ndarray:
+    """The addresses of pinocchio's own arrays (`data.M` and the others are views of
+    them, fixed for the life of `data`), so that `tick` reads them without a Python
+    argument each: one (15,) int64 array instead of fifteen arrays to unbox per call."""
+    arrays = (M, J, dJ, nle, g, *rots, *trans)
+    for a in arrays:
+        if a.dtype != np.float64 or not a.flags.f_contiguous:
+            raise ValueError("pinocchio arrays must be column-major float64")
+    return np.array([a.ctypes.data for a in arrays], dtype=np.int64)
+
+
+@njit(**_OPTS)
+def pinocchio_arrays(addresses, n):
+    """M (upper triangle), J, dJ, nle, g, the (5, 3, 3) rotations and (5, 3) translations
+    at `data_addresses` (column-major, as Eigen stores them)."""
+    M_upper = numba.farray(_float_pointer(addresses[0]), (n, n))
+    J = numba.farray(_float_pointer(addresses[1]), (6, n))
+    dJ = numba.farray(_float_pointer(addresses[2]), (6, n))
+    nle = numba.farray(_float_pointer(addresses[3]), (n,))
+    g = numba.farray(_float_pointer(addresses[4]), (n,))
+    rots = np.empty((5, 3, 3))
+    trans = np.empty((5, 3))
+    for f in range(5):
+        rots[f] = numba.farray(_float_pointer(addresses[5 + f]), (3, 3))
+        trans[f] = numba.farray(_float_pointer(addresses[10 + f]), (3,))
+    return M_upper, J, dJ, nle, g, rots, trans
+
+
+@njit(**_OPTS)
+def robot_terms_at(addresses, v, local, masks, offsets):
+    """`robot_terms` of the pinocchio data at `addresses`."""
+    M_upper, J, dJ, _, _, rots, trans = pinocchio_arrays(addresses, v.shape[0])
+    return robot_terms(M_upper, J, dJ, v, rots, trans, local, masks, offsets)
 
 
 @njit(**_OPTS)
@@ -387,15 +533,18 @@ def _put(out, start, a):
 
 @njit(**_OPTS)
 def tick(
-    M_upper, J, dJ, nle, g_full, v, rots, trans, local, masks, offsets,
-    stance_rows, swing_row, gravity_scale,
+    addresses, v, local, masks, offsets, stance_rows, swing_row, gravity_scale,
     p_des, R_des, vel_des_2, acc_des_2, pos_des_1, vel_des_1, acc_des_1,
-    K_2, D_2, K_1, D_1, est, params, cone_A, cone_b, effort_limit, out, stop=FULL,
+    gains, est, params, cone_A, cone_b, effort_limit, out, stop=FULL,
 ):
     """A whole tick after `computeAllTerms`: `robot_terms`, the task errors, `tick_algebra`.
 
+    addresses: `data_addresses` of pinocchio's data after `computeAllTerms`; local,
+    masks, offsets, R_des and cone_A raveled (row-major): numba's dispatch costs ~1 µs
+    more per 2-d argument than per 1-d one;
     stance_rows: FEET indices of the stance feet; swing_row: FEET index of the swing
-    foot or -1; est (EST_SIZE,): estimator state, updated in place on success;
+    foot or -1; gains (90,): K and D of the torso (6 x 6 each), then of the swing foot
+    (3 x 3 each), row-major; est (EST_SIZE,): estimator state, updated in place on success;
     params: (alpha, dt, use acceleration, consistent N_1, consistent prediction,
     use F-hat); effort_limit: (n - 6,) joint torque limits [Nm], for tau_joints with
     F_c = 0; out: the results, written as `out_layout` says (one buffer: each
@@ -404,12 +553,22 @@ def tick(
     """
     if stop == ENTRY:
         return False, False, 0
+    n = v.shape[0]
+    M_upper, J, dJ, nle, g_full, rots, trans = pinocchio_arrays(addresses, n)
+    local = local.reshape((5, 3))
+    masks = masks.reshape((5, n))
+    offsets = offsets.reshape((4, 3))
+    R_des = R_des.reshape((3, 3))
+    cone_A = cone_A.reshape((cone_b.shape[0], 3 * stance_rows.shape[0]))
+    K_2 = gains[0:36].copy().reshape((6, 6))
+    D_2 = gains[36:72].copy().reshape((6, 6))
+    K_1 = gains[72:81].copy().reshape((3, 3))
+    D_1 = gains[81:90].copy().reshape((3, 3))
     M, foot_pos, J_feet, drift_feet, base_pos, base_rot, J_base, drift_base = robot_terms(
         M_upper, J, dJ, v, rots, trans, local, masks, offsets
     )
     if stop == TERMS:
         return False, False, 0
-    n = M.shape[0]
     g = g_full.copy()
     h = nle - (1.0 - gravity_scale) * g
     m = stance_rows.shape[0]
@@ -418,7 +577,7 @@ def tick(
     for i in range(m):
         J_c[3 * i : 3 * i + 3] = J_feet[stance_rows[i]]
         drift_c[3 * i : 3 * i + 3] = drift_feet[stance_rows[i]]
-    w, ok_log = log3(base_rot @ R_des.T)
+    w, ok_log = log3(mm_t(base_rot, R_des))
     err_2 = np.concatenate((base_pos - p_des, w))
     swing = swing_row >= 0
     if swing:
