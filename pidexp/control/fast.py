@@ -187,7 +187,8 @@ class FastHierarchicalController(HierarchicalController):
         est = self.est_torso
         self._params = np.array([est.alpha, est.dt, est.use_acceleration,
                                  settings.consistent_nullspace, settings.consistent_prediction,
-                                 settings.use_fext_hat], dtype=float)
+                                 settings.use_fext_hat, settings.constrained_space,
+                                 settings.tangential_weight != 0.0], dtype=float)
         gains = (settings.torso.K, settings.torso.D, settings.swing.K, settings.swing.D)
         self._gains = np.concatenate([np.asarray(x, dtype=float).ravel() for x in gains])
 
@@ -283,20 +284,14 @@ class FastHierarchicalController(HierarchicalController):
         if not ok:
             raise _Singular
         t2 = time.perf_counter()
-        timing = {
-            "dynamics_us": (t1 - t0) * 1e6,  # pinocchio; the compiled rest is in tasks_us
-            "tasks_us": (t2 - t1) * 1e6,  # with the estimate and the force prediction
-            "estimate_us": 0.0, "qp_build_us": 0.0, "qp_solve_us": 0.0,
-        }
         qp = plan.qp
         if qp is None or (s.tangential_weight == 0.0 and inside):
             # F_c = 0: with the QP on, s = 0 is feasible and this is its exact optimum
             if qp is not None:
                 self._last_F_c[ref.stance] = plan.zero_force
-            out = _TickOutput(buf, plan, swing_row >= 0, "off" if qp is None else "solved", v,
-                              timing)
-            timing["tick_us"] = (time.perf_counter() - t0) * 1e6
-            return out
+            return _TickOutput(buf, plan, swing_row >= 0, "off" if qp is None else "solved", v,
+                               (t0, t1, t2, time.perf_counter()))
+        timing = _timing(t0, t1, t2)
         view = _TickOutput(buf, plan, swing_row >= 0, "", v, timing)
         eta, R, tau_map = view.eta, view.R, view.tau_map
         k = eta.shape[0]
@@ -370,6 +365,16 @@ class FastHierarchicalController(HierarchicalController):
         return x[:k].copy(), x[k:].copy(), found
 
 
+def _timing(t0: float, t1: float, t2: float) -> dict[str, float]:
+    """A fast tick's `timing_us` from its perf_counter times (start, after pinocchio,
+    after the kernel); the QP's times are added by `_solve_qp`, tick_us at the end."""
+    return {
+        "dynamics_us": (t1 - t0) * 1e6,  # pinocchio; the compiled rest is in tasks_us
+        "tasks_us": (t2 - t1) * 1e6,  # with the estimate and the force prediction
+        "estimate_us": 0.0, "qp_build_us": 0.0, "qp_solve_us": 0.0,
+    }
+
+
 def _read_only(a: np.ndarray) -> np.ndarray:
     a.setflags(write=False)
     return a
@@ -384,15 +389,21 @@ class _TickOutput:
     all of them every tick cost more than the projections. Same names, same values
     as `ControlOutput`; qp_status "" marks a tick whose QP is still to be solved."""
 
-    __slots__ = ("tau_joints", "qp_status", "v", "timing_us", "_buf", "_plan", "_swing",
+    __slots__ = ("tau_joints", "qp_status", "v", "_buf", "_plan", "_swing", "_times",
                  "__dict__")
     _fields = ControlOutput._fields
 
     def __init__(self, buf: np.ndarray, plan: _StancePlan, swing: bool, qp_status: str,
-                 v: np.ndarray, timing: dict[str, float]):
+                 v: np.ndarray, timing: dict[str, float] | tuple[float, float, float, float]):
+        """timing: the `timing_us` dict, or the tick's (start, after pinocchio, after the
+        kernel, end) perf_counter times to make it from."""
         self._buf, self._plan, self._swing = buf, plan, swing
         self.tau_joints = buf[plan.fields["tau_joints"][0]]
-        self.qp_status, self.v, self.timing_us = qp_status, v, timing
+        self.qp_status, self.v = qp_status, v
+        if isinstance(timing, dict):
+            self.__dict__["timing_us"] = timing
+        else:
+            self._times = timing
 
     def __getattr__(self, name: str):  # a field not read before
         if name.startswith("__"):
@@ -420,6 +431,11 @@ class _TickOutput:
         if name == "contact_force":
             eta = self.eta
             return {leg: eta[rows] for leg, rows in plan.force_rows}
+        if name == "timing_us":
+            t0, t1, t2, t3 = self._times
+            timing = _timing(t0, t1, t2)
+            timing["tick_us"] = (t3 - t0) * 1e6
+            return timing
         if name == "terms":
             n = self.M.shape[0]
             foot_pos, J_foot, drift_foot = (

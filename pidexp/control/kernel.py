@@ -197,26 +197,44 @@ def _cross(a, b):
 def _point(J, dJ, v, mask, p_frame, p_point):
     """Jacobian and drift (J-dot q-dot, q-dd = 0) of a point p_point that moves with the
     frame at p_frame in translation only (a world-fixed offset, as the foot sphere's
-    lowest point): drift = a_frame + alpha x (p_point - p_frame)."""
+    lowest point): drift = a_frame + alpha x (p_point - p_frame). Scalar accumulators:
+    a small array per vector cost more than the arithmetic."""
     n = J.shape[1]
     Jp = np.zeros((3, n))
-    omega = np.zeros(3)
-    alpha = np.zeros(3)
-    vel = np.zeros(3)  # origin-based linear velocity of the supporting chain
-    acc = np.zeros(3)
+    px, py, pz = p_point[0], p_point[1], p_point[2]
+    w0 = w1 = w2 = 0.0  # omega
+    b0 = b1 = b2 = 0.0  # alpha
+    u0 = u1 = u2 = 0.0  # origin-based linear velocity of the supporting chain
+    c0 = c1 = c2 = 0.0  # its acceleration
     for j in range(n):
         if mask[j]:
             a0, a1, a2 = J[3, j], J[4, j], J[5, j]
-            Jp[0, j] = J[0, j] - (p_point[1] * a2 - p_point[2] * a1)
-            Jp[1, j] = J[1, j] - (p_point[2] * a0 - p_point[0] * a2)
-            Jp[2, j] = J[2, j] - (p_point[0] * a1 - p_point[1] * a0)
-            for r in range(3):
-                omega[r] += J[3 + r, j] * v[j]
-                alpha[r] += dJ[3 + r, j] * v[j]
-                vel[r] += J[r, j] * v[j]
-                acc[r] += dJ[r, j] * v[j]
-    v_frame = vel - _cross(p_frame, omega)
-    drift = acc - _cross(p_point, alpha) + _cross(omega, v_frame)
+            Jp[0, j] = J[0, j] - (py * a2 - pz * a1)
+            Jp[1, j] = J[1, j] - (pz * a0 - px * a2)
+            Jp[2, j] = J[2, j] - (px * a1 - py * a0)
+            vj = v[j]
+            w0 += a0 * vj
+            w1 += a1 * vj
+            w2 += a2 * vj
+            b0 += dJ[3, j] * vj
+            b1 += dJ[4, j] * vj
+            b2 += dJ[5, j] * vj
+            u0 += J[0, j] * vj
+            u1 += J[1, j] * vj
+            u2 += J[2, j] * vj
+            c0 += dJ[0, j] * vj
+            c1 += dJ[1, j] * vj
+            c2 += dJ[2, j] * vj
+    fx, fy, fz = p_frame[0], p_frame[1], p_frame[2]
+    f0 = u0 - (fy * w2 - fz * w1)  # v_frame = vel - p_frame x omega
+    f1 = u1 - (fz * w0 - fx * w2)
+    f2 = u2 - (fx * w1 - fy * w0)
+    drift = np.empty(3)  # acc - p_point x alpha + omega x v_frame
+    drift[0] = c0 - (py * b2 - pz * b1) + (w1 * f2 - w2 * f1)
+    drift[1] = c1 - (pz * b0 - px * b2) + (w2 * f0 - w0 * f2)
+    drift[2] = c2 - (px * b1 - py * b0) + (w0 * f1 - w1 * f0)
+    alpha = np.empty(3)
+    alpha[0], alpha[1], alpha[2] = b0, b1, b2
     return Jp, drift, alpha
 
 
@@ -298,7 +316,8 @@ def tick_algebra(
     M, h, gravity, J_c, drift_c, v,
     J_2, drift_2, err_2, vel_des_2, acc_des_2, K_2, D_2, est_2, est_acc_2, est_prev_2,
     swing, J_1, drift_1, err_1, vel_des_1, acc_des_1, K_1, D_1, est_1, est_acc_1, est_prev_1,
-    consistent_nullspace, consistent_prediction, use_fext_hat, cone_A, cone_b, stop=FULL,
+    consistent_nullspace, consistent_prediction, use_fext_hat, cone_A, cone_b, qp_on,
+    always_qp, stop=FULL,
 ):
     """One tick's arithmetic from the model terms to tau_u, tau_map, eta and R.
 
@@ -404,23 +423,18 @@ def tick_algebra(
     if stop == ESTIMATE:
         return _failed(n)
 
-    tau_map = Jc_T - mm_t(NE, np.ascontiguousarray(J_c[:, :6]))  # (n, k) = M_g J_c^T
     if consistent_prediction:
         r = tau_u + Jx_F - h
         p = r - mtv(Jc_T_pinv, mv(J_c, r)) + Pdq  # P (tau_u + Jx_F - h) + P-dot q-dot
         y = mtv(Jc_T_pinv, mv(J_c, p))
         qdd = mv(W, p) + y - mv(W, mv(M, y))  # M_c^-1 p
         eta = mv(Jc_T_pinv, mv(M, qdd) + h - tau_u - Jx_F)
-        # Jc_T_pinv (tau_map - M W tau_map), with M W = I - J_c^T S^-1 X^T and
-        # Jc_T_pinv J_c^T = I: R = S^-1 X^T tau_map
-        R = cho_solve(Ls, t_mm(X, tau_map))
     else:
         p = tau_u - (h - mtv(Jc_T_pinv, mv(J_c, h))) + Pdq
         y = mtv(Jc_T_pinv, mv(J_c, p))
         qdd = mv(W, p) + y - mv(W, mv(M, y))
         u = mv(M, qdd) + h - Jx_F
         eta = mv(Jc_T_pinv, mtv(Jc_T_pinv, mv(J_c, u)))
-        R = mm(Jc_T_pinv, tau_map)
     inside = True  # eta satisfies the cones: F_c = 0 is feasible
     for i in range(cone_A.shape[0]):
         s = 0.0
@@ -429,6 +443,17 @@ def tick_algebra(
         if s > cone_b[i]:
             inside = False
             break
+    if qp_on and (always_qp or not inside):  # the QP's maps, only for a QP to solve
+        tau_map = Jc_T - mm_t(NE, np.ascontiguousarray(J_c[:, :6]))  # (n, k) = M_g J_c^T
+        if consistent_prediction:
+            # Jc_T_pinv (tau_map - M W tau_map), with M W = I - J_c^T S^-1 X^T and
+            # Jc_T_pinv J_c^T = I: R = S^-1 X^T tau_map
+            R = cho_solve(Ls, t_mm(X, tau_map))
+        else:
+            R = mm(Jc_T_pinv, tau_map)
+    else:  # not computed: NaN, never a plausible value
+        tau_map = np.full((n, k), np.nan)
+        R = np.full((k, k), np.nan)
     return (True, tau_u, eta, F_2, F_1, fext_2, fext_1, acc_2, acc_1, vel_2, vel_1,
             gravity_norm, inside, tau_map, R)
 
@@ -546,7 +571,8 @@ def tick(
     foot or -1; gains (90,): K and D of the torso (6 x 6 each), then of the swing foot
     (3 x 3 each), row-major; est (EST_SIZE,): estimator state, updated in place on success;
     params: (alpha, dt, use acceleration, consistent N_1, consistent prediction,
-    use F-hat); effort_limit: (n - 6,) joint torque limits [Nm], for tau_joints with
+    use F-hat, QP on, QP solved every tick (a tangential cost): else only when F_c = 0
+    violates a cone; tau_map and R are NaN when no QP needs them); effort_limit: (n - 6,) joint torque limits [Nm], for tau_joints with
     F_c = 0; out: the results, written as `out_layout` says (one buffer: each
     array handed back to Python costs more than its arithmetic). Returns (ok,
     whether F_c = 0 satisfies the cones, the number of values written).
@@ -598,7 +624,8 @@ def tick(
         est[7:13].copy(), est[1:7].copy(),
         swing, J_1, drift_1, err_1, vel_des_1, acc_des_1, K_1, D_1, flags_1,
         est[17:20].copy(), est[14:17].copy(),
-        params[3] > 0.5, params[4] > 0.5, params[5] > 0.5, cone_A, cone_b, stop,
+        params[3] > 0.5, params[4] > 0.5, params[5] > 0.5, cone_A, cone_b, params[6] > 0.5,
+        params[7] > 0.5, stop,
     )
     ok = ok and ok_log
     if not ok:
