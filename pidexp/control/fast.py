@@ -29,6 +29,7 @@ tick to the reference implementation.
 
 from __future__ import annotations
 
+import math
 import time
 from typing import NamedTuple
 
@@ -45,7 +46,6 @@ from pidexp.control.contact_qp import (
 )
 from pidexp.control.controller import (
     ControllerSettings,
-    assemble_output,
     ControlOutput,
     HierarchicalController,
     References,
@@ -151,7 +151,6 @@ class _StanceQP:
         for i in range(m):
             self.G[5 * i : 5 * i + 5, k + i] = -1.0
         self.lb = np.concatenate([np.full(k, -np.inf), np.zeros(m)])
-        self.eps_eye = 2.0 * settings.epsilon * np.eye(k)
         self.solver: piqp.DenseSolver | None = None
 
 
@@ -292,23 +291,25 @@ class FastHierarchicalController(HierarchicalController):
             return _TickOutput(buf, plan, swing_row >= 0, "off" if qp is None else "solved", v,
                                (t0, t1, t2, time.perf_counter()))
         timing = _timing(t0, t1, t2)
-        view = _TickOutput(buf, plan, swing_row >= 0, "", v, timing)
-        eta, R, tau_map = view.eta, view.R, view.tau_map
-        k = eta.shape[0]
+        out = _TickOutput(buf, plan, swing_row >= 0, "solved", v, timing)
+        eta, R, tau_map = out.eta, out.R, out.tau_map
         F_c, slack, found = self._solve_qp(qp, eta, R, tau_map, timing)
         if found:
-            qp_status = "solved"
             self._last_F_c[ref.stance] = F_c
         else:
             self.qp_failures += 1
-            F_c = self._last_F_c.get(ref.stance, np.zeros(k))
+            F_c = self._last_F_c.get(ref.stance, plan.zero_force)
             slack = np.zeros(len(ref.stance))
-            qp_status = "fallback"
-        return assemble_output(
-            self.robot, ref, view.tau_u, tau_map, eta, R, F_c, slack, qp_status, view.F_1,
-            view.F_2, view.fext_hat, view.fext_hat_swing, view.gravity_norm, view.terms, v,
-            timing, t0,
+            out.qp_status = "fallback"
+        tau_c, lam, tau, out.tau_joints = kernel.apply_contact_force(
+            out.tau_u, tau_map, eta, R, F_c, self.robot.effort_limit
         )
+        out.__dict__.update(
+            tau=tau, tau_c=tau_c, F_c=F_c, slack=slack,
+            contact_force={leg: lam[rows] for leg, rows in plan.force_rows},
+        )
+        timing["tick_us"] = (time.perf_counter() - t0) * 1e6
+        return out
 
     def _load_estimators(self) -> None:
         """Copy the compiled tick's estimator state into `est_torso` and `est_swing`."""
@@ -342,13 +343,11 @@ class FastHierarchicalController(HierarchicalController):
             return (sol.F_c, sol.slack, True) if found else (None, None, False)
         k = qp.k
         H, c = qp.H, qp.c
-        H[:k, :k] = 2.0 * (tau_map.T @ tau_map) + qp.eps_eye
+        hu = kernel.qp_arrays(tau_map, R, eta, qp.A, qp.b, 2.0 * s.epsilon, H, qp.G)
         if s.tangential_weight > 0.0:
             TR = qp.T @ R
             H[:k, :k] += 2.0 * s.tangential_weight * TR.T @ TR
             c[:k] = -2.0 * s.tangential_weight * TR.T @ (qp.T @ eta)
-        qp.G[:, :k] = -qp.A @ R
-        hu = qp.b - qp.A @ eta
         start = time.perf_counter()
         timing["qp_build_us"] = (start - t0) * 1e6
         if qp.solver is None:
@@ -361,7 +360,7 @@ class FastHierarchicalController(HierarchicalController):
         status = qp.solver.solve()
         x = qp.solver.result.x
         timing["qp_solve_us"] = (time.perf_counter() - start) * 1e6
-        found = status == piqp.PIQP_SOLVED and bool(np.all(np.isfinite(x)))
+        found = status == piqp.PIQP_SOLVED and math.isfinite(x @ x)  # inf or nan if any x is (or |x| overflows)
         return x[:k].copy(), x[k:].copy(), found
 
 

@@ -660,3 +660,35 @@ def tick(
     for j in range(n - 6):
         out[o + j] = min(max(tau_u[6 + j], -effort_limit[j]), effort_limit[j])
     return True, inside, o + n - 6
+
+
+@njit(**_OPTS)
+def qp_arrays(tau_map, R, eta, A, b, eps2, H, G):
+    """The parts of Eq. (25) that change every tick, written into the kept solver's
+    arrays: H[:k, :k] = 2 tau_mapᵀ tau_map + eps2 I, G[:, :k] = -A R; returns
+    h_u = b - A eta (the cone rows A lambda <= b at lambda = eta - R F_c)."""
+    k = R.shape[0]
+    TT = t_mm(tau_map, tau_map)
+    for i in range(k):
+        for j in range(k):
+            H[i, j] = 2.0 * TT[i, j]
+        H[i, i] += eps2
+    AR = mm(A, R)
+    for i in range(A.shape[0]):
+        for j in range(k):
+            G[i, j] = -AR[i, j]
+    return b - mv(A, eta)
+
+
+@njit(**_OPTS)
+def apply_contact_force(tau_u, tau_map, eta, R, F_c, effort_limit):
+    """tau_c = tau_map F_c, the predicted lambda = eta - R F_c, tau = tau_u + tau_c and
+    the joint torques clipped to the effort limits."""
+    tau_c = mv(tau_map, F_c)
+    lam = eta - mv(R, F_c)
+    tau = tau_u + tau_c
+    n = tau.shape[0]
+    tau_joints = np.empty(n - 6)
+    for j in range(n - 6):
+        tau_joints[j] = min(max(tau[6 + j], -effort_limit[j]), effort_limit[j])
+    return tau_c, lam, tau, tau_joints
