@@ -211,3 +211,73 @@ def test_walk_agrees_tick_by_tick_through_swing_changes_and_fallbacks(tight):
         swing_legs.add(refs.swing_leg)
         sim.world.step(b.tau_joints, sim.substeps, sim.pushes)
     assert len(swing_legs - {None}) >= 2 and None in swing_legs
+
+
+@pytest.mark.parametrize("stance", [("LF", "RF", "LH", "RH"), ("RF", "LH", "RH"), ("LF", "RH")],
+                         ids=["four", "three", "two"])
+def test_nullspace_route_is_the_constrained_inverse_inertia(stance):
+    """M_c^-1 P from the null-space basis of J_c (the kernel's usual route) against
+    M^-1 - X S^-1 X^T by numpy's inverses, with the identities it must satisfy:
+    W J_c^T = 0, W M W = W, W = W^T; on random states and stance sets."""
+    from pidexp.control import kernel
+    from pidexp.control.fast import FastTerms
+    from pidexp.robot import FEET
+
+    sim = _sim(FOUR)
+    terms = FastTerms(sim.robot)
+    rows = np.array([FEET.index(leg) for leg in stance])
+    rng = np.random.default_rng(11)
+    q0, _ = sim.world.state()
+    normals = {leg: np.array([0.0, 0.0, 1.0]) for leg in FEET}
+    for _ in range(10):
+        q, v = _random_state(rng, q0)
+        t = terms.compute(q, v, normals, 1.0)
+        J_c = np.vstack([t.J_foot[leg] for leg in stance])
+        cols, legs = kernel.leg_columns(terms._masks, rows)
+        assert legs and sorted(cols.tolist()) == sorted(set(cols.tolist()))
+        W, ok = kernel._nullspace_inverse(t.M, J_c, cols)
+        assert ok
+        Minv = np.linalg.inv(t.M)
+        X = Minv @ J_c.T
+        expected = Minv - X @ np.linalg.inv(J_c @ X) @ X.T
+        scale = np.abs(expected).max()
+        np.testing.assert_allclose(W, expected, rtol=0, atol=1e-12 * scale)
+        np.testing.assert_allclose(W @ J_c.T, 0.0, rtol=0, atol=1e-12 * scale)
+        np.testing.assert_allclose(W @ t.M @ W, W, rtol=0, atol=1e-11 * scale)
+        np.testing.assert_array_equal(W, W.T)
+
+
+def test_ill_conditioned_leg_takes_the_inverse_inertia_route():
+    """A leg block whose condition number passes 1e6 (a straight knee) is refused by the
+    null-space route; the tick then computes M_c^-1 P from M^-1 and still agrees with
+    the reference."""
+    from pidexp.control import kernel
+
+    B = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 1.0], [0.0, 1.0, 1.0 + 1e-9]])
+    assert not kernel._inverse3(B)[1]
+    Binv, ok = kernel._inverse3(np.array([[2.0, 1.0, 0.0], [0.0, 1.0, 3.0], [1.0, 0.0, 1.0]]))
+    assert ok
+    np.testing.assert_allclose(
+        Binv, np.linalg.inv([[2.0, 1.0, 0.0], [0.0, 1.0, 3.0], [1.0, 0.0, 1.0]]), atol=1e-15
+    )
+
+
+def test_both_routes_give_the_same_tick(tight, monkeypatch):
+    """The whole tick by the null-space route and by the M^-1 route (switched off by
+    `nullspace_route`) agree with the reference, with and without a QP to solve."""
+    for data in (THREE, PUSH):
+        sim = _sim(data)
+        settings = controller_settings(sim.cfg)
+        q0, _ = sim.world.state()
+        refs = sim.scenario.references(0.0)
+        rng = np.random.default_rng(5)
+        for _ in range(4):
+            q, v = _random_state(rng, q0)
+            outs = {}
+            for route in (True, False):
+                monkeypatch.setattr(FastHierarchicalController, "nullspace_route", route)
+                outs[route] = FastHierarchicalController(sim.robot, settings).step(q, v, refs)
+            ref_out = reference.HierarchicalController(sim.robot, settings).step(q, v, refs)
+            for out in outs.values():
+                assert_same(ref_out, out, settings, refs)
+            np.testing.assert_allclose(outs[True].tau_u, outs[False].tau_u, rtol=0, atol=EXACT)

@@ -10,9 +10,12 @@ only the arithmetic differs:
   contact-force prediction, in plain loops over 18 x 18 matrices.
 - no SVD pseudo-inverses: every inverse is a Cholesky factorisation.
   With G_c = J_c J_cᵀ: J_c^+ = J_cᵀ G_c⁻¹, (J_cᵀ)^+ = G_c⁻¹ J_c, P = I - J_c^+ J_c.
-- W = M_c⁻¹ P without M_c: W = M⁻¹ - M⁻¹ J_cᵀ (J_c M⁻¹ J_cᵀ)⁻¹ J_c M⁻¹ (the
-  constrained inverse inertia, = Z (Zᵀ M Z)⁻¹ Zᵀ for a null-space basis Z of
-  J_c), and M_c⁻¹ x = W x + (I - W M)(I - P) x for any x.
+- W = M_c⁻¹ P without M_c: the constrained inverse inertia Z (Zᵀ M Z)⁻¹ Zᵀ for
+  the null-space basis Z of J_c that keeps the base and the joints off the stance
+  legs free (each stance leg's rows are -B_f⁻¹ J_c[f, free], B_f its 3 x 3 block:
+  a 6 x 6 factorisation with four feet down). When a leg block is ill-conditioned
+  (condition number over 1e6: a straight knee) it is M⁻¹ - M⁻¹ J_cᵀ (J_c M⁻¹
+  J_cᵀ)⁻¹ J_c M⁻¹, the same matrix; M_c⁻¹ x = W x + (I - W M)(I - P) x for any x.
 - M_g from the 6 non-zero rows E = (N_u)[:6] of (I - B) N_u:
   [(I - B) N_u]^+ = Eᵀ (E Eᵀ)⁻¹ S, so M_g x = x - N_u Eᵀ (E Eᵀ)⁻¹ x[:6];
   with N_u = I - J_aᵀ Y, neither M_g nor N_u is formed.
@@ -174,6 +177,7 @@ class FastHierarchicalController(HierarchicalController):
 
     piqp_settings: dict = {}  # piqp settings (e.g. eps_abs) for the tests; solver defaults if empty
     kernel_stop: int = kernel.FULL  # pidexp bench: cut the compiled work short (see kernel.STAGES)
+    nullspace_route: bool = True  # M_c^-1 P from a null-space basis of J_c (else from M^-1)
 
     def __init__(self, robot: PinocchioRobot, settings: ControllerSettings, model=None):
         super().__init__(robot, settings, model)
@@ -187,7 +191,8 @@ class FastHierarchicalController(HierarchicalController):
         self._params = np.array([est.alpha, est.dt, est.use_acceleration,
                                  settings.consistent_nullspace, settings.consistent_prediction,
                                  settings.use_fext_hat, settings.constrained_space,
-                                 settings.tangential_weight != 0.0], dtype=float)
+                                 settings.tangential_weight != 0.0, self.nullspace_route],
+                                dtype=float)
         gains = (settings.torso.K, settings.torso.D, settings.swing.K, settings.swing.D)
         self._gains = np.concatenate([np.asarray(x, dtype=float).ravel() for x in gains])
 

@@ -23,7 +23,7 @@ import numpy as np
 from numba import njit, types
 from numba.extending import intrinsic
 
-_OPTS = dict(cache=True, fastmath=False, nogil=True)
+_OPTS = dict(cache=True, fastmath={'reassoc', 'contract'}, nogil=True)
 
 # Where `tick` may stop early (for `pidexp bench`'s breakdown of the compiled work); in order.
 ENTRY, TERMS, PROJECTIONS, TASKS, ADMISSIBLE, ESTIMATE, FULL = range(7)
@@ -305,6 +305,111 @@ def _impedance(J, JW, drift, error, vel_des, acc_des, K, D, bias, v):
 
 
 @njit(**_OPTS)
+def leg_columns(masks, stance_rows):
+    """The joint columns (past the 6 base ones) of each stance foot's chain, 3 per foot in
+    stance order, and whether every stance foot has exactly 3 of its own."""
+    m = stance_rows.shape[0]
+    n = masks.shape[1]
+    cols = np.zeros(3 * m, dtype=np.int64)
+    used = np.zeros(n, dtype=np.bool_)
+    for i in range(m):
+        c = 0
+        for j in range(6, n):
+            if masks[stance_rows[i], j]:
+                if c == 3 or used[j]:
+                    return cols, False
+                cols[3 * i + c] = j
+                used[j] = True
+                c += 1
+        if c != 3:
+            return cols, False
+    return cols, True
+
+
+@njit(**_OPTS)
+def _inverse3(B):
+    """B⁻¹ of a 3 x 3 block by its adjugate, and whether B is well conditioned
+    (Frobenius condition number below 1e6; else the caller takes the M⁻¹ route)."""
+    adj = np.empty((3, 3))
+    adj[0, 0] = B[1, 1] * B[2, 2] - B[1, 2] * B[2, 1]
+    adj[0, 1] = B[0, 2] * B[2, 1] - B[0, 1] * B[2, 2]
+    adj[0, 2] = B[0, 1] * B[1, 2] - B[0, 2] * B[1, 1]
+    adj[1, 0] = B[1, 2] * B[2, 0] - B[1, 0] * B[2, 2]
+    adj[1, 1] = B[0, 0] * B[2, 2] - B[0, 2] * B[2, 0]
+    adj[1, 2] = B[0, 2] * B[1, 0] - B[0, 0] * B[1, 2]
+    adj[2, 0] = B[1, 0] * B[2, 1] - B[1, 1] * B[2, 0]
+    adj[2, 1] = B[0, 1] * B[2, 0] - B[0, 0] * B[2, 1]
+    adj[2, 2] = B[0, 0] * B[1, 1] - B[0, 1] * B[1, 0]
+    det = B[0, 0] * adj[0, 0] + B[0, 1] * adj[1, 0] + B[0, 2] * adj[2, 0]
+    nb = np.sqrt(np.sum(B * B))
+    na = np.sqrt(np.sum(adj * adj))
+    if not nb * na < 1e6 * abs(det):
+        return adj, False
+    return adj / det, True
+
+
+@njit(**_OPTS)
+def _nullspace_inverse(M, J_c, cols):
+    """M_c⁻¹ P = Z (Zᵀ M Z)⁻¹ Zᵀ for the null-space basis Z of J_c that keeps the base
+    and every joint off a stance leg free: a stance foot's row block reads
+    J_c[f, free] v_free + B_f v_leg = 0 (B_f the 3 x 3 block of its own leg joints,
+    zero off its chain), so its leg rows of Z are -B_f⁻¹ J_c[f, free]. Returns
+    (W, ok); ok False when a B_f is ill-conditioned or Zᵀ M Z not positive definite."""
+    n = M.shape[0]
+    k = J_c.shape[0]
+    nf = n - k
+    owner = np.full(n, -1)
+    for i in range(k):
+        owner[cols[i]] = i
+    free = np.empty(nf, dtype=np.int64)
+    p = 0
+    for j in range(n):
+        if owner[j] < 0:
+            free[p] = j
+            p += 1
+    ZT = np.zeros((nf, n))  # Zᵀ
+    for p in range(nf):
+        ZT[p, free[p]] = 1.0
+    B = np.empty((3, 3))
+    for f in range(k // 3):
+        for r in range(3):
+            for c in range(3):
+                B[r, c] = J_c[3 * f + r, cols[3 * f + c]]
+        Binv, ok = _inverse3(B)
+        if not ok:
+            return ZT, False
+        for c in range(3):
+            col = cols[3 * f + c]
+            for p in range(nf):
+                acc = 0.0
+                for r in range(3):
+                    acc += Binv[c, r] * J_c[3 * f + r, free[p]]
+                ZT[p, col] = -acc
+    A = mm_t(mm(ZT, M), ZT)  # Zᵀ M Z
+    La, ok = cholesky(A)
+    if not ok:
+        return ZT, False
+    return gram(lower_solve(La, ZT)), True  # (La⁻¹ Zᵀ)ᵀ (La⁻¹ Zᵀ)
+
+
+@njit(**_OPTS)
+def _inverse_inertia_terms(M, J_c, needed):
+    """X = M⁻¹ J_cᵀ and the Cholesky factor of S = J_c X (the QP's map R, and M_c⁻¹ P
+    when the null-space route is not taken); ok False when a factorisation fails.
+    Not computed (zeros, ok) when not needed."""
+    n = M.shape[0]
+    k = J_c.shape[0]
+    if not needed:
+        return np.zeros((n, k)), np.zeros((k, k)), True
+    Lm, ok = cholesky(M)
+    if not ok:
+        return np.zeros((n, k)), Lm[:k, :k].copy(), False
+    X = cho_solve(Lm, tr(J_c))
+    Ls, ok = cholesky(mm(J_c, X))
+    return X, Ls, ok
+
+
+@njit(**_OPTS)
 def _failed(n):
     z = np.zeros(3)
     return (False, np.zeros(n), z, z, z, z, z, z, z, z, z, 0.0, False, np.zeros((n, 1)),
@@ -317,9 +422,13 @@ def tick_algebra(
     J_2, drift_2, err_2, vel_des_2, acc_des_2, K_2, D_2, est_2, est_acc_2, est_prev_2,
     swing, J_1, drift_1, err_1, vel_des_1, acc_des_1, K_1, D_1, est_1, est_acc_1, est_prev_1,
     consistent_nullspace, consistent_prediction, use_fext_hat, cone_A, cone_b, qp_on,
-    always_qp, stop=FULL,
+    always_qp, leg_cols, legs, stop=FULL,
 ):
     """One tick's arithmetic from the model terms to tau_u, tau_map, eta and R.
+
+    leg_cols: the 3 joint columns of each stance foot's leg (`leg_columns`), legs:
+    whether they were found; M_c^-1 P then comes from a null-space basis of J_c
+    (`_nullspace_inverse`), else from M^-1.
 
     est_*: (has previous velocity, alpha, dt, use acceleration) of each estimator,
     with its filtered acceleration and previous task velocity. Returns ok = False
@@ -334,16 +443,12 @@ def tick_algebra(
     if not ok:
         return _failed(n)
     Jc_T_pinv = cho_solve(L, J_c)  # (k, n) = (J_c^T)^+
-    Lm, ok_m = cholesky(M)
-    if not ok_m:
+    W, have_W = _nullspace_inverse(M, J_c, leg_cols) if legs else (M, False)
+    X, Ls, ok_x = _inverse_inertia_terms(M, J_c, not have_W)
+    if not ok_x:
         return _failed(n)
-    Minv = cho_inverse(Lm)
-    XT = mm(J_c, Minv)  # (k, n) = X^T, X = M^-1 J_c^T
-    X = tr(XT)
-    Ls, ok_s = cholesky(mm(J_c, X))  # S = J_c M^-1 J_c^T
-    if not ok_s:
-        return _failed(n)
-    W = Minv - gram(lower_solve(Ls, XT))  # M_c^-1 P = M^-1 - X S^-1 X^T
+    if not have_W:  # M_c^-1 P = M^-1 - X S^-1 X^T
+        W = cho_inverse(cholesky(M)[0]) - gram(lower_solve(Ls, tr(X)))
     if stop == PROJECTIONS:
         return _failed(n)
 
@@ -445,6 +550,10 @@ def tick_algebra(
             break
     if qp_on and (always_qp or not inside):  # the QP's maps, only for a QP to solve
         tau_map = Jc_T - mm_t(NE, np.ascontiguousarray(J_c[:, :6]))  # (n, k) = M_g J_c^T
+        if consistent_prediction and have_W:
+            X, Ls, ok_x = _inverse_inertia_terms(M, J_c, True)
+            if not ok_x:
+                return _failed(n)
         if consistent_prediction:
             # Jc_T_pinv (tau_map - M W tau_map), with M W = I - J_c^T S^-1 X^T and
             # Jc_T_pinv J_c^T = I: R = S^-1 X^T tau_map
@@ -572,7 +681,8 @@ def tick(
     (3 x 3 each), row-major; est (EST_SIZE,): estimator state, updated in place on success;
     params: (alpha, dt, use acceleration, consistent N_1, consistent prediction,
     use F-hat, QP on, QP solved every tick (a tangential cost): else only when F_c = 0
-    violates a cone; tau_map and R are NaN when no QP needs them); effort_limit: (n - 6,) joint torque limits [Nm], for tau_joints with
+    violates a cone, tau_map and R are NaN when no QP needs them; the null-space route
+    to M_c^-1 P); effort_limit: (n - 6,) joint torque limits [Nm], for tau_joints with
     F_c = 0; out: the results, written as `out_layout` says (one buffer: each
     array handed back to Python costs more than its arithmetic). Returns (ok,
     whether F_c = 0 satisfies the cones, the number of values written).
@@ -598,6 +708,10 @@ def tick(
     g = g_full.copy()
     h = nle - (1.0 - gravity_scale) * g
     m = stance_rows.shape[0]
+    leg_cols, legs = leg_columns(masks, stance_rows)
+    nullspace = False
+    if legs and params[8] > 0.5:
+        nullspace = True
     J_c = np.empty((3 * m, n))
     drift_c = np.empty(3 * m)
     for i in range(m):
@@ -625,7 +739,7 @@ def tick(
         swing, J_1, drift_1, err_1, vel_des_1, acc_des_1, K_1, D_1, flags_1,
         est[17:20].copy(), est[14:17].copy(),
         params[3] > 0.5, params[4] > 0.5, params[5] > 0.5, cone_A, cone_b, params[6] > 0.5,
-        params[7] > 0.5, stop,
+        params[7] > 0.5, leg_cols, nullspace, stop,
     )
     ok = ok and ok_log
     if not ok:
