@@ -281,3 +281,30 @@ def test_both_routes_give_the_same_tick(tight, monkeypatch):
             for out in outs.values():
                 assert_same(ref_out, out, settings, refs)
             np.testing.assert_allclose(outs[True].tau_u, outs[False].tau_u, rtol=0, atol=EXACT)
+
+
+@pytest.mark.parametrize("data", [FOUR, THREE, PUSH], ids=["four_feet", "three_feet", "push"])
+def test_fast_output_reads_as_a_control_output(tight, data):
+    """Every ControlOutput field of the fast tick's lazily made output is there, of the
+    reference's type, its model terms equal to the reference's to 1e-11; a field is made
+    once (the same object on a second read) and an unknown name is an AttributeError."""
+    sim = _sim(data)
+    settings = controller_settings(sim.cfg)
+    q, v = sim.world.state()
+    refs = sim.scenario.references(0.0)
+    a = reference.HierarchicalController(sim.robot, settings).step(q, v, refs)
+    b = FastHierarchicalController(sim.robot, settings).step(q, v, refs)
+    for name in reference.ControlOutput._fields:
+        x, y = getattr(a, name), getattr(b, name)
+        assert type(x) is type(y) or isinstance(x, np.ndarray) and isinstance(y, np.ndarray), name
+        assert getattr(b, name) is y, name
+    assert set(b.timing_us) == set(a.timing_us)
+    for name in ("M", "h", "g", "base_pos", "base_rot", "J_base", "drift_base"):
+        np.testing.assert_allclose(getattr(b.terms, name), getattr(a.terms, name), rtol=0,
+                                   atol=1e-11, err_msg=name)
+    for name in ("foot_pos", "J_foot", "drift_foot"):
+        assert set(getattr(b.terms, name)) == set(getattr(a.terms, name))
+        for leg, value in getattr(a.terms, name).items():
+            np.testing.assert_allclose(getattr(b.terms, name)[leg], value, rtol=0, atol=1e-11)
+    with pytest.raises(AttributeError):
+        b.no_such_field

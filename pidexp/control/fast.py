@@ -384,6 +384,58 @@ def _read_only(a: np.ndarray) -> np.ndarray:
     return a
 
 
+class _Lazy:
+    """A field of `_TickOutput` made by ``make(output, name)`` when first read, then kept
+    in the output's __dict__ (which Python reads before a descriptor without __set__)."""
+
+    __slots__ = ("name", "make")
+
+    def __init__(self, make):
+        self.make = make
+
+    def __set_name__(self, owner, name: str) -> None:
+        self.name = name
+
+    def __get__(self, obj, owner=None):
+        if obj is None:
+            return self
+        value = obj.__dict__[self.name] = self.make(obj, self.name)
+        return value
+
+
+def _view(out: "_TickOutput", name: str) -> np.ndarray:
+    sl, shape = out._plan.fields[name]
+    return out._buf[sl] if shape is None else out._buf[sl].reshape(shape)
+
+
+def _swing_view(out: "_TickOutput", name: str) -> np.ndarray | None:
+    return _view(out, name) if out._swing else None
+
+
+def _contact_force(out: "_TickOutput", name: str) -> dict[str, np.ndarray]:
+    eta = out.eta
+    return {leg: eta[rows] for leg, rows in out._plan.force_rows}
+
+
+def _timing_us(out: "_TickOutput", name: str) -> dict[str, float]:
+    t0, t1, t2, t3 = out._times
+    timing = _timing(t0, t1, t2)
+    timing["tick_us"] = (t3 - t0) * 1e6
+    return timing
+
+
+def _terms(out: "_TickOutput", name: str) -> RobotTerms:
+    buf, plan = out._buf, out._plan
+    n = out.M.shape[0]
+    foot_pos, J_foot, drift_foot = ({leg: buf[sl] for leg, sl in rows} for rows in plan.foot_rows)
+    return RobotTerms(
+        M=out.M, h=out.h, g=out.g, foot_pos=foot_pos,
+        J_foot={leg: J.reshape(3, n) for leg, J in J_foot.items()}, drift_foot=drift_foot,
+        base_pos=out.base_pos, base_rot=out.base_rot, J_base=out.J_base,
+        drift_base=out.drift_base,
+    )
+
+
 class _TickOutput:
     """The `ControlOutput` of a fast tick, its fields made from the kernel's result buffer
     when first read.
@@ -391,7 +443,8 @@ class _TickOutput:
     A tick's product is `tau_joints`; the other fields (views of the buffer, the
     `RobotTerms`, the zero F_c of a skipped QP) are for logs and tests, and making
     all of them every tick cost more than the projections. Same names, same values
-    as `ControlOutput`; qp_status "" marks a tick whose QP is still to be solved."""
+    as `ControlOutput`; a QP tick sets tau, tau_c, F_c, slack and contact_force itself.
+    The buffer's other results (M, tau_map, R, ...) read the same way."""
 
     __slots__ = ("tau_joints", "qp_status", "v", "_buf", "_plan", "_swing", "_times",
                  "__dict__")
@@ -409,49 +462,16 @@ class _TickOutput:
         else:
             self._times = timing
 
-    def __getattr__(self, name: str):  # a field not read before
-        if name.startswith("__"):
-            raise AttributeError(name)
-        value = self._make(name)
-        self.__dict__[name] = value
-        return value
-
-    def _make(self, name: str):
-        buf, plan = self._buf, self._plan
-        if name in ("F_1", "fext_hat_swing") and not self._swing:
-            return None
-        if name == "gravity_norm":
-            return float(buf[plan.fields["gravity_norm"][0].start])
-        field = plan.fields.get(name)
-        if field is not None:
-            sl, shape = field
-            return buf[sl] if shape is None else buf[sl].reshape(shape)
-        if name == "tau_c":
-            return np.zeros(self.tau.shape[0])
-        if name == "F_c":
-            return np.zeros(plan.zero_force.shape[0])
-        if name == "slack":
-            return np.zeros(len(plan.force_rows))
-        if name == "contact_force":
-            eta = self.eta
-            return {leg: eta[rows] for leg, rows in plan.force_rows}
-        if name == "timing_us":
-            t0, t1, t2, t3 = self._times
-            timing = _timing(t0, t1, t2)
-            timing["tick_us"] = (t3 - t0) * 1e6
-            return timing
-        if name == "terms":
-            n = self.M.shape[0]
-            foot_pos, J_foot, drift_foot = (
-                {leg: buf[sl] for leg, sl in rows} for rows in plan.foot_rows
-            )
-            return RobotTerms(
-                M=self.M, h=self.h, g=self.g, foot_pos=foot_pos,
-                J_foot={leg: J.reshape(3, n) for leg, J in J_foot.items()},
-                drift_foot=drift_foot, base_pos=self.base_pos, base_rot=self.base_rot,
-                J_base=self.J_base, drift_base=self.drift_base,
-            )
-        raise AttributeError(f"{type(self).__name__} has no field {name!r}")
+    tau, tau_u, F_2, fext_hat, eta = (_Lazy(_view) for _ in range(5))
+    M, h, g, base_pos, base_rot, J_base, drift_base, tau_map, R = (_Lazy(_view) for _ in range(9))
+    F_1, fext_hat_swing = _Lazy(_swing_view), _Lazy(_swing_view)
+    gravity_norm = _Lazy(lambda out, name: float(out._buf[out._plan.fields[name][0].start]))
+    tau_c = _Lazy(lambda out, name: np.zeros(out.tau.shape[0]))
+    F_c = _Lazy(lambda out, name: np.zeros(out._plan.zero_force.shape[0]))
+    slack = _Lazy(lambda out, name: np.zeros(len(out._plan.force_rows)))
+    contact_force = _Lazy(_contact_force)
+    timing_us = _Lazy(_timing_us)
+    terms = _Lazy(_terms)
 
 
 # (has a previous velocity, that velocity, the filtered acceleration) in kernel.tick's state
