@@ -25,6 +25,7 @@ import pinocchio as pin
 
 from experiments.standing import ZERO3, ZERO6, min_jerk, standing_configuration
 from pidexp.control.controller import References
+from pidexp.control.fast import FastTerms
 from pidexp.control.tasks import TaskReference
 from pidexp.gait.footholds import compute_foothold
 from pidexp.gait.schedule import GaitPhase, GaitSchedule
@@ -33,7 +34,6 @@ from pidexp.gait.touchdown import Touchdown, TouchdownDetector, velocity_error
 from pidexp.robot import FEET, PinocchioRobot
 from pidexp.sim.terrain import Terrain
 
-LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
 class WalkScenario:
@@ -46,6 +46,8 @@ class WalkScenario:
         self.terrain = terrain
         self.q0 = standing_configuration(robot, terrain)
         self._data = robot.model.createData()
+        self._kinematics = FastTerms(robot)  # the feet's positions and velocities each tick
+        self._offsets_of: dict | None = None  # the normals self._offsets were made for
         normal = terrain.normal(0.0, 0.0)
         self.normals = {leg: normal.copy() for leg in FEET}
         feet0, _ = self._feet(self.q0, np.zeros(robot.model.nv))
@@ -67,6 +69,7 @@ class WalkScenario:
         self.swing: SwingTrajectory | None = None
         self.touchdowns: list[Touchdown] = []
         self._tick_touchdown: Touchdown | None = None
+        self._swing_ref: tuple = (None, None, None)  # (trajectory, tau, its reference)
         self._verr: float | None = None
 
     def initial_state(self) -> tuple[np.ndarray, np.ndarray]:
@@ -79,17 +82,12 @@ class WalkScenario:
         centre's), the derivative of the position the swing trajectory prescribes; the
         material point at the bottom of a rotating foot moves by omega x d more (about
         0.09 m/s in a swing here), which is not a departure from the trajectory."""
-        model, data = self.robot.model, self._data
-        pin.forwardKinematics(model, data, q, v)
-        pin.updateFramePlacements(model, data)
-        pos, vel = {}, {}
-        for leg in FEET:
-            fid = self.robot.foot_frames[leg]
-            d = -self.robot.foot_radius * self.normals[leg]
-            twist = pin.getFrameVelocity(model, data, fid, LWA)
-            pos[leg] = data.oMf[fid].translation + d
-            vel[leg] = twist.linear.copy()
-        return pos, vel
+        state = self._kinematics.foot_centres(q, v)
+        normals = self.normals
+        if self._offsets_of is not normals:  # d = -r n per foot, made once per normals
+            self._offsets = -self.robot.foot_radius * np.array([normals[leg] for leg in FEET])
+            self._offsets_of = normals
+        return dict(zip(FEET, state[:4] + self._offsets)), dict(zip(FEET, state[4:]))
 
     def torso_target(self, feet: dict[str, np.ndarray], swing_leg: str | None) -> np.ndarray:
         """Weighted average of the feet (the swing leg's weight shrunk by walk.torso_shift;
@@ -122,6 +120,7 @@ class WalkScenario:
         if phase.kind == "swing":
             tau = t - phase.t_start
             ref = self.swing.reference(tau)
+            self._swing_ref = (self.swing, tau, ref)
             leg = phase.leg
             self._verr = velocity_error(vel[leg], ref.vel)
             touchdown = self.detector.check(
@@ -160,12 +159,19 @@ class WalkScenario:
         swing_leg, swing, stance = None, None, FEET
         if phase.kind == "swing":
             swing_leg = phase.leg
-            swing = self.swing.reference(t - phase.t_start)
+            swing = self._swing_reference(t - phase.t_start)
             stance = tuple(leg for leg in FEET if leg != swing_leg)
         return References(
             stance=stance, torso=torso, swing_leg=swing_leg, swing=swing, normals=self.normals,
             gravity_scale=self.cfg.controller.gravity_comp.scale(t),
         )
+
+    def _swing_reference(self, tau: float):
+        """The swing trajectory at tau, as `_advance` computed it this tick if it did."""
+        trajectory, tau_seen, ref = self._swing_ref
+        if trajectory is self.swing and tau_seen == tau:
+            return ref
+        return self.swing.reference(tau)
 
     def tick_columns(self) -> dict:
         """Gait columns of this tick's CSV row (the same keys every tick)."""

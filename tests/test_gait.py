@@ -260,3 +260,31 @@ def test_printed_nullspace_loses_the_walk_at_the_first_lift_off(tmp_path):
             "controller": {"nullspace": "printed"}}
     m = run_variant(load_config_dict(data, "walk_printed.yaml"), tmp_path).metrics
     assert m["fall"] and 1.1 < m["fall_time"] < 2.0
+
+
+def test_walk_feet_match_pinocchio_frames():
+    """The walk's contact points and foot velocities (one computeJointJacobians and a
+    compiled call) against pinocchio's frame placements and LOCAL_WORLD_ALIGNED frame
+    velocities, on random states and tilted normals."""
+    import pinocchio as pin
+
+    sim = Simulation(walk_config(1.0))
+    scenario, robot = sim.scenario, sim.robot
+    model, data = robot.model, robot.model.createData()
+    rng = np.random.default_rng(2)
+    for _ in range(10):
+        q = scenario.q0.copy()
+        q[7:] += rng.normal(0.0, 0.3, 12)
+        q[3:7] = pin.Quaternion(pin.exp3(rng.normal(0.0, 0.3, 3))).coeffs()
+        v = rng.normal(0.0, 2.0, model.nv)
+        n = rng.normal([0.0, 0.0, 1.0], 0.2)
+        scenario.normals = {leg: n / np.linalg.norm(n) for leg in FEET}
+        pos, vel = scenario._feet(q, v)
+        pin.forwardKinematics(model, data, q, v)
+        pin.updateFramePlacements(model, data)
+        for leg in FEET:
+            fid = robot.foot_frames[leg]
+            expected = data.oMf[fid].translation - robot.foot_radius * scenario.normals[leg]
+            twist = pin.getFrameVelocity(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
+            np.testing.assert_allclose(pos[leg], expected, rtol=0, atol=1e-13)
+            np.testing.assert_allclose(vel[leg], twist.linear, rtol=0, atol=1e-12)

@@ -113,6 +113,13 @@ class FastTerms:
             self._offsets[key] = hit
         return hit
 
+    def foot_centres(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """(8, 3): positions [m], then velocities [m/s], of the foot frames (the sphere
+        centres, FEET order), world: one `computeJointJacobians` and one compiled call
+        instead of a frame velocity call per foot."""
+        pin.computeJointJacobians(self.model, self.data, q)
+        return kernel.foot_centres(self._addresses, v, self._flat_local, self._flat_masks)
+
     def compute(
         self, q: np.ndarray, v: np.ndarray, normals: dict[str, np.ndarray], gravity_scale: float
     ) -> RobotTerms:

@@ -806,3 +806,36 @@ def apply_contact_force(tau_u, tau_map, eta, R, F_c, effort_limit):
     for j in range(n - 6):
         tau_joints[j] = min(max(tau[6 + j], -effort_limit[j]), effort_limit[j])
     return tau_c, lam, tau, tau_joints
+
+
+@njit(**_OPTS)
+def foot_centres(addresses, v, local, masks):
+    """Positions and velocities (4, 3) of the foot frames (FEET order) after pinocchio's
+    `computeJointJacobians`: the frame origin c of joint placement (R, t) is R l + t and
+    its velocity J_lin v + (J_ang v) x c over the foot's chain (data.J is expressed at
+    the world origin). local: (15,) and masks: (5 n,) raveled as in `tick`. One (8, 3)
+    result, the positions then the velocities (each returned array costs ~1 µs)."""
+    n = v.shape[0]
+    _, J, _, _, _, rots, trans = pinocchio_arrays(addresses, n)
+    local = local.reshape((5, 3))
+    masks = masks.reshape((5, n))
+    out = np.empty((8, 3))
+    pos = out[:4]
+    vel = out[4:]
+    for f in range(4):
+        c = mv(rots[f], local[f]) + trans[f]
+        u0 = u1 = u2 = w0 = w1 = w2 = 0.0
+        for j in range(n):
+            if masks[f, j]:
+                vj = v[j]
+                u0 += J[0, j] * vj
+                u1 += J[1, j] * vj
+                u2 += J[2, j] * vj
+                w0 += J[3, j] * vj
+                w1 += J[4, j] * vj
+                w2 += J[5, j] * vj
+        pos[f] = c
+        vel[f, 0] = u0 + (w1 * c[2] - w2 * c[1])
+        vel[f, 1] = u1 + (w2 * c[0] - w0 * c[2])
+        vel[f, 2] = u2 + (w0 * c[1] - w1 * c[0])
+    return out
