@@ -52,6 +52,40 @@ class RunResult(NamedTuple):
     metrics: dict
     status: str  # complete | failed | interrupted
     wall_s: float
+    loop: dict | None = None  # the tick loop's own wall time and its split (`LoopTiming.summary`)
+
+
+class LoopTiming:
+    """Wall time of the tick loop and of its parts, accumulated tick by tick
+    (`time.perf_counter` deltas; a few calls per tick).
+
+    - controller: the scenario's references and the controller's step;
+    - physics: MuJoCo's steps (torques held, pushes applied);
+    - logging: the measured foot contacts, the CSV row and MCAP messages, the Foxglove
+      scene and the recorder's writes;
+    - other: the rest of the loop (state conversions, fall and divergence checks,
+      progress, rendering).
+    """
+
+    def __init__(self) -> None:
+        self.controller = self.physics = self.logging = 0.0
+        self.loop = 0.0
+        self.ticks = 0
+
+    def summary(self, control_dt: float) -> dict:
+        n = max(self.ticks, 1)
+        parts = {"physics": self.physics, "controller": self.controller,
+                 "logging": self.logging}
+        other = self.loop - sum(parts.values())
+        simulated = self.ticks * control_dt
+        return {
+            "ticks": self.ticks,
+            "simulated_s": simulated,
+            "loop_wall_s": self.loop,
+            "loop_realtime_factor": simulated / self.loop if self.loop > 0 else None,
+            **{f"{k}_us": 1e6 * v / n for k, v in parts.items()},
+            "other_us": 1e6 * other / n,
+        }
 
 
 @lru_cache(maxsize=1)
@@ -131,19 +165,29 @@ class Simulation:
         self.ticks = int(round(cfg.duration / cfg.control.dt))
         self._frames: dict[bytes, np.ndarray] = {}
         self._q0_rpy = rpy_of_quat_xyzw(self.scenario.q0[3:7])  # the fall check's reference
+        self.timing = LoopTiming()
         self.world.reset(*self.scenario.initial_state())
 
     def tick(self) -> tuple[float, References, ControlOutput, dict[str, FootContact], np.ndarray]:
         """One control tick: control at t, then physics to t + control.dt."""
+        clock, timing = time.perf_counter, self.timing
         t = self.world.time
         q, v = self.world.state()
         self.state_at_tick = (q, v)  # the state this tick's control was computed at
+        t0 = clock()
         ref = self.scenario.references(t, q, v)
         out = self.controller.step(q, v, ref)
+        t1 = clock()
         wrench = self.world.applied_wrench(self.pushes, t)
         self.world.step(out.tau_joints, self.substeps, self.pushes)
+        t2 = clock()
         self.check_state()
-        return t, ref, out, self.world.foot_contacts(), wrench
+        t3 = clock()
+        contacts = self.world.foot_contacts()
+        timing.controller += t1 - t0
+        timing.physics += t2 - t1
+        timing.logging += clock() - t3
+        return t, ref, out, contacts, wrench
 
     def contact_frame(self, normal: np.ndarray) -> np.ndarray:
         """The contact frame of a terrain normal, built once per normal."""
@@ -352,8 +396,10 @@ def run_variant(
         renderer = RunRenderer(sim, out_dir)
     status, reason, fail_time = "complete", None, None
     scene = FoxgloveScene(sim)
+    clock, timing = time.perf_counter, sim.timing
     with catch_stop_signals() as stop, RunRecorder(out_dir) as recorder:
         scene.register(recorder)
+        loop0 = clock()
         for _ in range(sim.ticks):
             if stop.requested:
                 break
@@ -363,15 +409,19 @@ def run_variant(
             except SimulationDiverged as exc:
                 status, reason, fail_time = "failed", str(exc), sim.world.time
                 break
+            log0 = clock()
             row, messages = tick_record(sim, t, ref, out, contacts, wrench)
             messages.update(scene.messages(t, ref, contacts, encoded=True))
             recorder.log_tick(t, row, messages)
+            timing.logging += clock() - log0
+            timing.ticks += 1
             if renderer is not None:
                 renderer.after_tick(t, ref, contacts)
             if progress is not None:
                 progress(t + cfg.control.dt)
             if fell:
                 break
+    timing.loop = clock() - loop0  # with the recorder's close: its last chunk and flush
     if renderer is not None:
         renderer.close()
     if stop.requested and status == "complete":
@@ -385,4 +435,5 @@ def run_variant(
     metrics["wall_s"] = wall
     metrics["realtime_factor"] = (len(df) * cfg.control.dt) / wall if wall > 0 else None
     write_metrics(metrics_path, metrics, status=status, reason=reason)
-    return RunResult(run_dir=out_dir, metrics=metrics, status=status, wall_s=wall)
+    return RunResult(run_dir=out_dir, metrics=metrics, status=status, wall_s=wall,
+                     loop=timing.summary(cfg.control.dt))
