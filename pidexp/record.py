@@ -12,6 +12,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import re
 import struct
 import zlib
 from dataclasses import dataclass, field
@@ -19,6 +20,7 @@ from pathlib import Path
 from typing import Any, BinaryIO
 
 import numpy as np
+import orjson
 import zstandard
 from mcap.data_stream import RecordBuilder
 from mcap.opcode import Opcode
@@ -56,7 +58,7 @@ def _dict_jsonable(value: dict) -> dict:
 
 def _array_jsonable(value: np.ndarray) -> Any:
     kind = value.dtype.kind
-    if kind == "f":
+    if kind == "f" and value.ndim == 1:  # (nested lists of a 2-d array: the generic path)
         values = value.tolist()
         total = sum(values)  # finite only when every value is (else: NaN/inf -> None below)
         return values if total - total == 0.0 else to_jsonable(values)
@@ -103,26 +105,39 @@ def _to_jsonable(value: Any) -> Any:
 
 
 def json_payload(message: Any) -> bytes:
-    """``json.dumps(to_jsonable(message))`` (compact, no NaN) as bytes, faster.
+    """``json.dumps(to_jsonable(message))`` (compact, no NaN) as bytes, or text that decodes
+    to the same JSON value, faster.
 
-    The C encoder writes numpy arrays (through `_numpy_json`), numpy floats (as floats)
-    and tuples itself, which is the plain copy's JSON as long as every value is finite
-    and every dict key a str; otherwise (it raises on NaN / inf / an unknown type) the
-    plain copy is made after all."""
-    if _str_keys(message):
-        try:
-            return json.dumps(message, separators=(",", ":"), allow_nan=False,
-                              default=_numpy_json).encode()
-        except (ValueError, TypeError):
-            pass
+    orjson writes the message itself when it holds only exact str / int / float / bool /
+    None / list / tuple / dict values with str keys, and numpy arrays and scalars through
+    `_numpy_json` (``tolist()`` / ``float()``: the values `to_jsonable` gives). Like
+    `to_jsonable`, it writes NaN and inf as null. Anything else (a non-str dict key, an
+    int beyond 64 bits, a subclass, a dataclass, a date, an unknown type) makes it raise,
+    and the plain copy is written by `json` as before. Its floats are shortest
+    round-trip texts (``1e-05`` may read ``0.00001``): the decoded values are the same."""
+    try:
+        return orjson.dumps(message, default=_numpy_json, option=_ORJSON_STRICT)
+    except TypeError:  # orjson.JSONEncodeError is a TypeError
+        pass
     return json.dumps(to_jsonable(message), separators=(",", ":"), allow_nan=False).encode()
 
 
+# Subclasses of str / int / dict / list, dataclasses and dates go to `_numpy_json` (which
+# refuses them) rather than being written by orjson's own rules.
+_ORJSON_STRICT = (orjson.OPT_PASSTHROUGH_SUBCLASS | orjson.OPT_PASSTHROUGH_DATACLASS
+                  | orjson.OPT_PASSTHROUGH_DATETIME)
+
+
 def _numpy_json(value: Any) -> Any:
-    """What the JSON encoder cannot write itself, as `to_jsonable` converts it (finite)."""
+    """What orjson does not write itself, as `to_jsonable` converts it: numpy arrays of
+    bools, ints and floats as lists, numpy scalars as Python numbers (floats of every
+    width as the Python float of their value; orjson's own numpy option would write a
+    float32 by its float32 digits)."""
     kind = type(value)
     if kind is np.ndarray and value.dtype.kind in "biuf":
         return value.tolist()
+    if kind is np.float64 or isinstance(value, np.floating):
+        return float(value)
     if isinstance(value, np.bool_):
         return bool(value)
     if isinstance(value, np.integer):
@@ -130,19 +145,17 @@ def _numpy_json(value: Any) -> Any:
     raise TypeError(f"{kind.__name__} is left to to_jsonable")
 
 
-def _str_keys(value: Any) -> bool:
-    """Whether every dict in `value` (nested in dicts and lists) has str keys only: a
-    bool or None key is "true" / "null" to the encoder but "True" / "None" to to_jsonable."""
-    kind = type(value)
-    if kind is dict:
-        return all(type(k) is str for k in value) and all(
-            _str_keys(v) for v in value.values() if type(v) in _CONTAINERS)
-    if kind is list or kind is tuple:
-        return all(_str_keys(v) for v in value if type(v) in _CONTAINERS)
-    return True
-
-
-_CONTAINERS = (dict, list, tuple)
+def plain_payload(message: Any) -> bytes:
+    """``json.dumps(message, allow_nan=False)`` (compact) of a plain JSON value, or text
+    decoding to the same value: orjson, unless its text has a null (which a NaN or inf
+    would give), then `json`, which raises on NaN / inf as before."""
+    try:
+        payload = orjson.dumps(message, option=orjson.OPT_PASSTHROUGH_SUBCLASS)
+    except TypeError:
+        payload = b"null"
+    if b"null" not in payload:
+        return payload
+    return json.dumps(message, separators=(",", ":"), allow_nan=False).encode()
 
 
 def json_schema(value: Any) -> dict:
@@ -213,6 +226,69 @@ def format_row(row: dict[str, Any], columns: list[str]) -> list[str]:
     """The CSV cells of `row` in `columns` order (`format_cell` of each, blank when absent)."""
     get, cell = row.get, _CELL.get
     return [(cell(type(v)) or format_cell)(v) for v in map(get, columns)]
+
+
+_PLAIN_CELLS = frozenset((float, int, str, type(None)))
+# numpy's scalars whose Python number (.item()) format_cell writes as it writes them
+_NUMPY_NUMBERS = frozenset((np.float64, np.float32, np.float16, np.int64, np.int32, np.int16,
+                            np.int8, np.uint64, np.uint32, np.uint16, np.uint8))
+_QUOTED = re.compile(rb'"[^"]*"')  # the str cells in orjson's text (no escapes: no '\"')
+_DIGIT = re.compile(rb"[0-9]")
+# orjson writes a float with the digits of repr (both shortest round-trip), in repr's
+# layout but for exponents (repr: |x| < 1e-4 or >= 1e16): one-digit negative exponents
+# unpadded (e-7 for e-07; e-1 .. e-5 never occur), positive ones unsigned (e16 for e+16),
+# and [1e-5, 1e-4) as plain decimals (0.0000152 for 1.52e-05).
+# With no digit in a str cell, these match numbers only (and both start with a literal:
+# the regex engine skips to it).
+_PAD_EXPONENT = re.compile(rb"e-(?=[0-9][,\]])")  # -> e-0
+_SIGN_EXPONENT = re.compile(rb"e(?=[0-9])")  # -> e+
+_TINY_DECIMAL = re.compile(rb"0\.0000[0-9]+")
+
+
+def _tiny_repr(match: re.Match) -> bytes:
+    """A plain decimal in [1e-5, 1e-4) in repr's layout (``0.0000152`` -> ``1.52e-05``),
+    when it is a whole cell (not the tail of ``10.00001``)."""
+    before = match.string[match.start() - 1]
+    if before not in b"[,-":
+        return match[0]
+    digits = match[0][6:]
+    return digits[:1] + (b"." + digits[1:] if len(digits) > 1 else b"") + b"e-05"
+
+
+def format_line(row: dict[str, Any], columns: list[str]) -> str | None:
+    """``",".join(format_row(row, columns))`` when that is the text of the row as
+    csv.writer writes it (no cell needs quoting), else None (the caller then formats
+    the cells one by one).
+
+    The common row (exact floats, ints, strs and Nones) is written by orjson as a JSON
+    array and turned into the CSV line: its floats are shortest round-trip texts, the
+    digits of repr, put in repr's layout where they differ (the exponents); ints are
+    their digits; Nones (null) become blank cells and strs lose their quotes. A row that
+    this would write otherwise than `format_cell` is left to the cell-by-cell path: a
+    bool (numpy numbers are written as their Python numbers), a NaN or inf (null too, but blank / "inf" in the CSV), a str
+    with a character JSON escapes, a digit (the exponent rewrite looks at digits), a
+    comma (csv.writer quotes it) or the text "null"."""
+    values = list(map(row.get, columns))
+    if len(values) < 2:
+        return None
+    if not _PLAIN_CELLS.issuperset(map(type, values)):  # numpy numbers: as Python's
+        values = [v.item() if type(v) in _NUMPY_NUMBERS else v for v in values]
+        if not _PLAIN_CELLS.issuperset(map(type, values)):
+            return None
+    try:
+        text = orjson.dumps(values)
+    except TypeError:  # an int beyond 64 bits
+        return None
+    if (b"\\" in text or text.count(b"null") != values.count(None)
+            or (b'"' in text and _DIGIT.search(b"".join(_QUOTED.findall(text))))):
+        return None
+    text = _SIGN_EXPONENT.sub(b"e+", _PAD_EXPONENT.sub(b"e-0", text))
+    if b"0.0000" in text:
+        text = _TINY_DECIMAL.sub(_tiny_repr, text)
+    line = (b"," + text[1:-1]).replace(b",null", b",")[1:].replace(b'"', b"").decode()
+    if line.count(",") != len(values) - 1:
+        return None
+    return line
 
 
 _MESSAGE_HEAD = struct.Struct("<BQHIQQ")  # opcode, record length, channel, sequence, 2 times
@@ -441,7 +517,7 @@ class RunRecorder:
             if type(message) is bytes:  # already the JSON payload (a channel of add_channel)
                 payload = message
             elif topic in self._plain:
-                payload = json.dumps(message, separators=(",", ":"), allow_nan=False).encode()
+                payload = plain_payload(message)
             elif channel_id is not None:
                 payload = json_payload(message)
             else:  # a topic's first message: its schema is inferred from the plain copy
@@ -493,13 +569,15 @@ class RunRecorder:
                 f"tick {self._ticks} has columns {extra} not in the first row; "
                 "the CSV columns are fixed by the first row"
             )
-        cells = format_row(row, self._columns)
-        line = ",".join(cells)
-        if (line.count(",") == len(cells) - 1 > 0
-                and '"' not in line and "\n" not in line and "\r" not in line):
-            self._csv_file.write(line + "\n")  # what csv.writer writes when nothing is quoted
-        else:
-            self._csv.writerow(cells)
+        line = format_line(row, self._columns)
+        if line is None:
+            cells = format_row(row, self._columns)
+            line = ",".join(cells)
+            if not (line.count(",") == len(cells) - 1 > 0
+                    and '"' not in line and "\n" not in line and "\r" not in line):
+                self._csv.writerow(cells)
+                return
+        self._csv_file.write(line + "\n")  # what csv.writer writes when nothing is quoted
 
     def _channel(self, topic: str, first_message: dict) -> int:
         if topic not in self._channels:

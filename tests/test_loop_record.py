@@ -2,8 +2,10 @@
 
 - `McapWriter` writes the same bytes as ``mcap.writer.Writer`` (defaults, zstd), across
   chunk boundaries and with channels registered between messages;
-- `format_row` gives `format_cell` of each cell; `to_jsonable`'s type dispatch gives the
-  generic conversion;
+- `format_row` gives `format_cell` of each cell, and `format_line` (orjson's text of the
+  row, rewritten where it differs) the text of those cells, or None; `to_jsonable`'s
+  type dispatch gives the generic conversion; `json_payload` (orjson) and `plain_payload`
+  decode to the JSON of the plain copy, type for type and bit for bit;
 - a pre-encoded ``/tf`` payload of `FoxgloveScene` is the JSON of its dict.
 """
 
@@ -15,7 +17,9 @@ import numpy as np
 import pytest
 from mcap.writer import CompressionType, Writer
 
-from pidexp.record import McapWriter, _to_jsonable, format_cell, format_row, to_jsonable
+from pidexp.record import (
+    McapWriter, _to_jsonable, format_cell, format_line, format_row, to_jsonable,
+)
 
 
 def _write(writer, plan) -> None:
@@ -131,10 +135,37 @@ def test_csv_rows_are_what_csv_writer_writes(tmp_path):
     assert (tmp_path / "one" / "timeseries.csv").read_text() == 'a\n""\n'
 
 
-@pytest.mark.parametrize("value", [*VALUES, {True: 1.0}, {None: [1]}, {"a": [{False: 2}]},
-                                   {"a": ({"b": np.float32(1.5)},)}, {"s": {1, 2}}],
-                         ids=range(len(VALUES) + 5))
+def same_json(a, b) -> bool:
+    """Equal decoded JSON values, type for type (1 is not 1.0 nor True) and float bits
+    (-0.0 is not 0.0)."""
+    if type(a) is not type(b):
+        return False
+    if type(a) is dict:
+        return list(a) == list(b) and all(same_json(a[k], b[k]) for k in a)
+    if type(a) is list:
+        return len(a) == len(b) and all(same_json(x, y) for x, y in zip(a, b))
+    if type(a) is float:
+        return a.hex() == b.hex()
+    return a == b
+
+
+TRICKY = [float("nan"), float("inf"), -float("inf"), -0.0, 0.0, 1e-300, 5e-324, 1e-5,
+          1.5e-5, 9.999999999999999e-05, 1e-4, 1e15, 1e16, 1.7976931348623157e308, 0.1,
+          1 / 3, -2.5e-7, 3, -7, 0, 2**63 - 1, 2**64, True, False, None, "", "LF", "é",
+          'q"x', "a\\b", "tab\t", np.float64(1e-5), np.float64("nan"), np.float64(-0.0),
+          np.float32(0.1), np.float32("inf"), np.float16(0.1), np.int64(-4), np.int32(7),
+          np.uint8(200), np.bool_(False), np.array([1e-300, -0.0, np.nan, np.inf]),
+          np.array([[1.0, 2.5e-6], [np.nan, 3.0]]), np.arange(6.0).reshape(2, 3)[:, 1],
+          np.array([0.1], dtype=np.float32), np.array([1, 2], dtype=np.int64),
+          np.array([True, False]), (1.0, None, "x"), [np.float64(2.0), [np.nan]]]
+
+
+@pytest.mark.parametrize("value", [*VALUES, *TRICKY, {"t": TRICKY}, {True: 1.0}, {None: [1]},
+                                   {"a": [{False: 2}]}, {"a": ({"b": np.float32(1.5)},)},
+                                   {"s": {1, 2}}, {1.5: 2}, {"a": {"b": {3: np.nan}}}],
+                         ids=range(len(VALUES) + len(TRICKY) + 8))
 def test_json_payload_is_the_json_of_the_plain_copy(value):
+    """orjson's text may differ (``1e16`` for ``1e+16``); its decoded value may not."""
     from pidexp.record import json_payload
 
     try:
@@ -143,4 +174,67 @@ def test_json_payload_is_the_json_of_the_plain_copy(value):
         with pytest.raises(type(exc)):
             json_payload(value)
         return
-    assert json_payload(value) == expected.encode()
+    assert same_json(json.loads(json_payload(value)), json.loads(expected))
+
+
+PLAIN = [{"a": [1.0, -0.0, 1e-7, 1e22, 3, True, None, "x"]}, [{"b": {"c": [0.5]}}], "s", 1,
+         {"a": np.float64(0.25)}, {"a": [float("nan")]}, {"a": float("inf")}, {"a": {1, 2}},
+         {"null": "null"}]
+
+
+@pytest.mark.parametrize("value", PLAIN, ids=range(len(PLAIN)))
+def test_plain_payload_is_jsons_and_refuses_nan_as_it(value):
+    from pidexp.record import plain_payload
+
+    try:
+        expected = json.dumps(value, separators=(",", ":"), allow_nan=False)
+    except (TypeError, ValueError) as exc:
+        with pytest.raises(type(exc)):
+            plain_payload(value)
+        return
+    assert same_json(json.loads(plain_payload(value)), json.loads(expected))
+
+
+ROW_CELLS = [*CELLS, *[v for v in TRICKY if not isinstance(v, (np.ndarray, tuple, list))],
+             "stand", "solved", "null", "nullable", "x,y", "1e5", "e-7", "10.00001", "a\nb",
+             "cr\r", 1.52e-05, -1.52e-05, 0.000101, 10.00001, 123456789.125, 2.5e-7, -3.0e+20]
+
+
+def test_format_line_is_the_text_of_format_row_or_none():
+    """On rows of tricky cells (one at a time and mixed at random, with finite floats
+    of every magnitude around them): orjson's line is the cells' text, or None."""
+    import random
+
+    rng = random.Random(0)
+    taken = 0
+    rows = [{"a": 0.5, "b": v} for v in ROW_CELLS] + [{"b": v, "a": 1e-5} for v in ROW_CELLS]
+    for _ in range(3000):
+        n = rng.choice((2, 3, 20, 120))
+        row = {}
+        for i in range(n):
+            r = rng.random()
+            if r < 0.1:
+                v = rng.choice(ROW_CELLS)
+            elif r < 0.2:
+                v = None
+            else:
+                v = rng.choice((-1, 1)) * rng.random() * 10.0 ** rng.randint(-12, 22)
+            row[f"c{i}"] = v
+        rows.append(row)
+    for row in rows:
+        columns = [*row, "absent"] if rng.random() < 0.2 else list(row)
+        line = format_line(row, columns)
+        if line is not None:
+            taken += 1
+            assert line == ",".join(format_row(row, columns))
+    assert taken > len(rows) / 3  # the finite rows took the fast path
+
+
+def test_format_line_takes_numpy_scalars_and_refuses_what_it_cannot_write():
+    row = {"a": np.float64(1e-5), "b": np.int64(3), "c": np.float32(0.1), "d": "x"}
+    assert format_line(row, list(row)) == ",".join(format_row(row, list(row)))
+    for bad in (float("nan"), float("inf"), True, np.bool_(True), "x,y", 'q"', "null", 2**64,
+                "a1"):
+        row = {"a": 1.0, "b": bad}
+        assert format_line(row, list(row)) is None, bad
+    assert format_line({"a": 1.0}, ["a"]) is None  # one column: csv.writer quotes a blank
