@@ -41,7 +41,9 @@ class FootContact(NamedTuple):
 
 
 _FRAME_ROWS = [1, 2, 0]  # a foot's frame from MuJoCo's contact frame (n, t1, t2): t1, t2, n
-_FRAME_SIGNS = {s: np.array([[s], [1.0], [s]]) for s in (1.0, -1.0)}  # the foot as geom1: flip
+# A contact's row factors (sign, 1, sign) as sign * _SIGNED + _UNSIGNED, exactly: the foot's
+# rows t1 and n flip when it is geom1 (its normal points from the foot into the ground).
+_SIGNED, _UNSIGNED = np.array([[1.0], [0.0], [1.0]]), np.array([[0.0], [1.0], [0.0]])
 
 
 class World:
@@ -162,37 +164,57 @@ class World:
         """Measured contact force at each foot (summed over its contacts).
 
         Only the foot contacts are visited (found from MuJoCo's contact geom array,
-        not one Python object per contact), each reduced with the same arithmetic,
-        in the same order, as contact by contact."""
+        not one Python object per contact), and their arithmetic is done for all of them
+        at once by numpy with the operations of the contact-by-contact form, which give
+        the same bits (a stack of 3 x 3 products is the products one by one): world
+        force R^T f of each contact, a foot's sum from zero in contact order, its first
+        contact's frame, the force in that frame and the cone usage."""
         data, model = self.data, self.model
         contact = data.contact
         found = self._foot_contact_list(contact.geom)
-        frames = contact.frame.reshape(-1, 3, 3) if found else None  # rows: normal, t1, t2
-        local, local_force = self._local, self._local[:3]
-        force: dict[str, np.ndarray] = {}
-        frame: dict[str, np.ndarray] = {}
-        for i, leg, sign in found:  # sum from zero of sign * f (sign * f is f or -f exactly)
-            mujoco.mj_contactForce(model, data, i, local)
-            R = frames[i]
-            f = R.T @ local_force  # world force on geom2 (normal from geom1 to geom2)
-            total = force.get(leg)
-            if total is None:
-                force[leg] = f + 0.0 if sign > 0 else 0.0 - f
-            elif sign > 0:
-                total += f
-            else:
-                total -= f
-            if leg not in frame:  # rows sign * t1, t2, sign * normal
-                frame[leg] = R[_FRAME_ROWS] * _FRAME_SIGNS[sign]
+        if not found:
+            return {leg: FootContact(False, np.zeros(3), np.eye(3), float("nan")) for leg in FEET}
+        n = len(found)
+        index = [i for i, _, _ in found]
+        legs = [leg for _, leg, _ in found]
+        local = np.empty((n, 6))  # mj_contactForce's output, contact by contact
+        for k, i in enumerate(index):
+            mujoco.mj_contactForce(model, data, i, local[k])
+        frames = contact.frame.reshape(-1, 3, 3)  # rows: normal, t1, t2
+        if index != list(range(n)):
+            frames = frames[index]
+        elif len(frames) != n:
+            frames = frames[:n]
+        f = (frames.transpose(0, 2, 1) @ local[:, :3, None])[:, :, 0]  # on geom2, world
+        first = dict(zip(reversed(legs), range(n - 1, -1, -1)))  # each foot's first contact
+        flipped = [sign < 0 for _, _, sign in found]
+        if len(first) == n and not any(flipped):  # each foot once, as geom2: the common case
+            force = f + 0.0  # the sum from zero
+            axes = frames[:, _FRAME_ROWS]  # rows t1, t2, n
+            row = first
+        else:
+            signs = np.array([sign for _, _, sign in found])
+            signed = signs[:, None] * f  # sign * f is f or -f exactly
+            order = sorted(first.values())
+            force = np.zeros((n, 3))
+            np.add.at(force, [first[leg] for leg in legs], signed)  # in contact order: (0 + a) + b
+            force = force[order]
+            factors = signs[order][:, None, None] * _SIGNED + _UNSIGNED  # (sign, 1, sign)
+            axes = frames[order][:, _FRAME_ROWS] * factors
+            row = {leg: order.index(k) for leg, k in first.items()}
+        in_frame = axes @ force[:, :, None]  # the force in each foot's frame
+        hypot = np.hypot(in_frame[:, 0, 0], in_frame[:, 1, 0]).tolist()
+        normal = in_frame[:, 2, 0].tolist()
+        friction = self.friction
         out = {}
         for leg in FEET:
-            axes = frame.get(leg)
-            if axes is None:
+            k = row.get(leg)
+            if k is None:
                 out[leg] = FootContact(False, np.zeros(3), np.eye(3), float("nan"))
                 continue
-            fx, fy, fz = (axes @ force[leg]).tolist()
-            usage = float(np.hypot(fx, fy)) / (self.friction * fz) if fz > 1e-9 else float("inf")
-            out[leg] = FootContact(True, force[leg], axes, usage)
+            fz = normal[k]
+            usage = hypot[k] / (friction * fz) if fz > 1e-9 else float("inf")
+            out[leg] = FootContact(True, force[k], axes[k], usage)
         return out
 
     def _foot_contact_list(self, geom: np.ndarray) -> list[tuple[int, str, float]]:
