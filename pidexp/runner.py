@@ -161,6 +161,7 @@ class Simulation:
         self.push_bodies = sorted({push.body for push in self.pushes})
         self.push_columns = {body: _names(f"fext_body_{body}") for body in self.push_bodies}
         self.tau_columns = tuple(f"tau_{name}" for name in self.robot.joint_names)
+        self.joint_names = list(self.robot.joint_names)
         self.substeps = int(round(cfg.control.dt / cfg.sim.dt))
         self.ticks = int(round(cfg.duration / cfg.control.dt))
         self._frames: dict[bytes, np.ndarray] = {}
@@ -226,129 +227,152 @@ def _names(prefix: str) -> tuple[str, str, str]:
     return tuple(prefix + a for a in _XYZ)
 
 
-class _LegColumns(NamedTuple):
-    """CSV column names of one foot, built once rather than every tick."""
-
-    stance: str
-    contact: str
-    foot: tuple[str, str, str]
-    grf: tuple[str, str, str]
-    grf_pred: tuple[str, str, str]
-    slidevel: tuple[str, str, str]
-    cone: str
-    cone_pred: str
+def _leg_column_names(leg: str) -> list[str]:
+    """The CSV columns of one foot, in the row's order."""
+    return [f"stance_{leg}", f"contact_{leg}", *_names(f"foot_{leg}"), *_names(f"grf_{leg}"),
+            *_names(f"grf_pred_{leg}"), *_names(f"slidevel_{leg}"), f"cone_{leg}",
+            f"cone_pred_{leg}"]
 
 
-_LEG_COLUMNS = {
-    leg: _LegColumns(f"stance_{leg}", f"contact_{leg}", _names(f"foot_{leg}"),
-                     _names(f"grf_{leg}"), _names(f"grf_pred_{leg}"),
-                     _names(f"slidevel_{leg}"), f"cone_{leg}", f"cone_pred_{leg}")
-    for leg in FEET
-}
-_NONE3 = (None, None, None)
-_BASE, _RPY = _names("base"), ("base_roll", "base_pitch", "base_yaw")
-_TORSO_DES, _SWING, _SWING_DES = _names("torso_des"), _names("swing"), _names("swing_des")
+_HEAD = ("t", *_names("base"), "base_roll", "base_pitch", "base_yaw", *_names("torso_des"),
+         "swing_leg", *_names("swing"), *_names("swing_des"))
+_LEGS = tuple(c for leg in FEET for c in _leg_column_names(leg))
 _FEXT, _FEXT_HAT, _FEXT_HAT_SWING = _names("fext"), _names("fext_hat"), _names("fext_hat_swing")
+_NORMS = ("tau_base_norm", "gravity_comp", "f_motion_norm", "fext_hat_norm", "gravity_norm")
+_NONE3 = (None, None, None)
+
+
+def _floats(x) -> list:
+    """A vector's values as Python floats (what the CSV and JSON write of numpy's)."""
+    return x.tolist() if type(x) is np.ndarray else [_scalar(v) for v in x]
+
+
+def _scalar(v):
+    """A numpy scalar as the Python number of its value; anything else as it is."""
+    return v.item() if isinstance(v, np.generic) else v
 
 
 def tick_record(
     sim: Simulation, t: float, ref: References, out: ControlOutput,
     contacts: dict[str, FootContact], wrench: np.ndarray,
 ) -> tuple[dict, dict]:
-    """The CSV row and MCAP messages of one tick (columns in docs/INTERFACES.md)."""
+    """The CSV row and MCAP messages of one tick (columns in docs/INTERFACES.md).
+
+    Each vector is turned into Python floats once, for both the row and the messages
+    (the JSON of a list of floats is that of the array)."""
     terms = out.terms
-    base_rpy = _rpy(terms.base_rot)
-    torso_des = ref.torso.pos[0]
-    row: dict = {"t": t}
-    row.update(zip(_BASE, terms.base_pos.tolist()))
-    row.update(zip(_RPY, base_rpy.tolist()))
-    row.update(zip(_TORSO_DES, torso_des))
-    row["swing_leg"] = ref.swing_leg or ""
-    swing_pos = terms.foot_pos[ref.swing_leg] if ref.swing_leg else [None] * 3
-    swing_des = ref.swing.pos if ref.swing is not None else [None] * 3
-    row.update(zip(_SWING, swing_pos))
-    row.update(zip(_SWING_DES, swing_des))
-    contact_msg = _leg_columns(sim, row, ref, out, contacts)
-    row.update(zip(_FEXT, wrench.tolist()))
+    base_rpy = _rpy(terms.base_rot).tolist()
+    torso_des = _floats(ref.torso.pos[0])
+    swing_leg = ref.swing_leg
+    swing_pos = terms.foot_pos[swing_leg].tolist() if swing_leg else _NONE3
+    swing_des = _floats(ref.swing.pos) if ref.swing is not None else [None] * 3
+    head = [t, *terms.base_pos.tolist(), *base_rpy, *torso_des, swing_leg or "",
+            *swing_pos, *swing_des]
+    legs, contact_msg = _leg_columns(sim, ref, out, contacts)
+    row = dict(zip(_HEAD, head))
+    row.update(zip(_LEGS, legs))
+    wrench_list = wrench.tolist()
+    row.update(zip(_FEXT, wrench_list))
     for body, columns in sim.push_columns.items():
         force = sum((p.force for p in sim.pushes if p.body == body and p.active(t)), np.zeros(3))
-        row.update(zip(columns, force))
-    row.update(zip(_FEXT_HAT, out.fext_hat.tolist()))
-    row.update(zip(sim.tau_columns, out.tau_joints.tolist()))
+        row.update(zip(columns, force.tolist()))
+    fext_hat = out.fext_hat.tolist()
+    row.update(zip(_FEXT_HAT, fext_hat))
+    tau = out.tau_joints.tolist()
+    row.update(zip(sim.tau_columns, tau))
     tau_base_norm = _norm(out.tau[:6])
-    row["tau_base_norm"] = tau_base_norm
-    row["gravity_comp"] = ref.gravity_scale
-    row["f_motion_norm"] = _norm(out.F_2)
-    row["fext_hat_norm"] = _norm(out.fext_hat)
-    row["gravity_norm"] = out.gravity_norm
-    if out.fext_hat_swing is not None:
-        row.update(zip(_FEXT_HAT_SWING, out.fext_hat_swing))
+    row.update(zip(_NORMS, (tau_base_norm, _scalar(ref.gravity_scale), _norm(out.F_2),
+                            _norm(out.fext_hat), _scalar(out.gravity_norm))))
+    fext_hat_swing = out.fext_hat_swing
+    if fext_hat_swing is not None:
+        fext_hat_swing = _floats(fext_hat_swing)
+        row.update(zip(_FEXT_HAT_SWING, fext_hat_swing))
     else:
         row.update(zip(_FEXT_HAT_SWING, _NONE3))
     scenario_columns = getattr(sim.scenario, "tick_columns", None)
     if scenario_columns is not None:  # e.g. the walk's gait phase and touch-downs
-        row.update(scenario_columns())
+        row.update({k: _scalar(v) for k, v in scenario_columns().items()})
+    timing = out.timing_us
     row["qp_status"] = out.qp_status
-    row["qp_us"] = out.timing_us["qp_build_us"] + out.timing_us["qp_solve_us"]
-    row["tick_us"] = out.timing_us["tick_us"]
+    row["qp_us"] = timing["qp_build_us"] + timing["qp_solve_us"]
+    row["tick_us"] = timing["tick_us"]
     q, v = sim.state_at_tick
     messages = {
-        "/state": {"t": t, "q": q, "v": v, "base_rpy": base_rpy},
+        "/state": {"t": t, "q": q.tolist(), "v": v.tolist(), "base_rpy": base_rpy},
         "/reference": {
-            "torso_pos": torso_des, "swing_leg": ref.swing_leg or "",
+            "torso_pos": torso_des, "swing_leg": swing_leg or "",
             "swing_pos": swing_des, "stance": list(ref.stance),
             "gravity_comp": ref.gravity_scale,
         },
         "/torque": {
-            "joints": list(sim.robot.joint_names), "tau": out.tau_joints,
+            "joints": sim.joint_names, "tau": tau,
             "tau_u": out.tau_u, "tau_c": out.tau_c, "tau_base_norm": tau_base_norm,
         },
         "/contact": contact_msg,
-        "/estimate": {"fext_hat": out.fext_hat, "fext_hat_swing": out.fext_hat_swing,
+        "/estimate": {"fext_hat": fext_hat, "fext_hat_swing": fext_hat_swing,
                       "F_2": out.F_2, "F_1": out.F_1},
-        "/disturbance": {"wrench": wrench},
+        "/disturbance": {"wrench": wrench_list},
         "/qp": {"status": out.qp_status, "F_c": out.F_c, "slack": out.slack,
-                "eta": out.eta, "timing_us": out.timing_us},
+                "eta": out.eta, "timing_us": timing},
     }
     return row, messages
 
 
 def _leg_columns(
-    sim: Simulation, row: dict, ref: References, out: ControlOutput,
-    contacts: dict[str, FootContact],
-) -> dict[str, dict]:
-    """Add each foot's columns to `row`; return the feet's ``/contact`` message."""
+    sim: Simulation, ref: References, out: ControlOutput, contacts: dict[str, FootContact],
+) -> tuple[list, dict[str, dict]]:
+    """Each foot's CSV cells (in `_LEGS` order) and the feet's ``/contact`` message.
+
+    The feet's arithmetic is done for the four at once, by the numpy operations of the
+    foot-by-foot form (a stack of matrix-vector products is the products one by one):
+    the sliding velocity J v - (J v . n) n and, for each stance foot with a predicted
+    force, its friction-cone usage as `cone_usage` computes it."""
     terms = out.terms
-    mu_ctrl = sim.cfg.controller.mu
-    v_now = out.v
+    J, normals = terms.J_foot, ref.normals
+    vel = np.stack([J[leg] for leg in FEET]) @ out.v  # (4, 3) foot velocities
+    n = np.stack([normals[leg] for leg in FEET])
+    slide = (vel - (vel[:, None, :] @ n[:, :, None])[:, :, 0] * n).tolist()
+    pred = out.contact_force
+    predicted = [leg for leg in FEET if pred.get(leg) is not None]
+    cone_pred = dict.fromkeys(FEET)
+    if predicted:
+        usage = _cone_usages(sim, [pred[leg] for leg in predicted],
+                             [normals[leg] for leg in predicted], sim.cfg.controller.mu)
+        cone_pred.update(zip(predicted, usage))
+    stance = ref.stance
+    foot_pos = terms.foot_pos
+    cells: list = []
     contact_msg = {}
-    for leg in FEET:
-        names = _LEG_COLUMNS[leg]
-        stance = leg in ref.stance
+    for k, leg in enumerate(FEET):
         measured = contacts[leg]
-        pred = out.contact_force.get(leg)
-        row[names.stance] = int(stance)
-        row[names.contact] = int(measured.in_contact)
-        row.update(zip(names.foot, terms.foot_pos[leg].tolist()))
-        row.update(zip(names.grf, measured.force.tolist()))
-        pred_xyz = pred if pred is not None else [None] * 3
-        row.update(zip(names.grf_pred, pred.tolist() if pred is not None else _NONE3))
-        n = ref.normals[leg]
-        vel = terms.J_foot[leg] @ v_now
-        row.update(zip(names.slidevel, (vel - (vel @ n) * n).tolist()))
-        cone = measured.cone_usage if measured.in_contact else None
-        row[names.cone] = cone
-        cone_pred = None
-        if pred is not None:
-            usage = cone_usage(pred, sim.contact_frame(n), mu_ctrl)
-            cone_pred = usage if math.isfinite(usage) else None
-        row[names.cone_pred] = cone_pred
+        in_stance = leg in stance
+        in_contact = measured.in_contact
+        force = measured.force.tolist()
+        p = pred.get(leg)
+        pred_xyz = p.tolist() if p is not None else [None] * 3
+        cone = measured.cone_usage if in_contact else None
+        cells += (int(in_stance), int(in_contact), *foot_pos[leg].tolist(), *force,
+                  *pred_xyz, *slide[k], cone, cone_pred[leg])
         contact_msg[leg] = {
-            "stance": stance, "in_contact": measured.in_contact,
-            "force": measured.force, "force_pred": pred_xyz, "cone": cone,
-            "cone_pred": cone_pred,
+            "stance": in_stance, "in_contact": in_contact, "force": force,
+            "force_pred": pred_xyz, "cone": cone, "cone_pred": cone_pred[leg],
         }
-    return contact_msg
+    return cells, contact_msg
+
+
+def _cone_usages(sim: Simulation, forces: list, normals: list, mu: float) -> list:
+    """`cone_usage(force, sim.contact_frame(normal), mu)` of each (force, normal), None
+    where it is not finite, computed for all at once with its operations."""
+    frames = np.stack([sim.contact_frame(n) for n in normals])
+    local = (frames @ np.stack(forces)[:, :, None])[:, :, 0]
+    hypot = np.hypot(local[:, 0], local[:, 1]).tolist()
+    normal = local[:, 2].tolist()
+    out = []
+    for h, fn in zip(hypot, normal):
+        scale = mu * fn
+        usage = h / scale if fn > 0.0 and scale != 0.0 else math.inf  # (numpy: 0 / 0 is nan)
+        out.append(usage if math.isfinite(usage) else None)
+    return out
 
 
 def _norm(x: np.ndarray) -> float:
