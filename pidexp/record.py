@@ -26,7 +26,7 @@ from mcap.data_stream import RecordBuilder
 from mcap.opcode import Opcode
 from mcap.reader import make_reader
 from mcap.records import (
-    Channel, Chunk, ChunkIndex, DataEnd, Footer, Header, MessageIndex, Schema, Statistics,
+    Channel, Chunk, ChunkIndex, DataEnd, Footer, Header, Schema, Statistics,
     SummaryOffset,
 )
 from mcap.well_known import MessageEncoding, SchemaEncoding
@@ -292,6 +292,8 @@ def format_line(row: dict[str, Any], columns: list[str]) -> str | None:
 
 
 _MESSAGE_HEAD = struct.Struct("<BQHIQQ")  # opcode, record length, channel, sequence, 2 times
+_OPCODE_MESSAGE = int(Opcode.MESSAGE)
+_INDEX_HEAD = struct.Struct("<BQHI")  # opcode, record length, channel, records' length
 _MESSAGE_FIELDS = 2 + 4 + 8 + 8  # the message record's bytes before its data
 
 
@@ -311,14 +313,14 @@ class McapWriter:
         self._chunk_size = chunk_size
         self._chunk = bytearray()  # the records of the open chunk, uncompressed
         self._chunk_messages = 0
-        self._chunk_times = (0, 0)
-        self._chunk_index: dict[int, list[tuple[int, int]]] = {}  # channel -> (time, offset)
+        self._chunk_start = self._chunk_end = 0  # log times of the open chunk's messages
+        self._chunk_index: dict[int, list[int]] = {}  # channel -> [time, offset, time, ...]
         self._chunk_indexes: list[ChunkIndex] = []
         self._schemas: dict[int, Schema] = {}
         self._channels: dict[int, Channel] = {}
         self._counts: dict[int, int] = {}  # messages per channel, in first-message order
         self._messages = 0
-        self._times = (0, 0)  # first and last log time of the file
+        self._start = self._end = 0  # first and last log time of the file
 
     def start(self, profile: str = "", library: str = "") -> None:
         self._stream.write(MCAP0_MAGIC)
@@ -341,29 +343,42 @@ class McapWriter:
 
     def add_message(self, channel_id: int, log_time: int, data: bytes, publish_time: int,
                     sequence: int = 0) -> None:
-        chunk = self._chunk
-        index = self._chunk_index.get(channel_id)
-        if index is None:
-            index = self._chunk_index[channel_id] = []
-        index.append((log_time, len(chunk)))
-        chunk += _MESSAGE_HEAD.pack(Opcode.MESSAGE, _MESSAGE_FIELDS + len(data), channel_id,
-                                    sequence, log_time, publish_time)
-        chunk += data
-        if self._chunk_messages:
-            start, end = self._chunk_times
-            self._chunk_times = (min(start, log_time), max(end, log_time))
-        else:
-            self._chunk_times = (log_time, log_time)
-        self._chunk_messages += 1
-        if self._messages:
-            start, end = self._times
-            self._times = (min(start, log_time), max(end, log_time))
-        else:
-            self._times = (log_time, log_time)
-        self._messages += 1
-        self._counts[channel_id] = self._counts.get(channel_id, 0) + 1
-        if len(chunk) > self._chunk_size:
-            self._finish_chunk()
+        self.add_messages(log_time, publish_time, sequence, ((channel_id, data),))
+
+    def add_messages(self, log_time: int, publish_time: int, sequence: int,
+                     messages) -> None:
+        """`add_message` of each (channel id, data) in `messages`, in order, all with the
+        same times and sequence (one control tick's): the bytes of one call each."""
+        counts = self._counts
+        pack, size = _MESSAGE_HEAD.pack, self._chunk_size
+        for channel_id, data in messages:
+            chunk = self._chunk  # (a new chunk, and index, after _finish_chunk)
+            index = self._chunk_index.get(channel_id)
+            if index is None:
+                index = self._chunk_index[channel_id] = []
+            index += (log_time, len(chunk))  # flat: time, offset, time, offset ...
+            chunk += pack(_OPCODE_MESSAGE, _MESSAGE_FIELDS + len(data), channel_id, sequence,
+                          log_time, publish_time)
+            chunk += data
+            if self._chunk_messages:
+                if log_time < self._chunk_start:
+                    self._chunk_start = log_time
+                elif log_time > self._chunk_end:
+                    self._chunk_end = log_time
+            else:
+                self._chunk_start = self._chunk_end = log_time
+            self._chunk_messages += 1
+            if self._messages:
+                if log_time < self._start:
+                    self._start = log_time
+                elif log_time > self._end:
+                    self._end = log_time
+            else:
+                self._start = self._end = log_time
+            self._messages += 1
+            counts[channel_id] = counts.get(channel_id, 0) + 1
+            if len(chunk) > size:
+                self._finish_chunk()
 
     def finish(self) -> None:
         """The last chunk, the data end, the summary section and the footer."""
@@ -401,8 +416,8 @@ class McapWriter:
         return Statistics(
             attachment_count=0, channel_count=len(self._channels),
             channel_message_counts=self._counts, chunk_count=len(self._chunk_indexes),
-            message_count=self._messages, message_end_time=self._times[1],
-            message_start_time=self._times[0], metadata_count=0,
+            message_count=self._messages, message_end_time=self._end,
+            message_start_time=self._start, metadata_count=0,
             schema_count=len(self._schemas),
         )
 
@@ -417,7 +432,7 @@ class McapWriter:
             return
         data = bytes(self._chunk)
         compressed = zstandard.compress(data)
-        start, end = self._chunk_times
+        start, end = self._chunk_start, self._chunk_end
         chunk = Chunk(compression="zstd", data=compressed, message_start_time=start,
                       message_end_time=end, uncompressed_crc=zlib.crc32(data),
                       uncompressed_size=len(data))
@@ -425,12 +440,16 @@ class McapWriter:
         chunk_bytes = _record_bytes(chunk)
         self._stream.write(chunk_bytes)
         index_start = self._stream.tell()
-        records = RecordBuilder()
+        parts = []  # MessageIndex records, as their write method lays them out
         offsets = {}
+        length = 0
         for channel_id, entries in self._chunk_index.items():
-            offsets[channel_id] = index_start + records.count
-            MessageIndex(channel_id=channel_id, records=entries).write(records)
-        index_bytes = records.end()
+            offsets[channel_id] = index_start + length
+            n = 8 * len(entries)  # bytes of the (time, offset) pairs
+            parts.append(_INDEX_HEAD.pack(Opcode.MESSAGE_INDEX, 2 + 4 + n, channel_id, n))
+            parts.append(struct.pack("<%dQ" % len(entries), *entries))
+            length += _INDEX_HEAD.size + n
+        index_bytes = b"".join(parts)
         self._stream.write(index_bytes)
         self._chunk_indexes.append(ChunkIndex(
             message_start_time=start, message_end_time=end, chunk_start_offset=chunk_offset,
@@ -512,6 +531,7 @@ class RunRecorder:
             raise RuntimeError("RunRecorder is not open; use it as a context manager")
         self._write_row(row)
         log_time = time_ns(t)
+        out = []
         for topic, message in (messages or {}).items():
             channel_id = self._channels.get(topic)
             if type(message) is bytes:  # already the JSON payload (a channel of add_channel)
@@ -522,12 +542,13 @@ class RunRecorder:
                 payload = json_payload(message)
             else:  # a topic's first message: its schema is inferred from the plain copy
                 data = to_jsonable(message)
+                if out:  # its schema and channel records follow the messages before it
+                    self._mcap.add_messages(log_time, log_time, self._ticks, out)
+                    out = []
                 channel_id = self._channel(topic, data)
                 payload = json.dumps(data, separators=(",", ":"), allow_nan=False).encode()
-            self._mcap.add_message(
-                channel_id, log_time=log_time, data=payload,
-                publish_time=log_time, sequence=self._ticks,
-            )
+            out.append((channel_id, payload))
+        self._mcap.add_messages(log_time, log_time, self._ticks, out)
         self._ticks += 1
 
     def add_channel(self, topic: str, schema_name: str, schema: dict, plain: bool = False) -> None:

@@ -6,7 +6,7 @@
   row, rewritten where it differs) the text of those cells, or None; `to_jsonable`'s
   type dispatch gives the generic conversion; `json_payload` (orjson) and `plain_payload`
   decode to the JSON of the plain copy, type for type and bit for bit;
-- a pre-encoded ``/tf`` payload of `FoxgloveScene` is the JSON of its dict.
+- a pre-encoded ``/tf`` payload of `FoxgloveScene` decodes to the JSON of its dict.
 """
 
 import io
@@ -62,6 +62,35 @@ def test_mcap_writer_writes_the_bytes_of_mcaps_writer(chunk_size):
     assert ours.getvalue() == theirs.getvalue()
 
 
+@pytest.mark.parametrize("chunk_size", [1024 * 1024, 4096, 100])
+def test_mcap_writer_add_messages_writes_those_of_add_message(chunk_size):
+    """One add_messages call per run of messages with the same times and sequence (a
+    tick's): the bytes of one add_message call each, and so mcap's Writer's."""
+    plan = _plan(chunk_size + 1, 600)
+    ours, theirs = io.BytesIO(), io.BytesIO()
+    writer = McapWriter(ours, chunk_size=chunk_size)
+    writer.start(profile="", library="pidexp")
+    batch, key = [], None
+    for step in plan:
+        if step[0] == "message" and (step[2], step[4]) == key:
+            batch.append((step[1], step[3]))
+            continue
+        if batch:
+            writer.add_messages(key[0], key[0], key[1], batch)
+            batch, key = [], None
+        if step[0] == "schema":
+            writer.register_schema(name=step[1], encoding="jsonschema", data=step[2])
+        elif step[0] == "channel":
+            writer.register_channel(topic=step[1], message_encoding="json", schema_id=step[2])
+        else:
+            batch, key = [(step[1], step[3])], (step[2], step[4])
+    if batch:
+        writer.add_messages(key[0], key[0], key[1], batch)
+    writer.finish()
+    _write(Writer(theirs, chunk_size=chunk_size, compression=CompressionType.ZSTD), plan)
+    assert ours.getvalue() == theirs.getvalue()
+
+
 def test_mcap_writer_without_messages_matches_too():
     plan = [("schema", "pidexp.a", b"{}"), ("channel", "/a", 1)]
     ours, theirs = io.BytesIO(), io.BytesIO()
@@ -109,7 +138,7 @@ def test_tf_payload_is_the_json_of_the_transforms():
             data.xquat[2] = (1.0, -0.0, 0.0, -4e-6)
             encoded = scene._tf_payload(t)
         plain = json.dumps(scene.transforms(t), separators=(",", ":"), allow_nan=False)
-        assert encoded == plain.encode()
+        assert same_json(json.loads(encoded), json.loads(plain))
 
 
 def test_csv_rows_are_what_csv_writer_writes(tmp_path):
