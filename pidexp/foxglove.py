@@ -26,6 +26,7 @@ from typing import Any
 
 import mujoco
 import numpy as np
+import orjson
 
 from pidexp.overlays import foot_overlays, push_arrows
 from pidexp.robot import FEET
@@ -285,9 +286,11 @@ class FoxgloveScene:
         self.push_body = {p.body: mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, p.body)
                           for p in sim.pushes}
         self.next_static = self.next_forces = 0.0
-        self._tf_template = tf_template(self.body_names)
-        self._tf_bits = np.full(7 * len(self.body_ids), np.nan).view(np.uint64)  # last tick's
-        self._tf_text = [""] * len(self._tf_bits)
+        self._tf_template = tf_template(self.body_names).encode()
+        self._n_bodies = len(self.body_ids)
+        ids = self.body_ids  # MuJoCo's bodies but the world: a slice, else the ids
+        self._body_slice = (slice(ids[0], ids[-1] + 1) if ids == list(range(ids[0], ids[-1] + 1))
+                            else ids)
 
     def register(self, recorder) -> None:
         """Give the recorder the Foxglove channels (schema names and JSON schemas)."""
@@ -328,25 +331,23 @@ class FoxgloveScene:
         ]}
 
     def _tf_payload(self, t: float) -> bytes | None:
-        """``json.dumps(self.transforms(t), separators=(",", ":"))`` as bytes, or None when a
-        pose is not finite (the caller then logs the dict, which the recorder rejects).
+        """The JSON of ``self.transforms(t)`` as bytes (orjson's numbers: shortest
+        round-trip texts, so it decodes to the same message), or None when a pose is not
+        finite (the caller then logs the dict, which the recorder rejects).
 
         The 7 numbers per body (translation x y z, rotation x y z w) are rounded as in
-        `transforms`; a number's text is kept from the last tick when its value (and
-        sign) did not change, which at 5 decimals is most of them in a stance."""
-        ids = self.body_ids
-        values = np.concatenate((self.data.xpos[ids], self.data.xquat[ids][:, _XYZW]), axis=1)
-        values = np.round(values, DIGITS).ravel()
+        `transforms` and written into a template of the message's text."""
+        data, bodies = self.data, self._body_slice
+        values = np.empty((self._n_bodies, 7))
+        values[:, :3] = data.xpos[bodies]
+        values[:, 3:] = data.xquat[bodies][:, _XYZW]
+        values = np.round(values, DIGITS)
         if not np.isfinite(values).all():
             return None
-        bits = values.view(np.uint64)  # equal bits: same value and sign (-0.0 is not 0.0)
-        changed = np.flatnonzero(bits != self._tf_bits).tolist()
-        text, numbers = self._tf_text, values.tolist()
-        for i in changed:
-            text[i] = float.__repr__(numbers[i])
-        self._tf_bits = bits
-        ts = '{"sec":%d,"nsec":%d}' % tuple(stamp(t).values())
-        return (self._tf_template % tuple(text)).replace(_STAMP, ts).encode()
+        numbers = values.ravel().tolist()
+        ts = b'{"sec":%d,"nsec":%d}' % tuple(stamp(t).values())
+        return (self._tf_template % tuple(orjson.dumps(numbers)[1:-1].split(b","))).replace(
+            _STAMP.encode(), ts)
 
     def static_scene(self, t: float) -> dict:
         model = self.model

@@ -329,8 +329,8 @@ def _leg_columns(
     force, its friction-cone usage as `cone_usage` computes it."""
     terms = out.terms
     J, normals = terms.J_foot, ref.normals
-    vel = np.stack([J[leg] for leg in FEET]) @ out.v  # (4, 3) foot velocities
-    n = np.stack([normals[leg] for leg in FEET])
+    vel = np.array([J[leg] for leg in FEET]) @ out.v  # (4, 3) foot velocities
+    n = np.array([normals[leg] for leg in FEET])
     slide = (vel - (vel[:, None, :] @ n[:, :, None])[:, :, 0] * n).tolist()
     pred = out.contact_force
     predicted = [leg for leg in FEET if pred.get(leg) is not None]
@@ -363,8 +363,8 @@ def _leg_columns(
 def _cone_usages(sim: Simulation, forces: list, normals: list, mu: float) -> list:
     """`cone_usage(force, sim.contact_frame(normal), mu)` of each (force, normal), None
     where it is not finite, computed for all at once with its operations."""
-    frames = np.stack([sim.contact_frame(n) for n in normals])
-    local = (frames @ np.stack(forces)[:, :, None])[:, :, 0]
+    frames = np.array([sim.contact_frame(n) for n in normals])
+    local = (frames @ np.array(forces)[:, :, None])[:, :, 0]
     hypot = np.hypot(local[:, 0], local[:, 1]).tolist()
     normal = local[:, 2].tolist()
     out = []
