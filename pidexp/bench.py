@@ -56,6 +56,18 @@ LOOPS = {
 }
 
 
+WALK = {"scenario": "walk", "duration": 3.0}  # the static walk on flat ground: a step and more
+
+
+def _experiment(run: dict, name: str | None = None) -> dict:
+    """Runs per minute of one `bench_loop` run, with its real-time factors and split."""
+    out = {"experiment": name.format(run["simulated_s"])} if name else {}
+    out.update(wall_s=run["wall_s"], runs_per_minute=60.0 / run["wall_s"],
+               **{k: run[k] for k in ("realtime_factor", "loop_realtime_factor", "loop_wall_s",
+                                      "loop_us", "simulated_s", "status")})
+    return out
+
+
 PATH_CLASSES = (("reference", HierarchicalController), ("fast", FastHierarchicalController))
 
 
@@ -299,8 +311,13 @@ def _peer_env() -> dict:
     return {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME")}
 
 
+LOOP_PARTS = ("physics", "controller", "logging", "other")  # runner.LoopTiming's split
+
+
 def bench_loop(data: dict, fast: bool, duration: float | None = None) -> dict:
-    """Real-time factor of a full run with logging (CSV + MCAP) and metrics."""
+    """Real-time factors of a full run with logging (CSV + MCAP) and metrics: of the tick
+    loop alone (physics, controller, logging; `RunResult.loop`) and of the whole
+    `run_variant` (setup, loop, metrics), and the loop's split per tick [µs]."""
     if duration is not None:
         data = {**data, "duration": duration}
     cfg = load_config_dict(data, "bench_loop", [f"controller.fast={str(fast).lower()}"])
@@ -308,15 +325,18 @@ def bench_loop(data: dict, fast: bool, duration: float | None = None) -> dict:
         t0 = time.perf_counter()
         result = run_variant(cfg, Path(tmp))
         wall = time.perf_counter() - t0
-    ticks = int(round(cfg.duration / cfg.control.dt))
+    loop = result.loop
+    simulated = loop["simulated_s"]  # the ticks run (a fall ends a run early)
     return {
         "fast": fast,
-        "simulated_s": cfg.duration,
+        "simulated_s": simulated,
         "wall_s": wall,
-        "realtime_factor": cfg.duration / wall,
-        "loop_realtime_factor": result.metrics.get("realtime_factor"),
+        "realtime_factor": simulated / wall,
+        "loop_wall_s": loop["loop_wall_s"],
+        "loop_realtime_factor": loop["loop_realtime_factor"],
+        "loop_us": {k: loop[f"{k}_us"] for k in LOOP_PARTS},
         "status": result.status,
-        "ticks": ticks,
+        "ticks": loop["ticks"],
     }
 
 
@@ -383,8 +403,9 @@ def run_bench(
         run = bench_loop({**short, "duration": short.get("duration", 2.0)}, True)
         result["runs_per_minute"] = {
             "experiment": f"standing {run['simulated_s']:g} s, fast path, one worker",
-            "wall_s": run["wall_s"],
-            "runs_per_minute": 60.0 / run["wall_s"],
+            **_experiment(run),
+            "walking": _experiment(bench_loop(WALK, True, loop_duration),
+                                   "walking {:g} s on flat ground, fast path, one worker"),
         }
     return result
 
@@ -409,6 +430,12 @@ def _placo_summary(python: str, peer: dict) -> dict:
             for name, r in peer["cases"].items()
         },
     }
+
+
+def _loop_line(name: str, path: str, r: dict) -> str:
+    split = " ".join(f"{r['loop_us'][k]:10.1f}" for k in LOOP_PARTS)
+    return (f"  {name:18s} {path:9s} {r['loop_realtime_factor']:6.2f}x {r['realtime_factor']:6.2f}x"
+            f"  {split}  ({r['simulated_s']:g} s, {r['status']})")
 
 
 def format_bench(result: dict) -> str:
@@ -469,11 +496,16 @@ def format_bench(result: dict) -> str:
                          f"runs {r['run_wall_s_sum']:.2f} s summed, "
                          f"load {r['load_average_1m']:.2f})")
     if "loop" in result:
-        lines.append("loop with logging (real-time factor = simulated / wall)")
+        lines.append("loop with logging: real-time factor (simulated / wall) of the tick loop "
+                     "and of the run (setup, loop, metrics); the loop per tick [us]")
+        lines.append(f"  {'run':18s} {'path':9s} {'loop':>7s} {'run':>7s}  "
+                     + " ".join(f"{k:>10s}" for k in LOOP_PARTS))
         for name, paths in result["loop"].items():
             for path, r in paths.items():
-                lines.append(f"  {name:18s} {path:9s} {r['realtime_factor']:6.2f}x  "
-                             f"({r['simulated_s']:g} s in {r['wall_s']:.2f} s, {r['status']})")
+                lines.append(_loop_line(name, path, r))
         rpm = result["runs_per_minute"]
-        lines.append(f"runs per minute: {rpm['runs_per_minute']:.1f} ({rpm['experiment']})")
+        for r in (rpm, rpm["walking"]):
+            lines.append(_loop_line(" ".join(r["experiment"].split()[:3]), "fast", r))
+        for r in (rpm, rpm["walking"]):
+            lines.append(f"runs per minute: {r['runs_per_minute']:.1f} ({r['experiment']})")
     return "\n".join(lines)
