@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import json
 import math
+from functools import lru_cache
 from typing import Any
 
 import mujoco
@@ -212,11 +213,19 @@ def usage_rgba(usage: float, alpha: float = 0.35) -> dict:
 
 def cone(apex: np.ndarray, normal: np.ndarray, mu: float, rgba: dict) -> dict:
     """The friction cone as a CylinderPrimitive with a zero bottom radius at the contact point."""
-    q = rotation_between(_Z, normal)
+    orientation, size = _cone_shape(np.asarray(normal, dtype=float).tobytes(), mu)
+    return {"pose": {"position": vec(apex + 0.5 * CONE_HEIGHT * normal),
+                     "orientation": orientation},
+            "size": size, "bottom_scale": 0.0, "top_scale": 1.0, "color": rgba}
+
+
+@lru_cache(maxsize=64)
+def _cone_shape(normal: bytes, mu: float) -> tuple[dict, dict]:
+    """A cone's orientation and size, which depend on the terrain normal and mu only
+    (the messages are encoded as they are logged: the dicts are never changed)."""
+    q = rotation_between(_Z, np.frombuffer(normal))
     width = 2 * mu * CONE_HEIGHT
-    return {"pose": pose(apex + 0.5 * CONE_HEIGHT * normal, q),
-            "size": vec((width, width, CONE_HEIGHT)), "bottom_scale": 0.0, "top_scale": 1.0,
-            "color": rgba}
+    return quat_wxyz(q), vec((width, width, CONE_HEIGHT))
 
 
 def geom_primitives(model: mujoco.MjModel, geoms: list[int], rgba) -> dict[str, list]:
@@ -304,10 +313,13 @@ class FoxgloveScene:
 
         `encoded`: ``/tf`` as its JSON payload (bytes, what the recorder would write for
         the dict), built from a template that reformats only the numbers that changed."""
-        if q is None:
-            q, v = self.sim.state_at_tick
-        self.sim.world.map.to_mujoco(q, v, self.data.qpos, self.data.qvel)
-        mujoco.mj_kinematics(self.model, self.data)
+        if q is None and getattr(self.sim, "qpos_at_tick", None) is not None:
+            self.data.qpos[:] = self.sim.qpos_at_tick  # = to_mujoco(state_at_tick)'s qpos
+        else:
+            if q is None:
+                q, v = self.sim.state_at_tick
+            self.sim.world.map.to_mujoco(q, v, self.data.qpos, self.data.qvel)
+        mujoco.mj_kinematics(self.model, self.data)  # positions only: qvel is not read
         tf = self._tf_payload(t) if encoded else None
         out = {TOPIC_TF: tf if tf is not None else self.transforms(t)}
         if t + 1e-9 >= self.next_forces:

@@ -255,7 +255,7 @@ def _tiny_repr(match: re.Match) -> bytes:
     return digits[:1] + (b"." + digits[1:] if len(digits) > 1 else b"") + b"e-05"
 
 
-def format_line(row: dict[str, Any], columns: list[str]) -> str | None:
+def format_line(row: dict[str, Any], columns: list[str], values: list | None = None) -> str | None:
     """``",".join(format_row(row, columns))`` when that is the text of the row as
     csv.writer writes it (no cell needs quoting), else None (the caller then formats
     the cells one by one).
@@ -268,7 +268,8 @@ def format_line(row: dict[str, Any], columns: list[str]) -> str | None:
     bool (numpy numbers are written as their Python numbers), a NaN or inf (null too, but blank / "inf" in the CSV), a str
     with a character JSON escapes, a digit (the exponent rewrite looks at digits), a
     comma (csv.writer quotes it) or the text "null"."""
-    values = list(map(row.get, columns))
+    if values is None:  # (the caller's: the row's values when its keys are `columns`)
+        values = list(map(row.get, columns))
     if len(values) < 2:
         return None
     if not _PLAIN_CELLS.issuperset(map(type, values)):  # numpy numbers: as Python's
@@ -584,13 +585,14 @@ class RunRecorder:
             self._columns = list(row)
             self._column_set = frozenset(self._columns)
             self._csv.writerow(self._columns)
-        if not row.keys() <= self._column_set:
+        same = list(row) == self._columns  # the common row: the first row's keys, in order
+        if not same and not row.keys() <= self._column_set:
             extra = [k for k in row if k not in self._column_set]
             raise KeyError(
                 f"tick {self._ticks} has columns {extra} not in the first row; "
                 "the CSV columns are fixed by the first row"
             )
-        line = format_line(row, self._columns)
+        line = format_line(row, self._columns, list(row.values()) if same else None)
         if line is None:
             cells = format_row(row, self._columns)
             line = ",".join(cells)

@@ -175,6 +175,7 @@ class Simulation:
         t = self.world.time
         q, v = self.world.state()
         self.state_at_tick = (q, v)  # the state this tick's control was computed at
+        self.qpos_at_tick = self.world.data.qpos.copy()  # the same, as MuJoCo's qpos
         t0 = clock()
         ref = self.scenario.references(t, q, v)
         out = self.controller.step(q, v, ref)
