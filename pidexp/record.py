@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import csv
 import json
+from concurrent.futures import Future, ThreadPoolExecutor
 import math
 import re
 import struct
@@ -307,11 +308,19 @@ class McapWriter:
     the mcap package's record classes for every record but the messages. A message
     costs one struct.pack and a bytearray append rather than a record object and
     six writes: at 9 messages per control tick that is most of the writer's time.
+    With `background` a full chunk is compressed and written on a thread while the
+    next one fills (the same bytes); `finish` waits for it. The stream is the writer's
+    until `finish` returns.
     """
 
-    def __init__(self, stream: BinaryIO, chunk_size: int = 1024 * 1024):
+    def __init__(self, stream: BinaryIO, chunk_size: int = 1024 * 1024,
+                 background: bool = False):
         self._stream = stream
         self._chunk_size = chunk_size
+        # background: chunks are compressed and written by a thread of the writer's own
+        # (zstd lets go of the GIL), one at a time and in order, while the next one fills
+        self._pool = ThreadPoolExecutor(1, "mcap-chunks") if background else None
+        self._pending: Future | None = None
         self._chunk = bytearray()  # the records of the open chunk, uncompressed
         self._chunk_messages = 0
         self._chunk_start = self._chunk_end = 0  # log times of the open chunk's messages
@@ -383,7 +392,13 @@ class McapWriter:
 
     def finish(self) -> None:
         """The last chunk, the data end, the summary section and the footer."""
-        self._finish_chunk()
+        try:
+            self._finish_chunk()
+            self._wait()
+        finally:
+            if self._pool is not None:
+                self._pool.shutdown(wait=True)
+                self._pool = None
         self._write_records(DataEnd(0))
         summary_start = self._stream.tell()
         summary = RecordBuilder()
@@ -428,12 +443,30 @@ class McapWriter:
 
     def _finish_chunk(self) -> None:
         """Compress the open chunk and write it with its message indexes (none without
-        messages: schemas and channels then stay for the next chunk, as mcap's Writer does)."""
+        messages: schemas and channels then stay for the next chunk, as mcap's Writer does);
+        with `background`, on the writer's thread (in order), while the next one fills."""
         if not self._chunk_messages:
             return
-        data = bytes(self._chunk)
+        job = (bytes(self._chunk), self._chunk_start, self._chunk_end, self._chunk_index)
+        self._chunk = bytearray()
+        self._chunk_messages = 0
+        self._chunk_index = {}
+        if self._pool is None:
+            self._write_chunk(*job)
+        else:
+            if self._pending is not None:
+                self._pending.result()  # one chunk in flight at a time (and its errors here)
+            self._pending = self._pool.submit(self._write_chunk, *job)
+
+    def _wait(self) -> None:
+        """Every chunk handed to the writer's thread written (its error raised here)."""
+        if self._pending is not None:
+            pending, self._pending = self._pending, None
+            pending.result()
+
+    def _write_chunk(self, data: bytes, start: int, end: int,
+                     chunk_index: dict[int, list[int]]) -> None:
         compressed = zstandard.compress(data)
-        start, end = self._chunk_start, self._chunk_end
         chunk = Chunk(compression="zstd", data=compressed, message_start_time=start,
                       message_end_time=end, uncompressed_crc=zlib.crc32(data),
                       uncompressed_size=len(data))
@@ -444,7 +477,7 @@ class McapWriter:
         parts = []  # MessageIndex records, as their write method lays them out
         offsets = {}
         length = 0
-        for channel_id, entries in self._chunk_index.items():
+        for channel_id, entries in chunk_index.items():
             offsets[channel_id] = index_start + length
             n = 8 * len(entries)  # bytes of the (time, offset) pairs
             parts.append(_INDEX_HEAD.pack(Opcode.MESSAGE_INDEX, 2 + 4 + n, channel_id, n))
@@ -458,9 +491,6 @@ class McapWriter:
             message_index_length=len(index_bytes), compression="zstd",
             compressed_size=len(compressed), uncompressed_size=len(data),
         ))
-        self._chunk = bytearray()
-        self._chunk_messages = 0
-        self._chunk_index = {}
 
     def _write_records(self, *records) -> None:
         for record in records:
@@ -511,7 +541,7 @@ class RunRecorder:
         self._csv_file = open(self.csv_path, "w", newline="", buffering=self._csv_buffer)
         self._csv = csv.writer(self._csv_file, lineterminator="\n")
         self._mcap_file = open(self.mcap_path, "wb")
-        self._mcap = McapWriter(self._mcap_file)
+        self._mcap = McapWriter(self._mcap_file, background=True)
         self._mcap.start(profile="", library="pidexp")
         return self
 

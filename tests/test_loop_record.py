@@ -53,11 +53,13 @@ def _plan(seed: int, messages: int) -> list[tuple]:
     return plan
 
 
+@pytest.mark.parametrize("background", [False, True])
 @pytest.mark.parametrize("chunk_size", [1024 * 1024, 4096, 100])
-def test_mcap_writer_writes_the_bytes_of_mcaps_writer(chunk_size):
+def test_mcap_writer_writes_the_bytes_of_mcaps_writer(chunk_size, background):
+    """Also with the chunks compressed and written on the writer's thread."""
     plan = _plan(chunk_size, 600)
     ours, theirs = io.BytesIO(), io.BytesIO()
-    _write(McapWriter(ours, chunk_size=chunk_size), plan)
+    _write(McapWriter(ours, chunk_size=chunk_size, background=background), plan)
     _write(Writer(theirs, chunk_size=chunk_size, compression=CompressionType.ZSTD), plan)
     assert ours.getvalue() == theirs.getvalue()
 
@@ -65,10 +67,11 @@ def test_mcap_writer_writes_the_bytes_of_mcaps_writer(chunk_size):
 @pytest.mark.parametrize("chunk_size", [1024 * 1024, 4096, 100])
 def test_mcap_writer_add_messages_writes_those_of_add_message(chunk_size):
     """One add_messages call per run of messages with the same times and sequence (a
-    tick's): the bytes of one add_message call each, and so mcap's Writer's."""
+    tick's): the bytes of one add_message call each, and so mcap's Writer's (chunks
+    written on the writer's thread, as the recorder has them)."""
     plan = _plan(chunk_size + 1, 600)
     ours, theirs = io.BytesIO(), io.BytesIO()
-    writer = McapWriter(ours, chunk_size=chunk_size)
+    writer = McapWriter(ours, chunk_size=chunk_size, background=True)
     writer.start(profile="", library="pidexp")
     batch, key = [], None
     for step in plan:
