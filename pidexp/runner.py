@@ -165,6 +165,7 @@ class Simulation:
         self.substeps = int(round(cfg.control.dt / cfg.sim.dt))
         self.ticks = int(round(cfg.duration / cfg.control.dt))
         self._frames: dict[bytes, np.ndarray] = {}
+        self._frame_stacks: dict[bytes, np.ndarray] = {}  # the feet's normals -> frames
         self._q0_rpy = rpy_of_quat_xyzw(self.scenario.q0[3:7])  # the fall check's reference
         self.timing = LoopTiming()
         self.world.reset(*self.scenario.initial_state())
@@ -364,7 +365,12 @@ def _leg_columns(
 def _cone_usages(sim: Simulation, forces: list, normals: list, mu: float) -> list:
     """`cone_usage(force, sim.contact_frame(normal), mu)` of each (force, normal), None
     where it is not finite, computed for all at once with its operations."""
-    frames = np.array([sim.contact_frame(n) for n in normals])
+    key = b"".join([n.tobytes() for n in normals])
+    frames = sim._frame_stacks.get(key)
+    if frames is None:  # the stacked contact frames of these normals, built once
+        if len(sim._frame_stacks) > 4096:  # (a terrain of ever new normals: start again)
+            sim._frame_stacks.clear()
+        frames = sim._frame_stacks[key] = np.array([sim.contact_frame(n) for n in normals])
     local = (frames @ np.array(forces)[:, :, None])[:, :, 0]
     hypot = np.hypot(local[:, 0], local[:, 1]).tolist()
     normal = local[:, 2].tolist()

@@ -40,7 +40,7 @@ class FootContact(NamedTuple):
     cone_usage: float  # |f_t| / (mu f_n), nan when not in contact
 
 
-_FRAME_ROWS = [1, 2, 0]  # a foot's frame from MuJoCo's contact frame (n, t1, t2): t1, t2, n
+_FRAME_ROWS = np.array([1, 2, 0])  # a foot's frame from MuJoCo's contact frame (n, t1, t2)
 # A contact's row factors (sign, 1, sign) as sign * _SIGNED + _UNSIGNED, exactly: the foot's
 # rows t1 and n flip when it is geom1 (its normal points from the foot into the ground).
 _SIGNED, _UNSIGNED = np.array([[1.0], [0.0], [1.0]]), np.array([[0.0], [1.0], [0.0]])
