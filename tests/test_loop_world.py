@@ -86,6 +86,29 @@ def test_foot_contacts_match_the_contact_by_contact_sum(walk_on_blocks):
     assert seen > 0
 
 
+def test_foot_contacts_on_block_edges_match_too():
+    """Standing among small blocks: the feet are geom1 of their block contacts (the
+    frame flips) and some touch two geoms at once (a sum of several contacts)."""
+    cfg = load_config_dict({"duration": 0.5, "terrain": {
+        "kind": "blocks", "seed": 3, "blocks": {"count": 60, "height": [0.01, 0.03],
+                                                "size": [0.05, 0.12],
+                                                "region": [-0.6, 0.6, -0.4, 0.4]}}}, "edges")
+    sim = Simulation(cfg)
+    flipped = several = 0
+    for _ in range(sim.ticks):
+        sim.tick()
+        found = sim.world._foot_contact_list(sim.world.data.contact.geom)
+        legs = [leg for _, leg, _ in found]
+        flipped += any(sign < 0 for _, _, sign in found)
+        several += len(set(legs)) < len(legs)
+        fast, ref = sim.world.foot_contacts(), reference_foot_contacts(sim.world)
+        for leg in FEET:
+            got = fast[leg]
+            assert (got.in_contact, got.force.tobytes(), got.frame.tobytes(), repr(got.cone_usage)) \
+                == (ref[leg][0], ref[leg][1].tobytes(), ref[leg][2].tobytes(), repr(ref[leg][3]))
+    assert flipped > 0 and several > 0
+
+
 def test_step_matches_pushes_set_every_physics_step():
     pushes = [{"start": 0.0113, "duration": 0.0101, "force": [40.0, -30.0, 5.0],
                "torque": [0.0, 1.0, 0.0], "offset": [0.1, 0.0, 0.05]},  # inside ticks
