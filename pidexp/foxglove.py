@@ -145,15 +145,20 @@ def color(rgba) -> dict:
     return {"r": r, "g": g, "b": b, "a": a}
 
 
+def _plain(v):
+    """A numpy vector's values as Python numbers (the same values; faster to take apart)."""
+    return v.tolist() if type(v) is np.ndarray else v
+
+
 def vec(p) -> dict:
-    x, y, z = p
+    x, y, z = _plain(p)
     return {"x": round(float(x), DIGITS), "y": round(float(y), DIGITS),
             "z": round(float(z), DIGITS)}
 
 
 def quat_wxyz(q) -> dict:
     """MuJoCo's (w, x, y, z) quaternion -> Foxglove's {x, y, z, w}."""
-    w, x, y, z = q
+    w, x, y, z = _plain(q)
     return {"x": round(float(x), DIGITS), "y": round(float(y), DIGITS),
             "z": round(float(z), DIGITS), "w": round(float(w), DIGITS)}
 
@@ -166,8 +171,8 @@ def pose(position, q_wxyz=None) -> dict:
 def rotation_between(a, b) -> tuple[float, float, float, float]:
     """Unit quaternion (w, x, y, z) rotating unit vector `a` onto the direction of `b`
     (plain floats: this runs a dozen times per tick)."""
-    ax, ay, az = (float(v) for v in a)
-    bx, by, bz = (float(v) for v in b)
+    ax, ay, az = map(float, _plain(a))
+    bx, by, bz = map(float, _plain(b))
     n = math.sqrt(bx * bx + by * by + bz * bz)
     bx, by, bz = bx / n, by / n, bz / n
     c = ax * bx + ay * by + az * bz
@@ -190,7 +195,7 @@ def entity(t: float, frame_id: str, eid: str, frame_locked: bool = False, **prim
 
 def arrow(tail: np.ndarray, vector: np.ndarray, rgba: dict, diameter: float = 0.02) -> dict | None:
     """An ArrowPrimitive from `tail` along `vector` [m]; None when it is too short to draw."""
-    vx, vy, vz = (float(v) for v in vector)
+    vx, vy, vz = map(float, _plain(vector))
     length = math.sqrt(vx * vx + vy * vy + vz * vz)
     if length < 1e-4:
         return None
@@ -261,7 +266,7 @@ def geom_primitives(model: mujoco.MjModel, geoms: list[int], rgba) -> dict[str, 
     return out
 
 
-_XYZW = [1, 2, 3, 0]  # MuJoCo's quaternion (w, x, y, z) in /tf's order x, y, z, w
+_XYZW = np.array([1, 2, 3, 0])  # MuJoCo's quaternion (w, x, y, z) in /tf's order x, y, z, w
 _STAMP = "\x00"  # the timestamp's place in the /tf template (json.dumps escapes a NUL)
 
 
