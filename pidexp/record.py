@@ -293,6 +293,30 @@ def format_line(row: dict[str, Any], columns: list[str], values: list | None = N
     return line
 
 
+def format_lines(rows: list[list]) -> str | None:
+    """The CSV text (lines ending in newlines) of rows of cells that are all exact floats,
+    ints, strs or Nones, the same number in each (at least two): what `format_line`
+    writes of each, from one orjson text of them all; or None when one of them needs
+    the cell-by-cell path (as `format_line` decides)."""
+    try:
+        text = orjson.dumps(rows)
+    except TypeError:  # an int beyond 64 bits
+        return None
+    if (b"\\" in text or text.count(b"null") != sum(row.count(None) for row in rows)
+            or (b'"' in text and _DIGIT.search(b"".join(_QUOTED.findall(text))))):
+        return None
+    text = _SIGN_EXPONENT.sub(b"e+", _PAD_EXPONENT.sub(b"e-0", text))
+    if b"0.0000" in text:
+        text = _TINY_DECIMAL.sub(_tiny_repr, text)
+    text = text.replace(b",null", b",").replace(b"[null", b"[").replace(b'"', b"")
+    lines = text[2:-2].split(b"],[")
+    commas = len(rows[0]) - 1
+    if len(lines) != len(rows) or any(line.count(b",") != commas for line in lines):
+        return None
+    lines.append(b"")
+    return b"\n".join(lines).decode()
+
+
 _MESSAGE_HEAD = struct.Struct("<BQHIQQ")  # opcode, record length, channel, sequence, 2 times
 _OPCODE_MESSAGE = int(Opcode.MESSAGE)
 _INDEX_HEAD = struct.Struct("<BQHI")  # opcode, record length, channel, records' length
@@ -510,7 +534,8 @@ class RunRecorder:
     The CSV columns are those of the first row, in its order; a later row may
     leave columns out (blank cells) but may not add any. Topics get a channel
     the first time they appear. Both files are finished on close, also when
-    the ``with`` block raises.
+    the ``with`` block raises. Rows of plain cells are written 64 at a time (one
+    orjson text for the block); the files are complete once the recorder is closed.
     """
 
     def __init__(self, run_dir: str | Path, csv_buffer: int = 1 << 20):
@@ -518,6 +543,8 @@ class RunRecorder:
         self.csv_path = self.run_dir / CSV_NAME
         self.mcap_path = self.run_dir / MCAP_NAME
         self._csv_buffer = csv_buffer
+        self._rows: list[list] = []  # plain rows' cells not yet written (`_flush_rows`)
+        self._block = 64
         self._columns: list[str] | None = None
         self._column_set: frozenset[str] = frozenset()
         self._channels: dict[str, int] = {}
@@ -599,16 +626,21 @@ class RunRecorder:
         )
 
     def close(self) -> None:
-        """Finish the MCAP (summary, index) and flush the CSV; safe to call twice."""
+        """Write the CSV rows held back, finish the MCAP (summary, index) and flush the
+        CSV; safe to call twice."""
         try:
-            if self._mcap is not None:
-                self._mcap.finish()
+            if self._csv_file is not None:
+                self._flush_rows()
         finally:
-            self._mcap = None
-            for handle in (self._mcap_file, self._csv_file):
-                if handle is not None:
-                    handle.close()
-            self._mcap_file = self._csv_file = self._csv = None
+            try:
+                if self._mcap is not None:
+                    self._mcap.finish()
+            finally:
+                self._mcap = None
+                for handle in (self._mcap_file, self._csv_file):
+                    if handle is not None:
+                        handle.close()
+                self._mcap_file = self._csv_file = self._csv = None
 
     def _write_row(self, row: dict[str, Any]) -> None:
         if self._columns is None:
@@ -622,9 +654,34 @@ class RunRecorder:
                 f"tick {self._ticks} has columns {extra} not in the first row; "
                 "the CSV columns are fixed by the first row"
             )
-        line = format_line(row, self._columns, list(row.values()) if same else None)
+        values = list(row.values()) if same else list(map(row.get, self._columns))
+        if len(values) > 1 and _PLAIN_CELLS.issuperset(map(type, values)):
+            self._rows.append(values)  # written a block at a time, by `_flush_rows`
+            if len(self._rows) >= self._block:
+                self._flush_rows()
+            return
+        self._flush_rows()
+        self._write_values(values)
+
+    def _flush_rows(self) -> None:
+        """Write the rows held back (in order): one orjson text for them all, or row by row."""
+        rows, self._rows = self._rows, []
+        if not rows:
+            return
+        text = format_lines(rows)
+        if text is not None:
+            self._csv_file.write(text)
+            return
+        for values in rows:
+            self._write_values(values)
+
+    def _write_values(self, values: list) -> None:
+        """One row's line: `format_line`, or `format_cell` of each cell (quoted as
+        csv.writer quotes them)."""
+        line = format_line({}, self._columns, values)
         if line is None:
-            cells = format_row(row, self._columns)
+            cell = _CELL.get
+            cells = [(cell(type(v)) or format_cell)(v) for v in values]
             line = ",".join(cells)
             if not (line.count(",") == len(cells) - 1 > 0
                     and '"' not in line and "\n" not in line and "\r" not in line):

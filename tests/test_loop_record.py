@@ -152,6 +152,9 @@ def test_csv_rows_are_what_csv_writer_writes(tmp_path):
     rows = [{"t": 0.0, "a": "plain", "b": None}, {"t": 0.1, "a": "x,y", "b": 1.5},
             {"t": 0.2, "a": 'say "hi"', "b": float("nan")}, {"t": 0.3, "a": "two\nlines"},
             {"t": 0.4, "a": "cr\r", "b": True}, {"t": 0.5, "a": "", "b": ""}]
+    specials = list(rows)
+    for i in range(300):  # plain rows held back in blocks, the odd one written between
+        rows.append({"t": 0.6 + i, "a": "s", "b": 1e-5 * i} if i % 97 else specials[i % 6])
     with RunRecorder(tmp_path / "run") as rec:
         for row in rows:
             rec.log_tick(row["t"], row, {})
@@ -260,6 +263,34 @@ def test_format_line_is_the_text_of_format_row_or_none():
             taken += 1
             assert line == ",".join(format_row(row, columns))
     assert taken > len(rows) / 3  # the finite rows took the fast path
+
+
+def test_format_lines_is_format_line_of_each_row_or_none():
+    """Blocks of rows (orjson's text of them all): the lines of format_row, or None."""
+    import random
+
+    from pidexp.record import format_lines
+
+    rng = random.Random(1)
+    plain = [v for v in ROW_CELLS if type(v) in (float, int, str, type(None))]
+    taken = 0
+    for _ in range(400):
+        n, count = rng.choice((2, 5, 120)), rng.choice((1, 2, 64))
+        special = rng.random() < 0.3
+        rows = [[rng.choice(plain) if special and rng.random() < 0.05 else
+                 (None if rng.random() < 0.1 else
+                  rng.choice((-1, 1)) * rng.random() * 10.0 ** rng.randint(-12, 22))
+                 for _ in range(n)] for _ in range(count)]
+        text = format_lines(rows)
+        columns = [f"c{i}" for i in range(n)]
+        expected = "".join(",".join(format_row(dict(zip(columns, row)), columns)) + "\n"
+                           for row in rows)
+        if text is None:
+            assert special
+            continue
+        taken += 1
+        assert text == expected
+    assert taken > 250
 
 
 def test_format_line_takes_numpy_scalars_and_refuses_what_it_cannot_write():
