@@ -249,6 +249,14 @@ def _floats(x) -> list:
     return x.tolist() if type(x) is np.ndarray else [_scalar(v) for v in x]
 
 
+def _listed(x):
+    """A 1-d numeric array as its list (the JSON the recorder writes of either); anything
+    else as it is."""
+    if type(x) is np.ndarray and x.ndim == 1 and x.dtype.kind in "biuf":
+        return x.tolist()
+    return x
+
+
 def _scalar(v):
     """A numpy scalar as the Python number of its value; anything else as it is."""
     return v.item() if isinstance(v, np.generic) else v
@@ -308,14 +316,15 @@ def tick_record(
         },
         "/torque": {
             "joints": sim.joint_names, "tau": tau,
-            "tau_u": out.tau_u, "tau_c": out.tau_c, "tau_base_norm": tau_base_norm,
+            "tau_u": _listed(out.tau_u), "tau_c": _listed(out.tau_c),
+            "tau_base_norm": tau_base_norm,
         },
         "/contact": contact_msg,
         "/estimate": {"fext_hat": fext_hat, "fext_hat_swing": fext_hat_swing,
-                      "F_2": out.F_2, "F_1": out.F_1},
+                      "F_2": _listed(out.F_2), "F_1": _listed(out.F_1)},
         "/disturbance": {"wrench": wrench_list},
-        "/qp": {"status": out.qp_status, "F_c": out.F_c, "slack": out.slack,
-                "eta": out.eta, "timing_us": timing},
+        "/qp": {"status": out.qp_status, "F_c": _listed(out.F_c), "slack": _listed(out.slack),
+                "eta": _listed(out.eta), "timing_us": timing},
     }
     return row, messages
 
