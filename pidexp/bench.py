@@ -505,7 +505,7 @@ def format_bench(result: dict) -> str:
                 lines.append(_loop_line(name, path, r))
         rpm = result["runs_per_minute"]
         for r in (rpm, rpm["walking"]):
-            lines.append(_loop_line(" ".join(r["experiment"].split()[:3]), "fast", r))
+            lines.append(_loop_line(" ".join(r["experiment"].split(",")[0].split()[:3]), "fast", r))
         for r in (rpm, rpm["walking"]):
             lines.append(f"runs per minute: {r['runs_per_minute']:.1f} ({r['experiment']})")
     return "\n".join(lines)
