@@ -266,7 +266,6 @@ def geom_primitives(model: mujoco.MjModel, geoms: list[int], rgba) -> dict[str, 
     return out
 
 
-_XYZW = np.array([1, 2, 3, 0])  # MuJoCo's quaternion (w, x, y, z) in /tf's order x, y, z, w
 _STAMP = "\x00"  # the timestamp's place in the /tf template (json.dumps escapes a NUL)
 
 
@@ -300,11 +299,14 @@ class FoxgloveScene:
         self.push_body = {p.body: mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, p.body)
                           for p in sim.pushes}
         self.next_static = self.next_forces = 0.0
-        self._tf_template = tf_template(self.body_names).encode()
+        self._tf_template = tf_template(self.body_names).replace(_STAMP, "%s").encode()
         self._n_bodies = len(self.body_ids)
-        ids = self.body_ids  # MuJoCo's bodies but the world: a slice, else the ids
-        self._body_slice = (slice(ids[0], ids[-1] + 1) if ids == list(range(ids[0], ids[-1] + 1))
-                            else ids)
+        self._tf_args: list = [b""] * (8 * self._n_bodies)
+        self._tf_values = np.empty((self._n_bodies, 7))
+        # the bodies' rows (all but the world's) of MuJoCo's pose arrays: views of its
+        # buffers, fixed for the life of the data
+        bodies = slice(1, self.model.nbody)
+        self._poses = (self.data.xpos[bodies], self.data.xquat[bodies])
 
     def register(self, recorder) -> None:
         """Give the recorder the Foxglove channels (schema names and JSON schemas)."""
@@ -354,17 +356,21 @@ class FoxgloveScene:
 
         The 7 numbers per body (translation x y z, rotation x y z w) are rounded as in
         `transforms` and written into a template of the message's text."""
-        data, bodies = self.data, self._body_slice
-        values = np.empty((self._n_bodies, 7))
-        values[:, :3] = data.xpos[bodies]
-        values[:, 3:] = data.xquat[bodies][:, _XYZW]
-        values = np.round(values, DIGITS)
-        if not np.isfinite(values).all():
+        xpos, xquat = self._poses  # views of MuJoCo's buffers, the bodies' rows
+        values = self._tf_values
+        values[:, :3] = xpos
+        values[:, 3:6] = xquat[:, 1:]  # x, y, z
+        values[:, 6] = xquat[:, 0]  # w
+        text = orjson.dumps(np.round(values, DIGITS).ravel().tolist())
+        if b"null" in text:  # a NaN or inf (orjson writes null)
             return None
-        numbers = values.ravel().tolist()
-        ts = b'{"sec":%d,"nsec":%d}' % tuple(stamp(t).values())
-        return (self._tf_template % tuple(orjson.dumps(numbers)[1:-1].split(b","))).replace(
-            _STAMP.encode(), ts)
+        numbers = text[1:-1].split(b",")
+        args, n = self._tf_args, self._n_bodies  # per body: its stamp, its 7 numbers
+        ns = int(round(t * 1e9))  # as `stamp`
+        args[0::8] = [b'{"sec":%d,"nsec":%d}' % (ns // 1_000_000_000, ns % 1_000_000_000)] * n
+        for j in range(7):
+            args[1 + j::8] = numbers[j::7]
+        return self._tf_template % tuple(args)
 
     def static_scene(self, t: float) -> dict:
         model = self.model
