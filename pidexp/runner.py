@@ -202,10 +202,12 @@ class Simulation:
 
     def check_state(self) -> None:
         """Raise SimulationDiverged when the state is non-finite or faster than MAX_SPEED."""
-        qn, vn = self.world.state()
-        speed = np.abs(vn)
-        if speed.max() <= MAX_SPEED and np.isfinite(qn).all():  # the common case, one test
+        qn, vn = self.world.peek_state()
+        speeds = vn.tolist()
+        total = sum(qn.tolist()) + sum(speeds)  # finite when every value is (or it overflowed)
+        if total - total == 0.0 and max(map(abs, speeds)) <= MAX_SPEED:  # the common case
             return
+        speed = np.abs(vn)
         at = f"simulation diverged at t = {self.world.time:.4f} s"
         if not (np.all(np.isfinite(qn)) and np.all(np.isfinite(vn))):
             raise SimulationDiverged(f"{at}: non-finite state")
@@ -214,7 +216,7 @@ class Simulation:
             raise SimulationDiverged(f"{at}: |v[{i}]| = {abs(vn[i]):.3g} > {MAX_SPEED:g}")
 
     def fallen(self) -> bool:
-        q, _ = self.world.state()
+        q, _ = self.world.peek_state()
         ground = self.terrain.height(q[0], q[1])
         roll, pitch, _ = rpy_of_quat_xyzw(q[3:7]) - self._q0_rpy
         tilt = math.degrees(max(abs(roll), abs(pitch)))

@@ -99,6 +99,12 @@ class World:
         q, v = self._state
         return q.copy(), v.copy()
 
+    def peek_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """`state` without the copies, for code that only reads it (never write to them)."""
+        if self._state is None:
+            self._state = self.map.to_pin(self.data.qpos, self.data.qvel)
+        return self._state
+
     def forget_state(self) -> None:
         """Drop the cached state (after writing MuJoCo's qpos / qvel directly)."""
         self._state = None
