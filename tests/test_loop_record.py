@@ -301,3 +301,22 @@ def test_format_line_takes_numpy_scalars_and_refuses_what_it_cannot_write():
         row = {"a": 1.0, "b": bad}
         assert format_line(row, list(row)) is None, bad
     assert format_line({"a": 1.0}, ["a"]) is None  # one column: csv.writer quotes a blank
+
+
+def test_run_result_reports_the_loop_and_its_split(tmp_path):
+    """RunResult.loop: the tick loop's wall time and its parts per tick (numbers only)."""
+    import math
+
+    import pandas as pd
+
+    from pidexp.config import load_config_dict
+    from pidexp.runner import run_variant
+
+    result = run_variant(load_config_dict({"duration": 0.05}, "loop"), tmp_path)
+    loop = result.loop
+    assert set(loop) == {"ticks", "simulated_s", "loop_wall_s", "loop_realtime_factor",
+                         "physics_us", "controller_us", "logging_us", "other_us"}
+    assert loop["ticks"] == len(pd.read_csv(tmp_path / "timeseries.csv")) == 20
+    assert loop["simulated_s"] == 20 * 0.0025
+    assert all(math.isfinite(v) for v in loop.values())
+    assert "loop_wall_s" not in result.metrics  # metrics.json: unchanged keys
