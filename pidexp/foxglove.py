@@ -22,10 +22,12 @@ from __future__ import annotations
 
 import json
 import math
+from functools import lru_cache
 from typing import Any
 
 import mujoco
 import numpy as np
+import orjson
 
 from pidexp.overlays import foot_overlays, push_arrows
 from pidexp.robot import FEET
@@ -143,15 +145,20 @@ def color(rgba) -> dict:
     return {"r": r, "g": g, "b": b, "a": a}
 
 
+def _plain(v):
+    """A numpy vector's values as Python numbers (the same values; faster to take apart)."""
+    return v.tolist() if type(v) is np.ndarray else v
+
+
 def vec(p) -> dict:
-    x, y, z = p
+    x, y, z = _plain(p)
     return {"x": round(float(x), DIGITS), "y": round(float(y), DIGITS),
             "z": round(float(z), DIGITS)}
 
 
 def quat_wxyz(q) -> dict:
     """MuJoCo's (w, x, y, z) quaternion -> Foxglove's {x, y, z, w}."""
-    w, x, y, z = q
+    w, x, y, z = _plain(q)
     return {"x": round(float(x), DIGITS), "y": round(float(y), DIGITS),
             "z": round(float(z), DIGITS), "w": round(float(w), DIGITS)}
 
@@ -164,8 +171,8 @@ def pose(position, q_wxyz=None) -> dict:
 def rotation_between(a, b) -> tuple[float, float, float, float]:
     """Unit quaternion (w, x, y, z) rotating unit vector `a` onto the direction of `b`
     (plain floats: this runs a dozen times per tick)."""
-    ax, ay, az = (float(v) for v in a)
-    bx, by, bz = (float(v) for v in b)
+    ax, ay, az = map(float, _plain(a))
+    bx, by, bz = map(float, _plain(b))
     n = math.sqrt(bx * bx + by * by + bz * bz)
     bx, by, bz = bx / n, by / n, bz / n
     c = ax * bx + ay * by + az * bz
@@ -188,7 +195,7 @@ def entity(t: float, frame_id: str, eid: str, frame_locked: bool = False, **prim
 
 def arrow(tail: np.ndarray, vector: np.ndarray, rgba: dict, diameter: float = 0.02) -> dict | None:
     """An ArrowPrimitive from `tail` along `vector` [m]; None when it is too short to draw."""
-    vx, vy, vz = (float(v) for v in vector)
+    vx, vy, vz = map(float, _plain(vector))
     length = math.sqrt(vx * vx + vy * vy + vz * vz)
     if length < 1e-4:
         return None
@@ -211,11 +218,19 @@ def usage_rgba(usage: float, alpha: float = 0.35) -> dict:
 
 def cone(apex: np.ndarray, normal: np.ndarray, mu: float, rgba: dict) -> dict:
     """The friction cone as a CylinderPrimitive with a zero bottom radius at the contact point."""
-    q = rotation_between(_Z, normal)
+    orientation, size = _cone_shape(np.asarray(normal, dtype=float).tobytes(), mu)
+    return {"pose": {"position": vec(apex + 0.5 * CONE_HEIGHT * normal),
+                     "orientation": orientation},
+            "size": size, "bottom_scale": 0.0, "top_scale": 1.0, "color": rgba}
+
+
+@lru_cache(maxsize=64)
+def _cone_shape(normal: bytes, mu: float) -> tuple[dict, dict]:
+    """A cone's orientation and size, which depend on the terrain normal and mu only
+    (the messages are encoded as they are logged: the dicts are never changed)."""
+    q = rotation_between(_Z, np.frombuffer(normal))
     width = 2 * mu * CONE_HEIGHT
-    return {"pose": pose(apex + 0.5 * CONE_HEIGHT * normal, q),
-            "size": vec((width, width, CONE_HEIGHT)), "bottom_scale": 0.0, "top_scale": 1.0,
-            "color": rgba}
+    return quat_wxyz(q), vec((width, width, CONE_HEIGHT))
 
 
 def geom_primitives(model: mujoco.MjModel, geoms: list[int], rgba) -> dict[str, list]:
@@ -251,7 +266,6 @@ def geom_primitives(model: mujoco.MjModel, geoms: list[int], rgba) -> dict[str, 
     return out
 
 
-_XYZW = [1, 2, 3, 0]  # MuJoCo's quaternion (w, x, y, z) in /tf's order x, y, z, w
 _STAMP = "\x00"  # the timestamp's place in the /tf template (json.dumps escapes a NUL)
 
 
@@ -285,9 +299,14 @@ class FoxgloveScene:
         self.push_body = {p.body: mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, p.body)
                           for p in sim.pushes}
         self.next_static = self.next_forces = 0.0
-        self._tf_template = tf_template(self.body_names)
-        self._tf_bits = np.full(7 * len(self.body_ids), np.nan).view(np.uint64)  # last tick's
-        self._tf_text = [""] * len(self._tf_bits)
+        self._tf_template = tf_template(self.body_names).replace(_STAMP, "%s").encode()
+        self._n_bodies = len(self.body_ids)
+        self._tf_args: list = [b""] * (8 * self._n_bodies)
+        self._tf_values = np.empty((self._n_bodies, 7))
+        # the bodies' rows (all but the world's) of MuJoCo's pose arrays: views of its
+        # buffers, fixed for the life of the data
+        bodies = slice(1, self.model.nbody)
+        self._poses = (self.data.xpos[bodies], self.data.xquat[bodies])
 
     def register(self, recorder) -> None:
         """Give the recorder the Foxglove channels (schema names and JSON schemas)."""
@@ -301,10 +320,13 @@ class FoxgloveScene:
 
         `encoded`: ``/tf`` as its JSON payload (bytes, what the recorder would write for
         the dict), built from a template that reformats only the numbers that changed."""
-        if q is None:
-            q, v = self.sim.state_at_tick
-        self.sim.world.map.to_mujoco(q, v, self.data.qpos, self.data.qvel)
-        mujoco.mj_kinematics(self.model, self.data)
+        if q is None and getattr(self.sim, "qpos_at_tick", None) is not None:
+            self.data.qpos[:] = self.sim.qpos_at_tick  # = to_mujoco(state_at_tick)'s qpos
+        else:
+            if q is None:
+                q, v = self.sim.state_at_tick
+            self.sim.world.map.to_mujoco(q, v, self.data.qpos, self.data.qvel)
+        mujoco.mj_kinematics(self.model, self.data)  # positions only: qvel is not read
         tf = self._tf_payload(t) if encoded else None
         out = {TOPIC_TF: tf if tf is not None else self.transforms(t)}
         if t + 1e-9 >= self.next_forces:
@@ -328,25 +350,27 @@ class FoxgloveScene:
         ]}
 
     def _tf_payload(self, t: float) -> bytes | None:
-        """``json.dumps(self.transforms(t), separators=(",", ":"))`` as bytes, or None when a
-        pose is not finite (the caller then logs the dict, which the recorder rejects).
+        """The JSON of ``self.transforms(t)`` as bytes (orjson's numbers: shortest
+        round-trip texts, so it decodes to the same message), or None when a pose is not
+        finite (the caller then logs the dict, which the recorder rejects).
 
         The 7 numbers per body (translation x y z, rotation x y z w) are rounded as in
-        `transforms`; a number's text is kept from the last tick when its value (and
-        sign) did not change, which at 5 decimals is most of them in a stance."""
-        ids = self.body_ids
-        values = np.concatenate((self.data.xpos[ids], self.data.xquat[ids][:, _XYZW]), axis=1)
-        values = np.round(values, DIGITS).ravel()
-        if not np.isfinite(values).all():
+        `transforms` and written into a template of the message's text."""
+        xpos, xquat = self._poses  # views of MuJoCo's buffers, the bodies' rows
+        values = self._tf_values
+        values[:, :3] = xpos
+        values[:, 3:6] = xquat[:, 1:]  # x, y, z
+        values[:, 6] = xquat[:, 0]  # w
+        text = orjson.dumps(np.round(values, DIGITS).ravel().tolist())
+        if b"null" in text:  # a NaN or inf (orjson writes null)
             return None
-        bits = values.view(np.uint64)  # equal bits: same value and sign (-0.0 is not 0.0)
-        changed = np.flatnonzero(bits != self._tf_bits).tolist()
-        text, numbers = self._tf_text, values.tolist()
-        for i in changed:
-            text[i] = float.__repr__(numbers[i])
-        self._tf_bits = bits
-        ts = '{"sec":%d,"nsec":%d}' % tuple(stamp(t).values())
-        return (self._tf_template % tuple(text)).replace(_STAMP, ts).encode()
+        numbers = text[1:-1].split(b",")
+        args, n = self._tf_args, self._n_bodies  # per body: its stamp, its 7 numbers
+        ns = int(round(t * 1e9))  # as `stamp`
+        args[0::8] = [b'{"sec":%d,"nsec":%d}' % (ns // 1_000_000_000, ns % 1_000_000_000)] * n
+        for j in range(7):
+            args[1 + j::8] = numbers[j::7]
+        return self._tf_template % tuple(args)
 
     def static_scene(self, t: float) -> dict:
         model = self.model

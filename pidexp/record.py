@@ -11,7 +11,9 @@ from __future__ import annotations
 
 import csv
 import json
+from concurrent.futures import Future, ThreadPoolExecutor
 import math
+import re
 import struct
 import zlib
 from dataclasses import dataclass, field
@@ -19,12 +21,13 @@ from pathlib import Path
 from typing import Any, BinaryIO
 
 import numpy as np
+import orjson
 import zstandard
 from mcap.data_stream import RecordBuilder
 from mcap.opcode import Opcode
 from mcap.reader import make_reader
 from mcap.records import (
-    Channel, Chunk, ChunkIndex, DataEnd, Footer, Header, MessageIndex, Schema, Statistics,
+    Channel, Chunk, ChunkIndex, DataEnd, Footer, Header, Schema, Statistics,
     SummaryOffset,
 )
 from mcap.well_known import MessageEncoding, SchemaEncoding
@@ -56,7 +59,7 @@ def _dict_jsonable(value: dict) -> dict:
 
 def _array_jsonable(value: np.ndarray) -> Any:
     kind = value.dtype.kind
-    if kind == "f":
+    if kind == "f" and value.ndim == 1:  # (nested lists of a 2-d array: the generic path)
         values = value.tolist()
         total = sum(values)  # finite only when every value is (else: NaN/inf -> None below)
         return values if total - total == 0.0 else to_jsonable(values)
@@ -103,26 +106,39 @@ def _to_jsonable(value: Any) -> Any:
 
 
 def json_payload(message: Any) -> bytes:
-    """``json.dumps(to_jsonable(message))`` (compact, no NaN) as bytes, faster.
+    """``json.dumps(to_jsonable(message))`` (compact, no NaN) as bytes, or text that decodes
+    to the same JSON value, faster.
 
-    The C encoder writes numpy arrays (through `_numpy_json`), numpy floats (as floats)
-    and tuples itself, which is the plain copy's JSON as long as every value is finite
-    and every dict key a str; otherwise (it raises on NaN / inf / an unknown type) the
-    plain copy is made after all."""
-    if _str_keys(message):
-        try:
-            return json.dumps(message, separators=(",", ":"), allow_nan=False,
-                              default=_numpy_json).encode()
-        except (ValueError, TypeError):
-            pass
+    orjson writes the message itself when it holds only exact str / int / float / bool /
+    None / list / tuple / dict values with str keys, and numpy arrays and scalars through
+    `_numpy_json` (``tolist()`` / ``float()``: the values `to_jsonable` gives). Like
+    `to_jsonable`, it writes NaN and inf as null. Anything else (a non-str dict key, an
+    int beyond 64 bits, a subclass, a dataclass, a date, an unknown type) makes it raise,
+    and the plain copy is written by `json` as before. Its floats are shortest
+    round-trip texts (``1e-05`` may read ``0.00001``): the decoded values are the same."""
+    try:
+        return orjson.dumps(message, default=_numpy_json, option=_ORJSON_STRICT)
+    except TypeError:  # orjson.JSONEncodeError is a TypeError
+        pass
     return json.dumps(to_jsonable(message), separators=(",", ":"), allow_nan=False).encode()
 
 
+# Subclasses of str / int / dict / list, dataclasses and dates go to `_numpy_json` (which
+# refuses them) rather than being written by orjson's own rules.
+_ORJSON_STRICT = (orjson.OPT_PASSTHROUGH_SUBCLASS | orjson.OPT_PASSTHROUGH_DATACLASS
+                  | orjson.OPT_PASSTHROUGH_DATETIME)
+
+
 def _numpy_json(value: Any) -> Any:
-    """What the JSON encoder cannot write itself, as `to_jsonable` converts it (finite)."""
+    """What orjson does not write itself, as `to_jsonable` converts it: numpy arrays of
+    bools, ints and floats as lists, numpy scalars as Python numbers (floats of every
+    width as the Python float of their value; orjson's own numpy option would write a
+    float32 by its float32 digits)."""
     kind = type(value)
     if kind is np.ndarray and value.dtype.kind in "biuf":
         return value.tolist()
+    if kind is np.float64 or isinstance(value, np.floating):
+        return float(value)
     if isinstance(value, np.bool_):
         return bool(value)
     if isinstance(value, np.integer):
@@ -130,19 +146,17 @@ def _numpy_json(value: Any) -> Any:
     raise TypeError(f"{kind.__name__} is left to to_jsonable")
 
 
-def _str_keys(value: Any) -> bool:
-    """Whether every dict in `value` (nested in dicts and lists) has str keys only: a
-    bool or None key is "true" / "null" to the encoder but "True" / "None" to to_jsonable."""
-    kind = type(value)
-    if kind is dict:
-        return all(type(k) is str for k in value) and all(
-            _str_keys(v) for v in value.values() if type(v) in _CONTAINERS)
-    if kind is list or kind is tuple:
-        return all(_str_keys(v) for v in value if type(v) in _CONTAINERS)
-    return True
-
-
-_CONTAINERS = (dict, list, tuple)
+def plain_payload(message: Any) -> bytes:
+    """``json.dumps(message, allow_nan=False)`` (compact) of a plain JSON value, or text
+    decoding to the same value: orjson, unless its text has a null (which a NaN or inf
+    would give), then `json`, which raises on NaN / inf as before."""
+    try:
+        payload = orjson.dumps(message, option=orjson.OPT_PASSTHROUGH_SUBCLASS)
+    except TypeError:
+        payload = b"null"
+    if b"null" not in payload:
+        return payload
+    return json.dumps(message, separators=(",", ":"), allow_nan=False).encode()
 
 
 def json_schema(value: Any) -> dict:
@@ -215,7 +229,97 @@ def format_row(row: dict[str, Any], columns: list[str]) -> list[str]:
     return [(cell(type(v)) or format_cell)(v) for v in map(get, columns)]
 
 
+_PLAIN_CELLS = frozenset((float, int, str, type(None)))
+# numpy's scalars whose Python number (.item()) format_cell writes as it writes them
+_NUMPY_NUMBERS = frozenset((np.float64, np.float32, np.float16, np.int64, np.int32, np.int16,
+                            np.int8, np.uint64, np.uint32, np.uint16, np.uint8))
+_QUOTED = re.compile(rb'"[^"]*"')  # the str cells in orjson's text (no escapes: no '\"')
+_DIGIT = re.compile(rb"[0-9]")
+# orjson writes a float with the digits of repr (both shortest round-trip), in repr's
+# layout but for exponents (repr: |x| < 1e-4 or >= 1e16): one-digit negative exponents
+# unpadded (e-7 for e-07; e-1 .. e-5 never occur), positive ones unsigned (e16 for e+16),
+# and [1e-5, 1e-4) as plain decimals (0.0000152 for 1.52e-05).
+# With no digit in a str cell, these match numbers only (and both start with a literal:
+# the regex engine skips to it).
+_PAD_EXPONENT = re.compile(rb"e-(?=[0-9][,\]])")  # -> e-0
+_SIGN_EXPONENT = re.compile(rb"e(?=[0-9])")  # -> e+
+_TINY_DECIMAL = re.compile(rb"0\.0000[0-9]+")
+
+
+def _tiny_repr(match: re.Match) -> bytes:
+    """A plain decimal in [1e-5, 1e-4) in repr's layout (``0.0000152`` -> ``1.52e-05``),
+    when it is a whole cell (not the tail of ``10.00001``)."""
+    before = match.string[match.start() - 1]
+    if before not in b"[,-":
+        return match[0]
+    digits = match[0][6:]
+    return digits[:1] + (b"." + digits[1:] if len(digits) > 1 else b"") + b"e-05"
+
+
+def format_line(row: dict[str, Any], columns: list[str], values: list | None = None) -> str | None:
+    """``",".join(format_row(row, columns))`` when that is the text of the row as
+    csv.writer writes it (no cell needs quoting), else None (the caller then formats
+    the cells one by one).
+
+    The common row (exact floats, ints, strs and Nones) is written by orjson as a JSON
+    array and turned into the CSV line: its floats are shortest round-trip texts, the
+    digits of repr, put in repr's layout where they differ (the exponents); ints are
+    their digits; Nones (null) become blank cells and strs lose their quotes. A row that
+    this would write otherwise than `format_cell` is left to the cell-by-cell path: a
+    bool (numpy numbers are written as their Python numbers), a NaN or inf (null too, but blank / "inf" in the CSV), a str
+    with a character JSON escapes, a digit (the exponent rewrite looks at digits), a
+    comma (csv.writer quotes it) or the text "null"."""
+    if values is None:  # (the caller's: the row's values when its keys are `columns`)
+        values = list(map(row.get, columns))
+    if len(values) < 2:
+        return None
+    if not _PLAIN_CELLS.issuperset(map(type, values)):  # numpy numbers: as Python's
+        values = [v.item() if type(v) in _NUMPY_NUMBERS else v for v in values]
+        if not _PLAIN_CELLS.issuperset(map(type, values)):
+            return None
+    try:
+        text = orjson.dumps(values)
+    except TypeError:  # an int beyond 64 bits
+        return None
+    if (b"\\" in text or text.count(b"null") != values.count(None)
+            or (b'"' in text and _DIGIT.search(b"".join(_QUOTED.findall(text))))):
+        return None
+    text = _SIGN_EXPONENT.sub(b"e+", _PAD_EXPONENT.sub(b"e-0", text))
+    if b"0.0000" in text:
+        text = _TINY_DECIMAL.sub(_tiny_repr, text)
+    line = (b"," + text[1:-1]).replace(b",null", b",")[1:].replace(b'"', b"").decode()
+    if line.count(",") != len(values) - 1:
+        return None
+    return line
+
+
+def format_lines(rows: list[list]) -> str | None:
+    """The CSV text (lines ending in newlines) of rows of cells that are all exact floats,
+    ints, strs or Nones, the same number in each (at least two): what `format_line`
+    writes of each, from one orjson text of them all; or None when one of them needs
+    the cell-by-cell path (as `format_line` decides)."""
+    try:
+        text = orjson.dumps(rows)
+    except TypeError:  # an int beyond 64 bits
+        return None
+    if (b"\\" in text or text.count(b"null") != sum(row.count(None) for row in rows)
+            or (b'"' in text and _DIGIT.search(b"".join(_QUOTED.findall(text))))):
+        return None
+    text = _SIGN_EXPONENT.sub(b"e+", _PAD_EXPONENT.sub(b"e-0", text))
+    if b"0.0000" in text:
+        text = _TINY_DECIMAL.sub(_tiny_repr, text)
+    text = text.replace(b",null", b",").replace(b"[null", b"[").replace(b'"', b"")
+    lines = text[2:-2].split(b"],[")
+    commas = len(rows[0]) - 1
+    if len(lines) != len(rows) or any(line.count(b",") != commas for line in lines):
+        return None
+    lines.append(b"")
+    return b"\n".join(lines).decode()
+
+
 _MESSAGE_HEAD = struct.Struct("<BQHIQQ")  # opcode, record length, channel, sequence, 2 times
+_OPCODE_MESSAGE = int(Opcode.MESSAGE)
+_INDEX_HEAD = struct.Struct("<BQHI")  # opcode, record length, channel, records' length
 _MESSAGE_FIELDS = 2 + 4 + 8 + 8  # the message record's bytes before its data
 
 
@@ -228,21 +332,29 @@ class McapWriter:
     the mcap package's record classes for every record but the messages. A message
     costs one struct.pack and a bytearray append rather than a record object and
     six writes: at 9 messages per control tick that is most of the writer's time.
+    With `background` a full chunk is compressed and written on a thread while the
+    next one fills (the same bytes); `finish` waits for it. The stream is the writer's
+    until `finish` returns.
     """
 
-    def __init__(self, stream: BinaryIO, chunk_size: int = 1024 * 1024):
+    def __init__(self, stream: BinaryIO, chunk_size: int = 1024 * 1024,
+                 background: bool = False):
         self._stream = stream
         self._chunk_size = chunk_size
+        # background: chunks are compressed and written by a thread of the writer's own
+        # (zstd lets go of the GIL), one at a time and in order, while the next one fills
+        self._pool = ThreadPoolExecutor(1, "mcap-chunks") if background else None
+        self._pending: Future | None = None
         self._chunk = bytearray()  # the records of the open chunk, uncompressed
         self._chunk_messages = 0
-        self._chunk_times = (0, 0)
-        self._chunk_index: dict[int, list[tuple[int, int]]] = {}  # channel -> (time, offset)
+        self._chunk_start = self._chunk_end = 0  # log times of the open chunk's messages
+        self._chunk_index: dict[int, list[int]] = {}  # channel -> [time, offset, time, ...]
         self._chunk_indexes: list[ChunkIndex] = []
         self._schemas: dict[int, Schema] = {}
         self._channels: dict[int, Channel] = {}
         self._counts: dict[int, int] = {}  # messages per channel, in first-message order
         self._messages = 0
-        self._times = (0, 0)  # first and last log time of the file
+        self._start = self._end = 0  # first and last log time of the file
 
     def start(self, profile: str = "", library: str = "") -> None:
         self._stream.write(MCAP0_MAGIC)
@@ -265,33 +377,52 @@ class McapWriter:
 
     def add_message(self, channel_id: int, log_time: int, data: bytes, publish_time: int,
                     sequence: int = 0) -> None:
-        chunk = self._chunk
-        index = self._chunk_index.get(channel_id)
-        if index is None:
-            index = self._chunk_index[channel_id] = []
-        index.append((log_time, len(chunk)))
-        chunk += _MESSAGE_HEAD.pack(Opcode.MESSAGE, _MESSAGE_FIELDS + len(data), channel_id,
-                                    sequence, log_time, publish_time)
-        chunk += data
-        if self._chunk_messages:
-            start, end = self._chunk_times
-            self._chunk_times = (min(start, log_time), max(end, log_time))
-        else:
-            self._chunk_times = (log_time, log_time)
-        self._chunk_messages += 1
-        if self._messages:
-            start, end = self._times
-            self._times = (min(start, log_time), max(end, log_time))
-        else:
-            self._times = (log_time, log_time)
-        self._messages += 1
-        self._counts[channel_id] = self._counts.get(channel_id, 0) + 1
-        if len(chunk) > self._chunk_size:
-            self._finish_chunk()
+        self.add_messages(log_time, publish_time, sequence, ((channel_id, data),))
+
+    def add_messages(self, log_time: int, publish_time: int, sequence: int,
+                     messages) -> None:
+        """`add_message` of each (channel id, data) in `messages`, in order, all with the
+        same times and sequence (one control tick's): the bytes of one call each."""
+        counts = self._counts
+        pack, size = _MESSAGE_HEAD.pack, self._chunk_size
+        for channel_id, data in messages:
+            chunk = self._chunk  # (a new chunk, and index, after _finish_chunk)
+            index = self._chunk_index.get(channel_id)
+            if index is None:
+                index = self._chunk_index[channel_id] = []
+            index += (log_time, len(chunk))  # flat: time, offset, time, offset ...
+            chunk += pack(_OPCODE_MESSAGE, _MESSAGE_FIELDS + len(data), channel_id, sequence,
+                          log_time, publish_time)
+            chunk += data
+            if self._chunk_messages:
+                if log_time < self._chunk_start:
+                    self._chunk_start = log_time
+                elif log_time > self._chunk_end:
+                    self._chunk_end = log_time
+            else:
+                self._chunk_start = self._chunk_end = log_time
+            self._chunk_messages += 1
+            if self._messages:
+                if log_time < self._start:
+                    self._start = log_time
+                elif log_time > self._end:
+                    self._end = log_time
+            else:
+                self._start = self._end = log_time
+            self._messages += 1
+            counts[channel_id] = counts.get(channel_id, 0) + 1
+            if len(chunk) > size:
+                self._finish_chunk()
 
     def finish(self) -> None:
         """The last chunk, the data end, the summary section and the footer."""
-        self._finish_chunk()
+        try:
+            self._finish_chunk()
+            self._wait()
+        finally:
+            if self._pool is not None:
+                self._pool.shutdown(wait=True)
+                self._pool = None
         self._write_records(DataEnd(0))
         summary_start = self._stream.tell()
         summary = RecordBuilder()
@@ -325,8 +456,8 @@ class McapWriter:
         return Statistics(
             attachment_count=0, channel_count=len(self._channels),
             channel_message_counts=self._counts, chunk_count=len(self._chunk_indexes),
-            message_count=self._messages, message_end_time=self._times[1],
-            message_start_time=self._times[0], metadata_count=0,
+            message_count=self._messages, message_end_time=self._end,
+            message_start_time=self._start, metadata_count=0,
             schema_count=len(self._schemas),
         )
 
@@ -336,12 +467,30 @@ class McapWriter:
 
     def _finish_chunk(self) -> None:
         """Compress the open chunk and write it with its message indexes (none without
-        messages: schemas and channels then stay for the next chunk, as mcap's Writer does)."""
+        messages: schemas and channels then stay for the next chunk, as mcap's Writer does);
+        with `background`, on the writer's thread (in order), while the next one fills."""
         if not self._chunk_messages:
             return
-        data = bytes(self._chunk)
+        job = (bytes(self._chunk), self._chunk_start, self._chunk_end, self._chunk_index)
+        self._chunk = bytearray()
+        self._chunk_messages = 0
+        self._chunk_index = {}
+        if self._pool is None:
+            self._write_chunk(*job)
+        else:
+            if self._pending is not None:
+                self._pending.result()  # one chunk in flight at a time (and its errors here)
+            self._pending = self._pool.submit(self._write_chunk, *job)
+
+    def _wait(self) -> None:
+        """Every chunk handed to the writer's thread written (its error raised here)."""
+        if self._pending is not None:
+            pending, self._pending = self._pending, None
+            pending.result()
+
+    def _write_chunk(self, data: bytes, start: int, end: int,
+                     chunk_index: dict[int, list[int]]) -> None:
         compressed = zstandard.compress(data)
-        start, end = self._chunk_times
         chunk = Chunk(compression="zstd", data=compressed, message_start_time=start,
                       message_end_time=end, uncompressed_crc=zlib.crc32(data),
                       uncompressed_size=len(data))
@@ -349,12 +498,16 @@ class McapWriter:
         chunk_bytes = _record_bytes(chunk)
         self._stream.write(chunk_bytes)
         index_start = self._stream.tell()
-        records = RecordBuilder()
+        parts = []  # MessageIndex records, as their write method lays them out
         offsets = {}
-        for channel_id, entries in self._chunk_index.items():
-            offsets[channel_id] = index_start + records.count
-            MessageIndex(channel_id=channel_id, records=entries).write(records)
-        index_bytes = records.end()
+        length = 0
+        for channel_id, entries in chunk_index.items():
+            offsets[channel_id] = index_start + length
+            n = 8 * len(entries)  # bytes of the (time, offset) pairs
+            parts.append(_INDEX_HEAD.pack(Opcode.MESSAGE_INDEX, 2 + 4 + n, channel_id, n))
+            parts.append(struct.pack("<%dQ" % len(entries), *entries))
+            length += _INDEX_HEAD.size + n
+        index_bytes = b"".join(parts)
         self._stream.write(index_bytes)
         self._chunk_indexes.append(ChunkIndex(
             message_start_time=start, message_end_time=end, chunk_start_offset=chunk_offset,
@@ -362,9 +515,6 @@ class McapWriter:
             message_index_length=len(index_bytes), compression="zstd",
             compressed_size=len(compressed), uncompressed_size=len(data),
         ))
-        self._chunk = bytearray()
-        self._chunk_messages = 0
-        self._chunk_index = {}
 
     def _write_records(self, *records) -> None:
         for record in records:
@@ -384,7 +534,8 @@ class RunRecorder:
     The CSV columns are those of the first row, in its order; a later row may
     leave columns out (blank cells) but may not add any. Topics get a channel
     the first time they appear. Both files are finished on close, also when
-    the ``with`` block raises.
+    the ``with`` block raises. Rows of plain cells are written 64 at a time (one
+    orjson text for the block); the files are complete once the recorder is closed.
     """
 
     def __init__(self, run_dir: str | Path, csv_buffer: int = 1 << 20):
@@ -392,6 +543,8 @@ class RunRecorder:
         self.csv_path = self.run_dir / CSV_NAME
         self.mcap_path = self.run_dir / MCAP_NAME
         self._csv_buffer = csv_buffer
+        self._rows: list[list] = []  # plain rows' cells not yet written (`_flush_rows`)
+        self._block = 64
         self._columns: list[str] | None = None
         self._column_set: frozenset[str] = frozenset()
         self._channels: dict[str, int] = {}
@@ -415,7 +568,7 @@ class RunRecorder:
         self._csv_file = open(self.csv_path, "w", newline="", buffering=self._csv_buffer)
         self._csv = csv.writer(self._csv_file, lineterminator="\n")
         self._mcap_file = open(self.mcap_path, "wb")
-        self._mcap = McapWriter(self._mcap_file)
+        self._mcap = McapWriter(self._mcap_file, background=True)
         self._mcap.start(profile="", library="pidexp")
         return self
 
@@ -436,22 +589,24 @@ class RunRecorder:
             raise RuntimeError("RunRecorder is not open; use it as a context manager")
         self._write_row(row)
         log_time = time_ns(t)
+        out = []
         for topic, message in (messages or {}).items():
             channel_id = self._channels.get(topic)
             if type(message) is bytes:  # already the JSON payload (a channel of add_channel)
                 payload = message
             elif topic in self._plain:
-                payload = json.dumps(message, separators=(",", ":"), allow_nan=False).encode()
+                payload = plain_payload(message)
             elif channel_id is not None:
                 payload = json_payload(message)
             else:  # a topic's first message: its schema is inferred from the plain copy
                 data = to_jsonable(message)
+                if out:  # its schema and channel records follow the messages before it
+                    self._mcap.add_messages(log_time, log_time, self._ticks, out)
+                    out = []
                 channel_id = self._channel(topic, data)
                 payload = json.dumps(data, separators=(",", ":"), allow_nan=False).encode()
-            self._mcap.add_message(
-                channel_id, log_time=log_time, data=payload,
-                publish_time=log_time, sequence=self._ticks,
-            )
+            out.append((channel_id, payload))
+        self._mcap.add_messages(log_time, log_time, self._ticks, out)
         self._ticks += 1
 
     def add_channel(self, topic: str, schema_name: str, schema: dict, plain: bool = False) -> None:
@@ -471,35 +626,68 @@ class RunRecorder:
         )
 
     def close(self) -> None:
-        """Finish the MCAP (summary, index) and flush the CSV; safe to call twice."""
+        """Write the CSV rows held back, finish the MCAP (summary, index) and flush the
+        CSV; safe to call twice."""
         try:
-            if self._mcap is not None:
-                self._mcap.finish()
+            if self._csv_file is not None:
+                self._flush_rows()
         finally:
-            self._mcap = None
-            for handle in (self._mcap_file, self._csv_file):
-                if handle is not None:
-                    handle.close()
-            self._mcap_file = self._csv_file = self._csv = None
+            try:
+                if self._mcap is not None:
+                    self._mcap.finish()
+            finally:
+                self._mcap = None
+                for handle in (self._mcap_file, self._csv_file):
+                    if handle is not None:
+                        handle.close()
+                self._mcap_file = self._csv_file = self._csv = None
 
     def _write_row(self, row: dict[str, Any]) -> None:
         if self._columns is None:
             self._columns = list(row)
             self._column_set = frozenset(self._columns)
             self._csv.writerow(self._columns)
-        if not row.keys() <= self._column_set:
+        same = list(row) == self._columns  # the common row: the first row's keys, in order
+        if not same and not row.keys() <= self._column_set:
             extra = [k for k in row if k not in self._column_set]
             raise KeyError(
                 f"tick {self._ticks} has columns {extra} not in the first row; "
                 "the CSV columns are fixed by the first row"
             )
-        cells = format_row(row, self._columns)
-        line = ",".join(cells)
-        if (line.count(",") == len(cells) - 1 > 0
-                and '"' not in line and "\n" not in line and "\r" not in line):
-            self._csv_file.write(line + "\n")  # what csv.writer writes when nothing is quoted
-        else:
-            self._csv.writerow(cells)
+        values = list(row.values()) if same else list(map(row.get, self._columns))
+        if len(values) > 1 and _PLAIN_CELLS.issuperset(map(type, values)):
+            self._rows.append(values)  # written a block at a time, by `_flush_rows`
+            if len(self._rows) >= self._block:
+                self._flush_rows()
+            return
+        self._flush_rows()
+        self._write_values(values)
+
+    def _flush_rows(self) -> None:
+        """Write the rows held back (in order): one orjson text for them all, or row by row."""
+        rows, self._rows = self._rows, []
+        if not rows:
+            return
+        text = format_lines(rows)
+        if text is not None:
+            self._csv_file.write(text)
+            return
+        for values in rows:
+            self._write_values(values)
+
+    def _write_values(self, values: list) -> None:
+        """One row's line: `format_line`, or `format_cell` of each cell (quoted as
+        csv.writer quotes them)."""
+        line = format_line({}, self._columns, values)
+        if line is None:
+            cell = _CELL.get
+            cells = [(cell(type(v)) or format_cell)(v) for v in values]
+            line = ",".join(cells)
+            if not (line.count(",") == len(cells) - 1 > 0
+                    and '"' not in line and "\n" not in line and "\r" not in line):
+                self._csv.writerow(cells)
+                return
+        self._csv_file.write(line + "\n")  # what csv.writer writes when nothing is quoted
 
     def _channel(self, topic: str, first_message: dict) -> int:
         if topic not in self._channels:

@@ -52,6 +52,40 @@ class RunResult(NamedTuple):
     metrics: dict
     status: str  # complete | failed | interrupted
     wall_s: float
+    loop: dict | None = None  # the tick loop's own wall time and its split (`LoopTiming.summary`)
+
+
+class LoopTiming:
+    """Wall time of the tick loop and of its parts, accumulated tick by tick
+    (`time.perf_counter` deltas; a few calls per tick).
+
+    - controller: the scenario's references and the controller's step;
+    - physics: MuJoCo's steps (torques held, pushes applied);
+    - logging: the measured foot contacts, the CSV row and MCAP messages, the Foxglove
+      scene and the recorder's writes;
+    - other: the rest of the loop (state conversions, fall and divergence checks,
+      progress, rendering).
+    """
+
+    def __init__(self) -> None:
+        self.controller = self.physics = self.logging = 0.0
+        self.loop = 0.0
+        self.ticks = 0
+
+    def summary(self, control_dt: float) -> dict:
+        n = max(self.ticks, 1)
+        parts = {"physics": self.physics, "controller": self.controller,
+                 "logging": self.logging}
+        other = self.loop - sum(parts.values())
+        simulated = self.ticks * control_dt
+        return {
+            "ticks": self.ticks,
+            "simulated_s": simulated,
+            "loop_wall_s": self.loop,
+            "loop_realtime_factor": simulated / self.loop if self.loop > 0 else None,
+            **{f"{k}_us": 1e6 * v / n for k, v in parts.items()},
+            "other_us": 1e6 * other / n,
+        }
 
 
 @lru_cache(maxsize=1)
@@ -127,23 +161,36 @@ class Simulation:
         self.push_bodies = sorted({push.body for push in self.pushes})
         self.push_columns = {body: _names(f"fext_body_{body}") for body in self.push_bodies}
         self.tau_columns = tuple(f"tau_{name}" for name in self.robot.joint_names)
+        self.joint_names = list(self.robot.joint_names)
         self.substeps = int(round(cfg.control.dt / cfg.sim.dt))
         self.ticks = int(round(cfg.duration / cfg.control.dt))
         self._frames: dict[bytes, np.ndarray] = {}
+        self._frame_stacks: dict[bytes, np.ndarray] = {}  # the feet's normals -> frames
         self._q0_rpy = rpy_of_quat_xyzw(self.scenario.q0[3:7])  # the fall check's reference
+        self.timing = LoopTiming()
         self.world.reset(*self.scenario.initial_state())
 
     def tick(self) -> tuple[float, References, ControlOutput, dict[str, FootContact], np.ndarray]:
         """One control tick: control at t, then physics to t + control.dt."""
+        clock, timing = time.perf_counter, self.timing
         t = self.world.time
         q, v = self.world.state()
         self.state_at_tick = (q, v)  # the state this tick's control was computed at
+        self.qpos_at_tick = self.world.data.qpos.copy()  # the same, as MuJoCo's qpos
+        t0 = clock()
         ref = self.scenario.references(t, q, v)
         out = self.controller.step(q, v, ref)
+        t1 = clock()
         wrench = self.world.applied_wrench(self.pushes, t)
         self.world.step(out.tau_joints, self.substeps, self.pushes)
+        t2 = clock()
         self.check_state()
-        return t, ref, out, self.world.foot_contacts(), wrench
+        t3 = clock()
+        contacts = self.world.foot_contacts()
+        timing.controller += t1 - t0
+        timing.physics += t2 - t1
+        timing.logging += clock() - t3
+        return t, ref, out, contacts, wrench
 
     def contact_frame(self, normal: np.ndarray) -> np.ndarray:
         """The contact frame of a terrain normal, built once per normal."""
@@ -155,10 +202,12 @@ class Simulation:
 
     def check_state(self) -> None:
         """Raise SimulationDiverged when the state is non-finite or faster than MAX_SPEED."""
-        qn, vn = self.world.state()
-        speed = np.abs(vn)
-        if speed.max() <= MAX_SPEED and np.isfinite(qn).all():  # the common case, one test
+        qn, vn = self.world.peek_state()
+        speeds = vn.tolist()
+        total = sum(qn.tolist()) + sum(speeds)  # finite when every value is (or it overflowed)
+        if total - total == 0.0 and max(map(abs, speeds)) <= MAX_SPEED:  # the common case
             return
+        speed = np.abs(vn)
         at = f"simulation diverged at t = {self.world.time:.4f} s"
         if not (np.all(np.isfinite(qn)) and np.all(np.isfinite(vn))):
             raise SimulationDiverged(f"{at}: non-finite state")
@@ -167,7 +216,7 @@ class Simulation:
             raise SimulationDiverged(f"{at}: |v[{i}]| = {abs(vn[i]):.3g} > {MAX_SPEED:g}")
 
     def fallen(self) -> bool:
-        q, _ = self.world.state()
+        q, _ = self.world.peek_state()
         ground = self.terrain.height(q[0], q[1])
         roll, pitch, _ = rpy_of_quat_xyzw(q[3:7]) - self._q0_rpy
         tilt = math.degrees(max(abs(roll), abs(pitch)))
@@ -182,129 +231,166 @@ def _names(prefix: str) -> tuple[str, str, str]:
     return tuple(prefix + a for a in _XYZ)
 
 
-class _LegColumns(NamedTuple):
-    """CSV column names of one foot, built once rather than every tick."""
-
-    stance: str
-    contact: str
-    foot: tuple[str, str, str]
-    grf: tuple[str, str, str]
-    grf_pred: tuple[str, str, str]
-    slidevel: tuple[str, str, str]
-    cone: str
-    cone_pred: str
+def _leg_column_names(leg: str) -> list[str]:
+    """The CSV columns of one foot, in the row's order."""
+    return [f"stance_{leg}", f"contact_{leg}", *_names(f"foot_{leg}"), *_names(f"grf_{leg}"),
+            *_names(f"grf_pred_{leg}"), *_names(f"slidevel_{leg}"), f"cone_{leg}",
+            f"cone_pred_{leg}"]
 
 
-_LEG_COLUMNS = {
-    leg: _LegColumns(f"stance_{leg}", f"contact_{leg}", _names(f"foot_{leg}"),
-                     _names(f"grf_{leg}"), _names(f"grf_pred_{leg}"),
-                     _names(f"slidevel_{leg}"), f"cone_{leg}", f"cone_pred_{leg}")
-    for leg in FEET
-}
-_NONE3 = (None, None, None)
-_BASE, _RPY = _names("base"), ("base_roll", "base_pitch", "base_yaw")
-_TORSO_DES, _SWING, _SWING_DES = _names("torso_des"), _names("swing"), _names("swing_des")
+_HEAD = ("t", *_names("base"), "base_roll", "base_pitch", "base_yaw", *_names("torso_des"),
+         "swing_leg", *_names("swing"), *_names("swing_des"))
+_LEGS = tuple(c for leg in FEET for c in _leg_column_names(leg))
 _FEXT, _FEXT_HAT, _FEXT_HAT_SWING = _names("fext"), _names("fext_hat"), _names("fext_hat_swing")
+_NORMS = ("tau_base_norm", "gravity_comp", "f_motion_norm", "fext_hat_norm", "gravity_norm")
+_NONE3 = (None, None, None)
+
+
+def _floats(x) -> list:
+    """A vector's values as Python floats (what the CSV and JSON write of numpy's)."""
+    return x.tolist() if type(x) is np.ndarray else [_scalar(v) for v in x]
+
+
+def _listed(x):
+    """A 1-d numeric array as its list (the JSON the recorder writes of either); anything
+    else as it is."""
+    if type(x) is np.ndarray and x.ndim == 1 and x.dtype.kind in "biuf":
+        return x.tolist()
+    return x
+
+
+def _scalar(v):
+    """A numpy scalar as the Python number of its value; anything else as it is."""
+    return v.item() if isinstance(v, np.generic) else v
 
 
 def tick_record(
     sim: Simulation, t: float, ref: References, out: ControlOutput,
     contacts: dict[str, FootContact], wrench: np.ndarray,
 ) -> tuple[dict, dict]:
-    """The CSV row and MCAP messages of one tick (columns in docs/INTERFACES.md)."""
+    """The CSV row and MCAP messages of one tick (columns in docs/INTERFACES.md).
+
+    Each vector is turned into Python floats once, for both the row and the messages
+    (the JSON of a list of floats is that of the array)."""
     terms = out.terms
-    base_rpy = _rpy(terms.base_rot)
-    torso_des = ref.torso.pos[0]
-    row: dict = {"t": t}
-    row.update(zip(_BASE, terms.base_pos.tolist()))
-    row.update(zip(_RPY, base_rpy.tolist()))
-    row.update(zip(_TORSO_DES, torso_des))
-    row["swing_leg"] = ref.swing_leg or ""
-    swing_pos = terms.foot_pos[ref.swing_leg] if ref.swing_leg else [None] * 3
-    swing_des = ref.swing.pos if ref.swing is not None else [None] * 3
-    row.update(zip(_SWING, swing_pos))
-    row.update(zip(_SWING_DES, swing_des))
-    contact_msg = _leg_columns(sim, row, ref, out, contacts)
-    row.update(zip(_FEXT, wrench.tolist()))
+    base_rpy = _rpy(terms.base_rot).tolist()
+    torso_des = _floats(ref.torso.pos[0])
+    swing_leg = ref.swing_leg
+    swing_pos = terms.foot_pos[swing_leg].tolist() if swing_leg else _NONE3
+    swing_des = _floats(ref.swing.pos) if ref.swing is not None else [None] * 3
+    head = [t, *terms.base_pos.tolist(), *base_rpy, *torso_des, swing_leg or "",
+            *swing_pos, *swing_des]
+    legs, contact_msg = _leg_columns(sim, ref, out, contacts)
+    row = dict(zip(_HEAD, head))
+    row.update(zip(_LEGS, legs))
+    wrench_list = wrench.tolist()
+    row.update(zip(_FEXT, wrench_list))
     for body, columns in sim.push_columns.items():
         force = sum((p.force for p in sim.pushes if p.body == body and p.active(t)), np.zeros(3))
-        row.update(zip(columns, force))
-    row.update(zip(_FEXT_HAT, out.fext_hat.tolist()))
-    row.update(zip(sim.tau_columns, out.tau_joints.tolist()))
+        row.update(zip(columns, force.tolist()))
+    fext_hat = out.fext_hat.tolist()
+    row.update(zip(_FEXT_HAT, fext_hat))
+    tau = out.tau_joints.tolist()
+    row.update(zip(sim.tau_columns, tau))
     tau_base_norm = _norm(out.tau[:6])
-    row["tau_base_norm"] = tau_base_norm
-    row["gravity_comp"] = ref.gravity_scale
-    row["f_motion_norm"] = _norm(out.F_2)
-    row["fext_hat_norm"] = _norm(out.fext_hat)
-    row["gravity_norm"] = out.gravity_norm
-    if out.fext_hat_swing is not None:
-        row.update(zip(_FEXT_HAT_SWING, out.fext_hat_swing))
+    row.update(zip(_NORMS, (tau_base_norm, _scalar(ref.gravity_scale), _norm(out.F_2),
+                            _norm(out.fext_hat), _scalar(out.gravity_norm))))
+    fext_hat_swing = out.fext_hat_swing
+    if fext_hat_swing is not None:
+        fext_hat_swing = _floats(fext_hat_swing)
+        row.update(zip(_FEXT_HAT_SWING, fext_hat_swing))
     else:
         row.update(zip(_FEXT_HAT_SWING, _NONE3))
     scenario_columns = getattr(sim.scenario, "tick_columns", None)
     if scenario_columns is not None:  # e.g. the walk's gait phase and touch-downs
-        row.update(scenario_columns())
+        row.update({k: _scalar(v) for k, v in scenario_columns().items()})
+    timing = out.timing_us
     row["qp_status"] = out.qp_status
-    row["qp_us"] = out.timing_us["qp_build_us"] + out.timing_us["qp_solve_us"]
-    row["tick_us"] = out.timing_us["tick_us"]
+    row["qp_us"] = timing["qp_build_us"] + timing["qp_solve_us"]
+    row["tick_us"] = timing["tick_us"]
     q, v = sim.state_at_tick
     messages = {
-        "/state": {"t": t, "q": q, "v": v, "base_rpy": base_rpy},
+        "/state": {"t": t, "q": q.tolist(), "v": v.tolist(), "base_rpy": base_rpy},
         "/reference": {
-            "torso_pos": torso_des, "swing_leg": ref.swing_leg or "",
+            "torso_pos": torso_des, "swing_leg": swing_leg or "",
             "swing_pos": swing_des, "stance": list(ref.stance),
             "gravity_comp": ref.gravity_scale,
         },
         "/torque": {
-            "joints": list(sim.robot.joint_names), "tau": out.tau_joints,
-            "tau_u": out.tau_u, "tau_c": out.tau_c, "tau_base_norm": tau_base_norm,
+            "joints": sim.joint_names, "tau": tau,
+            "tau_u": _listed(out.tau_u), "tau_c": _listed(out.tau_c),
+            "tau_base_norm": tau_base_norm,
         },
         "/contact": contact_msg,
-        "/estimate": {"fext_hat": out.fext_hat, "fext_hat_swing": out.fext_hat_swing,
-                      "F_2": out.F_2, "F_1": out.F_1},
-        "/disturbance": {"wrench": wrench},
-        "/qp": {"status": out.qp_status, "F_c": out.F_c, "slack": out.slack,
-                "eta": out.eta, "timing_us": out.timing_us},
+        "/estimate": {"fext_hat": fext_hat, "fext_hat_swing": fext_hat_swing,
+                      "F_2": _listed(out.F_2), "F_1": _listed(out.F_1)},
+        "/disturbance": {"wrench": wrench_list},
+        "/qp": {"status": out.qp_status, "F_c": _listed(out.F_c), "slack": _listed(out.slack),
+                "eta": _listed(out.eta), "timing_us": timing},
     }
     return row, messages
 
 
 def _leg_columns(
-    sim: Simulation, row: dict, ref: References, out: ControlOutput,
-    contacts: dict[str, FootContact],
-) -> dict[str, dict]:
-    """Add each foot's columns to `row`; return the feet's ``/contact`` message."""
+    sim: Simulation, ref: References, out: ControlOutput, contacts: dict[str, FootContact],
+) -> tuple[list, dict[str, dict]]:
+    """Each foot's CSV cells (in `_LEGS` order) and the feet's ``/contact`` message.
+
+    The feet's arithmetic is done for the four at once, by the numpy operations of the
+    foot-by-foot form (a stack of matrix-vector products is the products one by one):
+    the sliding velocity J v - (J v . n) n and, for each stance foot with a predicted
+    force, its friction-cone usage as `cone_usage` computes it."""
     terms = out.terms
-    mu_ctrl = sim.cfg.controller.mu
-    v_now = out.v
+    J, normals = terms.J_foot, ref.normals
+    vel = np.array([J[leg] for leg in FEET]) @ out.v  # (4, 3) foot velocities
+    n = np.array([normals[leg] for leg in FEET])
+    slide = (vel - (vel[:, None, :] @ n[:, :, None])[:, :, 0] * n).tolist()
+    pred = out.contact_force
+    predicted = [leg for leg in FEET if pred.get(leg) is not None]
+    cone_pred = dict.fromkeys(FEET)
+    if predicted:
+        usage = _cone_usages(sim, [pred[leg] for leg in predicted],
+                             [normals[leg] for leg in predicted], sim.cfg.controller.mu)
+        cone_pred.update(zip(predicted, usage))
+    stance = ref.stance
+    foot_pos = terms.foot_pos
+    cells: list = []
     contact_msg = {}
-    for leg in FEET:
-        names = _LEG_COLUMNS[leg]
-        stance = leg in ref.stance
+    for k, leg in enumerate(FEET):
         measured = contacts[leg]
-        pred = out.contact_force.get(leg)
-        row[names.stance] = int(stance)
-        row[names.contact] = int(measured.in_contact)
-        row.update(zip(names.foot, terms.foot_pos[leg].tolist()))
-        row.update(zip(names.grf, measured.force.tolist()))
-        pred_xyz = pred if pred is not None else [None] * 3
-        row.update(zip(names.grf_pred, pred.tolist() if pred is not None else _NONE3))
-        n = ref.normals[leg]
-        vel = terms.J_foot[leg] @ v_now
-        row.update(zip(names.slidevel, (vel - (vel @ n) * n).tolist()))
-        cone = measured.cone_usage if measured.in_contact else None
-        row[names.cone] = cone
-        cone_pred = None
-        if pred is not None:
-            usage = cone_usage(pred, sim.contact_frame(n), mu_ctrl)
-            cone_pred = usage if math.isfinite(usage) else None
-        row[names.cone_pred] = cone_pred
+        in_stance = leg in stance
+        in_contact = measured.in_contact
+        force = measured.force.tolist()
+        p = pred.get(leg)
+        pred_xyz = p.tolist() if p is not None else [None] * 3
+        cone = measured.cone_usage if in_contact else None
+        cells += (int(in_stance), int(in_contact), *foot_pos[leg].tolist(), *force,
+                  *pred_xyz, *slide[k], cone, cone_pred[leg])
         contact_msg[leg] = {
-            "stance": stance, "in_contact": measured.in_contact,
-            "force": measured.force, "force_pred": pred_xyz, "cone": cone,
-            "cone_pred": cone_pred,
+            "stance": in_stance, "in_contact": in_contact, "force": force,
+            "force_pred": pred_xyz, "cone": cone, "cone_pred": cone_pred[leg],
         }
-    return contact_msg
+    return cells, contact_msg
+
+
+def _cone_usages(sim: Simulation, forces: list, normals: list, mu: float) -> list:
+    """`cone_usage(force, sim.contact_frame(normal), mu)` of each (force, normal), None
+    where it is not finite, computed for all at once with its operations."""
+    key = b"".join([n.tobytes() for n in normals])
+    frames = sim._frame_stacks.get(key)
+    if frames is None:  # the stacked contact frames of these normals, built once
+        if len(sim._frame_stacks) > 4096:  # (a terrain of ever new normals: start again)
+            sim._frame_stacks.clear()
+        frames = sim._frame_stacks[key] = np.array([sim.contact_frame(n) for n in normals])
+    local = (frames @ np.array(forces)[:, :, None])[:, :, 0]
+    hypot = np.hypot(local[:, 0], local[:, 1]).tolist()
+    normal = local[:, 2].tolist()
+    out = []
+    for h, fn in zip(hypot, normal):
+        scale = mu * fn
+        usage = h / scale if fn > 0.0 and scale != 0.0 else math.inf  # (numpy: 0 / 0 is nan)
+        out.append(usage if math.isfinite(usage) else None)
+    return out
 
 
 def _norm(x: np.ndarray) -> float:
@@ -352,8 +438,10 @@ def run_variant(
         renderer = RunRenderer(sim, out_dir)
     status, reason, fail_time = "complete", None, None
     scene = FoxgloveScene(sim)
+    clock, timing = time.perf_counter, sim.timing
     with catch_stop_signals() as stop, RunRecorder(out_dir) as recorder:
         scene.register(recorder)
+        loop0 = clock()
         for _ in range(sim.ticks):
             if stop.requested:
                 break
@@ -363,15 +451,19 @@ def run_variant(
             except SimulationDiverged as exc:
                 status, reason, fail_time = "failed", str(exc), sim.world.time
                 break
+            log0 = clock()
             row, messages = tick_record(sim, t, ref, out, contacts, wrench)
             messages.update(scene.messages(t, ref, contacts, encoded=True))
             recorder.log_tick(t, row, messages)
+            timing.logging += clock() - log0
+            timing.ticks += 1
             if renderer is not None:
                 renderer.after_tick(t, ref, contacts)
             if progress is not None:
                 progress(t + cfg.control.dt)
             if fell:
                 break
+    timing.loop = clock() - loop0  # with the recorder's close: its last chunk and flush
     if renderer is not None:
         renderer.close()
     if stop.requested and status == "complete":
@@ -385,4 +477,5 @@ def run_variant(
     metrics["wall_s"] = wall
     metrics["realtime_factor"] = (len(df) * cfg.control.dt) / wall if wall > 0 else None
     write_metrics(metrics_path, metrics, status=status, reason=reason)
-    return RunResult(run_dir=out_dir, metrics=metrics, status=status, wall_s=wall)
+    return RunResult(run_dir=out_dir, metrics=metrics, status=status, wall_s=wall,
+                     loop=timing.summary(cfg.control.dt))
