@@ -48,15 +48,14 @@ STANCES = {
         0.6,
     ),
 }
+WALK = {"scenario": "walk", "duration": 3.0}  # the static walk on flat ground: a step and more
 LOOPS = {
     "standing_2s": {"duration": 2.0},
     "raised_foot_2s": {
         "duration": 2.0, "stance": {"swing_leg": "LF", "swing_start": 0.5, "swing_time": 1.0},
     },
+    "walking_3s": WALK,
 }
-
-
-WALK = {"scenario": "walk", "duration": 3.0}  # the static walk on flat ground: a step and more
 
 
 def _experiment(run: dict, name: str | None = None) -> dict:

@@ -25,7 +25,8 @@ TRACKED_NORMS = ("fext_hat_norm", "gravity_norm", "f_motion_norm", "gravity_comp
 METRICS_NAME = "metrics.json"
 FALL_HEIGHT = 0.25  # [m] torso height above the ground under it that counts as a fall
 FALL_TILT_DEG = 45.0  # [deg] torso roll or pitch (from the start's) that counts as a fall
-TIMING_KEYS = ("wall_s", "realtime_factor", "tick_us_median", "qp_us_median")
+TIMING_KEYS = ("wall_s", "realtime_factor", "loop_realtime_factor", "tick_us_median",
+               "qp_us_median")
 """Wall-clock metrics: they differ between reruns of one config; leave them out to compare."""
 TIMING_COLUMN_SUFFIX = "_us"  # timeseries.csv columns ending in this are wall-clock timings
 

@@ -476,6 +476,7 @@ def run_variant(
     wall = time.perf_counter() - wall0
     metrics["wall_s"] = wall
     metrics["realtime_factor"] = (len(df) * cfg.control.dt) / wall if wall > 0 else None
+    loop = timing.summary(cfg.control.dt)
+    metrics["loop_realtime_factor"] = loop["loop_realtime_factor"]
     write_metrics(metrics_path, metrics, status=status, reason=reason)
-    return RunResult(run_dir=out_dir, metrics=metrics, status=status, wall_s=wall,
-                     loop=timing.summary(cfg.control.dt))
+    return RunResult(run_dir=out_dir, metrics=metrics, status=status, wall_s=wall, loop=loop)

@@ -65,7 +65,7 @@ def test_bench_json_keys(monkeypatch):
     assert set(data["placo"]) == {"skipped"}
     note = data["placo"]["skipped"]
     assert "--placo-python" in note and bench.PLACO_ENV in note
-    assert set(data["loop"]) == {"standing_2s", "raised_foot_2s"}
+    assert set(data["loop"]) == {"standing_2s", "raised_foot_2s", "walking_3s"}
     for paths in data["loop"].values():
         for path in PATHS:
             assert {"realtime_factor", "wall_s", "simulated_s", "status"} <= set(paths[path])

@@ -319,4 +319,7 @@ def test_run_result_reports_the_loop_and_its_split(tmp_path):
     assert loop["ticks"] == len(pd.read_csv(tmp_path / "timeseries.csv")) == 20
     assert loop["simulated_s"] == 20 * 0.0025
     assert all(math.isfinite(v) for v in loop.values())
-    assert "loop_wall_s" not in result.metrics  # metrics.json: unchanged keys
+    assert "loop_wall_s" not in result.metrics
+    assert result.metrics["loop_realtime_factor"] == loop["loop_realtime_factor"]
+    on_disk = json.loads((tmp_path / "metrics.json").read_text())
+    assert on_disk["loop_realtime_factor"] == loop["loop_realtime_factor"]
