@@ -221,15 +221,15 @@ expect:
   other: null
   known_failure: 'the downhill 50 N push (t = 3 s) needs more tangential force than
     the QP''s cones allow on the slope (mu 0.45 inscribed: 0.318 per axis, the slope
-    alone takes 0.268); the front feet reach their cone edge, slide (1.85 m) and the
-    robot tips over (46°) at t = 3.88 s'
+    alone takes 0.268); the front feet reach their cone edge, slide (1.2 m) and the
+    robot tips over (45°) at t = 3.83 s'
   description: '50 N pushes: the robot keeps standing'
 - metric: slip_max
   variant: push_50N
   op: <
   value: 0.003
   other: null
-  known_failure: 'same cause: the feet slide 1.85 m before the fall'
+  known_failure: 'same cause: the feet slide 1.2 m before the fall'
   description: '50 N pushes: no stance foot slides more than 3 mm'
 variants: {}
 ci:

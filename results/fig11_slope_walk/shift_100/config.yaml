@@ -177,9 +177,10 @@ expect:
   known_failure: 'the third shift (before RH lifts) moves the torso over the LF-RF-LH
     triangle, to x = 0.15 m while the RH foot stands at x = -0.35 m and 0.13 m lower
     on the slope: the RH leg stretches to its full length (hip to foot 0.60 m, knee
-    1.0 -> 0.19 rad at t = 6.73 s), passes through its singularity, the feet slide
-    (0.80 m) and the robot falls at t = 7.33 s. With the torso 60 % of the way (shift_60)
-    the leg keeps its reach'
+    1.0 -> 0.19 rad at t = 6.73 s, straight at 6.78 s), passes through its singularity,
+    the feet slide (0.75 m) and the robot falls at t = 6.99 s (after the singularity
+    the run is chaotic: builds that agree to 1e-12 per tick fall 0.3 s apart). With
+    the torso 60 % of the way (shift_60) the leg keeps its reach'
   description: 'torso over the triangle''s centroid: the robot walks up without falling'
 variants: {}
 ci:
