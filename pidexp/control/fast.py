@@ -68,11 +68,12 @@ class _Singular(Exception):
 
 class FastTerms:
     """`RobotTerms` as `TermsComputer.compute` gives them: one pinocchio call
-    (`computeAllTerms`) and one compiled call (`kernel.robot_terms`) per tick.
+    (`computeAllTerms`) and one compiled call (`kernel.robot_terms_at`) per tick.
 
     The frame Jacobians and classical accelerations come from pinocchio's joint
-    Jacobians `data.J` and their time variation `data.dJ`, read through views of
-    `data` kept from construction (pinocchio updates them in place).
+    Jacobians `data.J` and their time variation `data.dJ`, read by the kernel at
+    the addresses of `data`'s arrays, taken at construction (pinocchio updates
+    them in place).
     """
 
     def __init__(self, robot: PinocchioRobot, model: pin.Model | None = None):
@@ -168,8 +169,7 @@ class _StancePlan(NamedTuple):
     normals: dict  # the References.normals it was made for
     arrays: tuple  # their arrays, FEET order
     rows: np.ndarray  # FEET indices of the stance feet
-    offsets: np.ndarray  # (4, 3) d = -r n
-    flat_offsets: np.ndarray  # the same, raveled for kernel.tick
+    flat_offsets: np.ndarray  # (12,) d = -r n per foot, FEET order, raveled for kernel.tick
     qp: _StanceQP | None  # None: constrained_space off
     flat_cones: tuple  # (A raveled, b) of the cone rows, A lambda <= b (none without the QP)
     layout: tuple  # kernel.out_layout for this stance
@@ -246,13 +246,11 @@ class FastHierarchicalController(HierarchicalController):
         k = 3 * len(ref.stance)
         qp = self._stance_qp(ref, normal_bytes) if self.settings.constrained_space else None
         layout = kernel.out_layout(ft.model.nv, k)
-        offsets = ft.offsets(normals, b"".join(normal_bytes.values()))
         plan = _StancePlan(
             normals=normals,
             arrays=tuple(normals[leg] for leg in FEET),
             rows=np.array([FEET.index(leg) for leg in ref.stance]),
-            offsets=offsets,
-            flat_offsets=offsets.ravel(),
+            flat_offsets=ft.offsets(normals, b"".join(normal_bytes.values())).ravel(),
             qp=qp,
             flat_cones=(qp.A.ravel(), qp.b) if qp is not None else (np.zeros(0), np.zeros(0)),
             layout=layout,

@@ -1,13 +1,17 @@
 """Compiled (numba) arithmetic of the fast controller tick.
 
-Two functions do the work of a tick after pinocchio's `computeAllTerms`:
+`tick` does the work of a tick after pinocchio's `computeAllTerms`, reading
+pinocchio's arrays by address (`data_addresses`):
 
 - `robot_terms`: contact-point and torso Jacobians and drifts from pinocchio's
   joint Jacobians `data.J` and their time variation `data.dJ` (both world frame,
   at the world origin), without a frame call per foot.
-- `tick_algebra`: projections, the two impedance tasks, M_g, the estimate
-  F-hat_x (Eq. 21) and the contact-force prediction, the formulas of
-  `pidexp.control.fast` (its docstring derives them) in one compiled call.
+- `tick_algebra`: projections (M_c⁻¹P by `_nullspace_inverse`, or from M⁻¹), the
+  two impedance tasks, M_g, the estimate F-hat_x (Eq. 21) and the contact-force
+  prediction, the formulas of `pidexp.control.fast` (its docstring derives them).
+
+`qp_arrays` and `apply_contact_force` are the QP tick's compiled parts around
+piqp; `foot_centres` gives the walk's foot positions and velocities.
 
 Everything here is plain loops over small dense matrices (n = 18): for these
 sizes a compiled loop beats a numpy call, whose overhead (~2 µs) exceeds its
@@ -185,12 +189,6 @@ def t_mm(A, B):
 def tr(A):
     """Aᵀ, contiguous."""
     return np.ascontiguousarray(A.T)
-
-
-@njit(**_OPTS)
-def _cross(a, b):
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                     a[0] * b[1] - a[1] * b[0]])
 
 
 @njit(**_OPTS)
@@ -393,20 +391,18 @@ def _nullspace_inverse(M, J_c, cols):
 
 
 @njit(**_OPTS)
-def _inverse_inertia_terms(M, J_c, needed):
-    """X = M⁻¹ J_cᵀ and the Cholesky factor of S = J_c X (the QP's map R, and M_c⁻¹ P
-    when the null-space route is not taken); ok False when a factorisation fails.
-    Not computed (zeros, ok) when not needed."""
+def _inverse_inertia_terms(M, J_c):
+    """The Cholesky factor Lm of M, X = M⁻¹ J_cᵀ and the Cholesky factor Ls of
+    S = J_c X (the QP's map R, and M_c⁻¹ P when the null-space route is not taken);
+    ok False when a factorisation fails."""
     n = M.shape[0]
     k = J_c.shape[0]
-    if not needed:
-        return np.zeros((n, k)), np.zeros((k, k)), True
     Lm, ok = cholesky(M)
     if not ok:
-        return np.zeros((n, k)), Lm[:k, :k].copy(), False
+        return Lm, np.zeros((n, k)), Lm[:k, :k].copy(), False
     X = cho_solve(Lm, tr(J_c))
     Ls, ok = cholesky(mm(J_c, X))
-    return X, Ls, ok
+    return Lm, X, Ls, ok
 
 
 @njit(**_OPTS)
@@ -444,11 +440,13 @@ def tick_algebra(
         return _failed(n)
     Jc_T_pinv = cho_solve(L, J_c)  # (k, n) = (J_c^T)^+
     W, have_W = _nullspace_inverse(M, J_c, leg_cols) if legs else (M, False)
-    X, Ls, ok_x = _inverse_inertia_terms(M, J_c, not have_W)
-    if not ok_x:
-        return _failed(n)
+    X = np.zeros((n, k))  # X and Ls: made by the M^-1 route, else only for the QP's R
+    Ls = np.zeros((k, k))
     if not have_W:  # M_c^-1 P = M^-1 - X S^-1 X^T
-        W = cho_inverse(cholesky(M)[0]) - gram(lower_solve(Ls, tr(X)))
+        Lm, X, Ls, ok_x = _inverse_inertia_terms(M, J_c)
+        if not ok_x:
+            return _failed(n)
+        W = cho_inverse(Lm) - gram(lower_solve(Ls, tr(X)))
     if stop == PROJECTIONS:
         return _failed(n)
 
@@ -551,7 +549,7 @@ def tick_algebra(
     if qp_on and (always_qp or not inside):  # the QP's maps, only for a QP to solve
         tau_map = Jc_T - mm_t(NE, np.ascontiguousarray(J_c[:, :6]))  # (n, k) = M_g J_c^T
         if consistent_prediction and have_W:
-            X, Ls, ok_x = _inverse_inertia_terms(M, J_c, True)
+            _, X, Ls, ok_x = _inverse_inertia_terms(M, J_c)
             if not ok_x:
                 return _failed(n)
         if consistent_prediction:
