@@ -22,7 +22,7 @@ import pandas as pd
 from experiments import SCENARIOS
 from experiments.random_pushes import all_disturbances
 from pidexp.config import ExperimentConfig, dump_config
-from pidexp.control.contact_qp import ConeSpec, contact_frame, cone_usage
+from pidexp.control.contact_qp import ConeSpec, contact_frame, cone_usages
 from pidexp.control.controller import (
     ControllerSettings,
     ControlOutput,
@@ -339,7 +339,7 @@ def _leg_columns(
     The feet's arithmetic is done for the four at once, by the numpy operations of the
     foot-by-foot form (a stack of matrix-vector products is the products one by one):
     the sliding velocity J v - (J v . n) n and, for each stance foot with a predicted
-    force, its friction-cone usage as `cone_usage` computes it."""
+    force, its friction-cone usage as `contact_qp.cone_usages` computes it."""
     terms = out.terms
     J, normals = terms.J_foot, ref.normals
     vel = np.array([J[leg] for leg in FEET]) @ out.v  # (4, 3) foot velocities
@@ -374,23 +374,15 @@ def _leg_columns(
 
 
 def _cone_usages(sim: Simulation, forces: list, normals: list, mu: float) -> list:
-    """`cone_usage(force, sim.contact_frame(normal), mu)` of each (force, normal), None
-    where it is not finite, computed for all at once with its operations."""
+    """`cone_usages` of each (force, sim.contact_frame(normal)), None where it is not
+    finite."""
     key = b"".join([n.tobytes() for n in normals])
     frames = sim._frame_stacks.get(key)
     if frames is None:  # the stacked contact frames of these normals, built once
         if len(sim._frame_stacks) > 4096:  # (a terrain of ever new normals: start again)
             sim._frame_stacks.clear()
         frames = sim._frame_stacks[key] = np.array([sim.contact_frame(n) for n in normals])
-    local = (frames @ np.array(forces)[:, :, None])[:, :, 0]
-    hypot = np.hypot(local[:, 0], local[:, 1]).tolist()
-    normal = local[:, 2].tolist()
-    out = []
-    for h, fn in zip(hypot, normal):
-        scale = mu * fn
-        usage = h / scale if fn > 0.0 and scale != 0.0 else math.inf  # (numpy: 0 / 0 is nan)
-        out.append(usage if math.isfinite(usage) else None)
-    return out
+    return [u if math.isfinite(u) else None for u in cone_usages(np.array(forces), frames, mu)]
 
 
 def _norm(x: np.ndarray) -> float:

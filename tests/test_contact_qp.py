@@ -19,6 +19,7 @@ from pidexp.control.contact_qp import (
     contact_frame,
     cone_rows,
     cone_usage,
+    cone_usages,
     solve_contact_qp,
 )
 from pidexp.robot import FEET
@@ -83,6 +84,26 @@ def test_inscribed_pyramid_edges_touch_the_true_cone(name):
         assert cone_usage(f, frame, mu) == pytest.approx(1.0)  # on the true cone
         outside = f + 1e-3 * (f - (f @ frame[2]) * frame[2])
         assert (A @ outside - b).max() > 0.0
+
+
+def test_cone_usages_of_a_stack_are_those_of_each_force():
+    """The stacked form gives each force's bits alone, the formula's value, inf for a
+    normal force that is not positive."""
+    rng = np.random.default_rng(4)
+    normals = rng.normal([0.0, 0.0, 1.0], 0.3, (6, 3))
+    frames = np.array([contact_frame(n / np.linalg.norm(n)) for n in normals])
+    forces = rng.normal([0.0, 0.0, 100.0], 40.0, (6, 3))
+    forces[2] = -frames[2, 2] * 5.0  # pulls: normal component -5 N
+    stacked = cone_usages(forces, frames, 0.45)
+    for f, R, u in zip(forces, frames, stacked):
+        assert repr(cone_usage(f, R, 0.45)) == repr(u)
+        local = R @ f
+        if local[2] <= 0.0:
+            assert u == math.inf
+        else:
+            assert u == pytest.approx(math.hypot(local[0], local[1]) / (0.45 * local[2]),
+                                      rel=1e-14)
+    assert stacked[2] == math.inf
 
 
 def test_outer_pyramid_margin_and_min_normal():

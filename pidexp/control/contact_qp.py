@@ -51,12 +51,22 @@ def cone_rows(frame: np.ndarray, cone: ConeSpec) -> tuple[np.ndarray, np.ndarray
     return A, b
 
 
+def cone_usages(forces: np.ndarray, frames: np.ndarray, mu: float) -> list[float]:
+    """|tangential| / (mu normal) of each force (m, 3) in its contact frame (m, 3, 3),
+    for all at once (a stack of matrix-vector products gives the bits of the products
+    one by one); inf for a non-positive normal (or one whose mu-scaled value is 0)."""
+    local = (np.asarray(frames) @ np.asarray(forces)[:, :, None])[:, :, 0]
+    hypot = np.hypot(local[:, 0], local[:, 1]).tolist()
+    out = []
+    for h, fn in zip(hypot, local[:, 2].tolist()):
+        scale = mu * fn
+        out.append(h / scale if fn > 0.0 and scale != 0.0 else math.inf)
+    return out
+
+
 def cone_usage(force: np.ndarray, frame: np.ndarray, mu: float) -> float:
-    """|tangential| / (mu normal) in the contact frame; inf for a non-positive normal."""
-    local = frame @ force
-    if local[2] <= 0.0:
-        return math.inf
-    return float(np.hypot(local[0], local[1]) / (mu * local[2]))
+    """`cone_usages` of one force in its contact frame."""
+    return cone_usages(np.asarray(force)[None], np.asarray(frame)[None], mu)[0]
 
 
 class ContactQP(NamedTuple):
