@@ -256,6 +256,24 @@ def _tiny_repr(match: re.Match) -> bytes:
     return digits[:1] + (b"." + digits[1:] if len(digits) > 1 else b"") + b"e-05"
 
 
+def _cells_text(cells: list, nones: int) -> bytes | None:
+    """orjson's text of a list of cells (or of rows of cells) with its numbers in repr's
+    layout, or None when a cell would come out otherwise than `format_cell` writes it:
+    an int beyond 64 bits, a str with a character JSON escapes or a digit (the exponent
+    rewrite looks at digits), a null that is not one of the `nones` Nones (a NaN or inf)."""
+    try:
+        text = orjson.dumps(cells)
+    except TypeError:  # an int beyond 64 bits
+        return None
+    if (b"\\" in text or text.count(b"null") != nones
+            or (b'"' in text and _DIGIT.search(b"".join(_QUOTED.findall(text))))):
+        return None
+    text = _SIGN_EXPONENT.sub(b"e+", _PAD_EXPONENT.sub(b"e-0", text))
+    if b"0.0000" in text:
+        text = _TINY_DECIMAL.sub(_tiny_repr, text)
+    return text
+
+
 def format_line(row: dict[str, Any], columns: list[str], values: list | None = None) -> str | None:
     """``",".join(format_row(row, columns))`` when that is the text of the row as
     csv.writer writes it (no cell needs quoting), else None (the caller then formats
@@ -277,16 +295,9 @@ def format_line(row: dict[str, Any], columns: list[str], values: list | None = N
         values = [v.item() if type(v) in _NUMPY_NUMBERS else v for v in values]
         if not _PLAIN_CELLS.issuperset(map(type, values)):
             return None
-    try:
-        text = orjson.dumps(values)
-    except TypeError:  # an int beyond 64 bits
+    text = _cells_text(values, values.count(None))
+    if text is None:
         return None
-    if (b"\\" in text or text.count(b"null") != values.count(None)
-            or (b'"' in text and _DIGIT.search(b"".join(_QUOTED.findall(text))))):
-        return None
-    text = _SIGN_EXPONENT.sub(b"e+", _PAD_EXPONENT.sub(b"e-0", text))
-    if b"0.0000" in text:
-        text = _TINY_DECIMAL.sub(_tiny_repr, text)
     line = (b"," + text[1:-1]).replace(b",null", b",")[1:].replace(b'"', b"").decode()
     if line.count(",") != len(values) - 1:
         return None
@@ -298,16 +309,9 @@ def format_lines(rows: list[list]) -> str | None:
     ints, strs or Nones, the same number in each (at least two): what `format_line`
     writes of each, from one orjson text of them all; or None when one of them needs
     the cell-by-cell path (as `format_line` decides)."""
-    try:
-        text = orjson.dumps(rows)
-    except TypeError:  # an int beyond 64 bits
+    text = _cells_text(rows, sum(row.count(None) for row in rows))
+    if text is None:
         return None
-    if (b"\\" in text or text.count(b"null") != sum(row.count(None) for row in rows)
-            or (b'"' in text and _DIGIT.search(b"".join(_QUOTED.findall(text))))):
-        return None
-    text = _SIGN_EXPONENT.sub(b"e+", _PAD_EXPONENT.sub(b"e-0", text))
-    if b"0.0000" in text:
-        text = _TINY_DECIMAL.sub(_tiny_repr, text)
     text = text.replace(b",null", b",").replace(b"[null", b"[").replace(b'"', b"")
     lines = text[2:-2].split(b"],[")
     commas = len(rows[0]) - 1
