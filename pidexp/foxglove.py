@@ -366,8 +366,7 @@ class FoxgloveScene:
             return None
         numbers = text[1:-1].split(b",")
         args, n = self._tf_args, self._n_bodies  # per body: its stamp, its 7 numbers
-        ns = int(round(t * 1e9))  # as `stamp`
-        args[0::8] = [b'{"sec":%d,"nsec":%d}' % (ns // 1_000_000_000, ns % 1_000_000_000)] * n
+        args[0::8] = [b'{"sec":%d,"nsec":%d}' % tuple(stamp(t).values())] * n
         for j in range(7):
             args[1 + j::8] = numbers[j::7]
         return self._tf_template % tuple(args)

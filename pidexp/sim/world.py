@@ -69,7 +69,6 @@ class World:
             for leg in FEET
         }
         self._leg_of_geom = {g: leg for leg, g in self.foot_geom.items()}
-        self._local = np.zeros(6)  # mj_contactForce's output
         self.body_names = tuple(self.model.body(i).name for i in range(1, self.model.nbody))
         self._body_ids: dict[str, int] = {}
         self._pushed = False  # whether xfrc_applied holds a push from the last step
