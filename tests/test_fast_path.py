@@ -247,10 +247,10 @@ def test_nullspace_route_is_the_constrained_inverse_inertia(stance):
         np.testing.assert_array_equal(W, W.T)
 
 
-def test_ill_conditioned_leg_takes_the_inverse_inertia_route():
-    """A leg block whose condition number passes 1e6 (a straight knee) is refused by the
-    null-space route; the tick then computes M_c^-1 P from M^-1 and still agrees with
-    the reference."""
+def test_inverse3_refuses_an_ill_conditioned_leg_block():
+    """A leg block whose condition number passes 1e6 (a straight knee) is refused, so the
+    kernel takes the M^-1 route (which `test_both_routes_give_the_same_tick` checks); a
+    well-conditioned one is inverted to numpy's inverse."""
     from pidexp.control import kernel
 
     B = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 1.0], [0.0, 1.0, 1.0 + 1e-9]])
