@@ -398,12 +398,11 @@ def run_bench(
             }
             for name, data in LOOPS.items()
         }
-        short = LOOPS["standing_2s"] if loop_duration is None else {"duration": loop_duration}
-        run = bench_loop({**short, "duration": short.get("duration", 2.0)}, True)
+        run = result["loop"]["standing_2s"]["fast"]  # the loops' fast runs, not run again
         result["runs_per_minute"] = {
             "experiment": f"standing {run['simulated_s']:g} s, fast path, one worker",
             **_experiment(run),
-            "walking": _experiment(bench_loop(WALK, True, loop_duration),
+            "walking": _experiment(result["loop"]["walking_3s"]["fast"],
                                    "walking {:g} s on flat ground, fast path, one worker"),
         }
     return result
@@ -503,8 +502,6 @@ def format_bench(result: dict) -> str:
             for path, r in paths.items():
                 lines.append(_loop_line(name, path, r))
         rpm = result["runs_per_minute"]
-        for r in (rpm, rpm["walking"]):
-            lines.append(_loop_line(" ".join(r["experiment"].split(",")[0].split()[:3]), "fast", r))
         for r in (rpm, rpm["walking"]):
             lines.append(f"runs per minute: {r['runs_per_minute']:.1f} ({r['experiment']})")
     return "\n".join(lines)
