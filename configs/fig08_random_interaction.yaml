@@ -6,7 +6,7 @@
 # Scenario (the paper gives no numbers; these are our choices):
 # - The stance of Fig. 7: flat ground (friction 0.8, QP mu = 0.6), RF raised
 #   10 cm and 5 cm forward during t = 1-2 s, the torso over the LF-LH-RH triangle.
-# - random_pushes (experiments/random_pushes.py): 8 pushes in t = 2.5-9.5 s, one
+# - random_pushes (pidexp/sim/pushes.py): 8 pushes in t = 2.5-9.5 s, one
 #   per 0.875 s slot, alternating between the torso (base origin) and the RF
 #   foot (the foot sphere's centre, offset (0.1, 0.02, -0.298) m in RF_SHANK);
 #   each 0.3-0.6 s long, 15-30 N (a firm poke; 30 N on the foot deflects its

@@ -15,7 +15,7 @@ import pinocchio as pin
 
 from pidexp.control.controller import References
 from pidexp.control.tasks import TaskReference
-from pidexp.robot import FEET, STANDING_JOINTS, PinocchioRobot
+from pidexp.model.robot import FEET, STANDING_JOINTS, PinocchioRobot
 from pidexp.sim.terrain import Terrain
 
 ZERO3 = np.zeros(3)

@@ -31,7 +31,7 @@ from pidexp.gait.footholds import compute_foothold
 from pidexp.gait.schedule import GaitPhase, GaitSchedule
 from pidexp.gait.swing import SwingTrajectory
 from pidexp.gait.touchdown import Touchdown, TouchdownDetector, velocity_error
-from pidexp.robot import FEET, PinocchioRobot
+from pidexp.model.robot import FEET, PinocchioRobot
 from pidexp.sim.terrain import Terrain
 
 

@@ -24,8 +24,8 @@ from pidexp.control.controller import HierarchicalController, References
 from pidexp.control.dynamics import TermsComputer
 from pidexp.control.fast import FastHierarchicalController, _Singular
 from pidexp.control.tasks import TaskReference
-from pidexp.robot import FEET, _parse_foot_geometry, _urdf_text
-from pidexp.runner import Simulation, controller_settings, run_variant
+from pidexp.model.robot import FEET, _parse_foot_geometry, _urdf_text
+from pidexp.orchestration.runner import Simulation, controller_settings, run_variant
 
 PARTS = {  # bench key -> ControlOutput.timing_us keys summed
     "dynamics": ("dynamics_us",),
@@ -204,7 +204,7 @@ def bench_sweep(runs: int, duration: float, workers: tuple[int, ...] = (1, 2)) -
 
     The whole `run_sweep`: process pool start, the runs, sweep.csv, verdicts and the plot.
     """
-    from pidexp.sweep import plan_sweep, run_sweep
+    from pidexp.orchestration.sweep import plan_sweep, run_sweep
 
     values = ", ".join(f"{0.5 + 0.02 * i:.2f}" for i in range(runs))
     out: dict = {"runs": runs, "simulated_s": duration, "workers": {}}

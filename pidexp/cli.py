@@ -1,4 +1,4 @@
-"""The ``pidexp`` command line: argument handling only (see pidexp.experiment)."""
+"""The ``pidexp`` command line: argument handling only (see pidexp.orchestration.experiment)."""
 
 from __future__ import annotations
 
@@ -30,7 +30,7 @@ def _fail(exc: PidexpError) -> NoReturn:
 
 def _report_unfinished(variant_dirs: dict[str, Path], indent: str = "") -> int:
     """One line per run that is not complete; 1 if there is one, else 0."""
-    from pidexp.experiment import unfinished_runs
+    from pidexp.orchestration.experiment import unfinished_runs
 
     unfinished = unfinished_runs(variant_dirs)
     for name, what in unfinished.items():
@@ -115,7 +115,7 @@ def run(
     ),
 ) -> None:
     """Simulate experiments, draw their figures and judge their expectations."""
-    from pidexp.experiment import plan_experiments, run_experiment, run_experiments
+    from pidexp.orchestration.experiment import plan_experiments, run_experiment, run_experiments
 
     if render:
         overrides = [*overrides, "render.enabled=true"]
@@ -150,7 +150,7 @@ def run(
 @app.command()
 def plot(run_dir: Path = typer.Argument(..., help="Experiment folder of a finished run.")) -> None:
     """Re-draw an experiment's figure from its CSVs, without simulating."""
-    from pidexp.experiment import plot_run_dir
+    from pidexp.orchestration.experiment import plot_run_dir
 
     try:
         typer.echo(str(plot_run_dir(run_dir)))
@@ -161,7 +161,7 @@ def plot(run_dir: Path = typer.Argument(..., help="Experiment folder of a finish
 @app.command()
 def check(run_dir: Path = typer.Argument(..., help="Experiment folder of a finished run.")) -> None:
     """Re-evaluate the expectations from metrics.json; exit 0 when all hold."""
-    from pidexp.experiment import check_run_dir, load_run_dir
+    from pidexp.orchestration.experiment import check_run_dir, load_run_dir
 
     try:
         verdict, path = check_run_dir(run_dir)
@@ -188,7 +188,7 @@ def sweep(
     variant: Optional[str] = typer.Option(None, "--variant", help="Run only this variant."),
 ) -> None:
     """Run the Cartesian product of a grid of config keys; one row per run in sweep.csv."""
-    from pidexp.sweep import plan_sweep, progress_bar, run_sweep
+    from pidexp.orchestration.sweep import plan_sweep, progress_bar, run_sweep
 
     try:
         plan = plan_sweep(config, grid, out, variant, short)
@@ -209,7 +209,7 @@ def report(
     embed: bool = typer.Option(False, "--embed", help="Inline the images (one HTML file)."),
 ) -> None:
     """Write RESULTS/REPORT.md and RESULTS/report.html: figures, claims, verdicts, sweeps."""
-    from pidexp.report import write_report
+    from pidexp.tools.report import write_report
 
     try:
         md, page = write_report(results, embed)
@@ -227,7 +227,7 @@ def verdicts(
     out: Path = typer.Option(Path("results/quick"), "--out", help="Folder of the quick runs."),
 ) -> None:
     """Run the figure configs with --quick; write or check their verdicts (exit 1: changed)."""
-    from pidexp import regression
+    from pidexp.orchestration import regression
 
     try:
         if write == check:
@@ -294,7 +294,7 @@ def inspect_command(
     """Channels, schemas, message counts, time range and each channel's fields of an MCAP."""
     import json
 
-    from pidexp.inspect import format_report, inspect_mcap
+    from pidexp.tools.inspect import format_report, inspect_mcap
 
     try:
         report = inspect_mcap(mcap)

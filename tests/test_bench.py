@@ -18,7 +18,7 @@ from typer.testing import CliRunner
 from pidexp import bench
 from pidexp.cli import app
 from pidexp.control import kernel
-from pidexp.robot import FEET, load_pinocchio
+from pidexp.model.robot import FEET, load_pinocchio
 
 PATHS = ("reference", "fast")
 PARTS = ("dynamics", "tasks", "estimate", "qp_build", "qp_solve", "other")

@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
+import importlib
 import json
-import sys
-import types
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -188,15 +187,15 @@ def fakes(monkeypatch):
         return path
 
     modules = {
-        "runner": {"run_variant": run_variant, "check_runnable": lambda cfg: None},
-        "plots": {"plot_experiment": plot_experiment},
-        "verdict": {"evaluate": evaluate, "write_verdict": write_verdict},
+        "pidexp.orchestration.runner": {"run_variant": run_variant,
+                                        "check_runnable": lambda cfg: None},
+        "pidexp.figures.panels": {"plot_experiment": plot_experiment},
+        "pidexp.analysis.verdict": {"evaluate": evaluate, "write_verdict": write_verdict},
     }
     for name, attributes in modules.items():
-        module = types.ModuleType(f"pidexp.{name}")
-        module.__dict__.update(attributes)
-        monkeypatch.setitem(sys.modules, f"pidexp.{name}", module)
-        monkeypatch.setattr(pidexp, name, module, raising=False)
+        module = importlib.import_module(name)
+        for attribute, value in attributes.items():
+            monkeypatch.setattr(module, attribute, value)
     return calls
 
 

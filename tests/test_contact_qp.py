@@ -22,8 +22,8 @@ from pidexp.control.contact_qp import (
     cone_usages,
     solve_contact_qp,
 )
-from pidexp.robot import FEET
-from pidexp.runner import Simulation
+from pidexp.model.robot import FEET
+from pidexp.orchestration.runner import Simulation
 from pidexp.sim.terrain import Terrain
 
 FRAME_TOL = 1e-12

@@ -29,7 +29,7 @@ import pidexp.control.controller as reference
 from pidexp.config import load_config_dict
 from pidexp.control.contact_qp import ContactSolution, contact_frame
 from pidexp.control.fast import FastHierarchicalController, make_controller
-from pidexp.runner import Simulation, controller_settings
+from pidexp.orchestration.runner import Simulation, controller_settings
 
 EXACT = 1e-9
 QP_REL = 1e-6
@@ -169,7 +169,7 @@ def test_fast_terms_match_pinocchio_frames(perturbed):
     reference TermsComputer (pinocchio's frame Jacobians and classical accelerations)."""
     from pidexp.control.dynamics import ModelErrors, TermsComputer, perturbed_model
     from pidexp.control.fast import FastTerms
-    from pidexp.robot import FEET
+    from pidexp.model.robot import FEET
 
     sim = _sim(FOUR)
     model = perturbed_model(sim.robot, ModelErrors(1.2, (0.02, -0.01, 0.0))) if perturbed else None
@@ -221,7 +221,7 @@ def test_nullspace_route_is_the_constrained_inverse_inertia(stance):
     W J_c^T = 0, W M W = W, W = W^T; on random states and stance sets."""
     from pidexp.control import kernel
     from pidexp.control.fast import FastTerms
-    from pidexp.robot import FEET
+    from pidexp.model.robot import FEET
 
     sim = _sim(FOUR)
     terms = FastTerms(sim.robot)

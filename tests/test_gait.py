@@ -13,8 +13,8 @@ from pidexp.gait.footholds import LEAD, compute_foothold, plane_height, stance_c
 from pidexp.gait.schedule import GaitPhase, GaitSchedule
 from pidexp.gait.swing import SwingTrajectory
 from pidexp.gait.touchdown import TouchdownDetector, classify
-from pidexp.robot import FEET
-from pidexp.runner import Simulation, run_variant
+from pidexp.model.robot import FEET
+from pidexp.orchestration.runner import Simulation, run_variant
 
 POS_TOL = 1e-9  # [m]
 FD_DT = 1e-5  # [s] finite-difference step

@@ -19,11 +19,11 @@ import yaml
 from mcap.reader import make_reader
 from typer.testing import CliRunner
 
-from pidexp import foxglove
+from pidexp.log import foxglove
 from pidexp.cli import app
 from pidexp.config import dump_config, load_config, load_config_dict, quick, variant_configs
-from pidexp.robot import FEET, JOINTS
-from pidexp.runner import run_variant
+from pidexp.model.robot import FEET, JOINTS
+from pidexp.orchestration.runner import run_variant
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG_DIR = ROOT / "configs"

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 from mcap.writer import CompressionType, Writer
 
-from pidexp.record import (
+from pidexp.log.record import (
     McapWriter, _to_jsonable, format_cell, format_line, format_row, to_jsonable,
 )
 
@@ -127,8 +127,8 @@ def test_to_jsonable_dispatch_is_the_generic_conversion(value):
 
 def test_tf_payload_is_the_json_of_the_transforms():
     from pidexp.config import load_config_dict
-    from pidexp.foxglove import FoxgloveScene
-    from pidexp.runner import Simulation
+    from pidexp.log.foxglove import FoxgloveScene
+    from pidexp.orchestration.runner import Simulation
 
     sim = Simulation(load_config_dict({"duration": 0.05}, "tf"))
     scene = FoxgloveScene(sim)
@@ -147,7 +147,7 @@ def test_tf_payload_is_the_json_of_the_transforms():
 def test_csv_rows_are_what_csv_writer_writes(tmp_path):
     import csv
 
-    from pidexp.record import RunRecorder
+    from pidexp.log.record import RunRecorder
 
     rows = [{"t": 0.0, "a": "plain", "b": None}, {"t": 0.1, "a": "x,y", "b": 1.5},
             {"t": 0.2, "a": 'say "hi"', "b": float("nan")}, {"t": 0.3, "a": "two\nlines"},
@@ -201,7 +201,7 @@ TRICKY = [float("nan"), float("inf"), -float("inf"), -0.0, 0.0, 1e-300, 5e-324, 
                          ids=range(len(VALUES) + len(TRICKY) + 8))
 def test_json_payload_is_the_json_of_the_plain_copy(value):
     """orjson's text may differ (``1e16`` for ``1e+16``); its decoded value may not."""
-    from pidexp.record import json_payload
+    from pidexp.log.record import json_payload
 
     try:
         expected = json.dumps(to_jsonable(value), separators=(",", ":"), allow_nan=False)
@@ -219,7 +219,7 @@ PLAIN = [{"a": [1.0, -0.0, 1e-7, 1e22, 3, True, None, "x"]}, [{"b": {"c": [0.5]}
 
 @pytest.mark.parametrize("value", PLAIN, ids=range(len(PLAIN)))
 def test_plain_payload_is_jsons_and_refuses_nan_as_it(value):
-    from pidexp.record import plain_payload
+    from pidexp.log.record import plain_payload
 
     try:
         expected = json.dumps(value, separators=(",", ":"), allow_nan=False)
@@ -269,7 +269,7 @@ def test_format_lines_is_format_line_of_each_row_or_none():
     """Blocks of rows (orjson's text of them all): the lines of format_row, or None."""
     import random
 
-    from pidexp.record import format_lines
+    from pidexp.log.record import format_lines
 
     rng = random.Random(1)
     plain = [v for v in ROW_CELLS if type(v) in (float, int, str, type(None))]
@@ -310,7 +310,7 @@ def test_run_result_reports_the_loop_and_its_split(tmp_path):
     import pandas as pd
 
     from pidexp.config import load_config_dict
-    from pidexp.runner import run_variant
+    from pidexp.orchestration.runner import run_variant
 
     result = run_variant(load_config_dict({"duration": 0.05}, "loop"), tmp_path)
     loop = result.loop

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from pidexp.config import load_config, load_config_dict
-from pidexp.robot import FEET
-from pidexp.runner import Simulation
+from pidexp.model.robot import FEET
+from pidexp.orchestration.runner import Simulation
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 

@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pidexp.metrics import FEET, compute_metrics, compute_slip, load_metrics, write_metrics
+from pidexp.analysis.metrics import FEET, compute_metrics, compute_slip, load_metrics, write_metrics
 
 DT = 0.0025
 FOOT_XY = {"LF": (0.3, 0.2), "RF": (0.3, -0.2), "LH": (-0.3, 0.2), "RH": (-0.3, -0.2)}
@@ -240,8 +240,8 @@ def test_a_run_the_loop_ends_by_a_fall_reports_that_fall(tmp_path):
     logged rows, report that very fall (before they measured height from the start's
     ground, and a slide down the slope could end a run that counted as no fall)."""
     from pidexp.config import load_config
-    from pidexp.experiment import variant_configs
-    from pidexp.runner import run_variant
+    from pidexp.orchestration.experiment import variant_configs
+    from pidexp.orchestration.runner import run_variant
 
     cfg = load_config(Path(__file__).resolve().parents[1] / "configs" / "fig11_slope_interaction.yaml")
     run = variant_configs(cfg, "fig11")["push_50N"]

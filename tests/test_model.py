@@ -6,7 +6,7 @@ conversion at the boundary; names (never indices) between joints and
 actuators; and the hand-assembled drift J-dot q-dot against finite
 differences of J(q(t)) q-dot.
 
-Conventions (pidexp.state): qvel = T v with T = StateMap.velocity_transform,
+Conventions (pidexp.model.state): qvel = T v with T = StateMap.velocity_transform,
 so M_pin = T^T M_mj T and h_pin = T^T (qfrc_bias + M_mj T-dot v), where
 T-dot v has R (omega x v_local) in its first three rows.
 """
@@ -19,7 +19,7 @@ import pinocchio as pin
 import pytest
 
 from pidexp.control.dynamics import ModelErrors, TermsComputer, perturbed_model
-from pidexp.robot import FEET, JOINTS, load_pinocchio
+from pidexp.model.robot import FEET, JOINTS, load_pinocchio
 from pidexp.sim.terrain import Terrain
 from pidexp.sim.world import World
 

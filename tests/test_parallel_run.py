@@ -13,7 +13,7 @@ from pathlib import Path
 from typer.testing import CliRunner
 
 from pidexp.cli import app
-from pidexp.metrics import without_timing
+from pidexp.analysis.metrics import without_timing
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = [ROOT / "configs" / "fig04_push.yaml", ROOT / "configs" / "fig07_hierarchical_push.yaml"]

@@ -1,4 +1,4 @@
-"""Short closed-loop MuJoCo runs through pidexp.runner.Simulation.
+"""Short closed-loop MuJoCo runs through pidexp.orchestration.runner.Simulation.
 
 Standing still, a steady push on the torso (the Eq. 21 estimate of the push),
 and a three-foot stance with a raised foot. Each run is simulated once per
@@ -12,8 +12,8 @@ import pytest
 
 from pidexp.config import load_config_dict
 from pidexp.errors import SimulationDiverged
-from pidexp.robot import FEET
-from pidexp.runner import Simulation
+from pidexp.model.robot import FEET
+from pidexp.orchestration.runner import Simulation
 
 GRAVITY = 9.81
 SETTLE = 0.1  # [s] the initial 0.5 mm foot penetration settles within this

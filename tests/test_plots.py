@@ -7,8 +7,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pidexp.plots import FIGURES, plot_experiment, support_polygon
-from pidexp.verdict import evaluate
+from pidexp.figures.panels import FIGURES, plot_experiment, support_polygon
+from pidexp.analysis.verdict import evaluate
 
 DT = 0.01
 FEET = {"LF": (0.34, 0.22), "RF": (0.34, -0.22), "LH": (-0.34, 0.22), "RH": (-0.34, -0.22)}

@@ -16,8 +16,8 @@ from pidexp.config import load_config_dict
 from pidexp.control import projections as pj
 from pidexp.control.controller import HierarchicalController
 from pidexp.control.dynamics import TermsComputer
-from pidexp.robot import FEET, load_pinocchio
-from pidexp.runner import controller_settings
+from pidexp.model.robot import FEET, load_pinocchio
+from pidexp.orchestration.runner import controller_settings
 from pidexp.sim.terrain import Terrain
 
 IDENTITY_TOL = 1e-10  # algebraic identities on O(1..100) matrices

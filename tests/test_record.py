@@ -7,7 +7,7 @@ import pandas as pd
 import pytest
 from mcap.reader import make_reader
 
-from pidexp.record import RunRecorder, mcap_summary, read_mcap
+from pidexp.log.record import RunRecorder, mcap_summary, read_mcap
 
 TOPICS = ["/state", "/reference", "/torque", "/contact", "/estimate", "/qp", "/disturbance"]
 DT = 0.0025

@@ -27,11 +27,13 @@ from hypothesis import strategies as st
 from mcap.reader import make_reader
 from typer.testing import CliRunner
 
-from pidexp import plots, runner
+from pidexp.figures import panels as plots
+
+from pidexp.orchestration import runner
 from pidexp.cli import app
 from pidexp.config import load_config_dict
-from pidexp.lock import LOCK_NAME, lock_output
-from pidexp.metrics import TIMING_COLUMN_SUFFIX, TIMING_KEYS, without_timing
+from pidexp.orchestration.lock import LOCK_NAME, lock_output
+from pidexp.analysis.metrics import TIMING_COLUMN_SUFFIX, TIMING_KEYS, without_timing
 from _trees import key_paths
 
 RUNNER = CliRunner()

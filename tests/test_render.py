@@ -1,4 +1,4 @@
-"""Rendering (pidexp.render), the Foxglove scene in run.mcap (pidexp.foxglove) and
+"""Rendering (pidexp.tools.render), the Foxglove scene in run.mcap (pidexp.log.foxglove) and
 `pidexp inspect`.
 
 Rendering needs OpenGL (EGL with Mesa here); where none is available the
@@ -17,13 +17,15 @@ from mcap.reader import make_reader
 from PIL import Image
 from typer.testing import CliRunner
 
-from pidexp import foxglove, plots
+from pidexp.log import foxglove
+
+from pidexp.figures import panels as plots
 from pidexp.cli import app
 from pidexp.config import load_config, select_variant
 from pidexp.errors import RenderUnavailable
-from pidexp.record import read_mcap
-from pidexp.robot import FEET
-from pidexp.runner import Simulation, run_variant
+from pidexp.log.record import read_mcap
+from pidexp.model.robot import FEET
+from pidexp.orchestration.runner import Simulation, run_variant
 
 CONFIG = "configs/fig04_push.yaml"
 W, H = 192, 144
@@ -47,7 +49,7 @@ def rendered(tmp_path_factory):
                f"render.height={H}", "render.video=gif", "render.fps=10")
     out = tmp_path_factory.mktemp("rendered") / "with_fx"
     try:
-        from pidexp.render import require_gl
+        from pidexp.tools.render import require_gl
 
         require_gl(cfg.render)
     except RenderUnavailable as exc:
@@ -75,7 +77,7 @@ def test_snapshot_has_the_size_asked_for_and_shows_the_robot(rendered):
 
 def test_robot_pixels_are_where_the_camera_looks(rendered):
     """Rendered with and without the robot's geoms: the centre changes, the corners do not."""
-    from pidexp.render import RunRenderer
+    from pidexp.tools.render import RunRenderer
 
     cfg, _ = rendered
     sim = Simulation(cfg)
@@ -117,10 +119,10 @@ def test_a_run_without_render_opens_no_renderer(tmp_path):
     code = (
         "import sys\n"
         "from pidexp.config import load_config, select_variant, with_duration\n"
-        "from pidexp.runner import run_variant\n"
+        "from pidexp.orchestration.runner import run_variant\n"
         f"cfg = select_variant(with_duration(load_config({CONFIG!r}), 0.05), 'with_fx')\n"
         f"run_variant(cfg, {str(tmp_path / 'run')!r})\n"
-        "assert 'pidexp.render' not in sys.modules, 'pidexp.render was imported'\n"
+        "assert 'pidexp.tools.render' not in sys.modules, 'pidexp.tools.render was imported'\n"
         "assert not any(m.startswith('mujoco.egl') or m == 'OpenGL' for m in sys.modules)\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
@@ -128,7 +130,7 @@ def test_a_run_without_render_opens_no_renderer(tmp_path):
 
 
 def test_no_opengl_is_one_line_naming_the_fix_before_the_run(monkeypatch, tmp_path):
-    from pidexp import render
+    from pidexp.tools import render
 
     class NoGL:
         def __init__(self, *args):
@@ -145,7 +147,7 @@ def test_no_opengl_is_one_line_naming_the_fix_before_the_run(monkeypatch, tmp_pa
 
 
 def test_mp4_without_ffmpeg_names_the_fix(monkeypatch):
-    from pidexp.render import require_gl
+    from pidexp.tools.render import require_gl
 
     monkeypatch.setitem(sys.modules, "imageio_ffmpeg", None)
     with pytest.raises(RenderUnavailable, match="imageio-ffmpeg"):
@@ -159,7 +161,7 @@ def test_mcap_has_foxglove_channels_with_their_schema_names(plain):
     assert schemas["/tf"].name == "foxglove.FrameTransforms"
     assert schemas["/scene/robot"].name == "foxglove.SceneUpdate"
     assert schemas["/scene/forces"].name == "foxglove.SceneUpdate"
-    assert schemas["/state"].name == "pidexp.state"  # the time series stay
+    assert schemas["/state"].name == "pidexp.model.state"  # the time series stay
     for topic in ("/tf", "/scene/robot", "/scene/forces"):
         assert schemas[topic].encoding == "jsonschema"
         assert json.loads(schemas[topic].data)["title"] == schemas[topic].name
@@ -208,7 +210,7 @@ def test_inspect_prints_the_channels(plain):
     assert result.exit_code == 0, result.output
     for topic, schema in (("/tf", "foxglove.FrameTransforms"),
                           ("/scene/forces", "foxglove.SceneUpdate"),
-                          ("/state", "pidexp.state")):
+                          ("/state", "pidexp.model.state")):
         line = next(x for x in result.output.splitlines() if x.startswith(topic + " "))
         assert schema in line
     assert "transforms[13]" in result.output and "400.0" in result.output

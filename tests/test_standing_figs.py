@@ -9,9 +9,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from experiments.random_pushes import all_disturbances, expand_random_pushes
+from pidexp.sim.pushes import all_disturbances, expand_random_pushes
 from pidexp.config import RandomPushesConfig, load_config, quick, variant_configs
-from pidexp.runner import run_variant
+from pidexp.orchestration.runner import run_variant
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 STANDING = ["fig05_gravity_ramp", "fig06_stiffness_ellipsoid", "fig07_hierarchical_push",

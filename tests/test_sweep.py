@@ -10,7 +10,7 @@ import yaml
 from typer.testing import CliRunner
 
 from pidexp.cli import app
-from pidexp.sweep import plan_sweep, point_name, read_sweep_csv, run_sweep
+from pidexp.orchestration.sweep import plan_sweep, point_name, read_sweep_csv, run_sweep
 
 TINY = """\
 name: tiny

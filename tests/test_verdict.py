@@ -5,8 +5,8 @@ from types import SimpleNamespace
 
 import pytest
 
-from pidexp.metrics import write_metrics
-from pidexp.verdict import evaluate, load_metrics, lookup, write_verdict
+from pidexp.analysis.metrics import write_metrics
+from pidexp.analysis.verdict import evaluate, load_metrics, lookup, write_verdict
 
 
 def expect(metric, op, value=None, variant="with_fx", other=None, known_failure=None,

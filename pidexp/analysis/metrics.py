@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-FEET = ("LF", "RF", "LH", "RH")  # = pidexp.robot.FEET; not imported to keep this module light
+FEET = ("LF", "RF", "LH", "RH")  # = pidexp.model.robot.FEET; not imported to keep this module light
 QP_OK = frozenset({"solved", "skipped", "off"})
 TRACKED_NORMS = ("fext_hat_norm", "gravity_norm", "f_motion_norm", "gravity_comp")
 METRICS_NAME = "metrics.json"
@@ -164,7 +164,7 @@ def cone_metrics(df: pd.DataFrame) -> dict[str, Any]:
 def fall_metrics(
     df: pd.DataFrame, fall_height: float, fall_tilt_deg: float, terrain: Any = None
 ) -> dict[str, Any]:
-    """Fall, as the run loop ends a run (`pidexp.runner.Simulation.fallen`): the base lower
+    """Fall, as the run loop ends a run (`pidexp.orchestration.runner.Simulation.fallen`): the base lower
     than `fall_height` [m] above the ground under it, or its roll or pitch more than
     `fall_tilt_deg` [deg] from the first tick's. `terrain` (a `pidexp.sim.terrain.Terrain`)
     gives the ground under the base; without it, the plane of the feet at the first tick."""

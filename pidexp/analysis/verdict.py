@@ -20,7 +20,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-from pidexp.metrics import load_metrics, write_json_atomic
+from pidexp.analysis.metrics import load_metrics, write_json_atomic
 
 __all__ = ["ExpectationResult", "Verdict", "evaluate", "load_metrics", "lookup", "write_verdict"]
 

@@ -325,7 +325,7 @@ class PushTarget(_Model):
 
 class RandomPushesConfig(_Model):
     """Seeded random pushes, one per equal slot of `window`, cycling through `targets`
-    (expanded by `experiments.random_pushes.expand_random_pushes`)."""
+    (expanded by `pidexp.sim.pushes.expand_random_pushes`)."""
 
     seed: Annotated[StrictInt, Field(ge=0)] = 0
     count: Annotated[StrictInt, Field(ge=0)] = 0
@@ -378,7 +378,7 @@ class CameraConfig(_Model):
 
 
 class RenderConfig(_Model):
-    """Offscreen rendering (pidexp.render): snapshots and an optional video of the run."""
+    """Offscreen rendering (pidexp.tools.render): snapshots and an optional video of the run."""
 
     enabled: StrictBool = False  # `pidexp run --render` sets it
     times: tuple[NonNegReal, ...] = ()  # [s] snapshot_<t>.png at these simulated times
@@ -394,7 +394,7 @@ class CIConfig(_Model):
 
 
 class SweepPlotConfig(_Model):
-    """How `pidexp sweep` draws a study (pidexp.sweep_plots); keys are grid keys."""
+    """How `pidexp sweep` draws a study (pidexp.figures.sweep); keys are grid keys."""
 
     kind: Literal["polar", "lines", "region"] = "lines"
     x: Optional[StrictStr] = None  # lines / region: x axis; polar: a force-vector key

@@ -32,7 +32,7 @@ from pidexp.control.tasks import (
     pose_task_state,
 )
 from pidexp.errors import QPFailure
-from pidexp.robot import PinocchioRobot
+from pidexp.model.robot import PinocchioRobot
 
 
 @dataclass(frozen=True)

@@ -12,7 +12,7 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from pidexp.robot import FEET, PinocchioRobot
+from pidexp.model.robot import FEET, PinocchioRobot
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 

@@ -56,7 +56,7 @@ from pidexp.control.controller import (
 from pidexp.control.dynamics import RobotTerms
 from pidexp.control.tasks import TaskReference
 from pidexp.errors import QPFailure
-from pidexp.robot import FEET, PinocchioRobot
+from pidexp.model.robot import FEET, PinocchioRobot
 
 
 _F0, _F1, _F2, _F3 = FEET

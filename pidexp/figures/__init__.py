@@ -1,1 +1,1 @@
-"""Paper figures beyond `pidexp.plots`' own, registered into `pidexp.plots.FIGURES`."""
+"""Paper figures beyond `pidexp.figures.panels`' own, registered into `pidexp.figures.panels.FIGURES`."""

@@ -23,7 +23,7 @@ from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Patch, Polygon  # noqa: E402
 
-from pidexp.metrics import FEET, column, flag, push_mask, runs, vector  # noqa: E402
+from pidexp.analysis.metrics import FEET, column, flag, push_mask, runs, vector  # noqa: E402
 
 DPI = 120
 FOOT_COLORS = {"LF": "tab:blue", "RF": "tab:orange", "LH": "tab:green", "RH": "tab:purple"}
@@ -50,7 +50,7 @@ def plot_experiment(exp_dir: str | Path, cfg: Any, variant_dirs: dict[str, Path]
                     verdict: Any = None) -> Path:
     """Draw the figure named by ``cfg.figure`` into ``exp_dir/<cfg.name>.png``.
 
-    `verdict` (optional, a `pidexp.verdict.Verdict`) puts each variant's outcome
+    `verdict` (optional, a `pidexp.analysis.verdict.Verdict`) puts each variant's outcome
     in its panel titles.
     """
     frames = {name: read_timeseries(Path(d)) for name, d in variant_dirs.items()}
@@ -71,7 +71,7 @@ def plot_experiment(exp_dir: str | Path, cfg: Any, variant_dirs: dict[str, Path]
 
 
 def add_snapshots(fig: Figure, variant_dirs: dict[str, Path]) -> None:
-    """A column of the variants' rendered snapshots (``snapshot_*.png``, pidexp.render) to
+    """A column of the variants' rendered snapshots (``snapshot_*.png``, pidexp.tools.render) to
     the right of the plots, as the paper's figures show the robot; nothing when none exist."""
     shots = [(name, path) for name, d in variant_dirs.items()
              for path in sorted(Path(d).glob("snapshot_*.png"))]

@@ -2,7 +2,7 @@
 
 Each function takes ``{variant: DataFrame | None}``, the panel titles (with the
 verdict's outcome) and the experiment config, and returns a Figure, as the
-functions of `pidexp.plots` do.
+functions of `pidexp.figures.panels` do.
 """
 
 from __future__ import annotations
@@ -18,8 +18,8 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Ellipse, Patch, Polygon
 
-from pidexp import plots as P
-from pidexp.metrics import FEET, column, flag, loaded_mask, push_mask, runs, swing_mask, vector
+from pidexp.figures import panels as P
+from pidexp.analysis.metrics import FEET, column, flag, loaded_mask, push_mask, runs, swing_mask, vector
 
 CONE_COLOR = "tab:green"
 NORM_COLORS = {"fext_hat_norm": "tab:blue", "f_motion_norm": "tab:red",
@@ -366,7 +366,7 @@ def cone_picture(ax, df: pd.DataFrame, foot: str, cfg: Any, fn_max: float) -> No
 
 def slip_curves(df: pd.DataFrame, foot: str) -> np.ndarray:
     """[m] integrated sliding distance of `foot` since the start of its stance phase,
-    per tick (NaN outside stance), as `pidexp.metrics.compute_slip` measures it."""
+    per tick (NaN outside stance), as `pidexp.analysis.metrics.compute_slip` measures it."""
     t = column(df, "t")
     dt = np.diff(t, prepend=np.nan)
     dt[0] = dt[1] if len(dt) > 1 else 0.0

@@ -22,7 +22,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from pidexp.plots import DPI, STYLE  # noqa: E402
+from pidexp.figures.panels import DPI, STYLE  # noqa: E402
 
 CONE_CMAP = "viridis"
 CONE_RANGE = (0.0, 1.2)  # colour scale of cone usage: beyond 1 a foot left its cone
@@ -30,7 +30,7 @@ HOLD_COLORS = {True: "#9fd89f", False: "#f4a6a6", None: "0.85"}
 
 
 def plot_sweep(path: Path, plan: Any, rows: list[dict[str, Any]]) -> Path:
-    """Draw the study's plot into `path` (PNG) from run rows (`pidexp.sweep._row`)."""
+    """Draw the study's plot into `path` (PNG) from run rows (`pidexp.orchestration.sweep._row`)."""
     spec = plan.cfg.sweep.plot
     keys = list(plan.grid)
     kind = spec.kind if spec is not None else ("region" if len(keys) >= 2 else "lines")

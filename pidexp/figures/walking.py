@@ -17,9 +17,9 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, Rectangle
 
-from pidexp import plots as P
+from pidexp.figures import panels as P
 from pidexp.figures.standing import panel_title
-from pidexp.metrics import FALL_HEIGHT, FALL_TILT_DEG, FEET, column, fall_metrics, flag, vector
+from pidexp.analysis.metrics import FALL_HEIGHT, FALL_TILT_DEG, FEET, column, fall_metrics, flag, vector
 from pidexp.sim.terrain import Terrain
 
 TOUCHDOWN_STYLE = {  # kind: marker, colour, label

@@ -1,5 +1,5 @@
 """Walking metrics from a walk's ``timeseries.csv`` (added to metrics.json by
-`pidexp.metrics.compute_metrics` when the run has gait columns).
+`pidexp.analysis.metrics.compute_metrics` when the run has gait columns).
 
 | metric | meaning |
 |---|---|
@@ -24,7 +24,7 @@ import numpy as np
 import pandas as pd
 
 from pidexp.gait.touchdown import KINDS
-from pidexp.metrics import FEET, column, flag, runs, stance_mask, swing_mask, vector
+from pidexp.analysis.metrics import FEET, column, flag, runs, stance_mask, swing_mask, vector
 
 SLIP_EVENT = 0.01  # [m] a stance phase sliding more than this is a slip (a 3 cm foot's third)
 SCRAPE_CLEARANCE = 0.01  # [m]

@@ -29,8 +29,8 @@ import mujoco
 import numpy as np
 import orjson
 
-from pidexp.overlays import foot_overlays, push_arrows
-from pidexp.robot import FEET
+from pidexp.log.overlays import foot_overlays, push_arrows
+from pidexp.model.robot import FEET
 
 TOPIC_TF = "/tf"
 TOPIC_ROBOT = "/scene/robot"

@@ -1,5 +1,5 @@
 """What the contact and task overlays show at a tick, for both back ends: the MuJoCo
-snapshots (`pidexp.render`) and the Foxglove scene (`pidexp.foxglove`) draw the same
+snapshots (`pidexp.tools.render`) and the Foxglove scene (`pidexp.log.foxglove`) draw the same
 things, each in its own primitives."""
 
 from __future__ import annotations
@@ -8,7 +8,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from pidexp.robot import FEET
+from pidexp.model.robot import FEET
 
 
 class FootOverlay(NamedTuple):

@@ -3,9 +3,9 @@
 Folder layout (docs/INTERFACES.md)::
 
     <exp_dir>/config.yaml          the experiment config as run (variants included)
-    <exp_dir>/<variant>/...        written by pidexp.runner.run_variant
-    <exp_dir>/<name>.png           pidexp.plots.plot_experiment
-    <exp_dir>/verdict.json         pidexp.verdict.write_verdict
+    <exp_dir>/<variant>/...        written by pidexp.orchestration.runner.run_variant
+    <exp_dir>/<name>.png           pidexp.figures.panels.plot_experiment
+    <exp_dir>/verdict.json         pidexp.analysis.verdict.write_verdict
 """
 
 from __future__ import annotations
@@ -27,8 +27,8 @@ from pidexp.config import (
     with_duration,
 )
 from pidexp.errors import ExperimentError, RunInterrupted
-from pidexp.interrupt import catch_stop_signals
-from pidexp.lock import lock_output
+from pidexp.orchestration.interrupt import catch_stop_signals
+from pidexp.orchestration.lock import lock_output
 
 Progress = Callable[[float], None]
 ProgressFactory = Callable[[str, float], Optional[Progress]]
@@ -88,7 +88,7 @@ def plan_experiments(
         elif duration is not None:
             cfg = with_duration(cfg, duration)
         plans.append((cfg, out if out is not None else Path("results") / cfg.name))
-    from pidexp import runner
+    from pidexp.orchestration import runner
 
     for path, (cfg, _) in zip(config_paths, plans):
         for name, variant_cfg in variant_configs(cfg, str(path)).items():
@@ -115,9 +115,9 @@ def run_experiment(
 ) -> tuple[Any, ExperimentPaths]:
     """Simulate every variant of cfg into ``out_dir/<variant>``, then plot and judge.
 
-    Returns the Verdict of ``pidexp.verdict.evaluate`` and the paths written.
+    Returns the Verdict of ``pidexp.analysis.verdict.evaluate`` and the paths written.
     """
-    from pidexp import runner
+    from pidexp.orchestration import runner
 
     out_dir = Path(out_dir)
     configs = variant_configs(cfg, cfg.name)
@@ -149,7 +149,7 @@ def _start_experiment(cfg: ExperimentConfig, out_dir: Path) -> None:
 
 
 def _judge(cfg: ExperimentConfig, out_dir: Path, variant_dirs: dict[str, Path]) -> tuple[Any, Path]:
-    from pidexp import verdict
+    from pidexp.analysis import verdict
 
     result = verdict.evaluate(cfg, read_metrics(variant_dirs))
     return result, Path(verdict.write_verdict(out_dir / "verdict.json", result))
@@ -159,7 +159,7 @@ def finish_experiment(
     cfg: ExperimentConfig, out_dir: Path, variant_dirs: dict[str, Path]
 ) -> tuple[Any, ExperimentPaths]:
     """The verdict and the figure of an experiment whose variants have run."""
-    from pidexp import plots
+    from pidexp.figures import panels as plots
 
     result, verdict_path = _judge(cfg, out_dir, variant_dirs)
     figure = plots.plot_experiment(out_dir, cfg, variant_dirs, verdict=result)
@@ -168,7 +168,7 @@ def finish_experiment(
 
 def _finish_in_worker(config_text: str, out_dir: str, variants: list[str]) -> tuple[Any, Any]:
     """`finish_experiment` in a pool worker, from the config's YAML text."""
-    from pidexp.sweep import _yaml_load
+    from pidexp.orchestration.sweep import _yaml_load
 
     cfg = load_config_dict(_yaml_load(config_text, out_dir), out_dir)
     dirs = {name: Path(out_dir) / name for name in variants}
@@ -191,8 +191,8 @@ def run_experiments(
     """
     import contextlib
 
-    from pidexp.sweep import execute_run
-    from pidexp.workers import open_executor
+    from pidexp.orchestration.sweep import execute_run
+    from pidexp.orchestration.executor import open_executor
 
     with contextlib.ExitStack() as stack:
         for _, out_dir in plans:
@@ -292,7 +292,7 @@ def read_metrics(variant_dirs: dict[str, Path]) -> dict[str, dict]:
 
 def unfinished_runs(variant_dirs: dict[str, Path]) -> dict[str, str]:
     """Variant -> ``"<status>: <reason>"`` for every run whose metrics.json is not complete."""
-    from pidexp.metrics import load_metrics
+    from pidexp.analysis.metrics import load_metrics
 
     out = {}
     for name, d in variant_dirs.items():
@@ -307,7 +307,8 @@ def plot_run_dir(run_dir: str | Path) -> Path:
 
     Panel titles carry the verdict when every variant has its metrics.json.
     """
-    from pidexp import plots, verdict
+    from pidexp.figures import panels as plots
+    from pidexp.analysis import verdict
 
     cfg, variant_dirs = load_run_dir(run_dir)
     for d in variant_dirs.values():
@@ -322,7 +323,7 @@ def plot_run_dir(run_dir: str | Path) -> Path:
 
 def check_run_dir(run_dir: str | Path) -> tuple[Any, Path]:
     """Re-evaluate the expectations from metrics.json; rewrites verdict.json."""
-    from pidexp import verdict
+    from pidexp.analysis import verdict
 
     cfg, variant_dirs = load_run_dir(run_dir)
     result = verdict.evaluate(cfg, read_metrics(variant_dirs))

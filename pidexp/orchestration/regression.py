@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any, Optional
 
 from pidexp.errors import ExperimentError
-from pidexp.metrics import write_json_atomic
+from pidexp.analysis.metrics import write_json_atomic
 
 REFERENCE = Path("results") / "verdicts.json"
 FIGURE_GLOB = "configs/fig*.yaml"
@@ -52,7 +52,7 @@ def quick_verdicts(
     log: Callable[[str], None] = lambda line: None,
 ) -> dict[str, dict[str, Any]]:
     """Run every config with --quick into ``out/<name>`` (figures included); name -> entry."""
-    from pidexp.experiment import plan_experiments, run_experiment
+    from pidexp.orchestration.experiment import plan_experiments, run_experiment
 
     plans = plan_experiments(paths, None, (), None, None, True)
     entries = {}

@@ -1,7 +1,7 @@
 """Simulate one resolved config: the control loop, its log, its metrics.
 
 Every `control.dt` the controller reads MuJoCo's state (converted once, in
-`pidexp.state`), computes joint torques, and MuJoCo holds them for
+`pidexp.model.state`), computes joint torques, and MuJoCo holds them for
 control.dt / sim.dt physics steps. Each tick is one CSV row and one MCAP
 message per topic; metrics.json is written last, atomically, so a run folder
 with metrics.json is complete.
@@ -20,7 +20,7 @@ import numpy as np
 import pandas as pd
 
 from experiments import SCENARIOS
-from experiments.random_pushes import all_disturbances
+from pidexp.sim.pushes import all_disturbances
 from pidexp.config import ExperimentConfig, dump_config
 from pidexp.control.contact_qp import ConeSpec, contact_frame, cone_usages
 from pidexp.control.controller import (
@@ -32,14 +32,14 @@ from pidexp.control.dynamics import ModelErrors, perturbed_model
 from pidexp.control.fast import make_controller
 from pidexp.control.tasks import ImpedanceTask
 from pidexp.errors import ExperimentError, SimulationDiverged
-from pidexp.foxglove import FoxgloveScene
-from pidexp.interrupt import catch_stop_signals
-from pidexp.metrics import FALL_HEIGHT, FALL_TILT_DEG, compute_metrics, write_metrics
-from pidexp.record import RunRecorder
-from pidexp.robot import FEET, PinocchioRobot, load_pinocchio
+from pidexp.log.foxglove import FoxgloveScene
+from pidexp.orchestration.interrupt import catch_stop_signals
+from pidexp.analysis.metrics import FALL_HEIGHT, FALL_TILT_DEG, compute_metrics, write_metrics
+from pidexp.log.record import RunRecorder
+from pidexp.model.robot import FEET, PinocchioRobot, load_pinocchio
 from pidexp.sim.terrain import Terrain
 from pidexp.sim.world import FootContact, Push, World
-from pidexp.state import rpy_of_quat_xyzw
+from pidexp.model.state import rpy_of_quat_xyzw
 
 # [m/s or rad/s] a generalised velocity beyond this is numerical divergence. Legs that
 # whip past the actuators' 15 rad/s are physics (a robot losing its footing), not divergence:
@@ -403,7 +403,7 @@ def check_runnable(cfg: ExperimentConfig) -> None:
     knows (the scenario registry, the robot's bodies), before anything is written."""
     Simulation(cfg)
     if cfg.render.enabled:
-        from pidexp.render import require_gl
+        from pidexp.tools.render import require_gl
 
         require_gl(cfg.render)
 
@@ -424,8 +424,8 @@ def run_variant(
         for old in out_dir.glob(pattern):
             old.unlink()
     renderer = None
-    if cfg.render.enabled:  # pidexp.render (and OpenGL) only when asked for
-        from pidexp.render import RunRenderer
+    if cfg.render.enabled:  # pidexp.tools.render (and OpenGL) only when asked for
+        from pidexp.tools.render import RunRenderer
 
         renderer = RunRenderer(sim, out_dir)
     status, reason, fail_time = "complete", None, None

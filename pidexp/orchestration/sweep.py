@@ -4,10 +4,10 @@ Folder layout::
 
     <out>/config.yaml              the study config as run (its sweep block included)
     <out>/<point>/config.yaml      the experiment config of one grid point (variants included)
-    <out>/<point>/<variant>/...    one run (pidexp.runner.run_variant)
+    <out>/<point>/<variant>/...    one run (pidexp.orchestration.runner.run_variant)
     <out>/<point>/verdict.json     the point's expectations
     <out>/sweep.csv                a row per run, rewritten atomically after each finished run
-    <out>/<name>.png               the study's plot (pidexp.sweep_plots)
+    <out>/<name>.png               the study's plot (pidexp.figures.sweep)
 
 A point's folder name is built from its overrides (``key-value`` joined by ``__``),
 so the same grid always lands in the same folders: a sweep started again skips
@@ -41,10 +41,10 @@ from pidexp.config import (
     variant_configs,
 )
 from pidexp.errors import ConfigError, ExperimentError, RunInterrupted
-from pidexp.interrupt import catch_stop_signals
-from pidexp.lock import lock_output
-from pidexp.workers import BACKENDS, open_executor
-from pidexp.metrics import load_metrics
+from pidexp.orchestration.interrupt import catch_stop_signals
+from pidexp.orchestration.lock import lock_output
+from pidexp.orchestration.executor import BACKENDS, open_executor
+from pidexp.analysis.metrics import load_metrics
 
 KEY_METRICS = (
     "completed", "fall", "fall_time", "cone_max_measured", "cone_max_pred", "slip_max",
@@ -147,8 +147,8 @@ def plan_sweep(
     The grid is the config's ``sweep.grid`` with the ``--grid`` keys added (a key in
     both takes the ``--grid`` values). Raises ConfigError / ExperimentError (one line).
     """
-    from pidexp import runner
-    from pidexp.experiment import restrict_variants
+    from pidexp.orchestration import runner
+    from pidexp.orchestration.experiment import restrict_variants
 
     source = str(config_path)
     cfg = load_config(config_path)
@@ -197,7 +197,7 @@ def plan_sweep(
 
 def execute_run(config_text: str, run_dir: str) -> dict[str, Any]:
     """Simulate one run in this process (a pool or Dask worker); returns its metrics."""
-    from pidexp import runner
+    from pidexp.orchestration import runner
 
     cfg = load_config_dict(_yaml_load(config_text, run_dir), run_dir)
     result = runner.run_variant(cfg, Path(run_dir))
@@ -278,7 +278,7 @@ def run_sweep(
         RunInterrupted: SIGINT / SIGTERM; finished runs are in sweep.csv.
         ExperimentError: the output folder is locked, or the back end is unusable.
     """
-    from pidexp import verdict as verdicts
+    from pidexp.analysis import verdict as verdicts
 
     if backend not in BACKENDS:
         raise ExperimentError(f"--backend {backend!r}: must be one of {', '.join(BACKENDS)}")
@@ -351,7 +351,7 @@ def run_sweep(
             )
         plot = None
         if plan.cfg.sweep.plot is not None or plan.grid:
-            from pidexp.sweep_plots import plot_sweep
+            from pidexp.figures.sweep import plot_sweep
 
             plot = plot_sweep(out / f"{plan.cfg.name}.png", plan, rows)
     return SweepResult(rows, csv_path, plot, done, skipped)

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from pidexp.robot import TERRAIN_CONAFFINITY, TERRAIN_CONTYPE
+from pidexp.model.robot import TERRAIN_CONAFFINITY, TERRAIN_CONTYPE
 
 UP = np.array([0.0, 0.0, 1.0])
 

@@ -12,9 +12,9 @@ from typing import NamedTuple
 import mujoco
 import numpy as np
 
-from pidexp.robot import FEET, PinocchioRobot, mujoco_robot_spec
+from pidexp.model.robot import FEET, PinocchioRobot, mujoco_robot_spec
 from pidexp.sim.terrain import Terrain
-from pidexp.state import StateMap
+from pidexp.model.state import StateMap
 
 
 class Push(NamedTuple):

@@ -1,7 +1,7 @@
 """What an MCAP file holds, without Foxglove: channels, schemas, counts, time range, fields.
 
 `inspect_mcap` reads the file once: the summary section for the channels and counts
-(`pidexp.record.mcap_summary`), then every message for its size and time, decoding
+(`pidexp.log.record.mcap_summary`), then every message for its size and time, decoding
 only each channel's first message to describe its fields.
 """
 
@@ -15,7 +15,7 @@ from typing import Any
 from mcap.reader import make_reader
 
 from pidexp.errors import ExperimentError
-from pidexp.record import mcap_summary
+from pidexp.log.record import mcap_summary
 
 
 @dataclass

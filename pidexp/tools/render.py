@@ -27,8 +27,8 @@ import mujoco
 import numpy as np
 
 from pidexp.errors import RenderUnavailable
-from pidexp.overlays import foot_overlays, push_arrows
-from pidexp.robot import FEET, mujoco_robot_spec
+from pidexp.log.overlays import foot_overlays, push_arrows
+from pidexp.model.robot import FEET, mujoco_robot_spec
 
 FORCE_SCALE = 0.003  # [m/N] contact-force arrows
 PUSH_SCALE = 0.006  # [m/N] push arrows

@@ -99,7 +99,7 @@ def figure_section(results: Path, exp_dir: Path) -> Section:
 
 def sweep_section(results: Path, sweep_dir: Path) -> Section:
     """A sweep folder: its plot, a count of what held, a table of its runs."""
-    from pidexp.sweep import read_sweep_csv
+    from pidexp.orchestration.sweep import read_sweep_csv
 
     rows = read_sweep_csv(sweep_dir / "sweep.csv")
     fixed = {"point", "variant", "reason", "run_dir"} | set(SWEEP_COLUMNS)

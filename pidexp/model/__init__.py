@@ -1,0 +1,1 @@
+"""The robot: one URDF -> pinocchio model + MuJoCo model (robot), state conventions (state)."""

@@ -1,0 +1,1 @@
+"""Commands beside the experiments: rendering, the report, MCAP inspection."""
