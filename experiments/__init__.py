@@ -1,10 +1,8 @@
-"""Scenario logic of the paper's experiments, where YAML is not enough.
+"""The paper's scenarios, where YAML is not enough: each registers into
+`pidexp.scenarios.SCENARIOS` with ``@register_scenario(name)``.
 
-`SCENARIOS` maps a config's `scenario:` key to the class that gives the
-controller its references each tick (see `experiments.standing`).
+`pidexp.scenarios.get_scenario` imports this package on first use; the modules
+below are the built-in scenarios (a new one is a module here, imported below).
 """
 
-from experiments.standing import StandScenario
-from experiments.walking import WalkScenario
-
-SCENARIOS = {"stand": StandScenario, "walk": WalkScenario}
+from experiments import standing, walking  # noqa: F401 (each module registers its scenario)

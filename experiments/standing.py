@@ -15,6 +15,7 @@ import pinocchio as pin
 
 from pidexp.control.controller import References
 from pidexp.control.tasks import TaskReference
+from pidexp.scenarios import register_scenario
 from pidexp.model.robot import FEET, STANDING_JOINTS, PinocchioRobot
 from pidexp.sim.terrain import Terrain
 
@@ -52,6 +53,7 @@ def standing_configuration(robot: PinocchioRobot, terrain: Terrain) -> np.ndarra
     return q
 
 
+@register_scenario("stand")
 class StandScenario:
     """References for the standing experiments."""
 

@@ -27,17 +27,22 @@ from experiments.standing import ZERO3, ZERO6, min_jerk, standing_configuration
 from pidexp.control.controller import References
 from pidexp.control.fast import FastTerms
 from pidexp.control.tasks import TaskReference
+from pidexp.gait.metrics import walking_metrics
 from pidexp.gait.footholds import compute_foothold
 from pidexp.gait.schedule import GaitPhase, GaitSchedule
 from pidexp.gait.swing import SwingTrajectory
 from pidexp.gait.touchdown import Touchdown, TouchdownDetector, velocity_error
 from pidexp.model.robot import FEET, PinocchioRobot
+from pidexp.scenarios import register_scenario
 from pidexp.sim.terrain import Terrain
 
 
 
+@register_scenario("walk")
 class WalkScenario:
     """References for `scenario: walk`; `references(t, q, v)` advances the gait."""
+
+    metrics = (walking_metrics,)  # added to metrics.json (pidexp.scenarios)
 
     def __init__(self, cfg, robot: PinocchioRobot, terrain: Terrain):
         self.cfg = cfg

@@ -13,11 +13,14 @@ import json
 import math
 import os
 import tempfile
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
+
+from pidexp.scenarios import ScenarioMetric
 
 FEET = ("LF", "RF", "LH", "RH")  # = pidexp.model.robot.FEET; not imported to keep this module light
 QP_OK = frozenset({"solved", "skipped", "off"})
@@ -307,12 +310,13 @@ def effort_metrics(df: pd.DataFrame) -> dict[str, Any]:
 
 def compute_metrics(
     df: pd.DataFrame, cfg: Any = None, fall_height: float = FALL_HEIGHT,
-    fall_tilt_deg: float = FALL_TILT_DEG,
+    fall_tilt_deg: float = FALL_TILT_DEG, extra: Sequence[ScenarioMetric] = (),
 ) -> dict[str, Any]:
     """All metrics of one run from its timeseries (see the module docstring).
 
     `cfg` (the run's resolved config, optional) adds ``duration_planned`` [s] and
     ``completed`` (the ticks reach ``cfg.duration`` to within 1.5 control periods).
+    `extra`: the metrics the run's scenario declares (`pidexp.scenarios.scenario_metrics`).
     """
     t = column(df, "t")
     metrics: dict[str, Any] = {
@@ -325,17 +329,15 @@ def compute_metrics(
         metrics.update(part(df))
     terrain = None
     if getattr(cfg, "terrain", None) is not None:
-        from pidexp.sim.terrain import Terrain
+        from pidexp.sim.terrain import Terrain  # lazy: MuJoCo only for runs on terrain (start-up)
 
         terrain = Terrain.from_config(cfg.terrain)
     metrics.update(fall_metrics(df, fall_height, fall_tilt_deg, terrain))
     slip = {foot: compute_slip(df, foot) for foot in FEET}
     metrics["slip_foot"] = slip
     metrics["slip_max"] = max((s for s in slip.values() if s is not None), default=None)
-    if "gait_phase" in df:  # a walk (scenario walk): the walking metrics of pidexp.gait.metrics
-        from pidexp.gait.metrics import walking_metrics
-
-        metrics.update(walking_metrics(df, cfg, fell=metrics["fall"]))
+    for scenario_metric in extra:  # the scenario's own (pidexp.scenarios), e.g. the walk's
+        metrics.update(scenario_metric(df, cfg, metrics["fall"]))
     planned = getattr(cfg, "duration", None)
     if planned is not None:
         period = float(np.median(np.diff(t))) if len(t) > 1 else 0.0

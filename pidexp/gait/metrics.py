@@ -1,5 +1,5 @@
 """Walking metrics from a walk's ``timeseries.csv`` (added to metrics.json by
-`pidexp.analysis.metrics.compute_metrics` when the run has gait columns).
+`pidexp.analysis.metrics.compute_metrics` for every walk: `scenario: walk` declares them).
 
 | metric | meaning |
 |---|---|

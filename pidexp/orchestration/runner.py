@@ -19,8 +19,6 @@ from typing import NamedTuple
 import numpy as np
 import pandas as pd
 
-from experiments import SCENARIOS
-from pidexp.sim.pushes import all_disturbances
 from pidexp.config import ExperimentConfig, dump_config
 from pidexp.control.contact_qp import ConeSpec, contact_frame, cone_usages
 from pidexp.control.controller import (
@@ -37,6 +35,8 @@ from pidexp.orchestration.interrupt import catch_stop_signals
 from pidexp.analysis.metrics import FALL_HEIGHT, FALL_TILT_DEG, compute_metrics, write_metrics
 from pidexp.log.record import RunRecorder
 from pidexp.model.robot import FEET, PinocchioRobot, load_pinocchio
+from pidexp.scenarios import get_scenario, scenario_metrics
+from pidexp.sim.pushes import all_disturbances
 from pidexp.sim.terrain import Terrain
 from pidexp.sim.world import FootContact, Push, World
 from pidexp.model.state import rpy_of_quat_xyzw
@@ -136,8 +136,7 @@ class Simulation:
     """World, scenario and controller of one config, stepped tick by tick."""
 
     def __init__(self, cfg: ExperimentConfig):
-        if cfg.scenario not in SCENARIOS:
-            raise ExperimentError(f"scenario: {cfg.scenario!r}: must be one of {sorted(SCENARIOS)}")
+        scenario = get_scenario(cfg.scenario)
         self.cfg = cfg
         self.robot = robot_model()
         self.terrain = Terrain.from_config(cfg.terrain)
@@ -149,7 +148,7 @@ class Simulation:
                 raise ExperimentError(
                     f"{key}: {push.body!r}: must be a robot body: {', '.join(bodies)}"
                 )
-        self.scenario = SCENARIOS[cfg.scenario](cfg, self.robot, self.terrain)
+        self.scenario = scenario(cfg, self.robot, self.terrain)
         errors = ModelErrors(cfg.controller.model.mass_scale, tuple(cfg.controller.model.com_offset))
         model = None
         if errors != ModelErrors():
@@ -461,7 +460,8 @@ def run_variant(
     if stop.requested and status == "complete":
         status, reason = "interrupted", f"{stop.name} at t = {sim.world.time:.4f} s"
     df = pd.read_csv(out_dir / "timeseries.csv") if recorder.ticks else pd.DataFrame()
-    metrics = compute_metrics(df, cfg, fall_height=FALL_HEIGHT, fall_tilt_deg=FALL_TILT_DEG)
+    metrics = compute_metrics(df, cfg, fall_height=FALL_HEIGHT, fall_tilt_deg=FALL_TILT_DEG,
+                              extra=scenario_metrics(cfg.scenario))
     metrics["qp_failures_controller"] = sim.controller.qp_failures
     if fail_time is not None:
         metrics["fail_time"] = fail_time

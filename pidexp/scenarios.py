@@ -1,0 +1,65 @@
+"""The scenario registry: a config's ``scenario:`` key -> the class that drives a run.
+
+A scenario is a class built as ``Scenario(cfg, robot, terrain)`` that gives the
+initial state (``q0``, ``initial_state()``) and the controller's references each
+tick (``references(t, q, v)``); optionally ``tick_columns()`` (extra logged
+columns) and ``metrics``: a sequence of ``metric(df, cfg, fell) -> dict`` that
+`pidexp.analysis.metrics.compute_metrics` adds to the run's metrics.json (the
+walk declares `pidexp.gait.metrics.walking_metrics`).
+
+A scenario registers itself with the decorator::
+
+    @register_scenario("stand")
+    class StandScenario: ...
+
+The built-in scenarios live in the top-level ``experiments`` package. `get_scenario`
+imports that package on first use (the plugin load), so pidexp's core never
+imports ``experiments`` at module level and ``experiments`` may import any of pidexp.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable, Sequence
+from typing import Any, TypeVar
+
+from pidexp.errors import ExperimentError
+
+BUILTIN_PACKAGE = "experiments"
+SCENARIOS: dict[str, type] = {}
+"""name -> scenario class, filled by @register_scenario."""
+
+ScenarioMetric = Callable[[Any, Any, bool], dict]
+"""``metric(df, cfg, fell) -> {name: value}``: metrics a scenario adds to every run."""
+
+T = TypeVar("T", bound=type)
+
+
+def register_scenario(name: str) -> Callable[[T], T]:
+    """Class decorator: the class runs configs whose ``scenario:`` is `name`."""
+
+    def register(cls: T) -> T:
+        if SCENARIOS.get(name, cls) is not cls:
+            raise ValueError(f"scenario {name!r} registered twice ({SCENARIOS[name]}, {cls})")
+        SCENARIOS[name] = cls
+        return cls
+
+    return register
+
+
+def load_builtin_scenarios() -> None:
+    """Import the ``experiments`` package once: its modules register the built-in scenarios."""
+    importlib.import_module(BUILTIN_PACKAGE)
+
+
+def get_scenario(name: str) -> type:
+    """The scenario class of `name`; ExperimentError naming the registered ones otherwise."""
+    load_builtin_scenarios()
+    if name not in SCENARIOS:
+        raise ExperimentError(f"scenario: {name!r}: must be one of {sorted(SCENARIOS)}")
+    return SCENARIOS[name]
+
+
+def scenario_metrics(name: str) -> Sequence[ScenarioMetric]:
+    """The extra metrics the scenario `name` declares (none for most)."""
+    return tuple(getattr(get_scenario(name), "metrics", ()))
