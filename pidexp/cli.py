@@ -30,7 +30,7 @@ def _fail(exc: PidexpError) -> NoReturn:
 
 def _report_unfinished(variant_dirs: dict[str, Path], indent: str = "") -> int:
     """One line per run that is not complete; 1 if there is one, else 0."""
-    from pidexp.orchestration.experiment import unfinished_runs
+    from pidexp.orchestration.rundir import unfinished_runs
 
     unfinished = unfinished_runs(variant_dirs)
     for name, what in unfinished.items():
@@ -150,7 +150,7 @@ def run(
 @app.command()
 def plot(run_dir: Path = typer.Argument(..., help="Experiment folder of a finished run.")) -> None:
     """Re-draw an experiment's figure from its CSVs, without simulating."""
-    from pidexp.orchestration.experiment import plot_run_dir
+    from pidexp.orchestration.rundir import plot_run_dir
 
     try:
         typer.echo(str(plot_run_dir(run_dir)))
@@ -161,7 +161,7 @@ def plot(run_dir: Path = typer.Argument(..., help="Experiment folder of a finish
 @app.command()
 def check(run_dir: Path = typer.Argument(..., help="Experiment folder of a finished run.")) -> None:
     """Re-evaluate the expectations from metrics.json; exit 0 when all hold."""
-    from pidexp.orchestration.experiment import check_run_dir, load_run_dir
+    from pidexp.orchestration.rundir import check_run_dir, load_run_dir
 
     try:
         verdict, path = check_run_dir(run_dir)

@@ -189,7 +189,7 @@ def fakes(monkeypatch):
     modules = {
         "pidexp.orchestration.runner": {"run_variant": run_variant,
                                         "check_runnable": lambda cfg: None},
-        "pidexp.figures.panels": {"plot_experiment": plot_experiment},
+        "pidexp.figures": {"plot_experiment": plot_experiment},
         "pidexp.analysis.verdict": {"evaluate": evaluate, "write_verdict": write_verdict},
     }
     for name, attributes in modules.items():

@@ -240,7 +240,7 @@ def test_a_run_the_loop_ends_by_a_fall_reports_that_fall(tmp_path):
     logged rows, report that very fall (before they measured height from the start's
     ground, and a slide down the slope could end a run that counted as no fall)."""
     from pidexp.config import load_config
-    from pidexp.orchestration.experiment import variant_configs
+    from pidexp.config import variant_configs
     from pidexp.orchestration.runner import run_variant
 
     cfg = load_config(Path(__file__).resolve().parents[1] / "configs" / "fig11_slope_interaction.yaml")

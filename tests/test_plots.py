@@ -7,7 +7,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pidexp.figures.panels import FIGURES, plot_experiment, support_polygon
+from pidexp.figures import FIGURES, plot_experiment
+from pidexp.figures.panels import support_polygon
 from pidexp.analysis.verdict import evaluate
 
 DT = 0.01

@@ -27,7 +27,7 @@ from hypothesis import strategies as st
 from mcap.reader import make_reader
 from typer.testing import CliRunner
 
-from pidexp.figures import panels as plots
+from pidexp import figures
 
 from pidexp.orchestration import runner
 from pidexp.cli import app
@@ -52,7 +52,7 @@ def no_figures(monkeypatch):
         path.write_bytes(b"")
         return path
 
-    monkeypatch.setattr(plots, "plot_experiment", placeholder)
+    monkeypatch.setattr(figures, "plot_experiment", placeholder)
 
 
 def assert_clean_refusal(result, *fragments):

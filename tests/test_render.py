@@ -19,7 +19,7 @@ from typer.testing import CliRunner
 
 from pidexp.log import foxglove
 
-from pidexp.figures import panels as plots
+from pidexp import figures
 from pidexp.cli import app
 from pidexp.config import load_config, select_variant
 from pidexp.errors import RenderUnavailable
@@ -110,8 +110,8 @@ def test_gif_has_a_frame_per_tenth_of_a_second(rendered):
 def test_figure_gets_the_snapshot_beside_the_plots(rendered, plain, tmp_path):
     cfg, out = rendered
     base = load_config(CONFIG, SHORT)
-    wide = plots.plot_experiment(tmp_path / "a", base, {"with_fx": out})
-    narrow = plots.plot_experiment(tmp_path / "b", base, {"with_fx": plain})
+    wide = figures.plot_experiment(tmp_path / "a", base, {"with_fx": out})
+    narrow = figures.plot_experiment(tmp_path / "b", base, {"with_fx": plain})
     assert Image.open(wide).width > Image.open(narrow).width * 1.2
 
 
@@ -161,7 +161,7 @@ def test_mcap_has_foxglove_channels_with_their_schema_names(plain):
     assert schemas["/tf"].name == "foxglove.FrameTransforms"
     assert schemas["/scene/robot"].name == "foxglove.SceneUpdate"
     assert schemas["/scene/forces"].name == "foxglove.SceneUpdate"
-    assert schemas["/state"].name == "pidexp.model.state"  # the time series stay
+    assert schemas["/state"].name == "pidexp.state"  # the time series stay
     for topic in ("/tf", "/scene/robot", "/scene/forces"):
         assert schemas[topic].encoding == "jsonschema"
         assert json.loads(schemas[topic].data)["title"] == schemas[topic].name
@@ -210,7 +210,7 @@ def test_inspect_prints_the_channels(plain):
     assert result.exit_code == 0, result.output
     for topic, schema in (("/tf", "foxglove.FrameTransforms"),
                           ("/scene/forces", "foxglove.SceneUpdate"),
-                          ("/state", "pidexp.model.state")):
+                          ("/state", "pidexp.state")):
         line = next(x for x in result.output.splitlines() if x.startswith(topic + " "))
         assert schema in line
     assert "transforms[13]" in result.output and "400.0" in result.output

@@ -10,7 +10,8 @@ import yaml
 from typer.testing import CliRunner
 
 from pidexp.cli import app
-from pidexp.orchestration.sweep import plan_sweep, point_name, read_sweep_csv, run_sweep
+from pidexp.io import read_csv_rows
+from pidexp.orchestration.sweep import plan_sweep, point_name, run_sweep
 
 TINY = """\
 name: tiny
@@ -94,7 +95,7 @@ def test_bad_grid_is_refused_before_any_run(study: Path, tmp_path: Path, grid: s
 
 
 def test_two_by_two_sweep_with_two_workers(finished_sweep: Path) -> None:
-    rows = read_sweep_csv(finished_sweep / "sweep.csv")
+    rows = read_csv_rows(finished_sweep / "sweep.csv")
     assert len(rows) == 4
     assert {r["status"] for r in rows} == {"complete"}
     assert {r["verdict"] for r in rows} == {"reproduced"}

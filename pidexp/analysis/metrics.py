@@ -11,8 +11,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -20,6 +18,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from pidexp.io import write_json_atomic
 from pidexp.scenarios import ScenarioMetric
 
 FEET = ("LF", "RF", "LH", "RH")  # = pidexp.model.robot.FEET; not imported to keep this module light
@@ -110,35 +109,49 @@ def runs(mask: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)))
 
 
+def slide_steps(df: pd.DataFrame, foot: str) -> np.ndarray:
+    """(ticks, 3) [m] how far the material point at `foot`'s contact slid in each tick:
+    ``slidevel_<foot>`` [m/s] times the tick's period (0 where not logged)."""
+    dt = np.diff(column(df, "t"), prepend=np.nan)
+    dt[0] = dt[1] if len(dt) > 1 else 0.0
+    step = vector(df, f"slidevel_{foot}") * dt[:, None]
+    return np.where(np.isfinite(step), step, 0.0)
+
+
+def stance_slide(df: pd.DataFrame, foot: str) -> np.ndarray:
+    """[m] per tick, how far `foot` has slid since the start of its stance phase (the norm
+    of the integrated sliding velocity); NaN outside stance."""
+    step = slide_steps(df, foot)
+    out = np.full(len(df), np.nan)
+    for start, stop in runs(stance_mask(df, foot)):
+        out[start:stop] = np.linalg.norm(np.cumsum(step[start:stop], axis=0), axis=1)
+    return out
+
+
+def phase_slips(df: pd.DataFrame, foot: str) -> list[float]:
+    """[m] the largest slide of `foot` within each of its stance phases, in order."""
+    slide = stance_slide(df, foot)
+    return [float(slide[start:stop].max()) for start, stop in runs(stance_mask(df, foot))]
+
+
 def compute_slip(df: pd.DataFrame, foot: str) -> float | None:
     """Largest sliding distance [m] of `foot` within one of its stance phases.
 
     With `slidevel_<foot>_x/y/z` columns (tangential velocity of the material
     point at the contact [m/s]), the slide is the integral of that velocity from
-    the phase's start, so a foot sphere that rolls without sliding has none.
-    Without them, the contact point's horizontal displacement from where the
-    phase began (which counts rolling as slip). None without stance.
+    the phase's start (`stance_slide`), so a foot sphere that rolls without sliding
+    has none. Without them, the contact point's horizontal displacement from where
+    the phase began (which counts rolling as slip). None without stance.
     """
-    stance = stance_mask(df, foot)
     if f"slidevel_{foot}_x" in df.columns:
-        dt = np.diff(column(df, "t"), prepend=np.nan)
-        dt[0] = dt[1] if len(dt) > 1 else 0.0
-        vel = vector(df, f"slidevel_{foot}") * dt[:, None]
-        track = None
-    else:
-        vel, track = None, vector(df, f"foot_{foot}")[:, :2]
+        return max(phase_slips(df, foot), default=None)
+    track = vector(df, f"foot_{foot}")[:, :2]
     worst = None
-    for start, stop in runs(stance):
-        if vel is not None:
-            step = vel[start:stop]
-            step = np.where(np.isfinite(step), step, 0.0)
-            phase = np.cumsum(step, axis=0)
-            slip = float(np.linalg.norm(phase, axis=1).max()) if len(phase) else None
-        else:
-            phase = track[start:stop]
-            phase = phase[np.isfinite(phase).all(axis=1)]
-            slip = float(np.linalg.norm(phase - phase[0], axis=1).max()) if len(phase) else None
-        if slip is not None:
+    for start, stop in runs(stance_mask(df, foot)):
+        phase = track[start:stop]
+        phase = phase[np.isfinite(phase).all(axis=1)]
+        if len(phase):
+            slip = float(np.linalg.norm(phase - phase[0], axis=1).max())
             worst = slip if worst is None else max(worst, slip)
     return worst
 
@@ -167,8 +180,8 @@ def cone_metrics(df: pd.DataFrame) -> dict[str, Any]:
 def fall_metrics(
     df: pd.DataFrame, fall_height: float, fall_tilt_deg: float, terrain: Any = None
 ) -> dict[str, Any]:
-    """Fall, as the run loop ends a run (`pidexp.orchestration.runner.Simulation.fallen`): the base lower
-    than `fall_height` [m] above the ground under it, or its roll or pitch more than
+    """Fall, as the run loop ends a run (`pidexp.orchestration.runner.Simulation.fallen`):
+    the base lower than `fall_height` [m] above the ground under it, or its roll or pitch more than
     `fall_tilt_deg` [deg] from the first tick's. `terrain` (a `pidexp.sim.terrain.Terrain`)
     gives the ground under the base; without it, the plane of the feet at the first tick."""
     z0 = column(df, "base_z")[:1]
@@ -361,27 +374,12 @@ def clean(value: Any) -> Any:
     return value
 
 
-def write_json_atomic(path: str | Path, payload: dict) -> Path:
-    """Write `payload` as JSON to `path` via a tmp file in the same folder and os.replace."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(clean(payload), f, indent=2, allow_nan=False)
-            f.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
-
-
 def write_metrics(
     path: str | Path, metrics: dict[str, Any], status: str = "complete", reason: str | None = None
 ) -> Path:
     """Write metrics.json atomically, with the run's `status` ("complete" or why not) first."""
-    return write_json_atomic(path, {"status": status, "reason": reason, **_without_status(metrics)})
+    payload = {"status": status, "reason": reason, **_without_status(metrics)}
+    return write_json_atomic(path, clean(payload))
 
 
 def _without_status(metrics: dict[str, Any]) -> dict[str, Any]:

@@ -20,7 +20,8 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-from pidexp.analysis.metrics import load_metrics, write_json_atomic
+from pidexp.analysis.metrics import clean, load_metrics
+from pidexp.io import write_json_atomic
 
 __all__ = ["ExpectationResult", "Verdict", "evaluate", "load_metrics", "lookup", "write_verdict"]
 
@@ -207,7 +208,7 @@ def evaluate(cfg: Any, metrics_by_variant: dict[str, dict]) -> Verdict:
 
 def write_verdict(path: str | Path, verdict: Verdict) -> Path:
     """Write verdict.json atomically."""
-    return write_json_atomic(path, {**verdict.to_dict(), "summary": verdict.summary_lines()})
+    return write_json_atomic(path, clean({**verdict.to_dict(), "summary": verdict.summary_lines()}))
 
 
 def _fmt(value: Any) -> str:

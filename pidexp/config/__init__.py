@@ -1,4 +1,56 @@
-"""Experiment configs (split into schema / loading / overrides in a later commit)."""
+"""Typed, frozen experiment configs: the schema, YAML loading, ``--set`` overrides, variants.
 
-from pidexp.config.schema import *  # noqa: F401,F403
-from pidexp.config.schema import _yaml_load  # noqa: F401
+- `pidexp.config.schema`: `ExperimentConfig`, composed from each subsystem's section
+  (`pidexp.sim.config`, `pidexp.control.config`, `pidexp.gait.config`), all built on
+  `pidexp.fields`;
+- `pidexp.config.parsing`: YAML text and one-line validation errors;
+- `pidexp.config.overrides`: ``--set dotted.key=value``;
+- `pidexp.config.loading`: `load_config`, `load_config_dict`, `dump_config`, variants;
+- `pidexp.config.variants`: one variant, a subset, another duration, the CI horizon.
+
+This package re-exports the public names of all of them.
+"""
+
+from pidexp.config.loading import dump_config, load_config, load_config_dict, variant_configs
+from pidexp.config.overrides import apply_overrides
+from pidexp.config.parsing import parse_yaml
+from pidexp.config.schema import (
+    CameraConfig,
+    CIConfig,
+    Expectation,
+    ExperimentConfig,
+    PolarGrid,
+    RenderConfig,
+    SweepConfig,
+    SweepPlotConfig,
+)
+from pidexp.config.variants import quick, restrict_variants, select_variant, with_duration
+from pidexp.control.config import (
+    ControllerConfig,
+    EstimatorConfig,
+    GravityCompConfig,
+    ImpedanceConfig,
+    ModelErrorConfig,
+    SwingImpedance,
+    TorsoImpedance,
+)
+from pidexp.gait.config import StanceConfig, WalkConfig
+from pidexp.sim.config import (
+    BlocksConfig,
+    ControlConfig,
+    Disturbance,
+    PushTarget,
+    RandomPushesConfig,
+    SimConfig,
+    TerrainConfig,
+)
+
+__all__ = [
+    "BlocksConfig", "CIConfig", "CameraConfig", "ControlConfig", "ControllerConfig",
+    "Disturbance", "EstimatorConfig", "Expectation", "ExperimentConfig", "GravityCompConfig",
+    "ImpedanceConfig", "ModelErrorConfig", "PolarGrid", "PushTarget", "RandomPushesConfig",
+    "RenderConfig", "SimConfig", "StanceConfig", "SweepConfig", "SweepPlotConfig",
+    "SwingImpedance", "TerrainConfig", "TorsoImpedance", "WalkConfig", "apply_overrides",
+    "dump_config", "load_config", "load_config_dict", "parse_yaml", "quick",
+    "restrict_variants", "select_variant", "variant_configs", "with_duration",
+]

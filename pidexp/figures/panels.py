@@ -1,29 +1,17 @@
-"""Paper-style figures, re-drawn from each variant's ``timeseries.csv``.
+"""Shared panels, colours and styles of the paper-style figures (`pidexp.figures`).
 
-`plot_experiment` dispatches on ``cfg.figure`` to one function per paper
-figure (`FIGURES`); an unknown or absent figure name gets the generic
-`plot_timeseries`. Each figure function takes ``{variant: DataFrame | None}``
-(None: the run left no timeseries) and the panel titles, and returns a Figure.
+Each panel draws one view of one variant's ``timeseries.csv`` (a DataFrame) into a
+matplotlib axes; the figure functions of `pidexp.figures` lay them out.
 """
 
 from __future__ import annotations
 
-import inspect
-import textwrap
-from pathlib import Path
-from typing import Any, Callable
+import numpy as np
+import pandas as pd
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch, Polygon
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
-from matplotlib.lines import Line2D  # noqa: E402
-from matplotlib.patches import Patch, Polygon  # noqa: E402
-
-from pidexp.analysis.metrics import FEET, column, flag, push_mask, runs, vector  # noqa: E402
+from pidexp.analysis.metrics import FEET, column, flag, push_mask, runs, vector
 
 DPI = 120
 FOOT_COLORS = {"LF": "tab:blue", "RF": "tab:orange", "LH": "tab:green", "RH": "tab:purple"}
@@ -46,133 +34,7 @@ STYLE = {
 Frames = dict[str, "pd.DataFrame | None"]
 
 
-def plot_experiment(exp_dir: str | Path, cfg: Any, variant_dirs: dict[str, Path],
-                    verdict: Any = None) -> Path:
-    """Draw the figure named by ``cfg.figure`` into ``exp_dir/<cfg.name>.png``.
-
-    `verdict` (optional, a `pidexp.analysis.verdict.Verdict`) puts each variant's outcome
-    in its panel titles.
-    """
-    frames = {name: read_timeseries(Path(d)) for name, d in variant_dirs.items()}
-    titles = {name: variant_title(name, verdict) for name in frames}
-    draw = FIGURES.get(getattr(cfg, "figure", None) or "", plot_timeseries)
-    path = Path(exp_dir) / f"{cfg.name}.png"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with plt.rc_context(STYLE):
-        takes_cfg = len(inspect.signature(draw).parameters) > 2
-        fig = draw(frames, titles, cfg) if takes_cfg else draw(frames, titles)
-        if getattr(cfg, "figure", None) in SNAPSHOT_FIGURES:
-            add_snapshots(fig, variant_dirs)
-        heading = cfg.name + (f" — {cfg.description}" if getattr(cfg, "description", "") else "")
-        fig.suptitle(heading, fontsize=12, fontweight="bold")
-        fig.savefig(path, dpi=DPI)
-        plt.close(fig)
-    return path
-
-
-def add_snapshots(fig: Figure, variant_dirs: dict[str, Path]) -> None:
-    """A column of the variants' rendered snapshots (``snapshot_*.png``, pidexp.tools.render) to
-    the right of the plots, as the paper's figures show the robot; nothing when none exist."""
-    shots = [(name, path) for name, d in variant_dirs.items()
-             for path in sorted(Path(d).glob("snapshot_*.png"))]
-    if not shots:
-        return
-    images = [plt.imread(path) for _, path in shots]
-    width, height = fig.get_size_inches()
-    aspect = max(im.shape[1] / im.shape[0] for im in images)
-    strip = min(0.5 * width, 0.94 * height / len(shots) * aspect)
-    fig.set_size_inches(width + strip, height)
-    left = width / (width + strip)
-    engine = fig.get_layout_engine()
-    if engine is not None and hasattr(engine, "set") and "rect" in engine.get():
-        engine.set(rect=(0, 0, left, 1))
-    else:
-        fig.subplots_adjust(right=left * 0.95)
-    cell = 0.94 / len(shots)
-    for i, ((name, path), image) in enumerate(zip(shots, images)):
-        ax = fig.add_axes((left, 0.94 - (i + 1) * cell, 1 - left, cell * 0.93))
-        ax.imshow(image)
-        ax.set_axis_off()
-        ax.set_title(f"{name}: rendered at t = {path.stem.removeprefix('snapshot_')} s",
-                     fontsize=10)
-
-
-def read_timeseries(run_dir: Path) -> pd.DataFrame | None:
-    """A variant's timeseries, or None when the run left none (or an empty one)."""
-    path = run_dir / "timeseries.csv"
-    if not path.is_file():
-        return None
-    try:
-        df = pd.read_csv(path)
-    except pd.errors.EmptyDataError:
-        return None
-    return df if len(df) else None
-
-
-def variant_title(name: str, verdict: Any) -> str:
-    outcome = verdict.variant_outcome(name) if verdict is not None else None
-    return f"{name} — {outcome}" if outcome else name
-
-
 # Figures
-
-
-def plot_fig04(frames: Frames, titles: dict[str, str]) -> Figure:
-    """Fig. 4: friction-cone usage over time (top) and torso ground projection (bottom),
-    one column per variant (paper: (a) without, (b) with F̂_x in the QP)."""
-    fig, axes = plt.subplots(2, len(frames), figsize=(5.6 * len(frames) + 2.6, 9.5),
-                             squeeze=False, gridspec_kw={"height_ratios": [1, 1.3]},
-                             layout="constrained")
-    for col, (name, df) in enumerate(frames.items()):
-        top, bottom = axes[0, col], axes[1, col]
-        title = textwrap.fill(titles[name], 80)  # a known failure's reason is long
-        top.set_title(f"{title}\nfriction-cone usage of the stance feet")
-        bottom.set_title(f"{name}\ntorso ground projection (top view)")
-        if df is None:
-            no_data(top), no_data(bottom)
-            continue
-        t_drawn = column(df, "t")[reference_tick(df)]
-        bottom.set_title(f"{name}\ntorso ground projection (top view), "
-                         f"feet and forces at t = {t_drawn:.2f} s")
-        cone_usage_panel(top, df)
-        ground_projection_panel(bottom, df)
-    share_ylim(axes[0])
-    share_limits(axes[1])
-    has_push = any(df is not None and push_mask(df).any() for df in frames.values())
-    outside_legend(axes[0, -1], cone_legend(has_push))
-    outside_legend(axes[1, -1], projection_legend())
-    return fig
-
-
-def plot_timeseries(frames: Frames, titles: dict[str, str]) -> Figure:
-    """Generic figure: torso position vs its target, cone usage, applied vs estimated push."""
-    fig, axes = plt.subplots(3, len(frames), figsize=(5.6 * len(frames) + 2.6, 10),
-                             squeeze=False, sharex="col", layout="constrained")
-    for col, (name, df) in enumerate(frames.items()):
-        axes[0, col].set_title(f"{titles[name]}\ntorso position relative to its first target")
-        axes[1, col].set_title("friction-cone usage of the stance feet")
-        axes[2, col].set_title("external force on the torso")
-        if df is None:
-            for ax in axes[:, col]:
-                no_data(ax)
-            continue
-        torso_panel(axes[0, col], df)
-        cone_usage_panel(axes[1, col], df)
-        fext_panel(axes[2, col], df)
-    for row in axes:
-        share_ylim(row)
-    has_push = any(df is not None and push_mask(df).any() for df in frames.values())
-    outside_legend(axes[0, -1], axis_legend("actual", "desired"))
-    outside_legend(axes[1, -1], cone_legend(has_push))
-    outside_legend(axes[2, -1], axis_legend("applied", "estimated F̂_x"))
-    return fig
-
-
-SNAPSHOT_FIGURES = ("fig04", "fig09", "fig10", "fig11", "fig11b")  # the paper shows the robot
-FIGURES: dict[str, Callable[..., Figure]] = {
-    "fig04": plot_fig04,
-    "timeseries": plot_timeseries,
-}
 
 
 # Panels
@@ -411,14 +273,3 @@ def share_limits(axes) -> None:
         ax.update_datalim([lo, hi])
         ax.set_aspect("equal", adjustable="datalim")
         ax.autoscale_view()
-
-
-def _register_figures() -> None:
-    """The standing and walking figures live in `pidexp.figures` (they use the panels above)."""
-    from pidexp.figures import standing, walking
-
-    FIGURES.update(standing.FIGURES)
-    FIGURES.update(walking.FIGURES)
-
-
-_register_figures()

@@ -1,4 +1,5 @@
-"""Figures of the standing experiments: Figs. 5, 6, 7, 8, 10 and 11(a).
+"""Figures of the standing experiments: Figs. 5, 6, 7 and 8 (the slope's, Figs. 10 and
+11(a), are `pidexp.figures.slope`).
 
 Each function takes ``{variant: DataFrame | None}``, the panel titles (with the
 verdict's outcome) and the experiment config, and returns a Figure, as the
@@ -18,8 +19,10 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Ellipse, Patch, Polygon
 
+from pidexp.config import select_variant
 from pidexp.figures import panels as P
-from pidexp.analysis.metrics import FEET, column, flag, loaded_mask, push_mask, runs, swing_mask, vector
+from pidexp.figures.registry import figure
+from pidexp.analysis.metrics import FEET, column, push_mask, runs, swing_mask, vector
 
 CONE_COLOR = "tab:green"
 NORM_COLORS = {"fext_hat_norm": "tab:blue", "f_motion_norm": "tab:red",
@@ -42,6 +45,7 @@ def panel_title(ax, variant_title: str, what: str) -> None:
 # Fig. 5
 
 
+@figure("fig05")
 def plot_fig05(frames: P.Frames, titles: dict[str, str], cfg: Any = None) -> Figure:
     """Fig. 5: norms of F̂_x, the motion force and the gravity term over time (top), the
     gravity-compensation scale, and the measured cone usage (bottom)."""
@@ -81,8 +85,6 @@ TORSO_HALF = (0.2655, 0.135)  # [m] half length / width of ANYmal's base box (Mu
 
 def variant_K(cfg: Any, name: str) -> np.ndarray | None:
     """The torso's linear 2-D stiffness (x, y) of variant `name`, (2, 2)."""
-    from pidexp.config import select_variant
-
     try:
         return select_variant(cfg, name).controller.torso.K()[:2, :2]
     except Exception:  # noqa: BLE001 - a figure without its config still draws
@@ -150,6 +152,7 @@ def sagittal_coronal_panel(ax, df: pd.DataFrame) -> None:
     ax.set_ylabel("torso position − initial target [cm]")
 
 
+@figure("fig06")
 def plot_fig06(frames: P.Frames, titles: dict[str, str], cfg: Any = None) -> Figure:
     """Fig. 6: stiffness ellipse of the torso (top view, (a)/(c)) and its sagittal and
     coronal position, desired vs actual ((b)/(d)), one column per variant."""
@@ -228,6 +231,7 @@ def torso_xy_panel(ax, df: pd.DataFrame) -> None:
     ax.set_ylabel("torso − initial target [cm]")
 
 
+@figure("fig07")
 def plot_fig07(frames: P.Frames, titles: dict[str, str], cfg: Any = None) -> Figure:
     """Fig. 7: (a) torso x/y and (b) swing-foot x/y/z, desired vs actual, push shaded."""
     fig, axes = plt.subplots(2, len(frames), figsize=(7.5 * len(frames) + 2.4, 8.5),
@@ -276,6 +280,7 @@ def force_pair_panel(ax, df: pd.DataFrame, applied: str, estimate: str, label: s
     ax.set_ylabel("force [N]")
 
 
+@figure("fig08")
 def plot_fig08(frames: P.Frames, titles: dict[str, str], cfg: Any = None) -> Figure:
     """Fig. 8: force on (a) the swing leg and (b) the torso over time, applied vs estimated."""
     fig, axes = plt.subplots(3, len(frames), figsize=(8.5 * len(frames) + 2.4, 11),
@@ -308,153 +313,3 @@ def plot_fig08(frames: P.Frames, titles: dict[str, str], cfg: Any = None) -> Fig
     P.outside_legend(axes[0, -1], handles)
     P.outside_legend(axes[2, -1], P.cone_legend(True))
     return fig
-
-
-# Fig. 10 and Fig. 11(a)
-
-
-def slope_frame(cfg: Any) -> tuple[np.ndarray, np.ndarray, float, float]:
-    """Terrain normal, up-slope tangent, simulated friction and the QP's mu."""
-    theta = math.radians(cfg.terrain.slope_deg) if cfg and cfg.terrain.kind == "slope" else 0.0
-    normal = np.array([-math.sin(theta), 0.0, math.cos(theta)])
-    tangent = np.array([math.cos(theta), 0.0, math.sin(theta)])
-    friction = cfg.sim.friction if cfg else 0.8
-    mu = cfg.controller.mu if cfg else 0.6
-    return normal, tangent, friction, mu
-
-
-def contact_components(df: pd.DataFrame, foot: str, normal: np.ndarray, tangent: np.ndarray):
-    """Measured contact force of `foot` as (signed |f_t|, f_n) [N]: the sign is that of
-    the up-slope component, so the cone's edges are |f_t| = mu f_n."""
-    f = vector(df, f"grf_{foot}")
-    fn = f @ normal
-    ft_vec = f - fn[:, None] * normal
-    sign = np.where(ft_vec @ tangent >= 0, 1.0, -1.0)
-    return sign * np.linalg.norm(ft_vec, axis=1), fn
-
-
-def cone_picture(ax, df: pd.DataFrame, foot: str, cfg: Any, fn_max: float) -> None:
-    """One foot's measured contact force against its friction cone, in the contact plane:
-    the history (grey), the tick of highest cone usage (arrow) and the final tick (dot)."""
-    normal, tangent, friction, mu = slope_frame(cfg)
-    ft, fn = contact_components(df, foot, normal, tangent)
-    loaded = loaded_mask(df, foot)
-    top = 1.15 * fn_max
-    ax.add_patch(Polygon([[0, 0], [friction * top, top], [-friction * top, top]], closed=True,
-                         fc=CONE_COLOR, alpha=0.18, ec=CONE_COLOR, lw=1.5))
-    ax.plot([0, mu * top], [0, top], color=CONE_COLOR, ls="--", lw=1)
-    ax.plot([0, -mu * top], [0, top], color=CONE_COLOR, ls="--", lw=1)
-    if loaded.any():
-        ax.plot(np.where(loaded, ft, np.nan), np.where(loaded, fn, np.nan), color="0.55", lw=0.8)
-        usage = np.where(loaded, column(df, f"cone_{foot}"), np.nan)
-        worst = int(np.nanargmax(usage))
-        color = "tab:red" if usage[worst] > 1 else P.GRF_COLOR
-        ax.annotate("", xy=(ft[worst], fn[worst]), xytext=(0, 0),
-                    arrowprops=dict(arrowstyle="-|>", color=color, lw=2))
-        last = np.flatnonzero(loaded)[-1]
-        ax.plot(ft[last], fn[last], "o", color=P.GRF_COLOR, ms=5)
-        ax.set_title(f"{foot}: max usage {usage[worst]:.2f}\nat t = {column(df, 't')[worst]:.2f} s",
-                     color=P.FOOT_COLORS[foot], fontsize=9.5)
-    else:
-        ax.text(0.5, 0.5, "never loaded", transform=ax.transAxes, ha="center")
-        ax.set_title(foot, color=P.FOOT_COLORS[foot], fontsize=9.5)
-    ax.set_xlim(-friction * top * 1.05, friction * top * 1.05)
-    ax.set_ylim(0, top)
-    ax.set_xlabel("f_t [N] (+ up the slope)", fontsize=8.5)
-    ax.tick_params(labelsize=7.5)
-
-
-def slip_curves(df: pd.DataFrame, foot: str) -> np.ndarray:
-    """[m] integrated sliding distance of `foot` since the start of its stance phase,
-    per tick (NaN outside stance), as `pidexp.analysis.metrics.compute_slip` measures it."""
-    t = column(df, "t")
-    dt = np.diff(t, prepend=np.nan)
-    dt[0] = dt[1] if len(dt) > 1 else 0.0
-    step = np.nan_to_num(vector(df, f"slidevel_{foot}") * dt[:, None])
-    out = np.full(len(df), np.nan)
-    for start, stop in runs(flag(df, f"stance_{foot}")):
-        out[start:stop] = np.linalg.norm(np.cumsum(step[start:stop], axis=0), axis=1)
-    return out
-
-
-def slip_panel(ax, df: pd.DataFrame, limit: float = 0.003) -> None:
-    t = column(df, "t")
-    P.shade_pushes(ax, df)
-    for foot, color in P.FOOT_COLORS.items():
-        ax.plot(t, 1000 * slip_curves(df, foot), color=color, lw=1.5)
-    ax.axhline(1000 * limit, color="black", lw=1.2, ls=":")
-    ax.text(t[-1], 1000 * limit, f"{1000 * limit:.0f} mm ", va="bottom", ha="right", fontsize=8.5)
-    ax.set_yscale("symlog", linthresh=0.01)
-    ax.set_ylim(0, max(ax.get_ylim()[1], 10))
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("slip since stance began [mm]")
-
-
-def cone_figure(frames: P.Frames, titles: dict[str, str], cfg: Any, pictures: bool) -> Figure:
-    """Per variant: each foot's force in its cone (optional), cone usage and slip over time."""
-    n = len(frames)
-    fig = plt.figure(figsize=(7.2 * n + 2.4, 11.5 if pictures else 8), layout="constrained")
-    subfigs = np.atleast_1d(fig.subfigures(1, n, wspace=0.03))
-    fn_max = max((np.nanmax(column(df, f"grf_{f}_z")) for df in frames.values()
-                  if df is not None for f in FEET), default=1.0)
-    rows = [0.9, 1, 1] if pictures else [1, 1]
-    time_axes = []
-    for sub, (name, df) in zip(subfigs, frames.items()):
-        grid = sub.add_gridspec(len(rows), 4, height_ratios=rows)
-        title = titles[name]
-        if df is not None and cfg is not None and column(df, "t")[-1] < cfg.duration - 0.01:
-            title += f" — the run ended at t = {column(df, 't')[-1]:.2f} s (diverged or fell)"
-        sub.suptitle(wrap(title, 70), fontsize=11, color="tab:red" if title != titles[name]
-                     else "black")
-        r = 0
-        if pictures:
-            for i, foot in enumerate(FEET):
-                ax = sub.add_subplot(grid[0, i])
-                if df is None:
-                    P.no_data(ax)
-                else:
-                    cone_picture(ax, df, foot, cfg, fn_max)
-                if i == 0:
-                    ax.set_ylabel("f_n [N]")
-            r = 1
-        cone_ax = sub.add_subplot(grid[r, :])
-        slip_ax = sub.add_subplot(grid[r + 1, :], sharex=cone_ax)
-        cone_ax.set_title("friction-cone usage (measured: solid, QP: dashed)")
-        slip_ax.set_title("slip of the stance feet (integrated sliding velocity)")
-        if df is None:
-            P.no_data(cone_ax), P.no_data(slip_ax)
-        else:
-            P.cone_usage_panel(cone_ax, df)
-            slip_panel(slip_ax, df)
-        time_axes.append((cone_ax, slip_ax))
-    for row in zip(*time_axes):
-        P.share_ylim(row)
-    has_push = any(df is not None and push_mask(df).any() for df in frames.values())
-    handles = P.cone_legend(has_push)
-    if pictures:
-        _, _, friction, mu = slope_frame(cfg)
-        handles += [Patch(fc=CONE_COLOR, alpha=0.3, ec=CONE_COLOR,
-                          label=f"friction cone (μ = {friction:g})"),
-                    Line2D([], [], color=CONE_COLOR, ls="--", label=f"QP's cone (μ = {mu:g})"),
-                    Line2D([], [], color="0.55", lw=0.8, label="contact force history"),
-                    Line2D([], [], color=P.GRF_COLOR, lw=2, label="at max usage (red: outside)"),
-                    Line2D([], [], color=P.GRF_COLOR, marker="o", ls="", label="at the end")]
-    time_axes[-1][0].legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0),
-                            borderaxespad=0, fontsize=8)
-    return fig
-
-
-def plot_fig10(frames: P.Frames, titles: dict[str, str], cfg: Any = None) -> Figure:
-    """Fig. 10: per foot, the contact force against its friction cone; cone usage and slip
-    over time; (a) without, (b) with the constrained-space controller."""
-    return cone_figure(frames, titles, cfg, pictures=True)
-
-
-def plot_fig11(frames: P.Frames, titles: dict[str, str], cfg: Any = None) -> Figure:
-    """Fig. 11(a): pushes on the slope: forces in the cones, cone usage, slip, pushes."""
-    fig = cone_figure(frames, titles, cfg, pictures=True)
-    return fig
-
-
-FIGURES = {"fig05": plot_fig05, "fig06": plot_fig06, "fig07": plot_fig07, "fig08": plot_fig08,
-           "fig10": plot_fig10, "fig11": plot_fig11}

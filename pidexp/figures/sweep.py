@@ -16,13 +16,10 @@ import math
 from pathlib import Path
 from typing import Any
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from pidexp.figures.panels import DPI, STYLE  # noqa: E402
+from pidexp.figures.panels import DPI, STYLE
 
 CONE_CMAP = "viridis"
 CONE_RANGE = (0.0, 1.2)  # colour scale of cone usage: beyond 1 a foot left its cone

@@ -18,9 +18,18 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, Rectangle
 
 from pidexp.figures import panels as P
+from pidexp.figures.registry import figure
 from pidexp.figures.standing import panel_title
-from pidexp.analysis.metrics import FALL_HEIGHT, FALL_TILT_DEG, FEET, column, fall_metrics, flag, vector
-from pidexp.sim.terrain import Terrain
+from pidexp.analysis.metrics import (
+    FALL_HEIGHT,
+    FALL_TILT_DEG,
+    FEET,
+    column,
+    fall_metrics,
+    flag,
+    vector,
+)
+from pidexp.sim.terrain import Terrain, random_blocks
 
 TOUCHDOWN_STYLE = {  # kind: marker, colour, label
     "planned": ("o", "tab:green", "planned touch-down"),
@@ -49,8 +58,6 @@ def touchdown_events(df: pd.DataFrame) -> list[tuple[str, str, int]]:
 def blocks_of(cfg: Any) -> list:
     if cfg is None or getattr(cfg.terrain, "kind", "flat") != "blocks":
         return []
-    from pidexp.sim.terrain import random_blocks
-
     return list(random_blocks(cfg.terrain.blocks, cfg.terrain.seed))
 
 
@@ -164,6 +171,7 @@ def legend_handles() -> list:
     return handles
 
 
+@figure("fig09", "fig11b", snapshots=True)
 def plot_walk(frames: P.Frames, titles: dict[str, str], cfg: Any = None) -> Figure:
     """Figs. 9 and 11(b): torso path, feet heights and touch-downs, detection, cone usage."""
     n = len(frames)
@@ -196,6 +204,3 @@ def plot_walk(frames: P.Frames, titles: dict[str, str], cfg: Any = None) -> Figu
             ax.sharex(ax_c)
     P.outside_legend(axes[0, -1], legend_handles())
     return fig
-
-
-FIGURES = {"fig09": plot_walk, "fig11b": plot_walk}

@@ -24,25 +24,24 @@ import numpy as np
 import pandas as pd
 
 from pidexp.gait.touchdown import KINDS
-from pidexp.analysis.metrics import FEET, column, flag, runs, stance_mask, swing_mask, vector
+from pidexp.analysis.metrics import (
+    FEET,
+    SCRAPE_CLEARANCE,
+    column,
+    flag,
+    phase_slips,
+    runs,
+    swing_mask,
+    vector,
+)
 
 SLIP_EVENT = 0.01  # [m] a stance phase sliding more than this is a slip (a 3 cm foot's third)
-SCRAPE_CLEARANCE = 0.01  # [m]
 
 
 def stance_slips(df: pd.DataFrame) -> list[float]:
     """Sliding distance [m] of every continuous stance phase of every foot (integral of the
     contact point's tangential velocity, `slidevel_<F>_*`)."""
-    t = column(df, "t")
-    dt = np.diff(t, prepend=np.nan)
-    dt[0] = dt[1] if len(dt) > 1 else 0.0
-    slips = []
-    for foot in FEET:
-        step = np.nan_to_num(vector(df, f"slidevel_{foot}") * dt[:, None])
-        for start, stop in runs(stance_mask(df, foot)):
-            phase = np.cumsum(step[start:stop], axis=0)
-            slips.append(float(np.linalg.norm(phase, axis=1).max()) if len(phase) else 0.0)
-    return slips
+    return [slip for foot in FEET for slip in phase_slips(df, foot)]
 
 
 def touchdown_counts(df: pd.DataFrame) -> dict[str, int]:

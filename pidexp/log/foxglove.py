@@ -29,7 +29,7 @@ import mujoco
 import numpy as np
 import orjson
 
-from pidexp.log.overlays import foot_overlays, push_arrows
+from pidexp.log.overlays import foot_overlays, push_arrows, usage_color
 from pidexp.model.robot import FEET
 
 TOPIC_TF = "/tf"
@@ -211,9 +211,9 @@ def sphere(centre, diameter: float, rgba: dict) -> dict:
 
 
 def usage_rgba(usage: float, alpha: float = 0.35) -> dict:
-    """Green at zero friction-cone usage, yellow at half, red at the edge and beyond."""
-    u = 0.0 if not math.isfinite(usage) else min(max(usage, 0.0), 1.0)
-    return {"r": min(1.0, 2 * u), "g": min(1.0, 2 * (1 - u)), "b": 0.0, "a": alpha}
+    """The cone's colour for a usage (`pidexp.log.overlays.usage_color`), translucent."""
+    r, g, b = usage_color(usage)
+    return {"r": r, "g": g, "b": b, "a": alpha}
 
 
 def cone(apex: np.ndarray, normal: np.ndarray, mu: float, rgba: dict) -> dict:

@@ -4,6 +4,7 @@ things, each in its own primitives."""
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -21,6 +22,13 @@ class FootOverlay(NamedTuple):
     force: np.ndarray | None  # measured contact force [N], when in contact
     swing: bool
     target: np.ndarray | None  # swing-foot reference position [m]
+
+
+def usage_color(usage: float) -> tuple[float, float, float]:
+    """RGB of a friction-cone usage: green at zero, yellow at half, red at the edge and
+    beyond (nan: green)."""
+    u = 0.0 if not math.isfinite(usage) else min(max(usage, 0.0), 1.0)
+    return min(1.0, 2 * u), min(1.0, 2 * (1 - u)), 0.0
 
 
 def foot_overlays(sim, data, foot_geom: dict[str, int], ref, contacts) -> list[FootOverlay]:

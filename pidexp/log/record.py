@@ -178,7 +178,7 @@ def json_schema(value: Any) -> dict:
 
 
 def schema_name(topic: str) -> str:
-    """Schema name of a topic: ``/state`` -> ``pidexp.model.state``."""
+    """Schema name of a topic: ``/state`` -> ``pidexp.state``."""
     return SCHEMA_PREFIX + topic.strip("/").replace("/", ".")
 
 

@@ -1,7 +1,9 @@
-"""Where sweep runs execute: inline, a local process pool, or a Dask cluster.
+"""Where runs execute: inline, a local process pool, or a Dask cluster.
 
 `open_executor` yields None (run inline, in this process) or a pool with
 ``submit(fn, *args) -> future``, ``as_completed(futures)`` and ``cancel(futures)``.
+`execute_run` is what a worker runs; `run_metrics` reads its future (a worker's
+exception fails that run only). `pidexp run --workers` and `pidexp sweep` share them.
 """
 
 from __future__ import annotations
@@ -9,13 +11,33 @@ from __future__ import annotations
 import contextlib
 import os
 from collections.abc import Callable, Iterator
+from pathlib import Path
 from typing import Any, Optional
 
+from pidexp.analysis.metrics import load_metrics
+from pidexp.config import load_config_dict, parse_yaml
 from pidexp.errors import ExperimentError
+from pidexp.orchestration import runner
 
 BACKENDS = ("local", "dask")
 SINGLE_THREAD = {k: "1" for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
 """One BLAS thread per pool worker: `--workers N` runs N processes, not N times the cores."""
+
+
+def execute_run(config_text: str, run_dir: str) -> dict[str, Any]:
+    """Simulate one run in this process (a pool or Dask worker); returns its metrics."""
+    cfg = load_config_dict(parse_yaml(config_text, run_dir), run_dir)
+    result = runner.run_variant(cfg, Path(run_dir))
+    return load_metrics(result.run_dir)
+
+
+def run_metrics(future: Any) -> dict[str, Any]:
+    """The metrics of a finished `execute_run` future; a worker's exception (a crash, a
+    lost Dask worker) is that run's failure, with the exception as its reason."""
+    try:
+        return future.result()
+    except Exception as exc:  # noqa: BLE001 (a worker's error fails its run only)
+        return {"status": "failed", "reason": " ".join(f"{exc!r}".split())}
 
 
 @contextlib.contextmanager

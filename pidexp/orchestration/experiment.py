@@ -1,4 +1,5 @@
-"""Run an experiment (every variant, then its figure and verdict) and re-read run folders.
+"""Run an experiment: every variant, then its figure and verdict (re-reading a finished
+experiment's folder is `pidexp.orchestration.rundir`).
 
 Folder layout (docs/INTERFACES.md)::
 
@@ -10,25 +11,31 @@ Folder layout (docs/INTERFACES.md)::
 
 from __future__ import annotations
 
-import json
-import os
+import contextlib
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any, NamedTuple, Optional
 
+from pidexp import figures
+from pidexp.analysis import verdict
 from pidexp.config import (
     ExperimentConfig,
     dump_config,
     load_config,
     load_config_dict,
+    parse_yaml,
     quick,
-    select_variant,
+    restrict_variants,
     variant_configs,
     with_duration,
 )
 from pidexp.errors import ExperimentError, RunInterrupted
+from pidexp.orchestration import runner
+from pidexp.orchestration.executor import execute_run, open_executor, run_metrics
 from pidexp.orchestration.interrupt import catch_stop_signals
+from pidexp.io import write_text_atomic
 from pidexp.orchestration.lock import lock_output
+from pidexp.orchestration.rundir import read_metrics
 
 Progress = Callable[[float], None]
 ProgressFactory = Callable[[str, float], Optional[Progress]]
@@ -40,26 +47,6 @@ class ExperimentPaths(NamedTuple):
     variant_dirs: dict[str, Path]
     figure: Path
     verdict: Path
-
-
-def restrict_variants(cfg: ExperimentConfig, names: Sequence[str]) -> ExperimentConfig:
-    """The config with only the named variants, and only expectations about them.
-
-    Raises:
-        ExperimentError: a name is not a variant of cfg (the message lists them).
-    """
-    for name in names:
-        select_variant(cfg, name)
-    if not cfg.variants:
-        return cfg
-    data = cfg.model_dump(mode="json")
-    data["variants"] = {n: data["variants"][n] for n in cfg.variants if n in names}
-    data["expect"] = [
-        e
-        for e in data["expect"]
-        if e["variant"] in names and (e["other"] is None or e["other"] in names)
-    ]
-    return load_config_dict(data, cfg.name)
 
 
 def plan_experiments(
@@ -88,8 +75,6 @@ def plan_experiments(
         elif duration is not None:
             cfg = with_duration(cfg, duration)
         plans.append((cfg, out if out is not None else Path("results") / cfg.name))
-    from pidexp.orchestration import runner
-
     for path, (cfg, _) in zip(config_paths, plans):
         for name, variant_cfg in variant_configs(cfg, str(path)).items():
             try:
@@ -104,12 +89,6 @@ def plan_experiments(
     return plans
 
 
-def _write_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
-
-
 def run_experiment(
     cfg: ExperimentConfig, out_dir: str | Path, progress_factory: Optional[ProgressFactory] = None
 ) -> tuple[Any, ExperimentPaths]:
@@ -117,8 +96,6 @@ def run_experiment(
 
     Returns the Verdict of ``pidexp.analysis.verdict.evaluate`` and the paths written.
     """
-    from pidexp.orchestration import runner
-
     out_dir = Path(out_dir)
     configs = variant_configs(cfg, cfg.name)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -145,12 +122,10 @@ def run_experiment(
 
 def _start_experiment(cfg: ExperimentConfig, out_dir: Path) -> None:
     (out_dir / "verdict.json").unlink(missing_ok=True)
-    _write_atomic(out_dir / "config.yaml", dump_config(cfg))
+    write_text_atomic(out_dir / "config.yaml", dump_config(cfg))
 
 
 def _judge(cfg: ExperimentConfig, out_dir: Path, variant_dirs: dict[str, Path]) -> tuple[Any, Path]:
-    from pidexp.analysis import verdict
-
     result = verdict.evaluate(cfg, read_metrics(variant_dirs))
     return result, Path(verdict.write_verdict(out_dir / "verdict.json", result))
 
@@ -159,18 +134,14 @@ def finish_experiment(
     cfg: ExperimentConfig, out_dir: Path, variant_dirs: dict[str, Path]
 ) -> tuple[Any, ExperimentPaths]:
     """The verdict and the figure of an experiment whose variants have run."""
-    from pidexp.figures import panels as plots
-
     result, verdict_path = _judge(cfg, out_dir, variant_dirs)
-    figure = plots.plot_experiment(out_dir, cfg, variant_dirs, verdict=result)
+    figure = figures.plot_experiment(out_dir, cfg, variant_dirs, verdict=result)
     return result, ExperimentPaths(out_dir, variant_dirs, Path(figure), verdict_path)
 
 
 def _finish_in_worker(config_text: str, out_dir: str, variants: list[str]) -> tuple[Any, Any]:
     """`finish_experiment` in a pool worker, from the config's YAML text."""
-    from pidexp.orchestration.sweep import _yaml_load
-
-    cfg = load_config_dict(_yaml_load(config_text, out_dir), out_dir)
+    cfg = load_config_dict(parse_yaml(config_text, out_dir), out_dir)
     dirs = {name: Path(out_dir) / name for name in variants}
     return finish_experiment(cfg, Path(out_dir), dirs)
 
@@ -189,11 +160,6 @@ def run_experiments(
     RunInterrupted. A signal to this process alone is not passed on (the workers would
     take a second one from the group as "stop now, no metrics"): their runs finish first.
     """
-    import contextlib
-
-    from pidexp.orchestration.sweep import execute_run
-    from pidexp.orchestration.executor import open_executor
-
     with contextlib.ExitStack() as stack:
         for _, out_dir in plans:
             Path(out_dir).mkdir(parents=True, exist_ok=True)
@@ -225,10 +191,7 @@ def run_experiments(
                 if kind == "finish":
                     results[i] = future.result()
                     continue
-                try:
-                    m = future.result()
-                except Exception as exc:  # noqa: BLE001 (a worker's error fails its run only)
-                    m = {"status": "failed", "reason": " ".join(f"{exc!r}".split())}
+                m = run_metrics(future)
                 echo(f"{cfg.name}/{name}: {m.get('status', '?')}"
                      + (f" ({m['wall_s']:.1f} s)" if "wall_s" in m else ""))
                 if stop.requested:
@@ -249,82 +212,3 @@ def run_experiments(
                 stop.signum,
             )
     return results
-
-
-def load_run_dir(run_dir: str | Path) -> tuple[ExperimentConfig, dict[str, Path]]:
-    """The experiment config and its variant folders (subfolders with config.yaml).
-
-    The config is ``run_dir/config.yaml`` when present; otherwise it is rebuilt from
-    the first variant's config, with one empty variant per folder.
-    """
-    run_dir = Path(run_dir)
-    if not run_dir.is_dir():
-        raise ExperimentError(f"{run_dir}: no such run folder")
-    found = {d.name: d for d in sorted(run_dir.iterdir()) if (d / "config.yaml").is_file()}
-    if not found:
-        raise ExperimentError(f"{run_dir}: no variant folders (subfolders with config.yaml)")
-    if (run_dir / "config.yaml").is_file():
-        cfg = load_config(run_dir / "config.yaml")
-        names = list(variant_configs(cfg))
-        missing = [n for n in names if n not in found]
-        if missing:
-            raise ExperimentError(f"{run_dir}: variant folders missing: {', '.join(missing)}")
-        return cfg, {n: found[n] for n in names}
-    data = load_config(next(iter(found.values())) / "config.yaml").model_dump(mode="json")
-    data["variant"] = None
-    data["variants"] = {} if list(found) == ["default"] else {n: {} for n in found}
-    return load_config_dict(data, str(run_dir)), found
-
-
-def read_metrics(variant_dirs: dict[str, Path]) -> dict[str, dict]:
-    """metrics.json of every variant folder."""
-    metrics = {}
-    for name, d in variant_dirs.items():
-        path = d / "metrics.json"
-        try:
-            metrics[name] = json.loads(path.read_text(encoding="utf-8"))
-        except FileNotFoundError:
-            raise ExperimentError(f"{path}: missing (the run did not finish)") from None
-        except (OSError, ValueError) as exc:
-            raise ExperimentError(f"{path}: unreadable: {exc}") from None
-    return metrics
-
-
-def unfinished_runs(variant_dirs: dict[str, Path]) -> dict[str, str]:
-    """Variant -> ``"<status>: <reason>"`` for every run whose metrics.json is not complete."""
-    from pidexp.analysis.metrics import load_metrics
-
-    out = {}
-    for name, d in variant_dirs.items():
-        m = load_metrics(d)
-        if m.get("status") != "complete":
-            out[name] = f"{m.get('status') or 'no status'}: {m.get('reason') or 'no reason given'}"
-    return out
-
-
-def plot_run_dir(run_dir: str | Path) -> Path:
-    """Re-draw an experiment's figure from its CSVs, without simulating.
-
-    Panel titles carry the verdict when every variant has its metrics.json.
-    """
-    from pidexp.figures import panels as plots
-    from pidexp.analysis import verdict
-
-    cfg, variant_dirs = load_run_dir(run_dir)
-    for d in variant_dirs.values():
-        if not (d / "timeseries.csv").is_file():
-            raise ExperimentError(f"{d / 'timeseries.csv'}: missing (the run did not finish)")
-    try:
-        result = verdict.evaluate(cfg, read_metrics(variant_dirs))
-    except ExperimentError:
-        result = None
-    return Path(plots.plot_experiment(Path(run_dir), cfg, variant_dirs, verdict=result))
-
-
-def check_run_dir(run_dir: str | Path) -> tuple[Any, Path]:
-    """Re-evaluate the expectations from metrics.json; rewrites verdict.json."""
-    from pidexp.analysis import verdict
-
-    cfg, variant_dirs = load_run_dir(run_dir)
-    result = verdict.evaluate(cfg, read_metrics(variant_dirs))
-    return result, Path(verdict.write_verdict(Path(run_dir) / "verdict.json", result))

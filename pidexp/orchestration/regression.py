@@ -16,7 +16,9 @@ from pathlib import Path
 from typing import Any, Optional
 
 from pidexp.errors import ExperimentError
-from pidexp.analysis.metrics import write_json_atomic
+from pidexp.analysis.metrics import clean
+from pidexp.io import write_json_atomic
+from pidexp.orchestration.experiment import plan_experiments, run_experiment
 
 REFERENCE = Path("results") / "verdicts.json"
 FIGURE_GLOB = "configs/fig*.yaml"
@@ -52,8 +54,6 @@ def quick_verdicts(
     log: Callable[[str], None] = lambda line: None,
 ) -> dict[str, dict[str, Any]]:
     """Run every config with --quick into ``out/<name>`` (figures included); name -> entry."""
-    from pidexp.orchestration.experiment import plan_experiments, run_experiment
-
     plans = plan_experiments(paths, None, (), None, None, True)
     entries = {}
     for path, (cfg, _) in zip(paths, plans):
@@ -64,7 +64,7 @@ def quick_verdicts(
 
 
 def write_reference(entries: dict[str, dict], path: Path = REFERENCE) -> Path:
-    return write_json_atomic(path, {"horizon": "quick (ci.duration)", "figures": entries})
+    return write_json_atomic(path, clean({"horizon": "quick (ci.duration)", "figures": entries}))
 
 
 def compare(

@@ -18,33 +18,36 @@ retries runs that ``failed`` only when asked to.
 from __future__ import annotations
 
 import contextlib
-import csv
 import hashlib
-import io
 import itertools
 import json
-import os
 import re
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any, NamedTuple, Optional
 
+from pidexp.analysis import verdict as verdicts
+from pidexp.analysis.metrics import load_metrics
 from pidexp.config import (
     ExperimentConfig,
     PolarGrid,
-    _yaml_load,
+    parse_yaml,
     apply_overrides,
     dump_config,
     load_config,
     load_config_dict,
     quick,
+    restrict_variants,
     variant_configs,
 )
+
 from pidexp.errors import ConfigError, ExperimentError, RunInterrupted
+from pidexp.figures.sweep import plot_sweep
+from pidexp.io import write_csv_atomic, write_text_atomic
 from pidexp.orchestration.interrupt import catch_stop_signals
 from pidexp.orchestration.lock import lock_output
-from pidexp.orchestration.executor import BACKENDS, open_executor
-from pidexp.analysis.metrics import load_metrics
+from pidexp.orchestration import runner
+from pidexp.orchestration.executor import BACKENDS, execute_run, open_executor, run_metrics
 
 KEY_METRICS = (
     "completed", "fall", "fall_time", "cone_max_measured", "cone_max_pred", "slip_max",
@@ -94,7 +97,7 @@ def parse_grid(items: Sequence[str]) -> dict[str, list]:
         key = key.strip()
         if not sep or not key or not text.strip():
             raise ConfigError(f"--grid {item!r}: expected dotted.key=value1,value2,...")
-        values = _yaml_load(f"[{text}]", f"--grid {key}")
+        values = parse_yaml(f"[{text}]", f"--grid {key}")
         if not values:
             raise ConfigError(f"--grid {item!r}: no values")
         if key in grid:
@@ -147,9 +150,6 @@ def plan_sweep(
     The grid is the config's ``sweep.grid`` with the ``--grid`` keys added (a key in
     both takes the ``--grid`` values). Raises ConfigError / ExperimentError (one line).
     """
-    from pidexp.orchestration import runner
-    from pidexp.orchestration.experiment import restrict_variants
-
     source = str(config_path)
     cfg = load_config(config_path)
     extra = parse_grid(grid_items)
@@ -195,15 +195,6 @@ def plan_sweep(
 # ----------------------------------------------------------------------------- running
 
 
-def execute_run(config_text: str, run_dir: str) -> dict[str, Any]:
-    """Simulate one run in this process (a pool or Dask worker); returns its metrics."""
-    from pidexp.orchestration import runner
-
-    cfg = load_config_dict(_yaml_load(config_text, run_dir), run_dir)
-    result = runner.run_variant(cfg, Path(run_dir))
-    return load_metrics(result.run_dir)
-
-
 def previous_state(run: SweepRun) -> str:
     """``complete`` / ``failed`` / ``interrupted`` / ``missing`` / ``stale`` (other config)."""
     metrics = load_metrics(run.run_dir)
@@ -233,37 +224,6 @@ def _row(plan: SweepPlan, run: SweepRun, metrics: dict, verdict_label: str) -> d
     return row
 
 
-def write_csv_atomic(path: Path, rows: list[dict[str, Any]]) -> Path:
-    """sweep.csv via a tmp file in the same folder and os.replace (blank for None)."""
-    columns: list[str] = []
-    for row in rows:
-        columns += [k for k in row if k not in columns]
-    buffer = io.StringIO()
-    writer = csv.DictWriter(buffer, columns, lineterminator="\n")
-    writer.writeheader()
-    for row in rows:
-        writer.writerow({k: _cell(v) for k, v in row.items()})
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(buffer.getvalue(), encoding="utf-8")
-    os.replace(tmp, path)
-    return path
-
-
-def _cell(value: Any) -> Any:
-    if value is None:
-        return ""
-    if isinstance(value, bool):
-        return int(value)
-    if isinstance(value, float):
-        return repr(value)
-    return value
-
-
-def read_sweep_csv(path: str | Path) -> list[dict[str, str]]:
-    with open(path, newline="", encoding="utf-8") as f:
-        return list(csv.DictReader(f))
-
-
 def run_sweep(
     plan: SweepPlan,
     workers: int = 1,
@@ -278,8 +238,6 @@ def run_sweep(
         RunInterrupted: SIGINT / SIGTERM; finished runs are in sweep.csv.
         ExperimentError: the output folder is locked, or the back end is unusable.
     """
-    from pidexp.analysis import verdict as verdicts
-
     if backend not in BACKENDS:
         raise ExperimentError(f"--backend {backend!r}: must be one of {', '.join(BACKENDS)}")
     if backend != "dask" and scheduler:
@@ -287,10 +245,10 @@ def run_sweep(
     out = plan.out_dir
     out.mkdir(parents=True, exist_ok=True)
     with lock_output(out), catch_stop_signals() as stop:
-        _write_text_atomic(out / "config.yaml", dump_config(plan.cfg))
+        write_text_atomic(out / "config.yaml", dump_config(plan.cfg))
         for name, point_cfg in plan.point_configs.items():
             (out / name).mkdir(exist_ok=True)
-            _write_text_atomic(out / name / "config.yaml", dump_config(point_cfg))
+            write_text_atomic(out / name / "config.yaml", dump_config(point_cfg))
         metrics: dict[int, dict] = {}
         todo: list[int] = []
         for i, run in enumerate(plan.runs):
@@ -334,11 +292,7 @@ def run_sweep(
                     run = plan.runs[i]
                     futures[pool.submit(execute_run, dump_config(run.cfg), str(run.run_dir))] = i
                 for future in pool.as_completed(list(futures)):
-                    try:
-                        m = future.result()
-                    except Exception as exc:  # noqa: BLE001 (a worker's error fails its run only)
-                        m = {"status": "failed", "reason": " ".join(f"{exc!r}".split())}
-                    finished(futures[future], m)
+                    finished(futures[future], run_metrics(future))
                     if stop.requested:
                         pool.cancel(list(futures))
                         break
@@ -351,8 +305,6 @@ def run_sweep(
             )
         plot = None
         if plan.cfg.sweep.plot is not None or plan.grid:
-            from pidexp.figures.sweep import plot_sweep
-
             plot = plot_sweep(out / f"{plan.cfg.name}.png", plan, rows)
     return SweepResult(rows, csv_path, plot, done, skipped)
 
@@ -372,12 +324,6 @@ def _rows(plan: SweepPlan, metrics: dict[int, dict], verdicts: Any) -> list[dict
         m = metrics.get(i, {"status": "pending"})
         rows.append(_row(plan, run, m, labels.get(run.point, "")))
     return rows
-
-
-def _write_text_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
 
 
 @contextlib.contextmanager

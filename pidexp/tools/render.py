@@ -27,7 +27,7 @@ import mujoco
 import numpy as np
 
 from pidexp.errors import RenderUnavailable
-from pidexp.log.overlays import foot_overlays, push_arrows
+from pidexp.log.overlays import foot_overlays, push_arrows, usage_color
 from pidexp.model.robot import FEET, mujoco_robot_spec
 
 FORCE_SCALE = 0.003  # [m/N] contact-force arrows
@@ -159,9 +159,8 @@ def _rgba(values) -> np.ndarray:
 
 
 def usage_rgba(usage: float) -> np.ndarray:
-    """Green at zero cone usage, yellow at half, red at the edge and beyond."""
-    u = 0.0 if not math.isfinite(usage) else min(max(usage, 0.0), 1.0)
-    return _rgba((min(1.0, 2 * u), min(1.0, 2 * (1 - u)), 0.0, 0.9))
+    """The cone's colour for a usage (`pidexp.log.overlays.usage_color`), nearly opaque."""
+    return _rgba((*usage_color(usage), 0.9))
 
 
 def _orthonormal(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

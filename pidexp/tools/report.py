@@ -14,11 +14,11 @@ import base64
 import html
 import json
 import math
-import os
 from pathlib import Path
 from typing import Any, NamedTuple, Optional
 
 from pidexp.errors import ExperimentError
+from pidexp.io import read_csv_rows, write_text_atomic
 
 REPORT_MD = "REPORT.md"
 REPORT_HTML = "report.html"
@@ -99,9 +99,7 @@ def figure_section(results: Path, exp_dir: Path) -> Section:
 
 def sweep_section(results: Path, sweep_dir: Path) -> Section:
     """A sweep folder: its plot, a count of what held, a table of its runs."""
-    from pidexp.orchestration.sweep import read_sweep_csv
-
-    rows = read_sweep_csv(sweep_dir / "sweep.csv")
+    rows = read_csv_rows(sweep_dir / "sweep.csv")
     fixed = {"point", "variant", "reason", "run_dir"} | set(SWEEP_COLUMNS)
     metric_like = {"completed", "fall_time", "cone_max_pred", "torso_dev_max",
                    "fext_hat_error_rms"}
@@ -256,7 +254,5 @@ def write_report(results: str | Path = "results", embed: bool = False) -> tuple[
     md, page = results / REPORT_MD, results / REPORT_HTML
     for path, text in ((md, render_markdown(sections)),
                        (page, render_html(sections, results, embed))):
-        tmp = path.with_name(f".{path.name}.tmp")
-        tmp.write_text(text, encoding="utf-8")
-        os.replace(tmp, path)
+        write_text_atomic(path, text)
     return md, page

@@ -1,0 +1,85 @@
+"""Load experiment configs (a YAML file or a mapping), resolve their variants, dump them."""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from pidexp.config.overrides import apply_overrides
+from pidexp.config.parsing import _one_line, _validate, parse_yaml
+from pidexp.config.schema import _NAME, ExperimentConfig
+from pidexp.errors import ConfigError
+
+
+def load_config_dict(data: Any, source: str, overrides: Iterable[str] = ()) -> ExperimentConfig:
+    """Validate a config mapping (as read from YAML) after applying overrides.
+
+    ``name`` defaults to the stem of source. Every variant is resolved once so that
+    its errors are reported now, named ``variants.<name>.<key>``.
+    """
+    if data is None:
+        raise ConfigError(f"{source}: empty config: expected a mapping of config keys")
+    if not isinstance(data, dict):
+        kind = type(data).__name__
+        raise ConfigError(f"{source}: top level is {kind}: expected a mapping of config keys")
+    data = apply_overrides(data, overrides)
+    if "name" not in data and _NAME.match(Path(source).stem):
+        data["name"] = Path(source).stem
+    cfg = _validate(data, source)
+    _resolve_variants(cfg, source)
+    return cfg
+
+
+def load_config(path: str | Path, overrides: Iterable[str] = ()) -> ExperimentConfig:
+    """Read, override and validate one experiment YAML file."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such file") from None
+    except IsADirectoryError:
+        raise ConfigError(f"{path}: is a folder, not a config file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{path}: cannot read: {_one_line(exc)}") from None
+    return load_config_dict(parse_yaml(text, str(path)), str(path), overrides)
+
+
+def dump_config(cfg: ExperimentConfig) -> str:
+    """Fully resolved YAML that :func:`load_config` reads back to an equal config."""
+    return yaml.safe_dump(cfg.model_dump(mode="json"), sort_keys=False, allow_unicode=True)
+
+
+def _deep_merge(base: dict, overrides: Mapping) -> dict:
+    merged = dict(base)
+    for key, value in overrides.items():
+        if isinstance(value, Mapping) and isinstance(merged.get(key), dict):
+            merged[key] = _deep_merge(merged[key], value)
+        else:
+            merged[key] = copy.deepcopy(value)
+    return merged
+
+
+def _resolve_variants(cfg: ExperimentConfig, source: str) -> dict[str, ExperimentConfig]:
+    if not cfg.variants:
+        return {"default": cfg}
+    base = cfg.model_dump(mode="json")
+    base["variants"] = {}
+    resolved = {}
+    for name, overrides in cfg.variants.items():
+        data = _deep_merge(base, overrides)
+        data["variant"] = name
+        resolved[name] = _validate(data, source, prefix=("variants", name))
+    return resolved
+
+
+def variant_configs(cfg: ExperimentConfig, source: str = "<config>") -> dict[str, ExperimentConfig]:
+    """One resolved config per variant (``variants == {}``, ``variant`` set to its name).
+
+    A config without variants yields ``{"default": cfg}``.
+    """
+    return _resolve_variants(cfg, source)
+

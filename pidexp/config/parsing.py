@@ -1,0 +1,168 @@
+"""YAML text -> a validated config, and every validation problem as one line
+``<file>: <dotted.key>: <bad value>: <what is allowed>`` (a `pidexp.errors.ConfigError`)."""
+
+from __future__ import annotations
+
+import difflib
+import re
+import types
+import typing
+from collections.abc import Iterable, Mapping
+from typing import Annotated, Any
+
+import yaml
+from pydantic import BaseModel, ValidationError
+
+from pidexp.config.schema import ExperimentConfig
+from pidexp.errors import ConfigError
+from pidexp.fields import _Problem
+
+_PLAIN_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
+
+
+class _Loader(yaml.SafeLoader):
+    """Safe YAML with YAML 1.2 floats (``1e-10`` is a number) and no duplicate keys."""
+
+    def construct_mapping(self, node, deep=False):
+        keys = [self.construct_object(k, deep=True) for k, _ in node.value]
+        for key in keys:
+            if keys.count(key) > 1:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f"duplicate key {key!r}", node.start_mark
+                )
+        return super().construct_mapping(node, deep=deep)
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+$"),
+    list("-+0123456789."),
+)
+
+
+def parse_yaml(text: str, source: str) -> Any:
+    """YAML text (safe, YAML 1.2 floats, no duplicate keys); ConfigError naming `source`."""
+    try:
+        return yaml.load(text, Loader=_Loader)  # noqa: S506 (a SafeLoader subclass)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" (line {mark.line + 1})" if mark is not None else ""
+        problem = getattr(exc, "problem", None) or str(exc)
+        raise ConfigError(f"{source}: not valid YAML{where}: {_one_line(problem)}") from None
+
+
+def _one_line(text: Any, limit: int = 200) -> str:
+    text = " ".join(str(text).split())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+# ----------------------------------------------------------------------------- errors
+
+
+def _unwrap(tp: Any) -> Any:
+    """The model / container type behind Annotated and Optional annotations."""
+    while True:
+        origin = typing.get_origin(tp)
+        if origin is Annotated:
+            tp = typing.get_args(tp)[0]
+        elif origin in (typing.Union, types.UnionType):
+            args = [a for a in typing.get_args(tp) if a is not type(None)]
+            tp = args[0]
+        else:
+            return tp
+
+
+def _is_model(tp: Any) -> bool:
+    return isinstance(tp, type) and issubclass(tp, BaseModel)
+
+
+def _schema_at(path: Iterable[Any]) -> Any:
+    """Schema type at a data path; ``variants.<name>`` continues at the root."""
+    tp: Any = ExperimentConfig
+    parts = list(path)
+    if len(parts) >= 2 and parts[0] == "variants":
+        parts = parts[2:]
+    for part in parts:
+        tp = _unwrap(tp)
+        if _is_model(tp):
+            tp = tp.model_fields[part].annotation
+        elif typing.get_origin(tp) in (list, tuple):
+            tp = typing.get_args(tp)[0]
+        elif typing.get_origin(tp) is dict:
+            tp = typing.get_args(tp)[1]
+        else:
+            return None
+    return _unwrap(tp)
+
+
+def _dotted(parts: Iterable[Any]) -> str:
+    """A key path for messages; odd keys (spaces, line breaks, ...) are quoted."""
+    return ".".join(str(p) if _PLAIN_KEY.match(str(p)) else repr(str(p)) for p in parts)
+
+
+def _unknown_key(key: Any, model: Any) -> str:
+    fields = sorted(model.model_fields) if _is_model(model) else []
+    close = difflib.get_close_matches(str(key), fields, n=1)
+    hint = f"did you mean '{close[0]}'?" if close else "allowed: " + ", ".join(fields)
+    return f"unknown key {str(key)!r} ({hint})"
+
+
+_ALLOWED = {
+    "greater_than": "must be > {gt}",
+    "greater_than_equal": "must be >= {ge}",
+    "less_than": "must be < {lt}",
+    "less_than_equal": "must be <= {le}",
+    "literal_error": "must be one of {expected}",
+    "finite_number": "must be a finite number",
+    "float_type": "must be a number",
+    "int_type": "must be an integer",
+    "bool_type": "must be true or false",
+    "string_type": "must be a string",
+    "string_too_short": "must not be empty",
+    "list_type": "must be a list",
+    "tuple_type": "must be a list",
+    "dict_type": "must be a mapping",
+    "model_type": "must be a mapping",
+    "model_attributes_type": "must be a mapping",
+    "too_short": "must have at least {min_length} items",
+    "too_long": "must have at most {max_length} items",
+}
+
+
+def _show(value: Any) -> str:
+    return _one_line(repr(value), 60)
+
+
+def _format(source: str, err: Mapping[str, Any], prefix: tuple = ()) -> str:
+    loc = tuple(p for p in err["loc"] if p != "[key]")
+    kind, ctx = err["type"], err.get("ctx") or {}
+    exc = ctx.get("error")
+    if isinstance(exc, _Problem):
+        parts = exc.path if isinstance(exc.path, tuple) else tuple(exc.path.split("."))
+        path = _dotted(prefix + loc + parts)
+        return f"{source}: {path}: {_show(exc.value)}: {exc.allowed}"
+    path = _dotted(prefix + loc) or "<top level>"
+    if kind == "extra_forbidden":
+        return f"{source}: {path}: {_unknown_key(loc[-1], _schema_at(loc[:-1]))}"
+    if kind == "missing":
+        return f"{source}: {path}: missing: required key"
+    if kind == "value_error":
+        allowed = str(exc) if exc is not None else err["msg"]
+    elif kind in _ALLOWED:
+        try:
+            allowed = _ALLOWED[kind].format(**ctx)
+        except (KeyError, IndexError):
+            allowed = err["msg"]
+    else:
+        allowed = err["msg"][:1].lower() + err["msg"][1:]
+    return f"{source}: {path}: {_show(err.get('input'))}: {allowed}"
+
+
+def _validate(data: Any, source: str, prefix: tuple = ()) -> ExperimentConfig:
+    try:
+        return ExperimentConfig.model_validate(data)
+    except ValidationError as exc:
+        errors = exc.errors()
+        more = f" (and {len(errors) - 1} more)" if len(errors) > 1 else ""
+        raise ConfigError(_format(source, errors[0], prefix) + more) from None
+

@@ -1,0 +1,166 @@
+"""Config section of the controller: impedances, estimator, gravity compensation,
+model errors, the contact QP and its solver."""
+
+from __future__ import annotations
+
+import functools
+import math
+from typing import Annotated, Any, ClassVar, Literal
+
+import numpy as np
+from pydantic import Field, Strict, StrictBool, StrictStr, field_validator, model_validator
+
+from pidexp.fields import MATRIX_TOL, Fraction, NonNegReal, PosReal, Vec3, _Model, _Problem
+
+
+@functools.lru_cache(maxsize=1)
+def _available_solvers() -> tuple[str, ...]:
+    import qpsolvers
+
+    return tuple(qpsolvers.available_solvers)
+
+
+
+def _check_gain(value: Any, d: int, psd_name: str) -> Any:
+    """A diagonal list of length d (entries >= 0) or a symmetric PSD d x d matrix."""
+    allowed = f"must be a list of {d} non-negative numbers or a symmetric {psd_name} {d}x{d} matrix"
+
+    def numbers(row: Any) -> bool:
+        return isinstance(row, (list, tuple)) and all(
+            isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+            for x in row
+        )
+
+    if numbers(value) and len(value) == d:
+        if min(value) < 0:
+            raise ValueError(allowed)
+        return tuple(float(x) for x in value)
+    if (
+        isinstance(value, (list, tuple))
+        and len(value) == d
+        and all(numbers(row) and len(row) == d for row in value)
+    ):
+        a = np.array(value, dtype=float)  # (d, d)
+        scale = max(1.0, float(np.abs(a).max()))
+        if np.abs(a - a.T).max() > MATRIX_TOL * scale:
+            raise ValueError(allowed + " (it is not symmetric)")
+        if np.linalg.eigvalsh(a).min() < -MATRIX_TOL * scale:
+            raise ValueError(allowed + " (it has a negative eigenvalue)")
+        return tuple(tuple(float(x) for x in row) for row in value)
+    raise ValueError(allowed)
+
+
+Gain = tuple[float, ...] | tuple[tuple[float, ...], ...]
+
+
+class ImpedanceConfig(_Model):
+    """Stiffness and damping of a task: diagonal lists or full d x d matrices."""
+
+    dim: ClassVar[int]
+    stiffness: Gain
+    damping: Gain
+
+    @field_validator("stiffness", "damping", mode="before")
+    @classmethod
+    def _gain(cls, value: Any) -> Any:
+        return _check_gain(value, cls.dim, "positive semi-definite")
+
+    @staticmethod
+    def _matrix(gain: Gain) -> np.ndarray:
+        a = np.array(gain, dtype=float)
+        return np.diag(a) if a.ndim == 1 else a
+
+    def K(self) -> np.ndarray:
+        """Stiffness matrix, shape (d, d)."""
+        return self._matrix(self.stiffness)
+
+    def D(self) -> np.ndarray:
+        """Damping matrix, shape (d, d)."""
+        return self._matrix(self.damping)
+
+
+class TorsoImpedance(ImpedanceConfig):
+    """6-D torso task [x, y, z, roll, pitch, yaw]."""
+
+    dim: ClassVar[int] = 6
+    stiffness: Gain = (1500.0, 1500.0, 2000.0, 400.0, 400.0, 300.0)
+    damping: Gain = (150.0, 150.0, 180.0, 40.0, 40.0, 30.0)
+
+
+class SwingImpedance(ImpedanceConfig):
+    """3-D swing-foot position task."""
+
+    dim: ClassVar[int] = 3
+    stiffness: Gain = (800.0, 800.0, 800.0)
+    damping: Gain = (40.0, 40.0, 40.0)
+
+
+class GravityCompConfig(_Model):
+    """Linear ramp of the model's gravity compensation scale."""
+
+    start: Fraction = 1.0
+    end: Fraction = 1.0
+    t_start: NonNegReal = 0.0  # [s]
+    t_end: NonNegReal = 0.0  # [s]
+
+    @model_validator(mode="after")
+    def _order(self) -> GravityCompConfig:
+        if self.t_end < self.t_start:
+            raise _Problem("t_end", self.t_end, f"must be >= t_start ({self.t_start})")
+        return self
+
+    def scale(self, t: float) -> float:
+        """Gravity compensation scale at time t [s]: start before t_start, end after t_end."""
+        if t < self.t_start:
+            return self.start
+        if t >= self.t_end:
+            return self.end
+        s = (t - self.t_start) / (self.t_end - self.t_start)
+        return self.start + s * (self.end - self.start)
+
+
+class ModelErrorConfig(_Model):
+    """Controller-model error knobs; the simulated robot is unchanged."""
+
+    mass_scale: PosReal = 1.0
+    com_offset: Vec3 = (0.0, 0.0, 0.0)  # [m] base body frame
+
+
+class EstimatorConfig(_Model):
+    """External-force estimate, Eq. (21): the task acceleration is filtered finite differences."""
+
+    cutoff_hz: PosReal = 30.0  # [Hz] first-order low-pass on the task acceleration
+    use_acceleration: StrictBool = True  # include Lambda xdd~ in the estimate
+
+
+class ControllerConfig(_Model):
+    mu: PosReal = 0.6
+    friction_margin: Annotated[float, Strict(), Field(ge=0, lt=1)] = 0.0
+    pyramid: Literal["inscribed", "outer"] = "inscribed"
+    epsilon: NonNegReal = 1.0e-10
+    tangential_weight: NonNegReal = 0.0
+    slack_weight: NonNegReal = 1.0e6
+    min_normal_force: NonNegReal = 0.0  # [N]
+    use_fext_hat: StrictBool = True
+    constrained_space: StrictBool = True
+    nullspace: Literal["consistent", "printed"] = "consistent"
+    contact_prediction: Literal["consistent", "printed"] = "consistent"
+    solver: StrictStr = "piqp"
+    # fast: pidexp.control.fast (Cholesky solves, kept piqp problem; the same results to 1e-9,
+    # tests/test_fast_path.py); false runs the reference implementation of pidexp.control
+    fast: StrictBool = True
+    torso: TorsoImpedance = TorsoImpedance()
+    swing: SwingImpedance = SwingImpedance()
+    gravity_comp: GravityCompConfig = GravityCompConfig()
+    model: ModelErrorConfig = ModelErrorConfig()
+    estimator: EstimatorConfig = EstimatorConfig()
+
+    @field_validator("solver")
+    @classmethod
+    def _solver(cls, value: str) -> str:
+        available = _available_solvers()
+        if value not in available:
+            raise ValueError(f"must be a QP solver installed for qpsolvers: {', '.join(available)}")
+        return value
+
+

@@ -1,0 +1,94 @@
+"""Config sections of the simulation: physics and control periods, terrain, pushes."""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import Field, Strict, StrictInt, StrictStr, model_validator
+
+from pidexp.fields import Fraction, NonNegReal, PosReal, Vec2, Vec3, Vec4, _Model, _Problem
+
+
+class SimConfig(_Model):
+    dt: PosReal = 0.0005  # [s] physics step
+    friction: PosReal = 0.8  # simulated Coulomb friction
+    noslip_iterations: Annotated[StrictInt, Field(ge=0)] = 20
+    impratio: Annotated[float, Strict(), Field(ge=1)] = 10.0
+
+
+class ControlConfig(_Model):
+    dt: PosReal = 0.0025  # [s], a whole multiple of sim.dt
+
+
+class BlocksConfig(_Model):
+    count: Annotated[StrictInt, Field(ge=0)] = 20
+    height: Vec2 = (0.02, 0.08)  # [m] min, max
+    size: Vec2 = (0.15, 0.4)  # [m] min, max edge
+    region: Vec4 = (0.5, 3.0, -0.6, 0.6)  # [m] x0, x1, y0, y1
+
+    @model_validator(mode="after")
+    def _ranges(self) -> BlocksConfig:
+        lo, hi = self.height
+        if not 0 <= lo <= hi:
+            raise _Problem("height", list(self.height), "must be [min, max] with 0 <= min <= max")
+        lo, hi = self.size
+        if not 0 < lo <= hi:
+            raise _Problem("size", list(self.size), "must be [min, max] with 0 < min <= max")
+        x0, x1, y0, y1 = self.region
+        if not (x0 < x1 and y0 < y1):
+            allowed = "must be [x0, x1, y0, y1] with x0 < x1 and y0 < y1"
+            raise _Problem("region", list(self.region), allowed)
+        return self
+
+
+class TerrainConfig(_Model):
+    kind: Literal["flat", "slope", "blocks"] = "flat"
+    slope_deg: Annotated[float, Strict(), Field(ge=0, lt=90)] = 0.0  # [deg]
+    seed: StrictInt = 0
+    blocks: BlocksConfig = BlocksConfig()
+
+
+
+class Disturbance(_Model):
+    """A constant push applied during [start, start + duration)."""
+
+    start: NonNegReal  # [s], < experiment duration
+    duration: PosReal  # [s]
+    force: Vec3 = (0.0, 0.0, 0.0)  # [N] world frame
+    torque: Vec3 = (0.0, 0.0, 0.0)  # [Nm] world frame
+    body: StrictStr = "base"
+    offset: Vec3 = (0.0, 0.0, 0.0)  # [m] body frame
+
+
+class PushTarget(_Model):
+    """Where a random push acts: a robot body and a point on it (body frame)."""
+
+    body: StrictStr = "base"
+    offset: Vec3 = (0.0, 0.0, 0.0)  # [m] body frame
+
+
+class RandomPushesConfig(_Model):
+    """Seeded random pushes, one per equal slot of `window`, cycling through `targets`
+    (expanded by `pidexp.sim.pushes.expand_random_pushes`)."""
+
+    seed: Annotated[StrictInt, Field(ge=0)] = 0
+    count: Annotated[StrictInt, Field(ge=0)] = 0
+    window: tuple[NonNegReal, NonNegReal] = (1.0, 5.0)  # [s] first start, last end
+    duration: tuple[PosReal, PosReal] = (0.3, 0.6)  # [s] min, max of each push
+    force: tuple[NonNegReal, NonNegReal] = (20.0, 40.0)  # [N] min, max magnitude
+    vertical: Fraction = 0.0  # largest |f_z| / |f|; the horizontal direction is uniform
+    targets: tuple[PushTarget, ...] = (PushTarget(),)
+
+    @model_validator(mode="after")
+    def _ranges(self) -> RandomPushesConfig:
+        for key in ("window", "duration", "force"):
+            lo, hi = getattr(self, key)
+            if hi < lo:
+                raise _Problem(key, [lo, hi], "must be [min, max] with min <= max")
+        if self.window[1] == self.window[0] and self.count:
+            raise _Problem("window", list(self.window), "must have end > start")
+        if not self.targets:
+            raise _Problem("targets", [], "needs at least one target")
+        return self
+
+
