@@ -7,7 +7,6 @@ import json
 from pathlib import Path
 from typing import Any
 
-from pidexp import figures
 from pidexp.analysis import verdict
 from pidexp.analysis.metrics import load_metrics
 from pidexp.config import ExperimentConfig, load_config, load_config_dict, variant_configs
@@ -68,6 +67,8 @@ def plot_run_dir(run_dir: str | Path) -> Path:
 
     Panel titles carry the verdict when every variant has its metrics.json.
     """
+    from pidexp import figures  # lazy: `pidexp check` needs no matplotlib nor MuJoCo (start-up)
+
     cfg, variant_dirs = load_run_dir(run_dir)
     for d in variant_dirs.values():
         if not (d / "timeseries.csv").is_file():
