@@ -16,9 +16,9 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, Polygon
 
+from pidexp.analysis.metrics import FEET, column, loaded_mask, push_mask, stance_slide, vector
 from pidexp.figures import panels as P
 from pidexp.figures.registry import figure
-from pidexp.analysis.metrics import FEET, column, loaded_mask, push_mask, stance_slide, vector
 
 from pidexp.figures.standing import CONE_COLOR, wrap
 

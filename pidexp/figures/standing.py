@@ -19,10 +19,10 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Ellipse, Patch, Polygon
 
+from pidexp.analysis.metrics import FEET, column, push_mask, runs, swing_mask, vector
 from pidexp.config import select_variant
 from pidexp.figures import panels as P
 from pidexp.figures.registry import figure
-from pidexp.analysis.metrics import FEET, column, push_mask, runs, swing_mask, vector
 
 CONE_COLOR = "tab:green"
 NORM_COLORS = {"fext_hat_norm": "tab:blue", "f_motion_norm": "tab:red",

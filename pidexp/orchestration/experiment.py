@@ -30,10 +30,10 @@ from pidexp.config import (
     with_duration,
 )
 from pidexp.errors import ExperimentError, RunInterrupted
+from pidexp.io import write_text_atomic
 from pidexp.orchestration import runner
 from pidexp.orchestration.executor import execute_run, open_executor, run_metrics
 from pidexp.orchestration.interrupt import catch_stop_signals
-from pidexp.io import write_text_atomic
 from pidexp.orchestration.lock import lock_output
 from pidexp.orchestration.rundir import read_metrics
 

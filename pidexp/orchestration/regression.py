@@ -15,8 +15,8 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, Optional
 
-from pidexp.errors import ExperimentError
 from pidexp.analysis.metrics import clean
+from pidexp.errors import ExperimentError
 from pidexp.io import write_json_atomic
 from pidexp.orchestration.experiment import plan_experiments, run_experiment
 

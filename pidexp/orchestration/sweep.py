@@ -44,10 +44,10 @@ from pidexp.config import (
 from pidexp.errors import ConfigError, ExperimentError, RunInterrupted
 from pidexp.figures.sweep import plot_sweep
 from pidexp.io import write_csv_atomic, write_text_atomic
-from pidexp.orchestration.interrupt import catch_stop_signals
-from pidexp.orchestration.lock import lock_output
 from pidexp.orchestration import runner
 from pidexp.orchestration.executor import BACKENDS, execute_run, open_executor, run_metrics
+from pidexp.orchestration.interrupt import catch_stop_signals
+from pidexp.orchestration.lock import lock_output
 
 KEY_METRICS = (
     "completed", "fall", "fall_time", "cone_max_measured", "cone_max_pred", "slip_max",
