@@ -184,6 +184,8 @@ def sweep(
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Dask scheduler address."),
     out: Optional[Path] = typer.Option(None, "--out", help="Sweep folder."),
     retry_failed: bool = typer.Option(False, "--retry-failed", help="Run failed runs again."),
+    overrides: list[str] = typer.Option([], "--set", help="dotted.key=value (YAML value)."),
+    duration: Optional[float] = typer.Option(None, "--duration", help="Simulated time [s]."),
     short: bool = typer.Option(False, "--quick", help="Run the short CI horizon ci.duration."),
     variant: Optional[str] = typer.Option(None, "--variant", help="Run only this variant."),
 ) -> None:
@@ -191,7 +193,7 @@ def sweep(
     from pidexp.orchestration.sweep import plan_sweep, progress_bar, run_sweep
 
     try:
-        plan = plan_sweep(config, grid, out, variant, short)
+        plan = plan_sweep(config, grid, out, variant, short, overrides, duration)
         with progress_bar(plan.cfg.name) as bar:
             result = run_sweep(plan, workers, backend, scheduler, retry_failed, bar)
     except PidexpError as exc:

@@ -129,6 +129,10 @@ class SweepConfig(_Model):
         return self
 
 
+def _real(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
 class ExperimentConfig(_Model):
     name: StrictStr
     description: StrictStr = ""
@@ -149,6 +153,28 @@ class ExperimentConfig(_Model):
     ci: CIConfig = CIConfig()
     render: RenderConfig = RenderConfig()
     sweep: SweepConfig = SweepConfig()
+
+    @model_validator(mode="before")
+    @classmethod
+    def _tied_mu(cls, data: Any) -> Any:
+        """``controller.mu = controller.mu_fraction * sim.friction`` when the fraction is given
+        (the QP's friction then follows the floor's: a sweep over sim.friction moves both)."""
+        if not isinstance(data, dict) or not isinstance(data.get("controller"), dict):
+            return data
+        controller = data["controller"]
+        fraction = controller.get("mu_fraction")
+        if fraction is None:
+            return data
+        if "mu" in controller:
+            allowed = "is derived from controller.mu_fraction: give one of them (mu_fraction: null)"
+            raise _Problem(("controller", "mu"), controller["mu"], allowed)
+        sim = data.get("sim")
+        friction = sim.get("friction") if isinstance(sim, dict) else None
+        friction = SimConfig.model_fields["friction"].default if friction is None else friction
+        if not all(_real(v) and v > 0 for v in (fraction, friction)):
+            return data  # the fields' own checks name the bad value
+        mu = round(float(fraction * friction), 12)  # 0.9 x 0.4 is 0.36, not 0.36000000000000004
+        return {**data, "controller": {**controller, "mu": mu}}
 
     @field_validator("name")
     @classmethod

@@ -5,10 +5,18 @@ from __future__ import annotations
 
 import functools
 import math
-from typing import Annotated, Any, ClassVar, Literal
+from typing import Annotated, Any, ClassVar, Literal, Optional
 
 import numpy as np
-from pydantic import Field, Strict, StrictBool, StrictStr, field_validator, model_validator
+from pydantic import (
+    Field,
+    Strict,
+    StrictBool,
+    StrictStr,
+    field_validator,
+    model_serializer,
+    model_validator,
+)
 
 from pidexp.fields import MATRIX_TOL, Fraction, NonNegReal, PosReal, Vec3, _Model, _Problem
 
@@ -134,7 +142,10 @@ class EstimatorConfig(_Model):
 
 
 class ControllerConfig(_Model):
-    mu: PosReal = 0.6
+    mu: PosReal = 0.6  # the QP's friction coefficient (derived when mu_fraction is given)
+    # the QP's mu as a fraction of the floor's (sim.friction): mu = mu_fraction * sim.friction,
+    # set by ExperimentConfig; a config then gives no mu (and its dump holds none)
+    mu_fraction: Optional[PosReal] = None
     friction_margin: Annotated[float, Strict(), Field(ge=0, lt=1)] = 0.0
     pyramid: Literal["inscribed", "outer"] = "inscribed"
     epsilon: NonNegReal = 1.0e-10
@@ -154,6 +165,15 @@ class ControllerConfig(_Model):
     gravity_comp: GravityCompConfig = GravityCompConfig()
     model: ModelErrorConfig = ModelErrorConfig()
     estimator: EstimatorConfig = EstimatorConfig()
+
+    @model_serializer(mode="wrap")
+    def _dump(self, handler: Any) -> dict[str, Any]:
+        """The derived mu stays out of the dump, so that a dumped config re-derives it from
+        its (possibly overridden) floor friction."""
+        data = handler(self)
+        if self.mu_fraction is not None:
+            data.pop("mu", None)
+        return data
 
     @field_validator("solver")
     @classmethod

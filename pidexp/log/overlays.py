@@ -52,10 +52,11 @@ def foot_overlays(sim, data, foot_geom: dict[str, int], ref, contacts) -> list[F
 
 
 def push_arrows(sim, data, t: float, body_id: dict[str, int]) -> list[tuple[np.ndarray, np.ndarray]]:
-    """(application point [m], force [N]) of each push active at t with a force."""
+    """(application point [m], force [N]) of each push acting at t with a force."""
     out = []
     for push in sim.pushes:
-        if push.active(t) and np.any(push.force):
+        if push.scale(t) > 0.0 and np.any(push.force):
             bid = body_id[push.body]
-            out.append((data.xpos[bid] + data.xmat[bid].reshape(3, 3) @ push.offset, push.force))
+            point = data.xpos[bid] + data.xmat[bid].reshape(3, 3) @ push.offset
+            out.append((point, push.scale(t) * push.force))
     return out

@@ -127,6 +127,8 @@ def pushes_of(cfg: ExperimentConfig) -> list[Push]:
             torque=np.asarray(d.torque, dtype=float),
             body=d.body,
             offset=np.asarray(d.offset, dtype=float),
+            rise=d.rise,
+            fall=d.fall,
         )
         for d in all_disturbances(cfg)
     ]
@@ -285,7 +287,8 @@ def tick_record(
     wrench_list = wrench.tolist()
     row.update(zip(_FEXT, wrench_list))
     for body, columns in sim.push_columns.items():
-        force = sum((p.force for p in sim.pushes if p.body == body and p.active(t)), np.zeros(3))
+        force = sum((p.scale(t) * p.force for p in sim.pushes if p.body == body and p.active(t)),
+                    np.zeros(3))
         row.update(zip(columns, force.tolist()))
     fext_hat = out.fext_hat.tolist()
     row.update(zip(_FEXT_HAT, fext_hat))

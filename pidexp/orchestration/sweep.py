@@ -39,6 +39,7 @@ from pidexp.config import (
     quick,
     restrict_variants,
     variant_configs,
+    with_duration,
 )
 
 from pidexp.errors import ConfigError, ExperimentError, RunInterrupted
@@ -144,14 +145,20 @@ def plan_sweep(
     out: Optional[Path] = None,
     variant: Optional[str] = None,
     short: bool = False,
+    overrides: Sequence[str] = (),
+    duration: Optional[float] = None,
 ) -> SweepPlan:
     """Load the study, expand its grid and validate every run before anything is written.
 
     The grid is the config's ``sweep.grid`` with the ``--grid`` keys added (a key in
-    both takes the ``--grid`` values). Raises ConfigError / ExperimentError (one line).
+    both takes the ``--grid`` values). `overrides` (``--set``) and `duration`
+    (``--duration``) change the study as they change a config for `pidexp run`.
+    Raises ConfigError / ExperimentError (one line).
     """
     source = str(config_path)
-    cfg = load_config(config_path)
+    if short and duration is not None:
+        raise ConfigError("--quick and --duration exclude each other")
+    cfg = load_config(config_path, overrides)
     extra = parse_grid(grid_items)
     data = cfg.model_dump(mode="json")
     grid = {k: _grid_values(v) for k, v in cfg.sweep.grid.items()}
@@ -167,6 +174,8 @@ def plan_sweep(
         base = restrict_variants(base, [variant])
     if short:
         base = quick(base)
+    elif duration is not None:
+        base = with_duration(base, duration)
     base_data = base.model_dump(mode="json")
     base_data["sweep"] = {}  # a run's config does not depend on the rest of the grid
 

@@ -50,14 +50,25 @@ class TerrainConfig(_Model):
 
 
 class Disturbance(_Model):
-    """A constant push applied during [start, start + duration)."""
+    """A push acting during [start, start + duration): a step (constant), or, with `rise` /
+    `fall`, ramped linearly from zero over its first `rise` seconds and back to zero over
+    its last `fall` seconds (a short step is an impulse)."""
 
     start: NonNegReal  # [s], < experiment duration
     duration: PosReal  # [s]
-    force: Vec3 = (0.0, 0.0, 0.0)  # [N] world frame
-    torque: Vec3 = (0.0, 0.0, 0.0)  # [Nm] world frame
+    force: Vec3 = (0.0, 0.0, 0.0)  # [N] world frame, at full size
+    torque: Vec3 = (0.0, 0.0, 0.0)  # [Nm] world frame, at full size
     body: StrictStr = "base"
     offset: Vec3 = (0.0, 0.0, 0.0)  # [m] body frame
+    rise: NonNegReal = 0.0  # [s] linear ramp from zero at the start
+    fall: NonNegReal = 0.0  # [s] linear ramp to zero at the end
+
+    @model_validator(mode="after")
+    def _ramps(self) -> Disturbance:
+        if self.rise + self.fall > self.duration * (1 + 1e-12):
+            allowed = f"rise + fall must be <= duration ({self.duration})"
+            raise _Problem("fall" if self.fall else "rise", self.fall or self.rise, allowed)
+        return self
 
 
 class PushTarget(_Model):

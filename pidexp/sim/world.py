@@ -18,17 +18,32 @@ from pidexp.model.state import StateMap
 
 
 class Push(NamedTuple):
-    """One disturbance: a wrench on a body over [start, start + duration) [s]."""
+    """One disturbance: a wrench on a body over [start, start + duration) [s], ramped up
+    over its first `rise` and down over its last `fall` seconds (0: a step)."""
 
     start: float
     duration: float
-    force: np.ndarray  # (3,) [N], world
-    torque: np.ndarray  # (3,) [Nm], world
+    force: np.ndarray  # (3,) [N], world, at full size
+    torque: np.ndarray  # (3,) [Nm], world, at full size
     body: str
     offset: np.ndarray  # (3,) [m], point of action in the body frame
+    rise: float = 0.0  # [s]
+    fall: float = 0.0  # [s]
 
     def active(self, t: float) -> bool:
         return self.start <= t < self.start + self.duration
+
+    def scale(self, t: float) -> float:
+        """The fraction of the full wrench acting at t: 0 outside the push, 1 between the
+        ramps, linear on them."""
+        if not self.active(t):
+            return 0.0
+        s = 1.0
+        if self.rise > 0.0:
+            s = min(s, (t - self.start) / self.rise)
+        if self.fall > 0.0:
+            s = min(s, (self.start + self.duration - t) / self.fall)
+        return s
 
 
 class FootContact(NamedTuple):
@@ -136,8 +151,9 @@ class World:
         total = np.zeros(6)
         for push in pushes:
             if push.active(t):
-                total[:3] += push.force
-                total[3:] += push.torque
+                s = push.scale(t)
+                total[:3] += s * push.force
+                total[3:] += s * push.torque
         return total
 
     def _apply_pushes(self, pushes: list[Push]) -> None:
@@ -152,8 +168,9 @@ class World:
             bid = self._body_id(push.body)
             point = xpos[bid] + xmat[bid].reshape(3, 3) @ push.offset
             lx, ly, lz = (point - xipos[bid]).tolist()
-            fx, fy, fz = push.force.tolist()
-            tx, ty, tz = push.torque.tolist()
+            s = push.scale(t)
+            fx, fy, fz = (s * push.force).tolist()
+            tx, ty, tz = (s * push.torque).tolist()
             xfrc[bid] += (fx, fy, fz, tx + (ly * fz - lz * fy),
                           ty + (lz * fx - lx * fz), tz + (lx * fy - ly * fx))
 
