@@ -189,19 +189,32 @@ def sweep(
     short: bool = typer.Option(False, "--quick", help="Run the short CI horizon ci.duration."),
     variant: Optional[str] = typer.Option(None, "--variant", help="Run only this variant."),
 ) -> None:
-    """Run the Cartesian product of a grid of config keys; one row per run in sweep.csv."""
+    """Run the Cartesian product of a grid of config keys; one row per run in sweep.csv.
+    A claim map (sweep.slices) runs its slices, then states where every claim holds."""
+    from pidexp.orchestration.claim_map import run_map
     from pidexp.orchestration.sweep import plan_sweep, progress_bar, run_sweep
 
+    mapped = None
     try:
         plan = plan_sweep(config, grid, out, variant, short, overrides, duration)
-        with progress_bar(plan.cfg.name) as bar:
-            result = run_sweep(plan, workers, backend, scheduler, retry_failed, bar)
+        if plan.cfg.sweep.slices:
+            mapped = run_map(plan, workers, backend, scheduler, retry_failed, progress_bar)
+            result = mapped.sweep
+        else:
+            with progress_bar(plan.cfg.name) as bar:
+                result = run_sweep(plan, workers, backend, scheduler, retry_failed, bar)
     except PidexpError as exc:
         _fail(exc)
     failed = sum(row["status"] != "complete" for row in result.rows)
-    typer.echo(f"{plan.cfg.name}: {len(result.rows)} runs ({result.ran} run now, "
-               f"{result.skipped} already done, {failed} not complete), {result.csv}"
+    ran = mapped.ran if mapped else result.ran
+    typer.echo(f"{plan.cfg.name}: {len(result.rows)} runs ({ran} run now, "
+               f"{len(result.rows) - ran} already done, {failed} not complete), {result.csv}"
                + (f", plot {result.plot}" if result.plot else ""))
+    if mapped is not None:
+        for region in mapped.regions:
+            typer.echo(f"  {region.slice}: {region.line}")
+        typer.echo(f"  regions {mapped.path}"
+                   + (f", verdict {mapped.figure_verdict}" if mapped.figure_verdict else ""))
     raise typer.Exit(1 if failed else 0)
 
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 import operator
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -109,6 +110,15 @@ class Verdict:
         if known:
             return f"not reproduced: {known[0]}"
         return "holds" if items else None
+
+    def claim_columns(self) -> dict[str, Any]:
+        """How a study's row records the claims: their number, and which (1-based, in the
+        config's order) are false here (``fails`` or ``not_reproduced``) or not judged."""
+        def which(*outcomes: str) -> str:
+            return " ".join(str(i) for i, item in enumerate(self.items, 1) if item.outcome in outcomes)
+
+        return {"claims": len(self.items), "claims_failed": which("fails", "not_reproduced"),
+                "claims_missing": which("missing")}
 
     def summary_lines(self) -> list[str]:
         return [item.line() for item in self.items] + [f"{self.experiment}: {self.label}"]
@@ -206,9 +216,13 @@ def evaluate(cfg: Any, metrics_by_variant: dict[str, dict]) -> Verdict:
     return Verdict(experiment=cfg.name, items=items)
 
 
-def write_verdict(path: str | Path, verdict: Verdict) -> Path:
-    """Write verdict.json atomically."""
-    return write_json_atomic(path, clean({**verdict.to_dict(), "summary": verdict.summary_lines()}))
+def write_verdict(path: str | Path, verdict: Verdict, regions: Sequence[dict] = ()) -> Path:
+    """Write verdict.json atomically; `regions`: the claim maps' region lines for this
+    experiment (`pidexp.orchestration.claim_map.regions_for`), kept under ``regions``."""
+    payload = {**verdict.to_dict(), "summary": verdict.summary_lines()}
+    if regions:
+        payload["regions"] = list(regions)
+    return write_json_atomic(path, clean(payload))
 
 
 def _fmt(value: Any) -> str:

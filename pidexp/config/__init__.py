@@ -15,14 +15,21 @@ from pidexp.config.loading import dump_config, load_config, load_config_dict, va
 from pidexp.config.overrides import apply_overrides
 from pidexp.config.parsing import parse_yaml
 from pidexp.config.schema import (
+    AxisLabel,
     CameraConfig,
+    CaseGrid,
     CIConfig,
     Expectation,
     ExperimentConfig,
     PolarGrid,
+    RangeGrid,
     RenderConfig,
+    SliceConfig,
     SweepConfig,
     SweepPlotConfig,
+    axis_values,
+    polar_vector,
+    slice_axis_names,
 )
 from pidexp.config.variants import quick, restrict_variants, select_variant, with_duration
 from pidexp.control.config import (
@@ -46,6 +53,8 @@ from pidexp.sim.config import (
 )
 
 __all__ = [
+    "AxisLabel", "CaseGrid", "RangeGrid", "SliceConfig", "axis_values", "polar_vector",
+    "slice_axis_names",
     "BlocksConfig", "CIConfig", "CameraConfig", "ControlConfig", "ControllerConfig",
     "Disturbance", "EstimatorConfig", "Expectation", "ExperimentConfig", "GravityCompConfig",
     "ImpedanceConfig", "ModelErrorConfig", "PolarGrid", "PushTarget", "RandomPushesConfig",

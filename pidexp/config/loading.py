@@ -35,8 +35,12 @@ def load_config_dict(data: Any, source: str, overrides: Iterable[str] = ()) -> E
 
 
 def load_config(path: str | Path, overrides: Iterable[str] = ()) -> ExperimentConfig:
-    """Read, override and validate one experiment YAML file."""
+    """Read, override and validate one experiment YAML file (and the file it `extends`)."""
     path = Path(path)
+    return load_config_dict(_read_extended(path, ()), str(path), overrides)
+
+
+def _read_yaml(path: Path) -> Any:
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
@@ -45,7 +49,42 @@ def load_config(path: str | Path, overrides: Iterable[str] = ()) -> ExperimentCo
         raise ConfigError(f"{path}: is a folder, not a config file") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise ConfigError(f"{path}: cannot read: {_one_line(exc)}") from None
-    return load_config_dict(parse_yaml(text, str(path)), str(path), overrides)
+    return parse_yaml(text, str(path))
+
+
+def _read_extended(path: Path, seen: tuple[Path, ...]) -> Any:
+    """A file's YAML; with ``extends: <file>`` (relative to it), that file's config with
+    this one's keys merged in: mappings key by key, other values (lists included) replace
+    the base's, and ``null`` removes a key of the base (its default applies). The base's
+    ``name`` and ``description`` are not inherited."""
+    data = _read_yaml(path)
+    if not isinstance(data, dict) or "extends" not in data:
+        return data
+    data = dict(data)
+    ref = data.pop("extends")
+    if not isinstance(ref, str) or not ref:
+        raise ConfigError(f"{path}: extends: {ref!r}: must be the path of a config file")
+    base_path = (path.parent / ref).resolve()
+    if base_path in seen or base_path == path.resolve():
+        raise ConfigError(f"{path}: extends: {ref}: a cycle of extends")
+    base = _read_extended(base_path, (*seen, path.resolve()))
+    if not isinstance(base, dict):
+        raise ConfigError(f"{path}: extends: {ref}: not a mapping of config keys")
+    for key in ("name", "description"):
+        base.pop(key, None)
+    return _extend(base, data)
+
+
+def _extend(base: dict, data: Mapping) -> dict:
+    merged = dict(base)
+    for key, value in data.items():
+        if value is None:
+            merged.pop(key, None)
+        elif isinstance(value, Mapping) and isinstance(merged.get(key), dict):
+            merged[key] = _extend(merged[key], value)
+        else:
+            merged[key] = copy.deepcopy(value)
+    return merged
 
 
 def dump_config(cfg: ExperimentConfig) -> str:

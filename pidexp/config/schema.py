@@ -92,34 +92,129 @@ class SweepPlotConfig(_Model):
     metrics: tuple[StrictStr, ...] = ("cone_max_measured",)  # sweep.csv columns drawn
 
 
+MAX_RANGE = 10_000  # values of one RangeGrid: more is a typo, not a study
+
+
+class RangeGrid(_Model):
+    """Uniform grid values ``start, start + step, ...`` up to ``stop`` (included when it lies
+    on the grid), rounded to 1e-9."""
+
+    start: Real
+    stop: Real
+    step: PosReal
+
+    @model_validator(mode="after")
+    def _order(self) -> RangeGrid:
+        if self.stop < self.start:
+            raise _Problem("stop", self.stop, f"must be >= start ({self.start})")
+        if (self.stop - self.start) / self.step >= MAX_RANGE:
+            raise _Problem("step", self.step, f"gives more than {MAX_RANGE} values")
+        return self
+
+    def values(self) -> list[float]:
+        n = math.floor((self.stop - self.start) / self.step + 1e-9) + 1
+        return [round(self.start + i * self.step, 9) + 0.0 for i in range(n)]
+
+
+AxisValues = Annotated[list[Real], Field(min_length=1)] | RangeGrid
+
+
+def axis_values(values: Any) -> list:
+    """The values of a list or a RangeGrid."""
+    return values.values() if isinstance(values, RangeGrid) else list(values)
+
+
 class PolarGrid(_Model):
     """Grid values of a 3-vector key in polar form: every magnitude x every direction."""
 
-    magnitude: Annotated[list[NonNegReal], Field(min_length=1)]  # [N] (or the key's unit)
-    direction_deg: Annotated[list[Real], Field(min_length=1)]  # [deg] from +x towards +y
+    magnitude: Annotated[list[NonNegReal], Field(min_length=1)] | RangeGrid  # [N] (the key's unit)
+    direction_deg: AxisValues  # [deg] from +x towards +y
     z: Real = 0.0
 
     def values(self) -> list[list[float]]:
         """[m cos(a), m sin(a), z] for every (magnitude, direction), rounded to 1e-9."""
-        out = []
-        for m in self.magnitude:
-            for a in self.direction_deg:
-                r = math.radians(a)
-                out.append([round(m * math.cos(r), 9) + 0.0, round(m * math.sin(r), 9) + 0.0,
-                            self.z])
-        return out
+        return [polar_vector(m, a, self.z) for m in axis_values(self.magnitude)
+                for a in axis_values(self.direction_deg)]
+
+
+def polar_vector(magnitude: float, direction_deg: float, z: float = 0.0) -> list[float]:
+    """[m cos(a), m sin(a), z], rounded to 1e-9 (so that 90 deg gives an exact 0 in x)."""
+    r = math.radians(direction_deg)
+    return [round(magnitude * math.cos(r), 9) + 0.0, round(magnitude * math.sin(r), 9) + 0.0, z]
+
+
+class CaseGrid(_Model):
+    """A categorical axis: each case, by its label, sets one or more dotted keys."""
+
+    cases: Annotated[dict[StrictStr, dict[StrictStr, Any]], Field(min_length=1)]
+
+
+GridValues = Annotated[list[Any], Field(min_length=1)] | RangeGrid | PolarGrid | CaseGrid
+
+
+class AxisLabel(_Model):
+    """How a map's plots and region lines name an axis (``floor friction``, ``slope`` in °)."""
+
+    label: StrictStr
+    unit: StrictStr = ""
+
+
+class SliceConfig(_Model):
+    """One 2-D slice of a claim map (`pidexp.analysis.regions`): a grid over its axes (a key,
+    or a polar key's ``<key>@magnitude`` and ``<key>@direction``), the other parameters
+    fixed by `set` (dotted key -> value, applied before the grid)."""
+
+    title: StrictStr = ""  # the slice's panel title (its name when empty)
+    grid: Annotated[dict[StrictStr, GridValues], Field(min_length=1)]
+    set: dict[StrictStr, Any] = Field(default_factory=dict)
+    x: StrictStr  # the axis whose intervals the region states; `refine` adds points along it
+    y: Optional[StrictStr] = None  # the other axis (a region line per value)
+
+    @model_validator(mode="after")
+    def _axes(self) -> SliceConfig:
+        names = slice_axis_names(self.grid)
+        for field in ("x", "y"):
+            key = getattr(self, field)
+            if key is not None and key not in names:
+                raise _Problem(field, key, f"must be an axis of the slice's grid: {', '.join(names)}")
+        if self.y == self.x:
+            raise _Problem("y", self.y, "must differ from x")
+        return self
+
+
+def slice_axis_names(grid: dict[str, Any]) -> list[str]:
+    """The axes of a slice's grid: each key, a polar key as two (``@magnitude``, ``@direction``)."""
+    names = []
+    for key, values in grid.items():
+        names += [f"{key}@magnitude", f"{key}@direction"] if isinstance(values, PolarGrid) else [key]
+    return names
 
 
 class SweepConfig(_Model):
-    """A study: the Cartesian product of `grid` (dotted key -> values), run by `pidexp sweep`."""
+    """A study run by `pidexp sweep`: the Cartesian product of `grid` (dotted key -> values),
+    or a claim map: `slices`, each its own grid, and the region where every expectation holds.
+    """
 
-    grid: dict[StrictStr, Annotated[list[Any], Field(min_length=1)] | PolarGrid] = Field(
-        default_factory=dict
+    grid: dict[StrictStr, Annotated[list[Any], Field(min_length=1)] | RangeGrid | PolarGrid] = (
+        Field(default_factory=dict)
     )
     plot: Optional[SweepPlotConfig] = None
+    slices: dict[StrictStr, SliceConfig] = Field(default_factory=dict)
+    # a second pass at the midpoints between x-neighbours whose claims differ
+    refine: StrictBool = False
+    figure: Optional[StrictStr] = None  # the experiment whose claims the map locates
+    axes: dict[StrictStr, AxisLabel] = Field(default_factory=dict)  # axis -> its label
 
     @model_validator(mode="after")
     def _plot_keys(self) -> SweepConfig:
+        if self.slices:
+            for field in ("grid", "plot"):
+                if getattr(self, field):
+                    allowed = "a claim map (sweep.slices) has no grid or plot of its own"
+                    raise _Problem(field, "...", allowed)
+            for name in self.slices:
+                if not _VARIANT_NAME.match(name):
+                    raise _Problem(("slices", name), name, "slice names use letters, digits, '_', '-'")
         if self.plot is not None:
             for field in ("x", "y", "facet"):
                 key = getattr(self.plot, field)

@@ -19,6 +19,7 @@ from typing import Any
 import matplotlib.pyplot as plt
 import numpy as np
 
+from pidexp.figures.claim_map import plot_map
 from pidexp.figures.panels import DPI, STYLE
 
 CONE_CMAP = "viridis"
@@ -27,7 +28,10 @@ HOLD_COLORS = {True: "#9fd89f", False: "#f4a6a6", None: "0.85"}
 
 
 def plot_sweep(path: Path, plan: Any, rows: list[dict[str, Any]]) -> Path:
-    """Draw the study's plot into `path` (PNG) from run rows (`pidexp.orchestration.sweep._row`)."""
+    """Draw the study's plot into `path` (PNG) from run rows (`pidexp.orchestration.sweep._row`);
+    a claim map's is `pidexp.figures.claim_map.plot_map`."""
+    if plan.cfg.sweep.slices:
+        return plot_map(path, plan.cfg, rows)
     spec = plan.cfg.sweep.plot
     keys = list(plan.grid)
     kind = spec.kind if spec is not None else ("region" if len(keys) >= 2 else "lines")

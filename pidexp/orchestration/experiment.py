@@ -18,6 +18,7 @@ from typing import Any, NamedTuple, Optional
 
 from pidexp import figures
 from pidexp.analysis import verdict
+from pidexp.analysis.region_files import regions_for
 from pidexp.config import (
     ExperimentConfig,
     dump_config,
@@ -127,7 +128,8 @@ def _start_experiment(cfg: ExperimentConfig, out_dir: Path) -> None:
 
 def _judge(cfg: ExperimentConfig, out_dir: Path, variant_dirs: dict[str, Path]) -> tuple[Any, Path]:
     result = verdict.evaluate(cfg, read_metrics(variant_dirs))
-    return result, Path(verdict.write_verdict(out_dir / "verdict.json", result))
+    found = regions_for(out_dir.parent, cfg.name)  # the claim maps beside the figure's folder
+    return result, Path(verdict.write_verdict(out_dir / "verdict.json", result, found))
 
 
 def finish_experiment(

@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from pidexp.analysis import verdict
+from pidexp.analysis.region_files import regions_for
 from pidexp.analysis.metrics import load_metrics
 from pidexp.config import ExperimentConfig, load_config, load_config_dict, variant_configs
 from pidexp.errors import ExperimentError
@@ -84,4 +85,5 @@ def check_run_dir(run_dir: str | Path) -> tuple[Any, Path]:
     """Re-evaluate the expectations from metrics.json; rewrites verdict.json."""
     cfg, variant_dirs = load_run_dir(run_dir)
     result = verdict.evaluate(cfg, read_metrics(variant_dirs))
-    return result, Path(verdict.write_verdict(Path(run_dir) / "verdict.json", result))
+    found = regions_for(Path(run_dir).parent, cfg.name)  # the claim maps beside it
+    return result, Path(verdict.write_verdict(Path(run_dir) / "verdict.json", result, found))

@@ -26,11 +26,13 @@ from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any, NamedTuple, Optional
 
+from pidexp.analysis import regions
 from pidexp.analysis import verdict as verdicts
 from pidexp.analysis.metrics import load_metrics
 from pidexp.config import (
     ExperimentConfig,
     PolarGrid,
+    RangeGrid,
     parse_yaml,
     apply_overrides,
     dump_config,
@@ -77,6 +79,7 @@ class SweepPlan(NamedTuple):
     points: dict[str, tuple[tuple[str, Any], ...]]  # point -> ((key, value), ...)
     point_configs: dict[str, ExperimentConfig]
     runs: list[SweepRun]
+    base: dict[str, Any]  # the resolved study config (no sweep block) each point overrides
 
 
 class SweepResult(NamedTuple):
@@ -108,7 +111,7 @@ def parse_grid(items: Sequence[str]) -> dict[str, list]:
 
 
 def _grid_values(value: Any) -> list:
-    return value.values() if isinstance(value, PolarGrid) else list(value)
+    return value.values() if isinstance(value, (PolarGrid, RangeGrid)) else list(value)
 
 
 def _value_text(value: Any) -> str:
@@ -179,26 +182,52 @@ def plan_sweep(
     base_data = base.model_dump(mode="json")
     base_data["sweep"] = {}  # a run's config does not depend on the rest of the grid
 
-    points: dict[str, tuple] = {}
-    point_configs: dict[str, ExperimentConfig] = {}
-    runs: list[SweepRun] = []
     out_dir = Path(out) if out is not None else Path("results") / "ablations" / cfg.name
+    plan = SweepPlan(cfg, source, out_dir, grid, {}, {}, [], base_data)
+    if cfg.sweep.slices:
+        if extra:
+            raise ConfigError(f"--grid: {source} is a claim map: its axes are its sweep.slices")
+        return add_points(plan, map_specs(cfg, regions.map_points(cfg.sweep)))
+    specs: list[PointSpec] = []
     for combo in itertools.product(*grid.values()):
         overrides = tuple(zip(grid, combo))
         name = point_name(overrides)
-        if name in points:
+        if name in {spec.name for spec in specs}:
             name = f"{name}_{hashlib.sha1(repr(overrides).encode()).hexdigest()[:10]}"
-        label = ", ".join(f"{k}={_value_text(v)}" for k, v in overrides) or "base"
-        texts = [f"{k}={_value_text(v)}" for k, v in overrides]
-        point_cfg = load_config_dict(apply_overrides(base_data, texts), f"{source} ({label})")
-        points[name], point_configs[name] = overrides, point_cfg
-        for vname, vcfg in variant_configs(point_cfg, source).items():
+        specs.append(PointSpec(name, overrides, [f"{k}={_value_text(v)}" for k, v in overrides]))
+    return add_points(plan, specs)
+
+
+class PointSpec(NamedTuple):
+    name: str  # folder name
+    columns: tuple[tuple[str, Any], ...]  # what its sweep.csv rows record (grid keys and values)
+    overrides: list[str]  # ``--set`` texts applied to the study's base config
+
+
+def map_specs(cfg: ExperimentConfig, points: Sequence[regions.MapPoint]) -> list[PointSpec]:
+    """The points of a claim map (`pidexp.analysis.regions`) as sweep points."""
+    return [PointSpec(regions.point_folder(p), p.columns(), regions.point_overrides(cfg.sweep, p))
+            for p in points]
+
+
+def add_points(plan: SweepPlan, specs: Sequence[PointSpec]) -> SweepPlan:
+    """The plan with these points (and their runs) added; points it has are kept as they are.
+    Every new run is validated before anything is written."""
+    points, point_configs, runs = dict(plan.points), dict(plan.point_configs), list(plan.runs)
+    for spec in specs:
+        if spec.name in points:
+            continue
+        label = ", ".join(f"{k}={_value_text(v)}" for k, v in spec.columns) or "base"
+        point_cfg = load_config_dict(apply_overrides(plan.base, spec.overrides),
+                                     f"{plan.source} ({label})")
+        points[spec.name], point_configs[spec.name] = spec.columns, point_cfg
+        for vname, vcfg in variant_configs(point_cfg, plan.source).items():
             try:
                 runner.check_runnable(vcfg)
             except ExperimentError as exc:
-                raise ExperimentError(f"{source} ({label}): {exc}") from None
-            runs.append(SweepRun(name, vname, vcfg, out_dir / name / vname))
-    return SweepPlan(cfg, source, out_dir, grid, points, point_configs, runs)
+                raise ExperimentError(f"{plan.source} ({label}): {exc}") from None
+            runs.append(SweepRun(spec.name, vname, vcfg, plan.out_dir / spec.name / vname))
+    return plan._replace(points=points, point_configs=point_configs, runs=runs)
 
 
 # ----------------------------------------------------------------------------- running
@@ -217,12 +246,13 @@ def previous_state(run: SweepRun) -> str:
     return status if stored == run.cfg.model_dump(mode="json") else "stale"
 
 
-def _row(plan: SweepPlan, run: SweepRun, metrics: dict, verdict_label: str) -> dict[str, Any]:
+def _row(plan: SweepPlan, run: SweepRun, metrics: dict, verdict_label: str,
+         claims: dict[str, Any]) -> dict[str, Any]:
     row: dict[str, Any] = {"point": run.point, "variant": run.variant}
     for key, value in plan.points[run.point]:
         row[key] = _value_text(value)
     status = metrics.get("status", "pending")
-    row.update(status=status, verdict=verdict_label, wall_s=metrics.get("wall_s"))
+    row.update(status=status, verdict=verdict_label, **claims, wall_s=metrics.get("wall_s"))
     row["holds"] = None if status != "complete" else bool(
         metrics.get("completed") and not metrics.get("fall")
         and (metrics.get("slip_max") or 0.0) < HOLD_SLIP
@@ -269,8 +299,10 @@ def run_sweep(
         skipped = len(plan.runs) - len(todo)
         csv_path = out / SWEEP_CSV
 
+        judged: dict[str, tuple[str, dict[str, Any]]] = {}
+
         def flush() -> list[dict[str, Any]]:
-            rows = _rows(plan, metrics, verdicts)
+            rows = _rows(plan, metrics, verdicts, judged)
             write_csv_atomic(csv_path, rows)
             return rows
 
@@ -313,25 +345,32 @@ def run_sweep(
                 stop.signum,
             )
         plot = None
-        if plan.cfg.sweep.plot is not None or plan.grid:
+        if plan.cfg.sweep.plot is not None or plan.grid or plan.cfg.sweep.slices:
             plot = plot_sweep(out / f"{plan.cfg.name}.png", plan, rows)
     return SweepResult(rows, csv_path, plot, done, skipped)
 
 
-def _rows(plan: SweepPlan, metrics: dict[int, dict], verdicts: Any) -> list[dict[str, Any]]:
-    """One row per run; a point whose runs all finished gets its verdict (and verdict.json)."""
-    labels: dict[str, str] = {}
+def _rows(plan: SweepPlan, metrics: dict[int, dict], verdicts: Any,
+          judged: dict[str, tuple[str, dict[str, Any]]]) -> list[dict[str, Any]]:
+    """One row per run; a point whose runs all finished gets its verdict (and verdict.json),
+    once: `judged` (point -> label, claim columns) keeps them between calls of one sweep."""
+    runs_of: dict[str, list[int]] = {}
+    for i, r in enumerate(plan.runs):
+        runs_of.setdefault(r.point, []).append(i)
     for name, point_cfg in plan.point_configs.items():
-        indices = [i for i, r in enumerate(plan.runs) if r.point == name]
-        if all(i in metrics for i in indices):
+        indices = runs_of.get(name, [])
+        if name not in judged and all(i in metrics for i in indices):
             by_variant = {plan.runs[i].variant: metrics[i] for i in indices}
             result = verdicts.evaluate(point_cfg, by_variant)
             verdicts.write_verdict(plan.out_dir / name / "verdict.json", result)
-            labels[name] = result.label
+            judged[name] = result.label, result.claim_columns()
+    labels = {name: label for name, (label, _) in judged.items()}
+    claims = {name: columns for name, (_, columns) in judged.items()}
     rows = []
+    pending = {"claims": None, "claims_failed": None, "claims_missing": None}
     for i, run in enumerate(plan.runs):
         m = metrics.get(i, {"status": "pending"})
-        rows.append(_row(plan, run, m, labels.get(run.point, "")))
+        rows.append(_row(plan, run, m, labels.get(run.point, ""), claims.get(run.point, pending)))
     return rows
 
 

@@ -1,0 +1,119 @@
+"""`pidexp sweep MAP`: run a claim map (a study with ``sweep.slices``), find its regions,
+and give them to the figure whose claims it locates.
+
+A map runs as a sweep (`pidexp.orchestration.sweep`): the first pass is every grid
+point of every slice; with ``sweep.refine`` a second pass adds the boundary midpoints
+(`pidexp.analysis.regions.refinement`), resumed like any sweep. Then::
+
+    <out>/regions.json     one line per slice (`regions.slice_region`), the commit the map
+                           was computed on and its wall time
+    <results>/<figure>/verdict.json   gains ``regions`` (when it exists: the figure's
+                           folder beside ``ablations/``, results/ by default)
+
+and a figure run finds its maps' regions the same way
+(`pidexp.analysis.region_files.regions_for`).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import subprocess
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any, ContextManager, NamedTuple, Optional
+
+from pidexp.analysis import regions
+from pidexp.analysis.metrics import clean
+from pidexp.analysis.region_files import REGIONS_JSON, attach_regions, regions_for
+from pidexp.io import write_json_atomic
+from pidexp.orchestration.sweep import (
+    Progress,
+    SweepPlan,
+    SweepResult,
+    add_points,
+    map_specs,
+    run_sweep,
+)
+
+ProgressFor = Callable[[str], ContextManager[Progress]]
+"""``progress_for(label)``: a context yielding the progress callback of one pass."""
+
+
+class MapResult(NamedTuple):
+    sweep: SweepResult  # of the last pass (its rows are every run's)
+    plan: SweepPlan  # with the refinement points
+    regions: list[regions.SliceRegion]
+    path: Path  # regions.json
+    figure_verdict: Optional[Path]  # the figure's verdict.json that got the regions
+    ran: int  # runs simulated by this call (both passes)
+
+
+def run_map(
+    plan: SweepPlan,
+    workers: int = 1,
+    backend: str = "local",
+    scheduler: Optional[str] = None,
+    retry_failed: bool = False,
+    progress_for: Optional[ProgressFor] = None,
+) -> MapResult:
+    """Both passes of a map, then its regions (regions.json, the figure's verdict.json)."""
+    start = time.perf_counter()
+    sweep = plan.cfg.sweep
+    passes = [("first pass", plan)]
+    ran = 0
+    result = None
+    for i in range(2):
+        label, current = passes[-1]
+        with _progress(progress_for, f"{plan.cfg.name} {label}") as progress:
+            result = run_sweep(current, workers, backend, scheduler, retry_failed, progress)
+        ran += result.ran
+        if i == 1 or not sweep.refine:
+            break
+        extra = regions.refinement(sweep, result.rows)
+        passes.append(("refinement", add_points(current, map_specs(plan.cfg, extra))))
+    plan = passes[-1][1]
+    found = [regions.slice_region(sweep, result.rows, name) for name in sweep.slices]
+    payload = {
+        "map": plan.cfg.name,
+        "figure": sweep.figure,
+        "computed_on": source_commit(),
+        "runs": len(plan.runs),
+        "ran_now": ran,
+        "wall_s": time.perf_counter() - start,
+        "plot": result.plot.name if result.plot is not None else None,
+        "slices": [r._asdict() for r in found],
+    }
+    path = write_json_atomic(plan.out_dir / REGIONS_JSON, clean(payload))
+    figure_verdict = None
+    if sweep.figure:
+        figure_verdict = plan.out_dir.parent.parent / sweep.figure / "verdict.json"
+        if figure_verdict.is_file():
+            attach_regions(figure_verdict, regions_for(plan.out_dir.parent.parent, sweep.figure))
+        else:
+            figure_verdict = None
+    return MapResult(result, plan, found, path, figure_verdict, ran)
+
+
+@contextlib.contextmanager
+def _progress(progress_for: Optional[ProgressFor], label: str) -> Iterator[Optional[Progress]]:
+    if progress_for is None:
+        yield None
+    else:
+        with progress_for(label) as progress:
+            yield progress
+
+
+def source_commit() -> Optional[str]:
+    """The commit of the pidexp checkout that computed the map (``+dirty`` with local
+    changes), or None outside a git checkout."""
+    root = str(Path(__file__).resolve().parents[2])
+    try:
+        head = subprocess.run(["git", "-C", root, "rev-parse", "--short=10", "HEAD"],
+                              capture_output=True, text=True, timeout=10, check=True).stdout
+        dirty = subprocess.run(["git", "-C", root, "status", "--porcelain", "--", "pidexp",
+                                "experiments"], capture_output=True, text=True, timeout=10,
+                               check=True).stdout
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return head.strip() + ("+dirty" if dirty.strip() else "")
