@@ -75,6 +75,44 @@ def _progress_bars() -> Iterator:
             bars.stop()
 
 
+@contextlib.contextmanager
+def _sweep_bar(label: str) -> Iterator:
+    """A bar over a sweep's runs on stderr: done / failed / remaining, elapsed and ETA
+    (the ``progress(done, failed, total)`` of `pidexp.orchestration.sweep.run_sweep`)."""
+    from rich.console import Console
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
+
+    bar = Progress(
+        TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+        TextColumn("runs, {task.fields[failed]} failed, {task.fields[remaining]} remaining"),
+        TimeElapsedColumn(), TextColumn("eta"), TimeRemainingColumn(),
+        console=Console(stderr=True),
+    )
+    task = None
+
+    def update(done: int, failed: int, total: int) -> None:
+        nonlocal task
+        if task is None and total == 0:
+            return
+        if task is None:
+            bar.start()
+            task = bar.add_task(label, total=max(total, 1), failed=0, remaining=total)
+        bar.update(task, completed=done, failed=failed, remaining=total - done)
+
+    try:
+        yield update
+    finally:
+        if task is not None:
+            bar.stop()
+
+
 @app.command("list")
 def list_configs(
     configs: Path = typer.Option(Path("configs"), "--configs", help="Folder searched recursively."),
@@ -192,16 +230,16 @@ def sweep(
     """Run the Cartesian product of a grid of config keys; one row per run in sweep.csv.
     A claim map (sweep.slices) runs its slices, then states where every claim holds."""
     from pidexp.orchestration.claim_map import run_map
-    from pidexp.orchestration.sweep import plan_sweep, progress_bar, run_sweep
+    from pidexp.orchestration.sweep import plan_sweep, run_sweep
 
     mapped = None
     try:
         plan = plan_sweep(config, grid, out, variant, short, overrides, duration)
         if plan.cfg.sweep.slices:
-            mapped = run_map(plan, workers, backend, scheduler, retry_failed, progress_bar)
+            mapped = run_map(plan, workers, backend, scheduler, retry_failed, _sweep_bar)
             result = mapped.sweep
         else:
-            with progress_bar(plan.cfg.name) as bar:
+            with _sweep_bar(plan.cfg.name) as bar:
                 result = run_sweep(plan, workers, backend, scheduler, retry_failed, bar)
     except PidexpError as exc:
         _fail(exc)
@@ -239,7 +277,13 @@ def verdicts(
     check: bool = typer.Option(False, "--check", help="Fail when a verdict differs from it."),
     configs: str = typer.Option("configs/fig*.yaml", "--configs", help="Glob of figure configs."),
     reference: Path = typer.Option(Path("results/verdicts.json"), "--reference"),
-    out: Path = typer.Option(Path("results/quick"), "--out", help="Folder of the quick runs."),
+    out: Optional[Path] = typer.Option(
+        None, "--out", help="Folder of the runs [results/quick, with --full results/full]."),
+    full: bool = typer.Option(
+        False, "--full", help="At full length, against results/<figure>/verdict.json, and the "
+        "claim maps' guard points against their sweep.csv (with --check)."),
+    maps: str = typer.Option("configs/ablations/*.yaml", "--maps", help="Glob of map studies."),
+    workers: int = typer.Option(1, "--workers", min=1, help="Runs at once (with --full)."),
 ) -> None:
     """Run the figure configs with --quick; write or check their verdicts (exit 1: changed)."""
     from pidexp.orchestration import regression
@@ -247,7 +291,13 @@ def verdicts(
     try:
         if write == check:
             raise ConfigError("give exactly one of --write and --check")
+        if full and write:
+            raise ConfigError("--full checks against the committed results/<figure>/verdict.json "
+                              "(written by pidexp run) and maps' sweep.csv: use --check")
         paths = regression.figure_configs(configs)
+        if full:
+            raise typer.Exit(_full_check(paths, maps, out or regression.FULL_OUT, workers))
+        out = out or regression.QUICK_OUT
         with _progress_bars() as factory:
             entries = regression.quick_verdicts(paths, out, factory, typer.echo)
         if write:
@@ -268,6 +318,28 @@ def verdicts(
     else:
         typer.echo(f"{len(entries)} figures: verdicts as in {reference}")
     raise typer.Exit(1 if problems else 0)
+
+
+def _full_check(paths: list[Path], maps: str, out: Path, workers: int) -> int:
+    """`pidexp verdicts --check --full`: figures at full length, then every map's guards."""
+    from pidexp.orchestration import regression
+
+    entries = regression.full_verdicts(paths, out, workers, typer.echo)
+    reference = regression.committed_verdicts(list(entries))
+    problems, notes = regression.compare(entries, reference, False, "full length")
+    guard_problems, guard_notes = regression.check_guards(
+        regression.map_configs(maps), out, workers, typer.echo)
+    for line in notes + guard_notes:
+        typer.echo(f"note: {line}")
+    for line in problems + guard_problems:
+        typer.echo(f"error: {line}", err=True)
+    if problems or guard_problems:
+        typer.echo("if intended: run the figure (pidexp run) or the map (pidexp sweep) and "
+                   "commit its results", err=True)
+        return 1
+    typer.echo(f"{len(entries)} figures at full length: verdicts as committed; map guards as "
+               "committed")
+    return 0
 
 
 @app.command()

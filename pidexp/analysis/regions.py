@@ -211,7 +211,8 @@ def slice_region(sweep: SweepConfig, rows: Sequence[dict[str, Any]], name: str) 
     found = samples(sweep, rows, name)
     holding = sum(s.state == HOLDS for s in found)
     missing = sum(s.state == MISSING for s in found)
-    extent = _extent(x_axis, y_axis, len(found), any(s.refined for s in found), missing)
+    fixed = [a for a in axes.values() if a.name not in (spec.x, spec.y)]
+    extent = _extent(x_axis, y_axis, fixed, len(found), any(s.refined for s in found), missing)
     if holding == 0:
         return SliceRegion(name, f"holds nowhere in the map ({extent})", len(found), 0, missing)
     if holding == len(found):
@@ -265,15 +266,19 @@ def _span(axis: Axis, lo: Any, hi: Any) -> str:
     return f"{lo:.4g}–{hi:.4g}{unit}"
 
 
-def _extent(x: Axis, y: Optional[Axis], n: int, refined: bool, missing: int) -> str:
+def _extent(x: Axis, y: Optional[Axis], fixed: list[Axis], n: int, refined: bool,
+            missing: int) -> str:
     def one(axis: Axis) -> str:
         if not axis.numeric:
             return f"{axis.label} " + " / ".join(axis.text(v) for v in axis.values)
         lo, hi = min(axis.values), max(axis.values)
+        if lo == hi:
+            return f"{axis.label} {axis.text(lo)}"
         step = f" step {axis.step:g}" if axis.step else ""
         return f"{axis.label} {_span(axis, lo, hi)}{step}"
 
-    text = one(x) + (f" x {one(y)}" if y is not None else "") + f", {n} points"
+    text = one(x) + (f" x {one(y)}" if y is not None else "")
+    text += "".join(f", {one(a)}" for a in fixed) + f", {n} points"
     if refined:
         text += f", {x.label} refined to half a step at the boundaries"
     if missing:
@@ -312,3 +317,38 @@ def _cell(text: Any) -> Any:
         return json.loads(text) if isinstance(text, str) else text
     except ValueError:
         return text
+
+
+# ----------------------------------------------------------------------------- guards
+
+
+def guard_points(sweep: SweepConfig, rows: Sequence[dict[str, Any]], count: int = 4) -> list[Sample]:
+    """Up to `count` judged points on either side of a boundary, as pairs of x-neighbours
+    (same y) whose hold differs (or, where nothing holds, whose failing claims differ);
+    pairs from different slices first, each slice's middle pair first. Re-running them
+    at full length guards the map's boundaries (`pidexp verdicts --check --full`)."""
+    per_slice: list[list[tuple[Sample, Sample]]] = []
+    for name in sweep.slices:
+        pairs: dict[int, list[tuple[Sample, Sample]]] = {0: [], 1: []}
+        x_axis = next(a for a in slice_axes(sweep.slices[name].grid, sweep.axes)
+                      if a.name == sweep.slices[name].x)
+        for _, group in _by_y(samples(sweep, rows, name)):
+            group = sorted(group, key=lambda s: _order(x_axis, s.x))
+            for a, b in zip(group, group[1:]):
+                if MISSING in (a.state, b.state):
+                    continue
+                if a.state != b.state:
+                    pairs[0].append((a, b))
+                elif a.failed != b.failed:
+                    pairs[1].append((a, b))
+        per_slice.append(pairs[0] or pairs[1])
+    chosen: list[Sample] = []
+    round_ = 0
+    while len(chosen) + 2 <= count and any(len(p) > round_ for p in per_slice):
+        for pairs in per_slice:
+            if len(pairs) > round_ and len(chosen) + 2 <= count:
+                order = sorted(range(len(pairs)), key=lambda i: abs(i - (len(pairs) - 1) / 2))
+                a, b = pairs[order[round_]]
+                chosen += [s for s in (a, b) if s not in chosen]
+        round_ += 1
+    return chosen

@@ -126,6 +126,7 @@ _ALLOWED = {
     "model_attributes_type": "must be a mapping",
     "too_short": "must have at least {min_length} items",
     "too_long": "must have at most {max_length} items",
+    "union_tag_invalid": "must take one of these forms: {expected_tags}",
 }
 
 
@@ -134,7 +135,7 @@ def _show(value: Any) -> str:
 
 
 def _format(source: str, err: Mapping[str, Any], prefix: tuple = ()) -> str:
-    loc = tuple(p for p in err["loc"] if p != "[key]")
+    loc = tuple(p for p in err["loc"] if p != "[key]" and not str(p).startswith("<"))
     kind, ctx = err["type"], err.get("ctx") or {}
     exc = ctx.get("error")
     if isinstance(exc, _Problem):

@@ -9,14 +9,17 @@ from __future__ import annotations
 
 import math
 import re
-from typing import Annotated, Any, Literal, Optional
+from typing import Annotated, Any, Literal, Optional, Union
 
 from pydantic import (
+    BaseModel,
+    Discriminator,
     Field,
     Strict,
     StrictBool,
     StrictInt,
     StrictStr,
+    Tag,
     field_validator,
     model_validator,
 )
@@ -116,7 +119,24 @@ class RangeGrid(_Model):
         return [round(self.start + i * self.step, 9) + 0.0 for i in range(n)]
 
 
-AxisValues = Annotated[list[Real], Field(min_length=1)] | RangeGrid
+def _grid_kind(value: Any) -> str:
+    """Which form a grid value takes, so that an error names that form's problem."""
+    if isinstance(value, dict):
+        return "<cases>" if "cases" in value else "<polar>" if "magnitude" in value else "<range>"
+    if isinstance(value, BaseModel):
+        return {RangeGrid: "<range>", PolarGrid: "<polar>", CaseGrid: "<cases>"}.get(
+            type(value), "<other>")
+    return "<list>"
+
+
+def _one_of(*forms: tuple[Any, str]) -> Any:
+    """A union of grid-value forms picked by `_grid_kind` (tagged: one form's error only;
+    error paths drop the ``<tag>``)."""
+    return Annotated[Union[tuple(Annotated[t, Tag(tag)] for t, tag in forms)],
+                     Discriminator(_grid_kind)]
+
+
+AxisValues = _one_of((Annotated[list[Real], Field(min_length=1)], "<list>"), (RangeGrid, "<range>"))
 
 
 def axis_values(values: Any) -> list:
@@ -127,7 +147,8 @@ def axis_values(values: Any) -> list:
 class PolarGrid(_Model):
     """Grid values of a 3-vector key in polar form: every magnitude x every direction."""
 
-    magnitude: Annotated[list[NonNegReal], Field(min_length=1)] | RangeGrid  # [N] (the key's unit)
+    magnitude: _one_of((Annotated[list[NonNegReal], Field(min_length=1)], "<list>"),
+                       (RangeGrid, "<range>"))  # [N] (the key's unit)
     direction_deg: AxisValues  # [deg] from +x towards +y
     z: Real = 0.0
 
@@ -149,7 +170,8 @@ class CaseGrid(_Model):
     cases: Annotated[dict[StrictStr, dict[StrictStr, Any]], Field(min_length=1)]
 
 
-GridValues = Annotated[list[Any], Field(min_length=1)] | RangeGrid | PolarGrid | CaseGrid
+GridValues = _one_of((Annotated[list[Any], Field(min_length=1)], "<list>"),
+                     (RangeGrid, "<range>"), (PolarGrid, "<polar>"), (CaseGrid, "<cases>"))
 
 
 class AxisLabel(_Model):
@@ -195,9 +217,9 @@ class SweepConfig(_Model):
     or a claim map: `slices`, each its own grid, and the region where every expectation holds.
     """
 
-    grid: dict[StrictStr, Annotated[list[Any], Field(min_length=1)] | RangeGrid | PolarGrid] = (
-        Field(default_factory=dict)
-    )
+    grid: dict[StrictStr, _one_of((Annotated[list[Any], Field(min_length=1)], "<list>"),
+                                  (RangeGrid, "<range>"), (PolarGrid, "<polar>"))] = Field(
+        default_factory=dict)
     plot: Optional[SweepPlotConfig] = None
     slices: dict[StrictStr, SliceConfig] = Field(default_factory=dict)
     # a second pass at the midpoints between x-neighbours whose claims differ

@@ -1,11 +1,16 @@
-"""`pidexp verdicts`: the paper figures at their short CI horizon, against committed verdicts.
+"""`pidexp verdicts`: the paper figures against committed verdicts.
 
 ``results/verdicts.json`` holds, per figure config, the verdict label and the
 outcome of every expectation at the quick horizon (``ci.duration``). Quick runs
 may drop pushes that start after the horizon, so these verdicts are their own
-reference, not the full runs' (those are checked by the slow tests). A figure
-whose label or any outcome changes is a regression: a claim that stopped
-reproducing, or a known failure that started passing.
+reference. A figure whose label or any outcome changes is a regression: a claim
+that stopped reproducing, or a known failure that started passing.
+
+``--full`` runs every figure at full length against its committed
+``results/<figure>/verdict.json``, and the guard points of every claim map
+(`pidexp.analysis.regions.guard_points`: pairs of neighbours on either side of a
+boundary of the committed ``sweep.csv``) at full length against their committed
+outcomes.
 """
 
 from __future__ import annotations
@@ -15,14 +20,19 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, Optional
 
+from pidexp.analysis import regions
 from pidexp.analysis.metrics import clean
+from pidexp.config import load_config
 from pidexp.errors import ExperimentError
-from pidexp.io import write_json_atomic
-from pidexp.orchestration.experiment import plan_experiments, run_experiment
+from pidexp.io import read_csv_rows, write_json_atomic
+from pidexp.orchestration.experiment import plan_experiments, run_experiment, run_experiments
+from pidexp.orchestration.sweep import add_points, map_specs, plan_sweep, run_sweep
 
 REFERENCE = Path("results") / "verdicts.json"
 FIGURE_GLOB = "configs/fig*.yaml"
 QUICK_OUT = Path("results") / "quick"
+FULL_OUT = Path("results") / "full"
+MAP_GLOB = "configs/ablations/*.yaml"
 
 
 def figure_configs(pattern: str = FIGURE_GLOB) -> list[Path]:
@@ -68,7 +78,8 @@ def write_reference(entries: dict[str, dict], path: Path = REFERENCE) -> Path:
 
 
 def compare(
-    entries: dict[str, dict], reference: dict[str, dict], every_figure: bool = True
+    entries: dict[str, dict], reference: dict[str, dict], every_figure: bool = True,
+    horizon: str = "the quick horizon",
 ) -> tuple[list[str], list[str]]:
     """``(problems, notes)``: one problem line per figure whose verdict label or the outcome
     of an expectation in both differs from the reference (none: all agree), one note per
@@ -95,7 +106,7 @@ def compare(
                     new.get(key, "absent"))
                 (changes if key in old and key in new else added).append(line)
         if changes:
-            problems.append(f"{name}: verdict changed at the quick horizon: " + "; ".join(changes))
+            problems.append(f"{name}: verdict changed at {horizon}: " + "; ".join(changes))
         if added:
             notes.append(f"{name}: expectations added or removed: " + "; ".join(added))
     for name in reference if every_figure else ():
@@ -120,3 +131,84 @@ def check(
 ) -> tuple[list[str], list[str]]:
     return compare(entries, load_reference(path), every_figure)
 
+
+
+# ----------------------------------------------------------------------------- full length
+
+
+def full_verdicts(
+    paths: Sequence[Path], out: Path = FULL_OUT, workers: int = 1,
+    log: Callable[[str], None] = lambda line: None,
+) -> dict[str, dict[str, Any]]:
+    """Run every config at full length into ``out/<name>``; name -> entry."""
+    plans = [(cfg, out / cfg.name) for cfg, _ in plan_experiments(paths)]
+    if workers > 1:
+        results = run_experiments(plans, workers, log)
+    else:
+        results = [run_experiment(cfg, d) for cfg, d in plans]
+    entries = {}
+    for path, (cfg, _), (verdict, written) in zip(paths, plans, results):
+        entries[cfg.name] = verdict_entry(path, None, verdict)
+        log(f"{cfg.name}: verdict at full length: {verdict.label} ({written.figure})")
+    return entries
+
+
+def committed_verdicts(names: Sequence[str], results: Path = Path("results")) -> dict[str, dict]:
+    """The committed full-run verdicts ``results/<name>/verdict.json`` as reference entries."""
+    reference = {}
+    for name in names:
+        path = results / name / "verdict.json"
+        if not path.is_file():
+            continue
+        try:
+            data = json.loads(path.read_text(encoding="utf-8"))
+        except (OSError, ValueError) as exc:
+            raise ExperimentError(f"{path}: unreadable: {exc}") from None
+        reference[name] = {"label": data["label"], "duration": None, "items": [
+            {k: i[k] for k in ("variant", "metric", "op", "outcome")} for i in data["items"]]}
+    return reference
+
+
+def map_configs(pattern: str = MAP_GLOB) -> list[Path]:
+    """The study configs that are claim maps (a ``sweep.slices`` block)."""
+    return [p for p in sorted(Path().glob(pattern)) if load_config(p).sweep.slices]
+
+
+def check_guards(
+    paths: Sequence[Path], out: Path = FULL_OUT, workers: int = 1,
+    log: Callable[[str], None] = lambda line: None,
+) -> tuple[list[str], list[str]]:
+    """``(problems, notes)``: run each map's guard points at full length into ``out/<map>``;
+    a problem per point whose outcome (every claim holds, or which fail) differs from the
+    map's committed sweep.csv."""
+    problems, notes = [], []
+    for path in paths:
+        plan = plan_sweep(path)
+        committed = plan.out_dir / "sweep.csv"
+        name, sweep = plan.cfg.name, plan.cfg.sweep
+        if not committed.is_file():
+            notes.append(f"{name}: no committed {committed}: no guard points")
+            continue
+        guards = regions.guard_points(sweep, read_csv_rows(committed))
+        if not guards:
+            notes.append(f"{name}: no boundary in {committed}: no guard points")
+            continue
+        empty = plan._replace(out_dir=out / name, points={}, point_configs={}, runs=[])
+        guard_plan = add_points(empty, map_specs(plan.cfg, [g.point for g in guards]))
+        rows = run_sweep(guard_plan, workers).rows
+        fresh = {(s.point.slice, s.point.coords): s
+                 for slice_name in sweep.slices for s in regions.samples(sweep, rows, slice_name)}
+        for g in guards:
+            now = fresh[(g.point.slice, g.point.coords)]
+            where = ", ".join(f"{k}={v}" for k, v in g.point.coords)
+            was, is_ = _outcome(g), _outcome(now)
+            log(f"{name}: guard {g.point.slice} ({where}): {is_}")
+            if was != is_:
+                problems.append(f"{name}: {g.point.slice} ({where}): {was} -> {is_}")
+    return problems, notes
+
+
+def _outcome(s: regions.Sample) -> str:
+    if s.state == regions.FAILS:
+        return "claims " + " ".join(str(i) for i in s.failed) + " fail"
+    return "every claim holds" if s.state == regions.HOLDS else "missing"

@@ -17,12 +17,11 @@ retries runs that ``failed`` only when asked to.
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import itertools
 import json
 import re
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, NamedTuple, Optional
 
@@ -372,40 +371,3 @@ def _rows(plan: SweepPlan, metrics: dict[int, dict], verdicts: Any,
         m = metrics.get(i, {"status": "pending"})
         rows.append(_row(plan, run, m, labels.get(run.point, ""), claims.get(run.point, pending)))
     return rows
-
-
-@contextlib.contextmanager
-def progress_bar(label: str) -> Iterator[Progress]:
-    """A bar over runs on stderr: done / failed / remaining, elapsed and ETA."""
-    from rich.console import Console
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress as Bar,
-        TextColumn,
-        TimeElapsedColumn,
-        TimeRemainingColumn,
-    )
-
-    bar = Bar(
-        TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-        TextColumn("runs, {task.fields[failed]} failed, {task.fields[remaining]} remaining"),
-        TimeElapsedColumn(), TextColumn("eta"), TimeRemainingColumn(),
-        console=Console(stderr=True),
-    )
-    task = None
-
-    def update(done: int, failed: int, total: int) -> None:
-        nonlocal task
-        if task is None and total == 0:
-            return
-        if task is None:
-            bar.start()
-            task = bar.add_task(label, total=max(total, 1), failed=0, remaining=total)
-        bar.update(task, completed=done, failed=failed, remaining=total - done)
-
-    try:
-        yield update
-    finally:
-        if task is not None:
-            bar.stop()

@@ -1,0 +1,231 @@
+"""Claim maps: slices and their points, the refinement pass, region lines, guard points,
+study files that extend a figure's config, and a small map end to end (real runs)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+from pidexp.analysis import regions
+from pidexp.cli import app
+from pidexp.config import load_config, load_config_dict
+from pidexp.errors import ConfigError
+from pidexp.io import read_csv_rows, write_csv_atomic
+from pidexp.orchestration import regression
+
+MAP = {
+    "name": "m",
+    "expect": [{"metric": "fall", "op": "==", "value": 0}],
+    "sweep": {
+        "axes": {"sim.friction": {"label": "floor friction"},
+                 "terrain.slope_deg": {"label": "slope", "unit": "°"}},
+        "slices": {
+            "plane": {"grid": {"sim.friction": {"start": 0.3, "stop": 0.5, "step": 0.1},
+                               "terrain.slope_deg": [10.0, 15.0, 20.0]},
+                      "set": {"terrain.kind": "slope"},
+                      "x": "sim.friction", "y": "terrain.slope_deg"},
+            "pushes": {"grid": {"disturbances.0.force": {
+                "magnitude": {"start": 20, "stop": 40, "step": 20}, "direction_deg": [0, 90]},
+                "profile": {"cases": {"step": {"disturbances.0.duration": 1.0},
+                                      "ramp": {"disturbances.0.rise": 0.5,
+                                               "disturbances.0.fall": 0.5}}}},
+                       "x": "disturbances.0.force@magnitude", "y": "profile"},
+        },
+    },
+}
+
+
+def sweep_of(data: dict = MAP):
+    return load_config_dict(data, "m").sweep
+
+
+def row(point: regions.MapPoint, failed: str = "", status: str = "complete") -> dict:
+    """A sweep.csv row of a judged point, as the file holds it (JSON text cells)."""
+    r = {"point": regions.point_folder(point), "slice": json.dumps(point.slice),
+         "refined": json.dumps(point.refined), "status": status, "claims": "3",
+         "claims_failed": failed, "claims_missing": ""}
+    r.update({k: json.dumps(v) for k, v in point.coords})
+    return r
+
+
+def plane(x: float, y: float, refined: bool = False) -> regions.MapPoint:
+    return regions.MapPoint("plane", (("sim.friction", x), ("terrain.slope_deg", y)), refined)
+
+
+def test_range_grids_are_uniform_and_rounded() -> None:
+    sweep = sweep_of()
+    assert sweep.slices["plane"].grid["sim.friction"].values() == [0.3, 0.4, 0.5]
+    steps = load_config_dict({"sweep": {"grid": {"sim.friction": {
+        "start": 0.3, "stop": 0.6, "step": 0.02}}}}, "r").sweep.grid["sim.friction"].values()
+    assert len(steps) == 16 and steps[-1] == 0.6 and steps[7] == 0.44
+    with pytest.raises(ConfigError, match=r"sweep\.grid\.x\.stop: 0\.1: must be >= start"):
+        load_config_dict({"sweep": {"grid": {"x": {"start": 0.3, "stop": 0.1, "step": 1}}}}, "r")
+
+
+def test_slices_have_axes_points_and_overrides() -> None:
+    sweep = sweep_of()
+    axes = regions.slice_axes(sweep.slices["pushes"].grid, sweep.axes)
+    assert [a.name for a in axes] == ["disturbances.0.force@magnitude",
+                                      "disturbances.0.force@direction", "profile"]
+    points = regions.map_points(sweep)
+    assert len(points) == 9 + 2 * 2 * 2
+    ramp = next(p for p in points if p.slice == "pushes" and dict(p.coords)["profile"] == "ramp"
+                and dict(p.coords)["disturbances.0.force@direction"] == 90)
+    assert regions.point_overrides(sweep, ramp) == [
+        "disturbances.0.force=[0.0,20.0,0.0]", "disturbances.0.rise=0.5",
+        "disturbances.0.fall=0.5"]
+    assert regions.point_overrides(sweep, plane(0.4, 15.0)) == [
+        'terrain.kind="slope"', "sim.friction=0.4", "terrain.slope_deg=15.0"]
+    assert regions.point_folder(plane(0.4, 15.0)) == "plane__sim.friction-0.4__terrain.slope_deg-15.0"
+    with pytest.raises(ConfigError, match="sweep.slices.plane.x: 'sim.mu': must be an axis"):
+        bad = json.loads(json.dumps(MAP))
+        bad["sweep"]["slices"]["plane"]["x"] = "sim.mu"
+        load_config_dict(bad, "m")
+
+
+def test_refinement_adds_midpoints_where_neighbours_differ() -> None:
+    sweep = sweep_of()
+    rows = [row(plane(0.3, 10.0), "1"), row(plane(0.4, 10.0)), row(plane(0.5, 10.0)),
+            row(plane(0.3, 15.0), "1"), row(plane(0.4, 15.0), "1 2"), row(plane(0.5, 15.0), "1 2"),
+            row(plane(0.3, 20.0), "1"), row(plane(0.4, 20.0), "1"), row(plane(0.5, 20.0), "1")]
+    extra = regions.refinement(sweep, rows)
+    assert extra == [plane(0.35, 10.0, True), plane(0.35, 15.0, True)]  # other failing claims too
+    rows.append(row(extra[0]))
+    assert regions.refinement(sweep, rows) == extra  # from the first pass only
+
+
+def test_region_lines_state_intervals_per_value_of_y() -> None:
+    sweep = sweep_of()
+    rows = [row(plane(0.3, 10.0), "1"), row(plane(0.4, 10.0)), row(plane(0.5, 10.0)),
+            row(plane(0.35, 10.0, True)),
+            row(plane(0.3, 15.0), "1"), row(plane(0.4, 15.0)), row(plane(0.5, 15.0)),
+            row(plane(0.3, 20.0)), row(plane(0.4, 20.0), "1"), row(plane(0.5, 20.0), "2")]
+    region = regions.slice_region(sweep, rows, "plane")
+    assert region.line == (
+        "holds for floor friction 0.35–0.5 at slope 10°; 0.4–0.5 at slope 15°; 0.3 at slope 20° "
+        "(floor friction 0.3–0.5 step 0.1 x slope 10–20°, 10 points, floor friction refined to "
+        "half a step at the boundaries)")
+    assert (region.points, region.holding, region.missing) == (10, 6, 0)
+
+    rows = [row(plane(x, y), "1") for x in (0.3, 0.4, 0.5) for y in (10.0, 15.0, 20.0)]
+    rows[4] = row(plane(0.4, 15.0), "", status="failed")
+    nowhere = regions.slice_region(sweep, rows, "plane")
+    assert nowhere.line == ("holds nowhere in the map (floor friction 0.3–0.5 step 0.1 x slope "
+                            "10–20°, 9 points, 1 did not complete)")
+    same = [row(plane(x, y), "" if x < 0.45 else "1") for x in (0.3, 0.4, 0.5)
+            for y in (10.0, 15.0, 20.0)]
+    assert regions.slice_region(sweep, same, "plane").line.startswith(
+        "holds for floor friction 0.3–0.4 at slope 10–20° (")
+
+
+def test_guard_points_straddle_a_boundary() -> None:
+    sweep = sweep_of()
+    rows = [row(plane(x, y), "" if x < 0.35 + (y > 12) * 0.1 else "1")
+            for x in (0.3, 0.4, 0.5) for y in (10.0, 15.0, 20.0)]
+    guards = regions.guard_points(sweep, rows)
+    assert len(guards) == 4
+    pairs = [guards[:2], guards[2:]]
+    for a, b in pairs:
+        assert a.y == b.y and {a.state, b.state} == {"holds", "fails"}
+    assert [g.point for g in guards[:2]] == [plane(0.4, 15.0), plane(0.5, 15.0)]  # the middle y
+
+
+def test_studies_extend_a_figure_config(tmp_path: Path) -> None:
+    (tmp_path / "fig.yaml").write_text(yaml.safe_dump({
+        "name": "figx", "description": "the figure", "duration": 2.0,
+        "sim": {"friction": 0.5}, "controller": {"mu": 0.45, "use_fext_hat": False},
+        "variants": {"a": {}, "b": {"controller": {"use_fext_hat": True}}},
+        "expect": [{"metric": "fall", "variant": "a", "op": "==", "value": 0}]}))
+    (tmp_path / "ablations").mkdir()
+    study = tmp_path / "ablations" / "study.yaml"
+    study.write_text("extends: ../fig.yaml\nduration: 1.0\ncontroller: {mu: null, "
+                     "mu_fraction: 0.9}\n")
+    cfg = load_config(study)
+    assert cfg.name == "study" and cfg.description == ""  # not the figure's
+    assert cfg.duration == 1.0 and cfg.controller.mu == 0.45 and not cfg.controller.use_fext_hat
+    assert list(cfg.variants) == ["a", "b"] and cfg.expect[0].variant == "a"
+    study.write_text("extends: ../fig.yaml\nvariants: null\nexpect: [{metric: fall, op: '==', "
+                     "value: 0}]\n")
+    assert load_config(study).variants == {} and load_config(study).expect[0].variant is None
+    study.write_text("extends: study.yaml\n")
+    with pytest.raises(ConfigError, match="a cycle of extends"):
+        load_config(study)
+    study.write_text("extends: ../nothing.yaml\n")
+    with pytest.raises(ConfigError, match="nothing.yaml: no such file"):
+        load_config(study)
+
+
+FIGURE = """\
+name: tinyfig
+description: "standing on a slope"
+duration: 0.2
+terrain: {kind: slope, slope_deg: 10.0}
+sim: {friction: 0.5}
+controller: {mu: 0.45}
+expect:
+  - {metric: cone_max_measured, op: "<", value: 0.6, description: "feet inside 60 % of their cone"}
+  - {metric: fall, op: "==", value: 0, description: "the robot keeps standing"}
+ci: {duration: 0.1}
+"""
+
+TINY_MAP = """\
+extends: ../tinyfig.yaml
+description: "where the feet stay inside 60 % of their cone"
+controller: {mu: null, mu_fraction: 0.9}
+sweep:
+  figure: tinyfig
+  refine: true
+  axes: {sim.friction: {label: floor friction}}
+  slices:
+    friction:
+      grid: {sim.friction: [0.4, 0.7], terrain.slope_deg: [5.0]}
+      x: sim.friction
+"""
+
+
+def test_a_small_map_end_to_end(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Runs, refinement, regions.json, the figure's verdict, the plot and the guards."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "configs" / "ablations").mkdir(parents=True)
+    (tmp_path / "configs" / "tinyfig.yaml").write_text(FIGURE)
+    study = tmp_path / "configs" / "ablations" / "tinymap.yaml"
+    study.write_text(TINY_MAP)
+    figure = CliRunner().invoke(app, ["run", "configs/tinyfig.yaml"])
+    assert figure.exit_code == 1, figure.output  # at its own point the cone claim fails
+
+    result = CliRunner().invoke(app, ["sweep", str(study)])
+    assert result.exit_code == 0, result.output
+    out = tmp_path / "results" / "ablations" / "tinymap"
+    rows = read_csv_rows(out / "sweep.csv")
+    assert [(r["sim.friction"], r["refined"], r["claims_failed"]) for r in rows] == [
+        ("0.4", "false", "1"), ("0.7", "false", ""), ("0.55", "true", "1")]  # the midpoint
+    assert all(float(r["cone_max_measured"]) > 0.6 for r in rows if r["claims_failed"])
+    line = ("holds for floor friction 0.7 (floor friction 0.4–0.7, terrain.slope_deg 5, 3 "
+            "points, floor friction refined to half a step at the boundaries)")
+    assert line in result.output
+    stored = json.loads((out / "regions.json").read_text())
+    assert stored["figure"] == "tinyfig" and stored["runs"] == 3 and stored["ran_now"] == 3
+    assert [s["line"] for s in stored["slices"]] == [line]
+    assert (out / "tinymap.png").stat().st_size > 10_000
+
+    verdict = json.loads((tmp_path / "results" / "tinyfig" / "verdict.json").read_text())
+    assert [(r["map"], r["slice"], r["line"], r["plot"]) for r in verdict["regions"]] == [
+        ("tinymap", "friction", line, "ablations/tinymap/tinymap.png")]
+    again = CliRunner().invoke(app, ["run", "configs/tinyfig.yaml"])  # a figure run keeps them
+    assert again.exit_code == 1
+    verdict = json.loads((tmp_path / "results" / "tinyfig" / "verdict.json").read_text())
+    assert verdict["regions"][0]["line"] == line and verdict["label"] == "failed"
+
+    problems, notes = regression.check_guards([study], tmp_path / "full")
+    assert (problems, notes) == ([], [])
+    guards = read_csv_rows(tmp_path / "full" / "tinymap" / "sweep.csv")
+    assert sorted(r["sim.friction"] for r in guards) == ["0.55", "0.7"]  # either side
+    changed = [dict(r, claims_failed="2") if r["sim.friction"] == "0.7" else r for r in rows]
+    write_csv_atomic(out / "sweep.csv", changed)
+    problems, _ = regression.check_guards([study], tmp_path / "full")
+    assert problems == ["tinymap: friction (sim.friction=0.7, terrain.slope_deg=5.0): "
+                        "claims 2 fail -> every claim holds"]
