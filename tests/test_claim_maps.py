@@ -229,3 +229,10 @@ def test_a_small_map_end_to_end(tmp_path: Path, monkeypatch: pytest.MonkeyPatch)
     problems, _ = regression.check_guards([study], tmp_path / "full")
     assert problems == ["tinymap: friction (sim.friction=0.7, terrain.slope_deg=5.0): "
                         "claims 2 fail -> every claim holds"]
+
+    report = CliRunner().invoke(app, ["report", "results"])
+    assert report.exit_code == 0, report.output
+    md = (tmp_path / "results" / "REPORT.md").read_text()
+    assert "![claim map of tinyfig](ablations/tinymap/tinymap.png)" in md
+    assert f"- tinymap, friction: {line}" in md
+    assert "class='beside'" in (tmp_path / "results" / "report.html").read_text()

@@ -44,6 +44,8 @@ class Section(NamedTuple):
     verdict: Optional[str]
     paragraphs: list[str]
     tables: list[tuple[str, Table]]  # (caption, table)
+    maps: tuple[Path, ...] = ()  # the region plots of the figure's claim maps, beside its image
+    regions: tuple[str, ...] = ()  # one line per slice of its maps
 
 
 def fmt(value: Any) -> str:
@@ -93,8 +95,12 @@ def figure_section(results: Path, exp_dir: Path) -> Section:
     tables = [("The paper's claims", claims)]
     if metrics.rows:
         tables.append(("Key metrics", metrics))
+    found = verdict.get("regions") or []
+    maps = tuple(dict.fromkeys(Path(r["plot"]) for r in found
+                               if r.get("plot") and (results / r["plot"]).is_file()))
+    lines = tuple(f"{r.get('map')}, {r.get('slice')}: {r.get('line')}" for r in found)
     return Section(name, "figure", image.relative_to(results) if image.is_file() else None,
-                   verdict.get("label"), paragraphs, tables)
+                   verdict.get("label"), paragraphs, tables, maps, lines)
 
 
 def sweep_section(results: Path, sweep_dir: Path) -> Section:
@@ -183,6 +189,11 @@ def render_markdown(sections: list[Section]) -> str:
         lines += [f'<a id="{_anchor(s.title)}"></a>', "", heading, ""]
         if s.image is not None:
             lines += [f"![{s.title}]({s.image.as_posix()})", ""]
+        lines += [f"![claim map of {s.title}]({m.as_posix()})" for m in s.maps] + (
+            [""] if s.maps else [])
+        if s.regions:
+            lines += ["**Where every claim holds** (claim maps):", ""]
+            lines += [f"- {_md_escape(r)}" for r in s.regions] + [""]
         for p in s.paragraphs:
             lines += [_md_escape(p), ""]
         for caption, table in s.tables:
@@ -209,7 +220,8 @@ table{border-collapse:collapse;margin:.5em 0 1.5em;font-size:.85em}
 td,th{border:1px solid #ccc;padding:.25em .5em;text-align:left}th{background:#f2f2f2}
 img{max-width:100%;border:1px solid #ddd}.v{padding:.1em .5em;border-radius:.3em}
 .reproduced{background:#c8efc8}.not-reproduced{background:#fde8b0}.failed{background:#f6c0c0}
-.no-expectations{background:#e0e0e0}"""
+.no-expectations{background:#e0e0e0}
+.beside{display:flex;gap:1em;align-items:flex-start}.beside img{max-width:50%}"""
 
 
 def render_html(sections: list[Section], results: Path, embed: bool) -> str:
@@ -225,12 +237,16 @@ def render_html(sections: list[Section], results: Path, embed: bool) -> str:
     for s in sections:
         parts.append(f"<h2 id='{_anchor(s.title)}'>{e(s.title)} "
                      f"{_badge(s.verdict) if s.verdict else '(sweep)'}</h2>")
-        if s.image is not None:
-            src = s.image.as_posix()
-            if embed:
-                data = base64.b64encode((results / s.image).read_bytes()).decode()
-                src = f"data:image/png;base64,{data}"
-            parts.append(f"<p><img src='{e(src)}' alt='{e(s.title)}'></p>")
+        images = ([(s.image, s.title)] if s.image is not None else []) + [
+            (m, f"claim map of {s.title}") for m in s.maps]
+        if images:
+            cls = " class='beside'" if len(images) > 1 else ""
+            parts.append(f"<div{cls}>" + "".join(
+                f"<img src='{e(_src(results, path, embed))}' alt='{e(alt)}'>"
+                for path, alt in images) + "</div>")
+        if s.regions:
+            parts.append("<p><b>Where every claim holds</b> (claim maps):</p><ul>"
+                         + "".join(f"<li>{e(r)}</li>" for r in s.regions) + "</ul>")
         parts += [f"<p>{e(p)}</p>" for p in s.paragraphs]
         for caption, table in s.tables:
             parts.append(f"<p><b>{e(caption)}</b></p><table><tr>"
@@ -240,6 +256,12 @@ def render_html(sections: list[Section], results: Path, embed: bool) -> str:
             parts.append("</table>")
     parts.append("</body></html>")
     return "\n".join(parts)
+
+
+def _src(results: Path, image: Path, embed: bool) -> str:
+    if not embed:
+        return image.as_posix()
+    return "data:image/png;base64," + base64.b64encode((results / image).read_bytes()).decode()
 
 
 def _badge(label: str) -> str:
