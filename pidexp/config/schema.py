@@ -282,7 +282,7 @@ class ExperimentConfig(_Model):
         fraction = controller.get("mu_fraction")
         if fraction is None:
             return data
-        if "mu" in controller:
+        if controller.get("mu") is not None:
             allowed = "is derived from controller.mu_fraction: give one of them (mu_fraction: null)"
             raise _Problem(("controller", "mu"), controller["mu"], allowed)
         sim = data.get("sim")

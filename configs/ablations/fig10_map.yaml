@@ -1,0 +1,31 @@
+# Claim map of Fig. 10: where does the paper's claim hold? "Without tau_c the contact
+# forces leave the friction cones, the feet slide and the robot falls; with tau_c the
+# forces stay inside and the robot stands." The paper states the slope (15 deg) but not
+# the friction; our figure config chose 0.5, where without tau_c nothing slides.
+#
+# The figure's own config (both variants, all six claims, 6 s), with the QP's mu tied
+# to the floor: mu = 0.9 x sim.friction (the figure's 0.45 of 0.5), so that no grid
+# point gives the QP more friction than the floor has.
+# One slice: floor friction 0.30-0.60 (step 0.02) x slope 10-20 deg (step 2), both
+# variants at every point (192 runs), then a refinement pass at the friction midpoints
+# where neighbouring points differ (the boundary to 0.01).
+#
+# Run (one command; resumes, and rewrites results/fig10_slope_stand/verdict.json's regions):
+#   pidexp sweep configs/ablations/fig10_map.yaml --workers 2
+extends: ../fig10_slope_stand.yaml
+description: "Fig. 10's claims over floor friction x slope (QP mu = 0.9 x floor friction)"
+controller: {mu: null, mu_fraction: 0.9}
+sweep:
+  figure: fig10_slope_stand
+  refine: true
+  axes:
+    sim.friction: {label: floor friction}
+    terrain.slope_deg: {label: slope, unit: "°"}
+  slices:
+    friction_slope:
+      title: "floor friction x slope (QP mu = 0.9 x floor friction)"
+      grid:
+        sim.friction: {start: 0.30, stop: 0.60, step: 0.02}
+        terrain.slope_deg: {start: 10.0, stop: 20.0, step: 2.0}
+      x: sim.friction
+      y: terrain.slope_deg
