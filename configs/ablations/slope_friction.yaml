@@ -12,7 +12,7 @@
 # With mu = 0.27 the QP holds them at 0.24 and the robot stands (slip < 0.001 mm).
 # Run: pidexp sweep configs/ablations/slope_friction.yaml --workers 2
 name: slope_friction
-description: "slope angle x friction x constrained-space control: where the robot holds (QP mu = 0.9 x friction)"
+description: "slope x friction x tau_c on / off (QP mu = 0.9 x friction): where the robot holds"
 duration: 2.0
 terrain:
   kind: slope

@@ -1,6 +1,6 @@
 name: slope_friction
-description: 'slope angle x friction x constrained-space control: where the robot
-  holds'
+description: 'slope x friction x tau_c on / off (QP mu = 0.9 x friction): where the
+  robot holds'
 scenario: stand
 figure: null
 duration: 2.0
@@ -30,7 +30,7 @@ terrain:
     - -0.6
     - 0.6
 controller:
-  mu: 0.45
+  mu_fraction: 0.9
   friction_margin: 0.0
   pyramid: inscribed
   epsilon: 1.0e-10
@@ -187,3 +187,7 @@ sweep:
     facet: controller.constrained_space
     metrics:
     - cone_max_measured
+  slices: {}
+  refine: false
+  figure: null
+  axes: {}
