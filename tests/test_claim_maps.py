@@ -236,3 +236,5 @@ def test_a_small_map_end_to_end(tmp_path: Path, monkeypatch: pytest.MonkeyPatch)
     assert "![claim map of tinyfig](ablations/tinymap/tinymap.png)" in md
     assert f"- tinymap, friction: {line}" in md
     assert "class='beside'" in (tmp_path / "results" / "report.html").read_text()
+    assert "## tinymap (sweep)" in md and "| friction | 3 | 1 | 0 |" in md
+    assert f"- friction: {line}" in md

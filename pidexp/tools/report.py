@@ -17,6 +17,7 @@ import math
 from pathlib import Path
 from typing import Any, NamedTuple, Optional
 
+from pidexp.analysis.region_files import REGIONS_JSON
 from pidexp.errors import ExperimentError
 from pidexp.io import read_csv_rows, write_text_atomic
 
@@ -104,7 +105,10 @@ def figure_section(results: Path, exp_dir: Path) -> Section:
 
 
 def sweep_section(results: Path, sweep_dir: Path) -> Section:
-    """A sweep folder: its plot, a count of what held, a table of its runs."""
+    """A sweep folder: its plot, a count of what held, a table of its runs (a claim map:
+    its region lines and a table of its slices instead, the runs are in its sweep.csv)."""
+    if (sweep_dir / REGIONS_JSON).is_file():
+        return map_section(results, sweep_dir)
     rows = read_csv_rows(sweep_dir / "sweep.csv")
     fixed = {"point", "variant", "reason", "run_dir"} | set(SWEEP_COLUMNS)
     metric_like = {"completed", "fall_time", "cone_max_pred", "torso_dev_max",
@@ -129,6 +133,21 @@ def sweep_section(results: Path, sweep_dir: Path) -> Section:
     image = sweep_dir / f"{name}.png"
     return Section(name, "sweep", image.relative_to(results) if image.is_file() else None, None,
                    paragraphs, [("Runs", table)])
+
+
+def map_section(results: Path, map_dir: Path) -> Section:
+    """A claim map's folder: its region plot, one line per slice, where it was computed."""
+    data = json.loads((map_dir / REGIONS_JSON).read_text(encoding="utf-8"))
+    table = Table(["slice", "points", "every claim holds", "did not complete"], [
+        [s.get("slice", ""), fmt(s.get("points")), fmt(s.get("holding")), fmt(s.get("missing"))]
+        for s in data.get("slices", [])])
+    paragraphs = [p for p in (_description(map_dir),) if p] + [
+        f"Claim map of {data.get('figure')}: {fmt(data.get('runs'))} runs, computed on "
+        f"{data.get('computed_on') or 'an unknown commit'} (runs in sweep.csv)."]
+    lines = tuple(f"{s.get('slice')}: {s.get('line')}" for s in data.get("slices", []))
+    image = map_dir / (data.get("plot") or f"{map_dir.name}.png")
+    return Section(map_dir.name, "sweep", image.relative_to(results) if image.is_file() else None,
+                   None, paragraphs, [("Slices", table)], regions=lines)
 
 
 def _description(folder: Path) -> str:
