@@ -93,9 +93,11 @@ def test_refinement_adds_midpoints_where_neighbours_differ() -> None:
             row(plane(0.3, 15.0), "1"), row(plane(0.4, 15.0), "1 2"), row(plane(0.5, 15.0), "1 2"),
             row(plane(0.3, 20.0), "1"), row(plane(0.4, 20.0), "1"), row(plane(0.5, 20.0), "1")]
     extra = regions.refinement(sweep, rows)
-    assert extra == [plane(0.35, 10.0, True), plane(0.35, 15.0, True)]  # other failing claims too
+    assert extra == [plane(0.35, 10.0, True)]  # the region's boundary only
     rows.append(row(extra[0]))
     assert regions.refinement(sweep, rows) == extra  # from the first pass only
+    nowhere = [r for r in rows if r["claims_failed"]]  # nothing holds: where claims flip
+    assert regions.refinement(sweep, nowhere) == [plane(0.35, 15.0, True)]
 
 
 def test_region_lines_state_intervals_per_value_of_y() -> None:

@@ -6,9 +6,10 @@
 # The figure's own config (both variants, all six claims, 6 s), with the QP's mu tied
 # to the floor: mu = 0.9 x sim.friction (the figure's 0.45 of 0.5), so that no grid
 # point gives the QP more friction than the floor has.
-# One slice: floor friction 0.30-0.60 (step 0.02) x slope 10-20 deg (step 2), both
-# variants at every point (192 runs), then a refinement pass at the friction midpoints
-# where neighbouring points differ (the boundary to 0.01).
+# Two slices: floor friction 0.30-0.60 (step 0.02) x slope 10-20 deg (step 2), both
+# variants at every point (192 runs), and the same frictions at the figure's 15 deg
+# (32 runs); then a refinement pass at the friction midpoints where neighbouring points
+# differ (the boundary to 0.01).
 #
 # Run (one command; resumes, and rewrites results/fig10_slope_stand/verdict.json's regions):
 #   pidexp sweep configs/ablations/fig10_map.yaml --workers 2
@@ -29,3 +30,9 @@ sweep:
         terrain.slope_deg: {start: 10.0, stop: 20.0, step: 2.0}
       x: sim.friction
       y: terrain.slope_deg
+    friction_at_15:
+      title: "floor friction at the figure's 15° slope"
+      grid:
+        sim.friction: {start: 0.30, stop: 0.60, step: 0.02}
+        terrain.slope_deg: [15.0]
+      x: sim.friction

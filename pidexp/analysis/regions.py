@@ -9,8 +9,8 @@ known failures included: the region is where the paper's claim holds, whatever t
 figure's own point says. A point whose runs did not complete is ``missing`` (not a hold).
 
 With ``sweep.refine`` a second pass runs the midpoint between every two neighbours
-along x (same y) of the first pass whose claims differ (a different hold, or other
-failing claims), so each boundary is known to half a step.
+along x (same y) of the first pass on either side of the region's boundary (where
+nothing holds: whose failing claims differ), so each boundary is known to half a step.
 
 The region of a slice is stated along x for each value of y: the x-intervals of grid
 points where every claim holds, e.g. ``floor friction 0.30-0.36 at slope 10-12°``. An
@@ -182,17 +182,21 @@ def samples(sweep: SweepConfig, rows: Iterable[dict[str, Any]], name: str) -> li
 
 def refinement(sweep: SweepConfig, rows: Sequence[dict[str, Any]]) -> list[MapPoint]:
     """The second pass: the midpoint between every two first-pass x-neighbours (same y)
-    whose claims differ, on every slice with a numeric x axis."""
+    on either side of the region's boundary (one holds, the other not), on every slice
+    with a numeric x axis; in a slice where nothing holds, between neighbours whose
+    failing claims differ (where each claim flips)."""
     out = []
     for name, spec in sweep.slices.items():
         x_axis = next(a for a in slice_axes(spec.grid, sweep.axes) if a.name == spec.x)
         if not x_axis.numeric:
             continue
         first = [s for s in samples(sweep, rows, name) if not s.refined]
+        anywhere = any(s.state == HOLDS for s in first)
         for _, group in _by_y(first):
             group = sorted(group, key=lambda s: s.x)
             for a, b in zip(group, group[1:]):
-                if (a.state, a.failed) == (b.state, b.failed):
+                if MISSING in (a.state, b.state) or (
+                        a.state == b.state if anywhere else a.failed == b.failed):
                     continue
                 mid = round((a.x + b.x) / 2, 9) + 0.0
                 coords = tuple((k, mid if k == spec.x else v) for k, v in a.point.coords)

@@ -63,13 +63,13 @@ def plot_map(path: Path, cfg: Any, rows: list[dict[str, Any]]) -> Path:
         legend = fig.add_subplot(grid[nrows, :])
         legend.axis("off")
         handles = [Patch(color=HOLD_COLOR, label="every claim holds"),
-                   Patch(color=FAIL_CMAP(0.35), label="one claim fails (its number)"),
-                   Patch(color=FAIL_CMAP(0.85), label="every claim fails"),
+                   Patch(color=FAIL_CMAP(0.3), label="one claim fails"),
+                   Patch(color=FAIL_CMAP(0.85), label="every claim fails (darker: more fail)"),
                    Patch(color=MISSING_COLOR, label="a run did not complete")]
         legend.legend(handles=handles, loc="upper left", ncols=4, frameon=False, fontsize=8.5)
         text = "\n".join(line for c in claims for line in textwrap.wrap(c, 150,
                                                                         subsequent_indent="    "))
-        legend.text(0.0, 0.62, "claims of the figure (cell numbers: the ones that fail there; "
+        legend.text(0.0, 0.72, "claims of the figure (cell numbers: the ones that fail there; "
                     "the star: the figure's own point):\n" + text, transform=legend.transAxes,
                     va="top", fontsize=8)
         title = cfg.name + (f" — {cfg.description}" if cfg.description else "")
@@ -124,7 +124,7 @@ def _cartesian(ax, found: list[Sample], x: Axis, y: Optional[Axis], n_claims: in
             ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, facecolor=_color(s, n_claims),
                                    edgecolor="white", lw=0.6))
             ax.text(xc, (y0 + y1) / 2, _label(s), ha="center", va="center", fontsize=small,
-                    rotation=90 if s.refined or len(_label(s)) > 4 else 0)
+                    rotation=90 if s.refined and len(_label(s)) > 1 else 0)
     if star is not None:
         sx, sy = star
         ax.plot(_positions(x, [sx]), _positions(y, [sy]) if y is not None else [0.0], marker="*",
