@@ -59,6 +59,7 @@ def run_map(
 ) -> MapResult:
     """Both passes of a map, then its regions (regions.json, the figure's verdict.json)."""
     start = time.perf_counter()
+    commit = source_commit()  # of the code the runs use (before anything may change it)
     sweep = plan.cfg.sweep
     passes = [("first pass", plan)]
     ran = 0
@@ -77,7 +78,7 @@ def run_map(
     payload = {
         "map": plan.cfg.name,
         "figure": sweep.figure,
-        "computed_on": source_commit(),
+        "computed_on": commit,
         "runs": len(plan.runs),
         "ran_now": ran,
         "wall_s": time.perf_counter() - start,
