@@ -56,8 +56,9 @@ def cone_picture(ax, df: pd.DataFrame, foot: str, cfg: Any, fn_max: float) -> No
     ax.plot([0, -mu * top], [0, top], color=CONE_COLOR, ls="--", lw=1)
     if loaded.any():
         ax.plot(np.where(loaded, ft, np.nan), np.where(loaded, fn, np.nan), color="0.55", lw=0.8)
-        usage = np.where(loaded, column(df, f"cone_{foot}"), np.nan)
-        worst = int(np.nanargmax(usage))
+        usage = column(df, f"cone_{foot}")
+        usage = np.where(loaded & np.isfinite(usage), usage, np.nan)  # inf: no normal force
+        worst = int(np.nanargmax(usage)) if np.isfinite(usage).any() else int(np.argmax(loaded))
         color = "tab:red" if usage[worst] > 1 else P.GRF_COLOR
         ax.annotate("", xy=(ft[worst], fn[worst]), xytext=(0, 0),
                     arrowprops=dict(arrowstyle="-|>", color=color, lw=2))
@@ -87,13 +88,19 @@ def slip_panel(ax, df: pd.DataFrame, limit: float = 0.003) -> None:
     ax.set_ylabel("slip since stance began [mm]")
 
 
+def _fn_scale(df: pd.DataFrame, foot: str) -> float:
+    """The scale of a foot's cone picture: the 99th percentile of its loaded normal force
+    (the impacts of a falling robot last a few ticks and would squash the cone)."""
+    fn = column(df, f"grf_{foot}_z")[loaded_mask(df, foot)]
+    fn = fn[np.isfinite(fn)]
+    return float(np.percentile(fn, 99)) if fn.size else 1.0
+
+
 def cone_figure(frames: P.Frames, titles: dict[str, str], cfg: Any, pictures: bool) -> Figure:
     """Per variant: each foot's force in its cone (optional), cone usage and slip over time."""
     n = len(frames)
     fig = plt.figure(figsize=(7.2 * n + 2.4, 11.5 if pictures else 8), layout="constrained")
     subfigs = np.atleast_1d(fig.subfigures(1, n, wspace=0.03))
-    fn_max = max((np.nanmax(column(df, f"grf_{f}_z")) for df in frames.values()
-                  if df is not None for f in FEET), default=1.0)
     rows = [0.9, 1, 1] if pictures else [1, 1]
     time_axes = []
     for sub, (name, df) in zip(subfigs, frames.items()):
@@ -105,7 +112,8 @@ def cone_figure(frames: P.Frames, titles: dict[str, str], cfg: Any, pictures: bo
                      else "black")
         r = 0
         if pictures:
-            for i, foot in enumerate(FEET):
+            fn_max = max(_fn_scale(df, f) for f in FEET) if df is not None else 1.0
+            for i, foot in enumerate(FEET):  # one scale per variant: its own loads
                 ax = sub.add_subplot(grid[0, i])
                 if df is None:
                     P.no_data(ax)

@@ -223,6 +223,18 @@ sweep:
       set: {}
       x: sim.friction
       y: terrain.slope_deg
+    friction_at_15:
+      title: floor friction at the figure's 15° slope
+      grid:
+        sim.friction:
+          start: 0.3
+          stop: 0.6
+          step: 0.02
+        terrain.slope_deg:
+        - 15.0
+      set: {}
+      x: sim.friction
+      y: null
   refine: true
   figure: fig10_slope_stand
   axes:
