@@ -15,7 +15,7 @@ from pidexp.config.parsing import parse_yaml
 from pidexp.errors import ConfigError
 from pidexp.io import read_csv_rows
 from pidexp.orchestration.runner import Simulation, run_variant
-from pidexp.orchestration.sweep import plan_sweep
+from pidexp.orchestration.sweep import plan_sweep, run_sweep
 
 
 def tied(**extra) -> dict:
@@ -125,3 +125,18 @@ def test_sweep_takes_set_and_duration(tmp_path: Path) -> None:
                                    "--out", str(tmp_path / "no")])
     assert bad.exit_code == 2 and "controller.mux: unknown key" in bad.output
     assert not (tmp_path / "no").exists()
+
+
+def test_a_changed_claim_rejudges_a_sweep_without_running_it(tmp_path: Path) -> None:
+    study = tmp_path / "opts.yaml"
+    study.write_text(STUDY + "expect:\n  - {metric: fall, op: '==', value: 0}\n")
+    out = tmp_path / "out"
+    first = run_sweep(plan_sweep(study, (), out, duration=0.05))
+    assert first.ran == 2 and [r["claims_failed"] for r in first.rows] == ["", ""]
+    study.write_text(STUDY.replace('name: opts', 'name: opts\ndescription: "judged again"')
+                     + "expect:\n  - {metric: fall, op: '==', value: 1}\n")
+    again = run_sweep(plan_sweep(study, (), out, duration=0.05))
+    assert (again.ran, again.skipped) == (0, 2)
+    assert [r["claims_failed"] for r in again.rows] == ["1", "1"]
+    moved = run_sweep(plan_sweep(study, (), out, duration=0.06))  # a change that makes runs
+    assert moved.ran == 2

@@ -232,6 +232,11 @@ def add_points(plan: SweepPlan, specs: Sequence[PointSpec]) -> SweepPlan:
 # ----------------------------------------------------------------------------- running
 
 
+JUDGING_KEYS = ("expect", "description")
+"""Config keys that judge or describe a run without changing it: a finished run whose
+config differs only in them is reused (its point is judged again by the new claims)."""
+
+
 def previous_state(run: SweepRun) -> str:
     """``complete`` / ``failed`` / ``interrupted`` / ``missing`` / ``stale`` (other config)."""
     metrics = load_metrics(run.run_dir)
@@ -242,7 +247,11 @@ def previous_state(run: SweepRun) -> str:
         stored = load_config(run.run_dir / "config.yaml").model_dump(mode="json")
     except ConfigError:
         return "stale"
-    return status if stored == run.cfg.model_dump(mode="json") else "stale"
+    return status if _made_by(stored) == _made_by(run.cfg.model_dump(mode="json")) else "stale"
+
+
+def _made_by(dumped: dict[str, Any]) -> dict[str, Any]:
+    return {k: v for k, v in dumped.items() if k not in JUDGING_KEYS}
 
 
 def _row(plan: SweepPlan, run: SweepRun, metrics: dict, verdict_label: str,
