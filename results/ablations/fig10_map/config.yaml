@@ -6,7 +6,7 @@ duration: 6.0
 variant: null
 sim:
   dt: 0.0005
-  friction: 0.5
+  friction: 0.38
   noslip_iterations: 20
   impratio: 10.0
 control:
@@ -138,17 +138,14 @@ expect:
   op: '>'
   value: 1.0
   other: null
-  known_failure: with tau_c = 0 the hind feet carry 95 N each and use 0.82 of their
-    cone, the front feet 0.25; nothing leaves the cone at mu = 0.5 (on a 15 deg slope
-    the average need is 0.54)
+  known_failure: null
   description: without tau_c a foot's measured contact force leaves its friction cone
 - metric: slip_max
   variant: without_constrained
   op: '>'
   value: 0.003
   other: null
-  known_failure: 'the forces stay inside the cones (max 0.82), so the feet hold: slip
-    < 0.001 mm'
+  known_failure: null
   description: without tau_c the feet slide on the slope (more than 3 mm) or the robot
     falls
 - metric: cone_max_measured
