@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import copy
+import os
+import stat
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
@@ -12,6 +14,7 @@ import yaml
 from pidexp.config.overrides import apply_overrides
 from pidexp.config.parsing import _one_line, _validate, parse_yaml
 from pidexp.config.schema import _NAME, ExperimentConfig
+from pidexp.config.yamltext import MAX_CHARS
 from pidexp.errors import ConfigError
 
 
@@ -38,7 +41,14 @@ def load_config(path: str | Path, overrides: Iterable[str] = ()) -> ExperimentCo
     """Read, override and validate one experiment YAML file."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        # O_NONBLOCK: opening a FIFO does not wait for a writer (regular files ignore it)
+        with open(os.open(path, os.O_RDONLY | os.O_NONBLOCK), "rb") as f:
+            if not stat.S_ISREG(os.fstat(f.fileno()).st_mode):
+                raise ConfigError(f"{path}: not a regular file")
+            data = f.read(MAX_CHARS + 1)
+        if len(data) > MAX_CHARS:
+            raise ConfigError(f"{path}: larger than a config may be ({MAX_CHARS} bytes)")
+        text = data.decode("utf-8")
     except FileNotFoundError:
         raise ConfigError(f"{path}: no such file") from None
     except IsADirectoryError:

@@ -1,5 +1,7 @@
-"""YAML text -> a validated config, and every validation problem as one line
-``<file>: <dotted.key>: <bad value>: <what is allowed>`` (a `pidexp.errors.ConfigError`)."""
+"""Data -> a validated config, and every validation problem as one line
+``<file>: <dotted.key>: <bad value>: <what is allowed>`` (a `pidexp.errors.ConfigError`).
+
+YAML text itself is read by `pidexp.config.yamltext` (re-exported here as `parse_yaml`)."""
 
 from __future__ import annotations
 
@@ -10,50 +12,15 @@ import typing
 from collections.abc import Iterable, Mapping
 from typing import Annotated, Any
 
-import yaml
 from pydantic import BaseModel, ValidationError
 
 from pidexp.config.schema import ExperimentConfig
+from pidexp.config.yamltext import one_line as _one_line
+from pidexp.config.yamltext import parse_yaml  # noqa: F401 (re-exported)
 from pidexp.errors import ConfigError
 from pidexp.fields import _Problem
 
 _PLAIN_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
-
-
-class _Loader(yaml.SafeLoader):
-    """Safe YAML with YAML 1.2 floats (``1e-10`` is a number) and no duplicate keys."""
-
-    def construct_mapping(self, node, deep=False):
-        keys = [self.construct_object(k, deep=True) for k, _ in node.value]
-        for key in keys:
-            if keys.count(key) > 1:
-                raise yaml.constructor.ConstructorError(
-                    None, None, f"duplicate key {key!r}", node.start_mark
-                )
-        return super().construct_mapping(node, deep=deep)
-
-
-_Loader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+$"),
-    list("-+0123456789."),
-)
-
-
-def parse_yaml(text: str, source: str) -> Any:
-    """YAML text (safe, YAML 1.2 floats, no duplicate keys); ConfigError naming `source`."""
-    try:
-        return yaml.load(text, Loader=_Loader)  # noqa: S506 (a SafeLoader subclass)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" (line {mark.line + 1})" if mark is not None else ""
-        problem = getattr(exc, "problem", None) or str(exc)
-        raise ConfigError(f"{source}: not valid YAML{where}: {_one_line(problem)}") from None
-
-
-def _one_line(text: Any, limit: int = 200) -> str:
-    text = " ".join(str(text).split())
-    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 # ----------------------------------------------------------------------------- errors
