@@ -20,6 +20,11 @@ Fraction = Annotated[float, Strict(), Field(ge=0, le=1)]
 MATRIX_TOL = 1e-9  # relative tolerance of the symmetry and PSD checks
 DT_TOL = 1e-9  # relative tolerance of "control.dt is a whole multiple of sim.dt"
 MAX_SUBSTEPS = 10_000  # physics steps per control tick: more is a typo, not an experiment
+MAX_DURATION = 3600.0  # [s] simulated per run (the shipped figures need at most 15 s)
+MAX_TICKS = 2_000_000  # control ticks per run (an hour at control.dt = 2.5 ms is 1.44 M)
+MAX_ITEMS = 1000  # pushes, random pushes, blocks, expectations, snapshot times per config
+MAX_NAME = 100  # characters of an experiment or variant name (a folder name)
+Seed = Annotated[int, Strict(), Field(ge=0, lt=2**64)]  # numpy's default_rng takes >= 0
 
 
 class _Problem(ValueError):

@@ -228,7 +228,7 @@ BAD = [
     ({"variants": {"a": {"controler": {}}}},
      "variants.a.controler: unknown key 'controler' (did you mean"),
     ({"variants": {"a": {"variants": {}}}}, "variants.a.variants: {}: cannot be set by a variant"),
-    ({"variants": {"a.b": {}}}, "variants.'a.b': 'a.b': variant names use letters"),
+    ({"variants": {"a.b": {}}}, "variants.'a.b': 'a.b': variant names use up to 100 letters"),
     ({"variants": {"a": []}}, "variants.a: []: must be a mapping"),
 ]
 

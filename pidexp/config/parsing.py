@@ -20,7 +20,7 @@ from pidexp.config.yamltext import parse_yaml  # noqa: F401 (re-exported)
 from pidexp.errors import ConfigError
 from pidexp.fields import _Problem
 
-_PLAIN_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
+_PLAIN_KEY = re.compile(r"[A-Za-z0-9_-]+\Z")
 
 
 # ----------------------------------------------------------------------------- errors

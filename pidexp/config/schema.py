@@ -22,7 +22,20 @@ from pydantic import (
 )
 
 from pidexp.control.config import ControllerConfig
-from pidexp.fields import DT_TOL, MAX_SUBSTEPS, NonNegReal, PosReal, Real, Vec3, _Model, _Problem
+from pidexp.fields import (
+    DT_TOL,
+    MAX_DURATION,
+    MAX_ITEMS,
+    MAX_NAME,
+    MAX_SUBSTEPS,
+    MAX_TICKS,
+    NonNegReal,
+    PosReal,
+    Real,
+    Vec3,
+    _Model,
+    _Problem,
+)
 from pidexp.gait.config import StanceConfig, WalkConfig
 from pidexp.sim.config import (
     ControlConfig,
@@ -32,8 +45,12 @@ from pidexp.sim.config import (
     TerrainConfig,
 )
 
-_NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$")
-_VARIANT_NAME = re.compile(r"^[A-Za-z0-9_-]+$")
+# \Z, not $: "$" also matches before a trailing line break ("a\n" is no folder name)
+_NAME = re.compile(rf"[A-Za-z0-9_][A-Za-z0-9_.-]{{0,{MAX_NAME - 1}}}\Z")
+_VARIANT_NAME = re.compile(rf"[A-Za-z0-9_-]{{1,{MAX_NAME}}}\Z")
+MAX_VARIANTS = 100  # variants per experiment (each is a run)
+MAX_GRID_VALUES = 1000  # values of one sweep grid key (the plan's size is capped apart)
+Items = Field(max_length=MAX_ITEMS)
 _NOT_IN_VARIANTS = ("name", "variant", "variants", "expect", "sweep")
 
 
@@ -70,7 +87,7 @@ class RenderConfig(_Model):
     """Offscreen rendering (pidexp.tools.render): snapshots and an optional video of the run."""
 
     enabled: StrictBool = False  # `pidexp run --render` sets it
-    times: tuple[NonNegReal, ...] = ()  # [s] snapshot_<t>.png at these simulated times
+    times: Annotated[tuple[NonNegReal, ...], Items] = ()  # [s] snapshot_<t>.png at these times
     width: Annotated[StrictInt, Field(ge=16, le=4096)] = 640  # [px]
     height: Annotated[StrictInt, Field(ge=16, le=4096)] = 480  # [px]
     camera: CameraConfig = CameraConfig()
@@ -113,9 +130,9 @@ class PolarGrid(_Model):
 class SweepConfig(_Model):
     """A study: the Cartesian product of `grid` (dotted key -> values), run by `pidexp sweep`."""
 
-    grid: dict[StrictStr, Annotated[list[Any], Field(min_length=1)] | PolarGrid] = Field(
-        default_factory=dict
-    )
+    grid: dict[
+        StrictStr, Annotated[list[Any], Field(min_length=1, max_length=MAX_GRID_VALUES)] | PolarGrid
+    ] = Field(default_factory=dict)
     plot: Optional[SweepPlotConfig] = None
 
     @model_validator(mode="after")
@@ -134,7 +151,7 @@ class ExperimentConfig(_Model):
     description: StrictStr = ""
     scenario: StrictStr = "stand"
     figure: Optional[StrictStr] = None
-    duration: PosReal = 6.0  # [s]
+    duration: Annotated[PosReal, Field(le=MAX_DURATION)] = 6.0  # [s]
     variant: Optional[StrictStr] = None
     sim: SimConfig = SimConfig()
     control: ControlConfig = ControlConfig()
@@ -142,10 +159,12 @@ class ExperimentConfig(_Model):
     controller: ControllerConfig = ControllerConfig()
     stance: StanceConfig = StanceConfig()
     walk: WalkConfig = WalkConfig()
-    disturbances: tuple[Disturbance, ...] = ()
+    disturbances: Annotated[tuple[Disturbance, ...], Items] = ()
     random_pushes: RandomPushesConfig = RandomPushesConfig()
-    expect: tuple[Expectation, ...] = ()
-    variants: dict[StrictStr, dict[StrictStr, Any]] = Field(default_factory=dict)
+    expect: Annotated[tuple[Expectation, ...], Items] = ()
+    variants: Annotated[dict[StrictStr, dict[StrictStr, Any]], Field(max_length=MAX_VARIANTS)] = (
+        Field(default_factory=dict)
+    )
     ci: CIConfig = CIConfig()
     render: RenderConfig = RenderConfig()
     sweep: SweepConfig = SweepConfig()
@@ -154,7 +173,9 @@ class ExperimentConfig(_Model):
     @classmethod
     def _name(cls, value: str) -> str:
         if not _NAME.match(value) or value in (".", ".."):
-            raise ValueError("must be a folder name: letters, digits, '_', '-', '.'")
+            raise ValueError(
+                f"must be a folder name: up to {MAX_NAME} letters, digits, '_', '-', '.'"
+            )
         return value
 
     @field_validator("variants")
@@ -162,7 +183,8 @@ class ExperimentConfig(_Model):
     def _variants(cls, value: dict[str, dict[str, Any]]) -> dict[str, dict[str, Any]]:
         for name, overrides in value.items():
             if not _VARIANT_NAME.match(name):
-                raise _Problem((name,), name, "variant names use letters, digits, '_' and '-'")
+                allowed = f"variant names use up to {MAX_NAME} letters, digits, '_' and '-'"
+                raise _Problem((name,), name, allowed)
             for key in _NOT_IN_VARIANTS:
                 if key in overrides:
                     raise _Problem((name, key), overrides[key], "cannot be set by a variant")
@@ -181,6 +203,18 @@ class ExperimentConfig(_Model):
         if ratio > MAX_SUBSTEPS * (1 + DT_TOL):
             allowed = f"must be >= control.dt / {MAX_SUBSTEPS} ({self.control.dt / MAX_SUBSTEPS:g})"
             raise _Problem("sim.dt", self.sim.dt, allowed)
+        if self.duration / self.control.dt > MAX_TICKS:
+            allowed = f"must be <= {MAX_TICKS} control periods ({MAX_TICKS * self.control.dt:g} s)"
+            raise _Problem("duration", self.duration, allowed)
+        periods = ["walk.shift_time", "walk.swing_time"] if self.scenario == "walk" else []
+        if self.stance.swing_leg is not None:
+            periods.append("stance.swing_time")
+        for key in periods:
+            section, field = key.split(".")
+            value = getattr(getattr(self, section), field)
+            if value < self.control.dt:  # the gait divides by them: shorter is no motion
+                allowed = f"must be at least one control period (control.dt = {self.control.dt})"
+                raise _Problem(key, value, allowed)
         for i, push in enumerate(self.disturbances):
             if push.start >= self.duration:
                 raise _Problem(

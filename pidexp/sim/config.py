@@ -6,13 +6,24 @@ from typing import Annotated, Literal
 
 from pydantic import Field, Strict, StrictInt, StrictStr, model_validator
 
-from pidexp.fields import Fraction, NonNegReal, PosReal, Vec2, Vec3, Vec4, _Model, _Problem
+from pidexp.fields import (
+    MAX_ITEMS,
+    Seed,
+    Fraction,
+    NonNegReal,
+    PosReal,
+    Vec2,
+    Vec3,
+    Vec4,
+    _Model,
+    _Problem,
+)
 
 
 class SimConfig(_Model):
     dt: PosReal = 0.0005  # [s] physics step
     friction: PosReal = 0.8  # simulated Coulomb friction
-    noslip_iterations: Annotated[StrictInt, Field(ge=0)] = 20
+    noslip_iterations: Annotated[StrictInt, Field(ge=0, le=1000)] = 20
     impratio: Annotated[float, Strict(), Field(ge=1)] = 10.0
 
 
@@ -21,7 +32,7 @@ class ControlConfig(_Model):
 
 
 class BlocksConfig(_Model):
-    count: Annotated[StrictInt, Field(ge=0)] = 20
+    count: Annotated[StrictInt, Field(ge=0, le=MAX_ITEMS)] = 20
     height: Vec2 = (0.02, 0.08)  # [m] min, max
     size: Vec2 = (0.15, 0.4)  # [m] min, max edge
     region: Vec4 = (0.5, 3.0, -0.6, 0.6)  # [m] x0, x1, y0, y1
@@ -44,7 +55,7 @@ class BlocksConfig(_Model):
 class TerrainConfig(_Model):
     kind: Literal["flat", "slope", "blocks"] = "flat"
     slope_deg: Annotated[float, Strict(), Field(ge=0, lt=90)] = 0.0  # [deg]
-    seed: StrictInt = 0
+    seed: Seed = 0
     blocks: BlocksConfig = BlocksConfig()
 
 
@@ -71,13 +82,13 @@ class RandomPushesConfig(_Model):
     """Seeded random pushes, one per equal slot of `window`, cycling through `targets`
     (expanded by `pidexp.sim.pushes.expand_random_pushes`)."""
 
-    seed: Annotated[StrictInt, Field(ge=0)] = 0
-    count: Annotated[StrictInt, Field(ge=0)] = 0
+    seed: Seed = 0
+    count: Annotated[StrictInt, Field(ge=0, le=MAX_ITEMS)] = 0
     window: tuple[NonNegReal, NonNegReal] = (1.0, 5.0)  # [s] first start, last end
     duration: tuple[PosReal, PosReal] = (0.3, 0.6)  # [s] min, max of each push
     force: tuple[NonNegReal, NonNegReal] = (20.0, 40.0)  # [N] min, max magnitude
     vertical: Fraction = 0.0  # largest |f_z| / |f|; the horizontal direction is uniform
-    targets: tuple[PushTarget, ...] = (PushTarget(),)
+    targets: Annotated[tuple[PushTarget, ...], Field(max_length=MAX_ITEMS)] = (PushTarget(),)
 
     @model_validator(mode="after")
     def _ranges(self) -> RandomPushesConfig:
