@@ -25,7 +25,16 @@ class ExperimentError(PidexpError):
 
 
 class SimulationDiverged(PidexpError):
-    """The simulated state became NaN or implausibly large during a run."""
+    """The simulated state became NaN or implausibly large during a run.
+
+    Attributes:
+        time: [s] when it happened, when the simulation's own clock no longer says so
+            (MuJoCo reset it); None: the world's time at the end of the tick.
+    """
+
+    def __init__(self, message: str, time: float | None = None):
+        super().__init__(message)
+        self.time = time
 
 
 class QPFailure(PidexpError):

@@ -352,10 +352,11 @@ def compute_metrics(
     for scenario_metric in extra:  # the scenario's own (pidexp.scenarios), e.g. the walk's
         metrics.update(scenario_metric(df, cfg, metrics["fall"]))
     planned = getattr(cfg, "duration", None)
-    if planned is not None:
-        period = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+    if planned is not None:  # the last tick's row is logged at its start: it ends a period on
+        period = cfg.control.dt if getattr(cfg, "control", None) is not None else (
+            float(np.median(np.diff(t))) if len(t) > 1 else 0.0)
         metrics["duration_planned"] = float(planned)
-        metrics["completed"] = bool(len(t)) and t[-1] >= planned - 1.5 * period
+        metrics["completed"] = bool(len(t)) and t[-1] + period >= planned - 0.5 * period
     return clean(metrics)
 
 

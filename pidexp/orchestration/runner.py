@@ -31,11 +31,15 @@ from pidexp.control.fast import make_controller
 from pidexp.control.tasks import ImpedanceTask
 from pidexp.errors import ExperimentError, SimulationDiverged
 from pidexp.log.foxglove import FoxgloveScene
+from pidexp.io import write_text_atomic
+from pidexp.orchestration.failure import RunFailure, describe
+from pidexp.orchestration.identity import IDENTITY_KEY, run_identity
 from pidexp.orchestration.interrupt import catch_stop_signals
 from pidexp.analysis.metrics import FALL_HEIGHT, FALL_TILT_DEG, compute_metrics, write_metrics
 from pidexp.log.record import RunRecorder
 from pidexp.model.robot import FEET, PinocchioRobot, load_pinocchio
 from pidexp.scenarios import get_scenario, scenario_metrics
+from pidexp.sim.mjwarnings import mujoco_messages
 from pidexp.sim.pushes import all_disturbances
 from pidexp.sim.terrain import Terrain
 from pidexp.sim.world import FootContact, Push, World
@@ -399,8 +403,15 @@ def _rpy(R: np.ndarray) -> np.ndarray:
 
 def check_runnable(cfg: ExperimentConfig) -> None:
     """Raise ExperimentError ``<key>: <value>: <allowed>`` for what only the simulation
-    knows (the scenario registry, the robot's bodies), before anything is written."""
-    Simulation(cfg)
+    knows (the scenario registry, the robot's bodies), before anything is written; any
+    other error building the simulation is an ExperimentError too (one line)."""
+    try:
+        with mujoco_messages():
+            Simulation(cfg)
+    except ExperimentError:
+        raise
+    except Exception as exc:  # noqa: BLE001 (a config the simulation cannot be built from)
+        raise ExperimentError(f"cannot build the simulation: {describe(exc)}") from None
     if cfg.render.enabled:
         from pidexp.tools.render import require_gl
 
@@ -410,15 +421,27 @@ def check_runnable(cfg: ExperimentConfig) -> None:
 def run_variant(
     cfg: ExperimentConfig, out_dir: Path, progress: Callable[[float], None] | None = None
 ) -> RunResult:
-    """Simulate `cfg` and write config.yaml, run.mcap, timeseries.csv, then metrics.json."""
+    """Simulate `cfg` and write config.yaml, run.mcap, timeseries.csv, then metrics.json.
+
+    Any error inside the run makes it ``failed`` with the error as its reason; MuJoCo's
+    warnings are counted in metrics.json (`pidexp.sim.mjwarnings`), its messages kept there
+    (nothing is written outside out_dir)."""
+    with mujoco_messages() as messages:
+        return _run_variant(cfg, Path(out_dir), progress, messages)
+
+
+def _run_variant(
+    cfg: ExperimentConfig, out_dir: Path, progress: Callable[[float], None] | None,
+    mujoco_messages: list[str],
+) -> RunResult:
     wall0 = time.perf_counter()
-    out_dir = Path(out_dir)
     sim = Simulation(cfg)
     out_dir.mkdir(parents=True, exist_ok=True)
     metrics_path = out_dir / "metrics.json"
     if metrics_path.exists():
         metrics_path.unlink()
-    (out_dir / "config.yaml").write_text(dump_config(cfg))
+    config_text = dump_config(cfg)
+    write_text_atomic(out_dir / "config.yaml", config_text)
     for pattern in ("snapshot_*.png", "run.gif", "run.mp4"):  # a rerun's pictures are its own
         for old in out_dir.glob(pattern):
             old.unlink()
@@ -430,7 +453,9 @@ def run_variant(
     status, reason, fail_time = "complete", None, None
     scene = FoxgloveScene(sim)
     clock, timing = time.perf_counter, sim.timing
-    with catch_stop_signals() as stop, RunRecorder(out_dir) as recorder:
+    failure = RunFailure(lambda: sim.world.time)
+    recorder, loop0 = None, clock()
+    with catch_stop_signals() as stop, failure, RunRecorder(out_dir) as recorder:
         scene.register(recorder)
         loop0 = clock()
         for _ in range(sim.ticks):
@@ -440,7 +465,8 @@ def run_variant(
             try:
                 t, ref, out, contacts, wrench = sim.tick()
             except SimulationDiverged as exc:
-                status, reason, fail_time = "failed", str(exc), sim.world.time
+                fail_time = exc.time if exc.time is not None else sim.world.time
+                status, reason = "failed", str(exc)
                 break
             log0 = clock()
             row, messages = tick_record(sim, t, ref, out, contacts, wrench)
@@ -456,13 +482,23 @@ def run_variant(
                 break
     timing.loop = clock() - loop0  # with the recorder's close: its last chunk and flush
     if renderer is not None:
-        renderer.close()
+        with failure:
+            renderer.close()
+    df, metrics = pd.DataFrame(), {}
+    with failure:  # logs that cannot be read back fail the run (a full disk, ...)
+        if recorder is not None and recorder.ticks:
+            df = pd.read_csv(out_dir / "timeseries.csv")
+    with failure:
+        metrics = compute_metrics(df, cfg, fall_height=FALL_HEIGHT, fall_tilt_deg=FALL_TILT_DEG,
+                                  extra=scenario_metrics(cfg.scenario))
+    if failure.failed and status == "complete":
+        status, reason, fail_time = "failed", failure.reason, failure.time
     if stop.requested and status == "complete":
         status, reason = "interrupted", f"{stop.name} at t = {sim.world.time:.4f} s"
-    df = pd.read_csv(out_dir / "timeseries.csv") if recorder.ticks else pd.DataFrame()
-    metrics = compute_metrics(df, cfg, fall_height=FALL_HEIGHT, fall_tilt_deg=FALL_TILT_DEG,
-                              extra=scenario_metrics(cfg.scenario))
     metrics["qp_failures_controller"] = sim.controller.qp_failures
+    metrics["mujoco_warnings"] = sim.world.warnings.summary()
+    metrics["mujoco_messages"] = list(mujoco_messages)
+    metrics[IDENTITY_KEY] = run_identity(config_text)
     if fail_time is not None:
         metrics["fail_time"] = fail_time
     wall = time.perf_counter() - wall0

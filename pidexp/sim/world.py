@@ -13,6 +13,7 @@ import mujoco
 import numpy as np
 
 from pidexp.model.robot import FEET, PinocchioRobot, mujoco_robot_spec
+from pidexp.sim.mjwarnings import WarningCounters
 from pidexp.sim.terrain import Terrain
 from pidexp.model.state import StateMap
 
@@ -61,6 +62,7 @@ class World:
         spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
+        self.warnings = WarningCounters(self.data, sim_cfg.dt)  # checked after every step
         self.terrain = terrain
         self.friction = sim_cfg.friction
         self.map = StateMap.build(robot.model, self.model)
@@ -82,6 +84,7 @@ class World:
 
     def reset(self, q: np.ndarray, v: np.ndarray) -> None:
         mujoco.mj_resetData(self.model, self.data)
+        self.warnings.restart()
         self._pushed = False
         self._state = None
         self.map.to_mujoco(q, v, self.data.qpos, self.data.qvel)
@@ -112,15 +115,22 @@ class World:
         """Hold `tau_joints` (pinocchio joint order) for n_steps physics steps.
 
         Without a push acting in these steps (and none left in xfrc_applied) MuJoCo
-        takes all n_steps in one call; otherwise the pushes are set step by step."""
+        takes all n_steps in one call; otherwise the pushes are set step by step. MuJoCo's
+        warning counters are read after each call: a reset raises
+        `pidexp.sim.mjwarnings.SimulationReset` (a SimulationDiverged)."""
         self._state = None
         self.map.joint_torques_to_ctrl(tau_joints, self.data.ctrl)
+        data = self.data
         if not self._pushed and not self._push_within(pushes, n_steps):
-            mujoco.mj_step(self.model, self.data, nstep=n_steps)
+            t0 = data.time
+            mujoco.mj_step(self.model, data, nstep=n_steps)
+            self.warnings.check(t0, n_steps)
             return
         for _ in range(n_steps):
             self._apply_pushes(pushes)
-            mujoco.mj_step(self.model, self.data)
+            t0 = data.time
+            mujoco.mj_step(self.model, data)
+            self.warnings.check(t0, 1)
 
     def _push_within(self, pushes: list[Push], n_steps: int) -> bool:
         """Whether a push may act during the next n_steps physics steps (one step of

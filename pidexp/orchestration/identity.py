@@ -1,0 +1,121 @@
+"""What made a run: its identity, recorded in metrics.json, and the check that a variant
+folder's results belong to the experiment whose folder holds them.
+
+A run's identity is the SHA-256 of the resolved config it ran (the exact text of its
+``config.yaml``), the package version and, when pidexp runs from a git checkout, the
+commit (and whether the tree had uncommitted changes). A variant folder's results are
+a result of the experiment when
+
+1. its ``config.yaml``, read with today's schema, equals the experiment's resolution of
+   that variant (so keys added to the schema since, with their defaults, change
+   nothing), and
+2. its metrics.json's ``identity.config_sha256`` is that file's hash (the metrics were
+   written by the run of that config, not left by an earlier one).
+
+A folder that fails either is *stale*: `pidexp check`, `plot`, `report` and a sweep's
+resume do not take it for a result, and a rerun removes its metrics.json before the first
+run starts. metrics.json without an identity (written before pidexp recorded one) is
+checked by (1) only. Code identities are compared only to be shown (`code_label`).
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import importlib.metadata
+import subprocess
+from pathlib import Path
+from typing import Any, Optional
+
+from pidexp.config import ExperimentConfig, load_config
+from pidexp.errors import ConfigError
+
+IDENTITY_KEY = "identity"
+_PACKAGE_DIR = Path(__file__).resolve().parents[1]  # .../pidexp
+
+
+def config_sha256(config_text: str) -> str:
+    return hashlib.sha256(config_text.encode("utf-8")).hexdigest()
+
+
+@functools.lru_cache(maxsize=1)
+def code_identity() -> dict[str, Any]:
+    """``{pidexp_version, git_commit, git_dirty}`` of the running code (once per process;
+    the git keys are None unless pidexp runs from its own git checkout)."""
+    try:
+        version: Optional[str] = importlib.metadata.version("pidexp")
+    except importlib.metadata.PackageNotFoundError:
+        version = None
+    commit, dirty = None, None
+    top = _git("rev-parse", "--show-toplevel")
+    if top is not None and (Path(top) / "pidexp").resolve() == _PACKAGE_DIR:
+        commit = _git("rev-parse", "HEAD")
+        status = _git("status", "--porcelain", "--untracked-files=no")
+        dirty = None if status is None else bool(status)
+    return {"pidexp_version": version, "git_commit": commit, "git_dirty": dirty}
+
+
+def _git(*args: str) -> Optional[str]:
+    try:
+        done = subprocess.run(["git", *args], cwd=_PACKAGE_DIR, capture_output=True,
+                              text=True, timeout=10, check=False)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return done.stdout.strip() if done.returncode == 0 else None
+
+
+def run_identity(config_text: str) -> dict[str, Any]:
+    """The identity recorded in metrics.json of the run of `config_text` (its config.yaml)."""
+    return {"config_sha256": config_sha256(config_text), **code_identity()}
+
+
+def code_label(identity: Any) -> str:
+    """``pidexp 0.1.0 at 1a2b3c4d (with uncommitted changes)`` or ``unknown code``."""
+    if not isinstance(identity, dict):
+        return "unknown code (no identity)"
+    text = f"pidexp {identity.get('pidexp_version') or '?'}"
+    if identity.get("git_commit"):
+        text += f" at {str(identity['git_commit'])[:10]}"
+        if identity.get("git_dirty"):
+            text += " (with uncommitted changes)"
+    return text
+
+
+def stale_reason(run_dir: Path, expected: ExperimentConfig, metrics: dict) -> Optional[str]:
+    """Why run_dir's results are not a run of `expected` (a resolved variant config), or
+    None when they are (see the module docstring)."""
+    path = run_dir / "config.yaml"
+    try:
+        text = path.read_text(encoding="utf-8")
+        stored = load_config(path)
+    except (OSError, UnicodeDecodeError, ConfigError) as exc:
+        return f"its config.yaml cannot be read ({' '.join(str(exc).split())[:120]})"
+    difference = first_difference(stored.model_dump(mode="json"), expected.model_dump(mode="json"))
+    if difference is not None:
+        key, ran, wanted = difference
+        show = lambda v: " ".join(repr(v).split())[:40]  # noqa: E731
+        return f"made by another config ({key}: {show(ran)} there, {show(wanted)} now)"
+    identity = metrics.get(IDENTITY_KEY)
+    if identity is None:
+        return None
+    recorded = identity.get("config_sha256") if isinstance(identity, dict) else None
+    if recorded != config_sha256(text):
+        return "its metrics.json was not written by the run of its config.yaml"
+    return None
+
+
+def first_difference(a: Any, b: Any, path: str = "") -> Optional[tuple[str, Any, Any]]:
+    """``(dotted key, a's value, b's value)`` where two JSON values first differ, or None."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        for key in list(a) + [k for k in b if k not in a]:
+            found = first_difference(a.get(key), b.get(key), f"{path}.{key}" if path else key)
+            if found is not None:
+                return found
+        return None
+    if isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
+        for i, (x, y) in enumerate(zip(a, b)):
+            found = first_difference(x, y, f"{path}.{i}" if path else str(i))
+            if found is not None:
+                return found
+        return None
+    return None if a == b else (path or "<top level>", a, b)
