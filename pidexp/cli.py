@@ -3,15 +3,65 @@
 from __future__ import annotations
 
 import contextlib
+import errno
+import os
+import sys
 from collections.abc import Iterator
 from pathlib import Path
-from typing import NoReturn, Optional
+from typing import Any, NoReturn, Optional
 
 import typer
+from typer.core import TyperGroup
 
 from pidexp.errors import ConfigError, ExperimentError, PidexpError, RunInterrupted
 
+# OS errors that say the input (a path, a name) is at fault: exit 2, as for bad input
+INPUT_ERRNOS = {errno.ENOENT, errno.ENOTDIR, errno.EISDIR, errno.EEXIST, errno.EACCES,
+                errno.EPERM, errno.EROFS, errno.ENAMETOOLONG, errno.ELOOP, errno.EINVAL}
+
+
+def _one_line(text: Any) -> str:
+    return " ".join(str(text).split())
+
+
+class _OneLineErrors(TyperGroup):
+    """Usage errors (an unknown option, a missing argument) as one line ``error: ...`` and
+    exit 2, not a box; any other error escaping a command as one line too (exit 1;
+    ``PIDEXP_TRACEBACK=1`` shows the traceback instead).
+
+    Click's exceptions are recognised by what they have (``format_message``, an integer
+    ``exit_code``): typer >= 0.20 raises those of its own copy of click."""
+
+    def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True,
+             **extra):
+        if not standalone_mode:
+            return super().main(args, prog_name, complete_var, standalone_mode, **extra)
+        try:
+            code = super().main(args, prog_name, complete_var, False, **extra)
+        except Exception as exc:  # noqa: BLE001 (never a traceback on the command line)
+            if type(exc).__name__ == "NoArgsIsHelpError":
+                exc.show()  # `pidexp` alone: the help
+                sys.exit(exc.exit_code)
+            if callable(getattr(exc, "format_message", None)) and isinstance(
+                getattr(exc, "exit_code", None), int
+            ):
+                ctx = getattr(exc, "ctx", None)
+                hint = f" ({ctx.command_path} --help)" if ctx is not None else ""
+                typer.echo(f"error: {_one_line(exc.format_message())}{hint}", err=True)
+                sys.exit(exc.exit_code)
+            if type(exc).__name__ == "Abort":
+                typer.echo("error: aborted", err=True)
+                sys.exit(1)
+            if os.environ.get("PIDEXP_TRACEBACK"):
+                raise
+            typer.echo(f"error: internal error: {type(exc).__name__}: {_one_line(exc)} "
+                       "(PIDEXP_TRACEBACK=1 shows where)", err=True)
+            sys.exit(1)
+        sys.exit(code or 0)
+
+
 app = typer.Typer(
+    cls=_OneLineErrors,
     help="Reproduce Xin et al. (ICRA 2018) projected-inverse-dynamics experiments in MuJoCo.",
     add_completion=False,
     no_args_is_help=True,
@@ -19,13 +69,35 @@ app = typer.Typer(
 )
 
 
-def _fail(exc: PidexpError) -> NoReturn:
-    """Print ``error: <message>`` on stderr; exit 2 for bad input, 128 + signal when
-    interrupted, 1 otherwise."""
-    typer.echo(f"error: {' '.join(str(exc).split())}", err=True)
+def _fail(exc: PidexpError | OSError) -> NoReturn:
+    """Print ``error: <message>`` on stderr; exit 2 for bad input (an OS error about a
+    path or name included), 128 + signal when interrupted, 1 otherwise."""
+    if isinstance(exc, OSError):
+        where = f"{exc.filename}: " if exc.filename else ""
+        typer.echo(f"error: {where}{_one_line(exc.strerror or exc)}", err=True)
+        raise typer.Exit(2 if exc.errno in INPUT_ERRNOS else 1)
+    typer.echo(f"error: {_one_line(exc)}", err=True)
     if isinstance(exc, RunInterrupted):
         raise typer.Exit(exc.exit_code)
     raise typer.Exit(2 if isinstance(exc, (ConfigError, ExperimentError)) else 1)
+
+
+@contextlib.contextmanager
+def _errors() -> Iterator[None]:
+    """A pidexp or OS error inside the block: one line and the exit code of `_fail`."""
+    try:
+        yield
+    except (PidexpError, OSError) as exc:
+        _fail(exc)
+
+
+def _out_folder(out: Optional[str]) -> Optional[Path]:
+    """--out as a path; an empty one is refused (it would write into the working folder)."""
+    if out is None:
+        return None
+    if not out.strip():
+        _fail(ConfigError(f"--out {out!r}: empty: give a folder for the results"))
+    return Path(out)
 
 
 def _report_unfinished(variant_dirs: dict[str, Path], indent: str = "") -> int:
@@ -102,7 +174,7 @@ def list_configs(
 @app.command()
 def run(
     configs: list[Path] = typer.Argument(..., metavar="CONFIG...", help="Experiment YAML files."),
-    out: Optional[Path] = typer.Option(None, "--out", help="Experiment folder (one CONFIG only)."),
+    out: Optional[str] = typer.Option(None, "--out", help="Experiment folder (one CONFIG only)."),
     overrides: list[str] = typer.Option([], "--set", help="dotted.key=value (YAML value)."),
     variant: Optional[str] = typer.Option(None, "--variant", help="Run only this variant."),
     duration: Optional[float] = typer.Option(None, "--duration", help="Simulated time [s]."),
@@ -119,27 +191,22 @@ def run(
 
     if render:
         overrides = [*overrides, "render.enabled=true"]
-    try:
+    with _errors():
         if short and duration is not None:
             raise ConfigError("--quick and --duration exclude each other")
-        plans = plan_experiments(configs, out, overrides, variant, duration, short)
-    except PidexpError as exc:
-        _fail(exc)
+        plans = plan_experiments(configs, _out_folder(out), overrides, variant, duration, short)
     code = 0
     if workers > 1:
-        try:
+        with _errors():
             done = run_experiments(plans, workers, typer.echo)
-        except PidexpError as exc:
-            _fail(exc)
-    for i, (cfg, exp_dir) in enumerate(plans):
-        try:
+    for i, plan in enumerate(plans):
+        cfg = plan.cfg
+        with _errors():
             if workers > 1:
                 verdict, paths = done[i]
             else:
                 with _progress_bars() as factory:
-                    verdict, paths = run_experiment(cfg, exp_dir, factory)
-        except PidexpError as exc:
-            _fail(exc)
+                    verdict, paths = run_experiment(cfg, plan.exp_dir, factory, plan.only)
         typer.echo(f"{cfg.name}: figure {paths.figure}, verdict {paths.verdict}")
         for line in verdict.summary_lines():
             typer.echo(f"  {line}")
@@ -152,27 +219,29 @@ def plot(run_dir: Path = typer.Argument(..., help="Experiment folder of a finish
     """Re-draw an experiment's figure from its CSVs, without simulating."""
     from pidexp.orchestration.rundir import plot_run_dir
 
-    try:
+    with _errors():
         typer.echo(str(plot_run_dir(run_dir)))
-    except PidexpError as exc:
-        _fail(exc)
 
 
 @app.command()
 def check(run_dir: Path = typer.Argument(..., help="Experiment folder of a finished run.")) -> None:
-    """Re-evaluate the expectations from metrics.json; exit 0 when all hold."""
-    from pidexp.orchestration.rundir import check_run_dir, load_run_dir
+    """Re-evaluate the expectations from metrics.json; exit 0 when all hold.
 
-    try:
-        verdict, path = check_run_dir(run_dir)
-        variant_dirs = load_run_dir(run_dir)[1]
-    except PidexpError as exc:
-        _fail(exc)
-    for line in verdict.summary_lines():
+    A variant folder whose results were made by another config than the experiment's
+    (stale) counts as not run."""
+    from pidexp.orchestration.rundir import check_run_dir, unfinished_runs
+
+    with _errors():
+        checked = check_run_dir(run_dir)
+    for line in checked.verdict.summary_lines():
         typer.echo(line)
-    unfinished = _report_unfinished(variant_dirs)
-    typer.echo(f"verdict {path}")
-    raise typer.Exit(max(verdict.exit_code, unfinished))
+    unfinished = unfinished_runs(dict.fromkeys(checked.metrics), checked.metrics)
+    for name, what in unfinished.items():
+        typer.echo(f"{name}: {what}")
+    for note in checked.notes:
+        typer.echo(f"note: {note}")
+    typer.echo(f"verdict {checked.verdict_path}")
+    raise typer.Exit(max(checked.verdict.exit_code, 1 if unfinished else 0))
 
 
 @app.command()
@@ -182,20 +251,28 @@ def sweep(
     workers: int = typer.Option(1, "--workers", min=1, help="Runs at once."),
     backend: str = typer.Option("local", "--backend", help="local | dask."),
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Dask scheduler address."),
-    out: Optional[Path] = typer.Option(None, "--out", help="Sweep folder."),
+    out: Optional[str] = typer.Option(None, "--out", help="Sweep folder."),
     retry_failed: bool = typer.Option(False, "--retry-failed", help="Run failed runs again."),
     short: bool = typer.Option(False, "--quick", help="Run the short CI horizon ci.duration."),
     variant: Optional[str] = typer.Option(None, "--variant", help="Run only this variant."),
+    max_runs: Optional[int] = typer.Option(
+        None, "--max-runs", min=1, help="Refuse a plan of more runs than this (default 2000)."
+    ),
 ) -> None:
     """Run the Cartesian product of a grid of config keys; one row per run in sweep.csv."""
-    from pidexp.orchestration.sweep import plan_sweep, progress_bar, run_sweep
+    from pidexp.orchestration.sweep import (
+        MAX_RUNS,
+        describe_plan,
+        plan_sweep,
+        progress_bar,
+        run_sweep,
+    )
 
-    try:
-        plan = plan_sweep(config, grid, out, variant, short)
+    with _errors():
+        plan = plan_sweep(config, grid, _out_folder(out), variant, short, max_runs or MAX_RUNS)
+        typer.echo(describe_plan(plan))
         with progress_bar(plan.cfg.name) as bar:
             result = run_sweep(plan, workers, backend, scheduler, retry_failed, bar)
-    except PidexpError as exc:
-        _fail(exc)
     failed = sum(row["status"] != "complete" for row in result.rows)
     typer.echo(f"{plan.cfg.name}: {len(result.rows)} runs ({result.ran} run now, "
                f"{result.skipped} already done, {failed} not complete), {result.csv}"
@@ -211,10 +288,8 @@ def report(
     """Write RESULTS/REPORT.md and RESULTS/report.html: figures, claims, verdicts, sweeps."""
     from pidexp.tools.report import write_report
 
-    try:
+    with _errors():
         md, page = write_report(results, embed)
-    except PidexpError as exc:
-        _fail(exc)
     typer.echo(f"{md}\n{page}")
 
 
@@ -229,7 +304,7 @@ def verdicts(
     """Run the figure configs with --quick; write or check their verdicts (exit 1: changed)."""
     from pidexp.orchestration import regression
 
-    try:
+    with _errors():
         if write == check:
             raise ConfigError("give exactly one of --write and --check")
         paths = regression.figure_configs(configs)
@@ -240,8 +315,6 @@ def verdicts(
             raise typer.Exit(0)
         every = configs == regression.FIGURE_GLOB
         problems, notes = regression.check(entries, reference, every)
-    except PidexpError as exc:
-        _fail(exc)
     for line in notes:
         typer.echo(f"note: {line}")
     for line in problems:
@@ -296,10 +369,8 @@ def inspect_command(
 
     from pidexp.tools.inspect import format_report, inspect_mcap
 
-    try:
+    with _errors():
         report = inspect_mcap(mcap)
-    except PidexpError as exc:
-        _fail(exc)
     typer.echo(json.dumps(report.to_dict()) if as_json else format_report(report))
 
 

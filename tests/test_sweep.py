@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 from pathlib import Path
 
@@ -121,11 +122,19 @@ def test_resume_skips_complete_runs_and_retries_failed_only_when_asked(
     assert (again.ran, again.skipped) == (0, 4)
     assert {r.run_dir: (r.run_dir / "metrics.json").stat().st_mtime_ns for r in plan.runs} == mtimes
 
-    stored = plan.runs[0].run_dir / "config.yaml"  # written before a key with a default existed
+    # written before a key with a default existed, and its metrics.json with it
+    stored = plan.runs[0].run_dir / "config.yaml"
     data = yaml.safe_load(stored.read_text())
     del data["controller"]["estimator"]
     stored.write_text(yaml.safe_dump(data))
+    metrics_path = plan.runs[0].run_dir / "metrics.json"
+    metrics = json.loads(metrics_path.read_text())
+    metrics["identity"]["config_sha256"] = hashlib.sha256(stored.read_bytes()).hexdigest()
+    metrics_path.write_text(json.dumps(metrics))
     assert run_sweep(plan).ran == 0
+    metrics["identity"]["config_sha256"] = "0" * 64  # metrics.json of another run: stale
+    metrics_path.write_text(json.dumps(metrics))
+    assert run_sweep(plan).ran == 1
 
     failed = plan.runs[1].run_dir / "metrics.json"
     failed.write_text(json.dumps({"status": "failed", "reason": "test"}))

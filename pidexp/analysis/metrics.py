@@ -394,6 +394,9 @@ def load_metrics(run_dir: str | Path) -> dict[str, Any]:
     if not path.is_file():
         return {"status": "missing", "reason": f"no {METRICS_NAME} in {run_dir}"}
     try:
-        return json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError) as exc:
-        return {"status": "unreadable", "reason": f"{path}: {exc}"}
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:  # ValueError: bad JSON, bad UTF-8
+        return {"status": "unreadable", "reason": f"{path}: {' '.join(str(exc).split())}"}
+    if not isinstance(data, dict):
+        return {"status": "unreadable", "reason": f"{path}: not a JSON object"}
+    return data

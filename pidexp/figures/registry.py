@@ -23,6 +23,7 @@ import matplotlib.pyplot as plt
 import pandas as pd
 from matplotlib.figure import Figure
 
+from pidexp.errors import ExperimentError
 from pidexp.figures.panels import DPI, STYLE, Frames
 
 FigureFunction = Callable[[Frames, dict[str, str], Any], Figure]
@@ -107,7 +108,15 @@ def read_timeseries(run_dir: Path) -> pd.DataFrame | None:
         df = pd.read_csv(path)
     except pd.errors.EmptyDataError:
         return None
+    except (OSError, ValueError) as exc:  # ValueError: pandas' ParserError, UnicodeDecodeError
+        raise ExperimentError(f"{path}: not a readable timeseries: {_one_line(exc)}") from None
+    if len(df) and "t" not in df:
+        raise ExperimentError(f"{path}: not a timeseries of pidexp (no column 't')")
     return df if len(df) else None
+
+
+def _one_line(exc: Exception) -> str:
+    return " ".join(str(exc).split())[:160]
 
 
 def variant_title(name: str, verdict: Any) -> str:

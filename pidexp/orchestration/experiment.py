@@ -7,6 +7,12 @@ Folder layout (docs/INTERFACES.md)::
     <exp_dir>/<variant>/...        written by pidexp.orchestration.runner.run_variant
     <exp_dir>/<name>.png           pidexp.figures.panels.plot_experiment
     <exp_dir>/verdict.json         pidexp.analysis.verdict.write_verdict
+
+A folder never mixes runs of two configs: before the first run starts, every result
+the rerun makes stale is removed (the verdict, the figure, the metrics.json of every
+variant about to run, and of every other variant whose folder is not a run of the new
+config, `pidexp.orchestration.identity`). With ``--variant`` the other variants that are
+still results of the new config are kept, and stay part of the experiment.
 """
 
 from __future__ import annotations
@@ -29,12 +35,15 @@ from pidexp.config import (
     variant_configs,
     with_duration,
 )
+from pidexp.analysis.metrics import load_metrics
 from pidexp.errors import ExperimentError, RunInterrupted
 from pidexp.io import write_text_atomic
 from pidexp.orchestration import runner
 from pidexp.orchestration.executor import execute_run, open_executor, run_metrics
+from pidexp.orchestration.identity import stale_reason
 from pidexp.orchestration.interrupt import catch_stop_signals
 from pidexp.orchestration.lock import lock_output
+from pidexp.orchestration.outdir import check_output_folder
 from pidexp.orchestration.rundir import read_metrics
 
 Progress = Callable[[float], None]
@@ -49,6 +58,12 @@ class ExperimentPaths(NamedTuple):
     verdict: Path
 
 
+class ExperimentPlan(NamedTuple):
+    cfg: ExperimentConfig  # every variant, with --set / --duration / --quick applied
+    exp_dir: Path
+    only: Optional[tuple[str, ...]] = None  # --variant: the variants to run (None: all)
+
+
 def plan_experiments(
     config_paths: Iterable[str | Path],
     out: Optional[Path] = None,
@@ -56,11 +71,12 @@ def plan_experiments(
     variant: Optional[str] = None,
     duration: Optional[float] = None,
     short: bool = False,
-) -> list[tuple[ExperimentConfig, Path]]:
-    """Load and check every config before anything is simulated or written.
+) -> list[ExperimentPlan]:
+    """Load and check every config and output folder before anything is simulated or
+    written.
 
-    Returns one ``(config, exp_dir)`` per config: ``exp_dir`` is ``out`` when given
-    (one config only), else ``results/<name>`` relative to the working directory.
+    Returns one plan per config: ``exp_dir`` is ``out`` when given (one config only),
+    else ``results/<name>`` relative to the working directory.
     """
     config_paths = list(config_paths)
     if out is not None and len(config_paths) != 1:
@@ -68,61 +84,107 @@ def plan_experiments(
     plans = []
     for path in config_paths:
         cfg = load_config(path, overrides)
+        only = None
         if variant is not None:
-            cfg = restrict_variants(cfg, [variant])
+            restrict_variants(cfg, [variant])  # an unknown name: the error lists the names
+            only = (variant,) if cfg.variants else None
         if short:
             cfg = quick(cfg)
         elif duration is not None:
             cfg = with_duration(cfg, duration)
-        plans.append((cfg, out if out is not None else Path("results") / cfg.name))
-    for path, (cfg, _) in zip(config_paths, plans):
-        for name, variant_cfg in variant_configs(cfg, str(path)).items():
+        plans.append(ExperimentPlan(cfg, out if out is not None else Path("results") / cfg.name,
+                                    only))
+    for path, plan in zip(config_paths, plans):
+        for name, variant_cfg in variant_configs(plan.cfg, str(path)).items():
+            if plan.only is not None and name not in plan.only:
+                continue
             try:
                 runner.check_runnable(variant_cfg)
             except ExperimentError as exc:
-                where = f"variants.{name}." if cfg.variants else ""
+                where = f"variants.{name}." if plan.cfg.variants else ""
                 raise ExperimentError(f"{path}: {where}{exc}") from None
-    dirs = [str(d.resolve()) for _, d in plans]
-    for cfg, d in plans:
-        if dirs.count(str(d.resolve())) > 1:
-            raise ExperimentError(f"two configs write to {d} (experiment name '{cfg.name}')")
+    dirs = [str(plan.exp_dir.resolve()) for plan in plans]
+    for plan in plans:
+        if dirs.count(str(plan.exp_dir.resolve())) > 1:
+            raise ExperimentError(
+                f"two configs write to {plan.exp_dir} (experiment name '{plan.cfg.name}')"
+            )
+        check_output_folder(plan.exp_dir)
     return plans
 
 
 def run_experiment(
-    cfg: ExperimentConfig, out_dir: str | Path, progress_factory: Optional[ProgressFactory] = None
+    cfg: ExperimentConfig,
+    out_dir: str | Path,
+    progress_factory: Optional[ProgressFactory] = None,
+    only: Optional[Sequence[str]] = None,
 ) -> tuple[Any, ExperimentPaths]:
-    """Simulate every variant of cfg into ``out_dir/<variant>``, then plot and judge.
+    """Simulate the variants of cfg (`only` these, if given) into ``out_dir/<variant>``,
+    then plot and judge.
 
     Returns the Verdict of ``pidexp.analysis.verdict.evaluate`` and the paths written.
     """
     out_dir = Path(out_dir)
-    configs = variant_configs(cfg, cfg.name)
     out_dir.mkdir(parents=True, exist_ok=True)
     with lock_output(out_dir), catch_stop_signals() as stop:
-        _start_experiment(cfg, out_dir)
-        variant_dirs: dict[str, Path] = {}
-        for name, variant_cfg in configs.items():
+        cfg, run_now = _start_experiment(cfg, out_dir, only)
+        configs = variant_configs(cfg, cfg.name)
+        variant_dirs = {name: out_dir / name for name in configs if name not in run_now}
+        for name in run_now:
             progress = None
             if progress_factory is not None:
-                progress = progress_factory(f"{cfg.name}/{name}", variant_cfg.duration)
+                progress = progress_factory(f"{cfg.name}/{name}", configs[name].duration)
             variant_dirs[name] = out_dir / name
-            runner.run_variant(variant_cfg, variant_dirs[name], progress=progress)
+            runner.run_variant(configs[name], variant_dirs[name], progress=progress)
             if stop.requested:
                 break
         if stop.requested:
             verdict_path = _judge(cfg, out_dir, variant_dirs)[1]
             raise RunInterrupted(
-                f"{out_dir}: interrupted by {stop.name}; runs marked interrupted, "
-                f"verdict {verdict_path}",
+                f"{out_dir}: interrupted by {stop.name}; "
+                f"{_stopped_runs(variant_dirs, run_now)}; verdict {verdict_path}",
                 stop.signum,
             )
-        return finish_experiment(cfg, out_dir, variant_dirs)
+        return finish_experiment(cfg, out_dir, {n: variant_dirs[n] for n in configs})
 
 
-def _start_experiment(cfg: ExperimentConfig, out_dir: Path) -> None:
+def _start_experiment(
+    cfg: ExperimentConfig, out_dir: Path, only: Optional[Sequence[str]] = None
+) -> tuple[ExperimentConfig, list[str]]:
+    """Remove what the rerun makes stale (module docstring), write the experiment's
+    config.yaml; the experiment as its folder now holds it and the variants to run."""
     (out_dir / "verdict.json").unlink(missing_ok=True)
+    (out_dir / f"{cfg.name}.png").unlink(missing_ok=True)
+    configs = variant_configs(cfg, cfg.name)
+    run_now = [name for name in configs if only is None or name in only]
+    kept = []
+    for name, variant_cfg in configs.items():
+        run_dir = out_dir / name
+        metrics_path = run_dir / "metrics.json"
+        if name not in run_now and metrics_path.is_file():
+            if stale_reason(run_dir, variant_cfg, load_metrics(run_dir)) is None:
+                kept.append(name)
+                continue
+        metrics_path.unlink(missing_ok=True)
+    if only is not None and cfg.variants:
+        cfg = restrict_variants(cfg, [name for name in configs if name in run_now + kept])
     write_text_atomic(out_dir / "config.yaml", dump_config(cfg))
+    return cfg, run_now
+
+
+def _stopped_runs(variant_dirs: dict[str, Path], run_now: Sequence[str]) -> str:
+    """What a stop signal left, from the runs' metrics.json: ``runs marked interrupted: a;
+    not run: b`` (or that every run had finished)."""
+    status = {name: load_metrics(variant_dirs[name]).get("status")
+              for name in run_now if name in variant_dirs}
+    interrupted = [name for name, s in status.items() if s == "interrupted"]
+    not_run = [name for name in run_now if status.get(name) in (None, "missing")]
+    parts = []
+    if interrupted:
+        parts.append(f"runs marked interrupted: {', '.join(interrupted)}")
+    if not_run:
+        parts.append(f"not run: {', '.join(not_run)}")
+    return "; ".join(parts) or "every run had finished (figure not drawn)"
 
 
 def _judge(cfg: ExperimentConfig, out_dir: Path, variant_dirs: dict[str, Path]) -> tuple[Any, Path]:
@@ -147,7 +209,7 @@ def _finish_in_worker(config_text: str, out_dir: str, variants: list[str]) -> tu
 
 
 def run_experiments(
-    plans: Sequence[tuple[ExperimentConfig, Path]],
+    plans: Sequence[ExperimentPlan],
     workers: int,
     echo: Callable[[str], None] = print,
 ) -> list[tuple[Any, ExperimentPaths]]:
@@ -161,19 +223,24 @@ def run_experiments(
     take a second one from the group as "stop now, no metrics"): their runs finish first.
     """
     with contextlib.ExitStack() as stack:
-        for _, out_dir in plans:
-            Path(out_dir).mkdir(parents=True, exist_ok=True)
-            stack.enter_context(lock_output(Path(out_dir)))
+        for plan in plans:
+            Path(plan.exp_dir).mkdir(parents=True, exist_ok=True)
+            stack.enter_context(lock_output(Path(plan.exp_dir)))
         stop = stack.enter_context(catch_stop_signals())
         jobs = []  # (simulated seconds, plan index, variant name, variant config)
         variant_dirs: list[dict[str, Path]] = []
-        for i, (cfg, out_dir) in enumerate(plans):
-            _start_experiment(cfg, Path(out_dir))
+        experiments: list[tuple[ExperimentConfig, Path]] = []  # as the folders now hold them
+        run_now: list[list[str]] = []
+        for i, plan in enumerate(plans):
+            out_dir = Path(plan.exp_dir)
+            cfg, names = _start_experiment(plan.cfg, out_dir, plan.only)
             configs = variant_configs(cfg, cfg.name)
-            variant_dirs.append({name: Path(out_dir) / name for name in configs})
-            jobs += [(c.duration, i, name, c) for name, c in configs.items()]
+            experiments.append((cfg, out_dir))
+            run_now.append(names)
+            variant_dirs.append({name: out_dir / name for name in configs})
+            jobs += [(configs[name].duration, i, name, configs[name]) for name in names]
         jobs.sort(key=lambda job: -job[0])
-        waiting = [len(dirs) for dirs in variant_dirs]
+        waiting = [len(names) for names in run_now]
         results: list = [None] * len(plans)
         with open_executor("local", workers, None) as pool:
             if pool is None:
@@ -187,7 +254,7 @@ def run_experiments(
                 future = next(iter(pool.as_completed(list(pending))))
                 pending.discard(future)
                 kind, i, name = futures[future]
-                cfg, out_dir = plans[i]
+                cfg, out_dir = experiments[i]
                 if kind == "finish":
                     results[i] = future.result()
                     continue
@@ -204,11 +271,15 @@ def run_experiments(
                     futures[done] = ("finish", i, None)
                     pending.add(done)
         if stop.requested:
-            for i, (cfg, out_dir) in enumerate(plans):
+            left = []
+            for i, (cfg, out_dir) in enumerate(experiments):
                 if results[i] is None:
-                    _judge(cfg, Path(out_dir), variant_dirs[i])
+                    done = {n: d for n, d in variant_dirs[i].items()  # kept, or run (now ended)
+                            if n not in run_now[i] or (d / "metrics.json").is_file()}
+                    _judge(cfg, out_dir, done)
+                    left.append(f"{cfg.name}: {_stopped_runs(done, run_now[i])}")
             raise RunInterrupted(
-                f"interrupted by {stop.name}; runs marked interrupted, verdicts written",
-                stop.signum,
+                f"interrupted by {stop.name}; {'; '.join(left) or 'every experiment finished'}"
+                "; verdicts written", stop.signum,
             )
     return results

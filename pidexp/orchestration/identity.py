@@ -81,16 +81,22 @@ def code_label(identity: Any) -> str:
     return text
 
 
-def stale_reason(run_dir: Path, expected: ExperimentConfig, metrics: dict) -> Optional[str]:
-    """Why run_dir's results are not a run of `expected` (a resolved variant config), or
-    None when they are (see the module docstring)."""
+def stale_reason(
+    run_dir: Path, expected: Optional[ExperimentConfig], metrics: dict
+) -> Optional[str]:
+    """Why run_dir's results are not a run of `expected` (a resolved variant config; None:
+    check only that metrics.json is from the run of its config.yaml), or None when they
+    are (see the module docstring)."""
     path = run_dir / "config.yaml"
     try:
         text = path.read_text(encoding="utf-8")
         stored = load_config(path)
     except (OSError, UnicodeDecodeError, ConfigError) as exc:
         return f"its config.yaml cannot be read ({' '.join(str(exc).split())[:120]})"
-    difference = first_difference(stored.model_dump(mode="json"), expected.model_dump(mode="json"))
+    difference = None
+    if expected is not None:
+        difference = first_difference(stored.model_dump(mode="json"),
+                                      expected.model_dump(mode="json"))
     if difference is not None:
         key, ran, wanted = difference
         show = lambda v: " ".join(repr(v).split())[:40]  # noqa: E731

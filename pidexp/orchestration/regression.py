@@ -56,7 +56,8 @@ def quick_verdicts(
     """Run every config with --quick into ``out/<name>`` (figures included); name -> entry."""
     plans = plan_experiments(paths, None, (), None, None, True)
     entries = {}
-    for path, (cfg, _) in zip(paths, plans):
+    for path, plan in zip(paths, plans):
+        cfg = plan.cfg
         verdict, paths_written = run_experiment(cfg, out / cfg.name, progress_factory)
         entries[cfg.name] = verdict_entry(path, cfg.duration, verdict)
         log(f"{cfg.name}: verdict at {cfg.duration:g} s: {verdict.label} ({paths_written.figure})")

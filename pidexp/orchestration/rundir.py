@@ -1,16 +1,30 @@
 """Re-read a finished experiment's folder: its config, variant folders and metrics;
-re-draw its figure (`pidexp plot`) or re-judge it (`pidexp check`) without simulating."""
+re-draw its figure (`pidexp plot`) or re-judge it (`pidexp check`) without simulating.
+
+Every variant's metrics are checked against the experiment's config
+(`pidexp.orchestration.identity`): a stale variant folder is never taken for a result.
+"""
 
 from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 from pidexp.analysis import verdict
 from pidexp.analysis.metrics import load_metrics
 from pidexp.config import ExperimentConfig, load_config, load_config_dict, variant_configs
 from pidexp.errors import ExperimentError
+from pidexp.orchestration.identity import IDENTITY_KEY, code_label, stale_reason
+
+STALE = "stale"  # the status given to the metrics of a stale variant folder
+
+
+class RunDirCheck(NamedTuple):
+    verdict: Any  # pidexp.analysis.verdict.Verdict
+    verdict_path: Path
+    metrics: dict[str, dict]  # variant -> metrics.json (a stale one: status "stale", why)
+    notes: list[str]  # what the reader should know (variants made by different code)
 
 
 def load_run_dir(run_dir: str | Path) -> tuple[ExperimentConfig, dict[str, Path]]:
@@ -39,24 +53,56 @@ def load_run_dir(run_dir: str | Path) -> tuple[ExperimentConfig, dict[str, Path]
 
 
 def read_metrics(variant_dirs: dict[str, Path]) -> dict[str, dict]:
-    """metrics.json of every variant folder."""
+    """metrics.json of every variant folder; ExperimentError (naming the file) when one is
+    missing, unreadable or not a JSON object with a status."""
     metrics = {}
     for name, d in variant_dirs.items():
         path = d / "metrics.json"
         try:
-            metrics[name] = json.loads(path.read_text(encoding="utf-8"))
+            data = json.loads(path.read_text(encoding="utf-8"))
         except FileNotFoundError:
             raise ExperimentError(f"{path}: missing (the run did not finish)") from None
         except (OSError, ValueError) as exc:
-            raise ExperimentError(f"{path}: unreadable: {exc}") from None
+            raise ExperimentError(f"{path}: unreadable: {' '.join(str(exc).split())}") from None
+        if not isinstance(data, dict) or not isinstance(data.get("status"), str):
+            kind = type(data).__name__ if not isinstance(data, dict) else "an object without status"
+            raise ExperimentError(f"{path}: not a run's metrics (a JSON {kind})")
+        metrics[name] = data
     return metrics
 
 
-def unfinished_runs(variant_dirs: dict[str, Path]) -> dict[str, str]:
-    """Variant -> ``"<status>: <reason>"`` for every run whose metrics.json is not complete."""
+def checked_metrics(cfg: ExperimentConfig, variant_dirs: dict[str, Path],
+                    run_dir: Path) -> dict[str, dict]:
+    """`read_metrics`, with each stale variant's replaced by ``{status: stale, reason}``.
+
+    Without the experiment's config.yaml (a folder of variant folders) each folder is
+    only checked against its own config.yaml."""
+    metrics = read_metrics(variant_dirs)
+    configs = variant_configs(cfg) if (run_dir / "config.yaml").is_file() else {}
+    for name, m in metrics.items():
+        why = stale_reason(variant_dirs[name], configs.get(name), m)
+        if why is not None:
+            metrics[name] = {"status": STALE, "reason": f"{variant_dirs[name]}: {why}; rerun it"}
+    return metrics
+
+
+def code_notes(metrics: dict[str, dict]) -> list[str]:
+    """A note when the variants of one experiment were made by different code."""
+    labels = {name: code_label(m.get(IDENTITY_KEY)) for name, m in metrics.items()
+              if m.get("status") != STALE}
+    if len(set(labels.values())) <= 1:
+        return []
+    return ["variants made by different code: "
+            + "; ".join(f"{name}: {label}" for name, label in labels.items())]
+
+
+def unfinished_runs(variant_dirs: dict[str, Path],
+                    metrics: dict[str, dict] | None = None) -> dict[str, str]:
+    """Variant -> ``"<status>: <reason>"`` for every run whose metrics are not complete
+    (`metrics`: as read, e.g. by `checked_metrics`; default: each folder's metrics.json)."""
     out = {}
     for name, d in variant_dirs.items():
-        m = load_metrics(d)
+        m = metrics[name] if metrics is not None else load_metrics(d)
         if m.get("status") != "complete":
             out[name] = f"{m.get('status') or 'no status'}: {m.get('reason') or 'no reason given'}"
     return out
@@ -65,23 +111,38 @@ def unfinished_runs(variant_dirs: dict[str, Path]) -> dict[str, str]:
 def plot_run_dir(run_dir: str | Path) -> Path:
     """Re-draw an experiment's figure from its CSVs, without simulating.
 
-    Panel titles carry the verdict when every variant has its metrics.json.
+    Panel titles carry the verdict when every variant has its metrics.json. A stale
+    variant folder is refused (ExperimentError): its CSV is not a run of this experiment.
     """
     from pidexp import figures  # lazy: `pidexp check` needs no matplotlib nor MuJoCo (start-up)
 
+    run_dir = Path(run_dir)
     cfg, variant_dirs = load_run_dir(run_dir)
-    for d in variant_dirs.values():
+    configs = variant_configs(cfg) if (run_dir / "config.yaml").is_file() else {}
+    for name, d in variant_dirs.items():
         if not (d / "timeseries.csv").is_file():
             raise ExperimentError(f"{d / 'timeseries.csv'}: missing (the run did not finish)")
+        why = stale_reason(d, configs.get(name), load_metrics(d))
+        if why is not None:
+            raise ExperimentError(f"{d}: stale: {why}; rerun it")
     try:
-        result = verdict.evaluate(cfg, read_metrics(variant_dirs))
+        result = verdict.evaluate(cfg, checked_metrics(cfg, variant_dirs, run_dir))
     except ExperimentError:
         result = None
-    return Path(figures.plot_experiment(Path(run_dir), cfg, variant_dirs, verdict=result))
+    try:
+        return Path(figures.plot_experiment(run_dir, cfg, variant_dirs, verdict=result))
+    except (KeyError, IndexError, TypeError, ValueError) as exc:  # columns of another kind
+        raise ExperimentError(
+            f"{run_dir}: cannot draw its figure from the timeseries: {type(exc).__name__}: "
+            f"{' '.join(str(exc).split())[:160]}"
+        ) from None
 
 
-def check_run_dir(run_dir: str | Path) -> tuple[Any, Path]:
+def check_run_dir(run_dir: str | Path) -> RunDirCheck:
     """Re-evaluate the expectations from metrics.json; rewrites verdict.json."""
+    run_dir = Path(run_dir)
     cfg, variant_dirs = load_run_dir(run_dir)
-    result = verdict.evaluate(cfg, read_metrics(variant_dirs))
-    return result, Path(verdict.write_verdict(Path(run_dir) / "verdict.json", result))
+    metrics = checked_metrics(cfg, variant_dirs, run_dir)
+    result = verdict.evaluate(cfg, metrics)
+    path = Path(verdict.write_verdict(run_dir / "verdict.json", result))
+    return RunDirCheck(result, path, metrics, code_notes(metrics))

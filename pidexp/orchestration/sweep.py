@@ -11,8 +11,13 @@ Folder layout::
 
 A point's folder name is built from its overrides (``key-value`` joined by ``__``),
 so the same grid always lands in the same folders: a sweep started again skips
-every run whose metrics.json says ``complete`` for the same resolved config, and
-retries runs that ``failed`` only when asked to.
+every run whose metrics.json says ``complete`` and is a run of the same resolved config
+(`pidexp.orchestration.identity`), and retries runs that ``failed`` only when asked to.
+Before the first run starts, the results of every run to do (metrics.json, its point's
+verdict.json) and the study's plot are removed.
+
+A plan of more than `MAX_RUNS` runs is refused unless ``--max-runs`` allows it; its size
+is known (and shown) before any run's config is built.
 """
 
 from __future__ import annotations
@@ -21,6 +26,7 @@ import contextlib
 import hashlib
 import itertools
 import json
+import math
 import re
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
@@ -46,8 +52,10 @@ from pidexp.figures.sweep import plot_sweep
 from pidexp.io import write_csv_atomic, write_text_atomic
 from pidexp.orchestration import runner
 from pidexp.orchestration.executor import BACKENDS, execute_run, open_executor, run_metrics
+from pidexp.orchestration.identity import stale_reason
 from pidexp.orchestration.interrupt import catch_stop_signals
 from pidexp.orchestration.lock import lock_output
+from pidexp.orchestration.outdir import check_output_folder
 
 KEY_METRICS = (
     "completed", "fall", "fall_time", "cone_max_measured", "cone_max_pred", "slip_max",
@@ -56,6 +64,7 @@ KEY_METRICS = (
 HOLD_SLIP = 0.003  # [m] a run "holds" when it completes, does not fall and slides less
 SWEEP_CSV = "sweep.csv"
 MAX_NAME = 120  # characters of a point's folder name before it is shortened with a hash
+MAX_RUNS = 2000  # runs of one plan without --max-runs (the shipped studies have < 200)
 
 Progress = Callable[[int, int, int], None]
 """``progress(done, failed, total)`` after every finished run (runs still to do only)."""
@@ -144,11 +153,14 @@ def plan_sweep(
     out: Optional[Path] = None,
     variant: Optional[str] = None,
     short: bool = False,
+    max_runs: int = MAX_RUNS,
 ) -> SweepPlan:
     """Load the study, expand its grid and validate every run before anything is written.
 
     The grid is the config's ``sweep.grid`` with the ``--grid`` keys added (a key in
-    both takes the ``--grid`` values). Raises ConfigError / ExperimentError (one line).
+    both takes the ``--grid`` values). A plan of more than `max_runs` runs is refused
+    before it is expanded (`describe_plan` says its size). Raises ConfigError /
+    ExperimentError (one line).
     """
     source = str(config_path)
     cfg = load_config(config_path)
@@ -169,11 +181,18 @@ def plan_sweep(
         base = quick(base)
     base_data = base.model_dump(mode="json")
     base_data["sweep"] = {}  # a run's config does not depend on the rest of the grid
+    out_dir = Path(out) if out is not None else Path("results") / "ablations" / cfg.name
+    check_output_folder(out_dir)
+    n_points = math.prod(len(values) for values in grid.values())
+    n_variants = len(base.variants) or 1
+    if n_points * n_variants > max_runs:
+        size = _size(n_points * n_variants, n_points, n_variants)
+        raise ConfigError(f"{source}: {size}: more than --max-runs {max_runs}; give "
+                          "--max-runs N to run a plan this large")
 
     points: dict[str, tuple] = {}
     point_configs: dict[str, ExperimentConfig] = {}
     runs: list[SweepRun] = []
-    out_dir = Path(out) if out is not None else Path("results") / "ablations" / cfg.name
     for combo in itertools.product(*grid.values()):
         overrides = tuple(zip(grid, combo))
         name = point_name(overrides)
@@ -192,6 +211,17 @@ def plan_sweep(
     return SweepPlan(cfg, source, out_dir, grid, points, point_configs, runs)
 
 
+def _size(runs: int, points: int, variants: int) -> str:
+    return (f"{runs} run{'s' * (runs != 1)} ({points} grid point{'s' * (points != 1)} x "
+            f"{variants} variant{'s' * (variants != 1)})")
+
+
+def describe_plan(plan: SweepPlan) -> str:
+    """``<name>: 12 runs (6 grid points x 2 variants) into <folder>``."""
+    size = _size(len(plan.runs), len(plan.points), len(plan.runs) // max(len(plan.points), 1))
+    return f"{plan.cfg.name}: {size} into {plan.out_dir}"
+
+
 # ----------------------------------------------------------------------------- running
 
 
@@ -201,11 +231,7 @@ def previous_state(run: SweepRun) -> str:
     status = metrics.get("status")
     if status not in ("complete", "failed", "interrupted"):
         return "missing"
-    try:  # read back through the schema: keys added since (with defaults) change nothing
-        stored = load_config(run.run_dir / "config.yaml").model_dump(mode="json")
-    except ConfigError:
-        return "stale"
-    return status if stored == run.cfg.model_dump(mode="json") else "stale"
+    return status if stale_reason(run.run_dir, run.cfg, metrics) is None else "stale"
 
 
 def _row(plan: SweepPlan, run: SweepRun, metrics: dict, verdict_label: str) -> dict[str, Any]:
@@ -259,6 +285,11 @@ def run_sweep(
                 todo.append(i)
         skipped = len(plan.runs) - len(todo)
         csv_path = out / SWEEP_CSV
+        (out / f"{plan.cfg.name}.png").unlink(missing_ok=True)
+        for i in todo:  # before the first run starts: no stale result outlives a kill
+            run = plan.runs[i]
+            (run.run_dir / "metrics.json").unlink(missing_ok=True)
+            (out / run.point / "verdict.json").unlink(missing_ok=True)
 
         def flush() -> list[dict[str, Any]]:
             rows = _rows(plan, metrics, verdicts)
