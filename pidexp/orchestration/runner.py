@@ -454,12 +454,13 @@ def _run_variant(
     scene = FoxgloveScene(sim)
     clock, timing = time.perf_counter, sim.timing
     failure = RunFailure(lambda: sim.world.time)
-    recorder, loop0 = None, clock()
+    recorder, loop0, stopped = None, clock(), False
     with catch_stop_signals() as stop, failure, RunRecorder(out_dir) as recorder:
         scene.register(recorder)
         loop0 = clock()
         for _ in range(sim.ticks):
             if stop.requested:
+                stopped = True  # a signal after the last tick leaves the run complete
                 break
             fell = sim.fallen()  # on the state this tick's row logs, so metrics see the fall
             try:
@@ -486,14 +487,14 @@ def _run_variant(
             renderer.close()
     df, metrics = pd.DataFrame(), {}
     with failure:  # logs that cannot be read back fail the run (a full disk, ...)
-        if recorder is not None and recorder.ticks:
+        if recorder is not None and recorder.ticks and not failure.failed:
             df = pd.read_csv(out_dir / "timeseries.csv")
     with failure:
         metrics = compute_metrics(df, cfg, fall_height=FALL_HEIGHT, fall_tilt_deg=FALL_TILT_DEG,
                                   extra=scenario_metrics(cfg.scenario))
     if failure.failed and status == "complete":
         status, reason, fail_time = "failed", failure.reason, failure.time
-    if stop.requested and status == "complete":
+    if stopped and status == "complete":
         status, reason = "interrupted", f"{stop.name} at t = {sim.world.time:.4f} s"
     metrics["qp_failures_controller"] = sim.controller.qp_failures
     metrics["mujoco_warnings"] = sim.world.warnings.summary()

@@ -17,8 +17,9 @@ import math
 from pathlib import Path
 from typing import Any, NamedTuple, Optional
 
-from pidexp.errors import ExperimentError
+from pidexp.errors import PidexpError, ExperimentError
 from pidexp.io import read_csv_rows, write_text_atomic
+from pidexp.orchestration.rundir import STALE, checked_metrics, load_run_dir
 
 REPORT_MD = "REPORT.md"
 REPORT_HTML = "report.html"
@@ -29,7 +30,8 @@ FIGURE_METRICS = (
 SWEEP_COLUMNS = ("status", "verdict", "holds", "cone_max_measured", "slip_max", "fall",
                  "wall_s")
 VERDICT_TEXT = {"reproduced": "reproduced", "not reproduced": "not reproduced",
-                "failed": "failed", "no expectations": "no expectations"}
+                "failed": "failed", "no expectations": "no expectations",
+                "stale": "stale: rerun"}
 
 
 class Table(NamedTuple):
@@ -62,9 +64,34 @@ def fmt(value: Any) -> str:
     return str(value)
 
 
+def _read_json(path: Path) -> dict:
+    """A JSON object from a results file; ExperimentError naming the file otherwise."""
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:  # ValueError: bad JSON (a truncated file), bad UTF-8
+        raise ExperimentError(f"{path}: unreadable: {' '.join(str(exc).split())}") from None
+    if not isinstance(data, dict):
+        raise ExperimentError(f"{path}: not a JSON object")
+    return data
+
+
+def _variant_metrics(exp_dir: Path) -> tuple[dict[str, dict], list[str]]:
+    """Each variant's metrics.json, checked against the experiment's config (a stale one:
+    status "stale"); with notes when the folder cannot be checked (an older schema, a
+    variant without metrics: every metrics.json found is shown, unchecked)."""
+    try:
+        cfg, variant_dirs = load_run_dir(exp_dir)
+        return checked_metrics(cfg, variant_dirs, exp_dir), []
+    except PidexpError as exc:
+        found = {d.name: _read_json(d / "metrics.json") for d in sorted(exp_dir.iterdir())
+                 if (d / "metrics.json").is_file()}
+        return found, [f"Results not checked against the experiment's config: {exc}"]
+
+
 def figure_section(results: Path, exp_dir: Path) -> Section:
-    """An experiment folder: figure, claims with outcomes, verdict, key metrics."""
-    verdict = json.loads((exp_dir / "verdict.json").read_text(encoding="utf-8"))
+    """An experiment folder: figure, claims with outcomes, verdict, key metrics; a variant
+    whose results are not from the experiment's config is shown as stale."""
+    verdict = _read_json(exp_dir / "verdict.json")
     name = verdict.get("experiment", exp_dir.name)
     description = _description(exp_dir)
     claims = Table(["variant", "claim (paper)", "metric", "measured", "op", "target", "outcome"],
@@ -83,23 +110,29 @@ def figure_section(results: Path, exp_dir: Path) -> Section:
         if item.get("metric") not in metric_names and "." not in item.get("metric", ""):
             metric_names.append(item["metric"])
     metrics = Table(["variant", "status"] + metric_names, [])
-    for variant_dir in sorted(d for d in exp_dir.iterdir() if (d / "metrics.json").is_file()):
-        m = json.loads((variant_dir / "metrics.json").read_text(encoding="utf-8"))
-        metrics.rows.append([variant_dir.name, m.get("status", "")]
+    by_variant, checks = _variant_metrics(exp_dir)
+    for variant, m in by_variant.items():
+        metrics.rows.append([variant, m.get("status", "")]
                             + [fmt(m.get(k)) for k in metric_names])
+    stale = {v: m.get("reason") for v, m in by_variant.items() if m.get("status") == STALE}
     image = exp_dir / f"{name}.png"
     paragraphs = [description] if description else []
     paragraphs += [f"Known failure — {n}" for n in notes]
+    paragraphs += checks + [f"Stale — {reason}" for reason in stale.values()]
     tables = [("The paper's claims", claims)]
     if metrics.rows:
         tables.append(("Key metrics", metrics))
+    label = "stale" if stale else verdict.get("label")  # its verdict.json is not of this config
     return Section(name, "figure", image.relative_to(results) if image.is_file() else None,
-                   verdict.get("label"), paragraphs, tables)
+                   label, paragraphs, tables)
 
 
 def sweep_section(results: Path, sweep_dir: Path) -> Section:
     """A sweep folder: its plot, a count of what held, a table of its runs."""
-    rows = read_csv_rows(sweep_dir / "sweep.csv")
+    try:
+        rows = read_csv_rows(sweep_dir / "sweep.csv")
+    except (OSError, ValueError) as exc:  # ValueError: bad UTF-8, a malformed row
+        raise ExperimentError(f"{sweep_dir / 'sweep.csv'}: unreadable: {exc}") from None
     fixed = {"point", "variant", "reason", "run_dir"} | set(SWEEP_COLUMNS)
     metric_like = {"completed", "fall_time", "cone_max_pred", "torso_dev_max",
                    "fext_hat_error_rms"}
@@ -113,7 +146,7 @@ def sweep_section(results: Path, sweep_dir: Path) -> Section:
                           + [_sweep_cell(c, r.get(c, "")) for c in SWEEP_COLUMNS])
     holding = sum(r.get("holds") == "1" for r in rows)
     complete = sum(r.get("status") == "complete" for r in rows)
-    wall = sum(float(r["wall_s"]) for r in rows if r.get("wall_s"))
+    wall = sum(_number(r.get("wall_s")) for r in rows)
     name = sweep_dir.name
     description = _description(sweep_dir)
     paragraphs = ([description] if description else []) + [
@@ -123,6 +156,14 @@ def sweep_section(results: Path, sweep_dir: Path) -> Section:
     image = sweep_dir / f"{name}.png"
     return Section(name, "sweep", image.relative_to(results) if image.is_file() else None, None,
                    paragraphs, [("Runs", table)])
+
+
+def _number(text: Any) -> float:
+    try:
+        value = float(text)
+    except (TypeError, ValueError):
+        return 0.0
+    return value if math.isfinite(value) else 0.0
 
 
 def _description(folder: Path) -> str:
@@ -209,7 +250,7 @@ table{border-collapse:collapse;margin:.5em 0 1.5em;font-size:.85em}
 td,th{border:1px solid #ccc;padding:.25em .5em;text-align:left}th{background:#f2f2f2}
 img{max-width:100%;border:1px solid #ddd}.v{padding:.1em .5em;border-radius:.3em}
 .reproduced{background:#c8efc8}.not-reproduced{background:#fde8b0}.failed{background:#f6c0c0}
-.no-expectations{background:#e0e0e0}"""
+.no-expectations{background:#e0e0e0}.stale{background:#f6c0c0}"""
 
 
 def render_html(sections: list[Section], results: Path, embed: bool) -> str:
