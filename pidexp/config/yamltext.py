@@ -24,7 +24,7 @@ import yaml
 
 from pidexp.errors import ConfigError
 
-MAX_CHARS = 1_000_000  # the shipped configs are a few kB; libyaml parses 1 MB in ~2 s
+MAX_CHARS = 256 * 1024  # the shipped configs are a few kB; libyaml reads 256 kB in < 1 s
 MAX_DEPTH = 32  # the deepest shipped key (a variant's 6 x 6 gain matrix) is at depth 6
 MAX_NODES = 100_000  # values after alias expansion (a config, a sweep grid: a few thousand)
 
