@@ -353,8 +353,7 @@ def compute_metrics(
         metrics.update(scenario_metric(df, cfg, metrics["fall"]))
     planned = getattr(cfg, "duration", None)
     if planned is not None:  # the last tick's row is logged at its start: it ends a period on
-        period = cfg.control.dt if getattr(cfg, "control", None) is not None else (
-            float(np.median(np.diff(t))) if len(t) > 1 else 0.0)
+        period = cfg.control.dt if hasattr(cfg, "control") else float(np.median(np.diff(t)))
         metrics["duration_planned"] = float(planned)
         metrics["completed"] = bool(len(t)) and t[-1] + period >= planned - 0.5 * period
     return clean(metrics)
@@ -395,8 +394,7 @@ def load_metrics(run_dir: str | Path) -> dict[str, Any]:
         return {"status": "missing", "reason": f"no {METRICS_NAME} in {run_dir}"}
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
+        problem = None if isinstance(data, dict) else "not a JSON object"
     except (OSError, ValueError) as exc:  # ValueError: bad JSON, bad UTF-8
-        return {"status": "unreadable", "reason": f"{path}: {' '.join(str(exc).split())}"}
-    if not isinstance(data, dict):
-        return {"status": "unreadable", "reason": f"{path}: not a JSON object"}
-    return data
+        problem = " ".join(str(exc).split())
+    return data if problem is None else {"status": "unreadable", "reason": f"{path}: {problem}"}
