@@ -8,14 +8,12 @@ runs are a few ticks long.
 
 from __future__ import annotations
 
-import json
 import os
 import subprocess
 import time
 from pathlib import Path
 
 import pytest
-import yaml
 from typer.testing import CliRunner
 
 from pidexp import figures

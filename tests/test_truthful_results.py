@@ -189,6 +189,12 @@ def test_check_and_plot_refuse_a_variant_folder_of_another_config(first_run):
     assert verdict["items"][0]["outcome"] == "missing"
     line = one_error_line(invoke("plot", out))
     assert "stale" in line and str(out / "b") in line
+    (other / "verdict.json").unlink()  # as a killed run leaves it
+    report = invoke("report", out.parent)
+    assert report.exit_code == 0, report.output
+    text = (out.parent / "REPORT.md").read_text()
+    assert "## s — stale" in text and "Stale — " in text and "controller.mu: 0.05" in text
+    assert "## other — incomplete" in text
 
     # the config put back but metrics.json still the other run's: its hash says so
     (out / "b" / "config.yaml").write_bytes((out / "a" / "config.yaml").read_bytes()

@@ -31,7 +31,7 @@ SWEEP_COLUMNS = ("status", "verdict", "holds", "cone_max_measured", "slip_max", 
                  "wall_s")
 VERDICT_TEXT = {"reproduced": "reproduced", "not reproduced": "not reproduced",
                 "failed": "failed", "no expectations": "no expectations",
-                "stale": "stale: rerun"}
+                "stale": "stale: rerun", "incomplete": "incomplete: rerun"}
 
 
 class Table(NamedTuple):
@@ -91,7 +91,8 @@ def _variant_metrics(exp_dir: Path) -> tuple[dict[str, dict], list[str]]:
 def figure_section(results: Path, exp_dir: Path) -> Section:
     """An experiment folder: figure, claims with outcomes, verdict, key metrics; a variant
     whose results are not from the experiment's config is shown as stale."""
-    verdict = _read_json(exp_dir / "verdict.json")
+    unfinished = not (exp_dir / "verdict.json").is_file()  # a run killed (or still running)
+    verdict = {"label": "incomplete"} if unfinished else _read_json(exp_dir / "verdict.json")
     name = verdict.get("experiment", exp_dir.name)
     description = _description(exp_dir)
     claims = Table(["variant", "claim (paper)", "metric", "measured", "op", "target", "outcome"],
@@ -119,6 +120,8 @@ def figure_section(results: Path, exp_dir: Path) -> Section:
     paragraphs = [description] if description else []
     paragraphs += [f"Known failure — {n}" for n in notes]
     paragraphs += checks + [f"Stale — {reason}" for reason in stale.values()]
+    if unfinished:
+        paragraphs.append("Incomplete — no verdict.json: its last run did not finish; rerun it.")
     tables = [("The paper's claims", claims)]
     if metrics.rows:
         tables.append(("Key metrics", metrics))
@@ -200,8 +203,8 @@ def collect(results: Path) -> list[Section]:
     """Sections for every experiment folder, then every sweep folder, by name."""
     if not results.is_dir():
         raise ExperimentError(f"{results}: no such results folder")
-    figures = sorted(p.parent for p in results.glob("*/verdict.json")
-                     if not (p.parent / "sweep.csv").is_file())
+    figures = sorted(d for d in results.iterdir() if d.is_dir() and not (d / "sweep.csv").is_file()
+                     and ((d / "verdict.json").is_file() or _has_variant_folders(d)))
     sweeps = sorted(p.parent for p in results.rglob("sweep.csv"))
     sections = [figure_section(results, d) for d in figures]
     sections += [sweep_section(results, d) for d in sweeps]
@@ -210,6 +213,12 @@ def collect(results: Path) -> list[Section]:
             f"{results}: no experiment folders (verdict.json) or sweeps (sweep.csv) to report"
         )
     return sections
+
+
+def _has_variant_folders(folder: Path) -> bool:
+    """An experiment folder whose run has not written its verdict (yet)."""
+    return (folder / "config.yaml").is_file() and any(
+        (d / "config.yaml").is_file() for d in folder.iterdir() if d.is_dir())
 
 
 def render_markdown(sections: list[Section]) -> str:
@@ -250,7 +259,7 @@ table{border-collapse:collapse;margin:.5em 0 1.5em;font-size:.85em}
 td,th{border:1px solid #ccc;padding:.25em .5em;text-align:left}th{background:#f2f2f2}
 img{max-width:100%;border:1px solid #ddd}.v{padding:.1em .5em;border-radius:.3em}
 .reproduced{background:#c8efc8}.not-reproduced{background:#fde8b0}.failed{background:#f6c0c0}
-.no-expectations{background:#e0e0e0}.stale{background:#f6c0c0}"""
+.no-expectations{background:#e0e0e0}.stale,.incomplete{background:#f6c0c0}"""
 
 
 def render_html(sections: list[Section], results: Path, embed: bool) -> str:
