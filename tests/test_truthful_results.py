@@ -310,3 +310,30 @@ def test_results_are_written_with_the_umask_like_every_other_file(first_run):
     for path in (out / "verdict.json", out / "a" / "metrics.json", out / "config.yaml",
                  out / "a" / "config.yaml"):
         assert path.stat().st_mode & 0o777 == want, path
+
+
+THREE = """\
+duration: 0.05
+variants: {a: {}, b: {controller: {mu: 0.5}}, c: {controller: {mu: 0.4}}}
+expect:
+  - {metric: fall, variant: a, op: "==", value: 0}
+  - {metric: fall, variant: c, op: "==", value: 0}
+"""
+
+
+def test_variant_rerun_keeps_a_variant_whose_run_is_the_same_with_fewer_expectations(
+    tmp_path, no_figures
+):
+    (tmp_path / "t.yaml").write_text(THREE)
+    out = tmp_path / "out"
+    assert invoke("run", tmp_path / "t.yaml", "--out", out).exit_code == 0
+    a_written = (out / "a" / "metrics.json").stat().st_mtime_ns
+    result = invoke("run", tmp_path / "t.yaml", "--out", out, "--variant", "b",
+                    "--set", "variants.c.controller.mu=0.2")
+    assert result.exit_code == 0, result.output
+    assert (out / "a" / "metrics.json").stat().st_mtime_ns == a_written
+    assert not (out / "c" / "metrics.json").exists()  # c's config changed: not kept
+    saved = yaml.safe_load((out / "config.yaml").read_text())
+    assert set(saved["variants"]) == {"a", "b"} and len(saved["expect"]) == 1
+    checked = invoke("check", out)
+    assert checked.exit_code == 0 and "HOLDS" in checked.stdout and "stale" not in checked.stdout

@@ -7,8 +7,9 @@ commit (and whether the tree had uncommitted changes). A variant folder's result
 a result of the experiment when
 
 1. its ``config.yaml``, read with today's schema, equals the experiment's resolution of
-   that variant (so keys added to the schema since, with their defaults, change
-   nothing), and
+   that variant in every key the run depends on (keys added to the schema since, with
+   their defaults, change nothing; `NOT_RUN` keys, which only name, describe or judge
+   the experiment, are not compared), and
 2. its metrics.json's ``identity.config_sha256`` is that file's hash (the metrics were
    written by the run of that config, not left by an earlier one).
 
@@ -31,6 +32,9 @@ from pidexp.config import ExperimentConfig, load_config
 from pidexp.errors import ConfigError
 
 IDENTITY_KEY = "identity"
+NOT_RUN = ("name", "description", "figure", "expect", "ci", "sweep")
+"""Keys of a resolved config that no run depends on: its results are those of the config
+without them (``--variant b`` judges fewer expectations; a renamed experiment runs alike)."""
 _PACKAGE_DIR = Path(__file__).resolve().parents[1]  # .../pidexp
 
 
@@ -95,8 +99,7 @@ def stale_reason(
         return f"its config.yaml cannot be read ({' '.join(str(exc).split())[:120]})"
     difference = None
     if expected is not None:
-        difference = first_difference(stored.model_dump(mode="json"),
-                                      expected.model_dump(mode="json"))
+        difference = first_difference(_run_keys(stored), _run_keys(expected))
     if difference is not None:
         key, ran, wanted = difference
         show = lambda v: " ".join(repr(v).split())[:40]  # noqa: E731
@@ -108,6 +111,11 @@ def stale_reason(
     if recorded != config_sha256(text):
         return "its metrics.json was not written by the run of its config.yaml"
     return None
+
+
+def _run_keys(cfg: ExperimentConfig) -> dict[str, Any]:
+    data = cfg.model_dump(mode="json")
+    return {k: v for k, v in data.items() if k not in NOT_RUN}
 
 
 def first_difference(a: Any, b: Any, path: str = "") -> Optional[tuple[str, Any, Any]]:
