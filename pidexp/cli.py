@@ -3,15 +3,65 @@
 from __future__ import annotations
 
 import contextlib
+import errno
+import os
+import sys
 from collections.abc import Iterator
 from pathlib import Path
-from typing import NoReturn, Optional
+from typing import Any, NoReturn, Optional
 
 import typer
+from typer.core import TyperGroup
 
 from pidexp.errors import ConfigError, ExperimentError, PidexpError, RunInterrupted
 
+# OS errors that say the input (a path, a name) is at fault: exit 2, as for bad input
+INPUT_ERRNOS = {errno.ENOENT, errno.ENOTDIR, errno.EISDIR, errno.EEXIST, errno.EACCES,
+                errno.EPERM, errno.EROFS, errno.ENAMETOOLONG, errno.ELOOP, errno.EINVAL}
+
+
+def _one_line(text: Any) -> str:
+    return " ".join(str(text).split())
+
+
+class _OneLineErrors(TyperGroup):
+    """Usage errors (an unknown option, a missing argument) as one line ``error: ...`` and
+    exit 2, not a box; any other error escaping a command as one line too (exit 1;
+    ``PIDEXP_TRACEBACK=1`` shows the traceback instead).
+
+    Click's exceptions are recognised by what they have (``format_message``, an integer
+    ``exit_code``): typer >= 0.20 raises those of its own copy of click."""
+
+    def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True,
+             **extra):
+        if not standalone_mode:
+            return super().main(args, prog_name, complete_var, standalone_mode, **extra)
+        try:
+            code = super().main(args, prog_name, complete_var, False, **extra)
+        except Exception as exc:  # noqa: BLE001 (never a traceback on the command line)
+            if type(exc).__name__ == "NoArgsIsHelpError":
+                exc.show()  # `pidexp` alone: the help
+                sys.exit(exc.exit_code)
+            if callable(getattr(exc, "format_message", None)) and isinstance(
+                getattr(exc, "exit_code", None), int
+            ):
+                ctx = getattr(exc, "ctx", None)
+                hint = f" ({ctx.command_path} --help)" if ctx is not None else ""
+                typer.echo(f"error: {_one_line(exc.format_message())}{hint}", err=True)
+                sys.exit(exc.exit_code)
+            if type(exc).__name__ == "Abort":
+                typer.echo("error: aborted", err=True)
+                sys.exit(1)
+            if os.environ.get("PIDEXP_TRACEBACK"):
+                raise
+            typer.echo(f"error: internal error: {type(exc).__name__}: {_one_line(exc)} "
+                       "(PIDEXP_TRACEBACK=1 shows where)", err=True)
+            sys.exit(1)
+        sys.exit(code or 0)
+
+
 app = typer.Typer(
+    cls=_OneLineErrors,
     help="Reproduce Xin et al. (ICRA 2018) projected-inverse-dynamics experiments in MuJoCo.",
     add_completion=False,
     no_args_is_help=True,
@@ -19,13 +69,47 @@ app = typer.Typer(
 )
 
 
-def _fail(exc: PidexpError) -> NoReturn:
-    """Print ``error: <message>`` on stderr; exit 2 for bad input, 128 + signal when
-    interrupted, 1 otherwise."""
-    typer.echo(f"error: {' '.join(str(exc).split())}", err=True)
+def _fail(exc: PidexpError | OSError) -> NoReturn:
+    """Print ``error: <message>`` on stderr; exit 2 for bad input (an OS error about a
+    path or name included), 128 + signal when interrupted, 1 otherwise."""
+    if isinstance(exc, OSError):
+        where = f"{exc.filename}: " if exc.filename else ""
+        typer.echo(f"error: {where}{_one_line(exc.strerror or exc)}", err=True)
+        raise typer.Exit(2 if exc.errno in INPUT_ERRNOS else 1)
+    typer.echo(f"error: {_one_line(exc)}", err=True)
     if isinstance(exc, RunInterrupted):
         raise typer.Exit(exc.exit_code)
     raise typer.Exit(2 if isinstance(exc, (ConfigError, ExperimentError)) else 1)
+
+
+@contextlib.contextmanager
+def _errors() -> Iterator[None]:
+    """A pidexp or OS error inside the block: one line and the exit code of `_fail`."""
+    try:
+        yield
+    except (PidexpError, OSError) as exc:
+        _fail(exc)
+
+
+def _out_folder(out: Optional[str]) -> Optional[Path]:
+    """--out as a path; an empty one is refused (it would write into the working folder)."""
+    if out is None:
+        return None
+    if not out.strip():
+        _fail(ConfigError(f"--out {out!r}: empty: give a folder for the results"))
+    return Path(out)
+
+
+def _sim_bars():
+    from pidexp.progress import sim_bars  # lazy: rich only when something runs
+
+    return sim_bars()
+
+
+def _run_bar(label: str):
+    from pidexp.progress import run_bar  # lazy: rich only when something runs
+
+    return run_bar(label)
 
 
 def _report_unfinished(variant_dirs: dict[str, Path], indent: str = "") -> int:
@@ -36,81 +120,6 @@ def _report_unfinished(variant_dirs: dict[str, Path], indent: str = "") -> int:
     for name, what in unfinished.items():
         typer.echo(f"{indent}{name}: {what}")
     return 1 if unfinished else 0
-
-
-@contextlib.contextmanager
-def _progress_bars() -> Iterator:
-    """A progress-bar factory in simulated seconds, with ETA, drawn on stderr."""
-    from rich.console import Console
-    from rich.progress import (
-        BarColumn,
-        Progress,
-        TextColumn,
-        TimeElapsedColumn,
-        TimeRemainingColumn,
-    )
-
-    columns = (
-        TextColumn("{task.description}"),
-        BarColumn(),
-        TextColumn("{task.completed:6.2f}/{task.total:.2f} s sim"),
-        TimeElapsedColumn(),
-        TextColumn("eta"),
-        TimeRemainingColumn(),
-    )
-    bars = None  # started by the first run, so a refusal before it stays one line
-
-    def factory(label: str, total: float):
-        nonlocal bars
-        if bars is None:
-            bars = Progress(*columns, console=Console(stderr=True))
-            bars.start()
-        task = bars.add_task(label, total=total)
-        return lambda t_sim: bars.update(task, completed=min(t_sim, total))
-
-    try:
-        yield factory
-    finally:
-        if bars is not None:
-            bars.stop()
-
-
-@contextlib.contextmanager
-def _sweep_bar(label: str) -> Iterator:
-    """A bar over a sweep's runs on stderr: done / failed / remaining, elapsed and ETA
-    (the ``progress(done, failed, total)`` of `pidexp.orchestration.sweep.run_sweep`)."""
-    from rich.console import Console
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TextColumn,
-        TimeElapsedColumn,
-        TimeRemainingColumn,
-    )
-
-    bar = Progress(
-        TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-        TextColumn("runs, {task.fields[failed]} failed, {task.fields[remaining]} remaining"),
-        TimeElapsedColumn(), TextColumn("eta"), TimeRemainingColumn(),
-        console=Console(stderr=True),
-    )
-    task = None
-
-    def update(done: int, failed: int, total: int) -> None:
-        nonlocal task
-        if task is None and total == 0:
-            return
-        if task is None:
-            bar.start()
-            task = bar.add_task(label, total=max(total, 1), failed=0, remaining=total)
-        bar.update(task, completed=done, failed=failed, remaining=total - done)
-
-    try:
-        yield update
-    finally:
-        if task is not None:
-            bar.stop()
 
 
 @app.command("list")
@@ -140,7 +149,7 @@ def list_configs(
 @app.command()
 def run(
     configs: list[Path] = typer.Argument(..., metavar="CONFIG...", help="Experiment YAML files."),
-    out: Optional[Path] = typer.Option(None, "--out", help="Experiment folder (one CONFIG only)."),
+    out: Optional[str] = typer.Option(None, "--out", help="Experiment folder (one CONFIG only)."),
     overrides: list[str] = typer.Option([], "--set", help="dotted.key=value (YAML value)."),
     variant: Optional[str] = typer.Option(None, "--variant", help="Run only this variant."),
     duration: Optional[float] = typer.Option(None, "--duration", help="Simulated time [s]."),
@@ -157,27 +166,22 @@ def run(
 
     if render:
         overrides = [*overrides, "render.enabled=true"]
-    try:
+    with _errors():
         if short and duration is not None:
             raise ConfigError("--quick and --duration exclude each other")
-        plans = plan_experiments(configs, out, overrides, variant, duration, short)
-    except PidexpError as exc:
-        _fail(exc)
+        plans = plan_experiments(configs, _out_folder(out), overrides, variant, duration, short)
     code = 0
     if workers > 1:
-        try:
+        with _errors():
             done = run_experiments(plans, workers, typer.echo)
-        except PidexpError as exc:
-            _fail(exc)
-    for i, (cfg, exp_dir) in enumerate(plans):
-        try:
+    for i, plan in enumerate(plans):
+        cfg = plan.cfg
+        with _errors():
             if workers > 1:
                 verdict, paths = done[i]
             else:
-                with _progress_bars() as factory:
-                    verdict, paths = run_experiment(cfg, exp_dir, factory)
-        except PidexpError as exc:
-            _fail(exc)
+                with _sim_bars() as factory:
+                    verdict, paths = run_experiment(cfg, plan.exp_dir, factory, plan.only)
         typer.echo(f"{cfg.name}: figure {paths.figure}, verdict {paths.verdict}")
         for line in verdict.summary_lines():
             typer.echo(f"  {line}")
@@ -190,27 +194,29 @@ def plot(run_dir: Path = typer.Argument(..., help="Experiment folder of a finish
     """Re-draw an experiment's figure from its CSVs, without simulating."""
     from pidexp.orchestration.rundir import plot_run_dir
 
-    try:
+    with _errors():
         typer.echo(str(plot_run_dir(run_dir)))
-    except PidexpError as exc:
-        _fail(exc)
 
 
 @app.command()
 def check(run_dir: Path = typer.Argument(..., help="Experiment folder of a finished run.")) -> None:
-    """Re-evaluate the expectations from metrics.json; exit 0 when all hold."""
-    from pidexp.orchestration.rundir import check_run_dir, load_run_dir
+    """Re-evaluate the expectations from metrics.json; exit 0 when all hold.
 
-    try:
-        verdict, path = check_run_dir(run_dir)
-        variant_dirs = load_run_dir(run_dir)[1]
-    except PidexpError as exc:
-        _fail(exc)
-    for line in verdict.summary_lines():
+    A variant folder whose results were made by another config than the experiment's
+    (stale) counts as not run."""
+    from pidexp.orchestration.rundir import check_run_dir, unfinished_runs
+
+    with _errors():
+        checked = check_run_dir(run_dir)
+    for line in checked.verdict.summary_lines():
         typer.echo(line)
-    unfinished = _report_unfinished(variant_dirs)
-    typer.echo(f"verdict {path}")
-    raise typer.Exit(max(verdict.exit_code, unfinished))
+    unfinished = unfinished_runs(dict.fromkeys(checked.metrics), checked.metrics)
+    for name, what in unfinished.items():
+        typer.echo(f"{name}: {what}")
+    for note in checked.notes:
+        typer.echo(f"note: {note}")
+    typer.echo(f"verdict {checked.verdict_path}")
+    raise typer.Exit(max(checked.verdict.exit_code, 1 if unfinished else 0))
 
 
 @app.command()
@@ -220,29 +226,32 @@ def sweep(
     workers: int = typer.Option(1, "--workers", min=1, help="Runs at once."),
     backend: str = typer.Option("local", "--backend", help="local | dask."),
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Dask scheduler address."),
-    out: Optional[Path] = typer.Option(None, "--out", help="Sweep folder."),
+    out: Optional[str] = typer.Option(None, "--out", help="Sweep folder."),
     retry_failed: bool = typer.Option(False, "--retry-failed", help="Run failed runs again."),
     overrides: list[str] = typer.Option([], "--set", help="dotted.key=value (YAML value)."),
     duration: Optional[float] = typer.Option(None, "--duration", help="Simulated time [s]."),
     short: bool = typer.Option(False, "--quick", help="Run the short CI horizon ci.duration."),
     variant: Optional[str] = typer.Option(None, "--variant", help="Run only this variant."),
+    max_runs: Optional[int] = typer.Option(
+        None, "--max-runs", min=1, help="Refuse a plan of more runs than this (default 2000)."
+    ),
 ) -> None:
     """Run the Cartesian product of a grid of config keys; one row per run in sweep.csv.
     A claim map (sweep.slices) runs its slices, then states where every claim holds."""
     from pidexp.orchestration.claim_map import run_map
-    from pidexp.orchestration.sweep import plan_sweep, run_sweep
+    from pidexp.orchestration.sweep import MAX_RUNS, describe_plan, plan_sweep, run_sweep
 
     mapped = None
-    try:
-        plan = plan_sweep(config, grid, out, variant, short, overrides, duration)
+    with _errors():
+        plan = plan_sweep(config, grid, _out_folder(out), variant, short, overrides, duration,
+                          max_runs or MAX_RUNS)
+        typer.echo(describe_plan(plan))
         if plan.cfg.sweep.slices:
-            mapped = run_map(plan, workers, backend, scheduler, retry_failed, _sweep_bar)
+            mapped = run_map(plan, workers, backend, scheduler, retry_failed, _run_bar)
             result = mapped.sweep
         else:
-            with _sweep_bar(plan.cfg.name) as bar:
+            with _run_bar(plan.cfg.name) as bar:
                 result = run_sweep(plan, workers, backend, scheduler, retry_failed, bar)
-    except PidexpError as exc:
-        _fail(exc)
     failed = sum(row["status"] != "complete" for row in result.rows)
     ran = mapped.ran if mapped else result.ran
     typer.echo(f"{plan.cfg.name}: {len(result.rows)} runs ({ran} run now, "
@@ -264,10 +273,8 @@ def report(
     """Write RESULTS/REPORT.md and RESULTS/report.html: figures, claims, verdicts, sweeps."""
     from pidexp.tools.report import write_report
 
-    try:
+    with _errors():
         md, page = write_report(results, embed)
-    except PidexpError as exc:
-        _fail(exc)
     typer.echo(f"{md}\n{page}")
 
 
@@ -288,7 +295,7 @@ def verdicts(
     """Run the figure configs with --quick; write or check their verdicts (exit 1: changed)."""
     from pidexp.orchestration import regression
 
-    try:
+    with _errors():
         if write == check:
             raise ConfigError("give exactly one of --write and --check")
         if full and write:
@@ -298,15 +305,13 @@ def verdicts(
         if full:
             raise typer.Exit(_full_check(paths, maps, out or regression.FULL_OUT, workers))
         out = out or regression.QUICK_OUT
-        with _progress_bars() as factory:
+        with _sim_bars() as factory:
             entries = regression.quick_verdicts(paths, out, factory, typer.echo)
         if write:
             typer.echo(f"wrote {regression.write_reference(entries, reference)}")
             raise typer.Exit(0)
         every = configs == regression.FIGURE_GLOB
         problems, notes = regression.check(entries, reference, every)
-    except PidexpError as exc:
-        _fail(exc)
     for line in notes:
         typer.echo(f"note: {line}")
     for line in problems:
@@ -324,21 +329,16 @@ def _full_check(paths: list[Path], maps: str, out: Path, workers: int) -> int:
     """`pidexp verdicts --check --full`: figures at full length, then every map's guards."""
     from pidexp.orchestration import regression
 
-    entries = regression.full_verdicts(paths, out, workers, typer.echo)
-    reference = regression.committed_verdicts(list(entries))
-    problems, notes = regression.compare(entries, reference, False, "full length")
-    guard_problems, guard_notes = regression.check_guards(
-        regression.map_configs(maps), out, workers, typer.echo)
-    for line in notes + guard_notes:
+    problems, notes, count = regression.check_full(paths, maps, out, workers, typer.echo)
+    for line in notes:
         typer.echo(f"note: {line}")
-    for line in problems + guard_problems:
+    for line in problems:
         typer.echo(f"error: {line}", err=True)
-    if problems or guard_problems:
+    if problems:
         typer.echo("if intended: run the figure (pidexp run) or the map (pidexp sweep) and "
                    "commit its results", err=True)
         return 1
-    typer.echo(f"{len(entries)} figures at full length: verdicts as committed; map guards as "
-               "committed")
+    typer.echo(f"{count} figures at full length and the maps' guard points: as committed")
     return 0
 
 
@@ -383,10 +383,8 @@ def inspect_command(
 
     from pidexp.tools.inspect import format_report, inspect_mcap
 
-    try:
+    with _errors():
         report = inspect_mcap(mcap)
-    except PidexpError as exc:
-        _fail(exc)
     typer.echo(json.dumps(report.to_dict()) if as_json else format_report(report))
 
 

@@ -66,7 +66,8 @@ def quick_verdicts(
     """Run every config with --quick into ``out/<name>`` (figures included); name -> entry."""
     plans = plan_experiments(paths, None, (), None, None, True)
     entries = {}
-    for path, (cfg, _) in zip(paths, plans):
+    for path, plan in zip(paths, plans):
+        cfg = plan.cfg
         verdict, paths_written = run_experiment(cfg, out / cfg.name, progress_factory)
         entries[cfg.name] = verdict_entry(path, cfg.duration, verdict)
         log(f"{cfg.name}: verdict at {cfg.duration:g} s: {verdict.label} ({paths_written.figure})")
@@ -212,3 +213,15 @@ def _outcome(s: regions.Sample) -> str:
     if s.state == regions.FAILS:
         return "claims " + " ".join(str(i) for i in s.failed) + " fail"
     return "every claim holds" if s.state == regions.HOLDS else "missing"
+
+
+def check_full(
+    paths: Sequence[Path], maps: str = MAP_GLOB, out: Path = FULL_OUT, workers: int = 1,
+    log: Callable[[str], None] = lambda line: None,
+) -> tuple[list[str], list[str], int]:
+    """``(problems, notes, figures)`` of `pidexp verdicts --check --full`: every figure at
+    full length against its committed verdict.json, then every map's guard points."""
+    entries = full_verdicts(paths, out, workers, log)
+    problems, notes = compare(entries, committed_verdicts(list(entries)), False, "full length")
+    guard_problems, guard_notes = check_guards(map_configs(maps), out, workers, log)
+    return problems + guard_problems, notes + guard_notes, len(entries)

@@ -11,8 +11,13 @@ Folder layout::
 
 A point's folder name is built from its overrides (``key-value`` joined by ``__``),
 so the same grid always lands in the same folders: a sweep started again skips
-every run whose metrics.json says ``complete`` for the same resolved config, and
-retries runs that ``failed`` only when asked to.
+every run whose metrics.json says ``complete`` and is a run of the same resolved config
+(`pidexp.orchestration.identity`), and retries runs that ``failed`` only when asked to.
+Before the first run starts, the results of every run to do (metrics.json, its point's
+verdict.json) and the study's plot are removed.
+
+A plan of more than `MAX_RUNS` runs is refused unless ``--max-runs`` allows it; its size
+is known (and shown) before any run's config is built.
 """
 
 from __future__ import annotations
@@ -20,6 +25,7 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import math
 import re
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -48,8 +54,10 @@ from pidexp.figures.sweep import plot_sweep
 from pidexp.io import write_csv_atomic, write_text_atomic
 from pidexp.orchestration import runner
 from pidexp.orchestration.executor import BACKENDS, execute_run, open_executor, run_metrics
+from pidexp.orchestration.identity import stale_reason
 from pidexp.orchestration.interrupt import catch_stop_signals
 from pidexp.orchestration.lock import lock_output
+from pidexp.orchestration.outdir import check_output_folder
 
 KEY_METRICS = (
     "completed", "fall", "fall_time", "cone_max_measured", "cone_max_pred", "slip_max",
@@ -58,6 +66,7 @@ KEY_METRICS = (
 HOLD_SLIP = 0.003  # [m] a run "holds" when it completes, does not fall and slides less
 SWEEP_CSV = "sweep.csv"
 MAX_NAME = 120  # characters of a point's folder name before it is shortened with a hash
+MAX_RUNS = 2000  # runs of one plan without --max-runs (the shipped studies have < 200)
 
 Progress = Callable[[int, int, int], None]
 """``progress(done, failed, total)`` after every finished run (runs still to do only)."""
@@ -149,13 +158,16 @@ def plan_sweep(
     short: bool = False,
     overrides: Sequence[str] = (),
     duration: Optional[float] = None,
+    max_runs: int = MAX_RUNS,
 ) -> SweepPlan:
     """Load the study, expand its grid and validate every run before anything is written.
 
     The grid is the config's ``sweep.grid`` with the ``--grid`` keys added (a key in
-    both takes the ``--grid`` values). `overrides` (``--set``) and `duration`
-    (``--duration``) change the study as they change a config for `pidexp run`.
-    Raises ConfigError / ExperimentError (one line).
+    both takes the ``--grid`` values); a claim map's points are its slices'
+    (`pidexp.analysis.regions.map_points`). `overrides` (``--set``) and `duration`
+    (``--duration``) change the study as they change a config for `pidexp run`. A plan of
+    more than `max_runs` runs is refused before it is expanded (`describe_plan` says its
+    size). Raises ConfigError / ExperimentError (one line).
     """
     source = str(config_path)
     if short and duration is not None:
@@ -180,13 +192,21 @@ def plan_sweep(
         base = with_duration(base, duration)
     base_data = base.model_dump(mode="json")
     base_data["sweep"] = {}  # a run's config does not depend on the rest of the grid
-
     out_dir = Path(out) if out is not None else Path("results") / "ablations" / cfg.name
+    check_output_folder(out_dir)
+    if cfg.sweep.slices and extra:
+        raise ConfigError(f"--grid: {source} is a claim map: its axes are its sweep.slices")
+    map_points = regions.map_points(cfg.sweep) if cfg.sweep.slices else None
+    n_points = len(map_points) if map_points is not None else math.prod(map(len, grid.values()))
+    n_variants = len(base.variants) or 1
+    if n_points * n_variants > max_runs:
+        size = _size(n_points * n_variants, n_points, n_variants)
+        raise ConfigError(f"{source}: {size}: more than --max-runs {max_runs}; give "
+                          "--max-runs N to run a plan this large")
+
     plan = SweepPlan(cfg, source, out_dir, grid, {}, {}, [], base_data)
-    if cfg.sweep.slices:
-        if extra:
-            raise ConfigError(f"--grid: {source} is a claim map: its axes are its sweep.slices")
-        return add_points(plan, map_specs(cfg, regions.map_points(cfg.sweep)))
+    if map_points is not None:
+        return add_points(plan, map_specs(cfg, map_points))
     specs: list[PointSpec] = []
     for combo in itertools.product(*grid.values()):
         overrides = tuple(zip(grid, combo))
@@ -199,7 +219,7 @@ def plan_sweep(
 
 class PointSpec(NamedTuple):
     name: str  # folder name
-    columns: tuple[tuple[str, Any], ...]  # what its sweep.csv rows record (grid keys and values)
+    columns: tuple[tuple[str, Any], ...]  # what its sweep.csv rows record (grid keys, values)
     overrides: list[str]  # ``--set`` texts applied to the study's base config
 
 
@@ -229,12 +249,18 @@ def add_points(plan: SweepPlan, specs: Sequence[PointSpec]) -> SweepPlan:
     return plan._replace(points=points, point_configs=point_configs, runs=runs)
 
 
+def _size(runs: int, points: int, variants: int) -> str:
+    return (f"{runs} run{'s' * (runs != 1)} ({points} grid point{'s' * (points != 1)} x "
+            f"{variants} variant{'s' * (variants != 1)})")
+
+
+def describe_plan(plan: SweepPlan) -> str:
+    """``<name>: 12 runs (6 grid points x 2 variants) into <folder>``."""
+    size = _size(len(plan.runs), len(plan.points), len(plan.runs) // max(len(plan.points), 1))
+    return f"{plan.cfg.name}: {size} into {plan.out_dir}"
+
+
 # ----------------------------------------------------------------------------- running
-
-
-JUDGING_KEYS = ("expect", "description")
-"""Config keys that judge or describe a run without changing it: a finished run whose
-config differs only in them is reused (its point is judged again by the new claims)."""
 
 
 def previous_state(run: SweepRun) -> str:
@@ -243,15 +269,7 @@ def previous_state(run: SweepRun) -> str:
     status = metrics.get("status")
     if status not in ("complete", "failed", "interrupted"):
         return "missing"
-    try:  # read back through the schema: keys added since (with defaults) change nothing
-        stored = load_config(run.run_dir / "config.yaml").model_dump(mode="json")
-    except ConfigError:
-        return "stale"
-    return status if _made_by(stored) == _made_by(run.cfg.model_dump(mode="json")) else "stale"
-
-
-def _made_by(dumped: dict[str, Any]) -> dict[str, Any]:
-    return {k: v for k, v in dumped.items() if k not in JUDGING_KEYS}
+    return status if stale_reason(run.run_dir, run.cfg, metrics) is None else "stale"
 
 
 def _row(plan: SweepPlan, run: SweepRun, metrics: dict, verdict_label: str,
@@ -306,6 +324,11 @@ def run_sweep(
                 todo.append(i)
         skipped = len(plan.runs) - len(todo)
         csv_path = out / SWEEP_CSV
+        (out / f"{plan.cfg.name}.png").unlink(missing_ok=True)
+        for i in todo:  # before the first run starts: no stale result outlives a kill
+            run = plan.runs[i]
+            (run.run_dir / "metrics.json").unlink(missing_ok=True)
+            (out / run.point / "verdict.json").unlink(missing_ok=True)
 
         judged: dict[str, tuple[str, dict[str, Any]]] = {}
 
@@ -372,11 +395,6 @@ def _rows(plan: SweepPlan, metrics: dict[int, dict], verdicts: Any,
             result = verdicts.evaluate(point_cfg, by_variant)
             verdicts.write_verdict(plan.out_dir / name / "verdict.json", result)
             judged[name] = result.label, result.claim_columns()
-    labels = {name: label for name, (label, _) in judged.items()}
-    claims = {name: columns for name, (_, columns) in judged.items()}
-    rows = []
-    pending = {"claims": None, "claims_failed": None, "claims_missing": None}
-    for i, run in enumerate(plan.runs):
-        m = metrics.get(i, {"status": "pending"})
-        rows.append(_row(plan, run, m, labels.get(run.point, ""), claims.get(run.point, pending)))
-    return rows
+    pending = ("", {"claims": None, "claims_failed": None, "claims_missing": None})
+    return [_row(plan, run, metrics.get(i, {"status": "pending"}), *judged.get(run.point, pending))
+            for i, run in enumerate(plan.runs)]
