@@ -17,10 +17,9 @@ from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
-import pandas as pd
 
 from pidexp.config import ExperimentConfig, dump_config
-from pidexp.control.contact_qp import ConeSpec, contact_frame, cone_usages
+from pidexp.control.contact_qp import ConeSpec
 from pidexp.control.controller import (
     ControllerSettings,
     ControlOutput,
@@ -30,10 +29,10 @@ from pidexp.control.dynamics import ModelErrors, perturbed_model
 from pidexp.control.fast import make_controller
 from pidexp.control.tasks import ImpedanceTask
 from pidexp.errors import ExperimentError, SimulationDiverged
-from pidexp.log.foxglove import FoxgloveScene
 from pidexp.orchestration.interrupt import catch_stop_signals
 from pidexp.analysis.metrics import FALL_HEIGHT, FALL_TILT_DEG, compute_metrics, write_metrics
-from pidexp.log.record import RunRecorder
+from pidexp.orchestration.controller_signals import LegacyOutput, foot_kinematics
+from pidexp.log.recorder import RunFiles
 from pidexp.model.robot import FEET, PinocchioRobot, load_pinocchio
 from pidexp.scenarios import get_scenario, scenario_metrics
 from pidexp.sim.pushes import all_disturbances
@@ -158,13 +157,10 @@ class Simulation:
         )
         self.pushes = pushes_of(cfg)
         self.push_bodies = sorted({push.body for push in self.pushes})
-        self.push_columns = {body: _names(f"fext_body_{body}") for body in self.push_bodies}
-        self.tau_columns = tuple(f"tau_{name}" for name in self.robot.joint_names)
         self.joint_names = list(self.robot.joint_names)
+        self.output = LegacyOutput(self.robot.model.nv)  # the controller's declared signals
         self.substeps = int(round(cfg.control.dt / cfg.sim.dt))
         self.ticks = int(round(cfg.duration / cfg.control.dt))
-        self._frames: dict[bytes, np.ndarray] = {}
-        self._frame_stacks: dict[bytes, np.ndarray] = {}  # the feet's normals -> frames
         self._q0_rpy = rpy_of_quat_xyzw(self.scenario.q0[3:7])  # the fall check's reference
         self.timing = LoopTiming()
         self.world.reset(*self.scenario.initial_state())
@@ -191,14 +187,6 @@ class Simulation:
         timing.logging += clock() - t3
         return t, ref, out, contacts, wrench
 
-    def contact_frame(self, normal: np.ndarray) -> np.ndarray:
-        """The contact frame of a terrain normal, built once per normal."""
-        key = normal.tobytes()
-        frame = self._frames.get(key)
-        if frame is None:
-            frame = self._frames[key] = contact_frame(normal)
-        return frame
-
     def check_state(self) -> None:
         """Raise SimulationDiverged when the state is non-finite or faster than MAX_SPEED."""
         qn, vn = self.world.peek_state()
@@ -220,181 +208,6 @@ class Simulation:
         roll, pitch, _ = rpy_of_quat_xyzw(q[3:7]) - self._q0_rpy
         tilt = math.degrees(max(abs(roll), abs(pitch)))
         return q[2] - ground < FALL_HEIGHT or tilt > FALL_TILT_DEG
-
-
-_XYZ = ("_x", "_y", "_z")
-
-
-def _names(prefix: str) -> tuple[str, str, str]:
-    """``<prefix>_x``, ``_y``, ``_z``."""
-    return tuple(prefix + a for a in _XYZ)
-
-
-def _leg_column_names(leg: str) -> list[str]:
-    """The CSV columns of one foot, in the row's order."""
-    return [f"stance_{leg}", f"contact_{leg}", *_names(f"foot_{leg}"), *_names(f"grf_{leg}"),
-            *_names(f"grf_pred_{leg}"), *_names(f"slidevel_{leg}"), f"cone_{leg}",
-            f"cone_pred_{leg}"]
-
-
-_HEAD = ("t", *_names("base"), "base_roll", "base_pitch", "base_yaw", *_names("torso_des"),
-         "swing_leg", *_names("swing"), *_names("swing_des"))
-_LEGS = tuple(c for leg in FEET for c in _leg_column_names(leg))
-_FEXT, _FEXT_HAT, _FEXT_HAT_SWING = _names("fext"), _names("fext_hat"), _names("fext_hat_swing")
-_NORMS = ("tau_base_norm", "gravity_comp", "f_motion_norm", "fext_hat_norm", "gravity_norm")
-_NONE3 = (None, None, None)
-
-
-def _floats(x) -> list:
-    """A vector's values as Python floats (what the CSV and JSON write of numpy's)."""
-    return x.tolist() if type(x) is np.ndarray else [_scalar(v) for v in x]
-
-
-def _listed(x):
-    """A 1-d numeric array as its list (the JSON the recorder writes of either); anything
-    else as it is."""
-    if type(x) is np.ndarray and x.ndim == 1 and x.dtype.kind in "biuf":
-        return x.tolist()
-    return x
-
-
-def _scalar(v):
-    """A numpy scalar as the Python number of its value; anything else as it is."""
-    return v.item() if isinstance(v, np.generic) else v
-
-
-def tick_record(
-    sim: Simulation, t: float, ref: References, out: ControlOutput,
-    contacts: dict[str, FootContact], wrench: np.ndarray,
-) -> tuple[dict, dict]:
-    """The CSV row and MCAP messages of one tick (columns in docs/INTERFACES.md).
-
-    Each vector is turned into Python floats once, for both the row and the messages
-    (the JSON of a list of floats is that of the array)."""
-    terms = out.terms
-    base_rpy = _rpy(terms.base_rot).tolist()
-    torso_des = _floats(ref.torso.pos[0])
-    swing_leg = ref.swing_leg
-    swing_pos = terms.foot_pos[swing_leg].tolist() if swing_leg else _NONE3
-    swing_des = _floats(ref.swing.pos) if ref.swing is not None else [None] * 3
-    head = [t, *terms.base_pos.tolist(), *base_rpy, *torso_des, swing_leg or "",
-            *swing_pos, *swing_des]
-    legs, contact_msg = _leg_columns(sim, ref, out, contacts)
-    row = dict(zip(_HEAD, head))
-    row.update(zip(_LEGS, legs))
-    wrench_list = wrench.tolist()
-    row.update(zip(_FEXT, wrench_list))
-    for body, columns in sim.push_columns.items():
-        force = sum((p.force for p in sim.pushes if p.body == body and p.active(t)), np.zeros(3))
-        row.update(zip(columns, force.tolist()))
-    fext_hat = out.fext_hat.tolist()
-    row.update(zip(_FEXT_HAT, fext_hat))
-    tau = out.tau_joints.tolist()
-    row.update(zip(sim.tau_columns, tau))
-    tau_base_norm = _norm(out.tau[:6])
-    row.update(zip(_NORMS, (tau_base_norm, _scalar(ref.gravity_scale), _norm(out.F_2),
-                            _norm(out.fext_hat), _scalar(out.gravity_norm))))
-    fext_hat_swing = out.fext_hat_swing
-    if fext_hat_swing is not None:
-        fext_hat_swing = _floats(fext_hat_swing)
-        row.update(zip(_FEXT_HAT_SWING, fext_hat_swing))
-    else:
-        row.update(zip(_FEXT_HAT_SWING, _NONE3))
-    scenario_columns = getattr(sim.scenario, "tick_columns", None)
-    if scenario_columns is not None:  # e.g. the walk's gait phase and touch-downs
-        row.update({k: _scalar(v) for k, v in scenario_columns().items()})
-    timing = out.timing_us
-    row["qp_status"] = out.qp_status
-    row["qp_us"] = timing["qp_build_us"] + timing["qp_solve_us"]
-    row["tick_us"] = timing["tick_us"]
-    q, v = sim.state_at_tick
-    messages = {
-        "/state": {"t": t, "q": q.tolist(), "v": v.tolist(), "base_rpy": base_rpy},
-        "/reference": {
-            "torso_pos": torso_des, "swing_leg": swing_leg or "",
-            "swing_pos": swing_des, "stance": list(ref.stance),
-            "gravity_comp": ref.gravity_scale,
-        },
-        "/torque": {
-            "joints": sim.joint_names, "tau": tau,
-            "tau_u": _listed(out.tau_u), "tau_c": _listed(out.tau_c),
-            "tau_base_norm": tau_base_norm,
-        },
-        "/contact": contact_msg,
-        "/estimate": {"fext_hat": fext_hat, "fext_hat_swing": fext_hat_swing,
-                      "F_2": _listed(out.F_2), "F_1": _listed(out.F_1)},
-        "/disturbance": {"wrench": wrench_list},
-        "/qp": {"status": out.qp_status, "F_c": _listed(out.F_c), "slack": _listed(out.slack),
-                "eta": _listed(out.eta), "timing_us": timing},
-    }
-    return row, messages
-
-
-def _leg_columns(
-    sim: Simulation, ref: References, out: ControlOutput, contacts: dict[str, FootContact],
-) -> tuple[list, dict[str, dict]]:
-    """Each foot's CSV cells (in `_LEGS` order) and the feet's ``/contact`` message.
-
-    The feet's arithmetic is done for the four at once, by the numpy operations of the
-    foot-by-foot form (a stack of matrix-vector products is the products one by one):
-    the sliding velocity J v - (J v . n) n and, for each stance foot with a predicted
-    force, its friction-cone usage as `contact_qp.cone_usages` computes it."""
-    terms = out.terms
-    J, normals = terms.J_foot, ref.normals
-    vel = np.array([J[leg] for leg in FEET]) @ out.v  # (4, 3) foot velocities
-    n = np.array([normals[leg] for leg in FEET])
-    slide = (vel - (vel[:, None, :] @ n[:, :, None])[:, :, 0] * n).tolist()
-    pred = out.contact_force
-    predicted = [leg for leg in FEET if pred.get(leg) is not None]
-    cone_pred = dict.fromkeys(FEET)
-    if predicted:
-        usage = _cone_usages(sim, [pred[leg] for leg in predicted],
-                             [normals[leg] for leg in predicted], sim.cfg.controller.mu)
-        cone_pred.update(zip(predicted, usage))
-    stance = ref.stance
-    foot_pos = terms.foot_pos
-    cells: list = []
-    contact_msg = {}
-    for k, leg in enumerate(FEET):
-        measured = contacts[leg]
-        in_stance = leg in stance
-        in_contact = measured.in_contact
-        force = measured.force.tolist()
-        p = pred.get(leg)
-        pred_xyz = p.tolist() if p is not None else [None] * 3
-        cone = measured.cone_usage if in_contact else None
-        cells += (int(in_stance), int(in_contact), *foot_pos[leg].tolist(), *force,
-                  *pred_xyz, *slide[k], cone, cone_pred[leg])
-        contact_msg[leg] = {
-            "stance": in_stance, "in_contact": in_contact, "force": force,
-            "force_pred": pred_xyz, "cone": cone, "cone_pred": cone_pred[leg],
-        }
-    return cells, contact_msg
-
-
-def _cone_usages(sim: Simulation, forces: list, normals: list, mu: float) -> list:
-    """`cone_usages` of each (force, sim.contact_frame(normal)), None where it is not
-    finite."""
-    key = b"".join([n.tobytes() for n in normals])
-    frames = sim._frame_stacks.get(key)
-    if frames is None:  # the stacked contact frames of these normals, built once
-        if len(sim._frame_stacks) > 4096:  # (a terrain of ever new normals: start again)
-            sim._frame_stacks.clear()
-        frames = sim._frame_stacks[key] = np.array([sim.contact_frame(n) for n in normals])
-    return [u if math.isfinite(u) else None for u in cone_usages(np.array(forces), frames, mu)]
-
-
-def _norm(x: np.ndarray) -> float:
-    """``float(np.linalg.norm(x))`` of a real vector by numpy's own arithmetic for it
-    (sqrt of x.x over the raveled array), without its argument handling."""
-    x = x.ravel(order="K")
-    return math.sqrt(x.dot(x))
-
-
-def _rpy(R: np.ndarray) -> np.ndarray:
-    import pinocchio as pin
-
-    return pin.rpy.matrixToRpy(R)
 
 
 def check_runnable(cfg: ExperimentConfig) -> None:
@@ -428,10 +241,9 @@ def run_variant(
 
         renderer = RunRenderer(sim, out_dir)
     status, reason, fail_time = "complete", None, None
-    scene = FoxgloveScene(sim)
     clock, timing = time.perf_counter, sim.timing
-    with catch_stop_signals() as stop, RunRecorder(out_dir) as recorder:
-        scene.register(recorder)
+    files = RunFiles(sim, out_dir, sim.output.signals)
+    with catch_stop_signals() as stop, files:
         loop0 = clock()
         for _ in range(sim.ticks):
             if stop.requested:
@@ -443,9 +255,9 @@ def run_variant(
                 status, reason, fail_time = "failed", str(exc), sim.world.time
                 break
             log0 = clock()
-            row, messages = tick_record(sim, t, ref, out, contacts, wrench)
-            messages.update(scene.messages(t, ref, contacts, encoded=True))
-            recorder.log_tick(t, row, messages)
+            foot_pos, foot_vel = foot_kinematics(out)
+            files.record(t, ref, sim.output.values(out, ref.stance), out.tau_joints,
+                         foot_pos, foot_vel, contacts, wrench)
             timing.logging += clock() - log0
             timing.ticks += 1
             if renderer is not None:
@@ -454,12 +266,15 @@ def run_variant(
                 progress(t + cfg.control.dt)
             if fell:
                 break
-    timing.loop = clock() - loop0  # with the recorder's close: its last chunk and flush
+        log0 = clock()
+        files.flush()  # the last block
+        timing.logging += clock() - log0
+    timing.loop = clock() - loop0  # with the files' close
     if renderer is not None:
         renderer.close()
     if stop.requested and status == "complete":
         status, reason = "interrupted", f"{stop.name} at t = {sim.world.time:.4f} s"
-    df = pd.read_csv(out_dir / "timeseries.csv") if recorder.ticks else pd.DataFrame()
+    df = files.frame()  # the run's columns, in memory
     metrics = compute_metrics(df, cfg, fall_height=FALL_HEIGHT, fall_tilt_deg=FALL_TILT_DEG,
                               extra=scenario_metrics(cfg.scenario))
     metrics["qp_failures_controller"] = sim.controller.qp_failures

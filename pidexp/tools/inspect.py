@@ -1,7 +1,7 @@
 """What an MCAP file holds, without Foxglove: channels, schemas, counts, time range, fields.
 
 `inspect_mcap` reads the file once: the summary section for the channels and counts
-(`pidexp.log.record.mcap_summary`), then every message for its size and time, decoding
+(`pidexp.log.mcapread.mcap_summary`), then every message for its size and time, decoding
 only each channel's first message to describe its fields.
 """
 
@@ -12,10 +12,12 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from google.protobuf.json_format import MessageToDict
 from mcap.reader import make_reader
+from mcap_protobuf.decoder import DecoderFactory
 
 from pidexp.errors import ExperimentError
-from pidexp.log.record import mcap_summary
+from pidexp.log.mcapread import mcap_summary
 
 
 @dataclass
@@ -97,12 +99,13 @@ def inspect_mcap(path: str | Path) -> McapReport:
         raise ExperimentError(f"{path}: not a finished MCAP file: {exc}") from None
     reports = {t: ChannelReport(t, c.schema_name, c.message_encoding, c.message_count)
                for t, c in summary.channels.items()}
+    protobuf = DecoderFactory()
     with open(path, "rb") as f:
-        for _, channel, message in make_reader(f).iter_messages(log_time_order=False):
+        for schema, channel, message in make_reader(f).iter_messages(log_time_order=False):
             report = reports[channel.topic]
             if not report.fields:
                 report.start_ns = report.end_ns = message.log_time
-                report.fields = _fields(report, message.data)
+                report.fields = _fields(report, message.data, schema, protobuf)
             report.start_ns = min(report.start_ns, message.log_time)
             report.end_ns = max(report.end_ns, message.log_time)
             report.bytes += len(message.data)
@@ -110,13 +113,18 @@ def inspect_mcap(path: str | Path) -> McapReport:
                       summary.end_ns, list(reports.values()))
 
 
-def _fields(report: ChannelReport, data: bytes) -> str:
-    if report.encoding != "json":
+def _fields(report: ChannelReport, data: bytes, schema, protobuf: DecoderFactory) -> str:
+    """The first message's layout, decoded by its channel's schema."""
+    decoder = protobuf.decoder_for(report.encoding, schema)
+    if decoder is not None:
+        message = MessageToDict(decoder(data), preserving_proto_field_name=True)
+    elif report.encoding == "json":
+        try:
+            message = json.loads(data)
+        except ValueError:
+            return "(undecodable JSON)"
+    else:
         return f"({report.encoding} payload)"
-    try:
-        message = json.loads(data)
-    except ValueError:
-        return "(undecodable JSON)"
     if report.schema.startswith("foxglove."):
         return describe_foxglove(report.schema, message)
     return describe(message)

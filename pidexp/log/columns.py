@@ -1,0 +1,138 @@
+"""The tick log: declared signals in preallocated columns, filled a row per tick.
+
+Every producer of a run (the world's state and contacts, the scenario's references and
+gait, the disturbances, the controller) declares the signals it logs (`Signal`: name,
+shape, unit, meaning; labels for a categorical one) in a `Group`. A `TickLog` lays all
+groups out side by side in one float64 row and keeps a block of rows (`BLOCK_TICKS`),
+NaN-filled: each tick, producers copy their vectors into the row's views (one
+assignment per signal). When the block is full, the sinks (the CSV and MCAP writers)
+get it, and the log keeps the finished block in memory for the run's metrics.
+
+A value that does not exist in a tick stays NaN (a swing foot in four-feet stance); a
+categorical signal holds the index of its label; a flag holds 0.0 / 1.0.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from typing import NamedTuple
+
+import numpy as np
+
+BLOCK_TICKS = 256  # rows per block: what a sink writes at once (0.64 s at 400 Hz)
+FLAG = ("false", "true")  # the labels of a flag (a 0/1 signal)
+
+
+class Signal(NamedTuple):
+    """One logged signal: a float64 array of a fixed shape per tick.
+
+    The same fields as `pidexp.control.interface.Signal`, which a controller declares;
+    the log takes either."""
+
+    name: str
+    shape: tuple[int, ...]  # () for a scalar
+    unit: str  # "m", "N", "rad", "us", "" (dimensionless)
+    meaning: str  # one line
+    labels: tuple[str, ...] = ()  # categorical: the value is an index into these
+
+    @property
+    def size(self) -> int:
+        return math.prod(self.shape)
+
+
+def flag(name: str, meaning: str, shape: tuple[int, ...] = ()) -> Signal:
+    """A 0/1 signal (its labels are `FLAG`)."""
+    return Signal(name, shape, "", meaning, FLAG)
+
+
+class Group(NamedTuple):
+    """The signals of one producer, logged under its name (an MCAP message field)."""
+
+    name: str
+    signals: tuple  # of Signal (or any object with its fields)
+
+
+class Slot(NamedTuple):
+    """Where one signal sits in the row."""
+
+    group: str
+    signal: Signal
+    columns: slice
+
+
+class TickLog:
+    """Preallocated rows of the declared groups; finished blocks go to `sinks` and stay
+    in memory (`columns`).
+
+    ``row = log.next_row()`` gives the tick's row (NaN-filled); ``log.view(row, group,
+    name)`` or the precomputed ``log.slot(group, name).columns`` place a signal in it.
+    `flush` hands the filled rows of the open block to the sinks (the run calls it at
+    the end; a full block is handed on by the next `next_row`)."""
+
+    def __init__(self, groups: Sequence[Group], block_ticks: int = BLOCK_TICKS,
+                 sinks: Sequence[Callable[[np.ndarray, int], None]] = ()):
+        self.groups = tuple(groups)
+        self.slots: dict[tuple[str, str], Slot] = {}
+        start = 0
+        for group in self.groups:
+            for s in group.signals:
+                key = (group.name, s.name)
+                if key in self.slots:
+                    raise ValueError(f"signal {group.name}.{s.name} declared twice")
+                size = math.prod(s.shape)
+                self.slots[key] = Slot(group.name, s, slice(start, start + size))
+                start += size
+        self.width = start
+        self.block_ticks = block_ticks
+        self.sinks = list(sinks)
+        self._block = np.full((block_ticks, self.width), np.nan)
+        self._filled = 0  # rows of the open block in use
+        self._first = 0  # tick index of the open block's first row
+        self._done: list[np.ndarray] = []  # finished blocks (copies), in order
+
+    @property
+    def ticks(self) -> int:
+        return self._first + self._filled
+
+    def slot(self, group: str, name: str) -> Slot:
+        return self.slots[(group, name)]
+
+    def has(self, group: str, name: str) -> bool:
+        return (group, name) in self.slots
+
+    def view(self, rows: np.ndarray, group: str, name: str) -> np.ndarray:
+        """The signal's values in `rows` ((width,) or (n, width)), in its declared shape
+        per row."""
+        slot = self.slots[(group, name)]
+        return rows[..., slot.columns].reshape(rows.shape[:-1] + tuple(slot.signal.shape))
+
+    def next_row(self) -> np.ndarray:
+        """The next tick's row, all NaN (a view into the block)."""
+        if self._filled == self.block_ticks:
+            self.flush()
+        row = self._block[self._filled]
+        self._filled += 1
+        return row
+
+    def flush(self) -> None:
+        """Hand the filled rows of the open block to every sink (first tick index with
+        them), keep them, and start a new block."""
+        if not self._filled:
+            return
+        rows = self._block[: self._filled].copy()
+        first = self._first
+        self._done.append(rows)
+        self._first += self._filled
+        self._filled = 0
+        self._block.fill(np.nan)
+        for sink in self.sinks:
+            sink(rows, first)
+
+    def columns(self) -> np.ndarray:
+        """Every finished row so far, (ticks, width) (call `flush` first for all)."""
+        if not self._done:
+            return np.empty((0, self.width))
+        if len(self._done) > 1:
+            self._done = [np.concatenate(self._done)]
+        return self._done[0]

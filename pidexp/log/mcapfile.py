@@ -1,0 +1,167 @@
+"""``run.mcap``: the run's channels, written by foxglove-sdk's MCAP writer.
+
+- ``/tick`` (JSON, schema ``pidexp.Tick``) and ``/controller`` (``pidexp.Controller``):
+  every tick, laid out from the declared signals (`pidexp.log.messages`), written a
+  block at a time;
+- ``/tf``, ``/joint_states``, ``/scene/robot``, ``/scene/forces``: Foxglove's
+  well-known protobuf schemas (`pidexp.log.foxglove`), at their configured rates;
+- ``/robot_description`` (the URDF the viewer draws, once) and the same URDF as the
+  attachment ``robot.urdf``; the run's identity as the metadata record ``pidexp``.
+
+The writer finishes its chunk and flushes the file after every block, so a run killed
+mid-way leaves an MCAP that reads back to its last block.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import foxglove
+import numpy as np
+import orjson
+from foxglove.mcap import MCAPCompression, MCAPWriteOptions
+
+from pidexp.log.messages import Field, MessageLayout, signal_fields
+from pidexp.log.runlog import Derived, RunLog
+from pidexp.model.robot import FEET
+
+MCAP_NAME = "run.mcap"
+TOPIC_TICK = "/tick"
+TOPIC_CONTROLLER = "/controller"
+TOPIC_DESCRIPTION = "/robot_description"
+URDF_ATTACHMENT = "robot.urdf"
+
+
+def time_ns(t: float) -> int:
+    """Simulated time [s] -> MCAP log time [ns]."""
+    return int(round(t * 1e9))
+
+
+def _derived_columns(width: int) -> dict[str, slice]:
+    """Where the derived columns sit after a row's `width` raw columns."""
+    return {"base_rpy": slice(width, width + 3), "slidevel": slice(width + 3, width + 15),
+            "cone_pred": slice(width + 15, width + 19)}
+
+
+def block_values(rows: np.ndarray, derived: Derived) -> np.ndarray:
+    """A block's raw rows with its derived columns appended (what the fields read)."""
+    n = len(rows)
+    return np.hstack([rows, derived.base_rpy, derived.slidevel.reshape(n, -1),
+                      derived.cone_pred])
+
+
+def tick_layout(log: RunLog, scenario_keys, text_keys) -> MessageLayout:
+    """``pidexp.Tick``: the state, each foot, the references, disturbances, gait."""
+    slot = log.log.slot
+    extra = _derived_columns(log.log.width)
+
+    def one(group: str, name: str, k: int | None = None, width: int = 1) -> slice:
+        columns = slot(group, name).columns
+        if k is None:
+            return columns
+        return slice(columns.start + k * width, columns.start + (k + 1) * width)
+
+    def meaning(group: str, name: str) -> tuple[str, str]:
+        s = slot(group, name).signal
+        return s.unit, s.meaning
+
+    fields = [Field(("t",), "number", one("state", "t"), *meaning("state", "t"))]
+    fields += [Field(("state", name), "array", one("state", name), *meaning("state", name))
+               for name in ("q", "v")]
+    fields.append(Field(("state", "base_rpy"), "array", extra["base_rpy"], "rad",
+                        "base roll, pitch, yaw (pinocchio's rpy of the base rotation)"))
+    for k, leg in enumerate(FEET):
+        feet = ("feet", leg)
+        fields += [
+            Field((*feet, "stance"), "boolean", one("reference", "stance", k),
+                  *meaning("reference", "stance")),
+            Field((*feet, "contact"), "boolean", one("contact", "in_contact", k),
+                  *meaning("contact", "in_contact")),
+            Field((*feet, "pos"), "array", one("feet", "pos", k, 3), *meaning("feet", "pos")),
+            Field((*feet, "vel"), "array", one("feet", "vel", k, 3), *meaning("feet", "vel")),
+            Field((*feet, "slidevel"), "array",
+                  slice(extra["slidevel"].start + 3 * k, extra["slidevel"].start + 3 * k + 3),
+                  "m/s", "sliding velocity J v - (J v . n) n of the contact point"),
+            Field((*feet, "grf"), "array", one("contact", "grf", k, 3), *meaning("contact", "grf")),
+            Field((*feet, "cone"), "number", one("contact", "cone", k),
+                  *meaning("contact", "cone")),
+            Field((*feet, "cone_pred"), "number",
+                  slice(extra["cone_pred"].start + k, extra["cone_pred"].start + k + 1), "",
+                  "friction-cone usage of the controller's predicted contact force"),
+            Field((*feet, "normal"), "array", one("reference", "normal", k, 3),
+                  *meaning("reference", "normal")),
+        ]
+    for name in ("torso_pos", "swing_leg", "swing_pos", "gravity_comp"):
+        s = slot("reference", name).signal
+        (f,) = signal_fields(("reference",), s, slot("reference", name).columns.start)
+        fields.append(f._replace(omit="none") if s.labels else f)
+    for (group, name), sl in log.log.slots.items():
+        if group == "disturbance":
+            fields += signal_fields(("disturbance",), sl.signal, sl.columns.start)
+    for i, key in enumerate(text_keys):
+        fields.append(Field(("scenario", key), "text", slice(i, i + 1), "",
+                            "the scenario's tick column"))
+    for key in scenario_keys:
+        if key not in text_keys:
+            sl = slot("scenario", key)
+            fields.append(Field(("scenario", key), "number", sl.columns, "", sl.signal.meaning))
+    return MessageLayout("pidexp.Tick", "one control tick of a pidexp run: state, feet, "
+                         "references, disturbances, the scenario's columns", fields)
+
+
+def controller_layout(log: RunLog) -> MessageLayout:
+    """``pidexp.Controller``: every signal the controller declares."""
+    fields = []
+    for s in log.controller_signals:
+        fields += signal_fields((), s, log.log.slot("controller", s.name).columns.start)
+    return MessageLayout("pidexp.Controller", "the controller's declared signals of one "
+                         "tick", fields)
+
+
+def _json_schema(layout: MessageLayout) -> foxglove.Schema:
+    return foxglove.Schema(name=layout.name, encoding="jsonschema",
+                           data=json.dumps(layout.schema(), separators=(",", ":")).encode())
+
+
+DESCRIPTION_SCHEMA = {"title": "std_msgs/String", "type": "object",
+                      "properties": {"data": {"type": "string",
+                                              "description": "the robot's URDF"}}}
+
+
+class RunMcap:
+    """The run's MCAP writer: pidexp's channels from blocks, the scene's from ticks."""
+
+    def __init__(self, path: str | Path, urdf: str, metadata: dict[str, str]):
+        self.context = foxglove.Context()
+        options = MCAPWriteOptions(compression=MCAPCompression.Zstd, compression_threads=0,
+                                   profile="")
+        self._writer = foxglove.open_mcap(Path(path), allow_overwrite=True,
+                                          context=self.context, writer_options=options)
+        self._writer.write_metadata("pidexp", metadata)
+        self._writer.attach(log_time=0, create_time=0, name=URDF_ATTACHMENT,
+                            media_type="application/xml", data=urdf.encode())
+        description = foxglove.Channel(
+            TOPIC_DESCRIPTION, message_encoding="json", context=self.context,
+            schema=foxglove.Schema(name="std_msgs/String", encoding="jsonschema",
+                                   data=json.dumps(DESCRIPTION_SCHEMA).encode()))
+        description.log(json.dumps({"data": urdf}).encode(), log_time=0)
+        self._layouts: list[tuple[foxglove.Channel, MessageLayout]] = []
+
+    def add_layout(self, topic: str, layout: MessageLayout) -> None:
+        channel = foxglove.Channel(topic, message_encoding="json", context=self.context,
+                                   schema=_json_schema(layout))
+        self._layouts.append((channel, layout))
+
+    def write_block(self, values: np.ndarray, times_ns: list[int], texts: list[list]) -> None:
+        """Every tick's message of every layout, then the chunk finished and flushed."""
+        for channel, layout in self._layouts:
+            log = channel.log
+            for message, t in zip(layout.messages(values, texts), times_ns):
+                log(orjson.dumps(message), log_time=t)
+        self._writer.flush()
+
+    def close(self) -> None:
+        if self._writer is not None:
+            self._writer.close()
+            self._writer = None

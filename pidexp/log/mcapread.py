@@ -1,0 +1,130 @@
+"""Reading a run's MCAP back: decoded messages, the summary, a cut-off file's records.
+
+Messages are decoded by their channel's declared schema: JSON channels by `json`,
+protobuf channels by the classes mcap-protobuf-support builds from the schema's
+FileDescriptorSet (then as dicts, field names as declared). CRCs are validated.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from google.protobuf.json_format import MessageToDict
+from mcap.exceptions import McapError
+from mcap.reader import make_reader
+from mcap.records import Channel, Message, Schema
+from mcap.stream_reader import StreamReader
+from mcap_protobuf.decoder import DecoderFactory
+
+
+def _as_dict(message: Any) -> dict:
+    if isinstance(message, dict):
+        return message
+    return MessageToDict(message, preserving_proto_field_name=True,
+                         always_print_fields_with_no_presence=True)
+
+
+class _JsonDecoders:
+    """mcap's decoder-factory protocol for JSON channels."""
+
+    def decoder_for(self, message_encoding: str, schema: Schema | None):
+        if message_encoding == "json":
+            return lambda data: json.loads(data)
+        return None
+
+
+def read_mcap(path: str | Path) -> dict[str, list[tuple[int, dict]]]:
+    """Every message of an MCAP file, decoded: topic -> [(log_time [ns], dict), ...] in
+    log-time order (every channel listed). CRCs are validated."""
+    out: dict[str, list[tuple[int, dict]]] = {}
+    with open(path, "rb") as f:
+        reader = make_reader(f, validate_crcs=True,
+                             decoder_factories=[_JsonDecoders(), DecoderFactory()])
+        summary = reader.get_summary()
+        if summary is not None:
+            for channel in summary.channels.values():
+                out.setdefault(channel.topic, [])
+        for _, channel, message, decoded in reader.iter_decoded_messages(log_time_order=True):
+            out.setdefault(channel.topic, []).append((message.log_time, _as_dict(decoded)))
+    return out
+
+
+def read_cut_mcap(path: str | Path) -> dict[str, list[tuple[int, bytes]]]:
+    """The messages of an MCAP file that may end mid-record (a killed run): every record
+    up to the last complete one, CRCs validated; topic -> [(log_time, raw data)]."""
+    channels: dict[int, Channel] = {}
+    out: dict[str, list[tuple[int, bytes]]] = {}
+    with open(path, "rb") as f:
+        try:
+            for record in StreamReader(f, validate_crcs=True).records:
+                if isinstance(record, Channel):
+                    channels[record.id] = record
+                    out.setdefault(record.topic, [])
+                elif isinstance(record, Message):
+                    out[channels[record.channel_id].topic].append((record.log_time, record.data))
+        except (McapError, EOFError, ValueError):  # the cut: the records before it stand
+            pass
+    return out
+
+
+@dataclass(frozen=True)
+class ChannelSummary:
+    topic: str
+    schema_name: str
+    schema_encoding: str
+    message_encoding: str
+    message_count: int
+
+
+@dataclass(frozen=True)
+class McapSummary:
+    channels: dict[str, ChannelSummary] = field(default_factory=dict)
+    message_count: int = 0
+    start_ns: int = 0
+    end_ns: int = 0
+    attachments: tuple[str, ...] = ()
+    metadata: tuple[str, ...] = ()
+
+    @property
+    def duration(self) -> float:
+        """[s] between the first and the last message."""
+        return (self.end_ns - self.start_ns) * 1e-9
+
+    def to_dict(self) -> dict:
+        return {
+            "channels": {t: {"schema": c.schema_name, "schema_encoding": c.schema_encoding,
+                             "encoding": c.message_encoding, "messages": c.message_count}
+                         for t, c in self.channels.items()},
+            "message_count": self.message_count,
+            "start_ns": self.start_ns,
+            "end_ns": self.end_ns,
+            "attachments": list(self.attachments),
+            "metadata": list(self.metadata),
+        }
+
+
+def mcap_summary(path: str | Path) -> McapSummary:
+    """Channels, message counts per topic, time range, attachments and metadata names of
+    an MCAP file, from its summary section."""
+    with open(path, "rb") as f:
+        summary = make_reader(f).get_summary()
+    if summary is None or summary.statistics is None:
+        raise ValueError(f"{path}: MCAP has no summary section (was the writer closed?)")
+    stats = summary.statistics
+    channels = {}
+    for cid, channel in sorted(summary.channels.items()):
+        schema = summary.schemas.get(channel.schema_id)
+        channels[channel.topic] = ChannelSummary(
+            topic=channel.topic,
+            schema_name=schema.name if schema is not None else "",
+            schema_encoding=schema.encoding if schema is not None else "",
+            message_encoding=channel.message_encoding,
+            message_count=stats.channel_message_counts.get(cid, 0),
+        )
+    return McapSummary(channels, stats.message_count, stats.message_start_time,
+                       stats.message_end_time,
+                       tuple(a.name for a in summary.attachment_indexes),
+                       tuple(m.name for m in summary.metadata_indexes))

@@ -1,0 +1,126 @@
+"""A run's recorder: the tick log and the files written from it, block by block.
+
+`RunFiles(sim, run_dir)` (a context manager) declares the run's signals at its first
+tick (the controller's declared signals and the scenario's `tick_columns` keys are
+known then), records each tick into the `RunLog` and the Foxglove scene, and writes
+every finished block to ``timeseries.csv`` (pyarrow) and ``run.mcap`` (foxglove-sdk).
+`frame()` gives the documented table of the whole run from memory, for its metrics.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+
+from pidexp.log.csvfile import CSV_NAME, TimeseriesWriter, timeseries_table, to_frame
+from pidexp.log.description import viewer_urdf
+from pidexp.log.foxglove import FoxgloveScene, SceneRates
+from pidexp.log.mcapfile import (
+    MCAP_NAME, TOPIC_CONTROLLER, TOPIC_TICK, RunMcap, block_values, controller_layout,
+    tick_layout, time_ns,
+)
+from pidexp.log.runlog import RunLog, run_groups
+
+
+def scenario_kinds(row: dict | None) -> tuple[list[str], list[str]]:
+    """The scenario's tick-column keys in order and those of them holding text (a key
+    holds text or numbers, None standing for an absent number, on every tick)."""
+    if not row:
+        return [], []
+    keys = list(row)
+    return keys, [k for k in keys if isinstance(row[k], str)]
+
+
+class RunFiles:
+    """The tick log of a `Simulation` and its CSV and MCAP, written a block at a time."""
+
+    def __init__(self, sim, run_dir: str | Path, controller_signals,
+                 rates: SceneRates = SceneRates()):
+        self.sim = sim
+        self.controller_signals = tuple(controller_signals)  # what the controller declares
+        self.run_dir = Path(run_dir)
+        self.rates = rates
+        self.log: RunLog | None = None
+        self.csv: TimeseriesWriter | None = None
+        self.mcap: RunMcap | None = None
+        self.scene: FoxgloveScene | None = None
+        self.scenario_keys: list[str] = []
+        self.text_keys: list[str] = []
+        self._columns = getattr(sim.scenario, "tick_columns", None)
+
+    def __enter__(self) -> "RunFiles":
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        cfg = self.sim.cfg
+        self.csv = TimeseriesWriter(self.run_dir / CSV_NAME)
+        metadata = {"config": cfg.name, "variant": cfg.variant or "default",
+                    "scenario": cfg.scenario, "duration_s": repr(cfg.duration),
+                    "control_dt_s": repr(cfg.control.dt), "sim_dt_s": repr(cfg.sim.dt)}
+        self.mcap = RunMcap(self.run_dir / MCAP_NAME, viewer_urdf(), metadata)
+        self.scene = FoxgloveScene(self.sim, self.mcap.context, self.rates)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def _declare(self, scenario_row: dict | None) -> None:
+        sim = self.sim
+        self.scenario_keys, self.text_keys = scenario_kinds(scenario_row)
+        numbers = [k for k in self.scenario_keys if k not in self.text_keys]
+        groups = run_groups(sim.joint_names, sim.push_bodies, self.controller_signals,
+                            numbers)
+        self.log = RunLog(groups, sim.cfg.controller.mu, sinks=[self._write_block],
+                          text_columns=self.text_keys)
+        self.mcap.add_layout(TOPIC_TICK, tick_layout(self.log, self.scenario_keys,
+                                                     self.text_keys))
+        self.mcap.add_layout(TOPIC_CONTROLLER, controller_layout(self.log))
+
+    def record(self, t, ref, values, tau_joints, foot_pos, foot_vel, contacts,
+               wrench) -> None:
+        """Log one tick: the controller's declared signals (`values`, flat), the joint
+        torques applied, the feet's contact points and velocities (4, 3) at the state the
+        tick was computed at (`sim.state_at_tick`), MuJoCo's contacts after its steps and
+        the applied wrench."""
+        sim = self.sim
+        scenario_row = self._columns() if self._columns is not None else None
+        if self.log is None:
+            self._declare(scenario_row)
+        q, v = sim.state_at_tick
+        self.log.record(t, q, v, foot_pos, foot_vel, contacts, ref, wrench, sim.pushes,
+                        values, scenario_row)
+        self.scene.log_tick(t, ref, contacts, tau_joints)
+
+    def _write_block(self, rows, derived, texts, first) -> None:
+        table = timeseries_table(self.log, rows, derived, texts, self.sim.joint_names,
+                                 self.scenario_keys)
+        self.csv.write(table)
+        times = [time_ns(t) for t in table["t"].tolist()]
+        self.mcap.write_block(block_values(rows, derived), times,
+                              [texts[k] for k in self.text_keys])
+
+    def flush(self) -> None:
+        """Write the open block (the run's last)."""
+        if self.log is not None:
+            self.log.flush()
+
+    def close(self) -> None:
+        try:
+            self.flush()
+        finally:
+            if self.csv is not None:
+                self.csv.close()
+            if self.mcap is not None:
+                self.mcap.close()
+
+    @property
+    def ticks(self) -> int:
+        return self.log.ticks if self.log is not None else 0
+
+    def frame(self) -> pd.DataFrame:
+        """The run's documented columns (those of timeseries.csv), from memory."""
+        if self.log is None or not self.log.ticks:
+            return pd.DataFrame()
+        rows, derived, texts = self.log.all_rows()
+        return to_frame(timeseries_table(self.log, rows, derived, texts,
+                                         self.sim.joint_names, self.scenario_keys))
+

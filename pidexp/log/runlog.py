@@ -1,0 +1,223 @@
+"""What a run logs per tick: the declared groups, the tick's row, the derived columns.
+
+`run_groups` declares the run's signals (state, feet, contacts, references,
+disturbances, the scenario's numeric gait columns, the controller's declared signals);
+`RunLog.record` copies one tick's vectors into the tick log's row; `derive` computes,
+for a whole block at once, what the files show beside the raw signals (the base's roll,
+pitch, yaw, the sliding velocities, the predicted cone usages, the force norms of
+Fig. 5); `RunLog.frame` gives the documented ``timeseries.csv`` table of the rows so far
+(the metrics' input, in memory). The CSV and MCAP writers (`pidexp.log.csvfile`,
+`pidexp.log.mcapfile`) receive each finished block with its derived columns.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import NamedTuple
+
+import numpy as np
+
+from pidexp.control.contact_qp import contact_frame, cone_usages
+from pidexp.log.columns import Group, Signal, TickLog, flag
+from pidexp.model.robot import FEET
+
+NO_SWING = "none"  # the swing_leg label without a swing foot
+SWING_LABELS = (NO_SWING, *FEET)
+
+
+def run_groups(joint_names: Sequence[str], push_bodies: Sequence[str], controller: Sequence,
+               scenario_numbers: Sequence[str] = ()) -> list[Group]:
+    """The run's groups. `controller`: the controller's declared signals (its layout);
+    `scenario_numbers`: the numeric keys of the scenario's `tick_columns`."""
+    nj = len(joint_names)
+    nq, nv = 7 + nj, 6 + nj
+    nf = len(FEET)
+    return [
+        Group("state", (
+            Signal("t", (), "s", "simulated time of the tick"),
+            Signal("q", (nq,), "m, -, rad", "configuration the tick's control was computed "
+                   "at: base position, quaternion x y z w, joint angles (pinocchio order)"),
+            Signal("v", (nv,), "m/s, rad/s", "generalised velocity: base twist in the base "
+                   "frame, joint rates"),
+        )),
+        Group("feet", (
+            Signal("pos", (nf, 3), "m", "contact point of each foot at the tick's state, world"),
+            Signal("vel", (nf, 3), "m/s", "velocity of the contact point's material point"),
+        )),
+        Group("contact", (
+            flag("in_contact", "MuJoCo reports a contact at the foot after the tick's steps",
+                 (nf,)),
+            Signal("grf", (nf, 3), "N", "measured contact force on the foot, world"),
+            Signal("cone", (nf,), "", "measured friction-cone usage |f_t| / (mu f_n)"),
+        )),
+        Group("reference", (
+            Signal("torso_pos", (3,), "m", "torso position reference"),
+            Signal("swing_leg", (), "", "the swing leg", SWING_LABELS),
+            Signal("swing_pos", (3,), "m", "swing-foot position reference"),
+            flag("stance", "the controller treats the foot as a stance foot", (nf,)),
+            Signal("gravity_comp", (), "", "share of gravity the controller's model compensates"),
+            Signal("normal", (nf, 3), "", "terrain normal under each foot, world"),
+        )),
+        Group("disturbance", (
+            Signal("wrench", (6,), "N, Nm", "sum of the active pushes' forces and torques, world"),
+            *(Signal(f"force_{body}", (3,), "N", f"sum of the active pushes on {body}")
+              for body in push_bodies),
+        )),
+        Group("scenario", tuple(Signal(name, (), "", "the scenario's tick column")
+                                for name in scenario_numbers)),
+        Group("controller", tuple(controller)),
+    ]
+
+
+class Derived(NamedTuple):
+    """Per-block columns computed from the raw signals (rows: ticks)."""
+
+    base_rpy: np.ndarray  # (n, 3) [rad] of the base's rotation (pinocchio's rpy convention)
+    swing_actual: np.ndarray  # (n, 3) [m] the swing foot's contact point (NaN without swing)
+    slidevel: np.ndarray  # (n, 4, 3) [m/s] J v - (J v . n) n per foot
+    cone_pred: np.ndarray  # (n, 4) predicted cone usage (NaN off stance or not finite)
+
+
+def rpy_of_quaternions(quat_xyzw: np.ndarray) -> np.ndarray:
+    """Roll, pitch, yaw [rad] of unit quaternions (n, 4), as pinocchio.rpy.matrixToRpy
+    reads them off the rotation matrix."""
+    x, y, z, w = quat_xyzw.T
+    r00 = 1 - 2 * (y * y + z * z)
+    r10 = 2 * (x * y + z * w)
+    r20 = 2 * (x * z - y * w)
+    r21 = 2 * (y * z + x * w)
+    r22 = 1 - 2 * (x * x + y * y)
+    return np.stack([np.arctan2(r21, r22), np.arctan2(-r20, np.hypot(r00, r10)),
+                     np.arctan2(r10, r00)], axis=1)
+
+
+class RunLog:
+    """The run's tick log with the producers' places in a row precomputed."""
+
+    def __init__(self, groups: Sequence[Group], mu: float, sinks: Sequence[Callable] = (),
+                 text_columns: Sequence[str] = ()):
+        self.log = TickLog(groups, sinks=[self._write_block])
+        self.mu = mu  # the QP's friction coefficient (predicted cone usage)
+        self.sinks = list(sinks)
+        self.text_columns = tuple(text_columns)  # the scenario's text tick columns
+        self._texts: dict[str, list] = {name: [] for name in self.text_columns}
+        self._all_texts: dict[str, list] = {name: [] for name in self.text_columns}
+        self._derived: list[Derived] = []
+        s = self.log.slots
+        self.controller_signals = tuple(g for g in groups if g.name == "controller")[0].signals
+        self._at = {key: slot.columns for key, slot in s.items()}
+        self._scenario = [(name, s[("scenario", name)].columns.start)
+                          for g in groups if g.name == "scenario" for name in
+                          (sig.name for sig in g.signals)]
+        self._swing_code = {leg: float(SWING_LABELS.index(leg)) for leg in FEET}
+        slots = [s[("controller", x.name)].columns for x in self.controller_signals]
+        self._controller = slice(slots[0].start, slots[-1].stop) if slots else slice(0, 0)
+        self._body_columns = [(name[len("force_"):], slot.columns) for (group, name), slot
+                              in s.items() if group == "disturbance" and name != "wrench"]
+
+    @property
+    def ticks(self) -> int:
+        return self.log.ticks
+
+    def record(self, t, q, v, foot_pos, foot_vel, contacts, ref, wrench, pushes, values,
+               scenario_row=None) -> None:
+        """Copy one tick into the log (vectors in their declared shapes; `contacts`:
+        FEET -> pidexp.sim.world.FootContact; `values`: the controller's declared
+        signals, flat)."""
+        at = self._at
+        row = self.log.next_row()
+        row[at["state", "t"]] = t
+        row[at["state", "q"]] = q
+        row[at["state", "v"]] = v
+        row[at["feet", "pos"]] = foot_pos.ravel()
+        row[at["feet", "vel"]] = foot_vel.ravel()
+        measured = [contacts[leg] for leg in FEET]
+        row[at["contact", "in_contact"]] = [c.in_contact for c in measured]
+        row[at["contact", "grf"]] = np.concatenate([c.force for c in measured])
+        row[at["contact", "cone"]] = [c.cone_usage if c.in_contact else np.nan
+                                      for c in measured]
+        row[at["reference", "torso_pos"]] = ref.torso.pos[0]
+        if ref.swing_leg is not None:
+            row[at["reference", "swing_leg"]] = self._swing_code[ref.swing_leg]
+            if ref.swing is not None:
+                row[at["reference", "swing_pos"]] = ref.swing.pos
+        else:
+            row[at["reference", "swing_leg"]] = 0.0
+        stance = ref.stance
+        row[at["reference", "stance"]] = [leg in stance for leg in FEET]
+        row[at["reference", "gravity_comp"]] = ref.gravity_scale
+        normals = ref.normals
+        row[at["reference", "normal"]] = np.concatenate([normals[leg] for leg in FEET])
+        row[at["disturbance", "wrench"]] = wrench
+        for body, columns in self._body_columns:
+            force = np.zeros(3)
+            for p in pushes:
+                if p.body == body and p.active(t):
+                    force = force + p.force
+            row[columns] = force
+        row[self._controller] = values
+        if scenario_row is not None:
+            for name, i in self._scenario:
+                value = scenario_row[name]
+                row[i] = np.nan if value is None else value
+            for name in self.text_columns:
+                self._texts[name].append(scenario_row[name] or None)
+
+    def flush(self) -> None:
+        self.log.flush()
+
+    def _write_block(self, rows: np.ndarray, first: int) -> None:
+        texts = {name: self._texts[name] for name in self.text_columns}
+        for name in self.text_columns:
+            self._all_texts[name] += texts[name]
+            self._texts[name] = []
+        derived = derive(self.log, rows, self.mu)
+        self._derived.append(derived)
+        for sink in self.sinks:
+            sink(rows, derived, texts, first)
+
+    def view(self, rows: np.ndarray, group: str, name: str) -> np.ndarray:
+        return self.log.view(rows, group, name)
+
+    def all_rows(self) -> tuple[np.ndarray, Derived, dict[str, list]]:
+        """Every logged row (after `flush`), its derived columns and the text columns."""
+        rows = self.log.columns()
+        if not self._derived:
+            return rows, derive(self.log, rows, self.mu), dict(self._all_texts)
+        if len(self._derived) > 1:
+            self._derived = [Derived(*(np.concatenate(parts) for parts in zip(*self._derived)))]
+        return rows, self._derived[0], dict(self._all_texts)
+
+
+def derive(log: TickLog, rows: np.ndarray, mu: float) -> Derived:
+    """The derived columns of a block of rows (see `Derived`)."""
+    n = len(rows)
+    q = log.view(rows, "state", "q")
+    base_rpy = rpy_of_quaternions(q[:, 3:7])
+    foot_pos = log.view(rows, "feet", "pos")
+    vel = log.view(rows, "feet", "vel")
+    normal = log.view(rows, "reference", "normal")
+    slidevel = vel - np.sum(vel * normal, axis=2, keepdims=True) * normal
+    code = log.view(rows, "reference", "swing_leg")
+    swing_actual = np.full((n, 3), np.nan)
+    for k in range(len(FEET)):
+        at = code == k + 1
+        swing_actual[at] = foot_pos[at, k]
+    cone_pred = np.full((n, len(FEET)), np.nan)
+    if log.has("controller", "contact_force") and n:
+        force = log.view(rows, "controller", "contact_force").reshape(-1, 3)
+        stance = log.view(rows, "reference", "stance").reshape(-1) > 0.5
+        flat_normal = normal.reshape(-1, 3)
+        usable = stance & np.isfinite(force).all(axis=1) & np.isfinite(flat_normal).all(axis=1)
+        if usable.any():
+            frames = _frames(flat_normal[usable])
+            usage = np.array(cone_usages(force[usable], frames, mu))
+            flat = cone_pred.reshape(-1)
+            flat[np.flatnonzero(usable)] = np.where(np.isfinite(usage), usage, np.nan)
+    return Derived(base_rpy, swing_actual, slidevel, cone_pred)
+
+
+def _frames(normals: np.ndarray) -> np.ndarray:
+    """`contact_frame` of each normal (m, 3), each distinct normal built once."""
+    unique, inverse = np.unique(normals, axis=0, return_inverse=True)
+    return np.array([contact_frame(n) for n in unique])[inverse.reshape(-1)]
