@@ -16,10 +16,9 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
-from mcap.reader import make_reader
 from typer.testing import CliRunner
 
-from pidexp.log import foxglove
+from pidexp.log.mcapread import mcap_summary, read_mcap
 from pidexp.cli import app
 from pidexp.config import dump_config, load_config, load_config_dict, quick, variant_configs
 from pidexp.model.robot import FEET, JOINTS
@@ -29,7 +28,8 @@ ROOT = Path(__file__).resolve().parents[1]
 CONFIG_DIR = ROOT / "configs"
 CONFIGS = sorted(p for p in CONFIG_DIR.rglob("*") if p.suffix in (".yaml", ".yml") and p.is_file())
 FIG04 = CONFIG_DIR / "fig04_push.yaml"
-TOPICS = {"/state", "/reference", "/torque", "/contact", "/estimate", "/qp", "/disturbance"}
+TOPICS = {"/tick", "/controller"}  # pidexp's own channels, every tick
+SCENE_TOPICS = {"/tf", "/joint_states", "/scene/robot", "/scene/forces"}
 QP_FINE = {"solved", "skipped"}  # skipped: the unconstrained optimum already fits the cones
 BASE_ROW_TOL = 1e-8  # [N, Nm]
 XYZ = ("x", "y", "z")
@@ -175,58 +175,45 @@ def test_csv_columns_and_ticks(fig04_run, fig04_cfg):
         assert (cones.to_numpy() >= 0).all() and (cones.to_numpy() < 1.0).all()
 
 
-def _mcap_messages(path):
-    with open(path, "rb") as f:
-        reader = make_reader(f)
-        summary = reader.get_summary()
-        messages = {}
-        for schema, channel, message in reader.iter_messages(log_time_order=True):
-            assert schema.encoding == "jsonschema" and channel.message_encoding == "json"
-            messages.setdefault(channel.topic, []).append(
-                (message.log_time, json.loads(message.data))
-            )
-    return summary, messages
-
-
 def test_mcap_reads_back_one_message_per_tick_per_channel(fig04_run, fig04_cfg):
     out, _ = fig04_run
     for name in variant_configs(fig04_cfg):
         df = _read_csv(out, name)
-        summary, messages = _mcap_messages(out / name / "run.mcap")
-        topics = {c.topic for c in summary.channels.values()}
-        assert topics == TOPICS | set(foxglove.TOPICS)  # the 3D scene: tests/test_render.py
-        counts = summary.statistics.channel_message_counts
-        per_tick = TOPICS | {foxglove.TOPIC_TF}
-        assert all(counts[cid] == len(df) for cid, c in summary.channels.items()
-                   if c.topic in per_tick), name
+        summary = mcap_summary(out / name / "run.mcap")
+        assert set(summary.channels) == TOPICS | SCENE_TOPICS | {"/robot_description"}
+        for topic in TOPICS:
+            assert summary.channels[topic].message_count == len(df), (name, topic)
+        messages = read_mcap(out / name / "run.mcap")
         times = [round(t * 1e9) for t in df["t"]]
-        for topic in per_tick:
+        for topic in TOPICS:
             assert [log_time for log_time, _ in messages[topic]] == times, (name, topic)
+
+
+def _f32(values) -> list[float]:
+    """What the MCAP's float32 numbers decode to."""
+    return np.asarray(values, dtype=np.float32).astype(float).tolist()
 
 
 def test_mcap_messages_agree_with_the_csv(fig04_run, fig04_cfg):
     out, _ = fig04_run
     df = _read_csv(out, "with_fx")
-    _, messages = _mcap_messages(out / "with_fx" / "run.mcap")
-    joints = messages["/torque"][0][1]["joints"]
-    assert sorted(joints) == sorted(JOINTS)
+    messages = read_mcap(out / "with_fx" / "run.mcap")
     for i in (0, 1, 400, len(df) - 1):
         row = df.iloc[i]
-        torque = messages["/torque"][i][1]
-        assert torque["tau"] == [row[f"tau_{j}"] for j in joints]
-        assert abs(torque["tau_base_norm"] - row["tau_base_norm"]) == 0.0
-        contact = messages["/contact"][i][1]
+        controller = messages["/controller"][i][1]
+        assert controller["tau_joints"] == _f32([row[f"tau_{j}"] for j in JOINTS])
+        assert controller["qp_status"] == row["qp_status"]
+        assert controller["fext_hat"][:3] == _f32([row[f"fext_hat_{a}"] for a in XYZ])
+        tick = messages["/tick"][i][1]
+        assert tick["t"] == row["t"]  # exact
         for leg in FEET:
-            assert contact[leg]["force"] == [row[f"grf_{leg}_{a}"] for a in XYZ]
-            assert contact[leg]["force_pred"] == [row[f"grf_pred_{leg}_{a}"] for a in XYZ]
-            assert contact[leg]["stance"] is True
-        estimate = messages["/estimate"][i][1]
-        assert estimate["fext_hat"][:3] == [row[f"fext_hat_{a}"] for a in XYZ]
-        assert messages["/disturbance"][i][1]["wrench"][:3] == [row[f"fext_{a}"] for a in XYZ]
-        assert messages["/qp"][i][1]["status"] == row["qp_status"]
-        state = messages["/state"][i][1]
-        assert state["t"] == row["t"]
-        assert len(state["q"]) == 19 and len(state["v"]) == 18
+            foot = tick["feet"][leg]
+            assert foot["grf"] == _f32([row[f"grf_{leg}_{a}"] for a in XYZ])
+            assert controller["contact_force"][leg] == _f32(
+                [row[f"grf_pred_{leg}_{a}"] for a in XYZ])
+            assert foot["stance"] is True
+        assert tick["disturbance"]["wrench"][:3] == _f32([row[f"fext_{a}"] for a in XYZ])
+        assert len(tick["state"]["q"]) == 19 and len(tick["state"]["v"]) == 18
 
 
 def test_mcap_state_is_the_state_at_its_time_stamp(fig04_run):

@@ -13,7 +13,6 @@ import sys
 
 import numpy as np
 import pytest
-from mcap.reader import make_reader
 from PIL import Image
 from typer.testing import CliRunner
 
@@ -23,7 +22,7 @@ from pidexp import figures
 from pidexp.cli import app
 from pidexp.config import load_config, select_variant
 from pidexp.errors import RenderUnavailable
-from pidexp.log.record import read_mcap
+from pidexp.log.mcapread import mcap_summary, read_mcap
 from pidexp.model.robot import FEET
 from pidexp.orchestration.runner import Simulation, run_variant
 
@@ -155,48 +154,51 @@ def test_mp4_without_ffmpeg_names_the_fix(monkeypatch):
 
 
 def test_mcap_has_foxglove_channels_with_their_schema_names(plain):
-    with open(plain / "run.mcap", "rb") as f:
-        summary = make_reader(f).get_summary()
-    schemas = {c.topic: summary.schemas[c.schema_id] for c in summary.channels.values()}
-    assert schemas["/tf"].name == "foxglove.FrameTransforms"
-    assert schemas["/scene/robot"].name == "foxglove.SceneUpdate"
-    assert schemas["/scene/forces"].name == "foxglove.SceneUpdate"
-    assert schemas["/state"].name == "pidexp.state"  # the time series stay
-    for topic in ("/tf", "/scene/robot", "/scene/forces"):
-        assert schemas[topic].encoding == "jsonschema"
-        assert json.loads(schemas[topic].data)["title"] == schemas[topic].name
+    summary = mcap_summary(plain / "run.mcap")
+    expected = {"/tf": "foxglove.FrameTransforms", "/joint_states": "foxglove.JointStates",
+                "/scene/robot": "foxglove.SceneUpdate", "/scene/forces": "foxglove.SceneUpdate"}
+    for topic, name in expected.items():
+        channel = summary.channels[topic]
+        assert (channel.schema_name, channel.schema_encoding, channel.message_encoding) == (
+            name, "protobuf", "protobuf")
+    assert summary.channels["/tick"].schema_name == "pidexp.Tick"  # the time series stay
+    assert "robot.urdf" in summary.attachments
 
 
 def test_foxglove_messages_decode_and_match_the_state(plain):
-    jsonschema = pytest.importorskip("jsonschema")
     messages = read_mcap(plain / "run.mcap")
-    state = dict(messages["/state"])
+    ticks = dict(messages["/tick"])
     sim = Simulation(_cfg())
-    bodies = {sim.world.model.body(i).name for i in range(1, sim.world.model.nbody)}
-    for t_ns, tf in messages["/tf"][::97]:
-        jsonschema.validate(tf, foxglove.FRAME_TRANSFORMS)
+    model = sim.world.model
+    bodies = {model.body(i).name for i in range(1, model.nbody)}
+    for t_ns, tf in messages["/tf"][::29]:
         frames = {x["child_frame_id"]: x for x in tf["transforms"]}
         assert set(frames) == bodies
-        assert {x["parent_frame_id"] for x in tf["transforms"]} == {"world"}
+        for name, x in frames.items():  # the kinematic tree: each body from its parent
+            parent = model.body_parentid[model.body(name).id]
+            assert x["parent_frame_id"] == ("world" if parent == 0 else model.body(parent).name)
         base = frames["base"]
         assert base["timestamp"] == {"sec": t_ns // 10**9, "nsec": t_ns % 10**9}
-        q = state[t_ns]["q"]
+        q = ticks[t_ns]["state"]["q"]
         position = [base["translation"][a] for a in "xyz"]
         rotation = [base["rotation"][a] for a in "xyzw"]
-        assert np.allclose(position, q[:3], atol=1e-5)
-        assert abs(abs(np.dot(rotation, q[3:7])) - 1) < 1e-4  # same unit quaternion
+        assert np.allclose(position, q[:3], atol=1e-6)
+        assert abs(abs(np.dot(rotation, q[3:7])) - 1) < 1e-6  # same unit quaternion
+    for t_ns, joints in messages["/joint_states"][::29]:
+        names = [j["name"] for j in joints["joints"]]
+        assert names == list(sim.robot.joint_names)
+        angles = [j["position"] for j in joints["joints"]]
+        assert np.allclose(angles, ticks[t_ns]["state"]["q"][7:], atol=1e-6)
     robot = messages["/scene/robot"]
     assert [t for t, _ in robot] == [0, 1_000_000_000]
-    jsonschema.validate(robot[0][1], foxglove.SCENE_UPDATE)
     entities = {e["id"]: e for e in robot[0][1]["entities"]}
     assert entities["robot/base"]["frame_id"] == "base" and entities["robot/base"]["frame_locked"]
     assert sum(len(e["cubes"]) + len(e["cylinders"]) + len(e["spheres"])
-               for e in entities.values()) == sim.world.model.ngeom
+               for e in entities.values()) == model.ngeom
     forces = messages["/scene/forces"]
-    assert len(forces) == pytest.approx(len(messages["/tf"]) / 4, abs=1)  # 100 Hz
+    assert len(forces) == pytest.approx(len(messages["/tick"]) / 16, abs=1)  # 25 Hz
     during_push = [m for t, m in forces if 1.01e9 <= t < 1.2e9]
     for message in during_push[:3]:
-        jsonschema.validate(message, foxglove.SCENE_UPDATE)
         (scene,) = message["entities"]
         assert len(scene["cylinders"]) == len(FEET)  # a cone per stance foot
         assert len(scene["arrows"]) == len(FEET) + 1  # contact forces and the push
@@ -210,13 +212,13 @@ def test_inspect_prints_the_channels(plain):
     assert result.exit_code == 0, result.output
     for topic, schema in (("/tf", "foxglove.FrameTransforms"),
                           ("/scene/forces", "foxglove.SceneUpdate"),
-                          ("/state", "pidexp.state")):
+                          ("/tick", "pidexp.Tick")):
         line = next(x for x in result.output.splitlines() if x.startswith(topic + " "))
         assert schema in line
-    assert "transforms[13]" in result.output and "400.0" in result.output
+    assert "transforms[13]" in result.output and "400.0" in result.output  # /tick: every tick
     as_json = json.loads(CliRunner().invoke(app, ["inspect", str(plain / "run.mcap"),
                                                   "--json"]).output)
     channels = {c["topic"]: c for c in as_json["channels"]}
-    assert channels["/tf"]["messages"] == channels["/state"]["messages"]
+    assert channels["/tf"]["messages"] == pytest.approx(channels["/tick"]["messages"] / 4, abs=1)
     missing = CliRunner().invoke(app, ["inspect", str(plain / "nothing.mcap")])
     assert missing.exit_code == 2 and "no such file" in missing.output

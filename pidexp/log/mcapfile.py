@@ -66,7 +66,7 @@ def tick_layout(log: RunLog, scenario_keys, text_keys) -> MessageLayout:
         s = slot(group, name).signal
         return s.unit, s.meaning
 
-    fields = [Field(("t",), "number", one("state", "t"), *meaning("state", "t"))]
+    fields = [Field(("t",), "number", one("state", "t"), *meaning("state", "t"), exact=True)]
     fields += [Field(("state", name), "array", one("state", name), *meaning("state", name))
                for name in ("q", "v")]
     fields.append(Field(("state", "base_rpy"), "array", extra["base_rpy"], "rad",
@@ -158,7 +158,7 @@ class RunMcap:
         for channel, layout in self._layouts:
             log = channel.log
             for message, t in zip(layout.messages(values, texts), times_ns):
-                log(orjson.dumps(message), log_time=t)
+                log(orjson.dumps(message, option=orjson.OPT_SERIALIZE_NUMPY), log_time=t)
         self._writer.flush()
 
     def close(self) -> None:

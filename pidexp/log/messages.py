@@ -3,7 +3,8 @@
 A `MessageLayout` is built once from a tree of fields, each naming the columns of a
 block it is taken from; it gives the channel's JSON schema (one type per field, never
 null: ``number``, ``boolean``, ``string`` or an array of numbers) and, block by block,
-each tick's message. A field whose value is NaN in a tick (a swing foot in four-feet
+each tick's message (numbers as float32, 7 significant digits, unless a field is
+`exact`; orjson writes a numpy float32 by its shortest text). A field whose value is NaN in a tick (a swing foot in four-feet
 stance, a foot not in stance) is left out of that tick's message; a categorical value
 is its label, a flag a boolean. Per-foot signals ((4,) or (4, k), `FEET` order) are
 objects keyed by foot.
@@ -30,6 +31,7 @@ class Field(NamedTuple):
     meaning: str = ""
     labels: tuple[str, ...] = ()
     omit: str = ""  # a label that stands for absence (e.g. "none")
+    exact: bool = False  # float64 (else float32: the viewer's precision, 7 digits)
 
 
 def signal_fields(prefix: tuple[str, ...], signal, start: int) -> list[Field]:
@@ -98,6 +100,7 @@ class MessageLayout:
         if not n:
             return []
         finite = np.isfinite(values)  # NaN or inf: absent (JSON has neither)
+        values32 = values.astype(np.float32)
         present = np.ones((n, len(self.fields)), dtype=bool)
         columns: list[list] = []
         for i, f in enumerate(self.fields):
@@ -108,7 +111,7 @@ class MessageLayout:
                 block = values[:, f.columns]
                 present[:, i] = finite[:, f.columns].all(axis=1)
                 if f.kind == "array":
-                    column = block.tolist()
+                    column = block.tolist() if f.exact else list(values32[:, f.columns])
                 elif f.kind == "boolean":
                     column = (block[:, 0] > 0.5).tolist()
                 elif f.kind == "label":
@@ -116,7 +119,7 @@ class MessageLayout:
                     column = [f.labels[c] for c in codes.tolist()]
                     present[:, i] &= np.array([x != f.omit for x in column], dtype=bool)
                 else:
-                    column = block[:, 0].tolist()
+                    column = block[:, 0].tolist() if f.exact else list(values32[:, f.columns.start])
             columns.append(column)
         change = np.flatnonzero((present[1:] != present[:-1]).any(axis=1)) + 1
         bounds = [0, *change.tolist(), n]

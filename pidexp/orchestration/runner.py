@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
+import pandas as pd
 
 from pidexp.config import ExperimentConfig, dump_config
 from pidexp.control.contact_qp import ConeSpec
@@ -52,6 +53,7 @@ class RunResult(NamedTuple):
     status: str  # complete | failed | interrupted
     wall_s: float
     loop: dict | None = None  # the tick loop's own wall time and its split (`LoopTiming.summary`)
+    frame: pd.DataFrame | None = None  # the run's timeseries.csv columns, from memory
 
 
 class LoopTiming:
@@ -286,4 +288,5 @@ def run_variant(
     loop = timing.summary(cfg.control.dt)
     metrics["loop_realtime_factor"] = loop["loop_realtime_factor"]
     write_metrics(metrics_path, metrics, status=status, reason=reason)
-    return RunResult(run_dir=out_dir, metrics=metrics, status=status, wall_s=wall, loop=loop)
+    return RunResult(run_dir=out_dir, metrics=metrics, status=status, wall_s=wall, loop=loop,
+                     frame=df)

@@ -72,6 +72,10 @@ def _suffix(value: Any, depth: int) -> str:
 
 def describe_foxglove(schema: str, message: dict) -> str:
     """Frames of a FrameTransforms, primitives per kind of a SceneUpdate."""
+    if schema == "foxglove.JointStates":
+        joints = message.get("joints", [])
+        names = ", ".join(j["name"] for j in joints[:3]) + (", ..." if len(joints) > 3 else "")
+        return f"joints[{len(joints)}]: {names}"
     if schema == "foxglove.FrameTransforms":
         frames = [f"{t['parent_frame_id']}->{t['child_frame_id']}" for t in message["transforms"]]
         shown = ", ".join(frames[:3]) + (", ..." if len(frames) > 3 else "")

@@ -1,0 +1,209 @@
+"""The run's data path with real clients: the columns in memory, the CSV pyarrow wrote,
+the MCAP foxglove-sdk wrote, read back by mcap's reader (CRCs validated), decoded by
+each channel's declared schema and by foxglove-sdk's own descriptors, converted by
+Rerun; a SIGKILLed run's files read back to their last block; reruns agree."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import foxglove.messages as fm
+import jsonschema
+import numpy as np
+import pandas as pd
+import pytest
+from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+from mcap.reader import make_reader
+
+from pidexp.analysis.metrics import TIMING_KEYS, compute_metrics, without_timing
+from pidexp.config import load_config, load_config_dict, select_variant, with_duration
+from pidexp.log.columns import BLOCK_TICKS
+from pidexp.log.mcapread import read_cut_mcap, read_mcap
+from pidexp.orchestration.runner import run_variant
+from pidexp.scenarios import scenario_metrics
+
+ROOT = Path(__file__).resolve().parents[1]
+WELL_KNOWN = {"/tf": fm.FrameTransforms, "/joint_states": fm.JointStates,
+              "/scene/robot": fm.SceneUpdate, "/scene/forces": fm.SceneUpdate}
+
+
+def _push_cfg(seconds: float = 1.3):
+    cfg = select_variant(load_config(ROOT / "configs" / "fig04_push.yaml"), "with_fx")
+    return with_duration(cfg, seconds)
+
+
+def _walk_cfg():
+    return load_config_dict({"scenario": "walk", "duration": 1.8}, "walk")
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    out = tmp_path_factory.mktemp("log")
+    return {name: (cfg, run_variant(cfg, out / name))
+            for name, cfg in (("push", _push_cfg()), ("walk", _walk_cfg()))}
+
+
+def _protobuf_class(schema_data: bytes, name: str):
+    """The message class of `name` built from a FileDescriptorSet."""
+    pool = descriptor_pool.DescriptorPool()
+    for file in descriptor_pb2.FileDescriptorSet.FromString(schema_data).file:
+        pool.Add(file)
+    return message_factory.GetMessageClass(pool.FindMessageTypeByName(name))
+
+
+@pytest.mark.parametrize("name", ["push", "walk"])
+def test_mcap_reads_back_and_every_message_decodes_by_its_schema(runs, name):
+    _, result = runs[name]
+    path = result.run_dir / "run.mcap"
+    decoded = 0
+    with open(path, "rb") as f:
+        reader = make_reader(f, validate_crcs=True)
+        summary = reader.get_summary()
+        classes = {}
+        for schema, channel, message in reader.iter_messages(log_time_order=True):
+            if channel.message_encoding == "json":
+                assert schema.encoding == "jsonschema"
+                jsonschema.validate(json.loads(message.data), json.loads(schema.data))
+                assert b"null" not in message.data  # absent values are left out
+            else:
+                assert (schema.encoding, channel.message_encoding) == ("protobuf", "protobuf")
+                own = WELL_KNOWN[channel.topic].get_schema()  # foxglove-sdk's descriptors
+                assert (schema.name, schema.data) == (own.name, own.data)
+                if channel.topic not in classes:
+                    classes[channel.topic] = _protobuf_class(own.data, own.name)
+                parsed = classes[channel.topic].FromString(message.data)
+                assert parsed.SerializeToString() == message.data
+            decoded += 1
+    assert decoded == summary.statistics.message_count
+    assert [a.name for a in summary.attachment_indexes] == ["robot.urdf"]
+    assert [m.name for m in summary.metadata_indexes] == ["pidexp"]
+
+
+def _lichtblick_type_ok(schema: dict) -> None:
+    """The JSON-schema forms Lichtblick's channel parser takes (`parseJsonSchema`):
+    objects with properties, each of one type (boolean, string, number, integer,
+    object, array of one of these) -- never a list of types or a missing type."""
+    assert schema["type"] == "object" and isinstance(schema["properties"], dict)
+    for field in schema["properties"].values():
+        kind = field["type"]
+        assert isinstance(kind, str) and kind in ("boolean", "string", "number", "integer",
+                                                  "object", "array"), field
+        if kind == "object":
+            _lichtblick_type_ok(field)
+        elif kind == "array":
+            item = field["items"]
+            assert item["type"] in ("boolean", "string", "number", "integer", "object")
+            if item["type"] == "object":
+                _lichtblick_type_ok(item)
+
+
+def test_pidexp_channels_declare_single_typed_schemas(runs):
+    with open(runs["walk"][1].run_dir / "run.mcap", "rb") as f:
+        summary = make_reader(f).get_summary()
+    json_schemas = {s.name: json.loads(s.data) for s in summary.schemas.values()
+                    if s.encoding == "jsonschema"}
+    assert set(json_schemas) == {"pidexp.Tick", "pidexp.Controller", "std_msgs/String"}
+    for schema in json_schemas.values():
+        _lichtblick_type_ok(schema)
+    tick = json_schemas["pidexp.Tick"]["properties"]
+    assert tick["feet"]["properties"]["LF"]["properties"]["cone"]["type"] == "number"
+    assert "gait_phase" in tick["scenario"]["properties"]  # the walk's own columns
+
+
+def test_csv_decodes_to_the_columns_in_memory_and_metrics_agree(runs):
+    for name, (cfg, result) in runs.items():
+        memory = result.frame
+        disk = pd.read_csv(result.run_dir / "timeseries.csv")
+        assert list(disk.columns) == list(memory.columns)
+        assert len(disk) == len(memory) == result.metrics["ticks"]
+        for column in memory.columns:
+            a, b = memory[column], disk[column]
+            if not (pd.api.types.is_numeric_dtype(a) and pd.api.types.is_numeric_dtype(b)):
+                text = lambda c: [x if isinstance(x, str) else "" for x in c]  # noqa: E731
+                assert text(a) == text(b), (name, column)
+            else:
+                x, y = a.to_numpy(float), b.to_numpy(float)
+                same = (x == y) | (np.isnan(x) & np.isnan(y))
+                assert same.all(), (name, column)
+        again = compute_metrics(disk, cfg, extra=scenario_metrics(cfg.scenario))
+        stored = json.loads((result.run_dir / "metrics.json").read_text())
+        keep = [k for k in again if k not in TIMING_KEYS]
+        assert {k: stored[k] for k in keep} == without_timing(again), name
+
+
+def test_rerun_gives_the_same_csv_and_decoded_messages_apart_from_timings(runs, tmp_path):
+    cfg, first = runs["push"]
+    second = run_variant(cfg, tmp_path / "again")
+    a = pd.read_csv(first.run_dir / "timeseries.csv")
+    b = pd.read_csv(second.run_dir / "timeseries.csv")
+    timing = [c for c in a.columns if c.endswith("_us")]
+    pd.testing.assert_frame_equal(a.drop(columns=timing), b.drop(columns=timing))
+    ma, mb = read_mcap(first.run_dir / "run.mcap"), read_mcap(second.run_dir / "run.mcap")
+    assert ma.keys() == mb.keys()
+    for topic in ma:
+        if topic == "/controller":  # its *_us signals are wall-clock times
+            strip = lambda m: {k: v for k, v in m.items() if not k.endswith("_us")}  # noqa: E731
+            assert [(t, strip(m)) for t, m in ma[topic]] == [(t, strip(m)) for t, m in mb[topic]]
+        else:
+            assert ma[topic] == mb[topic], topic
+
+
+def test_a_killed_run_reads_back_to_its_last_block(tmp_path):
+    """SIGKILL mid-run: the CSV's complete lines and the MCAP's complete chunks stand,
+    and they hold the first blocks of the run exactly as an unkilled run writes them."""
+    config = tmp_path / "long.yaml"
+    config.write_text("duration: 30.0\n")
+    out = tmp_path / "killed"
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    proc = subprocess.Popen([sys.executable, "-m", "pidexp.cli", "run", str(config),
+                             "--out", str(out)], env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    csv = out / "default" / "timeseries.csv"
+    deadline = time.monotonic() + 240
+    try:
+        while time.monotonic() < deadline:
+            if csv.is_file() and csv.read_text().count("\n") > 2 * BLOCK_TICKS + 1:
+                break
+            time.sleep(0.2)
+        else:
+            pytest.fail("the run wrote no two blocks in time")
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    text = csv.read_text()
+    complete = text[: text.rfind("\n") + 1]  # a line cut by the kill is not a row
+    rows = pd.read_csv(pd.io.common.StringIO(complete))
+    assert len(rows) >= 2 * BLOCK_TICKS and not (out / "default" / "metrics.json").exists()
+    ticks = read_cut_mcap(out / "default" / "run.mcap")["/tick"]
+    assert len(ticks) % BLOCK_TICKS == 0 and len(ticks) >= BLOCK_TICKS
+    whole = run_variant(load_config_dict({"duration": len(ticks) * 0.0025 + 0.01}, "long"),
+                        tmp_path / "whole")
+    reference = pd.read_csv(whole.run_dir / "timeseries.csv")
+    timing = [c for c in rows.columns if c.endswith("_us")]
+    n = min(len(rows), len(reference))
+    pd.testing.assert_frame_equal(rows.iloc[:n].drop(columns=timing),
+                                  reference.iloc[:n].drop(columns=timing))
+    decoded = [json.loads(data) for _, data in ticks]
+    assert [m["t"] for m in decoded] == reference["t"].tolist()[: len(decoded)]
+
+
+@pytest.mark.skipif(shutil.which("rerun") is None, reason="rerun-sdk's CLI is not installed")
+def test_rerun_imports_the_transforms_and_the_scene(runs, tmp_path):
+    """Rerun's MCAP importer (`rerun mcap convert`) decodes /tf as transforms and the
+    scene channels as Foxglove SceneUpdates."""
+    rrd = tmp_path / "run.rrd"
+    subprocess.run(["rerun", "mcap", "convert", str(runs["push"][1].run_dir / "run.mcap"),
+                    "-o", str(rrd)], check=True, capture_output=True, timeout=300)
+    printed = subprocess.run(["rerun", "rrd", "print", str(rrd)], check=True,
+                             capture_output=True, text=True, timeout=300).stdout
+    lines = printed.splitlines()
+    assert any(" - /tf - " in x and "Transform3D:translation" in x for x in lines)
+    assert any(" - /scene/forces - " in x and "foxglove.SceneUpdate" in x for x in lines)
+    assert any(" - /scene/robot - " in x and "foxglove.SceneUpdate" in x for x in lines)
