@@ -190,8 +190,8 @@ def test_mcap_reads_back_one_message_per_tick_per_channel(fig04_run, fig04_cfg):
 
 
 def _f32(values) -> list[float]:
-    """What the MCAP's float32 numbers decode to."""
-    return np.asarray(values, dtype=np.float32).astype(float).tolist()
+    """The values at the MCAP's precision (float32), as its numbers decode."""
+    return np.asarray(values, dtype=np.float32).tolist()
 
 
 def test_mcap_messages_agree_with_the_csv(fig04_run, fig04_cfg):
@@ -201,28 +201,30 @@ def test_mcap_messages_agree_with_the_csv(fig04_run, fig04_cfg):
     for i in (0, 1, 400, len(df) - 1):
         row = df.iloc[i]
         controller = messages["/controller"][i][1]
-        assert controller["tau_joints"] == _f32([row[f"tau_{j}"] for j in JOINTS])
+        joints = [c for c in df.columns if c[len("tau_"):] in JOINTS]  # pinocchio's order
+        assert sorted(c[len("tau_"):] for c in joints) == sorted(JOINTS)
+        assert _f32(controller["tau_joints"]) == _f32([row[c] for c in joints])
         assert controller["qp_status"] == row["qp_status"]
-        assert controller["fext_hat"][:3] == _f32([row[f"fext_hat_{a}"] for a in XYZ])
+        assert _f32(controller["fext_hat"][:3]) == _f32([row[f"fext_hat_{a}"] for a in XYZ])
         tick = messages["/tick"][i][1]
         assert tick["t"] == row["t"]  # exact
         for leg in FEET:
             foot = tick["feet"][leg]
-            assert foot["grf"] == _f32([row[f"grf_{leg}_{a}"] for a in XYZ])
-            assert controller["contact_force"][leg] == _f32(
+            assert _f32(foot["grf"]) == _f32([row[f"grf_{leg}_{a}"] for a in XYZ])
+            assert _f32(controller["contact_force"][leg]) == _f32(
                 [row[f"grf_pred_{leg}_{a}"] for a in XYZ])
             assert foot["stance"] is True
-        assert tick["disturbance"]["wrench"][:3] == _f32([row[f"fext_{a}"] for a in XYZ])
+        assert _f32(tick["disturbance"]["wrench"][:3]) == _f32([row[f"fext_{a}"] for a in XYZ])
         assert len(tick["state"]["q"]) == 19 and len(tick["state"]["v"]) == 18
 
 
 def test_mcap_state_is_the_state_at_its_time_stamp(fig04_run):
     out, _ = fig04_run
     df = _read_csv(out, "with_fx")
-    _, messages = _mcap_messages(out / "with_fx" / "run.mcap")
+    messages = read_mcap(out / "with_fx" / "run.mcap")
     for i in (0, 1, 400):
-        q = messages["/state"][i][1]["q"]
-        assert q[:3] == [df.iloc[i][f"base_{a}"] for a in XYZ], i
+        q = messages["/tick"][i][1]["state"]["q"]
+        assert _f32(q[:3]) == _f32([df.iloc[i][f"base_{a}"] for a in XYZ]), i
 
 
 def test_cli_plot_redraws_the_figure(fig04_run):

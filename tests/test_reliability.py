@@ -76,22 +76,25 @@ def csv_rows(path: Path) -> list[list[str]]:
 
 
 def state_messages(mcap_path: Path) -> list[dict]:
-    """The /state messages, read with mcap's own reader (which needs the summary)."""
+    """The /tick messages' time and state, read with mcap's own reader (which needs the
+    summary)."""
     with open(mcap_path, "rb") as f:
         reader = make_reader(f)
         assert reader.get_summary() is not None, "MCAP not finalised"
-        return [json.loads(m.data) for _, ch, m in reader.iter_messages() if ch.topic == "/state"]
+        ticks = [json.loads(m.data) for _, ch, m in reader.iter_messages() if ch.topic == "/tick"]
+    return [{"t": tick["t"], **tick["state"]} for tick in ticks]
 
 
 def assert_logs_agree(run_dir: Path, ticks: int) -> None:
-    """CSV rows = MCAP /state messages = metrics ticks, every logged state finite."""
+    """CSV rows = MCAP /tick messages = metrics ticks, every logged state finite (a
+    non-finite value would be left out of the message)."""
     rows = csv_rows(run_dir / "timeseries.csv")
     states = state_messages(run_dir / "run.mcap")
     assert len(rows) - 1 == len(states) == ticks > 0
     t_col = rows[0].index("t")
     assert [float(r[t_col]) for r in rows[1:]] == [s["t"] for s in states]
     for s in states:
-        assert None not in s["q"] and None not in s["v"]
+        assert len(s["q"]) == 19 and len(s["v"]) == 18
 
 
 # ----------------------------------------------------------------------------- bad input
@@ -424,7 +427,9 @@ def test_same_config_twice_gives_identical_csv_and_metrics_apart_from_timing(
     for variant in ("plain", "printed"):
         a, b = tmp_path / "one" / variant, tmp_path / "two" / variant
         header = csv_rows(a / "timeseries.csv")[0]
-        assert {c for c in header if c.endswith(TIMING_COLUMN_SUFFIX)} == {"qp_us", "tick_us"}
+        assert {c for c in header if c.endswith(TIMING_COLUMN_SUFFIX)} == {
+            "qp_us", "tick_us", "dynamics_us", "tasks_us", "estimate_us", "qp_build_us",
+            "qp_solve_us"}
         assert _without_timing_columns(a / "timeseries.csv") == \
             _without_timing_columns(b / "timeseries.csv")
         ma, mb = (json.loads((d / "metrics.json").read_text()) for d in (a, b))

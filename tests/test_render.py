@@ -13,6 +13,7 @@ import sys
 
 import numpy as np
 import pytest
+from google.protobuf.timestamp_pb2 import Timestamp
 from PIL import Image
 from typer.testing import CliRunner
 
@@ -178,7 +179,9 @@ def test_foxglove_messages_decode_and_match_the_state(plain):
             parent = model.body_parentid[model.body(name).id]
             assert x["parent_frame_id"] == ("world" if parent == 0 else model.body(parent).name)
         base = frames["base"]
-        assert base["timestamp"] == {"sec": t_ns // 10**9, "nsec": t_ns % 10**9}
+        stamp = Timestamp()
+        stamp.FromJsonString(base["timestamp"])  # protobuf's JSON form of a Timestamp
+        assert (stamp.seconds, stamp.nanos) == (t_ns // 10**9, t_ns % 10**9)
         q = ticks[t_ns]["state"]["q"]
         position = [base["translation"][a] for a in "xyz"]
         rotation = [base["rotation"][a] for a in "xyzw"]

@@ -3,10 +3,11 @@
 A `MessageLayout` is built once from a tree of fields, each naming the columns of a
 block it is taken from; it gives the channel's JSON schema (one type per field, never
 null: ``number``, ``boolean``, ``string`` or an array of numbers) and, block by block,
-each tick's message (numbers as float32, 7 significant digits, unless a field is
-`exact`; orjson writes a numpy float32 by its shortest text). A field whose value is NaN in a tick (a swing foot in four-feet
-stance, a foot not in stance) is left out of that tick's message; a categorical value
-is its label, a flag a boolean. Per-foot signals ((4,) or (4, k), `FEET` order) are
+each tick's message. Numbers are float32 (7 significant digits: a viewer's precision;
+timeseries.csv holds the float64 values) unless a field is `exact`; orjson writes a
+numpy float32 by its shortest text. A field whose value is NaN or inf in a tick (a
+swing foot in four-feet stance, a foot not in stance) is left out of that tick's
+message; a categorical value is its label, a flag a boolean. Per-foot signals ((4,) or (4, k), `FEET` order) are
 objects keyed by foot.
 """
 
