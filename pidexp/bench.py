@@ -26,6 +26,7 @@ from pidexp.control.fast import FastHierarchicalController, _Singular
 from pidexp.control.tasks import TaskReference
 from pidexp.model.robot import FEET, _parse_foot_geometry, _urdf_text
 from pidexp.orchestration.runner import Simulation, controller_settings, run_variant
+from pidexp.tools.bench_loop import bench_data_path, format_data_path
 
 PARTS = {  # bench key -> ControlOutput.timing_us keys summed
     "dynamics": ("dynamics_us",),
@@ -398,6 +399,7 @@ def run_bench(
             }
             for name, data in LOOPS.items()
         }
+        result["data_path"] = bench_data_path(loop_duration)  # issue 15's loop numbers
         run = result["loop"]["standing_2s"]["fast"]  # the loops' fast runs, not run again
         result["runs_per_minute"] = {
             "experiment": f"standing {run['simulated_s']:g} s, fast path, one worker",
@@ -501,6 +503,7 @@ def format_bench(result: dict) -> str:
         for name, paths in result["loop"].items():
             for path, r in paths.items():
                 lines.append(_loop_line(name, path, r))
+        lines += format_data_path(result["data_path"])
         rpm = result["runs_per_minute"]
         for r in (rpm, rpm["walking"]):
             lines.append(f"runs per minute: {r['runs_per_minute']:.1f} ({r['experiment']})")

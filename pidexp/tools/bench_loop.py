@@ -1,0 +1,131 @@
+"""The run loop's own numbers for `pidexp bench`: logging per tick, the loop against
+physics + controller alone, the loop's physics against bare MuJoCo, MCAP size.
+
+For each case (standing, a raised foot, the walk), in alternating rounds:
+
+- the full loop (`run_variant`: references, controller, physics, the tick log with its
+  CSV and MCAP block writes, metrics): its split per tick (`RunResult.loop`);
+- the same ticks with nothing but references, controller and physics (`bare_loop`),
+  recording MuJoCo's state before each tick's steps;
+- bare ``mj_step(model, data, nstep)`` from each of those states (qpos, qvel, ctrl and
+  the solver's warm start), i.e. the physics alone on the same states.
+"""
+
+from __future__ import annotations
+
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+import mujoco
+
+from pidexp.config import load_config_dict
+from pidexp.orchestration.runner import Simulation, run_variant
+
+CASES = {
+    "standing": {"duration": 2.0},
+    "raised_foot": {"duration": 2.0,
+                    "stance": {"swing_leg": "LF", "swing_start": 0.5, "swing_time": 1.0}},
+    "walking": {"scenario": "walk", "duration": 3.0},
+}
+
+
+def bare_loop(cfg) -> tuple[float, list[tuple]]:
+    """Wall time [s] per tick of references + controller + physics, and MuJoCo's state
+    before each tick's physics steps."""
+    sim = Simulation(cfg)
+    world, data = sim.world, sim.world.data
+    states = []
+    clock = time.perf_counter
+    total = 0.0
+    for _ in range(sim.ticks):
+        t0 = clock()
+        t = world.time
+        q, v = world.state()
+        ref = sim.scenario.references(t, q, v)
+        out = sim.controller.step(q, v, ref)
+        t1 = clock()
+        before = (data.qpos.copy(), data.qvel.copy(), data.qacc_warmstart.copy(), data.time)
+        t2 = clock()
+        world.step(out.tau_joints, sim.substeps, sim.pushes)
+        total += (t1 - t0) + (clock() - t2)
+        qpos, qvel, warm, t = before
+        states.append((qpos, qvel, data.ctrl.copy(), warm, t))  # ctrl: what the step held
+        if sim.fallen():
+            break
+    return total / max(len(states), 1), states
+
+
+def bare_physics(cfg, states: list[tuple], substeps: int) -> float:
+    """Mean wall time [s] of ``mj_step(nstep=substeps)`` from each recorded state
+    (pushes are not applied: the cases have none)."""
+    sim = Simulation(cfg)
+    model, data = sim.world.model, sim.world.data
+    total = 0.0
+    for qpos, qvel, ctrl, warm, t in states:
+        data.qpos[:], data.qvel[:], data.ctrl[:] = qpos, qvel, ctrl
+        data.qacc_warmstart[:] = warm
+        data.time = t
+        t0 = time.perf_counter()
+        mujoco.mj_step(model, data, nstep=substeps)
+        total += time.perf_counter() - t0
+    return total / max(len(states), 1)
+
+
+def bench_case(data: dict, rounds: int = 3, duration: float | None = None) -> dict:
+    """One case's medians over `rounds` alternating rounds [µs per tick]."""
+    if duration is not None:
+        data = {**data, "duration": duration}
+    cfg = load_config_dict(data, "bench_loop")
+    full, bare, physics, mcap = [], [], [], []
+    for _ in range(rounds):
+        with tempfile.TemporaryDirectory() as tmp:
+            result = run_variant(cfg, Path(tmp))
+            mcap.append((Path(tmp) / "run.mcap").stat().st_size)
+        full.append(result.loop)
+        per_tick, states = bare_loop(cfg)
+        bare.append(1e6 * per_tick)
+        physics.append(1e6 * bare_physics(cfg, states, int(round(cfg.control.dt / cfg.sim.dt))))
+    med = lambda xs: statistics.median(xs)  # noqa: E731
+    loop_us = med([1e6 * r["loop_wall_s"] / r["ticks"] for r in full])
+    parts = {k: med([r[f"{k}_us"] for r in full])
+             for k in ("physics", "controller", "logging", "other")}
+    alone, mj = med(bare), med(physics)
+    simulated = full[0]["simulated_s"]
+    return {
+        "simulated_s": simulated,
+        "loop_us": loop_us, **{f"{k}_us": v for k, v in parts.items()},
+        "physics_controller_alone_us": alone,
+        "bare_mj_step_us": mj,
+        "loop_over_alone": loop_us / alone,
+        "physics_over_bare": parts["physics"] / mj,
+        "loop_realtime_factor": cfg.control.dt * 1e6 / loop_us,
+        "alone_realtime_factor": cfg.control.dt * 1e6 / alone,
+        "mcap_mb_per_s": med(mcap) / 1e6 / simulated,
+        "rounds": rounds,
+    }
+
+
+def bench_data_path(duration: float | None = None, rounds: int = 3) -> dict:
+    return {name: bench_case(data, rounds, duration) for name, data in CASES.items()}
+
+
+def format_data_path(result: dict) -> list[str]:
+    lines = ["data path per tick [us] (medians of alternating rounds): the full loop and its "
+             "logging; physics + controller alone on the same ticks; bare mj_step on the "
+             "same states",
+             f"  {'case':12s} {'loop':>7s} {'logging':>8s} {'physics':>8s} {'ctrl':>7s} "
+             f"{'alone':>7s} {'mj_step':>8s} {'loop/alone':>10s} {'phys/mj':>8s} "
+             f"{'RTF loop':>9s} {'RTF alone':>9s} {'MCAP MB/s':>9s}"]
+    for name, r in result.items():
+        lines.append(
+            f"  {name:12s} {r['loop_us']:7.1f} {r['logging_us']:8.1f} {r['physics_us']:8.1f} "
+            f"{r['controller_us']:7.1f} {r['physics_controller_alone_us']:7.1f} "
+            f"{r['bare_mj_step_us']:8.1f} {r['loop_over_alone']:9.2f}x "
+            f"{r['physics_over_bare']:7.2f}x {r['loop_realtime_factor']:8.2f}x "
+            f"{r['alone_realtime_factor']:8.2f}x {r['mcap_mb_per_s']:9.3f}")
+    lines.append("  targets: logging <= 60 us, loop/alone <= 1.4x, phys/mj <= 1.2x, "
+                 "MCAP <= 0.5 MB per simulated second")
+    return lines
+
