@@ -207,3 +207,26 @@ def test_rerun_imports_the_transforms_and_the_scene(runs, tmp_path):
     assert any(" - /tf - " in x and "Transform3D:translation" in x for x in lines)
     assert any(" - /scene/forces - " in x and "foxglove.SceneUpdate" in x for x in lines)
     assert any(" - /scene/robot - " in x and "foxglove.SceneUpdate" in x for x in lines)
+
+
+def test_the_frame_tree_composes_to_mujocos_body_poses():
+    """/tf's kinematic tree: each body's pose in its parent's frame, from qpos, composed
+    with its parent's world pose, is MuJoCo's world pose of the body (mj_kinematics)."""
+    import mujoco
+
+    from pidexp.log.foxglove import KinematicTree
+    from pidexp.orchestration.runner import Simulation
+
+    sim = Simulation(_push_cfg(0.1))
+    model, data = sim.world.model, sim.world.data
+    rng = np.random.default_rng(0)
+    data.qpos[7:] += rng.uniform(-0.5, 0.5, model.nq - 7)  # a bent configuration
+    mujoco.mj_kinematics(model, data)
+    positions, quats = KinematicTree(model).poses(data.qpos[None])
+    for k, body in enumerate(range(1, model.nbody)):
+        parent = model.body_parentid[body]
+        position = data.xpos[parent] + data.xmat[parent].reshape(3, 3) @ positions[0, k]
+        quat = np.empty(4)
+        mujoco.mju_mulQuat(quat, data.xquat[parent], quats[0, k])
+        assert np.allclose(position, data.xpos[body], atol=1e-12)
+        assert abs(abs(quat @ data.xquat[body]) - 1) < 1e-12

@@ -4,7 +4,7 @@ Channels written by `FoxgloveScene` (alongside pidexp's own, `pidexp.log.mcapfil
 
 - ``/tf`` (foxglove.FrameTransforms), every `SceneRates.tf_period`: the kinematic tree,
   world -> base -> each link from its parent (MuJoCo's bodies, named as the URDF's
-  links), at the tick's state;
+  links), at the tick's state; written with each block of the tick log;
 - ``/joint_states`` (foxglove.JointStates), at the same rate: each joint by name, its
   angle [rad], rate [rad/s] and applied torque [Nm];
 - ``/scene/robot`` (foxglove.SceneUpdate), at t = 0 and every `SceneRates.robot_period`:
@@ -17,6 +17,7 @@ Channels written by `FoxgloveScene` (alongside pidexp's own, `pidexp.log.mcapfil
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import foxglove
@@ -89,21 +90,26 @@ def pose(position, q_wxyz=None) -> Pose:
 
 
 def rotation_between(a, b) -> tuple[float, float, float, float]:
-    """Unit quaternion (w, x, y, z) rotating unit vector `a` onto the direction of `b`."""
-    a = np.asarray(a, dtype=float)
-    b = np.asarray(b, dtype=float) / np.linalg.norm(b)
-    c = float(a @ b)
+    """Unit quaternion (w, x, y, z) rotating unit vector `a` onto the direction of `b`
+    (plain floats: a few of these per scene message)."""
+    ax, ay, az = (float(c) for c in a)
+    bx, by, bz = (float(c) for c in b)
+    n = math.sqrt(bx * bx + by * by + bz * bz)
+    bx, by, bz = bx / n, by / n, bz / n
+    c = ax * bx + ay * by + az * bz
     if c < -1 + 1e-9:  # opposite: half a turn about an axis normal to a
-        axis = np.array([a[1], -a[0], 0.0]) if abs(a[2]) < 0.9 else np.array([0.0, a[2], -a[1]])
-        axis /= np.linalg.norm(axis)
-        return (0.0, *axis.tolist())
-    q = np.array([1.0 + c, *np.cross(a, b)])
-    return tuple((q / np.linalg.norm(q)).tolist())
+        nx, ny, nz = (ay, -ax, 0.0) if abs(az) < 0.9 else (0.0, az, -ay)
+        m = math.sqrt(nx * nx + ny * ny + nz * nz)
+        return (0.0, nx / m, ny / m, nz / m)
+    w, x, y, z = 1.0 + c, ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
+    m = math.sqrt(w * w + x * x + y * y + z * z)
+    return (w / m, x / m, y / m, z / m)
 
 
 def arrow(tail, vector, rgba, diameter: float = 0.02) -> ArrowPrimitive | None:
     """An arrow from `tail` along `vector` [m]; None when it is too short to draw."""
-    length = float(np.linalg.norm(vector))
+    vx, vy, vz = (float(c) for c in vector)
+    length = math.sqrt(vx * vx + vy * vy + vz * vz)
     if length < 1e-4:
         return None
     head = min(0.3 * length, 2.5 * diameter)
@@ -168,27 +174,44 @@ def geom_primitives(model: mujoco.MjModel, geoms: list[int], rgba) -> dict[str, 
     return out
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise a x b of (m, 3) arrays."""
-    ax, ay, az = a.T
-    bx, by, bz = b.T
-    return np.stack([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx], axis=1)
+class KinematicTree:
+    """Each body's pose in its parent's frame from MuJoCo's qpos, as mj_kinematics
+    composes it: the free base at (qpos[:3], qpos[3:7]); each other body at its
+    body_pos, turned by body_quat times its hinge's rotation (qpos - qpos0 about
+    jnt_axis; a hinge at the body's origin). The tree this robot has; another raises."""
 
+    def __init__(self, model: mujoco.MjModel):
+        bodies = range(2, model.nbody)
+        for b in (1, *bodies):
+            kind = mujoco.mjtJoint.mjJNT_FREE if b == 1 else mujoco.mjtJoint.mjJNT_HINGE
+            j = model.body_jntadr[b]
+            if model.body_jntnum[b] != 1 or model.jnt_type[j] != kind or (
+                    b > 1 and np.any(model.jnt_pos[j])):
+                raise ValueError(f"body {model.body(b).name}: not one hinge at its origin")
+        joints = np.array([model.body_jntadr[b] for b in bodies])
+        self.qposadr = model.jnt_qposadr[joints]
+        self.qpos0 = model.qpos0[self.qposadr]
+        self.axis = model.jnt_axis[joints]  # (m, 3)
+        self.pos = model.body_pos[list(bodies)]  # (m, 3)
+        self.quat = model.body_quat[list(bodies)]  # (m, 4) w x y z
 
-def local_poses(xpos: np.ndarray, xquat: np.ndarray, parent: np.ndarray
-                ) -> tuple[np.ndarray, np.ndarray]:
-    """Each body's pose in its parent's frame from MuJoCo's world poses (rows: bodies
-    1..; `parent`: their parents' rows in the same arrays, 0 the world): translation
-    (m, 3) and quaternion (m, 4) w x y z, i.e. p^-1 * c for parent pose p, child pose c."""
-    pq = xquat[parent]
-    w, v = pq[:, :1], -pq[:, 1:]  # the parent's inverse rotation (w, v)
-    d = xpos[1:] - xpos[parent]
-    t = 2 * _cross(v, d)  # d rotated by (w, v): d + w t + v x t
-    rel_pos = d + w * t + _cross(v, t)
-    cw, cv = xquat[1:, :1], xquat[1:, 1:]
-    rel_w = w * cw - np.sum(v * cv, axis=1, keepdims=True)
-    rel_v = w * cv + cw * v + _cross(v, cv)
-    return rel_pos, np.hstack([rel_w, rel_v])
+    def poses(self, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Translations (n, nbody - 1, 3) and quaternions (n, nbody - 1, 4) w x y z of
+        MuJoCo configurations `qpos` (n, nq), the base first."""
+        half = 0.5 * (qpos[:, self.qposadr] - self.qpos0)  # (n, m)
+        c = np.cos(half)[:, :, None]
+        s = np.sin(half)[:, :, None] * self.axis  # (n, m, 3)
+        w1, v1 = self.quat[:, :1], self.quat[:, 1:]
+        # body_quat * (c, s): (w1 c - v1.s, w1 s + c v1 + v1 x s)
+        ax, ay, az = v1[:, 0], v1[:, 1], v1[:, 2]
+        bx, by, bz = s[..., 0], s[..., 1], s[..., 2]
+        cross = np.stack([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx], axis=-1)
+        quat = np.concatenate([w1 * c - np.sum(v1 * s, axis=-1, keepdims=True),
+                               w1 * s + c * v1 + cross], axis=-1)
+        n = len(qpos)
+        positions = np.concatenate([qpos[:, None, :3], np.broadcast_to(self.pos, (n, *self.pos.shape))],
+                                   axis=1)
+        return positions, np.concatenate([qpos[:, None, 3:7], quat], axis=1)
 
 
 class FoxgloveScene:
@@ -210,42 +233,58 @@ class FoxgloveScene:
         self.push_body = {p.body: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, p.body)
                           for p in sim.pushes}
         self.joint_names = list(sim.robot.joint_names)
+        self.tree = KinematicTree(model)
         self.next_tf = self.next_forces = self.next_robot = 0.0
         self.tf = FrameTransformsChannel(TOPIC_TF, context=context)
         self.joints = JointStatesChannel(TOPIC_JOINTS, context=context)
         self.robot = SceneUpdateChannel(TOPIC_ROBOT, context=context)
         self.forces_channel = SceneUpdateChannel(TOPIC_FORCES, context=context)
 
-    def log_tick(self, t: float, ref, contacts, tau_joints: np.ndarray) -> None:
-        """Log what is due at tick time `t` [s] (the state `sim.state_at_tick`)."""
-        due = 1e-9 + t
-        if due < self.next_tf and due < self.next_forces and due < self.next_robot:
+    def log_block(self, times: list[float], q: np.ndarray, v: np.ndarray,
+                  tau_joints: np.ndarray) -> None:
+        """/tf and /joint_states of the ticks of a block that are due (times [s]; the
+        block's states (n, nq), (n, nv) in pinocchio's convention, torques (n, 12))."""
+        due = []
+        for i, t in enumerate(times):
+            if t + 1e-9 >= self.next_tf:
+                due.append(i)
+                self.next_tf += self.rates.tf_period
+        if not due:
             return
-        self.data.qpos[:] = self.sim.qpos_at_tick
-        mujoco.mj_kinematics(self.model, self.data)  # positions only: qvel is not read
+        qpos = np.empty((len(due), self.model.nq))
+        qpos[:, self.sim.world.map.q_from_qpos] = q[due]
+        positions, quats = self.tree.poses(qpos)
+        for k, i in enumerate(due):
+            t = times[i]
+            ns = int(round(t * 1e9))
+            self.tf.log(self.transforms(t, positions[k], quats[k]), log_time=ns)
+            self.joints.log(self.joint_states(t, q[i], v[i], tau_joints[i]), log_time=ns)
+
+    def log_tick(self, t: float, ref, contacts) -> None:
+        """Log the scenes due at tick time `t` [s] (the state `sim.qpos_at_tick`)."""
+        due = 1e-9 + t
+        if due < self.next_forces and due < self.next_robot:
+            return
         ns = int(round(t * 1e9))
-        if due >= self.next_tf:
-            self.tf.log(self.transforms(t), log_time=ns)
-            q, v = self.sim.state_at_tick
-            self.joints.log(self.joint_states(t, q, v, tau_joints), log_time=ns)
-            self.next_tf += self.rates.tf_period
         if due >= self.next_forces:
+            self.data.qpos[:] = self.sim.qpos_at_tick
+            mujoco.mj_kinematics(self.model, self.data)  # positions only: qvel is not read
             self.forces_channel.log(self.forces(t, ref, contacts), log_time=ns)
             self.next_forces += self.rates.forces_period
         if due >= self.next_robot:
             self.robot.log(self.static_scene(t), log_time=ns)
             self.next_robot += self.rates.robot_period
 
-    def transforms(self, t: float) -> FrameTransforms:
-        """The kinematic tree at the state in `self.data` (after mj_kinematics)."""
-        rel_pos, rel_quat = local_poses(self.data.xpos, self.data.xquat, self.parent)
+    def transforms(self, t: float, positions: np.ndarray, quats: np.ndarray) -> FrameTransforms:
+        """The kinematic tree from each body's pose in its parent's frame (`KinematicTree`)."""
         ts = stamp(t)
-        return FrameTransforms(transforms=[
-            FrameTransform(timestamp=ts, parent_frame_id=parent, child_frame_id=child,
-                           translation=Vector3(x=p[0], y=p[1], z=p[2]),
-                           rotation=Quaternion(x=r[1], y=r[2], z=r[3], w=r[0]))
-            for (parent, child), p, r in zip(self.frame_pairs, rel_pos.tolist(),
-                                              rel_quat.tolist())])
+        transforms = []
+        for (parent, child), (x, y, z), (w, qx, qy, qz) in zip(
+                self.frame_pairs, positions.tolist(), quats.tolist()):
+            transforms.append(FrameTransform(
+                timestamp=ts, parent_frame_id=parent, child_frame_id=child,
+                translation=Vector3(x=x, y=y, z=z), rotation=Quaternion(x=qx, y=qy, z=qz, w=w)))
+        return FrameTransforms(transforms=transforms)
 
     def joint_states(self, t: float, q: np.ndarray, v: np.ndarray,
                      tau_joints: np.ndarray) -> JointStates:

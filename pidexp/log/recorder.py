@@ -88,13 +88,16 @@ class RunFiles:
         q, v = sim.state_at_tick
         self.log.record(t, q, v, foot_pos, foot_vel, contacts, ref, wrench, sim.pushes,
                         values, scenario_row)
-        self.scene.log_tick(t, ref, contacts, tau_joints)
+        self.scene.log_tick(t, ref, contacts)
 
     def _write_block(self, rows, derived, texts, first) -> None:
         table = timeseries_table(self.log, rows, derived, texts, self.sim.joint_names,
                                  self.scenario_keys)
         self.csv.write(table)
         times = [time_ns(t) for t in table["t"].tolist()]
+        view = self.log.view
+        self.scene.log_block(table["t"].tolist(), view(rows, "state", "q"),
+                             view(rows, "state", "v"), view(rows, "controller", "tau_joints"))
         self.mcap.write_block(block_values(rows, derived), times,
                               [texts[k] for k in self.text_keys])
 
