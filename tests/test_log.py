@@ -230,3 +230,30 @@ def test_the_frame_tree_composes_to_mujocos_body_poses():
         mujoco.mju_mulQuat(quat, data.xquat[parent], quats[0, k])
         assert np.allclose(position, data.xpos[body], atol=1e-12)
         assert abs(abs(quat @ data.xquat[body]) - 1) < 1e-12
+
+
+def _resolve(message: dict, path: str):
+    """A Foxglove message path's value (``.a.b[2]``) in a decoded message."""
+    value = message
+    for part in path.strip(".").split("."):
+        name, _, index = part.partition("[")
+        value = value[name]
+        if index:
+            value = value[int(index.rstrip("]"))]
+    return value
+
+
+def test_the_shipped_foxglove_layout_plots_what_a_run_logs(runs):
+    """Every plot path and topic of foxglove/pidexp_layout.json exists in a push run."""
+    layout = json.loads((ROOT / "foxglove" / "pidexp_layout.json").read_text())
+    messages = read_mcap(runs["push"][1].run_dir / "run.mcap")
+    pushed = {topic: next(m for t, m in messages[topic] if t >= 1.2e9)
+              for topic in ("/tick", "/controller")}
+    paths = [p["value"] for panel in layout["configById"].values() for p in panel.get("paths", [])]
+    assert len(paths) >= 10
+    for path in paths:
+        topic, _, field = path.partition(".")
+        assert isinstance(_resolve(pushed[topic], field), float), path
+    scene = layout["configById"]["3D!robot"]
+    assert scene["layers"]["urdf"]["topic"] in messages
+    assert set(scene["topics"]) <= set(messages)

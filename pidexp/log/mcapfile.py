@@ -41,14 +41,15 @@ def time_ns(t: float) -> int:
 def _derived_columns(width: int) -> dict[str, slice]:
     """Where the derived columns sit after a row's `width` raw columns."""
     return {"base_rpy": slice(width, width + 3), "slidevel": slice(width + 3, width + 15),
-            "cone_pred": slice(width + 15, width + 19)}
+            "cone_pred": slice(width + 15, width + 19),
+            "torso_error": slice(width + 19, width + 22)}
 
 
 def block_values(rows: np.ndarray, derived: Derived) -> np.ndarray:
     """A block's raw rows with its derived columns appended (what the fields read)."""
     n = len(rows)
     return np.hstack([rows, derived.base_rpy, derived.slidevel.reshape(n, -1),
-                      derived.cone_pred])
+                      derived.cone_pred, derived.torso_error])
 
 
 def tick_layout(log: RunLog, scenario_keys, text_keys) -> MessageLayout:
@@ -71,6 +72,8 @@ def tick_layout(log: RunLog, scenario_keys, text_keys) -> MessageLayout:
                for name in ("q", "v")]
     fields.append(Field(("state", "base_rpy"), "array", extra["base_rpy"], "rad",
                         "base roll, pitch, yaw (pinocchio's rpy of the base rotation)"))
+    fields.append(Field(("state", "torso_error"), "array", extra["torso_error"], "m",
+                        "base position minus the torso position reference"))
     for k, leg in enumerate(FEET):
         feet = ("feet", leg)
         fields += [

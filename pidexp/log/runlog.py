@@ -76,6 +76,7 @@ class Derived(NamedTuple):
     swing_actual: np.ndarray  # (n, 3) [m] the swing foot's contact point (NaN without swing)
     slidevel: np.ndarray  # (n, 4, 3) [m/s] J v - (J v . n) n per foot
     cone_pred: np.ndarray  # (n, 4) predicted cone usage (NaN off stance or not finite)
+    torso_error: np.ndarray  # (n, 3) [m] base position - torso position reference
 
 
 def rpy_of_quaternions(quat_xyzw: np.ndarray) -> np.ndarray:
@@ -214,7 +215,8 @@ def derive(log: TickLog, rows: np.ndarray, mu: float) -> Derived:
             usage = np.array(cone_usages(force[usable], frames, mu))
             flat = cone_pred.reshape(-1)
             flat[np.flatnonzero(usable)] = np.where(np.isfinite(usage), usage, np.nan)
-    return Derived(base_rpy, swing_actual, slidevel, cone_pred)
+    torso_error = q[:, :3] - log.view(rows, "reference", "torso_pos")
+    return Derived(base_rpy, swing_actual, slidevel, cone_pred, torso_error)
 
 
 def _frames(normals: np.ndarray) -> np.ndarray:
