@@ -25,7 +25,7 @@ from mcap.reader import make_reader
 from pidexp.analysis.metrics import TIMING_KEYS, compute_metrics, without_timing
 from pidexp.config import load_config, load_config_dict, select_variant, with_duration
 from pidexp.log.columns import BLOCK_TICKS
-from pidexp.log.mcapread import read_cut_mcap, read_mcap
+from pidexp.log.mcapread import mcap_summary, read_cut_mcap, read_mcap
 from pidexp.orchestration.runner import run_variant
 from pidexp.scenarios import scenario_metrics
 
@@ -257,3 +257,45 @@ def test_the_shipped_foxglove_layout_plots_what_a_run_logs(runs):
     scene = layout["configById"]["3D!robot"]
     assert scene["layers"]["urdf"]["topic"] in messages
     assert set(scene["topics"]) <= set(messages)
+
+
+NODE_PACKAGES = ("@mcap/core@2", "@mcap/nodejs@1", "@mcap/support@1", "protobufjs@7")
+
+
+@pytest.fixture(scope="module")
+def node_modules() -> Path:
+    """npm packages for the channel-parser test, installed once into a cache folder
+    (PIDEXP_NODE_CACHE, default ~/.cache/pidexp-node); skipped without node / npm or
+    without the npm registry."""
+    if shutil.which("node") is None or shutil.which("npm") is None:
+        pytest.skip("node or npm is not installed")
+    cache = Path(os.environ.get("PIDEXP_NODE_CACHE", Path.home() / ".cache" / "pidexp-node"))
+    modules = cache / "node_modules"
+    wanted = [p.rsplit("@", 1)[0] for p in NODE_PACKAGES]
+    if not all((modules / name).is_dir() for name in wanted):
+        cache.mkdir(parents=True, exist_ok=True)
+        done = subprocess.run(["npm", "install", "--no-audit", "--no-fund", "--prefix",
+                               str(cache), *NODE_PACKAGES], capture_output=True, text=True,
+                              timeout=600)
+        if done.returncode != 0:
+            pytest.skip(f"npm could not install {', '.join(NODE_PACKAGES)}: "
+                        f"{done.stderr.strip().splitlines()[-1:]}")
+    return modules
+
+
+@pytest.mark.parametrize("name", ["push", "walk"])
+def test_foxglove_channel_parser_takes_every_channel(runs, node_modules, name):
+    """Lichtblick's channel parser (`@lichtblick/mcap-support`'s parseChannel) is not
+    published on npm; tests/node/parse_channels.js does its steps for pidexp's two
+    encodings with the libraries it uses (protobufjs's Root.fromDescriptor for protobuf,
+    JSON.parse for JSON; @mcap/core reads the file, CRCs checked) on every message.
+    The JSON schemas' forms are those its parseJsonSchema takes
+    (test_pidexp_channels_declare_single_typed_schemas)."""
+    path = runs[name][1].run_dir / "run.mcap"
+    done = subprocess.run(["node", str(ROOT / "tests" / "node" / "parse_channels.js"),
+                           str(path)], capture_output=True, text=True, timeout=600,
+                          env={**os.environ, "NODE_PATH": str(node_modules)})
+    assert done.returncode == 0, done.stderr
+    counts = json.loads(done.stdout)
+    expected = {c.topic: c.message_count for c in mcap_summary(path).channels.values()}
+    assert counts == expected
