@@ -24,8 +24,6 @@ OWNED_ELSEWHERE = {
     "pidexp/control/fast.py": "kernel: the fast path as named equations (item 1)",
     "pidexp/bench.py": "kernel: the QP benchmarks (item 6)",
     "pidexp/orchestration/runner.py": "kernel: the Controller interface (item 3)",
-    "pidexp/log/record.py": "the tick log's rewrite onto pandas / mcap (STYLE.md)",
-    "pidexp/log/foxglove.py": "the tick log's rewrite onto pandas / mcap (STYLE.md)",
 }
 
 
