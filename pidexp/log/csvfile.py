@@ -2,7 +2,8 @@
 
 `timeseries_table` names the columns (docs/INTERFACES.md) and takes them from a block of
 rows and its derived columns; `TimeseriesWriter` appends each block with pyarrow's CSV
-writer and flushes it, so a run killed mid-way leaves every finished block readable.
+writer (on a thread of its own) and flushes it, so a run killed mid-way leaves every
+finished block readable.
 Numbers are pyarrow's shortest round-trip text (they decode to the logged float64
 values exactly), NaN is a blank cell, flags are 0 / 1, labels their text.
 """
@@ -10,6 +11,7 @@ values exactly), NaN is a blank cell, flags are 0 / 1, labels their text.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -116,15 +118,31 @@ def _arrow(table: dict[str, np.ndarray]) -> pa.Table:
 
 
 class TimeseriesWriter:
-    """Appends blocks of the table to ``timeseries.csv`` (the header with the first)."""
+    """Appends blocks of the table to ``timeseries.csv`` (the header with the first).
+
+    pyarrow converts and formats a block on the writer's own thread (it lets go of the
+    GIL while it formats numbers) while the run goes on; one block is in flight at a
+    time, in order, and `close` waits for the last."""
 
     def __init__(self, path: str | Path):
         self.path = Path(path)
         self._file = open(self.path, "wb")
         self._writer: pacsv.CSVWriter | None = None
         self._schema: pa.Schema | None = None
+        self._pool = ThreadPoolExecutor(1, "timeseries-csv")
+        self._pending: Future | None = None
 
     def write(self, table: dict[str, np.ndarray]) -> None:
+        """Hand a block to the writer's thread (after the previous one is on disk)."""
+        self._wait()
+        self._pending = self._pool.submit(self._write, table)
+
+    def _wait(self) -> None:
+        if self._pending is not None:
+            pending, self._pending = self._pending, None
+            pending.result()  # the block's error, if any, raised here
+
+    def _write(self, table: dict[str, np.ndarray]) -> None:
         data = _arrow(table)
         if self._writer is None:
             self._schema = data.schema
@@ -134,11 +152,15 @@ class TimeseriesWriter:
         self._file.flush()
 
     def close(self) -> None:
-        if self._writer is not None:
-            self._writer.close()
-            self._writer = None
-        if not self._file.closed:
-            self._file.close()
+        try:
+            self._wait()
+        finally:
+            self._pool.shutdown()
+            if self._writer is not None:
+                self._writer.close()
+                self._writer = None
+            if not self._file.closed:
+                self._file.close()
 
 
 def read_timeseries(path: str | Path) -> pd.DataFrame:
