@@ -43,7 +43,8 @@ def test_bench_json_keys(monkeypatch):
     result = CliRunner().invoke(app, ["bench", "--json", *SHORT])
     assert result.exit_code == 0, result.output
     data = json.loads(result.output)
-    assert set(data) == {"machine", "ticks", "tick", "placo", "scaling", "loop", "runs_per_minute"}
+    assert set(data) == {"machine", "ticks", "tick", "placo", "scaling", "loop", "runs_per_minute",
+                         "data_path"}
     assert data["ticks"] == 20
     assert set(data["tick"]) == {"four_feet", "three_feet_swing", "push"}
     for stance in data["tick"].values():
@@ -70,6 +71,12 @@ def test_bench_json_keys(monkeypatch):
         for path in PATHS:
             assert {"realtime_factor", "wall_s", "simulated_s", "status"} <= set(paths[path])
     assert {"runs_per_minute", "wall_s", "experiment"} <= set(data["runs_per_minute"])
+    assert set(data["data_path"]) == {"standing", "raised_foot", "walking"}
+    for case in data["data_path"].values():  # issue 15's numbers, measured in one run
+        for key in ("loop_us", "logging_us", "physics_us", "physics_controller_alone_us",
+                    "bare_mj_step_us", "loop_over_alone", "physics_over_bare",
+                    "loop_realtime_factor", "alone_realtime_factor", "mcap_mb_per_s"):
+            assert _positive(case[key]), key
 
 
 def test_bench_scaling(monkeypatch):

@@ -24,6 +24,7 @@ from pydantic import (
 from pidexp.control.config import ControllerConfig
 from pidexp.fields import DT_TOL, MAX_SUBSTEPS, NonNegReal, PosReal, Real, Vec3, _Model, _Problem
 from pidexp.gait.config import StanceConfig, WalkConfig
+from pidexp.log.config import LogConfig
 from pidexp.sim.config import (
     ControlConfig,
     Disturbance,
@@ -148,6 +149,7 @@ class ExperimentConfig(_Model):
     variants: dict[StrictStr, dict[StrictStr, Any]] = Field(default_factory=dict)
     ci: CIConfig = CIConfig()
     render: RenderConfig = RenderConfig()
+    log: LogConfig = LogConfig()
     sweep: SweepConfig = SweepConfig()
 
     @field_validator("name")

@@ -35,12 +35,12 @@ def scenario_kinds(row: dict | None) -> tuple[list[str], list[str]]:
 class RunFiles:
     """The tick log of a `Simulation` and its CSV and MCAP, written a block at a time."""
 
-    def __init__(self, sim, run_dir: str | Path, controller_signals,
-                 rates: SceneRates = SceneRates()):
+    def __init__(self, sim, run_dir: str | Path, controller_signals):
         self.sim = sim
         self.controller_signals = tuple(controller_signals)  # what the controller declares
         self.run_dir = Path(run_dir)
-        self.rates = rates
+        rates = sim.cfg.log
+        self.rates = SceneRates(1 / rates.tf_rate, 1 / rates.forces_rate, 1 / rates.robot_rate)
         self.log: RunLog | None = None
         self.csv: TimeseriesWriter | None = None
         self.mcap: RunMcap | None = None
