@@ -82,7 +82,6 @@ def tick_layout(log: RunLog, scenario_keys, text_keys) -> MessageLayout:
             Field((*feet, "contact"), "boolean", one("contact", "in_contact", k),
                   *meaning("contact", "in_contact")),
             Field((*feet, "pos"), "array", one("feet", "pos", k, 3), *meaning("feet", "pos")),
-            Field((*feet, "vel"), "array", one("feet", "vel", k, 3), *meaning("feet", "vel")),
             Field((*feet, "slidevel"), "array",
                   slice(extra["slidevel"].start + 3 * k, extra["slidevel"].start + 3 * k + 3),
                   "m/s", "sliding velocity J v - (J v . n) n of the contact point"),
