@@ -266,7 +266,8 @@ def test_a_full_disk_fails_the_run_with_its_reason_and_marks_nothing_complete(
     assert "Traceback" not in result.output and "internal error" not in result.output
     m = metrics(run_dir)
     assert m["status"] == "failed"
-    assert m["reason"].startswith("OSError: [Errno 28] No space left on device")
+    # foxglove-sdk reports the failed write without its errno: the reason names the file
+    assert m["reason"].startswith("OSError: writing run.mcap failed:"), m["reason"]
     assert "default: failed: OSError" in result.stdout
     verdict = json.loads((tmp_path / "out" / "verdict.json").read_text())
     assert [i["outcome"] for i in verdict["items"]] == ["missing"]

@@ -15,6 +15,7 @@ mid-way leaves an MCAP that reads back to its last block.
 from __future__ import annotations
 
 import json
+from contextlib import contextmanager
 from pathlib import Path
 
 import foxglove
@@ -131,10 +132,26 @@ DESCRIPTION_SCHEMA = {"title": "std_msgs/String", "type": "object",
                                               "description": "the robot's URDF"}}}
 
 
+@contextmanager
+def _writing(path: Path):
+    """foxglove-sdk reports a failed write (a full disk, a closed pipe) as a RuntimeError
+    without the operating system's error number: name the file and keep its message."""
+    try:
+        yield
+    except RuntimeError as exc:
+        raise OSError(f"writing {path.name} failed: {exc}") from exc
+
+
 class RunMcap:
     """The run's MCAP writer: pidexp's channels from blocks, the scene's from ticks."""
 
     def __init__(self, path: str | Path, urdf: str, metadata: dict[str, str]):
+        self.path = Path(path)
+        with _writing(self.path):
+            self._open(urdf, metadata)
+
+    def _open(self, urdf: str, metadata: dict[str, str]) -> None:
+        path = self.path
         self.context = foxglove.Context()
         options = MCAPWriteOptions(compression=MCAPCompression.Zstd, compression_threads=0,
                                    profile="")
@@ -157,13 +174,15 @@ class RunMcap:
 
     def write_block(self, values: np.ndarray, times_ns: list[int], texts: list[list]) -> None:
         """Every tick's message of every layout, then the chunk finished and flushed."""
-        for channel, layout in self._layouts:
-            log = channel.log
-            for message, t in zip(layout.messages(values, texts), times_ns):
-                log(orjson.dumps(message, option=orjson.OPT_SERIALIZE_NUMPY), log_time=t)
-        self._writer.flush()
+        with _writing(self.path):
+            for channel, layout in self._layouts:
+                log = channel.log
+                for message, t in zip(layout.messages(values, texts), times_ns):
+                    log(orjson.dumps(message, option=orjson.OPT_SERIALIZE_NUMPY), log_time=t)
+            self._writer.flush()
 
     def close(self) -> None:
         if self._writer is not None:
-            self._writer.close()
-            self._writer = None
+            writer, self._writer = self._writer, None
+            with _writing(self.path):
+                writer.close()
