@@ -40,6 +40,7 @@ from pidexp.fields import (
     _Problem,
 )
 from pidexp.gait.config import StanceConfig, WalkConfig
+from pidexp.log.config import LogConfig
 from pidexp.sim.config import (
     ControlConfig,
     Disturbance,
@@ -291,6 +292,7 @@ class ExperimentConfig(_Model):
     )
     ci: CIConfig = CIConfig()
     render: RenderConfig = RenderConfig()
+    log: LogConfig = LogConfig()
     sweep: SweepConfig = SweepConfig()
 
     @model_validator(mode="before")
