@@ -8,18 +8,16 @@
 # run for 5 s instead of 6 s (the step push ends at 4 s, where the figure's peak cone
 # usage is; 1 s after it is left to see a fall). Four slices, two for each contact-force
 # prediction (eta of Eq. (24): the consistent one, the default, and the printed one):
-# - consistent: magnitude 20-120 N (step 20) x direction 0-180 deg (step 45) of a step
-#   push (1 s to 4 s, as in the figure): 30 points. Only the left half-plane: ANYmal
-#   and its stance are mirror-symmetric about the sagittal plane, so a push at -a
-#   mirrors the one at a;
-# - consistent: magnitude 30-150 N (step 30) x time profile at the figure's direction
-#   (45 deg): the figure's step (3 s), a ramp (up over 1 s, held 1 s, down over 1 s) and
-#   short impulses of 0.2 and 0.05 s, each from t = 1 s: 20 points;
-# - printed: the same two slices on coarser grids (magnitude 20-100 N step 40 x
-#   direction 0-90 deg step 45: 9 points; magnitude 40-120 N step 40 x the four
-#   profiles: 12 points).
-# No refinement pass: the budget (~10 min on two workers; a point is two 5-s runs) is
-# spent on the grids. 71 points, 142 runs.
+# - magnitude 20-120 N (step 50) x direction 0-180 deg (step 45; printed: step 90) of a
+#   step push (1 s to 4 s, as in the figure). Only the left half-plane: ANYmal and its
+#   stance are mirror-symmetric about the sagittal plane, so a push at -a mirrors the
+#   one at a;
+# - magnitude 20-120 N (step 50) x time profile at the figure's direction (45 deg):
+#   the figure's step (3 s), a ramp (up over 1 s, held 1 s, down over 1 s) and short
+#   impulses of 0.2 and 0.05 s, each from t = 1 s (printed: the step and the 0.05-s
+#   impulse).
+# Coarse grids and no refinement pass: the budget (~10 min on two workers; a point is
+# two 5-s runs, ~25 s each on this shared machine) allows 42 points, 84 runs.
 # Direction 0 deg pushes along +x (forward), 90 deg to the left (+y).
 #
 # Run (one command; resumes, and rewrites results/fig04_push/verdict.json's regions):
@@ -42,7 +40,7 @@ sweep:
       set: {controller.contact_prediction: consistent}
       grid:
         disturbances.0.force:
-          magnitude: {start: 20.0, stop: 120.0, step: 20.0}
+          magnitude: {start: 20.0, stop: 120.0, step: 50.0}
           direction_deg: {start: 0.0, stop: 180.0, step: 45.0}
       x: disturbances.0.force@magnitude
       y: disturbances.0.force@direction
@@ -51,16 +49,16 @@ sweep:
       set: {controller.contact_prediction: printed}
       grid:
         disturbances.0.force:
-          magnitude: {start: 20.0, stop: 100.0, step: 40.0}
-          direction_deg: {start: 0.0, stop: 90.0, step: 45.0}
+          magnitude: {start: 20.0, stop: 120.0, step: 50.0}
+          direction_deg: {start: 0.0, stop: 180.0, step: 90.0}
       x: disturbances.0.force@magnitude
       y: disturbances.0.force@direction
     profile_consistent:
       title: "consistent prediction: push at 45°, magnitude x time profile"
       set: {controller.contact_prediction: consistent}
       grid:
-        disturbances.0.force: {magnitude: {start: 30.0, stop: 150.0, step: 30.0}, direction_deg: [45.0]}
-        profile: &profiles
+        disturbances.0.force: {magnitude: {start: 20.0, stop: 120.0, step: 50.0}, direction_deg: [45.0]}
+        profile:
           cases:
             "step 3 s": {disturbances.0.duration: 3.0}
             "ramp 1+1+1 s": {disturbances.0.duration: 3.0, disturbances.0.rise: 1.0, disturbances.0.fall: 1.0}
@@ -72,7 +70,10 @@ sweep:
       title: "printed Eq. (24): push at 45°, magnitude x time profile"
       set: {controller.contact_prediction: printed}
       grid:
-        disturbances.0.force: {magnitude: {start: 40.0, stop: 120.0, step: 40.0}, direction_deg: [45.0]}
-        profile: *profiles
+        disturbances.0.force: {magnitude: {start: 20.0, stop: 120.0, step: 50.0}, direction_deg: [45.0]}
+        profile:
+          cases:
+            "step 3 s": {disturbances.0.duration: 3.0}
+            "impulse 0.05 s": {disturbances.0.duration: 0.05}
       x: disturbances.0.force@magnitude
       y: profile
