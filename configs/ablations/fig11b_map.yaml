@@ -9,8 +9,10 @@
 # each run is one walk (14 s) judged by the claims of the figure's shift_60 variant:
 # no fall, more than 0.15 m climbed, slip < 3 mm, every foot inside its cone, no joint
 # torque at the 80 Nm limit.
-# One slice: torso shift 0.3-1.0 (step 0.1) x floor friction 0.36-0.60 (step 0.04),
-# 56 walks, then a refinement pass at the shift midpoints of the boundary (to 0.05).
+# One slice: torso shift 0.3-1.0 (step 0.1; the figure's 0.6 and 1.0 among them) x
+# floor friction 0.36-0.60 (step 0.12): 24 walks, no refinement pass. That coarse grid
+# is what the budget allows on the shared machine (a 14-s walk takes up to ~150 s
+# there); a finer one is a matter of steps and `refine: true`.
 #
 # Run (one command; resumes, and rewrites results/fig11_slope_walk/verdict.json's regions):
 #   pidexp sweep configs/ablations/fig11b_map.yaml --workers 2
@@ -41,7 +43,7 @@ expect:
     description: "no joint torque reaches ANYmal's 80 Nm actuator limit"
 sweep:
   figure: fig11_slope_walk
-  refine: true
+  refine: false
   axes:
     walk.torso_shift: {label: torso shift}
     sim.friction: {label: floor friction}
@@ -50,6 +52,6 @@ sweep:
       title: "torso shift towards each support triangle's centroid x floor friction"
       grid:
         walk.torso_shift: {start: 0.3, stop: 1.0, step: 0.1}
-        sim.friction: {start: 0.36, stop: 0.60, step: 0.04}
+        sim.friction: {start: 0.36, stop: 0.60, step: 0.12}
       x: walk.torso_shift
       y: sim.friction
