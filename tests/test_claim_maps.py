@@ -224,6 +224,10 @@ def test_a_small_map_end_to_end(tmp_path: Path, monkeypatch: pytest.MonkeyPatch)
 
     problems, notes = regression.check_guards([study], tmp_path / "full")
     assert (problems, notes) == ([], [])
+    entries = regression.full_verdicts([Path("configs/tinyfig.yaml")], tmp_path / "full")
+    assert entries["tinyfig"]["label"] == "failed"  # as committed: `--check --full` agrees
+    assert regression.compare(entries, regression.committed_verdicts(["tinyfig"]), False) == (
+        [], [])
     guards = read_csv_rows(tmp_path / "full" / "tinymap" / "sweep.csv")
     assert sorted(r["sim.friction"] for r in guards) == ["0.55", "0.7"]  # either side
     changed = [dict(r, claims_failed="2") if r["sim.friction"] == "0.7" else r for r in rows]

@@ -142,13 +142,14 @@ def full_verdicts(
     log: Callable[[str], None] = lambda line: None,
 ) -> dict[str, dict[str, Any]]:
     """Run every config at full length into ``out/<name>``; name -> entry."""
-    plans = [(cfg, out / cfg.name) for cfg, _ in plan_experiments(paths)]
+    plans = [plan._replace(exp_dir=out / plan.cfg.name) for plan in plan_experiments(paths)]
     if workers > 1:
         results = run_experiments(plans, workers, log)
     else:
-        results = [run_experiment(cfg, d) for cfg, d in plans]
+        results = [run_experiment(plan.cfg, plan.exp_dir) for plan in plans]
     entries = {}
-    for path, (cfg, _), (verdict, written) in zip(paths, plans, results):
+    for path, plan, (verdict, written) in zip(paths, plans, results):
+        cfg = plan.cfg
         entries[cfg.name] = verdict_entry(path, None, verdict)
         log(f"{cfg.name}: verdict at full length: {verdict.label} ({written.figure})")
     return entries
