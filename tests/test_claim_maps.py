@@ -211,6 +211,8 @@ def test_a_small_map_end_to_end(tmp_path: Path, monkeypatch: pytest.MonkeyPatch)
     assert line in result.output
     stored = json.loads((out / "regions.json").read_text())
     assert stored["figure"] == "tinyfig" and stored["runs"] == 3 and stored["ran_now"] == 3
+    assert sum(stored["runs_computed_on"].values()) == 3  # each run's own commit
+    assert stored["computed_on"] == ", ".join(stored["runs_computed_on"])
     assert [s["line"] for s in stored["slices"]] == [line]
     assert (out / "tinymap.png").stat().st_size > 10_000
 

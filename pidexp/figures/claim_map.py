@@ -159,8 +159,19 @@ def _polar(ax, found: list[Sample], radius: Axis, n_claims: int, star: Optional[
         m, a = star
         ax.plot([math.radians(a)], [m], marker="*", ms=15, color="black", mec="white", zorder=4)
     ax.set_rlim(0, 1.12 * max(radius.values))
-    ax.set_rlabel_position(100)
+    ax.set_rticks(sorted(radius.values))  # the grid's magnitudes
+    directions = sorted({dict(s.point.coords)[f"{radius.key}@direction"] % 360 for s in found})
+    ax.set_rlabel_position(_widest_gap(directions))  # the radii's labels clear of the points
     ax.set_xlabel(f"angle: push direction (from +x), radius: {_axis_label(radius)}", fontsize=9)
+
+
+def _widest_gap(angles: list[float]) -> float:
+    """The middle of the widest gap between sorted angles [deg] around the circle."""
+    if not angles:
+        return 100.0
+    gaps = [((b - a) % 360 or 360, a) for a, b in zip(angles, angles[1:] + angles[:1])]
+    width, start = max(gaps)
+    return (start + width / 2) % 360
 
 
 def _axis_label(axis: Axis) -> str:

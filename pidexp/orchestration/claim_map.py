@@ -5,8 +5,10 @@ A map runs as a sweep (`pidexp.orchestration.sweep`): the first pass is every gr
 point of every slice; with ``sweep.refine`` a second pass adds the boundary midpoints
 (`pidexp.analysis.regions.refinement`), resumed like any sweep. Then::
 
-    <out>/regions.json     one line per slice (`regions.slice_region`), the commit the map
-                           was computed on and its wall time
+    <out>/regions.json     one line per slice (`regions.slice_region`), the commits its
+                           runs were computed on (from their identities: a resume that
+                           reuses runs keeps theirs), the commit that found the regions
+                           and this invocation's wall time
     <results>/<figure>/verdict.json   gains ``regions`` (when it exists: the figure's
                            folder beside ``ablations/``, results/ by default)
 
@@ -17,6 +19,7 @@ and a figure run finds its maps' regions the same way
 from __future__ import annotations
 
 import contextlib
+import json
 import subprocess
 import time
 from collections.abc import Callable, Iterator
@@ -27,6 +30,7 @@ from pidexp.analysis import regions
 from pidexp.analysis.metrics import clean
 from pidexp.analysis.region_files import REGIONS_JSON, attach_regions, regions_for
 from pidexp.io import write_json_atomic
+from pidexp.orchestration.identity import IDENTITY_KEY
 from pidexp.orchestration.sweep import (
     Progress,
     SweepPlan,
@@ -75,10 +79,13 @@ def run_map(
         passes.append(("refinement", add_points(current, map_specs(plan.cfg, extra))))
     plan = passes[-1][1]
     found = [regions.slice_region(sweep, result.rows, name) for name in sweep.slices]
+    runs_on = runs_commits(plan.runs)
     payload = {
         "map": plan.cfg.name,
         "figure": sweep.figure,
-        "computed_on": commit,
+        "computed_on": ", ".join(runs_on) or commit,
+        "runs_computed_on": runs_on,
+        "regions_by": commit,
         "runs": len(plan.runs),
         "ran_now": ran,
         "wall_s": time.perf_counter() - start,
@@ -103,6 +110,22 @@ def _progress(progress_for: Optional[ProgressFor], label: str) -> Iterator[Optio
     else:
         with progress_for(label) as progress:
             yield progress
+
+
+def runs_commits(runs: list) -> dict[str, int]:
+    """How many of the map's runs each commit computed (from each run's own identity in
+    its metrics.json: a resumed map keeps the commits of the runs it reused)."""
+    counts: dict[str, int] = {}
+    for run in runs:
+        try:
+            identity = json.loads((Path(run.run_dir) / "metrics.json").read_text(
+                encoding="utf-8")).get(IDENTITY_KEY) or {}
+        except (OSError, ValueError):
+            continue
+        commit = str(identity.get("git_commit") or "unknown")[:10]
+        commit += "+dirty" if identity.get("git_dirty") else ""
+        counts[commit] = counts.get(commit, 0) + 1
+    return counts
 
 
 def source_commit() -> Optional[str]:
