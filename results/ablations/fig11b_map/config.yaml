@@ -1,0 +1,220 @@
+name: fig11b_map
+description: Fig. 11(b)'s claims over torso shift x floor friction on the 15° slope
+scenario: walk
+figure: fig11b
+duration: 14.0
+variant: null
+sim:
+  dt: 0.0005
+  friction: 0.5
+  noslip_iterations: 20
+  impratio: 10.0
+control:
+  dt: 0.0025
+terrain:
+  kind: slope
+  slope_deg: 15.0
+  seed: 0
+  blocks:
+    count: 20
+    height:
+    - 0.02
+    - 0.08
+    size:
+    - 0.15
+    - 0.4
+    region:
+    - 0.5
+    - 3.0
+    - -0.6
+    - 0.6
+controller:
+  mu_fraction: 0.9
+  friction_margin: 0.0
+  pyramid: inscribed
+  epsilon: 1.0e-10
+  tangential_weight: 0.0
+  slack_weight: 1000000.0
+  min_normal_force: 0.0
+  use_fext_hat: true
+  constrained_space: true
+  nullspace: consistent
+  contact_prediction: consistent
+  solver: piqp
+  fast: true
+  torso:
+    stiffness:
+    - 1500.0
+    - 1500.0
+    - 2000.0
+    - 400.0
+    - 400.0
+    - 300.0
+    damping:
+    - 150.0
+    - 150.0
+    - 180.0
+    - 40.0
+    - 40.0
+    - 30.0
+  swing:
+    stiffness:
+    - 800.0
+    - 800.0
+    - 800.0
+    damping:
+    - 40.0
+    - 40.0
+    - 40.0
+  gravity_comp:
+    start: 1.0
+    end: 1.0
+    t_start: 0.0
+    t_end: 0.0
+  model:
+    mass_scale: 1.0
+    com_offset:
+    - 0.0
+    - 0.0
+    - 0.0
+  estimator:
+    cutoff_hz: 30.0
+    use_acceleration: true
+stance:
+  swing_leg: null
+  swing_lift:
+  - 0.0
+  - 0.0
+  - 0.1
+  swing_start: 1.0
+  swing_time: 1.0
+  torso_offset:
+  - 0.0
+  - 0.0
+  - 0.0
+  torso_shift: 1.0
+walk:
+  velocity:
+  - 0.02
+  - 0.0
+  sequence:
+  - LH
+  - LF
+  - RH
+  - RF
+  start: 1.5
+  shift_time: 1.2
+  swing_time: 0.8
+  load_time: 0.2
+  torso_shift: 1.0
+  apex_height: 0.08
+  touchdown_speed: 0.15
+  touchdown_threshold: 0.1
+  touchdown_tolerance: 0.01
+  search_depth: 0.1
+disturbances: []
+random_pushes:
+  seed: 0
+  count: 0
+  window:
+  - 1.0
+  - 5.0
+  duration:
+  - 0.3
+  - 0.6
+  force:
+  - 20.0
+  - 40.0
+  vertical: 0.0
+  targets:
+  - body: base
+    offset:
+    - 0.0
+    - 0.0
+    - 0.0
+expect:
+- metric: falls
+  variant: null
+  op: ==
+  value: 0.0
+  other: null
+  known_failure: null
+  description: the robot walks up the slope without falling
+- metric: walk_distance
+  variant: null
+  op: '>'
+  value: 0.15
+  other: null
+  known_failure: null
+  description: 'it climbs more than 0.15 m (commanded: 0.02 m/s for 12.5 s = 0.25
+    m)'
+- metric: slip_max
+  variant: null
+  op: <
+  value: 0.003
+  other: null
+  known_failure: null
+  description: no stance foot slides more than 3 mm (as in Fig. 11(a))
+- metric: cone_max_measured
+  variant: null
+  op: <
+  value: 1.0
+  other: null
+  known_failure: null
+  description: the stance feet's measured contact forces stay inside their cones
+- metric: tau_max
+  variant: null
+  op: <
+  value: 80.0
+  other: null
+  known_failure: null
+  description: no joint torque reaches ANYmal's 80 Nm actuator limit
+variants: {}
+ci:
+  duration: 3.0
+render:
+  enabled: false
+  times: []
+  width: 640
+  height: 480
+  camera:
+    distance: 1.9
+    azimuth: 135.0
+    elevation: -18.0
+    lookat:
+    - 0.0
+    - 0.0
+    - -0.22
+  video: none
+  fps: 20.0
+log:
+  tf_rate: 100.0
+  forces_rate: 25.0
+  robot_rate: 1.0
+sweep:
+  grid: {}
+  plot: null
+  slices:
+    shift_friction:
+      title: torso shift towards each support triangle's centroid x floor friction
+      grid:
+        walk.torso_shift:
+          start: 0.3
+          stop: 1.0
+          step: 0.1
+        sim.friction:
+          start: 0.36
+          stop: 0.6
+          step: 0.12
+      set: {}
+      x: walk.torso_shift
+      y: sim.friction
+  refine: false
+  figure: fig11_slope_walk
+  axes:
+    walk.torso_shift:
+      label: torso shift
+      unit: ''
+    sim.friction:
+      label: floor friction
+      unit: ''
