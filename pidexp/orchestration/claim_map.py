@@ -80,10 +80,13 @@ def run_map(
     plan = passes[-1][1]
     found = [regions.slice_region(sweep, result.rows, name) for name in sweep.slices]
     runs_on = runs_commits(plan.runs)
+    known = [c for c in runs_on if c != UNKNOWN]
+    if UNKNOWN in runs_on:  # runs older than run identities: what the map's file said
+        known.append(_previous_computed_on(plan.out_dir / REGIONS_JSON) or commit or UNKNOWN)
     payload = {
         "map": plan.cfg.name,
         "figure": sweep.figure,
-        "computed_on": ", ".join(runs_on) or commit,
+        "computed_on": ", ".join(known) or commit,
         "runs_computed_on": runs_on,
         "regions_by": commit,
         "runs": len(plan.runs),
@@ -112,6 +115,16 @@ def _progress(progress_for: Optional[ProgressFor], label: str) -> Iterator[Optio
             yield progress
 
 
+UNKNOWN = "unknown"  # a run without an identity in its metrics.json
+
+
+def _previous_computed_on(path: Path) -> Optional[str]:
+    try:
+        return json.loads(path.read_text(encoding="utf-8")).get("computed_on")
+    except (OSError, ValueError, AttributeError):
+        return None
+
+
 def runs_commits(runs: list) -> dict[str, int]:
     """How many of the map's runs each commit computed (from each run's own identity in
     its metrics.json: a resumed map keeps the commits of the runs it reused)."""
@@ -122,7 +135,7 @@ def runs_commits(runs: list) -> dict[str, int]:
                 encoding="utf-8")).get(IDENTITY_KEY) or {}
         except (OSError, ValueError):
             continue
-        commit = str(identity.get("git_commit") or "unknown")[:10]
+        commit = str(identity.get("git_commit") or UNKNOWN)[:10]
         commit += "+dirty" if identity.get("git_dirty") else ""
         counts[commit] = counts.get(commit, 0) + 1
     return counts
