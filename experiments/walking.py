@@ -25,7 +25,7 @@ import pinocchio as pin
 
 from experiments.standing import ZERO3, ZERO6, min_jerk, standing_configuration
 from pidexp.control.controller import References
-from pidexp.control.fast import FastTerms
+from pidexp.control.fast.terms import TermsComputer as FastTerms
 from pidexp.control.tasks import TaskReference
 from pidexp.gait.footholds import compute_foothold
 from pidexp.gait.schedule import GaitPhase, GaitSchedule

@@ -238,6 +238,9 @@ class EstimatorConfig(_Model):
 
 
 class ControllerConfig(_Model):
+    # which controller runs (pidexp.control.registry.CONTROLLERS); the keys below configure
+    # the paper's hierarchical controller
+    kind: Literal["hierarchical"] = "hierarchical"
     mu: PosReal = 0.6
     friction_margin: Annotated[float, Strict(), Field(ge=0, lt=1)] = 0.0
     pyramid: Literal["inscribed", "outer"] = "inscribed"

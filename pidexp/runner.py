@@ -22,15 +22,11 @@ import pandas as pd
 from experiments import SCENARIOS
 from experiments.random_pushes import all_disturbances
 from pidexp.config import ExperimentConfig, dump_config
-from pidexp.control.contact_qp import ConeSpec, contact_frame, cone_usages
-from pidexp.control.controller import (
-    ControllerSettings,
-    ControlOutput,
-    References,
-)
-from pidexp.control.dynamics import ModelErrors, perturbed_model
-from pidexp.control.fast import make_controller
-from pidexp.control.tasks import ImpedanceTask
+from pidexp.control.contact_qp import contact_frame, cone_usages
+from pidexp.control.fast.terms import TermsComputer
+from pidexp.control.interface import ControlOutput, References
+from pidexp.control.outputs import TIMING
+from pidexp.control.registry import build_controller
 from pidexp.errors import ExperimentError, SimulationDiverged
 from pidexp.foxglove import FoxgloveScene
 from pidexp.interrupt import catch_stop_signals
@@ -93,31 +89,6 @@ def robot_model() -> PinocchioRobot:
     return load_pinocchio()
 
 
-def controller_settings(cfg: ExperimentConfig) -> ControllerSettings:
-    c = cfg.controller
-    return ControllerSettings(
-        torso=ImpedanceTask("torso", c.torso.K(), c.torso.D()),
-        swing=ImpedanceTask("swing", c.swing.K(), c.swing.D()),
-        cone=ConeSpec(
-            mu=c.mu,
-            margin=c.friction_margin,
-            inscribed=c.pyramid == "inscribed",
-            min_normal=c.min_normal_force,
-        ),
-        dt=cfg.control.dt,
-        epsilon=c.epsilon,
-        tangential_weight=c.tangential_weight,
-        slack_weight=c.slack_weight,
-        use_fext_hat=c.use_fext_hat,
-        constrained_space=c.constrained_space,
-        consistent_nullspace=c.nullspace == "consistent",
-        consistent_prediction=c.contact_prediction == "consistent",
-        estimator_cutoff_hz=c.estimator.cutoff_hz,
-        estimator_acceleration=c.estimator.use_acceleration,
-        solver=c.solver,
-    )
-
-
 def pushes_of(cfg: ExperimentConfig) -> list[Push]:
     return [
         Push(
@@ -150,13 +121,8 @@ class Simulation:
                     f"{key}: {push.body!r}: must be a robot body: {', '.join(bodies)}"
                 )
         self.scenario = SCENARIOS[cfg.scenario](cfg, self.robot, self.terrain)
-        errors = ModelErrors(cfg.controller.model.mass_scale, tuple(cfg.controller.model.com_offset))
-        model = None
-        if errors != ModelErrors():
-            model = perturbed_model(self.robot, errors)
-        self.controller = make_controller(
-            self.robot, controller_settings(cfg), model, fast=cfg.controller.fast
-        )
+        self.controller = build_controller(cfg, self.robot)
+        self.kinematics = TermsComputer(self.robot)  # the logged feet and base, from the state
         self.pushes = pushes_of(cfg)
         self.push_bodies = sorted({push.body for push in self.pushes})
         self.push_columns = {body: _names(f"fext_body_{body}") for body in self.push_bodies}
@@ -179,7 +145,7 @@ class Simulation:
         self.qpos_at_tick = self.world.data.qpos.copy()  # the same, as MuJoCo's qpos
         t0 = clock()
         ref = self.scenario.references(t, q, v)
-        out = self.controller.step(q, v, ref)
+        out = self.controller.step(q, v, ref, t)
         t1 = clock()
         wrench = self.world.applied_wrench(self.pushes, t)
         self.world.step(out.tau_joints, self.substeps, self.pushes)
@@ -251,14 +217,6 @@ def _floats(x) -> list:
     return x.tolist() if type(x) is np.ndarray else [_scalar(v) for v in x]
 
 
-def _listed(x):
-    """A 1-d numeric array as its list (the JSON the recorder writes of either); anything
-    else as it is."""
-    if type(x) is np.ndarray and x.ndim == 1 and x.dtype.kind in "biuf":
-        return x.tolist()
-    return x
-
-
 def _scalar(v):
     """A numpy scalar as the Python number of its value; anything else as it is."""
     return v.item() if isinstance(v, np.generic) else v
@@ -270,17 +228,20 @@ def tick_record(
 ) -> tuple[dict, dict]:
     """The CSV row and MCAP messages of one tick (columns in docs/INTERFACES.md).
 
-    Each vector is turned into Python floats once, for both the row and the messages
-    (the JSON of a list of floats is that of the array)."""
-    terms = out.terms
-    base_rpy = _rpy(terms.base_rot).tolist()
+    The robot's feet and base come from the state this tick's control was computed at
+    (`TermsComputer.contact_kinematics`), the controller's quantities from its output's
+    signals. Each vector is turned into Python floats once, for both the row and the
+    messages (the JSON of a list of floats is that of the array)."""
+    q, v = sim.state_at_tick
+    foot_pos, foot_vel, base_pos, base_rot = sim.kinematics.contact_kinematics(q, v, ref.normals)
+    base_rpy = _rpy(base_rot).tolist()
     torso_des = _floats(ref.torso.pos[0])
     swing_leg = ref.swing_leg
-    swing_pos = terms.foot_pos[swing_leg].tolist() if swing_leg else _NONE3
+    swing_pos = foot_pos[FEET.index(swing_leg)].tolist() if swing_leg else _NONE3
     swing_des = _floats(ref.swing.pos) if ref.swing is not None else [None] * 3
-    head = [t, *terms.base_pos.tolist(), *base_rpy, *torso_des, swing_leg or "",
+    head = [t, *base_pos.tolist(), *base_rpy, *torso_des, swing_leg or "",
             *swing_pos, *swing_des]
-    legs, contact_msg = _leg_columns(sim, ref, out, contacts)
+    legs, contact_msg = _leg_columns(sim, ref, out, contacts, foot_pos, foot_vel)
     row = dict(zip(_HEAD, head))
     row.update(zip(_LEGS, legs))
     wrench_list = wrench.tolist()
@@ -288,27 +249,27 @@ def tick_record(
     for body, columns in sim.push_columns.items():
         force = sum((p.force for p in sim.pushes if p.body == body and p.active(t)), np.zeros(3))
         row.update(zip(columns, force.tolist()))
-    fext_hat = out.fext_hat.tolist()
+    signal = _signals(out)
+    fext_hat_array = signal("fext_hat")
+    fext_hat = fext_hat_array.tolist()
     row.update(zip(_FEXT_HAT, fext_hat))
     tau = out.tau_joints.tolist()
     row.update(zip(sim.tau_columns, tau))
-    tau_base_norm = _norm(out.tau[:6])
-    row.update(zip(_NORMS, (tau_base_norm, _scalar(ref.gravity_scale), _norm(out.F_2),
-                            _norm(out.fext_hat), _scalar(out.gravity_norm))))
-    fext_hat_swing = out.fext_hat_swing
-    if fext_hat_swing is not None:
-        fext_hat_swing = _floats(fext_hat_swing)
-        row.update(zip(_FEXT_HAT_SWING, fext_hat_swing))
-    else:
-        row.update(zip(_FEXT_HAT_SWING, _NONE3))
+    tau_base_norm = _norm(signal("tau")[:6])
+    row.update(zip(_NORMS, (tau_base_norm, _scalar(ref.gravity_scale), _norm(signal("F_2")),
+                            _norm(fext_hat_array), signal("gravity_norm").item())))
+    swinging = swing_leg is not None
+    fext_hat_swing = signal("fext_hat_swing").tolist() if swinging else None
+    row.update(zip(_FEXT_HAT_SWING, fext_hat_swing if swinging else _NONE3))
     scenario_columns = getattr(sim.scenario, "tick_columns", None)
     if scenario_columns is not None:  # e.g. the walk's gait phase and touch-downs
         row.update({k: _scalar(v) for k, v in scenario_columns().items()})
-    timing = out.timing_us
-    row["qp_status"] = out.qp_status
+    timing = {name: signal(name).item() for name in TIMING}
+    status = out.label("qp_status") if "qp_status" in out.layout else "off"
+    row["qp_status"] = status
     row["qp_us"] = timing["qp_build_us"] + timing["qp_solve_us"]
     row["tick_us"] = timing["tick_us"]
-    q, v = sim.state_at_tick
+    rows = [FEET.index(leg) for leg in ref.stance]
     messages = {
         "/state": {"t": t, "q": q.tolist(), "v": v.tolist(), "base_rpy": base_rpy},
         "/reference": {
@@ -318,42 +279,45 @@ def tick_record(
         },
         "/torque": {
             "joints": sim.joint_names, "tau": tau,
-            "tau_u": _listed(out.tau_u), "tau_c": _listed(out.tau_c),
+            "tau_u": signal("tau_u").tolist(), "tau_c": signal("tau_c").tolist(),
             "tau_base_norm": tau_base_norm,
         },
         "/contact": contact_msg,
         "/estimate": {"fext_hat": fext_hat, "fext_hat_swing": fext_hat_swing,
-                      "F_2": _listed(out.F_2), "F_1": _listed(out.F_1)},
+                      "F_2": signal("F_2").tolist(),
+                      "F_1": signal("F_1").tolist() if swinging else None},
         "/disturbance": {"wrench": wrench_list},
-        "/qp": {"status": out.qp_status, "F_c": _listed(out.F_c), "slack": _listed(out.slack),
-                "eta": _listed(out.eta), "timing_us": timing},
+        "/qp": {"status": status, "F_c": signal("F_c")[rows].ravel().tolist(),
+                "slack": signal("slack")[rows].tolist(),
+                "eta": signal("eta")[rows].ravel().tolist(), "timing_us": timing},
     }
     return row, messages
 
 
 def _leg_columns(
     sim: Simulation, ref: References, out: ControlOutput, contacts: dict[str, FootContact],
+    foot_pos: np.ndarray, vel: np.ndarray,
 ) -> tuple[list, dict[str, dict]]:
     """Each foot's CSV cells (in `_LEGS` order) and the feet's ``/contact`` message.
 
     The feet's arithmetic is done for the four at once, by the numpy operations of the
     foot-by-foot form (a stack of matrix-vector products is the products one by one):
-    the sliding velocity J v - (J v . n) n and, for each stance foot with a predicted
-    force, its friction-cone usage as `contact_qp.cone_usages` computes it."""
-    terms = out.terms
-    J, normals = terms.J_foot, ref.normals
-    vel = np.array([J[leg] for leg in FEET]) @ out.v  # (4, 3) foot velocities
+    the sliding velocity J v - (J v . n) n of each contact point (vel, (4, 3)) and, for
+    each stance foot, the friction-cone usage of its predicted force as
+    `contact_qp.cone_usages` computes it."""
+    normals = ref.normals
     n = np.array([normals[leg] for leg in FEET])
     slide = (vel - (vel[:, None, :] @ n[:, :, None])[:, :, 0] * n).tolist()
-    pred = out.contact_force
-    predicted = [leg for leg in FEET if pred.get(leg) is not None]
-    cone_pred = dict.fromkeys(FEET)
-    if predicted:
-        usage = _cone_usages(sim, [pred[leg] for leg in predicted],
-                             [normals[leg] for leg in predicted], sim.cfg.controller.mu)
-        cone_pred.update(zip(predicted, usage))
     stance = ref.stance
-    foot_pos = terms.foot_pos
+    pred = _signals(out)("contact_force")  # (4, 3), NaN off stance
+    cone_pred = dict.fromkeys(FEET)
+    if stance:
+        rows = [FEET.index(leg) for leg in stance]
+        usage = _cone_usages(sim, list(pred[rows]), [normals[leg] for leg in stance],
+                             sim.cfg.controller.mu)
+        cone_pred.update(zip(stance, usage))
+    pred_lists = pred.tolist()
+    positions = foot_pos.tolist()
     cells: list = []
     contact_msg = {}
     for k, leg in enumerate(FEET):
@@ -361,16 +325,33 @@ def _leg_columns(
         in_stance = leg in stance
         in_contact = measured.in_contact
         force = measured.force.tolist()
-        p = pred.get(leg)
-        pred_xyz = p.tolist() if p is not None else [None] * 3
+        pred_xyz = pred_lists[k] if in_stance else [None] * 3
         cone = measured.cone_usage if in_contact else None
-        cells += (int(in_stance), int(in_contact), *foot_pos[leg].tolist(), *force,
+        cells += (int(in_stance), int(in_contact), *positions[k], *force,
                   *pred_xyz, *slide[k], cone, cone_pred[leg])
         contact_msg[leg] = {
             "stance": in_stance, "in_contact": in_contact, "force": force,
             "force_pred": pred_xyz, "cone": cone, "cone_pred": cone_pred[leg],
         }
     return cells, contact_msg
+
+
+# The shapes of the signals the log reads, for a controller that does not declare one
+_LOGGED = {"tau": (18,), "tau_u": (18,), "tau_c": (18,), "F_1": (3,), "F_2": (6,),
+           "fext_hat": (6,), "fext_hat_swing": (3,), "eta": (4, 3), "contact_force": (4, 3),
+           "F_c": (4, 3), "slack": (4,), "gravity_norm": (), **dict.fromkeys(TIMING, ())}
+
+
+def _signals(out: ControlOutput) -> Callable[[str], np.ndarray]:
+    """`out.signal`, with NaN for a signal of `_LOGGED` its controller does not declare."""
+    layout = out.layout
+
+    def signal(name: str) -> np.ndarray:
+        if name in layout:
+            return layout.view(out.values, name)
+        return np.full(_LOGGED[name], np.nan)
+
+    return signal
 
 
 def _cone_usages(sim: Simulation, forces: list, normals: list, mu: float) -> list:
@@ -462,7 +443,7 @@ def run_variant(
         status, reason = "interrupted", f"{stop.name} at t = {sim.world.time:.4f} s"
     df = pd.read_csv(out_dir / "timeseries.csv") if recorder.ticks else pd.DataFrame()
     metrics = compute_metrics(df, cfg, fall_height=FALL_HEIGHT, fall_tilt_deg=FALL_TILT_DEG)
-    metrics["qp_failures_controller"] = sim.controller.qp_failures
+    metrics.update(sim.controller.run_metrics())
     if fail_time is not None:
         metrics["fail_time"] = fail_time
     wall = time.perf_counter() - wall0

@@ -54,6 +54,11 @@ def random_state(robot, seed: int):
     return q, rng.normal(size=18)
 
 
+def P_of(J_c: np.ndarray) -> np.ndarray:
+    """P = I - J_c^+ J_c of a stacked contact Jacobian."""
+    return pj.compute_P(J_c, pj.compute_contact_pinv(J_c))
+
+
 class Setup:
     """Everything the identities are about, at one state and stance."""
 
@@ -64,10 +69,11 @@ class Setup:
         self.drift_c = np.concatenate([t.drift_foot[leg] for leg in stance])
         self.J_2 = t.J_base.copy()  # (6, n)
         self.J_1 = t.J_foot[swing].copy() if swing else np.zeros((0, 18))  # (3, n) or (0, n)
-        self.P = pj.compute_P(self.J_c)
+        self.Jc_T_pinv = pj.compute_contact_pinv(self.J_c)
+        self.P = pj.compute_P(self.J_c, self.Jc_T_pinv)
         self.Mc = pj.compute_Mc(self.M, self.P)
         self.Mc_inv = np.linalg.inv(self.Mc)
-        self.Mc_inv_P = self.Mc_inv @ self.P
+        self.Mc_inv_P = pj.compute_Mc_inv_P(self.Mc_inv, self.P)
         self.J_a = np.vstack([self.J_1, self.J_2])
         self.N_u = pj.compute_Nu(self.J_a, self.Mc_inv_P)
         self.M_g = pj.compute_Mg(self.N_u)
@@ -158,7 +164,7 @@ def test_task_force_gives_the_desired_task_acceleration(setup):
     M_c qdd = P (tau - h) + Pdot qdot give J qdd + Jdot qdot = xdd_d."""
     rng = np.random.default_rng(11)
     P, J = setup.P, setup.J_2
-    Pdq = pj.compute_Pdot_qdot(setup.J_c, setup.drift_c)
+    Pdq = pj.compute_Pdot_qdot(setup.Jc_T_pinv, setup.drift_c)
     Lam = pj.compute_task_inertia(J, setup.Mc_inv_P)
     drift_task = rng.normal(size=6)  # any J-dot q-dot: Eq. (5) is linear in it
     h_c = pj.compute_task_bias(J, drift_task, Lam, setup.Mc_inv, P, setup.h, Pdq)
@@ -178,14 +184,14 @@ def test_Pdot_qdot_matches_finite_difference(robot, computer, seed, name):
     normals = dict.fromkeys(FEET, UP)
     t = computer.compute(q, v, normals)
     J_c = np.vstack([t.J_foot[leg] for leg in stance])
-    v = pj.compute_P(J_c) @ v  # J_c v = 0
+    v = P_of(J_c) @ v  # J_c v = 0
     t = computer.compute(q, v, normals)
     drift = np.concatenate([t.drift_foot[leg] for leg in stance])
-    Pdq = pj.compute_Pdot_qdot(J_c, drift)
+    Pdq = pj.compute_Pdot_qdot(pj.compute_contact_pinv(J_c), drift)
     ends = []
     for sign in (1.0, -1.0):
         tt = computer.compute(pin.integrate(robot.model, q, sign * FD_STEP * v), v, normals)
-        ends.append(pj.compute_P(np.vstack([tt.J_foot[leg] for leg in stance])))
+        ends.append(P_of(np.vstack([tt.J_foot[leg] for leg in stance])))
     fd = (ends[0] - ends[1]) / (2 * FD_STEP) @ v
     assert np.abs(fd - Pdq).max() < FD_TOL
     assert np.abs(Pdq).max() > 1e3 * FD_TOL
@@ -227,7 +233,7 @@ def test_controller_torque_is_admissible_and_contacts_leave_tasks_alone(robot, v
         )
         terms = out.terms
         J_c = np.vstack([terms.J_foot[leg] for leg in ref.stance])
-        P = pj.compute_P(J_c)
+        P = P_of(J_c)
         McP = np.linalg.inv(pj.compute_Mc(terms.M, P)) @ P
         tasks = [terms.J_base] + ([terms.J_foot[swing_leg]] if swing_leg else [])
         J_a = np.vstack(tasks)

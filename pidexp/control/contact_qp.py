@@ -1,9 +1,16 @@
-"""Constrained-space QP over the commanded force F_c, Eq. (25).
+"""Constrained-space QP over the commanded force F_c, Eq. (25): build it, then solve it.
 
-The decision variable is F_c (k = 3 x stance feet) plus one cone slack per
-foot. The contact force the robot will feel is lambda = eta - R F_c (Eq. 24,
-rho = R F_c), and the unilateral and 4-edge linearised friction-cone
-constraints (16)-(17) act on lambda in each foot's contact frame.
+The decision variable is x = [F_c; s]: F_c (k = 3 x stance feet) and one cone slack
+per foot. The contact force the robot will feel is lambda = eta - R F_c (Eq. 24,
+rho = R F_c), and the unilateral and 4-edge linearised friction-cone constraints
+(16)-(17) act on lambda in each foot's contact frame. In qpsolvers' form:
+
+    minimise 1/2 x^T H x + q^T x   subject to   G x <= h,   x >= lb
+
+`build_contact_qp` fills a `ContactQP` (created once per stance set and normals,
+then updated in place every tick; the fast path fills the same arrays with the
+compiled function of the same name); `solve_contact_qp` solves it with one of
+`pidexp.control.qp_solvers` and returns a `ContactSolution` with its residuals.
 """
 
 from __future__ import annotations
@@ -15,7 +22,7 @@ from typing import NamedTuple
 import numpy as np
 import qpsolvers
 
-from pidexp.errors import QPFailure
+from pidexp.control.qp_solvers import QPTolerance, make_backend, qp_residuals
 
 
 class ConeSpec(NamedTuple):
@@ -69,22 +76,60 @@ def cone_usage(force: np.ndarray, frame: np.ndarray, mu: float) -> float:
     return cone_usages(np.asarray(force)[None], np.asarray(frame)[None], mu)[0]
 
 
-class ContactQP(NamedTuple):
-    """The QP of Eq. (25) with its data, built apart from solving."""
+class ContactQP:
+    """Eq. (25) of one stance set: the constant parts (cones, slack cost) made once, the
+    tick's data (eta, R, tau_map and from them H, q, G, h) updated in place, and the
+    solver kept warm for the next tick (`solve_contact_qp`)."""
 
-    problem: qpsolvers.Problem
-    eta: np.ndarray  # (k,)
-    R: np.ndarray  # (k, k), rho = R F_c
-    k: int
-    n_feet: int
+    def __init__(self, frames: list[np.ndarray], cone: ConeSpec, slack_weight: float, n: int):
+        m = len(frames)
+        k = 3 * m
+        self.frames, self.cone, self.k, self.m = frames, cone, k, m
+        self.A = np.zeros((5 * m, k))  # (5m, k) block-diagonal cone rows, A lambda <= b
+        self.b = np.zeros(5 * m)
+        self.T = np.zeros((2 * m, k))  # (2m, k) tangential rows of the contact frames
+        for i, frame in enumerate(frames):
+            A, b = cone_rows(frame, cone)
+            self.A[5 * i : 5 * i + 5, 3 * i : 3 * i + 3] = A
+            self.b[5 * i : 5 * i + 5] = b
+            self.T[2 * i : 2 * i + 2, 3 * i : 3 * i + 3] = frame[:2]
+        for a in (self.A, self.b, self.T):
+            a.setflags(write=False)
+        self.eta = np.zeros(k)  # (k,) predicted contact force at F_c = 0 [N]
+        self.R = np.zeros((k, k))  # (k, k) rho = R F_c
+        self.tau_map = np.zeros((n, k))  # (n, k) tau_c = tau_map F_c
+        self.H = np.zeros((k + m, k + m))
+        self.H[k:, k:] = 2.0 * slack_weight * np.eye(m)
+        self.q = np.zeros(k + m)
+        self.q[k:] = slack_weight
+        self.G = np.zeros((5 * m, k + m))
+        for i in range(m):
+            self.G[5 * i : 5 * i + 5, k + i] = -1.0
+        self.h = np.zeros(5 * m)
+        self.lb = np.concatenate([np.full(k, -np.inf), np.zeros(m)])
+        self.lb.setflags(write=False)
+        self.backend = None  # the solver that solved it last (kept for warm starts)
+
+    @property
+    def problem(self) -> qpsolvers.Problem:
+        """The QP in qpsolvers' form (views of this tick's arrays)."""
+        return qpsolvers.Problem(P=self.H, q=self.q, G=self.G, h=self.h, lb=self.lb)
 
 
 class ContactSolution(NamedTuple):
-    F_c: np.ndarray  # (k,)
-    slack: np.ndarray  # (n_feet,)
-    contact_force: np.ndarray  # (k,) predicted lambda = eta - R F_c
+    """A solved Eq. (25), with what qpsolvers' `Solution` reports about its optimality."""
+
+    F_c: np.ndarray  # (k,) commanded force [N]
+    slack: np.ndarray  # (m,) cone slack per stance foot [N]
+    contact_force: np.ndarray  # (k,) predicted lambda = eta - R F_c [N]
+    found: bool  # the solver reports success and every residual is within its tolerance
+    status: str  # the solver's own word for its outcome
+    primal_residual: float  # max constraint violation [N]
+    dual_residual: float  # |H x + q + G^T z + z_box|_inf (cost units per N)
+    duality_gap: float  # |x^T H x + q^T x + h^T z| (cost units)
+    iterations: int
     solve_us: float
-    found: bool
+    solver: str
 
 
 def build_contact_qp(
@@ -96,51 +141,53 @@ def build_contact_qp(
     epsilon: float,
     tangential_weight: float,
     slack_weight: float,
+    qp: ContactQP | None = None,
 ) -> ContactQP:
-    """Minimise |tau_c|^2 + eps |F_c|^2 + w_t |lambda_t|^2 + w_s (s + s^2) s.t. cones.
+    """Minimise |tau_c|^2 + eps |F_c|^2 + w_t |lambda_t|^2 + w_s (s + s^2) s.t. the cones
+    A (eta - R F_c) <= b + s (Eq. 25, cost (18) |tau_c|^2 with tau_c = tau_map F_c).
 
-    `tau_map` is M_g J_c^T (tau_c = tau_map F_c); cost (18) is |tau_c|^2.
-    """
+    Fills `qp` in place (a new `ContactQP` of `frames` when None) and returns it."""
     k = eta.shape[0]
-    m = len(frames)
-    H = np.zeros((k + m, k + m))
-    c = np.zeros(k + m)
-    H[:k, :k] = 2.0 * (tau_map.T @ tau_map + epsilon * np.eye(k))
+    if qp is None:
+        qp = ContactQP(frames, cone, slack_weight, tau_map.shape[0])
+    qp.eta[:], qp.R[:], qp.tau_map[:] = eta, R, tau_map
+    H = 2.0 * (tau_map.T @ tau_map + epsilon * np.eye(k))
+    q = np.zeros(k)
     if tangential_weight > 0.0:
-        T = np.zeros((2 * m, k))
-        for i, frame in enumerate(frames):
-            T[2 * i : 2 * i + 2, 3 * i : 3 * i + 3] = frame[:2]
-        TR = T @ R
-        H[:k, :k] += 2.0 * tangential_weight * TR.T @ TR
-        c[:k] -= 2.0 * tangential_weight * TR.T @ (T @ eta)
-    H[k:, k:] = 2.0 * slack_weight * np.eye(m)
-    c[k:] = slack_weight
-    G = np.zeros((5 * m, k + m))
-    h = np.zeros(5 * m)
-    for i, frame in enumerate(frames):
-        A, b = cone_rows(frame, cone)
-        rows = slice(5 * i, 5 * i + 5)
-        # A (eta_i - R_i F) <= b + s_i
-        G[rows, :k] = -A @ R[3 * i : 3 * i + 3]
-        G[rows, k + i] = -1.0
-        h[rows] = b - A @ eta[3 * i : 3 * i + 3]
-    lb = np.concatenate([np.full(k, -np.inf), np.zeros(m)])
-    problem = qpsolvers.Problem(P=H, q=c, G=G, h=h, lb=lb)
-    return ContactQP(problem=problem, eta=eta, R=R, k=k, n_feet=m)
+        TR = qp.T @ R
+        H += 2.0 * tangential_weight * TR.T @ TR
+        q -= 2.0 * tangential_weight * TR.T @ (qp.T @ eta)
+    qp.H[:k, :k] = H
+    qp.q[:k] = q
+    qp.G[:, :k] = -qp.A @ R  # A (eta - R F) <= b + s
+    qp.h[:] = qp.b - qp.A @ eta
+    return qp
 
 
-def solve_contact_qp(qp: ContactQP, solver: str = "piqp") -> ContactSolution:
-    """Solve with `solver`; raises QPFailure when it finds no solution."""
+def zero_force_is_optimal(eta: np.ndarray, A: np.ndarray, b: np.ndarray,
+                          tangential_weight: float) -> bool:
+    """Whether F_c = 0, s = 0 solves Eq. (25) exactly: without a tangential cost the
+    objective is a sum of squares and slack costs, zero there, and it is feasible when
+    eta already satisfies the cones (A eta <= b). Then no solver is needed."""
+    return tangential_weight == 0.0 and bool(np.all(A @ eta <= b))
+
+
+def solve_contact_qp(qp: ContactQP, solver: str = "daqp",
+                     tolerance: QPTolerance = QPTolerance()) -> ContactSolution:
+    """Solve `qp` with `solver` (its kept solver warm-started from the last tick when it
+    is the same one) and check the answer's residuals against `tolerance`."""
+    backend = qp.backend
+    if backend is None or backend.name != solver:
+        backend = qp.backend = make_backend(solver)
     start = time.perf_counter()
-    solution = qpsolvers.solve_problem(qp.problem, solver=solver)
+    result = backend.solve(qp.H, qp.q, qp.G, qp.h, qp.lb)
     solve_us = (time.perf_counter() - start) * 1e6
-    if not solution.found or solution.x is None or not np.all(np.isfinite(solution.x)):
-        raise QPFailure(f"contact QP: {solver} found no solution", qp.problem, solution)
-    F_c = solution.x[: qp.k]
+    x = result.x
+    primal, dual, gap = qp_residuals(qp.H, qp.q, qp.G, qp.h, qp.lb, x, result.z, result.z_box)
+    found = result.ok and tolerance.accepts(primal, dual, gap)
+    F_c = x[: qp.k].copy()
     return ContactSolution(
-        F_c=F_c,
-        slack=solution.x[qp.k :],
-        contact_force=qp.eta - qp.R @ F_c,
-        solve_us=solve_us,
-        found=True,
+        F_c=F_c, slack=x[qp.k :].copy(), contact_force=qp.eta - qp.R @ F_c, found=found,
+        status=result.status, primal_residual=primal, dual_residual=dual, duality_gap=gap,
+        iterations=result.iterations, solve_us=solve_us, solver=solver,
     )

@@ -50,8 +50,25 @@ class ImpedanceTask:
     def compute_force(
         self, state: TaskState, Lambda: np.ndarray, h_c: np.ndarray, acc_des: np.ndarray
     ) -> np.ndarray:
-        """Impedance force F = h_c + Lambda_c xdd_d - D xd~ - K x~ [N, Nm]."""
-        return h_c + Lambda @ acc_des - self.D @ state.error_dot - self.K @ state.error
+        """`compute_task_force` with this task's K and D."""
+        return compute_task_force(self.K, self.D, Lambda, h_c, acc_des, state.error,
+                                  state.error_dot)
+
+
+def compute_task_force(
+    K: np.ndarray, D: np.ndarray, Lambda: np.ndarray, h_c: np.ndarray, acc_des: np.ndarray,
+    error: np.ndarray, error_dot: np.ndarray,
+) -> np.ndarray:
+    """Impedance force F = h_c + Lambda_c xdd_d - D xd~ - K x~ (d,) [N, Nm] (Section III-B,
+    the errors x~ = x - x_d [m, rad] and xd~ [m/s, rad/s])."""
+    return h_c + Lambda @ acc_des - D @ error_dot - K @ error
+
+
+def pose_task_error(pos: np.ndarray, rot: np.ndarray, p_des: np.ndarray, R_des: np.ndarray
+                    ) -> np.ndarray:
+    """x~ (6,) of the torso: position error [m], then the rotation vector log3(R R_d^T)
+    [rad], world frame."""
+    return np.concatenate([pos - p_des, pin.log3(rot @ R_des.T)])
 
 
 def point_task_state(
@@ -67,5 +84,5 @@ def pose_task_state(
 ) -> TaskState:
     """Error of the 6-D torso task: position and rotation log3(R R_d^T), world frame."""
     p_des, R_des = ref.pos
-    error = np.concatenate([pos - p_des, pin.log3(rot @ R_des.T)])
+    error = pose_task_error(pos, rot, p_des, R_des)
     return TaskState(J=J, drift=drift, error=error, error_dot=J @ v - ref.vel)

@@ -1,0 +1,48 @@
+"""`pidexp.control.contact_qp`'s build, compiled: fills the same `ContactQP` arrays."""
+
+from __future__ import annotations
+
+from numba import njit
+
+from pidexp.control.fast.linalg import OPTS, mm, mv, t_mm
+
+
+@njit(**OPTS)
+def build_contact_qp(eta, R, tau_c_map, A, b, T, epsilon, tangential_weight, H, q, G, h):
+    """Eq. (25) of this tick into the kept arrays of a `ContactQP`: H[:k, :k] =
+    2 (tau_c_map^T tau_c_map + eps I) (+ the tangential cost), q[:k], G[:, :k] = -A R and
+    h = b - A eta (the cones A lambda <= b at lambda = eta - R F_c). The slack parts of
+    H, q and G are constant (set when the `ContactQP` was made)."""
+    k = R.shape[0]
+    TT = t_mm(tau_c_map, tau_c_map)
+    for i in range(k):
+        for j in range(k):
+            H[i, j] = 2.0 * TT[i, j]
+        H[i, i] += 2.0 * epsilon
+        q[i] = 0.0
+    if tangential_weight > 0.0:
+        TR = mm(T, R)
+        TRTR = t_mm(TR, TR)
+        c = t_mm(TR, mv(T, eta).reshape(-1, 1))[:, 0]
+        for i in range(k):
+            for j in range(k):
+                H[i, j] += 2.0 * tangential_weight * TRTR[i, j]
+            q[i] = -2.0 * tangential_weight * c[i]
+    AR = mm(A, R)
+    Ae = mv(A, eta)
+    for i in range(A.shape[0]):
+        for j in range(k):
+            G[i, j] = -AR[i, j]
+        h[i] = b[i] - Ae[i]
+
+
+@njit(**OPTS)
+def zero_force_is_optimal(eta, A, b, tangential_weight):
+    """Whether F_c = 0, s = 0 solves Eq. (25) exactly (no tangential cost and A eta <= b)."""
+    if tangential_weight != 0.0:
+        return False
+    Ae = mv(A, eta)
+    for i in range(Ae.shape[0]):
+        if Ae[i] > b[i]:
+            return False
+    return True

@@ -1,0 +1,192 @@
+"""The fast hierarchical controller: the reference's tick (`pidexp.control.controller`)
+with the compiled stages of `pidexp.control.fast`.
+
+A tick is one pinocchio call (`computeAllTerms`), one compiled `tick` (terms,
+projections, tasks, M_g, tau_u, the estimates, the contact-force prediction) and,
+when F_c = 0 does not already solve the contact QP, the same `solve_contact_qp` as the
+reference on the `ContactQP` that the compiled `build_contact_qp` filled, then the
+compiled `assemble_output`. Its `ControlOutput` is the reference's, to 1e-9 before the
+QP (tests/test_fast_path.py, tests/test_fast_stages.py). A factorisation that fails (a
+singular J_c, a task at a singularity) hands the tick to the reference.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+
+from pidexp.control.contact_qp import ContactQP, solve_contact_qp
+from pidexp.control.controller import (
+    _CODE,
+    ControllerSettings,
+    HierarchicalController,
+    record_solution,
+)
+from pidexp.control.fast import tick as kernel
+from pidexp.control.fast.contact_qp import build_contact_qp
+from pidexp.control.fast.estimator import (
+    load_state,
+    new_estimator_state,
+    reset_state,
+    store_state,
+)
+from pidexp.control.fast.terms import TermsComputer
+from pidexp.control.interface import ControlOutput, References
+from pidexp.control.outputs import TIMING
+from pidexp.robot import FEET, PinocchioRobot
+
+
+class _Singular(Exception):
+    """A factorisation failed: the fast path hands the tick to the reference."""
+
+
+class _StancePlan(NamedTuple):
+    """What a tick needs of its stance set and terrain normals, made once per pair."""
+
+    normals: dict  # the References.normals it was made for
+    arrays: tuple  # their arrays, FEET order
+    rows: np.ndarray  # FEET indices of the stance feet
+    contact_offsets: np.ndarray  # (4, 3) d = -r n per foot, FEET order
+    qp: ContactQP  # Eq. (25) of this stance (its A, b also tell whether F_c = 0 solves it)
+    zero_force: np.ndarray  # (k,) F_c = 0, read-only: the QP's answer when it is skipped
+
+
+def settings_record(settings: ControllerSettings, robot: PinocchioRobot,
+                    terms: TermsComputer, alpha: float, nullspace_basis: bool) -> np.ndarray:
+    """The compiled tick's (1,) settings record."""
+    rec = np.zeros(1, kernel.settings_dtype(terms.model.nv))
+    rec["K_torso"], rec["D_torso"] = settings.torso.K, settings.torso.D
+    rec["K_swing"], rec["D_swing"] = settings.swing.K, settings.swing.D
+    rec["alpha"], rec["dt"] = alpha, settings.dt
+    rec["use_acceleration"] = settings.estimator_acceleration
+    rec["consistent_nullspace"] = settings.consistent_nullspace
+    rec["consistent_prediction"] = settings.consistent_prediction
+    rec["use_fext_hat"] = settings.use_fext_hat
+    rec["constrained_space"] = settings.constrained_space
+    rec["tangential_weight"] = settings.tangential_weight
+    rec["nullspace_basis"] = nullspace_basis
+    rec["effort_limit"] = robot.effort_limit
+    rec["local"] = terms.local
+    rec.setflags(write=False)
+    return rec
+
+
+class FastHierarchicalController(HierarchicalController):
+    """`HierarchicalController` with the compiled stages; same constructor, same `step`."""
+
+    kernel_stop: int = kernel.FULL  # pidexp bench: cut the compiled work short (kernel.STAGES)
+    nullspace_basis: bool = True  # M_c^-1 P from a null-space basis of J_c (else from M^-1)
+
+    def __init__(self, robot: PinocchioRobot, settings: ControllerSettings, model=None):
+        super().__init__(robot, settings, model)
+        self.fast_terms = TermsComputer(robot, model)
+        self.settings_record = settings_record(settings, robot, self.fast_terms,
+                                               self.est_torso.alpha, self.nullspace_basis)
+        self.est_torso_record = new_estimator_state(settings.torso.dim)
+        self.est_swing_record = new_estimator_state(settings.swing.dim)
+        self._plans: dict[tuple, _StancePlan] = {}
+        self._offsets = np.array([self.layout.slices[name].start
+                                  for name in kernel.KERNEL_SIGNALS], dtype=np.int64)
+        self._tau_u = self.layout.slices["tau_u"]
+        self._tau_joints = self.layout.slices["tau_joints"]
+        self._timing = [self.layout.slices[name].start for name in TIMING]
+        self._status = self.layout.slices["qp_status"].start
+        self._iterations = self.layout.slices["qp_iterations"].start
+        z3 = np.zeros(3)
+        self._no_swing = (z3, z3, z3)
+
+    def step(self, q: np.ndarray, v: np.ndarray, ref: References, t: float = 0.0
+             ) -> ControlOutput:
+        if ref.stance:
+            try:
+                return self._step(q, v, ref)
+            except _Singular:
+                pass
+        return self.reference_step(q, v, ref, t)
+
+    def reference_step(self, q: np.ndarray, v: np.ndarray, ref: References, t: float = 0.0
+                       ) -> ControlOutput:
+        """This tick by the reference implementation, on this controller's state."""
+        load_state(self.est_torso_record, self.est_torso.state)
+        load_state(self.est_swing_record, self.est_swing.state)
+        out = super().step(q, v, ref, t)
+        store_state(self.est_torso.state, self.est_torso_record)
+        store_state(self.est_swing.state, self.est_swing_record)
+        return out
+
+    def _plan(self, ref: References) -> _StancePlan:
+        """The plan of this stance and normals, found by the identity of `ref.normals`
+        (scenarios keep one dict and hand a new one when a normal changes)."""
+        normals = ref.normals
+        plan = self._plans.get((ref.stance, id(normals)))
+        if plan is not None and plan.normals is normals and all(
+            a is normals[leg] for a, leg in zip(plan.arrays, FEET)
+        ):
+            return plan
+        plan = _StancePlan(
+            normals=normals, arrays=tuple(normals[leg] for leg in FEET),
+            rows=np.array([FEET.index(leg) for leg in ref.stance], dtype=np.int64),
+            contact_offsets=self.fast_terms.offsets(normals), qp=self.contact_qp(ref),
+            zero_force=np.zeros(3 * len(ref.stance)),
+        )
+        plan.zero_force.setflags(write=False)
+        self._plans[(ref.stance, id(normals))] = plan
+        return plan
+
+    def _step(self, q: np.ndarray, v: np.ndarray, ref: References) -> ControlOutput:
+        s = self.settings
+        ft = self.fast_terms
+        t0 = time.perf_counter()
+        pin.computeAllTerms(ft.model, ft.data, q, v)
+        t1 = time.perf_counter()
+        if ref.swing_leg != self._swing_leg:
+            reset_state(self.est_swing_record)
+            self._swing_leg = ref.swing_leg
+        if ref.swing_leg is not None:
+            swing_row, (pos_1, vel_1, acc_1) = FEET.index(ref.swing_leg), ref.swing
+        else:
+            swing_row, (pos_1, vel_1, acc_1) = -1, self._no_swing
+        plan = self._plan(ref)
+        qp = plan.qp
+        p_des, R_des = ref.torso.pos
+        values = self.layout.new_values()
+        result = kernel.tick(
+            ft.addresses, v, self.settings_record, ft.masks, self.est_torso_record,
+            self.est_swing_record, plan.rows, plan.contact_offsets, swing_row,
+            ref.gravity_scale, p_des, R_des, ref.torso.vel, ref.torso.acc, pos_1, vel_1, acc_1,
+            qp.A, qp.b, values, self._offsets, qp.eta, qp.tau_map, qp.R, self.kernel_stop,
+        )
+        if result == kernel.FAILED:
+            raise _Singular
+        t2 = t3 = t4 = time.perf_counter()
+        if result == kernel.DONE:
+            status = "skipped" if s.constrained_space else "off"
+            if s.constrained_space:
+                values[self._iterations] = 0.0
+                self._last_F_c[ref.stance] = plan.zero_force
+        else:
+            build_contact_qp(qp.eta, qp.R, qp.tau_map, qp.A, qp.b, qp.T, s.epsilon,
+                             s.tangential_weight, qp.H, qp.q, qp.G, qp.h)
+            t3 = time.perf_counter()
+            sol = solve_contact_qp(qp, s.solver, s.qp_tolerance)
+            t4 = time.perf_counter()
+            record_solution(self.layout, values, sol)
+            F_c, slack, status = self._accept(ref.stance, sol)
+            if status != "fallback":
+                self._last_F_c[ref.stance] = F_c
+            kernel.assemble_output(values, self._offsets, plan.rows, values[self._tau_u].copy(),
+                                   qp.tau_map, qp.eta, qp.R, F_c, slack,
+                                   self.robot.effort_limit)
+        values[self._status] = _CODE[status]
+        t5 = time.perf_counter()
+        dyn, tasks, est, build, solve, total = self._timing
+        values[dyn] = (t1 - t0) * 1e6  # pinocchio; the compiled rest is in tasks_us
+        values[tasks] = (t2 - t1) * 1e6  # with the estimate and the force prediction
+        values[est] = 0.0
+        values[build] = (t3 - t2) * 1e6
+        values[solve] = (t4 - t3) * 1e6
+        values[total] = (t5 - t0) * 1e6
+        return ControlOutput(values[self._tau_joints], values, self.layout)

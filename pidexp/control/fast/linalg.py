@@ -1,0 +1,194 @@
+"""Dense linear algebra for the compiled controller (numba), on small matrices (n = 18).
+
+For these sizes a compiled loop beats a numpy call, whose overhead (~1-2 us) exceeds
+its arithmetic. Every inverse is a Cholesky factorisation (or a 3 x 3 adjugate);
+a failed factorisation returns ok = False, and the controller then hands the tick
+to the reference implementation. Compiled once per machine (numba's cache, in
+__pycache__ beside this file).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+OPTS = dict(cache=True, fastmath={"reassoc", "contract"}, nogil=True)
+
+
+@njit(**OPTS)
+def cholesky(A):
+    """Lower Cholesky factor L of a symmetric positive-definite A (lower triangle read)."""
+    n = A.shape[0]
+    L = np.zeros((n, n))
+    for j in range(n):
+        s = A[j, j]
+        for k in range(j):
+            s -= L[j, k] * L[j, k]
+        if not s > 0.0:
+            return L, False
+        d = np.sqrt(s)
+        L[j, j] = d
+        for i in range(j + 1, n):
+            s = A[i, j]
+            for k in range(j):
+                s -= L[i, k] * L[j, k]
+            L[i, j] = s / d
+    return L, True
+
+
+@njit(**OPTS)
+def cho_solve(L, B):
+    """A⁻¹ B for A = L Lᵀ; B is (n, m). Row operations, so the inner loops run along rows."""
+    X = lower_solve(L, B)  # L Y = B
+    n, m = B.shape
+    for i in range(n - 1, -1, -1):  # Lᵀ X = Y
+        Xi = X[i]
+        for k in range(i + 1, n):
+            f = L[k, i]
+            Xk = X[k]
+            for c in range(m):
+                Xi[c] -= f * Xk[c]
+        f = 1.0 / L[i, i]
+        for c in range(m):
+            Xi[c] *= f
+    return X
+
+
+@njit(**OPTS)
+def lower_solve(L, B):
+    """L⁻¹ B for a lower-triangular L; B is (n, m)."""
+    n, m = B.shape
+    X = np.empty((n, m))
+    for i in range(n):
+        Xi = X[i]
+        Bi = B[i]
+        for c in range(m):
+            Xi[c] = Bi[c]
+        for k in range(i):
+            f = L[i, k]
+            Xk = X[k]
+            for c in range(m):
+                Xi[c] -= f * Xk[c]
+        f = 1.0 / L[i, i]
+        for c in range(m):
+            Xi[c] *= f
+    return X
+
+
+@njit(**OPTS)
+def gram(V):
+    """Vᵀ V, summed row by row of V (exactly symmetric: C[i, j] and C[j, i] add the same
+    products in the same order)."""
+    return t_mm(V, V)
+
+
+@njit(**OPTS)
+def cho_inverse(L):
+    """A⁻¹ for A = L Lᵀ."""
+    return cho_solve(L, np.eye(L.shape[0]))
+
+
+@njit(**OPTS)
+def mv(A, x):
+    """A @ x as a plain loop: for these sizes a BLAS call costs more than its arithmetic."""
+    n, m = A.shape
+    y = np.empty(n)
+    for i in range(n):
+        acc = 0.0
+        for k in range(m):
+            acc += A[i, k] * x[k]
+        y[i] = acc
+    return y
+
+
+@njit(**OPTS)
+def mtv(A, x):
+    """Aᵀ @ x, row by row of A (the inner loop runs along A's rows)."""
+    n, m = A.shape
+    y = np.zeros(m)
+    for k in range(n):
+        a = x[k]
+        row = A[k]
+        for j in range(m):
+            y[j] += row[j] * a
+    return y
+
+
+@njit(**OPTS)
+def mm(A, B):
+    """A @ B in i-k-j order (the inner loop runs along rows of B and of the result);
+    zero entries of A are skipped."""
+    m, p = A.shape
+    n = B.shape[1]
+    C = np.zeros((m, n))
+    for i in range(m):
+        for k in range(p):
+            a = A[i, k]
+            if a != 0.0:  # the Jacobians' columns off a foot's chain
+                for j in range(n):
+                    C[i, j] += a * B[k, j]
+    return C
+
+
+@njit(**OPTS)
+def mm_t(A, B):
+    """A @ Bᵀ: dot products of the rows of A and B."""
+    m, p = A.shape
+    n = B.shape[0]
+    C = np.empty((m, n))
+    for i in range(m):
+        Ai = A[i]
+        for j in range(n):
+            Bj = B[j]
+            acc = 0.0
+            for k in range(p):
+                acc += Ai[k] * Bj[k]
+            C[i, j] = acc
+    return C
+
+
+@njit(**OPTS)
+def t_mm(A, B):
+    """Aᵀ @ B in k-i-j order (the inner loop runs along rows of B and of the result);
+    zero entries of A are skipped."""
+    p, m = A.shape
+    n = B.shape[1]
+    C = np.zeros((m, n))
+    for k in range(p):
+        Ak = A[k]
+        Bk = B[k]
+        for i in range(m):
+            a = Ak[i]
+            if a != 0.0:
+                Ci = C[i]
+                for j in range(n):
+                    Ci[j] += a * Bk[j]
+    return C
+
+
+@njit(**OPTS)
+def tr(A):
+    """Aᵀ, contiguous."""
+    return np.ascontiguousarray(A.T)
+
+
+@njit(**OPTS)
+def inverse3(B):
+    """B⁻¹ of a 3 x 3 block by its adjugate, and whether B is well conditioned
+    (Frobenius condition number below 1e6; else the caller takes the M⁻¹ route)."""
+    adj = np.empty((3, 3))
+    adj[0, 0] = B[1, 1] * B[2, 2] - B[1, 2] * B[2, 1]
+    adj[0, 1] = B[0, 2] * B[2, 1] - B[0, 1] * B[2, 2]
+    adj[0, 2] = B[0, 1] * B[1, 2] - B[0, 2] * B[1, 1]
+    adj[1, 0] = B[1, 2] * B[2, 0] - B[1, 0] * B[2, 2]
+    adj[1, 1] = B[0, 0] * B[2, 2] - B[0, 2] * B[2, 0]
+    adj[1, 2] = B[0, 2] * B[1, 0] - B[0, 0] * B[1, 2]
+    adj[2, 0] = B[1, 0] * B[2, 1] - B[1, 1] * B[2, 0]
+    adj[2, 1] = B[0, 1] * B[2, 0] - B[0, 0] * B[2, 1]
+    adj[2, 2] = B[0, 0] * B[1, 1] - B[0, 1] * B[1, 0]
+    det = B[0, 0] * adj[0, 0] + B[0, 1] * adj[1, 0] + B[0, 2] * adj[2, 0]
+    nb = np.sqrt(np.sum(B * B))
+    na = np.sqrt(np.sum(adj * adj))
+    if not nb * na < 1e6 * abs(det):
+        return adj, False
+    return adj / det, True

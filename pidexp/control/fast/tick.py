@@ -1,0 +1,232 @@
+"""One compiled tick of the hierarchical controller, from pinocchio's terms to tau_u and
+eta, calling the stage functions of `pidexp.control.fast` in the order of the reference's
+`HierarchicalController.step`.
+
+Settings travel in one numpy record (`settings_dtype`, fields by name), each
+estimator's state in one record (`pidexp.control.fast.estimator`); the results are
+written into the tick's `values` (the controller's `SignalLayout`) at the offsets of
+`KERNEL_SIGNALS`. Separate compiled calls from Python cost ~1 us each, so the stages
+run inside one call; `stop` cuts the work short after a stage for `pidexp bench`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from pidexp.control.fast.contact_qp import zero_force_is_optimal
+from pidexp.control.fast.estimator import estimate_fext, filter_task_acceleration, store_filter
+from pidexp.control.fast.linalg import OPTS, mtv, mv
+from pidexp.control.fast.prediction import compute_rho_map, predict_contact_force
+from pidexp.control.fast.projections import (
+    compute_contact_pinv,
+    compute_Mc_inv_P,
+    compute_Mg,
+    compute_N1,
+    compute_Nu,
+    compute_P,
+    compute_Pdot_qdot,
+    compute_task_bias,
+    compute_task_inertia,
+    compute_tau_c_map,
+    compute_tau_u,
+    leg_columns,
+)
+from pidexp.control.fast.tasks import compute_task_force, pose_task_error
+from pidexp.control.fast.terms import compute_robot_terms, pinocchio_arrays
+
+# Where `tick` may stop early (pidexp bench's breakdown of the compiled work); in order.
+ENTRY, TERMS, PROJECTIONS, TASKS, ADMISSIBLE, ESTIMATE, FULL = range(7)
+STAGES = {  # bench name -> the stage its work ends with
+    "call": ENTRY, "robot_terms": TERMS, "projections": PROJECTIONS, "tasks": TASKS,
+    "admissible": ADMISSIBLE, "estimate": ESTIMATE, "prediction_output": FULL,
+}
+FAILED, DONE, NEEDS_QP = 0, 1, 2  # what `tick` returns
+
+# The signals `tick` and `assemble_output` write, in the order of their offsets.
+KERNEL_SIGNALS = ("tau_joints", "tau", "tau_u", "tau_c", "F_1", "F_2", "fext_hat",
+                  "fext_hat_swing", "eta", "contact_force", "F_c", "slack", "gravity_norm")
+_TAU_JOINTS, _TAU, _TAU_U, _TAU_C, _F_1, _F_2, _FEXT, _FEXT_SWING, _ETA, _LAMBDA, _F_C, \
+    _SLACK, _GRAVITY = range(len(KERNEL_SIGNALS))
+
+
+def settings_dtype(nv: int) -> np.dtype:
+    """The record of the compiled tick's settings for a model of `nv` velocities."""
+    return np.dtype([
+        ("K_torso", np.float64, (6, 6)), ("D_torso", np.float64, (6, 6)),
+        ("K_swing", np.float64, (3, 3)), ("D_swing", np.float64, (3, 3)),
+        ("alpha", np.float64),  # the estimate's filter gain per tick
+        ("dt", np.float64),  # [s] control period
+        ("use_acceleration", np.bool_),  # Eq. (21) with its acceleration term
+        ("consistent_nullspace", np.bool_), ("consistent_prediction", np.bool_),
+        ("use_fext_hat", np.bool_), ("constrained_space", np.bool_),
+        ("tangential_weight", np.float64),
+        ("nullspace_basis", np.bool_),  # W by the null-space basis of J_c (else by M^-1)
+        ("effort_limit", np.float64, (nv - 6,)),  # [Nm]
+        ("local", np.float64, (5, 3)),  # the feet's and the base's frame origins in their joint
+    ], align=True)
+
+
+@njit(**OPTS)
+def _put(values, start, a):
+    flat = np.ascontiguousarray(a).ravel()
+    values[start : start + flat.size] = flat
+
+
+@njit(**OPTS)
+def assemble_output(values, offsets, stance_rows, tau_u, tau_c_map, eta, R, F_c, slack,
+                    effort_limit):
+    """tau = tau_u + tau_c with tau_c = M_g J_c^T F_c, the predicted lambda = eta - R F_c,
+    and the joint torques clipped to `effort_limit`, written into `values`."""
+    n = tau_u.shape[0]
+    tau_c = mv(tau_c_map, F_c)
+    lam = eta - mv(R, F_c)
+    for i in range(n):
+        values[offsets[_TAU_U] + i] = tau_u[i]
+        values[offsets[_TAU_C] + i] = tau_c[i]
+        values[offsets[_TAU] + i] = tau_u[i] + tau_c[i]
+    for j in range(n - 6):
+        tau = tau_u[6 + j] + tau_c[6 + j]
+        values[offsets[_TAU_JOINTS] + j] = min(max(tau, -effort_limit[j]), effort_limit[j])
+    for i in range(stance_rows.shape[0]):
+        row = stance_rows[i]
+        for c in range(3):
+            values[offsets[_ETA] + 3 * row + c] = eta[3 * i + c]
+            values[offsets[_LAMBDA] + 3 * row + c] = lam[3 * i + c]
+            values[offsets[_F_C] + 3 * row + c] = F_c[3 * i + c]
+        values[offsets[_SLACK] + row] = slack[i]
+
+
+@njit(**OPTS)
+def tick(
+    addresses, v, settings, masks, est_torso, est_swing, stance_rows, contact_offsets, swing_row,
+    gravity_scale, p_des, R_des, vel_des_2, acc_des_2, pos_des_1, vel_des_1, acc_des_1,
+    cone_A, cone_b, values, offsets, qp_eta, qp_tau_c_map, qp_R, stop=FULL,
+):
+    """The tick after pinocchio's `computeAllTerms` (its arrays at `addresses`).
+
+    masks (5, n): the columns of the supporting chain of each foot frame and the base
+    (`TermsComputer.masks`, a numba record holds no booleans arrays); stance_rows: FEET index of each stance foot; contact_offsets (4, 3): d = -r n per
+    foot; swing_row: FEET index of the swing foot or -1; p_des (3,), R_des (3, 3) and
+    vel/acc_des_2 (6,): the torso's reference; pos/vel/acc_des_1 (3,): the swing foot's;
+    cone_A, cone_b: the stance's cone rows (`ContactQP.A`, `.b`). Writes tau_u, F_1,
+    F_2, the estimates and the gravity term into `values`; returns DONE when no solver
+    is needed (the output assembled with F_c = 0), NEEDS_QP with eta, tau_c_map and R
+    in qp_eta, qp_tau_c_map and qp_R, FAILED when a factorisation fails (nothing kept:
+    the estimators' state is updated on success only).
+    """
+    if stop == ENTRY:
+        return FAILED
+    s = settings[0]
+    n = v.shape[0]
+    M_upper, J, dJ, nle, g_full, rots, trans = pinocchio_arrays(addresses, n)
+    M, foot_pos, J_feet, drift_feet, base_pos, base_rot, J_2, drift_2 = compute_robot_terms(
+        M_upper, J, dJ, v, rots, trans, s.local, masks, contact_offsets
+    )
+    if stop == TERMS:
+        return FAILED
+    h = nle - (1.0 - gravity_scale) * g_full
+    m = stance_rows.shape[0]
+    J_c = np.empty((3 * m, n))
+    drift_c = np.empty(3 * m)
+    for i in range(m):
+        J_c[3 * i : 3 * i + 3] = J_feet[stance_rows[i]]
+        drift_c[3 * i : 3 * i + 3] = drift_feet[stance_rows[i]]
+
+    Jc_T_pinv, ok = compute_contact_pinv(J_c)
+    if not ok:
+        return FAILED
+    P = compute_P(J_c, Jc_T_pinv)
+    leg_cols, legs = leg_columns(masks, stance_rows)
+    W, ok = compute_Mc_inv_P(M, J_c, leg_cols, legs and s.nullspace_basis)
+    if not ok:
+        return FAILED
+    Pdq = compute_Pdot_qdot(Jc_T_pinv, drift_c)
+    if stop == PROJECTIONS:
+        return FAILED
+
+    err_2, ok = pose_task_error(base_pos, base_rot, p_des, R_des)
+    Lambda_2, ok2 = compute_task_inertia(J_2, W)
+    if not (ok and ok2):
+        return FAILED
+    vel_2 = mv(J_2, v)
+    err_dot_2 = vel_2 - vel_des_2
+    h_c2 = compute_task_bias(J_2, drift_2, Lambda_2, M, W, h, Pdq)
+    F_2 = compute_task_force(s.K_torso, s.D_torso, Lambda_2, h_c2, acc_des_2, err_2, err_dot_2)
+    gw = mv(Lambda_2, mv(J_2, mv(W, gravity_scale * g_full)))
+    gravity_norm = np.sqrt(np.sum(gw * gw))
+
+    swing = swing_row >= 0
+    n1 = 3 if swing else 0
+    J_1 = np.zeros((n1, n))
+    F_1 = np.zeros(n1)
+    Lambda_1 = np.zeros((n1, n1))
+    err_1 = np.zeros(n1)
+    err_dot_1 = np.zeros(n1)
+    vel_1 = np.zeros(n1)
+    if swing:
+        J_1[:] = J_feet[swing_row]
+        Lambda_1, ok = compute_task_inertia(J_1, W)
+        if not ok:
+            return FAILED
+        vel_1 = mv(J_1, v)
+        err_1 = foot_pos[swing_row] - pos_des_1
+        err_dot_1 = vel_1 - vel_des_1
+        h_c1 = compute_task_bias(J_1, drift_feet[swing_row].copy(), Lambda_1, M, W, h, Pdq)
+        F_1 = compute_task_force(s.K_swing, s.D_swing, Lambda_1, h_c1, acc_des_1, err_1,
+                                 err_dot_1)
+    N_1, ok = compute_N1(J_1, W, s.consistent_nullspace)
+    if not ok:
+        return FAILED
+    if stop == TASKS:
+        return FAILED
+    N_u, ok = compute_Nu(np.vstack((J_1, J_2)), W)
+    if not ok:
+        return FAILED
+    M_g, ok = compute_Mg(N_u)
+    if not ok:
+        return FAILED
+    tau_u = compute_tau_u(M_g, P, J_1, F_1, N_1, J_2, F_2)
+    if stop == ADMISSIBLE:
+        return FAILED
+
+    acc_2 = filter_task_acceleration(est_torso[0], vel_2, s.alpha, s.dt)
+    fext_2 = estimate_fext(s.K_torso, s.D_torso, Lambda_2, err_2, err_dot_2, acc_2, acc_des_2,
+                           s.use_acceleration)
+    Jx_F = np.zeros(n)
+    if s.use_fext_hat:
+        Jx_F = mtv(J_2, fext_2)
+    acc_1 = np.zeros(n1)
+    fext_1 = np.zeros(n1)
+    if swing:
+        acc_1 = filter_task_acceleration(est_swing[0], vel_1, s.alpha, s.dt)
+        fext_1 = estimate_fext(s.K_swing, s.D_swing, Lambda_1, err_1, err_dot_1, acc_1,
+                               acc_des_1, s.use_acceleration)
+        if s.use_fext_hat:
+            Jx_F = Jx_F + mtv(J_1, fext_1)
+    if stop == ESTIMATE:
+        return FAILED
+
+    eta = predict_contact_force(M, h, P, W, Jc_T_pinv, tau_u, Jx_F, Pdq,
+                                s.consistent_prediction)
+    store_filter(est_torso[0], vel_2, acc_2)
+    if swing:
+        store_filter(est_swing[0], vel_1, acc_1)
+        _put(values, offsets[_F_1], F_1)
+        _put(values, offsets[_FEXT_SWING], fext_1)
+    _put(values, offsets[_F_2], F_2)
+    _put(values, offsets[_FEXT], fext_2)
+    values[offsets[_GRAVITY]] = gravity_norm
+    k = 3 * m
+    if not s.constrained_space or zero_force_is_optimal(eta, cone_A, cone_b,
+                                                         s.tangential_weight):
+        assemble_output(values, offsets, stance_rows, tau_u, np.zeros((n, k)), eta,
+                        np.zeros((k, k)), np.zeros(k), np.zeros(m), s.effort_limit)
+        return DONE
+    tau_c_map = compute_tau_c_map(M_g, J_c)
+    R = compute_rho_map(M, W, Jc_T_pinv, tau_c_map, s.consistent_prediction)
+    qp_eta[:] = eta
+    qp_tau_c_map[:] = tau_c_map
+    qp_R[:] = R
+    _put(values, offsets[_TAU_U], tau_u)
+    return NEEDS_QP
