@@ -18,16 +18,19 @@ from pathlib import Path
 
 import numpy as np
 
+from pidexp.bench_qp import QPData, bench_qp, format_bench_qp, qp_of
 from pidexp.config import load_config_dict
-from pidexp.control import kernel
-from pidexp.control.controller import HierarchicalController, References
+from pidexp.control.controller import HierarchicalController
 from pidexp.control.dynamics import TermsComputer
-from pidexp.control.fast import FastHierarchicalController, _Singular
+from pidexp.control.fast import tick as kernel
+from pidexp.control.fast.controller import FastHierarchicalController, _Singular
+from pidexp.control.interface import References
+from pidexp.control.registry import controller_settings
 from pidexp.control.tasks import TaskReference
 from pidexp.robot import FEET, _parse_foot_geometry, _urdf_text
-from pidexp.runner import Simulation, controller_settings, run_variant
+from pidexp.runner import Simulation, run_variant
 
-PARTS = {  # bench key -> ControlOutput.timing_us keys summed
+PARTS = {  # bench key -> the controller's timing signals summed
     "dynamics": ("dynamics_us",),
     "tasks": ("tasks_us",),
     "estimate": ("estimate_us",),
@@ -97,13 +100,13 @@ def time_path(sim: Simulation, cls: type, q: np.ndarray, v: np.ndarray, refs: Re
         t0 = time.perf_counter()
         result = controller.step(q, v, refs)
         total.append((time.perf_counter() - t0) * 1e6)
+        timing = {name: result.signal(name).item() for names in PARTS.values() for name in names}
         for key, names in PARTS.items():
-            parts[key].append(sum(result.timing_us[n] for n in names))
-        timed = sum(result.timing_us[n] for names in PARTS.values() for n in names)
-        parts["other"].append(result.timing_us["tick_us"] - timed)
+            parts[key].append(sum(timing[n] for n in names))
+        parts["other"].append(result.signal("tick_us").item() - sum(timing.values()))
     return {
         **_stats(total),
-        "qp_status": result.qp_status,
+        "qp_status": result.label("qp_status"),
         "parts": {k: _stats(x) for k, x in parts.items()},
     }
 
@@ -171,6 +174,13 @@ def scaling_refs(
             swing = TaskReference(pos=terms.foot_pos[swing_leg].copy(), vel=ZERO3, acc=ZERO3)
         out[name] = refs._replace(stance=stance, swing_leg=swing_leg, swing=swing)
     return out
+
+
+def scaling_qp(sim: Simulation, q: np.ndarray, v: np.ndarray, ref: References) -> QPData:
+    """The contact QP the fast controller fills at (q, v) for `ref` (a QP-active case)."""
+    controller = FastHierarchicalController(sim.robot, controller_settings(sim.cfg))
+    controller.step(q, v, ref)
+    return qp_of(controller, ref)
 
 
 def bench_scaling_tick(ticks: int) -> tuple[dict, Simulation, np.ndarray, np.ndarray, dict]:
@@ -347,10 +357,12 @@ def run_bench(
     scaling: bool = True,
     sweep_runs: int = 6,
     sweep_duration: float = 1.0,
+    qp: bool = True,
 ) -> dict:
     """Everything `pidexp bench` prints, as one JSON-able dict.
 
-    placo_python: the python of a venv with placo (None: skipped, with a note).
+    placo_python: the python of a venv with placo (None: skipped, with a note);
+    qp: the contact-QP table (`pidexp.bench_qp`) of the controller's own QPs.
     """
     result: dict = {
         "machine": {
@@ -378,6 +390,9 @@ def run_bench(
         }
         if placo_python:
             placo_cases.update({f"scaling_{n}": placo_case(sim, q, v, r) for n, r in cases.items()})
+        if qp:
+            extra = {"3_feet_swing (one state)": [scaling_qp(sim, q, v, cases["3_feet_swing"])]
+                     * min(ticks, 200)}
     if placo_python:
         cfg = load_config_dict({}, "bench")
         peer = run_placo(placo_python, placo_cases, ticks, cfg.controller.mu, cfg.control.dt)
@@ -390,6 +405,8 @@ def run_bench(
                 result["tick"][name]["placo"] = stats
     else:
         result["placo"] = {"skipped": PLACO_HINT}
+    if qp:
+        result["qp"] = bench_qp(min(ticks, 200), extra=extra if scaling else None)
     if loops:
         result["loop"] = {
             name: {
@@ -493,6 +510,8 @@ def format_bench(result: dict) -> str:
                          f"runs/min, speedup {r['speedup']:.2f}x ({', '.join(r['statuses'])}; "
                          f"runs {r['run_wall_s_sum']:.2f} s summed, "
                          f"load {r['load_average_1m']:.2f})")
+    if "qp" in result:
+        lines += format_bench_qp(result["qp"])
     if "loop" in result:
         lines.append("loop with logging: real-time factor (simulated / wall) of the tick loop "
                      "and of the run (setup, loop, metrics); the loop per tick [us]")

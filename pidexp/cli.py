@@ -274,15 +274,19 @@ def bench(
     sweep_duration: float = typer.Option(
         1.0, "--sweep-duration", min=0.01, help="Simulated time of each sweep run [s]."
     ),
+    qp: bool = typer.Option(
+        True, "--qp/--no-qp", help="Time the controller's contact QPs under every solver."
+    ),
 ) -> None:
-    """Time the control tick (reference and fast path, placo's QP), scaling and the loop."""
+    """Time the control tick (reference and fast path, placo's QP), the contact QP's
+    solvers, scaling and the loop."""
     import json
 
     from pidexp.bench import format_bench, run_bench
 
     result = run_bench(ticks=ticks, loops=loops, loop_duration=loop_duration,
                        placo_python=placo_python or None, scaling=scaling,
-                       sweep_runs=sweep_runs, sweep_duration=sweep_duration)
+                       sweep_runs=sweep_runs, sweep_duration=sweep_duration, qp=qp)
     typer.echo(json.dumps(result) if as_json else format_bench(result))
 
 

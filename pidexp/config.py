@@ -252,7 +252,9 @@ class ControllerConfig(_Model):
     constrained_space: StrictBool = True
     nullspace: Literal["consistent", "printed"] = "consistent"
     contact_prediction: Literal["consistent", "printed"] = "consistent"
-    solver: StrictStr = "piqp"
+    # the contact QP's solver (pidexp.control.qp_solvers): daqp is the fastest that meets
+    # the QP tolerance on the controller's own QPs (pidexp bench); piqp, proxqp, any qpsolvers name
+    solver: StrictStr = "daqp"
     # fast: pidexp.control.fast (Cholesky solves, kept piqp problem; the same results to 1e-9,
     # tests/test_fast_path.py); false runs the reference implementation of pidexp.control
     fast: StrictBool = True

@@ -15,9 +15,9 @@ import pinocchio as pin
 import pytest
 from typer.testing import CliRunner
 
-from pidexp import bench
+from pidexp import bench, bench_qp
 from pidexp.cli import app
-from pidexp.control import kernel
+from pidexp.control.fast import tick as kernel
 from pidexp.robot import FEET, load_pinocchio
 
 PATHS = ("reference", "fast")
@@ -43,7 +43,8 @@ def test_bench_json_keys(monkeypatch):
     result = CliRunner().invoke(app, ["bench", "--json", *SHORT])
     assert result.exit_code == 0, result.output
     data = json.loads(result.output)
-    assert set(data) == {"machine", "ticks", "tick", "placo", "scaling", "loop", "runs_per_minute"}
+    assert set(data) == {"machine", "ticks", "tick", "placo", "scaling", "qp", "loop",
+                         "runs_per_minute"}
     assert data["ticks"] == 20
     assert set(data["tick"]) == {"four_feet", "three_feet_swing", "push"}
     for stance in data["tick"].values():
@@ -70,14 +71,25 @@ def test_bench_json_keys(monkeypatch):
         for path in PATHS:
             assert {"realtime_factor", "wall_s", "simulated_s", "status"} <= set(paths[path])
     assert {"runs_per_minute", "wall_s", "experiment"} <= set(data["runs_per_minute"])
+    qp = data["qp"]  # the contact QP's solvers on the controller's own QPs
+    assert set(qp["runs"]) == {*bench_qp.QP_RUNS, "3_feet_swing (one state)"}
+    for run in qp["runs"].values():
+        assert run["qps"] == 20 and run["reference_accepted"] == 1.0
+        assert {"daqp", "piqp", "qpsolvers:daqp"} <= set(run["solvers"])
+        for r in run["solvers"].values():
+            assert set(r) == {"error"} or {"median_us", "p90_us", "accepted", "tau_err_max",
+                                          "force_err_max", "primal_residual_max",
+                                          "iterations_median"} == set(r)
+        assert run["solvers"]["piqp"]["accepted"] == 1.0
+    assert qp["fastest_accepted"] in qp["runs"]["walk"]["solvers"]
 
 
 def test_bench_scaling(monkeypatch):
     monkeypatch.delenv(bench.PLACO_ENV, raising=False)
-    result = CliRunner().invoke(app, ["bench", "--json", "--no-loops", *SHORT])
+    result = CliRunner().invoke(app, ["bench", "--json", "--no-loops", "--no-qp", *SHORT])
     assert result.exit_code == 0, result.output
     data = json.loads(result.output)
-    assert "loop" not in data
+    assert "loop" not in data and "qp" not in data
     tick = data["scaling"]["tick"]
     assert set(tick) == set(bench.SCALING_CASES)
     feet = {name: len(stance) for name, (stance, _) in bench.SCALING_CASES.items()}
@@ -102,7 +114,8 @@ def test_bench_scaling(monkeypatch):
 
 def test_bench_text_notes_placo_skipped(monkeypatch):
     monkeypatch.delenv(bench.PLACO_ENV, raising=False)
-    result = CliRunner().invoke(app, ["bench", "--no-loops", "--no-scaling", "--ticks", "5"])
+    result = CliRunner().invoke(app, ["bench", "--no-loops", "--no-scaling", "--no-qp",
+                                      "--ticks", "5"])
     assert result.exit_code == 0, result.output
     assert bench.PLACO_HINT in result.output.splitlines()
     assert "scaling" not in result.output
@@ -136,7 +149,7 @@ def test_placo_bad_python_is_an_error_not_a_crash(tmp_path):
 @pytest.mark.skipif(_placo_python() is None, reason="no python with placo (benchmarks/README.md)")
 def test_bench_with_placo_peer(monkeypatch):
     monkeypatch.delenv(bench.PLACO_ENV, raising=False)
-    result = CliRunner().invoke(app, ["bench", "--json", "--no-loops", "--placo-python",
+    result = CliRunner().invoke(app, ["bench", "--json", "--no-loops", "--no-qp", "--placo-python",
                                       _placo_python(), *SHORT])
     assert result.exit_code == 0, result.output
     data = json.loads(result.output)

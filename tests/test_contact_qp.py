@@ -6,6 +6,7 @@ forces respect their cones, infeasible cones are absorbed by slack, and on a
 15 degree slope the cones are those of the slope.
 """
 
+import dataclasses
 import math
 
 import numpy as np
@@ -22,6 +23,7 @@ from pidexp.control.contact_qp import (
     cone_usages,
     solve_contact_qp,
 )
+from pidexp.control.qp_solvers import QPTolerance
 from pidexp.robot import FEET
 from pidexp.runner import Simulation
 from pidexp.sim.terrain import Terrain
@@ -154,7 +156,7 @@ def test_qp_problem_shape():
     assert np.abs(problem.P - problem.P.T).max() == 0.0
     assert np.linalg.eigvalsh(problem.P).min() >= 0.0
     assert np.array_equal(problem.lb, [-np.inf, -np.inf, -np.inf, 0.0])  # slack >= 0
-    assert qp.k == 3 and qp.n_feet == 1
+    assert qp.k == 3 and qp.m == 1
 
 
 def test_qp_force_inside_the_cone_needs_no_correction():
@@ -229,6 +231,53 @@ def test_qp_infeasible_cones_are_solved_with_slack(eta):
     _check_optimal(qp)
 
 
+SOLVERS = ["daqp", "piqp", "proxqp", "clarabel"]  # kept back ends, and one through qpsolvers
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
+def test_every_solver_finds_the_projection_with_small_residuals(solver):
+    """The projection onto a cone face (known answer) by each back end, twice on the same
+    kept problem (the second solve warm-started), its residuals within QPTolerance."""
+    frame = contact_frame(NORMALS["oblique"])
+    cone = ConeSpec(mu=0.6)
+    eta = frame.T @ np.array([50.0, 0.0, 100.0])
+    a = frame[0] - cone.edge_slope * frame[2]
+    expected = (a @ eta) / (a @ a) * a
+    qp = _one_foot_qp(eta, cone=cone, normal=NORMALS["oblique"], epsilon=1e-10)
+    for _ in range(2):
+        sol = solve_contact_qp(qp, solver)
+        assert sol.found and sol.solver == solver, sol.status
+        assert np.abs(sol.F_c - expected).max() < QP_TOL
+        assert sol.primal_residual < QPTolerance().primal
+        assert sol.dual_residual < QPTolerance().dual and sol.duality_gap < QPTolerance().gap
+    assert qp.backend.name == solver
+
+
+def test_an_answer_with_a_residual_above_tolerance_is_not_found():
+    """`found` means the residuals are within tolerance: a tolerance no answer meets
+    makes the same solved problem not found."""
+    qp = _one_foot_qp([50.0, 0.0, 100.0])
+    assert solve_contact_qp(qp, "daqp").found
+    strict = QPTolerance(primal=-1.0)
+    sol = solve_contact_qp(qp, "daqp", strict)
+    assert not sol.found and sol.primal_residual >= 0.0
+
+
+def test_the_controller_falls_back_when_the_answer_is_not_accepted():
+    """In the loop, a QP whose answer fails its tolerance is a fallback (the last F_c,
+    counted in qp_failures), in both paths."""
+    data = {"name": "t", "controller": {"mu": 0.3},
+            "terrain": {"kind": "slope", "slope_deg": SLOPE_DEG}}
+    for fast in (True, False):
+        sim = Simulation(load_config_dict({**data, "controller": {"mu": 0.3, "fast": fast}}, "t"))
+        settings = sim.controller.settings
+        sim.controller.settings = dataclasses.replace(settings,
+                                                      qp_tolerance=QPTolerance(primal=-1.0))
+        statuses = [sim.tick()[2].label("qp_status") for _ in range(3)]
+        assert statuses == ["fallback"] * 3
+        assert sim.controller.run_metrics()["qp_failures_controller"] == 3
+
+
 # ----------------------------------------------------------------------------- in the loop
 
 
@@ -244,13 +293,24 @@ def weight(sim) -> float:
     return sim.robot.total_mass * GRAVITY
 
 
+def forces(out, ref) -> dict[str, np.ndarray]:
+    """The predicted contact force of each stance foot (the `contact_force` signal)."""
+    return {leg: out.signal("contact_force")[FEET.index(leg)] for leg in ref.stance}
+
+
+def stance_slack(out, ref) -> np.ndarray:
+    """The cone slack of each stance foot, in stance order."""
+    return out.signal("slack")[[FEET.index(leg) for leg in ref.stance]]
+
+
 def assert_in_cones(sim, ref, out):
     """Predicted forces satisfy the QP's own (slackened) cones, in the terrain's frames."""
     c = sim.cfg.controller
     cone = ConeSpec(c.mu, c.friction_margin, c.pyramid == "inscribed", c.min_normal_force)
-    for i, leg in enumerate(ref.stance):
+    slack = stance_slack(out, ref)
+    for i, (leg, force) in enumerate(forces(out, ref).items()):
         A, b = cone_rows(contact_frame(ref.normals[leg]), cone)
-        assert (A @ out.contact_force[leg] - b).max() < out.slack[i] + CONE_TOL, leg
+        assert (A @ force - b).max() < slack[i] + CONE_TOL, leg
 
 
 IMPLEMENTATIONS = pytest.mark.parametrize("fast", [True, False], ids=["fast", "reference"])
@@ -260,13 +320,13 @@ IMPLEMENTATIONS = pytest.mark.parametrize("fast", [True, False], ids=["fast", "r
 def test_static_stance_carries_the_weight(fast):
     seen = 0
     for sim, ref, out, _ in run_ticks({"name": "t", "controller": {"fast": fast}}, 100):
-        assert ref.stance == FEET and out.qp_status in QP_FINE
-        total = sum(out.contact_force.values())
+        assert ref.stance == FEET and out.label("qp_status") in QP_FINE
+        total = sum(forces(out, ref).values())
         assert abs(total[2] - weight(sim)) < WEIGHT_TOL * weight(sim)
         assert np.abs(total[:2]).max() < WEIGHT_TOL * weight(sim)
         for leg in FEET:  # every foot carries a share
-            assert out.contact_force[leg][2] > 0.15 * weight(sim), leg
-        assert np.abs(out.slack).max() < SLACK_ZERO
+            assert forces(out, ref)[leg][2] > 0.15 * weight(sim), leg
+        assert np.abs(stance_slack(out, ref)).max() < SLACK_ZERO
         assert_in_cones(sim, ref, out)
         seen += 1
     assert seen == 100
@@ -279,14 +339,14 @@ def test_prediction_is_the_rigid_contact_force_of_the_commanded_torque(fast):
     push = {"start": 0.05, "duration": 0.2, "force": [40.0, 40.0, 0.0]}
     data = {"name": "t", "controller": {"fast": fast}, "disturbances": [push]}
     worst = 0.0
-    for _, ref, out, _ in run_ticks(data, 80):
-        terms = out.terms
+    for sim, ref, out, _ in run_ticks(data, 80):
+        terms = sim.controller.terms.compute(*sim.state_at_tick, ref.normals, ref.gravity_scale)
         J_c = np.vstack([terms.J_foot[leg] for leg in ref.stance])
         drift = np.concatenate([terms.drift_foot[leg] for leg in ref.stance])
         M_inv = np.linalg.inv(terms.M)
-        tau = out.tau + terms.J_base.T @ out.fext_hat
+        tau = out.signal("tau") + terms.J_base.T @ out.signal("fext_hat")
         lam = np.linalg.solve(J_c @ M_inv @ J_c.T, -(J_c @ M_inv @ (tau - terms.h) + drift))
-        pred = np.concatenate([out.contact_force[leg] for leg in ref.stance])
+        pred = np.concatenate(list(forces(out, ref).values()))
         worst = max(worst, float(np.abs(lam - pred).max()))
     assert worst < 1e-8
 
@@ -297,11 +357,11 @@ def test_pushed_stance_forces_stay_in_their_cones():
             "disturbances": [{"start": 0.05, "duration": 0.3, "force": [45.0, 45.0, 0.0]}]}
     usage = 0.0
     for sim, ref, out, _ in run_ticks(data, 140):
-        assert out.qp_status in QP_FINE
-        assert np.abs(out.slack).max() < SLACK_ZERO
+        assert out.label("qp_status") in QP_FINE
+        assert np.abs(stance_slack(out, ref)).max() < SLACK_ZERO
         assert_in_cones(sim, ref, out)
-        usage = max(usage, max(cone_usage(out.contact_force[leg], contact_frame(UP), 0.45)
-                               for leg in ref.stance))
+        usage = max(usage, max(cone_usage(f, contact_frame(UP), 0.45)
+                               for f in forces(out, ref).values()))
     assert usage > 0.2  # the push did load the cones
 
 
@@ -313,9 +373,9 @@ def test_slope_stance_uses_the_slope_frame():
             # MuJoCo's contact normal is the controller's: the simulated plane is the slope
             assert contacts[leg].in_contact
             assert np.abs(contacts[leg].frame[2] - SLOPE_NORMAL).max() < 1e-9
-        assert np.abs(out.slack).max() < SLACK_ZERO
+        assert np.abs(stance_slack(out, ref)).max() < SLACK_ZERO
         assert_in_cones(sim, ref, out)
-        total = sum(out.contact_force.values())
+        total = sum(forces(out, ref).values())
         assert abs(total[2] - weight(sim)) < WEIGHT_TOL * weight(sim)
     # in the slope's frame the feet push along the slope: tan(15 deg) of the normal force
     local = contact_frame(SLOPE_NORMAL) @ total
@@ -332,9 +392,9 @@ def test_slope_cones_bind_where_world_cones_would_not(kind, fast):
     if kind == "slope":
         data["terrain"] = {"kind": "slope", "slope_deg": SLOPE_DEG}
     for sim, ref, out, _ in run_ticks(data, 4):
-        assert out.qp_status in QP_FINE
+        assert out.label("qp_status") in QP_FINE
         assert_in_cones(sim, ref, out)
     if kind == "slope":
-        assert out.slack.min() > 1.0
+        assert stance_slack(out, ref).min() > 1.0
     else:
-        assert np.abs(out.slack).max() < SLACK_ZERO
+        assert np.abs(stance_slack(out, ref)).max() < SLACK_ZERO

@@ -6,11 +6,8 @@ Tolerances:
 - the QP outputs (tau_c, tau, predicted contact forces) agree to QP_REL = 1e-6
   relative to the torque's size: the reference's interior-point solution is only
   as exact as its tolerance (both sides solved with piqp at TIGHT tolerances).
-  When the unconstrained optimum F_c = 0 satisfies the cones the fast path returns
-  it exactly; the reference is then usually within ~1e-11, but its interior point
-  can stop 3e-5 Nm off (objective 1e-9 above the optimum 0, seen in the walk):
-  there, the objective values are compared to QP_REL and the torques to the
-  square root of that.
+  When F_c = 0 satisfies the cones (no tangential cost) it is the exact optimum and
+  both paths skip the solver (qp_status "skipped"): tau = tau_u exactly.
 - when a slack is positive (a cone that cannot be met, e.g. the tick a foot lifts
   without a torso shift), the objective is dominated by the slack's cost and
   fixes tau_c only to the solver's tolerance relative to that cost (seen: tau_c
@@ -20,16 +17,21 @@ Tolerances:
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pinocchio as pin
 import pytest
-import qpsolvers
 
 import pidexp.control.controller as reference
 from pidexp.config import load_config_dict
-from pidexp.control.contact_qp import ContactSolution, contact_frame
-from pidexp.control.fast import FastHierarchicalController, make_controller
-from pidexp.runner import Simulation, controller_settings
+from pidexp.control.contact_qp import contact_frame
+from pidexp.control.fast.controller import FastHierarchicalController
+from pidexp.control.interface import ControlOutput
+from pidexp.control.qp_solvers import PiqpBackend
+from pidexp.control.registry import controller_settings, make_controller
+from pidexp.robot import FEET
+from pidexp.runner import Simulation
 
 EXACT = 1e-9
 QP_REL = 1e-6
@@ -43,19 +45,32 @@ PUSH = {"disturbances": [{"start": 0.0, "duration": 1.0, "force": [45.0, 45.0, 0
 
 @pytest.fixture
 def tight(monkeypatch):
-    """Both QPs solved by piqp at TIGHT tolerances."""
+    """Both paths' QPs (one `solve_contact_qp`) solved by piqp at TIGHT tolerances."""
+    monkeypatch.setattr(PiqpBackend, "settings", TIGHT)
 
-    def solve(qp, solver="piqp"):
-        sol = qpsolvers.solve_problem(qp.problem, solver="piqp", **TIGHT)
-        F_c = sol.x[: qp.k]
-        return ContactSolution(F_c, sol.x[qp.k :], qp.eta - qp.R @ F_c, 0.0, bool(sol.found))
 
-    monkeypatch.setattr(reference, "solve_contact_qp", solve)
-    monkeypatch.setattr(FastHierarchicalController, "piqp_settings", TIGHT)
+def _settings(sim):
+    """The config's controller settings with piqp as the QP solver (see `tight`)."""
+    return dataclasses.replace(controller_settings(sim.cfg), solver="piqp")
 
 
 def _sim(data: dict, overrides=()) -> Simulation:
     return Simulation(load_config_dict(data, "bench", overrides))
+
+
+class Fields:
+    """A tick's output by field name, the stance feet's rows of the per-foot signals."""
+
+    def __init__(self, out: ControlOutput, refs):
+        rows = [FEET.index(leg) for leg in refs.stance]
+        self.qp_status = out.label("qp_status")
+        for signal in out.layout.signals:
+            value = out.signal(signal.name)
+            if signal.shape[:1] == (len(FEET),):
+                value = value[rows].ravel()
+            setattr(self, signal.name, value)
+        self.contact_force = {leg: out.signal("contact_force")[FEET.index(leg)]
+                              for leg in refs.stance}
 
 
 def qp_objective(out, settings, refs, slack: bool = True) -> float:
@@ -70,18 +85,16 @@ def qp_objective(out, settings, refs, slack: bool = True) -> float:
     return float(value)
 
 
-def assert_same(a, b, settings, refs) -> None:
+def assert_same(a_out, b_out, settings, refs) -> None:
     """Reference output a and fast output b of one tick (settings and refs of both)."""
-    for name in ("tau_u", "eta", "F_2", "fext_hat"):
+    assert type(b_out) is ControlOutput and b_out.layout.signals == a_out.layout.signals
+    nan_a, nan_b = np.isnan(a_out.values), np.isnan(b_out.values)
+    np.testing.assert_array_equal(nan_b, nan_a)  # the same signals absent
+    a, b = Fields(a_out, refs), Fields(b_out, refs)
+    for name in ("tau_u", "eta", "F_2", "fext_hat", "gravity_norm", "F_1", "fext_hat_swing"):
         np.testing.assert_allclose(getattr(b, name), getattr(a, name), rtol=0, atol=EXACT,
                                    err_msg=name)
-    assert abs(a.gravity_norm - b.gravity_norm) < EXACT
-    assert (a.F_1 is None) == (b.F_1 is None)
-    if a.F_1 is not None:
-        np.testing.assert_allclose(b.F_1, a.F_1, rtol=0, atol=EXACT)
-        np.testing.assert_allclose(b.fext_hat_swing, a.fext_hat_swing, rtol=0, atol=EXACT)
     assert a.qp_status == b.qp_status
-    assert set(a.contact_force) == set(b.contact_force)
     assert np.abs(b.tau[:6]).max() < 1e-8  # admissible: zero base rows
     if max(a.slack.max(), b.slack.max()) > SLACK_ACTIVE:
         # A cone cannot be met: the objective is dominated by the slack's cost (1e6 s + 1e6 s^2)
@@ -93,14 +106,10 @@ def assert_same(a, b, settings, refs) -> None:
     obj_a, obj_b = (qp_objective(x, settings, refs, slack=False) for x in (a, b))
     obj_tol = QP_REL * max(1.0, abs(obj_a))
     assert abs(obj_a - obj_b) <= obj_tol, (obj_a, obj_b)
-    if b.qp_status == "solved" and not np.any(b.F_c):
-        # The fast path skipped the solver: F_c = 0 is the exact optimum (eta inside the
-        # cones). The reference's interior point is off it by its objective's tolerance
-        # (seen: |tau_c| 3e-5 Nm, F_c 1 N along the null space of M_g J_c^T, objective 1e-9).
+    if b.qp_status == "skipped":  # F_c = 0 is the exact optimum: no solver in either path
         np.testing.assert_array_equal(b.tau, b.tau_u)
-        atol = np.sqrt(obj_tol)
-    else:
-        atol = QP_REL * max(1.0, float(np.abs(a.tau).max()))
+        np.testing.assert_array_equal(a.tau, a.tau_u)
+    atol = QP_REL * max(1.0, float(np.abs(a.tau).max()))
     np.testing.assert_allclose(b.tau_c, a.tau_c, rtol=0, atol=atol, err_msg="tau_c")
     np.testing.assert_allclose(b.tau, a.tau, rtol=0, atol=atol, err_msg="tau")
     for leg in a.contact_force:
@@ -112,7 +121,7 @@ def assert_same(a, b, settings, refs) -> None:
 def test_bench_states_agree(tight, data):
     """Forty ticks of each bench scenario, both controllers fed the same states."""
     sim = _sim(data)
-    settings = controller_settings(sim.cfg)
+    settings = _settings(sim)
     ref_c = reference.HierarchicalController(sim.robot, settings)
     fast_c = FastHierarchicalController(sim.robot, settings)
     for _ in range(40):
@@ -143,7 +152,7 @@ def _random_state(rng, q0):
 def test_random_states_agree(tight, data, overrides):
     """Twelve random states near standing with random velocities, two ticks each."""
     sim = _sim(data, overrides)
-    settings = controller_settings(sim.cfg)
+    settings = _settings(sim)
     q0, _ = sim.world.state()
     refs = sim.scenario.references(0.0)
     rng = np.random.default_rng(len(refs.stance) + len(overrides))
@@ -158,9 +167,12 @@ def test_random_states_agree(tight, data, overrides):
 
 def test_make_controller_switch():
     sim = _sim(FOUR)
-    settings = controller_settings(sim.cfg)
+    settings = _settings(sim)
     assert type(make_controller(sim.robot, settings, fast=True)) is FastHierarchicalController
     assert type(make_controller(sim.robot, settings, fast=False)) is reference.HierarchicalController
+    assert type(sim.controller) is FastHierarchicalController
+    assert type(_sim({**FOUR, "controller": {"fast": False}}).controller) is (
+        reference.HierarchicalController)
 
 
 @pytest.mark.parametrize("perturbed", [False, True], ids=["model", "perturbed_model"])
@@ -168,8 +180,7 @@ def test_fast_terms_match_pinocchio_frames(perturbed):
     """FastTerms (joint Jacobians and their time variation, compiled) against the
     reference TermsComputer (pinocchio's frame Jacobians and classical accelerations)."""
     from pidexp.control.dynamics import ModelErrors, TermsComputer, perturbed_model
-    from pidexp.control.fast import FastTerms
-    from pidexp.robot import FEET
+    from pidexp.control.fast.terms import TermsComputer as FastTerms
 
     sim = _sim(FOUR)
     model = perturbed_model(sim.robot, ModelErrors(1.2, (0.02, -0.01, 0.0))) if perturbed else None
@@ -198,7 +209,7 @@ def test_walk_agrees_tick_by_tick_through_swing_changes_and_fallbacks(tight):
     fast controller takes its reference fallback, which must pick up and hand back the
     estimators' state (Eq. 21's filter)."""
     sim = _sim({"name": "walk", "scenario": "walk"})
-    settings = controller_settings(sim.cfg)
+    settings = _settings(sim)
     ref_c = reference.HierarchicalController(sim.robot, settings)
     fast_c = FastHierarchicalController(sim.robot, settings)
     swing_legs = set()
@@ -219,9 +230,8 @@ def test_nullspace_route_is_the_constrained_inverse_inertia(stance):
     """M_c^-1 P from the null-space basis of J_c (the kernel's usual route) against
     M^-1 - X S^-1 X^T by numpy's inverses, with the identities it must satisfy:
     W J_c^T = 0, W M W = W, W = W^T; on random states and stance sets."""
-    from pidexp.control import kernel
-    from pidexp.control.fast import FastTerms
-    from pidexp.robot import FEET
+    from pidexp.control.fast.projections import _nullspace_inverse, leg_columns
+    from pidexp.control.fast.terms import TermsComputer as FastTerms
 
     sim = _sim(FOUR)
     terms = FastTerms(sim.robot)
@@ -233,9 +243,9 @@ def test_nullspace_route_is_the_constrained_inverse_inertia(stance):
         q, v = _random_state(rng, q0)
         t = terms.compute(q, v, normals, 1.0)
         J_c = np.vstack([t.J_foot[leg] for leg in stance])
-        cols, legs = kernel.leg_columns(terms._masks, rows)
+        cols, legs = leg_columns(terms.masks, rows)
         assert legs and sorted(cols.tolist()) == sorted(set(cols.tolist()))
-        W, ok = kernel._nullspace_inverse(t.M, J_c, cols)
+        W, ok = _nullspace_inverse(t.M, J_c, cols)
         assert ok
         Minv = np.linalg.inv(t.M)
         X = Minv @ J_c.T
@@ -251,11 +261,11 @@ def test_inverse3_refuses_an_ill_conditioned_leg_block():
     """A leg block whose condition number passes 1e6 (a straight knee) is refused, so the
     kernel takes the M^-1 route (which `test_both_routes_give_the_same_tick` checks); a
     well-conditioned one is inverted to numpy's inverse."""
-    from pidexp.control import kernel
+    from pidexp.control.fast.linalg import inverse3
 
     B = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 1.0], [0.0, 1.0, 1.0 + 1e-9]])
-    assert not kernel._inverse3(B)[1]
-    Binv, ok = kernel._inverse3(np.array([[2.0, 1.0, 0.0], [0.0, 1.0, 3.0], [1.0, 0.0, 1.0]]))
+    assert not inverse3(B)[1]
+    Binv, ok = inverse3(np.array([[2.0, 1.0, 0.0], [0.0, 1.0, 3.0], [1.0, 0.0, 1.0]]))
     assert ok
     np.testing.assert_allclose(
         Binv, np.linalg.inv([[2.0, 1.0, 0.0], [0.0, 1.0, 3.0], [1.0, 0.0, 1.0]]), atol=1e-15
@@ -264,10 +274,10 @@ def test_inverse3_refuses_an_ill_conditioned_leg_block():
 
 def test_both_routes_give_the_same_tick(tight, monkeypatch):
     """The whole tick by the null-space route and by the M^-1 route (switched off by
-    `nullspace_route`) agree with the reference, with and without a QP to solve."""
+    `nullspace_basis`) agree with the reference, with and without a QP to solve."""
     for data in (THREE, PUSH):
         sim = _sim(data)
-        settings = controller_settings(sim.cfg)
+        settings = _settings(sim)
         q0, _ = sim.world.state()
         refs = sim.scenario.references(0.0)
         rng = np.random.default_rng(5)
@@ -275,36 +285,36 @@ def test_both_routes_give_the_same_tick(tight, monkeypatch):
             q, v = _random_state(rng, q0)
             outs = {}
             for route in (True, False):
-                monkeypatch.setattr(FastHierarchicalController, "nullspace_route", route)
+                monkeypatch.setattr(FastHierarchicalController, "nullspace_basis", route)
                 outs[route] = FastHierarchicalController(sim.robot, settings).step(q, v, refs)
             ref_out = reference.HierarchicalController(sim.robot, settings).step(q, v, refs)
             for out in outs.values():
                 assert_same(ref_out, out, settings, refs)
-            np.testing.assert_allclose(outs[True].tau_u, outs[False].tau_u, rtol=0, atol=EXACT)
+            np.testing.assert_allclose(outs[True].signal("tau_u"), outs[False].signal("tau_u"),
+                                       rtol=0, atol=EXACT)
 
 
 @pytest.mark.parametrize("data", [FOUR, THREE, PUSH], ids=["four_feet", "three_feet", "push"])
-def test_fast_output_reads_as_a_control_output(tight, data):
-    """Every ControlOutput field of the fast tick's lazily made output is there, of the
-    reference's type, its model terms equal to the reference's to 1e-11; a field is made
-    once (the same object on a second read) and an unknown name is an AttributeError."""
+def test_fast_output_is_a_control_output_of_the_declared_signals(tight, data):
+    """Both paths return a `ControlOutput` of the same layout; its tau_joints is the
+    declared signal of that name (one assembly), the per-foot signals are NaN exactly off
+    stance, and an undeclared name is a KeyError."""
     sim = _sim(data)
-    settings = controller_settings(sim.cfg)
+    settings = _settings(sim)
     q, v = sim.world.state()
     refs = sim.scenario.references(0.0)
-    a = reference.HierarchicalController(sim.robot, settings).step(q, v, refs)
-    b = FastHierarchicalController(sim.robot, settings).step(q, v, refs)
-    for name in reference.ControlOutput._fields:
-        x, y = getattr(a, name), getattr(b, name)
-        assert type(x) is type(y) or isinstance(x, np.ndarray) and isinstance(y, np.ndarray), name
-        assert getattr(b, name) is y, name
-    assert set(b.timing_us) == set(a.timing_us)
-    for name in ("M", "h", "g", "base_pos", "base_rot", "J_base", "drift_base"):
-        np.testing.assert_allclose(getattr(b.terms, name), getattr(a.terms, name), rtol=0,
-                                   atol=1e-11, err_msg=name)
-    for name in ("foot_pos", "J_foot", "drift_foot"):
-        assert set(getattr(b.terms, name)) == set(getattr(a.terms, name))
-        for leg, value in getattr(a.terms, name).items():
-            np.testing.assert_allclose(getattr(b.terms, name)[leg], value, rtol=0, atol=1e-11)
-    with pytest.raises(AttributeError):
-        b.no_such_field
+    for cls in (reference.HierarchicalController, FastHierarchicalController):
+        out = cls(sim.robot, settings).step(q, v, refs)
+        assert type(out) is ControlOutput and out.layout.signals == sim.controller.layout.signals
+        assert np.shares_memory(out.tau_joints, out.values)
+        np.testing.assert_array_equal(out.tau_joints, out.signal("tau_joints"))
+        np.testing.assert_array_equal(
+            out.tau_joints,
+            np.clip(out.signal("tau")[6:], -sim.robot.effort_limit, sim.robot.effort_limit))
+        stance = np.array([leg in refs.stance for leg in FEET])
+        for name in ("eta", "contact_force", "F_c"):
+            assert np.isfinite(out.signal(name)[stance]).all(), name
+            assert np.isnan(out.signal(name)[~stance]).all(), name
+        assert np.isnan(out.signal("F_1")).all() == (refs.swing_leg is None)
+        with pytest.raises(KeyError):
+            out.signal("no_such_signal")

@@ -66,25 +66,27 @@ def simulate(data: dict, duration: float) -> Run:
     ticks, fallen = [], False
     for _ in range(sim.ticks):
         t, ref, out, contacts, wrench = sim.tick()
-        terms = out.terms
+        q, v = sim.state_at_tick
+        terms = sim.controller.terms.compute(q, v, ref.normals, ref.gravity_scale)
         for leg in FEET:
             if leg not in ref.stance:
                 slide[leg] = np.zeros(3)
                 continue
             n = ref.normals[leg]
-            vel = terms.J_foot[leg] @ out.v
+            vel = terms.J_foot[leg] @ v
             slide[leg] = slide[leg] + (vel - (vel @ n) * n) * dt
             worst[leg] = max(worst[leg], float(np.linalg.norm(slide[leg])))
         leg = ref.swing_leg
         ticks.append(Tick(
             t=t, stance=ref.stance, base=terms.base_pos.copy(), base_des=ref.torso.pos[0].copy(),
-            pred={k: f.copy() for k, f in out.contact_force.items()},
+            pred={k: out.signal("contact_force")[FEET.index(k)].copy() for k in ref.stance},
             measured={k: c.force.copy() for k, c in contacts.items()},
             in_contact={k: c.in_contact for k, c in contacts.items()},
-            fext_hat=out.fext_hat[:3].copy(), applied=wrench[:3].copy(),
+            fext_hat=out.signal("fext_hat")[:3].copy(), applied=wrench[:3].copy(),
             swing_pos=terms.foot_pos[leg].copy() if leg else None,
             swing_des=np.array(ref.swing.pos) if leg else None,
-            tau_base=float(np.abs(out.tau[:6]).max()), qp_status=out.qp_status,
+            tau_base=float(np.abs(out.signal("tau")[:6]).max()),
+            qp_status=out.label("qp_status"),
         ))
         if sim.fallen():
             fallen = True

@@ -17,7 +17,7 @@ from pidexp.control import projections as pj
 from pidexp.control.controller import HierarchicalController
 from pidexp.control.dynamics import TermsComputer
 from pidexp.robot import FEET, load_pinocchio
-from pidexp.runner import controller_settings
+from pidexp.control.registry import controller_settings
 from pidexp.sim.terrain import Terrain
 
 IDENTITY_TOL = 1e-10  # algebraic identities on O(1..100) matrices
@@ -224,20 +224,26 @@ def test_controller_torque_is_admissible_and_contacts_leave_tasks_alone(robot, v
         v *= 0.2
         for _ in range(2):  # the second tick has a non-zero estimator acceleration
             out = controller.step(q, v, ref)
-        assert np.abs(out.tau[:6]).max() < BASE_ROW_TOL
-        assert np.abs(out.tau_u[:6]).max() < BASE_ROW_TOL
-        assert np.abs(out.tau_c[:6]).max() < BASE_ROW_TOL
-        assert np.abs(out.tau[6:]).max() > 1.0  # not trivially zero
+        tau, tau_u, tau_c = (out.signal(name) for name in ("tau", "tau_u", "tau_c"))
+        assert np.abs(tau[:6]).max() < BASE_ROW_TOL
+        assert np.abs(tau_u[:6]).max() < BASE_ROW_TOL
+        assert np.abs(tau_c[:6]).max() < BASE_ROW_TOL
+        assert np.abs(tau[6:]).max() > 1.0  # not trivially zero
         assert np.array_equal(
-            out.tau_joints, np.clip(out.tau[6:], -robot.effort_limit, robot.effort_limit)
+            out.tau_joints, np.clip(tau[6:], -robot.effort_limit, robot.effort_limit)
         )
-        terms = out.terms
+        terms = controller.terms.compute(q, v, ref.normals, ref.gravity_scale)
         J_c = np.vstack([terms.J_foot[leg] for leg in ref.stance])
         P = P_of(J_c)
         McP = np.linalg.inv(pj.compute_Mc(terms.M, P)) @ P
         tasks = [terms.J_base] + ([terms.J_foot[swing_leg]] if swing_leg else [])
         J_a = np.vstack(tasks)
-        # tau_c = M_g J_c^T F_c changes the contact forces, not the task accelerations
-        assert np.abs(J_a @ McP @ out.tau_c).max() < 1e-8 * max(1.0, np.abs(out.tau_c).max())
-        if variant != "no_qp":
-            assert out.qp_status == "solved"
+        # tau_c = M_g J_c^T F_c changes the contact forces, not the task accelerations:
+        # the controller's tau_c, and any F_c through the map M_g J_c^T
+        assert np.abs(J_a @ McP @ tau_c).max() < 1e-8 * max(1.0, np.abs(tau_c).max())
+        tau_c_map = pj.compute_tau_c_map(pj.compute_Mg(pj.compute_Nu(J_a, McP)), J_c)
+        assert np.abs(J_a @ McP @ tau_c_map).max() < 1e-8 * np.abs(tau_c_map).max()
+        if variant != "no_qp":  # skipped: F_c = 0 already satisfies the cones
+            assert out.label("qp_status") in ("solved", "skipped")
+        else:
+            assert out.label("qp_status") == "off" and not tau_c.any()

@@ -57,7 +57,7 @@ class ControllerSettings:
     consistent_prediction: bool = True
     estimator_cutoff_hz: float = 30.0
     estimator_acceleration: bool = True
-    solver: str = "piqp"
+    solver: str = "daqp"
     qp_tolerance: QPTolerance = QPTolerance()
 
 

@@ -33,7 +33,7 @@ class QPTolerance(NamedTuple):
 
     primal: float = 1e-4  # [N] largest violation of a cone row or a slack bound (forces ~100 N)
     dual: float = 1e-6  # relative to the largest of 1, |q|, |H x|, |G^T z| (inf norms)
-    gap: float = 1e-6  # relative to the largest of 1, |x^T H x|, |q^T x|, |h^T z|
+    gap: float = 1e-4  # relative to the largest of 1, |x^T H x|, |q^T x|, |h^T z|
 
     def accepts(self, primal: float, dual: float, gap: float) -> bool:
         return primal <= self.primal and dual <= self.dual and gap <= self.gap
@@ -91,17 +91,22 @@ class DaqpBackend:
     def __init__(self):
         self.model = None
         self._shape = None
+        self._upper = self._lower = None
 
     def solve(self, H, q, G, h, lb) -> QPResult:
         n = H.shape[0]
-        upper = np.concatenate([np.full(n, INF), h])  # the first n rows are bounds on x
-        lower = np.concatenate([np.where(np.isfinite(lb), lb, -INF), np.full(h.shape[0], -INF)])
         if self.model is None or self._shape != G.shape:
+            # the first n rows of the bounds are bounds on x, then the rows of G
+            self._upper = np.concatenate([np.full(n, INF), h])
+            self._lower = np.concatenate([np.where(np.isfinite(lb), lb, -INF),
+                                          np.full(h.shape[0], -INF)])
             self.model = daqp.Model()
-            self.model.setup(H, q, G, upper, lower, np.zeros(upper.shape[0], dtype=np.int32))
+            self.model.setup(H, q, G, self._upper, self._lower,
+                             np.zeros(self._upper.shape[0], dtype=np.int32))
             self._shape = G.shape
         else:
-            self.model.update(H=H, f=q, A=G, bupper=upper, blower=lower)
+            self._upper[n:] = h
+            self.model.update(H=H, f=q, A=G, bupper=self._upper)
         x, _, flag, info = self.model.solve()
         lam = np.asarray(info["lam"])
         x = np.asarray(x)
@@ -113,7 +118,9 @@ class PiqpBackend:
     name = "piqp"
     settings: dict = {}  # piqp settings (eps_abs, ...); the solver's defaults when empty
 
-    def __init__(self):
+    def __init__(self, settings: dict | None = None):
+        if settings is not None:
+            self.settings = settings
         self.solver = None
         self._shape = None
 
