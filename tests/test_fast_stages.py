@@ -23,6 +23,7 @@ from pidexp.control.fast import contact_qp as fast_qp
 from pidexp.control.fast import estimator as fast_est
 from pidexp.control.fast import prediction as fast_pred
 from pidexp.control.fast import projections as fp
+from pidexp.control.fast import structs
 from pidexp.control.fast import tasks as fast_tasks
 from pidexp.control.fast import tick as fast_tick
 from pidexp.control.outputs import assemble_output, hierarchical_layout
@@ -164,31 +165,32 @@ def test_nullspaces_Mg_and_tau_u_stage_by_stage(stages):
 
 
 def test_estimate_stage_by_stage():
-    """Eq. (21) and its filter over a few ticks: the record and the reference's state
-    evolve alike, and reset / load / store carry the state between them."""
+    """Eq. (21) and its filter over a few ticks: the compiled `EstimatorState` and the
+    reference's evolve alike, and reset / load / store carry the state between them."""
     rng = np.random.default_rng(5)
     for d in (6, 3):
         state = ref_est.EstimatorState(d)
-        record = fast_est.new_estimator_state(d)
+        fast_state = structs.EstimatorState(d)
         K, D, Lambda = np.diag(rng.uniform(100, 900, d)), np.eye(d) * 40, np.eye(d) * 30
         for _ in range(4):
             vel, err, err_dot, acc_des = (rng.normal(size=d) for _ in range(4))
             acc = ref_est.filter_task_acceleration(state, vel, 0.3, 0.0025)
-            fast_acc = fast_est.filter_task_acceleration(record[0], vel, 0.3, 0.0025)
+            fast_acc = fast_est.filter_task_acceleration(fast_state, vel, 0.3, 0.0025)
             close(fast_acc, acc, "filter_task_acceleration")
             ref_est.store_filter(state, vel, acc)
-            fast_est.store_filter(record[0], vel, fast_acc)
+            fast_est.store_filter(fast_state, vel, fast_acc)
             for use in (True, False):
                 close(fast_est.estimate_fext(K, D, Lambda, err, err_dot, acc, acc_des, use),
                       ref_est.estimate_fext(K, D, Lambda, err, err_dot, acc, acc_des, use),
                       "estimate_fext")
         copy = ref_est.EstimatorState(d)
-        fast_est.load_state(record, copy)
+        structs.load_state(fast_state, copy)
         assert copy.has_prev and np.allclose(copy.prev_vel, state.prev_vel)
-        fast_est.reset_state(record)
-        assert not record["has_prev"][0] and not record["acc"].any()
-        fast_est.store_state(state, record)
-        np.testing.assert_array_equal(record["acc"][0], state.acc)
+        structs.reset_state(fast_state)
+        assert not fast_state.has_prev and not np.any(fast_state.acc)
+        structs.store_state(state, fast_state)
+        np.testing.assert_array_equal(fast_state.acc, state.acc)
+        assert fast_state.has_prev
 
 
 def test_prediction_stage_by_stage(stages):

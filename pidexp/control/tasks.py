@@ -2,7 +2,7 @@
 
 A task knows its error, its Jacobian and its impedance; the controller combines
 tasks in a hierarchy. The force is F = h_c + Lambda_c xdd_d - D xd~ - K x~,
-with x~ = x - x_d (READING-NOTES correction 4).
+with x~ = x - x_d (docs/DERIVATIONS.md, section 1).
 """
 
 from __future__ import annotations

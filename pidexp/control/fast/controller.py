@@ -27,9 +27,11 @@ from pidexp.control.controller import (
 )
 from pidexp.control.fast import tick as kernel
 from pidexp.control.fast.contact_qp import build_contact_qp
-from pidexp.control.fast.estimator import (
+from pidexp.control.fast.structs import (
+    EstimatorState,
+    StancePlan,
+    TickSettings,
     load_state,
-    new_estimator_state,
     reset_state,
     store_state,
 )
@@ -39,39 +41,41 @@ from pidexp.control.outputs import TIMING
 from pidexp.robot import FEET, PinocchioRobot
 
 
+_F0, _F1, _F2, _F3 = FEET
+
+
 class _Singular(Exception):
     """A factorisation failed: the fast path hands the tick to the reference."""
 
 
-class _StancePlan(NamedTuple):
+class _Stance(NamedTuple):
     """What a tick needs of its stance set and terrain normals, made once per pair."""
 
     normals: dict  # the References.normals it was made for
     arrays: tuple  # their arrays, FEET order
     rows: np.ndarray  # FEET indices of the stance feet
-    contact_offsets: np.ndarray  # (4, 3) d = -r n per foot, FEET order
     qp: ContactQP  # Eq. (25) of this stance (its A, b also tell whether F_c = 0 solves it)
+    plan: StancePlan  # the same for the compiled tick (the QP's arrays shared)
     zero_force: np.ndarray  # (k,) F_c = 0, read-only: the QP's answer when it is skipped
 
 
-def settings_record(settings: ControllerSettings, robot: PinocchioRobot,
-                    terms: TermsComputer, alpha: float, nullspace_basis: bool) -> np.ndarray:
-    """The compiled tick's (1,) settings record."""
-    rec = np.zeros(1, kernel.settings_dtype(terms.model.nv))
-    rec["K_torso"], rec["D_torso"] = settings.torso.K, settings.torso.D
-    rec["K_swing"], rec["D_swing"] = settings.swing.K, settings.swing.D
-    rec["alpha"], rec["dt"] = alpha, settings.dt
-    rec["use_acceleration"] = settings.estimator_acceleration
-    rec["consistent_nullspace"] = settings.consistent_nullspace
-    rec["consistent_prediction"] = settings.consistent_prediction
-    rec["use_fext_hat"] = settings.use_fext_hat
-    rec["constrained_space"] = settings.constrained_space
-    rec["tangential_weight"] = settings.tangential_weight
-    rec["nullspace_basis"] = nullspace_basis
-    rec["effort_limit"] = robot.effort_limit
-    rec["local"] = terms.local
-    rec.setflags(write=False)
-    return rec
+def tick_settings(settings: ControllerSettings, robot: PinocchioRobot, terms: TermsComputer,
+                  alpha: float, nullspace_basis: bool, offsets: np.ndarray) -> TickSettings:
+    """The compiled tick's settings."""
+    f = np.ascontiguousarray
+    return TickSettings(
+        K_torso=f(settings.torso.K, float), D_torso=f(settings.torso.D, float),
+        K_swing=f(settings.swing.K, float), D_swing=f(settings.swing.D, float),
+        alpha=float(alpha), dt=float(settings.dt),
+        use_acceleration=bool(settings.estimator_acceleration),
+        consistent_nullspace=bool(settings.consistent_nullspace),
+        consistent_prediction=bool(settings.consistent_prediction),
+        use_fext_hat=bool(settings.use_fext_hat),
+        constrained_space=bool(settings.constrained_space),
+        tangential_weight=float(settings.tangential_weight),
+        nullspace_basis=bool(nullspace_basis), effort_limit=f(robot.effort_limit, float),
+        local=f(terms.local), masks=f(terms.masks), offsets=offsets,
+    )
 
 
 class FastHierarchicalController(HierarchicalController):
@@ -83,13 +87,13 @@ class FastHierarchicalController(HierarchicalController):
     def __init__(self, robot: PinocchioRobot, settings: ControllerSettings, model=None):
         super().__init__(robot, settings, model)
         self.fast_terms = TermsComputer(robot, model)
-        self.settings_record = settings_record(settings, robot, self.fast_terms,
-                                               self.est_torso.alpha, self.nullspace_basis)
-        self.est_torso_record = new_estimator_state(settings.torso.dim)
-        self.est_swing_record = new_estimator_state(settings.swing.dim)
-        self._plans: dict[tuple, _StancePlan] = {}
         self._offsets = np.array([self.layout.slices[name].start
                                   for name in kernel.KERNEL_SIGNALS], dtype=np.int64)
+        self.tick_settings = tick_settings(settings, robot, self.fast_terms, self.est_torso.alpha,
+                                           self.nullspace_basis, self._offsets)
+        self.est_torso_state = EstimatorState(settings.torso.dim)
+        self.est_swing_state = EstimatorState(settings.swing.dim)
+        self._stances: dict[tuple, _Stance] = {}
         self._tau_u = self.layout.slices["tau_u"]
         self._tau_joints = self.layout.slices["tau_joints"]
         self._timing = [self.layout.slices[name].start for name in TIMING]
@@ -97,6 +101,7 @@ class FastHierarchicalController(HierarchicalController):
         self._iterations = self.layout.slices["qp_iterations"].start
         z3 = np.zeros(3)
         self._no_swing = (z3, z3, z3)
+        self._absent = self.layout.new_values()  # a tick's values before it writes them
 
     def step(self, q: np.ndarray, v: np.ndarray, ref: References, t: float = 0.0
              ) -> ControlOutput:
@@ -110,31 +115,34 @@ class FastHierarchicalController(HierarchicalController):
     def reference_step(self, q: np.ndarray, v: np.ndarray, ref: References, t: float = 0.0
                        ) -> ControlOutput:
         """This tick by the reference implementation, on this controller's state."""
-        load_state(self.est_torso_record, self.est_torso.state)
-        load_state(self.est_swing_record, self.est_swing.state)
+        load_state(self.est_torso_state, self.est_torso.state)
+        load_state(self.est_swing_state, self.est_swing.state)
         out = super().step(q, v, ref, t)
-        store_state(self.est_torso.state, self.est_torso_record)
-        store_state(self.est_swing.state, self.est_swing_record)
+        store_state(self.est_torso.state, self.est_torso_state)
+        store_state(self.est_swing.state, self.est_swing_state)
         return out
 
-    def _plan(self, ref: References) -> _StancePlan:
-        """The plan of this stance and normals, found by the identity of `ref.normals`
-        (scenarios keep one dict and hand a new one when a normal changes)."""
+    def _stance(self, ref: References) -> _Stance:
+        """The plan of this stance and normals, found by the identity of `ref.normals` and
+        of its arrays (scenarios keep one dict and hand a new one, or a new array, when a
+        normal changes; an array changed in place is not seen)."""
         normals = ref.normals
-        plan = self._plans.get((ref.stance, id(normals)))
-        if plan is not None and plan.normals is normals and all(
-            a is normals[leg] for a, leg in zip(plan.arrays, FEET)
-        ):
-            return plan
-        plan = _StancePlan(
-            normals=normals, arrays=tuple(normals[leg] for leg in FEET),
-            rows=np.array([FEET.index(leg) for leg in ref.stance], dtype=np.int64),
-            contact_offsets=self.fast_terms.offsets(normals), qp=self.contact_qp(ref),
-            zero_force=np.zeros(3 * len(ref.stance)),
-        )
-        plan.zero_force.setflags(write=False)
-        self._plans[(ref.stance, id(normals))] = plan
-        return plan
+        stance = self._stances.get((ref.stance, id(normals)))
+        if stance is not None and stance.normals is normals:
+            a0, a1, a2, a3 = stance.arrays  # FEET order
+            if (a0 is normals[_F0] and a1 is normals[_F1] and a2 is normals[_F2]
+                    and a3 is normals[_F3]):
+                return stance
+        rows = np.array([FEET.index(leg) for leg in ref.stance], dtype=np.int64)
+        qp = self.contact_qp(ref)
+        plan = StancePlan(rows=rows, contact_offsets=self.fast_terms.offsets(normals),
+                          cone_A=qp.A, cone_b=qp.b, eta=qp.eta, tau_c_map=qp.tau_map, R=qp.R)
+        zero_force = np.zeros(3 * len(ref.stance))
+        zero_force.setflags(write=False)
+        stance = _Stance(normals=normals, arrays=tuple(normals[leg] for leg in FEET), rows=rows,
+                         qp=qp, plan=plan, zero_force=zero_force)
+        self._stances[(ref.stance, id(normals))] = stance
+        return stance
 
     def _step(self, q: np.ndarray, v: np.ndarray, ref: References) -> ControlOutput:
         s = self.settings
@@ -143,21 +151,20 @@ class FastHierarchicalController(HierarchicalController):
         pin.computeAllTerms(ft.model, ft.data, q, v)
         t1 = time.perf_counter()
         if ref.swing_leg != self._swing_leg:
-            reset_state(self.est_swing_record)
+            reset_state(self.est_swing_state)
             self._swing_leg = ref.swing_leg
         if ref.swing_leg is not None:
             swing_row, (pos_1, vel_1, acc_1) = FEET.index(ref.swing_leg), ref.swing
         else:
             swing_row, (pos_1, vel_1, acc_1) = -1, self._no_swing
-        plan = self._plan(ref)
-        qp = plan.qp
+        stance = self._stance(ref)
+        qp = stance.qp
         p_des, R_des = ref.torso.pos
-        values = self.layout.new_values()
+        values = self._absent.copy()
         result = kernel.tick(
-            ft.addresses, v, self.settings_record, ft.masks, self.est_torso_record,
-            self.est_swing_record, plan.rows, plan.contact_offsets, swing_row,
-            ref.gravity_scale, p_des, R_des, ref.torso.vel, ref.torso.acc, pos_1, vel_1, acc_1,
-            qp.A, qp.b, values, self._offsets, qp.eta, qp.tau_map, qp.R, self.kernel_stop,
+            ft.addresses, v, self.tick_settings, self.est_torso_state, self.est_swing_state,
+            stance.plan, swing_row, ref.gravity_scale, p_des, R_des, ref.torso.vel,
+            ref.torso.acc, pos_1, vel_1, acc_1, values, self.kernel_stop,
         )
         if result == kernel.FAILED:
             raise _Singular
@@ -166,7 +173,7 @@ class FastHierarchicalController(HierarchicalController):
             status = "skipped" if s.constrained_space else "off"
             if s.constrained_space:
                 values[self._iterations] = 0.0
-                self._last_F_c[ref.stance] = plan.zero_force
+                self._last_F_c[ref.stance] = stance.zero_force
         else:
             build_contact_qp(qp.eta, qp.R, qp.tau_map, qp.A, qp.b, qp.T, s.epsilon,
                              s.tangential_weight, qp.H, qp.q, qp.G, qp.h)
@@ -177,7 +184,7 @@ class FastHierarchicalController(HierarchicalController):
             F_c, slack, status = self._accept(ref.stance, sol)
             if status != "fallback":
                 self._last_F_c[ref.stance] = F_c
-            kernel.assemble_output(values, self._offsets, plan.rows, values[self._tau_u].copy(),
+            kernel.assemble_output(values, self._offsets, stance.rows, values[self._tau_u].copy(),
                                    qp.tau_map, qp.eta, qp.R, F_c, slack,
                                    self.robot.effort_limit)
         values[self._status] = _CODE[status]

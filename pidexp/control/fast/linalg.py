@@ -38,21 +38,19 @@ def cholesky(A):
 
 @njit(**OPTS)
 def cho_solve(L, B):
-    """A⁻¹ B for A = L Lᵀ; B is (n, m). Row operations, so the inner loops run along rows."""
+    """A⁻¹ B for A = L Lᵀ; B is (n, m). Row operations, so the inner loops run along rows
+    (indexed in place: a row view per step costs more than its arithmetic)."""
     X = lower_solve(L, B)  # L Y = B
     n, m = B.shape
     for i in range(n - 1, -1, -1):  # Lᵀ X = Y
-        Xi = X[i]
         for k in range(i + 1, n):
             f = L[k, i]
-            Xk = X[k]
             for c in range(m):
-                Xi[c] -= f * Xk[c]
+                X[i, c] -= f * X[k, c]
         f = 1.0 / L[i, i]
         for c in range(m):
-            Xi[c] *= f
+            X[i, c] *= f
     return X
-
 
 @njit(**OPTS)
 def lower_solve(L, B):
@@ -60,20 +58,16 @@ def lower_solve(L, B):
     n, m = B.shape
     X = np.empty((n, m))
     for i in range(n):
-        Xi = X[i]
-        Bi = B[i]
         for c in range(m):
-            Xi[c] = Bi[c]
+            X[i, c] = B[i, c]
         for k in range(i):
             f = L[i, k]
-            Xk = X[k]
             for c in range(m):
-                Xi[c] -= f * Xk[c]
+                X[i, c] -= f * X[k, c]
         f = 1.0 / L[i, i]
         for c in range(m):
-            Xi[c] *= f
+            X[i, c] *= f
     return X
-
 
 @njit(**OPTS)
 def gram(V):
@@ -108,11 +102,9 @@ def mtv(A, x):
     y = np.zeros(m)
     for k in range(n):
         a = x[k]
-        row = A[k]
         for j in range(m):
-            y[j] += row[j] * a
+            y[j] += A[k, j] * a
     return y
-
 
 @njit(**OPTS)
 def mm(A, B):
@@ -129,7 +121,6 @@ def mm(A, B):
                     C[i, j] += a * B[k, j]
     return C
 
-
 @njit(**OPTS)
 def mm_t(A, B):
     """A @ Bᵀ: dot products of the rows of A and B."""
@@ -137,15 +128,12 @@ def mm_t(A, B):
     n = B.shape[0]
     C = np.empty((m, n))
     for i in range(m):
-        Ai = A[i]
         for j in range(n):
-            Bj = B[j]
             acc = 0.0
             for k in range(p):
-                acc += Ai[k] * Bj[k]
+                acc += A[i, k] * B[j, k]
             C[i, j] = acc
     return C
-
 
 @njit(**OPTS)
 def t_mm(A, B):
@@ -155,16 +143,12 @@ def t_mm(A, B):
     n = B.shape[1]
     C = np.zeros((m, n))
     for k in range(p):
-        Ak = A[k]
-        Bk = B[k]
         for i in range(m):
-            a = Ak[i]
+            a = A[k, i]
             if a != 0.0:
-                Ci = C[i]
                 for j in range(n):
-                    Ci[j] += a * Bk[j]
+                    C[i, j] += a * B[k, j]
     return C
-
 
 @njit(**OPTS)
 def tr(A):

@@ -2,10 +2,9 @@
 eta, calling the stage functions of `pidexp.control.fast` in the order of the reference's
 `HierarchicalController.step`.
 
-Settings travel in one numpy record (`settings_dtype`, fields by name), each
-estimator's state in one record (`pidexp.control.fast.estimator`); the results are
-written into the tick's `values` (the controller's `SignalLayout`) at the offsets of
-`KERNEL_SIGNALS`. Separate compiled calls from Python cost ~1 us each, so the stages
+Settings, each estimator's state and each stance's data travel in the typed
+structures of `pidexp.control.fast.structs`; the results are written into the tick's
+`values` (the controller's `SignalLayout`) at the offsets of `KERNEL_SIGNALS`. Separate compiled calls from Python cost ~1 us each, so the stages
 run inside one call; `stop` cuts the work short after a stage for `pidexp bench`.
 """
 
@@ -50,23 +49,6 @@ _TAU_JOINTS, _TAU, _TAU_U, _TAU_C, _F_1, _F_2, _FEXT, _FEXT_SWING, _ETA, _LAMBDA
     _SLACK, _GRAVITY = range(len(KERNEL_SIGNALS))
 
 
-def settings_dtype(nv: int) -> np.dtype:
-    """The record of the compiled tick's settings for a model of `nv` velocities."""
-    return np.dtype([
-        ("K_torso", np.float64, (6, 6)), ("D_torso", np.float64, (6, 6)),
-        ("K_swing", np.float64, (3, 3)), ("D_swing", np.float64, (3, 3)),
-        ("alpha", np.float64),  # the estimate's filter gain per tick
-        ("dt", np.float64),  # [s] control period
-        ("use_acceleration", np.bool_),  # Eq. (21) with its acceleration term
-        ("consistent_nullspace", np.bool_), ("consistent_prediction", np.bool_),
-        ("use_fext_hat", np.bool_), ("constrained_space", np.bool_),
-        ("tangential_weight", np.float64),
-        ("nullspace_basis", np.bool_),  # W by the null-space basis of J_c (else by M^-1)
-        ("effort_limit", np.float64, (nv - 6,)),  # [Nm]
-        ("local", np.float64, (5, 3)),  # the feet's and the base's frame origins in their joint
-    ], align=True)
-
-
 @njit(**OPTS)
 def _put(values, start, a):
     flat = np.ascontiguousarray(a).ravel()
@@ -98,30 +80,28 @@ def assemble_output(values, offsets, stance_rows, tau_u, tau_c_map, eta, R, F_c,
 
 
 @njit(**OPTS)
-def tick(
-    addresses, v, settings, masks, est_torso, est_swing, stance_rows, contact_offsets, swing_row,
-    gravity_scale, p_des, R_des, vel_des_2, acc_des_2, pos_des_1, vel_des_1, acc_des_1,
-    cone_A, cone_b, values, offsets, qp_eta, qp_tau_c_map, qp_R, stop=FULL,
-):
+def tick(addresses, v, settings, est_torso, est_swing, plan, swing_row, gravity_scale,
+         p_des, R_des, vel_des_2, acc_des_2, pos_des_1, vel_des_1, acc_des_1, values,
+         stop=FULL):
     """The tick after pinocchio's `computeAllTerms` (its arrays at `addresses`).
 
-    masks (5, n): the columns of the supporting chain of each foot frame and the base
-    (`TermsComputer.masks`, a numba record holds no booleans arrays); stance_rows: FEET index of each stance foot; contact_offsets (4, 3): d = -r n per
-    foot; swing_row: FEET index of the swing foot or -1; p_des (3,), R_des (3, 3) and
-    vel/acc_des_2 (6,): the torso's reference; pos/vel/acc_des_1 (3,): the swing foot's;
-    cone_A, cone_b: the stance's cone rows (`ContactQP.A`, `.b`). Writes tau_u, F_1,
-    F_2, the estimates and the gravity term into `values`; returns DONE when no solver
-    is needed (the output assembled with F_c = 0), NEEDS_QP with eta, tau_c_map and R
-    in qp_eta, qp_tau_c_map and qp_R, FAILED when a factorisation fails (nothing kept:
-    the estimators' state is updated on success only).
+    settings: `TickSettings`; est_torso, est_swing: `EstimatorState`s (updated on
+    success only); plan: the stance's `StancePlan`; swing_row: FEET index of the swing
+    foot or -1; p_des (3,), R_des (3, 3) and vel/acc_des_2 (6,): the torso's reference;
+    pos/vel/acc_des_1 (3,): the swing foot's. Writes tau_u, F_1, F_2, the estimates and
+    the gravity term into `values`; returns DONE when no solver is needed (the output
+    assembled with F_c = 0), NEEDS_QP with eta, tau_c_map and R in the plan's arrays,
+    FAILED when a factorisation fails (nothing kept).
     """
     if stop == ENTRY:
         return FAILED
-    s = settings[0]
+    s = settings
+    offsets = s.offsets
+    stance_rows = plan.rows
     n = v.shape[0]
     M_upper, J, dJ, nle, g_full, rots, trans = pinocchio_arrays(addresses, n)
     M, foot_pos, J_feet, drift_feet, base_pos, base_rot, J_2, drift_2 = compute_robot_terms(
-        M_upper, J, dJ, v, rots, trans, s.local, masks, contact_offsets
+        M_upper, J, dJ, v, rots, trans, s.local, s.masks, plan.contact_offsets
     )
     if stop == TERMS:
         return FAILED
@@ -137,7 +117,7 @@ def tick(
     if not ok:
         return FAILED
     P = compute_P(J_c, Jc_T_pinv)
-    leg_cols, legs = leg_columns(masks, stance_rows)
+    leg_cols, legs = leg_columns(s.masks, stance_rows)
     W, ok = compute_Mc_inv_P(M, J_c, leg_cols, legs and s.nullspace_basis)
     if not ok:
         return FAILED
@@ -190,7 +170,7 @@ def tick(
     if stop == ADMISSIBLE:
         return FAILED
 
-    acc_2 = filter_task_acceleration(est_torso[0], vel_2, s.alpha, s.dt)
+    acc_2 = filter_task_acceleration(est_torso, vel_2, s.alpha, s.dt)
     fext_2 = estimate_fext(s.K_torso, s.D_torso, Lambda_2, err_2, err_dot_2, acc_2, acc_des_2,
                            s.use_acceleration)
     Jx_F = np.zeros(n)
@@ -199,7 +179,7 @@ def tick(
     acc_1 = np.zeros(n1)
     fext_1 = np.zeros(n1)
     if swing:
-        acc_1 = filter_task_acceleration(est_swing[0], vel_1, s.alpha, s.dt)
+        acc_1 = filter_task_acceleration(est_swing, vel_1, s.alpha, s.dt)
         fext_1 = estimate_fext(s.K_swing, s.D_swing, Lambda_1, err_1, err_dot_1, acc_1,
                                acc_des_1, s.use_acceleration)
         if s.use_fext_hat:
@@ -209,24 +189,24 @@ def tick(
 
     eta = predict_contact_force(M, h, P, W, Jc_T_pinv, tau_u, Jx_F, Pdq,
                                 s.consistent_prediction)
-    store_filter(est_torso[0], vel_2, acc_2)
+    store_filter(est_torso, vel_2, acc_2)
     if swing:
-        store_filter(est_swing[0], vel_1, acc_1)
+        store_filter(est_swing, vel_1, acc_1)
         _put(values, offsets[_F_1], F_1)
         _put(values, offsets[_FEXT_SWING], fext_1)
     _put(values, offsets[_F_2], F_2)
     _put(values, offsets[_FEXT], fext_2)
     values[offsets[_GRAVITY]] = gravity_norm
     k = 3 * m
-    if not s.constrained_space or zero_force_is_optimal(eta, cone_A, cone_b,
+    if not s.constrained_space or zero_force_is_optimal(eta, plan.cone_A, plan.cone_b,
                                                          s.tangential_weight):
         assemble_output(values, offsets, stance_rows, tau_u, np.zeros((n, k)), eta,
                         np.zeros((k, k)), np.zeros(k), np.zeros(m), s.effort_limit)
         return DONE
     tau_c_map = compute_tau_c_map(M_g, J_c)
     R = compute_rho_map(M, W, Jc_T_pinv, tau_c_map, s.consistent_prediction)
-    qp_eta[:] = eta
-    qp_tau_c_map[:] = tau_c_map
-    qp_R[:] = R
+    plan.eta[:] = eta
+    plan.tau_c_map[:] = tau_c_map
+    plan.R[:] = R
     _put(values, offsets[_TAU_U], tau_u)
     return NEEDS_QP
