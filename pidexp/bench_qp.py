@@ -30,7 +30,7 @@ from pidexp.control.qp_solvers import (
     QpsolversBackend,
     qp_residuals,
 )
-from pidexp.runner import Simulation
+from pidexp.orchestration.runner import Simulation
 
 TAU_TOL = 1e-3  # [Nm] the contact torque tau_c within this of the reference solve
 FORCE_TOL = 1e-3  # [N] the predicted contact force lambda within this of the reference

@@ -24,8 +24,8 @@ from pidexp.control.contact_qp import (
     solve_contact_qp,
 )
 from pidexp.control.qp_solvers import QPTolerance
-from pidexp.robot import FEET
-from pidexp.runner import Simulation
+from pidexp.model.robot import FEET
+from pidexp.orchestration.runner import Simulation
 from pidexp.sim.terrain import Terrain
 
 FRAME_TOL = 1e-12

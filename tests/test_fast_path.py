@@ -30,8 +30,8 @@ from pidexp.control.fast.controller import FastHierarchicalController
 from pidexp.control.interface import ControlOutput
 from pidexp.control.qp_solvers import PiqpBackend
 from pidexp.control.registry import controller_settings, make_controller
-from pidexp.robot import FEET
-from pidexp.runner import Simulation
+from pidexp.model.robot import FEET
+from pidexp.orchestration.runner import Simulation
 
 EXACT = 1e-9
 QP_REL = 1e-6

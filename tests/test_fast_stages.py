@@ -28,8 +28,8 @@ from pidexp.control.fast import tasks as fast_tasks
 from pidexp.control.fast import tick as fast_tick
 from pidexp.control.outputs import assemble_output, hierarchical_layout
 from pidexp.control.registry import controller_settings
-from pidexp.robot import FEET
-from pidexp.runner import Simulation
+from pidexp.model.robot import FEET
+from pidexp.orchestration.runner import Simulation
 
 EXACT = 1e-9
 ERRORS: dict[str, float] = {}  # the largest relative difference seen per stage (for -s runs)

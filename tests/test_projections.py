@@ -16,7 +16,7 @@ from pidexp.config import load_config_dict
 from pidexp.control import projections as pj
 from pidexp.control.controller import HierarchicalController
 from pidexp.control.dynamics import TermsComputer
-from pidexp.robot import FEET, load_pinocchio
+from pidexp.model.robot import FEET, load_pinocchio
 from pidexp.control.registry import controller_settings
 from pidexp.sim.terrain import Terrain
 

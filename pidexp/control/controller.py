@@ -33,7 +33,7 @@ from pidexp.control.outputs import QP_STATUS, TIMING, assemble_output, hierarchi
 from pidexp.control.prediction import compute_rho_map, predict_contact_force
 from pidexp.control.qp_solvers import QPTolerance
 from pidexp.control.tasks import ImpedanceTask, point_task_state, pose_task_state
-from pidexp.robot import FEET, PinocchioRobot
+from pidexp.model.robot import FEET, PinocchioRobot
 
 __all__ = ["ControllerSettings", "HierarchicalController", "References"]
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from pidexp.control.interface import Signal, SignalLayout
-from pidexp.robot import FEET
+from pidexp.model.robot import FEET
 
 QP_STATUS = ("off", "solved", "skipped", "fallback")  # labels of the qp_status signal
 TIMING = ("dynamics_us", "tasks_us", "estimate_us", "qp_build_us", "qp_solve_us", "tick_us")

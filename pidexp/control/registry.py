@@ -18,7 +18,7 @@ from pidexp.control.interface import Controller
 from pidexp.control.qp_solvers import QPTolerance
 from pidexp.control.tasks import ImpedanceTask
 from pidexp.errors import ExperimentError
-from pidexp.robot import PinocchioRobot
+from pidexp.model.robot import PinocchioRobot
 
 
 def controller_settings(cfg: ExperimentConfig) -> ControllerSettings:

@@ -38,7 +38,7 @@ from pidexp.control.fast.structs import (
 from pidexp.control.fast.terms import TermsComputer
 from pidexp.control.interface import ControlOutput, References
 from pidexp.control.outputs import TIMING
-from pidexp.robot import FEET, PinocchioRobot
+from pidexp.model.robot import FEET, PinocchioRobot
 
 
 _F0, _F1, _F2, _F3 = FEET

@@ -18,7 +18,7 @@ from numba.extending import intrinsic
 
 from pidexp.control.dynamics import RobotTerms
 from pidexp.control.fast.linalg import OPTS, mv
-from pidexp.robot import FEET, PinocchioRobot
+from pidexp.model.robot import FEET, PinocchioRobot
 
 N_FRAMES = 5  # the four foot frames (FEET order), then the base frame
 

@@ -1,7 +1,7 @@
 """Simulate one resolved config: the control loop, its log, its metrics.
 
 Every `control.dt` the controller reads MuJoCo's state (converted once, in
-`pidexp.state`), computes joint torques, and MuJoCo holds them for
+`pidexp.model.state`), computes joint torques, and MuJoCo holds them for
 control.dt / sim.dt physics steps. Each tick is one CSV row and one MCAP
 message per topic; metrics.json is written last, atomically, so a run folder
 with metrics.json is complete.
@@ -19,8 +19,6 @@ from typing import NamedTuple
 import numpy as np
 import pandas as pd
 
-from experiments import SCENARIOS
-from experiments.random_pushes import all_disturbances
 from pidexp.config import ExperimentConfig, dump_config
 from pidexp.control.contact_qp import contact_frame, cone_usages
 from pidexp.control.fast.terms import TermsComputer
@@ -28,14 +26,16 @@ from pidexp.control.interface import ControlOutput, References
 from pidexp.control.outputs import TIMING
 from pidexp.control.registry import build_controller
 from pidexp.errors import ExperimentError, SimulationDiverged
-from pidexp.foxglove import FoxgloveScene
-from pidexp.interrupt import catch_stop_signals
-from pidexp.metrics import FALL_HEIGHT, FALL_TILT_DEG, compute_metrics, write_metrics
-from pidexp.record import RunRecorder
-from pidexp.robot import FEET, PinocchioRobot, load_pinocchio
+from pidexp.log.foxglove import FoxgloveScene
+from pidexp.orchestration.interrupt import catch_stop_signals
+from pidexp.analysis.metrics import FALL_HEIGHT, FALL_TILT_DEG, compute_metrics, write_metrics
+from pidexp.log.record import RunRecorder
+from pidexp.model.robot import FEET, PinocchioRobot, load_pinocchio
+from pidexp.scenarios import get_scenario, scenario_metrics
+from pidexp.sim.pushes import all_disturbances
 from pidexp.sim.terrain import Terrain
 from pidexp.sim.world import FootContact, Push, World
-from pidexp.state import rpy_of_quat_xyzw
+from pidexp.model.state import rpy_of_quat_xyzw
 
 # [m/s or rad/s] a generalised velocity beyond this is numerical divergence. Legs that
 # whip past the actuators' 15 rad/s are physics (a robot losing its footing), not divergence:
@@ -107,8 +107,7 @@ class Simulation:
     """World, scenario and controller of one config, stepped tick by tick."""
 
     def __init__(self, cfg: ExperimentConfig):
-        if cfg.scenario not in SCENARIOS:
-            raise ExperimentError(f"scenario: {cfg.scenario!r}: must be one of {sorted(SCENARIOS)}")
+        scenario = get_scenario(cfg.scenario)
         self.cfg = cfg
         self.robot = robot_model()
         self.terrain = Terrain.from_config(cfg.terrain)
@@ -120,7 +119,7 @@ class Simulation:
                 raise ExperimentError(
                     f"{key}: {push.body!r}: must be a robot body: {', '.join(bodies)}"
                 )
-        self.scenario = SCENARIOS[cfg.scenario](cfg, self.robot, self.terrain)
+        self.scenario = scenario(cfg, self.robot, self.terrain)
         self.controller = build_controller(cfg, self.robot)
         self.kinematics = TermsComputer(self.robot)  # the logged feet and base, from the state
         self.pushes = pushes_of(cfg)
@@ -384,7 +383,7 @@ def check_runnable(cfg: ExperimentConfig) -> None:
     knows (the scenario registry, the robot's bodies), before anything is written."""
     Simulation(cfg)
     if cfg.render.enabled:
-        from pidexp.render import require_gl
+        from pidexp.tools.render import require_gl
 
         require_gl(cfg.render)
 
@@ -405,8 +404,8 @@ def run_variant(
         for old in out_dir.glob(pattern):
             old.unlink()
     renderer = None
-    if cfg.render.enabled:  # pidexp.render (and OpenGL) only when asked for
-        from pidexp.render import RunRenderer
+    if cfg.render.enabled:  # pidexp.tools.render (and OpenGL) only when asked for
+        from pidexp.tools.render import RunRenderer
 
         renderer = RunRenderer(sim, out_dir)
     status, reason, fail_time = "complete", None, None
@@ -442,7 +441,8 @@ def run_variant(
     if stop.requested and status == "complete":
         status, reason = "interrupted", f"{stop.name} at t = {sim.world.time:.4f} s"
     df = pd.read_csv(out_dir / "timeseries.csv") if recorder.ticks else pd.DataFrame()
-    metrics = compute_metrics(df, cfg, fall_height=FALL_HEIGHT, fall_tilt_deg=FALL_TILT_DEG)
+    metrics = compute_metrics(df, cfg, fall_height=FALL_HEIGHT, fall_tilt_deg=FALL_TILT_DEG,
+                              extra=scenario_metrics(cfg.scenario))
     metrics.update(sim.controller.run_metrics())
     if fail_time is not None:
         metrics["fail_time"] = fail_time
