@@ -32,8 +32,11 @@ from pidexp.control.qp_solvers import (
 )
 from pidexp.orchestration.runner import Simulation
 
-TAU_TOL = 1e-3  # [Nm] the contact torque tau_c within this of the reference solve
-FORCE_TOL = 1e-3  # [N] the predicted contact force lambda within this of the reference
+# The answer's tau_c and lambda within these of the reference solve: a hundredth of a
+# newton, well below what the controller resolves (its predicted contact forces match
+# MuJoCo's measured ones to 0.16 N rms in the Fig. 4 push)
+TAU_TOL = 1e-2  # [Nm]
+FORCE_TOL = 1e-2  # [N]
 REFERENCE = {"eps_abs": 1e-12, "eps_rel": 1e-12, "eps_duality_gap_abs": 1e-12,
              "eps_duality_gap_rel": 1e-12}  # piqp's settings for the reference solve
 

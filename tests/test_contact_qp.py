@@ -231,7 +231,7 @@ def test_qp_infeasible_cones_are_solved_with_slack(eta):
     _check_optimal(qp)
 
 
-SOLVERS = ["daqp", "piqp", "proxqp", "clarabel"]  # kept back ends, and one through qpsolvers
+SOLVERS = ["daqp", "piqp", "proxqp", "quadprog", "clarabel"]  # kept back ends, one through qpsolvers
 
 
 @pytest.mark.parametrize("solver", SOLVERS)

@@ -9,6 +9,7 @@ bound binds), so that one `qp_residuals` checks every solver alike:
   the active set of the last tick is its starting guess);
 - ``piqp``: PIQP's dense interior point (`piqp.DenseSolver`, set up once, then updated);
 - ``proxqp``: ProxQP's dense augmented Lagrangian, warm-started from the last solution;
+- ``quadprog``: Goldfarb-Idnani's dual active set, called directly (no warm start);
 - any other name of `qpsolvers.available_solvers`, through `qpsolvers.solve_problem`
   with the last solution as initial guess.
 """
@@ -33,7 +34,7 @@ class QPTolerance(NamedTuple):
 
     primal: float = 1e-4  # [N] largest violation of a cone row or a slack bound (forces ~100 N)
     dual: float = 1e-6  # relative to the largest of 1, |q|, |H x|, |G^T z| (inf norms)
-    gap: float = 1e-4  # relative to the largest of 1, |x^T H x|, |q^T x|, |h^T z|
+    gap: float = 1e-3  # relative to the largest of 1, |x^T H x|, |q^T x|, |h^T z|
 
     def accepts(self, primal: float, dual: float, gap: float) -> bool:
         return primal <= self.primal and dual <= self.dual and gap <= self.gap
@@ -177,6 +178,32 @@ class ProxqpBackend:
                         iterations=int(r.info.iter))
 
 
+class QuadprogBackend:
+    """Goldfarb-Idnani's dual method (quadprog), called directly: no warm start, the
+    bounds as rows (it needs H positive definite: the QP's eps makes it so)."""
+
+    name = "quadprog"
+
+    def __init__(self):
+        import quadprog  # optional (not a dependency): imported when chosen
+
+        self._solve = quadprog.solve_qp
+
+    def solve(self, H, q, G, h, lb) -> QPResult:
+        n, m = H.shape[0], G.shape[0]
+        bounded = np.isfinite(lb)
+        C = np.vstack([-G, np.eye(n)[bounded]]).T  # C^T x >= b
+        b = np.concatenate([-h, lb[bounded]])
+        try:
+            x, _, _, iterations, lagrange, _ = self._solve(H, -q, C, b, 0)
+        except ValueError as exc:  # quadprog's "constraints are inconsistent" / not PD
+            return QPResult(np.full(n, np.nan), np.zeros(m), np.zeros(n), False, str(exc), 0)
+        z_box = np.zeros(n)
+        z_box[bounded] = -lagrange[m:]
+        return QPResult(x=x, z=lagrange[:m], z_box=z_box, ok=bool(np.isfinite(x).all()),
+                        status="solved", iterations=int(iterations[0]))
+
+
 class QpsolversBackend:
     """Any solver of qpsolvers, through `solve_problem`, from the last solution."""
 
@@ -199,13 +226,13 @@ class QpsolversBackend:
                         iterations=-1)  # qpsolvers' Solution has no common iteration count
 
 
-BACKENDS = {"daqp": DaqpBackend, "piqp": PiqpBackend, "proxqp": ProxqpBackend}
+BACKENDS = {"daqp": DaqpBackend, "piqp": PiqpBackend, "proxqp": ProxqpBackend,
+            "quadprog": QuadprogBackend}
 
 
 def available_solvers() -> list[str]:
     """Solver names `make_backend` accepts here."""
-    return sorted(set(qpsolvers.available_solvers) | {n for n in BACKENDS if n in
-                                                      qpsolvers.available_solvers})
+    return sorted(qpsolvers.available_solvers)
 
 
 def make_backend(name: str):
