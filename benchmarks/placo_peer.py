@@ -6,7 +6,7 @@ file and runs it:
 
     PY benchmarks/placo_peer.py PROBLEM.json
 
-PROBLEM.json (written by pidexp.bench.placo_problem):
+PROBLEM.json (written by pidexp.bench_placo.run_placo):
     urdf: path of the URDF pidexp's model is built from (base inertia repaired,
           visuals stripped, a massless <leg>_FOOT_CENTRE link at each foot-sphere centre)
     ticks, dt, mu

@@ -2,23 +2,22 @@
 placo's whole-body dynamics QP as a peer, and scaling (stance feet / tasks, sweep workers).
 
 Numbers only; nothing here asserts a time. Keys of `run_bench`'s result are
-documented in README.md, section "Benchmarks"; the placo peer in benchmarks/README.md.
+documented in benchmarks/README.md, with the placo peer (`pidexp.bench_placo`) and the
+contact QP's solver table (`pidexp.bench_qp`); `pidexp.bench_format` prints it.
 """
 
 from __future__ import annotations
 
-import json
 import os
 import platform
-import re
-import subprocess
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
-from pidexp.bench_qp import QPData, bench_qp, format_bench_qp, qp_of
+from pidexp.bench_placo import PLACO_HINT, PLACO_STANCES, _placo_summary, placo_case, run_placo
+from pidexp.bench_qp import QPData, bench_qp, qp_of
 from pidexp.config import load_config_dict
 from pidexp.control.controller import HierarchicalController
 from pidexp.control.dynamics import TermsComputer
@@ -27,7 +26,7 @@ from pidexp.control.fast.controller import FastHierarchicalController, _Singular
 from pidexp.control.interface import References
 from pidexp.control.registry import controller_settings
 from pidexp.control.tasks import TaskReference
-from pidexp.model.robot import FEET, _parse_foot_geometry, _urdf_text
+from pidexp.model.robot import FEET
 from pidexp.orchestration.runner import Simulation, run_variant
 
 PARTS = {  # bench key -> the controller's timing signals summed
@@ -240,86 +239,6 @@ def bench_sweep(runs: int, duration: float, workers: tuple[int, ...] = (1, 2)) -
     return out
 
 
-# ----------------------------------------------------------------------------- placo peer
-
-PEER_SCRIPT = Path(__file__).resolve().parent.parent / "benchmarks" / "placo_peer.py"
-PLACO_ENV = "PIDEXP_PLACO_PYTHON"
-PLACO_HINT = (f"placo peer skipped: give --placo-python PY or set {PLACO_ENV} "
-              "(a venv with placo, see benchmarks/README.md)")
-
-
-def placo_urdf_text() -> str:
-    """pidexp's URDF text (base inertia repaired) for placo: visuals stripped (no meshes
-    to load) and a massless `<leg>_FOOT_CENTRE` link at each foot-sphere centre, the
-    frames pidexp's controller uses (fixed joints: the same 18 dofs and inertias)."""
-    text = _urdf_text()
-    centre = " ".join(f"{c:.17g}" for c in _parse_foot_geometry(text).centre)
-    text = re.sub(r"<visual>.*?</visual>", "", text, flags=re.S)
-    links = "".join(
-        f'  <link name="{leg}_FOOT_CENTRE"/>\n'
-        f'  <joint name="{leg}_FOOT_CENTRE_fixed" type="fixed">'
-        f'<parent link="{leg}_FOOT"/><child link="{leg}_FOOT_CENTRE"/>'
-        f'<origin xyz="{centre}" rpy="0 0 0"/></joint>\n'
-        for leg in FEET
-    )
-    head, sep, tail = text.rpartition("</robot>")
-    return head + links + sep + tail
-
-
-def placo_case(sim: Simulation, q: np.ndarray, v: np.ndarray, refs: References) -> dict:
-    """One case of the peer's problem file: the state and the stance of `refs`."""
-    r = sim.robot.foot_radius
-    terms = TermsComputer(sim.robot).compute(q, v, refs.normals, refs.gravity_scale)
-    centre = {leg: terms.foot_pos[leg] + r * np.asarray(refs.normals[leg], float) for leg in FEET}
-    case = {
-        "q": q.tolist(),
-        "v": v.tolist(),
-        "contacts": [f"{leg}_FOOT_CENTRE" for leg in refs.stance],
-        "torso": {"frame": "base", "pos": np.asarray(refs.torso.pos[0], float).tolist(),
-                  "R": np.asarray(refs.torso.pos[1], float).tolist()},
-        "swing": None,
-        "frames_world": {f"{leg}_FOOT_CENTRE": centre[leg].tolist() for leg in FEET},
-        "mass": sim.robot.total_mass,
-    }
-    if refs.swing_leg is not None and refs.swing is not None:
-        leg = refs.swing_leg
-        target = np.asarray(refs.swing.pos, float) + r * np.asarray(refs.normals[leg], float)
-        case["swing"] = {"frame": f"{leg}_FOOT_CENTRE", "pos": target.tolist()}
-    return case
-
-
-def run_placo(python: str, cases: dict, ticks: int, mu: float, dt: float,
-              timeout: float = 600.0) -> dict:
-    """Run benchmarks/placo_peer.py with `python` on `cases`; its JSON, or {"error": ...}."""
-    if not PEER_SCRIPT.is_file():
-        return {"error": f"{PEER_SCRIPT} not found (it is in a source checkout of pidexp)"}
-    with tempfile.TemporaryDirectory() as tmp:
-        urdf = Path(tmp) / "anymal_pidexp.urdf"
-        urdf.write_text(placo_urdf_text())
-        problem = Path(tmp) / "problem.json"
-        problem.write_text(json.dumps(
-            {"urdf": str(urdf), "ticks": ticks, "mu": mu, "dt": dt, "cases": cases}
-        ))
-        try:
-            proc = subprocess.run([python, str(PEER_SCRIPT), str(problem)], capture_output=True,
-                                  text=True, timeout=timeout, env=_peer_env())
-        except (OSError, subprocess.TimeoutExpired) as exc:
-            return {"error": f"{python}: {' '.join(str(exc).split())}"}
-    if proc.returncode != 0:
-        last = (proc.stderr.strip().splitlines() or ["(no output)"])[-1]
-        return {"error": f"{python} {PEER_SCRIPT.name} exited {proc.returncode}: {last}"}
-    try:
-        return json.loads(proc.stdout.strip().splitlines()[-1])
-    except (json.JSONDecodeError, IndexError):
-        return {"error": f"{PEER_SCRIPT.name} printed no JSON object"}
-
-
-def _peer_env() -> dict:
-    """The environment without this interpreter's module path (the peer has its own
-    pinocchio)."""
-    return {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME")}
-
-
 LOOP_PARTS = ("physics", "controller", "logging", "other")  # runner.LoopTiming's split
 
 
@@ -423,104 +342,3 @@ def run_bench(
                                    "walking {:g} s on flat ground, fast path, one worker"),
         }
     return result
-
-
-PLACO_STANCES = ("four_feet", "three_feet_swing")
-
-
-def _placo_summary(python: str, peer: dict) -> dict:
-    """The peer's versions and, per case, the check that its problem is the one claimed."""
-    if "error" in peer:
-        return {"python": python, "error": peer["error"]}
-    return {
-        "python": python,
-        "placo_version": peer["placo_version"],
-        "pinocchio_version": peer["pinocchio_version"],
-        "ticks": peer["ticks"],
-        "cases": {
-            name: {k: r[k] for k in ("median_us", "p90_us", "parts", "success", "contacts",
-                                     "swing_task", "weight_carried", "newton_residual_N",
-                                     "contact_force_N", "weight_N", "frame_error_m", "mass_kg",
-                                     "tau_base_max_abs")}
-            for name, r in peer["cases"].items()
-        },
-    }
-
-
-def _loop_line(name: str, path: str, r: dict) -> str:
-    split = " ".join(f"{r['loop_us'][k]:10.1f}" for k in LOOP_PARTS)
-    return (f"  {name:18s} {path:9s} {r['loop_realtime_factor']:6.2f}x {r['realtime_factor']:6.2f}x"
-            f"  {split}  ({r['simulated_s']:g} s, {r['status']})")
-
-
-def format_bench(result: dict) -> str:
-    """A plain-text table of `run_bench`'s result."""
-    m = result["machine"]
-    load = f", load average {m['load_average_1m']:.2f} at start" if "load_average_1m" in m else ""
-    lines = [f"machine: {m['processor']}, {m['cpus']} cpus, python {m['python']}{load}",
-             f"control tick [us] ({result['ticks']} ticks)"]
-    header = f"  {'stance':18s} {'path':9s} {'median':>8s} {'p90':>8s}  " + " ".join(
-        f"{k:>9s}" for k in (*PARTS, "other")
-    ) + "  qp"
-    lines.append(header)
-    for name, stance in result["tick"].items():
-        for path in ("reference", "fast"):
-            r = stance[path]
-            parts = " ".join(f"{r['parts'][k]['median_us']:9.1f}" for k in (*PARTS, "other"))
-            lines.append(f"  {name:18s} {path:9s} {r['median_us']:8.1f} {r['p90_us']:8.1f}  "
-                         f"{parts}  {r['qp_status']}")
-            if "kernel_us" in r:
-                stages = ", ".join(f"{k} {x:.1f}" for k, x in r["kernel_us"].items())
-                lines.append(f"  {'':18s} {'':9s} stages: {stages}")
-        if "placo" in stance:
-            r = stance["placo"]
-            lines.append(f"  {name:18s} {'placo':9s} {r['median_us']:8.1f} {r['p90_us']:8.1f}  "
-                         f"(whole-body dynamics QP, solved: {r['success']})")
-        lines.append(f"  {'':18s} speedup {stance['speedup']:.1f}x")
-    placo = result.get("placo", {})
-    if "skipped" in placo:
-        lines.append(placo["skipped"])
-    elif "error" in placo:
-        lines.append(f"placo peer failed: {placo['error']}")
-    else:
-        lines.append(f"placo {placo['placo_version']} (pinocchio {placo['pinocchio_version']}), "
-                     f"{placo['python']}: contact forces vs weight, Newton residual")
-        for name, r in placo["cases"].items():
-            lines.append(f"  {name:26s} {r['weight_carried']:6.3f} of {r['weight_N']:.1f} N, "
-                         f"residual {r['newton_residual_N']:.1e} N, {r['contacts']} contacts, "
-                         f"frames within {r['frame_error_m']:.1e} m")
-    if "scaling" in result:
-        tick = result["scaling"]["tick"]
-        with_placo = any("placo" in r for r in tick.values())
-        lines.append("scaling: tick [us] median (p90) vs stance feet and tasks, "
-                     "settled four-feet state")
-        lines.append(f"  {'case':14s} {'feet':>4s} {'tasks':>5s} {'reference':>18s} {'fast':>18s}"
-                     + (f" {'placo':>18s}" if with_placo else "") + "  fast qp_solve")
-        for name, r in tick.items():
-            cells = [f"{r[p]['median_us']:8.1f} ({r[p]['p90_us']:7.1f})"
-                     for p in ("reference", "fast", "placo") if p in r]
-            lines.append(f"  {name:14s} {r['stance_feet']:4d} {r['tasks']:5d} "
-                         + " ".join(f"{c:>18s}" for c in cells)
-                         + f"  {r['fast']['parts']['qp_solve']['median_us']:8.1f}")
-        sweep = result["scaling"]["sweep"]
-        lines.append(f"scaling: sweep of {sweep['runs']} runs x {sweep['simulated_s']:g} s "
-                     "simulated")
-        for n, r in sweep["workers"].items():
-            lines.append(f"  workers {n}: {r['wall_s']:6.2f} s wall, {r['runs_per_minute']:5.1f} "
-                         f"runs/min, speedup {r['speedup']:.2f}x ({', '.join(r['statuses'])}; "
-                         f"runs {r['run_wall_s_sum']:.2f} s summed, "
-                         f"load {r['load_average_1m']:.2f})")
-    if "qp" in result:
-        lines += format_bench_qp(result["qp"])
-    if "loop" in result:
-        lines.append("loop with logging: real-time factor (simulated / wall) of the tick loop "
-                     "and of the run (setup, loop, metrics); the loop per tick [us]")
-        lines.append(f"  {'run':18s} {'path':9s} {'loop':>7s} {'run':>7s}  "
-                     + " ".join(f"{k:>10s}" for k in LOOP_PARTS))
-        for name, paths in result["loop"].items():
-            for path, r in paths.items():
-                lines.append(_loop_line(name, path, r))
-        rpm = result["runs_per_minute"]
-        for r in (rpm, rpm["walking"]):
-            lines.append(f"runs per minute: {r['runs_per_minute']:.1f} ({r['experiment']})")
-    return "\n".join(lines)

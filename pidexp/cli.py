@@ -282,7 +282,8 @@ def bench(
     solvers, scaling and the loop."""
     import json
 
-    from pidexp.bench import format_bench, run_bench
+    from pidexp.bench import run_bench
+    from pidexp.bench_format import format_bench
 
     result = run_bench(ticks=ticks, loops=loops, loop_duration=loop_duration,
                        placo_python=placo_python or None, scaling=scaling,

@@ -15,7 +15,7 @@ import pinocchio as pin
 import pytest
 from typer.testing import CliRunner
 
-from pidexp import bench, bench_qp
+from pidexp import bench, bench_placo, bench_qp
 from pidexp.cli import app
 from pidexp.control.fast import tick as kernel
 from pidexp.model.robot import FEET, load_pinocchio
@@ -28,7 +28,7 @@ SHORT = ["--ticks", "20", "--loop-duration", "0.05",
 
 def _placo_python() -> str | None:
     """A python with placo: $PIDEXP_PLACO_PYTHON, else the venv benchmarks/README.md sets up."""
-    for candidate in (os.environ.get(bench.PLACO_ENV), "/opt/placo-venv/bin/python"):
+    for candidate in (os.environ.get(bench_placo.PLACO_ENV), "/opt/placo-venv/bin/python"):
         if candidate and shutil.which(candidate):
             return candidate
     return None
@@ -39,7 +39,7 @@ def _positive(x) -> bool:
 
 
 def test_bench_json_keys(monkeypatch):
-    monkeypatch.delenv(bench.PLACO_ENV, raising=False)
+    monkeypatch.delenv(bench_placo.PLACO_ENV, raising=False)
     result = CliRunner().invoke(app, ["bench", "--json", *SHORT])
     assert result.exit_code == 0, result.output
     data = json.loads(result.output)
@@ -65,7 +65,7 @@ def test_bench_json_keys(monkeypatch):
     # no placo python: skipped, with the note saying how to enable it
     assert set(data["placo"]) == {"skipped"}
     note = data["placo"]["skipped"]
-    assert "--placo-python" in note and bench.PLACO_ENV in note
+    assert "--placo-python" in note and bench_placo.PLACO_ENV in note
     assert set(data["loop"]) == {"standing_2s", "raised_foot_2s", "walking_3s"}
     for paths in data["loop"].values():
         for path in PATHS:
@@ -85,7 +85,7 @@ def test_bench_json_keys(monkeypatch):
 
 
 def test_bench_scaling(monkeypatch):
-    monkeypatch.delenv(bench.PLACO_ENV, raising=False)
+    monkeypatch.delenv(bench_placo.PLACO_ENV, raising=False)
     result = CliRunner().invoke(app, ["bench", "--json", "--no-loops", "--no-qp", *SHORT])
     assert result.exit_code == 0, result.output
     data = json.loads(result.output)
@@ -113,18 +113,18 @@ def test_bench_scaling(monkeypatch):
 
 
 def test_bench_text_notes_placo_skipped(monkeypatch):
-    monkeypatch.delenv(bench.PLACO_ENV, raising=False)
+    monkeypatch.delenv(bench_placo.PLACO_ENV, raising=False)
     result = CliRunner().invoke(app, ["bench", "--no-loops", "--no-scaling", "--no-qp",
                                       "--ticks", "5"])
     assert result.exit_code == 0, result.output
-    assert bench.PLACO_HINT in result.output.splitlines()
+    assert bench_placo.PLACO_HINT in result.output.splitlines()
     assert "scaling" not in result.output
 
 
 def test_placo_urdf_is_pidexps_model():
     """The URDF the peer reads builds pidexp's model: same dofs, mass and foot frames."""
     robot = load_pinocchio()
-    model = pin.buildModelFromXML(bench.placo_urdf_text(), pin.JointModelFreeFlyer())
+    model = pin.buildModelFromXML(bench_placo.placo_urdf_text(), pin.JointModelFreeFlyer())
     assert (model.nq, model.nv) == (robot.model.nq, robot.model.nv)
     assert [model.names[j] for j in range(model.njoints)] == list(robot.model.names)
     assert math.isclose(sum(i.mass for i in model.inertias), robot.total_mass)
@@ -136,19 +136,19 @@ def test_placo_urdf_is_pidexps_model():
         mine = data.oMf[model.getFrameId(f"{leg}_FOOT_CENTRE")].translation
         theirs = ref.oMf[robot.foot_frames[leg]].translation
         assert max(abs(mine - theirs)) < 1e-12
-    assert "<visual>" not in bench.placo_urdf_text()
+    assert "<visual>" not in bench_placo.placo_urdf_text()
 
 
 def test_placo_bad_python_is_an_error_not_a_crash(tmp_path):
     missing = str(tmp_path / "no-python")
-    peer = bench.run_placo(missing, {}, 1, 0.6, 0.0025)
+    peer = bench_placo.run_placo(missing, {}, 1, 0.6, 0.0025)
     assert set(peer) == {"error"} and missing in peer["error"]
-    assert bench._placo_summary(missing, peer) == {"python": missing, "error": peer["error"]}
+    assert bench_placo._placo_summary(missing, peer) == {"python": missing, "error": peer["error"]}
 
 
 @pytest.mark.skipif(_placo_python() is None, reason="no python with placo (benchmarks/README.md)")
 def test_bench_with_placo_peer(monkeypatch):
-    monkeypatch.delenv(bench.PLACO_ENV, raising=False)
+    monkeypatch.delenv(bench_placo.PLACO_ENV, raising=False)
     result = CliRunner().invoke(app, ["bench", "--json", "--no-loops", "--no-qp", "--placo-python",
                                       _placo_python(), *SHORT])
     assert result.exit_code == 0, result.output
@@ -156,9 +156,9 @@ def test_bench_with_placo_peer(monkeypatch):
     placo = data["placo"]
     assert "error" not in placo, placo
     assert {"python", "placo_version", "pinocchio_version", "ticks", "cases"} <= set(placo)
-    assert set(placo["cases"]) == set(bench.PLACO_STANCES) | {
+    assert set(placo["cases"]) == set(bench_placo.PLACO_STANCES) | {
         f"scaling_{n}" for n in bench.SCALING_CASES}
-    for name in bench.PLACO_STANCES:
+    for name in bench_placo.PLACO_STANCES:
         r = data["tick"][name]["placo"]
         assert r["success"] is True and _positive(r["median_us"])
     for r in data["scaling"]["tick"].values():
@@ -177,5 +177,5 @@ def test_bench_with_placo_peer(monkeypatch):
 
 def test_peer_script_is_standalone():
     """benchmarks/placo_peer.py runs in a venv of its own: it never imports pidexp."""
-    text = Path(bench.PEER_SCRIPT).read_text()
+    text = Path(bench_placo.PEER_SCRIPT).read_text()
     assert not re.search(r"^\s*(import|from)\s+pidexp", text, re.M)

@@ -30,6 +30,7 @@ CONFIG_DIR = ROOT / "configs"
 CONFIGS = sorted(p for p in CONFIG_DIR.rglob("*") if p.suffix in (".yaml", ".yml") and p.is_file())
 FIG04 = CONFIG_DIR / "fig04_push.yaml"
 TOPICS = {"/state", "/reference", "/torque", "/contact", "/estimate", "/qp", "/disturbance"}
+CONE_ROUNDOFF = 1e-9  # a cone usage of exactly 1 computed with round-off
 QP_FINE = {"solved", "skipped"}  # skipped: the unconstrained optimum already fits the cones
 BASE_ROW_TOL = 1e-8  # [N, Nm]
 XYZ = ("x", "y", "z")
@@ -171,8 +172,10 @@ def test_csv_columns_and_ticks(fig04_run, fig04_cfg):
         late = df["t"] >= 1.5
         assert np.allclose(df.loc[late, "fext_hat_x"], 45.0, rtol=0.1)
         assert np.allclose(df.loc[late, "fext_hat_y"], 45.0, rtol=0.1)
-        cones = df[[f"cone_{f}" for f in FEET] + [f"cone_pred_{f}" for f in FEET]]
-        assert (cones.to_numpy() >= 0).all() and (cones.to_numpy() < 1.0).all()
+        cones = df[[f"cone_{f}" for f in FEET] + [f"cone_pred_{f}" for f in FEET]].to_numpy()
+        # inside the closed cone: the QP's answer (an active-set solver's: exact) can put a
+        # predicted force on a corner of the inscribed pyramid, where it touches the cone
+        assert (cones >= 0).all() and (cones <= 1.0 + CONE_ROUNDOFF).all()
 
 
 def _mcap_messages(path):

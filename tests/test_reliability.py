@@ -34,6 +34,7 @@ from pidexp.cli import app
 from pidexp.config import load_config_dict
 from pidexp.orchestration.lock import LOCK_NAME, lock_output
 from pidexp.analysis.metrics import TIMING_COLUMN_SUFFIX, TIMING_KEYS, without_timing
+from pidexp.control.qp_solvers import QPTolerance
 from _trees import key_paths
 
 RUNNER = CliRunner()
@@ -134,7 +135,7 @@ BAD_INPUT = [
     ("scenario: fly\n", [], ["scenario", "'fly'", "must be one of ['stand', 'walk']"]),
     ("disturbances: [{start: 0.1, duration: 0.1, body: head}]\n", [],
      ["disturbances.0.body", "'head'", "must be a robot body", "LF_SHANK"]),
-    ("controller: {solver: osqp}\n", [], ["controller.solver", "'osqp'", "piqp"]),
+    ("controller: {solver: no_such_solver}\n", [], ["controller.solver", "'no_such_solver'", "daqp"]),
     (GOOD_VARIANTS, ["--variant", "c"], ["no variant 'c'", "available: a, b"]),
     (GOOD_VARIANTS, ["--set", "controller.muu=1"], ["controller.muu", "did you mean 'mu'?"]),
     (GOOD_VARIANTS, ["--set", "contrller.mu=1"], ["contrller", "did you mean 'controller'?"]),
@@ -263,7 +264,7 @@ def test_a_fall_is_a_result_and_ends_the_run_cleanly(tmp_path):
 
 
 def test_qp_failures_fall_back_are_counted_and_logged(tmp_path):
-    # slack_weight 1e300 scales the QP beyond what piqp can solve; mu 0.25 makes the
+    # slack_weight 1e300 scales the QP beyond what the solver can take; mu 0.25 makes the
     # zero contact force infeasible, so the solver is asked every tick.
     cfg = load_config_dict(
         {"duration": 0.05, "controller": {"mu": 0.25, "slack_weight": 1.0e300}}, "qp.yaml"
@@ -278,24 +279,26 @@ def test_qp_failures_fall_back_are_counted_and_logged(tmp_path):
     assert metrics["qp_status_counts"] == {"fallback": 20}
 
 
-def test_qp_fallback_reuses_the_previous_contact_force_and_keeps_going():
-    cfg = load_config_dict({"duration": 0.1, "controller": {"mu": 0.25}}, "qp.yaml")
+@pytest.mark.parametrize("fast", [True, False], ids=["fast", "reference"])
+def test_qp_fallback_reuses_the_previous_contact_force_and_keeps_going(fast):
+    """A tick whose QP answer is not accepted (here: a tolerance no answer meets) keeps
+    the previous tick's F_c, counts one failure, and the run goes on."""
+    cfg = load_config_dict({"duration": 0.1, "controller": {"mu": 0.25, "fast": fast}},
+                           "qp.yaml")
     sim = runner.Simulation(cfg)
     for _ in range(5):
         out = sim.tick()[2]
-    assert out.qp_status == "solved"
-    previous = out.F_c.copy()
-    kept = getattr(sim.controller, "_qps", {})
-    if kept:  # fast path: piqp solvers kept per stance; one iteration cannot converge
-        for qp in kept.values():
-            qp.solver.settings.max_iter = 1
-    else:  # reference path: a QP piqp cannot solve
-        sim.controller.settings = dataclasses.replace(sim.controller.settings, slack_weight=1e300)
+    assert out.label("qp_status") == "solved"
+    previous = out.signal("F_c").copy()
+    settings = sim.controller.settings
+    sim.controller.settings = dataclasses.replace(settings, qp_tolerance=QPTolerance(-1.0))
     out = sim.tick()[2]
-    assert out.qp_status == "fallback" and sim.controller.qp_failures == 1
-    np.testing.assert_array_equal(out.F_c, previous)
+    assert out.label("qp_status") == "fallback" and sim.controller.qp_failures == 1
+    np.testing.assert_array_equal(out.signal("F_c"), previous)
+    sim.controller.settings = settings
     for _ in range(3):
-        assert np.all(np.isfinite(sim.tick()[2].tau_joints))
+        out = sim.tick()[2]
+        assert np.all(np.isfinite(out.tau_joints)) and out.label("qp_status") == "solved"
 
 
 # ----------------------------------------------------------------------------- signals

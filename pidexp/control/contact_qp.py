@@ -22,7 +22,13 @@ from typing import NamedTuple
 import numpy as np
 import qpsolvers
 
-from pidexp.control.qp_solvers import QPTolerance, make_backend, qp_residuals
+from pidexp.control.qp_solvers import (
+    SOLVER_ERRORS,
+    QPTolerance,
+    failed_result,
+    make_backend,
+    qp_residuals,
+)
 
 
 class ConeSpec(NamedTuple):
@@ -180,7 +186,11 @@ def solve_contact_qp(qp: ContactQP, solver: str = "daqp",
     if backend is None or backend.name != solver:
         backend = qp.backend = make_backend(solver)
     start = time.perf_counter()
-    result = backend.solve(qp.H, qp.q, qp.G, qp.h, qp.lb)
+    try:
+        result = backend.solve(qp.H, qp.q, qp.G, qp.h, qp.lb)
+    except SOLVER_ERRORS as exc:  # a problem the solver rejects: no answer this tick
+        qp.backend = None  # set up afresh next tick
+        result = failed_result(qp.H.shape[0], qp.G.shape[0], f"{type(exc).__name__}: {exc}")
     solve_us = (time.perf_counter() - start) * 1e6
     x = result.x
     primal, dual, gap = qp_residuals(qp.H, qp.q, qp.G, qp.h, qp.lb, x, result.z, result.z_box)

@@ -49,6 +49,16 @@ class QPResult(NamedTuple):
     iterations: int
 
 
+# What a solver raises for a problem it cannot take (bad scaling, a singular Hessian):
+# `solve_contact_qp` counts it as no answer (a fallback), not a crash.
+SOLVER_ERRORS = (ValueError, RuntimeError, ArithmeticError, qpsolvers.SolverError)
+
+
+def failed_result(n: int, m: int, status: str) -> QPResult:
+    """No answer: x NaN (its residuals are inf), not ok."""
+    return QPResult(np.full(n, np.nan), np.zeros(m), np.zeros(n), False, status, 0)
+
+
 @njit(**OPTS)
 def qp_residuals(H, q, G, h, lb, x, z, z_box):
     """(primal residual [N], relative dual residual, relative duality gap) of (x, z, z_box)
@@ -197,7 +207,7 @@ class QuadprogBackend:
         try:
             x, _, _, iterations, lagrange, _ = self._solve(H, -q, C, b, 0)
         except ValueError as exc:  # quadprog's "constraints are inconsistent" / not PD
-            return QPResult(np.full(n, np.nan), np.zeros(m), np.zeros(n), False, str(exc), 0)
+            return failed_result(n, m, str(exc))
         z_box = np.zeros(n)
         z_box[bounded] = -lagrange[m:]
         return QPResult(x=x, z=lagrange[:m], z_box=z_box, ok=bool(np.isfinite(x).all()),

@@ -137,18 +137,9 @@ def mm_t(A, B):
 
 @njit(**OPTS)
 def t_mm(A, B):
-    """Aᵀ @ B in k-i-j order (the inner loop runs along rows of B and of the result);
-    zero entries of A are skipped."""
-    p, m = A.shape
-    n = B.shape[1]
-    C = np.zeros((m, n))
-    for k in range(p):
-        for i in range(m):
-            a = A[k, i]
-            if a != 0.0:
-                for j in range(n):
-                    C[i, j] += a * B[k, j]
-    return C
+    """Aᵀ @ B as `mm` of the transposed copy (zero entries of A are skipped)."""
+    return mm(tr(A), B)
+
 
 @njit(**OPTS)
 def tr(A):

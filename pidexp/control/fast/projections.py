@@ -171,33 +171,35 @@ def compute_task_bias(J, drift, Lambda, M, W, h, Pdot_qdot):
 
 
 @njit(**OPTS)
+def _consistent_nullspace(J, W):
+    """I - J^T (J W J^T)^-1 J W (n, n), and ok: one Cholesky solve, the task inertia
+    (J W J^T)^-1 not formed."""
+    N = np.eye(W.shape[0])
+    JW = mm(J, W)
+    L, ok = cholesky(mm_t(JW, J))
+    if not ok:
+        return N, False
+    return N - t_mm(J, cho_solve(L, JW)), True
+
+
+@njit(**OPTS)
 def compute_N1(J_1, W, consistent):
     """N_1 (n, n), and ok: I - J_1^T Lambda_1 J_1 M_c^-1 P (consistent) or I - J_1^+ J_1
     (printed); I when J_1 has no rows."""
-    n = W.shape[0]
-    N_1 = np.eye(n)
     if J_1.shape[0] == 0:
-        return N_1, True
+        return np.eye(W.shape[0]), True
     if consistent:
-        JW = mm(J_1, W)
-        Lambda_1, ok = compute_task_inertia(J_1, W)
-        Y = mm(Lambda_1, JW)  # Lambda_1 J_1 W
-    else:
-        L, ok = cholesky(mm_t(J_1, J_1))
-        Y = cho_solve(L, J_1) if ok else J_1  # (J_1 J_1^T)^-1 J_1
+        return _consistent_nullspace(J_1, W)
+    L, ok = cholesky(mm_t(J_1, J_1))
     if not ok:
-        return N_1, False
-    return N_1 - t_mm(J_1, Y), True
+        return np.eye(W.shape[0]), False
+    return np.eye(W.shape[0]) - t_mm(J_1, cho_solve(L, J_1)), True  # J_1^+ = J_1^T (J_1 J_1^T)^-1
 
 
 @njit(**OPTS)
 def compute_Nu(J_a, W):
     """N_u = I - J_a^T Lambda_a J_a M_c^-1 P (n, n) (Section II-B), and ok."""
-    Lambda_a, ok = compute_task_inertia(J_a, W)
-    N_u = np.eye(W.shape[0])
-    if not ok:
-        return N_u, False
-    return N_u - t_mm(J_a, mm(Lambda_a, mm(J_a, W))), True
+    return _consistent_nullspace(J_a, W)
 
 
 @njit(**OPTS)

@@ -159,36 +159,6 @@ def robot_terms_at(addresses, v, local, masks, offsets):
 
 
 @njit(**OPTS)
-def compute_foot_centres(addresses, v, local, masks):
-    """Positions and velocities (4, 3) of the foot frames (FEET order) after pinocchio's
-    `computeJointJacobians`: the frame origin c of joint placement (R, t) is R l + t and
-    its velocity J_lin v + (J_ang v) x c over the foot's chain (data.J is expressed at
-    the world origin). One (8, 3) result, the positions then the velocities."""
-    n = v.shape[0]
-    _, J, _, _, _, rots, trans = pinocchio_arrays(addresses, n)
-    out = np.empty((8, 3))
-    pos = out[:4]
-    vel = out[4:]
-    for f in range(4):
-        c = mv(rots[f], local[f]) + trans[f]
-        u0 = u1 = u2 = w0 = w1 = w2 = 0.0
-        for j in range(n):
-            if masks[f, j]:
-                vj = v[j]
-                u0 += J[0, j] * vj
-                u1 += J[1, j] * vj
-                u2 += J[2, j] * vj
-                w0 += J[3, j] * vj
-                w1 += J[4, j] * vj
-                w2 += J[5, j] * vj
-        pos[f] = c
-        vel[f, 0] = u0 + (w1 * c[2] - w2 * c[1])
-        vel[f, 1] = u1 + (w2 * c[0] - w0 * c[2])
-        vel[f, 2] = u2 + (w0 * c[1] - w1 * c[0])
-    return out
-
-
-@njit(**OPTS)
 def compute_contact_kinematics(addresses, v, local, masks, offsets):
     """After pinocchio's `computeJointJacobians`: the contact points' positions (4, 3) [m]
     and velocities (4, 3) [m/s] (the material point at d = offsets[f] from the foot
@@ -245,6 +215,7 @@ class TermsComputer:
         self.masks = _read_only(masks)
         self.data = model.createData()
         self._offsets: dict[bytes, np.ndarray] = {}  # normals -> (4, 3) d = -r n per foot
+        self._no_offsets = _read_only(np.zeros((4, 3)))  # the foot centres themselves
 
     @property
     def data(self) -> pin.Data:
@@ -272,7 +243,8 @@ class TermsComputer:
         centres, FEET order), world: one `computeJointJacobians` and one compiled call
         instead of a frame velocity call per foot."""
         pin.computeJointJacobians(self.model, self._data, q)
-        return compute_foot_centres(self.addresses, v, self.local, self.masks)
+        return compute_contact_kinematics(self.addresses, v, self.local, self.masks,
+                                          self._no_offsets)[:8]
 
     def contact_kinematics(self, q: np.ndarray, v: np.ndarray, normals: dict[str, np.ndarray]
                            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
