@@ -165,12 +165,14 @@ def test_nullspaces_Mg_and_tau_u_stage_by_stage(stages):
 
 
 def test_estimate_stage_by_stage():
-    """Eq. (21) and its filter over a few ticks: the compiled `EstimatorState` and the
-    reference's evolve alike, and reset / load / store carry the state between them."""
+    """Eq. (21) and its filter over a few ticks: the compiled state record and the
+    reference's `EstimatorState` evolve alike, and reset / load / store carry the state
+    between them."""
     rng = np.random.default_rng(5)
     for d in (6, 3):
         state = ref_est.EstimatorState(d)
-        fast_state = structs.EstimatorState(d)
+        record = structs.new_estimator_state(d)
+        fast_state = record[0]
         K, D, Lambda = np.diag(rng.uniform(100, 900, d)), np.eye(d) * 40, np.eye(d) * 30
         for _ in range(4):
             vel, err, err_dot, acc_des = (rng.normal(size=d) for _ in range(4))
@@ -184,13 +186,13 @@ def test_estimate_stage_by_stage():
                       ref_est.estimate_fext(K, D, Lambda, err, err_dot, acc, acc_des, use),
                       "estimate_fext")
         copy = ref_est.EstimatorState(d)
-        structs.load_state(fast_state, copy)
+        structs.load_state(record, copy)
         assert copy.has_prev and np.allclose(copy.prev_vel, state.prev_vel)
-        structs.reset_state(fast_state)
-        assert not fast_state.has_prev and not np.any(fast_state.acc)
-        structs.store_state(state, fast_state)
-        np.testing.assert_array_equal(fast_state.acc, state.acc)
-        assert fast_state.has_prev
+        structs.reset_state(record)
+        assert not record["has_prev"][0] and not np.any(record["acc"])
+        structs.store_state(state, record)
+        np.testing.assert_array_equal(record["acc"][0], state.acc)
+        assert record["has_prev"][0]
 
 
 def test_prediction_stage_by_stage(stages):

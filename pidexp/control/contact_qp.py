@@ -21,7 +21,9 @@ from typing import NamedTuple
 
 import numpy as np
 import qpsolvers
+from numba import njit
 
+from pidexp.control.fast.linalg import OPTS
 from pidexp.control.qp_solvers import (
     SOLVER_ERRORS,
     QPTolerance,
@@ -82,6 +84,27 @@ def cone_usage(force: np.ndarray, frame: np.ndarray, mu: float) -> float:
     return cone_usages(np.asarray(force)[None], np.asarray(frame)[None], mu)[0]
 
 
+def contact_data_size(n: int, k: int, m: int) -> int:
+    """The length of a `ContactQP`'s `data` buffer (`cone_and_prediction`)."""
+    return 5 * m * k + 5 * m + k + k * k + n * k
+
+
+@njit(**OPTS)
+def cone_and_prediction(data, n, k, m):
+    """Views of a `ContactQP`'s buffer, in this order: A (5m, k), b (5m,), eta (k,),
+    R (k, k), tau_map (n, k) (row-major)."""
+    A = data[: 5 * m * k].reshape((5 * m, k))
+    o = 5 * m * k
+    b = data[o : o + 5 * m]
+    o += 5 * m
+    eta = data[o : o + k]
+    o += k
+    R = data[o : o + k * k].reshape((k, k))
+    o += k * k
+    tau_map = data[o : o + n * k].reshape((n, k))
+    return A, b, eta, R, tau_map
+
+
 class ContactQP:
     """Eq. (25) of one stance set: the constant parts (cones, slack cost) made once, the
     tick's data (eta, R, tau_map and from them H, q, G, h) updated in place, and the
@@ -91,8 +114,13 @@ class ContactQP:
         m = len(frames)
         k = 3 * m
         self.frames, self.cone, self.k, self.m = frames, cone, k, m
-        self.A = np.zeros((5 * m, k))  # (5m, k) block-diagonal cone rows, A lambda <= b
-        self.b = np.zeros(5 * m)
+        # the cone rows and this tick's prediction in one buffer (`cone_and_prediction`):
+        # the compiled tick reads and writes them through one argument
+        self.data = np.zeros(contact_data_size(n, k, m))
+        self.A, self.b, self.eta, self.R, self.tau_map = cone_and_prediction(self.data, n, k, m)
+        # A (5m, k) block-diagonal cone rows, A lambda <= b (5m,); eta (k,) the predicted
+        # contact force at F_c = 0 [N]; R (k, k) with rho = R F_c; tau_map (n, k) with
+        # tau_c = tau_map F_c
         self.T = np.zeros((2 * m, k))  # (2m, k) tangential rows of the contact frames
         for i, frame in enumerate(frames):
             A, b = cone_rows(frame, cone)
@@ -101,9 +129,6 @@ class ContactQP:
             self.T[2 * i : 2 * i + 2, 3 * i : 3 * i + 3] = frame[:2]
         for a in (self.A, self.b, self.T):
             a.setflags(write=False)
-        self.eta = np.zeros(k)  # (k,) predicted contact force at F_c = 0 [N]
-        self.R = np.zeros((k, k))  # (k, k) rho = R F_c
-        self.tau_map = np.zeros((n, k))  # (n, k) tau_c = tau_map F_c
         self.H = np.zeros((k + m, k + m))
         self.H[k:, k:] = 2.0 * slack_weight * np.eye(m)
         self.q = np.zeros(k + m)

@@ -28,11 +28,10 @@ from pidexp.control.controller import (
 from pidexp.control.fast import tick as kernel
 from pidexp.control.fast.contact_qp import build_contact_qp
 from pidexp.control.fast.structs import (
-    EstimatorState,
-    StancePlan,
-    TickSettings,
     load_state,
+    new_estimator_state,
     reset_state,
+    settings_dtype,
     store_state,
 )
 from pidexp.control.fast.terms import TermsComputer
@@ -54,28 +53,31 @@ class _Stance(NamedTuple):
     normals: dict  # the References.normals it was made for
     arrays: tuple  # their arrays, FEET order
     rows: np.ndarray  # FEET indices of the stance feet
+    contact_offsets: np.ndarray  # (4, 3) d = -r n per foot, FEET order
     qp: ContactQP  # Eq. (25) of this stance (its A, b also tell whether F_c = 0 solves it)
-    plan: StancePlan  # the same for the compiled tick (the QP's arrays shared)
     zero_force: np.ndarray  # (k,) F_c = 0, read-only: the QP's answer when it is skipped
 
 
 def tick_settings(settings: ControllerSettings, robot: PinocchioRobot, terms: TermsComputer,
-                  alpha: float, nullspace_basis: bool, offsets: np.ndarray) -> TickSettings:
-    """The compiled tick's settings."""
-    f = np.ascontiguousarray
-    return TickSettings(
-        K_torso=f(settings.torso.K, float), D_torso=f(settings.torso.D, float),
-        K_swing=f(settings.swing.K, float), D_swing=f(settings.swing.D, float),
-        alpha=float(alpha), dt=float(settings.dt),
-        use_acceleration=bool(settings.estimator_acceleration),
-        consistent_nullspace=bool(settings.consistent_nullspace),
-        consistent_prediction=bool(settings.consistent_prediction),
-        use_fext_hat=bool(settings.use_fext_hat),
-        constrained_space=bool(settings.constrained_space),
-        tangential_weight=float(settings.tangential_weight),
-        nullspace_basis=bool(nullspace_basis), effort_limit=f(robot.effort_limit, float),
-        local=f(terms.local), masks=f(terms.masks), offsets=offsets,
-    )
+                  alpha: float, nullspace_basis: bool, offsets: np.ndarray) -> np.ndarray:
+    """The compiled tick's (1,) settings record (read-only)."""
+    rec = np.zeros(1, settings_dtype(terms.model.nv, offsets.shape[0]))
+    rec["K_torso"], rec["D_torso"] = settings.torso.K, settings.torso.D
+    rec["K_swing"], rec["D_swing"] = settings.swing.K, settings.swing.D
+    rec["alpha"], rec["dt"] = alpha, settings.dt
+    rec["use_acceleration"] = settings.estimator_acceleration
+    rec["consistent_nullspace"] = settings.consistent_nullspace
+    rec["consistent_prediction"] = settings.consistent_prediction
+    rec["use_fext_hat"] = settings.use_fext_hat
+    rec["constrained_space"] = settings.constrained_space
+    rec["nullspace_basis"] = nullspace_basis
+    rec["tangential_weight"] = settings.tangential_weight
+    rec["effort_limit"] = robot.effort_limit
+    rec["local"] = terms.local
+    rec["offsets"] = offsets
+    rec["status_off"], rec["status_skipped"] = _CODE["off"], _CODE["skipped"]
+    rec.setflags(write=False)
+    return rec
 
 
 class FastHierarchicalController(HierarchicalController):
@@ -91,14 +93,13 @@ class FastHierarchicalController(HierarchicalController):
                                   for name in kernel.KERNEL_SIGNALS], dtype=np.int64)
         self.tick_settings = tick_settings(settings, robot, self.fast_terms, self.est_torso.alpha,
                                            self.nullspace_basis, self._offsets)
-        self.est_torso_state = EstimatorState(settings.torso.dim)
-        self.est_swing_state = EstimatorState(settings.swing.dim)
+        self.est_torso_state = new_estimator_state(settings.torso.dim)
+        self.est_swing_state = new_estimator_state(settings.swing.dim)
         self._stances: dict[tuple, _Stance] = {}
         self._tau_u = self.layout.slices["tau_u"]
         self._tau_joints = self.layout.slices["tau_joints"]
         self._timing = [self.layout.slices[name].start for name in TIMING]
         self._status = self.layout.slices["qp_status"].start
-        self._iterations = self.layout.slices["qp_iterations"].start
         z3 = np.zeros(3)
         self._no_swing = (z3, z3, z3)
         self._absent = self.layout.new_values()  # a tick's values before it writes them
@@ -134,13 +135,12 @@ class FastHierarchicalController(HierarchicalController):
                     and a3 is normals[_F3]):
                 return stance
         rows = np.array([FEET.index(leg) for leg in ref.stance], dtype=np.int64)
-        qp = self.contact_qp(ref)
-        plan = StancePlan(rows=rows, contact_offsets=self.fast_terms.offsets(normals),
-                          cone_A=qp.A, cone_b=qp.b, eta=qp.eta, tau_c_map=qp.tau_map, R=qp.R)
+        rows.setflags(write=False)
         zero_force = np.zeros(3 * len(ref.stance))
         zero_force.setflags(write=False)
         stance = _Stance(normals=normals, arrays=tuple(normals[leg] for leg in FEET), rows=rows,
-                         qp=qp, plan=plan, zero_force=zero_force)
+                         contact_offsets=self.fast_terms.offsets(normals),
+                         qp=self.contact_qp(ref), zero_force=zero_force)
         self._stances[(ref.stance, id(normals))] = stance
         return stance
 
@@ -162,17 +162,16 @@ class FastHierarchicalController(HierarchicalController):
         p_des, R_des = ref.torso.pos
         values = self._absent.copy()
         result = kernel.tick(
-            ft.addresses, v, self.tick_settings, self.est_torso_state, self.est_swing_state,
-            stance.plan, swing_row, ref.gravity_scale, p_des, R_des, ref.torso.vel,
-            ref.torso.acc, pos_1, vel_1, acc_1, values, self.kernel_stop,
+            ft.addresses, v, self.tick_settings, ft.masks, self.est_torso_state,
+            self.est_swing_state, stance.rows, stance.contact_offsets, swing_row,
+            ref.gravity_scale, p_des, R_des, ref.torso.vel, ref.torso.acc, pos_1, vel_1, acc_1,
+            qp.data, values, self.kernel_stop,
         )
         if result == kernel.FAILED:
             raise _Singular
         t2 = t3 = t4 = time.perf_counter()
-        if result == kernel.DONE:
-            status = "skipped" if s.constrained_space else "off"
+        if result == kernel.DONE:  # qp_status and its iterations written by the tick
             if s.constrained_space:
-                values[self._iterations] = 0.0
                 self._last_F_c[ref.stance] = stance.zero_force
         else:
             build_contact_qp(qp.eta, qp.R, qp.tau_map, qp.A, qp.b, qp.T, s.epsilon,
@@ -187,7 +186,7 @@ class FastHierarchicalController(HierarchicalController):
             kernel.assemble_output(values, self._offsets, stance.rows, values[self._tau_u].copy(),
                                    qp.tau_map, qp.eta, qp.R, F_c, slack,
                                    self.robot.effort_limit)
-        values[self._status] = _CODE[status]
+            values[self._status] = _CODE[status]
         t5 = time.perf_counter()
         dyn, tasks, est, build, solve, total = self._timing
         values[dyn] = (t1 - t0) * 1e6  # pinocchio; the compiled rest is in tasks_us

@@ -1,5 +1,5 @@
 """`pidexp.control.estimator`, compiled: Eq. (21) and its filter, on the state of
-`pidexp.control.fast.structs.EstimatorState` (the reference's fields)."""
+a `pidexp.control.fast.structs.estimator_dtype` record (the reference's fields)."""
 
 from __future__ import annotations
 

@@ -2,9 +2,10 @@
 eta, calling the stage functions of `pidexp.control.fast` in the order of the reference's
 `HierarchicalController.step`.
 
-Settings, each estimator's state and each stance's data travel in the typed
-structures of `pidexp.control.fast.structs`; the results are written into the tick's
-`values` (the controller's `SignalLayout`) at the offsets of `KERNEL_SIGNALS`. Separate compiled calls from Python cost ~1 us each, so the stages
+The settings and each estimator's state travel in the typed records of
+`pidexp.control.fast.structs`, a stance's cone rows and its prediction of the tick in
+its `ContactQP`'s buffer; the results are written into the tick's `values` (the
+controller's `SignalLayout`) at the offsets of `KERNEL_SIGNALS`. Separate compiled calls from Python cost ~1 us each, so the stages
 run inside one call; `stop` cuts the work short after a stage for `pidexp bench`.
 """
 
@@ -13,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from pidexp.control.contact_qp import cone_and_prediction
 from pidexp.control.fast.contact_qp import zero_force_is_optimal
 from pidexp.control.fast.estimator import estimate_fext, filter_task_acceleration, store_filter
 from pidexp.control.fast.linalg import OPTS, mtv, mv
@@ -44,9 +46,10 @@ FAILED, DONE, NEEDS_QP = 0, 1, 2  # what `tick` returns
 
 # The signals `tick` and `assemble_output` write, in the order of their offsets.
 KERNEL_SIGNALS = ("tau_joints", "tau", "tau_u", "tau_c", "F_1", "F_2", "fext_hat",
-                  "fext_hat_swing", "eta", "contact_force", "F_c", "slack", "gravity_norm")
+                  "fext_hat_swing", "eta", "contact_force", "F_c", "slack", "gravity_norm",
+                  "qp_status", "qp_iterations")
 _TAU_JOINTS, _TAU, _TAU_U, _TAU_C, _F_1, _F_2, _FEXT, _FEXT_SWING, _ETA, _LAMBDA, _F_C, \
-    _SLACK, _GRAVITY = range(len(KERNEL_SIGNALS))
+    _SLACK, _GRAVITY, _STATUS, _ITERATIONS = range(len(KERNEL_SIGNALS))
 
 
 @njit(**OPTS)
@@ -60,9 +63,14 @@ def assemble_output(values, offsets, stance_rows, tau_u, tau_c_map, eta, R, F_c,
                     effort_limit):
     """tau = tau_u + tau_c with tau_c = M_g J_c^T F_c, the predicted lambda = eta - R F_c,
     and the joint torques clipped to `effort_limit`, written into `values`."""
+    _write_output(values, offsets, stance_rows, tau_u, mv(tau_c_map, F_c), eta,
+                  eta - mv(R, F_c), F_c, slack, effort_limit)
+
+
+@njit(**OPTS)
+def _write_output(values, offsets, stance_rows, tau_u, tau_c, eta, lam, F_c, slack,
+                  effort_limit):
     n = tau_u.shape[0]
-    tau_c = mv(tau_c_map, F_c)
-    lam = eta - mv(R, F_c)
     for i in range(n):
         values[offsets[_TAU_U] + i] = tau_u[i]
         values[offsets[_TAU_C] + i] = tau_c[i]
@@ -80,28 +88,30 @@ def assemble_output(values, offsets, stance_rows, tau_u, tau_c_map, eta, R, F_c,
 
 
 @njit(**OPTS)
-def tick(addresses, v, settings, est_torso, est_swing, plan, swing_row, gravity_scale,
-         p_des, R_des, vel_des_2, acc_des_2, pos_des_1, vel_des_1, acc_des_1, values,
-         stop=FULL):
+def tick(addresses, v, settings, masks, est_torso, est_swing, stance_rows, contact_offsets,
+         swing_row, gravity_scale, p_des, R_des, vel_des_2, acc_des_2, pos_des_1, vel_des_1,
+         acc_des_1, qp_data, values, stop=FULL):
     """The tick after pinocchio's `computeAllTerms` (its arrays at `addresses`).
 
-    settings: `TickSettings`; est_torso, est_swing: `EstimatorState`s (updated on
-    success only); plan: the stance's `StancePlan`; swing_row: FEET index of the swing
-    foot or -1; p_des (3,), R_des (3, 3) and vel/acc_des_2 (6,): the torso's reference;
-    pos/vel/acc_des_1 (3,): the swing foot's. Writes tau_u, F_1, F_2, the estimates and
-    the gravity term into `values`; returns DONE when no solver is needed (the output
-    assembled with F_c = 0), NEEDS_QP with eta, tau_c_map and R in the plan's arrays,
-    FAILED when a factorisation fails (nothing kept).
+    settings: the (1,) `settings_dtype` record; masks (5, n): the columns of the
+    supporting chain of each foot frame and the base (`TermsComputer.masks`);
+    est_torso, est_swing: (1,) `estimator_dtype` records, updated on success only;
+    stance_rows: FEET index of each stance foot; contact_offsets (4, 3): d = -r n per
+    foot; swing_row: FEET index of the swing foot or -1; p_des (3,), R_des (3, 3),
+    vel/acc_des_2 (6,): the torso's reference; pos/vel/acc_des_1 (3,): the swing foot's;
+    qp_data: the stance's `ContactQP.data` (`cone_and_prediction`). Writes tau_u, F_1,
+    F_2, the estimates and the gravity term into `values`; returns DONE when no solver
+    is needed (the output assembled with F_c = 0), NEEDS_QP with eta, tau_c_map and R in
+    qp_data, FAILED when a factorisation fails (nothing kept).
     """
     if stop == ENTRY:
         return FAILED
-    s = settings
+    s = settings[0]
     offsets = s.offsets
-    stance_rows = plan.rows
     n = v.shape[0]
     M_upper, J, dJ, nle, g_full, rots, trans = pinocchio_arrays(addresses, n)
     M, foot_pos, J_feet, drift_feet, base_pos, base_rot, J_2, drift_2 = compute_robot_terms(
-        M_upper, J, dJ, v, rots, trans, s.local, s.masks, plan.contact_offsets
+        M_upper, J, dJ, v, rots, trans, s.local, masks, contact_offsets
     )
     if stop == TERMS:
         return FAILED
@@ -117,7 +127,7 @@ def tick(addresses, v, settings, est_torso, est_swing, plan, swing_row, gravity_
     if not ok:
         return FAILED
     P = compute_P(J_c, Jc_T_pinv)
-    leg_cols, legs = leg_columns(s.masks, stance_rows)
+    leg_cols, legs = leg_columns(masks, stance_rows)
     W, ok = compute_Mc_inv_P(M, J_c, leg_cols, legs and s.nullspace_basis)
     if not ok:
         return FAILED
@@ -170,7 +180,7 @@ def tick(addresses, v, settings, est_torso, est_swing, plan, swing_row, gravity_
     if stop == ADMISSIBLE:
         return FAILED
 
-    acc_2 = filter_task_acceleration(est_torso, vel_2, s.alpha, s.dt)
+    acc_2 = filter_task_acceleration(est_torso[0], vel_2, s.alpha, s.dt)
     fext_2 = estimate_fext(s.K_torso, s.D_torso, Lambda_2, err_2, err_dot_2, acc_2, acc_des_2,
                            s.use_acceleration)
     Jx_F = np.zeros(n)
@@ -179,7 +189,7 @@ def tick(addresses, v, settings, est_torso, est_swing, plan, swing_row, gravity_
     acc_1 = np.zeros(n1)
     fext_1 = np.zeros(n1)
     if swing:
-        acc_1 = filter_task_acceleration(est_swing, vel_1, s.alpha, s.dt)
+        acc_1 = filter_task_acceleration(est_swing[0], vel_1, s.alpha, s.dt)
         fext_1 = estimate_fext(s.K_swing, s.D_swing, Lambda_1, err_1, err_dot_1, acc_1,
                                acc_des_1, s.use_acceleration)
         if s.use_fext_hat:
@@ -189,24 +199,28 @@ def tick(addresses, v, settings, est_torso, est_swing, plan, swing_row, gravity_
 
     eta = predict_contact_force(M, h, P, W, Jc_T_pinv, tau_u, Jx_F, Pdq,
                                 s.consistent_prediction)
-    store_filter(est_torso, vel_2, acc_2)
+    store_filter(est_torso[0], vel_2, acc_2)
     if swing:
-        store_filter(est_swing, vel_1, acc_1)
+        store_filter(est_swing[0], vel_1, acc_1)
         _put(values, offsets[_F_1], F_1)
         _put(values, offsets[_FEXT_SWING], fext_1)
     _put(values, offsets[_F_2], F_2)
     _put(values, offsets[_FEXT], fext_2)
     values[offsets[_GRAVITY]] = gravity_norm
     k = 3 * m
-    if not s.constrained_space or zero_force_is_optimal(eta, plan.cone_A, plan.cone_b,
+    cone_A, cone_b, qp_eta, qp_R, qp_tau_c_map = cone_and_prediction(qp_data, n, k, m)
+    if not s.constrained_space or zero_force_is_optimal(eta, cone_A, cone_b,
                                                          s.tangential_weight):
-        assemble_output(values, offsets, stance_rows, tau_u, np.zeros((n, k)), eta,
-                        np.zeros((k, k)), np.zeros(k), np.zeros(m), s.effort_limit)
+        zero = np.zeros(k)
+        _write_output(values, offsets, stance_rows, tau_u, np.zeros(n), eta, eta, zero,
+                      np.zeros(m), s.effort_limit)
+        values[offsets[_STATUS]] = s.status_skipped if s.constrained_space else s.status_off
+        if s.constrained_space:
+            values[offsets[_ITERATIONS]] = 0.0
         return DONE
     tau_c_map = compute_tau_c_map(M_g, J_c)
-    R = compute_rho_map(M, W, Jc_T_pinv, tau_c_map, s.consistent_prediction)
-    plan.eta[:] = eta
-    plan.tau_c_map[:] = tau_c_map
-    plan.R[:] = R
+    qp_eta[:] = eta
+    qp_tau_c_map[:] = tau_c_map
+    qp_R[:] = compute_rho_map(M, W, Jc_T_pinv, tau_c_map, s.consistent_prediction)
     _put(values, offsets[_TAU_U], tau_u)
     return NEEDS_QP
