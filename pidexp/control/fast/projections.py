@@ -49,10 +49,20 @@ def compute_contact_pinv(J_c):
 
 @njit(**OPTS)
 def compute_P(J_c, Jc_T_pinv):
-    """P = I - J_c^+ J_c = I - J_c^T (J_c^T)^+ (n, n) (Section II-A)."""
-    P = -t_mm(J_c, Jc_T_pinv)
-    for i in range(P.shape[0]):
+    """P = I - J_c^+ J_c = I - J_c^T (J_c^T)^+ (n, n) (Section II-A); symmetric, so each
+    entry above the diagonal is computed once (zero entries of J_c skipped)."""
+    k, n = J_c.shape
+    P = np.zeros((n, n))
+    for r in range(k):
+        for i in range(n):
+            a = J_c[r, i]
+            if a != 0.0:
+                for j in range(i, n):
+                    P[i, j] -= a * Jc_T_pinv[r, j]
+    for i in range(n):
         P[i, i] += 1.0
+        for j in range(i + 1, n):
+            P[j, i] = P[i, j]
     return P
 
 
