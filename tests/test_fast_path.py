@@ -318,3 +318,28 @@ def test_fast_output_is_a_control_output_of_the_declared_signals(tight, data):
         assert np.isnan(out.signal("F_1")).all() == (refs.swing_leg is None)
         with pytest.raises(KeyError):
             out.signal("no_such_signal")
+
+
+def test_a_new_pinocchio_data_is_read_where_it_is():
+    """The compiled terms read pinocchio's arrays by address: replacing the terms'
+    `data` takes the new one's addresses (the old one can be freed), and the terms and
+    the tick stay those of the reference."""
+    from pidexp.control.fast.terms import TermsComputer as FastTerms
+    from pidexp.control.dynamics import TermsComputer
+
+    sim = _sim(FOUR)
+    fast = FastTerms(sim.robot)
+    old = fast.addresses.copy()
+    fast.data = sim.robot.model.createData()
+    assert not np.array_equal(fast.addresses, old)
+    q, v = sim.world.state()
+    normals = sim.scenario.references(0.0).normals
+    a, b = TermsComputer(sim.robot).compute(q, v, normals), fast.compute(q, v, normals)
+    for name in ("M", "h", "J_base", "drift_base"):
+        np.testing.assert_allclose(getattr(b, name), getattr(a, name), rtol=0, atol=1e-11)
+    controller = FastHierarchicalController(sim.robot, _settings(sim))
+    controller.fast_terms.data = sim.robot.model.createData()
+    refs = sim.scenario.references(0.0)
+    ref_out = reference.HierarchicalController(sim.robot, _settings(sim)).step(q, v, refs)
+    np.testing.assert_allclose(controller.step(q, v, refs).signal("tau_u"),
+                               ref_out.signal("tau_u"), rtol=0, atol=EXACT)

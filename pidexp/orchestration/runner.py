@@ -266,6 +266,9 @@ def tick_record(
     timing = {name: signal(name).item() for name in TIMING}
     status = out.label("qp_status") if "qp_status" in out.layout else "off"
     row["qp_status"] = status
+    for name in _QP_RESIDUALS:  # blank where no solver ran this tick
+        value = signal(name).item()
+        row[name] = value if value == value else None
     row["qp_us"] = timing["qp_build_us"] + timing["qp_solve_us"]
     row["tick_us"] = timing["tick_us"]
     rows = [FEET.index(leg) for leg in ref.stance]
@@ -335,8 +338,10 @@ def _leg_columns(
     return cells, contact_msg
 
 
+_QP_RESIDUALS = ("qp_primal_residual", "qp_dual_residual", "qp_duality_gap", "qp_iterations")
 # The shapes of the signals the log reads, for a controller that does not declare one
-_LOGGED = {"tau": (18,), "tau_u": (18,), "tau_c": (18,), "F_1": (3,), "F_2": (6,),
+_LOGGED = {**dict.fromkeys(_QP_RESIDUALS, ()),
+           "tau": (18,), "tau_u": (18,), "tau_c": (18,), "F_1": (3,), "F_2": (6,),
            "fext_hat": (6,), "fext_hat_swing": (3,), "eta": (4, 3), "contact_force": (4, 3),
            "F_c": (4, 3), "slack": (4,), "gravity_norm": (), **dict.fromkeys(TIMING, ())}
 
