@@ -38,36 +38,38 @@ def cholesky(A):
 
 @njit(**OPTS)
 def cho_solve(L, B):
-    """A⁻¹ B for A = L Lᵀ; B is (n, m). Row operations, so the inner loops run along rows
-    (indexed in place: a row view per step costs more than its arithmetic)."""
-    X = lower_solve(L, B)  # L Y = B
-    n, m = B.shape
-    for i in range(n - 1, -1, -1):  # Lᵀ X = Y
-        for k in range(i + 1, n):
-            f = L[k, i]
-            for c in range(m):
-                X[i, c] -= f * X[k, c]
-        f = 1.0 / L[i, i]
-        for c in range(m):
-            X[i, c] *= f
+    """A⁻¹ B for A = L Lᵀ; B is (n, m): L Y = B, then Lᵀ X = Y."""
+    X = B.copy()
+    _substitute(L, X, False)
+    _substitute(L, X, True)
     return X
+
 
 @njit(**OPTS)
 def lower_solve(L, B):
     """L⁻¹ B for a lower-triangular L; B is (n, m)."""
-    n, m = B.shape
-    X = np.empty((n, m))
-    for i in range(n):
-        for c in range(m):
-            X[i, c] = B[i, c]
-        for k in range(i):
-            f = L[i, k]
+    X = B.copy()
+    _substitute(L, X, False)
+    return X
+
+
+@njit(**OPTS)
+def _substitute(L, X, transposed):
+    """X <- L⁻¹ X (forward substitution) or, `transposed`, X <- L⁻ᵀ X (backward: Lᵀ's
+    row i is L's column i), in place. Row operations, so the inner loops run along rows
+    (indexed in place: a row view per step costs more than its arithmetic)."""
+    n, m = X.shape
+    for step in range(n):
+        i = n - 1 - step if transposed else step
+        for done in range(step):  # the rows already solved
+            k = n - 1 - done if transposed else done
+            f = L[k, i] if transposed else L[i, k]
             for c in range(m):
                 X[i, c] -= f * X[k, c]
         f = 1.0 / L[i, i]
         for c in range(m):
             X[i, c] *= f
-    return X
+
 
 @njit(**OPTS)
 def gram(V):
@@ -106,6 +108,7 @@ def mtv(A, x):
             y[j] += A[k, j] * a
     return y
 
+
 @njit(**OPTS)
 def mm(A, B):
     """A @ B in i-k-j order (the inner loop runs along rows of B and of the result);
@@ -121,6 +124,7 @@ def mm(A, B):
                     C[i, j] += a * B[k, j]
     return C
 
+
 @njit(**OPTS)
 def mm_t(A, B):
     """A @ Bᵀ: dot products of the rows of A and B."""
@@ -134,6 +138,7 @@ def mm_t(A, B):
                 acc += A[i, k] * B[j, k]
             C[i, j] = acc
     return C
+
 
 @njit(**OPTS)
 def t_mm(A, B):

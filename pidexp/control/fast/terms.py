@@ -24,37 +24,39 @@ N_FRAMES = 5  # the four foot frames (FEET order), then the base frame
 
 
 @njit(**OPTS)
+def _chain_twist(J, v, mask):
+    """(J v) over the columns of one frame's supporting chain: the linear part at the world
+    origin, then the angular part, as six scalars (a small array per vector costs more
+    than the arithmetic). With dJ for J: the acceleration at q-dd = 0."""
+    u0 = u1 = u2 = w0 = w1 = w2 = 0.0
+    for j in range(J.shape[1]):
+        if mask[j]:
+            vj = v[j]
+            u0 += J[0, j] * vj
+            u1 += J[1, j] * vj
+            u2 += J[2, j] * vj
+            w0 += J[3, j] * vj
+            w1 += J[4, j] * vj
+            w2 += J[5, j] * vj
+    return u0, u1, u2, w0, w1, w2
+
+
+@njit(**OPTS)
 def _point(J, dJ, v, mask, p_frame, p_point):
     """Jacobian and drift (J-dot q-dot, q-dd = 0) of a point p_point that moves with the
     frame at p_frame in translation only (a world-fixed offset, as the foot sphere's
-    lowest point): drift = a_frame + alpha x (p_point - p_frame). Scalar accumulators:
-    a small array per vector cost more than the arithmetic."""
+    lowest point): drift = a_frame + alpha x (p_point - p_frame)."""
     n = J.shape[1]
     Jp = np.zeros((3, n))
     px, py, pz = p_point[0], p_point[1], p_point[2]
-    w0 = w1 = w2 = 0.0  # omega
-    b0 = b1 = b2 = 0.0  # alpha
-    u0 = u1 = u2 = 0.0  # origin-based linear velocity of the supporting chain
-    c0 = c1 = c2 = 0.0  # its acceleration
     for j in range(n):
         if mask[j]:
             a0, a1, a2 = J[3, j], J[4, j], J[5, j]
             Jp[0, j] = J[0, j] - (py * a2 - pz * a1)
             Jp[1, j] = J[1, j] - (pz * a0 - px * a2)
             Jp[2, j] = J[2, j] - (px * a1 - py * a0)
-            vj = v[j]
-            w0 += a0 * vj
-            w1 += a1 * vj
-            w2 += a2 * vj
-            b0 += dJ[3, j] * vj
-            b1 += dJ[4, j] * vj
-            b2 += dJ[5, j] * vj
-            u0 += J[0, j] * vj
-            u1 += J[1, j] * vj
-            u2 += J[2, j] * vj
-            c0 += dJ[0, j] * vj
-            c1 += dJ[1, j] * vj
-            c2 += dJ[2, j] * vj
+    u0, u1, u2, w0, w1, w2 = _chain_twist(J, v, mask)  # velocity at the origin, omega
+    c0, c1, c2, b0, b1, b2 = _chain_twist(dJ, v, mask)  # its acceleration, alpha
     fx, fy, fz = p_frame[0], p_frame[1], p_frame[2]
     f0 = u0 - (fy * w2 - fz * w1)  # v_frame = vel - p_frame x omega
     f1 = u1 - (fz * w0 - fx * w2)
@@ -169,16 +171,7 @@ def compute_contact_kinematics(addresses, v, local, masks, offsets):
     out = np.empty((13, 3))
     for f in range(4):
         c = mv(rots[f], local[f]) + trans[f]
-        u0 = u1 = u2 = w0 = w1 = w2 = 0.0
-        for j in range(n):
-            if masks[f, j]:
-                vj = v[j]
-                u0 += J[0, j] * vj
-                u1 += J[1, j] * vj
-                u2 += J[2, j] * vj
-                w0 += J[3, j] * vj
-                w1 += J[4, j] * vj
-                w2 += J[5, j] * vj
+        u0, u1, u2, w0, w1, w2 = _chain_twist(J, v, masks[f])
         p = c + offsets[f]
         out[f] = p
         out[4 + f, 0] = u0 + (w1 * p[2] - w2 * p[1])  # origin-based J v at the point p
