@@ -28,6 +28,7 @@ from pidexp.control.registry import controller_settings
 from pidexp.control.tasks import TaskReference
 from pidexp.model.robot import FEET
 from pidexp.orchestration.runner import Simulation, run_variant
+from pidexp.tools.bench_loop import bench_data_path
 
 PARTS = {  # bench key -> the controller's timing signals summed
     "dynamics": ("dynamics_us",),
@@ -334,6 +335,7 @@ def run_bench(
             }
             for name, data in LOOPS.items()
         }
+        result["data_path"] = bench_data_path(loop_duration)  # issue 15's loop numbers
         run = result["loop"]["standing_2s"]["fast"]  # the loops' fast runs, not run again
         result["runs_per_minute"] = {
             "experiment": f"standing {run['simulated_s']:g} s, fast path, one worker",

@@ -22,8 +22,6 @@ OWNED_ELSEWHERE = {
     # Over MAX_LINES, split by the engineers who rewrite them next (issue 16):
     "pidexp/bench.py": "kernel: the QP benchmarks (item 6)",
     "pidexp/orchestration/runner.py": "kernel: the Controller interface (item 3)",
-    "pidexp/log/record.py": "the tick log's rewrite onto pandas / mcap (STYLE.md)",
-    "pidexp/log/foxglove.py": "the tick log's rewrite onto pandas / mcap (STYLE.md)",
 }
 
 
