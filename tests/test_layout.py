@@ -20,8 +20,6 @@ PACKAGE = ROOT / "pidexp"
 MAX_LINES = 400
 OWNED_ELSEWHERE = {
     # Over MAX_LINES, split by the engineers who rewrite them next (issue 16):
-    "pidexp/control/kernel.py": "kernel: the fast path as named equations (item 1)",
-    "pidexp/control/fast.py": "kernel: the fast path as named equations (item 1)",
     "pidexp/bench.py": "kernel: the QP benchmarks (item 6)",
     "pidexp/orchestration/runner.py": "kernel: the Controller interface (item 3)",
 }

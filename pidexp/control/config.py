@@ -142,6 +142,9 @@ class EstimatorConfig(_Model):
 
 
 class ControllerConfig(_Model):
+    # which controller runs (pidexp.control.registry.CONTROLLERS); the keys below configure
+    # the paper's hierarchical controller
+    kind: Literal["hierarchical"] = "hierarchical"
     mu: PosReal = 0.6  # the QP's friction coefficient (derived when mu_fraction is given)
     # the QP's mu as a fraction of the floor's (sim.friction): mu = mu_fraction * sim.friction,
     # set by ExperimentConfig; a config then gives no mu (and its dump holds none)
@@ -156,8 +159,10 @@ class ControllerConfig(_Model):
     constrained_space: StrictBool = True
     nullspace: Literal["consistent", "printed"] = "consistent"
     contact_prediction: Literal["consistent", "printed"] = "consistent"
-    solver: StrictStr = "piqp"
-    # fast: pidexp.control.fast (Cholesky solves, kept piqp problem; the same results to 1e-9,
+    # the contact QP's solver (pidexp.control.qp_solvers): daqp is the fastest that meets
+    # the QP tolerance on the controller's own QPs (pidexp bench); piqp, proxqp, any qpsolvers name
+    solver: StrictStr = "daqp"
+    # fast: pidexp.control.fast (the compiled stages; the same results to 1e-9,
     # tests/test_fast_path.py); false runs the reference implementation of pidexp.control
     fast: StrictBool = True
     torso: TorsoImpedance = TorsoImpedance()

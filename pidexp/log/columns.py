@@ -1,8 +1,9 @@
 """The tick log: declared signals in preallocated columns, filled a row per tick.
 
 Every producer of a run (the world's state and contacts, the scenario's references and
-gait, the disturbances, the controller) declares the signals it logs (`Signal`: name,
-shape, unit, meaning; labels for a categorical one) in a `Group`. A `TickLog` lays all
+gait, the disturbances, the controller) declares the signals it logs (`Signal` of
+`pidexp.control.interface`: name, shape, unit, meaning; labels for a categorical one) in
+a `Group`. A `TickLog` lays all
 groups out side by side in one float64 row and keeps a block of rows (`BLOCK_TICKS`),
 NaN-filled: each tick, producers copy their vectors into the row's views (one
 assignment per signal). When the block is full, the sinks (the CSV and MCAP writers)
@@ -20,25 +21,10 @@ from typing import NamedTuple
 
 import numpy as np
 
+from pidexp.control.interface import Signal  # the one declared-signal type (a controller's too)
+
 BLOCK_TICKS = 256  # rows per block: what a sink writes at once (0.64 s at 400 Hz)
 FLAG = ("false", "true")  # the labels of a flag (a 0/1 signal)
-
-
-class Signal(NamedTuple):
-    """One logged signal: a float64 array of a fixed shape per tick.
-
-    The same fields as `pidexp.control.interface.Signal`, which a controller declares;
-    the log takes either."""
-
-    name: str
-    shape: tuple[int, ...]  # () for a scalar
-    unit: str  # "m", "N", "rad", "us", "" (dimensionless)
-    meaning: str  # one line
-    labels: tuple[str, ...] = ()  # categorical: the value is an index into these
-
-    @property
-    def size(self) -> int:
-        return math.prod(self.shape)
 
 
 def flag(name: str, meaning: str, shape: tuple[int, ...] = ()) -> Signal:
