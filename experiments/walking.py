@@ -1,21 +1,22 @@
-"""The static walk (Figs. 9 and 11(b)): a crawl, one swing leg at a time.
+"""The static walk (Figs. 9 and 11(b), the turning and lateral walks): a crawl, one swing
+leg at a time, at a commanded body velocity (docs/WALKING.md).
 
-Each step (pidexp.gait.schedule): the torso shifts over the support triangle of
-the three feet that stay down (its target is a weighted average of the feet's
-positions, the paper's torso rule after its ref. [15]), the step's leg swings
-to its foothold (pidexp.gait.footholds) along pidexp.gait.swing's trajectory
-under the swing-foot impedance (primary task) while the torso holds (secondary
-task), and it becomes a stance foot at the tick its touch-down is detected
-from its velocity error (pidexp.gait.touchdown); four feet then carry the
-robot for `walk.load_time` before the next shift.
+Each step (pidexp.gait.schedule, times from pidexp.gait.timing's law): four feet down,
+the torso moves into the support triangle of the three feet that stay down (shift);
+the step's leg swings to its foothold (pidexp.gait.footholds) along
+pidexp.gait.swing's trajectory under the swing-foot impedance (primary task) while
+the torso goes on inside that triangle (secondary task); the leg becomes a stance
+foot at the tick its touch-down is detected from its velocity error
+(pidexp.gait.touchdown); four feet then carry the robot while the new foot takes its
+load, and the torso is already on its way to the next triangle.
 
-The robot starts in the standing pose of `experiments.standing`. Its torso
-keeps its initial orientation (parallel to the slope on the slope) and is held
-vertically above the weighted average of the feet, at the initial distance from
-the ground plane: support is about the gravity line, and on the 15° slope a
-torso held along the normal would put its centre of mass 0.13 m downhill of the
-support triangle's centroid. During the `walk.start` seconds of standing it
-moves there from the initial pose (minimum jerk).
+The torso's reference is a chain of segments (pidexp.gait.torso), each planned at the
+start of a swing (to its end) or at a touch-down (to the end of the next shift) by
+pidexp.gait.crawl: from the reference's own state to the planner's target for that
+time, so it stays smooth when a touch-down comes early or late. The robot starts in
+the standing pose of `experiments.standing`; during the `walk.start` seconds of
+standing its centre of mass moves over the middle of its feet (on the slope, 0.13 m
+uphill of where the standing pose puts it).
 """
 
 from __future__ import annotations
@@ -23,17 +24,19 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from experiments.standing import ZERO3, ZERO6, min_jerk, standing_configuration
+from experiments.standing import standing_configuration
 from pidexp.control.controller import References
 from pidexp.control.fast import FastTerms
-from pidexp.control.tasks import TaskReference
-from pidexp.gait.footholds import compute_foothold
+from pidexp.gait.crawl import CrawlPlanner
+from pidexp.gait.posture import fit_plane, tilt, yaw_of
 from pidexp.gait.schedule import GaitPhase, GaitSchedule
 from pidexp.gait.swing import SwingTrajectory
+from pidexp.gait.timing import transfer_time
+from pidexp.gait.torso import TorsoSegment, TorsoState
 from pidexp.gait.touchdown import Touchdown, TouchdownDetector, velocity_error
+from pidexp.gait.workspace import LegState
 from pidexp.robot import FEET, PinocchioRobot
 from pidexp.sim.terrain import Terrain
-
 
 
 class WalkScenario:
@@ -41,41 +44,59 @@ class WalkScenario:
 
     def __init__(self, cfg, robot: PinocchioRobot, terrain: Terrain):
         self.cfg = cfg
-        self.walk = cfg.walk
+        self.walk = walk = cfg.walk
         self.robot = robot
         self.terrain = terrain
         self.q0 = standing_configuration(robot, terrain)
-        self._data = robot.model.createData()
         self._kinematics = FastTerms(robot)  # the feet's positions and velocities each tick
         self._offsets_of: dict | None = None  # the normals self._offsets were made for
         normal = terrain.normal(0.0, 0.0)
         self.normals = {leg: normal.copy() for leg in FEET}
-        feet0, _ = self._feet(self.q0, np.zeros(robot.model.nv))
-        mean0 = np.mean(list(feet0.values()), axis=0)
-        self.offsets = {leg: feet0[leg] - mean0 for leg in FEET}  # nominal, from the feet's mean
-        self.base0 = self.q0[:3].copy()
-        # vertically above the feet's weighted mean, at the initial normal distance
-        self.height = np.array([0.0, 0.0, normal @ (self.base0 - mean0) / normal[2]])
-        pin.framesForwardKinematics(robot.model, self._data, self.q0)
-        self.R0 = self._data.oMf[robot.base_frame].rotation.copy()
-        self.velocity = np.asarray(self.walk.velocity, dtype=float)
-        self.schedule = GaitSchedule.from_config(self.walk)
+        zero_v = np.zeros(robot.model.nv)
+        flat_q = standing_configuration(robot, Terrain())
+        flat_feet, _ = self._feet(flat_q, zero_v, normals={leg: np.array([0, 0, 1.0])
+                                                            for leg in FEET})
+        feet0, _ = self._feet(self.q0, zero_v)
+        plane0 = fit_plane(list(feet0.values()))
+        height = walk.height
+        if height is None:  # the standing pose's, along the normal
+            height = float(plane0.normal @ (self.q0[:3] - np.mean(list(feet0.values()), axis=0)))
+        data = robot.model.createData()
+        self.planner = CrawlPlanner(walk, robot, flat_feet, pin.centerOfMass(
+            robot.model, data, flat_q), height)
+        timing = self.planner.timing
+        self.schedule = GaitSchedule.from_timing(walk.sequence, walk.start, timing)
         self.detector = TouchdownDetector(
-            self.walk.touchdown_threshold, self.walk.touchdown_tolerance, self.walk.search_depth
+            walk.touchdown_threshold, walk.touchdown_tolerance, walk.search_depth
         )
+        self.legs = LegState(self.planner.legs)
+        pin.framesForwardKinematics(robot.model, data, self.q0)
+        R0 = data.oMf[robot.base_frame].rotation.copy()
+        com_offset = self.planner.com_offset(self.q0)
+        support0 = np.mean(list(feet0.values()), axis=0)
+        self.planner.start_path(walk.start, support0[:2], yaw_of(R0))
+        self.plane = plane0
+        state0 = TorsoState(self.q0[:3].copy(), np.zeros(3), np.zeros(3), yaw_of(R0), 0.0, 0.0,
+                            tilt(R0[:, 2]))
+        target = self.planner.torso_target(walk.start, [list(feet0.values())], feet0, plane0,
+                                           com_offset, moving=False)
+        self.segment = TorsoSegment.plan(0.0, max(walk.start, 1e-3), state0, target.pos,
+                                         target.vel, target.yaw, target.yaw_rate, target.tilt)
         self.phase: GaitPhase = self.schedule.first_phase()
-        self.torso_from = self.base0.copy()
-        self.torso_to = self.torso_target(feet0, None)
         self.swing: SwingTrajectory | None = None
+        self.foothold = None
         self.touchdowns: list[Touchdown] = []
         self._tick_touchdown: Touchdown | None = None
         self._swing_ref: tuple = (None, None, None)  # (trajectory, tau, its reference)
         self._verr: float | None = None
+        self._q = self.q0
+        self._shift: float | None = None  # [s] the coming shift's duration, set at the load
 
     def initial_state(self) -> tuple[np.ndarray, np.ndarray]:
         return self.q0.copy(), np.zeros(self.robot.model.nv)
 
-    def _feet(self, q: np.ndarray, v: np.ndarray) -> tuple[dict, dict]:
+    def _feet(self, q: np.ndarray, v: np.ndarray, normals: dict | None = None
+              ) -> tuple[dict, dict]:
         """Contact points [m] (the foot sphere's lowest point) and their velocities [m/s].
 
         The velocity is that of the lowest point as a geometric point (the sphere
@@ -83,35 +104,67 @@ class WalkScenario:
         material point at the bottom of a rotating foot moves by omega x d more (about
         0.09 m/s in a swing here), which is not a departure from the trajectory."""
         state = self._kinematics.foot_centres(q, v)
+        if normals is not None:
+            offsets = -self.robot.foot_radius * np.array([normals[leg] for leg in FEET])
+            return dict(zip(FEET, state[:4] + offsets)), dict(zip(FEET, state[4:]))
         normals = self.normals
         if self._offsets_of is not normals:  # d = -r n per foot, made once per normals
             self._offsets = -self.robot.foot_radius * np.array([normals[leg] for leg in FEET])
             self._offsets_of = normals
         return dict(zip(FEET, state[:4] + self._offsets)), dict(zip(FEET, state[4:]))
 
-    def torso_target(self, feet: dict[str, np.ndarray], swing_leg: str | None) -> np.ndarray:
-        """Weighted average of the feet (the swing leg's weight shrunk by walk.torso_shift;
-        equal weights without a swing leg), plus the torso's height."""
-        a = self.walk.torso_shift if swing_leg is not None else 0.0
-        w = {leg: (1 - a) / 4 + (a / 3 if leg != swing_leg else 0.0) for leg in FEET}
-        return sum(w[leg] * feet[leg] for leg in FEET) + self.height
+    def _plan_torso(self, t: float, t_end: float, support: list, stance: dict) -> None:
+        """A new torso segment from the reference at t to the planner's target at t_end."""
+        start = self.segment.state(t)
+        com_offset = self.planner.com_offset(self._q)
+        self.planner.path.follow(t, start.pos[:2] + com_offset[:2], start.yaw)
+        target = self.planner.torso_target(t_end, support, stance, self.plane, com_offset)
+        self.segment = TorsoSegment.plan(t, t_end - t, start, target.pos, target.vel,
+                                         target.yaw, target.yaw_rate, target.tilt)
 
-    def _enter(self, phase: GaitPhase, feet: dict[str, np.ndarray]) -> None:
-        if phase.kind == "shift":
-            self.torso_from = self.torso_to.copy()
-            self.torso_to = self.torso_target(feet, phase.leg)
-        elif phase.kind == "swing":
-            foothold = compute_foothold(
-                phase.leg, feet, self.offsets, self.velocity, self.schedule.cycle_time
-            )
+    def _transfer_window(self, t: float, window: float, support: list, stance: dict) -> float:
+        """[s] the four-feet time (load + shift) from t: the schedule's `window`, or longer if
+        the torso must stray further from the nominal path's motion than the sway
+        acceleration allows in it (`pidexp.gait.timing.transfer_time`)."""
+        start = self.segment.state(t)
+        com_offset = self.planner.com_offset(self._q)
+        path = self.planner.path
+        target = self.planner.torso_target(t + window, support, stance, self.plane, com_offset)
+        drift = path.pose(t + window)[0] - path.pose(t)[0]
+        stray = np.linalg.norm(target.pos[:2] - start.pos[:2] - drift)
+        return max(window, transfer_time(stray, self.walk.sway_acceleration))
+
+    def _enter(self, phase: GaitPhase, previous: GaitPhase, feet: dict, t: float) -> None:
+        s = self.schedule
+        self.phase = phase
+        if phase.kind == "swing":
+            stance = {leg: feet[leg] for leg in FEET if leg != phase.leg}
+            self.foothold = self.planner.foothold(phase.leg, t, list(stance.values()),
+                                                  self.planner.com_offset(self._q))
             self.swing = SwingTrajectory(
-                start=feet[phase.leg].copy(), foothold=foothold,
+                start=feet[phase.leg].copy(), foothold=self.foothold.point,
                 apex_height=self.walk.apex_height, duration=phase.duration,
                 touchdown_speed=self.walk.touchdown_speed,
             )
-        else:
-            self.swing = None
-        self.phase = phase
+            support = [list(stance.values())]
+            nxt = s.leg(phase.step + 1)
+            if not s.transfer(phase.step + 1):  # prepare the next (same-side) step's support
+                after = dict(feet, **{phase.leg: self.foothold.point})
+                support.append([after[leg] for leg in FEET if leg != nxt])
+            self._plan_torso(t, t + phase.duration, support, stance)
+            return
+        self.swing, self.foothold = None, None
+        if phase.kind == "load":
+            self.plane = fit_plane(list(feet.values()))
+            step = phase.step + 1
+            support = [[feet[leg] for leg in FEET if leg != s.leg(step)]]
+            window = self._transfer_window(t, s.load_time + s.shift_time(step), support, feet)
+            self._shift = window - s.load_time
+            self._plan_torso(t, t + window, support, dict(feet))
+        elif previous.kind == "stand":
+            self.plane = fit_plane(list(feet.values()))
+            support = [[feet[leg] for leg in FEET if leg != phase.leg]]
+            self._plan_torso(t, phase.t_end, support, dict(feet))
 
     def _advance(self, t: float, feet: dict, vel: dict) -> None:
         """Move the gait on to the phase of time t [s] (at most one phase change per tick)."""
@@ -131,9 +184,9 @@ class WalkScenario:
             if touchdown is not None:
                 self.touchdowns.append(touchdown)
                 self._tick_touchdown = touchdown
-                self._enter(self.schedule.next_phase(phase, t), feet)
+                self._enter(self.schedule.next_phase(phase, t), phase, feet, t)
         elif t >= phase.t_end - 1e-9:
-            self._enter(self.schedule.next_phase(phase, t), feet)
+            self._enter(self.schedule.next_phase(phase, t, self._shift), phase, feet, t)
 
     def references(self, t: float, q: np.ndarray | None = None,
                    v: np.ndarray | None = None) -> References:
@@ -142,20 +195,11 @@ class WalkScenario:
             q = self.q0
         if v is None:
             v = np.zeros(self.robot.model.nv)
+        self._q = q
         feet, vel = self._feet(q, v)
         self._advance(t, feet, vel)
         phase = self.phase
-        if phase.kind in ("stand", "shift"):
-            T = max(phase.duration, 1e-9)
-            s, ds, dds = min_jerk((t - phase.t_start) / T)
-            delta = self.torso_to - self.torso_from
-            torso = TaskReference(
-                pos=(self.torso_from + s * delta, self.R0),
-                vel=np.concatenate([ds / T * delta, ZERO3]),
-                acc=np.concatenate([dds / T**2 * delta, ZERO3]),
-            )
-        else:
-            torso = TaskReference(pos=(self.torso_to.copy(), self.R0), vel=ZERO6, acc=ZERO6)
+        torso = self.segment.reference(t)
         swing_leg, swing, stance = None, None, FEET
         if phase.kind == "swing":
             swing_leg = phase.leg
@@ -182,4 +226,10 @@ class WalkScenario:
             row[f"touchdown_{leg}"] = td.kind if td is not None and td.leg == leg else ""
         planned = self.swing.foothold if self.swing is not None else (None, None, None)
         row.update(zip(("foothold_x", "foothold_y", "foothold_z"), planned))
+        row["foothold_pulled"] = int(self.foothold.pulled) if self.foothold is not None else None
+        bends = self.legs.bends(self._q)
+        reach = self.legs.reach_margins(bends)
+        for leg in FEET:
+            row[f"knee_{leg}"] = bends[leg]
+            row[f"reach_{leg}"] = reach[leg]
         return row

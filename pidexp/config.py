@@ -281,15 +281,21 @@ Leg = Literal["LF", "RF", "LH", "RH"]
 
 
 class WalkConfig(_Model):
-    """The static walk of `scenario: walk` (pidexp.gait; values explained in docs/INTERFACES.md)."""
+    """The static walk of `scenario: walk` (pidexp.gait; values explained in docs/INTERFACES.md
+    and docs/WALKING.md)."""
 
-    velocity: Vec2 = (0.05, 0.0)  # [m/s] commanded torso velocity, world x, y
+    velocity: Vec2 = (0.05, 0.0)  # [m/s] commanded body velocity, heading frame (x forward)
+    yaw_rate: Real = 0.0  # [rad/s] commanded yaw rate
     sequence: tuple[Leg, Leg, Leg, Leg] = ("LH", "LF", "RH", "RF")
     start: NonNegReal = 0.5  # [s] standing before the first shift
-    shift_time: PosReal = 0.6  # [s] torso shift over the next support triangle
-    swing_time: PosReal = 0.6  # [s] planned lift-off to touch-down
-    load_time: NonNegReal = 0.2  # [s] four feet down after a touch-down
-    torso_shift: Fraction = 1.0  # share of the way to the support triangle's centroid
+    stride: PosReal = 0.4  # [m] longest stride of a foot per cycle (the timing law's cap)
+    swing_acceleration: PosReal = 6.0  # [m/s^2] peak swing-foot acceleration (timing law)
+    sway_acceleration: PosReal = 1.5  # [m/s^2] peak torso acceleration crossing over
+    load_time: NonNegReal = 0.1  # [s] four feet down after a touch-down
+    support_margin: NonNegReal = 0.05  # [m] centre of mass inside the support triangle
+    knee_margin: Annotated[float, Strict(), Field(ge=0, lt=3.14)] = 0.5  # [rad] least bend
+    height: Optional[PosReal] = None  # [m] torso above the stance plane (null: standing pose's)
+    leash: PosReal = 0.1  # [m] largest lag of the torso behind the nominal path
     apex_height: PosReal = 0.08  # [m] above the higher of lift-off and foothold
     touchdown_speed: PosReal = 0.15  # [m/s] downward at the end of the swing and while searching
     touchdown_threshold: PosReal = 0.1  # [m/s] |v - v_des| of the swing foot that is a touch-down

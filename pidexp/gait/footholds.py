@@ -1,53 +1,82 @@
-"""Footholds from the commanded velocity and the current stance (a Raibert-style rule).
+"""Footholds in the leg's workspace on the stance plane.
 
-The paper takes its footholds from its ref. [21] without details. We use the
-rule of Raibert's walking machines in its static form: each foot is placed at
-its nominal offset from the centre of the stance, ahead by the distance the
-commanded velocity covers until the middle of the foot's next stance.
+The paper takes its footholds from its ref. [21] without details. We place each
+foot where its hip will be in the middle of the stance that the step begins: the
+foot's nominal offset from the body (the standing pose's, seen from above, turned
+with the heading) around the nominal path's pose at mid-stance,
 
-The centre c is the mean over the four feet of (foot position - its nominal
-offset), so it follows where the feet actually are (an early touch-down on a
-block moves it, and the next footholds recentre). In a crawl with step period
-t_s and cycle T = 4 t_s, the leg that lifts off is the one placed longest ago;
-in the steady state its foothold lies 5/8 v T ahead of c (the four feet are
-1/4 v T apart, the mean is 1.5 of those behind the newest foot, and the new
-foot goes one more ahead): the same rule from standing still gives steps that
-grow from 5/8 v T to v T in a cycle.
+    foothold = xy(t_mid) + Rz(psi(t_mid)) r_leg,   t_mid = t_touchdown + (T - t_swing) / 2,
 
-Heights: the controller knows no map; a foothold's height is that of the plane
-through the three stance feet at the foothold (exact on flat ground and on the
-slope; the swing's touch-down detection handles the blocks).
+so that during its stance the foot goes from half a stride ahead of its hip to half
+a stride behind it (the Raibert rule of a static gait; with a yaw rate the same rule
+turns the feet around the body). Its height is the plane of the three stance feet at
+that x, y (the controller has no terrain map; on the slope the plane is exact, on
+blocks the touch-down detection finds the ground).
+
+The foothold must be reachable, with the knee bent at least `knee_margin`, from the
+torso poses it must support (at touch-down and at its next lift-off, as the nominal
+path predicts them); otherwise `pidexp.gait.workspace.pull_back` moves it towards the
+foothold that would sit under its hip at touch-down.
 """
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
-LEAD = 5.0 / 8.0  # steady-state lead of a crawl's new foothold over the stance centre [cycles]
+from pidexp.gait.command import NominalPath
+from pidexp.gait.posture import StancePlane, fit_plane, torso_orientation, torso_position
+from pidexp.gait.timing import GaitTiming
+from pidexp.gait.workspace import LegGeometry, pull_back
 
 
-def stance_centre(feet: dict[str, np.ndarray], offsets: dict[str, np.ndarray]) -> np.ndarray:
-    """Mean of (foot - nominal offset) over the feet, (3,) [m]."""
-    return np.mean([feet[leg] - offsets[leg] for leg in offsets], axis=0)
+class Foothold(NamedTuple):
+    point: np.ndarray  # (3,) [m] the planned contact point
+    nominal: np.ndarray  # (3,) [m] the rule's point before the reach correction
+    pulled: bool  # the reach correction moved it
 
 
 def plane_height(points: list[np.ndarray], xy: np.ndarray) -> float:
-    """Height [m] at xy of the plane through three points (their mean height if degenerate)."""
-    p0, p1, p2 = (np.asarray(p, dtype=float) for p in points[:3])
-    n = np.cross(p1 - p0, p2 - p0)
-    if abs(n[2]) < 1e-9:
-        return float(np.mean([p[2] for p in (p0, p1, p2)]))
-    return float(p0[2] - (n[0] * (xy[0] - p0[0]) + n[1] * (xy[1] - p0[1])) / n[2])
+    """Height [m] at xy of the plane through three points (least squares through more)."""
+    return fit_plane(points).height(xy)
 
 
-def compute_foothold(
-    leg: str, feet: dict[str, np.ndarray], offsets: dict[str, np.ndarray],
-    velocity: np.ndarray, cycle_time: float,
-) -> np.ndarray:
-    """Foothold [m] of `leg`: stance centre + nominal offset + LEAD * v T (x, y), on the plane
-    of the other three feet (z). `feet`: current contact points; `offsets`: nominal offsets
-    of the feet from their mean in the standing pose; `velocity`: (2,) [m/s]; T [s]."""
-    centre = stance_centre(feet, offsets)
-    xy = centre[:2] + offsets[leg][:2] + LEAD * cycle_time * np.asarray(velocity, dtype=float)
-    support = [feet[other] for other in offsets if other != leg]
-    return np.array([xy[0], xy[1], plane_height(support, xy)])
+def on_plane(xy, plane: StancePlane) -> np.ndarray:
+    return np.array([xy[0], xy[1], plane.height(xy)])
+
+
+def nominal_foothold(path: NominalPath, t: float, offset: np.ndarray,
+                     plane: StancePlane) -> np.ndarray:
+    """(3,) [m] the point at the heading-frame offset (x, y) from the nominal pose at t,
+    on the plane."""
+    xy, yaw = path.pose(t)
+    c, s = np.cos(yaw), np.sin(yaw)
+    return on_plane(xy + np.array([c * offset[0] - s * offset[1], s * offset[0] + c * offset[1]]),
+                    plane)
+
+
+def predicted_pose(path: NominalPath, t: float, plane: StancePlane, height: float,
+                   com_offset: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The base pose (p [m], R) the nominal path puts over the plane at t."""
+    xy, yaw = path.pose(t)
+    return torso_position(xy, plane, height, com_offset), torso_orientation(plane.normal, yaw)
+
+
+def plan_foothold(geometry: LegGeometry, offset: np.ndarray, t_liftoff: float,
+                  timing: GaitTiming, path: NominalPath, support: list[np.ndarray],
+                  height: float, com_offset: np.ndarray, radius: float,
+                  knee_margin: float) -> Foothold:
+    """The foothold of a swing lifting off at t_liftoff [s] (module docstring): `support`
+    are the three stance feet's contact points, `height` the torso's height above the
+    plane [m], `offset` the leg's nominal heading-frame offset (x, y) [m]."""
+    plane = fit_plane(support)
+    t_touchdown = t_liftoff + timing.swing
+    stance = timing.cycle - timing.swing
+    nominal = nominal_foothold(path, t_touchdown + stance / 2, offset, plane)
+    anchor = nominal_foothold(path, t_touchdown, offset, plane)
+    poses = [predicted_pose(path, t, plane, height, com_offset)
+             for t in (t_touchdown, t_touchdown + stance)]
+    point, pulled = pull_back(geometry, nominal, anchor, poses, radius, plane.normal, knee_margin)
+    point = on_plane(point, plane)
+    return Foothold(point=point, nominal=nominal, pulled=pulled)

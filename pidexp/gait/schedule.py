@@ -10,7 +10,7 @@ Every step of the crawl has three phases:
 - ``load``: four feet down again while the new stance foot takes its share of
   the weight; then the next step's shift begins.
 
-`GaitSchedule` holds the sequence and the phase times; `next_phase` moves on
+`GaitSchedule` holds the sequence and the phase times (`pidexp.gait.timing`); `next_phase` moves on
 from a phase at a given time (the walking scenario calls it when a phase
 ends), `planned_phases` is the nominal timeline (every touch-down planned).
 """
@@ -19,6 +19,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import NamedTuple
+
+from pidexp.gait.timing import transfers
 
 PHASES = ("shift", "swing", "load")
 
@@ -48,24 +50,29 @@ class GaitPhase(NamedTuple):
 class GaitSchedule:
     sequence: tuple[str, ...]  # swing order, e.g. (LH, LF, RH, RF)
     start: float  # [s] standing before the first shift
-    shift_time: float  # [s]
+    shift_times: tuple[float, ...]  # [s] per step of the sequence
     swing_time: float  # [s]
     load_time: float  # [s]
 
     @classmethod
-    def from_config(cls, walk) -> GaitSchedule:
-        return cls(tuple(walk.sequence), walk.start, walk.shift_time, walk.swing_time,
-                   walk.load_time)
-
-    @property
-    def step_time(self) -> float:
-        """[s] planned duration of one step (shift + swing + load)."""
-        return self.shift_time + self.swing_time + self.load_time
+    def from_timing(cls, sequence, start: float, timing) -> GaitSchedule:
+        """From a `pidexp.gait.timing.GaitTiming`: the steps whose torso crosses to the
+        other side (`timing.transfers`) get its transfer shift."""
+        shifts = tuple(timing.shift(crossing) for crossing in transfers(tuple(sequence)))
+        return cls(tuple(sequence), start, shifts, timing.swing, timing.load)
 
     @property
     def cycle_time(self) -> float:
         """[s] planned time for every leg to step once."""
-        return len(self.sequence) * self.step_time
+        return sum(self.shift_times) + len(self.sequence) * (self.swing_time + self.load_time)
+
+    def transfer(self, step: int) -> bool:
+        """Whether the torso crosses to the other side in this step's shift."""
+        return transfers(self.sequence)[step % len(self.sequence)]
+
+    def shift_time(self, step: int) -> float:
+        """[s] the shift of a step."""
+        return self.shift_times[step % len(self.sequence)]
 
     def leg(self, step: int) -> str:
         return self.sequence[step % len(self.sequence)]
@@ -73,11 +80,13 @@ class GaitSchedule:
     def first_phase(self) -> GaitPhase:
         return GaitPhase("stand", -1, None, 0.0, self.start)
 
-    def next_phase(self, phase: GaitPhase, t: float) -> GaitPhase:
-        """The phase that follows `phase` when it ends at t [s]."""
+    def next_phase(self, phase: GaitPhase, t: float, shift: float | None = None) -> GaitPhase:
+        """The phase that follows `phase` when it ends at t [s]; `shift` [s]: the duration
+        of a shift that follows, if not the schedule's."""
         if phase.kind in ("stand", "load"):
             step = phase.step + 1
-            return GaitPhase("shift", step, self.leg(step), t, self.shift_time)
+            return GaitPhase("shift", step, self.leg(step), t,
+                             self.shift_time(step) if shift is None else shift)
         if phase.kind == "shift":
             return GaitPhase("swing", phase.step, phase.leg, t, self.swing_time)
         return GaitPhase("load", phase.step, phase.leg, t, self.load_time)

@@ -1,0 +1,136 @@
+"""The crawl's planner: where the torso goes and where each foot lands.
+
+It holds what a plan needs and the rules that make one:
+
+- the commanded nominal path (`pidexp.gait.command`) and the timing law
+  (`pidexp.gait.timing`);
+- the torso target at the end of a phase (`torso_target`): the nominal path's point
+  at that time moved into the coming support triangle, shrunk by the support margin
+  (`pidexp.gait.support`; seen along gravity), the centre of mass placed vertically
+  above it at the torso's height over the stance plane, the torso parallel to that
+  plane and turned to the nominal heading (`pidexp.gait.posture`). If a stance leg
+  could reach its foot from there only with its knee bent less than the knee margin,
+  the torso is lowered (by bisection, down to MIN_HEIGHT_SHARE of its height) until
+  every stance leg can;
+- the foothold of a swing (`pidexp.gait.footholds.plan_foothold`).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+
+from pidexp.gait.command import BodyCommand, NominalPath
+from pidexp.gait.footholds import Foothold, plan_foothold
+from pidexp.gait.posture import StancePlane, torso_orientation, torso_position
+from pidexp.gait.support import SupportRegion, support_polygon
+from pidexp.gait.timing import GaitTiming, timing_law
+from pidexp.gait.workspace import LegGeometry, foot_in_base, leg_geometries
+from pidexp.robot import FEET, PinocchioRobot
+
+MIN_HEIGHT_SHARE = 0.8  # the reach correction lowers the torso to no less than this share
+
+
+class TorsoTarget(NamedTuple):
+    pos: np.ndarray  # (3,) [m] base position
+    vel: np.ndarray  # (3,) [m/s]
+    yaw: float  # [rad]
+    yaw_rate: float  # [rad/s]
+    tilt: np.ndarray  # (3, 3) the stance plane's tilt
+    support: np.ndarray  # (2,) [m] the point the centre of mass stands over
+    height: float  # [m] above the plane (lowered by the reach correction if needed)
+
+
+class CrawlPlanner:
+    def __init__(self, walk, robot: PinocchioRobot, feet0: dict[str, np.ndarray],
+                 com0: np.ndarray, height: float):
+        """`feet0`: contact points [m] and `com0`: centre of mass [m] of the flat standing
+        pose, from which the feet's nominal offsets come;
+        `height` [m]: the torso's height above the stance plane."""
+        self.walk = walk
+        self.robot = robot
+        self.radius = robot.foot_radius
+        self.legs: dict[str, LegGeometry] = leg_geometries(robot)
+        self.offsets = {leg: (feet0[leg] - com0)[:2] for leg in FEET}  # heading frame, flat
+        self.command = BodyCommand(np.asarray(walk.velocity, dtype=float), walk.yaw_rate)
+        self.margin = walk.support_margin
+        self.sway = nominal_sway(self.offsets, self.margin, tuple(walk.sequence))
+        self.timing: GaitTiming = timing_law(
+            self.command.foot_speed(list(self.offsets.values())), self.sway, walk)
+        self.height = height
+        self.knee_margin = walk.knee_margin
+        self.path: NominalPath | None = None
+        self._data = robot.model.createData()
+
+    def start_path(self, t0: float, xy0, yaw0: float) -> None:
+        self.path = NominalPath(self.command, t0, xy0, yaw0, self.walk.leash)
+
+    def com_offset(self, q: np.ndarray) -> np.ndarray:
+        """(3,) [m] whole-body centre of mass minus base position at q, world."""
+        return pin.centerOfMass(self.robot.model, self._data, q) - q[:3]
+
+    def torso_target(self, t_end: float, support: list[list[np.ndarray]],
+                     stance: dict[str, np.ndarray], plane: StancePlane,
+                     com_offset: np.ndarray, moving: bool = True) -> TorsoTarget:
+        """The torso target at t_end [s] (module docstring): `support` are sets of contact
+        points [m] whose polygons must all hold the centre of mass (with the margin; the
+        first alone if they cannot), `stance` the legs' contact points to keep in reach;
+        `moving`: end with the nominal velocity (else at rest)."""
+        xy, yaw = self.path.pose(t_end)
+        polygons = [support_polygon(points) for points in support]
+        region = SupportRegion(polygons[0], self.margin, *polygons[1:])
+        if region.empty and len(polygons) > 1:
+            region = SupportRegion(polygons[0], self.margin)
+        point = region.project(xy)
+        tilt = torso_orientation(plane.normal, 0.0)
+        R = torso_orientation(plane.normal, yaw)
+        height = self._reachable_height(point, plane, com_offset, R, stance)
+        pos = torso_position(point, plane, height, com_offset)
+        vel = np.zeros(3)
+        yaw_rate = 0.0
+        if moving:
+            vxy, yaw_rate = self.path.velocity(t_end)
+            vel = np.array([vxy[0], vxy[1], plane.slope @ vxy])
+        return TorsoTarget(pos, vel, yaw, yaw_rate, tilt, point, height)
+
+    def _in_reach(self, pos, R, stance: dict[str, np.ndarray], normal) -> bool:
+        for leg, contact in stance.items():
+            g = self.legs[leg]
+            if g.distance(foot_in_base(pos, R, contact, self.radius, normal)) > g.reach(
+                    self.knee_margin):
+                return False
+        return True
+
+    def _reachable_height(self, point, plane, com_offset, R, stance) -> float:
+        """The torso height [m]: the nominal one if every stance leg reaches its foot from
+        there, else the highest (by bisection) that they do, not below MIN_HEIGHT_SHARE."""
+        def ok(h: float) -> bool:
+            return self._in_reach(torso_position(point, plane, h, com_offset), R, stance,
+                                  plane.normal)
+
+        hi, lo = self.height, MIN_HEIGHT_SHARE * self.height
+        if ok(hi) or not ok(lo):
+            return hi if ok(hi) else lo
+        for _ in range(20):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if ok(mid) else (lo, mid)
+        return lo
+
+    def foothold(self, leg: str, t_liftoff: float, support: list[np.ndarray],
+                 com_offset: np.ndarray) -> Foothold:
+        return plan_foothold(self.legs[leg], self.offsets[leg], t_liftoff, self.timing,
+                             self.path, support, self.height, com_offset, self.radius,
+                             self.knee_margin)
+
+
+def nominal_sway(offsets: dict[str, np.ndarray], margin: float, sequence: tuple[str, ...]) -> float:
+    """[m] how far the centre of mass moves between the support regions of two steps on
+    opposite sides, in the nominal footprint (the feet at their offsets around the origin):
+    the largest distance between the origin's projections into consecutive steps' regions."""
+    points = []
+    for leg in sequence:
+        support = [np.append(offsets[other], 0.0) for other in offsets if other != leg]
+        points.append(SupportRegion(support_polygon(support), margin).project(np.zeros(2)))
+    return max(float(np.linalg.norm(points[i] - points[i - 1])) for i in range(len(points)))

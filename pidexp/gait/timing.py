@@ -1,0 +1,91 @@
+"""The crawl's timing law: phase times from the commanded velocity.
+
+A crawl moves one foot at a time: every foot steps once per cycle T of four steps,
+and a foot's stride is the distance the command moves it in a cycle, L = s T, with s
+the speed the command asks of the fastest foot (`BodyCommand.foot_speed`, turning
+included). Each step is a shift (four feet down, the torso moving into the coming
+support triangle), a swing and a load (four feet down, the new foot taking its
+share). The phase times are the shortest that keep two accelerations inside their
+budgets, each motion being a minimum-jerk-like blend whose peak acceleration is
+A d / t^2 for a distance d in a time t (A = 5.77, `PEAK`):
+
+- **swing**: the foot travels L horizontally and rises `apex` and comes down again
+  (each in half the swing): t_swing = max(sqrt(A L / a_swing), 2 sqrt(A apex / a_swing)),
+  with a_swing = `walk.swing_acceleration`. The swing leg's acceleration pushes back
+  on the body: it moves the centre of pressure inside the support triangle and takes
+  a share of the friction budget (on the slope most of it).
+- **torso transfer**: the crawl LH, LF, RH, RF lifts both legs of one side in turn,
+  so the torso only crosses to the other side twice per cycle, before the first leg of
+  each side; it must move `sway` (the distance between the two sides' support regions,
+  from the nominal footprint and the support margin: `nominal_sway`) in the four-feet
+  time of that step, load + shift: t_transfer = sqrt(A sway / a_sway), a_sway =
+  `walk.sway_acceleration`. The shift of a step that stays on its side lasts
+  SHIFT_MIN.
+- **load**: `walk.load_time`.
+
+    T = 4 (t_swing + t_load) + 2 SHIFT_MIN + 2 max(t_transfer - t_load, SHIFT_MIN)
+
+Since t_swing grows with L = s T, T is the fixed point of that equation (found by
+iteration; it exists while the swing's share of T shrinks as T grows). Its stride is
+capped at `walk.stride`: a command that would need a longer one keeps the timing
+of the cap and the reach correction then shortens the steps (`walk_speed_mean` is
+lower than commanded).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+PEAK = 5.77  # peak acceleration of a minimum-jerk blend, in d / t^2
+SHIFT_MIN = 0.1  # [s] shift of a step whose torso stays on its side
+
+
+class GaitTiming(NamedTuple):
+    cycle: float  # [s] T, every foot stepping once
+    swing: float  # [s]
+    load: float  # [s]
+    shift_side: float  # [s] shift of a step on the torso's side
+    shift_transfer: float  # [s] shift of a step whose torso crosses over
+    stride: float  # [m] the fastest foot's step per cycle
+
+    def shift(self, transfer: bool) -> float:
+        return self.shift_transfer if transfer else self.shift_side
+
+
+def swing_time(stride: float, apex: float, acceleration: float) -> float:
+    """[s] the shortest swing whose horizontal (stride [m]) and vertical (apex [m] up, then
+    down) blends stay within the acceleration [m/s^2]."""
+    return max(math.sqrt(PEAK * stride / acceleration),
+               2 * math.sqrt(PEAK * apex / acceleration))
+
+
+def transfer_time(sway: float, acceleration: float) -> float:
+    """[s] the shortest rest-to-rest blend over sway [m] within the acceleration [m/s^2]."""
+    return math.sqrt(PEAK * sway / acceleration)
+
+
+def timing_law(foot_speed: float, sway: float, walk) -> GaitTiming:
+    """Phase times [s] for a command whose fastest foot moves at foot_speed [m/s] and a
+    torso sway [m] (module docstring); `walk`: the config's `walk` block."""
+    load = walk.load_time
+    shift_transfer = max(transfer_time(sway, walk.sway_acceleration) - load, SHIFT_MIN)
+    fixed = 4 * load + 2 * SHIFT_MIN + 2 * shift_transfer
+    cycle = fixed + 4 * swing_time(0.0, walk.apex_height, walk.swing_acceleration)
+    for _ in range(100):
+        stride = min(foot_speed * cycle, walk.stride)
+        new = fixed + 4 * swing_time(stride, walk.apex_height, walk.swing_acceleration)
+        if abs(new - cycle) < 1e-9:
+            break
+        cycle = new
+    stride = min(foot_speed * cycle, walk.stride)
+    return GaitTiming(cycle=cycle, swing=swing_time(stride, walk.apex_height,
+                                                     walk.swing_acceleration),
+                      load=load, shift_side=SHIFT_MIN, shift_transfer=shift_transfer,
+                      stride=stride)
+
+
+def transfers(sequence: tuple[str, ...]) -> tuple[bool, ...]:
+    """Per step of the sequence: whether its swing leg is on the other side (L / R) of the
+    previous step's, i.e. the torso crosses over in its shift."""
+    return tuple(leg[0] != sequence[i - 1][0] for i, leg in enumerate(sequence))
