@@ -30,7 +30,7 @@ from pidexp.control.fast import FastTerms
 from pidexp.gait.crawl import CrawlPlanner
 from pidexp.gait.posture import fit_plane, tilt, yaw_of
 from pidexp.gait.schedule import GaitPhase, GaitSchedule
-from pidexp.gait.swing import SwingTrajectory
+from pidexp.gait.swing import DOWN, SwingTrajectory
 from pidexp.gait.timing import transfer_time
 from pidexp.gait.torso import TorsoSegment, TorsoState
 from pidexp.gait.touchdown import Touchdown, TouchdownDetector, velocity_error
@@ -117,7 +117,7 @@ class WalkScenario:
         """A new torso segment from the reference at t to the planner's target at t_end."""
         start = self.segment.state(t)
         com_offset = self.planner.com_offset(self._q)
-        self.planner.path.follow(t, start.pos[:2] + com_offset[:2], start.yaw)
+        self.planner.follow(t, self._feet_now)
         target = self.planner.torso_target(t_end, support, stance, self.plane, com_offset)
         self.segment = TorsoSegment.plan(t, t_end - t, start, target.pos, target.vel,
                                          target.yaw, target.yaw_rate, target.tilt)
@@ -137,10 +137,12 @@ class WalkScenario:
     def _enter(self, phase: GaitPhase, previous: GaitPhase, feet: dict, t: float) -> None:
         s = self.schedule
         self.phase = phase
+        self._feet_now = feet
         if phase.kind == "swing":
             stance = {leg: feet[leg] for leg in FEET if leg != phase.leg}
-            self.foothold = self.planner.foothold(phase.leg, t, list(stance.values()),
-                                                  self.planner.com_offset(self._q))
+            self.foothold, duration = self.planner.foothold(phase.leg, t, feet,
+                                                            self.planner.com_offset(self._q))
+            self.phase = phase = phase._replace(duration=duration)
             self.swing = SwingTrajectory(
                 start=feet[phase.leg].copy(), foothold=self.foothold.point,
                 apex_height=self.walk.apex_height, duration=phase.duration,
@@ -177,7 +179,7 @@ class WalkScenario:
             leg = phase.leg
             self._verr = velocity_error(vel[leg], ref.vel)
             touchdown = self.detector.check(
-                leg, t, armed=tau >= phase.duration / 2, pos=feet[leg], v_actual=vel[leg],
+                leg, t, armed=tau >= DOWN[0] * phase.duration, pos=feet[leg], v_actual=vel[leg],
                 z_desired=float(ref.pos[2]), v_desired=ref.vel,
                 planned_z=float(self.swing.foothold[2]), searching=tau >= phase.duration,
             )

@@ -22,10 +22,11 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from pidexp.gait.command import BodyCommand, NominalPath
+from pidexp.gait.command import BodyCommand, NominalPath, footprint
 from pidexp.gait.footholds import Foothold, plan_foothold
 from pidexp.gait.posture import StancePlane, torso_orientation, torso_position
 from pidexp.gait.support import SupportRegion, support_polygon
+from pidexp.gait.swing import SwingTrajectory
 from pidexp.gait.timing import GaitTiming, timing_law
 from pidexp.gait.workspace import LegGeometry, foot_in_base, leg_geometries
 from pidexp.robot import FEET, PinocchioRobot
@@ -54,18 +55,29 @@ class CrawlPlanner:
         self.radius = robot.foot_radius
         self.legs: dict[str, LegGeometry] = leg_geometries(robot)
         self.offsets = {leg: (feet0[leg] - com0)[:2] for leg in FEET}  # heading frame, flat
-        self.command = BodyCommand(np.asarray(walk.velocity, dtype=float), walk.yaw_rate)
+        self.commanded = BodyCommand(np.asarray(walk.velocity, dtype=float), walk.yaw_rate)
         self.margin = walk.support_margin
         self.sway = nominal_sway(self.offsets, self.margin, tuple(walk.sequence))
-        self.timing: GaitTiming = timing_law(
-            self.command.foot_speed(list(self.offsets.values())), self.sway, walk)
+        speed = self.commanded.foot_speed(list(self.offsets.values()))
+        self.timing: GaitTiming = timing_law(speed, self.sway, walk)
+        # the command the crawl can do: its stride capped, the cycle's pace at most
+        self.speed_share = min(1.0, self.timing.stride / (speed * self.timing.cycle)) if (
+            speed > 0) else 1.0
+        self.command = BodyCommand(self.speed_share * self.commanded.velocity,
+                                   self.speed_share * self.commanded.yaw_rate)
         self.height = height
         self.knee_margin = walk.knee_margin
         self.path: NominalPath | None = None
         self._data = robot.model.createData()
 
     def start_path(self, t0: float, xy0, yaw0: float) -> None:
-        self.path = NominalPath(self.command, t0, xy0, yaw0, self.walk.leash)
+        self.path = NominalPath(self.command, t0, xy0, yaw0, self.walk.leash,
+                                ramp=self.timing.cycle)
+
+    def follow(self, t: float, feet: dict[str, np.ndarray]) -> bool:
+        """Keep the nominal path within the leash of the footprint (`NominalPath.follow`)."""
+        xy, yaw = footprint([feet[leg] for leg in FEET], [self.offsets[leg] for leg in FEET])
+        return self.path.follow(t, xy, yaw)
 
     def com_offset(self, q: np.ndarray) -> np.ndarray:
         """(3,) [m] whole-body centre of mass minus base position at q, world."""
@@ -118,11 +130,20 @@ class CrawlPlanner:
             lo, hi = (mid, hi) if ok(mid) else (lo, mid)
         return lo
 
-    def foothold(self, leg: str, t_liftoff: float, support: list[np.ndarray],
-                 com_offset: np.ndarray) -> Foothold:
-        return plan_foothold(self.legs[leg], self.offsets[leg], t_liftoff, self.timing,
-                             self.path, support, self.height, com_offset, self.radius,
-                             self.knee_margin)
+    def foothold(self, leg: str, t_liftoff: float, feet: dict[str, np.ndarray],
+                 com_offset: np.ndarray) -> tuple[Foothold, float]:
+        """The foothold of `leg` lifting off at t_liftoff [s] from `feet` (the four contact
+        points) and its swing time [s]: the law's, or longer if the step the foothold asks
+        for is longer or higher than the law's (`SwingTrajectory.duration_between`)."""
+        support = list(feet.values())
+        swing = self.timing.swing
+        for _ in range(2):
+            foothold = plan_foothold(self.legs[leg], self.offsets[leg], t_liftoff, swing,
+                                     self.timing, self.path, support, self.height,
+                                     com_offset, self.radius, self.knee_margin)
+            swing = max(self.timing.swing, SwingTrajectory.duration_between(
+                feet[leg], foothold.point, self.walk.apex_height, self.walk.swing_acceleration))
+        return foothold, swing
 
 
 def nominal_sway(offsets: dict[str, np.ndarray], margin: float, sequence: tuple[str, ...]) -> float:

@@ -9,9 +9,10 @@ with the heading) around the nominal path's pose at mid-stance,
 
 so that during its stance the foot goes from half a stride ahead of its hip to half
 a stride behind it (the Raibert rule of a static gait; with a yaw rate the same rule
-turns the feet around the body). Its height is the plane of the three stance feet at
-that x, y (the controller has no terrain map; on the slope the plane is exact, on
-blocks the touch-down detection finds the ground).
+turns the feet around the body). Its height is the plane of the four feet at lift-off at
+that x, y (least squares; the controller has no terrain map: on the slope the plane is
+exact, on blocks the touch-down detection finds the ground, and a plane through four
+feet is less thrown by one foot on a block than one through three).
 
 The foothold must be reachable, with the knee bent at least `knee_margin`, from the
 torso poses it must support (at touch-down and at its next lift-off, as the nominal
@@ -63,16 +64,17 @@ def predicted_pose(path: NominalPath, t: float, plane: StancePlane, height: floa
     return torso_position(xy, plane, height, com_offset), torso_orientation(plane.normal, yaw)
 
 
-def plan_foothold(geometry: LegGeometry, offset: np.ndarray, t_liftoff: float,
+def plan_foothold(geometry: LegGeometry, offset: np.ndarray, t_liftoff: float, swing: float,
                   timing: GaitTiming, path: NominalPath, support: list[np.ndarray],
                   height: float, com_offset: np.ndarray, radius: float,
                   knee_margin: float) -> Foothold:
-    """The foothold of a swing lifting off at t_liftoff [s] (module docstring): `support`
-    are the three stance feet's contact points, `height` the torso's height above the
+    """The foothold of a swing lifting off at t_liftoff [s] and lasting `swing` [s] (module
+    docstring): `support` are the feet's contact points (the three stance feet and the
+    lift-off point) whose plane gives its height, `height` the torso's height above the
     plane [m], `offset` the leg's nominal heading-frame offset (x, y) [m]."""
     plane = fit_plane(support)
-    t_touchdown = t_liftoff + timing.swing
-    stance = timing.cycle - timing.swing
+    t_touchdown = t_liftoff + swing
+    stance = timing.cycle - swing
     nominal = nominal_foothold(path, t_touchdown + stance / 2, offset, plane)
     anchor = nominal_foothold(path, t_touchdown, offset, plane)
     poses = [predicted_pose(path, t, plane, height, com_offset)

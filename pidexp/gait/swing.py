@@ -1,30 +1,43 @@
 """Swing-foot trajectories: lift-off -> apex height -> foothold (Section IV-E).
 
 The paper interpolates linearly from the lift-off position to the desired foot
-height and on to the foothold. Linear interpolation in time would give velocity
-jumps at the three points, which the impedance task cannot track and which the
-velocity-error touch-down detector would take for impacts; so the path passes
-through the same points with smooth timing:
+height and on to the foothold. We keep its points and make the path one a foot
+can follow over obstacles it does not know of: up from the lift-off point to the
+apex height (max(z_0, z_f) + apex), across at that height to above the foothold,
+and straight down onto it. Each leg of the path is a smooth blend in its own
+window of the swing time T (`WINDOWS`, shares of T); the windows overlap, which
+rounds the corners:
 
-- horizontally, a minimum-jerk blend from the lift-off point to the foothold
-  over the swing time T;
-- vertically, a quintic rise from the lift-off height to the apex height
-  (max(z_0, z_f) + apex) over the first half, then a quintic descent to the
-  foothold height that arrives with the touch-down speed v_td downwards (zero
-  acceleration at both ends of each half).
+- up (z): a quintic from rest to rest over [0, 0.35] T;
+- across (x, y): a minimum-jerk blend over [0.2, 0.8] T: the foot is at 60 % of its
+  lift when it starts, and done when it has come down 40 % of the way;
+- down (z): a quintic over [0.6, 1] T from rest to the touch-down speed v_td
+  downwards (zero acceleration at both ends).
 
-After T the target keeps moving straight down at v_td (the search for ground
-of a late touch-down), so position, velocity and acceleration are continuous
+So the foot comes down on whatever lies below its foothold with hardly any
+horizontal speed (an early strike on a block does not drag it along the block's top),
+and it rises before it moves across (it does not catch the side of a block in
+front of it). After T the target keeps moving straight down at v_td (the search for
+ground of a late touch-down), so position, velocity and acceleration are continuous
 at T as well.
+
+Each blend of a distance d over a window of w T peaks at an acceleration of
+5.77 d / (w T)^2: `duration_for` is the shortest T that keeps every blend within a
+given acceleration (the timing law's swing time).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from pidexp.control.tasks import TaskReference
+
+UP, ACROSS, DOWN = (0.0, 0.35), (0.1, 0.7), (0.6, 1.0)  # windows, shares of T
+WINDOWS = {"up": UP, "across": ACROSS, "down": DOWN}
+PEAK = 5.77  # peak acceleration of a minimum-jerk blend, in d / t^2
 
 
 def quintic(
@@ -44,6 +57,16 @@ def quintic(
     return p, v, a
 
 
+def duration_for(step: float, up: float, down: float, acceleration: float) -> float:
+    """[s] the shortest swing whose blends (a horizontal step [m], a rise `up` [m] and a
+    descent `down` [m]) peak at no more than `acceleration` [m/s^2] (the descent's
+    touch-down speed aside)."""
+    def need(distance: float, window: tuple[float, float]) -> float:
+        return math.sqrt(PEAK * distance / acceleration) / (window[1] - window[0])
+
+    return max(need(step, ACROSS), need(up, UP), need(down, DOWN))
+
+
 @dataclass(frozen=True)
 class SwingTrajectory:
     """Desired contact-point path of one swing [m], world frame."""
@@ -58,6 +81,14 @@ class SwingTrajectory:
     def apex_z(self) -> float:
         return max(self.start[2], self.foothold[2]) + self.apex_height
 
+    @staticmethod
+    def duration_between(start, foothold, apex_height: float, acceleration: float) -> float:
+        """[s] `duration_for` the step, rise and descent of a swing from start to foothold."""
+        start, foothold = np.asarray(start, dtype=float), np.asarray(foothold, dtype=float)
+        apex = max(start[2], foothold[2]) + apex_height
+        return duration_for(float(np.linalg.norm(foothold[:2] - start[:2])), apex - start[2],
+                            apex - foothold[2], acceleration)
+
     def reference(self, tau: float) -> TaskReference:
         """Position [m], velocity [m/s], acceleration [m/s^2] at tau [s] after lift-off."""
         T = self.duration
@@ -67,21 +98,22 @@ class SwingTrajectory:
             pos[2] = self.foothold[2] - self.touchdown_speed * (tau - T)
             vel[2] = -self.touchdown_speed
             return TaskReference(pos=pos, vel=vel, acc=acc)
-        s = max(tau, 0.0) / T
+        tau = max(tau, 0.0)
+        a, b = ACROSS[0] * T, ACROSS[1] * T
+        s = min(max((tau - a) / (b - a), 0.0), 1.0)
         blend = 10 * s**3 - 15 * s**4 + 6 * s**5
-        dblend = (30 * s**2 - 60 * s**3 + 30 * s**4) / T
-        ddblend = (60 * s - 180 * s**2 + 120 * s**3) / T**2
+        dblend = (30 * s**2 - 60 * s**3 + 30 * s**4) / (b - a)
+        ddblend = (60 * s - 180 * s**2 + 120 * s**3) / (b - a) ** 2
         step = self.foothold[:2] - self.start[:2]
         pos[:2] = self.start[:2] + blend * step
         vel[:2] = dblend * step
         acc[:2] = ddblend * step
-        half = T / 2
-        if tau < half:
-            pos[2], vel[2], acc[2] = quintic(self.start[2], 0.0, self.apex_z, 0.0, half, tau)
-        else:
-            pos[2], vel[2], acc[2] = quintic(
-                self.apex_z, 0.0, self.foothold[2], -self.touchdown_speed, half, tau - half
-            )
+        z_up, v_up, a_up = quintic(0.0, 0.0, self.apex_z - self.start[2], 0.0,
+                                   (UP[1] - UP[0]) * T, tau - UP[0] * T)
+        z_dn, v_dn, a_dn = quintic(0.0, 0.0, self.foothold[2] - self.apex_z,
+                                   -self.touchdown_speed, (DOWN[1] - DOWN[0]) * T,
+                                   tau - DOWN[0] * T)
+        pos[2], vel[2], acc[2] = self.start[2] + z_up + z_dn, v_up + v_dn, a_up + a_dn
         return TaskReference(pos=pos, vel=vel, acc=acc)
 
     def depth_below_plan(self, z: float) -> float:

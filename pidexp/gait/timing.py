@@ -9,9 +9,10 @@ share). The phase times are the shortest that keep two accelerations inside thei
 budgets, each motion being a minimum-jerk-like blend whose peak acceleration is
 A d / t^2 for a distance d in a time t (A = 5.77, `PEAK`):
 
-- **swing**: the foot travels L horizontally and rises `apex` and comes down again
-  (each in half the swing): t_swing = max(sqrt(A L / a_swing), 2 sqrt(A apex / a_swing)),
-  with a_swing = `walk.swing_acceleration`. The swing leg's acceleration pushes back
+- **swing**: the foot rises `apex`, travels L horizontally and comes down again, each
+  in its window of the swing (`pidexp.gait.swing.duration_for`): t_swing is the
+  shortest swing whose three blends peak at no more than a_swing =
+  `walk.swing_acceleration`. The swing leg's acceleration pushes back
   on the body: it moves the centre of pressure inside the support triangle and takes
   a share of the friction budget (on the slope most of it).
 - **torso transfer**: the crawl LH, LF, RH, RF lifts both legs of one side in turn,
@@ -37,7 +38,8 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-PEAK = 5.77  # peak acceleration of a minimum-jerk blend, in d / t^2
+from pidexp.gait.swing import PEAK, duration_for
+
 SHIFT_MIN = 0.1  # [s] shift of a step whose torso stays on its side
 
 
@@ -53,13 +55,6 @@ class GaitTiming(NamedTuple):
         return self.shift_transfer if transfer else self.shift_side
 
 
-def swing_time(stride: float, apex: float, acceleration: float) -> float:
-    """[s] the shortest swing whose horizontal (stride [m]) and vertical (apex [m] up, then
-    down) blends stay within the acceleration [m/s^2]."""
-    return max(math.sqrt(PEAK * stride / acceleration),
-               2 * math.sqrt(PEAK * apex / acceleration))
-
-
 def transfer_time(sway: float, acceleration: float) -> float:
     """[s] the shortest rest-to-rest blend over sway [m] within the acceleration [m/s^2]."""
     return math.sqrt(PEAK * sway / acceleration)
@@ -71,16 +66,17 @@ def timing_law(foot_speed: float, sway: float, walk) -> GaitTiming:
     load = walk.load_time
     shift_transfer = max(transfer_time(sway, walk.sway_acceleration) - load, SHIFT_MIN)
     fixed = 4 * load + 2 * SHIFT_MIN + 2 * shift_transfer
-    cycle = fixed + 4 * swing_time(0.0, walk.apex_height, walk.swing_acceleration)
+    cycle = fixed + 4 * duration_for(0.0, walk.apex_height, walk.apex_height, walk.swing_acceleration)
     for _ in range(100):
         stride = min(foot_speed * cycle, walk.stride)
-        new = fixed + 4 * swing_time(stride, walk.apex_height, walk.swing_acceleration)
+        new = fixed + 4 * duration_for(stride, walk.apex_height, walk.apex_height,
+                                            walk.swing_acceleration)
         if abs(new - cycle) < 1e-9:
             break
         cycle = new
     stride = min(foot_speed * cycle, walk.stride)
-    return GaitTiming(cycle=cycle, swing=swing_time(stride, walk.apex_height,
-                                                     walk.swing_acceleration),
+    swing = duration_for(stride, walk.apex_height, walk.apex_height, walk.swing_acceleration)
+    return GaitTiming(cycle=cycle, swing=swing,
                       load=load, shift_side=SHIFT_MIN, shift_transfer=shift_transfer,
                       stride=stride)
 

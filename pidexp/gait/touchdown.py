@@ -1,8 +1,12 @@
 """Touch-down detection without force sensing (Section IV-E).
 
 A swing foot whose actual velocity departs from the expected one by more than a
-threshold has struck something: it becomes a stance foot at the next tick. The
-kind of a touch-down compares where it happened with the plan:
+threshold has struck something: it becomes a stance foot at the next tick. A
+touch-down is a strike from below: the foot is held up (its vertical velocity
+exceeds the expected one by more than half the threshold). A foot that merely lags
+its path (a fast horizontal move late in the swing) or is pushed sideways is not
+taken for a foot on the ground. The kind of a touch-down compares where it happened
+with the plan:
 
 - ``early``: more than the tolerance above the planned foothold height (the foot
   met an obstacle, e.g. a block, before the end of its trajectory);
@@ -12,8 +16,8 @@ kind of a touch-down compares where it happened with the plan:
 - ``none``: the search reached its depth limit without a detection (the foot is
   made a stance foot anyway, the walk goes on).
 
-Detection is armed on the descending half of the swing: while the foot rises
-from lift-off it leaves a contact rather than making one.
+Detection is armed once the swing starts down (`pidexp.gait.swing.DOWN`): while the
+foot rises from lift-off it leaves a contact rather than making one.
 """
 
 from __future__ import annotations
@@ -67,7 +71,8 @@ class TouchdownDetector:
         """
         err = velocity_error(v_actual, v_desired)
         height_error = float(pos[2] - planned_z)
-        if armed and err > self.threshold:
+        held_up = float(v_actual[2] - v_desired[2]) > self.threshold / 2
+        if armed and err > self.threshold and held_up:
             return Touchdown(leg, t, classify(height_error, self.tolerance), height_error, err)
         if searching and planned_z - z_desired > self.search_depth:
             return Touchdown(leg, t, "none", height_error, err)
