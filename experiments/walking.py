@@ -28,7 +28,7 @@ from experiments.standing import standing_configuration
 from pidexp.control.controller import References
 from pidexp.control.fast import FastTerms
 from pidexp.gait.crawl import CrawlPlanner
-from pidexp.gait.posture import fit_plane, tilt, yaw_of
+from pidexp.gait.posture import fit_plane, lowest_plane, tilt, yaw_of
 from pidexp.gait.schedule import GaitPhase, GaitSchedule
 from pidexp.gait.swing import DOWN, SwingTrajectory
 from pidexp.gait.timing import transfer_time
@@ -59,8 +59,8 @@ class WalkScenario:
         feet0, _ = self._feet(self.q0, zero_v)
         plane0 = fit_plane(list(feet0.values()))
         height = walk.height
-        if height is None:  # the standing pose's, along the normal
-            height = float(plane0.normal @ (self.q0[:3] - np.mean(list(feet0.values()), axis=0)))
+        if height is None:  # the standing pose's on flat ground
+            height = float(flat_q[2] - np.mean([p[2] for p in flat_feet.values()]))
         data = robot.model.createData()
         self.planner = CrawlPlanner(walk, robot, flat_feet, pin.centerOfMass(
             robot.model, data, flat_q), height)
@@ -124,24 +124,27 @@ class WalkScenario:
 
     def _transfer_window(self, t: float, window: float, support: list, stance: dict) -> float:
         """[s] the four-feet time (load + shift) from t: the schedule's `window`, or longer if
-        the torso must stray further from the nominal path's motion than the sway
-        acceleration allows in it (`pidexp.gait.timing.transfer_time`)."""
+        the torso must stray further (sideways, or up and down with a new stance plane) from
+        the nominal path's motion than the sway acceleration allows in it
+        (`pidexp.gait.timing.transfer_time`)."""
         start = self.segment.state(t)
         com_offset = self.planner.com_offset(self._q)
         path = self.planner.path
         target = self.planner.torso_target(t + window, support, stance, self.plane, com_offset)
         drift = path.pose(t + window)[0] - path.pose(t)[0]
-        stray = np.linalg.norm(target.pos[:2] - start.pos[:2] - drift)
+        drift = np.append(drift, self.plane.slope @ drift)  # along the plane
+        stray = np.linalg.norm(target.pos - start.pos - drift)
         return max(window, transfer_time(stray, self.walk.sway_acceleration))
 
     def _enter(self, phase: GaitPhase, previous: GaitPhase, feet: dict, t: float) -> None:
+        """Start `phase` at t [s]."""
         s = self.schedule
         self.phase = phase
         self._feet_now = feet
         if phase.kind == "swing":
             stance = {leg: feet[leg] for leg in FEET if leg != phase.leg}
-            self.foothold, duration = self.planner.foothold(phase.leg, t, feet,
-                                                            self.planner.com_offset(self._q))
+            self.foothold, duration = self.planner.foothold(
+                phase.leg, t, feet, self.planner.com_offset(self._q))
             self.phase = phase = phase._replace(duration=duration)
             self.swing = SwingTrajectory(
                 start=feet[phase.leg].copy(), foothold=self.foothold.point,
@@ -157,14 +160,14 @@ class WalkScenario:
             return
         self.swing, self.foothold = None, None
         if phase.kind == "load":
-            self.plane = fit_plane(list(feet.values()))
+            self.plane = lowest_plane(list(feet.values()))
             step = phase.step + 1
             support = [[feet[leg] for leg in FEET if leg != s.leg(step)]]
             window = self._transfer_window(t, s.load_time + s.shift_time(step), support, feet)
             self._shift = window - s.load_time
             self._plan_torso(t, t + window, support, dict(feet))
         elif previous.kind == "stand":
-            self.plane = fit_plane(list(feet.values()))
+            self.plane = lowest_plane(list(feet.values()))
             support = [[feet[leg] for leg in FEET if leg != phase.leg]]
             self._plan_torso(t, phase.t_end, support, dict(feet))
 

@@ -9,10 +9,12 @@ with the heading) around the nominal path's pose at mid-stance,
 
 so that during its stance the foot goes from half a stride ahead of its hip to half
 a stride behind it (the Raibert rule of a static gait; with a yaw rate the same rule
-turns the feet around the body). Its height is the plane of the four feet at lift-off at
-that x, y (least squares; the controller has no terrain map: on the slope the plane is
-exact, on blocks the touch-down detection finds the ground, and a plane through four
-feet is less thrown by one foot on a block than one through three).
+turns the feet around the body). Its height is that of the ground plane of the four
+feet at lift-off (`pidexp.gait.posture.ground_plane`: through the three lowest) at
+that x, y: the controller has no terrain map. On the slope the plane is exact; on
+blocks it leaves out a foot standing on a block, so the plan errs low and a swing
+meets a block early (detected on the way down, at no cost in time) rather than
+searching for the ground below a plan raised by a foot on a block.
 
 The foothold must be reachable, with the knee bent at least `knee_margin`, from the
 torso poses it must support (at touch-down and at its next lift-off, as the nominal
@@ -27,7 +29,13 @@ from typing import NamedTuple
 import numpy as np
 
 from pidexp.gait.command import NominalPath
-from pidexp.gait.posture import StancePlane, fit_plane, torso_orientation, torso_position
+from pidexp.gait.posture import (
+    StancePlane,
+    fit_plane,
+    ground_plane,
+    torso_orientation,
+    torso_position,
+)
 from pidexp.gait.timing import GaitTiming
 from pidexp.gait.workspace import LegGeometry, pull_back
 
@@ -72,7 +80,7 @@ def plan_foothold(geometry: LegGeometry, offset: np.ndarray, t_liftoff: float, s
     docstring): `support` are the feet's contact points (the three stance feet and the
     lift-off point) whose plane gives its height, `height` the torso's height above the
     plane [m], `offset` the leg's nominal heading-frame offset (x, y) [m]."""
-    plane = fit_plane(support)
+    plane = ground_plane(support)
     t_touchdown = t_liftoff + swing
     stance = timing.cycle - swing
     nominal = nominal_foothold(path, t_touchdown + stance / 2, offset, plane)

@@ -2,16 +2,21 @@
 
 - **Stance plane**: the plane z = a x + b y + c through the stance feet's contact
   points (exact through three, least squares through four): its normal is the
-  ground the robot stands on as the feet measure it.
+  ground the robot stands on as the feet measure it. The torso's height is counted
+  from that plane moved down to the lowest foot (`lowest_plane`): with a foot on a
+  block the torso does not rise with it, and the legs on the ground keep their reach
+  when the next foot steps down.
 - **Orientation**: the torso's z axis along the plane's normal, its x axis the
   heading direction (yaw psi) on the plane: R = T(n) Rz(psi), T(n) the smallest
   rotation taking world z to n. On flat ground R = Rz(psi); on the 15° slope the
   torso lies parallel to it.
-- **Height**: the torso stands `height` [m] above the plane along its normal, and
-  vertically (along gravity) above the support point it is given: its base frame at
-  p + (height / n_z) z_world over the point p of the plane, less the whole-body centre
-  of mass's horizontal offset from the base, so that the centre of mass (not the base
-  frame) is above the support point.
+- **Height**: the torso stands `height` [m] above the plane, measured vertically (its
+  legs stand along gravity, under the hips, so the vertical height is what they must
+  span; on the 15° slope that is 3.5 % more than the same height along the normal), and
+  vertically above the support point it is given: its base frame at p + height z_world
+  over the point p of the plane, less the whole-body centre of mass's horizontal offset
+  from the base, so that the centre of mass (not the base frame) is above the support
+  point.
 """
 
 from __future__ import annotations
@@ -48,6 +53,24 @@ def fit_plane(points) -> StancePlane:
     return StancePlane(np.array([a, b]), float(c))
 
 
+def lowest_plane(points) -> StancePlane:
+    """The least-squares plane of the points, moved down (parallel) to the lowest of them."""
+    plane = fit_plane(points)
+    lowest = min(float(p[2]) - plane.height(p) for p in points)
+    return plane._replace(offset=plane.offset + min(lowest, 0.0))
+
+
+def ground_plane(points) -> StancePlane:
+    """The plane through the three points lowest against the points' least-squares plane:
+    with one foot on a block, the ground the other three stand on."""
+    plane = fit_plane(points)
+    P = [np.asarray(p, dtype=float) for p in points]
+    if len(P) <= 3:
+        return plane
+    lowest = sorted(P, key=lambda p: float(p[2]) - plane.height(p))[:3]
+    return fit_plane(lowest)
+
+
 def tilt(normal: np.ndarray) -> np.ndarray:
     """(3, 3) the smallest rotation taking world z to `normal`."""
     n = np.asarray(normal, dtype=float) / np.linalg.norm(normal)
@@ -77,7 +100,7 @@ def yaw_of(R: np.ndarray) -> float:
 def torso_position(support_xy, plane: StancePlane, height: float,
                    com_offset: np.ndarray) -> np.ndarray:
     """(3,) base position [m] whose centre of mass lies vertically above support_xy, with
-    the base `height` [m] above the plane along its normal. `com_offset`: the whole-body
-    centre of mass minus the base position [m], world."""
+    the base `height` [m] above the plane, vertically. `com_offset`: the whole-body centre
+    of mass minus the base position [m], world."""
     xy = np.asarray(support_xy, dtype=float)[:2] - np.asarray(com_offset, dtype=float)[:2]
-    return np.array([xy[0], xy[1], plane.height(xy) + height / plane.normal[2]])
+    return np.array([xy[0], xy[1], plane.height(xy) + height])

@@ -40,7 +40,7 @@ from typing import NamedTuple
 
 from pidexp.gait.swing import PEAK, duration_for
 
-SHIFT_MIN = 0.1  # [s] shift of a step whose torso stays on its side
+SHIFT_MIN = 0.05  # [s] shift of a step whose torso stays on its side
 
 
 class GaitTiming(NamedTuple):
