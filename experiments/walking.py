@@ -28,6 +28,7 @@ from experiments.standing import standing_configuration
 from pidexp.control.controller import References
 from pidexp.control.fast import FastTerms
 from pidexp.gait.crawl import CrawlPlanner
+from pidexp.gait.metrics import walking_metrics
 from pidexp.gait.posture import fit_plane, lowest_plane, tilt, yaw_of
 from pidexp.gait.schedule import GaitPhase, GaitSchedule
 from pidexp.gait.swing import DOWN, SwingTrajectory
@@ -35,12 +36,18 @@ from pidexp.gait.timing import transfer_time
 from pidexp.gait.torso import TorsoSegment, TorsoState
 from pidexp.gait.touchdown import Touchdown, TouchdownDetector, velocity_error
 from pidexp.gait.workspace import LegState
-from pidexp.robot import FEET, PinocchioRobot
+from pidexp.model.robot import FEET, PinocchioRobot
+from pidexp.scenarios import register_scenario
 from pidexp.sim.terrain import Terrain
 
 
+@register_scenario("walk")
 class WalkScenario:
     """References for `scenario: walk`; `references(t, q, v)` advances the gait."""
+
+    metrics = (walking_metrics,)  # added to metrics.json (pidexp.scenarios)
+
+    metrics = (walking_metrics,)  # added to metrics.json (pidexp.scenarios)
 
     def __init__(self, cfg, robot: PinocchioRobot, terrain: Terrain):
         self.cfg = cfg

@@ -29,7 +29,7 @@ from pidexp.gait.support import SupportRegion, support_polygon
 from pidexp.gait.swing import SwingTrajectory
 from pidexp.gait.timing import GaitTiming, timing_law
 from pidexp.gait.workspace import LegGeometry, foot_in_base, leg_geometries
-from pidexp.robot import FEET, PinocchioRobot
+from pidexp.model.robot import FEET, PinocchioRobot
 
 MIN_HEIGHT_SHARE = 0.8  # the reach correction lowers the torso to no less than this share
 

@@ -29,7 +29,7 @@ from typing import Iterable
 import numpy as np
 import pinocchio as pin
 
-from pidexp.robot import FEET, PinocchioRobot
+from pidexp.model.robot import FEET, PinocchioRobot
 
 KNEE_MARGIN = 0.5  # [rad] smallest knee bend a plan may ask for (0 = straight, singular)
 
