@@ -4,65 +4,68 @@
 # sensing) and the foot becomes a stance foot at the next tick.
 #
 # Scenario (the paper gives no numbers; these are our choices, fixed before the run):
-# - Flat ground, friction 0.8, QP mu = 0.6 (defaults); 14 random blocks (seed 0),
-#   2-5 cm high (about a third of the 8 cm swing apex, low enough for a 45 cm leg
-#   to stand on without re-planning its posture), 15-30 cm edges (one to two foot
-#   lengths), in x 0.5-1.4 m, y -0.4-0.4 m: the robot's path (it starts with its
-#   front feet at x = 0.35 m, off the blocks). The controller knows no map: its footholds lie on
-#   the plane of its stance feet.
-# - Static crawl (LH, LF, RH, RF) commanded at 0.05 m/s forward: shift 0.6 s,
-#   swing 0.6 s, load 0.2 s, a 5.6 s cycle, so steps of 0.05 * 5.6 = 0.28 m (the
-#   stride of a 0.7 m long robot at a crawl). Torso over the centroid of each
-#   support triangle (torso_shift 1): 11 cm from its edges.
-# - Swing apex 8 cm above the higher of lift-off and foothold; the foot arrives at
-#   0.15 m/s downwards and keeps moving down at that speed to search for ground.
-# - Touch-down threshold 0.1 m/s on |v - v_des|: the nominal swing tracks within
-#   about 0.05 m/s (default swing impedance 800 N/m, 40 Ns/m), a foot stopped by
-#   the ground while moving down at 0.15 m/s exceeds it within a few ticks.
-#   Planned within 1 cm of the planned height, early above it, late below it;
-#   a search gives up 10 cm below the plan.
-# - Cone usage is plotted and in metrics.json but is not the paper's claim for this
-#   figure: no expectation on it (README: a foot that strikes a block early still
-#   moves forward and slides for a few ticks at the friction limit).
+# - Flat ground, friction 0.8, QP mu = 0.6 (defaults); 20 random blocks (seed 0),
+#   2-10 cm high (up to a fifth of the leg), 20-40 cm edges, in x 0.65-3.2 m (the
+#   robot starts with its front feet at x = 0.36 m, off the blocks), y -0.45-0.45 m. The
+#   controller knows no map: its footholds lie on the ground plane of its feet, its
+#   torso follows the plane of its stance feet (docs/WALKING.md).
+# - Static crawl (LH, LF, RH, RF) commanded at 0.11 m/s forward. The timing law
+#   (docs/WALKING.md) gives a 4.3 s cycle with the swing foot's blends peaking at
+#   16 m/s^2 and strides of at most 0.45 m: the crawl can do 0.104 m/s, the command is
+#   capped there. Swing apex 14 cm above the higher of lift-off and plan (blocks up
+#   to 10 cm stand above a plan made on the floor); the foot comes straight down at
+#   0.15 m/s and keeps going for 15 cm to search for the floor when it steps down.
+# - Touch-down threshold 0.1 m/s on |v - v_des| with the foot held up: the nominal
+#   swing tracks within about 0.05 m/s; a foot stopped by the ground while moving down
+#   at 0.15 m/s exceeds it within a few ticks. Planned within 1 cm of the planned
+#   height, early above it, late below it.
+# - Claims: the robot walks 2 m at >= 0.10 m/s (measured) without falling, no stance
+#   phase slides more than 1 cm, every strike on a block that MuJoCo sees is detected
+#   within 25 ms, no knee comes within 0.5 rad of straight. The same field on five
+#   further seeds: configs/ablations/rough_terrain_seeds.yaml.
 name: fig09_rough_terrain
-description: "Fig. 9: static walk through a field of random blocks"
+description: "Fig. 9: static walk through a field of random blocks up to 10 cm"
 scenario: walk
 figure: fig09
-duration: 15.0
+duration: 24.0
 terrain:
   kind: blocks
   seed: 0
   blocks:
-    count: 14
-    height: [0.02, 0.05]
-    size: [0.15, 0.3]
-    region: [0.5, 1.4, -0.4, 0.4]
+    count: 20
+    height: [0.02, 0.10]
+    size: [0.2, 0.4]
+    region: [0.65, 3.2, -0.45, 0.45]
 walk:
-  velocity: [0.05, 0.0]
-  sequence: [LH, LF, RH, RF]
-  start: 0.5
-  shift_time: 0.6
-  swing_time: 0.6
-  load_time: 0.2
-  torso_shift: 1.0
-  apex_height: 0.08
-  touchdown_speed: 0.15
-  touchdown_threshold: 0.1
-  touchdown_tolerance: 0.01
-  search_depth: 0.1
+  velocity: [0.11, 0.0]
+  stride: 0.45
+  swing_acceleration: 16.0
+  apex_height: 0.14
+  search_depth: 0.15
+render:
+  times: [6.0, 12.0, 18.0, 23.5]
+  camera: {distance: 2.2, azimuth: 120.0, elevation: -20.0, lookat: [0, 0, -0.25]}
 expect:
   - metric: falls
     op: "=="
     value: 0
     description: "the robot crosses the field without falling"
   - metric: walk_distance
-    op: ">"
-    value: 0.4
-    description: "it walks more than 0.4 m (commanded: 0.05 m/s for 14.5 s = 0.73 m)"
+    op: ">="
+    value: 2.0
+    description: "it walks at least 2 m through the blocks"
+  - metric: walk_speed_mean
+    op: ">="
+    value: 0.10
+    description: "at a measured 0.10 m/s or more (distance / time walking)"
   - metric: touchdowns.early
     op: ">="
     value: 1
     description: "early touch-downs on blocks are detected"
+  - metric: block_strikes_missed
+    op: "=="
+    value: 0
+    description: "every strike of a swing foot on a block (MuJoCo's contacts) is detected within 25 ms"
   - metric: touchdowns.none
     op: "=="
     value: 0
@@ -71,6 +74,10 @@ expect:
     op: "=="
     value: 0
     description: "no stance foot slides more than 1 cm within a stance phase"
+  - metric: knee_min
+    op: ">="
+    value: 0.5
+    description: "no knee comes within 0.5 rad of straight (its singularity)"
   - metric: tau_max
     op: "<"
     value: 80.0

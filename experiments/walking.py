@@ -31,6 +31,7 @@ from pidexp.gait.crawl import CrawlPlanner
 from pidexp.gait.metrics import walking_metrics
 from pidexp.gait.posture import fit_plane, lowest_plane, tilt, yaw_of
 from pidexp.gait.schedule import GaitPhase, GaitSchedule
+from pidexp.gait.strikes import block_strike_metrics
 from pidexp.gait.swing import DOWN, SwingTrajectory
 from pidexp.gait.timing import transfer_time
 from pidexp.gait.torso import TorsoSegment, TorsoState
@@ -45,9 +46,9 @@ from pidexp.sim.terrain import Terrain
 class WalkScenario:
     """References for `scenario: walk`; `references(t, q, v)` advances the gait."""
 
-    metrics = (walking_metrics,)  # added to metrics.json (pidexp.scenarios)
+    metrics = (walking_metrics, block_strike_metrics)  # added to metrics.json (pidexp.scenarios)
 
-    metrics = (walking_metrics,)  # added to metrics.json (pidexp.scenarios)
+    metrics = (walking_metrics, block_strike_metrics)  # added to metrics.json (pidexp.scenarios)
 
     def __init__(self, cfg, robot: PinocchioRobot, terrain: Terrain):
         self.cfg = cfg
@@ -97,6 +98,7 @@ class WalkScenario:
         self._swing_ref: tuple = (None, None, None)  # (trajectory, tau, its reference)
         self._verr: float | None = None
         self._q = self.q0
+        self._torso_yaw = 0.0  # [rad] the torso reference's heading this tick
         self._shift: float | None = None  # [s] the coming shift's duration, set at the load
 
     def initial_state(self) -> tuple[np.ndarray, np.ndarray]:
@@ -212,6 +214,7 @@ class WalkScenario:
         self._advance(t, feet, vel)
         phase = self.phase
         torso = self.segment.reference(t)
+        self._torso_yaw = self.segment.state(t).yaw
         swing_leg, swing, stance = None, None, FEET
         if phase.kind == "swing":
             swing_leg = phase.leg
@@ -233,7 +236,8 @@ class WalkScenario:
         """Gait columns of this tick's CSV row (the same keys every tick)."""
         phase = self.phase
         td = self._tick_touchdown
-        row = {"gait_phase": phase.kind, "gait_step": phase.step, "swing_verr": self._verr}
+        row = {"gait_phase": phase.kind, "gait_step": phase.step, "swing_verr": self._verr,
+               "torso_des_yaw": self._torso_yaw}
         for leg in FEET:
             row[f"touchdown_{leg}"] = td.kind if td is not None and td.leg == leg else ""
         planned = self.swing.foothold if self.swing is not None else (None, None, None)

@@ -1,6 +1,7 @@
 """The static walk (pidexp.gait, experiments.walking): gait schedule, swing trajectory,
-foothold rule, touch-down detection (unit and with a scripted block under a swing
-foot), and a short walk on flat ground. Full walks are `slow`."""
+touch-down detection (unit and with a scripted block under a swing foot), and a short
+walk on flat ground. The planner's rules (posture, support, reach, timing law, torso
+segments, footholds) are in test_gait_planning.py; the shipped walks in test_walks.py."""
 
 from __future__ import annotations
 
@@ -8,10 +9,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pidexp.config import WalkConfig, load_config_dict
-from pidexp.gait.footholds import LEAD, compute_foothold, plane_height, stance_centre
+from pidexp.config import load_config_dict
 from pidexp.gait.schedule import GaitPhase, GaitSchedule
-from pidexp.gait.swing import SwingTrajectory
+from pidexp.gait.swing import ACROSS, DOWN, UP, SwingTrajectory, duration_for
 from pidexp.gait.touchdown import TouchdownDetector, classify
 from pidexp.model.robot import FEET
 from pidexp.orchestration.runner import Simulation, run_variant
@@ -25,8 +25,8 @@ FD_TOL = 1e-4  # relative to the largest rate on the path
 
 
 def schedule() -> GaitSchedule:
-    return GaitSchedule(("LH", "LF", "RH", "RF"), start=0.5, shift_time=0.6, swing_time=0.6,
-                        load_time=0.2)
+    return GaitSchedule(("LH", "LF", "RH", "RF"), start=0.5, shift_times=(0.5, 0.1, 0.5, 0.1),
+                        swing_time=0.6, load_time=0.2)
 
 
 def test_schedule_cycles_shift_swing_load_through_the_sequence():
@@ -40,7 +40,10 @@ def test_schedule_cycles_shift_swing_load_through_the_sequence():
     assert [p.step for p in swings[:5]] == [0, 1, 2, 3, 4]
     for before, after in zip(phases, phases[1:]):
         assert after.t_start == pytest.approx(before.t_end)
-    assert s.step_time == pytest.approx(1.4) and s.cycle_time == pytest.approx(5.6)
+    shifts = [p.duration for p in phases if p.kind == "shift"]
+    assert shifts[:4] == [0.5, 0.1, 0.5, 0.1]  # LH and RH change sides: their shifts are long
+    assert [s.transfer(k) for k in range(4)] == [True, False, True, False]
+    assert s.cycle_time == pytest.approx(1.2 + 4 * 0.8)
 
 
 def test_schedule_moves_on_when_a_swing_ends_early():
@@ -49,7 +52,8 @@ def test_schedule_moves_on_when_a_swing_ends_early():
     load = s.next_phase(swing, 10.25)  # touch-down 0.35 s early
     assert (load.kind, load.step, load.leg, load.t_start) == ("load", 3, "RF", 10.25)
     shift = s.next_phase(load, load.t_end)
-    assert (shift.kind, shift.step, shift.leg) == ("shift", 4, "LH")
+    assert (shift.kind, shift.step, shift.leg, shift.duration) == ("shift", 4, "LH", 0.5)
+    assert s.next_phase(load, load.t_end, shift=0.8).duration == 0.8  # the walk's own
     assert GaitPhase("shift", 0, "LH", 1.0, 0.6).progress(1.3) == pytest.approx(0.5)
 
 
@@ -75,13 +79,26 @@ def test_swing_endpoints_and_apex():
     np.testing.assert_allclose(rT.pos, traj.foothold, atol=POS_TOL)
     np.testing.assert_allclose(rT.vel, [0.0, 0.0, -0.15], atol=1e-9)  # straight down
     np.testing.assert_allclose(rT.acc, 0.0, atol=1e-9)
-    apex = traj.reference(traj.duration / 2)
-    assert apex.pos[2] == pytest.approx(0.03 + 0.08)  # above the higher end
-    assert apex.vel[2] == pytest.approx(0.0, abs=1e-12)
     taus = np.linspace(0, traj.duration, 601)
     z = np.array([traj.reference(t).pos[2] for t in taus])
-    assert z.max() == pytest.approx(0.11, abs=1e-9)
+    assert z.max() == pytest.approx(0.03 + 0.08, abs=1e-9)  # the apex above the higher end
     assert z[1:-1].min() > min(traj.start[2], traj.foothold[2]) - POS_TOL  # no dip below the ends
+
+
+def test_swing_rises_before_it_moves_across_and_comes_straight_down():
+    """Up, across, down in overlapping windows: no horizontal motion before ACROSS starts
+    or after it ends (the foot comes straight down onto whatever is below its foothold)."""
+    traj = swing()
+    T = traj.duration
+    for tau in np.linspace(0.0, ACROSS[0] * T, 20):
+        np.testing.assert_allclose(traj.reference(tau).pos[:2], traj.start[:2], atol=POS_TOL)
+    for tau in np.linspace(ACROSS[1] * T, T, 20):
+        ref = traj.reference(tau)
+        np.testing.assert_allclose(ref.pos[:2], traj.foothold[:2], atol=POS_TOL)
+        np.testing.assert_allclose(ref.vel[:2], 0.0, atol=POS_TOL)
+    top = traj.reference(ACROSS[1] * T).pos[2]  # done moving across, still well up
+    assert top > traj.foothold[2] + 0.8 * (traj.apex_z - traj.foothold[2])
+    assert UP[1] < DOWN[0]  # at the apex height in between
 
 
 def test_swing_is_continuous_to_acceleration_and_consistent_with_its_rates():
@@ -95,11 +112,29 @@ def test_swing_is_continuous_to_acceleration_and_consistent_with_its_rates():
         r = traj.reference(t)
         np.testing.assert_allclose((hi.pos - lo.pos) / (2 * FD_DT), r.vel, atol=FD_TOL * vmax)
         np.testing.assert_allclose((hi.vel - lo.vel) / (2 * FD_DT), r.acc, atol=1e-2 * amax)
-    for t in (traj.duration / 2, traj.duration):  # the joints of the pieces
+    T = traj.duration
+    for t in (UP[1] * T, ACROSS[0] * T, ACROSS[1] * T, DOWN[0] * T, T):  # the blends' joints
         a, b = traj.reference(t - 1e-9), traj.reference(t + 1e-9)
         np.testing.assert_allclose(a.pos, b.pos, atol=1e-8)
         np.testing.assert_allclose(a.vel, b.vel, atol=1e-6)
         np.testing.assert_allclose(a.acc, b.acc, atol=1e-4)
+
+
+def test_swing_duration_keeps_the_blends_within_the_acceleration():
+    """`duration_for` is the shortest swing whose blends peak at the budget: at it the
+    sampled peak acceleration meets the budget (the descent's touch-down speed adds a
+    little), 10 % shorter exceeds it."""
+    start, foothold = np.array([0.0, 0.2, 0.0]), np.array([0.4, 0.2, 0.0])
+    budget = 12.0
+    T = SwingTrajectory.duration_between(start, foothold, 0.14, budget)
+    assert T == pytest.approx(duration_for(0.4, 0.14, 0.14, budget))
+
+    def peak(duration: float) -> float:
+        traj = SwingTrajectory(start, foothold, 0.14, duration, touchdown_speed=0.0)
+        return max(np.abs(traj.reference(t).acc).max() for t in np.linspace(0, duration, 2001))
+
+    assert peak(T) == pytest.approx(budget, rel=0.02)
+    assert peak(0.9 * T) > 1.1 * budget
 
 
 def test_swing_searches_down_after_its_end():
@@ -107,52 +142,6 @@ def test_swing_searches_down_after_its_end():
     r = traj.reference(traj.duration + 0.2)
     np.testing.assert_allclose(r.pos, traj.foothold - [0, 0, 0.15 * 0.2], atol=1e-12)
     np.testing.assert_allclose(r.vel, [0, 0, -0.15])
-
-
-# ----------------------------------------------------------------------------- footholds
-
-
-OFFSETS = {"LF": np.array([0.35, 0.2, 0.0]), "RF": np.array([0.35, -0.2, 0.0]),
-           "LH": np.array([-0.35, 0.2, 0.0]), "RH": np.array([-0.35, -0.2, 0.0])}
-
-
-def test_foothold_without_command_is_the_nominal_stance():
-    feet = {leg: o + [1.0, 0.5, 0.0] for leg, o in OFFSETS.items()}
-    for leg in FEET:
-        np.testing.assert_allclose(compute_foothold(leg, feet, OFFSETS, np.zeros(2), 5.6),
-                                   feet[leg], atol=1e-12)
-
-
-def test_foothold_leads_the_stance_centre_by_the_command():
-    feet = {leg: o.copy() for leg, o in OFFSETS.items()}
-    v, T = np.array([0.05, -0.02]), 5.6
-    f = compute_foothold("LH", feet, OFFSETS, v, T)
-    np.testing.assert_allclose(f[:2], OFFSETS["LH"][:2] + LEAD * T * v, atol=1e-12)
-
-
-def test_foothold_steps_converge_to_the_commanded_stride():
-    """Stepping the crawl by the rule alone: every step settles to v T."""
-    feet = {leg: o.copy() for leg, o in OFFSETS.items()}
-    v, T = np.array([0.05, 0.0]), 5.6
-    strides = []
-    for step in range(80):
-        leg = ("LH", "LF", "RH", "RF")[step % 4]
-        new = compute_foothold(leg, feet, OFFSETS, v, T)
-        strides.append(new[0] - feet[leg][0])
-        feet[leg] = new
-    assert strides[0] == pytest.approx(LEAD * v[0] * T)
-    np.testing.assert_allclose(strides[-8:], v[0] * T, rtol=1e-6)  # a decaying oscillation
-    centre = stance_centre(feet, OFFSETS)
-    assert centre[1] == pytest.approx(0.0)
-
-
-def test_foothold_height_lies_on_the_stance_feet_plane():
-    slope = np.tan(np.radians(15))
-    feet = {leg: o + [0, 0, slope * o[0]] for leg, o in OFFSETS.items()}
-    f = compute_foothold("LH", feet, OFFSETS, np.array([0.05, 0.0]), 5.6)
-    assert f[2] == pytest.approx(slope * f[0])
-    assert plane_height([feet["LF"], feet["RF"], feet["RH"]], np.array([0.0, 0.0])) == (
-        pytest.approx(0.0))
 
 
 # ----------------------------------------------------------------------------- touch-down
@@ -168,6 +157,8 @@ def test_touchdown_kinds_and_arming():
     assert det.check(armed=False, pos=np.array([0, 0, 0.04]), **hit, **args) is None
     tracking = dict(v_actual=np.array([0, 0, -0.1]), v_desired=np.array([0, 0, -0.15]))
     assert det.check(armed=True, pos=np.zeros(3), **tracking, **args) is None
+    lagging = dict(v_actual=np.array([0.2, 0, -0.15]), v_desired=np.array([0.35, 0, -0.15]))
+    assert det.check(armed=True, pos=np.zeros(3), **lagging, **args) is None  # not held up
     deep = det.check(armed=True, pos=np.array([0, 0, -0.09]), leg="LF", t=2.0,
                      z_desired=-0.11, planned_z=0.0, searching=True, **tracking)
     assert deep.kind == "none"
@@ -181,14 +172,23 @@ def walk_config(duration: float, **terrain) -> object:
     return load_config_dict(data, "walk_test.yaml")
 
 
+def first_swing(cfg) -> tuple[Simulation, SwingTrajectory, float]:
+    """Step a walk until its first swing starts: (simulation, the swing's trajectory, its
+    lift-off time [s])."""
+    sim = Simulation(cfg)
+    for _ in range(sim.ticks):
+        t, ref, *_ = sim.tick()
+        if ref.swing_leg is not None:
+            return sim, sim.scenario.swing, t
+    raise AssertionError("no swing")
+
+
 def test_scripted_block_under_the_swing_foot_is_an_early_touchdown():
     """A 4 cm block under LH's first foothold: the foot strikes it before the end of its
     trajectory; the velocity error flags it and LH is a stance foot at that tick."""
-    walk = WalkConfig()
-    schedule = GaitSchedule.from_config(walk)
-    foothold_x = -0.351 + LEAD * walk.velocity[0] * schedule.cycle_time  # LH from standing
-    c = (foothold_x, 0.2)
-    cfg = walk_config(2.3, kind="blocks", seed=0, blocks={
+    _, planned, liftoff = first_swing(walk_config(2.0))
+    c = planned.foothold[:2]
+    cfg = walk_config(2.6, kind="blocks", seed=0, blocks={
         "count": 1, "height": [0.04, 0.04], "size": [0.16, 0.16],
         "region": [c[0] - 1e-6, c[0] + 1e-6, c[1] - 1e-6, c[1] + 1e-6]})
     sim = Simulation(cfg)
@@ -200,7 +200,7 @@ def test_scripted_block_under_the_swing_foot_is_an_early_touchdown():
     (td,) = scenario.touchdowns
     assert (td.leg, td.kind) == ("LH", "early")
     assert td.height_error == pytest.approx(0.04, abs=0.01)
-    assert td.t < schedule.start + schedule.shift_time + schedule.swing_time  # before the plan
+    assert td.t < liftoff + planned.duration  # before the plan
     assert "LH" in ref.stance and ref.swing_leg is None  # a stance foot from the detecting tick
     assert scenario.tick_columns()["touchdown_LH"] == "early"
     for _ in range(int(0.5 / cfg.control.dt)):  # it carries weight on the block
@@ -210,25 +210,30 @@ def test_scripted_block_under_the_swing_foot_is_an_early_touchdown():
 
 
 def test_short_walk_on_flat_ground(tmp_path):
-    """The first step (LH) and LF's lift-off: a planned touch-down, no fall, torques
-    inside the actuator limits, walking columns and metrics present."""
+    """The first steps at the default 0.1 m/s: planned touch-downs where the footholds were
+    planned, no fall, no slip, torques inside the actuator limits, knees clear of straight,
+    walking columns and metrics present."""
     cfg = walk_config(3.0)
     result = run_variant(cfg, tmp_path)
     m = result.metrics
     assert result.status == "complete" and m["completed"] and not m["fall"]
-    assert m["touchdowns"] == {"planned": 1, "early": 0, "late": 0, "none": 0}
-    assert m["steps_completed"] == 1 and m["falls"] == 0
-    assert m["walk_scrape_ticks"] <= 5
+    assert m["steps_completed"] >= 1 and m["touchdowns"]["planned"] == m["steps_completed"]
+    assert m["falls"] == 0 and m["walk_scrape_ticks"] == 0
     assert m["slipping_stance_phases"] == 0 and m["slip_stance_max"] < 0.005
     assert m["tau_max"] < 80.0  # ANYmal's effort limit
     assert m["qp_failures"] == 0
-    df = pd.read_csv(tmp_path / "timeseries.csv")
-    walk = WalkConfig()
-    first_stride = LEAD * walk.velocity[0] * GaitSchedule.from_config(walk).cycle_time
-    lh_x = df["foot_LH_x"]
-    assert lh_x.iloc[-1] - lh_x.iloc[0] == pytest.approx(first_stride, abs=0.01)
-    assert {"gait_phase", "gait_step", "swing_verr", "foothold_z",
-            *(f"touchdown_{f}" for f in FEET)} <= set(df.columns)
+    assert m["knee_min"] > cfg.walk.knee_margin - 0.1 and m["reach_margin_min"] > 0.0
+    df = pd.read_csv(tmp_path / "timeseries.csv", low_memory=False)
+    legs = df["swing_leg"].fillna("").astype(str).to_numpy()
+    first = np.flatnonzero(legs == "LH")
+    after = first[-1] + 1  # the touch-down tick: LH where its foothold was planned
+    planned = df.loc[first[0], ["foothold_x", "foothold_y"]].to_numpy(dtype=float)
+    landed = df.loc[after, ["foot_LH_x", "foot_LH_y"]].to_numpy(dtype=float)
+    np.testing.assert_allclose(landed, planned, atol=0.01)
+    assert df.loc[after, "touchdown_LH"] == "planned"
+    assert {"gait_phase", "gait_step", "swing_verr", "foothold_z", "torso_des_yaw",
+            *(f"touchdown_{f}" for f in FEET), *(f"knee_{f}" for f in FEET),
+            *(f"reach_{f}" for f in FEET)} <= set(df.columns)
     assert set(df["gait_phase"]) == {"stand", "shift", "swing", "load"}
 
 
@@ -240,19 +245,9 @@ def test_references_take_the_velocity_in_both_scenarios():
         assert ref.stance == FEET
 
 
-@pytest.mark.slow
-def test_full_flat_walk(tmp_path):
-    """14 s on flat ground: nine steps, every touch-down planned, no slip."""
-    result = run_variant(walk_config(14.0), tmp_path)
-    m = result.metrics
-    assert not m["fall"] and m["steps_completed"] >= 9
-    assert m["touchdowns"]["planned"] == m["steps_completed"]
-    assert m["walk_speed_mean"] > 0.03 and m["slipping_stance_phases"] == 0
-
-
 def test_printed_nullspace_loses_the_walk_at_the_first_lift_off(tmp_path):
     """With the printed kinematic N_1 = I - J_1^+ J_1 the torso task's force leaks into the
-    swing foot: the robot falls within a second of LH's lift-off (at 1.1 s); the
+    swing foot: the robot falls within a second of LH's lift-off (at 1.0 s); the
     consistent N_1 (the default, test above) walks on. When exactly it falls is chaotic in
     round-off: 1.31 s with the reference controller, 1.51 s and 1.70 s with two builds of
     the fast path that agree with it to 1e-12 per tick."""

@@ -1,9 +1,12 @@
-"""Figures of the walks: Fig. 9 (random blocks) and Fig. 11(b) (up the 15° slope).
+"""Figures of the walks: Fig. 9 (random blocks), Fig. 11(b) (up the 15° slope), the walk up
+the slope under pushes, the turn on the spot (panels in `pidexp.figures.walk_panels`).
 
-One column per variant: the torso's path seen from above with the feet's
-touch-downs and the blocks, the feet's heights over time with every touch-down
-marked by its kind, the swing foot's velocity error against the touch-down
-threshold, and the stance feet's friction-cone usage.
+One column per variant. Figs. 9, 11(b) and the lateral walk: the path seen from above
+with the feet's touch-downs and the blocks, the feet's heights with every touch-down
+marked by its kind, the knees' bends from straight, the swing foot's velocity error
+against the touch-down threshold, and the stance feet's friction-cone usage. The walk
+under pushes shows the pushes and their estimates in place of the velocity error; the
+turn shows the torso's heading in place of the feet's heights.
 """
 
 from __future__ import annotations
@@ -11,196 +14,94 @@ from __future__ import annotations
 from typing import Any
 
 import matplotlib.pyplot as plt
-import numpy as np
-import pandas as pd
 from matplotlib.figure import Figure
-from matplotlib.lines import Line2D
-from matplotlib.patches import Patch, Rectangle
 
+from pidexp.analysis.metrics import FALL_HEIGHT, FALL_TILT_DEG, fall_metrics
 from pidexp.figures import panels as P
+from pidexp.figures import walk_panels as W
 from pidexp.figures.registry import figure
 from pidexp.figures.standing import panel_title
-from pidexp.analysis.metrics import (
-    FALL_HEIGHT,
-    FALL_TILT_DEG,
-    FEET,
-    column,
-    fall_metrics,
-    flag,
-    vector,
-)
-from pidexp.sim.terrain import Terrain, random_blocks
+from pidexp.sim.terrain import Terrain
 
-TOUCHDOWN_STYLE = {  # kind: marker, colour, label
-    "planned": ("o", "tab:green", "planned touch-down"),
-    "early": ("v", "tab:red", "early touch-down (obstacle)"),
-    "late": ("s", "tab:orange", "late touch-down (searched down)"),
-    "none": ("X", "black", "search gave up"),
+ROWS = {  # figure: its rows (top to bottom)
+    "walk": ("path", "heights", "knees", "verr", "cone"),
+    "pushes": ("path", "heights", "knees", "pushes", "cone"),
+    "turn": ("path", "yaw", "knees", "cone"),
 }
-BLOCK_COLOR = "0.8"
-FALL_VIEW = 0.25  # [s] a fallen run's axes show it until this long before the fall
-LOST_FOOT_SPEED = 1.5  # [m/s] or until a foot first moves this fast (a swing: < 0.5 m/s)
+HEIGHTS = {"path": 1.5, "heights": 1.0, "yaw": 1.0, "knees": 0.8, "verr": 0.8, "pushes": 0.9,
+           "cone": 0.9}
+TITLES = {
+    "path": "torso path and touch-downs (top view)",
+    "heights": "feet heights; touch-downs by kind",
+    "yaw": "torso heading",
+    "knees": "knee bends (0 = straight, singular)",
+    "verr": "touch-down detection: swing-foot velocity error",
+    "pushes": "pushes on the torso and the swing foot, and their estimates",
+    "cone": "friction-cone usage of the stance feet (measured, MuJoCo)",
+}
 
 
-def touchdown_events(df: pd.DataFrame) -> list[tuple[str, str, int]]:
-    """(foot, kind, tick) of every touch-down in the timeseries."""
-    events = []
-    for foot in FEET:
-        name = f"touchdown_{foot}"
-        if name not in df:
+def draw_walk(frames: P.Frames, titles: dict[str, str], cfg: Any, kind: str) -> Figure:
+    """The walk figure `kind` (a key of ROWS), one column per variant."""
+    rows = ROWS[kind]
+    n = len(frames)
+    fig, axes = plt.subplots(len(rows), n, figsize=(8.0 * n + 2.8, 3.4 * sum(
+        HEIGHTS[r] for r in rows)), squeeze=False, layout="constrained",
+        gridspec_kw={"height_ratios": [HEIGHTS[r] for r in rows]})
+    walk = getattr(cfg, "walk", None)
+    threshold = walk.touchdown_threshold if walk is not None else None
+    margin = walk.knee_margin if walk is not None else None
+    terrain = Terrain.from_config(cfg.terrain) if cfg is not None else None
+    for col, (name, df) in enumerate(frames.items()):
+        ax = dict(zip(rows, axes[:, col]))
+        panel_title(ax["path"], titles[name], TITLES["path"])
+        for row in rows[1:]:
+            ax[row].set_title(TITLES[row])
+        if df is None:
+            for a in axes[:, col]:
+                P.no_data(a)
             continue
-        kinds = df[name].astype(object).where(df[name].notna(), "").astype(str).str.strip()
-        for tick in np.flatnonzero(kinds.to_numpy() != ""):
-            events.append((foot, kinds.iloc[tick], int(tick)))
-    return events
-
-
-def blocks_of(cfg: Any) -> list:
-    if cfg is None or getattr(cfg.terrain, "kind", "flat") != "blocks":
-        return []
-    return list(random_blocks(cfg.terrain.blocks, cfg.terrain.seed))
-
-
-def path_panel(ax, df: pd.DataFrame, cfg: Any) -> None:
-    """Top view: blocks, feet tracks, touch-downs by kind, torso actual and desired."""
-    for block in blocks_of(cfg):
-        (cx, cy), (sx, sy) = block.centre, block.size
-        ax.add_patch(Rectangle((cx - sx / 2, cy - sy / 2), sx, sy, fc=BLOCK_COLOR, ec="0.5",
-                               lw=0.8, zorder=0))
-        ax.text(cx, cy, f"{100 * block.height:.0f}", ha="center", va="center", fontsize=7,
-                color="0.35", zorder=1)
-    for foot, color in P.FOOT_COLORS.items():
-        xy = vector(df, f"foot_{foot}")
-        ax.plot(xy[:, 0], xy[:, 1], color=color, lw=0.8, alpha=0.6)
-    for foot, kind, tick in touchdown_events(df):
-        marker, color, _ = TOUCHDOWN_STYLE.get(kind, TOUCHDOWN_STYLE["none"])
-        p = vector(df, f"foot_{foot}")[tick]
-        ax.plot(p[0], p[1], marker=marker, color=color, ms=7, mec="k", mew=0.6, ls="")
-    base, des = vector(df, "base"), vector(df, "torso_des")
-    ax.plot(base[:, 0], base[:, 1], color=P.ACTUAL_COLOR, lw=2.2)
-    ax.plot(des[:, 0], des[:, 1], color=P.DESIRED_COLOR, lw=1.0, ls="--")
-    ax.plot(base[-1, 0], base[-1, 1], marker=">", color=P.ACTUAL_COLOR, ms=8)
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_aspect("equal", adjustable="datalim")
-
-
-def heights_panel(ax, df: pd.DataFrame) -> None:
-    """Feet heights over time with touch-downs marked by kind; the swing target dashed."""
-    t = column(df, "t")
-    for foot, color in P.FOOT_COLORS.items():
-        ax.plot(t, column(df, f"foot_{foot}_z"), color=color, lw=1.3)
-    ax.plot(t, column(df, "swing_des_z"), color="0.25", lw=0.9, ls="--")
-    for foot, kind, tick in touchdown_events(df):
-        marker, color, _ = TOUCHDOWN_STYLE.get(kind, TOUCHDOWN_STYLE["none"])
-        ax.plot(t[tick], column(df, f"foot_{foot}_z")[tick], marker=marker, color=color, ms=7,
-                mec="k", mew=0.6, ls="")
-    ax.set_ylabel("foot contact-point height [m]")
-
-
-def verr_panel(ax, df: pd.DataFrame, threshold: float | None) -> None:
-    """Swing foot |v - v_des| against the touch-down threshold."""
-    t = column(df, "t")
-    ax.plot(t, column(df, "swing_verr"), color="tab:brown", lw=1.1)
-    if threshold is not None:
-        ax.axhline(threshold, color="k", ls=":", lw=1.2)
-        ax.text(t[0], threshold, " touch-down threshold", va="bottom", fontsize=8.5)
-    for foot, kind, tick in touchdown_events(df):
-        marker, color, _ = TOUCHDOWN_STYLE.get(kind, TOUCHDOWN_STYLE["none"])
-        ax.axvline(t[tick], color=color, lw=0.7, alpha=0.6)
-    ax.set_ylabel("swing foot |v − v_des| [m/s]")
-    top = np.nanmax(column(df, "swing_verr")) if np.isfinite(column(df, "swing_verr")).any() else 1
-    ax.set_ylim(0, min(max(2.5 * (threshold or 0.1), 1.1 * top), 1.0))
-
-
-def cone_panel(ax, df: pd.DataFrame) -> None:
-    """Measured cone usage of the stance feet in contact (QP prediction dashed)."""
-    t = column(df, "t")
-    for foot, color in P.FOOT_COLORS.items():
-        stance = flag(df, f"stance_{foot}")
-        ax.plot(t, np.where(stance, column(df, f"cone_{foot}"), np.nan), color=color, lw=1.2)
-        ax.plot(t, np.where(stance, column(df, f"cone_pred_{foot}"), np.nan), color=color,
-                lw=0.9, ls="--", alpha=0.7)
-    ax.axhline(1.0, color="k", lw=1.2, ls=":")
-    ax.set_ylim(0, P.CONE_YMAX)
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("|f_t| / (μ f_n)")
-
-
-def view_until_fall(ax_path, ax_h, df: pd.DataFrame, fall_time: float) -> None:
-    """Limit the path and height axes to the walk up to FALL_VIEW before the fall, or to
-    the first tick a foot moves faster than LOST_FOOT_SPEED if that is earlier (the
-    tumble itself, legs whipping, would squeeze the walk into a corner)."""
-    t = column(df, "t")
-    end = fall_time - FALL_VIEW
-    why = f"{FALL_VIEW:g} s before"
-    if len(t) > 1:
-        dt = np.diff(t)
-        speeds = [np.linalg.norm(np.diff(vector(df, f"foot_{f}"), axis=0), axis=1) / dt
-                  for f in FEET]
-        fast = np.flatnonzero(np.nan_to_num(np.max(speeds, axis=0)) > LOST_FOOT_SPEED)
-        if fast.size and t[fast[0]] < end:
-            end = float(t[fast[0]])
-            why = f"t = {end:.2f} s, when a foot first moves faster than {LOST_FOOT_SPEED:g} m/s"
-    before = t < end
-    if before.sum() < 2:
-        return
-    tracks = [vector(df, f"foot_{f}")[before] for f in FEET] + [vector(df, "base")[before]]
-    points = np.vstack(tracks)
-    lo, hi = np.nanmin(points, axis=0), np.nanmax(points, axis=0)
-    pad = 0.1
-    ax_path.set_aspect("equal", adjustable="box")
-    ax_path.set_xlim(lo[0] - pad, hi[0] + pad)
-    ax_path.set_ylim(lo[1] - pad, hi[1] + pad)
-    z = np.concatenate([column(df, f"foot_{f}_z")[before] for f in FEET])
-    ax_h.set_ylim(np.nanmin(z) - 0.02, np.nanmax(z) + 0.05)
-    ax_path.set_title(ax_path.get_title() + f"\n(the robot falls at t = {fall_time:.2f} s; "
-                      f"axes show the walk until {why})", fontsize=10)
-
-
-def legend_handles() -> list:
-    handles = [Line2D([], [], color=c, lw=2.5, label=f) for f, c in P.FOOT_COLORS.items()]
-    handles += [Line2D([], [], marker=m, color=c, mec="k", ls="", ms=8, label=label)
-                for m, c, label in TOUCHDOWN_STYLE.values()]
-    handles += [Line2D([], [], color=P.ACTUAL_COLOR, lw=2, label="torso actual"),
-                Line2D([], [], color=P.DESIRED_COLOR, lw=1.5, ls="--", label="torso desired"),
-                Line2D([], [], color="0.25", lw=1, ls="--", label="swing-foot target"),
-                Line2D([], [], color="k", lw=1.2, ls="--", label="cone: QP prediction"),
-                Line2D([], [], color="k", lw=1.2, ls=":", label="threshold / cone edge"),
-                Patch(fc=BLOCK_COLOR, ec="0.5", label="block (height in cm)")]
-    return handles
+        W.path_panel(ax["path"], df, cfg)
+        if kind == "turn":
+            W.heading_arrows(ax["path"], df)
+            W.yaw_panel(ax["yaw"], df)
+        else:
+            W.heights_panel(ax["heights"], df)
+        W.knee_panel(ax["knees"], df, margin)
+        if "verr" in ax:
+            W.verr_panel(ax["verr"], df, threshold)
+        if "pushes" in ax:
+            W.push_panel(ax["pushes"], df)
+        W.cone_panel(ax["cone"], df)
+        timed = [ax[r] for r in rows[1:]]
+        fall_time = fall_metrics(df, FALL_HEIGHT, FALL_TILT_DEG, terrain)["fall_time"]
+        if fall_time is not None:
+            if "heights" in ax:
+                W.view_until_fall(ax["path"], ax["heights"], df, fall_time)
+            for a in timed:
+                a.axvline(fall_time, color="k", lw=1.5)
+                a.text(fall_time, a.get_ylim()[1], " fall", va="top", fontsize=9)
+        for a in timed[:-1]:
+            a.sharex(timed[-1])
+    handles = W.legend_handles() + (W.push_legend() if kind == "pushes" else [])
+    P.outside_legend(axes[0, -1], handles)
+    return fig
 
 
 @figure("fig09", "fig11b", snapshots=True)
 def plot_walk(frames: P.Frames, titles: dict[str, str], cfg: Any = None) -> Figure:
-    """Figs. 9 and 11(b): torso path, feet heights and touch-downs, detection, cone usage."""
-    n = len(frames)
-    fig, axes = plt.subplots(4, n, figsize=(8.0 * n + 2.8, 15), squeeze=False,
-                             layout="constrained",
-                             gridspec_kw={"height_ratios": [1.5, 1.1, 0.8, 0.9]})
-    threshold = cfg.walk.touchdown_threshold if cfg is not None else None
-    terrain = Terrain.from_config(cfg.terrain) if cfg is not None else None
-    for col, (name, df) in enumerate(frames.items()):
-        ax_path, ax_h, ax_v, ax_c = axes[:, col]
-        panel_title(ax_path, titles[name], "torso path and touch-downs (top view)")
-        ax_h.set_title("feet heights; touch-downs by kind")
-        ax_v.set_title("touch-down detection: swing-foot velocity error")
-        ax_c.set_title("friction-cone usage of the stance feet (measured, MuJoCo)")
-        if df is None:
-            for ax in axes[:, col]:
-                P.no_data(ax)
-            continue
-        fall_time = fall_metrics(df, FALL_HEIGHT, FALL_TILT_DEG, terrain)["fall_time"]
-        path_panel(ax_path, df, cfg)
-        heights_panel(ax_h, df)
-        verr_panel(ax_v, df, threshold)
-        cone_panel(ax_c, df)
-        if fall_time is not None:
-            view_until_fall(ax_path, ax_h, df, fall_time)
-            for ax in (ax_h, ax_v, ax_c):
-                ax.axvline(fall_time, color="k", lw=1.5)
-                ax.text(fall_time, ax.get_ylim()[1], " fall", va="top", fontsize=9)
-        for ax in (ax_h, ax_v):
-            ax.sharex(ax_c)
-    P.outside_legend(axes[0, -1], legend_handles())
-    return fig
+    """Figs. 9 and 11(b) (and the lateral walk): path, feet heights and touch-downs, knees,
+    detection, cone usage."""
+    return draw_walk(frames, titles, cfg, "walk")
+
+
+@figure("walk_pushes", snapshots=True)
+def plot_walk_pushes(frames: P.Frames, titles: dict[str, str], cfg: Any = None) -> Figure:
+    """The walk up the slope under pushes: path, feet heights, knees, pushes, cone usage."""
+    return draw_walk(frames, titles, cfg, "pushes")
+
+
+@figure("walk_turn", snapshots=True)
+def plot_walk_turn(frames: P.Frames, titles: dict[str, str], cfg: Any = None) -> Figure:
+    """The turn on the spot: feet tracks and headings from above, the heading, knees, cone."""
+    return draw_walk(frames, titles, cfg, "turn")

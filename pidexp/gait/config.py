@@ -34,7 +34,7 @@ class WalkConfig(_Model):
     sway_acceleration: PosReal = 1.5  # [m/s^2] peak torso acceleration crossing over
     load_time: NonNegReal = 0.1  # [s] four feet down after a touch-down
     support_margin: NonNegReal = 0.05  # [m] centre of mass inside the support triangle
-    knee_margin: Annotated[float, Strict(), Field(ge=0, lt=3.14)] = 0.5  # [rad] least bend
+    knee_margin: Annotated[float, Strict(), Field(ge=0, lt=3.14)] = 0.6  # [rad] least bend
     height: Optional[PosReal] = None  # [m] torso above the stance plane (null: standing pose's)
     leash: PosReal = 0.1  # [m] largest lag of the feet behind the nominal path
     apex_height: PosReal = 0.08  # [m] above the higher of lift-off and foothold

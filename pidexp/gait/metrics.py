@@ -3,7 +3,7 @@
 
 | metric | meaning |
 |---|---|
-| `walk_distance` | [m] torso displacement along the command (horizontal), `walk.start` to the end |
+| `walk_distance` | [m] torso displacement along the command (horizontal; the command's direction in the heading at `walk.start`), `walk.start` to the end |
 | `walk_speed_mean` | [m/s] walk_distance / the time it took |
 | `walk_speed_cmd` | [m/s] the commanded speed |
 | `falls` | 1 when the run ended in a fall, else 0 |
@@ -13,6 +13,12 @@
 | `slip_stance_mean`, `slip_stance_max` | [m] sliding of a contact point within a stance phase |
 | `slipping_stance_phases` | stance phases that slid more than SLIP_EVENT |
 | `walk_scrape_ticks` | swing-foot contact, target > SCRAPE_CLEARANCE off lift-off and plan |
+| `walk_yaw_rate_cmd` | [rad/s] the commanded yaw rate |
+| `walk_yaw_deg`, `walk_feet_yaw_deg` | [deg] the torso's yaw turned, and the feet's footprint's |
+| `cone_max_measured_settled` | measured cone usage, max outside the AFTER_TOUCHDOWN ticks after touch-downs |
+| `knee_min`, `knee_min_foot` | [rad] least knee bend from straight (the singularity), all ticks |
+| `reach_margin_min`, `reach_margin_min_foot` | [m] least reach margin (l1 + l2 - HFE-foot distance) |
+| `footholds_pulled` | swings whose foothold the reach correction moved |
 | `tau_max` | [Nm] largest joint torque commanded |
 """
 
@@ -23,12 +29,16 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from pidexp.gait.command import footprint
 from pidexp.gait.touchdown import KINDS
 from pidexp.analysis.metrics import (
     FEET,
     SCRAPE_CLEARANCE,
     column,
+    finite_max,
+    finite_min,
     flag,
+    loaded_mask,
     phase_slips,
     runs,
     swing_mask,
@@ -36,6 +46,7 @@ from pidexp.analysis.metrics import (
 )
 
 SLIP_EVENT = 0.01  # [m] a stance phase sliding more than this is a slip (a 3 cm foot's third)
+AFTER_TOUCHDOWN = 10  # control ticks (25 ms) "right after a touch-down"
 
 
 def stance_slips(df: pd.DataFrame) -> list[float]:
@@ -70,17 +81,72 @@ def walk_scrape_ticks(df: pd.DataFrame) -> int:
     return count
 
 
+def heading_metrics(df: pd.DataFrame, first: int, offsets: list | None = None
+                    ) -> dict[str, Any]:
+    """[deg] the torso's yaw turned from tick `first` to the end (unwrapped), and the turn of
+    the feet's footprint (`pidexp.gait.command.footprint`: the heading that best fits the
+    feet's nominal offsets to where they stand; the feet turn with the robot, not only the
+    torso). `offsets`: the feet's nominal heading-frame offsets (FEET order; default: the
+    feet's own at tick `first`)."""
+    if not len(df) or first >= len(df):
+        return {"walk_yaw_deg": None, "walk_feet_yaw_deg": None}
+    yaw = np.unwrap(np.nan_to_num(column(df, "base_yaw")))
+    feet = np.stack([vector(df, f"foot_{f}")[:, :2] for f in FEET], axis=1)  # (n, 4, 2)
+    if offsets is None:
+        offsets = list(feet[first] - feet[first].mean(axis=0))
+    _, start = footprint(list(feet[first]), offsets)
+    _, end = footprint(list(feet[-1]), offsets)
+    turn = start + np.remainder(end - start + np.pi, 2 * np.pi) - np.pi  # the short way
+    turns = round(float(yaw[-1] - yaw[first] - (turn - start)) / (2 * np.pi))
+    return {"walk_yaw_deg": float(np.degrees(yaw[-1] - yaw[first])),
+            "walk_feet_yaw_deg": float(np.degrees(turn - start + 2 * np.pi * turns))}
+
+
+def leg_metrics(df: pd.DataFrame) -> dict[str, Any]:
+    """[rad] the least knee bend (0 = straight, the singularity) and [m] the least reach
+    margin of each leg and over all legs, over every tick (`knee_<F>`, `reach_<F>`)."""
+    knee = {f: finite_min(column(df, f"knee_{f}")) for f in FEET}
+    reach = {f: finite_min(column(df, f"reach_{f}")) for f in FEET}
+    return {
+        "knee_min": min((v for v in knee.values() if v is not None), default=None),
+        "knee_min_foot": knee,
+        "reach_margin_min": min((v for v in reach.values() if v is not None), default=None),
+        "reach_margin_min_foot": reach,
+        "footholds_pulled": int(sum(column(df, "foothold_pulled")[start] > 0.5
+                                    for start, _ in runs(swing_mask(df)))),
+    }
+
+
+def settled_cone_max(df: pd.DataFrame) -> float | None:
+    """The measured cone usage's maximum over stance-and-contact ticks outside the
+    AFTER_TOUCHDOWN ticks that follow each touch-down (of any foot): what the contact
+    forces do once an impact has passed."""
+    after = np.zeros(len(df), dtype=bool)
+    for foot in FEET:
+        name = f"touchdown_{foot}"
+        if name not in df:
+            continue
+        kinds = df[name].astype(object).where(df[name].notna(), "").astype(str).str.strip()
+        for tick in np.flatnonzero(kinds.to_numpy() != ""):
+            after[tick:tick + AFTER_TOUCHDOWN + 1] = True
+    values = [column(df, f"cone_{f}")[loaded_mask(df, f) & ~after] for f in FEET]
+    return finite_max(np.concatenate(values)) if values else None
+
+
 def walking_metrics(df: pd.DataFrame, cfg: Any = None, fell: bool = False) -> dict[str, Any]:
     """The walking metrics of the module docstring."""
     walk = getattr(cfg, "walk", None)
     v_cmd = np.asarray(walk.velocity if walk is not None else (0.0, 0.0), dtype=float)
     speed_cmd = float(np.linalg.norm(v_cmd))
-    direction = v_cmd / speed_cmd if speed_cmd > 0 else np.array([1.0, 0.0])
     base = vector(df, "base")[:, :2]
     t = column(df, "t")
     start = walk.start if walk is not None else (t[0] if len(t) else 0.0)
     first = int(np.searchsorted(t, start - 1e-9)) if len(t) else 0
     walking = len(df) and first < len(df)
+    yaw0 = float(np.nan_to_num(column(df, "base_yaw")[first])) if walking else 0.0
+    c, s = np.cos(yaw0), np.sin(yaw0)  # the command's heading frame at the walk's start
+    direction = np.array([[c, -s], [s, c]]) @ (v_cmd / speed_cmd if speed_cmd > 0
+                                               else np.array([1.0, 0.0]))
     distance = float((base[-1] - base[first]) @ direction) if walking else None
     walked = float(t[-1] - t[first]) if walking else 0.0
     slips = stance_slips(df)
@@ -91,6 +157,8 @@ def walking_metrics(df: pd.DataFrame, cfg: Any = None, fell: bool = False) -> di
         "walk_distance": distance,
         "walk_speed_mean": distance / walked if distance is not None and walked > 0 else None,
         "walk_speed_cmd": speed_cmd,
+        "walk_yaw_rate_cmd": float(walk.yaw_rate) if walk is not None else 0.0,
+        **heading_metrics(df, first),
         "falls": int(bool(fell)),
         "steps_completed": int(sum(counts.values())),
         "touchdowns": counts,
@@ -99,6 +167,8 @@ def walking_metrics(df: pd.DataFrame, cfg: Any = None, fell: bool = False) -> di
         "slip_stance_max": float(np.max(slips)) if slips else None,
         "slipping_stance_phases": int(sum(s > SLIP_EVENT for s in slips)),
         "walk_scrape_ticks": walk_scrape_ticks(df),
+        "cone_max_measured_settled": settled_cone_max(df),
+        **leg_metrics(df),
         "tau_max": float(np.nanmax(np.abs(df[tau_cols].to_numpy(dtype=float))))
         if tau_cols else None,
     }

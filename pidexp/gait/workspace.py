@@ -31,7 +31,7 @@ import pinocchio as pin
 
 from pidexp.model.robot import FEET, PinocchioRobot
 
-KNEE_MARGIN = 0.5  # [rad] smallest knee bend a plan may ask for (0 = straight, singular)
+KNEE_MARGIN = 0.6  # [rad] smallest knee bend a plan may ask for (0 = straight, singular)
 
 
 @dataclass(frozen=True)

@@ -36,7 +36,7 @@ from pidexp.analysis.metrics import FALL_HEIGHT, FALL_TILT_DEG, compute_metrics,
 from pidexp.log.record import RunRecorder
 from pidexp.model.robot import FEET, PinocchioRobot, load_pinocchio
 from pidexp.scenarios import get_scenario, scenario_metrics
-from pidexp.sim.pushes import all_disturbances
+from pidexp.sim.pushes import SWING, all_disturbances, swing_pushes
 from pidexp.sim.terrain import Terrain
 from pidexp.sim.world import FootContact, Push, World
 from pidexp.model.state import rpy_of_quat_xyzw
@@ -143,10 +143,11 @@ class Simulation:
         self.world = World(self.robot, self.terrain, cfg.sim)
         bodies = self.world.body_names
         for i, push in enumerate(all_disturbances(cfg)):
-            if push.body not in bodies:
+            if push.body not in bodies and push.body != SWING:
                 key = f"disturbances.{i}.body" if i < len(cfg.disturbances) else "random_pushes"
                 raise ExperimentError(
-                    f"{key}: {push.body!r}: must be a robot body: {', '.join(bodies)}"
+                    f"{key}: {push.body!r}: must be a robot body or {SWING!r} (the swing "
+                    f"leg's shank): {', '.join(bodies)}"
                 )
         self.scenario = scenario(cfg, self.robot, self.terrain)
         errors = ModelErrors(cfg.controller.model.mass_scale, tuple(cfg.controller.model.com_offset))
@@ -156,7 +157,16 @@ class Simulation:
         self.controller = make_controller(
             self.robot, controller_settings(cfg), model, fast=cfg.controller.fast
         )
-        self.pushes = pushes_of(cfg)
+        pushes = pushes_of(cfg)
+        # pushes on `swing` act on the swing leg's shank: one copy per leg, the one of the
+        # leg swinging at a tick among `self.pushes` then (`tick`); every copy's body is
+        # known from the start (logging columns, drawing)
+        self._fixed_pushes = [p for p in pushes if p.body != SWING]
+        feet = {leg: self.robot.model.frames[self.robot.foot_frames[leg]].placement.translation
+                for leg in FEET}  # the foot-sphere centre in the shank's (KFE's) frame
+        self._swing_pushes = swing_pushes(pushes, feet) if len(self._fixed_pushes) < len(
+            pushes) else {}
+        self.pushes = self._fixed_pushes + [p for ps in self._swing_pushes.values() for p in ps]
         self.push_bodies = sorted({push.body for push in self.pushes})
         self.push_columns = {body: _names(f"fext_body_{body}") for body in self.push_bodies}
         self.tau_columns = tuple(f"tau_{name}" for name in self.robot.joint_names)
@@ -179,6 +189,8 @@ class Simulation:
         t0 = clock()
         ref = self.scenario.references(t, q, v)
         out = self.controller.step(q, v, ref)
+        if self._swing_pushes:  # the pushes acting this tick: the swing leg's among them
+            self.pushes = self._fixed_pushes + self._swing_pushes.get(ref.swing_leg, [])
         t1 = clock()
         wrench = self.world.applied_wrench(self.pushes, t)
         self.world.step(out.tau_joints, self.substeps, self.pushes)

@@ -61,10 +61,12 @@ class Disturbance(_Model):
 
 
 class PushTarget(_Model):
-    """Where a random push acts: a robot body and a point on it (body frame)."""
+    """Where a random push acts: a robot body (or `swing`, the swing leg's foot) and a point
+    on it (body frame); `scale` multiplies the magnitudes drawn for it."""
 
     body: StrictStr = "base"
     offset: Vec3 = (0.0, 0.0, 0.0)  # [m] body frame
+    scale: NonNegReal = 1.0  # the drawn magnitude times this
 
 
 class RandomPushesConfig(_Model):
