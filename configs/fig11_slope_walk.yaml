@@ -72,4 +72,4 @@ expect:
     value: 80.0
     description: "no joint torque reaches ANYmal's 80 Nm actuator limit"
 ci:
-  duration: 3.0
+  duration: 4.0

@@ -12,6 +12,7 @@ figure: fig09
 duration: 20.0
 walk:
   velocity: [0.0, 0.04]
+  swing_acceleration: 6.0  # a gentle swing: turning and sideways steps make thin triangles
 render:
   times: [5.0, 12.0, 19.5]
   camera: {distance: 2.2, azimuth: 200.0, elevation: -20.0, lookat: [0, 0, -0.25]}

@@ -50,4 +50,4 @@ expect:
   - {metric: slipping_stance_phases, variant: x1, op: "==", value: 0, description: "no stance phase slides more than 1 cm"}
   - {metric: knee_min, variant: x1, op: ">=", value: 0.5, description: "no knee within 0.5 rad of straight"}
 ci:
-  duration: 4.0
+  duration: 5.5

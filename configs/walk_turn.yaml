@@ -14,6 +14,7 @@ duration: 18.6
 walk:
   velocity: [0.0, 0.0]
   yaw_rate: 0.1
+  swing_acceleration: 6.0  # a gentle swing: turning and sideways steps make thin triangles
 render:
   times: [4.0, 10.0, 18.5]
   camera: {distance: 2.0, azimuth: 150.0, elevation: -35.0, lookat: [0, 0, -0.3]}

@@ -191,7 +191,7 @@ class WalkScenario:
             leg = phase.leg
             self._verr = velocity_error(vel[leg], ref.vel)
             touchdown = self.detector.check(
-                leg, t, armed=tau >= DOWN[0] * phase.duration, pos=feet[leg], v_actual=vel[leg],
+                leg, t, armed=self._descending(tau, ref), pos=feet[leg], v_actual=vel[leg],
                 z_desired=float(ref.pos[2]), v_desired=ref.vel,
                 planned_z=float(self.swing.foothold[2]), searching=tau >= phase.duration,
             )
@@ -201,6 +201,15 @@ class WalkScenario:
                 self._enter(self.schedule.next_phase(phase, t), phase, feet, t)
         elif t >= phase.t_end - 1e-9:
             self._enter(self.schedule.next_phase(phase, t, self._shift), phase, feet, t)
+
+    def _descending(self, tau: float, ref) -> bool:
+        """Whether a touch-down may be detected: the swing is in its down blend and its
+        target comes down at half the touch-down speed or more (at the apex nothing is
+        expected underfoot; a push there is not a touch-down), or it is searching."""
+        if tau >= self.phase.duration:
+            return True
+        return (tau >= DOWN[0] * self.phase.duration
+                and float(ref.vel[2]) <= -0.5 * self.walk.touchdown_speed)
 
     def references(self, t: float, q: np.ndarray | None = None,
                    v: np.ndarray | None = None) -> References:

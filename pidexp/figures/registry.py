@@ -15,6 +15,7 @@ config, and returns a matplotlib Figure. It registers with the decorator::
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -71,11 +72,20 @@ def plot_experiment(exp_dir: str | Path, cfg: Any, variant_dirs: dict[str, Path]
     return path
 
 
+def snapshot_time(path: Path) -> float:
+    """[s] the simulated time in a ``snapshot_<t>.png`` name (in time order, not by text:
+    6.00 before 12.00)."""
+    try:
+        return float(path.stem.removeprefix("snapshot_"))
+    except ValueError:
+        return math.inf
+
+
 def add_snapshots(fig: Figure, variant_dirs: dict[str, Path]) -> None:
     """A column of the variants' rendered snapshots (``snapshot_*.png``, pidexp.tools.render) to
     the right of the plots, as the paper's figures show the robot; nothing when none exist."""
     shots = [(name, path) for name, d in variant_dirs.items()
-             for path in sorted(Path(d).glob("snapshot_*.png"))]
+             for path in sorted(Path(d).glob("snapshot_*.png"), key=snapshot_time)]
     if not shots:
         return
     images = [plt.imread(path) for _, path in shots]

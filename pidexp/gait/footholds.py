@@ -9,12 +9,12 @@ with the heading) around the nominal path's pose at mid-stance,
 
 so that during its stance the foot goes from half a stride ahead of its hip to half
 a stride behind it (the Raibert rule of a static gait; with a yaw rate the same rule
-turns the feet around the body). Its height is that of the ground plane of the four
-feet at lift-off (`pidexp.gait.posture.ground_plane`: through the three lowest) at
-that x, y: the controller has no terrain map. On the slope the plane is exact; on
-blocks it leaves out a foot standing on a block, so the plan errs low and a swing
-meets a block early (detected on the way down, at no cost in time) rather than
-searching for the ground below a plan raised by a foot on a block.
+turns the feet around the body). Its height is the ground's as the four feet at
+lift-off tell it (`pidexp.gait.posture.ground_height`: the lowest of the planes through
+three of them) at that x, y: the controller has no terrain map. On the slope every such
+plane is the slope; on blocks the lowest leaves out the feet standing on blocks, so the
+plan errs low and a swing meets a block early (detected on the way down, at no cost in
+time) rather than searching for the ground below a plan raised by a foot on a block.
 
 The foothold must be reachable, with the knee bent at least `knee_margin`, from the
 torso poses it must support (at touch-down and at its next lift-off, as the nominal
@@ -32,7 +32,8 @@ from pidexp.gait.command import NominalPath
 from pidexp.gait.posture import (
     StancePlane,
     fit_plane,
-    ground_plane,
+    ground_height,
+    lowest_plane,
     torso_orientation,
     torso_position,
 )
@@ -80,7 +81,7 @@ def plan_foothold(geometry: LegGeometry, offset: np.ndarray, t_liftoff: float, s
     docstring): `support` are the feet's contact points (the three stance feet and the
     lift-off point) whose plane gives its height, `height` the torso's height above the
     plane [m], `offset` the leg's nominal heading-frame offset (x, y) [m]."""
-    plane = ground_plane(support)
+    plane = lowest_plane(support)  # the torso's plane (poses, normal)
     t_touchdown = t_liftoff + swing
     stance = timing.cycle - swing
     nominal = nominal_foothold(path, t_touchdown + stance / 2, offset, plane)
@@ -88,5 +89,6 @@ def plan_foothold(geometry: LegGeometry, offset: np.ndarray, t_liftoff: float, s
     poses = [predicted_pose(path, t, plane, height, com_offset)
              for t in (t_touchdown, t_touchdown + stance)]
     point, pulled = pull_back(geometry, nominal, anchor, poses, radius, plane.normal, knee_margin)
-    point = on_plane(point, plane)
+    point = np.array([point[0], point[1], ground_height(support, point)])
+    nominal = np.array([nominal[0], nominal[1], ground_height(support, nominal)])
     return Foothold(point=point, nominal=nominal, pulled=pulled)

@@ -60,15 +60,15 @@ def lowest_plane(points) -> StancePlane:
     return plane._replace(offset=plane.offset + min(lowest, 0.0))
 
 
-def ground_plane(points) -> StancePlane:
-    """The plane through the three points lowest against the points' least-squares plane:
-    with one foot on a block, the ground the other three stand on."""
-    plane = fit_plane(points)
+def ground_height(points, xy) -> float:
+    """[m] the ground's height at xy as the feet tell it without a map: the lowest of the
+    planes through three of the points (all of them through three). On a plane (flat
+    ground, the slope) every such plane is that plane; with feet on blocks the lowest
+    leaves the raised feet out, and it errs low rather than high."""
     P = [np.asarray(p, dtype=float) for p in points]
-    if len(P) <= 3:
-        return plane
-    lowest = sorted(P, key=lambda p: float(p[2]) - plane.height(p))[:3]
-    return fit_plane(lowest)
+    triples = [P] if len(P) <= 3 else [[p for j, p in enumerate(P) if j != i]
+                                      for i in range(len(P))]
+    return min(fit_plane(t).height(xy) for t in triples)
 
 
 def tilt(normal: np.ndarray) -> np.ndarray:

@@ -30,7 +30,8 @@ def support_polygon(points) -> np.ndarray:
     """(m, 2) counter-clockwise convex hull of the points' x, y (3 or 4 feet)."""
     xy = np.asarray([np.asarray(p, dtype=float)[:2] for p in points])
     if len(xy) == 3:
-        area = np.cross(xy[1] - xy[0], xy[2] - xy[0])
+        (ax, ay), (bx, by) = xy[1] - xy[0], xy[2] - xy[0]
+        area = ax * by - ay * bx
         return xy if area >= 0 else xy[::-1].copy()
     hull = ConvexHull(xy)
     return xy[hull.vertices]  # counter-clockwise in 2-D

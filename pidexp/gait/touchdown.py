@@ -3,9 +3,10 @@
 A swing foot whose actual velocity departs from the expected one by more than a
 threshold has struck something: it becomes a stance foot at the next tick. A
 touch-down is a strike from below: the foot is held up (its vertical velocity
-exceeds the expected one by more than half the threshold). A foot that merely lags
-its path (a fast horizontal move late in the swing) or is pushed sideways is not
-taken for a foot on the ground. The kind of a touch-down compares where it happened
+exceeds the expected one by more than half the threshold, and by more than its
+horizontal velocity departs from the expected one). A foot that merely lags its path
+(a fast horizontal move late in the swing) or is pushed sideways is not taken for a
+foot on the ground. The kind of a touch-down compares where it happened
 with the plan:
 
 - ``early``: more than the tolerance above the planned foothold height (the foot
@@ -16,8 +17,10 @@ with the plan:
 - ``none``: the search reached its depth limit without a detection (the foot is
   made a stance foot anyway, the walk goes on).
 
-Detection is armed once the swing starts down (`pidexp.gait.swing.DOWN`): while the
-foot rises from lift-off it leaves a contact rather than making one.
+Detection is armed once the swing's target comes down (in `pidexp.gait.swing.DOWN`, at
+half the touch-down speed or more; the walk decides, `experiments.walking`): while the
+foot rises from lift-off it leaves a contact rather than making one, and at the apex a
+push on the foot is not a touch-down.
 """
 
 from __future__ import annotations
@@ -71,7 +74,8 @@ class TouchdownDetector:
         """
         err = velocity_error(v_actual, v_desired)
         height_error = float(pos[2] - planned_z)
-        held_up = float(v_actual[2] - v_desired[2]) > self.threshold / 2
+        e = np.asarray(v_actual, dtype=float) - np.asarray(v_desired, dtype=float)
+        held_up = e[2] > self.threshold / 2 and e[2] >= float(np.hypot(e[0], e[1]))
         if armed and err > self.threshold and held_up:
             return Touchdown(leg, t, classify(height_error, self.tolerance), height_error, err)
         if searching and planned_z - z_desired > self.search_depth:

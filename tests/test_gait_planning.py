@@ -1,0 +1,319 @@
+"""The crawl planner's rules (pidexp.gait): the posture on terrain (stance plane, torso
+orientation and position on flat ground, the 15° slope and blocks), the support region,
+the leg's workspace and the reach correction, the timing law, the commanded path and
+the torso's segments. No simulation: the model's geometry from pinocchio, the rules on
+known inputs."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from pidexp.config import load_config_dict
+from pidexp.gait.command import BodyCommand, NominalPath, footprint
+from pidexp.gait.crawl import CrawlPlanner, nominal_sway
+from pidexp.gait.footholds import plan_foothold
+from pidexp.gait.posture import (
+    fit_plane,
+    ground_height,
+    lowest_plane,
+    torso_orientation,
+    torso_position,
+    yaw_of,
+)
+from pidexp.gait.support import SupportRegion, margin_of, support_polygon
+from pidexp.gait.timing import GaitTiming, timing_law, transfer_time, transfers
+from pidexp.gait.swing import duration_for
+from pidexp.gait.torso import TorsoSegment, TorsoState
+from pidexp.gait.workspace import KNEE_MARGIN, leg_geometries, pull_back, reachable
+from pidexp.model.robot import FEET, STANDING_JOINTS
+from pidexp.orchestration.runner import robot_model
+
+SLOPE = math.radians(15.0)
+NOMINAL = {"LF": (0.364, 0.2), "RF": (0.364, -0.2), "LH": (-0.362, 0.2), "RH": (-0.362, -0.2)}
+TOL = 1e-9
+
+
+def feet_on(height) -> dict[str, np.ndarray]:
+    """The nominal feet (x, y) with z = height(x, y)."""
+    return {leg: np.array([x, y, height(x, y)]) for leg, (x, y) in NOMINAL.items()}
+
+
+# ----------------------------------------------------------------------------- posture
+
+
+def test_stance_plane_on_flat_ground_the_slope_and_blocks():
+    flat = fit_plane(feet_on(lambda x, y: 0.0).values())
+    np.testing.assert_allclose(flat.normal, [0, 0, 1], atol=TOL)
+    slope = fit_plane(feet_on(lambda x, y: x * math.tan(SLOPE)).values())
+    np.testing.assert_allclose(slope.normal, [-math.sin(SLOPE), 0, math.cos(SLOPE)], atol=TOL)
+    assert slope.height([1.0, 0.3]) == pytest.approx(math.tan(SLOPE))
+    # LF on a 10 cm block: the least-squares plane tilts, the lowest plane is under every
+    # foot, the ground plane is the floor the other three stand on
+    feet = feet_on(lambda x, y: 0.0)
+    feet["LF"][2] = 0.10
+    ls, low = fit_plane(list(feet.values())), lowest_plane(list(feet.values()))
+    assert ls.normal[2] < 1 - 1e-3
+    np.testing.assert_allclose(low.normal, ls.normal, atol=TOL)  # parallel, moved down
+    assert min(p[2] - low.height(p) for p in feet.values()) == pytest.approx(0.0, abs=TOL)
+    assert ground_height(feet.values(), [0.7, 0.0]) == pytest.approx(0.0, abs=TOL)  # the floor
+    feet["RF"][2] = 0.08  # both front feet on blocks: no plane leaves both out; the lowest
+    xy = [0.7, 0.3]  # is still lower than the feet's least-squares plane
+    assert ground_height(feet.values(), xy) < fit_plane(list(feet.values())).height(xy)
+    on_slope = feet_on(lambda x, y: x * math.tan(SLOPE))
+    assert ground_height(on_slope.values(), [0.9, 0.1]) == pytest.approx(0.9 * math.tan(SLOPE))
+
+
+@pytest.mark.parametrize("yaw", [0.0, 0.7, -2.0])
+def test_torso_orientation_follows_the_plane_and_the_heading(yaw):
+    for normal in ([0, 0, 1.0], [-math.sin(SLOPE), 0, math.cos(SLOPE)], [0.1, -0.2, 0.97]):
+        n = np.asarray(normal) / np.linalg.norm(normal)
+        R = torso_orientation(n, yaw)
+        np.testing.assert_allclose(R.T @ R, np.eye(3), atol=TOL)
+        np.testing.assert_allclose(R[:, 2], n, atol=TOL)  # z along the plane's normal
+        assert R[:, 0] @ n == pytest.approx(0.0, abs=TOL)  # x on the plane
+        assert yaw_of(R) == pytest.approx(yaw)
+    R = torso_orientation([0, 0, 1.0], yaw)  # flat: a pure yaw
+    np.testing.assert_allclose(R[:2, 0], [math.cos(yaw), math.sin(yaw)], atol=TOL)
+
+
+def test_torso_position_puts_the_centre_of_mass_above_the_support_point():
+    plane = fit_plane(feet_on(lambda x, y: x * math.tan(SLOPE)).values())
+    com_offset = np.array([0.01, -0.002, -0.02])
+    support = np.array([0.1, 0.05])
+    base = torso_position(support, plane, 0.48, com_offset)
+    np.testing.assert_allclose((base + com_offset)[:2], support, atol=TOL)  # along gravity
+    assert base[2] - plane.height(base[:2]) == pytest.approx(0.48)  # height counted vertically
+
+
+# ----------------------------------------------------------------------------- support
+
+
+def test_support_region_keeps_a_point_the_margin_inside_the_triangle():
+    square = {"LF": (0.36, 0.2), "RF": (0.36, -0.2), "RH": (-0.36, -0.2)}
+    triangle = support_polygon([np.array(xy) for xy in square.values()])
+    region = SupportRegion(triangle, 0.05)
+    inside = np.array([0.2, -0.1])
+    np.testing.assert_allclose(region.project(inside), inside)  # already in: unchanged
+    p = region.project([0.0, 0.0])  # the centre lies on the diagonal LF-RH
+    assert margin_of(triangle, p) == pytest.approx(0.05, abs=1e-9)
+    # the nearest such point: the perpendicular step from the diagonal
+    diagonal = np.array(square["RH"]) - np.array(square["LF"])
+    assert diagonal @ p == pytest.approx(0.0, abs=1e-9)
+    assert np.linalg.norm(p) == pytest.approx(0.05, abs=1e-9)
+    crowded = SupportRegion(triangle, 0.5)  # no room for that margin: the point of most room
+    assert crowded.empty
+    np.testing.assert_allclose(crowded.project([5.0, 5.0]), crowded.centre)
+    assert margin_of(triangle, crowded.centre) == pytest.approx(crowded.largest_margin)
+
+
+def test_support_region_of_two_triangles_is_their_intersection():
+    a = support_polygon([np.array(NOMINAL[leg]) for leg in ("LF", "RF", "RH")])
+    b = support_polygon([np.array(NOMINAL[leg]) for leg in ("RF", "LH", "RH")])
+    p = SupportRegion(a, 0.05, b).project([0.0, 0.0])
+    assert margin_of(a, p) >= 0.05 - 1e-9 and margin_of(b, p) >= 0.05 - 1e-9
+    assert p[1] < -0.05  # both left legs' triangles: the torso stays right of both diagonals
+
+
+def test_nominal_sway_crosses_the_diagonal_twice_the_margin():
+    offsets = {leg: np.array(xy) for leg, xy in NOMINAL.items()}
+    assert nominal_sway(offsets, 0.05, ("LH", "LF", "RH", "RF")) == pytest.approx(0.1)
+
+
+# ----------------------------------------------------------------------------- workspace
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return robot_model()
+
+
+def test_knee_bend_and_reach_match_pinocchio(robot):
+    """The closed forms (bend = |q_KFE - knee_straight|, reach from the bend, the HFE-foot
+    distance in the leg's plane from a base-frame foot) against pinocchio's frames."""
+    legs = leg_geometries(robot)
+    model, data = robot.model, robot.model.createData()
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        q = pin.neutral(model)
+        q[7:] = rng.uniform(-1.5, 1.5, 12)
+        q[3:7] = pin.Quaternion(pin.exp3(rng.normal(0, 0.3, 3))).coeffs()
+        pin.framesForwardKinematics(model, data, q)
+        base = data.oMi[1]
+        for leg, g in legs.items():
+            hfe = data.oMi[model.getJointId(f"{leg}_HFE")]
+            kfe = data.oMi[model.getJointId(f"{leg}_KFE")].translation
+            foot = data.oMf[robot.foot_frames[leg]].translation
+            axis = hfe.rotation[:, 1]
+            thigh, shank = kfe - hfe.translation, foot - kfe
+            thigh, shank = thigh - thigh @ axis * axis, shank - shank @ axis * axis
+            bend = math.acos(thigh @ shank / np.linalg.norm(thigh) / np.linalg.norm(shank))
+            assert g.bend(q[g.knee_index]) == pytest.approx(bend, abs=1e-9)
+            in_plane = foot - hfe.translation
+            in_plane = in_plane - in_plane @ axis * axis
+            assert g.reach(bend) == pytest.approx(np.linalg.norm(in_plane), abs=1e-9)
+            foot_base = base.rotation.T @ (foot - base.translation)
+            assert g.distance(foot_base) == pytest.approx(np.linalg.norm(in_plane), abs=1e-9)
+    standing = pin.neutral(model)
+    for name, angle in STANDING_JOINTS.items():
+        standing[model.joints[model.getJointId(name)].idx_q] = angle
+    for g in legs.values():  # ANYmal B stands with its knees bent 1.32 rad from straight
+        assert g.bend(standing[g.knee_index]) == pytest.approx(1.324, abs=1e-3)
+
+
+def test_a_foothold_beyond_reach_is_pulled_back_into_it(robot):
+    legs = leg_geometries(robot)
+    g, r, up = legs["LF"], robot.foot_radius, np.array([0.0, 0.0, 1.0])
+    pose = (np.array([0.0, 0.0, 0.48]), np.eye(3))
+    anchor = np.array([0.36, 0.2, 0.0])
+    assert reachable(g, anchor, [pose], r, up)
+    far = np.array([0.75, 0.2, 0.0])  # 0.4 m ahead of the hip: the leg would be straight
+    assert not reachable(g, far, [pose], r, up, margin=0.0)
+    point, pulled = pull_back(g, far, anchor, [pose], r, up)
+    assert pulled and reachable(g, point, [pose], r, up)
+    # on the line to the anchor, at the reach limit: the knee bent exactly KNEE_MARGIN
+    direction = (far - anchor) / np.linalg.norm(far - anchor)
+    np.testing.assert_allclose(np.cross(point - anchor, direction), 0.0, atol=1e-9)
+    foot_base = point + r * up - pose[0]
+    assert g.distance(foot_base) == pytest.approx(g.reach(KNEE_MARGIN), abs=1e-6)
+    same, moved = pull_back(g, anchor, anchor, [pose], r, up)
+    assert not moved and np.array_equal(same, anchor)
+
+
+def test_a_torso_target_never_asks_for_a_straight_knee(robot):
+    """A torso target at the front of the feet's polygon on flat ground (the hind legs
+    would reach back past their margin): the planner lowers the torso until every stance
+    leg keeps its knee bent at least the margin."""
+    cfg = load_config_dict({"scenario": "walk"}, "x.yaml")
+    feet = feet_on(lambda x, y: 0.0)
+    planner = CrawlPlanner(cfg.walk, robot, feet, np.zeros(3), 0.49)
+    planner.start_path(0.0, [0.35, 0.0], 0.0)
+    plane = fit_plane(feet.values())
+    big = [list(feet.values())]
+    far = planner.torso_target(0.0, big, feet, plane, np.zeros(3), moving=False)
+    assert far.height < 0.49
+    R = torso_orientation(plane.normal, far.yaw)
+    for leg, contact in feet.items():
+        g = planner.legs[leg]
+        distance = g.distance(R.T @ (contact + robot.foot_radius * plane.normal - far.pos))
+        assert distance <= g.reach(planner.knee_margin) + 1e-6
+    planner.start_path(0.0, [0.0, 0.0], 0.0)
+    centred = planner.torso_target(0.0, big, feet, plane, np.zeros(3), moving=False)
+    assert centred.height == 0.49  # in reach: the nominal height
+
+
+def test_footholds_lie_on_the_ground_plane_under_the_hips(robot):
+    """On the slope the foothold is the hip's mid-stance point, on the plane; with no command
+    it is the nominal stance."""
+    legs = leg_geometries(robot)
+    feet = feet_on(lambda x, y: x * math.tan(SLOPE))
+    timing = GaitTiming(cycle=4.0, swing=0.6, load=0.1, shift_side=0.05, shift_transfer=0.5,
+                        stride=0.3)
+    path = NominalPath(BodyCommand(np.array([0.05, 0.0]), 0.0), 0.0, [0.0, 0.0], 0.0, 0.1)
+    f = plan_foothold(legs["LH"], np.array(NOMINAL["LH"]), 1.0, 0.6, timing, path,
+                      list(feet.values()), 0.48, np.zeros(3), robot.foot_radius, KNEE_MARGIN)
+    t_mid = 1.0 + 0.6 + (4.0 - 0.6) / 2
+    assert f.point[0] == pytest.approx(NOMINAL["LH"][0] + 0.05 * t_mid)
+    assert f.point[2] == pytest.approx(f.point[0] * math.tan(SLOPE))
+    still = NominalPath(BodyCommand(np.zeros(2), 0.0), 0.0, [0.0, 0.0], 0.0, 0.1)
+    g = plan_foothold(legs["RF"], np.array(NOMINAL["RF"]), 1.0, 0.6, timing, still,
+                      list(feet.values()), 0.48, np.zeros(3), robot.foot_radius, KNEE_MARGIN)
+    np.testing.assert_allclose(g.point, feet["RF"], atol=1e-9)
+
+
+# ----------------------------------------------------------------------------- timing law
+
+
+def test_timing_law_is_its_own_fixed_point():
+    walk = load_config_dict({"scenario": "walk"}, "x.yaml").walk
+    sway = 0.1
+    for speed in (0.02, 0.06, 0.1):
+        law = timing_law(speed, sway, walk)
+        transfer = transfer_time(sway, walk.sway_acceleration)
+        assert law.shift_transfer == pytest.approx(transfer - walk.load_time)
+        assert law.stride == pytest.approx(min(speed * law.cycle, walk.stride))
+        assert law.swing == pytest.approx(duration_for(law.stride, walk.apex_height,
+                                                       walk.apex_height,
+                                                       walk.swing_acceleration))
+        assert law.cycle == pytest.approx(4 * (law.swing + law.load) + 2 * law.shift_side
+                                          + 2 * law.shift_transfer)
+    slow, fast = timing_law(0.02, sway, walk), timing_law(0.1, sway, walk)
+    assert slow.cycle < fast.cycle and slow.stride < fast.stride  # longer steps take longer
+    capped = timing_law(1.0, sway, walk)  # far faster than a crawl: the stride is capped
+    assert capped.stride == walk.stride
+    assert transfers(("LH", "LF", "RH", "RF")) == (True, False, True, False)
+
+
+def test_command_outside_the_crawls_pace_is_capped(robot):
+    cfg = load_config_dict({"scenario": "walk", "walk": {"velocity": [0.5, 0.0]}}, "x.yaml")
+    feet = feet_on(lambda x, y: 0.0)
+    planner = CrawlPlanner(cfg.walk, robot, feet, np.zeros(3), 0.49)
+    timing = planner.timing
+    speed = np.linalg.norm(planner.command.velocity)
+    assert speed * timing.cycle == pytest.approx(timing.stride)  # one stride per cycle
+    assert planner.speed_share < 1.0
+
+
+# ----------------------------------------------------------------------------- command
+
+
+def test_command_path_integrates_the_body_twist():
+    cmd = BodyCommand(np.array([0.1, 0.03]), 0.2)
+    d, dyaw = cmd.displacement(0.5, 3.0)
+    steps = 30000  # midpoint integration of the world velocity
+    h = 3.0 / steps
+    xy = sum(cmd.world_velocity(0.5 + 0.2 * (k + 0.5) * h) * h for k in range(steps))
+    np.testing.assert_allclose(d, xy, atol=1e-8)
+    assert dyaw == pytest.approx(0.6)
+    turn = BodyCommand(np.zeros(2), 0.1)
+    assert turn.foot_speed([np.array(v) for v in NOMINAL.values()]) == pytest.approx(
+        0.1 * math.hypot(0.364, 0.2))
+
+
+def test_nominal_path_ramps_up_and_is_leashed_to_the_feet():
+    path = NominalPath(BodyCommand(np.array([0.1, 0.0]), 0.0), 1.0, [0.0, 0.0], 0.0, 0.1,
+                       ramp=2.0)
+    assert path.velocity(0.5)[0][0] == 0.0
+    assert path.velocity(2.0)[0][0] == pytest.approx(0.05)  # half way up the ramp
+    assert path.pose(3.0)[0][0] == pytest.approx(0.1)  # 0.1 m/s for 2 s, ramped: half of it
+    assert path.pose(5.0)[0][0] == pytest.approx(0.1 + 0.2)
+    assert not path.follow(5.0, [0.25, 0.0], 0.0)  # within the leash: unchanged
+    assert path.follow(5.0, [0.0, 0.0], 0.0)  # 0.3 m ahead of the feet: pulled back
+    assert path.pose(5.0)[0][0] == pytest.approx(0.1)
+
+
+def test_footprint_fits_the_feet_pose():
+    offsets = [np.array(NOMINAL[leg]) for leg in FEET]
+    R = np.array([[math.cos(0.4), -math.sin(0.4)], [math.sin(0.4), math.cos(0.4)]])
+    feet = [R @ o + [1.0, -0.5] for o in offsets]
+    xy, yaw = footprint(feet, offsets)
+    assert yaw == pytest.approx(0.4)
+    np.testing.assert_allclose(xy, [1.0, -0.5], atol=1e-12)  # feet = xy + R(yaw) offsets
+
+
+# ----------------------------------------------------------------------------- torso segment
+
+
+def test_torso_segment_meets_its_ends_and_its_rates_agree():
+    start = TorsoState(np.array([0.0, 0.0, 0.48]), np.array([0.05, 0.0, 0.0]),
+                       np.array([0.2, 0.1, 0.0]), 0.1, 0.05, 0.0,
+                       torso_orientation([0, 0, 1.0], 0.0))
+    tilt1 = torso_orientation([-math.sin(SLOPE), 0, math.cos(SLOPE)], 0.0)
+    seg = TorsoSegment.plan(2.0, 0.8, start, np.array([0.1, -0.05, 0.5]),
+                            np.array([0.06, 0.0, 0.0]), 0.3, 0.1, tilt1)
+    s0, s1 = seg.state(2.0), seg.state(2.8)
+    for a, b in ((s0.pos, start.pos), (s0.vel, start.vel), (s0.acc, start.acc),
+                 (s1.pos, [0.1, -0.05, 0.5]), (s1.vel, [0.06, 0, 0]), (s1.acc, np.zeros(3))):
+        np.testing.assert_allclose(a, b, atol=1e-9)
+    assert (s0.yaw, s0.yaw_rate, s1.yaw, s1.yaw_rate) == pytest.approx((0.1, 0.05, 0.3, 0.1))
+    np.testing.assert_allclose(s1.tilt, tilt1, atol=1e-9)
+    h = 1e-6
+    for t in (2.1, 2.4, 2.75, 2.9):  # also coasting past the end
+        lo, mid, hi = seg.reference(t - h), seg.reference(t), seg.reference(t + h)
+        np.testing.assert_allclose((hi.pos[0] - lo.pos[0]) / (2 * h), mid.vel[:3], atol=1e-6)
+        np.testing.assert_allclose((hi.vel - lo.vel) / (2 * h), mid.acc, atol=1e-4)
+        omega = pin.log3(hi.pos[1] @ lo.pos[1].T) / (2 * h)  # world-frame angular velocity
+        np.testing.assert_allclose(omega, mid.vel[3:], atol=1e-6)

@@ -1,0 +1,83 @@
+"""The shipped walks: each config's short horizon (`ci.duration`) in the default run; the
+full walks (slow), each compared with its committed results/<name>/verdict.json.
+
+Figs. 9 and 11(b) are also in test_full_runs.py (every configs/fig*.yaml); the walks
+without a paper figure (turn, lateral, up the slope under pushes) are only here.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from typer.testing import CliRunner
+
+from pidexp.cli import app
+from pidexp.config import load_config, quick, variant_configs
+from pidexp.model.robot import FEET
+from pidexp.orchestration.runner import run_variant
+
+ROOT = Path(__file__).resolve().parents[1]
+WALKS = ["fig09_rough_terrain", "fig11_slope_walk", "walk_turn", "walk_lateral",
+         "walk_slope_pushes"]
+
+
+def short_run(name: str, tmp_path: Path, variant: str | None = None):
+    cfg = quick(load_config(ROOT / "configs" / f"{name}.yaml"))
+    variants = variant_configs(cfg)
+    cfg = variants[variant or next(iter(variants))]
+    result = run_variant(cfg, tmp_path)
+    return cfg, result.metrics, pd.read_csv(tmp_path / "timeseries.csv", low_memory=False)
+
+
+@pytest.mark.parametrize("name", WALKS)
+def test_every_walk_starts_walking(name: str, tmp_path: Path) -> None:
+    """The short horizon: the run completes without a fall, the first steps touch down, no
+    stance phase slides, no knee comes near straight, and the walk's columns are there."""
+    cfg, m, df = short_run(name, tmp_path)
+    assert m["status"] == "complete" and m["completed"] and m["falls"] == 0, m.get("reason")
+    assert m["steps_completed"] >= 1 and m["touchdowns"]["none"] == 0
+    assert m["slipping_stance_phases"] == 0
+    assert m["knee_min"] >= 0.5 and m["reach_margin_min"] > 0
+    assert m["tau_max"] < 80.0
+    assert {*(f"knee_{f}" for f in FEET), *(f"reach_{f}" for f in FEET), "torso_des_yaw",
+            "foothold_pulled"} <= set(df.columns)
+    yaw, distance = m["walk_yaw_deg"], m["walk_distance"]
+    if cfg.walk.yaw_rate:
+        assert yaw > 1.0  # turning the commanded way
+    else:
+        assert abs(yaw) < 5.0 and distance > 0.02  # on its way along the command
+
+
+def test_pushes_on_swing_act_on_the_swinging_foot_only(tmp_path: Path) -> None:
+    """`body: swing` pushes hit the shank of the leg that swings at the tick, at its foot,
+    and nothing while four feet stand."""
+    cfg, m, df = short_run("walk_slope_pushes", tmp_path, "x1")
+    legs = df["swing_leg"].fillna("").astype(str).to_numpy()
+    acting = 0
+    for foot in FEET:
+        name = f"fext_body_{foot}_SHANK"
+        force = np.nan_to_num(df[[f"{name}_{a}" for a in "xyz"]].to_numpy(dtype=float))
+        on = np.linalg.norm(force, axis=1) > 0
+        assert not (on & (legs != foot)).any()  # never on a leg that is not swinging
+        acting += int(on.sum())
+    assert acting > 0, "no push reached a swing foot in the short horizon"
+    torso = np.linalg.norm(np.nan_to_num(
+        df[[f"fext_body_base_{a}" for a in "xyz"]].to_numpy(dtype=float)), axis=1)
+    assert torso.max() == pytest.approx(15.0)  # the torso's pushes at their magnitude
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", [w for w in WALKS if not w.startswith("fig")])
+def test_full_walk_reproduces_committed_verdict(name: str, tmp_path: Path) -> None:
+    committed = json.loads((ROOT / "results" / name / "verdict.json").read_text())
+    result = CliRunner().invoke(app, ["run", str(ROOT / "configs" / f"{name}.yaml"),
+                                      "--out", str(tmp_path)])
+    assert result.exit_code == committed["exit_code"], result.output
+    fresh = json.loads((tmp_path / "verdict.json").read_text())
+    assert fresh["label"] == committed["label"]
+    outcomes = [(i["variant"], i["metric"], i["outcome"]) for i in fresh["items"]]
+    assert outcomes == [(i["variant"], i["metric"], i["outcome"]) for i in committed["items"]]
