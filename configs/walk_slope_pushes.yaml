@@ -8,7 +8,7 @@
 #   torso and the swing foot (`body: swing`: the foot of the leg that swings at the tick;
 #   while four feet stand such a push acts on nothing). Magnitudes: 15 N on the torso,
 #   10 N on the swing foot (what Figs. 8 and 11(a) hold standing; `scale` 2/3).
-# - Variants: the same pushes at 2x, 3x and 4x (the largest that holds is in the README).
+# - Variants: the same pushes at 1.5x, 2x and 3x (the largest that holds is in the README).
 name: walk_slope_pushes
 description: "Fig. 11(b)'s walk up the 15° slope under seeded pushes on the torso and the swing foot"
 scenario: walk
@@ -38,9 +38,9 @@ random_pushes:
     - {body: swing, scale: 0.6667}
 variants:
   x1: {}
+  x1_5: {random_pushes: {force: [22.5, 22.5]}}
   x2: {random_pushes: {force: [30.0, 30.0]}}
   x3: {random_pushes: {force: [45.0, 45.0]}}
-  x4: {random_pushes: {force: [60.0, 60.0]}}
 render:
   times: [10.0, 20.0]
   camera: {distance: 2.2, azimuth: 120.0, elevation: -15.0, lookat: [0, 0, -0.25]}

@@ -27,6 +27,7 @@ import pinocchio as pin
 from experiments.standing import standing_configuration
 from pidexp.control.controller import References
 from pidexp.control.fast import FastTerms
+from pidexp.control.tasks import TaskReference
 from pidexp.gait.crawl import CrawlPlanner
 from pidexp.gait.metrics import walking_metrics
 from pidexp.gait.posture import fit_plane, lowest_plane, tilt, yaw_of
@@ -40,6 +41,10 @@ from pidexp.gait.workspace import LegState
 from pidexp.model.robot import FEET, PinocchioRobot
 from pidexp.scenarios import register_scenario
 from pidexp.sim.terrain import Terrain
+
+
+SEARCH_ONSET = 0.05  # [s] the torso's drop behind a searching foot builds up this fast
+SEARCH_DROP_SHARE = 0.2  # the torso drops behind a searching foot by at most this share
 
 
 @register_scenario("walk")
@@ -124,7 +129,7 @@ class WalkScenario:
 
     def _plan_torso(self, t: float, t_end: float, support: list, stance: dict) -> None:
         """A new torso segment from the reference at t to the planner's target at t_end."""
-        start = self.segment.state(t)
+        start = self._torso_state(t)
         com_offset = self.planner.com_offset(self._q)
         self.planner.follow(t, self._feet_now)
         target = self.planner.torso_target(t_end, support, stance, self.plane, com_offset)
@@ -136,7 +141,7 @@ class WalkScenario:
         the torso must stray further (sideways, or up and down with a new stance plane) from
         the nominal path's motion than the sway acceleration allows in it
         (`pidexp.gait.timing.transfer_time`)."""
-        start = self.segment.state(t)
+        start = self._torso_state(t)
         com_offset = self.planner.com_offset(self._q)
         path = self.planner.path
         target = self.planner.torso_target(t + window, support, stance, self.plane, com_offset)
@@ -211,6 +216,31 @@ class WalkScenario:
         return (tau >= DOWN[0] * self.phase.duration
                 and float(ref.vel[2]) <= -0.5 * self.walk.touchdown_speed)
 
+    def _search_drop(self, t: float) -> tuple[float, float, float]:
+        """How far [m] (and at what rate [m/s], acceleration [m/s^2]) the torso follows a
+        swing foot that searches below its plan: as fast as the foot goes down (after a
+        SEARCH_ONSET time constant), down to SEARCH_DROP_SHARE of its height, so the legs
+        keep their reach when the ground is lower than the feet suggested."""
+        phase = self.phase
+        if phase.kind != "swing" or t <= phase.t_start + phase.duration:
+            return 0.0, 0.0, 0.0
+        tau, c, v = t - phase.t_start - phase.duration, SEARCH_ONSET, self.walk.touchdown_speed
+        decay = np.exp(-tau / c)
+        drop = v * (tau - c * (1 - decay))
+        limit = SEARCH_DROP_SHARE * self.planner.height
+        if drop >= limit:
+            return limit, 0.0, 0.0
+        return float(drop), float(v * (1 - decay)), float(v * decay / c)
+
+    def _torso_state(self, t: float) -> TorsoState:
+        """The torso reference's state at t, with the drop of a search (`_search_drop`)."""
+        state = self.segment.state(t)
+        drop, rate, acc = self._search_drop(t)
+        if not drop:
+            return state
+        return state._replace(pos=state.pos - [0.0, 0.0, drop],
+                              vel=state.vel - [0.0, 0.0, rate], acc=state.acc - [0.0, 0.0, acc])
+
     def references(self, t: float, q: np.ndarray | None = None,
                    v: np.ndarray | None = None) -> References:
         """References at time t [s] from the state (q, v) (pinocchio) of this tick."""
@@ -223,6 +253,12 @@ class WalkScenario:
         self._advance(t, feet, vel)
         phase = self.phase
         torso = self.segment.reference(t)
+        drop, rate, acc = self._search_drop(t)
+        if drop:
+            p, R = torso.pos
+            torso = TaskReference(pos=(p - [0.0, 0.0, drop], R),
+                                  vel=torso.vel - [0, 0, rate, 0, 0, 0],
+                                  acc=torso.acc - [0, 0, acc, 0, 0, 0])
         self._torso_yaw = self.segment.state(t).yaw
         swing_leg, swing, stance = None, None, FEET
         if phase.kind == "swing":

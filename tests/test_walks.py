@@ -36,7 +36,8 @@ def short_run(name: str, tmp_path: Path, variant: str | None = None):
 @pytest.mark.parametrize("name", WALKS)
 def test_every_walk_starts_walking(name: str, tmp_path: Path) -> None:
     """The short horizon: the run completes without a fall, the first steps touch down, no
-    stance phase slides, no knee comes near straight, and the walk's columns are there."""
+    stance phase slides, no knee comes near straight, and the walk's columns are there; the
+    walk under pushes: the pushes on `swing` act on the swinging foot only."""
     cfg, m, df = short_run(name, tmp_path)
     assert m["status"] == "complete" and m["completed"] and m["falls"] == 0, m.get("reason")
     assert m["steps_completed"] >= 1 and m["touchdowns"]["none"] == 0
@@ -50,12 +51,13 @@ def test_every_walk_starts_walking(name: str, tmp_path: Path) -> None:
         assert yaw > 1.0  # turning the commanded way
     else:
         assert abs(yaw) < 5.0 and distance > 0.02  # on its way along the command
+    if cfg.random_pushes.count:
+        check_swing_pushes(df)
 
 
-def test_pushes_on_swing_act_on_the_swinging_foot_only(tmp_path: Path) -> None:
-    """`body: swing` pushes hit the shank of the leg that swings at the tick, at its foot,
-    and nothing while four feet stand."""
-    cfg, m, df = short_run("walk_slope_pushes", tmp_path, "x1")
+def check_swing_pushes(df: pd.DataFrame) -> None:
+    """`body: swing` pushes hit the shank of the leg that swings at the tick, and nothing
+    while four feet stand; the torso's pushes come at their magnitude (15 N)."""
     legs = df["swing_leg"].fillna("").astype(str).to_numpy()
     acting = 0
     for foot in FEET:
@@ -67,7 +69,7 @@ def test_pushes_on_swing_act_on_the_swinging_foot_only(tmp_path: Path) -> None:
     assert acting > 0, "no push reached a swing foot in the short horizon"
     torso = np.linalg.norm(np.nan_to_num(
         df[[f"fext_body_base_{a}" for a in "xyz"]].to_numpy(dtype=float)), axis=1)
-    assert torso.max() == pytest.approx(15.0)  # the torso's pushes at their magnitude
+    assert torso.max() == pytest.approx(15.0)
 
 
 @pytest.mark.slow
