@@ -43,6 +43,7 @@ from pidexp.scenarios import register_scenario
 from pidexp.sim.terrain import Terrain
 
 
+RESTEP_SLIP = 0.01  # [m] a new stance foot this far from its touch-down point slid off: step again
 SEARCH_ONSET = 0.05  # [s] the torso's drop behind a searching foot builds up this fast
 SEARCH_DROP_SHARE = 0.2  # the torso drops behind a searching foot by at most this share
 
@@ -105,6 +106,11 @@ class WalkScenario:
         self._q = self.q0
         self._torso_yaw = 0.0  # [rad] the torso reference's heading this tick
         self._shift: float | None = None  # [s] the coming shift's duration, set at the load
+        self._newest: tuple | None = None  # (leg, touch-down point, step) of the newest foot
+        self._restep: np.ndarray | None = None  # the slide's direction while it steps again
+        self.resteps: list[tuple[str, float]] = []  # (leg, t) of every foot stepping again
+        self._tick_restep = ""
+        self._stepping_again = False  # the current swing places a foot again
 
     def initial_state(self) -> tuple[np.ndarray, np.ndarray]:
         return self.q0.copy(), np.zeros(self.robot.model.nv)
@@ -157,8 +163,12 @@ class WalkScenario:
         self._feet_now = feet
         if phase.kind == "swing":
             stance = {leg: feet[leg] for leg in FEET if leg != phase.leg}
-            self.foothold, duration = self.planner.foothold(
-                phase.leg, t, feet, self.planner.com_offset(self._q))
+            if self._restep is None:
+                self.foothold, duration = self.planner.foothold(
+                    phase.leg, t, feet, self.planner.com_offset(self._q))
+            else:
+                self.foothold, duration = self.planner.restep(phase.leg, feet, self._restep)
+                self._restep = None
             self.phase = phase = phase._replace(duration=duration)
             self.swing = SwingTrajectory(
                 start=feet[phase.leg].copy(), foothold=self.foothold.point,
@@ -187,7 +197,7 @@ class WalkScenario:
 
     def _advance(self, t: float, feet: dict, vel: dict) -> None:
         """Move the gait on to the phase of time t [s] (at most one phase change per tick)."""
-        self._tick_touchdown, self._verr = None, None
+        self._tick_touchdown, self._verr, self._tick_restep = None, None, ""
         phase = self.phase
         if phase.kind == "swing":
             tau = t - phase.t_start
@@ -203,7 +213,13 @@ class WalkScenario:
             if touchdown is not None:
                 self.touchdowns.append(touchdown)
                 self._tick_touchdown = touchdown
+                # a foot placed again is not placed a third time: it stays where it lands
+                self._newest = None if self._stepping_again else (leg, feet[leg].copy(),
+                                                                  phase.step)
+                self._stepping_again = False
                 self._enter(self.schedule.next_phase(phase, t), phase, feet, t)
+        elif phase.kind == "load" and self._newest is not None and self._slid(feet):
+            self._step_again(t, feet)
         elif t >= phase.t_end - 1e-9:
             self._enter(self.schedule.next_phase(phase, t, self._shift), phase, feet, t)
 
@@ -215,6 +231,25 @@ class WalkScenario:
             return True
         return (tau >= DOWN[0] * self.phase.duration
                 and float(ref.vel[2]) <= -0.5 * self.walk.touchdown_speed)
+
+    def _slid(self, feet: dict) -> bool:
+        """Whether the newest stance foot has moved RESTEP_SLIP from its touch-down point."""
+        leg, point, _ = self._newest
+        return float(np.linalg.norm(feet[leg] - point)) > RESTEP_SLIP
+
+    def _step_again(self, t: float, feet: dict) -> None:
+        """The newest foot slid off where it landed (a block's edge) while the new foot takes
+        its load: the torso is still over the other three feet, so the foot swings again at
+        once, on from where it slid to in the direction it slid (away from the edge)."""
+        leg, point, step = self._newest
+        self._newest = None
+        slide = feet[leg][:2] - point[:2]
+        self._restep = slide / max(float(np.linalg.norm(slide)), 1e-9)
+        self.resteps.append((leg, t))
+        self._tick_restep = leg
+        self._stepping_again = True
+        self._enter(GaitPhase("swing", step, leg, t, self.schedule.swing_time), self.phase,
+                    feet, t)
 
     def _search_drop(self, t: float) -> tuple[float, float, float]:
         """How far [m] (and at what rate [m/s], acceleration [m/s^2]) the torso follows a
@@ -288,6 +323,7 @@ class WalkScenario:
         planned = self.swing.foothold if self.swing is not None else (None, None, None)
         row.update(zip(("foothold_x", "foothold_y", "foothold_z"), planned))
         row["foothold_pulled"] = int(self.foothold.pulled) if self.foothold is not None else None
+        row["restep"] = self._tick_restep
         bends = self.legs.bends(self._q)
         reach = self.legs.reach_margins(bends)
         for leg in FEET:

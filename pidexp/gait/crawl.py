@@ -24,7 +24,7 @@ import pinocchio as pin
 
 from pidexp.gait.command import BodyCommand, NominalPath, footprint
 from pidexp.gait.footholds import Foothold, plan_foothold
-from pidexp.gait.posture import StancePlane, torso_orientation, torso_position
+from pidexp.gait.posture import StancePlane, ground_height, torso_orientation, torso_position
 from pidexp.gait.support import SupportRegion, support_polygon
 from pidexp.gait.swing import SwingTrajectory
 from pidexp.gait.timing import GaitTiming, timing_law
@@ -32,6 +32,7 @@ from pidexp.gait.workspace import LegGeometry, foot_in_base, leg_geometries
 from pidexp.model.robot import FEET, PinocchioRobot
 
 MIN_HEIGHT_SHARE = 0.8  # the reach correction lowers the torso to no less than this share
+RESTEP_DISTANCE = 0.06  # [m] a foot stepping again lands this far on in the direction it slid
 
 
 class TorsoTarget(NamedTuple):
@@ -129,6 +130,17 @@ class CrawlPlanner:
             mid = 0.5 * (lo + hi)
             lo, hi = (mid, hi) if ok(mid) else (lo, mid)
         return lo
+
+    def restep(self, leg: str, feet: dict[str, np.ndarray], slide: np.ndarray
+               ) -> tuple[Foothold, float]:
+        """The foothold of a foot stepping again after it slid off where it landed, and its
+        swing time [s]: RESTEP_DISTANCE on from where it is in the (horizontal) direction it
+        slid (away from the edge it slid off), at the ground's height as the feet tell it."""
+        xy = feet[leg][:2] + RESTEP_DISTANCE * np.asarray(slide, dtype=float)[:2]
+        point = np.array([xy[0], xy[1], ground_height(list(feet.values()), xy)])
+        swing = max(self.timing.swing, SwingTrajectory.duration_between(
+            feet[leg], point, self.walk.apex_height, self.walk.swing_acceleration))
+        return Foothold(point=point, nominal=point.copy(), pulled=False), swing
 
     def foothold(self, leg: str, t_liftoff: float, feet: dict[str, np.ndarray],
                  com_offset: np.ndarray) -> tuple[Foothold, float]:
