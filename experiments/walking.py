@@ -26,16 +26,16 @@ import pinocchio as pin
 
 from experiments.standing import standing_configuration
 from pidexp.control.controller import References
-from pidexp.control.fast import FastTerms
 from pidexp.control.tasks import TaskReference
 from pidexp.gait.crawl import CrawlPlanner
+from pidexp.gait.feet import FeetKinematics
 from pidexp.gait.metrics import walking_metrics
 from pidexp.gait.posture import fit_plane, lowest_plane, tilt, yaw_of
 from pidexp.gait.schedule import GaitPhase, GaitSchedule
 from pidexp.gait.strikes import block_strike_metrics
 from pidexp.gait.swing import DOWN, SwingTrajectory
 from pidexp.gait.timing import transfer_time
-from pidexp.gait.torso import TorsoSegment, TorsoState
+from pidexp.gait.torso import TorsoSegment, TorsoState, search_drop
 from pidexp.gait.touchdown import Touchdown, TouchdownDetector, velocity_error
 from pidexp.gait.workspace import LegState
 from pidexp.model.robot import FEET, PinocchioRobot
@@ -44,7 +44,6 @@ from pidexp.sim.terrain import Terrain
 
 
 RESTEP_SLIP = 0.01  # [m] a new stance foot this far from its touch-down point slid off: step again
-SEARCH_ONSET = 0.05  # [s] the torso's drop behind a searching foot builds up this fast
 SEARCH_DROP_SHARE = 0.2  # the torso drops behind a searching foot by at most this share
 
 
@@ -62,8 +61,7 @@ class WalkScenario:
         self.robot = robot
         self.terrain = terrain
         self.q0 = standing_configuration(robot, terrain)
-        self._kinematics = FastTerms(robot)  # the feet's positions and velocities each tick
-        self._offsets_of: dict | None = None  # the normals self._offsets were made for
+        self._kinematics = FeetKinematics(robot)  # the feet's positions and velocities
         normal = terrain.normal(0.0, 0.0)
         self.normals = {leg: normal.copy() for leg in FEET}
         zero_v = np.zeros(robot.model.nv)
@@ -117,21 +115,8 @@ class WalkScenario:
 
     def _feet(self, q: np.ndarray, v: np.ndarray, normals: dict | None = None
               ) -> tuple[dict, dict]:
-        """Contact points [m] (the foot sphere's lowest point) and their velocities [m/s].
-
-        The velocity is that of the lowest point as a geometric point (the sphere
-        centre's), the derivative of the position the swing trajectory prescribes; the
-        material point at the bottom of a rotating foot moves by omega x d more (about
-        0.09 m/s in a swing here), which is not a departure from the trajectory."""
-        state = self._kinematics.foot_centres(q, v)
-        if normals is not None:
-            offsets = -self.robot.foot_radius * np.array([normals[leg] for leg in FEET])
-            return dict(zip(FEET, state[:4] + offsets)), dict(zip(FEET, state[4:]))
-        normals = self.normals
-        if self._offsets_of is not normals:  # d = -r n per foot, made once per normals
-            self._offsets = -self.robot.foot_radius * np.array([normals[leg] for leg in FEET])
-            self._offsets_of = normals
-        return dict(zip(FEET, state[:4] + self._offsets)), dict(zip(FEET, state[4:]))
+        """Contact points [m] and their velocities [m/s] (`pidexp.gait.feet`)."""
+        return self._kinematics.contacts(q, v, self.normals if normals is None else normals)
 
     def _plan_torso(self, t: float, t_end: float, support: list, stance: dict) -> None:
         """A new torso segment from the reference at t to the planner's target at t_end."""
@@ -252,20 +237,12 @@ class WalkScenario:
                     feet, t)
 
     def _search_drop(self, t: float) -> tuple[float, float, float]:
-        """How far [m] (and at what rate [m/s], acceleration [m/s^2]) the torso follows a
-        swing foot that searches below its plan: as fast as the foot goes down (after a
-        SEARCH_ONSET time constant), down to SEARCH_DROP_SHARE of its height, so the legs
-        keep their reach when the ground is lower than the feet suggested."""
+        """The torso's drop behind a swing foot searching below its plan (`search_drop`)."""
         phase = self.phase
         if phase.kind != "swing" or t <= phase.t_start + phase.duration:
             return 0.0, 0.0, 0.0
-        tau, c, v = t - phase.t_start - phase.duration, SEARCH_ONSET, self.walk.touchdown_speed
-        decay = np.exp(-tau / c)
-        drop = v * (tau - c * (1 - decay))
-        limit = SEARCH_DROP_SHARE * self.planner.height
-        if drop >= limit:
-            return limit, 0.0, 0.0
-        return float(drop), float(v * (1 - decay)), float(v * decay / c)
+        return search_drop(t - phase.t_start - phase.duration, self.walk.touchdown_speed,
+                           SEARCH_DROP_SHARE * self.planner.height)
 
     def _torso_state(self, t: float) -> TorsoState:
         """The torso reference's state at t, with the drop of a search (`_search_drop`)."""

@@ -3,7 +3,7 @@
 
 | metric | meaning |
 |---|---|
-| `walk_distance` | [m] torso displacement along the command (horizontal; the command's direction in the heading at `walk.start`), `walk.start` to the end |
+| `walk_distance` | [m] torso displacement along the command (horizontal), `walk.start` to the end |
 | `walk_speed_mean` | [m/s] walk_distance / the time it took |
 | `walk_speed_cmd` | [m/s] the commanded speed |
 | `falls` | 1 when the run ended in a fall, else 0 |
@@ -15,10 +15,11 @@
 | `walk_scrape_ticks` | swing-foot contact, target > SCRAPE_CLEARANCE off lift-off and plan |
 | `walk_yaw_rate_cmd` | [rad/s] the commanded yaw rate |
 | `walk_yaw_deg`, `walk_feet_yaw_deg` | [deg] the torso's yaw turned, and the feet's footprint's |
-| `cone_max_measured_settled` | measured cone usage, max outside the AFTER_TOUCHDOWN ticks after touch-downs |
+| `cone_max_measured_settled` | measured cone usage's max outside AFTER_TOUCHDOWN ticks after each |
 | `knee_min`, `knee_min_foot` | [rad] least knee bend from straight (the singularity), all ticks |
-| `reach_margin_min`, `reach_margin_min_foot` | [m] least reach margin (l1 + l2 - HFE-foot distance) |
+| `reach_margin_min`, `..._foot` | [m] least reach margin (l1 + l2 - HFE-foot distance) |
 | `footholds_pulled` | swings whose foothold the reach correction moved |
+| `resteps` | new stance feet that slid off where they landed and swung again |
 | `tau_max` | [Nm] largest joint torque commanded |
 """
 
@@ -114,6 +115,8 @@ def leg_metrics(df: pd.DataFrame) -> dict[str, Any]:
         "reach_margin_min_foot": reach,
         "footholds_pulled": int(sum(column(df, "foothold_pulled")[start] > 0.5
                                     for start, _ in runs(swing_mask(df)))),
+        "resteps": int((df["restep"].fillna("").astype(str).str.strip() != "").sum())
+        if "restep" in df else 0,
     }
 
 

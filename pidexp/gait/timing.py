@@ -66,7 +66,8 @@ def timing_law(foot_speed: float, sway: float, walk) -> GaitTiming:
     load = walk.load_time
     shift_transfer = max(transfer_time(sway, walk.sway_acceleration) - load, SHIFT_MIN)
     fixed = 4 * load + 2 * SHIFT_MIN + 2 * shift_transfer
-    cycle = fixed + 4 * duration_for(0.0, walk.apex_height, walk.apex_height, walk.swing_acceleration)
+    cycle = fixed + 4 * duration_for(0.0, walk.apex_height, walk.apex_height,
+                                     walk.swing_acceleration)
     for _ in range(100):
         stride = min(foot_speed * cycle, walk.stride)
         new = fixed + 4 * duration_for(stride, walk.apex_height, walk.apex_height,

@@ -17,6 +17,7 @@ is omega = s' phi + psi' A z and its rate alpha = s'' phi + psi' (s' phi) x (A z
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -27,6 +28,7 @@ from pidexp.control.tasks import TaskReference
 from pidexp.gait.posture import yaw_rotation
 
 COAST = 0.1  # [s] time constant of the velocity's decay past a segment's end
+SEARCH_ONSET = 0.05  # [s] the torso's drop behind a searching foot builds up this fast
 UP = np.array([0.0, 0.0, 1.0])
 
 
@@ -59,6 +61,18 @@ def min_jerk(s: float) -> tuple[float, float, float]:
     s = min(max(s, 0.0), 1.0)
     return (10 * s**3 - 15 * s**4 + 6 * s**5, 30 * s**2 - 60 * s**3 + 30 * s**4,
             60 * s - 180 * s**2 + 120 * s**3)
+
+
+def search_drop(tau: float, speed: float, limit: float) -> tuple[float, float, float]:
+    """How far [m], how fast [m/s] and with what acceleration [m/s^2] the torso goes down
+    behind a swing foot that has searched for the ground for tau [s] at `speed` [m/s]: as
+    fast as the foot after a SEARCH_ONSET time constant (smooth from rest), `limit` [m] at
+    most. The legs then keep their reach when the ground is lower than the feet said."""
+    decay = math.exp(-tau / SEARCH_ONSET)
+    drop = speed * (tau - SEARCH_ONSET * (1 - decay))
+    if drop >= limit:
+        return limit, 0.0, 0.0
+    return drop, speed * (1 - decay), speed * decay / SEARCH_ONSET
 
 
 class TorsoState(NamedTuple):

@@ -1,0 +1,34 @@
+"""The feet as the walk sees them: contact points and their velocities, every tick.
+
+`FeetKinematics(robot).contacts(q, v, normals)` gives each foot's contact point [m]
+(the foot sphere's lowest point along its terrain normal) and its velocity [m/s],
+from one `computeJointJacobians` and a compiled call (`pidexp.control.fast.FastTerms`).
+The velocity is that of the lowest point as a geometric point (the sphere centre's),
+the derivative of the position the swing trajectory prescribes; the material point
+at the bottom of a rotating foot moves by omega x d more (about 0.09 m/s in a swing),
+which is not a departure from the trajectory.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pidexp.control.fast import FastTerms
+from pidexp.model.robot import FEET, PinocchioRobot
+
+
+class FeetKinematics:
+    def __init__(self, robot: PinocchioRobot):
+        self.radius = robot.foot_radius
+        self._terms = FastTerms(robot)
+        self._normals: dict | None = None  # the normals self._offsets were made for
+        self._offsets = np.zeros((4, 3))
+
+    def contacts(self, q: np.ndarray, v: np.ndarray, normals: dict[str, np.ndarray]
+                 ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+        """({leg: contact point}, {leg: its velocity}) at (q, v) (pinocchio convention)."""
+        state = self._terms.foot_centres(q, v)
+        if self._normals is not normals:  # d = -r n per foot, made once per normals
+            self._offsets = -self.radius * np.array([normals[leg] for leg in FEET])
+            self._normals = normals
+        return dict(zip(FEET, state[:4] + self._offsets)), dict(zip(FEET, state[4:]))
