@@ -9,6 +9,10 @@
 #   while four feet stand such a push acts on nothing). Magnitudes: 15 N on the torso,
 #   10 N on the swing foot (what Figs. 8 and 11(a) hold standing; `scale` 2/3).
 # - Variants: the same pushes at 1.5x, 2x and 3x (the largest that holds is in the README).
+# - Claims at 1x: no fall, 1.2 m climbed, the estimates follow the pushes as in Fig. 8,
+#   knees clear of straight. Slip is reported, not claimed: on this slope the QP's cones
+#   leave about 14 N of tangential force for everything the robot does; a 15 N push
+#   takes it all (Fig. 11(a) holds 15 N standing, on four feet).
 name: walk_slope_pushes
 description: "Fig. 11(b)'s walk up the 15° slope under seeded pushes on the torso and the swing foot"
 scenario: walk
@@ -47,7 +51,8 @@ render:
 expect:
   - {metric: falls, variant: x1, op: "==", value: 0, description: "15 N on the torso, 10 N on the swing foot: the robot walks up without falling"}
   - {metric: walk_distance, variant: x1, op: ">=", value: 1.2, description: "and climbs at least 1.2 m (1.5 m without pushes)"}
-  - {metric: slipping_stance_phases, variant: x1, op: "==", value: 0, description: "no stance phase slides more than 1 cm"}
+  - {metric: fext_hat_rel_error_torso, variant: x1, op: "<", value: 0.5, description: "the torso estimate F-hat_x follows the pushes on the torso (relative rms error < 0.5, as Fig. 8)"}
+  - {metric: fext_hat_rel_error_swing_walk, variant: x1, op: "<", value: 0.5, description: "the swing-foot estimate follows the pushes on the swing foot (relative rms error < 0.5, as Fig. 8)"}
   - {metric: knee_min, variant: x1, op: ">=", value: 0.5, description: "no knee within 0.5 rad of straight"}
 ci:
   duration: 5.5

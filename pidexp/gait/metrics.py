@@ -20,6 +20,7 @@
 | `reach_margin_min`, `..._foot` | [m] least reach margin (l1 + l2 - HFE-foot distance) |
 | `footholds_pulled` | swings whose foothold the reach correction moved |
 | `resteps` | new stance feet that slid off where they landed and swung again |
+| `swing_push_ticks`, `fext_hat_{error_rms,rel_error}_swing_walk` | pushes on the swing foot: ticks; [N], [-] the swing estimate's rms error (relative: over the rms push) |
 | `tau_max` | [Nm] largest joint torque commanded |
 """
 
@@ -38,6 +39,7 @@ from pidexp.analysis.metrics import (
     column,
     finite_max,
     finite_min,
+    finite_rms,
     flag,
     loaded_mask,
     phase_slips,
@@ -120,6 +122,27 @@ def leg_metrics(df: pd.DataFrame) -> dict[str, Any]:
     }
 
 
+def swing_push_metrics(df: pd.DataFrame) -> dict[str, Any]:
+    """Pushes on the swing foot of a walk (`body: swing`): the ticks they act, and the
+    swing-foot estimate against them (rms |F-hat_swing - applied| [N], and that over the
+    rms applied), over the ticks a push acts on the leg that swings (None without)."""
+    legs = df["swing_leg"].fillna("").astype(str).to_numpy() if "swing_leg" in df else []
+    applied = np.zeros((len(df), 3))
+    for foot in FEET:
+        if f"fext_body_{foot}_SHANK_x" in df:
+            on = np.asarray(legs == foot)
+            applied[on] = np.nan_to_num(vector(df, f"fext_body_{foot}_SHANK"))[on]
+    acting = np.linalg.norm(applied, axis=1) > 0
+    if not acting.any():
+        return {"swing_push_ticks": 0, "fext_hat_error_rms_swing_walk": None,
+                "fext_hat_rel_error_swing_walk": None}
+    err = np.linalg.norm(vector(df, "fext_hat_swing") - applied, axis=1)[acting]
+    rms = finite_rms(err)
+    size = finite_rms(np.linalg.norm(applied, axis=1)[acting])
+    return {"swing_push_ticks": int(acting.sum()), "fext_hat_error_rms_swing_walk": rms,
+            "fext_hat_rel_error_swing_walk": rms / size if rms is not None and size else None}
+
+
 def settled_cone_max(df: pd.DataFrame) -> float | None:
     """The measured cone usage's maximum over stance-and-contact ticks outside the
     AFTER_TOUCHDOWN ticks that follow each touch-down (of any foot): what the contact
@@ -172,6 +195,7 @@ def walking_metrics(df: pd.DataFrame, cfg: Any = None, fell: bool = False) -> di
         "walk_scrape_ticks": walk_scrape_ticks(df),
         "cone_max_measured_settled": settled_cone_max(df),
         **leg_metrics(df),
+        **swing_push_metrics(df),
         "tau_max": float(np.nanmax(np.abs(df[tau_cols].to_numpy(dtype=float))))
         if tau_cols else None,
     }
