@@ -126,7 +126,7 @@ def view_until_fall(ax_path, ax_h, df: pd.DataFrame, fall_time: float) -> None:
         fast = np.flatnonzero(np.nan_to_num(np.max(speeds, axis=0)) > LOST_FOOT_SPEED)
         if fast.size and t[fast[0]] < end:
             end = float(t[fast[0]])
-            why = f"t = {end:.2f} s, when a foot first moves faster than {LOST_FOOT_SPEED:g} m/s"
+            why = f"{end:.2f} s: a foot > {LOST_FOOT_SPEED:g} m/s"
     before = t < end
     if before.sum() < 2:
         return
@@ -139,8 +139,8 @@ def view_until_fall(ax_path, ax_h, df: pd.DataFrame, fall_time: float) -> None:
     ax_path.set_ylim(lo[1] - pad, hi[1] + pad)
     z = np.concatenate([column(df, f"foot_{f}_z")[before] for f in FEET])
     ax_h.set_ylim(np.nanmin(z) - 0.02, np.nanmax(z) + 0.05)
-    ax_path.set_title(ax_path.get_title() + f"\n(the robot falls at t = {fall_time:.2f} s; "
-                      f"axes show the walk until {why})", fontsize=10)
+    ax_path.set_title(ax_path.get_title() + f"\n(falls at t = {fall_time:.2f} s; shown until"
+                      f" {why})", fontsize=10)
 
 
 def legend_handles() -> list:
@@ -218,6 +218,9 @@ def push_panel(ax, df: pd.DataFrame) -> None:
             ls="--")
     ax.plot(t, np.linalg.norm(applied, axis=1), color="tab:red", lw=1.4)
     ax.plot(t, np.linalg.norm(estimate, axis=1), color="tab:red", lw=1.0, ls="--")
+    biggest = max(float(np.max(torso, initial=0.0)), float(np.max(np.linalg.norm(applied, axis=1),
+                                                                  initial=0.0)))
+    ax.set_ylim(0, 3.0 * biggest if biggest > 0 else 1.0)  # a fall's estimates go far beyond
     ax.set_ylabel("|push| [N]")
 
 

@@ -45,7 +45,8 @@ def draw_walk(frames: P.Frames, titles: dict[str, str], cfg: Any, kind: str) -> 
     """The walk figure `kind` (a key of ROWS), one column per variant."""
     rows = ROWS[kind]
     n = len(frames)
-    fig, axes = plt.subplots(len(rows), n, figsize=(8.0 * n + 2.8, 3.4 * sum(
+    width = 8.0 if n <= 2 else 5.5  # [in] per variant: many variants, narrower columns
+    fig, axes = plt.subplots(len(rows), n, figsize=(width * n + 2.8, 3.4 * sum(
         HEIGHTS[r] for r in rows)), squeeze=False, layout="constrained",
         gridspec_kw={"height_ratios": [HEIGHTS[r] for r in rows]})
     walk = getattr(cfg, "walk", None)

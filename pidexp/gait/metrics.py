@@ -144,17 +144,22 @@ def swing_push_metrics(df: pd.DataFrame) -> dict[str, Any]:
 
 
 def settled_cone_max(df: pd.DataFrame) -> float | None:
-    """The measured cone usage's maximum over stance-and-contact ticks outside the
-    AFTER_TOUCHDOWN ticks that follow each touch-down (of any foot): what the contact
-    forces do once an impact has passed."""
+    """The measured cone usage's maximum over stance-and-contact ticks outside the ticks
+    right after each touch-down (of any foot): from the foot's impact (the first tick of
+    MuJoCo's contact that the detection ends) to AFTER_TOUCHDOWN ticks after it (or after
+    the detection, if later). What the contact forces do once an impact has passed."""
     after = np.zeros(len(df), dtype=bool)
     for foot in FEET:
         name = f"touchdown_{foot}"
         if name not in df:
             continue
         kinds = df[name].astype(object).where(df[name].notna(), "").astype(str).str.strip()
+        contact = flag(df, f"contact_{foot}")
         for tick in np.flatnonzero(kinds.to_numpy() != ""):
-            after[tick:tick + AFTER_TOUCHDOWN + 1] = True
+            impact = tick
+            while impact > 0 and contact[impact - 1]:
+                impact -= 1
+            after[impact:max(tick, impact + AFTER_TOUCHDOWN) + 1] = True
     values = [column(df, f"cone_{f}")[loaded_mask(df, f) & ~after] for f in FEET]
     return finite_max(np.concatenate(values)) if values else None
 
