@@ -6,7 +6,7 @@
 # feet of the standing pose; it starts at 0.65 m since, for every seed.)
 # Run: pidexp sweep configs/ablations/rough_terrain_seeds.yaml --workers 2
 name: rough_terrain_seeds
-description: "Fig. 9's walk through random blocks on five further terrain seeds"
+description: "Fig. 9's walk on five further block fields"
 scenario: walk
 figure: fig09
 duration: 24.0
@@ -27,6 +27,8 @@ terrain:
 sweep:
   grid:
     terrain.seed: [1, 2, 3, 4, 5]
+  plot: {kind: lines, x: terrain.seed,
+         metrics: [walk_distance, walk_speed_mean, slipping_stance_phases, knee_min]}
 expect:
   - {metric: falls, op: "==", value: 0, description: "the robot crosses the field without falling"}
   - {metric: walk_distance, op: ">=", value: 2.0, description: "it walks at least 2 m through the blocks"}

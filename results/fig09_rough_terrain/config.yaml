@@ -1,8 +1,8 @@
 name: fig09_rough_terrain
-description: 'Fig. 9: static walk through a field of random blocks'
+description: 'Fig. 9: static walk through a field of random blocks up to 10 cm'
 scenario: walk
 figure: fig09
-duration: 15.0
+duration: 24.0
 variant: null
 sim:
   dt: 0.0005
@@ -16,18 +16,18 @@ terrain:
   slope_deg: 0.0
   seed: 0
   blocks:
-    count: 14
+    count: 20
     height:
     - 0.02
-    - 0.05
+    - 0.1
     size:
-    - 0.15
-    - 0.3
-    region:
-    - 0.5
-    - 1.4
-    - -0.4
+    - 0.2
     - 0.4
+    region:
+    - 0.65
+    - 3.2
+    - -0.45
+    - 0.45
 controller:
   mu: 0.6
   friction_margin: 0.0
@@ -95,23 +95,28 @@ stance:
   torso_shift: 1.0
 walk:
   velocity:
-  - 0.05
+  - 0.11
   - 0.0
+  yaw_rate: 0.0
   sequence:
   - LH
   - LF
   - RH
   - RF
   start: 0.5
-  shift_time: 0.6
-  swing_time: 0.6
-  load_time: 0.2
-  torso_shift: 1.0
-  apex_height: 0.08
+  stride: 0.45
+  swing_acceleration: 16.0
+  sway_acceleration: 1.5
+  load_time: 0.1
+  support_margin: 0.05
+  knee_margin: 0.6
+  height: null
+  leash: 0.1
+  apex_height: 0.14
   touchdown_speed: 0.15
   touchdown_threshold: 0.1
   touchdown_tolerance: 0.01
-  search_depth: 0.1
+  search_depth: 0.15
 disturbances: []
 random_pushes:
   seed: 0
@@ -132,6 +137,7 @@ random_pushes:
     - 0.0
     - 0.0
     - 0.0
+    scale: 1.0
 expect:
 - metric: falls
   variant: null
@@ -142,11 +148,23 @@ expect:
   description: the robot crosses the field without falling
 - metric: walk_distance
   variant: null
-  op: '>'
-  value: 0.4
+  op: '>='
+  value: 2.0
   other: null
   known_failure: null
-  description: 'it walks more than 0.4 m (commanded: 0.05 m/s for 14.5 s = 0.73 m)'
+  description: it walks at least 2 m through the blocks
+- metric: walk_speed_mean
+  variant: null
+  op: '>='
+  value: 0.1
+  other: null
+  known_failure: '0.097 m/s: the timing law''s crawl does 0.1065 m/s with swing blends
+    of 16 m/s^2 and strides of 0.45 m (the 0.11 m/s command is capped there); the
+    3 late touch-downs (stepping down from blocks, searching at 0.15 m/s) and the
+    longer swings over blocks cost the rest. A faster crawl (0.48 m strides, 0.12
+    m/s, 0.06 s load: 0.113 m/s) measured 0.103-0.109 m/s but fell on 2 of the 3 terrains
+    tried'
+  description: at a measured 0.10 m/s or more (distance / time walking)
 - metric: touchdowns.early
   variant: null
   op: '>='
@@ -154,6 +172,14 @@ expect:
   other: null
   known_failure: null
   description: early touch-downs on blocks are detected
+- metric: block_strikes_missed
+  variant: null
+  op: ==
+  value: 0.0
+  other: null
+  known_failure: null
+  description: every strike of a swing foot on a block (MuJoCo's contacts) is detected
+    within 25 ms
 - metric: touchdowns.none
   variant: null
   op: ==
@@ -166,8 +192,20 @@ expect:
   op: ==
   value: 0.0
   other: null
-  known_failure: null
+  known_failure: '2 stance phases slide more than 1 cm: LF creeps 4.5 cm off the block
+    it stands on (19.7-20.7 s) and RF 1.3 cm (17.4-18.7 s) while other legs swing.
+    The footholds are blind: a foot sphere landing within a radius of a block''s edge
+    slides off under load; a foot that slides while it takes its load swings again,
+    one that creeps later, under another leg''s swing, cannot be lifted without the
+    support it gives'
   description: no stance foot slides more than 1 cm within a stance phase
+- metric: knee_min
+  variant: null
+  op: '>='
+  value: 0.5
+  other: null
+  known_failure: null
+  description: no knee comes within 0.5 rad of straight (its singularity)
 - metric: tau_max
   variant: null
   op: <
@@ -179,18 +217,22 @@ variants: {}
 ci:
   duration: 3.0
 render:
-  enabled: false
-  times: []
+  enabled: true
+  times:
+  - 6.0
+  - 12.0
+  - 18.0
+  - 23.5
   width: 640
   height: 480
   camera:
-    distance: 1.9
-    azimuth: 135.0
-    elevation: -18.0
+    distance: 2.2
+    azimuth: 120.0
+    elevation: -20.0
     lookat:
     - 0.0
     - 0.0
-    - -0.22
+    - -0.25
   video: none
   fps: 20.0
 sweep:

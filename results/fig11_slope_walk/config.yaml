@@ -2,7 +2,7 @@ name: fig11_slope_walk
 description: 'Fig. 11(b): static walk up the 15° slope'
 scenario: walk
 figure: fig11b
-duration: 14.0
+duration: 32.0
 variant: null
 sim:
   dt: 0.0005
@@ -95,18 +95,23 @@ stance:
   torso_shift: 1.0
 walk:
   velocity:
-  - 0.02
+  - 0.06
   - 0.0
+  yaw_rate: 0.0
   sequence:
   - LH
   - LF
   - RH
   - RF
   start: 1.5
-  shift_time: 1.2
-  swing_time: 0.8
-  load_time: 0.2
-  torso_shift: 1.0
+  stride: 0.45
+  swing_acceleration: 6.0
+  sway_acceleration: 1.0
+  load_time: 0.1
+  support_margin: 0.05
+  knee_margin: 0.6
+  height: null
+  leash: 0.1
   apex_height: 0.08
   touchdown_speed: 0.15
   touchdown_threshold: 0.1
@@ -132,78 +137,89 @@ random_pushes:
     - 0.0
     - 0.0
     - 0.0
+    scale: 1.0
 expect:
 - metric: falls
-  variant: shift_60
+  variant: null
   op: ==
   value: 0.0
   other: null
   known_failure: null
   description: the robot walks up the slope without falling
 - metric: walk_distance
-  variant: shift_60
-  op: '>'
-  value: 0.15
+  variant: null
+  op: '>='
+  value: 1.5
   other: null
   known_failure: null
-  description: 'it climbs more than 0.15 m (commanded: 0.02 m/s for 12.5 s = 0.25
-    m)'
+  description: it climbs at least 1.5 m along the slope's x (horizontal)
+- metric: walk_speed_mean
+  variant: null
+  op: '>='
+  value: 0.05
+  other: null
+  known_failure: null
+  description: at a measured 0.05 m/s or more (distance / time walking)
 - metric: slip_max
-  variant: shift_60
+  variant: null
   op: <
   value: 0.003
   other: null
   known_failure: null
   description: no stance foot slides more than 3 mm (as in Fig. 11(a))
-- metric: cone_max_measured
-  variant: shift_60
+- metric: cone_max_measured_settled
+  variant: null
   op: <
   value: 1.0
   other: null
   known_failure: null
-  description: the stance feet's measured contact forces stay inside their cones
+  description: the stance feet's measured contact forces stay inside their cones outside
+    the 10 ticks (25 ms) after each touch-down's impact
+- metric: cone_max_measured
+  variant: null
+  op: <
+  value: 1.0
+  other: null
+  known_failure: 'when a front foot strikes the slope (RF at 7.82 s, LF at 18.08 s)
+    a hind stance foot reaches its cone edge (1.0) for a tick: the swing foot meets
+    the ground 1-4 ticks before its touch-down is detected, while the controller still
+    takes it for a swing foot. Outside those ticks the hind feet use up to 0.98 of
+    their cones while a front leg swings (the slope''s friction budget)'
+  description: '... and at every tick'
+- metric: knee_min
+  variant: null
+  op: '>='
+  value: 0.5
+  other: null
+  known_failure: null
+  description: no knee comes within 0.5 rad of straight (its singularity)
 - metric: tau_max
-  variant: shift_60
+  variant: null
   op: <
   value: 80.0
   other: null
   known_failure: null
   description: no joint torque reaches ANYmal's 80 Nm actuator limit
-- metric: falls
-  variant: shift_100
-  op: ==
-  value: 0.0
-  other: null
-  known_failure: 'the third shift (before RH lifts) moves the torso over the LF-RF-LH
-    triangle, to x = 0.15 m while the RH foot stands at x = -0.35 m and 0.13 m lower
-    on the slope: the RH leg stretches to its full length (hip to foot 0.60 m, knee
-    1.0 -> 0.19 rad at t = 6.73 s, straight at 6.78 s), passes through its singularity,
-    the feet slide (0.75 m) and the robot falls at t = 6.99 s (after the singularity
-    the run is chaotic: builds that agree to 1e-12 per tick fall 0.3 s apart). With
-    the torso 60 % of the way (shift_60) the leg keeps its reach'
-  description: 'torso over the triangle''s centroid: the robot walks up without falling'
-variants:
-  shift_100:
-    walk:
-      torso_shift: 1.0
-  shift_60:
-    walk:
-      torso_shift: 0.6
+variants: {}
 ci:
-  duration: 3.0
+  duration: 4.0
 render:
-  enabled: false
-  times: []
+  enabled: true
+  times:
+  - 8.0
+  - 16.0
+  - 24.0
+  - 31.5
   width: 640
   height: 480
   camera:
-    distance: 1.9
-    azimuth: 135.0
-    elevation: -18.0
+    distance: 2.2
+    azimuth: 120.0
+    elevation: -15.0
     lookat:
     - 0.0
     - 0.0
-    - -0.22
+    - -0.25
   video: none
   fps: 20.0
 sweep:

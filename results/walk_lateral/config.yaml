@@ -1,0 +1,193 @@
+name: walk_lateral
+description: a static crawl walking sideways (left) at 0.04 m/s
+scenario: walk
+figure: fig09
+duration: 20.0
+variant: null
+sim:
+  dt: 0.0005
+  friction: 0.8
+  noslip_iterations: 20
+  impratio: 10.0
+control:
+  dt: 0.0025
+terrain:
+  kind: flat
+  slope_deg: 0.0
+  seed: 0
+  blocks:
+    count: 20
+    height:
+    - 0.02
+    - 0.08
+    size:
+    - 0.15
+    - 0.4
+    region:
+    - 0.5
+    - 3.0
+    - -0.6
+    - 0.6
+controller:
+  mu: 0.6
+  friction_margin: 0.0
+  pyramid: inscribed
+  epsilon: 1.0e-10
+  tangential_weight: 0.0
+  slack_weight: 1000000.0
+  min_normal_force: 0.0
+  use_fext_hat: true
+  constrained_space: true
+  nullspace: consistent
+  contact_prediction: consistent
+  solver: piqp
+  fast: true
+  torso:
+    stiffness:
+    - 1500.0
+    - 1500.0
+    - 2000.0
+    - 400.0
+    - 400.0
+    - 300.0
+    damping:
+    - 150.0
+    - 150.0
+    - 180.0
+    - 40.0
+    - 40.0
+    - 30.0
+  swing:
+    stiffness:
+    - 800.0
+    - 800.0
+    - 800.0
+    damping:
+    - 40.0
+    - 40.0
+    - 40.0
+  gravity_comp:
+    start: 1.0
+    end: 1.0
+    t_start: 0.0
+    t_end: 0.0
+  model:
+    mass_scale: 1.0
+    com_offset:
+    - 0.0
+    - 0.0
+    - 0.0
+  estimator:
+    cutoff_hz: 30.0
+    use_acceleration: true
+stance:
+  swing_leg: null
+  swing_lift:
+  - 0.0
+  - 0.0
+  - 0.1
+  swing_start: 1.0
+  swing_time: 1.0
+  torso_offset:
+  - 0.0
+  - 0.0
+  - 0.0
+  torso_shift: 1.0
+walk:
+  velocity:
+  - 0.0
+  - 0.04
+  yaw_rate: 0.0
+  sequence:
+  - LH
+  - LF
+  - RH
+  - RF
+  start: 0.5
+  stride: 0.45
+  swing_acceleration: 6.0
+  sway_acceleration: 1.5
+  load_time: 0.1
+  support_margin: 0.05
+  knee_margin: 0.6
+  height: null
+  leash: 0.1
+  apex_height: 0.08
+  touchdown_speed: 0.15
+  touchdown_threshold: 0.1
+  touchdown_tolerance: 0.01
+  search_depth: 0.1
+disturbances: []
+random_pushes:
+  seed: 0
+  count: 0
+  window:
+  - 1.0
+  - 5.0
+  duration:
+  - 0.3
+  - 0.6
+  force:
+  - 20.0
+  - 40.0
+  vertical: 0.0
+  targets:
+  - body: base
+    offset:
+    - 0.0
+    - 0.0
+    - 0.0
+    scale: 1.0
+expect:
+- metric: falls
+  variant: null
+  op: ==
+  value: 0.0
+  other: null
+  known_failure: null
+  description: the robot walks sideways without falling
+- metric: walk_distance
+  variant: null
+  op: '>='
+  value: 0.5
+  other: null
+  known_failure: null
+  description: it walks at least 0.5 m to its left in 20 s
+- metric: slipping_stance_phases
+  variant: null
+  op: ==
+  value: 0.0
+  other: null
+  known_failure: null
+  description: no stance phase slides more than 1 cm
+- metric: knee_min
+  variant: null
+  op: '>='
+  value: 0.5
+  other: null
+  known_failure: null
+  description: no knee within 0.5 rad of straight
+variants: {}
+ci:
+  duration: 3.0
+render:
+  enabled: true
+  times:
+  - 5.0
+  - 12.0
+  - 19.5
+  width: 640
+  height: 480
+  camera:
+    distance: 2.2
+    azimuth: 200.0
+    elevation: -20.0
+    lookat:
+    - 0.0
+    - 0.0
+    - -0.25
+  video: none
+  fps: 20.0
+sweep:
+  grid: {}
+  plot: null
