@@ -55,4 +55,4 @@ expect:
   - {metric: fext_hat_rel_error_swing_walk, variant: x1, op: "<", value: 0.5, description: "the swing-foot estimate follows the pushes on the swing foot (relative rms error < 0.5, as Fig. 8)"}
   - {metric: knee_min, variant: x1, op: ">=", value: 0.5, description: "no knee within 0.5 rad of straight"}
 ci:
-  duration: 5.5
+  duration: 3.3  # before the first push ends: every variant's quick run completes

@@ -10,6 +10,7 @@ import pandas as pd
 import pytest
 
 from pidexp.config import load_config_dict
+from pidexp.gait.metrics import text_column
 from pidexp.gait.schedule import GaitPhase, GaitSchedule
 from pidexp.gait.swing import ACROSS, DOWN, UP, SwingTrajectory, duration_for
 from pidexp.gait.touchdown import TouchdownDetector, classify
@@ -224,7 +225,7 @@ def test_short_walk_on_flat_ground(tmp_path):
     assert m["qp_failures"] == 0
     assert m["knee_min"] > cfg.walk.knee_margin - 0.1 and m["reach_margin_min"] > 0.0
     df = pd.read_csv(tmp_path / "timeseries.csv", low_memory=False)
-    legs = df["swing_leg"].fillna("").astype(str).to_numpy()
+    legs = text_column(df, "swing_leg")
     first = np.flatnonzero(legs == "LH")
     after = first[-1] + 1  # the touch-down tick: LH where its foothold was planned
     planned = df.loc[first[0], ["foothold_x", "foothold_y"]].to_numpy(dtype=float)

@@ -16,7 +16,8 @@ import pytest
 from typer.testing import CliRunner
 
 from pidexp.cli import app
-from pidexp.config import load_config, quick, variant_configs
+from pidexp.config import load_config, load_config_dict, quick, variant_configs
+from pidexp.gait.metrics import text_column
 from pidexp.model.robot import FEET
 from pidexp.orchestration.runner import run_variant
 
@@ -37,8 +38,7 @@ def short_run(name: str, tmp_path: Path, variant: str | None = None):
 @pytest.mark.parametrize("name", WALKS)
 def test_every_walk_starts_walking(name: str, tmp_path: Path) -> None:
     """The short horizon: the run completes without a fall, the first steps touch down, no
-    stance phase slides, no knee comes near straight, and the walk's columns are there; the
-    walk under pushes: the pushes on `swing` act on the swinging foot only."""
+    stance phase slides, no knee comes near straight, and the walk's columns are there."""
     cfg, m, df = short_run(name, tmp_path)
     assert m["status"] == "complete" and m["completed"] and m["falls"] == 0, m.get("reason")
     assert m["steps_completed"] >= 1 and m["touchdowns"]["none"] == 0
@@ -55,14 +55,20 @@ def test_every_walk_starts_walking(name: str, tmp_path: Path) -> None:
                        axis=0)
         v = np.asarray(cfg.walk.velocity) / np.linalg.norm(cfg.walk.velocity)
         assert abs(yaw) < 5.0 and (feet[-1] - feet[0]) @ v > 0.01
-    if cfg.random_pushes.count:
-        check_swing_pushes(df)
 
 
-def check_swing_pushes(df: pd.DataFrame) -> None:
-    """`body: swing` pushes hit the shank of the leg that swings at the tick, and nothing
-    while four feet stand; the torso's pushes come at their magnitude (15 N)."""
-    legs = df["swing_leg"].fillna("").astype(str).to_numpy()
+def test_pushes_on_swing_act_on_the_swinging_foot_only(tmp_path: Path) -> None:
+    """A push on `body: swing` hits the shank of the leg that swings at the tick (at its
+    foot) and nothing while four feet stand: one long push across the first steps of a walk
+    on flat ground, another on the torso."""
+    data = {"name": "swing_push", "scenario": "walk", "duration": 3.0,
+            "disturbances": [{"start": 0.5, "duration": 2.5, "force": [0.0, 8.0, 0.0],
+                              "body": "swing"},
+                             {"start": 1.0, "duration": 0.5, "force": [15.0, 0.0, 0.0]}]}
+    result = run_variant(load_config_dict(data, "swing_push.yaml"), tmp_path)
+    assert result.status == "complete" and not result.metrics["fall"]
+    df = pd.read_csv(tmp_path / "timeseries.csv", low_memory=False)
+    legs = text_column(df, "swing_leg")
     acting = 0
     for foot in FEET:
         name = f"fext_body_{foot}_SHANK"
@@ -70,10 +76,13 @@ def check_swing_pushes(df: pd.DataFrame) -> None:
         on = np.linalg.norm(force, axis=1) > 0
         assert not (on & (legs != foot)).any()  # never on a leg that is not swinging
         acting += int(on.sum())
-    assert acting > 0, "no push reached a swing foot in the short horizon"
+    assert acting > 0, "the push never met a swinging leg"
+    swinging = (legs != "").sum()
+    assert acting == swinging - int(((legs != "") & (df["t"].to_numpy() < 0.5)).sum())
     torso = np.linalg.norm(np.nan_to_num(
         df[[f"fext_body_base_{a}" for a in "xyz"]].to_numpy(dtype=float)), axis=1)
     assert torso.max() == pytest.approx(15.0)
+    assert result.metrics["swing_push_ticks"] == acting
 
 
 @pytest.mark.slow

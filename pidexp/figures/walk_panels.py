@@ -13,6 +13,7 @@ from matplotlib.patches import Patch, Rectangle
 
 from pidexp.analysis.metrics import FEET, column, flag, vector
 from pidexp.figures import panels as P
+from pidexp.gait.metrics import text_column
 from pidexp.sim.terrain import random_blocks
 
 TOUCHDOWN_STYLE = {  # kind: marker, colour, label
@@ -197,7 +198,7 @@ def heading_arrows(ax, df: pd.DataFrame, every: float = 2.0) -> None:
 def swing_push(df: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
     """(n, 3) the force [N] applied on the swing leg's shank at each tick, and the swing-foot
     estimate (n, 3)."""
-    legs = df["swing_leg"].fillna("").astype(str).to_numpy() if "swing_leg" in df else []
+    legs = text_column(df, "swing_leg")
     applied = np.zeros((len(df), 3))
     for foot in FEET:
         if f"fext_body_{foot}_SHANK_x" in df:

@@ -52,6 +52,14 @@ SLIP_EVENT = 0.01  # [m] a stance phase sliding more than this is a slip (a 3 cm
 AFTER_TOUCHDOWN = 10  # control ticks (25 ms) "right after a touch-down"
 
 
+def text_column(df: pd.DataFrame, name: str) -> np.ndarray:
+    """Column `name` as stripped text, blank for empty cells (all blank when absent)."""
+    if name not in df:
+        return np.full(len(df), "", dtype=object)
+    cells = df[name].astype(object)
+    return cells.where(cells.notna(), "").astype(str).str.strip().to_numpy()
+
+
 def stance_slips(df: pd.DataFrame) -> list[float]:
     """Sliding distance [m] of every continuous stance phase of every foot (integral of the
     contact point's tangential velocity, `slidevel_<F>_*`)."""
@@ -117,8 +125,7 @@ def leg_metrics(df: pd.DataFrame) -> dict[str, Any]:
         "reach_margin_min_foot": reach,
         "footholds_pulled": int(sum(column(df, "foothold_pulled")[start] > 0.5
                                     for start, _ in runs(swing_mask(df)))),
-        "resteps": int((df["restep"].fillna("").astype(str).str.strip() != "").sum())
-        if "restep" in df else 0,
+        "resteps": int((text_column(df, "restep") != "").sum()),
     }
 
 
@@ -126,7 +133,7 @@ def swing_push_metrics(df: pd.DataFrame) -> dict[str, Any]:
     """Pushes on the swing foot of a walk (`body: swing`): the ticks they act, and the
     swing-foot estimate against them (rms |F-hat_swing - applied| [N], and that over the
     rms applied), over the ticks a push acts on the leg that swings (None without)."""
-    legs = df["swing_leg"].fillna("").astype(str).to_numpy() if "swing_leg" in df else []
+    legs = text_column(df, "swing_leg")
     applied = np.zeros((len(df), 3))
     for foot in FEET:
         if f"fext_body_{foot}_SHANK_x" in df:
