@@ -197,7 +197,8 @@ def test_a_name_registers_once():
 
 def test_the_walk_declares_its_metrics():
     from pidexp.gait.metrics import walking_metrics
+    from pidexp.gait.strikes import block_strike_metrics
     from pidexp.scenarios import scenario_metrics
 
-    assert scenario_metrics("walk") == (walking_metrics,)
+    assert scenario_metrics("walk") == (walking_metrics, block_strike_metrics)
     assert scenario_metrics("stand") == ()

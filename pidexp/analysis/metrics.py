@@ -352,10 +352,10 @@ def compute_metrics(
     for scenario_metric in extra:  # the scenario's own (pidexp.scenarios), e.g. the walk's
         metrics.update(scenario_metric(df, cfg, metrics["fall"]))
     planned = getattr(cfg, "duration", None)
-    if planned is not None:
-        period = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+    if planned is not None:  # the last tick's row is logged at its start: it ends a period on
+        period = cfg.control.dt if hasattr(cfg, "control") else float(np.median(np.diff(t)))
         metrics["duration_planned"] = float(planned)
-        metrics["completed"] = bool(len(t)) and t[-1] >= planned - 1.5 * period
+        metrics["completed"] = bool(len(t)) and t[-1] + period >= planned - 0.5 * period
     return clean(metrics)
 
 
@@ -393,6 +393,8 @@ def load_metrics(run_dir: str | Path) -> dict[str, Any]:
     if not path.is_file():
         return {"status": "missing", "reason": f"no {METRICS_NAME} in {run_dir}"}
     try:
-        return json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError) as exc:
-        return {"status": "unreadable", "reason": f"{path}: {exc}"}
+        data = json.loads(path.read_text(encoding="utf-8"))
+        problem = None if isinstance(data, dict) else "not a JSON object"
+    except (OSError, ValueError) as exc:  # ValueError: bad JSON, bad UTF-8
+        problem = " ".join(str(exc).split())
+    return data if problem is None else {"status": "unreadable", "reason": f"{path}: {problem}"}

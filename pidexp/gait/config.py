@@ -19,6 +19,7 @@ class StanceConfig(_Model):
 
 
 Leg = Literal["LF", "RF", "LH", "RH"]
+SHORTEST_PHASE = 0.05  # [s] the walk's timing law never plans a shift or swing shorter
 
 
 class WalkConfig(_Model):

@@ -38,9 +38,11 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
+from pidexp.gait.config import SHORTEST_PHASE
 from pidexp.gait.swing import PEAK, duration_for
 
-SHIFT_MIN = 0.05  # [s] shift of a step whose torso stays on its side
+SHIFT_MIN = SHORTEST_PHASE  # [s] shift of a step whose torso stays on its side
+SWING_MIN = 2 * SHORTEST_PHASE  # [s] shortest swing, whatever the accelerations allow
 
 
 class GaitTiming(NamedTuple):
@@ -66,20 +68,20 @@ def timing_law(foot_speed: float, sway: float, walk) -> GaitTiming:
     load = walk.load_time
     shift_transfer = max(transfer_time(sway, walk.sway_acceleration) - load, SHIFT_MIN)
     fixed = 4 * load + 2 * SHIFT_MIN + 2 * shift_transfer
-    cycle = fixed + 4 * duration_for(0.0, walk.apex_height, walk.apex_height,
-                                     walk.swing_acceleration)
+
+    def swing_for(stride: float) -> float:
+        return max(duration_for(stride, walk.apex_height, walk.apex_height,
+                                walk.swing_acceleration), SWING_MIN)
+
+    cycle = fixed + 4 * swing_for(0.0)
     for _ in range(100):
-        stride = min(foot_speed * cycle, walk.stride)
-        new = fixed + 4 * duration_for(stride, walk.apex_height, walk.apex_height,
-                                            walk.swing_acceleration)
+        new = fixed + 4 * swing_for(min(foot_speed * cycle, walk.stride))
         if abs(new - cycle) < 1e-9:
             break
         cycle = new
     stride = min(foot_speed * cycle, walk.stride)
-    swing = duration_for(stride, walk.apex_height, walk.apex_height, walk.swing_acceleration)
-    return GaitTiming(cycle=cycle, swing=swing,
-                      load=load, shift_side=SHIFT_MIN, shift_transfer=shift_transfer,
-                      stride=stride)
+    return GaitTiming(cycle=cycle, swing=swing_for(stride), load=load, shift_side=SHIFT_MIN,
+                      shift_transfer=shift_transfer, stride=stride)
 
 
 def transfers(sequence: tuple[str, ...]) -> tuple[bool, ...]:
