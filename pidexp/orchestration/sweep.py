@@ -246,25 +246,11 @@ def _row(plan: SweepPlan, run: SweepRun, metrics: dict, verdict_label: str) -> d
     )
     for key in KEY_METRICS:
         row[key] = metrics.get(key)
-    for key in study_metrics(plan.cfg):  # what the study claims or plots, beyond the key ones
-        row.setdefault(key, _dotted(metrics, key))
+    plot = plan.cfg.sweep.plot  # the metrics the study claims or plots, beyond the key ones
+    for key in [e.metric for e in plan.cfg.expect] + list(plot.metrics if plot else ()):
+        row.setdefault(key, metrics.get(key))
     row["reason"] = metrics.get("reason")
     return row
-
-
-def study_metrics(cfg: Any) -> list[str]:
-    """The metrics a study's expectations name and its plot draws (sweep.csv columns)."""
-    names = [e.metric for e in cfg.expect] + list(cfg.sweep.plot.metrics if cfg.sweep.plot
-                                                 else ())
-    return [n for n in dict.fromkeys(names) if n not in KEY_METRICS]
-
-
-def _dotted(metrics: dict, key: str) -> Any:
-    """metrics[key], a dotted key reading into nested dicts (touchdowns.early)."""
-    value: Any = metrics
-    for part in key.split("."):
-        value = value.get(part) if isinstance(value, dict) else None
-    return value
 
 
 def run_sweep(
