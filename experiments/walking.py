@@ -53,8 +53,6 @@ class WalkScenario:
 
     metrics = (walking_metrics, block_strike_metrics)  # added to metrics.json (pidexp.scenarios)
 
-    metrics = (walking_metrics, block_strike_metrics)  # added to metrics.json (pidexp.scenarios)
-
     def __init__(self, cfg, robot: PinocchioRobot, terrain: Terrain):
         self.cfg = cfg
         self.walk = walk = cfg.walk
