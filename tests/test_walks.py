@@ -17,6 +17,7 @@ from typer.testing import CliRunner
 
 from pidexp.cli import app
 from pidexp.config import load_config, load_config_dict, quick, variant_configs
+from pidexp.figures.walk_panels import FALL_VIEW, view_end
 from pidexp.gait.metrics import text_column
 from pidexp.model.robot import FEET
 from pidexp.orchestration.runner import run_variant
@@ -83,6 +84,24 @@ def test_pushes_on_swing_act_on_the_swinging_foot_only(tmp_path: Path) -> None:
         df[[f"fext_body_base_{a}" for a in "xyz"]].to_numpy(dtype=float)), axis=1)
     assert torso.max() == pytest.approx(15.0)
     assert result.metrics["swing_push_ticks"] == acting
+
+
+def test_a_fallen_walk_is_shown_to_its_tumble_not_to_an_earlier_whip() -> None:
+    """The walk figure's top view of a fallen run ends where the tumble starts (a foot
+    faster than LOST_FOOT_SPEED within TUMBLE of the fall), not at a swing foot a push
+    whipped long before it; without a fast foot it ends FALL_VIEW before the fall."""
+    t = np.arange(0.0, 10.0, 0.0025)
+    df = pd.DataFrame({"t": t})
+    for i, foot in enumerate(FEET):
+        x = np.full(len(t), 0.3 * i)
+        if foot == "LF":
+            x = x + np.where((t > 2.0) & (t < 2.05), 2.0 * (t - 2.0), 0.0)  # a 2 m/s whip
+            x = x + np.where(t > 9.5, 3.0 * (t - 9.5), 0.0)  # the tumble
+        df[f"foot_{foot}_x"], df[f"foot_{foot}_y"], df[f"foot_{foot}_z"] = x, 0.0 * t, 0.0 * t
+    end, why = view_end(df, 9.9)
+    assert end == pytest.approx(9.5, abs=0.01) and "m/s" in why
+    still = df.assign(foot_LF_x=0.0 * t)
+    assert view_end(still, 9.9) == (pytest.approx(9.9 - FALL_VIEW), f"{FALL_VIEW:g} s before")
 
 
 @pytest.mark.slow

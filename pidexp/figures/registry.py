@@ -115,7 +115,7 @@ def read_timeseries(run_dir: Path) -> pd.DataFrame | None:
     if not path.is_file():
         return None
     try:
-        df = pd.read_csv(path)
+        df = pd.read_csv(path, low_memory=False)  # a text column blank for a while: one type
     except pd.errors.EmptyDataError:
         return None
     except (OSError, ValueError) as exc:  # ValueError: pandas' ParserError, UnicodeDecodeError

@@ -40,6 +40,8 @@ def plot_sweep(path: Path, plan: Any, rows: list[dict[str, Any]]) -> Path:
     draw = {"polar": _polar, "lines": _lines, "region": _region}[kind]
     with plt.rc_context(STYLE):
         fig = draw(rows, x, y, facet, metrics)
+        if kind == "lines":
+            _claim_lines(fig, metrics, plan.cfg.expect)
         title = plan.cfg.name + (f" — {plan.cfg.description}" if plan.cfg.description else "")
         fig.suptitle(title, fontsize=12, fontweight="bold")
         fig.savefig(path, dpi=DPI)
@@ -146,7 +148,7 @@ def _lines(rows, x, y, facet, metrics) -> plt.Figure:
                     if not holds(r):
                         ax.plot([xv], [yv], "X", color="red", ms=9)
             ax.set_xlabel(x or "")
-            ax.set_ylabel(metric + (" [m]" if metric.startswith("slip") else ""))
+            ax.set_ylabel(metric + (" [m]" if metric.startswith("slip_") else ""))
             ax.set_title(label if len(groups) > 1 else metric, fontsize=10)
             if metric.startswith("cone"):
                 ax.axhline(1.0, color="black", ls=":", lw=1.2)
@@ -155,6 +157,17 @@ def _lines(rows, x, y, facet, metrics) -> plt.Figure:
     fig.supxlabel("red cross: the robot does not hold (falls, slides > 3 mm or the run fails)",
                   fontsize=9)
     return fig
+
+
+def _claim_lines(fig: plt.Figure, metrics: list[str], expect) -> None:
+    """Each claim's threshold on its metric's panels (dashed, labelled with its op)."""
+    for ax in fig.axes:
+        metric = ax.get_ylabel().split(" ")[0]  # the metric's name, then its unit
+        for claim in expect or ():
+            if claim.metric == metric and isinstance(claim.value, (int, float)):
+                ax.axhline(claim.value, color="tab:red", ls="--", lw=1.0)
+                ax.text(ax.get_xlim()[0], claim.value, f" claim {claim.op} {claim.value:g}",
+                        va="bottom", fontsize=8, color="tab:red")
 
 
 def _region(rows, x, y, facet, metrics) -> plt.Figure:

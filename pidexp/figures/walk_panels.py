@@ -26,6 +26,7 @@ BLOCK_COLOR = "0.8"
 KNEE_CLAIM = 0.5  # [rad] the walks' claim: no knee bends less (configs/fig09, fig11, walk_*)
 FALL_VIEW = 0.25  # [s] a fallen run's axes show it until this long before the fall
 LOST_FOOT_SPEED = 1.5  # [m/s] or until a foot first moves this fast (a swing: < 0.5 m/s)
+TUMBLE = 1.0  # [s] ... in the tumble: this long before the fall (earlier, a push may whip a swing)
 
 
 def touchdown_events(df: pd.DataFrame) -> list[tuple[str, str, int]]:
@@ -113,21 +114,29 @@ def cone_panel(ax, df: pd.DataFrame) -> None:
     ax.set_ylabel("|f_t| / (μ f_n)")
 
 
-def view_until_fall(ax_path, ax_h, df: pd.DataFrame, fall_time: float) -> None:
-    """Limit the path and height axes to the walk up to FALL_VIEW before the fall, or to
-    the first tick a foot moves faster than LOST_FOOT_SPEED if that is earlier (the
+def view_end(df: pd.DataFrame, fall_time: float) -> tuple[float, str]:
+    """[s] Where a fallen run's walk is shown to, and why: FALL_VIEW before the fall, or the
+    first tick in the TUMBLE before it that a foot moves faster than LOST_FOOT_SPEED (the
     tumble itself, legs whipping, would squeeze the walk into a corner)."""
     t = column(df, "t")
-    end = fall_time - FALL_VIEW
-    why = f"{FALL_VIEW:g} s before"
+    end, why = fall_time - FALL_VIEW, f"{FALL_VIEW:g} s before"
     if len(t) > 1:
         dt = np.diff(t)
         speeds = [np.linalg.norm(np.diff(vector(df, f"foot_{f}"), axis=0), axis=1) / dt
                   for f in FEET]
-        fast = np.flatnonzero(np.nan_to_num(np.max(speeds, axis=0)) > LOST_FOOT_SPEED)
-        if fast.size and t[fast[0]] < end:
-            end = float(t[fast[0]])
+        fast = (np.nan_to_num(np.max(speeds, axis=0)) > LOST_FOOT_SPEED) & (
+            t[1:] >= fall_time - TUMBLE)
+        if fast.any() and t[np.argmax(fast)] < end:
+            end = float(t[np.argmax(fast)])
             why = f"{end:.2f} s: a foot > {LOST_FOOT_SPEED:g} m/s"
+    return end, why
+
+
+def view_until_fall(ax_path, ax_h, df: pd.DataFrame, fall_time: float) -> None:
+    """Limit the path and height axes to the walk up to `view_end` (the path panel was drawn
+    from those ticks only)."""
+    t = column(df, "t")
+    end, why = view_end(df, fall_time)
     before = t < end
     if before.sum() < 2:
         return

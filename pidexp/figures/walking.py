@@ -16,7 +16,7 @@ from typing import Any
 import matplotlib.pyplot as plt
 from matplotlib.figure import Figure
 
-from pidexp.analysis.metrics import FALL_HEIGHT, FALL_TILT_DEG, fall_metrics
+from pidexp.analysis.metrics import FALL_HEIGHT, FALL_TILT_DEG, column, fall_metrics
 from pidexp.figures import panels as P
 from pidexp.figures import walk_panels as W
 from pidexp.figures.registry import figure
@@ -62,9 +62,13 @@ def draw_walk(frames: P.Frames, titles: dict[str, str], cfg: Any, kind: str) -> 
             for a in axes[:, col]:
                 P.no_data(a)
             continue
-        W.path_panel(ax["path"], df, cfg)
+        fall_time = fall_metrics(df, FALL_HEIGHT, FALL_TILT_DEG, terrain)["fall_time"]
+        seen = df  # the path seen from above: the walk, not the tumble after it
+        if fall_time is not None:
+            seen = df[column(df, "t") < W.view_end(df, fall_time)[0]]
+        W.path_panel(ax["path"], seen if len(seen) > 1 else df, cfg)
         if kind == "turn":
-            W.heading_arrows(ax["path"], df)
+            W.heading_arrows(ax["path"], seen if len(seen) > 1 else df)
             W.yaw_panel(ax["yaw"], df)
         else:
             W.heights_panel(ax["heights"], df)
@@ -75,7 +79,6 @@ def draw_walk(frames: P.Frames, titles: dict[str, str], cfg: Any, kind: str) -> 
             W.push_panel(ax["pushes"], df)
         W.cone_panel(ax["cone"], df)
         timed = [ax[r] for r in rows[1:]]
-        fall_time = fall_metrics(df, FALL_HEIGHT, FALL_TILT_DEG, terrain)["fall_time"]
         if fall_time is not None:
             if "heights" in ax:
                 W.view_until_fall(ax["path"], ax["heights"], df, fall_time)
