@@ -21,7 +21,9 @@ from pidexp.cli import app
 from pidexp.config import load_config
 
 RUNNER = CliRunner()
-QUICK = 5.0  # [s] a refusal takes less (the bound), on a loaded 2-core machine too
+QUICK = 5.0  # [s] of CPU time: a refusal takes less (the bound)
+HANG = 6 * QUICK  # [s] of wall time: past it, a refusal waited on something (a shared,
+# loaded machine stretches wall time several-fold; CPU time measures the work itself)
 
 
 def invoke(*args):
@@ -106,17 +108,17 @@ HUGE_KEYS = "\n".join(f"k{i}: {i}" for i in range(40_000)) + "\n"  # 489 kB
 def test_hostile_config_is_refused_quickly_in_one_line(here, text, args, fragments):
     (here / "h.yaml").write_text(text)
     before = everything(here)
-    t0 = time.monotonic()
+    t0, c0 = time.monotonic(), time.process_time()
     result = invoke("run", "h.yaml", "--out", "out", *args)
-    elapsed = time.monotonic() - t0
+    elapsed, cpu = time.monotonic() - t0, time.process_time() - c0
     refused(result, *fragments)
-    assert elapsed < QUICK, elapsed
+    assert cpu < QUICK and elapsed < HANG, (cpu, elapsed)
     assert everything(here) == before
 
 
 def test_bomb_and_nesting_in_grid_and_list_are_refused(here):
     (here / "s.yaml").write_text("duration: 0.05\n")
-    t0 = time.monotonic()
+    t0, c0 = time.monotonic(), time.process_time()
     refused(invoke("sweep", "s.yaml", "--grid", "controller.mu=" + laughs().split(": ", 1)[1]),
             "--grid controller.mu", "not valid YAML")
     levels = ["&a0 [1, 1, 1, 1, 1, 1, 1, 1, 1]"]
@@ -131,7 +133,7 @@ def test_bomb_and_nesting_in_grid_and_list_are_refused(here):
     listed = invoke("list")
     assert listed.exit_code == 2 and listed.stdout.split() == ["ok", "fine"]
     assert "nested deeper than 32" in refused(listed)
-    assert time.monotonic() - t0 < 3 * QUICK
+    assert time.process_time() - c0 < 3 * QUICK and time.monotonic() - t0 < 3 * HANG
     assert not (here / "results").exists()
 
 
@@ -139,11 +141,11 @@ def test_files_too_large_or_not_regular_are_refused_without_reading_them(here):
     with open(here / "big.yaml", "wb") as f:
         f.write(b"# " + b"x" * (10 << 20) + b"\n")
     os.mkfifo(here / "fifo.yaml")
-    t0 = time.monotonic()
+    t0, c0 = time.monotonic(), time.process_time()
     refused(invoke("run", "big.yaml"), "big.yaml", "larger than a config may be")
     refused(invoke("run", "fifo.yaml"), "fifo.yaml", "not a regular file")
     refused(invoke("run", "/dev/zero"), "/dev/zero", "not a regular file")
-    assert time.monotonic() - t0 < QUICK
+    assert time.process_time() - c0 < QUICK and time.monotonic() - t0 < HANG
     assert not (here / "results").exists()
 
 
@@ -246,10 +248,10 @@ def test_malformed_result_files_are_one_line_naming_the_file(finished, monkeypat
 def test_a_large_grid_is_refused_before_it_is_expanded(here):
     (here / "s.yaml").write_text("duration: 0.05\nvariants: {a: {}, b: {}}\n")
     values = ",".join(f"{0.3 + i / 1000:g}" for i in range(100))
-    t0 = time.monotonic()
+    t0, c0 = time.monotonic(), time.process_time()
     line = refused(invoke("sweep", "s.yaml", "--grid", f"controller.mu={values}",
                           "--grid", f"sim.friction={values}"))
-    assert time.monotonic() - t0 < QUICK
+    assert time.process_time() - c0 < QUICK and time.monotonic() - t0 < HANG
     assert "20000 runs (10000 grid points x 2 variants)" in line and "--max-runs 2000" in line
     line = refused(invoke("sweep", "s.yaml", "--grid", "controller.mu=0.4,0.5",
                           "--max-runs", "3"))
