@@ -15,9 +15,9 @@ import pinocchio as pin
 import pytest
 from typer.testing import CliRunner
 
-from pidexp import bench
+from pidexp import bench, bench_placo, bench_qp
 from pidexp.cli import app
-from pidexp.control import kernel
+from pidexp.control.fast import tick as kernel
 from pidexp.model.robot import FEET, load_pinocchio
 
 PATHS = ("reference", "fast")
@@ -28,7 +28,7 @@ SHORT = ["--ticks", "20", "--loop-duration", "0.05",
 
 def _placo_python() -> str | None:
     """A python with placo: $PIDEXP_PLACO_PYTHON, else the venv benchmarks/README.md sets up."""
-    for candidate in (os.environ.get(bench.PLACO_ENV), "/opt/placo-venv/bin/python"):
+    for candidate in (os.environ.get(bench_placo.PLACO_ENV), "/opt/placo-venv/bin/python"):
         if candidate and shutil.which(candidate):
             return candidate
     return None
@@ -39,12 +39,12 @@ def _positive(x) -> bool:
 
 
 def test_bench_json_keys(monkeypatch):
-    monkeypatch.delenv(bench.PLACO_ENV, raising=False)
+    monkeypatch.delenv(bench_placo.PLACO_ENV, raising=False)
     result = CliRunner().invoke(app, ["bench", "--json", *SHORT])
     assert result.exit_code == 0, result.output
     data = json.loads(result.output)
-    assert set(data) == {"machine", "ticks", "tick", "placo", "scaling", "loop", "runs_per_minute",
-                         "data_path"}
+    assert set(data) == {"machine", "ticks", "tick", "placo", "scaling", "qp", "loop",
+                         "runs_per_minute", "data_path"}
     assert data["ticks"] == 20
     assert set(data["tick"]) == {"four_feet", "three_feet_swing", "push"}
     for stance in data["tick"].values():
@@ -65,12 +65,23 @@ def test_bench_json_keys(monkeypatch):
     # no placo python: skipped, with the note saying how to enable it
     assert set(data["placo"]) == {"skipped"}
     note = data["placo"]["skipped"]
-    assert "--placo-python" in note and bench.PLACO_ENV in note
+    assert "--placo-python" in note and bench_placo.PLACO_ENV in note
     assert set(data["loop"]) == {"standing_2s", "raised_foot_2s", "walking_3s"}
     for paths in data["loop"].values():
         for path in PATHS:
             assert {"realtime_factor", "wall_s", "simulated_s", "status"} <= set(paths[path])
     assert {"runs_per_minute", "wall_s", "experiment"} <= set(data["runs_per_minute"])
+    qp = data["qp"]  # the contact QP's solvers on the controller's own QPs
+    assert set(qp["runs"]) == {*bench_qp.QP_RUNS, "3_feet_swing (one state)"}
+    for run in qp["runs"].values():
+        assert run["qps"] == 20 and run["reference_accepted"] == 1.0
+        assert {"daqp", "piqp", "qpsolvers:daqp"} <= set(run["solvers"])
+        for r in run["solvers"].values():
+            assert set(r) == {"error"} or {"median_us", "p90_us", "accepted", "tau_err_max",
+                                          "force_err_max", "primal_residual_max",
+                                          "iterations_median"} == set(r)
+        assert run["solvers"]["piqp"]["accepted"] == 1.0
+    assert qp["fastest_accepted"] in qp["runs"]["walk"]["solvers"]
     assert set(data["data_path"]) == {"standing", "raised_foot", "walking"}
     for case in data["data_path"].values():  # issue 15's numbers, measured in one run
         for key in ("loop_us", "logging_us", "physics_us", "physics_controller_alone_us",
@@ -80,11 +91,11 @@ def test_bench_json_keys(monkeypatch):
 
 
 def test_bench_scaling(monkeypatch):
-    monkeypatch.delenv(bench.PLACO_ENV, raising=False)
-    result = CliRunner().invoke(app, ["bench", "--json", "--no-loops", *SHORT])
+    monkeypatch.delenv(bench_placo.PLACO_ENV, raising=False)
+    result = CliRunner().invoke(app, ["bench", "--json", "--no-loops", "--no-qp", *SHORT])
     assert result.exit_code == 0, result.output
     data = json.loads(result.output)
-    assert "loop" not in data
+    assert "loop" not in data and "qp" not in data
     tick = data["scaling"]["tick"]
     assert set(tick) == set(bench.SCALING_CASES)
     feet = {name: len(stance) for name, (stance, _) in bench.SCALING_CASES.items()}
@@ -108,17 +119,18 @@ def test_bench_scaling(monkeypatch):
 
 
 def test_bench_text_notes_placo_skipped(monkeypatch):
-    monkeypatch.delenv(bench.PLACO_ENV, raising=False)
-    result = CliRunner().invoke(app, ["bench", "--no-loops", "--no-scaling", "--ticks", "5"])
+    monkeypatch.delenv(bench_placo.PLACO_ENV, raising=False)
+    result = CliRunner().invoke(app, ["bench", "--no-loops", "--no-scaling", "--no-qp",
+                                      "--ticks", "5"])
     assert result.exit_code == 0, result.output
-    assert bench.PLACO_HINT in result.output.splitlines()
+    assert bench_placo.PLACO_HINT in result.output.splitlines()
     assert "scaling" not in result.output
 
 
 def test_placo_urdf_is_pidexps_model():
     """The URDF the peer reads builds pidexp's model: same dofs, mass and foot frames."""
     robot = load_pinocchio()
-    model = pin.buildModelFromXML(bench.placo_urdf_text(), pin.JointModelFreeFlyer())
+    model = pin.buildModelFromXML(bench_placo.placo_urdf_text(), pin.JointModelFreeFlyer())
     assert (model.nq, model.nv) == (robot.model.nq, robot.model.nv)
     assert [model.names[j] for j in range(model.njoints)] == list(robot.model.names)
     assert math.isclose(sum(i.mass for i in model.inertias), robot.total_mass)
@@ -130,29 +142,29 @@ def test_placo_urdf_is_pidexps_model():
         mine = data.oMf[model.getFrameId(f"{leg}_FOOT_CENTRE")].translation
         theirs = ref.oMf[robot.foot_frames[leg]].translation
         assert max(abs(mine - theirs)) < 1e-12
-    assert "<visual>" not in bench.placo_urdf_text()
+    assert "<visual>" not in bench_placo.placo_urdf_text()
 
 
 def test_placo_bad_python_is_an_error_not_a_crash(tmp_path):
     missing = str(tmp_path / "no-python")
-    peer = bench.run_placo(missing, {}, 1, 0.6, 0.0025)
+    peer = bench_placo.run_placo(missing, {}, 1, 0.6, 0.0025)
     assert set(peer) == {"error"} and missing in peer["error"]
-    assert bench._placo_summary(missing, peer) == {"python": missing, "error": peer["error"]}
+    assert bench_placo._placo_summary(missing, peer) == {"python": missing, "error": peer["error"]}
 
 
 @pytest.mark.skipif(_placo_python() is None, reason="no python with placo (benchmarks/README.md)")
 def test_bench_with_placo_peer(monkeypatch):
-    monkeypatch.delenv(bench.PLACO_ENV, raising=False)
-    result = CliRunner().invoke(app, ["bench", "--json", "--no-loops", "--placo-python",
+    monkeypatch.delenv(bench_placo.PLACO_ENV, raising=False)
+    result = CliRunner().invoke(app, ["bench", "--json", "--no-loops", "--no-qp", "--placo-python",
                                       _placo_python(), *SHORT])
     assert result.exit_code == 0, result.output
     data = json.loads(result.output)
     placo = data["placo"]
     assert "error" not in placo, placo
     assert {"python", "placo_version", "pinocchio_version", "ticks", "cases"} <= set(placo)
-    assert set(placo["cases"]) == set(bench.PLACO_STANCES) | {
+    assert set(placo["cases"]) == set(bench_placo.PLACO_STANCES) | {
         f"scaling_{n}" for n in bench.SCALING_CASES}
-    for name in bench.PLACO_STANCES:
+    for name in bench_placo.PLACO_STANCES:
         r = data["tick"][name]["placo"]
         assert r["success"] is True and _positive(r["median_us"])
     for r in data["scaling"]["tick"].values():
@@ -171,5 +183,5 @@ def test_bench_with_placo_peer(monkeypatch):
 
 def test_peer_script_is_standalone():
     """benchmarks/placo_peer.py runs in a venv of its own: it never imports pidexp."""
-    text = Path(bench.PEER_SCRIPT).read_text()
+    text = Path(bench_placo.PEER_SCRIPT).read_text()
     assert not re.search(r"^\s*(import|from)\s+pidexp", text, re.M)

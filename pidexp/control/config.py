@@ -134,6 +134,9 @@ class EstimatorConfig(_Model):
 
 
 class ControllerConfig(_Model):
+    # which controller runs (pidexp.control.registry.CONTROLLERS); the keys below configure
+    # the paper's hierarchical controller
+    kind: Literal["hierarchical"] = "hierarchical"
     mu: PosReal = 0.6
     friction_margin: Annotated[float, Strict(), Field(ge=0, lt=1)] = 0.0
     pyramid: Literal["inscribed", "outer"] = "inscribed"
@@ -145,8 +148,10 @@ class ControllerConfig(_Model):
     constrained_space: StrictBool = True
     nullspace: Literal["consistent", "printed"] = "consistent"
     contact_prediction: Literal["consistent", "printed"] = "consistent"
-    solver: StrictStr = "piqp"
-    # fast: pidexp.control.fast (Cholesky solves, kept piqp problem; the same results to 1e-9,
+    # the contact QP's solver (pidexp.control.qp_solvers): daqp is the fastest that meets
+    # the QP tolerance on the controller's own QPs (pidexp bench); piqp, proxqp, any qpsolvers name
+    solver: StrictStr = "daqp"
+    # fast: pidexp.control.fast (the compiled stages; the same results to 1e-9,
     # tests/test_fast_path.py); false runs the reference implementation of pidexp.control
     fast: StrictBool = True
     torso: TorsoImpedance = TorsoImpedance()

@@ -2,7 +2,8 @@
 
 `FeetKinematics(robot).contacts(q, v, normals)` gives each foot's contact point [m]
 (the foot sphere's lowest point along its terrain normal) and its velocity [m/s],
-from one `computeJointJacobians` and a compiled call (`pidexp.control.fast.FastTerms`).
+from one `computeJointJacobians` and a compiled call
+(`pidexp.control.fast.terms.TermsComputer.foot_centres`).
 The velocity is that of the lowest point as a geometric point (the sphere centre's),
 the derivative of the position the swing trajectory prescribes; the material point
 at the bottom of a rotating foot moves by omega x d more (about 0.09 m/s in a swing),
@@ -13,14 +14,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from pidexp.control.fast import FastTerms
+from pidexp.control.fast.terms import TermsComputer
 from pidexp.model.robot import FEET, PinocchioRobot
 
 
 class FeetKinematics:
     def __init__(self, robot: PinocchioRobot):
         self.radius = robot.foot_radius
-        self._terms = FastTerms(robot)
+        self._terms = TermsComputer(robot)
         self._normals: dict | None = None  # the normals self._offsets were made for
         self._offsets = np.zeros((4, 3))
 
