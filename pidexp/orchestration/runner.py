@@ -30,10 +30,10 @@ from pidexp.orchestration.identity import IDENTITY_KEY, run_identity
 from pidexp.orchestration.interrupt import catch_stop_signals
 from pidexp.analysis.metrics import FALL_HEIGHT, FALL_TILT_DEG, compute_metrics, write_metrics
 from pidexp.log.recorder import RunFiles
-from pidexp.model.robot import PinocchioRobot, load_pinocchio
+from pidexp.model.robot import FEET, PinocchioRobot, load_pinocchio
 from pidexp.scenarios import get_scenario, scenario_metrics
 from pidexp.sim.mjwarnings import mujoco_messages
-from pidexp.sim.pushes import all_disturbances
+from pidexp.sim.pushes import SWING, all_disturbances, swing_pushes
 from pidexp.sim.terrain import Terrain
 from pidexp.sim.world import FootContact, Push, World
 from pidexp.model.state import rpy_of_quat_xyzw
@@ -118,15 +118,25 @@ class Simulation:
         self.world = World(self.robot, self.terrain, cfg.sim)
         bodies = self.world.body_names
         for i, push in enumerate(all_disturbances(cfg)):
-            if push.body not in bodies:
+            if push.body not in bodies and push.body != SWING:
                 key = f"disturbances.{i}.body" if i < len(cfg.disturbances) else "random_pushes"
                 raise ExperimentError(
-                    f"{key}: {push.body!r}: must be a robot body: {', '.join(bodies)}"
+                    f"{key}: {push.body!r}: must be a robot body or {SWING!r} (the swing "
+                    f"leg's shank): {', '.join(bodies)}"
                 )
         self.scenario = scenario(cfg, self.robot, self.terrain)
         self.controller = build_controller(cfg, self.robot)
         self.kinematics = TermsComputer(self.robot)  # the logged feet, from the state
-        self.pushes = pushes_of(cfg)
+        pushes = pushes_of(cfg)
+        # pushes on `swing` act on the swing leg's shank: one copy per leg, the one of the
+        # leg swinging at a tick among `self.pushes` then (`tick`); every copy's body is
+        # known from the start (logging columns, drawing)
+        self._fixed_pushes = [p for p in pushes if p.body != SWING]
+        feet = {leg: self.robot.model.frames[self.robot.foot_frames[leg]].placement.translation
+                for leg in FEET}  # the foot-sphere centre in the shank's (KFE's) frame
+        self._swing_pushes = swing_pushes(pushes, feet) if len(self._fixed_pushes) < len(
+            pushes) else {}
+        self.pushes = self._fixed_pushes + [p for ps in self._swing_pushes.values() for p in ps]
         self.push_bodies = sorted({push.body for push in self.pushes})
         self.joint_names = list(self.robot.joint_names)
         self.substeps = int(round(cfg.control.dt / cfg.sim.dt))
@@ -145,6 +155,8 @@ class Simulation:
         t0 = clock()
         ref = self.scenario.references(t, q, v)
         out = self.controller.step(q, v, ref, t)
+        if self._swing_pushes:  # the pushes acting this tick: the swing leg's among them
+            self.pushes = self._fixed_pushes + self._swing_pushes.get(ref.swing_leg, [])
         t1 = clock()
         wrench = self.world.applied_wrench(self.pushes, t)
         self.world.step(out.tau_joints, self.substeps, self.pushes)

@@ -9,15 +9,15 @@ Folder layout::
     <out>/sweep.csv                a row per run, rewritten atomically after each finished run
     <out>/<name>.png               the study's plot (pidexp.figures.sweep)
 
-A point's folder name is built from its overrides (``key-value`` joined by ``__``),
-so the same grid always lands in the same folders: a sweep started again skips
-every run whose metrics.json says ``complete`` and is a run of the same resolved config
+A point's folder name is built from its overrides (``key-value`` joined by ``__``), so the
+same grid always lands in the same folders: a sweep started again skips every run whose
+metrics.json says ``complete`` and is a run of the same resolved config
 (`pidexp.orchestration.identity`), and retries runs that ``failed`` only when asked to.
 Before the first run starts, the results of every run to do (metrics.json, its point's
 verdict.json) and the study's plot are removed.
 
-A plan of more than `MAX_RUNS` runs is refused unless ``--max-runs`` allows it; its size
-is known (and shown) before any run's config is built.
+A plan of more than `MAX_RUNS` runs is refused unless ``--max-runs`` allows it; its size is
+known (and shown) before any run's config is built.
 """
 
 from __future__ import annotations
@@ -275,16 +275,16 @@ def previous_state(run: SweepRun) -> str:
 def _row(plan: SweepPlan, run: SweepRun, metrics: dict, verdict_label: str,
          claims: dict[str, Any]) -> dict[str, Any]:
     row: dict[str, Any] = {"point": run.point, "variant": run.variant}
-    for key, value in plan.points[run.point]:
-        row[key] = _value_text(value)
+    row.update((key, _value_text(value)) for key, value in plan.points[run.point])
     status = metrics.get("status", "pending")
     row.update(status=status, verdict=verdict_label, **claims, wall_s=metrics.get("wall_s"))
     row["holds"] = None if status != "complete" else bool(
         metrics.get("completed") and not metrics.get("fall")
-        and (metrics.get("slip_max") or 0.0) < HOLD_SLIP
-    )
-    for key in KEY_METRICS:
-        row[key] = metrics.get(key)
+        and (metrics.get("slip_max") or 0.0) < HOLD_SLIP)
+    row.update((key, metrics.get(key)) for key in KEY_METRICS)
+    plot = plan.cfg.sweep.plot  # the metrics the study claims or plots, beyond the key ones
+    for key in [e.metric for e in plan.cfg.expect] + list(plot.metrics if plot else ()):
+        row.setdefault(key, metrics.get(key))
     row["reason"] = metrics.get("reason")
     return row
 
