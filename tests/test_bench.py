@@ -1,4 +1,4 @@
-"""`pidexp bench --json` prints one JSON object with the keys README.md documents.
+"""`pidexp bench --json` prints one JSON object with the keys benchmarks/README.md documents.
 
 Real runs, a few ticks: structure and sanity only, never a time.
 """
