@@ -10,6 +10,12 @@ gets one outcome:
 - ``unexpected_pass``: it is true although marked as a known failure (NOT OK,
   like a strict xfail: the known-failure note is stale);
 - ``missing``: the metric is absent / null, or the variant did not complete.
+
+The claims are the paper's controller's. A variant run by a baseline controller
+(`controller.kind` other than ``hierarchical``) is judged by the same expectations, but
+only as ``holds`` / ``fails`` / ``missing`` (a known failure of the paper's controller
+says nothing about a baseline), and the verdict's label names the controller
+(``wbqp: holds``), never ``reproduced``.
 """
 
 from __future__ import annotations
@@ -28,6 +34,7 @@ __all__ = ["ExpectationResult", "Verdict", "evaluate", "load_metrics", "lookup",
 OPS = {"<": operator.lt, "<=": operator.le, ">": operator.gt, ">=": operator.ge, "==": operator.eq}
 OK_OUTCOMES = frozenset({"holds", "not_reproduced"})
 DEFAULT_VARIANT = "default"
+PAPER = "hierarchical"  # the controller.kind whose claims the expectations are
 
 
 @dataclass(frozen=True)
@@ -78,6 +85,7 @@ class Verdict:
 
     experiment: str
     items: tuple[ExpectationResult, ...]
+    baselines: tuple[str, ...] = ()  # the baseline controllers that ran (none: the paper's)
 
     @property
     def ok(self) -> bool:
@@ -90,9 +98,14 @@ class Verdict:
     @property
     def label(self) -> str:
         """``reproduced`` | ``not reproduced`` (ok, with known failures) | ``failed``;
-        ``no expectations`` when the config states none."""
+        ``no expectations`` when the config states none. Run by a baseline:
+        ``<kind>: holds`` | ``<kind>: fails`` | ``<kind>: missing``."""
         if not self.items:
             return "no expectations"
+        if self.baselines:
+            outcomes = {item.outcome for item in self.items}
+            word = "missing" if "missing" in outcomes else "holds" if self.ok else "fails"
+            return f"{', '.join(self.baselines)}: {word}"
         if not self.ok:
             return "failed"
         if any(item.outcome == "not_reproduced" for item in self.items):
@@ -116,6 +129,7 @@ class Verdict:
     def to_dict(self) -> dict[str, Any]:
         return {
             "experiment": self.experiment,
+            "controller": ", ".join(self.baselines) or PAPER,
             "label": self.label,
             "ok": self.ok,
             "exit_code": self.exit_code,
@@ -165,15 +179,28 @@ def _resolve_variant(variant: str | None, metrics_by_variant: dict[str, dict]) -
     return DEFAULT_VARIANT
 
 
-def evaluate_one(expect: Any, metrics_by_variant: dict[str, dict]) -> ExpectationResult:
-    """Outcome of one expectation (attributes as in ``cfg.expect[i]``)."""
+def variant_kinds(cfg: Any) -> dict[str, str]:
+    """variant -> its controller.kind (the config's, or its variant's own)."""
+    base = getattr(getattr(cfg, "controller", None), "kind", PAPER)
+    variants = getattr(cfg, "variants", None) or {}
+    out = {} if variants else {DEFAULT_VARIANT: base}
+    for name, changes in variants.items():
+        section = changes.get("controller") if isinstance(changes, dict) else None
+        out[name] = section.get("kind", base) if isinstance(section, dict) else base
+    return out
+
+
+def evaluate_one(expect: Any, metrics_by_variant: dict[str, dict], baseline: bool = False
+                 ) -> ExpectationResult:
+    """Outcome of one expectation (attributes as in ``cfg.expect[i]``); `baseline`: its
+    variant ran a baseline controller (no known failures apply)."""
     if expect.op not in OPS:
         raise ValueError(
             f"expectation on {expect.metric}: unknown op {expect.op!r}, use one of {list(OPS)}"
         )
     variant = _resolve_variant(expect.variant, metrics_by_variant)
     other = getattr(expect, "other", None)
-    known = getattr(expect, "known_failure", None)
+    known = None if baseline else getattr(expect, "known_failure", None)
     common = dict(metric=expect.metric, variant=variant, op=expect.op, other=other,
                   description=getattr(expect, "description", "") or "", known_failure=known)
 
@@ -202,8 +229,16 @@ def evaluate_one(expect: Any, metrics_by_variant: dict[str, dict]) -> Expectatio
 
 def evaluate(cfg: Any, metrics_by_variant: dict[str, dict]) -> Verdict:
     """Check every ``cfg.expect`` entry against `metrics_by_variant` (variant -> metrics.json)."""
-    items = tuple(evaluate_one(e, metrics_by_variant) for e in (getattr(cfg, "expect", None) or []))
-    return Verdict(experiment=cfg.name, items=items)
+    kinds = variant_kinds(cfg)
+    base = getattr(getattr(cfg, "controller", None), "kind", PAPER)
+    expects = getattr(cfg, "expect", None) or []
+    items = tuple(
+        evaluate_one(e, metrics_by_variant,
+                     kinds.get(_resolve_variant(e.variant, metrics_by_variant), base) != PAPER)
+        for e in expects
+    )
+    baselines = tuple(sorted({k for k in kinds.values() if k != PAPER}))
+    return Verdict(experiment=cfg.name, items=items, baselines=baselines)
 
 
 def write_verdict(path: str | Path, verdict: Verdict) -> Path:

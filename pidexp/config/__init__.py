@@ -6,11 +6,13 @@
 - `pidexp.config.parsing`: YAML text and one-line validation errors;
 - `pidexp.config.overrides`: ``--set dotted.key=value``;
 - `pidexp.config.loading`: `load_config`, `load_config_dict`, `dump_config`, variants;
-- `pidexp.config.variants`: one variant, a subset, another duration, the CI horizon.
+- `pidexp.config.variants`: one variant, a subset, another duration, the CI horizon;
+- `pidexp.config.kinds`: controller keys per `controller.kind`, variants that share a run.
 
 This package re-exports the public names of all of them.
 """
 
+from pidexp.config.kinds import check_kind_keys, run_identity, shared_runs
 from pidexp.config.loading import dump_config, load_config, load_config_dict, variant_configs
 from pidexp.config.overrides import apply_overrides
 from pidexp.config.parsing import parse_yaml
@@ -51,6 +53,7 @@ __all__ = [
     "ImpedanceConfig", "ModelErrorConfig", "PolarGrid", "PushTarget", "RandomPushesConfig",
     "RenderConfig", "SimConfig", "StanceConfig", "SweepConfig", "SweepPlotConfig",
     "SwingImpedance", "TerrainConfig", "TorsoImpedance", "WalkConfig", "apply_overrides",
-    "dump_config", "load_config", "load_config_dict", "parse_yaml", "quick",
-    "restrict_variants", "select_variant", "variant_configs", "with_duration",
+    "check_kind_keys", "dump_config", "load_config", "load_config_dict", "parse_yaml", "quick",
+    "restrict_variants", "run_identity", "select_variant", "shared_runs", "variant_configs",
+    "with_duration",
 ]

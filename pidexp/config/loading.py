@@ -9,6 +9,7 @@ from typing import Any
 
 import yaml
 
+from pidexp.config.kinds import check_kind_keys
 from pidexp.config.overrides import apply_overrides
 from pidexp.config.parsing import _one_line, _validate, parse_yaml
 from pidexp.config.schema import _NAME, ExperimentConfig
@@ -34,8 +35,11 @@ def load_config_dict(data: Any, source: str, overrides: Iterable[str] = ()) -> E
     return cfg
 
 
-def load_config(path: str | Path, overrides: Iterable[str] = ()) -> ExperimentConfig:
-    """Read, override and validate one experiment YAML file."""
+def load_config(path: str | Path, overrides: Iterable[str] = (), check_kinds: bool = False
+                ) -> ExperimentConfig:
+    """Read, override and validate one experiment YAML file. `check_kinds` (the commands
+    that start runs from a user's file): refuse controller keys that mean nothing for a
+    kind the file or the overrides name (`pidexp.config.kinds`)."""
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -45,7 +49,11 @@ def load_config(path: str | Path, overrides: Iterable[str] = ()) -> ExperimentCo
         raise ConfigError(f"{path}: is a folder, not a config file") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise ConfigError(f"{path}: cannot read: {_one_line(exc)}") from None
-    return load_config_dict(parse_yaml(text, str(path)), str(path), overrides)
+    data = parse_yaml(text, str(path))
+    overrides = list(overrides)
+    if check_kinds:
+        check_kind_keys(data, overrides, str(path))
+    return load_config_dict(data, str(path), overrides)
 
 
 def dump_config(cfg: ExperimentConfig) -> str:

@@ -8,7 +8,7 @@ import math
 from typing import Annotated, Any, ClassVar, Literal
 
 import numpy as np
-from pydantic import Field, Strict, StrictBool, StrictStr, field_validator, model_validator
+from pydantic import Field, Strict, StrictBool, StrictInt, StrictStr, field_validator, model_validator
 
 from pidexp.fields import MATRIX_TOL, Fraction, NonNegReal, PosReal, Vec3, _Model, _Problem
 
@@ -133,10 +133,31 @@ class EstimatorConfig(_Model):
     use_acceleration: StrictBool = True  # include Lambda xdd~ in the estimate
 
 
+class WBQPConfig(_Model):
+    """Cost weights of the whole-body QP baseline (`kind: wbqp`): the tasks' weights and
+    the regularisation; docs/BASELINES.md gives the reasons."""
+
+    swing_weight: PosReal = 1.0e3  # swing-foot acceleration task: far above the torso
+    torso_weight: PosReal = 1.0  # torso acceleration task (TSID's w_com, placo's soft weight)
+    acceleration_weight: PosReal = 1.0e-6  # |qdd|^2
+    force_weight: NonNegReal = 1.0e-5  # |F - F_ref|^2, F_ref the weight shared by the feet
+    torque_weight: PosReal = 1.0e-6  # |tau|^2
+
+
+class JointPDConfig(_Model):
+    """The joint-space PD baseline's inverse kinematics (`kind: joint_pd`)."""
+
+    ik_iterations: Annotated[StrictInt, Field(ge=1, le=100)] = 20  # Newton steps per tick
+    ik_tolerance: PosReal = 1.0e-6  # [m] foot position error at which a leg's IK stops
+
+
+KINDS = ("hierarchical", "wbqp", "joint_pd")
+
+
 class ControllerConfig(_Model):
-    # which controller runs (pidexp.control.registry.CONTROLLERS); the keys below configure
-    # the paper's hierarchical controller
-    kind: Literal["hierarchical"] = "hierarchical"
+    # which controller runs (pidexp.control.registry.CONTROLLERS): the paper's hierarchical
+    # one, or a baseline (docs/BASELINES.md); `meaningful_keys` says which keys each reads
+    kind: Literal["hierarchical", "wbqp", "joint_pd"] = "hierarchical"
     mu: PosReal = 0.6
     friction_margin: Annotated[float, Strict(), Field(ge=0, lt=1)] = 0.0
     pyramid: Literal["inscribed", "outer"] = "inscribed"
@@ -159,6 +180,8 @@ class ControllerConfig(_Model):
     gravity_comp: GravityCompConfig = GravityCompConfig()
     model: ModelErrorConfig = ModelErrorConfig()
     estimator: EstimatorConfig = EstimatorConfig()
+    wbqp: WBQPConfig = WBQPConfig()
+    joint_pd: JointPDConfig = JointPDConfig()
 
     @field_validator("solver")
     @classmethod
@@ -169,3 +192,17 @@ class ControllerConfig(_Model):
         return value
 
 
+_EVERY_KIND = frozenset({"kind", "torso", "swing", "gravity_comp", "model"})
+_MEANINGFUL = {
+    "hierarchical": frozenset(ControllerConfig.model_fields) - {"wbqp", "joint_pd"},
+    "wbqp": _EVERY_KIND | {"mu", "friction_margin", "pyramid", "min_normal_force",
+                           "use_fext_hat", "solver", "estimator", "wbqp"},
+    "joint_pd": _EVERY_KIND | {"joint_pd"},
+}
+
+
+def meaningful_keys(kind: str) -> frozenset[str]:
+    """The keys of `controller:` that configure the controller `kind` (the others have no
+    effect on it: a config that names the kind may not set them, and variants that differ
+    only in them run once, `pidexp.config.kinds`)."""
+    return _MEANINGFUL[kind]

@@ -65,6 +65,9 @@ def plot_experiment(exp_dir: str | Path, cfg: Any, variant_dirs: dict[str, Path]
         if getattr(cfg, "figure", None) in SNAPSHOT_FIGURES:
             add_snapshots(fig, variant_dirs)
         heading = cfg.name + (f" — {cfg.description}" if getattr(cfg, "description", "") else "")
+        kind = getattr(getattr(cfg, "controller", None), "kind", "hierarchical")
+        if kind != "hierarchical":  # a baseline run of a figure's config
+            heading = f"[controller: {kind}] " + heading
         fig.suptitle(heading, fontsize=12, fontweight="bold")
         fig.savefig(path, dpi=DPI)
         plt.close(fig)

@@ -26,6 +26,7 @@ from pidexp.config import (
     parse_yaml,
     quick,
     restrict_variants,
+    shared_runs,
     variant_configs,
     with_duration,
 )
@@ -60,21 +61,23 @@ def plan_experiments(
     """Load and check every config before anything is simulated or written.
 
     Returns one ``(config, exp_dir)`` per config: ``exp_dir`` is ``out`` when given
-    (one config only), else ``results/<name>`` relative to the working directory.
+    (one config only), else ``results/<name>`` relative to the working directory
+    (``results/baselines/<kind>/<name>`` for a baseline controller: the paper's results
+    stay where they are).
     """
     config_paths = list(config_paths)
     if out is not None and len(config_paths) != 1:
         raise ExperimentError(f"--out takes exactly one CONFIG, got {len(config_paths)}")
     plans = []
     for path in config_paths:
-        cfg = load_config(path, overrides)
+        cfg = load_config(path, overrides, check_kinds=True)
         if variant is not None:
             cfg = restrict_variants(cfg, [variant])
         if short:
             cfg = quick(cfg)
         elif duration is not None:
             cfg = with_duration(cfg, duration)
-        plans.append((cfg, out if out is not None else Path("results") / cfg.name))
+        plans.append((cfg, out if out is not None else default_folder(cfg)))
     for path, (cfg, _) in zip(config_paths, plans):
         for name, variant_cfg in variant_configs(cfg, str(path)).items():
             try:
@@ -89,6 +92,20 @@ def plan_experiments(
     return plans
 
 
+def default_folder(cfg: ExperimentConfig) -> Path:
+    """``results/<name>``, or ``results/baselines/<kind>/<name>`` for a baseline."""
+    kind = cfg.controller.kind
+    return Path("results") / cfg.name if kind == "hierarchical" else (
+        Path("results") / "baselines" / kind / cfg.name)
+
+
+def variant_folders(out_dir: Path, configs: dict[str, ExperimentConfig]) -> dict[str, Path]:
+    """The run folder of each variant: its own, or that of the variant whose run it shares
+    (`pidexp.config.shared_runs`: they differ only in keys that mean nothing for the kind)."""
+    shared = shared_runs(configs)
+    return {name: Path(out_dir) / shared[name] for name in configs}
+
+
 def run_experiment(
     cfg: ExperimentConfig, out_dir: str | Path, progress_factory: Optional[ProgressFactory] = None
 ) -> tuple[Any, ExperimentPaths]:
@@ -101,14 +118,16 @@ def run_experiment(
     out_dir.mkdir(parents=True, exist_ok=True)
     with lock_output(out_dir), catch_stop_signals() as stop:
         _start_experiment(cfg, out_dir)
-        variant_dirs: dict[str, Path] = {}
+        variant_dirs = variant_folders(out_dir, configs)
         for name, variant_cfg in configs.items():
+            if variant_dirs[name].name != name:  # the same run as an earlier variant
+                continue
             progress = None
             if progress_factory is not None:
                 progress = progress_factory(f"{cfg.name}/{name}", variant_cfg.duration)
-            variant_dirs[name] = out_dir / name
             runner.run_variant(variant_cfg, variant_dirs[name], progress=progress)
             if stop.requested:
+                variant_dirs = {n: d for n, d in variant_dirs.items() if (d / "config.yaml").exists()}
                 break
         if stop.requested:
             verdict_path = _judge(cfg, out_dir, variant_dirs)[1]
@@ -142,7 +161,8 @@ def finish_experiment(
 def _finish_in_worker(config_text: str, out_dir: str, variants: list[str]) -> tuple[Any, Any]:
     """`finish_experiment` in a pool worker, from the config's YAML text."""
     cfg = load_config_dict(parse_yaml(config_text, out_dir), out_dir)
-    dirs = {name: Path(out_dir) / name for name in variants}
+    folders = variant_folders(Path(out_dir), variant_configs(cfg, out_dir))
+    dirs = {name: folders[name] for name in variants}
     return finish_experiment(cfg, Path(out_dir), dirs)
 
 
@@ -170,10 +190,11 @@ def run_experiments(
         for i, (cfg, out_dir) in enumerate(plans):
             _start_experiment(cfg, Path(out_dir))
             configs = variant_configs(cfg, cfg.name)
-            variant_dirs.append({name: Path(out_dir) / name for name in configs})
-            jobs += [(c.duration, i, name, c) for name, c in configs.items()]
+            variant_dirs.append(variant_folders(Path(out_dir), configs))
+            jobs += [(c.duration, i, name, c) for name, c in configs.items()
+                     if variant_dirs[i][name].name == name]
         jobs.sort(key=lambda job: -job[0])
-        waiting = [len(dirs) for dirs in variant_dirs]
+        waiting = [len({d for d in dirs.values()}) for dirs in variant_dirs]
         results: list = [None] * len(plans)
         with open_executor("local", workers, None) as pool:
             if pool is None:

@@ -9,7 +9,13 @@ from typing import Any
 
 from pidexp.analysis import verdict
 from pidexp.analysis.metrics import load_metrics
-from pidexp.config import ExperimentConfig, load_config, load_config_dict, variant_configs
+from pidexp.config import (
+    ExperimentConfig,
+    load_config,
+    load_config_dict,
+    shared_runs,
+    variant_configs,
+)
 from pidexp.errors import ExperimentError
 
 
@@ -27,11 +33,11 @@ def load_run_dir(run_dir: str | Path) -> tuple[ExperimentConfig, dict[str, Path]
         raise ExperimentError(f"{run_dir}: no variant folders (subfolders with config.yaml)")
     if (run_dir / "config.yaml").is_file():
         cfg = load_config(run_dir / "config.yaml")
-        names = list(variant_configs(cfg))
-        missing = [n for n in names if n not in found]
+        shared = shared_runs(variant_configs(cfg))  # variants that are one run share its folder
+        missing = sorted({shared[n] for n in shared} - set(found))
         if missing:
             raise ExperimentError(f"{run_dir}: variant folders missing: {', '.join(missing)}")
-        return cfg, {n: found[n] for n in names}
+        return cfg, {n: found[shared[n]] for n in shared}
     data = load_config(next(iter(found.values())) / "config.yaml").model_dump(mode="json")
     data["variant"] = None
     data["variants"] = {} if list(found) == ["default"] else {n: {} for n in found}

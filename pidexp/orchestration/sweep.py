@@ -38,6 +38,7 @@ from pidexp.config import (
     load_config_dict,
     quick,
     restrict_variants,
+    run_identity,
     variant_configs,
 )
 
@@ -151,7 +152,7 @@ def plan_sweep(
     both takes the ``--grid`` values). Raises ConfigError / ExperimentError (one line).
     """
     source = str(config_path)
-    cfg = load_config(config_path)
+    cfg = load_config(config_path, check_kinds=True)
     extra = parse_grid(grid_items)
     data = cfg.model_dump(mode="json")
     grid = {k: _grid_values(v) for k, v in cfg.sweep.grid.items()}
@@ -174,6 +175,7 @@ def plan_sweep(
     point_configs: dict[str, ExperimentConfig] = {}
     runs: list[SweepRun] = []
     out_dir = Path(out) if out is not None else Path("results") / "ablations" / cfg.name
+    seen: set[str] = set()  # runs planned: a point that repeats them is left out
     for combo in itertools.product(*grid.values()):
         overrides = tuple(zip(grid, combo))
         name = point_name(overrides)
@@ -182,13 +184,20 @@ def plan_sweep(
         label = ", ".join(f"{k}={_value_text(v)}" for k, v in overrides) or "base"
         texts = [f"{k}={_value_text(v)}" for k, v in overrides]
         point_cfg = load_config_dict(apply_overrides(base_data, texts), f"{source} ({label})")
-        points[name], point_configs[name] = overrides, point_cfg
+        new = []
         for vname, vcfg in variant_configs(point_cfg, source).items():
+            identity = run_identity(vcfg)  # grid keys that mean nothing for its controller
+            if identity in seen:
+                continue
+            seen.add(identity)
             try:
                 runner.check_runnable(vcfg)
             except ExperimentError as exc:
                 raise ExperimentError(f"{source} ({label}): {exc}") from None
-            runs.append(SweepRun(name, vname, vcfg, out_dir / name / vname))
+            new.append(SweepRun(name, vname, vcfg, out_dir / name / vname))
+        if new:
+            points[name], point_configs[name] = overrides, point_cfg
+            runs += new
     return SweepPlan(cfg, source, out_dir, grid, points, point_configs, runs)
 
 

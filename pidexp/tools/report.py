@@ -209,7 +209,8 @@ table{border-collapse:collapse;margin:.5em 0 1.5em;font-size:.85em}
 td,th{border:1px solid #ccc;padding:.25em .5em;text-align:left}th{background:#f2f2f2}
 img{max-width:100%;border:1px solid #ddd}.v{padding:.1em .5em;border-radius:.3em}
 .reproduced{background:#c8efc8}.not-reproduced{background:#fde8b0}.failed{background:#f6c0c0}
-.no-expectations{background:#e0e0e0}"""
+.no-expectations{background:#e0e0e0}.holds{background:#c8efc8}.fails{background:#f6c0c0}
+.missing{background:#e0e0e0}"""
 
 
 def render_html(sections: list[Section], results: Path, embed: bool) -> str:
@@ -243,7 +244,7 @@ def render_html(sections: list[Section], results: Path, embed: bool) -> str:
 
 
 def _badge(label: str) -> str:
-    css = label.replace(" ", "-")
+    css = label.rsplit(": ", 1)[-1].replace(" ", "-")  # a baseline's "wbqp: holds" -> holds
     return f"<span class='v {css}'>{html.escape(VERDICT_TEXT.get(label, label))}</span>"
 
 
