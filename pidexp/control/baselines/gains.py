@@ -6,12 +6,15 @@ config (docs/BASELINES.md).
   of the paper's task force is, for an acceleration task xdd* = xdd_d - K_p x~ - K_d xd~
   that the QP tracks, the same closed loop with K_p = Lambda^-1 K and K_d = Lambda^-1 D,
   Lambda the task's constraint-consistent inertia (Eq. 5) at the tick's state.
-- ``joint_pd`` (joint gains): a stance leg holds its foot relative to the torso with the
-  Cartesian stiffness K_leg = K_lin / m (m stance legs in parallel carry the torso's
-  translational K exactly) and the swing leg with the swing foot's K; a leg's joint gains
-  are J^T K_leg J with J its foot Jacobian over its three joints at the nominal (SRDF
-  standing) pose. The torso's rotational stiffness then follows from the legs' lever
-  arms (`achieved_torso_stiffness`); the same for D.
+- ``joint_pd`` (joint gains): with the stance feet fixed, a small torso twist dx (6,)
+  moves the stance legs' joints by dq = B dx (3m,), B stacking -J_i^-1 A_i per leg (J_i
+  the leg's foot Jacobian over its three joints, A_i = [I, -[r_i]x] with r_i the foot's
+  lever from the torso, both at the nominal SRDF standing pose). The stance joints' gain
+  K_q = B^+T K B^+ (3m, 3m) then gives the torso exactly the stiffness K of the paper's
+  torso task (B^T K_q B = K: `torso_joint_gain`), and the swing leg's J^T K_swing J its
+  foot the swing task's. The same for D. (Each leg with its share K_lin / m alone would
+  couple the torso's translation with its tilt through the legs' length: a push on the
+  base would yield 2.7 times as far.)
 """
 
 from __future__ import annotations
@@ -76,10 +79,25 @@ def leg_columns(robot: PinocchioRobot, leg: str) -> np.ndarray:
     return np.array([robot.joint_v_index[f"{leg}_{kind}"] for kind in ("HAA", "HFE", "KFE")])
 
 
-def stance_leg_gain(K_torso: np.ndarray, stance: int) -> np.ndarray:
-    """K_leg (3, 3) of each of `stance` legs in parallel: the torso's translational block
-    shared equally (the same rule for D)."""
-    return np.asarray(K_torso, float)[:3, :3] / stance
+def lever_map(lever: np.ndarray) -> np.ndarray:
+    """A = [I, -[r]x] (3, 6): the foot's displacement relative to a torso that moves by a
+    small twist (dp, dtheta) while the foot, at lever r, stays."""
+    return np.hstack([np.eye(3), -skew(lever)])
+
+
+def torso_joint_map(geometry: LegGeometry, legs: tuple[str, ...]) -> np.ndarray:
+    """B (3m, 6): the joint angles of `legs` (three each, in order) that a small torso
+    twist moves while their feet stay, dq_i = -J_i^-1 A_i dx."""
+    return np.vstack([-np.linalg.solve(geometry.J[leg], lever_map(geometry.lever[leg]))
+                      for leg in legs])
+
+
+def torso_joint_gain(geometry: LegGeometry, legs: tuple[str, ...], K: np.ndarray
+                     ) -> np.ndarray:
+    """K_q = B^+T K B^+ (3m, 3m) [Nm/rad]: the joint-space gain of the stance legs that gives
+    the torso the 6-D stiffness K (6, 6) (or damping) at the nominal pose."""
+    B_pinv = np.linalg.pinv(torso_joint_map(geometry, legs))  # (6, 3m)
+    return B_pinv.T @ np.asarray(K, float) @ B_pinv
 
 
 def leg_joint_gain(J: np.ndarray, K_leg: np.ndarray) -> np.ndarray:
@@ -88,15 +106,12 @@ def leg_joint_gain(J: np.ndarray, K_leg: np.ndarray) -> np.ndarray:
     return J.T @ K_leg @ J
 
 
-def achieved_torso_stiffness(geometry: LegGeometry, legs: tuple[str, ...], K_leg: np.ndarray
+def achieved_torso_stiffness(geometry: LegGeometry, legs: tuple[str, ...], K_q: np.ndarray
                              ) -> np.ndarray:
-    """sum_i A_i^T K_leg A_i (6, 6), A_i = [I, -[r_i]x]: the torso's stiffness when each of
-    `legs` holds its foot (lever r_i) with K_leg and the feet do not move."""
-    out = np.zeros((6, 6))
-    for leg in legs:
-        A = np.hstack([np.eye(3), -skew(geometry.lever[leg])])
-        out += A.T @ K_leg @ A
-    return out
+    """B^T K_q B (6, 6): the torso's stiffness when the joints of `legs` have the gain K_q
+    (3m, 3m) and their feet do not move."""
+    B = torso_joint_map(geometry, legs)
+    return B.T @ K_q @ B
 
 
 def skew(x: np.ndarray) -> np.ndarray:

@@ -8,7 +8,9 @@ quadruped does, as a baseline.
   entered stance, with the torso at its reference pose; the swing leg puts its foot at
   the swing reference from the torso's measured pose (its world target, as a walking
   controller places a foot). qdot_d: the legs' joint rates of the reference velocities.
-- Gains K_q, D_q: the one gain rule (`gains`), per leg J^T K_leg J at the nominal pose.
+- Gains K_q, D_q: the one gain rule (`gains`): the stance legs' joints together give the
+  torso the paper's torso K and D, the swing leg's its foot the swing task's, at the
+  nominal pose.
 - Feed-forward tau_ff = g_j - J_cj^T F_ff, F_ff = (J_cb^T)^+ g_b: the joint torques that
   hold the robot's (model's, scaled by the references' gravity share) weight on the
   stance feet at the measured state, F_ff the least-norm stance forces that balance it.
@@ -29,7 +31,7 @@ from pidexp.control.baselines.gains import (
     leg_geometry,
     leg_joint_gain,
     skew,
-    stance_leg_gain,
+    torso_joint_gain,
 )
 from pidexp.control.fast.terms import TermsComputer
 from pidexp.control.interface import ControlOutput, References, Signal, SignalLayout
@@ -142,16 +144,16 @@ class JointPDController:
         if hit is None:
             nj = self.terms.model.nv - 6
             K, D = np.zeros((nj, nj)), np.zeros((nj, nj))
-            s = self.settings
-            for leg in FEET:
-                if leg in stance:
-                    K_leg = stance_leg_gain(s.torso.K, len(stance))
-                    D_leg = stance_leg_gain(s.torso.D, len(stance))
-                else:  # the swing leg (and a leg with no task: held as a swing leg)
-                    K_leg, D_leg = s.swing.K, s.swing.D
-                J = self.geometry.J[leg]
-                idx = np.ix_(self.geometry.columns[leg] - 6, self.geometry.columns[leg] - 6)
-                K[idx], D[idx] = leg_joint_gain(J, K_leg), leg_joint_gain(J, D_leg)
+            s, g = self.settings, self.geometry
+            stance_joints = np.concatenate([g.columns[leg] - 6 for leg in stance])
+            idx = np.ix_(stance_joints, stance_joints)
+            K[idx] = torso_joint_gain(g, stance, s.torso.K)
+            D[idx] = torso_joint_gain(g, stance, s.torso.D)
+            for leg in FEET:  # the swing leg (and a leg with no task: held as a swing leg)
+                if leg not in stance:
+                    idx = np.ix_(g.columns[leg] - 6, g.columns[leg] - 6)
+                    K[idx] = leg_joint_gain(g.J[leg], s.swing.K)
+                    D[idx] = leg_joint_gain(g.J[leg], s.swing.D)
             hit = self._gains[key] = (K, D)
         return hit
 

@@ -16,7 +16,11 @@ controller (`gains.compute_task_gains`: the same closed-loop stiffness). F_ref s
 robot's weight equally over the stance feet, vertically (TSID's force reference). The
 pyramid is the paper's (`contact_qp.cone_rows`: same mu, margin, inscribed edges, minimum
 normal force). With ``use_fext_hat`` the estimate of Eq. (21) (the same estimator) enters
-the dynamics. The weights (`WBQPWeights`) and why: docs/BASELINES.md.
+the dynamics, and each task's reference is the impedance's response to it,
+xdd* + Lambda^-1 F-hat: the QP then predicts the contact forces under the push while the
+closed loop stays Lambda (xdd - xdd_d) + D xd~ + K x~ = F_ext (F-hat in the dynamics alone
+would reject the push instead: an algebraic loop through the estimate, which is built
+from the same errors). The weights (`WBQPWeights`) and why: docs/BASELINES.md.
 
 `build_wbqp` returns the problem as a `qpsolvers.Problem`; `solve_wbqp` solves it through
 qpsolvers (warm-started from the last solution where the solver takes one) and checks its
@@ -97,11 +101,14 @@ class WBQPSolution(NamedTuple):
 
 
 def compute_task_acceleration(task: ImpedanceTask, state: TaskState, Lambda: np.ndarray,
-                              acc_des: np.ndarray) -> np.ndarray:
-    """xdd* = xdd_d - K_p x~ - K_d xd~ (d,) with K_p = Lambda^-1 K, K_d = Lambda^-1 D: the
-    paper's impedance as an acceleration task."""
+                              acc_des: np.ndarray, fext: np.ndarray | None = None
+                              ) -> np.ndarray:
+    """xdd* = xdd_d - K_p x~ - K_d xd~ (+ Lambda^-1 F-hat) (d,) with K_p = Lambda^-1 K,
+    K_d = Lambda^-1 D: the paper's impedance as an acceleration task (its response to the
+    estimated external force `fext` [N, Nm] when the dynamics include it)."""
     K_p, K_d = compute_task_gains(task.K, task.D, Lambda)
-    return acc_des - K_p @ state.error - K_d @ state.error_dot
+    acc = acc_des - K_p @ state.error - K_d @ state.error_dot
+    return acc if fext is None else acc + np.linalg.solve(Lambda, fext)
 
 
 def compute_constrained_inverse_inertia(M: np.ndarray, J_c: np.ndarray) -> np.ndarray:
@@ -214,7 +221,7 @@ def wbqp_signals(nv: int) -> tuple[Signal, ...]:
                "world: the force it predicts the ground applies"),
         Signal("qdd", (nv,), "m/s^2, rad/s^2", "the QP's generalised acceleration"),
         Signal("torso_acc_des", (6,), "m/s^2, rad/s^2", "torso task reference "
-               "xdd_d - K_p x~ - K_d xd~, world"),
+               "xdd_d - K_p x~ - K_d xd~ (+ Lambda^-1 F-hat with use_fext_hat), world"),
         Signal("torso_acc_error", (6,), "m/s^2, rad/s^2", "J_2 qdd + Jdot_2 qdot - "
                "torso_acc_des: what the weighted cost gave up of the torso task"),
         Signal("swing_acc_des", (3,), "m/s^2", "swing-foot task reference; NaN on four feet"),
@@ -285,29 +292,34 @@ class WholeBodyQPController:
         torso = pose_task_state(terms.base_pos, terms.base_rot, terms.J_base, terms.drift_base,
                                 v, ref.torso)
         Lambda_2 = pj.compute_task_inertia(torso.J, W)
-        torso_acc = compute_task_acceleration(s.torso, torso, Lambda_2, ref.torso.acc)
-        tasks = [AccelerationTask(torso.J, torso.drift, torso_acc, s.weights.torso)]
         swing = None
         if ref.swing_leg is not None and ref.swing is not None:
             leg = ref.swing_leg
             swing = point_task_state(terms.foot_pos[leg], terms.J_foot[leg],
                                      terms.drift_foot[leg], v, ref.swing)
             Lambda_1 = pj.compute_task_inertia(swing.J, W)
-            swing_acc = compute_task_acceleration(s.swing, swing, Lambda_1, ref.swing.acc)
-            tasks.append(AccelerationTask(swing.J, swing.drift, swing_acc, s.weights.swing))
         t2 = time.perf_counter()
 
         fext_hat = self.est_torso.update(torso, torso.J @ v, ref.torso.acc, Lambda_2)
         if ref.swing_leg != self._swing_leg:
             self.est_swing.reset()
             self._swing_leg = ref.swing_leg
-        Jx_F = torso.J.T @ fext_hat if s.use_fext_hat else np.zeros_like(v)
         if swing is not None:
             fext_hat_swing = self.est_swing.update(swing, swing.J @ v, ref.swing.acc, Lambda_1)
             view(values, "fext_hat_swing")[:] = fext_hat_swing
-            if s.use_fext_hat:
-                Jx_F = Jx_F + swing.J.T @ fext_hat_swing
         t3 = time.perf_counter()
+
+        use = s.use_fext_hat
+        torso_acc = compute_task_acceleration(s.torso, torso, Lambda_2, ref.torso.acc,
+                                              fext_hat if use else None)
+        tasks = [AccelerationTask(torso.J, torso.drift, torso_acc, s.weights.torso)]
+        Jx_F = torso.J.T @ fext_hat if use else np.zeros_like(v)
+        if swing is not None:
+            swing_acc = compute_task_acceleration(s.swing, swing, Lambda_1, ref.swing.acc,
+                                                  fext_hat_swing if use else None)
+            tasks.append(AccelerationTask(swing.J, swing.drift, swing_acc, s.weights.swing))
+            if use:
+                Jx_F = Jx_F + swing.J.T @ fext_hat_swing
 
         F_ref = np.tile([0.0, 0.0, self.weight * ref.gravity_scale / len(ref.stance)],
                         len(ref.stance))
