@@ -11,10 +11,11 @@ config (docs/BASELINES.md).
   the leg's foot Jacobian over its three joints, A_i = [I, -[r_i]x] with r_i the foot's
   lever from the torso, both at the nominal SRDF standing pose). The stance joints' gain
   K_q = B^+T K B^+ (3m, 3m) then gives the torso exactly the stiffness K of the paper's
-  torso task (B^T K_q B = K: `torso_joint_gain`), and the swing leg's J^T K_swing J its
+  torso task (B^T K_q B = K: `torso_joint_gain`); the joint motions that move the feet
+  against each other get each leg's share K_lin / m. The swing leg's J^T K_swing J gives its
   foot the swing task's. The same for D. (Each leg with its share K_lin / m alone would
-  couple the torso's translation with its tilt through the legs' length: a push on the
-  base would yield 2.7 times as far.)
+  couple the torso's translation with its tilt through the legs' length: a 30 N push on
+  the base yields 4.6 cm instead of 2.0.)
 """
 
 from __future__ import annotations
@@ -94,10 +95,20 @@ def torso_joint_map(geometry: LegGeometry, legs: tuple[str, ...]) -> np.ndarray:
 
 def torso_joint_gain(geometry: LegGeometry, legs: tuple[str, ...], K: np.ndarray
                      ) -> np.ndarray:
-    """K_q = B^+T K B^+ (3m, 3m) [Nm/rad]: the joint-space gain of the stance legs that gives
-    the torso the 6-D stiffness K (6, 6) (or damping) at the nominal pose."""
-    B_pinv = np.linalg.pinv(torso_joint_map(geometry, legs))  # (6, 3m)
-    return B_pinv.T @ np.asarray(K, float) @ B_pinv
+    """K_q = B^+T K B^+ + N^T K_share N (3m, 3m) [Nm/rad]: the joint-space gain of the stance
+    legs that gives the torso the 6-D stiffness K (6, 6) (or damping) at the nominal pose.
+    N = I - B B^+ keeps the joint motions that move the feet against each other (the torso
+    still): there each leg holds its foot with its share K[:3, :3] / m, J_i^T K_share J_i,
+    so that a stance foot that finds no ground is still held (B^T N = 0: the torso's
+    stiffness is unchanged)."""
+    B = torso_joint_map(geometry, legs)  # (3m, 6)
+    B_pinv = np.linalg.pinv(B)  # (6, 3m)
+    N = np.eye(B.shape[0]) - B @ B_pinv
+    share = np.asarray(K, float)[:3, :3] / len(legs)
+    K_share = np.zeros_like(N)
+    for i, leg in enumerate(legs):
+        K_share[3 * i : 3 * i + 3, 3 * i : 3 * i + 3] = leg_joint_gain(geometry.J[leg], share)
+    return B_pinv.T @ np.asarray(K, float) @ B_pinv + N.T @ K_share @ N
 
 
 def leg_joint_gain(J: np.ndarray, K_leg: np.ndarray) -> np.ndarray:
