@@ -83,13 +83,14 @@ class CIConfig(_Model):
 
 
 class SweepPlotConfig(_Model):
-    """How `pidexp sweep` draws a study (pidexp.figures.sweep); keys are grid keys."""
+    """How `pidexp sweep` draws a study (pidexp.figures.sweep; the controller comparisons'
+    kinds in pidexp.figures.comparison); keys are grid keys."""
 
-    kind: Literal["polar", "lines", "region"] = "lines"
+    kind: Literal["polar", "lines", "region", "held_polar", "pairs", "bars"] = "lines"
     x: Optional[StrictStr] = None  # lines / region: x axis; polar: a force-vector key
     y: Optional[StrictStr] = None  # lines: one line per value; region: y axis
     facet: Optional[StrictStr] = None  # one panel (row) per value
-    metrics: tuple[StrictStr, ...] = ("cone_max_measured",)  # sweep.csv columns drawn
+    metrics: tuple[StrictStr, ...] = ("cone_max_measured",)  # metrics drawn (sweep.csv columns)
 
 
 class PolarGrid(_Model):

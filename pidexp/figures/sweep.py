@@ -6,7 +6,8 @@
 - ``lines``: each metric against ``x``, one line per value of ``y``; a row per ``facet``.
 - ``region``: ``x`` against ``y``, green where the robot holds (complete, no fall,
   slip < HOLD_SLIP), red where not, the first metric written in each cell; a panel
-  per ``facet``.
+  per ``facet``;
+- ``held_polar``, ``pairs``, ``bars``: the controller comparisons (pidexp.figures.comparison).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from typing import Any
 import matplotlib.pyplot as plt
 import numpy as np
 
+from pidexp.figures import comparison
 from pidexp.figures.panels import DPI, STYLE
 
 CONE_CMAP = "viridis"
@@ -37,7 +39,7 @@ def plot_sweep(path: Path, plan: Any, rows: list[dict[str, Any]]) -> Path:
     rest = [k for k in rest if k != y]
     facet = spec.facet if spec is not None and spec.facet else (rest[0] if rest else None)
     metrics = list(spec.metrics) if spec is not None else ["cone_max_measured"]
-    draw = {"polar": _polar, "lines": _lines, "region": _region}[kind]
+    draw = {"polar": _polar, "lines": _lines, "region": _region, **comparison.DRAW}[kind]
     with plt.rc_context(STYLE):
         fig = draw(rows, x, y, facet, metrics)
         title = plan.cfg.name + (f" — {plan.cfg.description}" if plan.cfg.description else "")

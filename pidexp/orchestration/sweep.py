@@ -67,6 +67,9 @@ class SweepRun(NamedTuple):
     variant: str
     cfg: ExperimentConfig  # fully resolved config of the run
     run_dir: Path
+    # the index in `SweepPlan.runs` of the run this one is (a variant of the same point that
+    # differs only in keys that mean nothing for its controller): not run, no row of its own
+    same_as: Optional[int] = None
 
 
 class SweepPlan(NamedTuple):
@@ -175,7 +178,7 @@ def plan_sweep(
     point_configs: dict[str, ExperimentConfig] = {}
     runs: list[SweepRun] = []
     out_dir = Path(out) if out is not None else Path("results") / "ablations" / cfg.name
-    seen: set[str] = set()  # runs planned: a point that repeats them is left out
+    seen: dict[str, tuple[str, int]] = {}  # run identity -> (point, index of its run)
     for combo in itertools.product(*grid.values()):
         overrides = tuple(zip(grid, combo))
         name = point_name(overrides)
@@ -184,12 +187,18 @@ def plan_sweep(
         label = ", ".join(f"{k}={_value_text(v)}" for k, v in overrides) or "base"
         texts = [f"{k}={_value_text(v)}" for k, v in overrides]
         point_cfg = load_config_dict(apply_overrides(base_data, texts), f"{source} ({label})")
-        new = []
+        new: list[SweepRun] = []
         for vname, vcfg in variant_configs(point_cfg, source).items():
-            identity = run_identity(vcfg)  # grid keys that mean nothing for its controller
+            # keys that mean nothing for the run's controller: a point that repeats runs
+            # planned is left out, a variant that repeats its point's run shares it
+            identity = run_identity(vcfg)
             if identity in seen:
+                point, j = seen[identity]
+                if point == name:
+                    original = new[j - len(runs)]
+                    new.append(SweepRun(name, vname, vcfg, original.run_dir, same_as=j))
                 continue
-            seen.add(identity)
+            seen[identity] = name, len(runs) + len(new)
             try:
                 runner.check_runnable(vcfg)
             except ExperimentError as exc:
@@ -229,6 +238,10 @@ def _row(plan: SweepPlan, run: SweepRun, metrics: dict, verdict_label: str) -> d
     )
     for key in KEY_METRICS:
         row[key] = metrics.get(key)
+    plot = plan.cfg.sweep.plot
+    for key in plot.metrics if plot is not None else ():  # what the plot draws, beside them
+        if key not in row:
+            row[key] = verdicts.lookup(metrics, key)
     row["reason"] = metrics.get("reason")
     return row
 
@@ -261,12 +274,14 @@ def run_sweep(
         metrics: dict[int, dict] = {}
         todo: list[int] = []
         for i, run in enumerate(plan.runs):
+            if run.same_as is not None:  # its metrics are those of the run it is
+                continue
             state = previous_state(run)
             if state == "complete" or (state == "failed" and not retry_failed):
                 metrics[i] = load_metrics(run.run_dir)
             else:
                 todo.append(i)
-        skipped = len(plan.runs) - len(todo)
+        skipped = sum(run.same_as is None for run in plan.runs) - len(todo)
         csv_path = out / SWEEP_CSV
 
         def flush() -> list[dict[str, Any]]:
@@ -321,6 +336,8 @@ def run_sweep(
 def _rows(plan: SweepPlan, metrics: dict[int, dict], verdicts: Any) -> list[dict[str, Any]]:
     """One row per run; a point whose runs all finished gets its verdict (and verdict.json)."""
     labels: dict[str, str] = {}
+    metrics = {**metrics, **{i: metrics[r.same_as] for i, r in enumerate(plan.runs)
+                             if r.same_as is not None and r.same_as in metrics}}
     for name, point_cfg in plan.point_configs.items():
         indices = [i for i, r in enumerate(plan.runs) if r.point == name]
         if all(i in metrics for i in indices):
@@ -330,6 +347,8 @@ def _rows(plan: SweepPlan, metrics: dict[int, dict], verdicts: Any) -> list[dict
             labels[name] = result.label
     rows = []
     for i, run in enumerate(plan.runs):
+        if run.same_as is not None:
+            continue
         m = metrics.get(i, {"status": "pending"})
         rows.append(_row(plan, run, m, labels.get(run.point, "")))
     return rows

@@ -1,0 +1,215 @@
+"""The controller comparisons read from a study's sweep.csv rows (docs/BASELINES.md).
+
+A comparison study has ``controller.kind`` among its grid keys; its rows are grouped by
+controller (`controller_label`: the kind, and F-hat where a study's variants switch
+``use_fext_hat``). The figures (`pidexp.figures.comparison`) and the report's reading
+of each study (`reading`) use the same numbers from here.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Iterable
+from typing import Any, NamedTuple
+
+KIND_KEY = "controller.kind"
+ORDER = ("hierarchical", "wbqp", "joint_pd")
+NAMES = {"hierarchical": "paper (hierarchical)", "wbqp": "wbqp", "joint_pd": "joint_pd"}
+FX_VARIANTS = {"with_fx": " + F̂", "without_fx": " (no F̂)"}  # variants that switch use_fext_hat
+HOLD_SLIP_MM = 3.0  # a run holds: complete, no fall, slip < 3 mm (pidexp.orchestration.sweep)
+UNITS = {"slip_max": ("mm", 1e3), "torso_dev_max_push": ("mm", 1e3),
+         "swing_dev_max_push": ("mm", 1e3), "walk_distance": ("m", 1.0),
+         "torso_dev_max": ("mm", 1e3), "swing_dev_max": ("mm", 1e3)}  # metric -> shown as
+
+
+def shown(metric: str) -> tuple[str, float]:
+    """(``metric [unit]``, the factor from the metric's SI value) of how a metric is shown."""
+    unit, scale = UNITS.get(metric, ("", 1.0))
+    return (f"{metric} [{unit}]" if unit else metric), scale
+
+
+def cell(row: dict[str, Any], key: str) -> Any:
+    """A row's value: grid values are JSON text in sweep.csv, metrics plain numbers."""
+    text = row.get(key)
+    if isinstance(text, str):
+        try:
+            return json.loads(text)
+        except ValueError:
+            return text
+    return text
+
+
+def number(row: dict[str, Any], key: str) -> float:
+    v = cell(row, key)
+    if isinstance(v, bool):
+        return float(v)
+    try:
+        return float(v) if v not in (None, "") else math.nan
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def holds(row: dict[str, Any]) -> bool:
+    v = row.get("holds")
+    return v in (True, "1", "True", 1)
+
+
+def kind_of(row: dict[str, Any]) -> str:
+    return cell(row, KIND_KEY) or "hierarchical"
+
+
+def controller_label(row: dict[str, Any]) -> str:
+    """``paper (hierarchical) + F̂``, ``wbqp (no F̂)``, ``joint_pd`` ... of a row."""
+    kind = kind_of(row)
+    suffix = FX_VARIANTS.get(row.get("variant", ""), "") if kind != "joint_pd" else ""
+    return NAMES.get(kind, kind) + suffix
+
+
+def by_controller(rows: Iterable[dict[str, Any]]) -> dict[str, list[dict[str, Any]]]:
+    """Rows per controller label, the paper's first, then wbqp, joint_pd."""
+    out: dict[str, list] = {}
+    for r in sorted(rows, key=lambda r: (ORDER.index(kind_of(r)) if kind_of(r) in ORDER else 9,
+                                         r.get("variant", ""))):
+        out.setdefault(controller_label(r), []).append(r)
+    return out
+
+
+def is_comparison(grid_keys: Iterable[str]) -> bool:
+    return KIND_KEY in set(grid_keys)
+
+
+class Held(NamedTuple):
+    """One controller, one push direction."""
+
+    direction_deg: float
+    held_up_to: float  # [N] the largest magnitude with every magnitude up to it held (0: none)
+    cone_at_held: float  # measured cone usage of the run at held_up_to (NaN: none held)
+    first_failure: str  # what ended it at the next magnitude: falls | slides | failed | ""
+
+
+def polar(row: dict[str, Any], key: str) -> tuple[float, float]:
+    """(direction [deg] in [0, 360), magnitude) of a row's force-vector grid value."""
+    vec = cell(row, key)
+    angle = math.degrees(math.atan2(vec[1], vec[0])) % 360.0
+    return round(angle, 6) % 360.0, math.hypot(vec[0], vec[1])
+
+
+def held_by_direction(rows: list[dict[str, Any]], key: str) -> list[Held]:
+    """Per direction: the largest push held with all smaller ones held too, its cone usage."""
+    runs: dict[float, list[tuple[float, dict]]] = {}
+    for r in rows:
+        angle, magnitude = polar(r, key)
+        runs.setdefault(angle, []).append((magnitude, r))
+    out = []
+    for angle in sorted(runs):
+        up_to, cone, failure = 0.0, math.nan, ""
+        for magnitude, r in sorted(runs[angle], key=lambda x: x[0]):
+            if not holds(r):
+                failure = ("failed" if r.get("status") != "complete"
+                           else "falls" if number(r, "fall") > 0 else "slides")
+                break
+            up_to, cone = magnitude, number(r, "cone_max_measured")
+        out.append(Held(angle, up_to, cone, failure))
+    return out
+
+
+def _mean(values: list[float]) -> float:
+    finite = [v for v in values if math.isfinite(v)]
+    return sum(finite) / len(finite) if finite else math.nan
+
+
+def _f(value: float, digits: int = 0, unit: str = "") -> str:
+    if not math.isfinite(value):
+        return "–"
+    return f"{value:.{digits}f}{unit}"
+
+
+def read_push(rows: list[dict[str, Any]], key: str) -> str:
+    """The push-recovery study in one paragraph, with its numbers."""
+    parts = []
+    for label, group in by_controller(rows).items():
+        held = held_by_direction(group, key)
+        worst = min(held, key=lambda h: h.held_up_to)
+        best = max(held, key=lambda h: h.held_up_to)
+        cones = [number(r, "cone_max_measured") for r in group if holds(r)]
+        parts.append(
+            f"{label} holds {_f(_mean([h.held_up_to for h in held]))} N on average over the "
+            f"{len(held)} directions ({_f(worst.held_up_to)} N at {worst.direction_deg:g}°, "
+            f"{_f(best.held_up_to)} N at {best.direction_deg:g}°), peak measured cone usage "
+            f"of its held pushes {_f(max(cones, default=math.nan), 2)}")
+    return _sentence("Push recovery (largest push held in each direction, every smaller "
+                     "one held too)", parts)
+
+
+def read_region(rows: list[dict[str, Any]], x: str, y: str) -> str:
+    """A held / not-held region (slope x friction) per controller in one paragraph."""
+    parts = []
+    for label, group in by_controller(rows).items():
+        held = [r for r in group if holds(r)]
+        limits = []
+        for yv in sorted({number(r, y) for r in group}):
+            xs = [number(r, x) for r in held if number(r, y) == yv]
+            limits.append(f"{_f(max(xs), 0) if xs else 'none'} at {yv:g}")
+        cones = [number(r, "cone_max_measured") for r in held]
+        parts.append(f"{label} holds {len(held)} of {len(group)} cases (largest {x} held per "
+                     f"{y}: {', '.join(limits)}; peak measured cone usage where it holds "
+                     f"{_f(max(cones, default=math.nan), 2)})")
+    return _sentence(f"Holding region over {x} x {y}", parts)
+
+
+def read_pairs(rows: list[dict[str, Any]], metrics: tuple[str, ...], x: str) -> str:
+    """Two metrics per controller at the largest value of the grid key `x`."""
+    parts = []
+    for label, group in by_controller(rows).items():
+        top = max(group, key=lambda r: _magnitude(cell(r, x)))
+        cells = []
+        for m in metrics[:2]:
+            name, scale = shown(m)
+            cells.append(f"{name} {_f(scale * number(top, m), 1)}")
+        parts.append(f"{label}: {', '.join(cells)}" + ("" if holds(top) else " (does not hold)"))
+    top = max(_magnitude(cell(r, x)) for r in rows)
+    return _sentence(f"At the largest |{x}| ({_f(top)})", parts)
+
+
+def read_bars(rows: list[dict[str, Any]], metrics: tuple[str, ...], x: str) -> str:
+    """Each metric's mean (and falls' sum) over the values of `x` per controller."""
+    parts = []
+    for label, group in by_controller(rows).items():
+        cells = []
+        for m in metrics:
+            values = [number(r, m) for r in group]
+            total = m in ("falls", "fall") or m.startswith("touchdowns")
+            value = sum(v for v in values if math.isfinite(v)) if total else _mean(values)
+            cells.append(f"{m} {'total' if total else 'mean'} {_f(value, 0 if total else 3)}")
+        parts.append(f"{label} over {len(group)} {x} values: {', '.join(cells)}")
+    return _sentence("Per controller", parts)
+
+
+def reading(kind: str, rows: list[dict[str, Any]], x: str | None, y: str | None,
+            metrics: tuple[str, ...]) -> str:
+    """The one-paragraph reading of a comparison study drawn as `kind` (its plot kind)."""
+    if not rows:
+        return "No runs yet."
+    if kind == "held_polar" and x:
+        return read_push(rows, x)
+    if kind == "region" and x and y:
+        return read_region(rows, x, y)
+    if kind == "pairs" and x:
+        return read_pairs(rows, metrics, x)
+    if kind == "bars" and x:
+        return read_bars(rows, metrics, x)
+    return ""
+
+
+def _magnitude(v: Any) -> float:
+    if isinstance(v, list):
+        return math.hypot(*v[:2])
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def _sentence(head: str, parts: list[str]) -> str:
+    return f"{head}: " + "; ".join(parts) + "."

@@ -1,0 +1,125 @@
+"""Plots of the controller comparisons (`sweep.plot.kind` of a study over controller.kind),
+from its sweep.csv rows, one colour per controller (`pidexp.analysis.comparison`):
+
+- ``held_polar``: (a) the region of pushes each controller holds: per direction, the
+  largest magnitude with every smaller one held; (b) the peak measured cone usage of
+  each magnitude's runs over all directions, a cross where a run did not hold;
+- ``pairs``: metrics[1] against metrics[0], a line per controller through the values
+  of ``x`` (the hierarchy: swing-foot error against torso deflection);
+- ``bars``: a panel per metric, bars per value of ``x`` and controller (walking seeds).
+"""
+
+from __future__ import annotations
+
+import math
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from pidexp.analysis import comparison as C
+
+COLORS = {"hierarchical": "#1f77b4", "wbqp": "#d62728", "joint_pd": "#2ca02c"}
+
+
+def _style(label: str, group: list) -> dict:
+    kind = C.kind_of(group[0])
+    dashed = "(no F̂)" in label
+    return {"color": COLORS.get(kind, "0.3"), "ls": "--" if dashed else "-"}
+
+
+def _scaled(metric: str) -> tuple[str, float]:
+    return C.shown(metric)
+
+
+def held_polar(rows, x, y, facet, metrics) -> plt.Figure:
+    fig = plt.figure(figsize=(13.0, 5.8), layout="constrained")
+    ax = fig.add_subplot(1, 2, 1, projection="polar")
+    bx = fig.add_subplot(1, 2, 2)
+    top = max((C.polar(r, x)[1] for r in rows), default=1.0)
+    for label, group in C.by_controller(rows).items():
+        held = C.held_by_direction(group, x)
+        style = _style(label, group)
+        angles = [math.radians(h.direction_deg) for h in held] + [math.radians(held[0].direction_deg)]
+        radii = [h.held_up_to for h in held] + [held[0].held_up_to]
+        mean = np.mean([h.held_up_to for h in held])
+        ax.plot(angles, radii, marker="o", lw=2, label=f"{label}: mean {mean:.0f} N", **style)
+        ax.fill(angles, radii, alpha=0.08, color=style["color"])
+        by_mag: dict[float, list] = {}
+        for r in group:
+            by_mag.setdefault(round(C.polar(r, x)[1], 6), []).append(r)
+        mags = sorted(by_mag)
+        peak = [max((C.number(r, "cone_max_measured") for r in by_mag[m]), default=np.nan)
+                for m in mags]
+        bx.plot(mags, peak, marker="o", lw=2, label=label, **style)
+        lost = [(m, p) for m, p in zip(mags, peak) if not all(C.holds(r) for r in by_mag[m])]
+        if lost:
+            bx.plot(*zip(*lost), "X", ms=9, color=style["color"], mec="black", mew=0.6)
+    ax.set_rlim(0, 1.08 * top)
+    ax.set_rlabel_position(112)
+    ax.set_title("(a) pushes held: per direction the largest magnitude [N]\n"
+                 "with every smaller one held (no fall, slip < 3 mm)", fontsize=10, pad=18)
+    ax.legend(loc="upper left", bbox_to_anchor=(0.85, 1.12), fontsize=8)
+    bx.axhline(1.0, color="black", ls=":", lw=1.2)
+    bx.set_xlabel("push magnitude [N]")
+    bx.set_ylabel("peak measured cone usage over all directions [-]")
+    bx.set_title("(b) friction-cone usage (MuJoCo's forces); X: some direction does not hold",
+                 fontsize=10)
+    bx.legend(fontsize=8)
+    return fig
+
+
+def pairs(rows, x, y, facet, metrics) -> plt.Figure:
+    a, b = metrics[:2]
+    (xl, xs), (yl, ys) = _scaled(a), _scaled(b)
+    fig, ax = plt.subplots(figsize=(11.0, 6.0), layout="constrained")
+    for label, group in C.by_controller(rows).items():
+        group = sorted(group, key=lambda r: C._magnitude(C.cell(r, x)))
+        px = [xs * C.number(r, a) for r in group]
+        py = [ys * C.number(r, b) for r in group]
+        style = _style(label, group)
+        ax.plot(px, py, marker="o", lw=2, label=label, **style)
+        for r, u, v in zip(group, px, py):
+            ax.annotate(f"{C._magnitude(C.cell(r, x)):.0f}", (u, v), xytext=(4, 4),
+                        textcoords="offset points", fontsize=7.5, color=style["color"])
+            if not C.holds(r):
+                ax.plot([u], [v], "X", ms=9, color=style["color"], mec="black", mew=0.6)
+    ax.set_xlabel(xl)
+    ax.set_ylabel(yl)
+    ax.set_title(f"{b} against {a} (point labels: push magnitude [N]; X: the run does "
+                 "not hold: falls or a foot slides 3 mm)", fontsize=10)
+    ax.legend(fontsize=8)
+    return fig
+
+
+def bars(rows, x, y, facet, metrics) -> plt.Figure:
+    groups = C.by_controller(rows)
+    values = sorted({json_key(C.cell(r, x)) for r in rows})
+    fig, axes = plt.subplots(1, len(metrics), figsize=(4.2 * len(metrics) + 1.5, 4.4),
+                             squeeze=False, layout="constrained")
+    width = 0.8 / max(len(groups), 1)
+    for ax, metric in zip(axes[0], metrics):
+        label_text, scale = _scaled(metric)
+        for j, (label, group) in enumerate(groups.items()):
+            at = {json_key(C.cell(r, x)): r for r in group}
+            heights = [scale * C.number(at[v], metric) if v in at else np.nan for v in values]
+            style = _style(label, group)
+            pos = np.arange(len(values)) + (j - (len(groups) - 1) / 2) * width
+            ax.bar(pos, heights, width, color=style["color"],
+                   hatch="//" if style["ls"] == "--" else None, alpha=0.85,
+                   label=label if ax is axes[0][0] else None)
+            for p, v in zip(pos, values):
+                if v in at and not C.holds(at[v]) and C.number(at[v], "fall") > 0:
+                    ax.text(p, 0, "fall", rotation=90, ha="center", va="bottom", fontsize=7)
+        ax.set_xticks(range(len(values)), values)
+        ax.set_xlabel(x)
+        ax.set_ylabel(label_text)
+        ax.set_title(metric, fontsize=10)
+    fig.legend(loc="outside lower center", ncols=max(len(groups), 1), fontsize=8)
+    return fig
+
+
+def json_key(v) -> str:
+    return f"{v:g}" if isinstance(v, (int, float)) and not isinstance(v, bool) else str(v)
+
+
+DRAW = {"held_polar": held_polar, "pairs": pairs, "bars": bars}
