@@ -169,7 +169,7 @@ def read_pairs(rows: list[dict[str, Any]], metrics: tuple[str, ...], x: str) -> 
             cells.append(f"{name} {_f(scale * number(top, m), 1)}")
         parts.append(f"{label}: {', '.join(cells)}" + ("" if holds(top) else " (does not hold)"))
     top = max(_magnitude(cell(r, x)) for r in rows)
-    return _sentence(f"At the largest |{x}| ({_f(top)})", parts)
+    return _sentence(f"At the largest {x} (magnitude {_f(top)})", parts)
 
 
 def read_bars(rows: list[dict[str, Any]], metrics: tuple[str, ...], x: str) -> str:

@@ -79,7 +79,7 @@ def summary_table(kind: str, rows: list[dict], x: str, y: Optional[str],
                 cells.append(_fmt(max(xs)) if xs else "none")
             body.append([label] + cells + [f"{sum(C.holds(r) for r in g)} of {len(g)}"])
         return header, body
-    header = ["controller", f"|{x}|"] + [C.shown(m)[0] for m in metrics] + ["holds"]
+    header = ["controller", f"{x} (magnitude)"] + [C.shown(m)[0] for m in metrics] + ["holds"]
     body = []
     for label, g in groups.items():
         for r in sorted(g, key=lambda r: C._magnitude(C.cell(r, x))):
