@@ -24,7 +24,7 @@ from pidexp.control.dynamics import TermsComputer
 from pidexp.control.fast import tick as kernel
 from pidexp.control.fast.controller import FastHierarchicalController, _Singular
 from pidexp.control.interface import References
-from pidexp.control.registry import controller_settings
+from pidexp.control.registry import build_controller, controller_settings
 from pidexp.control.tasks import TaskReference
 from pidexp.model.robot import FEET
 from pidexp.orchestration.runner import Simulation, run_variant
@@ -136,13 +136,37 @@ def kernel_breakdown(sim: Simulation, q: np.ndarray, v: np.ndarray, refs: Refere
             for i, n in enumerate(names)}
 
 
+BASELINES = ("wbqp", "joint_pd")  # controller.kind of the baselines timed beside the paper's
+
+
+def time_baseline(sim: Simulation, kind: str, q: np.ndarray, v: np.ndarray, refs: References,
+                  ticks: int) -> dict:
+    """Median / p90 of `ticks` ticks of the baseline `kind` (pidexp.control.baselines) at
+    a fixed state, with the parts of `PARTS` its timing signals declare."""
+    cfg = load_config_dict(sim.cfg.model_dump(mode="json"), "bench", [f"controller.kind={kind}"])
+    controller = build_controller(cfg, sim.robot)
+    result = controller.step(q, v, refs, 0.0)  # warm-up
+    declared = {k: names for k, names in PARTS.items() if all(n in result.layout for n in names)}
+    total, parts = [], {k: [] for k in declared}
+    for _ in range(ticks):
+        t0 = time.perf_counter()
+        result = controller.step(q, v, refs, 0.0)
+        total.append((time.perf_counter() - t0) * 1e6)
+        for key, names in declared.items():
+            parts[key].append(sum(result.signal(n).item() for n in names))
+    status = result.label("qp_status") if "qp_status" in result.layout else "no QP"
+    return {**_stats(total), "qp_status": status, "parts": {k: _stats(x) for k, x in parts.items()}}
+
+
 def bench_tick(data: dict, t_state: float, ticks: int) -> dict:
-    """Per-tick time of the reference and the fast controller at one settled state."""
+    """Per-tick time of the reference and the fast controller at one settled state, and of
+    the baselines at the same state."""
     sim, q, v, refs = settled_state(data, t_state)
     out = {"stance_feet": len(refs.stance), "swing_task": refs.swing_leg is not None}
     for name, cls in PATH_CLASSES:
         out[name] = time_path(sim, cls, q, v, refs, ticks)
     out["fast"]["kernel_us"] = kernel_breakdown(sim, q, v, refs, ticks)
+    out["baselines"] = {kind: time_baseline(sim, kind, q, v, refs, ticks) for kind in BASELINES}
     return out
 
 

@@ -31,6 +31,11 @@ def format_bench(result: dict) -> str:
             if "kernel_us" in r:
                 stages = ", ".join(f"{k} {x:.1f}" for k, x in r["kernel_us"].items())
                 lines.append(f"  {'':18s} {'':9s} stages: {stages}")
+        for kind, r in stance.get("baselines", {}).items():  # pidexp.control.baselines
+            parts = " ".join(f"{r['parts'][k]['median_us']:9.1f}" if k in r["parts"]
+                             else f"{'–':>9s}" for k in (*PARTS, "other"))
+            lines.append(f"  {name:18s} {kind:9s} {r['median_us']:8.1f} {r['p90_us']:8.1f}  "
+                         f"{parts}  {r['qp_status']}")
         if "placo" in stance:
             r = stance["placo"]
             lines.append(f"  {name:18s} {'placo':9s} {r['median_us']:8.1f} {r['p90_us']:8.1f}  "

@@ -24,7 +24,7 @@ from pidexp.control.baselines.gains import (
     torso_joint_gain,
 )
 from pidexp.control.baselines.joint_pd import compute_weight_feedforward
-from pidexp.control.baselines.wbqp import compute_constrained_inverse_inertia
+from pidexp.control.baselines.wbqp_qp import compute_constrained_inverse_inertia
 from pidexp.control.contact_qp import ConeSpec, cone_rows, contact_frame
 from pidexp.control.dynamics import TermsComputer
 from pidexp.control.interface import References

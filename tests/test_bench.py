@@ -57,6 +57,13 @@ def test_bench_json_keys(monkeypatch):
             for part in stance[path]["parts"].values():
                 assert set(part) == {"median_us", "p90_us"}
     assert data["tick"]["three_feet_swing"]["stance_feet"] == 3
+    for stance in data["tick"].values():  # the baselines' ticks at the same states
+        baselines = stance["baselines"]
+        assert set(baselines) == {"wbqp", "joint_pd"}
+        assert all(_positive(r["median_us"]) for r in baselines.values())
+        assert baselines["wbqp"]["qp_status"] == "solved"
+        assert set(baselines["wbqp"]["parts"]) == set(PARTS) - {"other"}
+        assert baselines["joint_pd"]["parts"] == {} and baselines["joint_pd"]["qp_status"] == "no QP"
     for stance in data["tick"].values():  # the compiled tick's stages, in order
         stages = stance["fast"]["kernel_us"]
         assert list(stages) == list(kernel.STAGES)

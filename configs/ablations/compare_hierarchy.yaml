@@ -38,4 +38,4 @@ sweep:
   plot: {kind: pairs, x: disturbances.0.force, facet: controller.kind,
          metrics: [torso_dev_max_push, swing_dev_max_push]}
 ci:
-  duration: 1.2
+  duration: 2.7  # the push starts at 2.5 s

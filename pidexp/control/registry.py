@@ -11,7 +11,8 @@ from collections.abc import Callable
 
 from pidexp.config import ExperimentConfig
 from pidexp.control.baselines.joint_pd import JointPDController, JointPDSettings
-from pidexp.control.baselines.wbqp import WBQPSettings, WBQPWeights, WholeBodyQPController
+from pidexp.control.baselines.wbqp import WBQPSettings, WholeBodyQPController
+from pidexp.control.baselines.wbqp_qp import WBQPWeights
 from pidexp.control.contact_qp import ConeSpec
 from pidexp.control.controller import ControllerSettings, HierarchicalController
 from pidexp.control.dynamics import ModelErrors, perturbed_model
