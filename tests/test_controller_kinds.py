@@ -130,9 +130,15 @@ def _small_grid(path: Path) -> list[str]:
     return items
 
 
+# the hierarchy's timeline compressed to one second (its short horizon reaches the push at 2.5 s)
+COMPRESSED = {"compare_hierarchy": ["duration=1.0", "stance.swing_start=0.3",
+                                    "stance.swing_time=0.3", "disturbances.0.start=0.7"]}
+
+
 @pytest.mark.parametrize("path", STUDIES, ids=[p.stem for p in STUDIES])
 def test_every_comparison_study_runs_its_short_horizon(path, tmp_path):
-    plan = plan_sweep(path, _small_grid(path), out=tmp_path / "study", short=True)
+    grid = _small_grid(path) + COMPRESSED.get(path.stem, [])
+    plan = plan_sweep(path, grid, out=tmp_path / "study", short=True)
     kinds = {r.cfg.controller.kind for r in plan.runs}
     assert kinds == {"hierarchical", *BASELINES}
     result = run_sweep(plan, workers=1)
