@@ -50,6 +50,8 @@ def test_meaningful_keys():
     ("name: x\n", ["controller.kind=wbqp", "controller.nullspace=printed"],
      "--set controller.nullspace"),
     ("controller: {kind: hierarchical, wbqp: {torso_weight: 2.0}}\n", [], "controller.wbqp"),
+    ("variants:\n  a: {controller: {kind: joint_pd}}\n",
+     ["controller.kind=wbqp", "variants.a.controller.mu=0.5"], "--set variants.a.controller.mu"),
 ])
 def test_a_key_that_means_nothing_for_the_named_kind_is_refused(tmp_path, text, overrides,
                                                                    where):

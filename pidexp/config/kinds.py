@@ -50,12 +50,11 @@ def check_kind_keys(data: Any, overrides: Sequence[str], source: str) -> None:
     file_kind = controller.get("kind") if isinstance(controller, dict) else None
     _check_section(controller, file_kind, source, "")
     variants = data.get("variants") if isinstance(data.get("variants"), dict) else {}
-    variant_kind = {}
+    own_kind = {}  # a variant's own kind in the file
     for name, changes in variants.items():
         section = changes.get("controller") if isinstance(changes, dict) else None
-        own = section.get("kind") if isinstance(section, dict) else None
-        variant_kind[name] = own or file_kind
-        _check_section(section, variant_kind[name], source, f"variants.{name}.")
+        own_kind[name] = section.get("kind") if isinstance(section, dict) else None
+        _check_section(section, own_kind[name] or file_kind, source, f"variants.{name}.")
     parsed = []
     for item in overrides:
         key, sep, text = item.partition("=")
@@ -68,8 +67,8 @@ def check_kind_keys(data: Any, overrides: Sequence[str], source: str) -> None:
         if len(parts) == 2 and parts[0] == "controller":
             kind = base_kind
         elif len(parts) == 4 and parts[0] == "variants" and parts[2] == "controller":
-            kind = set_kind.get(("variants", parts[1]),
-                                variant_kind.get(parts[1]) if () not in set_kind else base_kind)
+            kind = (set_kind.get(("variants", parts[1])) or own_kind.get(parts[1])
+                    or base_kind)
         else:
             continue
         if parts[-1] != "kind" and kind in KINDS and parts[-1] not in meaningful_keys(kind):

@@ -57,6 +57,9 @@ def plot_experiment(exp_dir: str | Path, cfg: Any, variant_dirs: dict[str, Path]
     """
     frames = {name: read_timeseries(Path(d)) for name, d in variant_dirs.items()}
     titles = {name: variant_title(name, verdict) for name in frames}
+    for name, d in variant_dirs.items():  # variants that are one run (pidexp.config.shared_runs)
+        if Path(d).name != name:
+            titles[name] += f" (the run of {Path(d).name}: the same for this controller)"
     draw = FIGURES.get(getattr(cfg, "figure", None) or "", FIGURES[DEFAULT_FIGURE])
     path = Path(exp_dir) / f"{cfg.name}.png"
     path.parent.mkdir(parents=True, exist_ok=True)
