@@ -75,14 +75,20 @@ def check_kind_keys(data: Any, overrides: Sequence[str], source: str) -> None:
             _refuse(source, f"--set {'.'.join(parts)}", parse_yaml(text, "--set"), kind)
 
 
-def run_identity(cfg: ExperimentConfig) -> str:
-    """What a run of `cfg` depends on, as text: its resolved config without its variant
-    name and without the controller keys that mean nothing for its kind."""
+def run_keys(cfg: ExperimentConfig, ignore: Sequence[str] = ()) -> dict[str, Any]:
+    """The resolved config's keys a run of it depends on: all but its variant name, the
+    controller keys that mean nothing for its kind and the top-level keys `ignore`."""
     data = cfg.model_dump(mode="json")
-    data.pop("variant", None)
+    for key in ("variant", *ignore):
+        data.pop(key, None)
     keep = meaningful_keys(cfg.controller.kind)
     data["controller"] = {k: v for k, v in data["controller"].items() if k in keep}
-    return json.dumps(data, sort_keys=True)
+    return data
+
+
+def run_identity(cfg: ExperimentConfig) -> str:
+    """`run_keys` as text: two configs with the same are one run."""
+    return json.dumps(run_keys(cfg), sort_keys=True)
 
 
 def shared_runs(configs: dict[str, ExperimentConfig]) -> dict[str, str]:
