@@ -106,8 +106,8 @@ def test_baseline_verdicts_are_labelled_with_the_controller():
 @pytest.mark.parametrize("kind", BASELINES)
 @pytest.mark.parametrize("path", FIGURES, ids=[p.stem for p in FIGURES])
 def test_every_figure_config_runs_under_each_baseline(path, kind, tmp_path):
-    [(cfg, default_dir)] = plan_experiments([path], overrides=[f"controller.kind={kind}"],
-                                            duration=HORIZON)
+    [plan] = plan_experiments([path], overrides=[f"controller.kind={kind}"], duration=HORIZON)
+    cfg, default_dir = plan.cfg, plan.exp_dir
     assert default_dir == Path("results") / "baselines" / kind / cfg.name
     verdict, paths = run_experiment(cfg, tmp_path / "exp")
     assert verdict.label.startswith(f"{kind}: ")
@@ -153,3 +153,22 @@ def test_every_comparison_study_runs_its_short_horizon(path, tmp_path):
     if plan.cfg.variants:  # joint_pd's variants differ only in use_fext_hat: one run
         joint = [r for r in plan.runs if r.cfg.controller.kind == "joint_pd"]
         assert len(joint) == len(plan.cfg.variants) and joint[1].same_as is not None
+
+
+def test_a_shared_run_is_a_result_of_both_variants(tmp_path):
+    """Fig. 10 under wbqp: one run, in without_constrained/; `pidexp check` takes it for
+    both variants (not stale), and a rerun keeps it as their one run."""
+    from pidexp.orchestration.rundir import check_run_dir
+
+    [plan] = plan_experiments([CONFIGS / "fig10_slope_stand.yaml"],
+                              overrides=["controller.kind=wbqp"], duration=HORIZON)
+    out = tmp_path / "exp"
+    _, paths = run_experiment(plan.cfg, out)
+    assert sorted(d.name for d in out.iterdir() if d.is_dir()) == ["without_constrained"]
+    assert {d.name for d in paths.variant_dirs.values()} == {"without_constrained"}
+    checked = check_run_dir(out)
+    assert {m["status"] for m in checked.metrics.values()} == {"complete"}
+    assert checked.verdict.label.startswith("wbqp: ")
+    _, again = run_experiment(plan.cfg, out, only=["with_constrained"])  # the shared run
+    assert json.loads((again.variant_dirs["with_constrained"] / "metrics.json")
+                      .read_text())["status"] == "complete"
