@@ -22,9 +22,18 @@ COLORS = {"hierarchical": "#1f77b4", "wbqp": "#d62728", "joint_pd": "#2ca02c"}
 
 
 def _style(label: str, group: list) -> dict:
+    """A controller's colour; dashed without F̂; the paper's lines wider and lighter, so
+    that a baseline drawn on top of them leaves them visible."""
     kind = C.kind_of(group[0])
     dashed = "(no F̂)" in label
-    return {"color": COLORS.get(kind, "0.3"), "ls": "--" if dashed else "-"}
+    style = {"color": COLORS.get(kind, "0.3"), "ls": "--" if dashed else "-"}
+    if kind == "hierarchical":
+        style.update(lw=4.5, alpha=0.55)
+    return style
+
+
+def _lw(style: dict) -> dict:
+    return {"lw": 2, **style}
 
 
 def _scaled(metric: str) -> tuple[str, float]:
@@ -42,7 +51,7 @@ def held_polar(rows, x, y, facet, metrics) -> plt.Figure:
         angles = [math.radians(h.direction_deg) for h in held] + [math.radians(held[0].direction_deg)]
         radii = [h.held_up_to for h in held] + [held[0].held_up_to]
         mean = np.mean([h.held_up_to for h in held])
-        ax.plot(angles, radii, marker="o", lw=2, label=f"{label}: mean {mean:.0f} N", **style)
+        ax.plot(angles, radii, marker="o", label=f"{label}: mean {mean:.0f} N", **_lw(style))
         ax.fill(angles, radii, alpha=0.08, color=style["color"])
         by_mag: dict[float, list] = {}
         for r in group:
@@ -50,7 +59,7 @@ def held_polar(rows, x, y, facet, metrics) -> plt.Figure:
         mags = sorted(by_mag)
         peak = [max((C.number(r, "cone_max_measured") for r in by_mag[m]), default=np.nan)
                 for m in mags]
-        bx.plot(mags, peak, marker="o", lw=2, label=label, **style)
+        bx.plot(mags, peak, marker="o", label=label, **_lw(style))
         lost = [(m, p) for m, p in zip(mags, peak) if not all(C.holds(r) for r in by_mag[m])]
         if lost:
             bx.plot(*zip(*lost), "X", ms=9, color=style["color"], mec="black", mew=0.6)
@@ -77,7 +86,7 @@ def pairs(rows, x, y, facet, metrics) -> plt.Figure:
         px = [xs * C.number(r, a) for r in group]
         py = [ys * C.number(r, b) for r in group]
         style = _style(label, group)
-        ax.plot(px, py, marker="o", lw=2, label=label, **style)
+        ax.plot(px, py, marker="o", label=label, **_lw(style))
         for r, u, v in zip(group, px, py):
             ax.annotate(f"{C._magnitude(C.cell(r, x)):.0f}", (u, v), xytext=(4, 4),
                         textcoords="offset points", fontsize=7.5, color=style["color"])
