@@ -125,11 +125,21 @@ def _f(value: float, digits: int = 0, unit: str = "") -> str:
     return f"{value:.{digits}f}{unit}"
 
 
+def paper_label(groups: dict[str, list]) -> str | None:
+    """The paper's controller among the groups: with F-hat where its variants switch it."""
+    labels = [label for label, g in groups.items() if kind_of(g[0]) == "hierarchical"]
+    with_fx = [label for label in labels if FX_VARIANTS["with_fx"] in label]
+    return (with_fx or labels or [None])[0]
+
+
 def read_push(rows: list[dict[str, Any]], key: str) -> str:
     """The push-recovery study in one paragraph, with its numbers."""
+    groups = by_controller(rows)
+    held_of = {label: held_by_direction(g, key) for label, g in groups.items()}
+    paper = paper_label(groups)
     parts = []
-    for label, group in by_controller(rows).items():
-        held = held_by_direction(group, key)
+    for label, group in groups.items():
+        held = held_of[label]
         worst = min(held, key=lambda h: h.held_up_to)
         best = max(held, key=lambda h: h.held_up_to)
         cones = [number(r, "cone_max_measured") for r in group if holds(r)]
@@ -138,14 +148,28 @@ def read_push(rows: list[dict[str, Any]], key: str) -> str:
             f"{len(held)} directions ({_f(worst.held_up_to)} N at {worst.direction_deg:g}°, "
             f"{_f(best.held_up_to)} N at {best.direction_deg:g}°), peak measured cone usage "
             f"of its held pushes {_f(max(cones, default=math.nan), 2)}")
-    return _sentence("Push recovery (largest push held in each direction, every smaller "
+    text = _sentence("Push recovery (largest push held in each direction, every smaller "
                      "one held too)", parts)
+    if paper is not None:
+        ref = {h.direction_deg: h.held_up_to for h in held_of[paper]}
+        versus = []
+        for label, held in held_of.items():
+            if label == paper:
+                continue
+            more = sum(h.held_up_to > ref.get(h.direction_deg, 0.0) for h in held)
+            same = sum(h.held_up_to == ref.get(h.direction_deg, 0.0) for h in held)
+            versus.append(f"{label} holds more in {more}, as much in {same}, less in "
+                          f"{len(held) - more - same}")
+        text += f" Against {paper}, direction by direction: " + "; ".join(versus) + "."
+    return text
 
 
 def read_region(rows: list[dict[str, Any]], x: str, y: str) -> str:
     """A held / not-held region (slope x friction) per controller in one paragraph."""
+    groups = by_controller(rows)
+    paper = paper_label(groups)
     parts = []
-    for label, group in by_controller(rows).items():
+    for label, group in groups.items():
         held = [r for r in group if holds(r)]
         limits = []
         for yv in sorted({number(r, y) for r in group}):
@@ -155,7 +179,29 @@ def read_region(rows: list[dict[str, Any]], x: str, y: str) -> str:
         parts.append(f"{label} holds {len(held)} of {len(group)} cases (largest {x} held per "
                      f"{y}: {', '.join(limits)}; peak measured cone usage where it holds "
                      f"{_f(max(cones, default=math.nan), 2)})")
-    return _sentence(f"Holding region over {x} x {y}", parts)
+    text = _sentence(f"Holding region over {x} x {y}", parts)
+    if paper is not None:
+        def cells(group: list, held: bool) -> set:
+            return {(number(r, x), number(r, y)) for r in group if holds(r) == held}
+
+        ref_held, ref_lost = cells(groups[paper], True), cells(groups[paper], False)
+        versus = []
+        for label, group in groups.items():
+            if label == paper:
+                continue
+            gains = sorted(cells(group, True) & ref_lost)
+            losses = sorted(cells(group, False) & ref_held)
+            versus.append(f"{label} holds where the paper's does not at "
+                          f"{_cells(gains, x, y)} and does not where it does at "
+                          f"{_cells(losses, x, y)}")
+        text += " " + "; ".join(versus) + "."
+    return text
+
+
+def _cells(cells: list, x: str, y: str) -> str:
+    if not cells:
+        return "none"
+    return ", ".join(f"({a:g}, {b:g})" for a, b in cells) + f" ({x}, {y})"
 
 
 def read_pairs(rows: list[dict[str, Any]], metrics: tuple[str, ...], x: str) -> str:
@@ -169,7 +215,24 @@ def read_pairs(rows: list[dict[str, Any]], metrics: tuple[str, ...], x: str) -> 
             cells.append(f"{name} {_f(scale * number(top, m), 1)}")
         parts.append(f"{label}: {', '.join(cells)}" + ("" if holds(top) else " (does not hold)"))
     top = max(_magnitude(cell(r, x)) for r in rows)
-    return _sentence(f"At the largest {x} (magnitude {_f(top)})", parts)
+    text = _sentence(f"At the largest {x} (magnitude {_f(top)})", parts)
+    groups = by_controller(rows)
+    paper = paper_label(groups)
+    if paper is not None and len(metrics) > 1:
+        name, scale = shown(metrics[1])
+        ref = {round(_magnitude(cell(r, x)), 6): number(r, metrics[1]) for r in groups[paper]}
+        versus = []
+        for label, group in groups.items():
+            if label == paper:
+                continue
+            diffs = [scale * (number(r, metrics[1]) - ref[round(_magnitude(cell(r, x)), 6)])
+                     for r in group if round(_magnitude(cell(r, x)), 6) in ref]
+            worst = max(diffs, key=abs, default=math.nan)
+            lost = sum(not holds(r) for r in group)
+            versus.append(f"{label} {_f(worst, 2)} ({lost} of {len(group)} runs do not hold)")
+        text += (f" {name} minus the paper's at the same push, the largest difference: "
+                 + "; ".join(versus) + ".")
+    return text
 
 
 def read_bars(rows: list[dict[str, Any]], metrics: tuple[str, ...], x: str) -> str:
@@ -178,11 +241,15 @@ def read_bars(rows: list[dict[str, Any]], metrics: tuple[str, ...], x: str) -> s
     for label, group in by_controller(rows).items():
         cells = []
         for m in metrics:
-            values = [number(r, m) for r in group]
+            name, scale = shown(m)
+            values = [scale * number(r, m) for r in group]
             total = m in ("falls", "fall") or m.startswith("touchdowns")
             value = sum(v for v in values if math.isfinite(v)) if total else _mean(values)
-            cells.append(f"{m} {'total' if total else 'mean'} {_f(value, 0 if total else 3)}")
-        parts.append(f"{label} over {len(group)} {x} values: {', '.join(cells)}")
+            cells.append(f"{name} {'total' if total else 'mean'} {_f(value, 0 if total else 2)}")
+        falls = [number(r, "fall_time") for r in group if math.isfinite(number(r, "fall_time"))]
+        when = (f", falls at {_f(min(falls), 1)}-{_f(max(falls), 1)} s" if falls else
+                ", no fall")
+        parts.append(f"{label} over {len(group)} {x} values: {', '.join(cells)}{when}")
     return _sentence("Per controller", parts)
 
 

@@ -79,7 +79,9 @@ def summary_table(kind: str, rows: list[dict], x: str, y: Optional[str],
                 cells.append(_fmt(max(xs)) if xs else "none")
             body.append([label] + cells + [f"{sum(C.holds(r) for r in g)} of {len(g)}"])
         return header, body
-    header = ["controller", f"{x} (magnitude)"] + [C.shown(m)[0] for m in metrics] + ["holds"]
+    vector = any(isinstance(C.cell(r, x), list) for r in rows)
+    header = (["controller", f"{x} (magnitude)" if vector else x]
+              + [C.shown(m)[0] for m in metrics] + ["holds"])
     body = []
     for label, g in groups.items():
         for r in sorted(g, key=lambda r: C._magnitude(C.cell(r, x))):
