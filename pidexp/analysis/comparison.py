@@ -50,6 +50,20 @@ def number(row: dict[str, Any], key: str) -> float:
         return math.nan
 
 
+RAN = ("complete", "failed")  # a row's run ended with a result; others (pending, ...) did not run
+
+
+def ran(rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The rows whose run ended (complete or failed): what a study's numbers are read from."""
+    return [r for r in rows if r.get("status") in RAN]
+
+
+def incomplete(rows: list[dict[str, Any]]) -> str:
+    """``""``, or ``"incomplete: 116 of 320 runs"`` when some rows' runs have not ended."""
+    done = len(ran(rows))
+    return "" if done == len(rows) else f"incomplete: {done} of {len(rows)} runs"
+
+
 def holds(row: dict[str, Any]) -> bool:
     v = row.get("holds")
     return v in (True, "1", "True", 1)

@@ -41,6 +41,7 @@ def _scaled(metric: str) -> tuple[str, float]:
 
 
 def held_polar(rows, x, y, facet, metrics) -> plt.Figure:
+    rows = C.ran(rows)  # a run not ended (pending) is no result
     fig = plt.figure(figsize=(13.0, 5.8), layout="constrained")
     ax = fig.add_subplot(1, 2, 1, projection="polar")
     bx = fig.add_subplot(1, 2, 2)
@@ -67,7 +68,7 @@ def held_polar(rows, x, y, facet, metrics) -> plt.Figure:
     ax.set_rlabel_position(112)
     ax.set_title("(a) pushes held: per direction the largest magnitude [N]\n"
                  "with every smaller one held (no fall, slip < 3 mm)", fontsize=10, pad=18)
-    ax.legend(loc="upper left", bbox_to_anchor=(0.85, 1.12), fontsize=8)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.07), ncols=2, fontsize=8)
     bx.axhline(1.0, color="black", ls=":", lw=1.2)
     bx.set_xlabel("push magnitude [N]")
     bx.set_ylabel("peak measured cone usage over all directions [-]")
@@ -78,6 +79,7 @@ def held_polar(rows, x, y, facet, metrics) -> plt.Figure:
 
 
 def pairs(rows, x, y, facet, metrics) -> plt.Figure:
+    rows = C.ran(rows)  # a run not ended (pending) is no result
     a, b = metrics[:2]
     (xl, xs), (yl, ys) = _scaled(a), _scaled(b)
     fig, ax = plt.subplots(figsize=(11.0, 6.0), layout="constrained")
@@ -101,12 +103,17 @@ def pairs(rows, x, y, facet, metrics) -> plt.Figure:
 
 
 def bars(rows, x, y, facet, metrics) -> plt.Figure:
+    rows = C.ran(rows)  # a run not ended (pending) is no result
     groups = C.by_controller(rows)
     values = sorted({json_key(C.cell(r, x)) for r in rows})
-    fig, axes = plt.subplots(1, len(metrics), figsize=(4.2 * len(metrics) + 1.5, 4.4),
+    ncols = min(3, len(metrics))  # rows of three panels: readable at a page's width
+    nrows = math.ceil(len(metrics) / ncols)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(4.6 * ncols, 3.4 * nrows + 0.6),
                              squeeze=False, layout="constrained")
+    for ax in axes.flat[len(metrics):]:
+        ax.set_visible(False)
     width = 0.8 / max(len(groups), 1)
-    for ax, metric in zip(axes[0], metrics):
+    for ax, metric in zip(axes.flat, metrics):
         label_text, scale = _scaled(metric)
         for j, (label, group) in enumerate(groups.items()):
             at = {json_key(C.cell(r, x)): r for r in group}
@@ -115,10 +122,12 @@ def bars(rows, x, y, facet, metrics) -> plt.Figure:
             pos = np.arange(len(values)) + (j - (len(groups) - 1) / 2) * width
             ax.bar(pos, heights, width, color=style["color"],
                    hatch="//" if style["ls"] == "--" else None, alpha=0.85,
-                   label=label if ax is axes[0][0] else None)
+                   label=label if ax is axes.flat[0] else None)
             for p, v in zip(pos, values):
                 if v in at and not C.holds(at[v]) and C.number(at[v], "fall") > 0:
                     ax.text(p, 0, "fall", rotation=90, ha="center", va="bottom", fontsize=7)
+        if not any(C.number(r, metric) for r in rows):
+            ax.set_ylim(0, 1)  # every value zero: the axis starts at it
         ax.set_xticks(range(len(values)), values)
         ax.set_xlabel(x)
         ax.set_ylabel(label_text)

@@ -20,6 +20,7 @@ from typing import Any
 import matplotlib.pyplot as plt
 import numpy as np
 
+from pidexp.analysis.comparison import incomplete
 from pidexp.figures import comparison
 from pidexp.figures.panels import DPI, STYLE
 
@@ -43,6 +44,8 @@ def plot_sweep(path: Path, plan: Any, rows: list[dict[str, Any]]) -> Path:
     with plt.rc_context(STYLE):
         fig = draw(rows, x, y, facet, metrics)
         title = plan.cfg.name + (f" — {plan.cfg.description}" if plan.cfg.description else "")
+        if incomplete(rows):
+            title += f"\n({incomplete(rows)}: drawn from the runs done)"
         fig.suptitle(title, fontsize=12, fontweight="bold")
         fig.savefig(path, dpi=DPI)
         plt.close(fig)

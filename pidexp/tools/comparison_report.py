@@ -101,9 +101,15 @@ def comparison_studies(results: Path, sweep_dirs: list[Path]) -> list[Study]:
         plot = spec.get("plot") or {}
         kind, x, y = plot.get("kind", "lines"), plot.get("x"), plot.get("y")
         metrics = tuple(plot.get("metrics") or ("cone_max_measured",))
-        rows = [r for r in read_csv_rows(d / "sweep.csv") if r.get("status") != "pending"]
+        every = read_csv_rows(d / "sweep.csv")
+        rows, note = C.ran(every), C.incomplete(every)
+        text = C.reading(kind, rows, x, y, metrics)
+        if note and rows:
+            text = (f"The study is {note}; the numbers are of the runs done (a push "
+                    "direction whose larger magnitudes did not run holds at least what is "
+                    "shown). " + text)
         image = d / f"{d.name}.png"
         out.append(Study(d.name, image.relative_to(results) if image.is_file() else None,
-                         C.reading(kind, rows, x, y, metrics),
+                         text,
                          summary_table(kind, rows, x, y, metrics) if rows and x else ([], [])))
     return out
