@@ -45,7 +45,11 @@ def held_polar(rows, x, y, facet, metrics) -> plt.Figure:
     fig = plt.figure(figsize=(13.0, 5.8), layout="constrained")
     ax = fig.add_subplot(1, 2, 1, projection="polar")
     bx = fig.add_subplot(1, 2, 2)
-    top = max((C.polar(r, x)[1] for r in rows), default=1.0)
+    magnitudes = sorted({round(C.polar(r, x)[1], 6) for r in rows}) or [1.0]
+    held_most = max((h.held_up_to for g in C.by_controller(rows).values()
+                     for h in C.held_by_direction(g, x)), default=0.0)
+    # the radius up to the first magnitude above every region held: the regions fill the plot
+    top = next((m for m in magnitudes if m > held_most), magnitudes[-1])
     for label, group in C.by_controller(rows).items():
         held = C.held_by_direction(group, x)
         style = _style(label, group)

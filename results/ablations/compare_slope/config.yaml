@@ -1,0 +1,202 @@
+name: compare_slope
+description: 'standing on a slope: slope angle x floor friction x controller (paper,
+  wbqp, joint_pd)'
+scenario: stand
+figure: null
+duration: 3.0
+variant: null
+sim:
+  dt: 0.0005
+  friction: 0.8
+  noslip_iterations: 20
+  impratio: 10.0
+control:
+  dt: 0.0025
+terrain:
+  kind: slope
+  slope_deg: 15.0
+  seed: 0
+  blocks:
+    count: 20
+    height:
+    - 0.02
+    - 0.08
+    size:
+    - 0.15
+    - 0.4
+    region:
+    - 0.5
+    - 3.0
+    - -0.6
+    - 0.6
+controller:
+  kind: hierarchical
+  mu: 0.45
+  friction_margin: 0.0
+  pyramid: inscribed
+  epsilon: 1.0e-10
+  tangential_weight: 0.0
+  slack_weight: 1000000.0
+  min_normal_force: 0.0
+  use_fext_hat: true
+  constrained_space: true
+  nullspace: consistent
+  contact_prediction: consistent
+  solver: daqp
+  fast: true
+  torso:
+    stiffness:
+    - 1500.0
+    - 1500.0
+    - 2000.0
+    - 400.0
+    - 400.0
+    - 300.0
+    damping:
+    - 150.0
+    - 150.0
+    - 180.0
+    - 40.0
+    - 40.0
+    - 30.0
+  swing:
+    stiffness:
+    - 800.0
+    - 800.0
+    - 800.0
+    damping:
+    - 40.0
+    - 40.0
+    - 40.0
+  gravity_comp:
+    start: 1.0
+    end: 1.0
+    t_start: 0.0
+    t_end: 0.0
+  model:
+    mass_scale: 1.0
+    com_offset:
+    - 0.0
+    - 0.0
+    - 0.0
+  estimator:
+    cutoff_hz: 30.0
+    use_acceleration: true
+  wbqp:
+    swing_weight: 1000.0
+    torso_weight: 1.0
+    acceleration_weight: 1.0e-06
+    force_weight: 1.0e-05
+    torque_weight: 1.0e-06
+  joint_pd:
+    ik_iterations: 20
+    ik_tolerance: 1.0e-06
+stance:
+  swing_leg: null
+  swing_lift:
+  - 0.0
+  - 0.0
+  - 0.1
+  swing_start: 1.0
+  swing_time: 1.0
+  torso_offset:
+  - 0.0
+  - 0.0
+  - 0.0
+  torso_shift: 1.0
+walk:
+  velocity:
+  - 0.05
+  - 0.0
+  sequence:
+  - LH
+  - LF
+  - RH
+  - RF
+  start: 0.5
+  shift_time: 0.6
+  swing_time: 0.6
+  load_time: 0.2
+  torso_shift: 1.0
+  apex_height: 0.08
+  touchdown_speed: 0.15
+  touchdown_threshold: 0.1
+  touchdown_tolerance: 0.01
+  search_depth: 0.1
+disturbances: []
+random_pushes:
+  seed: 0
+  count: 0
+  window:
+  - 1.0
+  - 5.0
+  duration:
+  - 0.3
+  - 0.6
+  force:
+  - 20.0
+  - 40.0
+  vertical: 0.0
+  targets:
+  - body: base
+    offset:
+    - 0.0
+    - 0.0
+    - 0.0
+expect:
+- metric: fall
+  variant: null
+  op: ==
+  value: 0.0
+  other: null
+  known_failure: null
+  description: the robot keeps standing
+- metric: slip_max
+  variant: null
+  op: <
+  value: 0.003
+  other: null
+  known_failure: null
+  description: no stance foot slides 3 mm
+variants: {}
+ci:
+  duration: 1.0
+render:
+  enabled: false
+  times: []
+  width: 640
+  height: 480
+  camera:
+    distance: 1.9
+    azimuth: 135.0
+    elevation: -18.0
+    lookat:
+    - 0.0
+    - 0.0
+    - -0.22
+  video: none
+  fps: 20.0
+sweep:
+  grid:
+    terrain.slope_deg:
+    - 0.0
+    - 5.0
+    - 10.0
+    - 15.0
+    - 20.0
+    - 25.0
+    sim.friction:
+    - 0.3
+    - 0.5
+    - 0.8
+    controller.kind:
+    - hierarchical
+    - wbqp
+    - joint_pd
+  plot:
+    kind: region
+    x: terrain.slope_deg
+    y: sim.friction
+    facet: controller.kind
+    metrics:
+    - cone_max_measured

@@ -1,0 +1,209 @@
+name: compare_walk
+description: 'walking over random blocks: 5 terrain seeds x controller (paper, wbqp,
+  joint_pd), Fig. 9''s walk'
+scenario: walk
+figure: null
+duration: 15.0
+variant: null
+sim:
+  dt: 0.0005
+  friction: 0.8
+  noslip_iterations: 20
+  impratio: 10.0
+control:
+  dt: 0.0025
+terrain:
+  kind: blocks
+  slope_deg: 0.0
+  seed: 1
+  blocks:
+    count: 14
+    height:
+    - 0.02
+    - 0.05
+    size:
+    - 0.15
+    - 0.3
+    region:
+    - 0.5
+    - 1.4
+    - -0.4
+    - 0.4
+controller:
+  kind: hierarchical
+  mu: 0.6
+  friction_margin: 0.0
+  pyramid: inscribed
+  epsilon: 1.0e-10
+  tangential_weight: 0.0
+  slack_weight: 1000000.0
+  min_normal_force: 0.0
+  use_fext_hat: true
+  constrained_space: true
+  nullspace: consistent
+  contact_prediction: consistent
+  solver: daqp
+  fast: true
+  torso:
+    stiffness:
+    - 1500.0
+    - 1500.0
+    - 2000.0
+    - 400.0
+    - 400.0
+    - 300.0
+    damping:
+    - 150.0
+    - 150.0
+    - 180.0
+    - 40.0
+    - 40.0
+    - 30.0
+  swing:
+    stiffness:
+    - 800.0
+    - 800.0
+    - 800.0
+    damping:
+    - 40.0
+    - 40.0
+    - 40.0
+  gravity_comp:
+    start: 1.0
+    end: 1.0
+    t_start: 0.0
+    t_end: 0.0
+  model:
+    mass_scale: 1.0
+    com_offset:
+    - 0.0
+    - 0.0
+    - 0.0
+  estimator:
+    cutoff_hz: 30.0
+    use_acceleration: true
+  wbqp:
+    swing_weight: 1000.0
+    torso_weight: 1.0
+    acceleration_weight: 1.0e-06
+    force_weight: 1.0e-05
+    torque_weight: 1.0e-06
+  joint_pd:
+    ik_iterations: 20
+    ik_tolerance: 1.0e-06
+stance:
+  swing_leg: null
+  swing_lift:
+  - 0.0
+  - 0.0
+  - 0.1
+  swing_start: 1.0
+  swing_time: 1.0
+  torso_offset:
+  - 0.0
+  - 0.0
+  - 0.0
+  torso_shift: 1.0
+walk:
+  velocity:
+  - 0.05
+  - 0.0
+  sequence:
+  - LH
+  - LF
+  - RH
+  - RF
+  start: 0.5
+  shift_time: 0.6
+  swing_time: 0.6
+  load_time: 0.2
+  torso_shift: 1.0
+  apex_height: 0.08
+  touchdown_speed: 0.15
+  touchdown_threshold: 0.1
+  touchdown_tolerance: 0.01
+  search_depth: 0.1
+disturbances: []
+random_pushes:
+  seed: 0
+  count: 0
+  window:
+  - 1.0
+  - 5.0
+  duration:
+  - 0.3
+  - 0.6
+  force:
+  - 20.0
+  - 40.0
+  vertical: 0.0
+  targets:
+  - body: base
+    offset:
+    - 0.0
+    - 0.0
+    - 0.0
+expect:
+- metric: falls
+  variant: null
+  op: ==
+  value: 0.0
+  other: null
+  known_failure: null
+  description: the robot crosses the field without falling
+- metric: walk_distance
+  variant: null
+  op: '>'
+  value: 0.4
+  other: null
+  known_failure: null
+  description: it walks more than 0.4 m
+- metric: slipping_stance_phases
+  variant: null
+  op: ==
+  value: 0.0
+  other: null
+  known_failure: null
+  description: no stance foot slides more than 1 cm within a stance phase
+variants: {}
+ci:
+  duration: 1.5
+render:
+  enabled: false
+  times: []
+  width: 640
+  height: 480
+  camera:
+    distance: 1.9
+    azimuth: 135.0
+    elevation: -18.0
+    lookat:
+    - 0.0
+    - 0.0
+    - -0.22
+  video: none
+  fps: 20.0
+sweep:
+  grid:
+    terrain.seed:
+    - 1
+    - 2
+    - 3
+    - 4
+    - 5
+    controller.kind:
+    - hierarchical
+    - wbqp
+    - joint_pd
+  plot:
+    kind: bars
+    x: terrain.seed
+    y: null
+    facet: controller.kind
+    metrics:
+    - walk_distance
+    - falls
+    - slip_max
+    - slipping_stance_phases
+    - touchdowns.early
+    - touchdowns.none
