@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pidexp.bench import LOOP_PARTS, PARTS
 from pidexp.bench_qp import format_bench_qp
+from pidexp.tools.bench_loop import format_data_path
 
 
 def _loop_line(name: str, path: str, r: dict) -> str:
@@ -84,6 +85,7 @@ def format_bench(result: dict) -> str:
         for name, paths in result["loop"].items():
             for path, r in paths.items():
                 lines.append(_loop_line(name, path, r))
+        lines += format_data_path(result["data_path"])
         rpm = result["runs_per_minute"]
         for r in (rpm, rpm["walking"]):
             lines.append(f"runs per minute: {r['runs_per_minute']:.1f} ({r['experiment']})")

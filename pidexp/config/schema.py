@@ -37,6 +37,7 @@ from pidexp.fields import (
     _Problem,
 )
 from pidexp.gait.config import StanceConfig, WalkConfig
+from pidexp.log.config import LogConfig
 from pidexp.sim.config import (
     ControlConfig,
     Disturbance,
@@ -168,6 +169,7 @@ class ExperimentConfig(_Model):
     )
     ci: CIConfig = CIConfig()
     render: RenderConfig = RenderConfig()
+    log: LogConfig = LogConfig()
     sweep: SweepConfig = SweepConfig()
 
     @field_validator("name")
