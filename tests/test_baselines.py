@@ -31,7 +31,9 @@ from pidexp.control.interface import References
 from pidexp.control.registry import build_controller
 from pidexp.control.tasks import TaskReference
 from pidexp.model.robot import FEET, load_pinocchio
-from pidexp.orchestration.runner import Simulation
+from pidexp.log.csvfile import read_timeseries
+from pidexp.log.mcapread import read_mcap
+from pidexp.orchestration.runner import Simulation, run_variant
 
 GRAVITY = 9.81
 SETTLE = 0.1  # [s] as tests/test_physics.py
@@ -234,3 +236,29 @@ def test_output_is_what_the_layout_declares(kind):
     if kind == "wbqp":
         assert np.isnan(out.signal("contact_force")[FEET.index("LF")]).all()
         assert np.isfinite(out.signal("swing_acc_des")).all()
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_the_run_logs_what_the_kind_declares(kind, tmp_path):
+    """timeseries.csv keeps every documented column, NaN where the kind has no such
+    quantity (joint_pd: no predicted contact force, no F-hat); run.mcap's /controller
+    carries exactly the declared signals (docs/BASELINES.md, docs/LOGS.md)."""
+    cfg = load_config_dict({"duration": 0.3, "controller": {"kind": kind}}, "logged")
+    result = run_variant(cfg, tmp_path / kind)
+    assert result.status == "complete", result.metrics.get("reason")
+    df = read_timeseries(result.run_dir / "timeseries.csv")
+    predicted = df[[f"grf_pred_{leg}_{a}" for leg in FEET for a in "xyz"]
+                   + [f"cone_pred_{leg}" for leg in FEET]].to_numpy()
+    estimate = df[[f"fext_hat_{a}" for a in "xyz"]].to_numpy()
+    if kind == "wbqp":  # the QP's F on four stance feet, its estimate and residuals
+        assert np.isfinite(predicted).all() and np.isfinite(estimate).all()
+        assert (df["qp_status"] == "solved").all() and (df["qp_primal_residual"] < QP_TOL).all()
+    else:
+        assert np.isnan(predicted).all() and np.isnan(estimate).all()
+        assert (df["qp_status"] == "off").all() and (df["ik_error"] < 1e-3).all()
+    declared = {s.name for s in build_controller(cfg, load_pinocchio()).layout.signals}
+    messages = read_mcap(result.run_dir / "run.mcap")["/controller"]
+    fields = set().union(*(m.keys() for _, m in messages))
+    assert fields <= declared and {"tau_joints", "tau", "tick_us"} <= fields
+    if kind == "joint_pd":
+        assert not fields & {"contact_force", "fext_hat", "qp_status", "qp_primal_residual"}
