@@ -44,6 +44,10 @@ def test_a_run_not_ended_is_left_out_not_counted_as_a_fall():
     wbqp = {h.direction_deg: h for h in C.held_by_direction(
         C.ran([r for r in rows if "wbqp" in r["controller.kind"]]), "disturbances.0.force")}
     assert wbqp[90.0].held_up_to == 20.0 and wbqp[90.0].first_failure == "falls"
+    slid = {**_row("wbqp", [20.0, 0.0, 0.0], "complete", holds=False), "fall": 0,
+            "slip_max": 0.0047}
+    assert C.why_not(slid) == "a stance foot slides 4.7 mm"
+    assert C.why_not(_row("wbqp", [20.0, 0.0, 0.0], "failed")) == "the run failed"
 
 
 def test_the_report_reads_an_incomplete_study_from_its_runs_done(tmp_path):

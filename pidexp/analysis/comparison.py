@@ -69,6 +69,15 @@ def holds(row: dict[str, Any]) -> bool:
     return v in (True, "1", "True", 1)
 
 
+def why_not(row: dict[str, Any]) -> str:
+    """What kept a run from holding: it failed, fell, or a stance foot slid (how far)."""
+    if row.get("status") != "complete":
+        return "the run failed"
+    if number(row, "fall") > 0:
+        return "falls"
+    return f"a stance foot slides {_f(1e3 * number(row, 'slip_max'), 1)} mm"
+
+
 def kind_of(row: dict[str, Any]) -> str:
     return cell(row, KIND_KEY) or "hierarchical"
 
@@ -227,7 +236,8 @@ def read_pairs(rows: list[dict[str, Any]], metrics: tuple[str, ...], x: str) -> 
         for m in metrics[:2]:
             name, scale = shown(m)
             cells.append(f"{name} {_f(scale * number(top, m), 1)}")
-        parts.append(f"{label}: {', '.join(cells)}" + ("" if holds(top) else " (does not hold)"))
+        parts.append(f"{label}: {', '.join(cells)}" + ("" if holds(top) else
+                                                        f" (does not hold: {why_not(top)})"))
     top = max(_magnitude(cell(r, x)) for r in rows)
     text = _sentence(f"At the largest {x} (magnitude {_f(top)})", parts)
     groups = by_controller(rows)
