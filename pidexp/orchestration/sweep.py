@@ -25,9 +25,7 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import itertools
-import json
 import math
-import re
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any, NamedTuple, Optional
@@ -36,8 +34,6 @@ from pidexp.analysis import verdict as verdicts
 from pidexp.analysis.metrics import load_metrics
 from pidexp.config import (
     ExperimentConfig,
-    PolarGrid,
-    parse_yaml,
     apply_overrides,
     dump_config,
     load_config,
@@ -47,12 +43,18 @@ from pidexp.config import (
     run_identity,
     variant_configs,
 )
-
 from pidexp.errors import ConfigError, ExperimentError, RunInterrupted
 from pidexp.figures.sweep import plot_sweep
 from pidexp.io import write_csv_atomic, write_text_atomic
 from pidexp.orchestration import runner
 from pidexp.orchestration.executor import BACKENDS, execute_run, open_executor, run_metrics
+from pidexp.orchestration.grid import (
+    check_key,
+    grid_values,
+    parse_grid,
+    point_name,
+    value_text,
+)
 from pidexp.orchestration.identity import stale_reason
 from pidexp.orchestration.interrupt import catch_stop_signals
 from pidexp.orchestration.lock import lock_output
@@ -64,7 +66,6 @@ KEY_METRICS = (
 )
 HOLD_SLIP = 0.003  # [m] a run "holds" when it completes, does not fall and slides less
 SWEEP_CSV = "sweep.csv"
-MAX_NAME = 120  # characters of a point's folder name before it is shortened with a hash
 MAX_RUNS = 2000  # runs of one plan without --max-runs (the shipped studies have < 200)
 
 Progress = Callable[[int, int, int], None]
@@ -102,55 +103,6 @@ class SweepResult(NamedTuple):
 # ----------------------------------------------------------------------------- planning
 
 
-def parse_grid(items: Sequence[str]) -> dict[str, list]:
-    """``key=v1,v2,...`` options -> {key: [values]}; values are YAML (``[0,40,0],[40,0,0]``)."""
-    grid: dict[str, list] = {}
-    for item in items:
-        key, sep, text = item.partition("=")
-        key = key.strip()
-        if not sep or not key or not text.strip():
-            raise ConfigError(f"--grid {item!r}: expected dotted.key=value1,value2,...")
-        values = parse_yaml(f"[{text}]", f"--grid {key}")
-        if not values:
-            raise ConfigError(f"--grid {item!r}: no values")
-        if key in grid:
-            raise ConfigError(f"--grid {key}: given twice")
-        grid[key] = values
-    return grid
-
-
-def _grid_values(value: Any) -> list:
-    return value.values() if isinstance(value, PolarGrid) else list(value)
-
-
-def _value_text(value: Any) -> str:
-    """A grid value as the YAML (JSON) text of an override and of its sweep.csv cell."""
-    return json.dumps(value, separators=(",", ":"))
-
-
-def point_name(overrides: Sequence[tuple[str, Any]]) -> str:
-    """Folder name of a grid point: ``key-value`` pieces joined by ``__``, filesystem-safe."""
-    if not overrides:
-        return "base"
-    pieces = []
-    for key, value in overrides:
-        text = re.sub(r"[^A-Za-z0-9.+-]+", "_", _value_text(value)).strip("_") or "_"
-        pieces.append(f"{key}-{text}")
-    name = "__".join(pieces)
-    if len(name) > MAX_NAME:
-        digest = hashlib.sha1(name.encode()).hexdigest()[:10]
-        name = f"{name[:MAX_NAME - 11]}_{digest}"
-    return name
-
-
-def _check_key(key: str, values: list, data: dict) -> None:
-    """Refuse a key that is not in the schema (the message of apply_overrides, as --grid)."""
-    try:
-        apply_overrides(data, [f"{key}={_value_text(values[0])}"])
-    except ConfigError as exc:
-        raise ConfigError(str(exc).replace("--set ", "--grid ", 1)) from None
-
-
 def plan_sweep(
     config_path: str | Path,
     grid_items: Sequence[str] = (),
@@ -170,13 +122,13 @@ def plan_sweep(
     cfg = load_config(config_path, check_kinds=True)
     extra = parse_grid(grid_items)
     data = cfg.model_dump(mode="json")
-    grid = {k: _grid_values(v) for k, v in cfg.sweep.grid.items()}
+    grid = {k: grid_values(v) for k, v in cfg.sweep.grid.items()}
     for key, values in extra.items():
-        _check_key(key, values, data)
+        check_key(key, values, data)
         grid[key] = values
         data["sweep"]["grid"][key] = values
     for key, values in grid.items():
-        _check_key(key, values, data)
+        check_key(key, values, data)
     cfg = load_config_dict(data, source)
     base = cfg
     if variant is not None:
@@ -203,8 +155,8 @@ def plan_sweep(
         name = point_name(overrides)
         if name in points:
             name = f"{name}_{hashlib.sha1(repr(overrides).encode()).hexdigest()[:10]}"
-        label = ", ".join(f"{k}={_value_text(v)}" for k, v in overrides) or "base"
-        texts = [f"{k}={_value_text(v)}" for k, v in overrides]
+        label = ", ".join(f"{k}={value_text(v)}" for k, v in overrides) or "base"
+        texts = [f"{k}={value_text(v)}" for k, v in overrides]
         point_cfg = load_config_dict(apply_overrides(base_data, texts), f"{source} ({label})")
         new: list[SweepRun] = []
         for vname, vcfg in variant_configs(point_cfg, source).items():
@@ -255,7 +207,7 @@ def previous_state(run: SweepRun) -> str:
 def _row(plan: SweepPlan, run: SweepRun, metrics: dict, verdict_label: str) -> dict[str, Any]:
     row: dict[str, Any] = {"point": run.point, "variant": run.variant}
     for key, value in plan.points[run.point]:
-        row[key] = _value_text(value)
+        row[key] = value_text(value)
     status = metrics.get("status", "pending")
     row.update(status=status, verdict=verdict_label, wall_s=metrics.get("wall_s"))
     row["holds"] = None if status != "complete" else bool(
