@@ -216,10 +216,9 @@ def _row(plan: SweepPlan, run: SweepRun, metrics: dict, verdict_label: str) -> d
     )
     for key in KEY_METRICS:
         row[key] = metrics.get(key)
-    plot = plan.cfg.sweep.plot
-    for key in plot.metrics if plot is not None else ():  # what the plot draws, beside them
-        if key not in row:
-            row[key] = verdicts.lookup(metrics, key)
+    plot = plan.cfg.sweep.plot  # the metrics the study claims or plots, beyond the key ones
+    for key in [e.metric for e in plan.cfg.expect] + list(plot.metrics if plot else ()):
+        row.setdefault(key, verdicts.lookup(metrics, key))  # dotted: touchdowns.early
     row["reason"] = metrics.get("reason")
     return row
 

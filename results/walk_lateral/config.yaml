@@ -1,19 +1,19 @@
-name: fig11_slope_walk
-description: 'Fig. 11(b): static walk up the 15° slope'
+name: walk_lateral
+description: a static crawl walking sideways (left) at 0.04 m/s
 scenario: walk
-figure: fig11b
-duration: 14.0
-variant: shift_60
+figure: fig09
+duration: 20.0
+variant: null
 sim:
   dt: 0.0005
-  friction: 0.5
+  friction: 0.8
   noslip_iterations: 20
   impratio: 10.0
 control:
   dt: 0.0025
 terrain:
-  kind: slope
-  slope_deg: 15.0
+  kind: flat
+  slope_deg: 0.0
   seed: 0
   blocks:
     count: 20
@@ -29,7 +29,7 @@ terrain:
     - -0.6
     - 0.6
 controller:
-  mu: 0.45
+  mu: 0.6
   friction_margin: 0.0
   pyramid: inscribed
   epsilon: 1.0e-10
@@ -95,18 +95,23 @@ stance:
   torso_shift: 1.0
 walk:
   velocity:
-  - 0.02
   - 0.0
+  - 0.04
+  yaw_rate: 0.0
   sequence:
   - LH
   - LF
   - RH
   - RF
-  start: 1.5
-  shift_time: 1.2
-  swing_time: 0.8
-  load_time: 0.2
-  torso_shift: 0.6
+  start: 0.5
+  stride: 0.45
+  swing_acceleration: 6.0
+  sway_acceleration: 1.5
+  load_time: 0.1
+  support_margin: 0.05
+  knee_margin: 0.6
+  height: null
+  leash: 0.1
   apex_height: 0.08
   touchdown_speed: 0.15
   touchdown_threshold: 0.1
@@ -132,72 +137,55 @@ random_pushes:
     - 0.0
     - 0.0
     - 0.0
+    scale: 1.0
 expect:
 - metric: falls
-  variant: shift_60
+  variant: null
   op: ==
   value: 0.0
   other: null
   known_failure: null
-  description: the robot walks up the slope without falling
+  description: the robot walks sideways without falling
 - metric: walk_distance
-  variant: shift_60
-  op: '>'
-  value: 0.15
+  variant: null
+  op: '>='
+  value: 0.5
   other: null
   known_failure: null
-  description: 'it climbs more than 0.15 m (commanded: 0.02 m/s for 12.5 s = 0.25
-    m)'
-- metric: slip_max
-  variant: shift_60
-  op: <
-  value: 0.003
-  other: null
-  known_failure: null
-  description: no stance foot slides more than 3 mm (as in Fig. 11(a))
-- metric: cone_max_measured
-  variant: shift_60
-  op: <
-  value: 1.0
-  other: null
-  known_failure: null
-  description: the stance feet's measured contact forces stay inside their cones
-- metric: tau_max
-  variant: shift_60
-  op: <
-  value: 80.0
-  other: null
-  known_failure: null
-  description: no joint torque reaches ANYmal's 80 Nm actuator limit
-- metric: falls
-  variant: shift_100
+  description: it walks at least 0.5 m to its left in 20 s
+- metric: slipping_stance_phases
+  variant: null
   op: ==
   value: 0.0
   other: null
-  known_failure: 'the third shift (before RH lifts) moves the torso over the LF-RF-LH
-    triangle, to x = 0.15 m while the RH foot stands at x = -0.35 m and 0.13 m lower
-    on the slope: the RH leg stretches to its full length (hip to foot 0.60 m, knee
-    1.0 -> 0.19 rad at t = 6.73 s, straight at 6.78 s), passes through its singularity,
-    the feet slide (0.75 m) and the robot falls at t = 6.99 s (after the singularity
-    the run is chaotic: builds that agree to 1e-12 per tick fall 0.3 s apart). With
-    the torso 60 % of the way (shift_60) the leg keeps its reach'
-  description: 'torso over the triangle''s centroid: the robot walks up without falling'
+  known_failure: null
+  description: no stance phase slides more than 1 cm
+- metric: knee_min
+  variant: null
+  op: '>='
+  value: 0.5
+  other: null
+  known_failure: null
+  description: no knee within 0.5 rad of straight
 variants: {}
 ci:
   duration: 3.0
 render:
-  enabled: false
-  times: []
+  enabled: true
+  times:
+  - 5.0
+  - 12.0
+  - 19.5
   width: 640
   height: 480
   camera:
-    distance: 1.9
-    azimuth: 135.0
-    elevation: -18.0
+    distance: 2.2
+    azimuth: 200.0
+    elevation: -20.0
     lookat:
     - 0.0
     - 0.0
-    - -0.22
+    - -0.25
   video: none
   fps: 20.0
 sweep:
