@@ -3,7 +3,7 @@ description: 'walking over random blocks: 5 terrain seeds x controller (paper, w
   joint_pd), Fig. 9''s walk'
 scenario: walk
 figure: null
-duration: 15.0
+duration: 24.0
 variant: null
 sim:
   dt: 0.0005
@@ -17,18 +17,18 @@ terrain:
   slope_deg: 0.0
   seed: 1
   blocks:
-    count: 14
+    count: 20
     height:
     - 0.02
-    - 0.05
+    - 0.1
     size:
-    - 0.15
-    - 0.3
-    region:
-    - 0.5
-    - 1.4
-    - -0.4
+    - 0.2
     - 0.4
+    region:
+    - 0.65
+    - 3.2
+    - -0.45
+    - 0.45
 controller:
   kind: hierarchical
   mu: 0.6
@@ -106,23 +106,28 @@ stance:
   torso_shift: 1.0
 walk:
   velocity:
-  - 0.05
+  - 0.11
   - 0.0
+  yaw_rate: 0.0
   sequence:
   - LH
   - LF
   - RH
   - RF
   start: 0.5
-  shift_time: 0.6
-  swing_time: 0.6
-  load_time: 0.2
-  torso_shift: 1.0
-  apex_height: 0.08
+  stride: 0.45
+  swing_acceleration: 16.0
+  sway_acceleration: 1.5
+  load_time: 0.1
+  support_margin: 0.05
+  knee_margin: 0.6
+  height: null
+  leash: 0.1
+  apex_height: 0.14
   touchdown_speed: 0.15
   touchdown_threshold: 0.1
   touchdown_tolerance: 0.01
-  search_depth: 0.1
+  search_depth: 0.15
 disturbances: []
 random_pushes:
   seed: 0
@@ -143,6 +148,7 @@ random_pushes:
     - 0.0
     - 0.0
     - 0.0
+    scale: 1.0
 expect:
 - metric: falls
   variant: null
@@ -153,11 +159,11 @@ expect:
   description: the robot crosses the field without falling
 - metric: walk_distance
   variant: null
-  op: '>'
-  value: 0.4
+  op: '>='
+  value: 2.0
   other: null
   known_failure: null
-  description: it walks more than 0.4 m
+  description: it walks at least 2 m through the blocks
 - metric: slipping_stance_phases
   variant: null
   op: ==
@@ -183,6 +189,10 @@ render:
     - -0.22
   video: none
   fps: 20.0
+log:
+  tf_rate: 100.0
+  forces_rate: 25.0
+  robot_rate: 1.0
 sweep:
   grid:
     terrain.seed:
