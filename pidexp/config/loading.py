@@ -11,6 +11,7 @@ from typing import Any
 
 import yaml
 
+from pidexp.config.kinds import check_kind_keys
 from pidexp.config.overrides import apply_overrides
 from pidexp.config.parsing import _one_line, _validate, parse_yaml
 from pidexp.config.schema import _NAME, ExperimentConfig
@@ -37,10 +38,17 @@ def load_config_dict(data: Any, source: str, overrides: Iterable[str] = ()) -> E
     return cfg
 
 
-def load_config(path: str | Path, overrides: Iterable[str] = ()) -> ExperimentConfig:
-    """Read, override and validate one experiment YAML file (and the file it `extends`)."""
+def load_config(path: str | Path, overrides: Iterable[str] = (), check_kinds: bool = False
+                ) -> ExperimentConfig:
+    """Read, override and validate one experiment YAML file (and the file it `extends`).
+    `check_kinds` (the commands that start runs from a user's file): refuse controller keys
+    that mean nothing for a kind the file or the overrides name (`pidexp.config.kinds`)."""
     path = Path(path)
-    return load_config_dict(_read_extended(path, ()), str(path), overrides)
+    data = _read_extended(path, ())
+    overrides = list(overrides)
+    if check_kinds:
+        check_kind_keys(data, overrides, str(path))
+    return load_config_dict(data, str(path), overrides)
 
 
 def _read_yaml(path: Path) -> Any:

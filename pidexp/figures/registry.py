@@ -59,6 +59,9 @@ def plot_experiment(exp_dir: str | Path, cfg: Any, variant_dirs: dict[str, Path]
     """
     frames = {name: read_timeseries(Path(d)) for name, d in variant_dirs.items()}
     titles = {name: variant_title(name, verdict) for name in frames}
+    for name, d in variant_dirs.items():  # variants that are one run (pidexp.config.shared_runs)
+        if Path(d).name != name:
+            titles[name] += f" (the run of {Path(d).name}: the same for this controller)"
     draw = FIGURES.get(getattr(cfg, "figure", None) or "", FIGURES[DEFAULT_FIGURE])
     path = Path(exp_dir) / f"{cfg.name}.png"
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -67,6 +70,9 @@ def plot_experiment(exp_dir: str | Path, cfg: Any, variant_dirs: dict[str, Path]
         if getattr(cfg, "figure", None) in SNAPSHOT_FIGURES:
             add_snapshots(fig, variant_dirs)
         heading = cfg.name + (f" — {cfg.description}" if getattr(cfg, "description", "") else "")
+        kind = getattr(getattr(cfg, "controller", None), "kind", "hierarchical")
+        if kind != "hierarchical":  # a baseline run of a figure's config
+            heading = f"[controller: {kind}] " + heading
         fig.suptitle(heading, fontsize=12, fontweight="bold")
         fig.savefig(path, dpi=DPI)
         plt.close(fig)

@@ -12,7 +12,9 @@ A folder never mixes runs of two configs: before the first run starts, every res
 the rerun makes stale is removed (the verdict, the figure, the metrics.json of every
 variant about to run, and of every other variant whose folder is not a run of the new
 config, `pidexp.orchestration.identity`). With ``--variant`` the other variants that are
-still results of the new config are kept, and stay part of the experiment.
+still results of the new config are kept, and stay part of the experiment. Variants
+that differ only in keys that mean nothing for their controller are one run, in the
+folder of the first of them (`variant_folders`).
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ from pidexp.config import (
     parse_yaml,
     quick,
     restrict_variants,
+    shared_runs,
     variant_configs,
     with_duration,
 )
@@ -77,14 +80,16 @@ def plan_experiments(
     written.
 
     Returns one plan per config: ``exp_dir`` is ``out`` when given (one config only),
-    else ``results/<name>`` relative to the working directory.
+    else ``results/<name>`` relative to the working directory
+    (``results/baselines/<kind>/<name>`` for a baseline controller: the paper's results
+    stay where they are).
     """
     config_paths = list(config_paths)
     if out is not None and len(config_paths) != 1:
         raise ExperimentError(f"--out takes exactly one CONFIG, got {len(config_paths)}")
     plans = []
     for path in config_paths:
-        cfg = load_config(path, overrides)
+        cfg = load_config(path, overrides, check_kinds=True)
         only = None
         if variant is not None:
             restrict_variants(cfg, [variant])  # an unknown name: the error lists the names
@@ -93,8 +98,7 @@ def plan_experiments(
             cfg = quick(cfg)
         elif duration is not None:
             cfg = with_duration(cfg, duration)
-        plans.append(ExperimentPlan(cfg, out if out is not None else Path("results") / cfg.name,
-                                    only))
+        plans.append(ExperimentPlan(cfg, out if out is not None else default_folder(cfg), only))
     for path, plan in zip(config_paths, plans):
         for name, variant_cfg in variant_configs(plan.cfg, str(path)).items():
             if plan.only is not None and name not in plan.only:
@@ -114,6 +118,20 @@ def plan_experiments(
     return plans
 
 
+def default_folder(cfg: ExperimentConfig) -> Path:
+    """``results/<name>``, or ``results/baselines/<kind>/<name>`` for a baseline."""
+    kind = cfg.controller.kind
+    return Path("results") / cfg.name if kind == "hierarchical" else (
+        Path("results") / "baselines" / kind / cfg.name)
+
+
+def variant_folders(out_dir: Path, configs: dict[str, ExperimentConfig]) -> dict[str, Path]:
+    """The run folder of each variant: its own, or that of the variant whose run it shares
+    (`pidexp.config.shared_runs`: they differ only in keys that mean nothing for the kind)."""
+    shared = shared_runs(configs)
+    return {name: Path(out_dir) / shared[name] for name in configs}
+
+
 def run_experiment(
     cfg: ExperimentConfig,
     out_dir: str | Path,
@@ -130,13 +148,14 @@ def run_experiment(
     with lock_output(out_dir), catch_stop_signals() as stop:
         cfg, run_now = _start_experiment(cfg, out_dir, only)
         configs = variant_configs(cfg, cfg.name)
-        variant_dirs = {name: out_dir / name for name in configs if name not in run_now}
+        folders = variant_folders(out_dir, configs)
+        variant_dirs = {n: d for n, d in folders.items() if d.name not in run_now}
         for name in run_now:
             progress = None
             if progress_factory is not None:
                 progress = progress_factory(f"{cfg.name}/{name}", configs[name].duration)
-            variant_dirs[name] = out_dir / name
-            runner.run_variant(configs[name], variant_dirs[name], progress=progress)
+            variant_dirs.update({n: d for n, d in folders.items() if d.name == name})
+            runner.run_variant(configs[name], folders[name], progress=progress)
             if stop.requested:
                 break
         if stop.requested:
@@ -146,7 +165,7 @@ def run_experiment(
                 f"{_stopped_runs(variant_dirs, run_now)}; verdict {verdict_path}",
                 stop.signum,
             )
-        return finish_experiment(cfg, out_dir, {n: variant_dirs[n] for n in configs})
+        return finish_experiment(cfg, out_dir, {n: folders[n] for n in configs})
 
 
 def _start_experiment(
@@ -157,9 +176,13 @@ def _start_experiment(
     (out_dir / "verdict.json").unlink(missing_ok=True)
     (out_dir / f"{cfg.name}.png").unlink(missing_ok=True)
     configs = variant_configs(cfg, cfg.name)
-    run_now = [name for name in configs if only is None or name in only]
+    shared = shared_runs(configs)  # a variant that is another's run: not run, no folder
+    wanted = {shared[name] for name in configs if only is None or name in only}
+    run_now = [name for name in configs if name in wanted]
     kept = []
     for name, variant_cfg in configs.items():
+        if shared[name] != name:
+            continue
         run_dir = out_dir / name
         metrics_path = run_dir / "metrics.json"
         if name not in run_now and metrics_path.is_file():
@@ -168,7 +191,8 @@ def _start_experiment(
                 continue
         metrics_path.unlink(missing_ok=True)
     if only is not None and cfg.variants:
-        cfg = restrict_variants(cfg, [name for name in configs if name in run_now + kept])
+        cfg = restrict_variants(cfg, [name for name in configs
+                                      if shared[name] in run_now + kept])
     write_text_atomic(out_dir / "config.yaml", dump_config(cfg))
     return cfg, run_now
 
@@ -206,8 +230,8 @@ def finish_experiment(
 def _finish_in_worker(config_text: str, out_dir: str, variants: list[str]) -> tuple[Any, Any]:
     """`finish_experiment` in a pool worker, from the config's YAML text."""
     cfg = load_config_dict(parse_yaml(config_text, out_dir), out_dir)
-    dirs = {name: Path(out_dir) / name for name in variants}
-    return finish_experiment(cfg, Path(out_dir), dirs)
+    folders = variant_folders(Path(out_dir), variant_configs(cfg, out_dir))
+    return finish_experiment(cfg, Path(out_dir), {name: folders[name] for name in variants})
 
 
 def run_experiments(
@@ -239,7 +263,7 @@ def run_experiments(
             configs = variant_configs(cfg, cfg.name)
             experiments.append((cfg, out_dir))
             run_now.append(names)
-            variant_dirs.append({name: out_dir / name for name in configs})
+            variant_dirs.append(variant_folders(out_dir, configs))
             jobs += [(configs[name].duration, i, name, configs[name]) for name in names]
         jobs.sort(key=lambda job: -job[0])
         waiting = [len(names) for names in run_now]

@@ -9,7 +9,8 @@ a result of the experiment when
 1. its ``config.yaml``, read with today's schema, equals the experiment's resolution of
    that variant in every key the run depends on (keys added to the schema since, with
    their defaults, change nothing; `NOT_RUN` keys, which only name, describe or judge
-   the experiment, are not compared), and
+   the experiment, the variant's name and the controller keys that mean nothing for its
+   `controller.kind` are not compared), and
 2. its metrics.json's ``identity.config_sha256`` is that file's hash (the metrics were
    written by the run of that config, not left by an earlier one).
 
@@ -29,6 +30,7 @@ from pathlib import Path
 from typing import Any, Optional
 
 from pidexp.config import ExperimentConfig, load_config
+from pidexp.config.kinds import run_keys
 from pidexp.errors import ConfigError
 
 IDENTITY_KEY = "identity"
@@ -114,8 +116,10 @@ def stale_reason(
 
 
 def _run_keys(cfg: ExperimentConfig) -> dict[str, Any]:
-    data = cfg.model_dump(mode="json")
-    return {k: v for k, v in data.items() if k not in NOT_RUN}
+    """The keys a run depends on (`pidexp.config.kinds.run_keys`: neither the variant's
+    name nor controller keys that mean nothing for its kind, so that a variant that
+    shares another's run matches that run's folder)."""
+    return run_keys(cfg, NOT_RUN)
 
 
 def first_difference(a: Any, b: Any, path: str = "") -> Optional[tuple[str, Any, Any]]:

@@ -24,9 +24,7 @@ from __future__ import annotations
 
 import hashlib
 import itertools
-import json
 import math
-import re
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, NamedTuple, Optional
@@ -36,15 +34,13 @@ from pidexp.analysis import verdict as verdicts
 from pidexp.analysis.metrics import load_metrics
 from pidexp.config import (
     ExperimentConfig,
-    PolarGrid,
-    RangeGrid,
-    parse_yaml,
     apply_overrides,
     dump_config,
     load_config,
     load_config_dict,
     quick,
     restrict_variants,
+    run_identity,
     variant_configs,
     with_duration,
 )
@@ -54,6 +50,13 @@ from pidexp.figures.sweep import plot_sweep
 from pidexp.io import write_csv_atomic, write_text_atomic
 from pidexp.orchestration import runner
 from pidexp.orchestration.executor import BACKENDS, execute_run, open_executor, run_metrics
+from pidexp.orchestration.grid import (
+    check_key,
+    grid_values,
+    parse_grid,
+    point_name,
+    value_text,
+)
 from pidexp.orchestration.identity import stale_reason
 from pidexp.orchestration.interrupt import catch_stop_signals
 from pidexp.orchestration.lock import lock_output
@@ -65,7 +68,6 @@ KEY_METRICS = (
 )
 HOLD_SLIP = 0.003  # [m] a run "holds" when it completes, does not fall and slides less
 SWEEP_CSV = "sweep.csv"
-MAX_NAME = 120  # characters of a point's folder name before it is shortened with a hash
 MAX_RUNS = 2000  # runs of one plan without --max-runs (the shipped studies have < 200)
 
 Progress = Callable[[int, int, int], None]
@@ -77,6 +79,9 @@ class SweepRun(NamedTuple):
     variant: str
     cfg: ExperimentConfig  # fully resolved config of the run
     run_dir: Path
+    # the index in `SweepPlan.runs` of the run this one is (a variant of the same point that
+    # differs only in keys that mean nothing for its controller): not run, no row of its own
+    same_as: Optional[int] = None
 
 
 class SweepPlan(NamedTuple):
@@ -101,55 +106,6 @@ class SweepResult(NamedTuple):
 # ----------------------------------------------------------------------------- planning
 
 
-def parse_grid(items: Sequence[str]) -> dict[str, list]:
-    """``key=v1,v2,...`` options -> {key: [values]}; values are YAML (``[0,40,0],[40,0,0]``)."""
-    grid: dict[str, list] = {}
-    for item in items:
-        key, sep, text = item.partition("=")
-        key = key.strip()
-        if not sep or not key or not text.strip():
-            raise ConfigError(f"--grid {item!r}: expected dotted.key=value1,value2,...")
-        values = parse_yaml(f"[{text}]", f"--grid {key}")
-        if not values:
-            raise ConfigError(f"--grid {item!r}: no values")
-        if key in grid:
-            raise ConfigError(f"--grid {key}: given twice")
-        grid[key] = values
-    return grid
-
-
-def _grid_values(value: Any) -> list:
-    return value.values() if isinstance(value, (PolarGrid, RangeGrid)) else list(value)
-
-
-def _value_text(value: Any) -> str:
-    """A grid value as the YAML (JSON) text of an override and of its sweep.csv cell."""
-    return json.dumps(value, separators=(",", ":"))
-
-
-def point_name(overrides: Sequence[tuple[str, Any]]) -> str:
-    """Folder name of a grid point: ``key-value`` pieces joined by ``__``, filesystem-safe."""
-    if not overrides:
-        return "base"
-    pieces = []
-    for key, value in overrides:
-        text = re.sub(r"[^A-Za-z0-9.+-]+", "_", _value_text(value)).strip("_") or "_"
-        pieces.append(f"{key}-{text}")
-    name = "__".join(pieces)
-    if len(name) > MAX_NAME:
-        digest = hashlib.sha1(name.encode()).hexdigest()[:10]
-        name = f"{name[:MAX_NAME - 11]}_{digest}"
-    return name
-
-
-def _check_key(key: str, values: list, data: dict) -> None:
-    """Refuse a key that is not in the schema (the message of apply_overrides, as --grid)."""
-    try:
-        apply_overrides(data, [f"{key}={_value_text(values[0])}"])
-    except ConfigError as exc:
-        raise ConfigError(str(exc).replace("--set ", "--grid ", 1)) from None
-
-
 def plan_sweep(
     config_path: str | Path,
     grid_items: Sequence[str] = (),
@@ -172,16 +128,16 @@ def plan_sweep(
     source = str(config_path)
     if short and duration is not None:
         raise ConfigError("--quick and --duration exclude each other")
-    cfg = load_config(config_path, overrides)
+    cfg = load_config(config_path, overrides, check_kinds=True)
     extra = parse_grid(grid_items)
     data = cfg.model_dump(mode="json")
-    grid = {k: _grid_values(v) for k, v in cfg.sweep.grid.items()}
+    grid = {k: grid_values(v) for k, v in cfg.sweep.grid.items()}
     for key, values in extra.items():
-        _check_key(key, values, data)
+        check_key(key, values, data)
         grid[key] = values
         data["sweep"]["grid"][key] = values
     for key, values in grid.items():
-        _check_key(key, values, data)
+        check_key(key, values, data)
     cfg = load_config_dict(data, source)
     base = cfg
     if variant is not None:
@@ -213,7 +169,7 @@ def plan_sweep(
         name = point_name(overrides)
         if name in {spec.name for spec in specs}:
             name = f"{name}_{hashlib.sha1(repr(overrides).encode()).hexdigest()[:10]}"
-        specs.append(PointSpec(name, overrides, [f"{k}={_value_text(v)}" for k, v in overrides]))
+        specs.append(PointSpec(name, overrides, [f"{k}={value_text(v)}" for k, v in overrides]))
     return add_points(plan, specs)
 
 
@@ -233,19 +189,34 @@ def add_points(plan: SweepPlan, specs: Sequence[PointSpec]) -> SweepPlan:
     """The plan with these points (and their runs) added; points it has are kept as they are.
     Every new run is validated before anything is written."""
     points, point_configs, runs = dict(plan.points), dict(plan.point_configs), list(plan.runs)
+    seen = {run_identity(r.cfg): (r.point, i) for i, r in enumerate(runs) if r.same_as is None}
     for spec in specs:
         if spec.name in points:
             continue
-        label = ", ".join(f"{k}={_value_text(v)}" for k, v in spec.columns) or "base"
+        label = ", ".join(f"{k}={value_text(v)}" for k, v in spec.columns) or "base"
         point_cfg = load_config_dict(apply_overrides(plan.base, spec.overrides),
                                      f"{plan.source} ({label})")
-        points[spec.name], point_configs[spec.name] = spec.columns, point_cfg
+        new: list[SweepRun] = []
         for vname, vcfg in variant_configs(point_cfg, plan.source).items():
+            # keys that mean nothing for the run's controller: a point that repeats runs
+            # planned is left out, a variant that repeats its point's run shares it
+            identity = run_identity(vcfg)
+            if identity in seen:
+                point, j = seen[identity]
+                if point == spec.name:
+                    new.append(SweepRun(spec.name, vname, vcfg, runs[j].run_dir
+                                        if j < len(runs) else new[j - len(runs)].run_dir,
+                                        same_as=j))
+                continue
+            seen[identity] = spec.name, len(runs) + len(new)
             try:
                 runner.check_runnable(vcfg)
             except ExperimentError as exc:
                 raise ExperimentError(f"{plan.source} ({label}): {exc}") from None
-            runs.append(SweepRun(spec.name, vname, vcfg, plan.out_dir / spec.name / vname))
+            new.append(SweepRun(spec.name, vname, vcfg, plan.out_dir / spec.name / vname))
+        if new:
+            points[spec.name], point_configs[spec.name] = spec.columns, point_cfg
+            runs += new
     return plan._replace(points=points, point_configs=point_configs, runs=runs)
 
 
@@ -275,7 +246,7 @@ def previous_state(run: SweepRun) -> str:
 def _row(plan: SweepPlan, run: SweepRun, metrics: dict, verdict_label: str,
          claims: dict[str, Any]) -> dict[str, Any]:
     row: dict[str, Any] = {"point": run.point, "variant": run.variant}
-    row.update((key, _value_text(value)) for key, value in plan.points[run.point])
+    row.update((key, value_text(value)) for key, value in plan.points[run.point])
     status = metrics.get("status", "pending")
     row.update(status=status, verdict=verdict_label, **claims, wall_s=metrics.get("wall_s"))
     row["holds"] = None if status != "complete" else bool(
@@ -284,7 +255,7 @@ def _row(plan: SweepPlan, run: SweepRun, metrics: dict, verdict_label: str,
     row.update((key, metrics.get(key)) for key in KEY_METRICS)
     plot = plan.cfg.sweep.plot  # the metrics the study claims or plots, beyond the key ones
     for key in [e.metric for e in plan.cfg.expect] + list(plot.metrics if plot else ()):
-        row.setdefault(key, metrics.get(key))
+        row.setdefault(key, verdicts.lookup(metrics, key))  # dotted: touchdowns.early
     row["reason"] = metrics.get("reason")
     return row
 
@@ -317,12 +288,14 @@ def run_sweep(
         metrics: dict[int, dict] = {}
         todo: list[int] = []
         for i, run in enumerate(plan.runs):
+            if run.same_as is not None:  # its metrics are those of the run it is
+                continue
             state = previous_state(run)
             if state == "complete" or (state == "failed" and not retry_failed):
                 metrics[i] = load_metrics(run.run_dir)
             else:
                 todo.append(i)
-        skipped = len(plan.runs) - len(todo)
+        skipped = sum(run.same_as is None for run in plan.runs) - len(todo)
         csv_path = out / SWEEP_CSV
         (out / f"{plan.cfg.name}.png").unlink(missing_ok=True)
         for i in todo:  # before the first run starts: no stale result outlives a kill
@@ -385,6 +358,8 @@ def _rows(plan: SweepPlan, metrics: dict[int, dict], verdicts: Any,
           judged: dict[str, tuple[str, dict[str, Any]]]) -> list[dict[str, Any]]:
     """One row per run; a point whose runs all finished gets its verdict (and verdict.json),
     once: `judged` (point -> label, claim columns) keeps them between calls of one sweep."""
+    metrics = {**metrics, **{i: metrics[r.same_as] for i, r in enumerate(plan.runs)
+                             if r.same_as is not None and r.same_as in metrics}}
     runs_of: dict[str, list[int]] = {}
     for i, r in enumerate(plan.runs):
         runs_of.setdefault(r.point, []).append(i)
@@ -397,4 +372,4 @@ def _rows(plan: SweepPlan, metrics: dict[int, dict], verdicts: Any,
             judged[name] = result.label, result.claim_columns()
     pending = ("", {"claims": None, "claims_failed": None, "claims_missing": None})
     return [_row(plan, run, metrics.get(i, {"status": "pending"}), *judged.get(run.point, pending))
-            for i, run in enumerate(plan.runs)]
+            for i, run in enumerate(plan.runs) if run.same_as is None]
