@@ -123,7 +123,7 @@ class RunLog:
     def record(self, t, q, v, foot_pos, foot_vel, contacts, ref, wrench, pushes, values,
                scenario_row=None) -> None:
         """Copy one tick into the log (vectors in their declared shapes; `contacts`:
-        FEET -> pidexp.sim.world.FootContact; `values`: the controller's declared
+        pidexp.sim.world.FootContacts; `values`: the controller's declared
         signals, flat)."""
         at = self._at
         row = self.log.next_row()
@@ -132,11 +132,9 @@ class RunLog:
         row[at["state", "v"]] = v
         row[at["feet", "pos"]] = foot_pos.ravel()
         row[at["feet", "vel"]] = foot_vel.ravel()
-        measured = [contacts[leg] for leg in FEET]
-        row[at["contact", "in_contact"]] = [c.in_contact for c in measured]
-        row[at["contact", "grf"]] = np.concatenate([c.force for c in measured])
-        row[at["contact", "cone"]] = [c.cone_usage if c.in_contact else np.nan
-                                      for c in measured]
+        row[at["contact", "in_contact"]] = contacts.in_contact
+        row[at["contact", "grf"]] = contacts.force.ravel()
+        row[at["contact", "cone"]] = contacts.cone  # NaN without contact
         row[at["reference", "torso_pos"]] = ref.torso.pos[0]
         if ref.swing_leg is not None:
             row[at["reference", "swing_leg"]] = self._swing_code[ref.swing_leg]

@@ -10,6 +10,7 @@ So v_mj = T v_pin with T = blockdiag(R, I_3, Perm), R the base orientation.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import mujoco
@@ -96,6 +97,15 @@ def quat_wxyz_to_matrix(quat: np.ndarray) -> np.ndarray:
     mat = np.empty(9)
     mujoco.mju_quat2Mat(mat, np.asarray(quat, dtype=float))
     return mat.reshape(3, 3)
+
+
+def roll_pitch_of_quat_xyzw(x: float, y: float, z: float, w: float) -> tuple[float, float]:
+    """Roll and pitch [rad] of a unit pinocchio (x, y, z, w) quaternion, read off its
+    rotation matrix R as pinocchio.rpy.matrixToRpy reads them: atan2(R21, R22) and
+    atan2(-R20, |(R00, R10)|) (scalar math: the fall check's per-tick call)."""
+    r00, r10 = 1 - 2 * (y * y + z * z), 2 * (x * y + z * w)
+    r20, r21, r22 = 2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)
+    return math.atan2(r21, r22), math.atan2(-r20, math.hypot(r00, r10))
 
 
 def rpy_of_quat_xyzw(quat: np.ndarray) -> np.ndarray:

@@ -42,8 +42,8 @@ from pidexp.scenarios import get_scenario, scenario_metrics
 from pidexp.sim.mjwarnings import mujoco_messages
 from pidexp.sim.pushes import all_disturbances
 from pidexp.sim.terrain import Terrain
-from pidexp.sim.world import FootContact, Push, World
-from pidexp.model.state import rpy_of_quat_xyzw
+from pidexp.sim.world import FootContacts, Push, World
+from pidexp.model.state import roll_pitch_of_quat_xyzw
 
 # [m/s or rad/s] a generalised velocity beyond this is numerical divergence. Legs that
 # whip past the actuators' 15 rad/s are physics (a robot losing its footing), not divergence:
@@ -167,11 +167,11 @@ class Simulation:
         self.output = LegacyOutput(self.robot.model.nv)  # the controller's declared signals
         self.substeps = int(round(cfg.control.dt / cfg.sim.dt))
         self.ticks = int(round(cfg.duration / cfg.control.dt))
-        self._q0_rpy = rpy_of_quat_xyzw(self.scenario.q0[3:7])  # the fall check's reference
+        self._q0_tilt = roll_pitch_of_quat_xyzw(*self.scenario.q0[3:7].tolist())  # the fall check's reference
         self.timing = LoopTiming()
         self.world.reset(*self.scenario.initial_state())
 
-    def tick(self) -> tuple[float, References, ControlOutput, dict[str, FootContact], np.ndarray]:
+    def tick(self) -> tuple[float, References, ControlOutput, FootContacts, np.ndarray]:
         """One control tick: control at t, then physics to t + control.dt."""
         clock, timing = time.perf_counter, self.timing
         t = self.world.time
@@ -182,12 +182,12 @@ class Simulation:
         ref = self.scenario.references(t, q, v)
         out = self.controller.step(q, v, ref)
         t1 = clock()
-        wrench = self.world.applied_wrench(self.pushes, t)
         self.world.step(out.tau_joints, self.substeps, self.pushes)
         t2 = clock()
         self.check_state()
         t3 = clock()
         contacts = self.world.foot_contacts()
+        wrench = self.world.applied_wrench(self.pushes, t)
         timing.controller += t1 - t0
         timing.physics += t2 - t1
         timing.logging += clock() - t3
@@ -210,10 +210,11 @@ class Simulation:
 
     def fallen(self) -> bool:
         q, _ = self.world.peek_state()
-        ground = self.terrain.height(q[0], q[1])
-        roll, pitch, _ = rpy_of_quat_xyzw(q[3:7]) - self._q0_rpy
-        tilt = math.degrees(max(abs(roll), abs(pitch)))
-        return q[2] - ground < FALL_HEIGHT or tilt > FALL_TILT_DEG
+        x, y, z, *quat = q[:7].tolist()
+        roll, pitch = roll_pitch_of_quat_xyzw(*quat)
+        roll0, pitch0 = self._q0_tilt
+        tilt = math.degrees(max(abs(roll - roll0), abs(pitch - pitch0)))
+        return z - self.terrain.height(x, y) < FALL_HEIGHT or tilt > FALL_TILT_DEG
 
 
 def check_runnable(cfg: ExperimentConfig) -> None:

@@ -7,6 +7,7 @@ steps of one control tick, pushes applied as body wrenches at a point.
 
 from __future__ import annotations
 
+from collections.abc import Iterator, Mapping
 from typing import NamedTuple
 
 import mujoco
@@ -41,6 +42,35 @@ class FootContact(NamedTuple):
     cone_usage: float  # |f_t| / (mu f_n), nan when not in contact
 
 
+class FootContacts(Mapping):
+    """MuJoCo's contacts at the four feet as arrays (rows in `FEET` order); also a
+    mapping leg -> `FootContact`."""
+
+    def __init__(self, in_contact: np.ndarray, force: np.ndarray, frame: np.ndarray,
+                 cone: np.ndarray):
+        self.in_contact = in_contact  # (4,) bool
+        self.force = force  # (4, 3) [N], world, on the robot (zero without contact)
+        self.frame = frame  # (4, 3, 3) rows t1, t2, n (identity without contact)
+        self.cone = cone  # (4,) |f_t| / (mu f_n) (nan without contact, inf for f_n <= 0)
+
+    @classmethod
+    def none(cls) -> FootContacts:
+        return cls(*(a.copy() for a in _NO_CONTACT))
+
+    def __getitem__(self, leg: str) -> FootContact:
+        k = FEET.index(leg)
+        return FootContact(bool(self.in_contact[k]), self.force[k], self.frame[k],
+                           float(self.cone[k]))
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(FEET)
+
+    def __len__(self) -> int:
+        return len(FEET)
+
+
+_NO_CONTACT = (np.zeros(len(FEET), dtype=bool), np.zeros((len(FEET), 3)),
+               np.tile(np.eye(3), (len(FEET), 1, 1)), np.full(len(FEET), np.nan))
 _FRAME_ROWS = np.array([1, 2, 0])  # a foot's frame from MuJoCo's contact frame (n, t1, t2)
 # A contact's row factors (sign, 1, sign) as sign * _SIGNED + _UNSIGNED, exactly: the foot's
 # rows t1 and n flip when it is geom1 (its normal points from the foot into the ground).
@@ -62,6 +92,7 @@ class World:
         spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
+        self.dt = float(self.model.opt.timestep)  # [s] (model.opt builds a struct per access)
         self.warnings = WarningCounters(self.data, sim_cfg.dt)  # checked after every step
         self.terrain = terrain
         self.friction = sim_cfg.friction
@@ -135,7 +166,9 @@ class World:
     def _push_within(self, pushes: list[Push], n_steps: int) -> bool:
         """Whether a push may act during the next n_steps physics steps (one step of
         margin either side, so float rounding of the step times cannot hide one)."""
-        dt = self.model.opt.timestep
+        if not pushes:
+            return False
+        dt = self.dt
         t0 = self.data.time - dt
         t1 = self.data.time + (n_steps + 1) * dt
         return any(p.start <= t1 and p.start + p.duration > t0 for p in pushes)
@@ -175,8 +208,8 @@ class World:
             )
         return bid
 
-    def foot_contacts(self) -> dict[str, FootContact]:
-        """Measured contact force at each foot (summed over its contacts).
+    def foot_contacts(self) -> FootContacts:
+        """Measured contact force at each foot (summed over its contacts), as arrays.
 
         Only the foot contacts are visited (found from MuJoCo's contact geom array,
         not one Python object per contact), and their arithmetic is done for all of them
@@ -187,8 +220,9 @@ class World:
         data, model = self.data, self.model
         contact = data.contact
         found = self._foot_contact_list(contact.geom)
+        out = FootContacts.none()
         if not found:
-            return {leg: FootContact(False, np.zeros(3), np.eye(3), float("nan")) for leg in FEET}
+            return out
         n = len(found)
         index = [i for i, _, _ in found]
         legs = [leg for _, leg, _ in found]
@@ -206,7 +240,7 @@ class World:
         if len(first) == n and not any(flipped):  # each foot once, as geom2: the common case
             force = f + 0.0  # the sum from zero
             axes = frames[:, _FRAME_ROWS]  # rows t1, t2, n
-            row = first
+            feet = [FEET.index(leg) for leg in legs]
         else:
             signs = np.array([sign for _, _, sign in found])
             signed = signs[:, None] * f  # sign * f is f or -f exactly
@@ -216,20 +250,15 @@ class World:
             force = force[order]
             factors = signs[order][:, None, None] * _SIGNED + _UNSIGNED  # (sign, 1, sign)
             axes = frames[order][:, _FRAME_ROWS] * factors
-            row = {leg: order.index(k) for leg, k in first.items()}
-        in_frame = axes @ force[:, :, None]  # the force in each foot's frame
-        hypot = np.hypot(in_frame[:, 0, 0], in_frame[:, 1, 0]).tolist()
-        normal = in_frame[:, 2, 0].tolist()
-        friction = self.friction
-        out = {}
-        for leg in FEET:
-            k = row.get(leg)
-            if k is None:
-                out[leg] = FootContact(False, np.zeros(3), np.eye(3), float("nan"))
-                continue
-            fz = normal[k]
-            usage = hypot[k] / (friction * fz) if fz > 1e-9 else float("inf")
-            out[leg] = FootContact(True, force[k], axes[k], usage)
+            feet = [FEET.index(legs[k]) for k in order]
+        in_frame = (axes @ force[:, :, None])[:, :, 0]  # the force in each foot's frame
+        fz = in_frame[:, 2]
+        usage = np.divide(np.hypot(in_frame[:, 0], in_frame[:, 1]), self.friction * fz,
+                          out=np.full(len(fz), np.inf), where=fz > 1e-9)
+        out.in_contact[feet] = True
+        out.force[feet] = force
+        out.frame[feet] = axes
+        out.cone[feet] = usage
         return out
 
     def _foot_contact_list(self, geom: np.ndarray) -> list[tuple[int, str, float]]:
