@@ -69,8 +69,8 @@ class RunFiles:
         numbers = [k for k in self.scenario_keys if k not in self.text_keys]
         groups = run_groups(sim.joint_names, sim.push_bodies, self.controller_signals,
                             numbers)
-        self.log = RunLog(groups, sim.cfg.controller.mu, sinks=[self._write_block],
-                          text_columns=self.text_keys)
+        self.log = RunLog(groups, sim.cfg.controller.mu, sim.world.friction,
+                          sinks=[self._write_block], text_columns=self.text_keys)
         self.mcap.add_layout(TOPIC_TICK, tick_layout(self.log, self.scenario_keys,
                                                      self.text_keys))
         self.mcap.add_layout(TOPIC_CONTROLLER, controller_layout(self.log))

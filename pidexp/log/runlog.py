@@ -20,6 +20,7 @@ import numpy as np
 from pidexp.control.contact_qp import contact_frame, cone_usages
 from pidexp.log.columns import Group, Signal, TickLog, flag
 from pidexp.model.robot import FEET
+from pidexp.sim.world import cone_usages_of
 
 NO_SWING = "none"  # the swing_leg label without a swing foot
 SWING_LABELS = (NO_SWING, *FEET)
@@ -48,7 +49,10 @@ def run_groups(joint_names: Sequence[str], push_bodies: Sequence[str], controlle
             flag("in_contact", "MuJoCo reports a contact at the foot after the tick's steps",
                  (nf,)),
             Signal("grf", (nf, 3), "N", "measured contact force on the foot, world"),
-            Signal("cone", (nf,), "", "measured friction-cone usage |f_t| / (mu f_n)"),
+            Signal("frame", (nf, 3, 3), "", "the contact frame at each foot, rows t1, t2, n "
+                   "(the first of its contacts; identity without contact)"),
+            Signal("cone", (nf,), "", "measured friction-cone usage |f_t| / (mu f_n) "
+                   "(from grf and frame, a block at a time)"),
         )),
         Group("reference", (
             Signal("torso_pos", (3,), "m", "torso position reference"),
@@ -95,10 +99,11 @@ def rpy_of_quaternions(quat_xyzw: np.ndarray) -> np.ndarray:
 class RunLog:
     """The run's tick log with the producers' places in a row precomputed."""
 
-    def __init__(self, groups: Sequence[Group], mu: float, sinks: Sequence[Callable] = (),
-                 text_columns: Sequence[str] = ()):
+    def __init__(self, groups: Sequence[Group], mu: float, friction: float,
+                 sinks: Sequence[Callable] = (), text_columns: Sequence[str] = ()):
         self.log = TickLog(groups, sinks=[self._write_block])
         self.mu = mu  # the QP's friction coefficient (predicted cone usage)
+        self.friction = friction  # the world's (measured cone usage)
         self.sinks = list(sinks)
         self.text_columns = tuple(text_columns)  # the scenario's text tick columns
         self._texts: dict[str, list] = {name: [] for name in self.text_columns}
@@ -134,7 +139,7 @@ class RunLog:
         row[at["feet", "vel"]] = foot_vel.ravel()
         row[at["contact", "in_contact"]] = contacts.in_contact
         row[at["contact", "grf"]] = contacts.force.ravel()
-        row[at["contact", "cone"]] = contacts.cone  # NaN without contact
+        row[at["contact", "frame"]] = contacts.frame.ravel()
         row[at["reference", "torso_pos"]] = ref.torso.pos[0]
         if ref.swing_leg is not None:
             row[at["reference", "swing_leg"]] = self._swing_code[ref.swing_leg]
@@ -166,6 +171,7 @@ class RunLog:
         self.log.flush()
 
     def _write_block(self, rows: np.ndarray, first: int) -> None:
+        measured_cone_usages(self.log, rows, self.friction)
         texts = {name: self._texts[name] for name in self.text_columns}
         for name in self.text_columns:
             self._all_texts[name] += texts[name]
@@ -186,6 +192,15 @@ class RunLog:
         if len(self._derived) > 1:
             self._derived = [Derived(*(np.concatenate(parts) for parts in zip(*self._derived)))]
         return rows, self._derived[0], dict(self._all_texts)
+
+
+def measured_cone_usages(log: TickLog, rows: np.ndarray, friction: float) -> None:
+    """Fill the block's measured cone usages (`contact.cone`, NaN without contact) from
+    its measured forces and contact frames (`pidexp.sim.world.cone_usages_of`)."""
+    usage = cone_usages_of(log.view(rows, "contact", "grf"), log.view(rows, "contact", "frame"),
+                           friction)
+    in_contact = log.view(rows, "contact", "in_contact") > 0.5
+    rows[:, log.slot("contact", "cone").columns] = np.where(in_contact, usage, np.nan)
 
 
 def derive(log: TickLog, rows: np.ndarray, mu: float) -> Derived:

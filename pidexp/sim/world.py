@@ -42,20 +42,35 @@ class FootContact(NamedTuple):
     cone_usage: float  # |f_t| / (mu f_n), nan when not in contact
 
 
+def cone_usages_of(force: np.ndarray, frame: np.ndarray, friction: float) -> np.ndarray:
+    """Friction-cone usage |f_t| / (mu f_n) of measured contact forces (..., 3) [N] in
+    their feet's frames (..., 3, 3) (rows t1, t2, n); inf where f_n <= 1e-9 N."""
+    in_frame = (frame @ force[..., None])[..., 0]  # the force in each foot's frame
+    fz = in_frame[..., 2]
+    return np.divide(np.hypot(in_frame[..., 0], in_frame[..., 1]), friction * fz,
+                     out=np.full(fz.shape, np.inf), where=fz > 1e-9)
+
+
 class FootContacts(Mapping):
     """MuJoCo's contacts at the four feet as arrays (rows in `FEET` order); also a
-    mapping leg -> `FootContact`."""
+    mapping leg -> `FootContact`. The cone usages are computed when first read (the
+    tick log computes them for a whole block at once, `cone_usages_of`)."""
 
     def __init__(self, in_contact: np.ndarray, force: np.ndarray, frame: np.ndarray,
-                 cone: np.ndarray):
+                 friction: float):
         self.in_contact = in_contact  # (4,) bool
         self.force = force  # (4, 3) [N], world, on the robot (zero without contact)
         self.frame = frame  # (4, 3, 3) rows t1, t2, n (identity without contact)
-        self.cone = cone  # (4,) |f_t| / (mu f_n) (nan without contact, inf for f_n <= 0)
+        self.friction = friction
+        self._cone: np.ndarray | None = None
 
-    @classmethod
-    def none(cls) -> FootContacts:
-        return cls(*(a.copy() for a in _NO_CONTACT))
+    @property
+    def cone(self) -> np.ndarray:
+        """(4,) |f_t| / (mu f_n) (nan without contact, inf for f_n <= 1e-9 N)."""
+        if self._cone is None:
+            usage = cone_usages_of(self.force, self.frame, self.friction)
+            self._cone = np.where(self.in_contact, usage, np.nan)
+        return self._cone
 
     def __getitem__(self, leg: str) -> FootContact:
         k = FEET.index(leg)
@@ -70,7 +85,8 @@ class FootContacts(Mapping):
 
 
 _NO_CONTACT = (np.zeros(len(FEET), dtype=bool), np.zeros((len(FEET), 3)),
-               np.tile(np.eye(3), (len(FEET), 1, 1)), np.full(len(FEET), np.nan))
+               np.tile(np.eye(3), (len(FEET), 1, 1)))
+_ALL_FEET = list(range(len(FEET)))
 _FRAME_ROWS = np.array([1, 2, 0])  # a foot's frame from MuJoCo's contact frame (n, t1, t2)
 # A contact's row factors (sign, 1, sign) as sign * _SIGNED + _UNSIGNED, exactly: the foot's
 # rows t1 and n flip when it is geom1 (its normal points from the foot into the ground).
@@ -216,13 +232,12 @@ class World:
         at once by numpy with the operations of the contact-by-contact form, which give
         the same bits (a stack of 3 x 3 products is the products one by one): world
         force R^T f of each contact, a foot's sum from zero in contact order, its first
-        contact's frame, the force in that frame and the cone usage."""
+        contact's frame (the force in that frame and the cone usage: `FootContacts.cone`)."""
         data, model = self.data, self.model
         contact = data.contact
         found = self._foot_contact_list(contact.geom)
-        out = FootContacts.none()
         if not found:
-            return out
+            return FootContacts(*(a.copy() for a in _NO_CONTACT), self.friction)
         n = len(found)
         index = [i for i, _, _ in found]
         legs = [leg for _, leg, _ in found]
@@ -251,14 +266,12 @@ class World:
             factors = signs[order][:, None, None] * _SIGNED + _UNSIGNED  # (sign, 1, sign)
             axes = frames[order][:, _FRAME_ROWS] * factors
             feet = [FEET.index(legs[k]) for k in order]
-        in_frame = (axes @ force[:, :, None])[:, :, 0]  # the force in each foot's frame
-        fz = in_frame[:, 2]
-        usage = np.divide(np.hypot(in_frame[:, 0], in_frame[:, 1]), self.friction * fz,
-                          out=np.full(len(fz), np.inf), where=fz > 1e-9)
+        if feet == _ALL_FEET:  # all four down, in FEET order
+            return FootContacts(_NO_CONTACT[0] | True, force, axes, self.friction)
+        out = FootContacts(*(a.copy() for a in _NO_CONTACT), self.friction)
         out.in_contact[feet] = True
         out.force[feet] = force
         out.frame[feet] = axes
-        out.cone[feet] = usage
         return out
 
     def _foot_contact_list(self, geom: np.ndarray) -> list[tuple[int, str, float]]:
