@@ -20,24 +20,17 @@ import numpy as np
 import pandas as pd
 
 from pidexp.config import ExperimentConfig, dump_config
-from pidexp.control.contact_qp import ConeSpec
-from pidexp.control.controller import (
-    ControllerSettings,
-    ControlOutput,
-    References,
-)
-from pidexp.control.dynamics import ModelErrors, perturbed_model
-from pidexp.control.fast import make_controller
-from pidexp.control.tasks import ImpedanceTask
+from pidexp.control.fast.terms import TermsComputer
+from pidexp.control.interface import ControlOutput, References
+from pidexp.control.registry import build_controller
 from pidexp.errors import ExperimentError, SimulationDiverged
 from pidexp.io import write_text_atomic
 from pidexp.orchestration.failure import RunFailure, describe
 from pidexp.orchestration.identity import IDENTITY_KEY, run_identity
 from pidexp.orchestration.interrupt import catch_stop_signals
 from pidexp.analysis.metrics import FALL_HEIGHT, FALL_TILT_DEG, compute_metrics, write_metrics
-from pidexp.orchestration.controller_signals import LegacyOutput, foot_kinematics
 from pidexp.log.recorder import RunFiles
-from pidexp.model.robot import FEET, PinocchioRobot, load_pinocchio
+from pidexp.model.robot import PinocchioRobot, load_pinocchio
 from pidexp.scenarios import get_scenario, scenario_metrics
 from pidexp.sim.mjwarnings import mujoco_messages
 from pidexp.sim.pushes import all_disturbances
@@ -98,31 +91,6 @@ def robot_model() -> PinocchioRobot:
     return load_pinocchio()
 
 
-def controller_settings(cfg: ExperimentConfig) -> ControllerSettings:
-    c = cfg.controller
-    return ControllerSettings(
-        torso=ImpedanceTask("torso", c.torso.K(), c.torso.D()),
-        swing=ImpedanceTask("swing", c.swing.K(), c.swing.D()),
-        cone=ConeSpec(
-            mu=c.mu,
-            margin=c.friction_margin,
-            inscribed=c.pyramid == "inscribed",
-            min_normal=c.min_normal_force,
-        ),
-        dt=cfg.control.dt,
-        epsilon=c.epsilon,
-        tangential_weight=c.tangential_weight,
-        slack_weight=c.slack_weight,
-        use_fext_hat=c.use_fext_hat,
-        constrained_space=c.constrained_space,
-        consistent_nullspace=c.nullspace == "consistent",
-        consistent_prediction=c.contact_prediction == "consistent",
-        estimator_cutoff_hz=c.estimator.cutoff_hz,
-        estimator_acceleration=c.estimator.use_acceleration,
-        solver=c.solver,
-    )
-
-
 def pushes_of(cfg: ExperimentConfig) -> list[Push]:
     return [
         Push(
@@ -154,17 +122,11 @@ class Simulation:
                     f"{key}: {push.body!r}: must be a robot body: {', '.join(bodies)}"
                 )
         self.scenario = scenario(cfg, self.robot, self.terrain)
-        errors = ModelErrors(cfg.controller.model.mass_scale, tuple(cfg.controller.model.com_offset))
-        model = None
-        if errors != ModelErrors():
-            model = perturbed_model(self.robot, errors)
-        self.controller = make_controller(
-            self.robot, controller_settings(cfg), model, fast=cfg.controller.fast
-        )
+        self.controller = build_controller(cfg, self.robot)
+        self.kinematics = TermsComputer(self.robot)  # the logged feet, from the state
         self.pushes = pushes_of(cfg)
         self.push_bodies = sorted({push.body for push in self.pushes})
         self.joint_names = list(self.robot.joint_names)
-        self.output = LegacyOutput(self.robot.model.nv)  # the controller's declared signals
         self.substeps = int(round(cfg.control.dt / cfg.sim.dt))
         self.ticks = int(round(cfg.duration / cfg.control.dt))
         self._q0_tilt = roll_pitch_of_quat_xyzw(*self.scenario.q0[3:7].tolist())  # the fall check's reference
@@ -180,7 +142,7 @@ class Simulation:
         self.qpos_at_tick = self.world.data.qpos.copy()  # the same, as MuJoCo's qpos
         t0 = clock()
         ref = self.scenario.references(t, q, v)
-        out = self.controller.step(q, v, ref)
+        out = self.controller.step(q, v, ref, t)
         t1 = clock()
         self.world.step(out.tau_joints, self.substeps, self.pushes)
         t2 = clock()
@@ -269,7 +231,7 @@ def _run_variant(
     status, reason, fail_time = "complete", None, None
     clock, timing = time.perf_counter, sim.timing
     failure = RunFailure(lambda: sim.world.time)
-    files, loop0, stopped = RunFiles(sim, out_dir, sim.output.signals), clock(), False
+    files, loop0, stopped = RunFiles(sim, out_dir, sim.controller.layout.signals), clock(), False
     with catch_stop_signals() as stop, failure, files:
         loop0 = clock()
         for _ in range(sim.ticks):
@@ -284,9 +246,10 @@ def _run_variant(
                 status, reason = "failed", str(exc)
                 break
             log0 = clock()
-            foot_pos, foot_vel = foot_kinematics(out)
-            files.record(t, ref, sim.output.values(out, ref.stance), out.tau_joints,
-                         foot_pos, foot_vel, contacts, wrench)
+            q, v = sim.state_at_tick
+            foot_pos, foot_vel, _, _ = sim.kinematics.contact_kinematics(q, v, ref.normals)
+            files.record(t, ref, out.values, out.tau_joints, foot_pos, foot_vel, contacts,
+                         wrench)
             timing.logging += clock() - log0
             timing.ticks += 1
             if renderer is not None:
@@ -313,7 +276,7 @@ def _run_variant(
         status, reason, fail_time = "failed", failure.reason, failure.time
     if stopped and status == "complete":
         status, reason = "interrupted", f"{stop.name} at t = {sim.world.time:.4f} s"
-    metrics["qp_failures_controller"] = sim.controller.qp_failures
+    metrics.update(sim.controller.run_metrics())
     metrics["mujoco_warnings"] = sim.world.warnings.summary()
     metrics["mujoco_messages"] = list(mujoco_messages)
     metrics[IDENTITY_KEY] = run_identity(config_text)

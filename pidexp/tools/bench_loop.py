@@ -44,7 +44,7 @@ def bare_loop(cfg) -> tuple[float, list[tuple]]:
         t = world.time
         q, v = world.state()
         ref = sim.scenario.references(t, q, v)
-        out = sim.controller.step(q, v, ref)
+        out = sim.controller.step(q, v, ref, t)
         t1 = clock()
         before = (data.qpos.copy(), data.qvel.copy(), data.qacc_warmstart.copy(), data.time)
         t2 = clock()
