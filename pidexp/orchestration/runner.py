@@ -129,7 +129,8 @@ class Simulation:
         self.joint_names = list(self.robot.joint_names)
         self.substeps = int(round(cfg.control.dt / cfg.sim.dt))
         self.ticks = int(round(cfg.duration / cfg.control.dt))
-        self._q0_tilt = roll_pitch_of_quat_xyzw(*self.scenario.q0[3:7].tolist())  # the fall check's reference
+        # the fall check's reference roll and pitch
+        self._q0_tilt = roll_pitch_of_quat_xyzw(*self.scenario.q0[3:7].tolist())
         self.timing = LoopTiming()
         self.world.reset(*self.scenario.initial_state())
 
