@@ -59,8 +59,8 @@ class LoopTiming:
 
     - controller: the scenario's references and the controller's step;
     - physics: MuJoCo's steps (torques held, pushes applied);
-    - logging: the measured foot contacts, the tick's row in the tick log, the Foxglove
-      scenes and the block writes of the CSV and MCAP;
+    - logging: the measured foot contacts, the applied wrench, the tick's row in the tick
+      log, the Foxglove scenes and the block writes of the CSV and MCAP;
     - other: the rest of the loop (state conversions, fall and divergence checks,
       progress, rendering).
     """
