@@ -36,7 +36,7 @@ from pidexp.fields import (
     _Model,
     _Problem,
 )
-from pidexp.gait.config import StanceConfig, WalkConfig
+from pidexp.gait.config import SHORTEST_PHASE, StanceConfig, WalkConfig
 from pidexp.log.config import LogConfig
 from pidexp.sim.config import (
     ControlConfig,
@@ -208,7 +208,12 @@ class ExperimentConfig(_Model):
         if self.duration / self.control.dt > MAX_TICKS:
             allowed = f"must be <= {MAX_TICKS} control periods ({MAX_TICKS * self.control.dt:g} s)"
             raise _Problem("duration", self.duration, allowed)
-        periods = ["walk.shift_time", "walk.swing_time"] if self.scenario == "walk" else []
+        if self.scenario == "walk" and self.control.dt > SHORTEST_PHASE:
+            # the walk's phase times come from its timing law (pidexp.gait.timing): no shift
+            # or swing is shorter than SHORTEST_PHASE, whatever the command
+            allowed = f"must be <= {SHORTEST_PHASE} s for a walk (its shortest phase)"
+            raise _Problem("control.dt", self.control.dt, allowed)
+        periods = []
         if self.stance.swing_leg is not None:
             periods.append("stance.swing_time")
         for key in periods:

@@ -246,6 +246,9 @@ def _row(plan: SweepPlan, run: SweepRun, metrics: dict, verdict_label: str) -> d
     )
     for key in KEY_METRICS:
         row[key] = metrics.get(key)
+    plot = plan.cfg.sweep.plot  # the metrics the study claims or plots, beyond the key ones
+    for key in [e.metric for e in plan.cfg.expect] + list(plot.metrics if plot else ()):
+        row.setdefault(key, metrics.get(key))
     row["reason"] = metrics.get("reason")
     return row
 
