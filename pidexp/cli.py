@@ -100,6 +100,18 @@ def _out_folder(out: Optional[str]) -> Optional[Path]:
     return Path(out)
 
 
+def _sim_bars():
+    from pidexp.progress import sim_bars  # lazy: rich only when something runs
+
+    return sim_bars()
+
+
+def _run_bar(label: str):
+    from pidexp.progress import run_bar  # lazy: rich only when something runs
+
+    return run_bar(label)
+
+
 def _report_unfinished(variant_dirs: dict[str, Path], indent: str = "") -> int:
     """One line per run that is not complete; 1 if there is one, else 0."""
     from pidexp.orchestration.rundir import unfinished_runs
@@ -108,43 +120,6 @@ def _report_unfinished(variant_dirs: dict[str, Path], indent: str = "") -> int:
     for name, what in unfinished.items():
         typer.echo(f"{indent}{name}: {what}")
     return 1 if unfinished else 0
-
-
-@contextlib.contextmanager
-def _progress_bars() -> Iterator:
-    """A progress-bar factory in simulated seconds, with ETA, drawn on stderr."""
-    from rich.console import Console
-    from rich.progress import (
-        BarColumn,
-        Progress,
-        TextColumn,
-        TimeElapsedColumn,
-        TimeRemainingColumn,
-    )
-
-    columns = (
-        TextColumn("{task.description}"),
-        BarColumn(),
-        TextColumn("{task.completed:6.2f}/{task.total:.2f} s sim"),
-        TimeElapsedColumn(),
-        TextColumn("eta"),
-        TimeRemainingColumn(),
-    )
-    bars = None  # started by the first run, so a refusal before it stays one line
-
-    def factory(label: str, total: float):
-        nonlocal bars
-        if bars is None:
-            bars = Progress(*columns, console=Console(stderr=True))
-            bars.start()
-        task = bars.add_task(label, total=total)
-        return lambda t_sim: bars.update(task, completed=min(t_sim, total))
-
-    try:
-        yield factory
-    finally:
-        if bars is not None:
-            bars.stop()
 
 
 @app.command("list")
@@ -205,7 +180,7 @@ def run(
             if workers > 1:
                 verdict, paths = done[i]
             else:
-                with _progress_bars() as factory:
+                with _sim_bars() as factory:
                     verdict, paths = run_experiment(cfg, plan.exp_dir, factory, plan.only)
         typer.echo(f"{cfg.name}: figure {paths.figure}, verdict {paths.verdict}")
         for line in verdict.summary_lines():
@@ -253,30 +228,40 @@ def sweep(
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Dask scheduler address."),
     out: Optional[str] = typer.Option(None, "--out", help="Sweep folder."),
     retry_failed: bool = typer.Option(False, "--retry-failed", help="Run failed runs again."),
+    overrides: list[str] = typer.Option([], "--set", help="dotted.key=value (YAML value)."),
+    duration: Optional[float] = typer.Option(None, "--duration", help="Simulated time [s]."),
     short: bool = typer.Option(False, "--quick", help="Run the short CI horizon ci.duration."),
     variant: Optional[str] = typer.Option(None, "--variant", help="Run only this variant."),
     max_runs: Optional[int] = typer.Option(
         None, "--max-runs", min=1, help="Refuse a plan of more runs than this (default 2000)."
     ),
 ) -> None:
-    """Run the Cartesian product of a grid of config keys; one row per run in sweep.csv."""
-    from pidexp.orchestration.sweep import (
-        MAX_RUNS,
-        describe_plan,
-        plan_sweep,
-        progress_bar,
-        run_sweep,
-    )
+    """Run the Cartesian product of a grid of config keys; one row per run in sweep.csv.
+    A claim map (sweep.slices) runs its slices, then states where every claim holds."""
+    from pidexp.orchestration.claim_map import run_map
+    from pidexp.orchestration.sweep import MAX_RUNS, describe_plan, plan_sweep, run_sweep
 
+    mapped = None
     with _errors():
-        plan = plan_sweep(config, grid, _out_folder(out), variant, short, max_runs or MAX_RUNS)
+        plan = plan_sweep(config, grid, _out_folder(out), variant, short, overrides, duration,
+                          max_runs or MAX_RUNS)
         typer.echo(describe_plan(plan))
-        with progress_bar(plan.cfg.name) as bar:
-            result = run_sweep(plan, workers, backend, scheduler, retry_failed, bar)
+        if plan.cfg.sweep.slices:
+            mapped = run_map(plan, workers, backend, scheduler, retry_failed, _run_bar)
+            result = mapped.sweep
+        else:
+            with _run_bar(plan.cfg.name) as bar:
+                result = run_sweep(plan, workers, backend, scheduler, retry_failed, bar)
     failed = sum(row["status"] != "complete" for row in result.rows)
-    typer.echo(f"{plan.cfg.name}: {len(result.rows)} runs ({result.ran} run now, "
-               f"{result.skipped} already done, {failed} not complete), {result.csv}"
+    ran = mapped.ran if mapped else result.ran
+    typer.echo(f"{plan.cfg.name}: {len(result.rows)} runs ({ran} run now, "
+               f"{len(result.rows) - ran} already done, {failed} not complete), {result.csv}"
                + (f", plot {result.plot}" if result.plot else ""))
+    if mapped is not None:
+        for region in mapped.regions:
+            typer.echo(f"  {region.slice}: {region.line}")
+        typer.echo(f"  regions {mapped.path}"
+                   + (f", verdict {mapped.figure_verdict}" if mapped.figure_verdict else ""))
     raise typer.Exit(1 if failed else 0)
 
 
@@ -299,7 +284,13 @@ def verdicts(
     check: bool = typer.Option(False, "--check", help="Fail when a verdict differs from it."),
     configs: str = typer.Option("configs/fig*.yaml", "--configs", help="Glob of figure configs."),
     reference: Path = typer.Option(Path("results/verdicts.json"), "--reference"),
-    out: Path = typer.Option(Path("results/quick"), "--out", help="Folder of the quick runs."),
+    out: Optional[Path] = typer.Option(
+        None, "--out", help="Folder of the runs [results/quick, with --full results/full]."),
+    full: bool = typer.Option(
+        False, "--full", help="At full length, against results/<figure>/verdict.json, and the "
+        "claim maps' guard points against their sweep.csv (with --check)."),
+    maps: str = typer.Option("configs/ablations/*.yaml", "--maps", help="Glob of map studies."),
+    workers: int = typer.Option(1, "--workers", min=1, help="Runs at once (with --full)."),
 ) -> None:
     """Run the figure configs with --quick; write or check their verdicts (exit 1: changed)."""
     from pidexp.orchestration import regression
@@ -307,8 +298,14 @@ def verdicts(
     with _errors():
         if write == check:
             raise ConfigError("give exactly one of --write and --check")
+        if full and write:
+            raise ConfigError("--full checks against the committed results/<figure>/verdict.json "
+                              "(written by pidexp run) and maps' sweep.csv: use --check")
         paths = regression.figure_configs(configs)
-        with _progress_bars() as factory:
+        if full:
+            raise typer.Exit(_full_check(paths, maps, out or regression.FULL_OUT, workers))
+        out = out or regression.QUICK_OUT
+        with _sim_bars() as factory:
             entries = regression.quick_verdicts(paths, out, factory, typer.echo)
         if write:
             typer.echo(f"wrote {regression.write_reference(entries, reference)}")
@@ -326,6 +323,23 @@ def verdicts(
     else:
         typer.echo(f"{len(entries)} figures: verdicts as in {reference}")
     raise typer.Exit(1 if problems else 0)
+
+
+def _full_check(paths: list[Path], maps: str, out: Path, workers: int) -> int:
+    """`pidexp verdicts --check --full`: figures at full length, then every map's guards."""
+    from pidexp.orchestration import regression
+
+    problems, notes, count = regression.check_full(paths, maps, out, workers, typer.echo)
+    for line in notes:
+        typer.echo(f"note: {line}")
+    for line in problems:
+        typer.echo(f"error: {line}", err=True)
+    if problems:
+        typer.echo("if intended: run the figure (pidexp run) or the map (pidexp sweep) and "
+                   "commit its results", err=True)
+        return 1
+    typer.echo(f"{count} figures at full length and the maps' guard points: as committed")
+    return 0
 
 
 @app.command()

@@ -157,7 +157,7 @@ class RunLog:
             force = np.zeros(3)
             for p in pushes:
                 if p.body == body and p.active(t):
-                    force = force + p.force
+                    force = force + p.scale(t) * p.force  # (a ramp's share of the push)
             row[columns] = force
         row[self._controller] = values
         if scenario_row is not None:

@@ -24,6 +24,7 @@ from typing import Any, NamedTuple, Optional
 
 from pidexp import figures
 from pidexp.analysis import verdict
+from pidexp.analysis.region_files import regions_for
 from pidexp.config import (
     ExperimentConfig,
     dump_config,
@@ -189,7 +190,8 @@ def _stopped_runs(variant_dirs: dict[str, Path], run_now: Sequence[str]) -> str:
 
 def _judge(cfg: ExperimentConfig, out_dir: Path, variant_dirs: dict[str, Path]) -> tuple[Any, Path]:
     result = verdict.evaluate(cfg, read_metrics(variant_dirs))
-    return result, Path(verdict.write_verdict(out_dir / "verdict.json", result))
+    found = regions_for(out_dir.parent, cfg.name)  # the claim maps beside the figure's folder
+    return result, Path(verdict.write_verdict(out_dir / "verdict.json", result, found))
 
 
 def finish_experiment(

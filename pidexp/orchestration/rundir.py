@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 from pidexp.analysis import verdict
+from pidexp.analysis.region_files import regions_for
 from pidexp.analysis.metrics import load_metrics
 from pidexp.config import ExperimentConfig, load_config, load_config_dict, variant_configs
 from pidexp.errors import ExperimentError
@@ -144,5 +145,6 @@ def check_run_dir(run_dir: str | Path) -> RunDirCheck:
     cfg, variant_dirs = load_run_dir(run_dir)
     metrics = checked_metrics(cfg, variant_dirs, run_dir)
     result = verdict.evaluate(cfg, metrics)
-    path = Path(verdict.write_verdict(run_dir / "verdict.json", result))
+    found = regions_for(run_dir.parent, cfg.name)  # the claim maps beside it
+    path = Path(verdict.write_verdict(run_dir / "verdict.json", result, found))
     return RunDirCheck(result, path, metrics, code_notes(metrics))

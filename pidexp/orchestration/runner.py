@@ -100,6 +100,8 @@ def pushes_of(cfg: ExperimentConfig) -> list[Push]:
             torque=np.asarray(d.torque, dtype=float),
             body=d.body,
             offset=np.asarray(d.offset, dtype=float),
+            rise=d.rise,
+            fall=d.fall,
         )
         for d in all_disturbances(cfg)
     ]

@@ -9,34 +9,35 @@ Folder layout::
     <out>/sweep.csv                a row per run, rewritten atomically after each finished run
     <out>/<name>.png               the study's plot (pidexp.figures.sweep)
 
-A point's folder name is built from its overrides (``key-value`` joined by ``__``),
-so the same grid always lands in the same folders: a sweep started again skips
-every run whose metrics.json says ``complete`` and is a run of the same resolved config
+A point's folder name is built from its overrides (``key-value`` joined by ``__``), so the
+same grid always lands in the same folders: a sweep started again skips every run whose
+metrics.json says ``complete`` and is a run of the same resolved config
 (`pidexp.orchestration.identity`), and retries runs that ``failed`` only when asked to.
 Before the first run starts, the results of every run to do (metrics.json, its point's
 verdict.json) and the study's plot are removed.
 
-A plan of more than `MAX_RUNS` runs is refused unless ``--max-runs`` allows it; its size
-is known (and shown) before any run's config is built.
+A plan of more than `MAX_RUNS` runs is refused unless ``--max-runs`` allows it; its size is
+known (and shown) before any run's config is built.
 """
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import itertools
 import json
 import math
 import re
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, NamedTuple, Optional
 
+from pidexp.analysis import regions
 from pidexp.analysis import verdict as verdicts
 from pidexp.analysis.metrics import load_metrics
 from pidexp.config import (
     ExperimentConfig,
     PolarGrid,
+    RangeGrid,
     parse_yaml,
     apply_overrides,
     dump_config,
@@ -45,6 +46,7 @@ from pidexp.config import (
     quick,
     restrict_variants,
     variant_configs,
+    with_duration,
 )
 
 from pidexp.errors import ConfigError, ExperimentError, RunInterrupted
@@ -85,6 +87,7 @@ class SweepPlan(NamedTuple):
     points: dict[str, tuple[tuple[str, Any], ...]]  # point -> ((key, value), ...)
     point_configs: dict[str, ExperimentConfig]
     runs: list[SweepRun]
+    base: dict[str, Any]  # the resolved study config (no sweep block) each point overrides
 
 
 class SweepResult(NamedTuple):
@@ -116,7 +119,7 @@ def parse_grid(items: Sequence[str]) -> dict[str, list]:
 
 
 def _grid_values(value: Any) -> list:
-    return value.values() if isinstance(value, PolarGrid) else list(value)
+    return value.values() if isinstance(value, (PolarGrid, RangeGrid)) else list(value)
 
 
 def _value_text(value: Any) -> str:
@@ -153,17 +156,23 @@ def plan_sweep(
     out: Optional[Path] = None,
     variant: Optional[str] = None,
     short: bool = False,
+    overrides: Sequence[str] = (),
+    duration: Optional[float] = None,
     max_runs: int = MAX_RUNS,
 ) -> SweepPlan:
     """Load the study, expand its grid and validate every run before anything is written.
 
     The grid is the config's ``sweep.grid`` with the ``--grid`` keys added (a key in
-    both takes the ``--grid`` values). A plan of more than `max_runs` runs is refused
-    before it is expanded (`describe_plan` says its size). Raises ConfigError /
-    ExperimentError (one line).
+    both takes the ``--grid`` values); a claim map's points are its slices'
+    (`pidexp.analysis.regions.map_points`). `overrides` (``--set``) and `duration`
+    (``--duration``) change the study as they change a config for `pidexp run`. A plan of
+    more than `max_runs` runs is refused before it is expanded (`describe_plan` says its
+    size). Raises ConfigError / ExperimentError (one line).
     """
     source = str(config_path)
-    cfg = load_config(config_path)
+    if short and duration is not None:
+        raise ConfigError("--quick and --duration exclude each other")
+    cfg = load_config(config_path, overrides)
     extra = parse_grid(grid_items)
     data = cfg.model_dump(mode="json")
     grid = {k: _grid_values(v) for k, v in cfg.sweep.grid.items()}
@@ -179,36 +188,65 @@ def plan_sweep(
         base = restrict_variants(base, [variant])
     if short:
         base = quick(base)
+    elif duration is not None:
+        base = with_duration(base, duration)
     base_data = base.model_dump(mode="json")
     base_data["sweep"] = {}  # a run's config does not depend on the rest of the grid
     out_dir = Path(out) if out is not None else Path("results") / "ablations" / cfg.name
     check_output_folder(out_dir)
-    n_points = math.prod(len(values) for values in grid.values())
+    if cfg.sweep.slices and extra:
+        raise ConfigError(f"--grid: {source} is a claim map: its axes are its sweep.slices")
+    map_points = regions.map_points(cfg.sweep) if cfg.sweep.slices else None
+    n_points = len(map_points) if map_points is not None else math.prod(map(len, grid.values()))
     n_variants = len(base.variants) or 1
     if n_points * n_variants > max_runs:
         size = _size(n_points * n_variants, n_points, n_variants)
         raise ConfigError(f"{source}: {size}: more than --max-runs {max_runs}; give "
                           "--max-runs N to run a plan this large")
 
-    points: dict[str, tuple] = {}
-    point_configs: dict[str, ExperimentConfig] = {}
-    runs: list[SweepRun] = []
+    plan = SweepPlan(cfg, source, out_dir, grid, {}, {}, [], base_data)
+    if map_points is not None:
+        return add_points(plan, map_specs(cfg, map_points))
+    specs: list[PointSpec] = []
     for combo in itertools.product(*grid.values()):
         overrides = tuple(zip(grid, combo))
         name = point_name(overrides)
-        if name in points:
+        if name in {spec.name for spec in specs}:
             name = f"{name}_{hashlib.sha1(repr(overrides).encode()).hexdigest()[:10]}"
-        label = ", ".join(f"{k}={_value_text(v)}" for k, v in overrides) or "base"
-        texts = [f"{k}={_value_text(v)}" for k, v in overrides]
-        point_cfg = load_config_dict(apply_overrides(base_data, texts), f"{source} ({label})")
-        points[name], point_configs[name] = overrides, point_cfg
-        for vname, vcfg in variant_configs(point_cfg, source).items():
+        specs.append(PointSpec(name, overrides, [f"{k}={_value_text(v)}" for k, v in overrides]))
+    return add_points(plan, specs)
+
+
+class PointSpec(NamedTuple):
+    name: str  # folder name
+    columns: tuple[tuple[str, Any], ...]  # what its sweep.csv rows record (grid keys, values)
+    overrides: list[str]  # ``--set`` texts applied to the study's base config
+
+
+def map_specs(cfg: ExperimentConfig, points: Sequence[regions.MapPoint]) -> list[PointSpec]:
+    """The points of a claim map (`pidexp.analysis.regions`) as sweep points."""
+    return [PointSpec(regions.point_folder(p), p.columns(), regions.point_overrides(cfg.sweep, p))
+            for p in points]
+
+
+def add_points(plan: SweepPlan, specs: Sequence[PointSpec]) -> SweepPlan:
+    """The plan with these points (and their runs) added; points it has are kept as they are.
+    Every new run is validated before anything is written."""
+    points, point_configs, runs = dict(plan.points), dict(plan.point_configs), list(plan.runs)
+    for spec in specs:
+        if spec.name in points:
+            continue
+        label = ", ".join(f"{k}={_value_text(v)}" for k, v in spec.columns) or "base"
+        point_cfg = load_config_dict(apply_overrides(plan.base, spec.overrides),
+                                     f"{plan.source} ({label})")
+        points[spec.name], point_configs[spec.name] = spec.columns, point_cfg
+        for vname, vcfg in variant_configs(point_cfg, plan.source).items():
             try:
                 runner.check_runnable(vcfg)
             except ExperimentError as exc:
-                raise ExperimentError(f"{source} ({label}): {exc}") from None
-            runs.append(SweepRun(name, vname, vcfg, out_dir / name / vname))
-    return SweepPlan(cfg, source, out_dir, grid, points, point_configs, runs)
+                raise ExperimentError(f"{plan.source} ({label}): {exc}") from None
+            runs.append(SweepRun(spec.name, vname, vcfg, plan.out_dir / spec.name / vname))
+    return plan._replace(points=points, point_configs=point_configs, runs=runs)
 
 
 def _size(runs: int, points: int, variants: int) -> str:
@@ -234,18 +272,16 @@ def previous_state(run: SweepRun) -> str:
     return status if stale_reason(run.run_dir, run.cfg, metrics) is None else "stale"
 
 
-def _row(plan: SweepPlan, run: SweepRun, metrics: dict, verdict_label: str) -> dict[str, Any]:
+def _row(plan: SweepPlan, run: SweepRun, metrics: dict, verdict_label: str,
+         claims: dict[str, Any]) -> dict[str, Any]:
     row: dict[str, Any] = {"point": run.point, "variant": run.variant}
-    for key, value in plan.points[run.point]:
-        row[key] = _value_text(value)
+    row.update((key, _value_text(value)) for key, value in plan.points[run.point])
     status = metrics.get("status", "pending")
-    row.update(status=status, verdict=verdict_label, wall_s=metrics.get("wall_s"))
+    row.update(status=status, verdict=verdict_label, **claims, wall_s=metrics.get("wall_s"))
     row["holds"] = None if status != "complete" else bool(
         metrics.get("completed") and not metrics.get("fall")
-        and (metrics.get("slip_max") or 0.0) < HOLD_SLIP
-    )
-    for key in KEY_METRICS:
-        row[key] = metrics.get(key)
+        and (metrics.get("slip_max") or 0.0) < HOLD_SLIP)
+    row.update((key, metrics.get(key)) for key in KEY_METRICS)
     plot = plan.cfg.sweep.plot  # the metrics the study claims or plots, beyond the key ones
     for key in [e.metric for e in plan.cfg.expect] + list(plot.metrics if plot else ()):
         row.setdefault(key, metrics.get(key))
@@ -294,8 +330,10 @@ def run_sweep(
             (run.run_dir / "metrics.json").unlink(missing_ok=True)
             (out / run.point / "verdict.json").unlink(missing_ok=True)
 
+        judged: dict[str, tuple[str, dict[str, Any]]] = {}
+
         def flush() -> list[dict[str, Any]]:
-            rows = _rows(plan, metrics, verdicts)
+            rows = _rows(plan, metrics, verdicts, judged)
             write_csv_atomic(csv_path, rows)
             return rows
 
@@ -338,60 +376,25 @@ def run_sweep(
                 stop.signum,
             )
         plot = None
-        if plan.cfg.sweep.plot is not None or plan.grid:
+        if plan.cfg.sweep.plot is not None or plan.grid or plan.cfg.sweep.slices:
             plot = plot_sweep(out / f"{plan.cfg.name}.png", plan, rows)
     return SweepResult(rows, csv_path, plot, done, skipped)
 
 
-def _rows(plan: SweepPlan, metrics: dict[int, dict], verdicts: Any) -> list[dict[str, Any]]:
-    """One row per run; a point whose runs all finished gets its verdict (and verdict.json)."""
-    labels: dict[str, str] = {}
+def _rows(plan: SweepPlan, metrics: dict[int, dict], verdicts: Any,
+          judged: dict[str, tuple[str, dict[str, Any]]]) -> list[dict[str, Any]]:
+    """One row per run; a point whose runs all finished gets its verdict (and verdict.json),
+    once: `judged` (point -> label, claim columns) keeps them between calls of one sweep."""
+    runs_of: dict[str, list[int]] = {}
+    for i, r in enumerate(plan.runs):
+        runs_of.setdefault(r.point, []).append(i)
     for name, point_cfg in plan.point_configs.items():
-        indices = [i for i, r in enumerate(plan.runs) if r.point == name]
-        if all(i in metrics for i in indices):
+        indices = runs_of.get(name, [])
+        if name not in judged and all(i in metrics for i in indices):
             by_variant = {plan.runs[i].variant: metrics[i] for i in indices}
             result = verdicts.evaluate(point_cfg, by_variant)
             verdicts.write_verdict(plan.out_dir / name / "verdict.json", result)
-            labels[name] = result.label
-    rows = []
-    for i, run in enumerate(plan.runs):
-        m = metrics.get(i, {"status": "pending"})
-        rows.append(_row(plan, run, m, labels.get(run.point, "")))
-    return rows
-
-
-@contextlib.contextmanager
-def progress_bar(label: str) -> Iterator[Progress]:
-    """A bar over runs on stderr: done / failed / remaining, elapsed and ETA."""
-    from rich.console import Console
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress as Bar,
-        TextColumn,
-        TimeElapsedColumn,
-        TimeRemainingColumn,
-    )
-
-    bar = Bar(
-        TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-        TextColumn("runs, {task.fields[failed]} failed, {task.fields[remaining]} remaining"),
-        TimeElapsedColumn(), TextColumn("eta"), TimeRemainingColumn(),
-        console=Console(stderr=True),
-    )
-    task = None
-
-    def update(done: int, failed: int, total: int) -> None:
-        nonlocal task
-        if task is None and total == 0:
-            return
-        if task is None:
-            bar.start()
-            task = bar.add_task(label, total=max(total, 1), failed=0, remaining=total)
-        bar.update(task, completed=done, failed=failed, remaining=total - done)
-
-    try:
-        yield update
-    finally:
-        if task is not None:
-            bar.stop()
+            judged[name] = result.label, result.claim_columns()
+    pending = ("", {"claims": None, "claims_failed": None, "claims_missing": None})
+    return [_row(plan, run, metrics.get(i, {"status": "pending"}), *judged.get(run.point, pending))
+            for i, run in enumerate(plan.runs)]

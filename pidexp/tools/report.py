@@ -17,7 +17,8 @@ import math
 from pathlib import Path
 from typing import Any, NamedTuple, Optional
 
-from pidexp.errors import PidexpError, ExperimentError
+from pidexp.analysis.region_files import REGIONS_JSON
+from pidexp.errors import ExperimentError, PidexpError
 from pidexp.io import read_csv_rows, write_text_atomic
 from pidexp.orchestration.rundir import STALE, checked_metrics, load_run_dir
 
@@ -46,6 +47,8 @@ class Section(NamedTuple):
     verdict: Optional[str]
     paragraphs: list[str]
     tables: list[tuple[str, Table]]  # (caption, table)
+    maps: tuple[Path, ...] = ()  # the region plots of the figure's claim maps, beside its image
+    regions: tuple[str, ...] = ()  # one line per slice of its maps
 
 
 def fmt(value: Any) -> str:
@@ -126,12 +129,19 @@ def figure_section(results: Path, exp_dir: Path) -> Section:
     if metrics.rows:
         tables.append(("Key metrics", metrics))
     label = "stale" if stale else verdict.get("label")  # its verdict.json is not of this config
+    found = verdict.get("regions") or []
+    maps = tuple(dict.fromkeys(Path(r["plot"]) for r in found
+                               if r.get("plot") and (results / r["plot"]).is_file()))
+    lines = tuple(f"{r.get('map')}, {r.get('slice')}: {r.get('line')}" for r in found)
     return Section(name, "figure", image.relative_to(results) if image.is_file() else None,
-                   label, paragraphs, tables)
+                   label, paragraphs, tables, maps, lines)
 
 
 def sweep_section(results: Path, sweep_dir: Path) -> Section:
-    """A sweep folder: its plot, a count of what held, a table of its runs."""
+    """A sweep folder: its plot, a count of what held, a table of its runs (a claim map:
+    its region lines and a table of its slices instead, the runs are in its sweep.csv)."""
+    if (sweep_dir / REGIONS_JSON).is_file():
+        return map_section(results, sweep_dir)
     try:
         rows = read_csv_rows(sweep_dir / "sweep.csv")
     except (OSError, ValueError) as exc:  # ValueError: bad UTF-8, a malformed row
@@ -159,6 +169,21 @@ def sweep_section(results: Path, sweep_dir: Path) -> Section:
     image = sweep_dir / f"{name}.png"
     return Section(name, "sweep", image.relative_to(results) if image.is_file() else None, None,
                    paragraphs, [("Runs", table)])
+
+
+def map_section(results: Path, map_dir: Path) -> Section:
+    """A claim map's folder: its region plot, one line per slice, where it was computed."""
+    data = json.loads((map_dir / REGIONS_JSON).read_text(encoding="utf-8"))
+    table = Table(["slice", "points", "every claim holds", "did not complete"], [
+        [s.get("slice", ""), fmt(s.get("points")), fmt(s.get("holding")), fmt(s.get("missing"))]
+        for s in data.get("slices", [])])
+    paragraphs = [p for p in (_description(map_dir),) if p] + [
+        f"Claim map of {data.get('figure')}: {fmt(data.get('runs'))} runs, computed on "
+        f"{data.get('computed_on') or 'an unknown commit'} (runs in sweep.csv)."]
+    lines = tuple(f"{s.get('slice')}: {s.get('line')}" for s in data.get("slices", []))
+    image = map_dir / (data.get("plot") or f"{map_dir.name}.png")
+    return Section(map_dir.name, "sweep", image.relative_to(results) if image.is_file() else None,
+                   None, paragraphs, [("Slices", table)], regions=lines)
 
 
 def _number(text: Any) -> float:
@@ -233,6 +258,11 @@ def render_markdown(sections: list[Section]) -> str:
         lines += [f'<a id="{_anchor(s.title)}"></a>', "", heading, ""]
         if s.image is not None:
             lines += [f"![{s.title}]({s.image.as_posix()})", ""]
+        lines += [f"![claim map of {s.title}]({m.as_posix()})" for m in s.maps] + (
+            [""] if s.maps else [])
+        if s.regions:
+            lines += ["**Where every claim holds** (claim maps):", ""]
+            lines += [f"- {_md_escape(r)}" for r in s.regions] + [""]
         for p in s.paragraphs:
             lines += [_md_escape(p), ""]
         for caption, table in s.tables:
@@ -259,7 +289,8 @@ table{border-collapse:collapse;margin:.5em 0 1.5em;font-size:.85em}
 td,th{border:1px solid #ccc;padding:.25em .5em;text-align:left}th{background:#f2f2f2}
 img{max-width:100%;border:1px solid #ddd}.v{padding:.1em .5em;border-radius:.3em}
 .reproduced{background:#c8efc8}.not-reproduced{background:#fde8b0}.failed{background:#f6c0c0}
-.no-expectations{background:#e0e0e0}.stale,.incomplete{background:#f6c0c0}"""
+.no-expectations{background:#e0e0e0}.stale,.incomplete{background:#f6c0c0}
+.beside{display:flex;gap:1em;align-items:flex-start}.beside img{max-width:50%}"""
 
 
 def render_html(sections: list[Section], results: Path, embed: bool) -> str:
@@ -275,12 +306,16 @@ def render_html(sections: list[Section], results: Path, embed: bool) -> str:
     for s in sections:
         parts.append(f"<h2 id='{_anchor(s.title)}'>{e(s.title)} "
                      f"{_badge(s.verdict) if s.verdict else '(sweep)'}</h2>")
-        if s.image is not None:
-            src = s.image.as_posix()
-            if embed:
-                data = base64.b64encode((results / s.image).read_bytes()).decode()
-                src = f"data:image/png;base64,{data}"
-            parts.append(f"<p><img src='{e(src)}' alt='{e(s.title)}'></p>")
+        images = ([(s.image, s.title)] if s.image is not None else []) + [
+            (m, f"claim map of {s.title}") for m in s.maps]
+        if images:
+            cls = " class='beside'" if len(images) > 1 else ""
+            parts.append(f"<div{cls}>" + "".join(
+                f"<img src='{e(_src(results, path, embed))}' alt='{e(alt)}'>"
+                for path, alt in images) + "</div>")
+        if s.regions:
+            parts.append("<p><b>Where every claim holds</b> (claim maps):</p><ul>"
+                         + "".join(f"<li>{e(r)}</li>" for r in s.regions) + "</ul>")
         parts += [f"<p>{e(p)}</p>" for p in s.paragraphs]
         for caption, table in s.tables:
             parts.append(f"<p><b>{e(caption)}</b></p><table><tr>"
@@ -290,6 +325,12 @@ def render_html(sections: list[Section], results: Path, embed: bool) -> str:
             parts.append("</table>")
     parts.append("</body></html>")
     return "\n".join(parts)
+
+
+def _src(results: Path, image: Path, embed: bool) -> str:
+    if not embed:
+        return image.as_posix()
+    return "data:image/png;base64," + base64.b64encode((results / image).read_bytes()).decode()
 
 
 def _badge(label: str) -> str:
