@@ -190,9 +190,13 @@ def add_points(plan: SweepPlan, specs: Sequence[PointSpec]) -> SweepPlan:
     Every new run is validated before anything is written."""
     points, point_configs, runs = dict(plan.points), dict(plan.point_configs), list(plan.runs)
     seen = {run_identity(r.cfg): (r.point, i) for i, r in enumerate(runs) if r.same_as is None}
+    # a claim map's slices each need all their points (a point of two slices runs twice)
+    share_points = not plan.cfg.sweep.slices
     for spec in specs:
         if spec.name in points:
             continue
+        if not share_points:
+            seen = {}
         label = ", ".join(f"{k}={value_text(v)}" for k, v in spec.columns) or "base"
         point_cfg = load_config_dict(apply_overrides(plan.base, spec.overrides),
                                      f"{plan.source} ({label})")
