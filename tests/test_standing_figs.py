@@ -36,7 +36,11 @@ def test_ci_horizon_runs_without_nan(name, tmp_path):
     df = pd.read_csv(tmp_path / variant / "timeseries.csv")
     numeric = df[["base_x", "base_y", "base_z", "fext_hat_x", "gravity_norm"]].to_numpy(float)
     assert len(df) and np.isfinite(numeric).all()
-    assert not result.metrics["fall"]
+    # a variant the figure claims slides (Fig. 10 without tau_c, at friction 0.38) may fall
+    # with it; every other variant stands
+    claims_slide = any(e.metric == "slip_max" and e.variant == variant and e.op == ">"
+                       for e in cfg.expect)
+    assert claims_slide or not result.metrics["fall"]
 
 
 def spec(seed: int) -> RandomPushesConfig:

@@ -197,9 +197,11 @@ class ControllerConfig(_Model):
 
     @model_serializer(mode="wrap")
     def _dump(self, handler: Any) -> dict[str, Any]:
-        """The derived mu stays out of the dump, so that a dumped config re-derives it from
-        its (possibly overridden) floor friction."""
-        data = handler(self)
+        """The keys of its kind only (`meaningful_keys`: a dumped config is refused nothing
+        when it is run again), and the derived mu left out, so that a dumped config
+        re-derives it from its (possibly overridden) floor friction."""
+        keep = meaningful_keys(self.kind)
+        data = {k: v for k, v in handler(self).items() if k in keep}
         if self.mu_fraction is not None:
             data.pop("mu", None)
         return data

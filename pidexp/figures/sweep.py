@@ -20,7 +20,7 @@ from typing import Any
 import matplotlib.pyplot as plt
 import numpy as np
 
-from pidexp.analysis.comparison import incomplete
+from pidexp.analysis.comparison import incomplete, number
 from pidexp.figures import comparison
 from pidexp.figures.claim_map import plot_map
 from pidexp.figures.panels import DPI, STYLE
@@ -67,16 +67,6 @@ def value(row: dict[str, Any], key: str | None) -> Any:
         return json.loads(text) if isinstance(text, str) else text
     except ValueError:
         return text
-
-
-def number(row: dict[str, Any], key: str) -> float:
-    v = row.get(key)
-    if isinstance(v, bool):
-        return float(v)
-    try:
-        return float(v) if v not in (None, "") else math.nan
-    except (TypeError, ValueError):
-        return math.nan
 
 
 def holds(row: dict[str, Any]) -> bool | None:

@@ -13,7 +13,7 @@ from matplotlib.patches import Patch, Rectangle
 
 from pidexp.analysis.metrics import FEET, column, flag, vector
 from pidexp.figures import panels as P
-from pidexp.gait.metrics import text_column
+from pidexp.gait.metrics import swing_push, text_column
 from pidexp.sim.terrain import random_blocks
 
 TOUCHDOWN_STYLE = {  # kind: marker, colour, label
@@ -202,18 +202,6 @@ def heading_arrows(ax, df: pd.DataFrame, every: float = 2.0) -> None:
     for tick in np.searchsorted(t, np.arange(t[0], t[-1], every)):
         ax.arrow(base[tick, 0], base[tick, 1], 0.15 * np.cos(yaw[tick]),
                  0.15 * np.sin(yaw[tick]), width=0.004, color=P.ACTUAL_COLOR, alpha=0.7)
-
-
-def swing_push(df: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
-    """(n, 3) the force [N] applied on the swing leg's shank at each tick, and the swing-foot
-    estimate (n, 3)."""
-    legs = text_column(df, "swing_leg")
-    applied = np.zeros((len(df), 3))
-    for foot in FEET:
-        if f"fext_body_{foot}_SHANK_x" in df:
-            on = np.asarray(legs == foot)
-            applied[on] = np.nan_to_num(vector(df, f"fext_body_{foot}_SHANK"))[on]
-    return applied, vector(df, "fext_hat_swing")
 
 
 def push_panel(ax, df: pd.DataFrame) -> None:

@@ -129,21 +129,28 @@ def leg_metrics(df: pd.DataFrame) -> dict[str, Any]:
     }
 
 
-def swing_push_metrics(df: pd.DataFrame) -> dict[str, Any]:
-    """Pushes on the swing foot of a walk (`body: swing`): the ticks they act, and the
-    swing-foot estimate against them (rms |F-hat_swing - applied| [N], and that over the
-    rms applied), over the ticks a push acts on the leg that swings (None without)."""
+def swing_push(df: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
+    """(n, 3) the force [N] applied on the swing leg's shank at each tick, and the swing-foot
+    estimate (n, 3)."""
     legs = text_column(df, "swing_leg")
     applied = np.zeros((len(df), 3))
     for foot in FEET:
         if f"fext_body_{foot}_SHANK_x" in df:
             on = np.asarray(legs == foot)
             applied[on] = np.nan_to_num(vector(df, f"fext_body_{foot}_SHANK"))[on]
+    return applied, vector(df, "fext_hat_swing")
+
+
+def swing_push_metrics(df: pd.DataFrame) -> dict[str, Any]:
+    """Pushes on the swing foot of a walk (`body: swing`): the ticks they act, and the
+    swing-foot estimate against them (rms |F-hat_swing - applied| [N], and that over the
+    rms applied), over the ticks a push acts on the leg that swings (None without)."""
+    applied, estimate = swing_push(df)
     acting = np.linalg.norm(applied, axis=1) > 0
     if not acting.any():
         return {"swing_push_ticks": 0, "fext_hat_error_rms_swing_walk": None,
                 "fext_hat_rel_error_swing_walk": None}
-    err = np.linalg.norm(vector(df, "fext_hat_swing") - applied, axis=1)[acting]
+    err = np.linalg.norm(estimate - applied, axis=1)[acting]
     rms = finite_rms(err)
     size = finite_rms(np.linalg.norm(applied, axis=1)[acting])
     return {"swing_push_ticks": int(acting.sum()), "fext_hat_error_rms_swing_walk": rms,
