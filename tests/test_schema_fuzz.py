@@ -19,7 +19,7 @@ from typer.testing import CliRunner
 
 from pidexp import figures
 from pidexp.cli import app
-from pidexp.config import load_config_dict, variant_configs
+from pidexp.config import load_config, load_config_dict, shared_runs, variant_configs
 from pidexp.errors import ConfigError, ExperimentError
 from pidexp.orchestration import runner
 from _schema_strategies import config_data
@@ -97,8 +97,10 @@ def test_generated_configs_run_to_a_status_with_a_reason_or_are_refused(no_figur
         assert result.exit_code in (0, 1), result.output
         saved = yaml.safe_load((out / "config.yaml").read_text())
         names = list(saved["variants"]) or ["default"]
+        # a variant that is another's run (the same run identity) has no folder of its own
+        shared = shared_runs(variant_configs(load_config(out / "config.yaml")))
         for name in names:
-            m = json.loads((out / name / "metrics.json").read_text())
+            m = json.loads((out / shared[name] / "metrics.json").read_text())
             event(f"run {m['status']}")
             assert m["status"] in ("complete", "failed", "interrupted"), m["status"]
             assert m["status"] == "complete" or m["reason"], m
