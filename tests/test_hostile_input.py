@@ -16,7 +16,6 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from pidexp import figures
 from pidexp.cli import app
 from pidexp.config import load_config
 
@@ -51,14 +50,6 @@ def here(tmp_path, monkeypatch):
     return tmp_path
 
 
-@pytest.fixture
-def no_figures(monkeypatch):
-    def placeholder(exp_dir, cfg, variant_dirs, verdict=None):
-        path = Path(exp_dir) / f"{cfg.name}.png"
-        path.write_bytes(b"")
-        return path
-
-    monkeypatch.setattr(figures, "plot_experiment", placeholder)
 
 
 def laughs(anchor: str = "a") -> str:

@@ -27,7 +27,6 @@ from hypothesis import strategies as st
 from mcap.reader import make_reader
 from typer.testing import CliRunner
 
-from pidexp import figures
 
 from pidexp.orchestration import runner
 from pidexp.cli import app
@@ -44,16 +43,6 @@ def invoke(*args):
     return RUNNER.invoke(app, [str(a) for a in args])
 
 
-@pytest.fixture
-def no_figures(monkeypatch):
-    """plot_experiment writes a placeholder instead of drawing (seconds per run)."""
-
-    def placeholder(exp_dir, cfg, variant_dirs, verdict=None):
-        path = Path(exp_dir) / f"{cfg.name}.png"
-        path.write_bytes(b"")
-        return path
-
-    monkeypatch.setattr(figures, "plot_experiment", placeholder)
 
 
 def assert_clean_refusal(result, *fragments):

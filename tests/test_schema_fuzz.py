@@ -17,7 +17,6 @@ import yaml
 from hypothesis import HealthCheck, event, given, settings
 from typer.testing import CliRunner
 
-from pidexp import figures
 from pidexp.cli import app
 from pidexp.config import load_config, load_config_dict, shared_runs, variant_configs
 from pidexp.errors import ConfigError, ExperimentError
@@ -65,14 +64,6 @@ def test_generated_configs_validate_and_build_or_are_refused_in_one_line(data):
             assert len(str(exc).splitlines()) == 1
 
 
-@pytest.fixture
-def no_figures(monkeypatch):
-    def placeholder(exp_dir, cfg, variant_dirs, verdict=None):
-        path = Path(exp_dir) / f"{cfg.name}.png"
-        path.write_bytes(b"")
-        return path
-
-    monkeypatch.setattr(figures, "plot_experiment", placeholder)
 
 
 @settings(max_examples=12, deadline=None, database=None,

@@ -38,14 +38,6 @@ def invoke(*args):
     return RUNNER.invoke(app, [str(a) for a in args])
 
 
-@pytest.fixture
-def no_figures(monkeypatch):
-    def placeholder(exp_dir, cfg, variant_dirs, verdict=None):
-        path = Path(exp_dir) / f"{cfg.name}.png"
-        path.write_bytes(b"")
-        return path
-
-    monkeypatch.setattr(figures, "plot_experiment", placeholder)
 
 
 def one_error_line(result, code=2):
