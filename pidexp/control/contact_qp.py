@@ -25,6 +25,7 @@ from numba import njit
 
 from pidexp.control.fast.linalg import OPTS
 from pidexp.control.qp_solvers import (
+    INF,
     SOLVER_ERRORS,
     QPTolerance,
     failed_result,
@@ -85,8 +86,11 @@ def cone_usage(force: np.ndarray, frame: np.ndarray, mu: float) -> float:
 
 
 def contact_data_size(n: int, k: int, m: int) -> int:
-    """The length of a `ContactQP`'s `data` buffer (`cone_and_prediction`)."""
-    return 5 * m * k + 5 * m + k + k * k + n * k
+    """The length of a `ContactQP`'s `data` buffer (`cone_and_prediction`, then
+    `problem_arrays`)."""
+    nx, rows = k + m, 5 * m
+    return (5 * m * k + 5 * m + k + k * k + n * k
+            + nx * nx + nx + rows * nx + rows + 3 * nx + 3 * (nx + rows) + 2 * m * k)
 
 
 @njit(**OPTS)
@@ -105,6 +109,32 @@ def cone_and_prediction(data, n, k, m):
     return A, b, eta, R, tau_map
 
 
+@njit(**OPTS)
+def problem_arrays(data, n, k, m):
+    """The QP's arrays in a `ContactQP`'s buffer after `cone_and_prediction`'s: H (nx, nx),
+    q (nx,), G (5m, nx), h (5m,), lb (nx,) with nx = k + m; the solver's answer x (nx,)
+    and multipliers lam (nx + 5m,); DAQP's bounds upper, lower (nx + 5m,); the contact
+    frames' tangential rows T (2m, k)."""
+    nx, rows = k + m, 5 * m
+    o = 5 * m * k + 5 * m + k + k * k + n * k
+    H = data[o : o + nx * nx].reshape((nx, nx))
+    o += nx * nx
+    q = data[o : o + nx]
+    o += nx
+    G = data[o : o + rows * nx].reshape((rows, nx))
+    o += rows * nx
+    h = data[o : o + rows]
+    o += rows
+    lb, x = data[o : o + nx], data[o + nx : o + 2 * nx]
+    o += 3 * nx  # (one spare)
+    lam = data[o : o + nx + rows]
+    upper = data[o + nx + rows : o + 2 * (nx + rows)]
+    lower = data[o + 2 * (nx + rows) : o + 3 * (nx + rows)]
+    o += 3 * (nx + rows)
+    T = data[o : o + 2 * m * k].reshape((2 * m, k))
+    return H, q, G, h, lb, x, lam, upper, lower, T
+
+
 class ContactQP:
     """Eq. (25) of one stance set: the constant parts (cones, slack cost) made once, the
     tick's data (eta, R, tau_map and from them H, q, G, h) updated in place, and the
@@ -121,7 +151,11 @@ class ContactQP:
         # A (5m, k) block-diagonal cone rows, A lambda <= b (5m,); eta (k,) the predicted
         # contact force at F_c = 0 [N]; R (k, k) with rho = R F_c; tau_map (n, k) with
         # tau_c = tau_map F_c
-        self.T = np.zeros((2 * m, k))  # (2m, k) tangential rows of the contact frames
+        # the QP's arrays in the same buffer (`problem_arrays`): H (k+m, k+m), q (k+m,),
+        # G (5m, k+m), h (5m,), lb (k+m,); x, lam, upper, lower for the compiled solve;
+        # T (2m, k) the tangential rows of the contact frames
+        (self.H, self.q, self.G, self.h, self.lb, self.x, self.lam, self.upper,
+         self.lower, self.T) = problem_arrays(self.data, n, k, m)
         for i, frame in enumerate(frames):
             A, b = cone_rows(frame, cone)
             self.A[5 * i : 5 * i + 5, 3 * i : 3 * i + 3] = A
@@ -129,17 +163,17 @@ class ContactQP:
             self.T[2 * i : 2 * i + 2, 3 * i : 3 * i + 3] = frame[:2]
         for a in (self.A, self.b, self.T):
             a.setflags(write=False)
-        self.H = np.zeros((k + m, k + m))
         self.H[k:, k:] = 2.0 * slack_weight * np.eye(m)
-        self.q = np.zeros(k + m)
         self.q[k:] = slack_weight
-        self.G = np.zeros((5 * m, k + m))
         for i in range(m):
             self.G[5 * i : 5 * i + 5, k + i] = -1.0
-        self.h = np.zeros(5 * m)
-        self.lb = np.concatenate([np.full(k, -np.inf), np.zeros(m)])
-        self.lb.setflags(write=False)
+        self.lb[:] = np.concatenate([np.full(k, -np.inf), np.zeros(m)])
+        self.upper[:], self.lower[:] = INF, -INF  # DAQP's bounds: [x; G x]
+        self.lower[k : k + m] = 0.0
+        for a in (self.lb, self.lower):
+            a.setflags(write=False)
         self.backend = None  # the solver that solved it last (kept for warm starts)
+        self.workspace = None  # the compiled solve's DAQP workspace (made when first used)
 
     @property
     def problem(self) -> qpsolvers.Problem:

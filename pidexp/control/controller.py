@@ -197,9 +197,13 @@ class HierarchicalController:
         of this stance (zero slack) as a fallback."""
         if sol.found:
             return sol.F_c, sol.slack, "solved"
+        return (*self._fallback(stance, sol.F_c.shape[0]), "fallback")
+
+    def _fallback(self, stance: tuple[str, ...], k: int) -> tuple[np.ndarray, np.ndarray]:
+        """F_c and slack when the QP gave no acceptable answer: the last F_c of this stance
+        (zero before any), zero slack; counted in `qp_failures`."""
         self.qp_failures += 1
-        k = sol.F_c.shape[0]
-        return self._last_F_c.get(stance, np.zeros(k)), np.zeros(k // 3), "fallback"
+        return self._last_F_c.get(stance, np.zeros(k)), np.zeros(k // 3)
 
 
 def record_solution(layout, values: np.ndarray, sol) -> None:

@@ -1,10 +1,15 @@
-"""`pidexp.control.contact_qp`'s build, compiled: fills the same `ContactQP` arrays."""
+"""`pidexp.control.contact_qp`'s build and solve, compiled: the same `ContactQP` arrays
+filled, and solved by DAQP's C API (`pidexp.control.fast.daqp_c`) with the same residual
+checks (`qp_residuals`, `QPTolerance`)."""
 
 from __future__ import annotations
 
+import numpy as np
 from numba import njit
 
+from pidexp.control.fast.daqp_c import EXIT_OPTIMAL, daqp_solve
 from pidexp.control.fast.linalg import OPTS, mm, mv, t_mm
+from pidexp.control.qp_solvers import qp_residuals
 
 
 @njit(**OPTS)
@@ -46,3 +51,22 @@ def zero_force_is_optimal(eta, A, b, tangential_weight):
         if Ae[i] > b[i]:
             return False
     return True
+
+
+@njit(**OPTS)
+def solve_contact_qp(workspace, H, q, G, h, lb, upper, lower, x, lam, tol_primal, tol_dual,
+                     tol_gap):
+    """`pidexp.control.contact_qp.solve_contact_qp` with DAQP: x (k + m,) = [F_c; s] and
+    lam (DAQP's multipliers, the bounds' first) from the kept `DaqpWorkspace.mem`, warm
+    from the last solve. Returns (found, exitflag, iterations, solve time [s] by DAQP's
+    timer, primal residual [N], relative dual residual, relative duality gap); found: DAQP
+    reports an optimum and every residual is within its tolerance (`QPTolerance`)."""
+    nx = H.shape[0]
+    upper[nx:] = h
+    flag, iterations, solve_s = daqp_solve(workspace, H, q, G, upper, lower, x, lam)
+    if flag < 0 and iterations == 0:  # DAQP refused the problem (setup / update): no answer
+        x[:] = np.nan
+    primal, dual, gap = qp_residuals(H, q, G, h, lb, x, lam[nx:], lam[:nx])
+    found = (flag == EXIT_OPTIMAL and primal <= tol_primal and dual <= tol_dual
+             and gap <= tol_gap)
+    return found, flag, iterations, solve_s, primal, dual, gap

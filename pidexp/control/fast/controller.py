@@ -25,6 +25,7 @@ from pidexp.control.controller import (
     HierarchicalController,
     record_solution,
 )
+from pidexp.control.fast import daqp_c
 from pidexp.control.fast import tick as kernel
 from pidexp.control.fast.contact_qp import build_contact_qp
 from pidexp.control.fast.structs import (
@@ -56,6 +57,7 @@ class _Stance(NamedTuple):
     contact_offsets: np.ndarray  # (4, 3) d = -r n per foot, FEET order
     qp: ContactQP  # Eq. (25) of this stance (its A, b also tell whether F_c = 0 solves it)
     zero_force: np.ndarray  # (k,) F_c = 0, read-only: the QP's answer when it is skipped
+    workspace: np.ndarray  # its `DaqpWorkspace.mem` (the QP solved in the tick), else unused
 
 
 def tick_settings(settings: ControllerSettings, robot: PinocchioRobot, terms: TermsComputer,
@@ -76,8 +78,22 @@ def tick_settings(settings: ControllerSettings, robot: PinocchioRobot, terms: Te
     rec["local"] = terms.local
     rec["offsets"] = offsets
     rec["status_off"], rec["status_skipped"] = _CODE["off"], _CODE["skipped"]
+    rec["status_solved"] = _CODE["solved"]
+    rec["solve_in_tick"] = solves_in_tick(settings)
+    rec["epsilon"] = settings.epsilon
+    tol = settings.qp_tolerance
+    rec["tol_primal"], rec["tol_dual"], rec["tol_gap"] = tol.primal, tol.dual, tol.gap
     rec.setflags(write=False)
     return rec
+
+
+def solves_in_tick(settings: ControllerSettings) -> bool:
+    """Whether the compiled tick solves the contact QP itself: DAQP chosen, and its C
+    structs' layouts known for the installed daqp (else `solve_contact_qp` in Python)."""
+    return settings.solver == "daqp" and daqp_c.available()
+
+
+_NO_WORKSPACE = np.zeros(1, dtype=np.int64)  # the tick's workspace argument when unused
 
 
 class FastHierarchicalController(HierarchicalController):
@@ -91,8 +107,7 @@ class FastHierarchicalController(HierarchicalController):
         self.fast_terms = TermsComputer(robot, model)
         self._offsets = np.array([self.layout.slices[name].start
                                   for name in kernel.KERNEL_SIGNALS], dtype=np.int64)
-        self.tick_settings = tick_settings(settings, robot, self.fast_terms, self.est_torso.alpha,
-                                           self.nullspace_basis, self._offsets)
+        self._tick_settings()
         self.est_torso_state = new_estimator_state(settings.torso.dim)
         self.est_swing_state = new_estimator_state(settings.swing.dim)
         self._stances: dict[tuple, _Stance] = {}
@@ -103,6 +118,23 @@ class FastHierarchicalController(HierarchicalController):
         z3 = np.zeros(3)
         self._no_swing = (z3, z3, z3)
         self._absent = self.layout.new_values()  # a tick's values before it writes them
+
+    @property
+    def settings(self) -> ControllerSettings:
+        return self._settings
+
+    @settings.setter
+    def settings(self, value: ControllerSettings) -> None:
+        """New settings (e.g. another QP tolerance) reach the compiled tick's record too."""
+        self._settings = value
+        if "_offsets" in self.__dict__:  # after __init__ made what the record needs
+            self._tick_settings()
+            self._stances.clear()  # their solver workspaces follow the settings
+
+    def _tick_settings(self) -> None:
+        self.tick_settings = tick_settings(self._settings, self.robot, self.fast_terms,
+                                           self.est_torso.alpha, self.nullspace_basis,
+                                           self._offsets)
 
     def step(self, q: np.ndarray, v: np.ndarray, ref: References, t: float = 0.0
              ) -> ControlOutput:
@@ -138,9 +170,15 @@ class FastHierarchicalController(HierarchicalController):
         rows.setflags(write=False)
         zero_force = np.zeros(3 * len(ref.stance))
         zero_force.setflags(write=False)
+        qp = self.contact_qp(ref)
+        workspace = _NO_WORKSPACE
+        if self.tick_settings["solve_in_tick"][0]:
+            if qp.workspace is None:
+                qp.workspace = daqp_c.DaqpWorkspace(qp.H.shape[0], qp.G.shape[0])
+            workspace = qp.workspace.mem
         stance = _Stance(normals=normals, arrays=tuple(normals[leg] for leg in FEET), rows=rows,
-                         contact_offsets=self.fast_terms.offsets(normals),
-                         qp=self.contact_qp(ref), zero_force=zero_force)
+                         contact_offsets=self.fast_terms.offsets(normals), qp=qp,
+                         zero_force=zero_force, workspace=workspace)
         self._stances[(ref.stance, id(normals))] = stance
         return stance
 
@@ -165,14 +203,27 @@ class FastHierarchicalController(HierarchicalController):
             ft.addresses, v, self.tick_settings, ft.masks, self.est_torso_state,
             self.est_swing_state, stance.rows, stance.contact_offsets, swing_row,
             ref.gravity_scale, p_des, R_des, ref.torso.vel, ref.torso.acc, pos_1, vel_1, acc_1,
-            qp.data, values, self.kernel_stop,
+            qp.data, stance.workspace, values, self.kernel_stop,
         )
         if result == kernel.FAILED:
             raise _Singular
         t2 = t3 = t4 = time.perf_counter()
+        in_tick = result == kernel.SOLVED or result == kernel.UNSOLVED
         if result == kernel.DONE:  # qp_status and its iterations written by the tick
             if s.constrained_space:
                 self._last_F_c[ref.stance] = stance.zero_force
+        elif in_tick:  # built, solved and checked in the tick; the output assembled if solved
+            if result == kernel.SOLVED:
+                self._last_F_c[ref.stance] = qp.x[: qp.k].copy()
+            else:
+                F_c, slack = self._fallback(ref.stance, qp.k)
+                kernel.assemble_output(values, self._offsets, stance.rows,
+                                       values[self._tau_u].copy(), qp.tau_map, qp.eta, qp.R,
+                                       F_c, slack, self.robot.effort_limit)
+                values[self._status] = _CODE["fallback"]
+            if not qp.workspace.layout_ok():
+                raise RuntimeError("daqp's workspace is not laid out as pidexp.control.fast."
+                                   "daqp_c expects: set controller.solver to piqp")
         else:
             build_contact_qp(qp.eta, qp.R, qp.tau_map, qp.A, qp.b, qp.T, s.epsilon,
                              s.tangential_weight, qp.H, qp.q, qp.G, qp.h)
@@ -192,7 +243,11 @@ class FastHierarchicalController(HierarchicalController):
         values[dyn] = (t1 - t0) * 1e6  # pinocchio; the compiled rest is in tasks_us
         values[tasks] = (t2 - t1) * 1e6  # with the estimate and the force prediction
         values[est] = 0.0
-        values[build] = (t3 - t2) * 1e6
-        values[solve] = (t4 - t3) * 1e6
+        if in_tick:  # the compiled build in tasks_us; qp_solve_us by DAQP's timer (the tick's)
+            values[tasks] -= values[solve]
+            values[build] = 0.0
+        else:
+            values[build] = (t3 - t2) * 1e6
+            values[solve] = (t4 - t3) * 1e6
         values[total] = (t5 - t0) * 1e6
         return ControlOutput(values[self._tau_joints], values, self.layout)

@@ -108,14 +108,13 @@ class DaqpWorkspace:
         m = n + rows
         self.n, self.rows = n, rows
         self.mem = np.zeros(_SENSE + (m + 1) // 2, dtype=np.int64)
-        lib = self._lib = _library()
+        lib = _library()
         self.mem[_FN : _FN + 4] = [ctypes.cast(getattr(lib, name), ctypes.c_void_p).value
                                    for name in _FUNCTIONS]
-        lib.allocate_daqp_settings(ctypes.c_void_p(self._work_address))  # DAQP's defaults
-
-    @property
-    def _work_address(self) -> int:
-        return self.mem.ctypes.data + 8 * _WORK
+        work = ctypes.c_void_p(self.mem.ctypes.data + 8 * _WORK)
+        lib.allocate_daqp_settings(work)  # DAQP's default settings
+        # what __del__ calls (bound now: at interpreter exit imports no longer work)
+        self._free = (lib.free_daqp_workspace, lib.free_daqp_ldp, work)
 
     def layout_ok(self) -> bool:
         """Whether DAQP's setup wrote n, m and ms where this module's layout has them."""
@@ -126,11 +125,11 @@ class DaqpWorkspace:
             self.n, self.n + self.rows, self.n)
 
     def __del__(self):
-        lib = getattr(self, "_lib", None)
-        if lib is not None:  # as daqp.Model's dealloc: the workspace, then the LDP
-            work = ctypes.c_void_p(self._work_address)
-            lib.free_daqp_workspace(work)
-            lib.free_daqp_ldp(work)
+        free = getattr(self, "_free", None)
+        if free is not None:  # as daqp.Model's dealloc: the workspace, then the LDP
+            free_workspace, free_ldp, work = free
+            free_workspace(work)
+            free_ldp(work)
 
 
 @njit(**OPTS)

@@ -33,6 +33,10 @@ def settings_dtype(nv: int, n_offsets: int) -> np.dtype:
         ("local", np.float64, (5, 3)),  # the feet's and the base's frame origins in their joint
         ("offsets", np.int64, (n_offsets,)),  # where each KERNEL_SIGNALS signal starts in values
         ("status_off", np.float64), ("status_skipped", np.float64),  # qp_status values
+        ("status_solved", np.float64),
+        ("solve_in_tick", np.bool_),  # the contact QP built and solved by DAQP in the tick
+        ("epsilon", np.float64),  # the QP's |F_c|^2 weight
+        ("tol_primal", np.float64), ("tol_dual", np.float64), ("tol_gap", np.float64),
     ], align=True)
 
 

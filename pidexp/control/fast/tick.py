@@ -14,8 +14,12 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from pidexp.control.contact_qp import cone_and_prediction
-from pidexp.control.fast.contact_qp import zero_force_is_optimal
+from pidexp.control.contact_qp import cone_and_prediction, problem_arrays
+from pidexp.control.fast.contact_qp import (
+    build_contact_qp,
+    solve_contact_qp,
+    zero_force_is_optimal,
+)
 from pidexp.control.fast.estimator import estimate_fext, filter_task_acceleration, store_filter
 from pidexp.control.fast.linalg import OPTS, mtv, mv
 from pidexp.control.fast.prediction import compute_rho_map, predict_contact_force
@@ -42,14 +46,20 @@ STAGES = {  # bench name -> the stage its work ends with
     "call": ENTRY, "robot_terms": TERMS, "projections": PROJECTIONS, "tasks": TASKS,
     "admissible": ADMISSIBLE, "estimate": ESTIMATE, "prediction_output": FULL,
 }
-FAILED, DONE, NEEDS_QP = 0, 1, 2  # what `tick` returns
+# What `tick` returns: FAILED (a factorisation failed), DONE (F_c = 0, no solver needed),
+# NEEDS_QP (the QP's data filled, to be solved in Python), SOLVED (solved in the tick,
+# the output assembled), UNSOLVED (solved in the tick, no acceptable answer: the caller
+# assembles its fallback)
+FAILED, DONE, NEEDS_QP, SOLVED, UNSOLVED = range(5)
 
 # The signals `tick` and `assemble_output` write, in the order of their offsets.
 KERNEL_SIGNALS = ("tau_joints", "tau", "tau_u", "tau_c", "F_1", "F_2", "fext_hat",
                   "fext_hat_swing", "eta", "contact_force", "F_c", "slack", "gravity_norm",
-                  "qp_status", "qp_iterations")
+                  "qp_status", "qp_iterations", "qp_primal_residual", "qp_dual_residual",
+                  "qp_duality_gap", "qp_solve_us")
 _TAU_JOINTS, _TAU, _TAU_U, _TAU_C, _F_1, _F_2, _FEXT, _FEXT_SWING, _ETA, _LAMBDA, _F_C, \
-    _SLACK, _GRAVITY, _STATUS, _ITERATIONS = range(len(KERNEL_SIGNALS))
+    _SLACK, _GRAVITY, _STATUS, _ITERATIONS, _PRIMAL, _DUAL, _GAP, _SOLVE_US = \
+    range(len(KERNEL_SIGNALS))
 
 
 @njit(**OPTS)
@@ -90,7 +100,7 @@ def _write_output(values, offsets, stance_rows, tau_u, tau_c, eta, lam, F_c, sla
 @njit(**OPTS)
 def tick(addresses, v, settings, masks, est_torso, est_swing, stance_rows, contact_offsets,
          swing_row, gravity_scale, p_des, R_des, vel_des_2, acc_des_2, pos_des_1, vel_des_1,
-         acc_des_1, qp_data, values, stop=FULL):
+         acc_des_1, qp_data, qp_workspace, values, stop=FULL):
     """The tick after pinocchio's `computeAllTerms` (its arrays at `addresses`).
 
     settings: the (1,) `settings_dtype` record; masks (5, n): the columns of the
@@ -99,10 +109,14 @@ def tick(addresses, v, settings, masks, est_torso, est_swing, stance_rows, conta
     stance_rows: FEET index of each stance foot; contact_offsets (4, 3): d = -r n per
     foot; swing_row: FEET index of the swing foot or -1; p_des (3,), R_des (3, 3),
     vel/acc_des_2 (6,): the torso's reference; pos/vel/acc_des_1 (3,): the swing foot's;
-    qp_data: the stance's `ContactQP.data` (`cone_and_prediction`). Writes tau_u, F_1,
-    F_2, the estimates and the gravity term into `values`; returns DONE when no solver
-    is needed (the output assembled with F_c = 0), NEEDS_QP with eta, tau_c_map and R in
-    qp_data, FAILED when a factorisation fails (nothing kept).
+    qp_data: the stance's `ContactQP.data` (`cone_and_prediction`, `problem_arrays`);
+    qp_workspace: its `DaqpWorkspace.mem` when settings' `solve_in_tick`. Writes tau_u,
+    F_1, F_2, the estimates and the gravity term into `values`; returns DONE when no
+    solver is needed (the output assembled with F_c = 0), NEEDS_QP with eta, tau_c_map
+    and R in qp_data, or, with `solve_in_tick`, the QP built and solved by DAQP here:
+    SOLVED (the output assembled with its F_c) or UNSOLVED (its residuals written, x in
+    qp_data, the fallback left to the caller); FAILED when a factorisation fails (nothing
+    kept).
     """
     if stop == ENTRY:
         return FAILED
@@ -223,4 +237,23 @@ def tick(addresses, v, settings, masks, est_torso, est_swing, stance_rows, conta
     qp_tau_c_map[:] = tau_c_map
     qp_R[:] = compute_rho_map(M, W, Jc_T_pinv, tau_c_map, s.consistent_prediction)
     _put(values, offsets[_TAU_U], tau_u)
-    return NEEDS_QP
+    if not s.solve_in_tick:
+        return NEEDS_QP
+    H, q, G, h, lb, x, lam, upper, lower, T = problem_arrays(qp_data, n, k, m)
+    build_contact_qp(qp_eta, qp_R, tau_c_map, cone_A, cone_b, T, s.epsilon,
+                     s.tangential_weight, H, q, G, h)
+    found, _, iterations, solve_s, primal, dual, gap = solve_contact_qp(
+        qp_workspace, H, q, G, h, lb, upper, lower, x, lam, s.tol_primal, s.tol_dual,
+        s.tol_gap)
+    values[offsets[_PRIMAL]] = primal
+    values[offsets[_DUAL]] = dual
+    values[offsets[_GAP]] = gap
+    values[offsets[_ITERATIONS]] = iterations
+    values[offsets[_SOLVE_US]] = solve_s * 1e6
+    if not found:
+        return UNSOLVED
+    F_c = x[:k]
+    _write_output(values, offsets, stance_rows, tau_u, mv(tau_c_map, F_c), eta,
+                  eta - mv(qp_R, F_c), F_c, x[k:], s.effort_limit)
+    values[offsets[_STATUS]] = s.status_solved
+    return SOLVED
