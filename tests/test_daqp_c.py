@@ -86,9 +86,9 @@ def qp_active_state():
 def test_the_fast_path_solves_the_qp_in_its_tick_with_daqp_only(qp_active_state, solver):
     """With daqp the compiled tick builds and solves the QP (no Python build: qp_build_us
     0); with piqp the Python solve stays. Either way solved, with the same residual
-    checks; with daqp the answer is the reference's to 1e-6 N. (This state's QP is nearly flat along some forces: piqp's
-    answers in the two paths are both optimal to 2e-11 and differ by ~15 N, as on main
-    before the compiled solve.)"""
+    checks, tau_c and lambda the reference's; with daqp F_c too, to 1e-6 N. (F_c is not
+    unique: piqp's F_c in the two paths, both optimal to 2e-11, differ by ~15 N, as on
+    main before the compiled solve.)"""
     sim, q, v, ref = qp_active_state
     settings = dataclasses.replace(controller_settings(sim.cfg), solver=solver)
     fast = FastHierarchicalController(sim.robot, settings)
@@ -100,10 +100,11 @@ def test_the_fast_path_solves_the_qp_in_its_tick_with_daqp_only(qp_active_state,
         tol = settings.qp_tolerance
         assert a.signal("qp_primal_residual").item() <= tol.primal
         assert a.signal("qp_dual_residual").item() <= tol.dual
-        if solver != "daqp":
-            continue
-        F_a, F_b = a.signal("F_c"), b.signal("F_c")
-        assert np.nanmax(np.abs(F_b)) > 0.1  # the QP changes the force (NaN: the swing foot)
-        np.testing.assert_allclose(F_a, F_b, rtol=0, atol=1e-6)
-        np.testing.assert_allclose(a.signal("tau_joints"), b.signal("tau_joints"), rtol=0,
-                                   atol=1e-6 * np.abs(b.signal("tau_joints")).max())
+        # tau_c and lambda are unique (F_c is not: docs/DERIVATIONS.md)
+        np.testing.assert_allclose(a.signal("tau_c"), b.signal("tau_c"), rtol=0, atol=1e-3)
+        np.testing.assert_allclose(a.signal("contact_force"), b.signal("contact_force"),
+                                   rtol=0, atol=1e-3)
+        if solver == "daqp":
+            F_a, F_b = a.signal("F_c"), b.signal("F_c")
+            assert np.nanmax(np.abs(F_b)) > 0.1  # the QP changes the force (NaN: swing foot)
+            np.testing.assert_allclose(F_a, F_b, rtol=0, atol=1e-6)

@@ -221,9 +221,7 @@ class FastHierarchicalController(HierarchicalController):
                                        values[self._tau_u].copy(), qp.tau_map, qp.eta, qp.R,
                                        F_c, slack, self.robot.effort_limit)
                 values[self._status] = _CODE["fallback"]
-            if not qp.workspace.layout_ok():
-                raise RuntimeError("daqp's workspace is not laid out as pidexp.control.fast."
-                                   "daqp_c expects: set controller.solver to piqp")
+            qp.workspace.check_layout()
         else:
             build_contact_qp(qp.eta, qp.R, qp.tau_map, qp.A, qp.b, qp.T, s.epsilon,
                              s.tangential_weight, qp.H, qp.q, qp.G, qp.h)

@@ -107,6 +107,7 @@ class DaqpWorkspace:
     def __init__(self, n: int, rows: int):
         m = n + rows
         self.n, self.rows = n, rows
+        self.checked = False  # `check_layout` passed after DAQP's setup
         self.mem = np.zeros(_SENSE + (m + 1) // 2, dtype=np.int64)
         lib = _library()
         self.mem[_FN : _FN + 4] = [ctypes.cast(getattr(lib, name), ctypes.c_void_p).value
@@ -123,6 +124,15 @@ class DaqpWorkspace:
         sizes = self.mem[_WORK:].view(np.int32)
         return (int(sizes[2]), int(sizes[3]), int(sizes[4])) == (
             self.n, self.n + self.rows, self.n)
+
+    def check_layout(self) -> None:
+        """`layout_ok` once DAQP's setup ran (checked once), else a RuntimeError."""
+        if self.checked:
+            return
+        if not self.layout_ok():
+            raise RuntimeError("daqp's workspace is not laid out as pidexp.control.fast."
+                               "daqp_c expects: set controller.solver to piqp")
+        self.checked = bool(self.mem[_SET_UP])
 
     def __del__(self):
         free = getattr(self, "_free", None)
