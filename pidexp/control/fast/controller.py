@@ -3,11 +3,13 @@ with the compiled stages of `pidexp.control.fast`.
 
 A tick is one pinocchio call (`computeAllTerms`), one compiled `tick` (terms,
 projections, tasks, M_g, tau_u, the estimates, the contact-force prediction) and,
-when F_c = 0 does not already solve the contact QP, the same `solve_contact_qp` as the
-reference on the `ContactQP` that the compiled `build_contact_qp` filled, then the
-compiled `assemble_output`. Its `ControlOutput` is the reference's, to 1e-9 before the
-QP (tests/test_fast_path.py, tests/test_fast_stages.py). A factorisation that fails (a
-singular J_c, a task at a singularity) hands the tick to the reference.
+when F_c = 0 does not already solve the contact QP: with daqp, the QP built and solved
+in that same compiled call (`fast.contact_qp.solve_contact_qp`, DAQP's C API); with
+another solver, the reference's `solve_contact_qp` on the `ContactQP` that the compiled
+`build_contact_qp` filled, then the compiled `assemble_output`. Its `ControlOutput` is
+the reference's, to 1e-9 before the QP (tests/test_fast_path.py,
+tests/test_fast_stages.py). A factorisation that fails (a singular J_c, a task at a
+singularity) hands the tick to the reference.
 """
 
 from __future__ import annotations
