@@ -66,6 +66,7 @@ app = typer.Typer(
     add_completion=False,
     no_args_is_help=True,
     pretty_exceptions_enable=False,
+    rich_markup_mode=None,  # help text as written: units in brackets ("[s]") stay visible
 )
 
 
@@ -102,13 +103,11 @@ def _out_folder(out: Optional[str]) -> Optional[Path]:
 
 def _sim_bars():
     from pidexp.progress import sim_bars  # lazy: rich only when something runs
-
     return sim_bars()
 
 
 def _run_bar(label: str):
     from pidexp.progress import run_bar  # lazy: rich only when something runs
-
     return run_bar(label)
 
 
@@ -148,7 +147,7 @@ def list_configs(
 
 @app.command()
 def run(
-    configs: list[Path] = typer.Argument(..., metavar="CONFIG...", help="Experiment YAML files."),
+    configs: list[Path] = typer.Argument(..., metavar="CONFIG", help="Experiment YAML files."),
     out: Optional[str] = typer.Option(None, "--out", help="Experiment folder (one CONFIG only)."),
     overrides: list[str] = typer.Option([], "--set", help="dotted.key=value (YAML value)."),
     variant: Optional[str] = typer.Option(None, "--variant", help="Run only this variant."),
@@ -170,6 +169,8 @@ def run(
         if short and duration is not None:
             raise ConfigError("--quick and --duration exclude each other")
         plans = plan_experiments(configs, _out_folder(out), overrides, variant, duration, short)
+    for note in (note for plan in plans for note in plan.notes):
+        typer.echo(f"note: {note}")
     code = 0
     if workers > 1:
         with _errors():
@@ -239,10 +240,12 @@ def sweep(
     """Run the Cartesian product of a grid of config keys; one row per run in sweep.csv.
     A claim map (sweep.slices) runs its slices, then states where every claim holds."""
     from pidexp.orchestration.claim_map import run_map
-    from pidexp.orchestration.sweep import MAX_RUNS, describe_plan, plan_sweep, run_sweep
+    from pidexp.orchestration.sweep import BACKENDS, MAX_RUNS, describe_plan, plan_sweep, run_sweep
 
     mapped = None
     with _errors():
+        if backend not in BACKENDS:  # before the plan is printed: bad input is one line
+            raise ExperimentError(f"--backend {backend!r}: must be one of {', '.join(BACKENDS)}")
         plan = plan_sweep(config, grid, _out_folder(out), variant, short, overrides, duration,
                           max_runs or MAX_RUNS)
         typer.echo(describe_plan(plan))

@@ -182,7 +182,7 @@ def fakes(monkeypatch):
         calls["evaluate"].append((cfg, metrics_by_variant))
         return FakeVerdict(holds=all(m["cone_max"] < 1 for m in metrics_by_variant.values()))
 
-    def write_verdict(path, verdict, regions=()):
+    def write_verdict(path, verdict, regions=(), horizon=None):
         path.write_text(json.dumps(verdict.to_dict()))
         return path
 

@@ -318,7 +318,7 @@ def test_overrides_do_not_mutate_input():
         ("=3", "expected dotted.key=value"),
         ("controller..mu=1", "empty part"),
         ("controller.mu=[1, 2", "not valid YAML"),
-        ("controller.mu=-1", "test.yaml: controller.mu: -1: must be > 0"),
+        ("controller.mu=-1", "--set controller.mu=-1: controller.mu: -1: must be > 0"),
         ("variants.with_fx.controller.mu=0", "variants.with_fx.controller.mu: 0: must be > 0"),
     ],
 )

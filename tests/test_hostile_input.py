@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -228,8 +229,10 @@ def test_malformed_result_files_are_one_line_naming_the_file(finished, monkeypat
     monkeypatch.undo()  # the real figures: plot reads the CSV
     csv = finished / "default" / "timeseries.csv"
     csv.write_bytes(os.urandom(4096))
-    refused(invoke("plot", finished), str(csv), "not a readable timeseries")
+    refused(invoke("plot", finished), str(csv), "the file was cut or written over")
     csv.write_text("a,b\n1,2\n")
+    refused(invoke("plot", finished), str(csv), "1 rows, but the run logged 20 ticks")
+    csv.write_text("a,b\n" + "1,2\n" * 20)  # as many rows as ticks, but not a timeseries
     refused(invoke("plot", finished), str(csv), "no column 't'")
 
 
@@ -264,10 +267,22 @@ def test_a_sweep_says_its_size_before_it_starts(here):
 
 @pytest.mark.parametrize("args, fragments", [
     (["run", "--nope", "x.yaml"], ["No such option: --nope", "run --help"]),
-    (["run"], ["Missing argument 'CONFIG...'"]),
+    (["run"], ["Missing argument 'CONFIG'"]),
     (["rn"], ["No such command 'rn'", "Did you mean 'run'?"]),
     (["run", "x.yaml", "--workers", "two"], ["'--workers'", "integer"]),
     (["sweep", "x.yaml", "--max-runs", "0"], ["'--max-runs'"]),
+    (["sweep", "x.yaml", "--backend", "ray"], ["--backend 'ray': must be one of local, dask"]),
 ])
 def test_option_errors_are_one_line(args, fragments):
-    refused(invoke(*args), *fragments)
+    result = invoke(*args)
+    refused(result, *fragments)
+    assert not result.stdout, result.stdout  # nothing before the error (e.g. no plan)
+
+
+def test_help_shows_units_and_python_m_pidexp_runs_the_cli():
+    shown = invoke("run", "--help")
+    assert shown.exit_code == 0 and "Simulated time [s]." in shown.stdout, shown.stdout
+    done = subprocess.run([sys.executable, "-m", "pidexp", "sweep", "--help"],
+                          capture_output=True, text=True, timeout=120, check=False)
+    assert done.returncode == 0 and "Usage: pidexp sweep" in done.stdout, done.stderr
+    assert "Simulated time [s]." in done.stdout

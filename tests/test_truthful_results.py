@@ -145,6 +145,8 @@ def test_interrupted_rerun_reports_the_variants_it_did_not_run(processes):
     check = invoke("check", out)
     assert "HOLDS" not in check.output
     assert "b/metrics.json" in one_error_line(check)
+    line = one_error_line(invoke("plot", out))  # an interrupted run is not drawn as a result
+    assert str(out / "a") in line and "interrupted" in line and "SIGINT" in line
 
 
 def test_variant_rerun_keeps_the_others_only_while_they_match(first_run):
@@ -160,7 +162,9 @@ def test_variant_rerun_keeps_the_others_only_while_they_match(first_run):
 
     dropped = invoke("run", config, "--out", out, "--variant", "b", "--duration", "0.1")
     assert dropped.exit_code == 0, dropped.output
-    assert not (out / "a" / "metrics.json").exists()  # a ran 0.2 s: not of this experiment
+    assert not (out / "a").exists()  # a ran 0.2 s: not of this experiment, none of its files
+    assert "note: s: runs 0.1 s of its 0.2 s" in dropped.stdout
+    assert json.loads((out / "verdict.json").read_text())["horizon_s"] == 0.1
     assert set(yaml.safe_load((out / "config.yaml").read_text())["variants"]) == {"b"}
     checked = invoke("check", out)
     assert checked.exit_code == 0 and "HOLDS" in checked.stdout, checked.output
@@ -195,6 +199,16 @@ def test_check_and_plot_refuse_a_variant_folder_of_another_config(first_run):
     check = invoke("check", out)
     assert check.exit_code == 1
     assert "not written by the run of its config.yaml" in check.stdout
+
+
+def test_a_folder_of_another_experiment_is_refused_before_anything_runs(first_run):
+    config, out = first_run
+    other = out.parent / "t.yaml"
+    other.write_text("duration: 0.05\n")
+    before = sorted(p.relative_to(out) for p in out.rglob("*"))
+    line = one_error_line(invoke("run", other, "--out", out))
+    assert str(out) in line and "experiment 's', not of 't'" in line
+    assert sorted(p.relative_to(out) for p in out.rglob("*")) == before
 
 
 def test_check_notes_variants_made_by_different_code(first_run):

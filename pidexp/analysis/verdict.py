@@ -251,10 +251,14 @@ def evaluate(cfg: Any, metrics_by_variant: dict[str, dict]) -> Verdict:
     return Verdict(experiment=cfg.name, items=items, baselines=baselines)
 
 
-def write_verdict(path: str | Path, verdict: Verdict, regions: Sequence[dict] = ()) -> Path:
+def write_verdict(path: str | Path, verdict: Verdict, regions: Sequence[dict] = (),
+                  horizon: float | None = None) -> Path:
     """Write verdict.json atomically; `regions`: the claim maps' region lines for this
-    experiment (`pidexp.orchestration.claim_map.regions_for`), kept under ``regions``."""
+    experiment (`pidexp.orchestration.claim_map.regions_for`), kept under ``regions``;
+    `horizon` [s]: the simulated time the runs were judged on (``horizon_s``)."""
     payload = {**verdict.to_dict(), "summary": verdict.summary_lines()}
+    if horizon is not None:
+        payload["horizon_s"] = horizon
     if regions:
         payload["regions"] = list(regions)
     return write_json_atomic(path, clean(payload))

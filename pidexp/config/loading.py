@@ -30,12 +30,30 @@ def load_config_dict(data: Any, source: str, overrides: Iterable[str] = ()) -> E
     if not isinstance(data, dict):
         kind = type(data).__name__
         raise ConfigError(f"{source}: top level is {kind}: expected a mapping of config keys")
+    overrides = list(overrides)
     data = apply_overrides(data, overrides)
     if "name" not in data and _NAME.match(Path(source).stem):
         data["name"] = Path(source).stem
-    cfg = _validate(data, source)
+    try:
+        cfg = _validate(data, source)
+    except ConfigError as exc:
+        raise _blame_override(exc, source, overrides) from None
     _resolve_variants(cfg, source)
     return cfg
+
+
+def _blame_override(exc: ConfigError, source: str, overrides: list[str]) -> ConfigError:
+    """The error of a value that a ``--set`` gave, named by that ``--set`` (the file did
+    not hold it); any other error as it was."""
+    text, head = str(exc), f"{source}: "
+    if not text.startswith(head):
+        return exc
+    rest = text[len(head):]
+    for item in reversed(overrides):  # the last --set of a key is the one that counts
+        key = item.partition("=")[0].strip()
+        if rest.startswith((f"{key}:", f"{key}.")):
+            return ConfigError(f"--set {item}: {rest}")
+    return exc
 
 
 def load_config(path: str | Path, overrides: Iterable[str] = (), check_kinds: bool = False

@@ -49,7 +49,7 @@ def apply_overrides(data: dict, overrides: Iterable[str]) -> dict:
                 if not part.isdigit() or int(part) > len(node):
                     raise ConfigError(
                         f"--set {item}: {here} is a list of {len(node)}: "
-                        f"'{part}' must be an index 0..{len(node)}"
+                        f"'{part}' must be an index 0..{len(node)} ({len(node)} appends an item)"
                     )
                 index = int(part)
                 if index == len(node):

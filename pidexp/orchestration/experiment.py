@@ -10,9 +10,11 @@ Folder layout (docs/INTERFACES.md)::
 
 A folder never mixes runs of two configs: before the first run starts, every result
 the rerun makes stale is removed (the verdict, the figure, the metrics.json of every
-variant about to run, and of every other variant whose folder is not a run of the new
-config, `pidexp.orchestration.identity`). With ``--variant`` the other variants that are
-still results of the new config are kept, and stay part of the experiment. Variants
+variant about to run, and every file of every other variant whose folder is not a run
+of the new config, `pidexp.orchestration.identity`, `rundir.clear_run_folder`). With
+``--variant`` the other variants that are still results of the new config are kept, and
+stay part of the experiment. A folder holding another experiment is refused before
+anything runs (`outdir.check_experiment_folder`). Variants
 that differ only in keys that mean nothing for their controller are one run, in the
 folder of the first of them (`variant_folders`).
 """
@@ -47,8 +49,8 @@ from pidexp.orchestration.executor import execute_run, open_executor, run_metric
 from pidexp.orchestration.identity import stale_reason
 from pidexp.orchestration.interrupt import catch_stop_signals
 from pidexp.orchestration.lock import lock_output
-from pidexp.orchestration.outdir import check_output_folder
-from pidexp.orchestration.rundir import read_metrics
+from pidexp.orchestration.outdir import check_experiment_folder, check_output_folder
+from pidexp.orchestration.rundir import clear_run_folder, read_metrics
 
 Progress = Callable[[float], None]
 ProgressFactory = Callable[[str, float], Optional[Progress]]
@@ -66,6 +68,21 @@ class ExperimentPlan(NamedTuple):
     cfg: ExperimentConfig  # every variant, with --set / --duration / --quick applied
     exp_dir: Path
     only: Optional[tuple[str, ...]] = None  # --variant: the variants to run (None: all)
+    notes: tuple[str, ...] = ()  # what the reader should know before it runs (a shortened horizon)
+
+
+def horizon_notes(full: ExperimentConfig, run: ExperimentConfig) -> tuple[str, ...]:
+    """A note when `run` (with --duration / --quick) is shorter than the config `full`:
+    its claims are judged on that horizon, and the pushes that start after it are gone."""
+    if run.duration >= full.duration:
+        return ()
+    dropped = len(full.disturbances) - len(run.disturbances)
+    note = (f"{full.name}: runs {run.duration:g} s of its {full.duration:g} s; its claims are "
+            "judged on this horizon (events after it do not happen)")
+    if dropped:
+        note += f"; {dropped} push{'es' if dropped > 1 else ''} starting at or after " \
+                f"{run.duration:g} s dropped"
+    return (note,)
 
 
 def plan_experiments(
@@ -89,7 +106,7 @@ def plan_experiments(
         raise ExperimentError(f"--out takes exactly one CONFIG, got {len(config_paths)}")
     plans = []
     for path in config_paths:
-        cfg = load_config(path, overrides, check_kinds=True)
+        full = cfg = load_config(path, overrides, check_kinds=True)
         only = None
         if variant is not None:
             restrict_variants(cfg, [variant])  # an unknown name: the error lists the names
@@ -98,7 +115,8 @@ def plan_experiments(
             cfg = quick(cfg)
         elif duration is not None:
             cfg = with_duration(cfg, duration)
-        plans.append(ExperimentPlan(cfg, out if out is not None else default_folder(cfg), only))
+        plans.append(ExperimentPlan(cfg, out if out is not None else default_folder(cfg), only,
+                                    horizon_notes(full, cfg)))
     for path, plan in zip(config_paths, plans):
         for name, variant_cfg in variant_configs(plan.cfg, str(path)).items():
             if plan.only is not None and name not in plan.only:
@@ -115,6 +133,7 @@ def plan_experiments(
                 f"two configs write to {plan.exp_dir} (experiment name '{plan.cfg.name}')"
             )
         check_output_folder(plan.exp_dir)
+        check_experiment_folder(plan.exp_dir, plan.cfg.name)
     return plans
 
 
@@ -185,10 +204,13 @@ def _start_experiment(
             continue
         run_dir = out_dir / name
         metrics_path = run_dir / "metrics.json"
-        if name not in run_now and metrics_path.is_file():
-            if stale_reason(run_dir, variant_cfg, load_metrics(run_dir)) is None:
+        if name not in run_now:
+            if metrics_path.is_file() and stale_reason(
+                    run_dir, variant_cfg, load_metrics(run_dir)) is None:
                 kept.append(name)
-                continue
+            elif run_dir.is_dir():
+                clear_run_folder(run_dir)  # a stale run left out of the experiment
+            continue
         metrics_path.unlink(missing_ok=True)
     if only is not None and cfg.variants:
         cfg = restrict_variants(cfg, [name for name in configs
@@ -215,7 +237,8 @@ def _stopped_runs(variant_dirs: dict[str, Path], run_now: Sequence[str]) -> str:
 def _judge(cfg: ExperimentConfig, out_dir: Path, variant_dirs: dict[str, Path]) -> tuple[Any, Path]:
     result = verdict.evaluate(cfg, read_metrics(variant_dirs))
     found = regions_for(out_dir.parent, cfg.name)  # the claim maps beside the figure's folder
-    return result, Path(verdict.write_verdict(out_dir / "verdict.json", result, found))
+    return result, Path(verdict.write_verdict(out_dir / "verdict.json", result, found,
+                                              horizon=cfg.duration))
 
 
 def finish_experiment(

@@ -3,8 +3,8 @@ folder's results belong to the experiment whose folder holds them.
 
 A run's identity is the SHA-256 of the resolved config it ran (the exact text of its
 ``config.yaml``), the package version and, when pidexp runs from a git checkout, the
-commit (and whether the tree had uncommitted changes). A variant folder's results are
-a result of the experiment when
+commit (and whether its code, `CODE_PATHS`, had uncommitted changes). A variant
+folder's results are a result of the experiment when
 
 1. its ``config.yaml``, read with today's schema, equals the experiment's resolution of
    that variant in every key the run depends on (keys added to the schema since, with
@@ -38,6 +38,10 @@ NOT_RUN = ("name", "description", "figure", "expect", "ci", "sweep")
 """Keys of a resolved config that no run depends on: its results are those of the config
 without them (``--variant b`` judges fewer expectations; a renamed experiment runs alike)."""
 _PACKAGE_DIR = Path(__file__).resolve().parents[1]  # .../pidexp
+CODE_PATHS = ("pidexp", "experiments", "pyproject.toml")
+"""What a run's results depend on besides its config (which its config.yaml records in
+full): `git_dirty` says whether these had uncommitted changes, so that editing a config
+or a result beside the code does not mark the code as changed."""
 
 
 def config_sha256(config_text: str) -> str:
@@ -56,7 +60,8 @@ def code_identity() -> dict[str, Any]:
     top = _git("rev-parse", "--show-toplevel")
     if top is not None and (Path(top) / "pidexp").resolve() == _PACKAGE_DIR:
         commit = _git("rev-parse", "HEAD")
-        status = _git("status", "--porcelain", "--untracked-files=no")
+        status = _git("status", "--porcelain", "--untracked-files=no", "--",
+                      *(f":(top){path}" for path in CODE_PATHS))
         dirty = None if status is None else bool(status)
     return {"pidexp_version": version, "git_commit": commit, "git_dirty": dirty}
 

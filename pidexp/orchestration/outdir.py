@@ -5,7 +5,8 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from pidexp.errors import ExperimentError
+from pidexp.config.yamltext import parse_yaml
+from pidexp.errors import ConfigError, ExperimentError
 
 NAME_MAX, PATH_MAX = 255, 4096  # when the filesystem does not say (pathconf)
 ROOM = 300  # [bytes] below the folder: '<variant>/<file>' or '<grid point>/<variant>/<file>'
@@ -42,6 +43,28 @@ def check_output_folder(folder: str | Path) -> None:
         raise ExperimentError(f"{path}: cannot write in {ancestor}: read-only filesystem")
     if not os.access(ancestor, os.W_OK | os.X_OK):
         raise ExperimentError(f"{path}: cannot write in {ancestor}: permission denied")
+
+
+def check_experiment_folder(folder: str | Path, name: str) -> None:
+    """Raise ExperimentError (one line) when `folder` holds the results of another
+    experiment than `name` (its config.yaml names another): a folder never mixes two
+    experiments' runs. A sweep's folder (with its sweep.csv) is refused too."""
+    path = Path(folder) / "config.yaml"
+    if not path.is_file():
+        return
+    try:
+        data = parse_yaml(path.read_text(encoding="utf-8"), str(path))
+    except (OSError, UnicodeDecodeError, ConfigError):
+        data = None
+    held = data.get("name") if isinstance(data, dict) else None
+    if not isinstance(held, str):
+        raise ExperimentError(f"{folder}: holds a config.yaml that is not an experiment's; "
+                              "give another --out folder or remove it")
+    sweep = (Path(folder) / "sweep.csv").is_file()
+    if held != name or sweep:
+        what = "a sweep" if sweep else "experiment"
+        raise ExperimentError(f"{folder}: holds the results of {what} '{held}', not of "
+                              f"'{name}'; give another --out folder or remove it")
 
 
 def _pathconf(path: Path, name: str, default: int) -> int:

@@ -7,6 +7,7 @@ Every variant's metrics are checked against the experiment's config
 
 from __future__ import annotations
 
+import contextlib
 import json
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -25,6 +26,9 @@ from pidexp.errors import ExperimentError
 from pidexp.orchestration.identity import IDENTITY_KEY, code_label, stale_reason
 
 STALE = "stale"  # the status given to the metrics of a stale variant folder
+RUN_FILES = ("metrics.json", "timeseries.csv", "run.mcap", "config.yaml", "snapshot_*.png",
+             "run.gif", "run.mp4")
+"""What a run writes into its folder (`pidexp.orchestration.runner.run_variant`)."""
 
 
 class RunDirCheck(NamedTuple):
@@ -57,6 +61,16 @@ def load_run_dir(run_dir: str | Path) -> tuple[ExperimentConfig, dict[str, Path]
     data["variant"] = None
     data["variants"] = {} if list(found) == ["default"] else {n: {} for n in found}
     return load_config_dict(data, str(run_dir)), found
+
+
+def clear_run_folder(run_dir: Path) -> None:
+    """Remove a stale run's files (`RUN_FILES`), and its folder when nothing else is left
+    in it: nothing of an earlier run stays beside the experiment's results."""
+    for pattern in RUN_FILES:
+        for path in run_dir.glob(pattern):
+            path.unlink(missing_ok=True)
+    with contextlib.suppress(OSError):
+        run_dir.rmdir()
 
 
 def read_metrics(variant_dirs: dict[str, Path]) -> dict[str, dict]:
@@ -118,8 +132,10 @@ def unfinished_runs(variant_dirs: dict[str, Path],
 def plot_run_dir(run_dir: str | Path) -> Path:
     """Re-draw an experiment's figure from its CSVs, without simulating.
 
-    Panel titles carry the verdict when every variant has its metrics.json. A stale
-    variant folder is refused (ExperimentError): its CSV is not a run of this experiment.
+    Panel titles carry the verdict. Refused (ExperimentError), since the figure would not
+    be a result: a stale variant folder (its CSV is not a run of this experiment), a run
+    that did not finish (no metrics.json: killed), an interrupted run, and a timeseries
+    with fewer or more rows than the run's ticks (cut or written over).
     """
     from pidexp import figures  # lazy: `pidexp check` needs no matplotlib nor MuJoCo (start-up)
 
@@ -127,11 +143,20 @@ def plot_run_dir(run_dir: str | Path) -> Path:
     cfg, variant_dirs = load_run_dir(run_dir)
     configs = variant_configs(cfg) if (run_dir / "config.yaml").is_file() else {}
     for name, d in variant_dirs.items():
-        if not (d / "timeseries.csv").is_file():
-            raise ExperimentError(f"{d / 'timeseries.csv'}: missing (the run did not finish)")
-        why = stale_reason(d, configs.get(name), load_metrics(d))
+        csv = d / "timeseries.csv"
+        if not csv.is_file():
+            raise ExperimentError(f"{csv}: missing (the run did not finish)")
+        metrics = read_metrics({name: d})[name]  # missing: the run was killed before its end
+        why = stale_reason(d, configs.get(name), metrics)
         if why is not None:
             raise ExperimentError(f"{d}: stale: {why}; rerun it")
+        if metrics["status"] == "interrupted":
+            raise ExperimentError(f"{d}: the run was interrupted "
+                                  f"({metrics.get('reason') or 'no reason given'}); rerun it")
+        rows, ticks = _data_rows(csv), metrics.get("ticks")
+        if isinstance(ticks, int) and rows != ticks:
+            raise ExperimentError(f"{csv}: {rows} rows, but the run logged {ticks} ticks "
+                                  "(the file was cut or written over); rerun it")
     try:
         result = verdict.evaluate(cfg, checked_metrics(cfg, variant_dirs, run_dir))
     except ExperimentError:
@@ -145,6 +170,17 @@ def plot_run_dir(run_dir: str | Path) -> Path:
         ) from None
 
 
+def _data_rows(csv: Path) -> int:
+    """The data rows of a CSV with one header line: its line ends minus one (a cut last
+    line without its end counts too), counted in blocks."""
+    lines, last = 0, b"\n"
+    with open(csv, "rb") as f:
+        while block := f.read(1 << 20):
+            lines += block.count(b"\n")
+            last = block[-1:]
+    return lines - 1 + (last != b"\n")
+
+
 def check_run_dir(run_dir: str | Path) -> RunDirCheck:
     """Re-evaluate the expectations from metrics.json; rewrites verdict.json."""
     run_dir = Path(run_dir)
@@ -152,5 +188,6 @@ def check_run_dir(run_dir: str | Path) -> RunDirCheck:
     metrics = checked_metrics(cfg, variant_dirs, run_dir)
     result = verdict.evaluate(cfg, metrics)
     found = regions_for(run_dir.parent, cfg.name)  # the claim maps beside it
-    path = Path(verdict.write_verdict(run_dir / "verdict.json", result, found))
+    path = Path(verdict.write_verdict(run_dir / "verdict.json", result, found,
+                                      horizon=cfg.duration))
     return RunDirCheck(result, path, metrics, code_notes(metrics))

@@ -235,7 +235,7 @@ def collect(results: Path) -> list[Section]:
     figures = sorted(d for d in results.iterdir() if d.is_dir() and not (d / "sweep.csv").is_file()
                      and ((d / "verdict.json").is_file() or _has_variant_folders(d)))
     sweeps = sorted(p.parent for p in results.rglob("sweep.csv"))
-    sections = [figure_section(results, d) for d in figures]
+    sections = _distinct_titles([figure_section(results, d) for d in figures], figures, results)
     studies = comparison_studies(results, sweeps)
     if studies:
         sections.append(comparison_section(studies))
@@ -246,6 +246,15 @@ def collect(results: Path) -> list[Section]:
             f"{results}: no experiment folders (verdict.json) or sweeps (sweep.csv) to report"
         )
     return sections
+
+
+def _distinct_titles(sections: list[Section], folders: list[Path], results: Path
+                     ) -> list[Section]:
+    """Two folders of one experiment: each section titled with its folder too, so that
+    each has its own heading and anchor."""
+    titles = [s.title for s in sections]
+    return [s._replace(title=f"{s.title} ({d.relative_to(results).as_posix()})")
+            if titles.count(s.title) > 1 else s for s, d in zip(sections, folders)]
 
 
 def comparison_section(studies: list[Study]) -> Section:
