@@ -225,3 +225,21 @@ def test_inspect_prints_the_channels(plain):
     assert channels["/tf"]["messages"] == pytest.approx(channels["/tick"]["messages"] / 4, abs=1)
     missing = CliRunner().invoke(app, ["inspect", str(plain / "nothing.mcap")])
     assert missing.exit_code == 2 and "no such file" in missing.output
+
+
+def test_inspect_reads_a_cut_mcap_up_to_its_cut(plain, tmp_path):
+    whole = (plain / "run.mcap").read_bytes()
+    (tmp_path / "cut.mcap").write_bytes(whole[: len(whole) * 3 // 5])  # as a SIGKILL leaves it
+    cut = CliRunner().invoke(app, ["inspect", str(tmp_path / "cut.mcap"), "--json"])
+    assert cut.exit_code == 0, cut.output
+    report = json.loads(cut.output)
+    full = json.loads(CliRunner().invoke(app, ["inspect", str(plain / "run.mcap"),
+                                               "--json"]).output)
+    assert report["unfinished"] is True and full["unfinished"] is False
+    ticks = {c["topic"]: c["messages"] for c in report["channels"]}["/tick"]
+    assert 0 < ticks < {c["topic"]: c["messages"] for c in full["channels"]}["/tick"]
+    text = CliRunner().invoke(app, ["inspect", str(tmp_path / "cut.mcap")]).output
+    assert "unfinished" in text.splitlines()[0]
+    (tmp_path / "junk.mcap").write_bytes(b"not an mcap" * 10)
+    junk = CliRunner().invoke(app, ["inspect", str(tmp_path / "junk.mcap")])
+    assert junk.exit_code == 2 and "not an MCAP file" in junk.output

@@ -2,7 +2,9 @@
 
 `inspect_mcap` reads the file once: the summary section for the channels and counts
 (`pidexp.log.mcapread.mcap_summary`), then every message for its size and time, decoding
-only each channel's first message to describe its fields.
+only each channel's first message to describe its fields. A file without its summary (a
+run killed mid-write) is read record by record up to its cut, CRCs validated, and the
+report says it is unfinished.
 """
 
 from __future__ import annotations
@@ -13,7 +15,10 @@ from pathlib import Path
 from typing import Any
 
 from google.protobuf.json_format import MessageToDict
+from mcap.exceptions import McapError
 from mcap.reader import make_reader
+from mcap.records import Channel, Message, Schema
+from mcap.stream_reader import StreamReader
 from mcap_protobuf.decoder import DecoderFactory
 
 from pidexp.errors import ExperimentError
@@ -45,6 +50,7 @@ class McapReport:
     start_ns: int
     end_ns: int
     channels: list[ChannelReport] = field(default_factory=list)
+    unfinished: bool = False  # no summary section: the records up to the file's cut
 
     def to_dict(self) -> dict:
         out = asdict(self)
@@ -100,7 +106,11 @@ def inspect_mcap(path: str | Path) -> McapReport:
     try:
         summary = mcap_summary(path)
     except Exception as exc:  # not an MCAP, or an unfinished one
-        raise ExperimentError(f"{path}: not a finished MCAP file: {exc}") from None
+        cut = _inspect_cut(path)
+        if cut is None:
+            raise ExperimentError(f"{path}: not an MCAP file: {' '.join(str(exc).split())}"
+                                  ) from None
+        return cut
     reports = {t: ChannelReport(t, c.schema_name, c.message_encoding, c.message_count)
                for t, c in summary.channels.items()}
     protobuf = DecoderFactory()
@@ -115,6 +125,45 @@ def inspect_mcap(path: str | Path) -> McapReport:
             report.bytes += len(message.data)
     return McapReport(str(path), path.stat().st_size, summary.message_count, summary.start_ns,
                       summary.end_ns, list(reports.values()))
+
+
+def _inspect_cut(path: Path) -> McapReport | None:
+    """The report of an MCAP file read record by record up to its cut (no summary: the
+    writer was killed); None when not even its header and one channel read."""
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, Channel] = {}
+    reports: dict[str, ChannelReport] = {}
+    protobuf = DecoderFactory()
+    with open(path, "rb") as f:
+        try:
+            for record in StreamReader(f, validate_crcs=True).records:
+                if isinstance(record, Schema):
+                    schemas[record.id] = record
+                elif isinstance(record, Channel):
+                    channels[record.id] = record
+                    schema = schemas.get(record.schema_id)
+                    reports.setdefault(record.topic, ChannelReport(
+                        record.topic, schema.name if schema else "", record.message_encoding, 0))
+                elif isinstance(record, Message):
+                    channel = channels[record.channel_id]
+                    report = reports[channel.topic]
+                    if not report.messages:
+                        report.start_ns = report.end_ns = record.log_time
+                        report.fields = _fields(report, record.data,
+                                                schemas.get(channel.schema_id), protobuf)
+                    report.messages += 1
+                    report.start_ns = min(report.start_ns, record.log_time)
+                    report.end_ns = max(report.end_ns, record.log_time)
+                    report.bytes += len(record.data)
+        except (McapError, EOFError, ValueError, KeyError):  # the cut: the records before it
+            pass
+    if not reports:
+        return None
+    timed = [r for r in reports.values() if r.messages]
+    return McapReport(str(path), path.stat().st_size, sum(r.messages for r in timed),
+                      min((r.start_ns for r in timed), default=0),
+                      max((r.end_ns for r in timed), default=0), list(reports.values()),
+                      unfinished=True)
 
 
 def _fields(report: ChannelReport, data: bytes, schema, protobuf: DecoderFactory) -> str:
@@ -140,7 +189,9 @@ def format_report(report: McapReport) -> str:
     lines = [
         f"{report.path}: {report.size / 1e6:.2f} MB, {report.message_count} messages in "
         f"{len(report.channels)} channels, t = {report.start_ns * 1e-9:.4f} .. "
-        f"{report.end_ns * 1e-9:.4f} s ({span:.3f} s)",
+        f"{report.end_ns * 1e-9:.4f} s ({span:.3f} s)"
+        + (" -- unfinished (no summary: the writer stopped); its records up to the cut"
+           if report.unfinished else ""),
     ]
     rows = [("topic", "schema", "enc", "messages", "rate [Hz]", "B/msg", "t [s]", "fields")]
     for c in report.channels:
