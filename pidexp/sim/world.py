@@ -14,6 +14,7 @@ import mujoco
 import numpy as np
 
 from pidexp.model.robot import FEET, PinocchioRobot, mujoco_robot_spec
+from pidexp.sim.contacts import foot_contact_rows, foot_sums
 from pidexp.sim.mjwarnings import WarningCounters
 from pidexp.sim.terrain import Terrain
 from pidexp.model.state import StateMap
@@ -102,6 +103,7 @@ class FootContacts(Mapping):
 _NO_CONTACT = (np.zeros(len(FEET), dtype=bool), np.zeros((len(FEET), 3)),
                np.tile(np.eye(3), (len(FEET), 1, 1)))
 _ALL_FEET = list(range(len(FEET)))
+_XYZ = np.arange(3)  # a contact's force rows f_n, f_t1, f_t2 in efc_force
 _FRAME_ROWS = np.array([1, 2, 0])  # a foot's frame from MuJoCo's contact frame (n, t1, t2)
 # A contact's row factors (sign, 1, sign) as sign * _SIGNED + _UNSIGNED, exactly: the foot's
 # rows t1 and n flip when it is geom1 (its normal points from the foot into the ground).
@@ -133,6 +135,9 @@ class World:
             for leg in FEET
         }
         self._leg_of_geom = {g: leg for leg, g in self.foot_geom.items()}
+        self._leg_index = np.full(self.model.ngeom, -1, dtype=np.intp)  # geom -> foot (FEET)
+        for k, leg in enumerate(FEET):
+            self._leg_index[self.foot_geom[leg]] = k
         self.body_names = tuple(self.model.body(i).name for i in range(1, self.model.nbody))
         self._body_ids: dict[str, int] = {}
         self._pushed = False  # whether xfrc_applied holds a push from the last step
@@ -242,65 +247,32 @@ class World:
         return bid
 
     def foot_contacts(self) -> FootContacts:
-        """Measured contact force at each foot (summed over its contacts), as arrays.
-
-        Only the foot contacts are visited (found from MuJoCo's contact geom array,
-        not one Python object per contact), and their arithmetic is done for all of them
-        at once by numpy with the operations of the contact-by-contact form, which give
-        the same bits (a stack of 3 x 3 products is the products one by one): world
-        force R^T f of each contact, a foot's sum from zero in contact order, its first
-        contact's frame (the force in that frame and the cone usage: `FootContacts.cone`)."""
-        data, model = self.data, self.model
-        contact = data.contact
-        found = self._foot_contact_list(contact.geom)
-        if not found:
+        """Measured contact force at each foot (summed over its contacts), as arrays,
+        from MuJoCo's contact arrays (`pidexp.sim.contacts`): no Python object or call
+        per contact. The world force of each contact is R^T f by numpy's stacked matrix
+        product (the bits of the contact-by-contact form); a foot's sum from zero in
+        contact order, its first contact's frame (the force in that frame and the cone
+        usage: `FootContacts.cone`)."""
+        data = self.data
+        if not data.ncon:
             return FootContacts(*(a.copy() for a in _NO_CONTACT), self.friction)
-        n = len(found)
-        index = [i for i, _, _ in found]
-        legs = [leg for _, leg, _ in found]
-        local = np.empty((n, 6))  # mj_contactForce's output, contact by contact
-        for k, i in enumerate(index):
-            mujoco.mj_contactForce(model, data, i, local[k])
-        frames = contact.frame.reshape(-1, 3, 3)  # rows: normal, t1, t2
-        if index != list(range(n)):
-            frames = frames[index]
-        elif len(frames) != n:
-            frames = frames[:n]
+        c = data.contact
+        frames, local, legs, flipped = foot_contact_rows(
+            c.geom, c.frame, c.efc_address, c.dim, data.efc_force, self._leg_index)
         f = (frames.transpose(0, 2, 1) @ local[:, :3, None])[:, :, 0]  # on geom2, world
-        first = dict(zip(reversed(legs), range(n - 1, -1, -1)))  # each foot's first contact
-        flipped = [sign < 0 for _, _, sign in found]
-        if len(first) == n and not any(flipped):  # each foot once, as geom2: the common case
-            force = f + 0.0  # the sum from zero
-            axes = frames[:, _FRAME_ROWS]  # rows t1, t2, n
-            feet = [FEET.index(leg) for leg in legs]
-        else:
-            signs = np.array([sign for _, _, sign in found])
-            signed = signs[:, None] * f  # sign * f is f or -f exactly
-            order = sorted(first.values())
-            force = np.zeros((n, 3))
-            np.add.at(force, [first[leg] for leg in legs], signed)  # in contact order: (0 + a) + b
-            force = force[order]
-            factors = signs[order][:, None, None] * _SIGNED + _UNSIGNED  # (sign, 1, sign)
-            axes = frames[order][:, _FRAME_ROWS] * factors
-            feet = [FEET.index(legs[k]) for k in order]
-        if feet == _ALL_FEET:  # all four down, in FEET order
-            return FootContacts(_NO_CONTACT[0] | True, force, axes, self.friction)
-        out = FootContacts(*(a.copy() for a in _NO_CONTACT), self.friction)
-        out.in_contact[feet] = True
-        out.force[feet] = force
-        out.frame[feet] = axes
-        return out
+        return FootContacts(*foot_sums(f, frames, legs, flipped), self.friction)
+
+    def _foot_contact_rows(self, geom: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The feet's places in MuJoCo's contacts, in the order the contacts come (geom2
+        before geom1 within one contact): contact indices, the feet (indices into FEET)
+        and whether the foot is geom1 (its frame flips), as arrays."""
+        legs = self._leg_index[geom[:, ::-1]]  # (ncon, 2): geom2's foot, geom1's (-1: none)
+        rows, cols = np.nonzero(legs >= 0)  # row by row: geom2 before geom1
+        return rows, legs[rows, cols], cols.astype(bool)
 
     def _foot_contact_list(self, geom: np.ndarray) -> list[tuple[int, str, float]]:
-        """(contact index, leg, sign) of each foot in MuJoCo's contacts, in the order the
-        contacts come (geom2 before geom1 within one contact); sign +1 when the foot is geom2."""
-        leg_of = self._leg_of_geom
-        found = []
-        for i, (g1, g2) in enumerate(geom.tolist()):
-            leg = leg_of.get(g2)
-            if leg is not None:
-                found.append((i, leg, 1.0))
-            leg = leg_of.get(g1)
-            if leg is not None:
-                found.append((i, leg, -1.0))
-        return found
+        """`_foot_contact_rows` as (contact index, leg, sign) triples, sign +1 when the
+        foot is geom2 (for readers and tests)."""
+        index, legs, flipped = self._foot_contact_rows(geom)
+        return [(i, FEET[k], -1.0 if f else 1.0)
+                for i, k, f in zip(index.tolist(), legs.tolist(), flipped.tolist())]
