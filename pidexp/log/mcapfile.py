@@ -153,8 +153,10 @@ class RunMcap:
     def _open(self, urdf: str, metadata: dict[str, str]) -> None:
         path = self.path
         self.context = foxglove.Context()
-        options = MCAPWriteOptions(compression=MCAPCompression.Zstd, compression_threads=0,
-                                   profile="")
+        # zstd level 1: on a block of /tick and /controller messages about a third
+        # faster than the writer's default level and no larger (measured on a walk)
+        options = MCAPWriteOptions(compression=MCAPCompression.Zstd, compression_level=1,
+                                   compression_threads=0, profile="")
         self._writer = foxglove.open_mcap(Path(path), allow_overwrite=True,
                                           context=self.context, writer_options=options)
         self._writer.write_metadata("pidexp", metadata)

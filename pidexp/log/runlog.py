@@ -120,6 +120,10 @@ class RunLog:
         self._controller = slice(slots[0].start, slots[-1].stop) if slots else slice(0, 0)
         self._body_columns = [(name[len("force_"):], slot.columns) for (group, name), slot
                               in s.items() if group == "disturbance" and name != "wrench"]
+        self._body_of = dict(self._body_columns)
+        self._bodies = (slice(self._body_columns[0][1].start, self._body_columns[-1][1].stop)
+                        if self._body_columns else slice(0, 0))  # every body's columns
+        self._stance_flags: dict[tuple, np.ndarray] = {}  # stance legs -> 0/1 per foot
 
     @property
     def ticks(self) -> int:
@@ -147,18 +151,20 @@ class RunLog:
                 row[at["reference", "swing_pos"]] = ref.swing.pos
         else:
             row[at["reference", "swing_leg"]] = 0.0
-        stance = ref.stance
-        row[at["reference", "stance"]] = [leg in stance for leg in FEET]
+        flags = self._stance_flags.get(ref.stance)
+        if flags is None:  # each stance seen once per run: its flags kept
+            flags = self._stance_flags[ref.stance] = np.array(
+                [leg in ref.stance for leg in FEET], dtype=float)
+        row[at["reference", "stance"]] = flags
         row[at["reference", "gravity_comp"]] = ref.gravity_scale
         normals = ref.normals
         row[at["reference", "normal"]] = np.concatenate([normals[leg] for leg in FEET])
         row[at["disturbance", "wrench"]] = wrench
-        for body, columns in self._body_columns:
-            force = np.zeros(3)
+        if self._body_columns:
+            row[self._bodies] = 0.0  # no push on the body at t
             for p in pushes:
-                if p.body == body and p.active(t):
-                    force = force + p.scale(t) * p.force  # (a ramp's share of the push)
-            row[columns] = force
+                if p.active(t):  # (a ramp's share of the push)
+                    row[self._body_of[p.body]] += p.scale(t) * p.force
         row[self._controller] = values
         if scenario_row is not None:
             for name, i in self._scenario:
