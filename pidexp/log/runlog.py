@@ -115,6 +115,9 @@ class RunLog:
         self._scenario = [(name, s[("scenario", name)].columns.start)
                           for g in groups if g.name == "scenario" for name in
                           (sig.name for sig in g.signals)]
+        # the scenario's scalar columns, side by side in the row (a group's signals are)
+        starts = [i for _, i in self._scenario]
+        self._scenario_columns = slice(starts[0], starts[-1] + 1) if starts else slice(0, 0)
         self._swing_code = {leg: float(SWING_LABELS.index(leg)) for leg in FEET}
         slots = [s[("controller", x.name)].columns for x in self.controller_signals]
         self._controller = slice(slots[0].start, slots[-1].stop) if slots else slice(0, 0)
@@ -167,9 +170,9 @@ class RunLog:
                     row[self._body_of[p.body]] += p.scale(t) * p.force
         row[self._controller] = values
         if scenario_row is not None:
-            for name, i in self._scenario:
-                value = scenario_row[name]
-                row[i] = np.nan if value is None else value
+            if self._scenario:  # the numeric columns, side by side: one assignment
+                row[self._scenario_columns] = [np.nan if (x := scenario_row[name]) is None
+                                               else x for name, _ in self._scenario]
             for name in self.text_columns:
                 self._texts[name].append(scenario_row[name] or None)
 
