@@ -102,12 +102,6 @@ class FootContacts(Mapping):
 
 _NO_CONTACT = (np.zeros(len(FEET), dtype=bool), np.zeros((len(FEET), 3)),
                np.tile(np.eye(3), (len(FEET), 1, 1)))
-_ALL_FEET = list(range(len(FEET)))
-_XYZ = np.arange(3)  # a contact's force rows f_n, f_t1, f_t2 in efc_force
-_FRAME_ROWS = np.array([1, 2, 0])  # a foot's frame from MuJoCo's contact frame (n, t1, t2)
-# A contact's row factors (sign, 1, sign) as sign * _SIGNED + _UNSIGNED, exactly: the foot's
-# rows t1 and n flip when it is geom1 (its normal points from the foot into the ground).
-_SIGNED, _UNSIGNED = np.array([[1.0], [0.0], [1.0]]), np.array([[0.0], [1.0], [0.0]])
 
 
 class World:
