@@ -1,0 +1,40 @@
+# Claim map of Fig. 11(b): where does "the robot walks up the 15 deg slope" hold? The
+# paper states the slope, not the floor's friction nor how far the torso moves over each
+# support triangle; our figure config chose friction 0.5 and a support margin of 5 cm.
+#
+# Today's gait moves the torso (its centre of mass, seen along gravity) into each coming
+# support triangle shrunk by `walk.support_margin` (docs/WALKING.md, "Where the torso
+# goes"): that margin is the torso-shift axis here. 0 puts the centre of mass on the
+# triangle's edge (the least shift), 10 cm leaves little room in the triangle (the point
+# of most room where none is left).
+#
+# The figure's walk, all eight claims as stated there (the known failure at every tick
+# included: a point holds only where every claim's comparison is true), with the QP's mu
+# tied to the floor (mu = 0.9 x sim.friction, the figure's 0.45 of 0.5), at FULL length
+# (32 s; 1.5 m up the slope is one of the claims, so a shorter horizon could not judge it).
+# One slice: support margin 0-10 cm (step 5; the figure's 5 cm among them) x floor
+# friction 0.40-0.70 (step 0.10; the figure's 0.5 among them): 12 walks, no refinement
+# pass. That coarse grid is what the budget allows (~10 min on two workers; a 32-s walk
+# takes 1.5-5 min on this shared machine); a finer one is a matter of steps and
+# `refine: true`.
+#
+# Run (one command; resumes, and rewrites results/fig11_slope_walk/verdict.json's regions):
+#   pidexp sweep configs/ablations/fig11b_map.yaml --workers 2
+extends: ../fig11_slope_walk.yaml
+description: "Fig. 11(b)'s claims over support margin (torso shift) x floor friction on the 15° slope"
+controller: {mu: null, mu_fraction: 0.9}
+render: null
+sweep:
+  figure: fig11_slope_walk
+  refine: false
+  axes:
+    walk.support_margin: {label: support margin, unit: m}
+    sim.friction: {label: floor friction}
+  slices:
+    margin_friction:
+      title: "support margin of the torso's shift into each support triangle x floor friction"
+      grid:
+        walk.support_margin: {start: 0.0, stop: 0.10, step: 0.05}
+        sim.friction: {start: 0.40, stop: 0.70, step: 0.10}
+      x: walk.support_margin
+      y: sim.friction
