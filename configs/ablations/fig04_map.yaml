@@ -8,16 +8,17 @@
 # run for 5 s instead of 6 s (the step push ends at 4 s, where the figure's peak cone
 # usage is; 1 s after it is left to see a fall). Four slices, two for each contact-force
 # prediction (eta of Eq. (24): the consistent one, the default, and the printed one):
-# - magnitude 20-120 N (step 50) x direction 0-180 deg (step 45; printed: step 90) of a
-#   step push (1 s to 4 s, as in the figure). Only the left half-plane: ANYmal and its
-#   stance are mirror-symmetric about the sagittal plane, so a push at -a mirrors the
-#   one at a;
-# - magnitude 20-120 N (step 50) x time profile at the figure's direction (45 deg):
-#   the figure's step (3 s), a ramp (up over 1 s, held 1 s, down over 1 s) and short
-#   impulses of 0.2 and 0.05 s, each from t = 1 s (printed: the step and the 0.05-s
-#   impulse).
-# Coarse grids and no refinement pass: the budget (~10 min on two workers; a point is
-# two 5-s runs, ~25 s each on this shared machine) allows 42 points, 84 runs.
+# - magnitude 20-120 N (step 20) x direction 0-180 deg (step 45) of a step push (1 s to
+#   4 s, as in the figure). Only the left half-plane: ANYmal and its stance are
+#   mirror-symmetric about the sagittal plane, so a push at -a mirrors the one at a;
+# - magnitude 20-120 N (step 20) x time profile at the figure's direction (45 deg): the
+#   figure's step (3 s), a ramp (up over 1 s, held 1 s, down over 1 s) and short impulses
+#   of 0.2 and 0.05 s, each from t = 1 s.
+# In the first map (step 50 N) both variants gave the same run at 20 N and every step
+# push fell at 120 N, so the claims change inside 20-120 N.
+# A first pass of 108 points (216 runs), then a refinement pass: nothing holds anywhere,
+# so it runs the magnitude midpoint between neighbours whose failing claims differ
+# (where each claim flips, to 10 N). A 5-s run takes ~5-10 s on this machine.
 # Direction 0 deg pushes along +x (forward), 90 deg to the left (+y).
 #
 # Run (one command; resumes, and rewrites results/fig04_push/verdict.json's regions):
@@ -29,7 +30,7 @@ render: null
 duration: 5.0
 sweep:
   figure: fig04_push
-  refine: false
+  refine: true
   axes:
     disturbances.0.force@magnitude: {label: push, unit: N}
     disturbances.0.force@direction: {label: direction, unit: "°"}
@@ -40,7 +41,7 @@ sweep:
       set: {controller.contact_prediction: consistent}
       grid:
         disturbances.0.force:
-          magnitude: {start: 20.0, stop: 120.0, step: 50.0}
+          magnitude: {start: 20.0, stop: 120.0, step: 20.0}
           direction_deg: {start: 0.0, stop: 180.0, step: 45.0}
       x: disturbances.0.force@magnitude
       y: disturbances.0.force@direction
@@ -49,15 +50,15 @@ sweep:
       set: {controller.contact_prediction: printed}
       grid:
         disturbances.0.force:
-          magnitude: {start: 20.0, stop: 120.0, step: 50.0}
-          direction_deg: {start: 0.0, stop: 180.0, step: 90.0}
+          magnitude: {start: 20.0, stop: 120.0, step: 20.0}
+          direction_deg: {start: 0.0, stop: 180.0, step: 45.0}
       x: disturbances.0.force@magnitude
       y: disturbances.0.force@direction
     profile_consistent:
       title: "consistent prediction: push at 45°, magnitude x time profile"
       set: {controller.contact_prediction: consistent}
       grid:
-        disturbances.0.force: {magnitude: {start: 20.0, stop: 120.0, step: 50.0}, direction_deg: [45.0]}
+        disturbances.0.force: {magnitude: {start: 20.0, stop: 120.0, step: 20.0}, direction_deg: [45.0]}
         profile:
           cases:
             "step 3 s": {disturbances.0.duration: 3.0}
@@ -70,10 +71,12 @@ sweep:
       title: "printed Eq. (24): push at 45°, magnitude x time profile"
       set: {controller.contact_prediction: printed}
       grid:
-        disturbances.0.force: {magnitude: {start: 20.0, stop: 120.0, step: 50.0}, direction_deg: [45.0]}
+        disturbances.0.force: {magnitude: {start: 20.0, stop: 120.0, step: 20.0}, direction_deg: [45.0]}
         profile:
           cases:
             "step 3 s": {disturbances.0.duration: 3.0}
+            "ramp 1+1+1 s": {disturbances.0.duration: 3.0, disturbances.0.rise: 1.0, disturbances.0.fall: 1.0}
+            "impulse 0.2 s": {disturbances.0.duration: 0.2}
             "impulse 0.05 s": {disturbances.0.duration: 0.05}
       x: disturbances.0.force@magnitude
       y: profile
