@@ -13,10 +13,11 @@
 # tied to the floor (mu = 0.9 x sim.friction, the figure's 0.45 of 0.5), at FULL length
 # (32 s; 1.5 m up the slope is one of the claims, so a shorter horizon could not judge it).
 # One slice: support margin 0-10 cm (step 5; the figure's 5 cm among them) x floor
-# friction 0.40-0.70 (step 0.10; the figure's 0.5 among them): 12 walks, no refinement
-# pass. That coarse grid is what the budget allows (~10 min on two workers; a 32-s walk
-# takes 1.5-5 min on this shared machine); a finer one is a matter of steps and
-# `refine: true`.
+# friction 0.40-0.70 (step 0.10; the figure's 0.5 among them): 12 walks, then a
+# refinement pass at the margin midpoints where neighbours differ in whether every claim
+# holds (2.5 cm steps there). That coarse grid is what the budget allows (~10 min on two
+# workers; a 32-s walk takes 1.5-3.5 min on this shared machine, a fall ends its run);
+# a finer one is a matter of steps.
 #
 # Run (one command; resumes, and rewrites results/fig11_slope_walk/verdict.json's regions):
 #   pidexp sweep configs/ablations/fig11b_map.yaml --workers 2
@@ -26,7 +27,7 @@ controller: {mu: null, mu_fraction: 0.9}
 render: null
 sweep:
   figure: fig11_slope_walk
-  refine: false
+  refine: true
   axes:
     walk.support_margin: {label: support margin, unit: m}
     sim.friction: {label: floor friction}
