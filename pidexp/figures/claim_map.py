@@ -64,7 +64,7 @@ def plot_map(path: Path, cfg: Any, rows: list[dict[str, Any]]) -> Path:
         legend.axis("off")
         handles = [Patch(color=HOLD_COLOR, label="every claim holds"),
                    Patch(color=FAIL_CMAP(0.3), label="one claim fails"),
-                   Patch(color=FAIL_CMAP(0.85), label="every claim fails (darker: more fail)"),
+                   Patch(color=FAIL_CMAP(0.85), label="more claims fail (darker: more; darkest: all)"),
                    Patch(color=MISSING_COLOR, label="a run did not complete")]
         legend.legend(handles=handles, loc="upper left", ncols=4, frameon=False, fontsize=8.5)
         text = "\n".join(line for c in claims for line in textwrap.wrap(c, 150,
