@@ -1,6 +1,7 @@
 """The plot of a claim map (`pidexp.analysis.regions`), drawn from its sweep.csv rows.
 
-One panel per slice, in its two axes (a polar panel for a push's magnitude x direction):
+One panel per slice, in its two axes (a polar panel for a push's magnitude x direction
+all around the robot):
 each grid point is a cell, green where every claim of the figure holds, orange to red as
 more claims fail (the numbers in a cell are the failing claims, listed under the
 panels), grey where a run did not complete. Refinement points split their neighbours'
@@ -45,8 +46,10 @@ def plot_map(path: Path, cfg: Any, rows: list[dict[str, Any]]) -> Path:
             axes = {a.name: a for a in slice_axes(spec.grid, sweep.axes)}
             x, y = axes[spec.x], axes.get(spec.y) if spec.y else None
             found = samples(sweep, rows, name)
+            # a polar panel for a push's magnitude x direction all around; over a half-plane
+            # (a symmetric robot) a grid in magnitude and direction reads better
             polar = y is not None and {x.part, y.part} == {"magnitude", "direction"} \
-                and x.key == y.key
+                and x.key == y.key and _span_deg(x if x.part == "direction" else y) > 180
             ax = fig.add_subplot(grid[k // ncols, k % ncols], projection="polar" if polar else None)
             star = _figure_point(cfg, spec, axes)
             if polar:
@@ -163,6 +166,15 @@ def _polar(ax, found: list[Sample], radius: Axis, n_claims: int, star: Optional[
     directions = sorted({dict(s.point.coords)[f"{radius.key}@direction"] % 360 for s in found})
     ax.set_rlabel_position(_widest_gap(directions))  # the radii's labels clear of the points
     ax.set_xlabel(f"angle: push direction (from +x), radius: {_axis_label(radius)}", fontsize=9)
+
+
+def _span_deg(direction: Axis) -> float:
+    """How far around the circle a direction axis reaches [deg]."""
+    return 360 - _gap_width(sorted({float(v) % 360 for v in direction.values}))
+
+
+def _gap_width(angles: list[float]) -> float:
+    return max(((b - a) % 360 or 360) for a, b in zip(angles, angles[1:] + angles[:1]))
 
 
 def _widest_gap(angles: list[float]) -> float:
