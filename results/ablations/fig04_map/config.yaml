@@ -82,15 +82,6 @@ controller:
   estimator:
     cutoff_hz: 30.0
     use_acceleration: true
-  wbqp:
-    swing_weight: 1000.0
-    torso_weight: 1.0
-    acceleration_weight: 1.0e-06
-    force_weight: 1.0e-05
-    torque_weight: 1.0e-06
-  joint_pd:
-    ik_iterations: 20
-    ik_tolerance: 1.0e-06
 stance:
   swing_leg: null
   swing_lift:
@@ -247,7 +238,7 @@ sweep:
           magnitude:
             start: 20.0
             stop: 120.0
-            step: 50.0
+            step: 20.0
           direction_deg:
             start: 0.0
             stop: 180.0
@@ -264,11 +255,11 @@ sweep:
           magnitude:
             start: 20.0
             stop: 120.0
-            step: 50.0
+            step: 20.0
           direction_deg:
             start: 0.0
             stop: 180.0
-            step: 90.0
+            step: 45.0
           z: 0.0
       set:
         controller.contact_prediction: printed
@@ -281,7 +272,7 @@ sweep:
           magnitude:
             start: 20.0
             stop: 120.0
-            step: 50.0
+            step: 20.0
           direction_deg:
           - 45.0
           z: 0.0
@@ -308,7 +299,7 @@ sweep:
           magnitude:
             start: 20.0
             stop: 120.0
-            step: 50.0
+            step: 20.0
           direction_deg:
           - 45.0
           z: 0.0
@@ -316,13 +307,19 @@ sweep:
           cases:
             step 3 s:
               disturbances.0.duration: 3.0
+            ramp 1+1+1 s:
+              disturbances.0.duration: 3.0
+              disturbances.0.rise: 1.0
+              disturbances.0.fall: 1.0
+            impulse 0.2 s:
+              disturbances.0.duration: 0.2
             impulse 0.05 s:
               disturbances.0.duration: 0.05
       set:
         controller.contact_prediction: printed
       x: disturbances.0.force@magnitude
       y: profile
-  refine: false
+  refine: true
   figure: fig04_push
   axes:
     disturbances.0.force@magnitude:
