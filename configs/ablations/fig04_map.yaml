@@ -18,7 +18,11 @@
 # push fell at 120 N, so the claims change inside 20-120 N.
 # A first pass of 108 points (216 runs), then a refinement pass: nothing holds anywhere,
 # so it runs the magnitude midpoint between neighbours whose failing claims differ
-# (where each claim flips, to 10 N). A 5-s run takes ~5-10 s on this machine.
+# (where each claim flips, to 10 N): 272 runs, 32 min on two workers at a load of 8-13
+# (a 5-s run takes ~5 s on an idle machine), on main 5faa3a3's code.
+# Found: every claim holds nowhere with the consistent prediction; with the printed
+# Eq. (24) at 80 N along +-x (step) and for a 60 N ramp at 45 deg (docs/DERIVATIONS.md,
+# section 9). The figure's own point (64 N at 45 deg, consistent) stays where it was.
 # Direction 0 deg pushes along +x (forward), 90 deg to the left (+y).
 #
 # Run (one command; resumes, and rewrites results/fig04_push/verdict.json's regions):
