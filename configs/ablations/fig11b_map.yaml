@@ -20,8 +20,9 @@
 # a finer one is a matter of steps. Ran on main 5faa3a3's gait and controller (14 walks,
 # 10 min): every claim holds only at 5 cm on friction 0.7; at 0.5-0.6 all but the
 # every-tick cone (the figure's known failure); margin 0 and 7.5-10 cm fall, and every
-# margin at friction 0.4. The figure's own point (5 cm, 0.5) stays where it was: moving
-# it to 0.7 would pass its known failure by the floor, not by the controller.
+# margin at friction 0.4. The figure's own point (5 cm, 0.5) stays where it was for now:
+# the walking work owns the figure and may change the slope gait; friction 0.7 (inside
+# the region) is the candidate once the gait is settled and this map rerun on it.
 #
 # Run (one command; resumes, and rewrites results/fig11_slope_walk/verdict.json's regions):
 #   pidexp sweep configs/ablations/fig11b_map.yaml --workers 2
