@@ -40,6 +40,7 @@ walk:
   velocity: [0.11, 0.0]
   stride: 0.45
   swing_acceleration: 16.0
+  sway_acceleration: 2.0
   apex_height: 0.14
   search_depth: 0.15
 render:

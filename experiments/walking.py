@@ -150,7 +150,8 @@ class WalkScenario:
                 self.foothold, duration = self.planner.foothold(
                     phase.leg, t, feet, self.planner.com_offset(self._q))
             else:
-                self.foothold, duration = self.planner.restep(phase.leg, feet, self._restep)
+                self.foothold, duration = self.planner.restep(
+                    phase.leg, t, feet, self._restep, self.planner.com_offset(self._q))
                 self._restep = None
             self.phase = phase = phase._replace(duration=duration)
             self.swing = SwingTrajectory(
@@ -163,7 +164,9 @@ class WalkScenario:
             if not s.transfer(phase.step + 1):  # prepare the next (same-side) step's support
                 after = dict(feet, **{phase.leg: self.foothold.point})
                 support.append([after[leg] for leg in FEET if leg != nxt])
-            self._plan_torso(t, t + phase.duration, support, stance)
+            # the swing leg must reach its foothold from the torso at touch-down too
+            reach = dict(stance, **{phase.leg: self.foothold.point})
+            self._plan_torso(t, t + phase.duration, support, reach)
             return
         self.swing, self.foothold = None, None
         if phase.kind == "load":

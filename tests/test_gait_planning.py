@@ -25,7 +25,7 @@ from pidexp.gait.posture import (
     yaw_of,
 )
 from pidexp.gait.support import SupportRegion, margin_of, support_polygon
-from pidexp.gait.timing import GaitTiming, timing_law, transfer_time, transfers
+from pidexp.gait.timing import GaitTiming, start_ramp, timing_law, transfer_time, transfers
 from pidexp.gait.swing import duration_for
 from pidexp.gait.torso import TorsoSegment, TorsoState
 from pidexp.gait.workspace import KNEE_MARGIN, leg_geometries, pull_back, reachable
@@ -224,6 +224,23 @@ def test_footholds_lie_on_the_ground_plane_under_the_hips(robot):
     np.testing.assert_allclose(g.point, feet["RF"], atol=1e-9)
 
 
+def test_a_restep_foothold_is_corrected_for_reach(robot):
+    """A foot stepping again goes RESTEP_DISTANCE on in the direction it slid, and like every
+    foothold it is pulled back into the leg's reach (a slide towards the leg's limit does not
+    straighten the knee at the next touch-down)."""
+    cfg = load_config_dict({"scenario": "walk"}, "x.yaml")
+    feet = feet_on(lambda x, y: 0.0)
+    planner = CrawlPlanner(cfg.walk, robot, feet, np.zeros(3), 0.49)
+    planner.start_path(0.0, [0.0, 0.0], 0.0)
+    near, _ = planner.restep("LF", 0.0, feet, np.array([0.0, 1.0]), np.zeros(3))
+    np.testing.assert_allclose(near.point, feet["LF"] + [0.0, 0.06, 0.0], atol=1e-9)
+    assert not near.pulled
+    slid = dict(feet, LF=feet["LF"] + [0.25, 0.0, 0.0])  # slid far forward: out of reach
+    far, _ = planner.restep("LF", 0.0, slid, np.array([1.0, 0.0]), np.zeros(3))
+    assert far.pulled and far.point[0] < slid["LF"][0] + 0.06
+    assert far.nominal[0] == pytest.approx(slid["LF"][0] + 0.06)
+
+
 # ----------------------------------------------------------------------------- timing law
 
 
@@ -245,6 +262,29 @@ def test_timing_law_is_its_own_fixed_point():
     capped = timing_law(1.0, sway, walk)  # far faster than a crawl: the stride is capped
     assert capped.stride == walk.stride
     assert transfers(("LH", "LF", "RH", "RF")) == (True, False, True, False)
+
+
+def test_start_ramp_keeps_every_first_step_within_a_stride():
+    """The start ramp is the shortest for which no foot's first step (from its standing
+    offset to the nominal path's point at its first mid-stance) is longer than a stride:
+    the last foot of the sequence steps exactly one stride, the others less."""
+    walk = load_config_dict({"scenario": "walk"}, "x.yaml").walk
+    sequence = ("LH", "LF", "RH", "RF")
+    law = timing_law(0.09, 0.1, walk)
+    ramp = start_ramp(law, sequence)
+    assert 0.0 < ramp < law.cycle  # shorter than the whole cycle it once was
+    v = law.stride / law.cycle
+    path = NominalPath(BodyCommand(np.array([v, 0.0]), 0.0), 0.0, [0.0, 0.0], 0.0, 1.0,
+                       ramp=ramp)
+    t, steps = 0.0, []
+    for crossing in transfers(sequence):
+        liftoff = t + law.shift(crossing)
+        mid = liftoff + law.swing + (law.cycle - law.swing) / 2
+        steps.append(path.pose(mid)[0][0])
+        t = liftoff + law.swing + law.load
+    assert max(steps) == pytest.approx(law.stride)
+    assert steps == sorted(steps)  # each later foot's first step is longer
+    assert start_ramp(law._replace(cycle=100.0), sequence) == 0.0  # a slow cycle needs none
 
 
 def test_command_outside_the_crawls_pace_is_capped(robot):

@@ -27,7 +27,7 @@ from pidexp.gait.footholds import Foothold, plan_foothold
 from pidexp.gait.posture import StancePlane, ground_height, torso_orientation, torso_position
 from pidexp.gait.support import SupportRegion, support_polygon
 from pidexp.gait.swing import SwingTrajectory
-from pidexp.gait.timing import GaitTiming, timing_law
+from pidexp.gait.timing import GaitTiming, start_ramp, timing_law
 from pidexp.gait.workspace import LegGeometry, foot_in_base, leg_geometries
 from pidexp.model.robot import FEET, PinocchioRobot
 
@@ -73,7 +73,7 @@ class CrawlPlanner:
 
     def start_path(self, t0: float, xy0, yaw0: float) -> None:
         self.path = NominalPath(self.command, t0, xy0, yaw0, self.walk.leash,
-                                ramp=self.timing.cycle)
+                                ramp=start_ramp(self.timing, tuple(self.walk.sequence)))
 
     def follow(self, t: float, feet: dict[str, np.ndarray]) -> bool:
         """Keep the nominal path within the leash of the footprint (`NominalPath.follow`)."""
@@ -131,19 +131,18 @@ class CrawlPlanner:
             lo, hi = (mid, hi) if ok(mid) else (lo, mid)
         return lo
 
-    def restep(self, leg: str, feet: dict[str, np.ndarray], slide: np.ndarray
-               ) -> tuple[Foothold, float]:
+    def restep(self, leg: str, t_liftoff: float, feet: dict[str, np.ndarray],
+               slide: np.ndarray, com_offset: np.ndarray) -> tuple[Foothold, float]:
         """The foothold of a foot stepping again after it slid off where it landed, and its
         swing time [s]: RESTEP_DISTANCE on from where it is in the (horizontal) direction it
-        slid (away from the edge it slid off), at the ground's height as the feet tell it."""
+        slid (away from the edge it slid off), at the ground's height as the feet tell it,
+        pulled back into the leg's reach as every foothold is (`plan_foothold`)."""
         xy = feet[leg][:2] + RESTEP_DISTANCE * np.asarray(slide, dtype=float)[:2]
-        point = np.array([xy[0], xy[1], ground_height(list(feet.values()), xy)])
-        swing = max(self.timing.swing, SwingTrajectory.duration_between(
-            feet[leg], point, self.walk.apex_height, self.walk.swing_acceleration))
-        return Foothold(point=point, nominal=point.copy(), pulled=False), swing
+        return self.foothold(leg, t_liftoff, feet, com_offset, target_xy=xy)
 
     def foothold(self, leg: str, t_liftoff: float, feet: dict[str, np.ndarray],
-                 com_offset: np.ndarray) -> tuple[Foothold, float]:
+                 com_offset: np.ndarray, target_xy: np.ndarray | None = None
+                 ) -> tuple[Foothold, float]:
         """The foothold of `leg` lifting off at t_liftoff [s] from `feet` (the four contact
         points) and its swing time [s]: the law's, or longer if the step the foothold asks
         for is longer or higher than the law's (`SwingTrajectory.duration_between`)."""
@@ -152,7 +151,7 @@ class CrawlPlanner:
         for _ in range(2):
             foothold = plan_foothold(self.legs[leg], self.offsets[leg], t_liftoff, swing,
                                      self.timing, self.path, support, self.height,
-                                     com_offset, self.radius, self.knee_margin)
+                                     com_offset, self.radius, self.knee_margin, target_xy)
             swing = max(self.timing.swing, SwingTrajectory.duration_between(
                 feet[leg], foothold.point, self.walk.apex_height, self.walk.swing_acceleration))
         return foothold, swing

@@ -76,18 +76,24 @@ def predicted_pose(path: NominalPath, t: float, plane: StancePlane, height: floa
 def plan_foothold(geometry: LegGeometry, offset: np.ndarray, t_liftoff: float, swing: float,
                   timing: GaitTiming, path: NominalPath, support: list[np.ndarray],
                   height: float, com_offset: np.ndarray, radius: float,
-                  knee_margin: float) -> Foothold:
+                  knee_margin: float, target_xy: np.ndarray | None = None) -> Foothold:
     """The foothold of a swing lifting off at t_liftoff [s] and lasting `swing` [s] (module
     docstring): `support` are the feet's contact points (the three stance feet and the
     lift-off point) whose plane gives its height, `height` the torso's height above the
-    plane [m], `offset` the leg's nominal heading-frame offset (x, y) [m]."""
+    plane [m], `offset` the leg's nominal heading-frame offset (x, y) [m]. `target_xy`: a
+    foothold asked for instead of the rule's (a foot stepping again), corrected for reach
+    in the same way."""
     plane = lowest_plane(support)  # the torso's plane (poses, normal)
     t_touchdown = t_liftoff + swing
     stance = timing.cycle - swing
-    nominal = nominal_foothold(path, t_touchdown + stance / 2, offset, plane)
+    if target_xy is None:
+        nominal = nominal_foothold(path, t_touchdown + stance / 2, offset, plane)
+    else:
+        nominal = on_plane(target_xy, plane)
     anchor = nominal_foothold(path, t_touchdown, offset, plane)
     poses = [predicted_pose(path, t, plane, height, com_offset)
              for t in (t_touchdown, t_touchdown + stance)]
+
     point, pulled = pull_back(geometry, nominal, anchor, poses, radius, plane.normal, knee_margin)
     point = np.array([point[0], point[1], ground_height(support, point)])
     nominal = np.array([nominal[0], nominal[1], ground_height(support, nominal)])

@@ -31,6 +31,17 @@ iteration; it exists while the swing's share of T shrinks as T grows). Its strid
 capped at `walk.stride`: a command that would need a longer one keeps the timing
 of the cap and the reach correction then shortens the steps (`walk_speed_mean` is
 lower than commanded).
+
+**Start ramp.** The walk starts from the standing pose, every foot at its nominal offset
+under its hip, and the command ramps up linearly from zero over R seconds (the nominal
+path then runs on the time sigma(t) = t^2 / (2 R), later t - R / 2). A foot's first
+foothold is the nominal path's point at its first mid-stance m_k (`footholds`), so its
+first step is v sigma(m_k); it must be no longer than a stride, v T, for every foot:
+
+    R = 2 max_k max(m_k - T, 0),   m_k = lift-off_k + t_swing + (T - t_swing) / 2
+
+with the lift-offs of the first cycle as the law times them (`start_ramp`). The ramp
+costs v R / 2 of distance; a whole cycle's ramp (R = T) would cost more than needed.
 """
 
 from __future__ import annotations
@@ -82,6 +93,18 @@ def timing_law(foot_speed: float, sway: float, walk) -> GaitTiming:
     stride = min(foot_speed * cycle, walk.stride)
     return GaitTiming(cycle=cycle, swing=swing_for(stride), load=load, shift_side=SHIFT_MIN,
                       shift_transfer=shift_transfer, stride=stride)
+
+
+def start_ramp(timing: GaitTiming, sequence: tuple[str, ...]) -> float:
+    """[s] the shortest start ramp of the command that keeps every foot's first step within
+    one stride (module docstring, "Start ramp")."""
+    t, worst = 0.0, 0.0
+    for crossing in transfers(tuple(sequence)):
+        liftoff = t + timing.shift(crossing)
+        mid_stance = liftoff + timing.swing + (timing.cycle - timing.swing) / 2
+        worst = max(worst, mid_stance - timing.cycle)
+        t = liftoff + timing.swing + timing.load
+    return 2.0 * worst
 
 
 def transfers(sequence: tuple[str, ...]) -> tuple[bool, ...]:
