@@ -27,7 +27,6 @@ import pinocchio as pin
 from experiments.standing import standing_configuration
 from pidexp.control.controller import References
 from pidexp.control.tasks import TaskReference
-from pidexp.gait.config import SHORTEST_PHASE
 from pidexp.gait.crawl import CrawlPlanner
 from pidexp.gait.feet import FeetKinematics
 from pidexp.gait.metrics import walking_metrics
@@ -103,7 +102,6 @@ class WalkScenario:
         self._q = self.q0
         self._torso_yaw = 0.0  # [rad] the torso reference's heading this tick
         self._shift: float | None = None  # [s] the coming shift's duration, set at the load
-        self._start: TorsoState = state0  # the reference's state where the current phase began
         self._newest: tuple | None = None  # (leg, touch-down point, step) of the newest foot
         self._restep: np.ndarray | None = None  # the slide's direction while it steps again
         self.resteps: list[tuple[str, float]] = []  # (leg, t) of every foot stepping again
@@ -120,7 +118,7 @@ class WalkScenario:
 
     def _plan_torso(self, t: float, t_end: float, support: list, stance: dict) -> None:
         """A new torso segment from the reference at t to the planner's target at t_end."""
-        start = self._start
+        start = self._torso_state(t)
         com_offset = self.planner.com_offset(self._q)
         self.planner.follow(t, self._feet_now)
         target = self.planner.torso_target(t_end, support, stance, self.plane, com_offset)
@@ -132,7 +130,7 @@ class WalkScenario:
         the torso must stray further (sideways, or up and down with a new stance plane) from
         the nominal path's motion than the sway acceleration allows in it
         (`pidexp.gait.timing.transfer_time`)."""
-        start = self._start
+        start = self._torso_state(t)
         com_offset = self.planner.com_offset(self._q)
         path = self.planner.path
         target = self.planner.torso_target(t + window, support, stance, self.plane, com_offset)
@@ -144,9 +142,6 @@ class WalkScenario:
     def _enter(self, phase: GaitPhase, previous: GaitPhase, feet: dict, t: float) -> None:
         """Start `phase` at t [s]."""
         s = self.schedule
-        # the reference where the phase that ends left it (a search's drop included: a late
-        # touch-down does not make the torso jump back up to the plan it dropped behind)
-        self._start = self._torso_state(t)
         self.phase = phase
         self._feet_now = feet
         if phase.kind == "swing":
@@ -180,13 +175,6 @@ class WalkScenario:
             support = [[feet[leg] for leg in FEET if leg != s.leg(step)]]
             window = self._transfer_window(t, s.load_time + s.shift_time(step), support, feet)
             self._shift = window - s.load_time
-            self._plan_torso(t, t + window, support, dict(feet))
-        elif phase.kind == "shift" and self._restep is not None:
-            # a foot stepping again: the torso first goes back over the other three feet
-            # (the load had already sent it on towards the next step's triangle)
-            support = [[feet[leg] for leg in FEET if leg != phase.leg]]
-            window = self._transfer_window(t, phase.duration, support, feet)
-            self.phase = phase._replace(duration=window)
             self._plan_torso(t, t + window, support, dict(feet))
         elif previous.kind == "stand":
             self.plane = lowest_plane(list(feet.values()))
@@ -237,9 +225,8 @@ class WalkScenario:
 
     def _step_again(self, t: float, feet: dict) -> None:
         """The newest foot slid off where it landed (a block's edge) while the new foot takes
-        its load: a shift brings the torso back over the other three feet (the load had sent
-        it on towards the next step's triangle), then the foot swings again, on from where it
-        slid to in the direction it slid (away from the edge)."""
+        its load: the torso is still over the other three feet, so the foot swings again at
+        once, on from where it slid to in the direction it slid (away from the edge)."""
         leg, point, step = self._newest
         self._newest = None
         slide = feet[leg][:2] - point[:2]
@@ -247,7 +234,8 @@ class WalkScenario:
         self.resteps.append((leg, t))
         self._tick_restep = leg
         self._stepping_again = True
-        self._enter(GaitPhase("shift", step, leg, t, SHORTEST_PHASE), self.phase, feet, t)
+        self._enter(GaitPhase("swing", step, leg, t, self.schedule.swing_time), self.phase,
+                    feet, t)
 
     def _search_drop(self, t: float) -> tuple[float, float, float]:
         """The torso's drop behind a swing foot searching below its plan (`search_drop`)."""

@@ -11,9 +11,7 @@ import pytest
 
 from pidexp.config import load_config_dict
 from pidexp.gait.metrics import text_column
-from pidexp.gait.crawl import RESTEP_DISTANCE
 from pidexp.gait.schedule import GaitPhase, GaitSchedule
-from pidexp.gait.support import margin_of, support_polygon
 from pidexp.gait.swing import ACROSS, DOWN, UP, SwingTrajectory, duration_for
 from pidexp.gait.touchdown import TouchdownDetector, classify
 from pidexp.model.robot import FEET
@@ -210,57 +208,6 @@ def test_scripted_block_under_the_swing_foot_is_an_early_touchdown():
         _, ref, _, contacts, _ = sim.tick()
     assert contacts["LH"].in_contact and contacts["LH"].force[2] > 30.0
     assert not sim.fallen()
-
-
-def test_a_late_touchdown_keeps_the_torso_where_the_search_lowered_it():
-    """While a swing searches below its plan the torso drops behind the foot; at the
-    touch-down the next torso segment starts from that lowered reference (it does not jump
-    back up to the plan), so the stance legs are not stretched by a jump of the target."""
-    sim, _, _ = first_swing(walk_config(2.0))
-    scenario = sim.scenario
-    phase = scenario.phase
-    t = phase.t_start + phase.duration + 0.2  # 0.2 s into the search below the plan
-    lowered = scenario._torso_state(t)
-    assert lowered.pos[2] < scenario.segment.state(t).pos[2] - 0.01
-    q, v = sim.world.state()
-    feet, _ = scenario._feet(q, v)
-    scenario._enter(scenario.schedule.next_phase(phase, t), phase, feet, t)
-    assert scenario.phase.kind == "load"
-    np.testing.assert_allclose(scenario.segment.state(t).pos, lowered.pos, atol=1e-9)
-    np.testing.assert_allclose(scenario.segment.state(t).vel, lowered.vel, atol=1e-9)
-
-
-def test_a_foot_that_slid_steps_again_after_the_torso_is_back_over_the_others():
-    """The newest foot slides while it takes its load: a shift brings the centre of mass
-    back inside the triangle of the other three feet (the load had sent it on towards the
-    next step's), then the same foot swings again, RESTEP_DISTANCE on in the direction it
-    slid; the walk then goes on with the step it had planned next."""
-    sim, _, _ = first_swing(walk_config(4.0))
-    scenario = sim.scenario
-    while scenario.phase.kind != "load":
-        t, *_ = sim.tick()
-    leg, point, step = scenario._newest
-    q, v = sim.world.state()
-    feet, _ = scenario._feet(q, v)
-    scenario._newest = (leg, point - [0.015, 0.0, 0.0], step)  # as if it slid 1.5 cm forward
-    assert scenario._slid(feet)
-    scenario._step_again(t, feet)
-    phase = scenario.phase
-    assert (phase.kind, phase.leg, phase.step) == ("shift", leg, step)
-    others = support_polygon([feet[f] for f in FEET if f != leg])
-    com = scenario.segment.state(phase.t_end).pos + scenario.planner.com_offset(q)
-    assert margin_of(others, com[:2]) >= scenario.walk.support_margin - 1e-3  # (the legs move)
-    while scenario.phase.kind == "shift":
-        sim.tick()
-    assert (scenario.phase.kind, scenario.phase.leg) == ("swing", leg)
-    foothold = scenario.foothold.point
-    assert foothold[0] - feet[leg][0] == pytest.approx(RESTEP_DISTANCE, abs=0.01)
-    while scenario.phase.kind == "swing":
-        sim.tick()
-    assert scenario.resteps == [(leg, t)] and not sim.fallen()
-    while scenario.phase.kind == "load":
-        sim.tick()
-    assert scenario.phase.leg == scenario.schedule.leg(step + 1)
 
 
 def test_short_walk_on_flat_ground(tmp_path):
