@@ -10,9 +10,10 @@
 #   controller knows no map: its footholds lie on the ground plane of its feet, its
 #   torso follows the plane of its stance feet (docs/WALKING.md).
 # - Static crawl (LH, LF, RH, RF) commanded at 0.11 m/s forward. The timing law
-#   (docs/WALKING.md) gives a 4.3 s cycle with the swing foot's blends peaking at
-#   16 m/s^2 and strides of at most 0.45 m: the crawl can do 0.1065 m/s, the command is
-#   capped there. Swing apex 14 cm above the higher of lift-off and plan (blocks up
+#   (docs/WALKING.md) gives a 4.05 s cycle with the swing foot's blends peaking at
+#   16 m/s^2 and the torso crossing over at 2 m/s^2: strides of 0.445 m (at most 0.45),
+#   the 0.11 m/s command itself; it ramps up over the first 3.2 s (the shortest start
+#   ramp that keeps every foot's first step within a stride). Swing apex 14 cm above the higher of lift-off and plan (blocks up
 #   to 10 cm stand above a plan made on the floor); the foot comes straight down at
 #   0.15 m/s and keeps going for 15 cm to search for the floor when it steps down.
 # - Touch-down threshold 0.1 m/s on |v - v_des| with the foot held up: the nominal

@@ -5,9 +5,9 @@
 # Fixed as Fig. 9 (configs/fig09_rough_terrain.yaml, its values copied here): flat
 # ground with 20 random blocks 2-10 cm high, 20-40 cm edges, in x 0.65-3.2 m, y -0.45-0.45 m
 # (the seed is the grid), friction 0.8, QP mu 0.6; the crawl (LH, LF, RH, RF) commanded
-# at 0.11 m/s with 0.45 m strides, swing blends of 16 m/s^2, 14 cm apexes, searching
-# 15 cm below a foothold; touch-downs detected from the swing foot's velocity error as
-# the scenario does for every controller. Run:
+# at 0.11 m/s with 0.45 m strides, swing blends of 16 m/s^2, the torso crossing over at
+# 2 m/s^2, 14 cm apexes, searching 15 cm below a foothold; touch-downs detected from the
+# swing foot's velocity error as the scenario does for every controller. Run:
 # pidexp sweep configs/ablations/compare_walk.yaml --workers 2
 name: compare_walk
 description: "walking over random blocks: 5 terrain seeds x controller (paper, wbqp, joint_pd), Fig. 9's walk"
