@@ -60,12 +60,6 @@ expect:
     op: ">="
     value: 0.10
     description: "at a measured 0.10 m/s or more (distance / time walking)"
-    known_failure: >-
-      0.097 m/s: the timing law's crawl does 0.1065 m/s with swing blends of 16 m/s^2 and
-      strides of 0.45 m (the 0.11 m/s command is capped there); the 3 late touch-downs
-      (stepping down from blocks, searching at 0.15 m/s) and the longer swings over blocks
-      cost the rest. A faster crawl (0.48 m strides, 0.12 m/s, 0.06 s load: 0.113 m/s)
-      measured 0.103-0.109 m/s but fell on 2 of the 3 terrains tried
   - metric: touchdowns.early
     op: ">="
     value: 1
@@ -83,8 +77,8 @@ expect:
     value: 0
     description: "no stance foot slides more than 1 cm within a stance phase"
     known_failure: >-
-      2 stance phases slide more than 1 cm: LF creeps 4.5 cm off the block it stands on
-      (19.7-20.7 s) and RF 1.3 cm (17.4-18.7 s) while other legs swing. The footholds are
+      2 stance phases slide more than 1 cm: LF creeps 4.7 cm off the block it stands on
+      (18.7-22.5 s) and RF 1.2 cm (16.5-20.1 s) while other legs swing. The footholds are
       blind: a foot sphere landing within a radius of a block's edge slides off under
       load; a foot that slides while it takes its load swings again, one that creeps
       later, under another leg's swing, cannot be lifted without the support it gives
