@@ -29,7 +29,9 @@ terrain:
     - -0.45
     - 0.45
 controller:
+  kind: hierarchical
   mu: 0.6
+  mu_fraction: null
   friction_margin: 0.0
   pyramid: inscribed
   epsilon: 1.0e-10
@@ -40,7 +42,7 @@ controller:
   constrained_space: true
   nullspace: consistent
   contact_prediction: consistent
-  solver: piqp
+  solver: daqp
   fast: true
   torso:
     stiffness:
@@ -106,7 +108,7 @@ walk:
   start: 0.5
   stride: 0.45
   swing_acceleration: 16.0
-  sway_acceleration: 1.5
+  sway_acceleration: 2.0
   load_time: 0.1
   support_margin: 0.05
   knee_margin: 0.6
@@ -158,12 +160,7 @@ expect:
   op: '>='
   value: 0.1
   other: null
-  known_failure: '0.097 m/s: the timing law''s crawl does 0.1065 m/s with swing blends
-    of 16 m/s^2 and strides of 0.45 m (the 0.11 m/s command is capped there); the
-    3 late touch-downs (stepping down from blocks, searching at 0.15 m/s) and the
-    longer swings over blocks cost the rest. A faster crawl (0.48 m strides, 0.12
-    m/s, 0.06 s load: 0.113 m/s) measured 0.103-0.109 m/s but fell on 2 of the 3 terrains
-    tried'
+  known_failure: null
   description: at a measured 0.10 m/s or more (distance / time walking)
 - metric: touchdowns.early
   variant: null
@@ -192,8 +189,8 @@ expect:
   op: ==
   value: 0.0
   other: null
-  known_failure: '2 stance phases slide more than 1 cm: LF creeps 4.5 cm off the block
-    it stands on (19.7-20.7 s) and RF 1.3 cm (17.4-18.7 s) while other legs swing.
+  known_failure: '2 stance phases slide more than 1 cm: LF creeps 4.7 cm off the block
+    it stands on (18.7-22.5 s) and RF 1.2 cm (16.5-20.1 s) while other legs swing.
     The footholds are blind: a foot sphere landing within a radius of a block''s edge
     slides off under load; a foot that slides while it takes its load swings again,
     one that creeps later, under another leg''s swing, cannot be lifted without the
@@ -235,6 +232,14 @@ render:
     - -0.25
   video: none
   fps: 20.0
+log:
+  tf_rate: 100.0
+  forces_rate: 25.0
+  robot_rate: 1.0
 sweep:
   grid: {}
   plot: null
+  slices: {}
+  refine: false
+  figure: null
+  axes: {}
