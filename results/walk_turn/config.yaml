@@ -29,7 +29,9 @@ terrain:
     - -0.6
     - 0.6
 controller:
+  kind: hierarchical
   mu: 0.6
+  mu_fraction: null
   friction_margin: 0.0
   pyramid: inscribed
   epsilon: 1.0e-10
@@ -40,7 +42,7 @@ controller:
   constrained_space: true
   nullspace: consistent
   contact_prediction: consistent
-  solver: piqp
+  solver: daqp
   fast: true
   torso:
     stiffness:
@@ -209,6 +211,14 @@ render:
     - -0.3
   video: none
   fps: 20.0
+log:
+  tf_rate: 100.0
+  forces_rate: 25.0
+  robot_rate: 1.0
 sweep:
   grid: {}
   plot: null
+  slices: {}
+  refine: false
+  figure: null
+  axes: {}
