@@ -29,7 +29,9 @@ terrain:
     - -0.45
     - 0.45
 controller:
+  kind: hierarchical
   mu: 0.6
+  mu_fraction: null
   friction_margin: 0.0
   pyramid: inscribed
   epsilon: 1.0e-10
@@ -40,7 +42,7 @@ controller:
   constrained_space: true
   nullspace: consistent
   contact_prediction: consistent
-  solver: piqp
+  solver: daqp
   fast: true
   torso:
     stiffness:
@@ -106,7 +108,7 @@ walk:
   start: 0.5
   stride: 0.45
   swing_acceleration: 16.0
-  sway_acceleration: 1.5
+  sway_acceleration: 2.0
   load_time: 0.1
   support_margin: 0.05
   knee_margin: 0.6
@@ -199,6 +201,10 @@ render:
     - -0.22
   video: none
   fps: 20.0
+log:
+  tf_rate: 100.0
+  forces_rate: 25.0
+  robot_rate: 1.0
 sweep:
   grid:
     terrain.seed:
@@ -217,3 +223,7 @@ sweep:
     - walk_speed_mean
     - slipping_stance_phases
     - knee_min
+  slices: {}
+  refine: false
+  figure: null
+  axes: {}
