@@ -32,6 +32,7 @@ terrain:
 controller:
   kind: hierarchical
   mu: 0.6
+  mu_fraction: null
   friction_margin: 0.0
   pyramid: inscribed
   epsilon: 1.0e-10
@@ -82,15 +83,6 @@ controller:
   estimator:
     cutoff_hz: 30.0
     use_acceleration: true
-  wbqp:
-    swing_weight: 1000.0
-    torso_weight: 1.0
-    acceleration_weight: 1.0e-06
-    force_weight: 1.0e-05
-    torque_weight: 1.0e-06
-  joint_pd:
-    ik_iterations: 20
-    ik_tolerance: 1.0e-06
 stance:
   swing_leg: null
   swing_lift:
@@ -117,7 +109,7 @@ walk:
   start: 0.5
   stride: 0.45
   swing_acceleration: 16.0
-  sway_acceleration: 1.5
+  sway_acceleration: 2.0
   load_time: 0.1
   support_margin: 0.05
   knee_margin: 0.6
@@ -217,3 +209,7 @@ sweep:
     - slipping_stance_phases
     - touchdowns.early
     - touchdowns.none
+  slices: {}
+  refine: false
+  figure: null
+  axes: {}
