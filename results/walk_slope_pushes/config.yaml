@@ -30,7 +30,9 @@ terrain:
     - -0.6
     - 0.6
 controller:
+  kind: hierarchical
   mu: 0.45
+  mu_fraction: null
   friction_margin: 0.0
   pyramid: inscribed
   epsilon: 1.0e-10
@@ -41,7 +43,7 @@ controller:
   constrained_space: true
   nullspace: consistent
   contact_prediction: consistent
-  solver: piqp
+  solver: daqp
   fast: true
   torso:
     stiffness:
@@ -202,7 +204,7 @@ variants:
       - 45.0
       - 45.0
 ci:
-  duration: 5.5
+  duration: 3.3
 render:
   enabled: true
   times:
@@ -220,6 +222,14 @@ render:
     - -0.25
   video: none
   fps: 20.0
+log:
+  tf_rate: 100.0
+  forces_rate: 25.0
+  robot_rate: 1.0
 sweep:
   grid: {}
   plot: null
+  slices: {}
+  refine: false
+  figure: null
+  axes: {}
