@@ -299,3 +299,24 @@ def test_foxglove_channel_parser_takes_every_channel(runs, node_modules, name):
     counts = json.loads(done.stdout)
     expected = {c.topic: c.message_count for c in mcap_summary(path).channels.values()}
     assert counts == expected
+
+
+def test_a_value_beyond_float32_is_absent_from_its_message_not_a_null():
+    """A diverging run's values can exceed float32 (the viewer's precision): such a field is
+    left out of that tick's message, as NaN and inf are, never written as null or inf."""
+    import warnings
+
+    import orjson
+
+    from pidexp.log.messages import Field, MessageLayout
+
+    layout = MessageLayout("pidexp.Test", "test", [
+        Field(("x",), "number", slice(0, 1)), Field(("v",), "array", slice(1, 3)),
+        Field(("t",), "number", slice(3, 4), exact=True)])
+    values = np.array([[1.5, 2.0, 3.0, 1e39], [1e39, 2.0, -1e39, 0.25]])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no overflow warning either
+        messages = layout.messages(values)
+    assert [sorted(m) for m in messages] == [["t", "v", "x"], ["t"]]
+    assert messages[0]["t"] == 1e39 and messages[1]["t"] == 0.25  # float64 fields keep it
+    assert b"null" not in orjson.dumps(messages, option=orjson.OPT_SERIALIZE_NUMPY)

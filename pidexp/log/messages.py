@@ -101,7 +101,9 @@ class MessageLayout:
         if not n:
             return []
         finite = np.isfinite(values)  # NaN or inf: absent (JSON has neither)
-        values32 = values.astype(np.float32)
+        with np.errstate(over="ignore"):  # beyond float32 (a diverging run): absent too
+            values32 = values.astype(np.float32)
+        finite32 = np.isfinite(values32)
         present = np.ones((n, len(self.fields)), dtype=bool)
         columns: list[list] = []
         for i, f in enumerate(self.fields):
@@ -110,7 +112,7 @@ class MessageLayout:
                 present[:, i] = [bool(x) for x in column]
             else:
                 block = values[:, f.columns]
-                present[:, i] = finite[:, f.columns].all(axis=1)
+                present[:, i] = (finite if f.exact else finite32)[:, f.columns].all(axis=1)
                 if f.kind == "array":
                     column = block.tolist() if f.exact else list(values32[:, f.columns])
                 elif f.kind == "boolean":
