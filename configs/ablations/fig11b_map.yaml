@@ -17,12 +17,17 @@
 # refinement pass at the margin midpoints where neighbours differ in whether every claim
 # holds (2.5 cm steps there). That coarse grid is what the budget allows (~10 min on two
 # workers; a 32-s walk takes 1.5-3.5 min on this shared machine, a fall ends its run);
-# a finer one is a matter of steps. Ran on main 5faa3a3's gait and controller (14 walks,
-# 10 min): every claim holds only at 5 cm on friction 0.7; at 0.5-0.6 all but the
-# every-tick cone (the figure's known failure); margin 0 and 7.5-10 cm fall, and every
-# margin at friction 0.4. The figure's own point (5 cm, 0.5) stays where it was for now:
-# the walking work owns the figure and may change the slope gait; friction 0.7 (inside
-# the region) is the candidate once the gait is settled and this map rerun on it.
+# a finer one is a matter of steps. Ran on the final gait of this session (18 walks in
+# 241 s on two workers, load ~3; the runs' commits are 025691d and 7d608e7, the latter
+# since reworded as 77818eefd4 with the same code: a logging fix that changes no metric):
+# every claim holds at a support margin of 5 cm for friction 0.5-0.7 (the figure's own
+# point among them); at 0.5 and 0.6 the every-tick cone claim holds only by round-off (a
+# stance foot at 0.9999999999999999 of its cone for a tick: on its edge), at 0.7 with a
+# peak of 0.992; at
+# 2.5 cm the settled and every-tick cone claims fail (1.0 reached); margin 0 and 7.5-10
+# cm fall, and every margin at friction 0.4 (the QP's pyramid at 0.9 x 0.4 allows 0.255
+# per axis, less than tan 15 deg = 0.268). The first map (on main 5faa3a3's gait, before
+# the shorter start ramp) held only at 5 cm on friction 0.7.
 #
 # Run (one command; resumes, and rewrites results/fig11_slope_walk/verdict.json's regions):
 #   pidexp sweep configs/ablations/fig11b_map.yaml --workers 2
