@@ -26,8 +26,9 @@ from pidexp.errors import ExperimentError
 from pidexp.orchestration.identity import IDENTITY_KEY, code_label, stale_reason
 
 STALE = "stale"  # the status given to the metrics of a stale variant folder
-RUN_FILES = ("metrics.json", "timeseries.csv", "run.mcap", "config.yaml", "snapshot_*.png",
-             "run.gif", "run.mp4")
+RUN_PICTURES = ("snapshot_*.png", "run.gif", "run.mp4")
+"""The pictures a rendered run writes into its folder (`pidexp.tools.render`)."""
+RUN_FILES = ("metrics.json", "timeseries.csv", "run.mcap", "config.yaml", *RUN_PICTURES)
 """What a run writes into its folder (`pidexp.orchestration.runner.run_variant`)."""
 
 

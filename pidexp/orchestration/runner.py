@@ -28,6 +28,7 @@ from pidexp.io import write_text_atomic
 from pidexp.orchestration.failure import RunFailure, describe
 from pidexp.orchestration.identity import IDENTITY_KEY, run_identity
 from pidexp.orchestration.interrupt import catch_stop_signals
+from pidexp.orchestration.rundir import RUN_PICTURES
 from pidexp.analysis.metrics import FALL_HEIGHT, FALL_TILT_DEG, compute_metrics, write_metrics
 from pidexp.log.recorder import RunFiles
 from pidexp.model.robot import FEET, PinocchioRobot, load_pinocchio
@@ -235,7 +236,7 @@ def _run_variant(
         metrics_path.unlink()
     config_text = dump_config(cfg)
     write_text_atomic(out_dir / "config.yaml", config_text)
-    for pattern in ("snapshot_*.png", "run.gif", "run.mp4"):  # a rerun's pictures are its own
+    for pattern in RUN_PICTURES:  # a rerun's pictures are its own
         for old in out_dir.glob(pattern):
             old.unlink()
     renderer = None
