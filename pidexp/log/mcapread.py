@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
+from collections.abc import Iterator
 from typing import Any
 
 from google.protobuf.json_format import MessageToDict
@@ -52,21 +53,27 @@ def read_mcap(path: str | Path) -> dict[str, list[tuple[int, dict]]]:
     return out
 
 
-def read_cut_mcap(path: str | Path) -> dict[str, list[tuple[int, bytes]]]:
-    """The messages of an MCAP file that may end mid-record (a killed run): every record
-    up to the last complete one, CRCs validated; topic -> [(log_time, raw data)]."""
-    channels: dict[int, Channel] = {}
-    out: dict[str, list[tuple[int, bytes]]] = {}
+def cut_records(path: str | Path) -> Iterator[Any]:
+    """The records of an MCAP file that may end mid-record (a killed run): every record up
+    to the last complete one, CRCs validated, then the stream ends quietly."""
     with open(path, "rb") as f:
         try:
-            for record in StreamReader(f, validate_crcs=True).records:
-                if isinstance(record, Channel):
-                    channels[record.id] = record
-                    out.setdefault(record.topic, [])
-                elif isinstance(record, Message):
-                    out[channels[record.channel_id].topic].append((record.log_time, record.data))
+            yield from StreamReader(f, validate_crcs=True).records
         except (McapError, EOFError, ValueError):  # the cut: the records before it stand
-            pass
+            return
+
+
+def read_cut_mcap(path: str | Path) -> dict[str, list[tuple[int, bytes]]]:
+    """The messages of an MCAP file that may end mid-record (`cut_records`);
+    topic -> [(log_time, raw data)]."""
+    channels: dict[int, Channel] = {}
+    out: dict[str, list[tuple[int, bytes]]] = {}
+    for record in cut_records(path):
+        if isinstance(record, Channel):
+            channels[record.id] = record
+            out.setdefault(record.topic, [])
+        elif isinstance(record, Message):
+            out[channels[record.channel_id].topic].append((record.log_time, record.data))
     return out
 
 

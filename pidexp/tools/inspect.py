@@ -15,14 +15,12 @@ from pathlib import Path
 from typing import Any
 
 from google.protobuf.json_format import MessageToDict
-from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.records import Channel, Message, Schema
-from mcap.stream_reader import StreamReader
 from mcap_protobuf.decoder import DecoderFactory
 
 from pidexp.errors import ExperimentError
-from pidexp.log.mcapread import mcap_summary
+from pidexp.log.mcapread import cut_records, mcap_summary
 
 
 @dataclass
@@ -134,29 +132,27 @@ def _inspect_cut(path: Path) -> McapReport | None:
     channels: dict[int, Channel] = {}
     reports: dict[str, ChannelReport] = {}
     protobuf = DecoderFactory()
-    with open(path, "rb") as f:
-        try:
-            for record in StreamReader(f, validate_crcs=True).records:
-                if isinstance(record, Schema):
-                    schemas[record.id] = record
-                elif isinstance(record, Channel):
-                    channels[record.id] = record
-                    schema = schemas.get(record.schema_id)
-                    reports.setdefault(record.topic, ChannelReport(
-                        record.topic, schema.name if schema else "", record.message_encoding, 0))
-                elif isinstance(record, Message):
-                    channel = channels[record.channel_id]
-                    report = reports[channel.topic]
-                    if not report.messages:
-                        report.start_ns = report.end_ns = record.log_time
-                        report.fields = _fields(report, record.data,
-                                                schemas.get(channel.schema_id), protobuf)
-                    report.messages += 1
-                    report.start_ns = min(report.start_ns, record.log_time)
-                    report.end_ns = max(report.end_ns, record.log_time)
-                    report.bytes += len(record.data)
-        except (McapError, EOFError, ValueError, KeyError):  # the cut: the records before it
-            pass
+    for record in cut_records(path):
+        if isinstance(record, Schema):
+            schemas[record.id] = record
+        elif isinstance(record, Channel):
+            channels[record.id] = record
+            schema = schemas.get(record.schema_id)
+            reports.setdefault(record.topic, ChannelReport(
+                record.topic, schema.name if schema else "", record.message_encoding, 0))
+        elif isinstance(record, Message):
+            if record.channel_id not in channels:  # not a pidexp MCAP past here: stop
+                break
+            channel = channels[record.channel_id]
+            report = reports[channel.topic]
+            if not report.messages:
+                report.start_ns = report.end_ns = record.log_time
+                report.fields = _fields(report, record.data, schemas.get(channel.schema_id),
+                                        protobuf)
+            report.messages += 1
+            report.start_ns = min(report.start_ns, record.log_time)
+            report.end_ns = max(report.end_ns, record.log_time)
+            report.bytes += len(record.data)
     if not reports:
         return None
     timed = [r for r in reports.values() if r.messages]
