@@ -265,14 +265,14 @@ class WalkScenario:
         feet, vel = self._feet(q, v)
         self._advance(t, feet, vel)
         phase = self.phase
-        torso = self.segment.reference(t)
+        torso_state, torso = self.segment.sample(t)
         drop, rate, acc = self._search_drop(t)
         if drop:
             p, R = torso.pos
             torso = TaskReference(pos=(p - [0.0, 0.0, drop], R),
                                   vel=torso.vel - [0, 0, rate, 0, 0, 0],
                                   acc=torso.acc - [0, 0, acc, 0, 0, 0])
-        self._torso_yaw = self.segment.state(t).yaw
+        self._torso_yaw = torso_state.yaw
         swing_leg, swing, stance = None, None, FEET
         if phase.kind == "swing":
             swing_leg = phase.leg

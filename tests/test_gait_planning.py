@@ -357,3 +357,9 @@ def test_torso_segment_meets_its_ends_and_its_rates_agree():
         np.testing.assert_allclose((hi.vel - lo.vel) / (2 * h), mid.acc, atol=1e-4)
         omega = pin.log3(hi.pos[1] @ lo.pos[1].T) / (2 * h)  # world-frame angular velocity
         np.testing.assert_allclose(omega, mid.vel[3:], atol=1e-6)
+        state, ref = seg.sample(t)  # one evaluation gives both, to the bit
+        for a, b in zip(state, seg.state(t)):
+            np.testing.assert_array_equal(a, b)
+        for a, b in ((ref.pos[0], mid.pos[0]), (ref.pos[1], mid.pos[1]), (ref.vel, mid.vel),
+                     (ref.acc, mid.acc)):
+            np.testing.assert_array_equal(a, b)

@@ -189,8 +189,7 @@ def fall_metrics(
     ground0 = float(np.nanmean(feet_z0)) if np.isfinite(feet_z0).any() else 0.0
     if terrain is not None:
         xs, ys = column(df, "base_x"), column(df, "base_y")
-        ground = np.array([terrain.height(x, y) if np.isfinite(x + y) else np.nan
-                           for x, y in zip(xs, ys)])
+        ground = terrain.heights(xs, ys)
     else:
         ground = np.full(len(df), ground0)
     height = column(df, "base_z") - ground

@@ -30,6 +30,9 @@ from pidexp.gait.posture import yaw_rotation
 COAST = 0.1  # [s] time constant of the velocity's decay past a segment's end
 SEARCH_ONSET = 0.05  # [s] the torso's drop behind a searching foot builds up this fast
 UP = np.array([0.0, 0.0, 1.0])
+_POWERS = np.arange(6)  # t^i of a quintic's value
+_RATE = np.arange(1, 6)  # i of its rate's terms
+_ACC = np.arange(2, 6) * np.arange(1, 5)  # i (i - 1) of its acceleration's terms
 
 
 def quintic_coefficients(p0, v0, a0, p1, v1, T: float) -> np.ndarray:
@@ -45,10 +48,10 @@ def quintic_coefficients(p0, v0, a0, p1, v1, T: float) -> np.ndarray:
 def evaluate(c: np.ndarray, T: float, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Value, rate, acceleration at t [s] of the quintic c on [0, T]; past T it coasts."""
     tau = min(max(t, 0.0), T)
-    powers = tau ** np.arange(6)
+    powers = tau ** _POWERS
     p = powers @ c
-    v = (np.arange(1, 6) * powers[:5]) @ c[1:]
-    a = (np.arange(2, 6) * np.arange(1, 5) * powers[:4]) @ c[2:]
+    v = (_RATE * powers[:5]) @ c[1:]
+    a = (_ACC * powers[:4]) @ c[2:]
     if t > T:
         decay = np.exp(-(t - T) / COAST)
         p = p + v * COAST * (1 - decay)
@@ -120,22 +123,34 @@ class TorsoSegment:
         return self.t0 + self.T
 
     def state(self, t: float) -> TorsoState:
+        return self._state(t)[0]
+
+    def _state(self, t: float) -> tuple[TorsoState, tuple[float, float, float]]:
+        """The state at t and the tilt's blend (s, ds, dds) at t."""
         tau = t - self.t0
         p, v, a = evaluate(self.c_pos, self.T, tau)
         y, dy, ddy = evaluate(self.c_yaw, self.T, tau)
-        s, ds, dds = min_jerk(tau / self.T)
-        A = pin.exp3(s * self.phi) @ self.A0
-        return TorsoState(p, v, a, float(y[0]), float(dy[0]), float(ddy[0]), A)
+        blend = min_jerk(tau / self.T)
+        A = pin.exp3(blend[0] * self.phi) @ self.A0
+        return TorsoState(p, v, a, float(y[0]), float(dy[0]), float(ddy[0]), A), blend
 
     def reference(self, t: float) -> TaskReference:
         """Pose (p, R), [v; omega], [a; alpha] at t [s], world frame."""
-        tau = t - self.t0
-        st = self.state(t)
-        s, ds, dds = min_jerk(tau / self.T)
+        return self.sample(t)[1]
+
+    def sample(self, t: float) -> tuple[TorsoState, TaskReference]:
+        """The state and the reference (`reference`) at t [s], from one evaluation."""
+        st, (s, ds, dds) = self._state(t)
         w_tilt = ds / self.T * self.phi
         z = st.tilt @ UP
         omega = w_tilt + st.yaw_rate * z
-        alpha = dds / self.T**2 * self.phi + st.yaw_rate * np.cross(w_tilt, z) + st.yaw_acc * z
+        alpha = dds / self.T**2 * self.phi + st.yaw_rate * cross3(w_tilt, z) + st.yaw_acc * z
         R = st.tilt @ yaw_rotation(st.yaw)
-        return TaskReference(pos=(st.pos, R), vel=np.concatenate([st.vel, omega]),
-                             acc=np.concatenate([st.acc, alpha]))
+        return st, TaskReference(pos=(st.pos, R), vel=np.concatenate([st.vel, omega]),
+                                 acc=np.concatenate([st.acc, alpha]))
+
+
+def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b of two (3,) vectors: numpy.cross's arithmetic, without its generality's cost."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])

@@ -34,6 +34,14 @@ class Terrain:
     kind: str = "flat"
     slope_deg: float = 0.0
     blocks: tuple[Block, ...] = field(default_factory=tuple)
+    # (n, 5) the blocks as rows x, y, half size x, half size y, height: tested in one call
+    _table: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        table = np.array([(b.centre[0], b.centre[1], b.size[0] / 2, b.size[1] / 2, b.height)
+                          for b in self.blocks], dtype=float).reshape(-1, 5)
+        table.setflags(write=False)
+        object.__setattr__(self, "_table", table)
 
     @classmethod
     def from_config(cls, cfg) -> Terrain:
@@ -52,10 +60,25 @@ class Terrain:
         """Ground height [m] under (x, y)."""
         if self.kind == "slope":
             return x * math.tan(self.slope_rad)
-        for block in self.blocks:
-            if _inside(block, x, y):
-                return block.height
-        return 0.0
+        cx, cy, hx, hy, h = self._table.T
+        inside = np.flatnonzero((np.abs(x - cx) <= hx) & (np.abs(y - cy) <= hy))
+        return float(h[inside[0]]) if inside.size else 0.0  # the first block that holds it
+
+    def heights(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Ground heights [m] under the points (x, y) (arrays; NaN where x or y is not
+        finite), as `height` gives them one by one."""
+        x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+        ground = np.where(np.isfinite(x + y), 0.0, np.nan)
+        if self.kind == "slope":
+            return ground + x * math.tan(self.slope_rad)
+        if not self.blocks:
+            return ground
+        cx, cy, hx, hy, h = self._table.T
+        inside = ((np.abs(x[:, None] - cx) <= hx) & (np.abs(y[:, None] - cy) <= hy))  # (k, n)
+        first = np.argmax(inside, axis=1)
+        held = inside[np.arange(len(x)), first]
+        ground[held] = h[first[held]]
+        return ground
 
     def normal(self, x: float, y: float) -> np.ndarray:
         """Unit normal of the ground under (x, y) (block tops are horizontal)."""
@@ -94,13 +117,6 @@ class Terrain:
             geom.conaffinity = TERRAIN_CONAFFINITY
             geom.condim = 3
             geom.friction = np.array([friction, 0.005, 0.0001])
-
-
-def _inside(block: Block, x: float, y: float) -> bool:
-    return (
-        abs(x - block.centre[0]) <= block.size[0] / 2
-        and abs(y - block.centre[1]) <= block.size[1] / 2
-    )
 
 
 def random_blocks(cfg, seed: int) -> tuple[Block, ...]:
