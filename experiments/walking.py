@@ -33,6 +33,7 @@ from pidexp.gait.metrics import walking_metrics
 from pidexp.gait.posture import fit_plane, lowest_plane, tilt, yaw_of
 from pidexp.gait.schedule import GaitPhase, GaitSchedule
 from pidexp.gait.strikes import block_strike_metrics
+from pidexp.gait.support import margin_of, support_polygon
 from pidexp.gait.swing import DOWN, SwingTrajectory
 from pidexp.gait.timing import transfer_time
 from pidexp.gait.torso import TorsoSegment, TorsoState, search_drop
@@ -121,7 +122,8 @@ class WalkScenario:
         start = self._torso_state(t)
         com_offset = self.planner.com_offset(self._q)
         self.planner.follow(t, self._feet_now)
-        target = self.planner.torso_target(t_end, support, stance, self.plane, com_offset)
+        target = self.planner.torso_target(t_end, support, stance, self.plane, com_offset,
+                                           anchor=(start.pos + com_offset)[:2])
         self.segment = TorsoSegment.plan(t, t_end - t, start, target.pos, target.vel,
                                          target.yaw, target.yaw_rate, target.tilt)
 
@@ -133,7 +135,8 @@ class WalkScenario:
         start = self._torso_state(t)
         com_offset = self.planner.com_offset(self._q)
         path = self.planner.path
-        target = self.planner.torso_target(t + window, support, stance, self.plane, com_offset)
+        target = self.planner.torso_target(t + window, support, stance, self.plane, com_offset,
+                                           anchor=(start.pos + com_offset)[:2])
         drift = path.pose(t + window)[0] - path.pose(t)[0]
         drift = np.append(drift, self.plane.slope @ drift)  # along the plane
         stray = np.linalg.norm(target.pos - start.pos - drift)
@@ -204,7 +207,8 @@ class WalkScenario:
                                                                   phase.step)
                 self._stepping_again = False
                 self._enter(self.schedule.next_phase(phase, t), phase, feet, t)
-        elif phase.kind == "load" and self._newest is not None and self._slid(feet):
+        elif phase.kind == "load" and self._newest is not None and self._slid(feet) and (
+                self._held_by_the_others(feet)):
             self._step_again(t, feet)
         elif t >= phase.t_end - 1e-9:
             self._enter(self.schedule.next_phase(phase, t, self._shift), phase, feet, t)
@@ -222,6 +226,17 @@ class WalkScenario:
         """Whether the newest stance foot has moved RESTEP_SLIP from its touch-down point."""
         leg, point, _ = self._newest
         return float(np.linalg.norm(feet[leg] - point)) > RESTEP_SLIP
+
+    def _held_by_the_others(self, feet: dict) -> bool:
+        """Whether the centre of mass stands inside the triangle of the three feet other
+        than the newest one, `walk.support_margin` in: only then can that foot swing again
+        at once (the load's torso segment is on its way into the next step's triangle,
+        and a swing with the centre of mass near an edge of its triangle tips the robot
+        over it and unloads the opposite foot)."""
+        leg = self._newest[0]
+        com = self._q[:3] + self.planner.com_offset(self._q)
+        triangle = support_polygon([feet[other] for other in FEET if other != leg])
+        return margin_of(triangle, com) >= self.walk.support_margin
 
     def _step_again(self, t: float, feet: dict) -> None:
         """The newest foot slid off where it landed (a block's edge) while the new foot takes

@@ -284,3 +284,23 @@ def test_walk_feet_match_pinocchio_frames():
             twist = pin.getFrameVelocity(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
             np.testing.assert_allclose(pos[leg], expected, rtol=0, atol=1e-13)
             np.testing.assert_allclose(vel[leg], twist.linear, rtol=0, atol=1e-12)
+
+
+def test_a_slid_foot_steps_again_only_while_the_other_three_hold_the_torso():
+    """The newest foot (LF) slid: it may swing again only while the centre of mass stands
+    the support margin inside the triangle of RF, LH and RH. Standing centred, the centre
+    of mass lies on that triangle's RF-LH diagonal (no margin); moved 0.1 m back and 0.05 m
+    right, it stands about 9 cm inside."""
+    sim = Simulation(walk_config(1.0))
+    scenario = sim.scenario
+    q = scenario.q0.copy()
+    feet, _ = scenario._feet(q, np.zeros(sim.robot.model.nv))
+    scenario._newest = ("LF", feet["LF"].copy(), 1)
+    scenario._q = q
+    assert not scenario._held_by_the_others(feet)
+    moved = q.copy()
+    moved[:2] += [-0.1, -0.05]
+    scenario._q = moved
+    assert scenario._held_by_the_others(feet)
+    scenario._newest = ("RH", feet["RH"].copy(), 1)  # the same point, RH's own corner
+    assert not scenario._held_by_the_others(feet)

@@ -14,9 +14,10 @@ import pytest
 
 from pidexp.config import load_config_dict
 from pidexp.gait.command import BodyCommand, NominalPath, footprint
-from pidexp.gait.crawl import CrawlPlanner, nominal_sway
+from pidexp.gait.crawl import MIN_HEIGHT_SHARE, CrawlPlanner, nominal_sway
 from pidexp.gait.footholds import plan_foothold
 from pidexp.gait.posture import (
+    coplanar,
     fit_plane,
     ground_height,
     lowest_plane,
@@ -65,6 +66,27 @@ def test_stance_plane_on_flat_ground_the_slope_and_blocks():
     assert ground_height(feet.values(), xy) < fit_plane(list(feet.values())).height(xy)
     on_slope = feet_on(lambda x, y: x * math.tan(SLOPE))
     assert ground_height(on_slope.values(), [0.9, 0.1]) == pytest.approx(0.9 * math.tan(SLOPE))
+
+
+def test_ground_ahead_of_feet_on_blocks_is_not_carried_up_with_them():
+    """Front feet on blocks of different heights (8 and 4 cm), hind feet on the floor:
+    every plane through three feet rises forward and, carried half a stride ahead of the
+    front feet, lies above every foot; the feet are on no one plane, so the ground there is
+    taken no higher than the lowest foot (the plan errs low). On the slope (the feet on one
+    plane) the ground ahead is the slope, above every foot."""
+    feet = feet_on(lambda x, y: 0.0)
+    feet["LF"][2], feet["RF"][2] = 0.08, 0.04
+    points = list(feet.values())
+    ahead = [0.8, -0.2]
+    planes = [fit_plane([p for j, p in enumerate(points) if j != i]).height(ahead)
+              for i in range(4)]
+    assert min(planes) > 0.04  # what the planes alone would plan
+    assert not coplanar(points)
+    assert ground_height(points, ahead) == pytest.approx(0.0, abs=TOL)
+    on_slope = list(feet_on(lambda x, y: x * math.tan(SLOPE)).values())
+    assert coplanar(on_slope)
+    assert ground_height(on_slope, ahead) == pytest.approx(0.8 * math.tan(SLOPE))
+    assert ground_height(on_slope, ahead) > max(p[2] for p in on_slope)
 
 
 @pytest.mark.parametrize("yaw", [0.0, 0.7, -2.0])
@@ -203,6 +225,35 @@ def test_a_torso_target_never_asks_for_a_straight_knee(robot):
     planner.start_path(0.0, [0.0, 0.0], 0.0)
     centred = planner.torso_target(0.0, big, feet, plane, np.zeros(3), moving=False)
     assert centred.height == 0.49  # in reach: the nominal height
+
+
+def test_a_torso_target_beyond_the_lowered_reach_moves_back_to_its_anchor(robot):
+    """The hind feet far behind (0.6 m) and the nominal path at the front of the polygon:
+    no torso height down to MIN_HEIGHT_SHARE lets the hind legs reach; with the centre of
+    mass's present point as its anchor, the target moves back along the line to it until
+    they do, with their knees bent at least the margin. Without an anchor it stays."""
+    cfg = load_config_dict({"scenario": "walk"}, "x.yaml")
+    feet = feet_on(lambda x, y: 0.0)
+    feet["LH"][0] = feet["RH"][0] = -0.6
+    planner = CrawlPlanner(cfg.walk, robot, feet, np.zeros(3), 0.49)
+    planner.start_path(0.0, [0.3, 0.0], 0.0)
+    plane = fit_plane(feet.values())
+    support = [list(feet.values())]
+    stay = planner.torso_target(0.0, support, feet, plane, np.zeros(3), moving=False)
+    anchor = np.array([-0.05, 0.0])
+    back = planner.torso_target(0.0, support, feet, plane, np.zeros(3), moving=False,
+                                anchor=anchor)
+    assert stay.height == pytest.approx(MIN_HEIGHT_SHARE * 0.49)  # lowered, still short
+    R = torso_orientation(plane.normal, 0.0)
+
+    def longest(target):  # the hind legs' reach beyond what the knee margin allows [m]
+        return max(planner.legs[leg].distance(R.T @ (feet[leg] + robot.foot_radius
+                                                     * plane.normal - target.pos))
+                   - planner.legs[leg].reach(planner.knee_margin) for leg in ("LH", "RH"))
+
+    assert longest(stay) > 0.0 and longest(back) <= 1e-6
+    assert anchor[0] < back.support[0] < stay.support[0]
+    np.testing.assert_allclose(back.support[1], 0.0, atol=1e-9)  # on the line to the anchor
 
 
 def test_footholds_lie_on_the_ground_plane_under_the_hips(robot):

@@ -86,11 +86,15 @@ class CrawlPlanner:
 
     def torso_target(self, t_end: float, support: list[list[np.ndarray]],
                      stance: dict[str, np.ndarray], plane: StancePlane,
-                     com_offset: np.ndarray, moving: bool = True) -> TorsoTarget:
+                     com_offset: np.ndarray, moving: bool = True,
+                     anchor: np.ndarray | None = None) -> TorsoTarget:
         """The torso target at t_end [s] (module docstring): `support` are sets of contact
         points [m] whose polygons must all hold the centre of mass (with the margin; the
         first alone if they cannot), `stance` the legs' contact points to keep in reach;
-        `moving`: end with the nominal velocity (else at rest)."""
+        `moving`: end with the nominal velocity (else at rest). `anchor`: where the centre
+        of mass stands now (x, y) [m]; when no torso height down to MIN_HEIGHT_SHARE lets
+        every stance leg reach its foot from the support point, the point moves back
+        towards the anchor (inside the region) until one does (`_reachable_point`)."""
         xy, yaw = self.path.pose(t_end)
         polygons = [support_polygon(points) for points in support]
         region = SupportRegion(polygons[0], self.margin, *polygons[1:])
@@ -99,6 +103,9 @@ class CrawlPlanner:
         point = region.project(xy)
         tilt = torso_orientation(plane.normal, 0.0)
         R = torso_orientation(plane.normal, yaw)
+        if anchor is not None:
+            point = self._reachable_point(point, region.project(anchor), plane, com_offset, R,
+                                          stance)
         height = self._reachable_height(point, plane, com_offset, R, stance)
         pos = torso_position(point, plane, height, com_offset)
         vel = np.zeros(3)
@@ -115,6 +122,22 @@ class CrawlPlanner:
                     self.knee_margin):
                 return False
         return True
+
+    def _reachable_point(self, point, anchor, plane, com_offset, R, stance) -> np.ndarray:
+        """The support point: `point` if every stance leg reaches its foot from the torso
+        over it at MIN_HEIGHT_SHARE of its height, else the point nearest to it on the line
+        to `anchor` (bisection) from which they do; `point` if not even the anchor does."""
+        def ok(p) -> bool:
+            return self._in_reach(torso_position(p, plane, MIN_HEIGHT_SHARE * self.height,
+                                                 com_offset), R, stance, plane.normal)
+
+        if ok(point) or not ok(anchor):
+            return point
+        lo, hi = 0.0, 1.0  # share of the way from the anchor to the point: lo reaches
+        for _ in range(20):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if ok(anchor + mid * (point - anchor)) else (lo, mid)
+        return anchor + lo * (point - anchor)
 
     def _reachable_height(self, point, plane, com_offset, R, stance) -> float:
         """The torso height [m]: the nominal one if every stance leg reaches its foot from

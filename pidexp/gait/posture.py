@@ -27,6 +27,7 @@ import numpy as np
 import pinocchio as pin
 
 UP = np.array([0.0, 0.0, 1.0])
+GROUND_PLANE_TOL = 0.01  # [m] feet this close to one plane stand on a plane (flat, slope)
 
 
 class StancePlane(NamedTuple):
@@ -63,12 +64,27 @@ def lowest_plane(points) -> StancePlane:
 def ground_height(points, xy) -> float:
     """[m] the ground's height at xy as the feet tell it without a map: the lowest of the
     planes through three of the points (all of them through three). On a plane (flat
-    ground, the slope) every such plane is that plane; with feet on blocks the lowest
-    leaves the raised feet out, and it errs low rather than high."""
+    ground, the slope) every such plane is that plane. When the points do not lie on one
+    plane (within GROUND_PLANE_TOL: feet on blocks) the ground is not a plane, and a plane
+    through feet at different heights, carried on to xy, rises (or falls) with the blocks
+    it happened to stand on: the height is then also no higher than the lowest point, so
+    that it errs low (a swing meets a block early) rather than high (a swing searching for
+    a floor below its plan)."""
     P = [np.asarray(p, dtype=float) for p in points]
     triples = [P] if len(P) <= 3 else [[p for j, p in enumerate(P) if j != i]
                                       for i in range(len(P))]
-    return min(fit_plane(t).height(xy) for t in triples)
+    height = min(fit_plane(t).height(xy) for t in triples)
+    if len(P) > 3 and not coplanar(P):
+        height = min(height, min(float(p[2]) for p in P))
+    return height
+
+
+def coplanar(points, tol: float | None = None) -> bool:
+    """Whether the points lie within `tol` [m] (GROUND_PLANE_TOL) of their least-squares
+    plane, vertically."""
+    tol = GROUND_PLANE_TOL if tol is None else tol
+    plane = fit_plane(points)
+    return max(abs(float(p[2]) - plane.height(p)) for p in points) <= tol
 
 
 def tilt(normal: np.ndarray) -> np.ndarray:
