@@ -108,6 +108,7 @@ class WalkScenario:
         self.resteps: list[tuple[str, float]] = []  # (leg, t) of every foot stepping again
         self._tick_restep = ""
         self._stepping_again = False  # the current swing places a foot again
+        self._landed: TorsoState | None = None  # the reference at a touch-down, while planning
 
     def initial_state(self) -> tuple[np.ndarray, np.ndarray]:
         return self.q0.copy(), np.zeros(self.robot.model.nv)
@@ -118,8 +119,9 @@ class WalkScenario:
         return self._kinematics.contacts(q, v, self.normals if normals is None else normals)
 
     def _plan_torso(self, t: float, t_end: float, support: list, stance: dict) -> None:
-        """A new torso segment from the reference at t to the planner's target at t_end."""
-        start = self._torso_state(t)
+        """A new torso segment from the reference at t to the planner's target at t_end (from
+        the reference of the touch-down's tick, a search's drop included, at a touch-down)."""
+        start = self._landed if self._landed is not None else self._torso_state(t)
         com_offset = self.planner.com_offset(self._q)
         self.planner.follow(t, self._feet_now)
         target = self.planner.torso_target(t_end, support, stance, self.plane, com_offset,
@@ -206,7 +208,10 @@ class WalkScenario:
                 self._newest = None if self._stepping_again else (leg, feet[leg].copy(),
                                                                   phase.step)
                 self._stepping_again = False
+                # the next segment starts from the reference as it is, a search's drop in it
+                self._landed = self._torso_state(t)
                 self._enter(self.schedule.next_phase(phase, t), phase, feet, t)
+                self._landed = None
         elif phase.kind == "load" and self._newest is not None and self._slid(feet) and (
                 self._held_by_the_others(feet)):
             self._step_again(t, feet)
