@@ -189,8 +189,8 @@ expect:
   op: ==
   value: 0.0
   other: null
-  known_failure: '2 stance phases slide more than 1 cm: LF creeps 4.7 cm off the block
-    it stands on (18.7-22.5 s) and RF 1.2 cm (16.5-20.1 s) while other legs swing.
+  known_failure: '1 stance phase slides more than 1 cm: LF lands on the edge of a
+    9.5 cm block (18.3 s) and creeps 4.0 cm off it while RH swings (18.3-19.0 s).
     The footholds are blind: a foot sphere landing within a radius of a block''s edge
     slides off under load; a foot that slides while it takes its load swings again,
     one that creeps later, under another leg''s swing, cannot be lifted without the
