@@ -182,13 +182,12 @@ expect:
   op: <
   value: 1.0
   other: null
-  known_failure: 'when a front foot strikes the slope (LF at 11.28 s and 18.15 s)
-    the hind stance foot RH reaches its cone edge (1 - 1e-16, 1 - 4e-16) for a tick:
+  known_failure: 'when a front foot strikes the slope (LF at 11.29 s and 18.16 s)
+    the hind stance foot RH reaches its cone edge (1 - 1e-16, then 1.0) for a tick:
     the swing foot meets the ground 5 ticks before its touch-down is detected, while
-    the controller still takes it for a swing foot. That "<" then holds by round-off
-    only (an unexpected pass of a cone at its edge, not a margin). Outside those ticks
-    the hind feet use up to 0.98 of their cones while a front leg swings (the slope''s
-    friction budget)'
+    the controller still takes it for a swing foot. Whether "<" holds there is round-off
+    (a cone at its edge, not a margin). Outside those ticks the hind feet use up to
+    0.98 of their cones while a front leg swings (the slope''s friction budget)'
   description: '... and at every tick'
 - metric: knee_min
   variant: null
