@@ -16,6 +16,14 @@
 #   paper's and did not move.
 # - The torso holds its initial pose (parallel to the slope) with the default
 #   impedance; nothing pushes the robot.
+# - The first claim's observable: the paper says that without tau_c the forces "fall
+#   outside of the friction cones". MuJoCo's contact force can never lie outside its
+#   (elliptic) cone: a foot that slides has its force ON the cone (usage 1 up to
+#   round-off, 1 +- 4e-16 here). The claim was `> 1.0` and held only by round-off
+#   (1.0000000000000002); it is now `>= 1.0`, "reaches its cone's edge", which together
+#   with the slip claim is what the simulation can observe of a force the floor cannot
+#   carry (docs/DERIVATIONS.md, section 10). A value within 1e-9 of a threshold is at it
+#   (`verdict.ROUND_OFF_REL`). The threshold (1.0) did not move.
 # - without_constrained: tau_c = 0, so the contact forces are whatever tau_u's
 #   torso task and gravity compensation leave to the ground (the earlier
 #   controller the paper compares with). with_constrained: tau = tau_u + tau_c.
@@ -39,9 +47,9 @@ variants:
 expect:
   - metric: cone_max_measured
     variant: without_constrained
-    op: ">"
+    op: ">="
     value: 1.0
-    description: "without tau_c a foot's measured contact force leaves its friction cone"
+    description: "without tau_c a foot's measured contact force reaches its friction cone's edge (MuJoCo's force cannot leave it)"
   - metric: slip_max
     variant: without_constrained
     op: ">"

@@ -236,6 +236,9 @@ def sweep(
     max_runs: Optional[int] = typer.Option(
         None, "--max-runs", min=1, help="Refuse a plan of more runs than this (default 2000)."
     ),
+    recompute: bool = typer.Option(
+        False, "--recompute", help="A claim map: judge its sweep.csv again (today's claims "
+        "and verdict rule), rewrite its regions and plot; runs nothing."),
 ) -> None:
     """Run the Cartesian product of a grid of config keys; one row per run in sweep.csv.
     A claim map (sweep.slices) runs its slices, then states where every claim holds."""
@@ -248,6 +251,9 @@ def sweep(
             raise ExperimentError(f"--backend {backend!r}: must be one of {', '.join(BACKENDS)}")
         plan = plan_sweep(config, grid, _out_folder(out), variant, short, overrides, duration,
                           max_runs or MAX_RUNS)
+        if recompute:
+            raise typer.Exit(_recompute(plan, bool(grid or overrides or variant or short
+                                                   or duration is not None)))
         typer.echo(describe_plan(plan))
         if plan.cfg.sweep.slices:
             mapped = run_map(plan, workers, backend, scheduler, retry_failed, _run_bar)
@@ -266,6 +272,31 @@ def sweep(
         typer.echo(f"  regions {mapped.path}"
                    + (f", verdict {mapped.figure_verdict}" if mapped.figure_verdict else ""))
     raise typer.Exit(1 if failed else 0)
+
+
+def _recompute(plan: Any, changed_plan: bool) -> int:
+    """`pidexp sweep MAP --recompute`: 0 when done (`pidexp.orchestration.map_recompute`)."""
+    from pidexp.orchestration.map_recompute import recompute_map
+
+    if not plan.cfg.sweep.slices:
+        raise ConfigError(f"--recompute: {plan.source} is not a claim map (no sweep.slices)")
+    if changed_plan:
+        raise ConfigError("--recompute judges the map's sweep.csv as it ran: give no --grid, "
+                          "--set, --variant, --duration or --quick")
+    done = recompute_map(plan)
+    typer.echo(f"{plan.cfg.name}: {len(done.rows)} runs judged again from {done.csv} "
+               f"(none run), {len(done.changed)} points changed their failing claims; "
+               f"plot {done.plot}")
+    for line in done.changed:
+        typer.echo(f"  changed {line}")
+    for region in done.regions:
+        typer.echo(f"  {region.slice}: {region.line}")
+    if done.refine_not_run:
+        typer.echo(f"  note: {len(done.refine_not_run)} refinement midpoints of the new "
+                   f"boundaries not run (pidexp sweep {plan.source} runs them)")
+    typer.echo(f"  regions {done.path}"
+               + (f", verdict {done.figure_verdict}" if done.figure_verdict else ""))
+    return 0
 
 
 @app.command()

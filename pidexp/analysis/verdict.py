@@ -9,7 +9,16 @@ gets one outcome:
   (counts as OK: the paper's claim is documented as not reproduced here);
 - ``unexpected_pass``: it is true although marked as a known failure (NOT OK,
   like a strict xfail: the known-failure note is stale);
-- ``missing``: the metric is absent / null, or the variant did not complete.
+- ``missing``: the metric is absent / null, or the variant did not complete;
+- ``not_judged``: the claim is about an event (its ``after`` [s], a push's start) that
+  the run's horizon ends before: the run was too short to judge it (neither a hold nor a
+  failure; the label says the run was too short).
+
+A measured value within `ROUND_OFF_REL` (relative) of its threshold is AT the threshold
+(``at_threshold`` in the item): there ``<`` and ``>`` do not hold, ``<=``, ``>=`` and
+``==`` do. A simulator's bounded quantity sits on its bound up to round-off (a sliding
+foot's MuJoCo contact force is ON its friction cone: usage 1 +- 2e-16), and a claim must
+not be decided by the last bit of a float (docs/INTERFACES.md, "Verdicts").
 
 The claims are the paper's controller's. A variant run by a baseline controller
 (`controller.kind` other than ``hierarchical``) is judged by the same expectations, but
@@ -33,7 +42,11 @@ from pidexp.io import write_json_atomic
 __all__ = ["ExpectationResult", "Verdict", "evaluate", "load_metrics", "lookup", "write_verdict"]
 
 OPS = {"<": operator.lt, "<=": operator.le, ">": operator.gt, ">=": operator.ge, "==": operator.eq}
+HOLD_AT_THRESHOLD = frozenset({"<=", ">=", "=="})  # the operators true at the threshold
+ROUND_OFF_REL = 1e-9  # a value this close (relative) to its threshold is at the threshold
+ROUND_OFF_ABS = 1e-12  # ... or this close (absolute), for a threshold of 0
 OK_OUTCOMES = frozenset({"holds", "not_reproduced"})
+NOT_JUDGED = "not_judged"
 DEFAULT_VARIANT = "default"
 PAPER = "hierarchical"  # the controller.kind whose claims the expectations are
 
@@ -51,7 +64,9 @@ class ExpectationResult:
     outcome: str
     description: str = ""
     known_failure: str | None = None
-    reason: str | None = None  # why the outcome is `missing`
+    reason: str | None = None  # why the outcome is `missing` or `not_judged`
+    # measured within round-off of target (`ROUND_OFF_REL`) by an order comparison
+    at_threshold: bool = False
 
     @property
     def ok(self) -> bool:
@@ -63,8 +78,12 @@ class ExpectationResult:
         head = f"{tag:<16}{self.variant}: {self.metric}"
         if self.outcome == "missing":
             text = f"{head} {self.op} {self._target_text()} — missing: {self.reason}"
+        elif self.outcome == NOT_JUDGED:
+            text = f"{head} {self.op} {self._target_text()} — not judged: {self.reason}"
         else:
             text = f"{head} = {_fmt(self.measured)} {self.op} {self._target_text()}"
+            if self.at_threshold:
+                text += f" (at the threshold within round-off: {self.measured!r})"
         if self.description:
             text += f"  ({self.description})"
         if self.known_failure:
@@ -90,7 +109,9 @@ class Verdict:
 
     @property
     def ok(self) -> bool:
-        return all(item.ok for item in self.items)
+        """Every judged claim holds or is a known failure (a claim not judged because the
+        run was too short is no failure; `label` says so)."""
+        return all(item.ok or item.outcome == NOT_JUDGED for item in self.items)
 
     @property
     def exit_code(self) -> int:
@@ -99,16 +120,23 @@ class Verdict:
     @property
     def label(self) -> str:
         """``reproduced`` | ``not reproduced`` (ok, with known failures) | ``failed``;
-        ``no expectations`` when the config states none. Run by a baseline:
-        ``<kind>: holds`` | ``<kind>: fails`` | ``<kind>: missing``."""
+        ``no expectations`` when the config states none; ``run too short: k of n claims
+        not judged`` when nothing judged failed but some claims are about events after
+        the horizon. Run by a baseline: ``<kind>: holds`` | ``<kind>: fails`` |
+        ``<kind>: missing`` (with the same ``run too short`` ending)."""
         if not self.items:
             return "no expectations"
+        unjudged = sum(item.outcome == NOT_JUDGED for item in self.items)
+        short = f"run too short: {unjudged} of {len(self.items)} claims not judged"
         if self.baselines:
             outcomes = {item.outcome for item in self.items}
-            word = "missing" if "missing" in outcomes else "holds" if self.ok else "fails"
+            word = "missing" if "missing" in outcomes else "fails" if not self.ok else (
+                short if unjudged else "holds")
             return f"{', '.join(self.baselines)}: {word}"
         if not self.ok:
             return "failed"
+        if unjudged:
+            return short
         if any(item.outcome == "not_reproduced" for item in self.items):
             return "not reproduced"
         return "reproduced"
@@ -116,7 +144,7 @@ class Verdict:
     def variant_outcome(self, variant: str) -> str | None:
         """Short outcome of one variant's expectations (for figure titles); None without any."""
         items = [item for item in self.items if item.variant == variant]
-        for outcome in ("missing", "fails", "unexpected_pass"):
+        for outcome in ("missing", "fails", "unexpected_pass", NOT_JUDGED):
             if any(item.outcome == outcome for item in items):
                 return outcome.replace("_", " ")
         known = [item.known_failure for item in items if item.outcome == "not_reproduced"]
@@ -126,12 +154,13 @@ class Verdict:
 
     def claim_columns(self) -> dict[str, Any]:
         """How a study's row records the claims: their number, and which (1-based, in the
-        config's order) are false here (``fails`` or ``not_reproduced``) or not judged."""
+        config's order) are false here (``fails`` or ``not_reproduced``) or could not be
+        judged (``missing``, or ``not_judged``: beyond the horizon)."""
         def which(*outcomes: str) -> str:
             return " ".join(str(i) for i, item in enumerate(self.items, 1) if item.outcome in outcomes)
 
         return {"claims": len(self.items), "claims_failed": which("fails", "not_reproduced"),
-                "claims_missing": which("missing")}
+                "claims_missing": which("missing", NOT_JUDGED)}
 
     def summary_lines(self) -> list[str]:
         return [item.line() for item in self.items] + [f"{self.experiment}: {self.label}"]
@@ -164,10 +193,21 @@ def _usable(value: Any) -> bool:
     return isinstance(value, (int, float)) and not math.isnan(value)
 
 
-def _compare(measured: Any, op: str, target: Any) -> bool:
-    if op == "==" and isinstance(measured, float) and isinstance(target, float):
-        return math.isclose(measured, target, rel_tol=1e-9, abs_tol=1e-12)
-    return bool(OPS[op](measured, target))
+def at_threshold(measured: Any, target: Any) -> bool:
+    """Whether two numbers (not bools) are equal up to round-off: within `ROUND_OFF_REL`
+    of the larger magnitude, or `ROUND_OFF_ABS`."""
+    if isinstance(measured, bool) or isinstance(target, bool):
+        return False
+    return math.isclose(measured, target, rel_tol=ROUND_OFF_REL, abs_tol=ROUND_OFF_ABS)
+
+
+def compare(measured: Any, op: str, target: Any) -> tuple[bool, bool]:
+    """``(holds, at_threshold)`` of ``measured op target``: at the threshold (up to
+    round-off) ``<`` and ``>`` are false, ``<=``, ``>=`` and ``==`` true; elsewhere the
+    plain comparison."""
+    if at_threshold(measured, target):
+        return op in HOLD_AT_THRESHOLD, True
+    return bool(OPS[op](measured, target)), False
 
 
 def _variant_problem(name: str, metrics: dict[str, Any] | None) -> str | None:
@@ -200,10 +240,12 @@ def variant_kinds(cfg: Any) -> dict[str, str]:
     return out
 
 
-def evaluate_one(expect: Any, metrics_by_variant: dict[str, dict], baseline: bool = False
-                 ) -> ExpectationResult:
+def evaluate_one(expect: Any, metrics_by_variant: dict[str, dict], baseline: bool = False,
+                 horizon: float | None = None) -> ExpectationResult:
     """Outcome of one expectation (attributes as in ``cfg.expect[i]``); `baseline`: its
-    variant ran a baseline controller (no known failures apply)."""
+    variant ran a baseline controller (no known failures apply); `horizon` [s]: the
+    simulated time its runs were given (a claim whose ``after`` lies beyond it is not
+    judged)."""
     if expect.op not in OPS:
         raise ValueError(
             f"expectation on {expect.metric}: unknown op {expect.op!r}, use one of {list(OPS)}"
@@ -214,6 +256,11 @@ def evaluate_one(expect: Any, metrics_by_variant: dict[str, dict], baseline: boo
     common = dict(metric=expect.metric, variant=variant, op=expect.op, other=other,
                   description=getattr(expect, "description", "") or "", known_failure=known)
 
+    after = getattr(expect, "after", None)
+    if after is not None and horizon is not None and horizon < after:
+        return ExpectationResult(measured=None, target=getattr(expect, "value", None),
+                                 outcome=NOT_JUDGED, reason=beyond_horizon(horizon, after),
+                                 **common)
     problem = _variant_problem(variant, metrics_by_variant.get(variant))
     measured = None if problem else lookup(metrics_by_variant[variant], expect.metric)
     if problem is None and not _usable(measured):
@@ -229,22 +276,47 @@ def evaluate_one(expect: Any, metrics_by_variant: dict[str, dict], baseline: boo
         return ExpectationResult(measured=measured, target=target, outcome="missing",
                                  reason=problem, **common)
 
-    holds = _compare(measured, expect.op, target)
+    holds, at = compare(measured, expect.op, target)
     if known:
         outcome = "unexpected_pass" if holds else "not_reproduced"
     else:
         outcome = "holds" if holds else "fails"
-    return ExpectationResult(measured=measured, target=target, outcome=outcome, **common)
+    return ExpectationResult(measured=measured, target=target, outcome=outcome,
+                             at_threshold=at and expect.op != "==", **common)
+
+
+def beyond_horizon(horizon: float, after: float) -> str:
+    """The reason of a claim not judged: ``beyond the horizon (2 s < 3 s)``."""
+    return f"beyond the horizon ({horizon:g} s < {after:g} s)"
+
+
+def variant_horizon(cfg: Any, variant: str) -> float | None:
+    """[s] the simulated time a variant's run is given: its own ``duration`` override, else
+    the config's (None for an object without one)."""
+    changes = (getattr(cfg, "variants", None) or {}).get(variant)
+    if isinstance(changes, dict) and isinstance(changes.get("duration"), (int, float)):
+        return float(changes["duration"])
+    return getattr(cfg, "duration", None)
 
 
 def evaluate(cfg: Any, metrics_by_variant: dict[str, dict]) -> Verdict:
-    """Check every ``cfg.expect`` entry against `metrics_by_variant` (variant -> metrics.json)."""
+    """Check every ``cfg.expect`` entry against `metrics_by_variant` (variant -> metrics.json);
+    a claim whose ``after`` lies beyond its variants' horizon (`variant_horizon`, the
+    shorter of the variant's and the other's) is not judged."""
     kinds = variant_kinds(cfg)
     base = getattr(getattr(cfg, "controller", None), "kind", PAPER)
     expects = getattr(cfg, "expect", None) or []
+
+    def horizon(e: Any) -> float | None:
+        names = [_resolve_variant(e.variant, metrics_by_variant)]
+        names += [e.other] if getattr(e, "other", None) else []
+        known = [h for h in (variant_horizon(cfg, n) for n in names) if h is not None]
+        return min(known) if known else None
+
     items = tuple(
         evaluate_one(e, metrics_by_variant,
-                     kinds.get(_resolve_variant(e.variant, metrics_by_variant), base) != PAPER)
+                     kinds.get(_resolve_variant(e.variant, metrics_by_variant), base) != PAPER,
+                     horizon(e))
         for e in expects
     )
     baselines = tuple(sorted({k for k in kinds.values() if k != PAPER}))

@@ -68,6 +68,10 @@ class Expectation(_Model):
     other: Optional[StrictStr] = None
     known_failure: Optional[StrictStr] = None
     description: StrictStr = ""
+    # [s] when the event the claim is about happens (a push's start, a ramp's end); a run
+    # whose horizon ends before it does not judge the claim (`--duration`, `--quick`:
+    # `pidexp.config.variants.with_duration` sets it from the pushes it drops)
+    after: Optional[NonNegReal] = None
 
     @model_validator(mode="after")
     def _one_reference(self) -> Expectation:

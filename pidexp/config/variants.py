@@ -26,7 +26,11 @@ def with_duration(cfg: ExperimentConfig, duration: float) -> ExperimentConfig:
     """The config with a new duration [s]; pushes starting at or after it are dropped.
 
     Variants' own ``duration`` overrides are removed and their ``disturbances``
-    overrides filtered the same way, so every variant runs the new horizon.
+    overrides filtered the same way, so every variant runs the new horizon. A claim
+    about a variant that loses pushes is a claim about them: unless it states its own
+    ``after``, it gets the start of the first push dropped from its variant (or the
+    `other` variant it compares with), so a shorter horizon leaves it not judged
+    (`pidexp.analysis.verdict`) instead of judging a push that did not happen.
     """
     if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0):
         raise ConfigError(f"duration: {_show(duration)}: must be a finite number > 0")
@@ -37,6 +41,12 @@ def with_duration(cfg: ExperimentConfig, duration: float) -> ExperimentConfig:
         return [p for p in pushes if not (isinstance(p, dict) and p.get("start", 0) >= duration)]
 
     data = cfg.model_dump(mode="json")
+    for claim in data["expect"]:
+        if claim.get("after") is None:
+            names = [claim["variant"]] + ([claim["other"]] if claim["other"] else [])
+            dropped = [p.get("start", 0) for name in names for p in _pushes_of(data, name)
+                       if p.get("start", 0) >= duration]
+            claim["after"] = min(dropped) if dropped else None
     data["duration"] = duration
     data["disturbances"] = keep(data["disturbances"])
     for overrides in data["variants"].values():
@@ -44,6 +54,14 @@ def with_duration(cfg: ExperimentConfig, duration: float) -> ExperimentConfig:
         if "disturbances" in overrides:
             overrides["disturbances"] = keep(overrides["disturbances"])
     return load_config_dict(data, f"{cfg.name} (duration {duration})")
+
+
+def _pushes_of(data: dict[str, Any], variant: str | None) -> list:
+    """The pushes a variant runs (its own ``disturbances`` override, else the config's)."""
+    changes = data["variants"].get(variant) if variant is not None else None
+    pushes = changes.get("disturbances") if isinstance(changes, dict) else None
+    pushes = data["disturbances"] if pushes is None else pushes
+    return [p for p in pushes if isinstance(p, dict)] if isinstance(pushes, list) else []
 
 
 def quick(cfg: ExperimentConfig) -> ExperimentConfig:

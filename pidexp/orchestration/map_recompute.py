@@ -1,0 +1,144 @@
+"""`pidexp sweep MAP --recompute`: a claim map's outcomes judged again from its sweep.csv.
+
+A change of the verdict rule (`pidexp.analysis.verdict`) or of a claim's comparison
+needs no rerun when sweep.csv holds every metric the claims read (a map's rows keep the
+key metrics and each claim's metric, full precision): every point is judged again by the
+map config's claims as they are now, from its rows, and sweep.csv (each row's
+``verdict`` and claim columns), the points' verdict.json (where their folders exist),
+``regions.json``, the region plot and the figure's verdict.json ``regions`` are written
+again. The runs, their metrics and ``computed_on`` (the commits that simulated them) are
+kept; ``regions_by`` is the commit that judged them now, ``recomputed`` says so.
+
+The refinement pass's midpoints were chosen on the boundaries of the rule the map ran
+on: midpoints the new boundaries would add and the map has not run are listed
+(``refine_not_run``); `pidexp sweep MAP` runs them.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any, NamedTuple, Optional
+
+from pidexp.analysis import regions
+from pidexp.analysis import verdict as verdicts
+from pidexp.analysis.metrics import clean
+from pidexp.analysis.region_files import REGIONS_JSON, attach_regions, regions_for
+from pidexp.errors import ExperimentError
+from pidexp.io import read_csv_rows, write_csv_atomic, write_json_atomic
+from pidexp.orchestration.claim_map import source_commit
+from pidexp.orchestration.sweep import SWEEP_CSV, SweepPlan, add_points, map_specs
+from pidexp.figures.sweep import plot_sweep
+
+
+class Recomputed(NamedTuple):
+    rows: list[dict[str, Any]]
+    csv: Path
+    plot: Path
+    regions: list[regions.SliceRegion]
+    path: Path  # regions.json
+    figure_verdict: Optional[Path]
+    changed: list[str]  # points whose failing claims changed: "<point>: 1 2 -> 2"
+    refine_not_run: list[regions.MapPoint]
+
+
+def recompute_map(plan: SweepPlan) -> Recomputed:
+    """Judge every point of the map's committed sweep.csv again (module docstring).
+
+    Raises ExperimentError (one line): no sweep.csv, or a claim's metric is not in it.
+    """
+    cfg, out = plan.cfg, plan.out_dir
+    csv_path = out / SWEEP_CSV
+    if not csv_path.is_file():
+        raise ExperimentError(f"{csv_path}: missing: run the map first (pidexp sweep {plan.source})")
+    rows = read_csv_rows(csv_path)
+    columns = set(rows[0]) if rows else set()
+    absent = sorted({e.metric for e in cfg.expect} - columns)
+    if absent:
+        raise ExperimentError(f"{csv_path}: no column {', '.join(absent)} (a claim's metric): "
+                              f"rerun the map (pidexp sweep {plan.source})")
+    found = [s.point for name in cfg.sweep.slices
+             for s in regions.samples(cfg.sweep, rows, name)]
+    plan = add_points(plan, map_specs(cfg, found))  # the refinement points it ran
+    by_run = {(row["point"], row["variant"]): row for row in rows}
+    changed = []
+    for name, point_cfg in plan.point_configs.items():
+        runs = [r for r in plan.runs if r.point == name]
+        own = [by_run.get((r.point, plan.runs[r.same_as].variant if r.same_as is not None
+                           else r.variant)) for r in runs]
+        if not runs or any(row is None for row in own):
+            continue  # a first-pass point the map did not run (an interrupted map)
+        by_variant = {r.variant: _metrics(row) for r, row in zip(runs, own)}
+        result = verdicts.evaluate(point_cfg, by_variant)
+        claims = result.claim_columns()
+        was = own[0].get("claims_failed") or ""
+        if was != claims["claims_failed"]:
+            changed.append(f"{name}: claims failing {was or 'none'} -> "
+                           f"{claims['claims_failed'] or 'none'}")
+        for r, row in zip(runs, own):
+            if r.same_as is None:
+                row.update(verdict=result.label, **{k: str(v) for k, v in claims.items()})
+        if (out / name).is_dir():
+            verdicts.write_verdict(out / name / "verdict.json", result)
+    write_csv_atomic(csv_path, rows)
+    plot = plot_sweep(out / f"{cfg.name}.png", plan, rows)
+    found_regions = [regions.slice_region(cfg.sweep, rows, n) for n in cfg.sweep.slices]
+    have = {(p.slice, p.coords) for p in found}
+    missing = [p for p in regions.refinement(cfg.sweep, rows) if (p.slice, p.coords) not in have]
+    path = _write_regions(out / REGIONS_JSON, plan, plot, found_regions, missing)
+    figure_verdict = None
+    if cfg.sweep.figure:
+        candidate = out.parent.parent / cfg.sweep.figure / "verdict.json"
+        if candidate.is_file():
+            figure_verdict = attach_regions(candidate, regions_for(out.parent.parent,
+                                                                   cfg.sweep.figure))
+    return Recomputed(rows, csv_path, plot, found_regions, path, figure_verdict, changed,
+                      missing)
+
+
+def _metrics(row: dict[str, str]) -> dict[str, Any]:
+    """A run's metrics as its sweep.csv row keeps them (``status``, the key metrics and
+    the claims' metrics; dotted columns nested again, cells parsed as JSON)."""
+    metrics: dict[str, Any] = {"status": row.get("status")}
+    for key, text in row.items():
+        if key in ("point", "variant", "status") or text in (None, ""):
+            continue
+        try:
+            value = json.loads(text)
+        except ValueError:
+            value = text
+        node = metrics
+        *parents, leaf = key.split(".")
+        for part in parents:
+            if not isinstance(node.get(part), dict):
+                node[part] = {}
+            node = node[part]
+        node[leaf] = value
+    return metrics
+
+
+def _write_regions(path: Path, plan: SweepPlan, plot: Path, found: list, missing: list) -> Path:
+    """regions.json with the new regions; the runs' provenance kept from the previous file."""
+    try:
+        previous = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        previous = {}
+    sweep = plan.cfg.sweep
+    payload = {
+        "map": plan.cfg.name,
+        "figure": sweep.figure,
+        "computed_on": previous.get("computed_on", "unknown"),
+        "runs_computed_on": previous.get("runs_computed_on", {}),
+        "regions_by": source_commit(),
+        "recomputed": "outcomes judged again from sweep.csv (pidexp sweep --recompute), "
+                      "no run simulated",
+        "rule": f"a value within {verdicts.ROUND_OFF_REL:g} (relative) of its threshold is at "
+                "the threshold",
+        "runs": previous.get("runs", len(plan.runs)),
+        "ran_now": 0,
+        "wall_s": previous.get("wall_s"),
+        "plot": plot.name,
+        "slices": [r._asdict() for r in found],
+        "refine_not_run": [dict(p.coords, slice=p.slice) for p in missing],
+    }
+    return write_json_atomic(path, clean(payload))
