@@ -38,6 +38,7 @@ expect:
   - metric: fext_hat_norm_final
     op: ">"
     value: 240.0
+    after: 6.0  # [s] the ramp reaches 0 % at 6 s: a shorter run does not judge this claim
     description: "at 0 % compensation the estimate has absorbed most of the missing weight (> 80 % of m g = 299 N)"
   - metric: fext_hat_norm_initial
     op: "<"
@@ -46,6 +47,7 @@ expect:
   - metric: cone_max_measured
     op: "<"
     value: 1.0
+    after: 6.0
     description: "every stance foot's measured contact force stays inside its cone, at 0 % too"
   - metric: slip_max
     op: "<"

@@ -17,7 +17,10 @@
 #   `torso_shift: 1`), with the support margin of 5 cm.
 # - Claims: 1.5 m up at >= 0.05 m/s (measured), no fall, no slip, the measured forces
 #   inside their cones (also outside the 10 ticks after each touch-down, the issue's
-#   target), no knee within 0.5 rad of straight, torques within the actuators.
+#   target), no knee within 0.5 rad of straight, torques within the actuators. The
+#   distance, the speed and the every-tick cone claim (its known failure happens at
+#   11.28 s) state when their event is (`after`): the quick horizon (4 s) does not judge
+#   them.
 name: fig11_slope_walk
 description: "Fig. 11(b): static walk up the 15° slope"
 scenario: walk
@@ -46,10 +49,12 @@ expect:
   - metric: walk_distance
     op: ">="
     value: 1.5
+    after: 32.0  # [s] measured over the whole walk: a shorter run does not judge it
     description: "it climbs at least 1.5 m along the slope's x (horizontal)"
   - metric: walk_speed_mean
     op: ">="
     value: 0.05
+    after: 32.0
     description: "at a measured 0.05 m/s or more (distance / time walking)"
   - metric: slip_max
     op: "<"
@@ -63,13 +68,15 @@ expect:
     op: "<"
     value: 1.0
     description: "... and at every tick"
+    after: 11.28  # [s] the known failure's event: LF's first strike on the slope
     known_failure: >-
       when a front foot strikes the slope (LF at 11.28 s and 18.15 s) the hind stance foot
       RH reaches its cone edge (1 - 1e-16, 1 - 4e-16) for a tick: the swing foot meets the
       ground 5 ticks before its touch-down is detected, while the controller still takes it
-      for a swing foot. That "<" then holds by round-off only (an unexpected pass of a
-      cone at its edge, not a margin). Outside those ticks the hind feet use up to 0.98 of
-      their cones while a front leg swings (the slope's friction budget)
+      for a swing foot. A value within round-off of 1 is at the edge, where "<" does not
+      hold (it passed by the last bit before the verdict took round-off into account).
+      Outside those ticks the hind feet use up to 0.98 of their cones while a front leg
+      swings (the slope's friction budget)
   - metric: knee_min
     op: ">="
     value: 0.5

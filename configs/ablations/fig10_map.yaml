@@ -11,6 +11,13 @@
 # (32 runs); then a refinement pass at the friction midpoints where neighbouring points
 # differ (the boundary to 0.01).
 #
+# The first claim is "without tau_c a foot's force reaches its cone's edge" (>= 1.0; it was
+# "> 1.0", which MuJoCo's cone-bounded force meets only by round-off: docs/DERIVATIONS.md
+# section 10). Recomputed from sweep.csv on that claim and the round-off rule (a value
+# within 1e-9 of its threshold is at it; `pidexp sweep --recompute`, no run): at 15 deg
+# friction 0.36-0.41 as before; at 14 deg 0.34-0.40 (was 0.33-0.40: at 0.33 tau_c's feet
+# reached 0.9999999999999999, their cone's edge, and "< 1.0" had held by the last bit).
+#
 # Run (one command; resumes, and rewrites results/fig10_slope_stand/verdict.json's regions):
 #   pidexp sweep configs/ablations/fig10_map.yaml --workers 2
 extends: ../fig10_slope_stand.yaml

@@ -12,6 +12,11 @@
 # Three slices: push 10-80 N (step 10) x floor friction 0.30-0.60 (step 0.05), 56 runs
 # each (168), then a refinement pass at the magnitude midpoints of the boundary (to 5 N).
 #
+# Outcomes recomputed from sweep.csv (`pidexp sweep --recompute`, no run) when the verdict
+# began to take a value within round-off (1e-9) of its threshold as at it: one point moved,
+# across the slope at friction 0.5, 65 N (peak cone 0.9999999999999999, the edge: "< 1.0"
+# had held by the last bit), so across at 0.5 holds to 60 N (was 65 N).
+#
 # Run (one command; resumes, and rewrites results/fig11_slope_interaction/verdict.json's
 # regions):
 #   pidexp sweep configs/ablations/fig11a_map.yaml --workers 2

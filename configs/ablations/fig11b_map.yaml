@@ -20,10 +20,13 @@
 # a finer one is a matter of steps. Ran on the final gait of this session (18 walks in
 # 241 s on two workers, load ~3; the runs' commits are 025691d and 7d608e7, the latter
 # since reworded as 77818eefd4 with the same code: a logging fix that changes no metric):
-# every claim holds at a support margin of 5 cm for friction 0.5-0.7 (the figure's own
-# point among them); at 0.5 and 0.6 the every-tick cone claim holds only by round-off (a
-# stance foot at 0.9999999999999999 of its cone for a tick: on its edge), at 0.7 with a
-# peak of 0.992; at
+# every claim holds at a support margin of 5 cm for friction 0.7 only (peak cone 0.992).
+# At 0.5 and 0.6 (the figure's own point among them) a stance foot reaches its cone's edge
+# for a tick (0.9999999999999999 and 0.9999999999999997): the every-tick cone claim (the
+# figure's known failure) fails there since the verdict takes a value within round-off
+# of its threshold as at it (outcomes recomputed from sweep.csv with `pidexp sweep
+# --recompute`, no walk rerun; before, "<" passed by the last bit and these two cells
+# held); at
 # 2.5 cm the settled and every-tick cone claims fail (1.0 reached); margin 0 and 7.5-10
 # cm fall, and every margin at friction 0.4 (the QP's pyramid at 0.9 x 0.4 allows 0.255
 # per axis, less than tan 15 deg = 0.268). The first map (on main 5faa3a3's gait, before

@@ -143,11 +143,13 @@ random_pushes:
 expect:
 - metric: cone_max_measured
   variant: without_constrained
-  op: '>'
+  op: '>='
   value: 1.0
   other: null
   known_failure: null
-  description: without tau_c a foot's measured contact force leaves its friction cone
+  description: without tau_c a foot's measured contact force reaches its friction
+    cone's edge (MuJoCo's force cannot leave it)
+  after: null
 - metric: slip_max
   variant: without_constrained
   op: '>'
@@ -156,6 +158,7 @@ expect:
   known_failure: null
   description: without tau_c the feet slide on the slope (more than 3 mm) or the robot
     falls
+  after: null
 - metric: cone_max_measured
   variant: without_constrained
   op: '>'
@@ -164,6 +167,7 @@ expect:
   known_failure: null
   description: without tau_c the most loaded foot uses more of its cone than with
     it
+  after: null
 - metric: cone_max_measured
   variant: with_constrained
   op: <
@@ -171,6 +175,7 @@ expect:
   other: null
   known_failure: null
   description: with tau_c every stance foot's measured force stays inside its cone
+  after: null
 - metric: slip_max
   variant: with_constrained
   op: <
@@ -178,6 +183,7 @@ expect:
   other: null
   known_failure: null
   description: with tau_c no stance foot slides more than 3 mm
+  after: null
 - metric: fall
   variant: with_constrained
   op: ==
@@ -185,6 +191,7 @@ expect:
   other: null
   known_failure: null
   description: with tau_c the robot keeps standing
+  after: null
 variants: {}
 ci:
   duration: 1.0
