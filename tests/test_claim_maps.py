@@ -238,6 +238,35 @@ def test_a_small_map_end_to_end(tmp_path: Path, monkeypatch: pytest.MonkeyPatch)
     assert problems == ["tinymap: friction (sim.friction=0.7, terrain.slope_deg=5.0): "
                         "claims 2 fail -> every claim holds"]
 
+    # a rule change needs no rerun: the point at 0.7 reads a peak within round-off of the
+    # claim's 0.6 (at the threshold, where "<" does not hold): judged again from sweep.csv
+    write_csv_atomic(out / "sweep.csv", [dict(r, cone_max_measured=repr(0.6 * (1 + 1e-12)))
+                                         if r["sim.friction"] == "0.7" else r for r in rows])
+    before = {p.name: p.stat().st_mtime_ns for p in out.glob("*/*/metrics.json")}
+    again = CliRunner().invoke(app, ["sweep", str(study), "--recompute"])
+    assert again.exit_code == 0, again.output
+    assert "3 runs judged again" in again.output and "1 points changed" in again.output
+    assert {p.name: p.stat().st_mtime_ns for p in out.glob("*/*/metrics.json")} == before
+    judged = read_csv_rows(out / "sweep.csv")
+    assert [(r["sim.friction"], r["claims_failed"], r["verdict"]) for r in judged] == [
+        ("0.4", "1", "failed"), ("0.7", "1", "failed"), ("0.55", "1", "failed")]
+    nowhere = ("holds nowhere in the map (floor friction 0.4–0.7, terrain.slope_deg 5, 3 "
+               "points, floor friction refined to half a step at the boundaries)")
+    recomputed = json.loads((out / "regions.json").read_text())
+    assert [s["line"] for s in recomputed["slices"]] == [nowhere]
+    assert recomputed["ran_now"] == 0 and recomputed["computed_on"] == stored["computed_on"]
+    assert recomputed["refine_not_run"] == []
+    point = json.loads((out / "friction__sim.friction-0.7__terrain.slope_deg-5.0" /
+                        "verdict.json").read_text())
+    assert point["items"][0]["at_threshold"] is True and point["items"][0]["outcome"] == "fails"
+    verdict = json.loads((tmp_path / "results" / "tinyfig" / "verdict.json").read_text())
+    assert verdict["regions"][0]["line"] == nowhere
+    refused = CliRunner().invoke(app, ["sweep", str(study), "--recompute", "--duration", "1"])
+    assert refused.exit_code == 2 and "--recompute judges" in refused.output
+    write_csv_atomic(out / "sweep.csv", rows)  # the measured values back: the region back
+    back = CliRunner().invoke(app, ["sweep", str(study), "--recompute"])
+    assert back.exit_code == 0 and line in back.output, back.output
+
     report = CliRunner().invoke(app, ["report", "results"])
     assert report.exit_code == 0, report.output
     md = (tmp_path / "results" / "REPORT.md").read_text()
