@@ -49,6 +49,8 @@ def test_claims_beyond_a_short_horizon_are_not_judged(tmp_path, no_figures):
     assert "NOT JUDGED      pushed: fall == 0.0 — not judged: beyond the horizon (0.2 s < 0.3 s)" \
         in short.stdout
     assert "horizon: run too short: 3 of 4 claims not judged" in short.stdout
+    assert ("runs 0.2 s of its 0.4 s; its claims are judged on this horizon, 3 about events "
+            "after it are not judged; 1 push starting at or after 0.2 s dropped") in short.stdout
     # the config as run says when each claim's event is
     assert [e["after"] for e in yaml.safe_load(
         (out / "config.yaml").read_text())["expect"]] == [0.3, None, 0.25, 0.3]

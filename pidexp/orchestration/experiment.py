@@ -73,12 +73,16 @@ class ExperimentPlan(NamedTuple):
 
 def horizon_notes(full: ExperimentConfig, run: ExperimentConfig) -> tuple[str, ...]:
     """A note when `run` (with --duration / --quick) is shorter than the config `full`:
-    its claims are judged on that horizon, and the pushes that start after it are gone."""
+    its claims are judged on that horizon, but not those about an event after it (their
+    ``after``: the pushes that start after it are gone)."""
     if run.duration >= full.duration:
         return ()
     dropped = len(full.disturbances) - len(run.disturbances)
+    unjudged = sum(e.after is not None and e.after > run.duration for e in run.expect)
     note = (f"{full.name}: runs {run.duration:g} s of its {full.duration:g} s; its claims are "
-            "judged on this horizon (events after it do not happen)")
+            "judged on this horizon")
+    if unjudged:
+        note += f", {unjudged} about events after it are not judged"
     if dropped:
         note += f"; {dropped} push{'es' if dropped > 1 else ''} starting at or after " \
                 f"{run.duration:g} s dropped"
