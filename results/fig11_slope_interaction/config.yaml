@@ -216,6 +216,7 @@ expect:
   other: null
   known_failure: null
   description: every stance foot's measured contact force stays inside its cone
+  after: null
 - metric: slip_max
   variant: push_15N
   op: <
@@ -223,6 +224,7 @@ expect:
   other: null
   known_failure: null
   description: no stance foot slides more than 3 mm
+  after: null
 - metric: fall
   variant: push_15N
   op: ==
@@ -230,6 +232,7 @@ expect:
   other: null
   known_failure: null
   description: the robot keeps standing
+  after: null
 - metric: fall
   variant: push_50N
   op: ==
@@ -240,6 +243,7 @@ expect:
     alone takes 0.268); the front feet reach their cone edge, slide (1.2 m) and the
     robot tips over (45°) at t = 3.83 s'
   description: '50 N pushes: the robot keeps standing'
+  after: null
 - metric: slip_max
   variant: push_50N
   op: <
@@ -247,6 +251,7 @@ expect:
   other: null
   known_failure: 'same cause: the feet slide 1.2 m before the fall'
   description: '50 N pushes: no stance foot slides more than 3 mm'
+  after: null
 variants:
   push_50N: {}
   push_15N:
