@@ -236,13 +236,12 @@ def sweep(
     max_runs: Optional[int] = typer.Option(
         None, "--max-runs", min=1, help="Refuse a plan of more runs than this (default 2000)."
     ),
-    recompute: bool = typer.Option(
-        False, "--recompute", help="A claim map: judge its sweep.csv again (today's claims "
-        "and verdict rule), rewrite its regions and plot; runs nothing."),
+    recompute: bool = typer.Option(False, "--recompute", help="A claim map: judge its "
+                                   "sweep.csv again (today's claims and rule); run nothing."),
 ) -> None:
     """Run the Cartesian product of a grid of config keys; one row per run in sweep.csv.
     A claim map (sweep.slices) runs its slices, then states where every claim holds."""
-    from pidexp.orchestration.claim_map import run_map
+    from pidexp.orchestration.claim_map import run_map, sweep_lines
     from pidexp.orchestration.sweep import BACKENDS, MAX_RUNS, describe_plan, plan_sweep, run_sweep
 
     mapped = None
@@ -252,8 +251,11 @@ def sweep(
         plan = plan_sweep(config, grid, _out_folder(out), variant, short, overrides, duration,
                           max_runs or MAX_RUNS)
         if recompute:
-            raise typer.Exit(_recompute(plan, bool(grid or overrides or variant or short
-                                                   or duration is not None)))
+            from pidexp.orchestration.map_recompute import recompute_lines  # lazy: start-up
+
+            typer.echo("\n".join(recompute_lines(plan, grid or overrides or variant or short
+                                                  or duration is not None)))
+            raise typer.Exit(0)
         typer.echo(describe_plan(plan))
         if plan.cfg.sweep.slices:
             mapped = run_map(plan, workers, backend, scheduler, retry_failed, _run_bar)
@@ -261,42 +263,8 @@ def sweep(
         else:
             with _run_bar(plan.cfg.name) as bar:
                 result = run_sweep(plan, workers, backend, scheduler, retry_failed, bar)
-    failed = sum(row["status"] != "complete" for row in result.rows)
-    ran = mapped.ran if mapped else result.ran
-    typer.echo(f"{plan.cfg.name}: {len(result.rows)} runs ({ran} run now, "
-               f"{len(result.rows) - ran} already done, {failed} not complete), {result.csv}"
-               + (f", plot {result.plot}" if result.plot else ""))
-    if mapped is not None:
-        for region in mapped.regions:
-            typer.echo(f"  {region.slice}: {region.line}")
-        typer.echo(f"  regions {mapped.path}"
-                   + (f", verdict {mapped.figure_verdict}" if mapped.figure_verdict else ""))
-    raise typer.Exit(1 if failed else 0)
-
-
-def _recompute(plan: Any, changed_plan: bool) -> int:
-    """`pidexp sweep MAP --recompute`: 0 when done (`pidexp.orchestration.map_recompute`)."""
-    from pidexp.orchestration.map_recompute import recompute_map
-
-    if not plan.cfg.sweep.slices:
-        raise ConfigError(f"--recompute: {plan.source} is not a claim map (no sweep.slices)")
-    if changed_plan:
-        raise ConfigError("--recompute judges the map's sweep.csv as it ran: give no --grid, "
-                          "--set, --variant, --duration or --quick")
-    done = recompute_map(plan)
-    typer.echo(f"{plan.cfg.name}: {len(done.rows)} runs judged again from {done.csv} "
-               f"(none run), {len(done.changed)} points changed their failing claims; "
-               f"plot {done.plot}")
-    for line in done.changed:
-        typer.echo(f"  changed {line}")
-    for region in done.regions:
-        typer.echo(f"  {region.slice}: {region.line}")
-    if done.refine_not_run:
-        typer.echo(f"  note: {len(done.refine_not_run)} refinement midpoints of the new "
-                   f"boundaries not run (pidexp sweep {plan.source} runs them)")
-    typer.echo(f"  regions {done.path}"
-               + (f", verdict {done.figure_verdict}" if done.figure_verdict else ""))
-    return 0
+    typer.echo("\n".join(sweep_lines(plan.cfg.name, result, mapped)))
+    raise typer.Exit(1 if any(row["status"] != "complete" for row in result.rows) else 0)
 
 
 @app.command()

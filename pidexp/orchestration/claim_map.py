@@ -106,6 +106,20 @@ def run_map(
     return MapResult(result, plan, found, path, figure_verdict, ran)
 
 
+def sweep_lines(name: str, result: SweepResult, mapped: Optional[MapResult]) -> list[str]:
+    """What `pidexp sweep` prints when done: the runs, then a map's regions."""
+    failed = sum(row["status"] != "complete" for row in result.rows)
+    ran = mapped.ran if mapped else result.ran
+    lines = [f"{name}: {len(result.rows)} runs ({ran} run now, {len(result.rows) - ran} "
+             f"already done, {failed} not complete), {result.csv}"
+             + (f", plot {result.plot}" if result.plot else "")]
+    if mapped is not None:
+        lines += [f"  {region.slice}: {region.line}" for region in mapped.regions]
+        lines.append(f"  regions {mapped.path}"
+                     + (f", verdict {mapped.figure_verdict}" if mapped.figure_verdict else ""))
+    return lines
+
+
 @contextlib.contextmanager
 def _progress(progress_for: Optional[ProgressFor], label: str) -> Iterator[Optional[Progress]]:
     if progress_for is None:

@@ -24,11 +24,11 @@ from pidexp.analysis import regions
 from pidexp.analysis import verdict as verdicts
 from pidexp.analysis.metrics import clean
 from pidexp.analysis.region_files import REGIONS_JSON, attach_regions, regions_for
-from pidexp.errors import ExperimentError
+from pidexp.errors import ConfigError, ExperimentError
+from pidexp.figures.sweep import plot_sweep
 from pidexp.io import read_csv_rows, write_csv_atomic, write_json_atomic
 from pidexp.orchestration.claim_map import source_commit
 from pidexp.orchestration.sweep import SWEEP_CSV, SweepPlan, add_points, map_specs
-from pidexp.figures.sweep import plot_sweep
 
 
 class Recomputed(NamedTuple):
@@ -94,6 +94,28 @@ def recompute_map(plan: SweepPlan) -> Recomputed:
                                                                    cfg.sweep.figure))
     return Recomputed(rows, csv_path, plot, found_regions, path, figure_verdict, changed,
                       missing)
+
+
+def recompute_lines(plan: SweepPlan, changed_plan: Any) -> list[str]:
+    """`pidexp sweep MAP --recompute`: recompute (`recompute_map`) and what to print.
+    `changed_plan`: a --grid / --set / --variant / --duration / --quick was given (refused:
+    the map is judged as it ran). Raises ConfigError / ExperimentError (one line)."""
+    if not plan.cfg.sweep.slices:
+        raise ConfigError(f"--recompute: {plan.source} is not a claim map (no sweep.slices)")
+    if changed_plan:
+        raise ConfigError("--recompute judges the map's sweep.csv as it ran: give no --grid, "
+                          "--set, --variant, --duration or --quick")
+    done = recompute_map(plan)
+    lines = [f"{plan.cfg.name}: {len(done.rows)} runs judged again from {done.csv} (none "
+             f"run), {len(done.changed)} points changed their failing claims; plot {done.plot}"]
+    lines += [f"  changed {line}" for line in done.changed]
+    lines += [f"  {region.slice}: {region.line}" for region in done.regions]
+    if done.refine_not_run:
+        lines.append(f"  note: {len(done.refine_not_run)} refinement midpoints of the new "
+                     f"boundaries not run (pidexp sweep {plan.source} runs them)")
+    lines.append(f"  regions {done.path}"
+                 + (f", verdict {done.figure_verdict}" if done.figure_verdict else ""))
+    return lines
 
 
 def _metrics(row: dict[str, str]) -> dict[str, Any]:
