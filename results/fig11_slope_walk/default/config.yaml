@@ -190,10 +190,9 @@ expect:
   known_failure: 'when a front foot strikes the slope (LF at 11.28 s and 18.15 s)
     the hind stance foot RH reaches its cone edge (1 - 1e-16, 1 - 4e-16) for a tick:
     the swing foot meets the ground 5 ticks before its touch-down is detected, while
-    the controller still takes it for a swing foot. A value within round-off of 1
-    is at the edge, where "<" does not hold (it passed by the last bit before the
-    verdict took round-off into account). Outside those ticks the hind feet use up
-    to 0.98 of their cones while a front leg swings (the slope''s friction budget)'
+    the controller still takes it for a swing foot; within round-off of 1 is at the
+    edge, where "<" does not hold. Outside those ticks the hind feet use up to 0.98
+    of their cones while a front leg swings (the slope''s friction budget)'
   description: '... and at every tick'
   after: 11.28
 - metric: knee_min
