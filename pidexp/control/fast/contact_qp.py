@@ -19,10 +19,13 @@ def build_contact_qp(eta, R, tau_c_map, A, b, T, epsilon, tangential_weight, H, 
     h = b - A eta (the cones A lambda <= b at lambda = eta - R F_c). The slack parts of
     H, q and G are constant (set when the `ContactQP` was made)."""
     k = R.shape[0]
-    TT = t_mm(tau_c_map, tau_c_map)
-    for i in range(k):
-        for j in range(k):
-            H[i, j] = 2.0 * TT[i, j]
+    for i in range(k):  # H[:k, :k] = 2 tau_c_map^T tau_c_map, upper triangle, mirrored
+        for j in range(i, k):
+            acc = 0.0
+            for r in range(tau_c_map.shape[0]):
+                acc += tau_c_map[r, i] * tau_c_map[r, j]
+            H[i, j] = 2.0 * acc
+            H[j, i] = 2.0 * acc
         H[i, i] += 2.0 * epsilon
         q[i] = 0.0
     if tangential_weight > 0.0:
@@ -33,12 +36,17 @@ def build_contact_qp(eta, R, tau_c_map, A, b, T, epsilon, tangential_weight, H, 
             for j in range(k):
                 H[i, j] += 2.0 * tangential_weight * TRTR[i, j]
             q[i] = -2.0 * tangential_weight * c[i]
-    AR = mm(A, R)
-    Ae = mv(A, eta)
-    for i in range(A.shape[0]):
+    for i in range(A.shape[0]):  # G[:, :k] = -A R, h = b - A eta (A's zeros skipped)
         for j in range(k):
-            G[i, j] = -AR[i, j]
-        h[i] = b[i] - Ae[i]
+            G[i, j] = 0.0
+        acc = b[i]
+        for c in range(k):
+            a = A[i, c]
+            if a != 0.0:
+                acc -= a * eta[c]
+                for j in range(k):
+                    G[i, j] -= a * R[c, j]
+        h[i] = acc
 
 
 @njit(**OPTS)

@@ -142,8 +142,19 @@ def mm_t(A, B):
 
 @njit(**OPTS)
 def t_mm(A, B):
-    """Aᵀ @ B as `mm` of the transposed copy (zero entries of A are skipped)."""
-    return mm(tr(A), B)
+    """Aᵀ @ B, summed row by row of A and B (the inner loop runs along rows of B and of
+    the result; no transposed copy of A); zero entries of A are skipped. The same sums in
+    the same order as `mm` of Aᵀ."""
+    p, m = A.shape
+    n = B.shape[1]
+    C = np.zeros((m, n))
+    for k in range(p):
+        for i in range(m):
+            a = A[k, i]
+            if a != 0.0:
+                for j in range(n):
+                    C[i, j] += a * B[k, j]
+    return C
 
 
 @njit(**OPTS)
