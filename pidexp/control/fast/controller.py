@@ -17,7 +17,6 @@ from __future__ import annotations
 import time
 from typing import NamedTuple
 
-import numba
 import numpy as np
 import pinocchio as pin
 
@@ -61,7 +60,6 @@ class _Stance(NamedTuple):
     qp: ContactQP  # Eq. (25) of this stance (its A, b also tell whether F_c = 0 solves it)
     zero_force: np.ndarray  # (k,) F_c = 0, read-only: the QP's answer when it is skipped
     workspace: np.ndarray  # its `DaqpWorkspace.mem` (the QP solved in the tick), else unused
-    tick: object  # `kernel.tick` compiled for this stance's argument types (`compiled_for`)
 
 
 def tick_settings(settings: ControllerSettings, robot: PinocchioRobot, terms: TermsComputer,
@@ -100,37 +98,6 @@ def solves_in_tick(settings: ControllerSettings) -> bool:
 _NO_WORKSPACE = np.zeros(1, dtype=np.int64)  # the tick's workspace argument when unused
 
 
-def compiled_for(dispatcher, args: tuple):
-    """`dispatcher` compiled for exactly the types of `args` (numba's `Dispatcher.compile`,
-    from its cache after the first time): a function that takes arguments of those types
-    without the dispatcher's typing of each argument on every call (~4 us per record
-    array on this machine, against ~0.3 us per plain array). Its caller must pass
-    arguments of the same types on every call: arrays it owns, created once."""
-    return dispatcher.compile(tuple(numba.typeof(a) for a in args))
-
-
-class _Inputs:
-    """The tick's per-tick inputs copied into arrays of this controller, so that the
-    compiled tick always gets the same argument types (`compiled_for`): v (n,), the
-    torso's p_des (3,), R_des (3, 3), vel_des, acc_des (6,), the swing foot's pos, vel,
-    acc (3,)."""
-
-    def __init__(self, n: int):
-        self.v = np.zeros(n)
-        self.p_des, self.R_des = np.zeros(3), np.zeros((3, 3))
-        self.vel_2, self.acc_2 = np.zeros(6), np.zeros(6)
-        self.swing = np.zeros((3, 3))  # rows: pos, vel, acc
-        self.pos_1, self.vel_1, self.acc_1 = self.swing
-
-    def fill(self, v: np.ndarray, ref: References) -> None:
-        self.v[:] = v
-        self.p_des[:], self.R_des[:] = ref.torso.pos
-        self.vel_2[:] = ref.torso.vel
-        self.acc_2[:] = ref.torso.acc
-        if ref.swing_leg is not None:
-            self.swing[:] = ref.swing
-
-
 class FastHierarchicalController(HierarchicalController):
     """`HierarchicalController` with the compiled stages; same constructor, same `step`."""
 
@@ -150,8 +117,9 @@ class FastHierarchicalController(HierarchicalController):
         self._tau_joints = self.layout.slices["tau_joints"]
         self._timing = [self.layout.slices[name].start for name in TIMING]
         self._status = self.layout.slices["qp_status"].start
+        z3 = np.zeros(3)
+        self._no_swing = (z3, z3, z3)
         self._absent = self.layout.new_values()  # a tick's values before it writes them
-        self._inputs = _Inputs(self.fast_terms.model.nv)
 
     @property
     def settings(self) -> ControllerSettings:
@@ -210,23 +178,11 @@ class FastHierarchicalController(HierarchicalController):
             if qp.workspace is None:
                 qp.workspace = daqp_c.DaqpWorkspace(qp.H.shape[0], qp.G.shape[0])
             workspace = qp.workspace.mem
-        offsets = self.fast_terms.offsets(normals)
-        tick = compiled_for(kernel.tick, self._tick_arguments(rows, offsets, qp.data, workspace))
         stance = _Stance(normals=normals, arrays=tuple(normals[leg] for leg in FEET), rows=rows,
-                         contact_offsets=offsets, qp=qp, zero_force=zero_force,
-                         workspace=workspace, tick=tick)
+                         contact_offsets=self.fast_terms.offsets(normals), qp=qp,
+                         zero_force=zero_force, workspace=workspace)
         self._stances[(ref.stance, id(normals))] = stance
         return stance
-
-    def _tick_arguments(self, rows, contact_offsets, qp_data, workspace, swing_row=-1,
-                        gravity_scale=1.0, values=None, stop=kernel.FULL) -> tuple:
-        """`kernel.tick`'s arguments, in its order, from this controller's arrays."""
-        ft, inputs = self.fast_terms, self._inputs  # the swing row, stop: Python ints (int64)
-        return (ft.addresses, inputs.v, self.tick_settings, ft.masks, self.est_torso_state,
-                self.est_swing_state, rows, contact_offsets, swing_row, float(gravity_scale),
-                inputs.p_des, inputs.R_des, inputs.vel_2, inputs.acc_2, inputs.pos_1,
-                inputs.vel_1, inputs.acc_1, qp_data, workspace,
-                self._absent if values is None else values, int(stop))
 
     def _step(self, q: np.ndarray, v: np.ndarray, ref: References) -> ControlOutput:
         s = self.settings
@@ -237,15 +193,20 @@ class FastHierarchicalController(HierarchicalController):
         if ref.swing_leg != self._swing_leg:
             reset_state(self.est_swing_state)
             self._swing_leg = ref.swing_leg
-        swing_row = FEET.index(ref.swing_leg) if ref.swing_leg is not None else -1
+        if ref.swing_leg is not None:
+            swing_row, (pos_1, vel_1, acc_1) = FEET.index(ref.swing_leg), ref.swing
+        else:
+            swing_row, (pos_1, vel_1, acc_1) = -1, self._no_swing
         stance = self._stance(ref)
         qp = stance.qp
-        inputs = self._inputs
-        inputs.fill(v, ref)
+        p_des, R_des = ref.torso.pos
         values = self._absent.copy()
-        result = stance.tick(*self._tick_arguments(
-            stance.rows, stance.contact_offsets, qp.data, stance.workspace, swing_row,
-            ref.gravity_scale, values, self.kernel_stop))
+        result = kernel.tick(
+            ft.addresses, v, self.tick_settings, ft.masks, self.est_torso_state,
+            self.est_swing_state, stance.rows, stance.contact_offsets, swing_row,
+            ref.gravity_scale, p_des, R_des, ref.torso.vel, ref.torso.acc, pos_1, vel_1, acc_1,
+            qp.data, stance.workspace, values, self.kernel_stop,
+        )
         if result == kernel.FAILED:
             raise _Singular
         t2 = t3 = t4 = time.perf_counter()
