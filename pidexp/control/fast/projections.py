@@ -189,7 +189,14 @@ def _consistent_nullspace(J, W):
     L, ok = cholesky(mm_t(JW, J))
     if not ok:
         return N, False
-    return N - t_mm(J, cho_solve(L, JW)), True
+    X = cho_solve(L, JW)  # (J W J^T)^-1 J W
+    for r in range(J.shape[0]):  # N -= J^T X in place, row by row of J and X
+        for i in range(N.shape[0]):
+            a = J[r, i]
+            if a != 0.0:
+                for j in range(N.shape[1]):
+                    N[i, j] -= a * X[r, j]
+    return N, True
 
 
 @njit(**OPTS)
