@@ -14,8 +14,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from pidexp.compiled import compile_options
 
-@njit(cache=True, nogil=True)
+
+@njit(**compile_options())
 def foot_contact_rows(geom, frame, efc_address, dim, efc_force, leg_index):
     """The feet's contacts among MuJoCo's (``geom`` (ncon, 2), ``frame`` (ncon, 9) rows
     n, t1, t2, ``efc_address``, ``dim``, ``efc_force``; ``leg_index``: geom id -> foot
@@ -49,7 +51,7 @@ def foot_contact_rows(geom, frame, efc_address, dim, efc_force, leg_index):
     return frames, local, legs, flipped
 
 
-@njit(cache=True, nogil=True)
+@njit(**compile_options())
 def foot_sums(world_force, frames, legs, flipped):
     """Per foot (FEET order): in contact (4,), the sum of its contacts' forces from zero
     in contact order, negated where the foot is geom1 (4, 3) [N], and its first

@@ -3,8 +3,8 @@
 For these sizes a compiled loop beats a numpy call, whose overhead (~1-2 us) exceeds
 its arithmetic. Every inverse is a Cholesky factorisation (or a 3 x 3 adjugate);
 a failed factorisation returns ok = False, and the controller then hands the tick
-to the reference implementation. Compiled once per machine (numba's cache, in
-__pycache__ beside this file).
+to the reference implementation. Compiled once per machine and source
+(`pidexp.compiled`: numba's cache in a folder per version of the compiled modules).
 """
 
 from __future__ import annotations
@@ -12,7 +12,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-OPTS = dict(cache=True, fastmath={"reassoc", "contract"}, nogil=True)
+from pidexp.compiled import compile_options
+
+OPTS = dict(compile_options(), fastmath={"reassoc", "contract"})
 
 
 @njit(**OPTS)
