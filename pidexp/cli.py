@@ -236,10 +236,12 @@ def sweep(
     max_runs: Optional[int] = typer.Option(
         None, "--max-runs", min=1, help="Refuse a plan of more runs than this (default 2000)."
     ),
+    recompute: bool = typer.Option(False, "--recompute", help="A claim map: judge its "
+                                   "sweep.csv again (today's claims and rule); run nothing."),
 ) -> None:
     """Run the Cartesian product of a grid of config keys; one row per run in sweep.csv.
     A claim map (sweep.slices) runs its slices, then states where every claim holds."""
-    from pidexp.orchestration.claim_map import run_map
+    from pidexp.orchestration.claim_map import run_map, sweep_lines
     from pidexp.orchestration.sweep import BACKENDS, MAX_RUNS, describe_plan, plan_sweep, run_sweep
 
     mapped = None
@@ -248,6 +250,12 @@ def sweep(
             raise ExperimentError(f"--backend {backend!r}: must be one of {', '.join(BACKENDS)}")
         plan = plan_sweep(config, grid, _out_folder(out), variant, short, overrides, duration,
                           max_runs or MAX_RUNS)
+        if recompute:
+            from pidexp.orchestration.map_recompute import recompute_lines  # lazy: start-up
+
+            typer.echo("\n".join(recompute_lines(plan, grid or overrides or variant or short
+                                                  or duration is not None)))
+            raise typer.Exit(0)
         typer.echo(describe_plan(plan))
         if plan.cfg.sweep.slices:
             mapped = run_map(plan, workers, backend, scheduler, retry_failed, _run_bar)
@@ -255,17 +263,8 @@ def sweep(
         else:
             with _run_bar(plan.cfg.name) as bar:
                 result = run_sweep(plan, workers, backend, scheduler, retry_failed, bar)
-    failed = sum(row["status"] != "complete" for row in result.rows)
-    ran = mapped.ran if mapped else result.ran
-    typer.echo(f"{plan.cfg.name}: {len(result.rows)} runs ({ran} run now, "
-               f"{len(result.rows) - ran} already done, {failed} not complete), {result.csv}"
-               + (f", plot {result.plot}" if result.plot else ""))
-    if mapped is not None:
-        for region in mapped.regions:
-            typer.echo(f"  {region.slice}: {region.line}")
-        typer.echo(f"  regions {mapped.path}"
-                   + (f", verdict {mapped.figure_verdict}" if mapped.figure_verdict else ""))
-    raise typer.Exit(1 if failed else 0)
+    typer.echo("\n".join(sweep_lines(plan.cfg.name, result, mapped)))
+    raise typer.Exit(1 if any(row["status"] != "complete" for row in result.rows) else 0)
 
 
 @app.command()

@@ -189,7 +189,14 @@ def _consistent_nullspace(J, W):
     L, ok = cholesky(mm_t(JW, J))
     if not ok:
         return N, False
-    return N - t_mm(J, cho_solve(L, JW)), True
+    X = cho_solve(L, JW)  # (J W J^T)^-1 J W
+    for r in range(J.shape[0]):  # N -= J^T X in place, row by row of J and X
+        for i in range(N.shape[0]):
+            a = J[r, i]
+            if a != 0.0:
+                for j in range(N.shape[1]):
+                    N[i, j] -= a * X[r, j]
+    return N, True
 
 
 @njit(**OPTS)
@@ -239,5 +246,17 @@ def compute_tau_u(M_g, P, J_1, F_1, N_1, J_2, F_2):
 
 @njit(**OPTS)
 def compute_tau_c_map(M_g, J_c):
-    """M_g J_c^T (n, k): tau_c = M_g J_c^T F_c (Eq. 12)."""
-    return mm_t(M_g, J_c)
+    """M_g J_c^T (n, k): tau_c = M_g J_c^T F_c (Eq. 12). M_g is I past its first 6 columns
+    (`compute_Mg`), so each entry is a 6-term sum and, below the base rows, J_c's own."""
+    n = M_g.shape[0]
+    k = J_c.shape[0]
+    C = np.empty((n, k))
+    for i in range(n):
+        for c in range(k):
+            acc = 0.0
+            for j in range(N_BASE):
+                acc += M_g[i, j] * J_c[c, j]
+            if i >= N_BASE:
+                acc += J_c[c, i]
+            C[i, c] = acc
+    return C
