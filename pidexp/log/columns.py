@@ -15,8 +15,10 @@ categorical signal holds the index of its label; a flag holds 0.0 / 1.0.
 
 from __future__ import annotations
 
+import gc
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from typing import NamedTuple
 
 import numpy as np
@@ -30,6 +32,23 @@ FLAG = ("false", "true")  # the labels of a flag (a 0/1 signal)
 def flag(name: str, meaning: str, shape: tuple[int, ...] = ()) -> Signal:
     """A 0/1 signal (its labels are `FLAG`)."""
     return Signal(name, shape, "", meaning, FLAG)
+
+
+@contextmanager
+def collector_paused() -> Iterator[None]:
+    """Python's cyclic garbage collector paused (reference counting still frees).
+
+    A block's messages are some 30 000 short-lived dicts, lists and SDK objects without
+    cycles; each 700 of them started a collection that walked the run's whole heap
+    (pinocchio, MuJoCo, numba), which cost more than building them (measured: the
+    block's JSON dicts 555 -> 155 µs per tick)."""
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
 
 
 class Group(NamedTuple):
@@ -112,8 +131,9 @@ class TickLog:
         self._first += self._filled
         self._filled = 0
         self._block.fill(np.nan)
-        for sink in self.sinks:
-            sink(rows, first)
+        with collector_paused():
+            for sink in self.sinks:
+                sink(rows, first)
 
     def columns(self) -> np.ndarray:
         """Every finished row so far, (ticks, width) (call `flush` first for all)."""
