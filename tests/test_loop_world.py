@@ -15,6 +15,7 @@ import pytest
 from pidexp.config import load_config, load_config_dict
 from pidexp.model.robot import FEET
 from pidexp.orchestration.runner import Simulation
+from pidexp.sim.contacts import FootContactBlock
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 
@@ -95,8 +96,12 @@ def test_foot_contacts_on_block_edges_match_too():
                                                 "region": [-0.6, 0.6, -0.4, 0.4]}}}, "edges")
     sim = Simulation(cfg)
     flipped = several = 0
+    block = FootContactBlock(sim.world.data, sim.world._leg_index, capacity=4)  # it grows
+    per_tick = []
     for _ in range(sim.ticks):
         sim.tick()
+        block.gather()
+        per_tick.append(sim.world.foot_contacts())
         found = sim.world._foot_contact_list(sim.world.data.contact.geom)
         legs = [leg for _, leg, _ in found]
         flipped += any(sign < 0 for _, _, sign in found)
@@ -107,6 +112,13 @@ def test_foot_contacts_on_block_edges_match_too():
             assert (got.in_contact, got.force.tobytes(), got.frame.tobytes(), repr(got.cone_usage)) \
                 == (ref[leg][0], ref[leg][1].tobytes(), ref[leg][2].tobytes(), repr(ref[leg][3]))
     assert flipped > 0 and several > 0
+    # the tick log's block form: the same bits, tick by tick
+    in_contact, force, frame = block.take()
+    assert len(in_contact) == len(per_tick) == sim.ticks
+    for k, one in enumerate(per_tick):
+        assert (in_contact[k].tobytes(), force[k].tobytes(), frame[k].tobytes()) == (
+            one.in_contact.tobytes(), one.force.tobytes(), one.frame.tobytes())
+    assert len(block.take()[0]) == 0  # a new block begun
 
 
 def test_step_matches_pushes_set_every_physics_step():

@@ -260,8 +260,9 @@ class FoxgloveScene:
             self.tf.log(self.transforms(t, positions[k], quats[k]), log_time=ns)
             self.joints.log(self.joint_states(t, q[i], v[i], tau_joints[i]), log_time=ns)
 
-    def log_tick(self, t: float, ref, contacts) -> None:
-        """Log the scenes due at tick time `t` [s] (the state `sim.qpos_at_tick`)."""
+    def log_tick(self, t: float, ref) -> None:
+        """Log the scenes due at tick time `t` [s] (the state `sim.qpos_at_tick`; MuJoCo's
+        contacts after the tick's steps, read when the forces are due)."""
         due = 1e-9 + t
         if due < self.next_forces and due < self.next_robot:
             return
@@ -269,6 +270,7 @@ class FoxgloveScene:
         if due >= self.next_forces:
             self.data.qpos[:] = self.sim.qpos_at_tick
             mujoco.mj_kinematics(self.model, self.data)  # positions only: qvel is not read
+            contacts = self.sim.world.foot_contacts()
             self.forces_channel.log(self.forces(t, ref, contacts), log_time=ns)
             self.next_forces += self.rates.forces_period
         if due >= self.next_robot:

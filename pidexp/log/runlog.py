@@ -99,9 +99,10 @@ def rpy_of_quaternions(quat_xyzw: np.ndarray) -> np.ndarray:
 class RunLog:
     """The run's tick log with the producers' places in a row precomputed."""
 
-    def __init__(self, groups: Sequence[Group], mu: float, friction: float,
+    def __init__(self, groups: Sequence[Group], mu: float, friction: float, contacts,
                  sinks: Sequence[Callable] = (), text_columns: Sequence[str] = ()):
         self.log = TickLog(groups, sinks=[self._write_block])
+        self.contacts = contacts  # pidexp.sim.contacts.FootContactBlock of the world
         self.mu = mu  # the QP's friction coefficient (predicted cone usage)
         self.friction = friction  # the world's (measured cone usage)
         self.sinks = list(sinks)
@@ -132,21 +133,19 @@ class RunLog:
     def ticks(self) -> int:
         return self.log.ticks
 
-    def record(self, t, q, v, foot_pos, foot_vel, contacts, ref, wrench, pushes, values,
+    def record(self, t, q, v, foot_pos, foot_vel, ref, wrench, pushes, values,
                scenario_row=None) -> None:
-        """Copy one tick into the log (vectors in their declared shapes; `contacts`:
-        pidexp.sim.world.FootContacts; `values`: the controller's declared
-        signals, flat)."""
+        """Copy one tick into the log (vectors in their declared shapes; `values`: the
+        controller's declared signals, flat), and gather MuJoCo's foot contacts after
+        the tick's steps (summed per foot when the block is written)."""
         at = self._at
-        row = self.log.next_row()
+        row = self.log.next_row()  # (a full block is written first)
+        self.contacts.gather()
         row[at["state", "t"]] = t
         row[at["state", "q"]] = q
         row[at["state", "v"]] = v
         row[at["feet", "pos"]] = foot_pos.ravel()
         row[at["feet", "vel"]] = foot_vel.ravel()
-        row[at["contact", "in_contact"]] = contacts.in_contact
-        row[at["contact", "grf"]] = contacts.force.ravel()
-        row[at["contact", "frame"]] = contacts.frame.ravel()
         row[at["reference", "torso_pos"]] = ref.torso.pos[0]
         if ref.swing_leg is not None:
             row[at["reference", "swing_leg"]] = self._swing_code[ref.swing_leg]
@@ -180,6 +179,11 @@ class RunLog:
         self.log.flush()
 
     def _write_block(self, rows: np.ndarray, first: int) -> None:
+        in_contact, force, frame = self.contacts.take()
+        n, slot = len(rows), self.log.slot
+        rows[:, slot("contact", "in_contact").columns] = in_contact
+        rows[:, slot("contact", "grf").columns] = force.reshape(n, -1)
+        rows[:, slot("contact", "frame").columns] = frame.reshape(n, -1)
         measured_cone_usages(self.log, rows, self.friction)
         texts = {name: self._texts[name] for name in self.text_columns}
         for name in self.text_columns:

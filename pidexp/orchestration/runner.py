@@ -147,8 +147,11 @@ class Simulation:
         self.timing = LoopTiming()
         self.world.reset(*self.scenario.initial_state())
 
-    def tick(self) -> tuple[float, References, ControlOutput, FootContacts, np.ndarray]:
-        """One control tick: control at t, then physics to t + control.dt."""
+    def tick(self, contacts: bool = True
+             ) -> tuple[float, References, ControlOutput, FootContacts | None, np.ndarray]:
+        """One control tick: control at t, then physics to t + control.dt; MuJoCo's foot
+        contacts after the steps (None unless `contacts`: the run's log reads them
+        itself) and the wrench applied at t."""
         clock, timing = time.perf_counter, self.timing
         t = self.world.time
         q, v = self.world.state()
@@ -164,7 +167,7 @@ class Simulation:
         t2 = clock()
         self.check_state()
         t3 = clock()
-        contacts = self.world.foot_contacts()
+        contacts = self.world.foot_contacts() if contacts else None
         wrench = self.world.applied_wrench(self.pushes, t)
         timing.controller += t1 - t0
         timing.physics += t2 - t1
@@ -256,7 +259,7 @@ def _run_variant(
                 break
             fell = sim.fallen()  # on the state this tick's row logs, so metrics see the fall
             try:
-                t, ref, out, contacts, wrench = sim.tick()
+                t, ref, out, contacts, wrench = sim.tick(contacts=renderer is not None)
             except SimulationDiverged as exc:
                 fail_time = exc.time if exc.time is not None else sim.world.time
                 status, reason = "failed", str(exc)
@@ -264,8 +267,7 @@ def _run_variant(
             log0 = clock()
             q, v = sim.state_at_tick
             foot_pos, foot_vel, _, _ = sim.kinematics.contact_kinematics(q, v, ref.normals)
-            files.record(t, ref, out.values, out.tau_joints, foot_pos, foot_vel, contacts,
-                         wrench)
+            files.record(t, ref, out.values, out.tau_joints, foot_pos, foot_vel, wrench)
             timing.logging += clock() - log0
             timing.ticks += 1
             if renderer is not None:

@@ -7,6 +7,11 @@ cone); numpy turns all of them into the world frame in one stacked product (R^T 
 numpy's own matrix product, as the contact-by-contact form computes it: the same
 bits); `foot_sums` adds them up per foot, from zero in contact order with the sign of
 the foot's side, and takes each foot's first contact's frame.
+
+`FootContactBlock` does the same for a block of ticks: each tick one compiled call
+copies its foot contacts into the block's buffers, and when the block is written one
+stacked product and one compiled pass give every tick's per-foot sums (each contact's
+product and each foot's sum as the tick-by-tick form computes them).
 """
 
 from __future__ import annotations
@@ -16,21 +21,21 @@ from numba import njit
 
 
 @njit(cache=True, nogil=True)
-def foot_contact_rows(geom, frame, efc_address, dim, efc_force, leg_index):
-    """The feet's contacts among MuJoCo's (``geom`` (ncon, 2), ``frame`` (ncon, 9) rows
-    n, t1, t2, ``efc_address``, ``dim``, ``efc_force``; ``leg_index``: geom id -> foot
-    in FEET order or -1), in contact order: their frames (m, 3, 3), their forces in the
-    contact frame (m, 6) (mj_contactForce's layout), feet (m,) and whether the foot is
-    geom1 (m,)."""
+def gather_foot_contacts(geom, frame, efc_address, dim, efc_force, leg_index, frames,
+                         local, legs, flipped, start):
+    """Copy the feet's contacts among MuJoCo's (``geom`` (ncon, 2), ``frame`` (ncon, 9)
+    rows n, t1, t2, ``efc_address``, ``dim``, ``efc_force``; ``leg_index``: geom id ->
+    foot in FEET order or -1), in contact order, into rows start.. of ``frames`` (., 3,
+    3), ``local`` (., 6: the force in the contact frame, mj_contactForce's layout),
+    ``legs`` and ``flipped`` (the foot is geom1). Returns the row after the last, or
+    minus the rows needed when the buffers are too short (nothing written)."""
     ncon = geom.shape[0]
     m = 0
     for i in range(ncon):
         m += (leg_index[geom[i, 0]] >= 0) + (leg_index[geom[i, 1]] >= 0)
-    frames = np.empty((m, 3, 3))
-    local = np.zeros((m, 6))
-    legs = np.empty(m, dtype=np.intp)
-    flipped = np.zeros(m, dtype=np.bool_)
-    j = 0
+    if start + m > legs.shape[0]:
+        return -(start + m)
+    j = start
     for i in range(ncon):
         for side in (1, 0):  # geom2's foot, then geom1's
             k = leg_index[geom[i, side]]
@@ -39,6 +44,8 @@ def foot_contact_rows(geom, frame, efc_address, dim, efc_force, leg_index):
             for r in range(3):
                 for c in range(3):
                     frames[j, r, c] = frame[i, 3 * r + c]
+            for r in range(6):
+                local[j, r] = 0.0
             a = efc_address[i]
             if a >= 0:
                 for r in range(min(dim[i], 3)):
@@ -46,7 +53,47 @@ def foot_contact_rows(geom, frame, efc_address, dim, efc_force, leg_index):
             legs[j] = k
             flipped[j] = side == 0
             j += 1
+    return j
+
+
+@njit(cache=True, nogil=True)
+def foot_contact_rows(geom, frame, efc_address, dim, efc_force, leg_index):
+    """The feet's contacts among MuJoCo's (`gather_foot_contacts`' arguments), in
+    contact order: their frames (m, 3, 3), their forces in the contact frame (m, 6),
+    feet (m,) and whether the foot is geom1 (m,)."""
+    ncon = geom.shape[0]
+    m = 0
+    for i in range(ncon):
+        m += (leg_index[geom[i, 0]] >= 0) + (leg_index[geom[i, 1]] >= 0)
+    frames = np.empty((m, 3, 3))
+    local = np.zeros((m, 6))
+    legs = np.empty(m, dtype=np.intp)
+    flipped = np.zeros(m, dtype=np.bool_)
+    gather_foot_contacts(geom, frame, efc_address, dim, efc_force, leg_index, frames, local,
+                         legs, flipped, 0)
     return frames, local, legs, flipped
+
+
+@njit(cache=True, nogil=True)
+def _sum_feet(world_force, frames, legs, flipped, a, b, in_contact, force, axes):
+    """`foot_sums` of contacts a..b-1 into one tick's (4,), (4, 3), (4, 3, 3)."""
+    for k in range(4):
+        in_contact[k] = False
+        for r in range(3):
+            force[k, r] = 0.0
+            for c in range(3):
+                axes[k, r, c] = 1.0 if r == c else 0.0
+    for j in range(a, b):
+        k = legs[j]
+        sign = -1.0 if flipped[j] else 1.0
+        for c in range(3):
+            force[k, c] += sign * world_force[j, c]
+        if not in_contact[k]:
+            in_contact[k] = True
+            for c in range(3):
+                axes[k, 0, c] = sign * frames[j, 1, c]  # t1
+                axes[k, 1, c] = frames[j, 2, c]  # t2
+                axes[k, 2, c] = sign * frames[j, 0, c]  # n
 
 
 @njit(cache=True, nogil=True)
@@ -58,18 +105,69 @@ def foot_sums(world_force, frames, legs, flipped):
     in_contact = np.zeros(4, dtype=np.bool_)
     force = np.zeros((4, 3))
     axes = np.zeros((4, 3, 3))
-    for k in range(4):
-        for r in range(3):
-            axes[k, r, r] = 1.0
-    for j in range(legs.shape[0]):
-        k = legs[j]
-        sign = -1.0 if flipped[j] else 1.0
-        for c in range(3):
-            force[k, c] += sign * world_force[j, c]
-        if not in_contact[k]:
-            in_contact[k] = True
-            for c in range(3):
-                axes[k, 0, c] = sign * frames[j, 1, c]  # t1
-                axes[k, 1, c] = frames[j, 2, c]  # t2
-                axes[k, 2, c] = sign * frames[j, 0, c]  # n
+    _sum_feet(world_force, frames, legs, flipped, 0, legs.shape[0], in_contact, force, axes)
     return in_contact, force, axes
+
+
+@njit(cache=True, nogil=True)
+def block_foot_sums(world_force, frames, legs, flipped, bounds):
+    """`foot_sums` of each tick of a block, tick i's contacts at bounds[i]..bounds[i + 1]
+    - 1: (n, 4), (n, 4, 3), (n, 4, 3, 3)."""
+    n = bounds.shape[0] - 1
+    in_contact = np.zeros((n, 4), dtype=np.bool_)
+    force = np.zeros((n, 4, 3))
+    axes = np.zeros((n, 4, 3, 3))
+    for i in range(n):
+        _sum_feet(world_force, frames, legs, flipped, bounds[i], bounds[i + 1],
+                  in_contact[i], force[i], axes[i])
+    return in_contact, force, axes
+
+
+def world_forces(frames: np.ndarray, local: np.ndarray) -> np.ndarray:
+    """Each contact's force on geom2 in the world frame, R^T f (m, 3), by numpy's
+    stacked matrix product."""
+    return (frames.transpose(0, 2, 1) @ local[:, :3, None])[:, :, 0]
+
+
+class FootContactBlock:
+    """The feet's contacts of the ticks of one block: `gather` each tick (after its
+    physics steps), `take` the block's per-foot arrays when it is written."""
+
+    def __init__(self, data, leg_index: np.ndarray, capacity: int = 2048):
+        self.data = data  # MuJoCo's MjData (its contact arrays are read at each gather)
+        self.leg_index = leg_index
+        self._grow(capacity)
+        self._bounds = [0]  # each gathered tick's first row, then the end
+
+    def _grow(self, capacity: int) -> None:
+        old = getattr(self, "_buffers", None)
+        self._buffers = (np.zeros((capacity, 3, 3)), np.zeros((capacity, 6)),
+                         np.zeros(capacity, dtype=np.intp), np.zeros(capacity, dtype=np.bool_))
+        if old is not None:
+            end = self._bounds[-1]
+            for new, buf in zip(self._buffers, old):
+                new[:end] = buf[:end]
+
+    def gather(self) -> None:
+        """Append the tick's foot contacts (MuJoCo's state now)."""
+        data = self.data
+        end = self._bounds[-1]
+        if data.ncon:
+            c = data.contact
+            args = (c.geom, c.frame, c.efc_address, c.dim, data.efc_force, self.leg_index)
+            got = gather_foot_contacts(*args, *self._buffers, end)
+            if got < 0:  # more contacts than room: twice what is needed, then again
+                self._grow(2 * -got)
+                got = gather_foot_contacts(*args, *self._buffers, end)
+            end = got
+        self._bounds.append(end)
+
+    def take(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The gathered ticks' in contact (n, 4), forces (n, 4, 3) [N] and first contact
+        frames (n, 4, 3, 3) (`foot_sums` of each), and a new block begun."""
+        end = self._bounds[-1]
+        frames, local, legs, flipped = (b[:end] for b in self._buffers)
+        sums = block_foot_sums(world_forces(frames, local), frames, legs, flipped,
+                               np.array(self._bounds, dtype=np.intp))
+        self._bounds = [0]
+        return sums

@@ -14,7 +14,7 @@ import mujoco
 import numpy as np
 
 from pidexp.model.robot import FEET, PinocchioRobot, mujoco_robot_spec
-from pidexp.sim.contacts import foot_contact_rows, foot_sums
+from pidexp.sim.contacts import FootContactBlock, foot_contact_rows, foot_sums, world_forces
 from pidexp.sim.mjwarnings import WarningCounters
 from pidexp.sim.terrain import Terrain
 from pidexp.model.state import StateMap
@@ -253,8 +253,13 @@ class World:
         c = data.contact
         frames, local, legs, flipped = foot_contact_rows(
             c.geom, c.frame, c.efc_address, c.dim, data.efc_force, self._leg_index)
-        f = (frames.transpose(0, 2, 1) @ local[:, :3, None])[:, :, 0]  # on geom2, world
+        f = world_forces(frames, local)  # on geom2, world
         return FootContacts(*foot_sums(f, frames, legs, flipped), self.friction)
+
+    def foot_contact_block(self) -> FootContactBlock:
+        """`foot_contacts` of many ticks, gathered tick by tick and summed a block at a
+        time (the tick log's)."""
+        return FootContactBlock(self.data, self._leg_index)
 
     def _foot_contact_rows(self, geom: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The feet's places in MuJoCo's contacts, in the order the contacts come (geom2
