@@ -235,6 +235,7 @@ class FoxgloveScene:
         self.joint_names = list(sim.robot.joint_names)
         self.tree = KinematicTree(model)
         self.next_tf = self.next_forces = self.next_robot = 0.0
+        self._static: list | None = None  # the static scene's entities (`static_scene`)
         self.tf = FrameTransformsChannel(TOPIC_TF, context=context)
         self.joints = JointStatesChannel(TOPIC_JOINTS, context=context)
         self.robot = SceneUpdateChannel(TOPIC_ROBOT, context=context)
@@ -297,10 +298,19 @@ class FoxgloveScene:
                                      tau_joints.tolist())])
 
     def static_scene(self, t: float) -> SceneUpdate:
+        """The terrain and the robot's primitives on their frames (the primitives, which
+        never change, built once per run: foxglove-sdk's message objects are immutable
+        and can be logged in any number of messages)."""
+        if self._static is None:
+            self._static = self._static_entities()
+        return SceneUpdate(entities=[entity(t, frame, eid, True, **prims)
+                                     for frame, eid, prims in self._static])
+
+    def _static_entities(self) -> list[tuple[str, str, dict[str, list]]]:
+        """(frame, entity id, primitives) of the terrain and each robot body."""
         model = self.model
         world_geoms = [g for g in range(model.ngeom) if model.geom_bodyid[g] == 0]
-        entities = [entity(t, WORLD, "terrain", True,
-                           **geom_primitives(model, world_geoms, TERRAIN_RGBA))]
+        entities = [(WORLD, "terrain", geom_primitives(model, world_geoms, TERRAIN_RGBA))]
         feet = set(self.foot_geom.values())
         for i, name in self.bodies:
             geoms = [g for g in range(model.ngeom) if model.geom_bodyid[g] == i]
@@ -311,8 +321,8 @@ class FoxgloveScene:
                                     ROBOT_RGBA.get(part, LINK_RGBA))
             foot = geom_primitives(model, [g for g in geoms if g in feet], ROBOT_RGBA["FOOT"])
             prims = {k: prims[k] + foot[k] for k in prims}
-            entities.append(entity(t, name, f"robot/{name}", True, **prims))
-        return SceneUpdate(entities=entities)
+            entities.append((name, f"robot/{name}", prims))
+        return entities
 
     def forces(self, t: float, ref, contacts) -> SceneUpdate:
         arrows, cylinders, spheres = [], [], []
