@@ -70,23 +70,24 @@ class RunFiles:
         groups = run_groups(sim.joint_names, sim.push_bodies, self.controller_signals,
                             numbers)
         self.log = RunLog(groups, sim.cfg.controller.mu, sim.world.friction,
-                          sim.world.foot_contact_block(), sinks=[self._write_block], text_columns=self.text_keys)
+                          sim.world.foot_contact_block(),
+                          sim.kinematics.contact_kinematics_of, sinks=[self._write_block], text_columns=self.text_keys)
         self.mcap.add_layout(TOPIC_TICK, tick_layout(self.log, self.scenario_keys,
                                                      self.text_keys))
         self.mcap.add_layout(TOPIC_CONTROLLER, controller_layout(self.log))
 
-    def record(self, t, ref, values, tau_joints, foot_pos, foot_vel, wrench) -> None:
-        """Log one tick: the controller's declared signals (`values`, flat), the joint
-        torques applied, the feet's contact points and velocities (4, 3) at the state the
-        tick was computed at (`sim.state_at_tick`), the applied wrench, and MuJoCo's
-        contacts after its steps (read here: call it right after the tick)."""
+    def record(self, t, ref, values, tau_joints, wrench) -> None:
+        """Log one tick: the state it was computed at (`sim.state_at_tick`; the feet's
+        contact points and velocities there are computed a block at a time,
+        `sim.kinematics`), the controller's declared signals (`values`, flat), the joint
+        torques applied, the applied wrench, and MuJoCo's contacts after its steps (read
+        here: call it right after the tick)."""
         sim = self.sim
         scenario_row = self._columns() if self._columns is not None else None
         if self.log is None:
             self._declare(scenario_row)
         q, v = sim.state_at_tick
-        self.log.record(t, q, v, foot_pos, foot_vel, ref, wrench, sim.pushes, values,
-                        scenario_row)
+        self.log.record(t, q, v, ref, wrench, sim.pushes, values, scenario_row)
         self.scene.log_tick(t, ref)
 
     def _write_block(self, rows, derived, texts, first) -> None:

@@ -100,9 +100,13 @@ class RunLog:
     """The run's tick log with the producers' places in a row precomputed."""
 
     def __init__(self, groups: Sequence[Group], mu: float, friction: float, contacts,
-                 sinks: Sequence[Callable] = (), text_columns: Sequence[str] = ()):
+                 feet: Callable, sinks: Sequence[Callable] = (),
+                 text_columns: Sequence[str] = ()):
         self.log = TickLog(groups, sinks=[self._write_block])
         self.contacts = contacts  # pidexp.sim.contacts.FootContactBlock of the world
+        # (q, v, normals) of a block -> its feet's contact points and velocities (n, 4, 3)
+        # (pidexp.control.fast.terms.TermsComputer.contact_kinematics_of)
+        self.feet = feet
         self.mu = mu  # the QP's friction coefficient (predicted cone usage)
         self.friction = friction  # the world's (measured cone usage)
         self.sinks = list(sinks)
@@ -133,19 +137,17 @@ class RunLog:
     def ticks(self) -> int:
         return self.log.ticks
 
-    def record(self, t, q, v, foot_pos, foot_vel, ref, wrench, pushes, values,
-               scenario_row=None) -> None:
+    def record(self, t, q, v, ref, wrench, pushes, values, scenario_row=None) -> None:
         """Copy one tick into the log (vectors in their declared shapes; `values`: the
         controller's declared signals, flat), and gather MuJoCo's foot contacts after
-        the tick's steps (summed per foot when the block is written)."""
+        the tick's steps (summed per foot when the block is written, as the feet's
+        kinematics at (q, v) are computed then)."""
         at = self._at
         row = self.log.next_row()  # (a full block is written first)
         self.contacts.gather()
         row[at["state", "t"]] = t
         row[at["state", "q"]] = q
         row[at["state", "v"]] = v
-        row[at["feet", "pos"]] = foot_pos.ravel()
-        row[at["feet", "vel"]] = foot_vel.ravel()
         row[at["reference", "torso_pos"]] = ref.torso.pos[0]
         if ref.swing_leg is not None:
             row[at["reference", "swing_leg"]] = self._swing_code[ref.swing_leg]
@@ -180,7 +182,11 @@ class RunLog:
 
     def _write_block(self, rows: np.ndarray, first: int) -> None:
         in_contact, force, frame = self.contacts.take()
-        n, slot = len(rows), self.log.slot
+        n, slot, view = len(rows), self.log.slot, self.log.view
+        pos, vel = self.feet(view(rows, "state", "q"), view(rows, "state", "v"),
+                             view(rows, "reference", "normal"))
+        rows[:, slot("feet", "pos").columns] = pos.reshape(n, -1)
+        rows[:, slot("feet", "vel").columns] = vel.reshape(n, -1)
         rows[:, slot("contact", "in_contact").columns] = in_contact
         rows[:, slot("contact", "grf").columns] = force.reshape(n, -1)
         rows[:, slot("contact", "frame").columns] = frame.reshape(n, -1)

@@ -265,9 +265,7 @@ def _run_variant(
                 status, reason = "failed", str(exc)
                 break
             log0 = clock()
-            q, v = sim.state_at_tick
-            foot_pos, foot_vel, _, _ = sim.kinematics.contact_kinematics(q, v, ref.normals)
-            files.record(t, ref, out.values, out.tau_joints, foot_pos, foot_vel, wrench)
+            files.record(t, ref, out.values, out.tau_joints, wrench)
             timing.logging += clock() - log0
             timing.ticks += 1
             if renderer is not None:

@@ -250,6 +250,25 @@ class TermsComputer:
                                          self.offsets(normals))
         return out[:4], out[4:8], out[8], out[9:12]
 
+    def contact_kinematics_of(self, q: np.ndarray, v: np.ndarray, normals: np.ndarray
+                              ) -> tuple[np.ndarray, np.ndarray]:
+        """`contact_kinematics`' contact points (n, 4, 3) [m] and velocities (n, 4, 3)
+        [m/s] of n states q (n, nq), v (n, nv) with the terrain normals under the feet
+        (n, 4, 3), FEET order, each as that call computes it: a block of a run's log at
+        once (the offsets made once per run of equal normals)."""
+        n = len(q)
+        out = np.empty((n, 8, 3))
+        q, v = np.ascontiguousarray(q), np.ascontiguousarray(v)
+        key, offsets = None, self._no_offsets
+        for i in range(n):
+            if key is None or not np.array_equal(normals[i], key):
+                key = normals[i]
+                offsets = _read_only(-self.robot.foot_radius * np.array(key, dtype=float))
+            pin.computeJointJacobians(self.model, self._data, q[i])
+            out[i] = compute_contact_kinematics(self.addresses, v[i], self.local, self.masks,
+                                                offsets)[:8]
+        return out[:, :4], out[:, 4:]
+
     def compute(
         self, q: np.ndarray, v: np.ndarray, normals: dict[str, np.ndarray],
         gravity_scale: float = 1.0,
