@@ -151,3 +151,24 @@ def test_state_is_converted_after_each_step_and_returned_as_copies():
     world.data.qpos[0] += 0.1  # written directly: forget_state makes state() see it
     world.forget_state()
     assert world.state()[0][0] == world.data.qpos[0]
+
+
+def test_the_logs_block_of_foot_kinematics_matches_the_per_tick_call(walk_on_blocks):
+    """The tick log computes the feet's contact points and velocities a block at a time
+    (`contact_kinematics_of`); each equals the per-tick call at that state, bit for bit,
+    also where the normals under the feet change from tick to tick."""
+    sim = Simulation(walk_on_blocks)
+    tilts = [np.array([np.sin(a), 0.0, np.cos(a)]) for a in (0.0, 0.1, -0.2)]
+    qs, vs, normals, per_tick = [], [], [], []
+    for k in range(90):
+        sim.tick()
+        q, v = sim.world.state()
+        n = np.array([tilts[(k // 20 + j) % 3] for j in range(len(FEET))])  # runs of 20
+        qs.append(q)
+        vs.append(v)
+        normals.append(n)
+        per_tick.append(sim.kinematics.contact_kinematics(q, v, dict(zip(FEET, n)))[:2])
+    pos, vel = sim.kinematics.contact_kinematics_of(np.array(qs), np.array(vs),
+                                                    np.array(normals))
+    for k, (p, w) in enumerate(per_tick):
+        assert (pos[k].tobytes(), vel[k].tobytes()) == (p.tobytes(), w.tobytes())
