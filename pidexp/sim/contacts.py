@@ -19,8 +19,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from pidexp.compiled import compile_options
 
-@njit(cache=True, nogil=True)
+
+@njit(**compile_options())
 def gather_foot_contacts(geom, frame, efc_address, dim, efc_force, leg_index, frames,
                          local, legs, flipped, start):
     """Copy the feet's contacts among MuJoCo's (``geom`` (ncon, 2), ``frame`` (ncon, 9)
@@ -56,7 +58,7 @@ def gather_foot_contacts(geom, frame, efc_address, dim, efc_force, leg_index, fr
     return j
 
 
-@njit(cache=True, nogil=True)
+@njit(**compile_options())
 def foot_contact_rows(geom, frame, efc_address, dim, efc_force, leg_index):
     """The feet's contacts among MuJoCo's (`gather_foot_contacts`' arguments), in
     contact order: their frames (m, 3, 3), their forces in the contact frame (m, 6),
@@ -74,7 +76,7 @@ def foot_contact_rows(geom, frame, efc_address, dim, efc_force, leg_index):
     return frames, local, legs, flipped
 
 
-@njit(cache=True, nogil=True)
+@njit(**compile_options())
 def _sum_feet(world_force, frames, legs, flipped, a, b, in_contact, force, axes):
     """`foot_sums` of contacts a..b-1 into one tick's (4,), (4, 3), (4, 3, 3)."""
     for k in range(4):
@@ -96,7 +98,7 @@ def _sum_feet(world_force, frames, legs, flipped, a, b, in_contact, force, axes)
                 axes[k, 2, c] = sign * frames[j, 0, c]  # n
 
 
-@njit(cache=True, nogil=True)
+@njit(**compile_options())
 def foot_sums(world_force, frames, legs, flipped):
     """Per foot (FEET order): in contact (4,), the sum of its contacts' forces from zero
     in contact order, negated where the foot is geom1 (4, 3) [N], and its first
@@ -109,7 +111,7 @@ def foot_sums(world_force, frames, legs, flipped):
     return in_contact, force, axes
 
 
-@njit(cache=True, nogil=True)
+@njit(**compile_options())
 def block_foot_sums(world_force, frames, legs, flipped, bounds):
     """`foot_sums` of each tick of a block, tick i's contacts at bounds[i]..bounds[i + 1]
     - 1: (n, 4), (n, 4, 3), (n, 4, 3, 3)."""
