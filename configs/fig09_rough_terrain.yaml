@@ -55,10 +55,12 @@ expect:
   - metric: walk_distance
     op: ">="
     value: 2.0
+    after: 24.0  # [s] measured over the whole walk: a shorter run does not judge it
     description: "it walks at least 2 m through the blocks"
   - metric: walk_speed_mean
     op: ">="
     value: 0.10
+    after: 24.0
     description: "at a measured 0.10 m/s or more (distance / time walking)"
   - metric: touchdowns.early
     op: ">="
@@ -75,6 +77,7 @@ expect:
   - metric: slipping_stance_phases
     op: "=="
     value: 0
+    after: 24.0  # over the whole walk (the known failure is at 18.3 s)
     description: "no stance foot slides more than 1 cm within a stance phase"
     known_failure: >-
       1 stance phase slides more than 1 cm: LF lands on the edge of a 9.5 cm block (18.3 s)
