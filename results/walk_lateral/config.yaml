@@ -148,6 +148,7 @@ expect:
   other: null
   known_failure: null
   description: the robot walks sideways without falling
+  after: null
 - metric: walk_distance
   variant: null
   op: '>='
@@ -155,6 +156,7 @@ expect:
   other: null
   known_failure: null
   description: it walks at least 0.5 m to its left in 20 s
+  after: null
 - metric: slipping_stance_phases
   variant: null
   op: ==
@@ -162,6 +164,7 @@ expect:
   other: null
   known_failure: null
   description: no stance phase slides more than 1 cm
+  after: null
 - metric: knee_min
   variant: null
   op: '>='
@@ -169,6 +172,7 @@ expect:
   other: null
   known_failure: null
   description: no knee within 0.5 rad of straight
+  after: null
 variants: {}
 ci:
   duration: 3.0

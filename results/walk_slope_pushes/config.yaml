@@ -156,6 +156,7 @@ expect:
   known_failure: null
   description: '15 N on the torso, 10 N on the swing foot: the robot walks up without
     falling'
+  after: null
 - metric: walk_distance
   variant: x1
   op: '>='
@@ -163,6 +164,7 @@ expect:
   other: null
   known_failure: null
   description: and climbs at least 1.2 m (1.5 m without pushes)
+  after: null
 - metric: fext_hat_rel_error_torso
   variant: x1
   op: <
@@ -171,6 +173,7 @@ expect:
   known_failure: null
   description: the torso estimate F-hat_x follows the pushes on the torso (relative
     rms error < 0.5, as Fig. 8)
+  after: null
 - metric: fext_hat_rel_error_swing_walk
   variant: x1
   op: <
@@ -179,6 +182,7 @@ expect:
   known_failure: null
   description: the swing-foot estimate follows the pushes on the swing foot (relative
     rms error < 0.5, as Fig. 8)
+  after: null
 - metric: knee_min
   variant: x1
   op: '>='
@@ -186,6 +190,7 @@ expect:
   other: null
   known_failure: null
   description: no knee within 0.5 rad of straight
+  after: null
 variants:
   x1: {}
   x1_5:

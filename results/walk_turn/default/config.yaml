@@ -148,6 +148,7 @@ expect:
   other: null
   known_failure: null
   description: the robot turns without falling
+  after: null
 - metric: walk_yaw_deg
   variant: null
   op: '>='
@@ -155,6 +156,7 @@ expect:
   other: null
   known_failure: null
   description: the torso turns 90° (at least 80°) ...
+  after: null
 - metric: walk_yaw_deg
   variant: null
   op: <=
@@ -162,6 +164,7 @@ expect:
   other: null
   known_failure: null
   description: '... and at most 100°'
+  after: null
 - metric: walk_feet_yaw_deg
   variant: null
   op: '>='
@@ -169,6 +172,7 @@ expect:
   other: null
   known_failure: null
   description: the feet turn with it (at least 80°) ...
+  after: null
 - metric: walk_feet_yaw_deg
   variant: null
   op: <=
@@ -176,6 +180,7 @@ expect:
   other: null
   known_failure: null
   description: '... and at most 100°'
+  after: null
 - metric: slipping_stance_phases
   variant: null
   op: ==
@@ -183,6 +188,7 @@ expect:
   other: null
   known_failure: null
   description: no stance phase slides more than 1 cm
+  after: null
 - metric: knee_min
   variant: null
   op: '>='
@@ -190,6 +196,7 @@ expect:
   other: null
   known_failure: null
   description: no knee within 0.5 rad of straight
+  after: null
 variants: {}
 ci:
   duration: 3.0
