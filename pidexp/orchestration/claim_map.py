@@ -96,14 +96,18 @@ def run_map(
         "slices": [r._asdict() for r in found],
     }
     path = write_json_atomic(plan.out_dir / REGIONS_JSON, clean(payload))
-    figure_verdict = None
-    if sweep.figure:
-        figure_verdict = plan.out_dir.parent.parent / sweep.figure / "verdict.json"
-        if figure_verdict.is_file():
-            attach_regions(figure_verdict, regions_for(plan.out_dir.parent.parent, sweep.figure))
-        else:
-            figure_verdict = None
-    return MapResult(result, plan, found, path, figure_verdict, ran)
+    return MapResult(result, plan, found, path, attach_to_figure(plan), ran)
+
+
+def attach_to_figure(plan: SweepPlan) -> Optional[Path]:
+    """Write the regions of every map of the plan's figure into the figure's verdict.json
+    (``results/<figure>/`` beside ``results/ablations/<map>/``); its path, or None without
+    a figure or its verdict."""
+    figure = plan.cfg.sweep.figure
+    results = plan.out_dir.parent.parent
+    if not figure or not (results / figure / "verdict.json").is_file():
+        return None
+    return attach_regions(results / figure / "verdict.json", regions_for(results, figure))
 
 
 def sweep_lines(name: str, result: SweepResult, mapped: Optional[MapResult]) -> list[str]:

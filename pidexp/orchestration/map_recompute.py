@@ -23,11 +23,11 @@ from typing import Any, NamedTuple, Optional
 from pidexp.analysis import regions
 from pidexp.analysis import verdict as verdicts
 from pidexp.analysis.metrics import clean
-from pidexp.analysis.region_files import REGIONS_JSON, attach_regions, regions_for
+from pidexp.analysis.region_files import REGIONS_JSON
 from pidexp.errors import ConfigError, ExperimentError
 from pidexp.figures.sweep import plot_sweep
 from pidexp.io import read_csv_rows, write_csv_atomic, write_json_atomic
-from pidexp.orchestration.claim_map import source_commit
+from pidexp.orchestration.claim_map import attach_to_figure, source_commit
 from pidexp.orchestration.sweep import SWEEP_CSV, SweepPlan, add_points, map_specs
 
 
@@ -86,14 +86,8 @@ def recompute_map(plan: SweepPlan) -> Recomputed:
     have = {(p.slice, p.coords) for p in found}
     missing = [p for p in regions.refinement(cfg.sweep, rows) if (p.slice, p.coords) not in have]
     path = _write_regions(out / REGIONS_JSON, plan, plot, found_regions, missing)
-    figure_verdict = None
-    if cfg.sweep.figure:
-        candidate = out.parent.parent / cfg.sweep.figure / "verdict.json"
-        if candidate.is_file():
-            figure_verdict = attach_regions(candidate, regions_for(out.parent.parent,
-                                                                   cfg.sweep.figure))
-    return Recomputed(rows, csv_path, plot, found_regions, path, figure_verdict, changed,
-                      missing)
+    return Recomputed(rows, csv_path, plot, found_regions, path, attach_to_figure(plan),
+                      changed, missing)
 
 
 def recompute_lines(plan: SweepPlan, changed_plan: Any) -> list[str]:
