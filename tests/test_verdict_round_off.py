@@ -2,7 +2,7 @@
 
 `>` and `<` do not hold there, `>=`, `<=` and `==` do, for a fixed value and for another
 variant's value, with and without a known failure; outside the band the plain comparison
-decides. The band is `verdict.ROUND_OFF_REL` (relative), `ROUND_OFF_ABS` at 0.
+decides. The band is `threshold.ROUND_OFF_REL` (relative), `ROUND_OFF_ABS` at 0.
 """
 
 from __future__ import annotations
@@ -12,14 +12,8 @@ from types import SimpleNamespace
 
 import pytest
 
-from pidexp.analysis.verdict import (
-    ROUND_OFF_ABS,
-    ROUND_OFF_REL,
-    at_threshold,
-    compare,
-    evaluate,
-    write_verdict,
-)
+from pidexp.analysis.threshold import ROUND_OFF_ABS, ROUND_OFF_REL, at_threshold, compare
+from pidexp.analysis.verdict import evaluate, write_verdict
 
 
 def claim(op, value=None, variant="a", other=None, known_failure=None):

@@ -31,7 +31,6 @@ from pidexp.config import (
     CaseGrid,
     PolarGrid,
     RangeGrid,
-    SliceConfig,
     SweepConfig,
     axis_values,
     polar_vector,

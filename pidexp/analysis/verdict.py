@@ -14,11 +14,7 @@ gets one outcome:
   the run's horizon ends before: the run was too short to judge it (neither a hold nor a
   failure; the label says the run was too short).
 
-A measured value within `ROUND_OFF_REL` (relative) of its threshold is AT the threshold
-(``at_threshold`` in the item): there ``<`` and ``>`` do not hold, ``<=``, ``>=`` and
-``==`` do. A simulator's bounded quantity sits on its bound up to round-off (a sliding
-foot's MuJoCo contact force is ON its friction cone: usage 1 +- 2e-16), and a claim must
-not be decided by the last bit of a float (docs/INTERFACES.md, "Verdicts").
+A measured value within round-off of its threshold is AT it (`pidexp.analysis.threshold`).
 
 The claims are the paper's controller's. A variant run by a baseline controller
 (`controller.kind` other than ``hierarchical``) is judged by the same expectations, but
@@ -29,22 +25,17 @@ says nothing about a baseline), and the verdict's label names the controller
 
 from __future__ import annotations
 
-import math
-import operator
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
 from pidexp.analysis.metrics import clean, load_metrics
+from pidexp.analysis.threshold import OPS, compare, lookup, usable
 from pidexp.io import write_json_atomic
 
 __all__ = ["ExpectationResult", "Verdict", "evaluate", "load_metrics", "lookup", "write_verdict"]
 
-OPS = {"<": operator.lt, "<=": operator.le, ">": operator.gt, ">=": operator.ge, "==": operator.eq}
-HOLD_AT_THRESHOLD = frozenset({"<=", ">=", "=="})  # the operators true at the threshold
-ROUND_OFF_REL = 1e-9  # a value this close (relative) to its threshold is at the threshold
-ROUND_OFF_ABS = 1e-12  # ... or this close (absolute), for a threshold of 0
 OK_OUTCOMES = frozenset({"holds", "not_reproduced"})
 NOT_JUDGED = "not_judged"
 DEFAULT_VARIANT = "default"
@@ -176,40 +167,6 @@ class Verdict:
         }
 
 
-def lookup(metrics: dict[str, Any], dotted: str) -> Any:
-    """Value at a dotted key path (``slip_foot.LF``); None when any part is absent."""
-    value: Any = metrics
-    for key in dotted.split("."):
-        if not isinstance(value, dict) or key not in value:
-            return None
-        value = value[key]
-    return value
-
-
-def _usable(value: Any) -> bool:
-    """A number or bool a comparison can use (not None, NaN, a dict or text)."""
-    if isinstance(value, bool):
-        return True
-    return isinstance(value, (int, float)) and not math.isnan(value)
-
-
-def at_threshold(measured: Any, target: Any) -> bool:
-    """Whether two numbers (not bools) are equal up to round-off: within `ROUND_OFF_REL`
-    of the larger magnitude, or `ROUND_OFF_ABS`."""
-    if isinstance(measured, bool) or isinstance(target, bool):
-        return False
-    return math.isclose(measured, target, rel_tol=ROUND_OFF_REL, abs_tol=ROUND_OFF_ABS)
-
-
-def compare(measured: Any, op: str, target: Any) -> tuple[bool, bool]:
-    """``(holds, at_threshold)`` of ``measured op target``: at the threshold (up to
-    round-off) ``<`` and ``>`` are false, ``<=``, ``>=`` and ``==`` true; elsewhere the
-    plain comparison."""
-    if at_threshold(measured, target):
-        return op in HOLD_AT_THRESHOLD, True
-    return bool(OPS[op](measured, target)), False
-
-
 def _variant_problem(name: str, metrics: dict[str, Any] | None) -> str | None:
     """Why a variant's metrics cannot be used, or None."""
     if metrics is None:
@@ -263,13 +220,13 @@ def evaluate_one(expect: Any, metrics_by_variant: dict[str, dict], baseline: boo
                                  **common)
     problem = _variant_problem(variant, metrics_by_variant.get(variant))
     measured = None if problem else lookup(metrics_by_variant[variant], expect.metric)
-    if problem is None and not _usable(measured):
+    if problem is None and not usable(measured):
         problem = f"{variant} has no value for {expect.metric}"
     target = getattr(expect, "value", None)
     if other is not None:
         other_problem = _variant_problem(other, metrics_by_variant.get(other))
         target = None if other_problem else lookup(metrics_by_variant[other], expect.metric)
-        if problem is None and other_problem is None and not _usable(target):
+        if problem is None and other_problem is None and not usable(target):
             other_problem = f"{other} has no value for {expect.metric}"
         problem = problem or other_problem
     if problem:

@@ -24,7 +24,7 @@ import subprocess
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import Any, ContextManager, NamedTuple, Optional
+from typing import ContextManager, NamedTuple, Optional
 
 from pidexp.analysis import regions
 from pidexp.analysis.metrics import clean

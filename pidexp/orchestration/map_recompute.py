@@ -24,6 +24,7 @@ from pidexp.analysis import regions
 from pidexp.analysis import verdict as verdicts
 from pidexp.analysis.metrics import clean
 from pidexp.analysis.region_files import REGIONS_JSON
+from pidexp.analysis.threshold import ROUND_OFF_REL
 from pidexp.errors import ConfigError, ExperimentError
 from pidexp.figures.sweep import plot_sweep
 from pidexp.io import read_csv_rows, write_csv_atomic, write_json_atomic
@@ -148,7 +149,7 @@ def _write_regions(path: Path, plan: SweepPlan, plot: Path, found: list, missing
         "regions_by": source_commit(),
         "recomputed": "outcomes judged again from sweep.csv (pidexp sweep --recompute), "
                       "no run simulated",
-        "rule": f"a value within {verdicts.ROUND_OFF_REL:g} (relative) of its threshold is at "
+        "rule": f"a value within {ROUND_OFF_REL:g} (relative) of its threshold is at "
                 "the threshold",
         "runs": previous.get("runs", len(plan.runs)),
         "ran_now": 0,
