@@ -353,9 +353,17 @@ def test_sigint_sigterm_finish_logs_and_mark_interrupted(long_runs, name, signum
     assert not (out / LOCK_NAME).exists()
     verdict = json.loads((out / "verdict.json").read_text())
     assert [i["outcome"] for i in verdict["items"]] == ["missing"]
+    label = f"interrupted (default: {metrics['reason']})"
+    assert verdict["label"] == label and verdict["exit_code"] == 1
     check = invoke("check", out)
     assert check.exit_code == 1
     assert "default: interrupted" in check.stdout and "holds" not in check.stdout
+    assert f": {label}" in check.stdout and "failed" not in check.stdout
+    report = invoke("report", out.parent)
+    assert report.exit_code == 0, report.output
+    text = (out.parent / "REPORT.md").read_text()
+    assert label in text and "— failed" not in text
+    assert f"Interrupted — default: {metrics['reason']}" in text
 
 
 def test_sigkill_leaves_no_metrics_check_says_incomplete_and_lock_is_taken_over(

@@ -97,6 +97,7 @@ class Verdict:
     experiment: str
     items: tuple[ExpectationResult, ...]
     baselines: tuple[str, ...] = ()  # the baseline controllers that ran (none: the paper's)
+    interrupted: tuple[str, ...] = ()  # ``variant: reason`` of each run a stop signal ended
 
     @property
     def ok(self) -> bool:
@@ -114,9 +115,12 @@ class Verdict:
         ``no expectations`` when the config states none; ``run too short: k of n claims
         not judged`` when nothing judged failed but some claims are about events after
         the horizon. Run by a baseline: ``<kind>: holds`` | ``<kind>: fails`` |
-        ``<kind>: missing`` (with the same ``run too short`` ending)."""
+        ``<kind>: missing`` (with the same ``run too short`` ending). A run a stop signal
+        ended: ``interrupted (<variant>: <reason>)`` (its claims are missing: not ok)."""
         if not self.items:
             return "no expectations"
+        if self.interrupted and not self.ok:
+            return f"interrupted ({'; '.join(self.interrupted)})"
         unjudged = sum(item.outcome == NOT_JUDGED for item in self.items)
         short = f"run too short: {unjudged} of {len(self.items)} claims not judged"
         if self.baselines:
@@ -277,7 +281,10 @@ def evaluate(cfg: Any, metrics_by_variant: dict[str, dict]) -> Verdict:
         for e in expects
     )
     baselines = tuple(sorted({k for k in kinds.values() if k != PAPER}))
-    return Verdict(experiment=cfg.name, items=items, baselines=baselines)
+    interrupted = tuple(f"{name}: {m.get('reason') or 'no reason given'}"
+                        for name, m in metrics_by_variant.items()
+                        if isinstance(m, dict) and m.get("status") == "interrupted")
+    return Verdict(experiment=cfg.name, items=items, baselines=baselines, interrupted=interrupted)
 
 
 def write_verdict(path: str | Path, verdict: Verdict, regions: Sequence[dict] = (),

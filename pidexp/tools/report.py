@@ -127,6 +127,8 @@ def figure_section(results: Path, exp_dir: Path) -> Section:
     paragraphs = [description] if description else []
     paragraphs += [f"Known failure — {n}" for n in notes]
     paragraphs += checks + [f"Stale — {reason}" for reason in stale.values()]
+    paragraphs += [f"Interrupted — {v}: {m.get('reason')}; its metrics are of the part that ran."
+                   for v, m in by_variant.items() if m.get("status") == "interrupted"]
     if unfinished:
         paragraphs.append("Incomplete — no verdict.json: its last run did not finish; rerun it.")
     tables = [("The paper's claims", claims)]
@@ -380,6 +382,8 @@ def _src(results: Path, image: Path, embed: bool) -> str:
 
 def _badge(label: str) -> str:
     css = label.rsplit(": ", 1)[-1].replace(" ", "-")  # a baseline's "wbqp: holds" -> holds
+    if label.startswith("interrupted"):  # "interrupted (default: SIGINT at t = ...)"
+        css = "failed"
     return f"<span class='v {css}'>{html.escape(VERDICT_TEXT.get(label, label))}</span>"
 
 
