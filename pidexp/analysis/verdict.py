@@ -10,8 +10,9 @@ gets one outcome:
 - ``unexpected_pass``: it is true although marked as a known failure (NOT OK,
   like a strict xfail: the known-failure note is stale);
 - ``missing``: the metric is absent / null, or the variant did not complete;
-- ``not_judged``: the claim is about an event (its ``after`` [s], a push's start) that
-  the run's horizon ends before: the run was too short to judge it (neither a hold nor a
+- ``not_judged``: the claim is about an event (its ``after`` [s], a push's start) at or
+  after the end of the run's horizon (`pidexp.config.variants.beyond_horizon`), or about
+  the whole run (``whole_run``) and the run was shortened: too short to judge it (neither a hold nor a
   failure; the label says the run was too short).
 
 A measured value within round-off of its threshold is AT it (`pidexp.analysis.threshold`).
@@ -32,6 +33,7 @@ from typing import Any
 
 from pidexp.analysis.metrics import clean, load_metrics
 from pidexp.analysis.threshold import OPS, compare, lookup, usable
+from pidexp.config.variants import beyond_horizon
 from pidexp.io import write_json_atomic
 
 __all__ = ["ExpectationResult", "Verdict", "evaluate", "load_metrics", "lookup", "write_verdict"]
@@ -218,10 +220,10 @@ def evaluate_one(expect: Any, metrics_by_variant: dict[str, dict], baseline: boo
                   description=getattr(expect, "description", "") or "", known_failure=known)
 
     after = getattr(expect, "after", None)
-    if after is not None and horizon is not None and horizon < after:
+    if after is not None and horizon is not None and beyond_horizon(after, horizon):
+        reason = horizon_reason(horizon, after, getattr(expect, "whole_run", False))
         return ExpectationResult(measured=None, target=getattr(expect, "value", None),
-                                 outcome=NOT_JUDGED, reason=beyond_horizon(horizon, after),
-                                 **common)
+                                 outcome=NOT_JUDGED, reason=reason, **common)
     problem = _variant_problem(variant, metrics_by_variant.get(variant))
     measured = None if problem else lookup(metrics_by_variant[variant], expect.metric)
     if problem is None and not usable(measured):
@@ -246,9 +248,12 @@ def evaluate_one(expect: Any, metrics_by_variant: dict[str, dict], baseline: boo
                              at_threshold=at and expect.op != "==", **common)
 
 
-def beyond_horizon(horizon: float, after: float) -> str:
-    """The reason of a claim not judged: ``beyond the horizon (2 s < 3 s)``."""
-    return f"beyond the horizon ({horizon:g} s < {after:g} s)"
+def horizon_reason(horizon: float, after: float, whole_run: bool = False) -> str:
+    """The reason of a claim not judged: ``beyond the horizon (its event at 3 s, the run
+    ends at 2 s)``, or ``judged at full length only (24 s; the run ends at 3 s)``."""
+    if whole_run:
+        return f"judged at full length only ({after:g} s; the run ends at {horizon:g} s)"
+    return f"beyond the horizon (its event at {after:g} s, the run ends at {horizon:g} s)"
 
 
 def variant_horizon(cfg: Any, variant: str) -> float | None:

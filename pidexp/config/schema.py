@@ -72,6 +72,9 @@ class Expectation(_Model):
     # whose horizon ends before it does not judge the claim (`--duration`, `--quick`:
     # `pidexp.config.variants.with_duration` sets it from the pushes it drops)
     after: Optional[NonNegReal] = None
+    # the claim is about the whole run (a distance walked, a yaw turned, no fall on the
+    # field): a shorter run (`--duration`, `--quick`) does not judge it
+    whole_run: StrictBool = False
 
     @model_validator(mode="after")
     def _one_reference(self) -> Expectation:

@@ -10,6 +10,7 @@ from pidexp.config.loading import load_config_dict, variant_configs
 from pidexp.config.parsing import _show
 from pidexp.config.schema import ExperimentConfig
 from pidexp.errors import ConfigError, ExperimentError
+from pidexp.sim.pushes import all_disturbances
 
 
 def select_variant(cfg: ExperimentConfig, name: str) -> ExperimentConfig:
@@ -22,15 +23,25 @@ def select_variant(cfg: ExperimentConfig, name: str) -> ExperimentConfig:
     return configs[name]
 
 
+def beyond_horizon(at: float, horizon: float) -> bool:
+    """Whether an event at `at` [s] lies beyond a run of `horizon` [s]: at or after its end
+    (a push starting on the run's last instant never acts). The one rule for the pushes a
+    shorter run drops, the claims it does not judge and the notes that count them."""
+    return at >= horizon
+
+
 def with_duration(cfg: ExperimentConfig, duration: float) -> ExperimentConfig:
-    """The config with a new duration [s]; pushes starting at or after it are dropped.
+    """The config with a new duration [s]; pushes starting beyond it are dropped.
 
     Variants' own ``duration`` overrides are removed and their ``disturbances``
-    overrides filtered the same way, so every variant runs the new horizon. A claim
-    about a variant that loses pushes is a claim about them: unless it states its own
-    ``after``, it gets the start of the first push dropped from its variant (or the
-    `other` variant it compares with), so a shorter horizon leaves it not judged
-    (`pidexp.analysis.verdict`) instead of judging a push that did not happen.
+    overrides filtered the same way, so every variant runs the new horizon (seeded
+    ``random_pushes`` stay as they are: those beyond the horizon never start). A claim
+    about a variant that loses pushes (listed or random) is a claim about them: unless it
+    states its own ``after``, it gets the start of the first push beyond the horizon of
+    its variant (or the `other` variant it compares with), so a shorter horizon leaves it
+    not judged (`pidexp.analysis.verdict`) instead of judging a push that did not happen.
+    A ``whole_run`` claim gets ``after`` = the config's own duration when the new one is
+    shorter: it is judged at full length only.
     """
     if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0):
         raise ConfigError(f"duration: {_show(duration)}: must be a finite number > 0")
@@ -38,15 +49,21 @@ def with_duration(cfg: ExperimentConfig, duration: float) -> ExperimentConfig:
     def keep(pushes: Any) -> Any:
         if not isinstance(pushes, list):
             return pushes
-        return [p for p in pushes if not (isinstance(p, dict) and p.get("start", 0) >= duration)]
+        return [p for p in pushes
+                if not (isinstance(p, dict) and beyond_horizon(p.get("start", 0), duration))]
 
+    beyond = dropped_pushes(cfg, duration)
     data = cfg.model_dump(mode="json")
     for claim in data["expect"]:
-        if claim.get("after") is None:
-            names = [claim["variant"]] + ([claim["other"]] if claim["other"] else [])
-            dropped = [p.get("start", 0) for name in names for p in _pushes_of(data, name)
-                       if p.get("start", 0) >= duration]
-            claim["after"] = min(dropped) if dropped else None
+        if claim.get("after") is not None:
+            continue
+        if claim.get("whole_run"):
+            claim["after"] = cfg.duration if duration < cfg.duration else None
+            continue
+        names = [claim["variant"]] if claim["variant"] else list(beyond)
+        names += [claim["other"]] if claim["other"] else []
+        starts = [start for name in names for start in beyond.get(name, ())]
+        claim["after"] = min(starts) if starts else None
     data["duration"] = duration
     data["disturbances"] = keep(data["disturbances"])
     for overrides in data["variants"].values():
@@ -56,12 +73,11 @@ def with_duration(cfg: ExperimentConfig, duration: float) -> ExperimentConfig:
     return load_config_dict(data, f"{cfg.name} (duration {duration})")
 
 
-def _pushes_of(data: dict[str, Any], variant: str | None) -> list:
-    """The pushes a variant runs (its own ``disturbances`` override, else the config's)."""
-    changes = data["variants"].get(variant) if variant is not None else None
-    pushes = changes.get("disturbances") if isinstance(changes, dict) else None
-    pushes = data["disturbances"] if pushes is None else pushes
-    return [p for p in pushes if isinstance(p, dict)] if isinstance(pushes, list) else []
+def dropped_pushes(cfg: ExperimentConfig, horizon: float) -> dict[str, list[float]]:
+    """Per variant, the starts [s] of its pushes (listed and random) beyond `horizon`."""
+    return {name: sorted(p.start for p in all_disturbances(variant)
+                         if beyond_horizon(p.start, horizon))
+            for name, variant in variant_configs(cfg).items()}
 
 
 def quick(cfg: ExperimentConfig) -> ExperimentConfig:

@@ -41,6 +41,7 @@ from pidexp.config import (
     variant_configs,
     with_duration,
 )
+from pidexp.config.variants import beyond_horizon, dropped_pushes
 from pidexp.analysis.metrics import load_metrics
 from pidexp.errors import ExperimentError, RunInterrupted
 from pidexp.io import write_text_atomic
@@ -72,20 +73,27 @@ class ExperimentPlan(NamedTuple):
 
 
 def horizon_notes(full: ExperimentConfig, run: ExperimentConfig) -> tuple[str, ...]:
-    """A note when `run` (with --duration / --quick) is shorter than the config `full`:
-    its claims are judged on that horizon, but not those about an event after it (their
-    ``after``: the pushes that start after it are gone)."""
+    """A note when `run` (with --duration / --quick, and --variant: only the claims it
+    judges) is shorter than the config `full`: its claims are judged on that horizon, but
+    not those about an event beyond it (`beyond_horizon`: their ``after``, the pushes
+    beyond it, listed or random, never start) nor those about the whole run."""
     if run.duration >= full.duration:
         return ()
-    dropped = len(full.disturbances) - len(run.disturbances)
-    unjudged = sum(e.after is not None and e.after > run.duration for e in run.expect)
+    unjudged = sum(e.after is not None and beyond_horizon(e.after, run.duration)
+                   for e in run.expect)
+    names = list(variant_configs(run))
+    dropped = {n: len(s) for n, s in dropped_pushes(full, run.duration).items()
+               if n in names and s}  # the variants that lose pushes
     note = (f"{full.name}: runs {run.duration:g} s of its {full.duration:g} s; its claims are "
             "judged on this horizon")
     if unjudged:
-        note += f", {unjudged} about events after it are not judged"
-    if dropped:
-        note += f"; {dropped} push{'es' if dropped > 1 else ''} starting at or after " \
-                f"{run.duration:g} s dropped"
+        note += f", {unjudged} of {len(run.expect)} about events beyond it are not judged"
+    counts = sorted(set(dropped.values()))
+    if counts:
+        text = (f"{counts[0]}" if len(counts) == 1 else
+                ", ".join(f"{n} ({v})" for v, n in dropped.items()))
+        note += (f"; {text} push{'es' if counts[-1] > 1 else ''} starting at or after "
+                 f"{run.duration:g} s dropped")
     return (note,)
 
 
@@ -119,8 +127,9 @@ def plan_experiments(
             cfg = quick(cfg)
         elif duration is not None:
             cfg = with_duration(cfg, duration)
+        judged = restrict_variants(cfg, only) if only else cfg  # the claims --variant keeps
         plans.append(ExperimentPlan(cfg, out if out is not None else default_folder(cfg), only,
-                                    horizon_notes(full, cfg)))
+                                    horizon_notes(full, judged)))
     for path, plan in zip(config_paths, plans):
         for name, variant_cfg in variant_configs(plan.cfg, str(path)).items():
             if plan.only is not None and name not in plan.only:

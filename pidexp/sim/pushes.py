@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from pidexp.config import Disturbance, RandomPushesConfig
+from pidexp.sim.config import Disturbance, RandomPushesConfig
 
 
 def expand_random_pushes(spec: RandomPushesConfig) -> tuple[Disturbance, ...]:
