@@ -37,6 +37,7 @@ expect:
     variant: with_fx
     op: "<"
     value: 0.95
+    after: 4.0  # [s] the claim's event is the whole push, to its release at 4 s
     description: "with F-hat_x every stance foot stays inside its cone, with margin (MuJoCo's measured forces)"
     known_failure: >-
       during the push RH is held at 0.90 of its cone (the QP's mu = 0.45 of 0.5), but when the
@@ -45,6 +46,7 @@ expect:
     variant: without_fx
     op: ">="
     value: 0.99
+    after: 4.0
     description: "without F-hat_x a foot's force reaches the edge of its cone"
     known_failure: >-
       with the consistent prediction the torso impedance force that balances the push is already
@@ -53,6 +55,7 @@ expect:
     variant: without_fx
     op: ">"
     other: with_fx
+    after: 4.0
     description: "leaving F-hat_x out of the QP uses more of the friction cone"
     known_failure: "same cause: without F-hat_x the max is 0.86, with it 0.98 (at the push's release)"
   - metric: slip_max

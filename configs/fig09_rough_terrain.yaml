@@ -51,16 +51,17 @@ expect:
   - metric: falls
     op: "=="
     value: 0
+    whole_run: true  # about the whole walk: a shorter run does not judge it
     description: "the robot crosses the field without falling"
   - metric: walk_distance
     op: ">="
     value: 2.0
-    after: 24.0  # [s] measured over the whole walk: a shorter run does not judge it
+    whole_run: true  # measured over the whole walk
     description: "it walks at least 2 m through the blocks"
   - metric: walk_speed_mean
     op: ">="
     value: 0.10
-    after: 24.0
+    whole_run: true
     description: "at a measured 0.10 m/s or more (distance / time walking)"
   - metric: touchdowns.early
     op: ">="
@@ -77,7 +78,7 @@ expect:
   - metric: slipping_stance_phases
     op: "=="
     value: 0
-    after: 24.0  # over the whole walk (the known failure is at 18.3 s)
+    whole_run: true  # over the whole walk (the known failure is at 18.3 s)
     description: "no stance foot slides more than 1 cm within a stance phase"
     known_failure: >-
       1 stance phase slides more than 1 cm: LF lands on the edge of a 9.5 cm block (18.3 s)

@@ -45,16 +45,17 @@ expect:
   - metric: falls
     op: "=="
     value: 0
+    whole_run: true  # about the whole walk: a shorter run does not judge it
     description: "the robot walks up the slope without falling"
   - metric: walk_distance
     op: ">="
     value: 1.5
-    after: 32.0  # [s] measured over the whole walk: a shorter run does not judge it
+    whole_run: true  # measured over the whole walk
     description: "it climbs at least 1.5 m along the slope's x (horizontal)"
   - metric: walk_speed_mean
     op: ">="
     value: 0.05
-    after: 32.0
+    whole_run: true
     description: "at a measured 0.05 m/s or more (distance / time walking)"
   - metric: slip_max
     op: "<"

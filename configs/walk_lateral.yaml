@@ -17,8 +17,8 @@ render:
   times: [5.0, 12.0, 19.5]
   camera: {distance: 2.2, azimuth: 200.0, elevation: -20.0, lookat: [0, 0, -0.25]}
 expect:
-  - {metric: falls, op: "==", value: 0, description: "the robot walks sideways without falling"}
-  - {metric: walk_distance, op: ">=", value: 0.5, description: "it walks at least 0.5 m to its left in 20 s"}
+  - {metric: falls, op: "==", value: 0, whole_run: true, description: "the robot walks sideways without falling"}
+  - {metric: walk_distance, op: ">=", value: 0.5, whole_run: true, description: "it walks at least 0.5 m to its left in 20 s"}
   - {metric: slipping_stance_phases, op: "==", value: 0, description: "no stance phase slides more than 1 cm"}
   - {metric: knee_min, op: ">=", value: 0.5, description: "no knee within 0.5 rad of straight"}
 ci:

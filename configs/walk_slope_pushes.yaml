@@ -49,8 +49,8 @@ render:
   times: [10.0, 20.0]
   camera: {distance: 2.2, azimuth: 120.0, elevation: -15.0, lookat: [0, 0, -0.25]}
 expect:
-  - {metric: falls, variant: x1, op: "==", value: 0, description: "15 N on the torso, 10 N on the swing foot: the robot walks up without falling"}
-  - {metric: walk_distance, variant: x1, op: ">=", value: 1.2, description: "and climbs at least 1.2 m (1.5 m without pushes)"}
+  - {metric: falls, variant: x1, op: "==", value: 0, whole_run: true, description: "15 N on the torso, 10 N on the swing foot: the robot walks up without falling"}
+  - {metric: walk_distance, variant: x1, op: ">=", value: 1.2, whole_run: true, description: "and climbs at least 1.2 m (1.5 m without pushes)"}
   - {metric: fext_hat_rel_error_torso, variant: x1, op: "<", value: 0.5, description: "the torso estimate F-hat_x follows the pushes on the torso (relative rms error < 0.5, as Fig. 8)"}
   - {metric: fext_hat_rel_error_swing_walk, variant: x1, op: "<", value: 0.5, description: "the swing-foot estimate follows the pushes on the swing foot (relative rms error < 0.5, as Fig. 8)"}
   - {metric: knee_min, variant: x1, op: ">=", value: 0.5, description: "no knee within 0.5 rad of straight"}

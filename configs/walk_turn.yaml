@@ -19,11 +19,11 @@ render:
   times: [4.0, 10.0, 18.5]
   camera: {distance: 2.0, azimuth: 150.0, elevation: -35.0, lookat: [0, 0, -0.3]}
 expect:
-  - {metric: falls, op: "==", value: 0, description: "the robot turns without falling"}
-  - {metric: walk_yaw_deg, op: ">=", value: 80.0, description: "the torso turns 90° (at least 80°) ..."}
-  - {metric: walk_yaw_deg, op: "<=", value: 100.0, description: "... and at most 100°"}
-  - {metric: walk_feet_yaw_deg, op: ">=", value: 80.0, description: "the feet turn with it (at least 80°) ..."}
-  - {metric: walk_feet_yaw_deg, op: "<=", value: 100.0, description: "... and at most 100°"}
+  - {metric: falls, op: "==", value: 0, whole_run: true, description: "the robot turns without falling"}
+  - {metric: walk_yaw_deg, op: ">=", value: 80.0, whole_run: true, description: "the torso turns 90° (at least 80°) ..."}
+  - {metric: walk_yaw_deg, op: "<=", value: 100.0, whole_run: true, description: "... and at most 100°"}
+  - {metric: walk_feet_yaw_deg, op: ">=", value: 80.0, whole_run: true, description: "the feet turn with it (at least 80°) ..."}
+  - {metric: walk_feet_yaw_deg, op: "<=", value: 100.0, whole_run: true, description: "... and at most 100°"}
   - {metric: slipping_stance_phases, op: "==", value: 0, description: "no stance phase slides more than 1 cm"}
   - {metric: knee_min, op: ">=", value: 0.5, description: "no knee within 0.5 rad of straight"}
 ci:

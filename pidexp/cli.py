@@ -284,7 +284,8 @@ def report(
 def verdicts(
     write: bool = typer.Option(False, "--write", help="Store the verdicts as the reference."),
     check: bool = typer.Option(False, "--check", help="Fail when a verdict differs from it."),
-    configs: str = typer.Option("configs/fig*.yaml", "--configs", help="Glob of figure configs."),
+    configs: str = typer.Option("configs/*.yaml", "--configs", help="Glob of figure configs "
+                                "(another than the default: --write merges their entries)."),
     reference: Path = typer.Option(Path("results/verdicts.json"), "--reference"),
     out: Optional[Path] = typer.Option(
         None, "--out", help="Folder of the runs [results/quick, with --full results/full]."),
@@ -309,10 +310,11 @@ def verdicts(
         out = out or regression.QUICK_OUT
         with _sim_bars() as factory:
             entries = regression.quick_verdicts(paths, out, factory, typer.echo)
-        if write:
-            typer.echo(f"wrote {regression.write_reference(entries, reference)}")
-            raise typer.Exit(0)
         every = configs == regression.FIGURE_GLOB
+        if write:  # a subset of the configs: their entries merged into the reference
+            written = regression.write_reference(entries, reference, merge=not every)
+            typer.echo(f"wrote {written}" + ("" if every else f" ({len(entries)} merged)"))
+            raise typer.Exit(0)
         problems, notes = regression.check(entries, reference, every)
     for line in notes:
         typer.echo(f"note: {line}")

@@ -217,3 +217,32 @@ def test_verdicts_check_detects_a_changed_verdict(study: Path, tmp_path: Path) -
     assert changed.exit_code == 1
     assert ("figtiny: verdict changed at the quick horizon: verdict 'not reproduced' -> "
             "'reproduced'; default: fall ==: not_reproduced -> holds") in changed.output
+
+
+def test_verdicts_write_of_a_subset_merges_into_the_reference(study: Path, tmp_path: Path) -> None:
+    """`--write --configs <one config>` updates that figure's entry and keeps the others."""
+    figure = tmp_path / "figtiny.yaml"
+    figure.write_text(TINY.replace("name: tiny", "name: figtiny"))
+    ref = tmp_path / "verdicts.json"
+    other = {"config": "configs/other.yaml", "duration": 1.0, "label": "reproduced", "items": []}
+    ref.write_text(json.dumps({"horizon": "quick (ci.duration)",
+                               "figures": {"other": other, "figtiny": {"label": "old"}}}))
+    written = CliRunner().invoke(app, ["verdicts", "--write", "--configs", str(figure),
+                                       "--reference", str(ref), "--out", str(tmp_path / "q")])
+    assert written.exit_code == 0, written.output
+    assert "(1 merged)" in written.output
+    figures = json.loads(ref.read_text())["figures"]
+    assert figures["other"] == other
+    assert figures["figtiny"]["label"] == "reproduced"
+
+
+def test_the_regression_checks_take_every_config_of_the_paper(monkeypatch) -> None:
+    """`verdicts --check` (and `--full`) take every configs/*.yaml, walks included."""
+    from pidexp.orchestration import regression
+
+    root = Path(__file__).resolve().parents[1]
+    monkeypatch.chdir(root)
+    names = {p.name for p in regression.figure_configs()}
+    assert {"walk_turn.yaml", "walk_lateral.yaml", "walk_slope_pushes.yaml",
+            "fig04_push.yaml"} <= names
+    assert names == {p.name for p in (root / "configs").glob("*.yaml")}

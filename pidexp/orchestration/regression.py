@@ -29,7 +29,7 @@ from pidexp.orchestration.experiment import plan_experiments, run_experiment, ru
 from pidexp.orchestration.sweep import add_points, map_specs, plan_sweep, run_sweep
 
 REFERENCE = Path("results") / "verdicts.json"
-FIGURE_GLOB = "configs/fig*.yaml"
+FIGURE_GLOB = "configs/*.yaml"  # every config that claims something about the paper
 QUICK_OUT = Path("results") / "quick"
 FULL_OUT = Path("results") / "full"
 MAP_GLOB = "configs/ablations/*.yaml"
@@ -74,8 +74,13 @@ def quick_verdicts(
     return entries
 
 
-def write_reference(entries: dict[str, dict], path: Path = REFERENCE) -> Path:
-    return write_json_atomic(path, clean({"horizon": "quick (ci.duration)", "figures": entries}))
+def write_reference(entries: dict[str, dict], path: Path = REFERENCE,
+                    merge: bool = False) -> Path:
+    """Write the reference; with `merge` (a subset of the configs was run) the entries
+    replace only their own figures' in the reference as it is (none yet: just them)."""
+    figures = {**(load_reference(path) if merge and path.is_file() else {}), **entries}
+    return write_json_atomic(path, clean({"horizon": "quick (ci.duration)",
+                                          "figures": dict(sorted(figures.items()))}))
 
 
 def compare(
