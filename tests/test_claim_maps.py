@@ -266,6 +266,29 @@ def test_a_small_map_end_to_end(tmp_path: Path, monkeypatch: pytest.MonkeyPatch)
     write_csv_atomic(out / "sweep.csv", rows)  # the measured values back: the region back
     back = CliRunner().invoke(app, ["sweep", str(study), "--recompute"])
     assert back.exit_code == 0 and line in back.output, back.output
+    # a truncated sweep.csv is refused (one line), never read as a run
+    text = (out / "sweep.csv").read_bytes()
+    (out / "sweep.csv").write_bytes(text[: len(text) - 40])
+    cut = CliRunner().invoke(app, ["sweep", str(study), "--recompute"])
+    assert cut.exit_code == 2 and "ends inside a row" in cut.output, cut.output
+    assert "Traceback" not in cut.output and len(cut.output.strip().splitlines()) == 1
+    # a plan point with no row is missing, and the regions say so: not "holds nowhere"
+    write_csv_atomic(out / "sweep.csv", [r for r in rows if r["sim.friction"] != "0.7"])
+    short = CliRunner().invoke(app, ["sweep", str(study), "--recompute"])
+    assert short.exit_code == 0, short.output
+    lacking = json.loads((out / "regions.json").read_text())
+    assert lacking["runs"] == 2 and lacking["missing"] == 1
+    assert lacking["slices"][0]["missing"] == 1
+    assert "1 of the grid's points have no row in sweep.csv" in lacking["slices"][0]["line"]
+    write_csv_atomic(out / "sweep.csv", [r for r in rows if r["sim.friction"] == "0.55"])
+    alone = CliRunner().invoke(app, ["sweep", str(study), "--recompute"])
+    assert "not judged: no point has a judged run" not in alone.output  # 0.55 is judged
+    write_csv_atomic(out / "sweep.csv", rows[:0] + [dict(rows[0], status="failed")])
+    none = CliRunner().invoke(app, ["sweep", str(study), "--recompute"])
+    assert none.exit_code == 0 and "not judged: no point has a judged run" in none.output
+    assert "holds nowhere" not in none.output, none.output
+    write_csv_atomic(out / "sweep.csv", rows)
+    assert CliRunner().invoke(app, ["sweep", str(study), "--recompute"]).exit_code == 0
 
     report = CliRunner().invoke(app, ["report", "results"])
     assert report.exit_code == 0, report.output

@@ -213,12 +213,18 @@ def slice_region(sweep: SweepConfig, rows: Sequence[dict[str, Any]], name: str) 
     x_axis, y_axis = axes[spec.x], axes.get(spec.y) if spec.y else None
     found = samples(sweep, rows, name)
     holding = sum(s.state == HOLDS for s in found)
-    missing = sum(s.state == MISSING for s in found)
+    planned = math.prod(len(a.values) for a in axes.values())  # the first pass's grid
+    absent = max(0, planned - sum(not s.refined for s in found))  # points without a row
+    missing = sum(s.state == MISSING for s in found) + absent
     fixed = [a for a in axes.values() if a.name not in (spec.x, spec.y)]
-    extent = _extent(x_axis, y_axis, fixed, len(found), any(s.refined for s in found), missing)
+    extent = _extent(x_axis, y_axis, fixed, len(found), any(s.refined for s in found),
+                     missing - absent, absent)
+    if holding == 0 and len(found) + absent == missing:  # nothing judged: no claim about it
+        return SliceRegion(name, f"not judged: no point has a judged run ({extent})",
+                           len(found), 0, missing)
     if holding == 0:
         return SliceRegion(name, f"holds nowhere in the map ({extent})", len(found), 0, missing)
-    if holding == len(found):
+    if holding == len(found) and not absent:
         return SliceRegion(name, f"holds everywhere in the map ({extent})", len(found),
                            holding, missing)
     parts: list[tuple[str, list]] = []  # (x text, y values), consecutive y with one text merged
@@ -270,7 +276,7 @@ def _span(axis: Axis, lo: Any, hi: Any) -> str:
 
 
 def _extent(x: Axis, y: Optional[Axis], fixed: list[Axis], n: int, refined: bool,
-            missing: int) -> str:
+            missing: int, absent: int = 0) -> str:
     def one(axis: Axis) -> str:
         if not axis.numeric:
             return f"{axis.label} " + " / ".join(axis.text(v) for v in axis.values)
@@ -286,6 +292,8 @@ def _extent(x: Axis, y: Optional[Axis], fixed: list[Axis], n: int, refined: bool
         text += f", {x.label} refined to half a step at the boundaries"
     if missing:
         text += f", {missing} did not complete"
+    if absent:
+        text += f", {absent} of the grid's points have no row in sweep.csv"
     return text
 
 

@@ -52,7 +52,7 @@ def recompute_map(plan: SweepPlan) -> Recomputed:
     csv_path = out / SWEEP_CSV
     if not csv_path.is_file():
         raise ExperimentError(f"{csv_path}: missing: run the map first (pidexp sweep {plan.source})")
-    rows = read_csv_rows(csv_path)
+    rows = _checked_rows(csv_path)
     columns = set(rows[0]) if rows else set()
     absent = sorted({e.metric for e in cfg.expect} - columns)
     if absent:
@@ -86,7 +86,7 @@ def recompute_map(plan: SweepPlan) -> Recomputed:
     found_regions = [regions.slice_region(cfg.sweep, rows, n) for n in cfg.sweep.slices]
     have = {(p.slice, p.coords) for p in found}
     missing = [p for p in regions.refinement(cfg.sweep, rows) if (p.slice, p.coords) not in have]
-    path = _write_regions(out / REGIONS_JSON, plan, plot, found_regions, missing)
+    path = _write_regions(out / REGIONS_JSON, plan, plot, found_regions, missing, rows)
     return Recomputed(rows, csv_path, plot, found_regions, path, attach_to_figure(plan),
                       changed, missing)
 
@@ -134,13 +134,29 @@ def _metrics(row: dict[str, str]) -> dict[str, Any]:
     return metrics
 
 
-def _write_regions(path: Path, plan: SweepPlan, plot: Path, found: list, missing: list) -> Path:
+def _checked_rows(csv_path: Path) -> list[dict[str, str]]:
+    """sweep.csv's rows; ExperimentError (one line) for a file that ends inside a row or a
+    row with another number of cells than the header (a truncated or edited file)."""
+    if not csv_path.read_bytes().endswith(b"\n"):
+        raise ExperimentError(f"{csv_path}: ends inside a row (truncated?): rerun the map or "
+                              "restore the file")
+    rows = read_csv_rows(csv_path)
+    for line, row in enumerate(rows, 2):
+        if None in row or None in row.values() or not row.get("point"):
+            raise ExperimentError(f"{csv_path}: row {line} is malformed (not one cell per "
+                                  "column, or no point): rerun the map or restore the file")
+    return rows
+
+
+def _write_regions(path: Path, plan: SweepPlan, plot: Path, found: list, missing: list,
+                   rows: list[dict[str, Any]]) -> Path:
     """regions.json with the new regions; the runs' provenance kept from the previous file."""
     try:
         previous = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, ValueError):
         previous = {}
     sweep = plan.cfg.sweep
+    have = {(row["point"], row["variant"]) for row in rows}
     payload = {
         "map": plan.cfg.name,
         "figure": sweep.figure,
@@ -151,7 +167,8 @@ def _write_regions(path: Path, plan: SweepPlan, plot: Path, found: list, missing
                       "no run simulated",
         "rule": f"a value within {ROUND_OFF_REL:g} (relative) of its threshold is at "
                 "the threshold",
-        "runs": previous.get("runs", len(plan.runs)),
+        "runs": len(rows),  # the runs sweep.csv holds, and the map's runs it has no row of
+        "missing": sum((r.point, r.variant) not in have for r in plan.runs if r.same_as is None),
         "ran_now": 0,
         "wall_s": previous.get("wall_s"),
         "plot": plot.name,
