@@ -289,6 +289,17 @@ def test_a_small_map_end_to_end(tmp_path: Path, monkeypatch: pytest.MonkeyPatch)
     assert "holds nowhere" not in none.output, none.output
     write_csv_atomic(out / "sweep.csv", rows)
     assert CliRunner().invoke(app, ["sweep", str(study), "--recompute"]).exit_code == 0
+    # a known failure that holds: the row says which claim passed unexpectedly
+    study.write_text(TINY_MAP + 'expect:\n  - {metric: cone_max_measured, op: "<", value: 0.6}\n'
+                     '  - {metric: fall, op: "==", value: 0, known_failure: "a stale note"}\n')
+    stale = CliRunner().invoke(app, ["sweep", str(study), "--recompute"])
+    assert stale.exit_code == 0, stale.output
+    judged = read_csv_rows(out / "sweep.csv")
+    assert [(r["sim.friction"], r["verdict"], r["claims_failed"], r["claims_unexpected_pass"])
+            for r in judged] == [("0.4", "failed", "1", "2"), ("0.7", "failed", "", "2"),
+                                 ("0.55", "failed", "1", "2")]
+    study.write_text(TINY_MAP)
+    assert CliRunner().invoke(app, ["sweep", str(study), "--recompute"]).exit_code == 0
 
     report = CliRunner().invoke(app, ["report", "results"])
     assert report.exit_code == 0, report.output

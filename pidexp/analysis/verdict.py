@@ -151,13 +151,15 @@ class Verdict:
 
     def claim_columns(self) -> dict[str, Any]:
         """How a study's row records the claims: their number, and which (1-based, in the
-        config's order) are false here (``fails`` or ``not_reproduced``) or could not be
-        judged (``missing``, or ``not_judged``: beyond the horizon)."""
+        config's order) are false here (``fails`` or ``not_reproduced``), could not be
+        judged (``missing``, or ``not_judged``: beyond the horizon) or are known failures
+        that hold (``unexpected_pass``: the claim holds, the verdict is ``failed``)."""
         def which(*outcomes: str) -> str:
             return " ".join(str(i) for i, item in enumerate(self.items, 1) if item.outcome in outcomes)
 
         return {"claims": len(self.items), "claims_failed": which("fails", "not_reproduced"),
-                "claims_missing": which("missing", NOT_JUDGED)}
+                "claims_missing": which("missing", NOT_JUDGED),
+                "claims_unexpected_pass": which("unexpected_pass")}
 
     def summary_lines(self) -> list[str]:
         return [item.line() for item in self.items] + [f"{self.experiment}: {self.label}"]

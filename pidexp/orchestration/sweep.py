@@ -374,6 +374,7 @@ def _rows(plan: SweepPlan, metrics: dict[int, dict], verdicts: Any,
             result = verdicts.evaluate(point_cfg, by_variant)
             verdicts.write_verdict(plan.out_dir / name / "verdict.json", result)
             judged[name] = result.label, result.claim_columns()
-    pending = ("", {"claims": None, "claims_failed": None, "claims_missing": None})
+    pending = ("", {"claims": None, "claims_failed": None, "claims_missing": None,
+                    "claims_unexpected_pass": None})
     return [_row(plan, run, metrics.get(i, {"status": "pending"}), *judged.get(run.point, pending))
             for i, run in enumerate(plan.runs) if run.same_as is None]
