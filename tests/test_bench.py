@@ -90,7 +90,7 @@ def test_bench_json_keys(monkeypatch):
         assert run["solvers"]["piqp"]["accepted"] == 1.0
     assert qp["fastest_accepted"] in qp["runs"]["walk"]["solvers"]
     assert set(data["data_path"]) == {"standing", "raised_foot", "walking"}
-    for case in data["data_path"].values():  # issue 15's numbers, measured in one run
+    for case in data["data_path"].values():  # the data path's numbers, measured in one run
         for key in ("loop_us", "logging_us", "physics_us", "physics_controller_alone_us",
                     "bare_mj_step_us", "loop_over_alone", "physics_over_bare",
                     "loop_realtime_factor", "alone_realtime_factor", "mcap_mb_per_s"):

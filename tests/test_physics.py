@@ -207,7 +207,7 @@ def test_three_foot_stance_torso_and_stance_feet_hold(three_feet):
 
 
 def test_printed_nullspace_loses_the_robot_when_a_foot_lifts(three_feet):
-    """READING-NOTES: with the printed kinematic N_1 = I - J_1^+ J_1 the torso task
+    """docs/DERIVATIONS.md §3: with the printed kinematic N_1 = I - J_1^+ J_1 the torso task
     leaks into the swing foot and the robot is lost once the foot lifts; the
     consistent N_1 (the fixture above) holds it."""
     data = {"stance": SWING, "controller": {"nullspace": "printed"}}

@@ -1,7 +1,7 @@
 """The simulated world: ANYmal on a terrain in headless MuJoCo.
 
 Elliptic friction cones with noslip iterations (MuJoCo's pyramidal cone is an L1
-cone and let standing feet creep; READING-NOTES), torques held over the physics
+cone and let standing feet creep; docs/DERIVATIONS.md §10), torques held over the physics
 steps of one control tick, pushes applied as body wrenches at a point.
 """
 
