@@ -249,7 +249,7 @@ expect:
   op: <
   value: 0.003
   other: null
-  known_failure: 'same cause: the feet slide 1.2 m before the fall'
+  known_failure: 'same cause: the feet slide 0.92 m before the fall'
   description: '50 N pushes: no stance foot slides more than 3 mm'
   after: null
 variants:
