@@ -359,7 +359,7 @@ def run_bench(
             }
             for name, data in LOOPS.items()
         }
-        result["data_path"] = bench_data_path(loop_duration)  # the data path's numbers: loop, logging, physics alone, bare mj_step
+        result["data_path"] = bench_data_path(loop_duration)  # loop, logging, alone, mj_step
         run = result["loop"]["standing_2s"]["fast"]  # the loops' fast runs, not run again
         result["runs_per_minute"] = {
             "experiment": f"standing {run['simulated_s']:g} s, fast path, one worker",

@@ -350,7 +350,8 @@ def bench(
     ticks: int = typer.Option(500, "--ticks", min=1, help="Timed control ticks per stance."),
     loops: bool = typer.Option(True, "--loops/--no-loops", help="Also time full logged runs."),
     loop_duration: Optional[float] = typer.Option(
-        None, "--loop-duration", min=0.01, help="Simulated time of the timed runs [s]."
+        None, "--loop-duration", min=0.01,
+        help="Simulated time of the timed runs [s]  [default: 2 standing, 3 walking].",
     ),
     placo_python: Optional[str] = typer.Option(
         None, "--placo-python", envvar="PIDEXP_PLACO_PYTHON",
@@ -374,6 +375,9 @@ def bench(
     from pidexp.bench import run_bench
     from pidexp.bench_format import format_bench
 
+    if placo_python and not os.access(placo_python, os.X_OK):
+        _fail(ConfigError(f"--placo-python {placo_python!r}: not an executable Python "
+                          "(benchmarks/README.md: the placo venv)"))
     result = run_bench(ticks=ticks, loops=loops, loop_duration=loop_duration,
                        placo_python=placo_python or None, scaling=scaling,
                        sweep_runs=sweep_runs, sweep_duration=sweep_duration, qp=qp)

@@ -273,6 +273,8 @@ def test_a_sweep_says_its_size_before_it_starts(here):
     (["run", "x.yaml", "--workers", "two"], ["'--workers'", "integer"]),
     (["sweep", "x.yaml", "--max-runs", "0"], ["'--max-runs'"]),
     (["sweep", "x.yaml", "--backend", "ray"], ["--backend 'ray': must be one of local, dask"]),
+    (["bench", "--placo-python", "/nonexistent/python", "--ticks", "1"],
+     ["--placo-python '/nonexistent/python': not an executable Python"]),
 ])
 def test_option_errors_are_one_line(args, fragments):
     result = invoke(*args)
