@@ -248,14 +248,21 @@ def sweep(
     with _errors():
         if backend not in BACKENDS:  # before the plan is printed: bad input is one line
             raise ExperimentError(f"--backend {backend!r}: must be one of {', '.join(BACKENDS)}")
+        changed = bool(grid or overrides or variant or short or duration is not None
+                       or retry_failed)
+        if recompute and changed:  # before the plan: a --grid is not planned to be refused
+            raise ConfigError("--recompute judges the map's sweep.csv as it ran: give no "
+                              "--grid, --set, --variant, --duration, --quick or --retry-failed")
         plan = plan_sweep(config, grid, _out_folder(out), variant, short, overrides, duration,
                           max_runs or MAX_RUNS)
         if recompute:
             from pidexp.orchestration.map_recompute import recompute_lines  # lazy: start-up
 
-            typer.echo("\n".join(recompute_lines(plan, grid or overrides or variant or short
-                                                  or duration is not None)))
+            typer.echo("\n".join(recompute_lines(plan, changed)))
             raise typer.Exit(0)
+        if not (grid or plan.cfg.sweep.grid or plan.cfg.sweep.slices):
+            raise ConfigError(f"{config}: no sweep grid (sweep.grid, sweep.slices or --grid): "
+                              f"nothing to sweep; a figure runs with pidexp run {config}")
         typer.echo(describe_plan(plan))
         if plan.cfg.sweep.slices:
             mapped = run_map(plan, workers, backend, scheduler, retry_failed, _run_bar)

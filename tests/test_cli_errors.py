@@ -247,3 +247,27 @@ def test_check_without_metrics_is_bad_input(cli, experiment, tmp_path, fakes):
     exp_dir = tmp_path / "results" / "push"
     (exp_dir / "with_fx" / "metrics.json").unlink()
     assert_bad_input(cli("check", exp_dir), "metrics.json", "did not finish")
+
+
+MAP_STUDY = """\
+expect: [{metric: fall, op: "==", value: 0}]
+sweep:
+  slices:
+    f: {grid: {sim.friction: [0.4, 0.7]}, x: sim.friction}
+"""
+
+
+@pytest.mark.parametrize("args, fragments", [
+    (["run", "map.yaml"], ["map.yaml: a claim map: use pidexp sweep map.yaml"]),
+    (["sweep", "push.yaml"], ["push.yaml: no sweep grid", "pidexp run push.yaml"]),
+    (["sweep", "map.yaml", "--recompute", "--grid", "sim.dt=0.001"], ["--recompute judges"]),
+    (["sweep", "map.yaml", "--recompute", "--retry-failed"], ["--recompute judges"]),
+    (["sweep", "map.yaml", "--recompute", "--set", "sim.dt=0.001"], ["--recompute judges"]),
+])
+def test_a_map_is_swept_and_a_figure_is_run(cli, experiment, tmp_path, args, fragments):
+    """A claim map is refused by `run`, a config without a grid by `sweep`, and every
+    change of the plan by `sweep --recompute`: one line, exit 2, nothing written."""
+    (tmp_path / "map.yaml").write_text(MAP_STUDY)
+    before = folders(tmp_path)
+    assert_bad_input(cli(*args), *fragments)
+    assert folders(tmp_path) == before

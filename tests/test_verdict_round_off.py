@@ -84,3 +84,21 @@ def test_the_item_says_it_was_at_the_threshold(tmp_path):
     assert written["items"][0]["at_threshold"] is True
     assert json.loads(write_verdict(tmp_path / "v.json", judged(0.9, "<")).read_text())[
         "items"][0]["at_threshold"] is False
+
+
+def test_an_exact_value_at_its_threshold_reads_as_a_plain_comparison():
+    """`touchdowns.early = 1 >= 1.0`: an exact value at its threshold is no round-off."""
+    exact = judged(1, ">=", 1.0).items[0]
+    assert exact.outcome == "holds"
+    assert "round-off" not in exact.line() and exact.line().endswith(">= 1.0")
+    near = judged(ONE_ULP_DOWN, ">=", 1.0).items[0]
+    assert f"(at the threshold within round-off: {ONE_ULP_DOWN!r})" in near.line()
+
+
+def test_a_variant_title_counts_what_held_and_what_was_not_judged():
+    cfg = SimpleNamespace(name="fig", expect=[
+        claim("<", 2.0), claim("<", 2.0), SimpleNamespace(**{**vars(claim("<", 2.0)), "after": 5.0}),
+    ], duration=3.0)
+    verdict = evaluate(cfg, {"a": {"status": "complete", "cone_max_measured": 1.0}})
+    assert [i.outcome for i in verdict.items] == ["holds", "holds", "not_judged"]
+    assert verdict.variant_outcome("a") == "2 held, 1 not judged (run too short)"

@@ -75,7 +75,7 @@ class ExpectationResult:
             text = f"{head} {self.op} {self._target_text()} — not judged: {self.reason}"
         else:
             text = f"{head} = {_fmt(self.measured)} {self.op} {self._target_text()}"
-            if self.at_threshold:
+            if self.at_threshold and self.measured != self.target:  # an exact value: no note
                 text += f" (at the threshold within round-off: {self.measured!r})"
         if self.description:
             text += f"  ({self.description})"
@@ -141,9 +141,14 @@ class Verdict:
     def variant_outcome(self, variant: str) -> str | None:
         """Short outcome of one variant's expectations (for figure titles); None without any."""
         items = [item for item in self.items if item.variant == variant]
-        for outcome in ("missing", "fails", "unexpected_pass", NOT_JUDGED):
+        for outcome in ("missing", "fails", "unexpected_pass"):
             if any(item.outcome == outcome for item in items):
                 return outcome.replace("_", " ")
+        unjudged = sum(item.outcome == NOT_JUDGED for item in items)
+        if unjudged:
+            held = len(items) - unjudged
+            return (f"{held} held, {unjudged} not judged (run too short)" if held else
+                    "not judged (run too short)")
         known = [item.known_failure for item in items if item.outcome == "not_reproduced"]
         if known:
             return f"not reproduced: {known[0]}"

@@ -119,6 +119,8 @@ def plan_experiments(
     plans = []
     for path in config_paths:
         full = cfg = load_config(path, overrides, check_kinds=True)
+        if cfg.sweep.slices:
+            raise ExperimentError(f"{path}: a claim map: use pidexp sweep {path}")
         only = None
         if variant is not None:
             restrict_variants(cfg, [variant])  # an unknown name: the error lists the names

@@ -98,8 +98,8 @@ def recompute_lines(plan: SweepPlan, changed_plan: Any) -> list[str]:
     if not plan.cfg.sweep.slices:
         raise ConfigError(f"--recompute: {plan.source} is not a claim map (no sweep.slices)")
     if changed_plan:
-        raise ConfigError("--recompute judges the map's sweep.csv as it ran: give no --grid, "
-                          "--set, --variant, --duration or --quick")
+        raise ConfigError("--recompute judges the map's sweep.csv as it ran: give no "
+                          "--grid, --set, --variant, --duration, --quick or --retry-failed")
     done = recompute_map(plan)
     lines = [f"{plan.cfg.name}: {len(done.rows)} runs judged again from {done.csv} (none "
              f"run), {len(done.changed)} points changed their failing claims; plot {done.plot}"]
