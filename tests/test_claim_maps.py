@@ -122,6 +122,13 @@ def test_region_lines_state_intervals_per_value_of_y() -> None:
             for y in (10.0, 15.0, 20.0)]
     assert regions.slice_region(sweep, same, "plane").line.startswith(
         "holds for floor friction 0.3–0.4 at slope 10–20° (")
+    first_nowhere = [row(plane(x, y), "1" if y == 10.0 or x > 0.35 else "")
+                     for x in (0.3, 0.4, 0.5) for y in (10.0, 15.0, 20.0)]
+    assert regions.slice_region(sweep, first_nowhere, "plane").line.startswith(
+        "holds nowhere at slope 10°; for floor friction 0.3 at slope 15–20° (")
+    pushes = [a.label for a in regions.slice_axes(sweep.slices["pushes"].grid, {
+        "disturbances.0.force@magnitude": regions.AxisLabel(label="push", unit=" N")})]
+    assert pushes[:2] == ["push", "push direction"]  # never the raw key
 
 
 def test_guard_points_straddle_a_boundary() -> None:

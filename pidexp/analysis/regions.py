@@ -108,7 +108,9 @@ def slice_axes(grid: dict[str, Any], labels: dict[str, AxisLabel]) -> list[Axis]
         for part, vals in parts:
             name = f"{key}@{part}" if part in ("magnitude", "direction") else key
             step = vals.step if isinstance(vals, RangeGrid) else None
-            default = {"direction": AxisLabel(label=f"{key} direction", unit="°")}.get(
+            magnitude = labels.get(f"{key}@magnitude")  # "push direction", not the raw key
+            default = {"direction": AxisLabel(
+                label=f"{magnitude.label if magnitude else key} direction", unit="°")}.get(
                 part, AxisLabel(label=name))
             label = labels.get(name, default)
             out.append(Axis(name, key, part, tuple(axis_values(vals)), step, label.label,
@@ -234,11 +236,13 @@ def slice_region(sweep: SweepConfig, rows: Sequence[dict[str, Any]], name: str) 
             parts[-1][1].append(y)
         else:
             parts.append((text, [y]))
-    pieces = []
+    pieces, named = [], False  # the x axis named once, before its first holding values
     for text, ys in parts:
         where = f" at {y_axis.label} {_values_text(y_axis, ys)}" if y_axis is not None else ""
+        if text != "nowhere" and not named:
+            text, named = f"for {x_axis.label} {text}", True
         pieces.append(f"{text}{where}")
-    line = f"holds for {x_axis.label} " + "; ".join(pieces) + f" ({extent})"
+    line = "holds " + "; ".join(pieces) + f" ({extent})"
     return SliceRegion(name, line, len(found), holding, missing)
 
 
