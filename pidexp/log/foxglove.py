@@ -18,6 +18,7 @@ Channels written by `FoxgloveScene` (alongside pidexp's own, `pidexp.log.mcapfil
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 from typing import NamedTuple
 
 import foxglove
@@ -68,32 +69,43 @@ def stamp(t: float) -> Timestamp:
     return Timestamp(sec=ns // 1_000_000_000, nsec=ns % 1_000_000_000)
 
 
-def color(rgba) -> Color:
+@lru_cache(maxsize=64)
+def color(rgba: tuple) -> Color:
+    """Foxglove's Color of an RGBA tuple (the scene's constant colours: each built once;
+    the SDK's messages are immutable, so one object serves every message)."""
     r, g, b, a = (float(c) for c in rgba)
     return Color(r=r, g=g, b=b, a=a)
 
 
+def _floats(p) -> list:
+    """The components of a vector (a numpy array or a sequence) as Python floats."""
+    return p.tolist() if isinstance(p, np.ndarray) else [float(c) for c in p]
+
+
 def vec(p) -> Vector3:
-    x, y, z = (float(c) for c in p)
-    return Vector3(x=x, y=y, z=z)
+    x, y, z = _floats(p)
+    return Vector3(x=float(x), y=float(y), z=float(z))
 
 
 def quat_wxyz(q) -> Quaternion:
     """MuJoCo's (w, x, y, z) quaternion -> Foxglove's."""
-    w, x, y, z = (float(c) for c in q)
-    return Quaternion(x=x, y=y, z=z, w=w)
+    w, x, y, z = _floats(q)
+    return Quaternion(x=float(x), y=float(y), z=float(z), w=float(w))
+
+
+_IDENTITY = quat_wxyz((1.0, 0.0, 0.0, 0.0))
 
 
 def pose(position, q_wxyz=None) -> Pose:
     return Pose(position=vec(position),
-                orientation=quat_wxyz((1.0, 0.0, 0.0, 0.0) if q_wxyz is None else q_wxyz))
+                orientation=_IDENTITY if q_wxyz is None else quat_wxyz(q_wxyz))
 
 
 def rotation_between(a, b) -> tuple[float, float, float, float]:
     """Unit quaternion (w, x, y, z) rotating unit vector `a` onto the direction of `b`
     (plain floats: a few of these per scene message)."""
-    ax, ay, az = (float(c) for c in a)
-    bx, by, bz = (float(c) for c in b)
+    ax, ay, az = _floats(a)
+    bx, by, bz = _floats(b)
     n = math.sqrt(bx * bx + by * by + bz * bz)
     bx, by, bz = bx / n, by / n, bz / n
     c = ax * bx + ay * by + az * bz
@@ -108,7 +120,7 @@ def rotation_between(a, b) -> tuple[float, float, float, float]:
 
 def arrow(tail, vector, rgba, diameter: float = 0.02) -> ArrowPrimitive | None:
     """An arrow from `tail` along `vector` [m]; None when it is too short to draw."""
-    vx, vy, vz = (float(c) for c in vector)
+    vx, vy, vz = _floats(vector)
     length = math.sqrt(vx * vx + vy * vy + vz * vz)
     if length < 1e-4:
         return None
@@ -127,10 +139,11 @@ def cone(apex, normal, mu: float, usage: float) -> CylinderPrimitive:
     coloured by its usage (`pidexp.log.overlays.usage_color`), translucent."""
     normal = np.asarray(normal, dtype=float)
     width = 2 * mu * CONE_HEIGHT
+    r, g, b = usage_color(usage)  # (a colour per usage: not `color`'s cache)
     return CylinderPrimitive(pose=pose(apex + 0.5 * CONE_HEIGHT * normal,
                                        rotation_between(_Z, normal)),
                              size=vec((width, width, CONE_HEIGHT)), bottom_scale=0.0,
-                             top_scale=1.0, color=color((*usage_color(usage), 0.35)))
+                             top_scale=1.0, color=Color(r=r, g=g, b=b, a=0.35))
 
 
 def entity(t: float, frame_id: str, eid: str, frame_locked: bool = False,
@@ -234,6 +247,9 @@ class FoxgloveScene:
                           for p in sim.pushes}
         self.joint_names = list(sim.robot.joint_names)
         self.tree = KinematicTree(model)
+        # the links' translations in their parents' frames never change: built once (the
+        # SDK's messages are immutable, so one object serves every /tf message)
+        self._link_translations = [vec(p) for p in self.tree.pos]
         self.next_tf = self.next_forces = self.next_robot = 0.0
         self._static: list | None = None  # the static scene's entities (`static_scene`)
         self.tf = FrameTransformsChannel(TOPIC_TF, context=context)
@@ -281,12 +297,14 @@ class FoxgloveScene:
     def transforms(self, t: float, positions: np.ndarray, quats: np.ndarray) -> FrameTransforms:
         """The kinematic tree from each body's pose in its parent's frame (`KinematicTree`)."""
         ts = stamp(t)
+        x, y, z = positions[0].tolist()  # the base's; each link's is its constant body_pos
+        translations = [Vector3(x=x, y=y, z=z), *self._link_translations]
         transforms = []
-        for (parent, child), (x, y, z), (w, qx, qy, qz) in zip(
-                self.frame_pairs, positions.tolist(), quats.tolist()):
+        for (parent, child), translation, (w, qx, qy, qz) in zip(
+                self.frame_pairs, translations, quats.tolist()):
             transforms.append(FrameTransform(
                 timestamp=ts, parent_frame_id=parent, child_frame_id=child,
-                translation=Vector3(x=x, y=y, z=z), rotation=Quaternion(x=qx, y=qy, z=qz, w=w)))
+                translation=translation, rotation=Quaternion(x=qx, y=qy, z=qz, w=w)))
         return FrameTransforms(transforms=transforms)
 
     def joint_states(self, t: float, q: np.ndarray, v: np.ndarray,

@@ -31,6 +31,8 @@ class StateMap:
     """(19,) qpos index of each entry of q: position, quaternion x y z w, joints."""
     v_from_qvel: np.ndarray = field(init=False, repr=False, compare=False)
     """(15,) qvel index of each entry of v[3:]: base angular rate, joint rates."""
+    _rotation: np.ndarray = field(init=False, repr=False, compare=False)
+    """(9,) `to_pin`'s buffer for the base rotation (MuJoCo writes it in place)."""
 
     def __post_init__(self) -> None:
         fq, fv = self.free_qpos, self.free_dof
@@ -40,6 +42,7 @@ class StateMap:
         for name, index in (("q_from_qpos", q_from), ("v_from_qvel", v_from)):
             index.setflags(write=False)
             object.__setattr__(self, name, index)  # derived once; the dataclass is frozen
+        object.__setattr__(self, "_rotation", np.empty(9))
 
     @classmethod
     def build(cls, model: pin.Model, mj_model: mujoco.MjModel) -> StateMap:
@@ -61,11 +64,11 @@ class StateMap:
 
     def to_pin(self, qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """MuJoCo (qpos, qvel) -> pinocchio (q, v)."""
-        fv = self.free_dof
+        fv, fq, R = self.free_dof, self.free_qpos, self._rotation
         q = qpos[self.q_from_qpos]  # position, quaternion as x y z w, joints
-        R = quat_wxyz_to_matrix(qpos[self.free_qpos + 3 : self.free_qpos + 7])
+        mujoco.mju_quat2Mat(R, qpos[fq + 3 : fq + 7])  # `quat_wxyz_to_matrix`, in place
         v = np.empty(18)
-        v[:3] = R.T @ qvel[fv : fv + 3]
+        v[:3] = R.reshape(3, 3).T @ qvel[fv : fv + 3]
         v[3:] = qvel[self.v_from_qvel]  # base angular rate, joint rates
         return q, v
 

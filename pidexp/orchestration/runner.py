@@ -144,6 +144,7 @@ class Simulation:
         self.ticks = int(round(cfg.duration / cfg.control.dt))
         # the fall check's reference roll and pitch
         self._q0_tilt = roll_pitch_of_quat_xyzw(*self.scenario.q0[3:7].tolist())
+        self._ground_top = self.terrain.top()  # the fall check's bound on the ground height
         self.timing = LoopTiming()
         self.world.reset(*self.scenario.initial_state())
 
@@ -195,7 +196,11 @@ class Simulation:
         roll, pitch = roll_pitch_of_quat_xyzw(*quat)
         roll0, pitch0 = self._q0_tilt
         tilt = math.degrees(max(abs(roll - roll0), abs(pitch - pitch0)))
-        return z - self.terrain.height(x, y) < FALL_HEIGHT or tilt > FALL_TILT_DEG
+        if tilt > FALL_TILT_DEG:
+            return True
+        if z - self._ground_top >= FALL_HEIGHT:  # high above the highest ground: z - h is too
+            return False
+        return z - self.terrain.height(x, y) < FALL_HEIGHT
 
 
 def check_runnable(cfg: ExperimentConfig) -> None:

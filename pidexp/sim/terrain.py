@@ -60,9 +60,17 @@ class Terrain:
         """Ground height [m] under (x, y)."""
         if self.kind == "slope":
             return x * math.tan(self.slope_rad)
+        if not self.blocks:  # flat ground (the block table's test costs ~15 µs a call)
+            return 0.0
         cx, cy, hx, hy, h = self._table.T
         inside = np.flatnonzero((np.abs(x - cx) <= hx) & (np.abs(y - cy) <= hy))
         return float(h[inside[0]]) if inside.size else 0.0  # the first block that holds it
+
+    def top(self) -> float:
+        """[m] no point of the ground is higher (inf on a slope, which has no top)."""
+        if self.kind == "slope":
+            return math.inf
+        return max([0.0, *(b.height for b in self.blocks)])
 
     def heights(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Ground heights [m] under the points (x, y) (arrays; NaN where x or y is not
