@@ -105,8 +105,12 @@ class KinematicTree:
 class FoxgloveScene:
     """The /tf, /joint_states and /scene/* messages of a `Simulation`'s ticks."""
 
-    def __init__(self, sim, context: foxglove.Context, rates: SceneRates = SceneRates()):
+    def __init__(self, sim, context: foxglove.Context, rates: SceneRates = SceneRates(),
+                 contacts=None):
         self.sim = sim
+        # () -> MuJoCo's foot contacts after the tick's steps (`FootContacts`): the run
+        # log's gathered copy of them (`RunFiles`), else the world's own
+        self.contacts = contacts if contacts is not None else sim.world.foot_contacts
         self.rates = rates
         self.model = model = sim.world.model
         self.data = mujoco.MjData(model)
@@ -162,7 +166,7 @@ class FoxgloveScene:
         if due >= self.next_forces:
             self.data.qpos[:] = self.sim.qpos_at_tick
             mujoco.mj_kinematics(self.model, self.data)  # positions only: qvel is not read
-            contacts = self.sim.world.foot_contacts()
+            contacts = self.contacts()
             self.forces_channel.log(self.forces(t, ref, contacts), log_time=ns)
             self.next_forces += self.rates.forces_period
         if due >= self.next_robot:

@@ -21,6 +21,7 @@ from pidexp.log.mcapfile import (
     tick_layout, time_ns,
 )
 from pidexp.log.runlog import RunLog, run_groups
+from pidexp.sim.world import FootContacts
 
 
 def scenario_kinds(row: dict | None) -> tuple[list[str], list[str]]:
@@ -57,7 +58,8 @@ class RunFiles:
                     "scenario": cfg.scenario, "duration_s": repr(cfg.duration),
                     "control_dt_s": repr(cfg.control.dt), "sim_dt_s": repr(cfg.sim.dt)}
         self.mcap = RunMcap(self.run_dir / MCAP_NAME, viewer_urdf(), metadata)
-        self.scene = FoxgloveScene(self.sim, self.mcap.context, self.rates)
+        self.scene = FoxgloveScene(self.sim, self.mcap.context, self.rates,
+                                   contacts=self._tick_contacts)
         return self
 
     def __exit__(self, *exc) -> None:
@@ -89,6 +91,11 @@ class RunFiles:
         q, v = sim.state_at_tick
         self.log.record(t, q, v, ref, wrench, sim.pushes, values, scenario_row)
         self.scene.log_tick(t, ref)
+
+    def _tick_contacts(self) -> FootContacts:
+        """MuJoCo's foot contacts of the tick just recorded, from the log's copy (the
+        scene's; `record` gathers them first)."""
+        return FootContacts(*self.log.contacts.last(), self.sim.world.friction)
 
     def _write_block(self, rows, derived, texts, first) -> None:
         table = timeseries_table(self.log, rows, derived, texts, self.sim.joint_names,

@@ -164,6 +164,14 @@ class FootContactBlock:
             end = got
         self._bounds.append(end)
 
+    def last(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The tick gathered last: in contact (4,), forces (4, 3) [N], first contact
+        frames (4, 3, 3), as `take` gives that tick's (and `World.foot_contacts` gave it
+        then: the same contacts in the same order, the same products and sums)."""
+        a, b = self._bounds[-2], self._bounds[-1]
+        frames, local, legs, flipped = (buf[a:b] for buf in self._buffers)
+        return foot_sums(world_forces(frames, local), frames, legs, flipped)
+
     def take(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The gathered ticks' in contact (n, 4), forces (n, 4, 3) [N] and first contact
         frames (n, 4, 3, 3) (`foot_sums` of each), and a new block begun."""
