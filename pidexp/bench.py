@@ -16,7 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
-from pidexp.bench_placo import PLACO_HINT, PLACO_STANCES, _placo_summary, placo_case, run_placo
+from pidexp.bench_placo import (
+    PLACO_HINT, PLACO_STANCES, _placo_summary, check_placo_python, placo_case, run_placo,
+)
 from pidexp.bench_qp import QPData, bench_qp, qp_of
 from pidexp.config import load_config_dict
 from pidexp.control.controller import HierarchicalController
@@ -308,6 +310,8 @@ def run_bench(
     placo_python: the python of a venv with placo (None: skipped, with a note);
     qp: the contact-QP table (`pidexp.bench_qp`) of the controller's own QPs.
     """
+    if placo_python:
+        check_placo_python(placo_python)
     result: dict = {
         "machine": {
             "platform": platform.platform(),

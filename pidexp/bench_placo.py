@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from pidexp.control.dynamics import TermsComputer
+from pidexp.errors import ConfigError
 from pidexp.control.interface import References
 from pidexp.model.robot import FEET, _parse_foot_geometry, _urdf_text
 from pidexp.orchestration.runner import Simulation
@@ -25,6 +26,12 @@ PEER_SCRIPT = Path(__file__).resolve().parent.parent / "benchmarks" / "placo_pee
 PLACO_ENV = "PIDEXP_PLACO_PYTHON"
 PLACO_HINT = (f"placo peer skipped: give --placo-python PY or set {PLACO_ENV} "
               "(a venv with placo, see benchmarks/README.md)")
+
+
+def check_placo_python(python: str) -> None:
+    """Refuse a --placo-python that is not an executable file (before anything is timed)."""
+    if not os.access(python, os.X_OK) or not Path(python).is_file():
+        raise ConfigError(f"--placo-python {python!r}: not an executable Python")
 
 
 def placo_urdf_text() -> str:

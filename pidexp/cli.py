@@ -102,12 +102,12 @@ def _out_folder(out: Optional[str]) -> Optional[Path]:
 
 
 def _sim_bars():
-    from pidexp.progress import sim_bars  # lazy: rich only when something runs
+    from pidexp.progress import sim_bars  # lazy (both bars): rich only when something runs
     return sim_bars()
 
 
 def _run_bar(label: str):
-    from pidexp.progress import run_bar  # lazy: rich only when something runs
+    from pidexp.progress import run_bar
     return run_bar(label)
 
 
@@ -350,8 +350,7 @@ def bench(
     ticks: int = typer.Option(500, "--ticks", min=1, help="Timed control ticks per stance."),
     loops: bool = typer.Option(True, "--loops/--no-loops", help="Also time full logged runs."),
     loop_duration: Optional[float] = typer.Option(
-        None, "--loop-duration", min=0.01,
-        help="Simulated time of the timed runs [s]  [default: 2 standing, 3 walking].",
+        None, "--loop-duration", min=0.01, help="Simulated time of the timed runs [s] (2, walks 3)."
     ),
     placo_python: Optional[str] = typer.Option(
         None, "--placo-python", envvar="PIDEXP_PLACO_PYTHON",
@@ -375,12 +374,10 @@ def bench(
     from pidexp.bench import run_bench
     from pidexp.bench_format import format_bench
 
-    if placo_python and not os.access(placo_python, os.X_OK):
-        _fail(ConfigError(f"--placo-python {placo_python!r}: not an executable Python "
-                          "(benchmarks/README.md: the placo venv)"))
-    result = run_bench(ticks=ticks, loops=loops, loop_duration=loop_duration,
-                       placo_python=placo_python or None, scaling=scaling,
-                       sweep_runs=sweep_runs, sweep_duration=sweep_duration, qp=qp)
+    with _errors():  # a --placo-python that is no Python: one line before anything is timed
+        result = run_bench(ticks=ticks, loops=loops, loop_duration=loop_duration,
+                           placo_python=placo_python or None, scaling=scaling,
+                           sweep_runs=sweep_runs, sweep_duration=sweep_duration, qp=qp)
     typer.echo(json.dumps(result) if as_json else format_bench(result))
 
 
