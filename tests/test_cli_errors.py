@@ -271,3 +271,20 @@ def test_a_map_is_swept_and_a_figure_is_run(cli, experiment, tmp_path, args, fra
     before = folders(tmp_path)
     assert_bad_input(cli(*args), *fragments)
     assert folders(tmp_path) == before
+
+
+def test_plot_of_a_results_folder_and_a_report_with_one_corrupt_metrics(cli, tmp_path):
+    """`pidexp plot results` names what is wrong (not an experiment folder); `pidexp
+    report` reports the other experiments and marks the one whose metrics.json is corrupt."""
+    for name in ("a", "b"):
+        (tmp_path / f"{name}.yaml").write_text(f"name: {name}\nduration: 0.05\n"
+                                               "expect: [{metric: fall, op: '==', value: 0}]\n")
+        assert cli("run", f"{name}.yaml").exit_code == 0
+    assert_bad_input(cli("plot", "results"), "results: not an experiment folder",
+                     "give one of them")
+    (tmp_path / "results" / "b" / "default" / "metrics.json").write_text("{not json")
+    report = cli("report", "results")
+    assert report.exit_code == 0, report.output
+    md = (tmp_path / "results" / "REPORT.md").read_text()
+    assert "## a — reproduced" in md
+    assert "Unreadable — default:" in md and "metrics.json" in md

@@ -58,6 +58,11 @@ def load_run_dir(run_dir: str | Path) -> tuple[ExperimentConfig, dict[str, Path]
         if missing:
             raise ExperimentError(f"{run_dir}: variant folders missing: {', '.join(missing)}")
         return cfg, {n: found[shared[n]] for n in shared}
+    nested = [n for n, d in found.items() if (d / "verdict.json").is_file()]
+    if nested:  # e.g. results/: it holds experiment folders, it is not one
+        raise ExperimentError(f"{run_dir}: not an experiment folder (it holds the experiments "
+                              f"{', '.join(nested[:3])}{', ...' if len(nested) > 3 else ''}: "
+                              "give one of them)")
     data = load_config(next(iter(found.values())) / "config.yaml").model_dump(mode="json")
     data["variant"] = None
     data["variants"] = {} if list(found) == ["default"] else {n: {} for n in found}

@@ -90,9 +90,17 @@ def _variant_metrics(exp_dir: Path) -> tuple[dict[str, dict], list[str]]:
         cfg, variant_dirs = load_run_dir(exp_dir)
         return checked_metrics(cfg, variant_dirs, exp_dir), []
     except PidexpError as exc:
-        found = {d.name: _read_json(d / "metrics.json") for d in sorted(exp_dir.iterdir())
+        found = {d.name: _readable(d / "metrics.json") for d in sorted(exp_dir.iterdir())
                  if (d / "metrics.json").is_file()}
         return found, [f"Results not checked against the experiment's config: {exc}"]
+
+
+def _readable(path: Path) -> dict[str, Any]:
+    """A metrics.json, or status ``unreadable`` with why (the report shows the others)."""
+    try:
+        return _read_json(path)
+    except ExperimentError as exc:
+        return {"status": "unreadable", "reason": str(exc)}
 
 
 def figure_section(results: Path, exp_dir: Path) -> Section:
@@ -129,6 +137,8 @@ def figure_section(results: Path, exp_dir: Path) -> Section:
     paragraphs += checks + [f"Stale — {reason}" for reason in stale.values()]
     paragraphs += [f"Interrupted — {v}: {m.get('reason')}; its metrics are of the part that ran."
                    for v, m in by_variant.items() if m.get("status") == "interrupted"]
+    paragraphs += [f"Unreadable — {v}: {m.get('reason')}"
+                   for v, m in by_variant.items() if m.get("status") == "unreadable"]
     if unfinished:
         paragraphs.append("Incomplete — no verdict.json: its last run did not finish; rerun it.")
     tables = [("The paper's claims", claims)]
