@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import functools
 import errno
 import os
 import sys
@@ -63,9 +64,7 @@ class _OneLineErrors(TyperGroup):
 app = typer.Typer(
     cls=_OneLineErrors,
     help="Reproduce Xin et al. (ICRA 2018) projected-inverse-dynamics experiments in MuJoCo.",
-    add_completion=False,
-    no_args_is_help=True,
-    pretty_exceptions_enable=False,
+    add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
     rich_markup_mode=None,  # help text as written: units in brackets ("[s]") stay visible
 )
 
@@ -248,21 +247,15 @@ def sweep(
     with _errors():
         if backend not in BACKENDS:  # before the plan is printed: bad input is one line
             raise ExperimentError(f"--backend {backend!r}: must be one of {', '.join(BACKENDS)}")
-        changed = bool(grid or overrides or variant or short or duration is not None
-                       or retry_failed)
-        if recompute and changed:  # before the plan: a --grid is not planned to be refused
-            raise ConfigError("--recompute judges the map's sweep.csv as it ran: give no "
-                              "--grid, --set, --variant, --duration, --quick or --retry-failed")
-        plan = plan_sweep(config, grid, _out_folder(out), variant, short, overrides, duration,
-                          max_runs or MAX_RUNS)
+        planned = functools.partial(plan_sweep, config, grid, _out_folder(out), variant, short,
+                                    overrides, duration, max_runs or MAX_RUNS)
         if recompute:
             from pidexp.orchestration.map_recompute import recompute_lines  # lazy: start-up
 
-            typer.echo("\n".join(recompute_lines(plan, changed)))
+            typer.echo("\n".join(recompute_lines(planned, bool(
+                grid or overrides or variant or short or duration is not None or retry_failed))))
             raise typer.Exit(0)
-        if not (grid or plan.cfg.sweep.grid or plan.cfg.sweep.slices):
-            raise ConfigError(f"{config}: no sweep grid (sweep.grid, sweep.slices or --grid): "
-                              f"nothing to sweep; a figure runs with pidexp run {config}")
+        plan = planned()
         typer.echo(describe_plan(plan))
         if plan.cfg.sweep.slices:
             mapped = run_map(plan, workers, backend, scheduler, retry_failed, _run_bar)
@@ -291,8 +284,7 @@ def report(
 def verdicts(
     write: bool = typer.Option(False, "--write", help="Store the verdicts as the reference."),
     check: bool = typer.Option(False, "--check", help="Fail when a verdict differs from it."),
-    configs: str = typer.Option("configs/*.yaml", "--configs", help="Glob of figure configs "
-                                "(another than the default: --write merges their entries)."),
+    configs: str = typer.Option("configs/*.yaml", "--configs", help="Glob of figure configs."),
     reference: Path = typer.Option(Path("results/verdicts.json"), "--reference"),
     out: Optional[Path] = typer.Option(
         None, "--out", help="Folder of the runs [results/quick, with --full results/full]."),
@@ -309,8 +301,7 @@ def verdicts(
         if write == check:
             raise ConfigError("give exactly one of --write and --check")
         if full and write:
-            raise ConfigError("--full checks against the committed results/<figure>/verdict.json "
-                              "(written by pidexp run) and maps' sweep.csv: use --check")
+            raise ConfigError("--full checks the committed verdict.json / sweep.csv: use --check")
         paths = regression.figure_configs(configs)
         if full:
             raise typer.Exit(_full_check(paths, maps, out or regression.FULL_OUT, workers))
@@ -319,8 +310,8 @@ def verdicts(
             entries = regression.quick_verdicts(paths, out, factory, typer.echo)
         every = configs == regression.FIGURE_GLOB
         if write:  # a subset of the configs: their entries merged into the reference
-            written = regression.write_reference(entries, reference, merge=not every)
-            typer.echo(f"wrote {written}" + ("" if every else f" ({len(entries)} merged)"))
+            typer.echo(f"wrote {regression.write_reference(entries, reference, not every)}"
+                       + ("" if every else f" ({len(entries)} merged)"))
             raise typer.Exit(0)
         problems, notes = regression.check(entries, reference, every)
     for line in notes:
@@ -346,8 +337,7 @@ def _full_check(paths: list[Path], maps: str, out: Path, workers: int) -> int:
     for line in problems:
         typer.echo(f"error: {line}", err=True)
     if problems:
-        typer.echo("if intended: run the figure (pidexp run) or the map (pidexp sweep) and "
-                   "commit its results", err=True)
+        typer.echo("if intended: rerun the figure or map, commit its results", err=True)
         return 1
     typer.echo(f"{count} figures at full length and the maps' guard points: as committed")
     return 0

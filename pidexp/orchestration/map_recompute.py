@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from collections.abc import Callable
 from typing import Any, NamedTuple, Optional
 
 from pidexp.analysis import regions
@@ -91,15 +92,17 @@ def recompute_map(plan: SweepPlan) -> Recomputed:
                       changed, missing)
 
 
-def recompute_lines(plan: SweepPlan, changed_plan: Any) -> list[str]:
+def recompute_lines(planned: Callable[[], SweepPlan], changed_plan: Any) -> list[str]:
     """`pidexp sweep MAP --recompute`: recompute (`recompute_map`) and what to print.
-    `changed_plan`: a --grid / --set / --variant / --duration / --quick was given (refused:
-    the map is judged as it ran). Raises ConfigError / ExperimentError (one line)."""
-    if not plan.cfg.sweep.slices:
-        raise ConfigError(f"--recompute: {plan.source} is not a claim map (no sweep.slices)")
+    `changed_plan`: a --grid / --set / --variant / --duration / --quick / --retry-failed was
+    given (refused before planning: the map is judged as it ran); `planned()`: the map's
+    plan. Raises ConfigError / ExperimentError (one line)."""
     if changed_plan:
         raise ConfigError("--recompute judges the map's sweep.csv as it ran: give no "
                           "--grid, --set, --variant, --duration, --quick or --retry-failed")
+    plan = planned()
+    if not plan.cfg.sweep.slices:
+        raise ConfigError(f"--recompute: {plan.source} is not a claim map (no sweep.slices)")
     done = recompute_map(plan)
     lines = [f"{plan.cfg.name}: {len(done.rows)} runs judged again from {done.csv} (none "
              f"run), {len(done.changed)} points changed their failing claims; plot {done.plot}"]

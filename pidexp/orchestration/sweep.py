@@ -152,6 +152,9 @@ def plan_sweep(
     check_output_folder(out_dir)
     if cfg.sweep.slices and extra:
         raise ConfigError(f"--grid: {source} is a claim map: its axes are its sweep.slices")
+    if not (grid or cfg.sweep.slices):
+        raise ConfigError(f"{source}: no sweep grid (sweep.grid, sweep.slices or --grid): "
+                          f"nothing to sweep; a figure runs with pidexp run {source}")
     map_points = regions.map_points(cfg.sweep) if cfg.sweep.slices else None
     n_points = len(map_points) if map_points is not None else math.prod(map(len, grid.values()))
     n_variants = len(base.variants) or 1

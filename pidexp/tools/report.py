@@ -17,6 +17,7 @@ import math
 from pathlib import Path
 from typing import Any, NamedTuple, Optional
 
+from pidexp.analysis.metrics import load_metrics
 from pidexp.analysis.region_files import REGIONS_JSON
 from pidexp.errors import ExperimentError, PidexpError
 from pidexp.io import read_csv_rows, write_text_atomic
@@ -90,17 +91,9 @@ def _variant_metrics(exp_dir: Path) -> tuple[dict[str, dict], list[str]]:
         cfg, variant_dirs = load_run_dir(exp_dir)
         return checked_metrics(cfg, variant_dirs, exp_dir), []
     except PidexpError as exc:
-        found = {d.name: _readable(d / "metrics.json") for d in sorted(exp_dir.iterdir())
-                 if (d / "metrics.json").is_file()}
+        found = {d.name: load_metrics(d) for d in sorted(exp_dir.iterdir())  # never raises:
+                 if (d / "metrics.json").is_file()}  # a corrupt one is status "unreadable"
         return found, [f"Results not checked against the experiment's config: {exc}"]
-
-
-def _readable(path: Path) -> dict[str, Any]:
-    """A metrics.json, or status ``unreadable`` with why (the report shows the others)."""
-    try:
-        return _read_json(path)
-    except ExperimentError as exc:
-        return {"status": "unreadable", "reason": str(exc)}
 
 
 def figure_section(results: Path, exp_dir: Path) -> Section:
@@ -391,9 +384,8 @@ def _src(results: Path, image: Path, embed: bool) -> str:
 
 
 def _badge(label: str) -> str:
-    css = label.rsplit(": ", 1)[-1].replace(" ", "-")  # a baseline's "wbqp: holds" -> holds
-    if label.startswith("interrupted"):  # "interrupted (default: SIGINT at t = ...)"
-        css = "failed"
+    css = "failed" if label.startswith("interrupted") else label.rsplit(": ", 1)[-1].replace(
+        " ", "-")  # a baseline's "wbqp: holds" -> holds; "interrupted (...)": as failed
     return f"<span class='v {css}'>{html.escape(VERDICT_TEXT.get(label, label))}</span>"
 
 
