@@ -1,22 +1,30 @@
 """The typed structures the compiled tick reads and updates: one-element numpy record
 arrays, their fields read and written by name in the compiled code and in Python.
 
-A record is one argument per call that numba hands over cheaply (~1 us); a numba
+A record is one argument per call that numba hands over cheaply (~0.5 us); a numba
 StructRef or jitclass instance costs more per call (each sends the whole call down
 numba's slow argument path), a NamedTuple ~1 us per field, and a jitclass is not
 cached with the compiled code.
 
 - `settings_dtype`: the controller's settings and the robot's frame data, made once;
 - `estimator_dtype`: Eq. (21)'s state of one task (the reference's `EstimatorState`).
+
+Each dtype is made once per size and shared by every record of it (`functools.cache`):
+numba finds a record argument's type in a dict keyed by its dtype, and a dtype that is
+equal but not the same object is compared field by field there on every call (~3 us a
+tick for the settings, ~0.5 us per estimator record, once a second controller exists).
 """
 
 from __future__ import annotations
+
+from functools import cache
 
 import numpy as np
 
 from pidexp.control.estimator import EstimatorState
 
 
+@cache
 def settings_dtype(nv: int, n_offsets: int) -> np.dtype:
     """The compiled tick's settings for a model of `nv` velocities."""
     return np.dtype([
@@ -40,6 +48,7 @@ def settings_dtype(nv: int, n_offsets: int) -> np.dtype:
     ], align=True)
 
 
+@cache
 def estimator_dtype(dim: int) -> np.dtype:
     """Eq. (21)'s state of a task of dimension `dim`: the fields of `EstimatorState`."""
     return np.dtype([("has_prev", np.bool_), ("prev_vel", np.float64, (dim,)),
