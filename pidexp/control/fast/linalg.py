@@ -112,12 +112,16 @@ def mtv(A, x):
 
 
 @njit(**OPTS)
-def mm(A, B):
+def mm(A, B, out=None):
     """A @ B in i-k-j order (the inner loop runs along rows of B and of the result);
-    zero entries of A are skipped."""
+    zero entries of A are skipped. Into `out` (m, n) when given, else a new array."""
     m, p = A.shape
     n = B.shape[1]
-    C = np.zeros((m, n))
+    if out is None:
+        C = np.zeros((m, n))
+    else:
+        C = out
+        C[:] = 0.0
     for i in range(m):
         for k in range(p):
             a = A[i, k]

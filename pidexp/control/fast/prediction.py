@@ -30,8 +30,9 @@ def predict_contact_force(M, h, P, W, Jc_T_pinv, tau_u, Jx_F, Pdot_qdot, consist
 
 
 @njit(**OPTS)
-def compute_rho_map(M, W, Jc_T_pinv, tau_c_map, consistent):
-    """R (k, k) with rho = R F_c (Eq. 24)."""
+def compute_rho_map(M, W, Jc_T_pinv, tau_c_map, consistent, out=None):
+    """R (k, k) with rho = R F_c (Eq. 24); written into `out` when given (the stance's
+    `ContactQP.R`), else new."""
     if consistent:
-        return mm(Jc_T_pinv, tau_c_map - mm(M, mm(W, tau_c_map)))
-    return mm(Jc_T_pinv, tau_c_map)
+        return mm(Jc_T_pinv, tau_c_map - mm(M, mm(W, tau_c_map)), out)
+    return mm(Jc_T_pinv, tau_c_map, out)

@@ -245,12 +245,14 @@ def compute_tau_u(M_g, P, J_1, F_1, N_1, J_2, F_2):
 
 
 @njit(**OPTS)
-def compute_tau_c_map(M_g, J_c):
+def compute_tau_c_map(M_g, J_c, out=None):
     """M_g J_c^T (n, k): tau_c = M_g J_c^T F_c (Eq. 12). M_g is I past its first 6 columns
-    (`compute_Mg`), so each entry is a 6-term sum and, below the base rows, J_c's own."""
+    (`compute_Mg`), so each entry is a 6-term sum and, below the base rows, J_c's own.
+    Written into `out` (n, k) when given (the stance's `ContactQP.tau_map`), else new."""
     n = M_g.shape[0]
     k = J_c.shape[0]
-    C = np.empty((n, k))
+    if out is None:
+        out = np.empty((n, k))
     for i in range(n):
         for c in range(k):
             acc = 0.0
@@ -258,5 +260,5 @@ def compute_tau_c_map(M_g, J_c):
                 acc += M_g[i, j] * J_c[c, j]
             if i >= N_BASE:
                 acc += J_c[c, i]
-            C[i, c] = acc
-    return C
+            out[i, c] = acc
+    return out

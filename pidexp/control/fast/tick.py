@@ -64,8 +64,9 @@ _TAU_JOINTS, _TAU, _TAU_U, _TAU_C, _F_1, _F_2, _FEXT, _FEXT_SWING, _ETA, _LAMBDA
 
 @njit(**OPTS)
 def _put(values, start, a):
-    flat = np.ascontiguousarray(a).ravel()
-    values[start : start + flat.size] = flat
+    """The vector `a` into `values` from `start` (no copy on the way)."""
+    for i in range(a.shape[0]):
+        values[start + i] = a[i]
 
 
 @njit(**OPTS)
@@ -73,27 +74,29 @@ def assemble_output(values, offsets, stance_rows, tau_u, tau_c_map, eta, R, F_c,
                     effort_limit):
     """tau = tau_u + tau_c with tau_c = M_g J_c^T F_c, the predicted lambda = eta - R F_c,
     and the joint torques clipped to `effort_limit`, written into `values`."""
-    _write_output(values, offsets, stance_rows, tau_u, mv(tau_c_map, F_c), eta,
-                  eta - mv(R, F_c), F_c, slack, effort_limit)
-
-
-@njit(**OPTS)
-def _write_output(values, offsets, stance_rows, tau_u, tau_c, eta, lam, F_c, slack,
-                  effort_limit):
     n = tau_u.shape[0]
-    for i in range(n):
+    k = F_c.shape[0]
+    for i in range(n):  # tau_c = tau_c_map F_c, written as it is summed (no temporaries)
+        tau_c = 0.0
+        for c in range(k):
+            tau_c += tau_c_map[i, c] * F_c[c]
         values[offsets[_TAU_U] + i] = tau_u[i]
-        values[offsets[_TAU_C] + i] = tau_c[i]
-        values[offsets[_TAU] + i] = tau_u[i] + tau_c[i]
-    for j in range(n - 6):
-        tau = tau_u[6 + j] + tau_c[6 + j]
-        values[offsets[_TAU_JOINTS] + j] = min(max(tau, -effort_limit[j]), effort_limit[j])
+        values[offsets[_TAU_C] + i] = tau_c
+        values[offsets[_TAU] + i] = tau_u[i] + tau_c
+        if i >= 6:
+            j = i - 6
+            values[offsets[_TAU_JOINTS] + j] = min(max(tau_u[i] + tau_c, -effort_limit[j]),
+                                                   effort_limit[j])
     for i in range(stance_rows.shape[0]):
         row = stance_rows[i]
         for c in range(3):
-            values[offsets[_ETA] + 3 * row + c] = eta[3 * i + c]
-            values[offsets[_LAMBDA] + 3 * row + c] = lam[3 * i + c]
-            values[offsets[_F_C] + 3 * row + c] = F_c[3 * i + c]
+            r = 3 * i + c
+            rho = 0.0  # (R F_c)[r]
+            for j in range(k):
+                rho += R[r, j] * F_c[j]
+            values[offsets[_ETA] + 3 * row + c] = eta[r]
+            values[offsets[_LAMBDA] + 3 * row + c] = eta[r] - rho
+            values[offsets[_F_C] + 3 * row + c] = F_c[r]
         values[offsets[_SLACK] + row] = slack[i]
 
 
@@ -225,17 +228,15 @@ def tick(addresses, v, settings, masks, est_torso, est_swing, stance_rows, conta
     cone_A, cone_b, qp_eta, qp_R, qp_tau_c_map = cone_and_prediction(qp_data, n, k, m)
     if not s.constrained_space or zero_force_is_optimal(eta, cone_A, cone_b,
                                                          s.tangential_weight):
-        zero = np.zeros(k)
-        _write_output(values, offsets, stance_rows, tau_u, np.zeros(n), eta, eta, zero,
-                      np.zeros(m), s.effort_limit)
+        assemble_output(values, offsets, stance_rows, tau_u, np.zeros((n, k)), eta,
+                        np.zeros((k, k)), np.zeros(k), np.zeros(m), s.effort_limit)  # F_c = 0
         values[offsets[_STATUS]] = s.status_skipped if s.constrained_space else s.status_off
         if s.constrained_space:
             values[offsets[_ITERATIONS]] = 0.0
         return DONE
-    tau_c_map = compute_tau_c_map(M_g, J_c)
+    tau_c_map = compute_tau_c_map(M_g, J_c, qp_tau_c_map)  # into the stance's buffer
     qp_eta[:] = eta
-    qp_tau_c_map[:] = tau_c_map
-    qp_R[:] = compute_rho_map(M, W, Jc_T_pinv, tau_c_map, s.consistent_prediction)
+    compute_rho_map(M, W, Jc_T_pinv, tau_c_map, s.consistent_prediction, qp_R)
     _put(values, offsets[_TAU_U], tau_u)
     if not s.solve_in_tick:
         return NEEDS_QP
@@ -252,8 +253,7 @@ def tick(addresses, v, settings, masks, est_torso, est_swing, stance_rows, conta
     values[offsets[_SOLVE_US]] = solve_s * 1e6
     if not found:
         return UNSOLVED
-    F_c = x[:k]
-    _write_output(values, offsets, stance_rows, tau_u, mv(tau_c_map, F_c), eta,
-                  eta - mv(qp_R, F_c), F_c, x[k:], s.effort_limit)
+    assemble_output(values, offsets, stance_rows, tau_u, tau_c_map, eta, qp_R, x[:k], x[k:],
+                    s.effort_limit)
     values[offsets[_STATUS]] = s.status_solved
     return SOLVED
