@@ -42,12 +42,12 @@ def _chain_twist(J, v, mask):
 
 
 @njit(**OPTS)
-def _point(J, dJ, v, mask, p_frame, p_point):
-    """Jacobian and drift (J-dot q-dot, q-dd = 0) of a point p_point that moves with the
-    frame at p_frame in translation only (a world-fixed offset, as the foot sphere's
-    lowest point): drift = a_frame + alpha x (p_point - p_frame)."""
+def _point(J, dJ, v, mask, p_frame, p_point, Jp, drift):
+    """Jacobian Jp (3, n) and drift (3,) (J-dot q-dot, q-dd = 0) of a point p_point that
+    moves with the frame at p_frame in translation only (a world-fixed offset, as the foot
+    sphere's lowest point): drift = a_frame + alpha x (p_point - p_frame). Written into
+    Jp and drift (rows of the terms' arrays); returns the frame's alpha as three scalars."""
     n = J.shape[1]
-    Jp = np.zeros((3, n))
     px, py, pz = p_point[0], p_point[1], p_point[2]
     for j in range(n):
         if mask[j]:
@@ -55,19 +55,26 @@ def _point(J, dJ, v, mask, p_frame, p_point):
             Jp[0, j] = J[0, j] - (py * a2 - pz * a1)
             Jp[1, j] = J[1, j] - (pz * a0 - px * a2)
             Jp[2, j] = J[2, j] - (px * a1 - py * a0)
+        else:
+            Jp[0, j] = Jp[1, j] = Jp[2, j] = 0.0
     u0, u1, u2, w0, w1, w2 = _chain_twist(J, v, mask)  # velocity at the origin, omega
     c0, c1, c2, b0, b1, b2 = _chain_twist(dJ, v, mask)  # its acceleration, alpha
     fx, fy, fz = p_frame[0], p_frame[1], p_frame[2]
     f0 = u0 - (fy * w2 - fz * w1)  # v_frame = vel - p_frame x omega
     f1 = u1 - (fz * w0 - fx * w2)
     f2 = u2 - (fx * w1 - fy * w0)
-    drift = np.empty(3)  # acc - p_point x alpha + omega x v_frame
+    # acc - p_point x alpha + omega x v_frame
     drift[0] = c0 - (py * b2 - pz * b1) + (w1 * f2 - w2 * f1)
     drift[1] = c1 - (pz * b0 - px * b2) + (w2 * f0 - w0 * f2)
     drift[2] = c2 - (px * b1 - py * b0) + (w0 * f1 - w1 * f0)
-    alpha = np.empty(3)
-    alpha[0], alpha[1], alpha[2] = b0, b1, b2
-    return Jp, drift, alpha
+    return b0, b1, b2
+
+
+@njit(**OPTS)
+def _frame_origin(rot, trans, local, out):
+    """rot local + trans (3,): a frame's origin from its joint's placement, into out."""
+    for r in range(3):
+        out[r] = rot[r, 0] * local[0] + rot[r, 1] * local[1] + rot[r, 2] * local[2] + trans[r]
 
 
 @njit(**OPTS)
@@ -91,22 +98,22 @@ def compute_robot_terms(M_upper, J, dJ, v, rots, trans, local, masks, offsets):
     foot_pos = np.empty((4, 3))
     J_feet = np.empty((4, 3, n))
     drift_feet = np.empty((4, 3))
+    centre = np.empty(3)
     for f in range(4):
-        centre = mv(rots[f], local[f]) + trans[f]
-        point = centre + offsets[f]
-        Jp, drift, _ = _point(J, dJ, v, masks[f], centre, point)
-        foot_pos[f] = point
-        J_feet[f] = Jp
-        drift_feet[f] = drift
+        _frame_origin(rots[f], trans[f], local[f], centre)
+        for r in range(3):
+            foot_pos[f, r] = centre[r] + offsets[f, r]
+        _point(J, dJ, v, masks[f], centre, foot_pos[f], J_feet[f], drift_feet[f])
     base_rot = rots[4].copy()
-    base_pos = mv(rots[4], local[4]) + trans[4]
-    Jp, drift, alpha = _point(J, dJ, v, masks[4], base_pos, base_pos)
+    base_pos = np.empty(3)
+    _frame_origin(rots[4], trans[4], local[4], base_pos)
     J_base = np.zeros((6, n))
-    J_base[:3] = Jp
+    drift_base = np.empty(6)
+    b0, b1, b2 = _point(J, dJ, v, masks[4], base_pos, base_pos, J_base[:3], drift_base[:3])
+    drift_base[3], drift_base[4], drift_base[5] = b0, b1, b2
     for j in range(n):
         if masks[4, j]:
             J_base[3:, j] = J[3:, j]
-    drift_base = np.concatenate((drift, alpha))
     return M, foot_pos, J_feet, drift_feet, base_pos, base_rot, J_base, drift_base
 
 
