@@ -73,8 +73,11 @@ def _point(J, dJ, v, mask, p_frame, p_point, Jp, drift):
 @njit(**OPTS)
 def _frame_origin(rot, trans, local, out):
     """rot local + trans (3,): a frame's origin from its joint's placement, into out."""
-    for r in range(3):
-        out[r] = rot[r, 0] * local[0] + rot[r, 1] * local[1] + rot[r, 2] * local[2] + trans[r]
+    for r in range(3):  # the sums of `mv` in its order
+        acc = 0.0
+        for c in range(3):
+            acc += rot[r, c] * local[c]
+        out[r] = acc + trans[r]
 
 
 @njit(**OPTS)
