@@ -184,8 +184,14 @@ def inverse3(B):
     adj[2, 1] = B[0, 1] * B[2, 0] - B[0, 0] * B[2, 1]
     adj[2, 2] = B[0, 0] * B[1, 1] - B[0, 1] * B[1, 0]
     det = B[0, 0] * adj[0, 0] + B[0, 1] * adj[1, 0] + B[0, 2] * adj[2, 0]
-    nb = np.sqrt(np.sum(B * B))
-    na = np.sqrt(np.sum(adj * adj))
-    if not nb * na < 1e6 * abs(det):
+    nb2 = na2 = 0.0  # squared Frobenius norms of B and adj (summed in place: no temporaries)
+    for r in range(3):
+        for c in range(3):
+            nb2 += B[r, c] * B[r, c]
+            na2 += adj[r, c] * adj[r, c]
+    if not np.sqrt(nb2) * np.sqrt(na2) < 1e6 * abs(det):
         return adj, False
-    return adj / det, True
+    for r in range(3):
+        for c in range(3):
+            adj[r, c] /= det
+    return adj, True
