@@ -29,7 +29,7 @@ from pidexp.control.controller import References
 from pidexp.control.tasks import TaskReference
 from pidexp.gait.crawl import CrawlPlanner
 from pidexp.gait.feet import FeetKinematics
-from pidexp.gait.metrics import walking_metrics
+from pidexp.gait.metrics import SLIP_EVENT, walking_metrics
 from pidexp.gait.posture import fit_plane, lowest_plane, tilt, yaw_of
 from pidexp.gait.schedule import GaitPhase, GaitSchedule
 from pidexp.gait.strikes import block_strike_metrics
@@ -44,7 +44,10 @@ from pidexp.scenarios import register_scenario
 from pidexp.sim.terrain import Terrain
 
 
-RESTEP_SLIP = 0.01  # [m] a new stance foot this far from its touch-down point slid off: step again
+# [m] a new stance foot that has slid this far since its touch-down slid off: step again (the
+# slip claim's SLIP_EVENT, pidexp.gait.metrics: a landing's own slide on a block's top, up
+# to about 9 mm at touch-down on Fig. 9's terrains, is not a slide off its edge)
+RESTEP_SLIP = SLIP_EVENT
 SEARCH_DROP_SHARE = 0.2  # the torso drops behind a searching foot by at most this share
 
 
@@ -101,9 +104,13 @@ class WalkScenario:
         self._swing_ref: tuple = (None, None, None)  # (trajectory, tau, its reference)
         self._verr: float | None = None
         self._q = self.q0
+        self._v = np.zeros(robot.model.nv)
         self._torso_yaw = 0.0  # [rad] the torso reference's heading this tick
         self._shift: float | None = None  # [s] the coming shift's duration, set at the load
         self._newest: tuple | None = None  # (leg, touch-down point, step) of the newest foot
+        self._slide = np.zeros(3)  # [m] how far the newest foot has slid since its touch-down
+        self._slide_speed = 0.0  # [m/s] how fast it slides this tick
+        self._t_last: float | None = None  # [s] the previous tick's time
         self._restep: np.ndarray | None = None  # the slide's direction while it steps again
         self.resteps: list[tuple[str, float]] = []  # (leg, t) of every foot stepping again
         self._tick_restep = ""
@@ -190,6 +197,10 @@ class WalkScenario:
         """Move the gait on to the phase of time t [s] (at most one phase change per tick)."""
         self._tick_touchdown, self._verr, self._tick_restep = None, None, ""
         phase = self.phase
+        dt = 0.0 if self._t_last is None else t - self._t_last
+        self._t_last = t
+        if phase.kind == "load" and self._newest is not None:
+            self._track_slide(dt)
         if phase.kind == "swing":
             tau = t - phase.t_start
             ref = self.swing.reference(tau)
@@ -207,13 +218,14 @@ class WalkScenario:
                 # a foot placed again is not placed a third time: it stays where it lands
                 self._newest = None if self._stepping_again else (leg, feet[leg].copy(),
                                                                   phase.step)
+                self._slide, self._slide_speed = np.zeros(3), 0.0
                 self._stepping_again = False
                 # the next segment starts from the reference as it is, a search's drop in it
                 self._landed = self._torso_state(t)
                 self._enter(self.schedule.next_phase(phase, t), phase, feet, t)
                 self._landed = None
-        elif phase.kind == "load" and self._newest is not None and self._slid(feet) and (
-                self._held_by_the_others(feet)):
+        elif phase.kind == "load" and self._newest is not None and self._slid() and (
+                self._sliding_off() or self._held_by_the_others(feet)):
             self._step_again(t, feet)
         elif t >= phase.t_end - 1e-9:
             self._enter(self.schedule.next_phase(phase, t, self._shift), phase, feet, t)
@@ -227,10 +239,25 @@ class WalkScenario:
         return (tau >= DOWN[0] * self.phase.duration
                 and float(ref.vel[2]) <= -0.5 * self.walk.touchdown_speed)
 
-    def _slid(self, feet: dict) -> bool:
-        """Whether the newest stance foot has moved RESTEP_SLIP from its touch-down point."""
-        leg, point, _ = self._newest
-        return float(np.linalg.norm(feet[leg] - point)) > RESTEP_SLIP
+    def _track_slide(self, dt: float) -> None:
+        """Integrate the newest stance foot's sliding velocity (its material point's, so a foot
+        that rolls as its leg turns over it does not count: `FeetKinematics.slip_velocity`)."""
+        leg = self._newest[0]
+        slip = self._kinematics.slip_velocity(self._q, self._v, leg, self.normals[leg])
+        self._slide = self._slide + dt * slip
+        self._slide_speed = float(np.linalg.norm(slip))
+
+    def _slid(self) -> bool:
+        """Whether the newest stance foot has slid RESTEP_SLIP since its touch-down."""
+        return float(np.linalg.norm(self._slide)) > RESTEP_SLIP
+
+    def _sliding_off(self) -> bool:
+        """Whether the newest stance foot slides faster than `walk.touchdown_threshold`: the
+        speed at which a swing foot counts as stopped by the ground. A foot sliding faster
+        holds nothing (it is dropping off a block's edge): it is lifted at once, wherever
+        the centre of mass stands (left on the ground, the controller's stance constraint
+        on a foot that falls away makes its forces diverge)."""
+        return self._slide_speed > self.walk.touchdown_threshold
 
     def _held_by_the_others(self, feet: dict) -> bool:
         """Whether the centre of mass stands inside the triangle of the three feet other
@@ -245,11 +272,12 @@ class WalkScenario:
 
     def _step_again(self, t: float, feet: dict) -> None:
         """The newest foot slid off where it landed (a block's edge) while the new foot takes
-        its load: the torso is still over the other three feet, so the foot swings again at
-        once, on from where it slid to in the direction it slid (away from the edge)."""
-        leg, point, step = self._newest
+        its load: the torso is still over the other three feet (or the foot slides off too
+        fast to hold anything), so the foot swings again at once, on from where it slid to
+        in the direction it slid (away from the edge)."""
+        leg, _, step = self._newest
         self._newest = None
-        slide = feet[leg][:2] - point[:2]
+        slide = self._slide[:2]
         self._restep = slide / max(float(np.linalg.norm(slide)), 1e-9)
         self.resteps.append((leg, t))
         self._tick_restep = leg
@@ -281,7 +309,7 @@ class WalkScenario:
             q = self.q0
         if v is None:
             v = np.zeros(self.robot.model.nv)
-        self._q = q
+        self._q, self._v = q, v
         feet, vel = self._feet(q, v)
         self._advance(t, feet, vel)
         phase = self.phase

@@ -9,6 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from experiments.walking import RESTEP_SLIP
 from pidexp.config import load_config_dict
 from pidexp.gait.metrics import text_column
 from pidexp.gait.schedule import GaitPhase, GaitSchedule
@@ -304,3 +305,72 @@ def test_a_slid_foot_steps_again_only_while_the_other_three_hold_the_torso():
     assert scenario._held_by_the_others(feet)
     scenario._newest = ("RH", feet["RH"].copy(), 1)  # the same point, RH's own corner
     assert not scenario._held_by_the_others(feet)
+
+
+def test_slip_velocity_is_the_material_points_not_the_lowest_points():
+    """A foot that rolls does not slide: the whole robot turning about LF's contact point
+    (about a horizontal axis, as a foot sphere rolls) moves LF's lowest point by
+    omega x r n but its material point there not at all; the robot translating
+    horizontally slides every foot at that speed, vertical motion not counted."""
+    import pinocchio as pin
+
+    sim = Simulation(walk_config(1.0))
+    scenario, robot = sim.scenario, sim.robot
+    q = scenario.q0.copy()
+    n = np.array([0.0, 0.0, 1.0])
+    normals = {leg: n for leg in FEET}
+    feet, _ = scenario._feet(q, np.zeros(robot.model.nv), normals=normals)
+    R = pin.Quaternion(q[3:7]).toRotationMatrix()
+    omega = np.array([0.0, 0.8, 0.0])  # [rad/s] world
+    v = np.zeros(robot.model.nv)
+    v[:3] = R.T @ np.cross(omega, q[:3] - feet["LF"])  # pinocchio: base-frame twist
+    v[3:6] = R.T @ omega
+    _, vel = scenario._feet(q, v, normals=normals)
+    rolling = np.cross(omega, robot.foot_radius * n)
+    np.testing.assert_allclose(vel["LF"], rolling, atol=1e-12)  # the lowest point moves
+    assert np.linalg.norm(rolling) > 0.02
+    slip = scenario._kinematics.slip_velocity(q, v, "LF", n)
+    np.testing.assert_allclose(slip, 0.0, atol=1e-12)  # the material point does not
+    v = np.zeros(robot.model.nv)
+    v[:3] = R.T @ np.array([0.05, -0.02, 0.3])
+    for leg in FEET:
+        np.testing.assert_allclose(scenario._kinematics.slip_velocity(q, v, leg, n),
+                                   [0.05, -0.02, 0.0], atol=1e-12)
+
+
+@pytest.mark.parametrize("speed", [0.3, 0.05])
+def test_a_foot_sliding_off_fast_steps_again_wherever_the_torso_stands(speed):
+    """The newest foot (LF) slides during its load with the centre of mass standing centred
+    (on the RF-LH diagonal: the other three do not hold it). Sliding faster than the
+    touch-down threshold (0.1 m/s) it holds nothing and swings again at once; sliding
+    slowly it stays until the others hold the torso. Its
+    slide is the material point's, integrated over the load's ticks from its touch-down."""
+    import pinocchio as pin
+
+    sim = Simulation(walk_config(1.0))
+    scenario, nv = sim.scenario, sim.robot.model.nv
+    q = scenario.q0.copy()
+    feet, vel = scenario._feet(q, np.zeros(nv))
+    R = pin.Quaternion(q[3:7]).toRotationMatrix()
+    v = np.zeros(nv)
+    v[:3] = R.T @ np.array([speed, 0.0, 0.0])  # the whole robot slides forward
+    t0 = 2.0
+    scenario.phase = GaitPhase("load", 1, "LF", t0, 0.5)
+    scenario._newest = ("LF", feet["LF"].copy(), 1)
+    scenario._slide, scenario._t_last = np.zeros(3), t0
+    scenario._q, scenario._v = q, v
+    ticks = 0
+    for k in range(1, 101):  # 2.5 ms ticks
+        scenario._advance(t0 + k * 0.0025, feet, vel)
+        ticks = k
+        if scenario.phase.kind != "load":
+            break
+    if speed > scenario.walk.touchdown_threshold:
+        assert scenario.phase.kind == "swing" and scenario.phase.leg == "LF"
+        assert scenario.resteps == [("LF", pytest.approx(t0 + ticks * 0.0025))]
+        assert speed * ticks * 0.0025 > RESTEP_SLIP >= speed * (ticks - 1) * 0.0025
+        step = scenario.foothold.point - feet["LF"]  # on from where it stood, forward
+        assert step[0] > 0.03 and abs(step[1]) < 0.01
+    else:
+        assert scenario.phase.kind == "load" and not scenario.resteps
+        assert np.linalg.norm(scenario._slide) > RESTEP_SLIP  # it slid, but is held back
