@@ -8,7 +8,9 @@ more than ABOVE_FLOOR over the terrain's floor, z = 0: on or against a block) an
 its target has left the lift-off point (SCRAPE_CLEARANCE: a foot lifting off a
 block touches it at first). The strike is **detected** when the swing ends in a
 touch-down detection (planned, early or late; not a search given up) within
-DETECT_TICKS control ticks of it.
+DETECT_TICKS control ticks of it. A strike in the run's last DETECT_TICKS ticks, its swing
+still going at the end, is not judged (its detection would come after the run) and not
+counted.
 
 | metric | meaning |
 |---|---|
@@ -46,6 +48,8 @@ def block_strikes(df: pd.DataFrame) -> list[tuple[str, int, int | None]]:
         hits = np.flatnonzero(flag(df, f"contact_{leg}")[start:stop] & away & high)
         if not hits.size:
             continue
+        if stop == len(df) and start + int(hits[0]) + DETECT_TICKS >= len(df):
+            continue  # struck too late in the run for its detection to be in it
         kind = ""
         if stop < len(df) and f"touchdown_{leg}" in df:
             cell = df[f"touchdown_{leg}"].iloc[stop]
