@@ -148,6 +148,7 @@ expect:
   other: null
   known_failure: null
   description: the robot crosses the field without falling
+  after: null
 - metric: walk_distance
   variant: null
   op: '>='
@@ -155,6 +156,7 @@ expect:
   other: null
   known_failure: null
   description: it walks at least 2 m through the blocks
+  after: 24.0
 - metric: walk_speed_mean
   variant: null
   op: '>='
@@ -162,6 +164,7 @@ expect:
   other: null
   known_failure: null
   description: at a measured 0.10 m/s or more (distance / time walking)
+  after: 24.0
 - metric: touchdowns.early
   variant: null
   op: '>='
@@ -169,6 +172,7 @@ expect:
   other: null
   known_failure: null
   description: early touch-downs on blocks are detected
+  after: null
 - metric: block_strikes_missed
   variant: null
   op: ==
@@ -177,6 +181,7 @@ expect:
   known_failure: null
   description: every strike of a swing foot on a block (MuJoCo's contacts) is detected
     within 25 ms
+  after: null
 - metric: touchdowns.none
   variant: null
   op: ==
@@ -184,6 +189,7 @@ expect:
   other: null
   known_failure: null
   description: every swing ends in a detected touch-down
+  after: null
 - metric: slipping_stance_phases
   variant: null
   op: ==
@@ -196,6 +202,7 @@ expect:
     one that creeps later, under another leg''s swing, cannot be lifted without the
     support it gives'
   description: no stance foot slides more than 1 cm within a stance phase
+  after: 24.0
 - metric: knee_min
   variant: null
   op: '>='
@@ -203,6 +210,7 @@ expect:
   other: null
   known_failure: null
   description: no knee comes within 0.5 rad of straight (its singularity)
+  after: null
 - metric: tau_max
   variant: null
   op: <
@@ -210,6 +218,7 @@ expect:
   other: null
   known_failure: null
   description: stance-set changes need no torque beyond ANYmal's 80 Nm actuator limit
+  after: null
 variants: {}
 ci:
   duration: 3.0
