@@ -148,6 +148,7 @@ expect:
   other: null
   known_failure: null
   description: the robot crosses the field without falling
+  after: null
 - metric: walk_distance
   variant: null
   op: '>='
@@ -155,6 +156,7 @@ expect:
   other: null
   known_failure: null
   description: it walks at least 2 m through the blocks
+  after: null
 - metric: walk_speed_mean
   variant: null
   op: '>='
@@ -162,6 +164,7 @@ expect:
   other: null
   known_failure: null
   description: at a measured 0.10 m/s or more
+  after: null
 - metric: block_strikes_missed
   variant: null
   op: ==
@@ -169,6 +172,7 @@ expect:
   other: null
   known_failure: null
   description: every strike on a block is detected within 25 ms
+  after: null
 - metric: slipping_stance_phases
   variant: null
   op: ==
@@ -176,6 +180,7 @@ expect:
   other: null
   known_failure: null
   description: no stance phase slides more than 1 cm
+  after: null
 - metric: knee_min
   variant: null
   op: '>='
@@ -183,6 +188,7 @@ expect:
   other: null
   known_failure: null
   description: no knee within 0.5 rad of straight
+  after: null
 variants: {}
 ci:
   duration: 3.0
