@@ -149,6 +149,7 @@ expect:
   other: null
   known_failure: null
   description: the robot crosses the field without falling
+  after: null
 - metric: walk_distance
   variant: null
   op: '>='
@@ -156,6 +157,7 @@ expect:
   other: null
   known_failure: null
   description: it walks at least 2 m through the blocks
+  after: null
 - metric: slipping_stance_phases
   variant: null
   op: ==
@@ -163,6 +165,7 @@ expect:
   other: null
   known_failure: null
   description: no stance foot slides more than 1 cm within a stance phase
+  after: null
 variants: {}
 ci:
   duration: 1.5
