@@ -217,6 +217,7 @@ expect:
   known_failure: null
   description: every stance foot's measured contact force stays inside its cone
   after: null
+  whole_run: false
 - metric: slip_max
   variant: push_15N
   op: <
@@ -225,6 +226,7 @@ expect:
   known_failure: null
   description: no stance foot slides more than 3 mm
   after: null
+  whole_run: false
 - metric: fall
   variant: push_15N
   op: ==
@@ -233,6 +235,7 @@ expect:
   known_failure: null
   description: the robot keeps standing
   after: null
+  whole_run: false
 - metric: fall
   variant: push_50N
   op: ==
@@ -240,18 +243,20 @@ expect:
   other: null
   known_failure: 'the downhill 50 N push (t = 3 s) needs more tangential force than
     the QP''s cones allow on the slope (mu 0.45 inscribed: 0.318 per axis, the slope
-    alone takes 0.268); the front feet reach their cone edge, slide (1.2 m) and the
-    robot tips over (45°) at t = 3.83 s'
+    alone takes 0.268); the front feet reach their cone edge, slide (1.0 m) and the
+    robot tips over at t = 3.58 s'
   description: '50 N pushes: the robot keeps standing'
   after: null
+  whole_run: false
 - metric: slip_max
   variant: push_50N
   op: <
   value: 0.003
   other: null
-  known_failure: 'same cause: the feet slide 0.92 m before the fall'
+  known_failure: 'same cause: the feet slide 1.0 m before the fall'
   description: '50 N pushes: no stance foot slides more than 3 mm'
   after: null
+  whole_run: false
 variants: {}
 ci:
   duration: 1.5
