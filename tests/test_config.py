@@ -445,3 +445,26 @@ def test_mutated_configs_load_or_raise_config_error(data):
     assert load_config_dict(yaml.safe_load(dump_config(cfg)), "again.yaml") == cfg
     for resolved in variant_configs(cfg).values():
         assert isinstance(resolved, ExperimentConfig)
+
+
+def test_solver_names_are_checked_without_importing_qpsolvers():
+    """The solvers pidexp drives directly are checked by finding their modules (loading a
+    config must not import qpsolvers and every solver it knows); any other name still
+    goes to qpsolvers, and an unknown one is refused."""
+    import subprocess
+    import sys
+
+    from pidexp.control.config import DIRECT_SOLVERS
+    from pidexp.control.qp_solvers import BACKENDS
+
+    assert set(DIRECT_SOLVERS) == set(BACKENDS)
+    probe = ("import sys; from pidexp.config import load_config_dict; "
+             "load_config_dict({'scenario': 'stand', 'controller': {'solver': 'piqp'}}, 'x.yaml'); "
+             "print('qpsolvers' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                         check=True)
+    assert out.stdout.strip() == "False", out.stderr
+    other = load_config_dict({"scenario": "stand", "controller": {"solver": "clarabel"}}, "x.yaml")
+    assert other.controller.solver == "clarabel"
+    with pytest.raises(ConfigError, match="must be a QP solver installed for qpsolvers"):
+        load_config_dict({"scenario": "stand", "controller": {"solver": "nope"}}, "x.yaml")

@@ -4,6 +4,7 @@ model errors, the contact QP and its solver."""
 from __future__ import annotations
 
 import functools
+import importlib.util
 import math
 from typing import Annotated, Any, ClassVar, Literal, Optional
 
@@ -22,11 +23,25 @@ from pydantic import (
 from pidexp.fields import MATRIX_TOL, Fraction, NonNegReal, PosReal, Vec3, _Model, _Problem
 
 
+# The solvers pidexp drives directly (pidexp.control.qp_solvers.BACKENDS) and their modules:
+# such a name is checked by finding its module, without importing qpsolvers, which imports
+# every solver it knows (~1 s of the CLI's start-up; the default is checked at import).
+DIRECT_SOLVERS = {"daqp": "daqp", "piqp": "piqp", "proxqp": "proxsuite", "quadprog": "quadprog"}
+
+
 @functools.lru_cache(maxsize=1)
 def _available_solvers() -> tuple[str, ...]:
-    import qpsolvers
+    import qpsolvers  # lazy: only for a name pidexp does not drive directly
 
     return tuple(qpsolvers.available_solvers)
+
+
+@functools.lru_cache(maxsize=None)
+def _installed(name: str) -> bool:
+    module = DIRECT_SOLVERS.get(name)
+    if module is not None and importlib.util.find_spec(module) is not None:
+        return True
+    return name in _available_solvers()
 
 
 
@@ -209,8 +224,8 @@ class ControllerConfig(_Model):
     @field_validator("solver")
     @classmethod
     def _solver(cls, value: str) -> str:
-        available = _available_solvers()
-        if value not in available:
+        if not _installed(value):
+            available = _available_solvers()
             raise ValueError(f"must be a QP solver installed for qpsolvers: {', '.join(available)}")
         return value
 
