@@ -25,7 +25,8 @@ from pidexp.fields import MATRIX_TOL, Fraction, NonNegReal, PosReal, Vec3, _Mode
 
 # The solvers pidexp drives directly (pidexp.control.qp_solvers.BACKENDS) and their modules:
 # such a name is checked by finding its module, without importing qpsolvers, which imports
-# every solver it knows (~1 s of the CLI's start-up; the default is checked at import).
+# every solver it knows (0.6 s of `pidexp check`'s 2.0 s here; the default is checked at
+# import).
 DIRECT_SOLVERS = {"daqp": "daqp", "piqp": "piqp", "proxqp": "proxsuite", "quadprog": "quadprog"}
 
 
