@@ -238,10 +238,17 @@ def test_output_is_what_the_layout_declares(kind):
         assert np.isfinite(out.signal("swing_acc_des")).all()
 
 
+# /tick's keys that are not the controller's (docs/LOGS.md): the state, each foot, the
+# references and the disturbances of a standing run without pushes
+RUN_KEYS = {"t", "q", "v", "base_rpy", "torso_error", "torso_des", "gravity_comp", "wrench"} | {
+    f"{name}_{leg}" for name in ("stance", "contact", "foot", "slidevel", "grf", "cone",
+                                 "cone_pred", "normal") for leg in FEET}
+
+
 @pytest.mark.parametrize("kind", KINDS)
 def test_the_run_logs_what_the_kind_declares(kind, tmp_path):
     """timeseries.csv keeps every documented column, NaN where the kind has no such
-    quantity (joint_pd: no predicted contact force, no F-hat); run.mcap's /controller
+    quantity (joint_pd: no predicted contact force, no F-hat); run.mcap's /tick
     carries exactly the declared signals (docs/BASELINES.md, docs/LOGS.md)."""
     cfg = load_config_dict({"duration": 0.3, "controller": {"kind": kind}}, "logged")
     result = run_variant(cfg, tmp_path / kind)
@@ -256,9 +263,15 @@ def test_the_run_logs_what_the_kind_declares(kind, tmp_path):
     else:
         assert np.isnan(predicted).all() and np.isnan(estimate).all()
         assert (df["qp_status"] == "off").all() and (df["ik_error"] < 1e-3).all()
-    declared = {s.name for s in build_controller(cfg, load_pinocchio()).layout.signals}
-    messages = read_mcap(result.run_dir / "run.mcap")["/controller"]
-    fields = set().union(*(m.keys() for _, m in messages))
-    assert fields <= declared and {"tau_joints", "tau", "tick_us"} <= fields
+    declared = set()  # the message keys of the declared signals (per foot: name_LF, ...)
+    for s in build_controller(cfg, load_pinocchio()).layout.signals:
+        per_foot = bool(s.shape) and s.shape[0] == len(FEET)
+        declared |= {f"{s.name}_{leg}" for leg in FEET} if per_foot else {s.name}
+    messages = read_mcap(result.run_dir / "run.mcap")["/tick"]
+    keys = set().union(*(m.keys() for _, m in messages))
+    own = keys - declared  # the rest of /tick: the run's own, the same for every kind
+    assert own <= RUN_KEYS and {k for k in RUN_KEYS if not k.startswith("cone_pred")} <= own
+    fields = keys & declared
+    assert {"tau_joints", "tau", "tick_us"} <= fields
     if kind == "joint_pd":
-        assert not fields & {"contact_force", "fext_hat", "qp_status", "qp_primal_residual"}
+        assert not fields & {"contact_force_LF", "fext_hat", "qp_status", "qp_primal_residual"}

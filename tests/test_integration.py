@@ -28,7 +28,7 @@ ROOT = Path(__file__).resolve().parents[1]
 CONFIG_DIR = ROOT / "configs"
 CONFIGS = sorted(p for p in CONFIG_DIR.rglob("*") if p.suffix in (".yaml", ".yml") and p.is_file())
 FIG04 = CONFIG_DIR / "fig04_push.yaml"
-TOPICS = {"/tick", "/controller"}  # pidexp's own channels, every tick
+TOPICS = {"/tick"}  # pidexp's own channel, every tick
 SCENE_TOPICS = {"/tf", "/joint_states", "/scene/robot", "/scene/forces"}
 CONE_ROUNDOFF = 1e-9  # a cone usage of exactly 1 computed with round-off
 QP_FINE = {"solved", "skipped"}  # skipped: the unconstrained optimum already fits the cones
@@ -213,22 +213,22 @@ def test_mcap_messages_agree_with_the_csv(fig04_run, fig04_cfg):
     messages = read_mcap(out / "with_fx" / "run.mcap")
     for i in (0, 1, 400, len(df) - 1):
         row = df.iloc[i]
-        controller = messages["/controller"][i][1]
+        tick = messages["/tick"][i][1]
         joints = [c for c in df.columns if c[len("tau_"):] in JOINTS]  # pinocchio's order
         assert sorted(c[len("tau_"):] for c in joints) == sorted(JOINTS)
-        assert _f32(controller["tau_joints"]) == _f32([row[c] for c in joints])
-        assert controller["qp_status"] == row["qp_status"]
-        assert _f32(controller["fext_hat"][:3]) == _f32([row[f"fext_hat_{a}"] for a in XYZ])
-        tick = messages["/tick"][i][1]
+        assert _f32(tick["tau_joints"]) == _f32([row[c] for c in joints])
+        assert tick["qp_status"] == row["qp_status"]
+        assert _f32(tick["fext_hat"][:3]) == _f32([row[f"fext_hat_{a}"] for a in XYZ])
         assert tick["t"] == row["t"]  # exact
         for leg in FEET:
-            foot = tick["feet"][leg]
-            assert _f32(foot["grf"]) == _f32([row[f"grf_{leg}_{a}"] for a in XYZ])
-            assert _f32(controller["contact_force"][leg]) == _f32(
+            assert _f32(tick[f"grf_{leg}"]) == _f32([row[f"grf_{leg}_{a}"] for a in XYZ])
+            assert _f32(tick[f"foot_{leg}"]) == _f32([row[f"foot_{leg}_{a}"] for a in XYZ])
+            assert _f32(tick[f"contact_force_{leg}"]) == _f32(
                 [row[f"grf_pred_{leg}_{a}"] for a in XYZ])
-            assert foot["stance"] is True
-        assert _f32(tick["disturbance"]["wrench"][:3]) == _f32([row[f"fext_{a}"] for a in XYZ])
-        assert len(tick["state"]["q"]) == 19 and len(tick["state"]["v"]) == 18
+            assert _f32([tick[f"cone_{leg}"]]) == _f32([row[f"cone_{leg}"]])
+            assert tick[f"stance_{leg}"] is True
+        assert _f32(tick["wrench"][:3]) == _f32([row[f"fext_{a}"] for a in XYZ])
+        assert len(tick["q"]) == 19 and len(tick["v"]) == 18
 
 
 def test_mcap_state_is_the_state_at_its_time_stamp(fig04_run):
@@ -236,7 +236,7 @@ def test_mcap_state_is_the_state_at_its_time_stamp(fig04_run):
     df = _read_csv(out, "with_fx")
     messages = read_mcap(out / "with_fx" / "run.mcap")
     for i in (0, 1, 400):
-        q = messages["/tick"][i][1]["state"]["q"]
+        q = messages["/tick"][i][1]["q"]
         assert _f32(q[:3]) == _f32([df.iloc[i][f"base_{a}"] for a in XYZ]), i
 
 

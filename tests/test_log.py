@@ -109,12 +109,14 @@ def test_pidexp_channels_declare_single_typed_schemas(runs):
         summary = make_reader(f).get_summary()
     json_schemas = {s.name: json.loads(s.data) for s in summary.schemas.values()
                     if s.encoding == "jsonschema"}
-    assert set(json_schemas) == {"pidexp.Tick", "pidexp.Controller", "std_msgs/String"}
+    assert set(json_schemas) == {"pidexp.Tick", "std_msgs/String"}
     for schema in json_schemas.values():
         _lichtblick_type_ok(schema)
     tick = json_schemas["pidexp.Tick"]["properties"]
-    assert tick["feet"]["properties"]["LF"]["properties"]["cone"]["type"] == "number"
-    assert "gait_phase" in tick["scenario"]["properties"]  # the walk's own columns
+    assert all(field["type"] != "object" for field in tick.values())  # one flat message
+    assert tick["cone_LF"]["type"] == "number" and tick["grf_RH"]["type"] == "array"
+    assert "gait_phase" in tick  # the walk's own columns
+    assert {"tau_joints", "fext_hat", "contact_force_LF", "qp_status"} <= set(tick)
 
 
 def test_csv_decodes_to_the_columns_in_memory_and_metrics_agree(runs):
@@ -148,7 +150,7 @@ def test_rerun_gives_the_same_csv_and_decoded_messages_apart_from_timings(runs, 
     ma, mb = read_mcap(first.run_dir / "run.mcap"), read_mcap(second.run_dir / "run.mcap")
     assert ma.keys() == mb.keys()
     for topic in ma:
-        if topic == "/controller":  # its *_us signals are wall-clock times
+        if topic == "/tick":  # its *_us signals are wall-clock times
             strip = lambda m: {k: v for k, v in m.items() if not k.endswith("_us")}  # noqa: E731
             assert [(t, strip(m)) for t, m in ma[topic]] == [(t, strip(m)) for t, m in mb[topic]]
         else:
@@ -247,8 +249,7 @@ def test_the_shipped_foxglove_layout_plots_what_a_run_logs(runs):
     """Every plot path and topic of foxglove/pidexp_layout.json exists in a push run."""
     layout = json.loads((ROOT / "foxglove" / "pidexp_layout.json").read_text())
     messages = read_mcap(runs["push"][1].run_dir / "run.mcap")
-    pushed = {topic: next(m for t, m in messages[topic] if t >= 1.2e9)
-              for topic in ("/tick", "/controller")}
+    pushed = {"/tick": next(m for t, m in messages["/tick"] if t >= 1.2e9)}
     paths = [p["value"] for panel in layout["configById"].values() for p in panel.get("paths", [])]
     assert len(paths) >= 10
     for path in paths:
@@ -311,8 +312,8 @@ def test_a_value_beyond_float32_is_absent_from_its_message_not_a_null():
     from pidexp.log.messages import Field, MessageLayout
 
     layout = MessageLayout("pidexp.Test", "test", [
-        Field(("x",), "number", slice(0, 1)), Field(("v",), "array", slice(1, 3)),
-        Field(("t",), "number", slice(3, 4), exact=True)])
+        Field("x", "number", slice(0, 1)), Field("v", "array", slice(1, 3)),
+        Field("t", "number", slice(3, 4), exact=True)])
     values = np.array([[1.5, 2.0, 3.0, 1e39], [1e39, 2.0, -1e39, 0.25]])
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # no overflow warning either

@@ -72,7 +72,7 @@ def state_messages(mcap_path: Path) -> list[dict]:
         reader = make_reader(f)
         assert reader.get_summary() is not None, "MCAP not finalised"
         ticks = [json.loads(m.data) for _, ch, m in reader.iter_messages() if ch.topic == "/tick"]
-    return [{"t": tick["t"], **tick["state"]} for tick in ticks]
+    return [{"t": tick["t"], "q": tick["q"], "v": tick["v"]} for tick in ticks]
 
 
 def assert_logs_agree(run_dir: Path, ticks: int) -> None:

@@ -182,7 +182,7 @@ def test_foxglove_messages_decode_and_match_the_state(plain):
         stamp = Timestamp()
         stamp.FromJsonString(base["timestamp"])  # protobuf's JSON form of a Timestamp
         assert (stamp.seconds, stamp.nanos) == (t_ns // 10**9, t_ns % 10**9)
-        q = ticks[t_ns]["state"]["q"]
+        q = ticks[t_ns]["q"]
         position = [base["translation"][a] for a in "xyz"]
         rotation = [base["rotation"][a] for a in "xyzw"]
         assert np.allclose(position, q[:3], atol=1e-6)
@@ -191,7 +191,7 @@ def test_foxglove_messages_decode_and_match_the_state(plain):
         names = [j["name"] for j in joints["joints"]]
         assert names == list(sim.robot.joint_names)
         angles = [j["position"] for j in joints["joints"]]
-        assert np.allclose(angles, ticks[t_ns]["state"]["q"][7:], atol=1e-6)
+        assert np.allclose(angles, ticks[t_ns]["q"][7:], atol=1e-6)
     robot = messages["/scene/robot"]
     assert [t for t, _ in robot] == [0, 1_000_000_000]
     entities = {e["id"]: e for e in robot[0][1]["entities"]}

@@ -1,8 +1,9 @@
 """``run.mcap``: the run's channels, written by foxglove-sdk's MCAP writer.
 
-- ``/tick`` (JSON, schema ``pidexp.Tick``) and ``/controller`` (``pidexp.Controller``):
-  every tick, laid out from the declared signals (`pidexp.log.messages`), written a
-  block at a time;
+- ``/tick`` (JSON, schema ``pidexp.Tick``): every tick, one flat message laid out from
+  the declared signals (`pidexp.log.messages`: the state, feet, references,
+  disturbances, the scenario's columns and the controller's signals), written a block
+  at a time;
 - ``/tf``, ``/joint_states``, ``/scene/robot``, ``/scene/forces``: Foxglove's
   well-known protobuf schemas (`pidexp.log.foxglove`), at their configured rates;
 - ``/robot_description`` (the URDF the viewer draws, once) and the same URDF as the
@@ -23,13 +24,12 @@ import numpy as np
 import orjson
 from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 
-from pidexp.log.messages import Field, MessageLayout, signal_fields
+from pidexp.log.messages import Field, MessageLayout, foot_key, signal_fields
 from pidexp.log.runlog import Derived, RunLog
 from pidexp.model.robot import FEET
 
 MCAP_NAME = "run.mcap"
 TOPIC_TICK = "/tick"
-TOPIC_CONTROLLER = "/controller"
 TOPIC_DESCRIPTION = "/robot_description"
 URDF_ATTACHMENT = "robot.urdf"
 
@@ -54,72 +54,68 @@ def block_values(rows: np.ndarray, derived: Derived) -> np.ndarray:
 
 
 def tick_layout(log: RunLog, scenario_keys, text_keys) -> MessageLayout:
-    """``pidexp.Tick``: the state, each foot, the references, disturbances, gait."""
+    """``pidexp.Tick``: one flat message per tick: the state, each foot's contact, the
+    references, disturbances, the scenario's columns and every signal the controller
+    declares (per-foot values as ``<name>_<foot>``; keys as the CSV's columns where
+    they match: ``grf_LF`` is ``grf_LF_x/y/z``)."""
     slot = log.log.slot
     extra = _derived_columns(log.log.width)
 
-    def one(group: str, name: str, k: int | None = None, width: int = 1) -> slice:
-        columns = slot(group, name).columns
-        if k is None:
-            return columns
-        return slice(columns.start + k * width, columns.start + (k + 1) * width)
+    def one(group: str, name: str, k: int, width: int = 1) -> slice:
+        start = slot(group, name).columns.start
+        return slice(start + k * width, start + (k + 1) * width)
 
     def meaning(group: str, name: str) -> tuple[str, str]:
         s = slot(group, name).signal
         return s.unit, s.meaning
 
-    fields = [Field(("t",), "number", one("state", "t"), *meaning("state", "t"), exact=True)]
-    fields += [Field(("state", name), "array", one("state", name), *meaning("state", name))
+    fields = [Field("t", "number", slot("state", "t").columns, *meaning("state", "t"),
+                    exact=True)]
+    fields += [Field(name, "array", slot("state", name).columns, *meaning("state", name))
                for name in ("q", "v")]
-    fields.append(Field(("state", "base_rpy"), "array", extra["base_rpy"], "rad",
+    fields.append(Field("base_rpy", "array", extra["base_rpy"], "rad",
                         "base roll, pitch, yaw (pinocchio's rpy of the base rotation)"))
-    fields.append(Field(("state", "torso_error"), "array", extra["torso_error"], "m",
+    fields.append(Field("torso_error", "array", extra["torso_error"], "m",
                         "base position minus the torso position reference"))
     for k, leg in enumerate(FEET):
-        feet = ("feet", leg)
+        key = lambda name: foot_key(name, leg)  # noqa: E731
+        slide = extra["slidevel"].start + 3 * k
         fields += [
-            Field((*feet, "stance"), "boolean", one("reference", "stance", k),
+            Field(key("stance"), "boolean", one("reference", "stance", k),
                   *meaning("reference", "stance")),
-            Field((*feet, "contact"), "boolean", one("contact", "in_contact", k),
+            Field(key("contact"), "boolean", one("contact", "in_contact", k),
                   *meaning("contact", "in_contact")),
-            Field((*feet, "pos"), "array", one("feet", "pos", k, 3), *meaning("feet", "pos")),
-            Field((*feet, "slidevel"), "array",
-                  slice(extra["slidevel"].start + 3 * k, extra["slidevel"].start + 3 * k + 3),
-                  "m/s", "sliding velocity J v - (J v . n) n of the contact point"),
-            Field((*feet, "grf"), "array", one("contact", "grf", k, 3), *meaning("contact", "grf")),
-            Field((*feet, "cone"), "number", one("contact", "cone", k),
+            Field(key("foot"), "array", one("feet", "pos", k, 3), *meaning("feet", "pos")),
+            Field(key("slidevel"), "array", slice(slide, slide + 3), "m/s",
+                  "sliding velocity J v - (J v . n) n of the contact point"),
+            Field(key("grf"), "array", one("contact", "grf", k, 3), *meaning("contact", "grf")),
+            Field(key("cone"), "number", one("contact", "cone", k),
                   *meaning("contact", "cone")),
-            Field((*feet, "cone_pred"), "number",
+            Field(key("cone_pred"), "number",
                   slice(extra["cone_pred"].start + k, extra["cone_pred"].start + k + 1), "",
                   "friction-cone usage of the controller's predicted contact force"),
-            Field((*feet, "normal"), "array", one("reference", "normal", k, 3),
+            Field(key("normal"), "array", one("reference", "normal", k, 3),
                   *meaning("reference", "normal")),
         ]
-    for name in ("torso_pos", "swing_leg", "swing_pos", "gravity_comp"):
+    for name, key in (("torso_pos", "torso_des"), ("swing_leg", "swing_leg"),
+                      ("swing_pos", "swing_des"), ("gravity_comp", "gravity_comp")):
         s = slot("reference", name).signal
-        (f,) = signal_fields(("reference",), s, slot("reference", name).columns.start)
+        (f,) = signal_fields(s, slot("reference", name).columns.start, key)
         fields.append(f._replace(omit="none") if s.labels else f)
     for (group, name), sl in log.log.slots.items():
         if group == "disturbance":
-            fields += signal_fields(("disturbance",), sl.signal, sl.columns.start)
+            fields += signal_fields(sl.signal, sl.columns.start)
     for i, key in enumerate(text_keys):
-        fields.append(Field(("scenario", key), "text", slice(i, i + 1), "",
-                            "the scenario's tick column"))
+        fields.append(Field(key, "text", slice(i, i + 1), "", "the scenario's tick column"))
     for key in scenario_keys:
         if key not in text_keys:
             sl = slot("scenario", key)
-            fields.append(Field(("scenario", key), "number", sl.columns, "", sl.signal.meaning))
-    return MessageLayout("pidexp.Tick", "one control tick of a pidexp run: state, feet, "
-                         "references, disturbances, the scenario's columns", fields)
-
-
-def controller_layout(log: RunLog) -> MessageLayout:
-    """``pidexp.Controller``: every signal the controller declares."""
-    fields = []
+            fields.append(Field(key, "number", sl.columns, "", sl.signal.meaning))
     for s in log.controller_signals:
-        fields += signal_fields((), s, log.log.slot("controller", s.name).columns.start)
-    return MessageLayout("pidexp.Controller", "the controller's declared signals of one "
-                         "tick", fields)
+        fields += signal_fields(s, slot("controller", s.name).columns.start)
+    return MessageLayout("pidexp.Tick", "one control tick of a pidexp run: state, feet, "
+                         "references, disturbances, the scenario's columns, the "
+                         "controller's declared signals", fields)
 
 
 def _json_schema(layout: MessageLayout) -> foxglove.Schema:
@@ -153,7 +149,7 @@ class RunMcap:
     def _open(self, urdf: str, metadata: dict[str, str]) -> None:
         path = self.path
         self.context = foxglove.Context()
-        # zstd level 1: on a block of /tick and /controller messages about a third
+        # zstd level 1: on a block of /tick messages about a third
         # faster than the writer's default level and no larger (measured on a walk)
         options = MCAPWriteOptions(compression=MCAPCompression.Zstd, compression_level=1,
                                    compression_threads=0, profile="")

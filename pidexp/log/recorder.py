@@ -17,8 +17,7 @@ from pidexp.log.csvfile import CSV_NAME, TimeseriesWriter, timeseries_table, to_
 from pidexp.log.description import viewer_urdf
 from pidexp.log.foxglove import FoxgloveScene, SceneRates
 from pidexp.log.mcapfile import (
-    MCAP_NAME, TOPIC_CONTROLLER, TOPIC_TICK, RunMcap, block_values, controller_layout,
-    tick_layout, time_ns,
+    MCAP_NAME, TOPIC_TICK, RunMcap, block_values, tick_layout, time_ns,
 )
 from pidexp.log.runlog import RunLog, run_groups
 from pidexp.sim.world import FootContacts
@@ -76,7 +75,6 @@ class RunFiles:
                           sim.kinematics.contact_kinematics_of, sinks=[self._write_block], text_columns=self.text_keys)
         self.mcap.add_layout(TOPIC_TICK, tick_layout(self.log, self.scenario_keys,
                                                      self.text_keys))
-        self.mcap.add_layout(TOPIC_CONTROLLER, controller_layout(self.log))
 
     def record(self, t, ref, values, tau_joints, wrench) -> None:
         """Log one tick: the state it was computed at (`sim.state_at_tick`; the feet's
