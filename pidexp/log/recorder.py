@@ -9,6 +9,7 @@ every finished block to ``timeseries.csv`` (pyarrow) and ``run.mcap`` (foxglove-
 
 from __future__ import annotations
 
+import gc
 from pathlib import Path
 
 import pandas as pd
@@ -48,8 +49,16 @@ class RunFiles:
         self.scenario_keys: list[str] = []
         self.text_keys: list[str] = []
         self._columns = getattr(sim.scenario, "tick_columns", None)
+        self._collector = False  # the cyclic collector was on at `__enter__`
 
     def __enter__(self) -> "RunFiles":
+        # Python's cyclic collector paused while the run's files are open (reference
+        # counting still frees): the loop's short-lived objects started ~100 young
+        # collections per 2-s run (~40 µs per tick in the first run of a process, measured
+        # with gc.callbacks at load 6), and a run leaves few cycles (~30 objects per
+        # simulated second, collected once the files close)
+        self._collector = gc.isenabled()
+        gc.disable()
         self.run_dir.mkdir(parents=True, exist_ok=True)
         cfg = self.sim.cfg
         self.csv = TimeseriesWriter(self.run_dir / CSV_NAME)
@@ -115,10 +124,15 @@ class RunFiles:
         try:
             self.flush()
         finally:
-            if self.csv is not None:
-                self.csv.close()
-            if self.mcap is not None:
-                self.mcap.close()
+            try:
+                if self.csv is not None:
+                    self.csv.close()
+                if self.mcap is not None:
+                    self.mcap.close()
+            finally:
+                if self._collector:
+                    self._collector = False
+                    gc.enable()
 
     @property
     def ticks(self) -> int:

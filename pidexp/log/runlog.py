@@ -252,6 +252,9 @@ def derive(log: TickLog, rows: np.ndarray, mu: float) -> Derived:
 
 
 def _frames(normals: np.ndarray) -> np.ndarray:
-    """`contact_frame` of each normal (m, 3), each distinct normal built once."""
-    unique, inverse = np.unique(normals, axis=0, return_inverse=True)
-    return np.array([contact_frame(n) for n in unique])[inverse.reshape(-1)]
+    """`contact_frame` of each normal (m, 3), each distinct normal built once (found as
+    one byte string per row: numpy's row-wise `unique(axis=0)` cost 4x more)."""
+    flat = np.ascontiguousarray(normals, dtype=float)
+    rows = flat.view(np.dtype((np.void, flat.itemsize * flat.shape[1])))[:, 0]
+    _, first, inverse = np.unique(rows, return_index=True, return_inverse=True)
+    return np.array([contact_frame(flat[i]) for i in first.tolist()])[inverse.reshape(-1)]
