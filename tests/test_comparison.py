@@ -6,7 +6,7 @@ import csv
 import json
 
 from pidexp.analysis import comparison as C
-from pidexp.tools.comparison_report import comparison_studies
+from pidexp.tools.comparison_report import comparison_studies, summary_table
 
 PUSH_SWEEP = {"grid": {"disturbances.0.force": {"magnitude": [20.0, 40.0],
                                                 "direction_deg": [0, 90]},
@@ -65,3 +65,23 @@ def test_the_report_reads_an_incomplete_study_from_its_runs_done(tmp_path):
     header, body = found.table
     assert header[1:3] == ["0° [N]", "90° [N]"]
     assert body[0][1:3] == ["20", "40"] and body[1][1:3] == ["20", "20"]
+
+
+def _walk_row(kind: str, seed: int, phases: int, fall_time: float | None) -> dict:
+    return {"point": f"{kind}-{seed}", "variant": "default", "terrain.seed": json.dumps(seed),
+            "controller.kind": json.dumps(kind), "status": "complete",
+            "holds": int(fall_time is None), "fall": int(fall_time is not None),
+            "fall_time": "" if fall_time is None else fall_time, "walk_distance": 2.4,
+            "slipping_stance_phases": phases, "slip_max": 0.0132}
+
+
+def test_a_count_reads_as_a_count_and_one_fall_time_once():
+    rows = [_walk_row("hierarchical", 1, 3, None), _walk_row("hierarchical", 2, 2, None),
+            _walk_row("joint_pd", 1, 3, 2.3), _walk_row("joint_pd", 2, 3, 2.3)]
+    header, body = summary_table("pairs", rows, "terrain.seed", None,
+                                 ("walk_distance", "slipping_stance_phases", "slip_max"))
+    assert header[2:5] == ["walk_distance [m]", "slipping_stance_phases", "slip_max [mm]"]
+    assert body[0][2:5] == ["2.400", "3", "13.200"]  # metres and mm keep 3 decimals
+    text = C.read_bars(rows, ("slipping_stance_phases",), "terrain.seed")
+    assert "2 of 2 fall at 2.3 s" in text and "2.3-2.3" not in text
+    assert "no fall" in text  # the paper's two seeds

@@ -271,8 +271,9 @@ def read_bars(rows: list[dict[str, Any]], metrics: tuple[str, ...], x: str) -> s
             value = sum(v for v in values if math.isfinite(v)) if total else _mean(values)
             cells.append(f"{name} {'total' if total else 'mean'} {_f(value, 0 if total else 2)}")
         falls = [number(r, "fall_time") for r in group if math.isfinite(number(r, "fall_time"))]
-        when = (f", falls at {_f(min(falls), 1)}-{_f(max(falls), 1)} s" if falls else
-                ", no fall")
+        first, last = _f(min(falls), 1) if falls else "", _f(max(falls), 1) if falls else ""
+        when = (f", {len(falls)} of {len(group)} fall at "
+                f"{first if first == last else f'{first}-{last}'} s" if falls else ", no fall")
         parts.append(f"{label} over {len(group)} {x} values: {', '.join(cells)}{when}")
     return _sentence("Per controller", parts)
 

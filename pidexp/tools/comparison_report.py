@@ -82,13 +82,21 @@ def summary_table(kind: str, rows: list[dict], x: str, y: Optional[str],
     vector = any(isinstance(C.cell(r, x), list) for r in rows)
     header = (["controller", f"{x} (magnitude)" if vector else x]
               + [C.shown(m)[0] for m in metrics] + ["holds"])
+    digits = {m: 0 if all(float(v).is_integer() for v in _finite(rows, m)) else 3
+              for m in metrics}  # a count (strikes, phases) reads as one
     body = []
     for label, g in groups.items():
         for r in sorted(g, key=lambda r: C._magnitude(C.cell(r, x))):
             body.append([label, f"{C._magnitude(C.cell(r, x)):.3g}"]
-                        + [_fmt(C.shown(m)[1] * C.number(r, m), 3) for m in metrics]
+                        + [_fmt(C.shown(m)[1] * C.number(r, m), digits[m]) for m in metrics]
                         + ["yes" if C.holds(r) else "no"])
     return header, body
+
+
+def _finite(rows: list[dict], metric: str) -> list[float]:
+    """The finite values of `metric` (as shown) over `rows`."""
+    scale = C.shown(metric)[1]
+    return [v for v in (scale * C.number(r, metric) for r in rows) if math.isfinite(v)]
 
 
 def comparison_studies(results: Path, sweep_dirs: list[Path]) -> list[Study]:
