@@ -30,7 +30,9 @@ def format_bench(result: dict) -> str:
             lines.append(f"  {name:18s} {path:9s} {r['median_us']:8.1f} {r['p90_us']:8.1f}  "
                          f"{parts}  {r['qp_status']}")
             if "kernel_us" in r:
-                stages = ", ".join(f"{k} {x:.1f}" for k, x in r["kernel_us"].items())
+                stages = ", ".join(  # a difference of medians: below the noise it can be < 0
+                    f"{k} {x:.1f}" if x >= 0 else f"{k} ~0 ({x:.1f}, noise)"
+                    for k, x in r["kernel_us"].items())
                 lines.append(f"  {'':18s} {'':9s} stages: {stages}")
         for kind, r in stance.get("baselines", {}).items():  # pidexp.control.baselines
             parts = " ".join(f"{r['parts'][k]['median_us']:9.1f}" if k in r["parts"]
