@@ -21,9 +21,12 @@ CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 
 
 def reference_foot_contacts(world) -> dict:
-    """Contact by contact: sum each foot's contact forces, first contact's frame."""
+    """Contact by contact: sum each foot's contact forces, first contact's frame; the cone
+    usage of a foot with several contacts the largest of those carrying a force, each in
+    its own frame."""
     force = {leg: np.zeros(3) for leg in FEET}
     frame = {}
+    own = {leg: [] for leg in FEET}  # each contact's usage, where it carries a force
     local = np.zeros(6)
     for i in range(world.data.ncon):
         con = world.data.contact[i]
@@ -34,6 +37,10 @@ def reference_foot_contacts(world) -> dict:
             mujoco.mj_contactForce(world.model, world.data, i, local)
             R = con.frame.reshape(3, 3)
             force[leg] += sign * (R.T @ local[:3])
+            carries = local[0] > 1e-9 or np.hypot(local[1], local[2]) > 1e-9
+            own[leg].append(None if not carries else
+                            float(np.hypot(local[1], local[2]) / (world.friction * local[0]))
+                            if local[0] > 1e-9 else float("inf"))
             if leg not in frame:
                 frame[leg] = np.vstack([sign * R[1], R[2], sign * R[0]])
     out = {}
@@ -42,6 +49,9 @@ def reference_foot_contacts(world) -> dict:
             f = frame[leg] @ force[leg]
             usage = (float(np.hypot(f[0], f[1]) / (world.friction * f[2]))
                      if f[2] > 1e-9 else float("inf"))
+            carrying = [u for u in own[leg] if u is not None]
+            if len(own[leg]) >= 2 and carrying:
+                usage = max(carrying)
             out[leg] = (True, force[leg], frame[leg], usage)
         else:
             out[leg] = (False, np.zeros(3), np.eye(3), float("nan"))
@@ -96,15 +106,17 @@ def test_foot_contacts_on_block_edges_match_too():
                                                 "region": [-0.6, 0.6, -0.4, 0.4]}}}, "edges")
     sim = Simulation(cfg)
     flipped = several = 0
-    block = FootContactBlock(sim.world.data, sim.world._leg_index, capacity=4)  # it grows
+    block = FootContactBlock(sim.world.data, sim.world._leg_index, sim.world.friction,
+                             capacity=4)  # it grows
     per_tick = []
     for _ in range(sim.ticks):
         sim.tick()
         block.gather()
         per_tick.append(sim.world.foot_contacts())
         last = block.last()  # the tick just gathered (the Foxglove scene's): the same bits
-        assert [a.tobytes() for a in last] == [
-            a.tobytes() for a in (per_tick[-1].in_contact, per_tick[-1].force, per_tick[-1].frame)]
+        assert [a.tobytes() for a in last] == [a.tobytes() for a in (
+            per_tick[-1].in_contact, per_tick[-1].force, per_tick[-1].frame,
+            per_tick[-1].several_usage)]
         found = sim.world._foot_contact_list(sim.world.data.contact.geom)
         legs = [leg for _, leg, _ in found]
         flipped += any(sign < 0 for _, _, sign in found)
@@ -116,11 +128,13 @@ def test_foot_contacts_on_block_edges_match_too():
                 == (ref[leg][0], ref[leg][1].tobytes(), ref[leg][2].tobytes(), repr(ref[leg][3]))
     assert flipped > 0 and several > 0
     # the tick log's block form: the same bits, tick by tick
-    in_contact, force, frame = block.take()
+    in_contact, force, frame, several = block.take()
     assert len(in_contact) == len(per_tick) == sim.ticks
     for k, one in enumerate(per_tick):
-        assert (in_contact[k].tobytes(), force[k].tobytes(), frame[k].tobytes()) == (
-            one.in_contact.tobytes(), one.force.tobytes(), one.frame.tobytes())
+        assert (in_contact[k].tobytes(), force[k].tobytes(), frame[k].tobytes(),
+                several[k].tobytes()) == (one.in_contact.tobytes(), one.force.tobytes(),
+                                          one.frame.tobytes(), one.several_usage.tobytes())
+    assert np.isfinite(several).any()  # feet on two faces are judged by their own contacts
     assert len(block.take()[0]) == 0  # a new block begun
 
 

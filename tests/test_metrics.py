@@ -142,7 +142,17 @@ def test_cone_over_fraction_counts_stance_contact_ticks_only():
     df.loc[:4, "contact_LF"] = 0  # ... 5 of them without contact (not counted)
     m = compute_metrics(df)
     assert m["cone_over_fraction"] == pytest.approx(5 / (400 - 5))
+    assert m["cone_edge_fraction"] == pytest.approx(5 / (400 - 5))
     assert m["cone_max_measured"] == 1.5
+
+
+def test_a_sliding_contact_at_its_edge_to_round_off_is_at_the_edge_not_over_it():
+    df = standing(100)
+    df.loc[:9, "cone_LF"] = 1.0 + 7e-16  # MuJoCo's sliding contact, by the last bits
+    df.loc[10:14, "cone_LF"] = 1.0 - 2e-16
+    m = compute_metrics(df)
+    assert m["cone_over_fraction"] == 0.0
+    assert m["cone_edge_fraction"] == pytest.approx(15 / 400)
 
 
 def test_push_errors_and_cone_during_push():

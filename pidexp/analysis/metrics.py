@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from pidexp.analysis.threshold import ROUND_OFF_REL
 from pidexp.io import write_json_atomic
 from pidexp.scenarios import ScenarioMetric
 
@@ -40,9 +41,8 @@ def without_timing(metrics: dict[str, Any]) -> dict[str, Any]:
 
 def column(df: pd.DataFrame, name: str) -> np.ndarray:
     """Column `name` as floats (blank / text -> NaN); all NaN when the column is absent."""
-    if name not in df:
-        return np.full(len(df), np.nan)
-    return pd.to_numeric(df[name], errors="coerce").to_numpy(dtype=float)
+    return (pd.to_numeric(df[name], errors="coerce").to_numpy(dtype=float) if name in df
+            else np.full(len(df), np.nan))
 
 
 def vector(df: pd.DataFrame, prefix: str) -> np.ndarray:
@@ -97,9 +97,7 @@ def loaded_mask(df: pd.DataFrame, foot: str) -> np.ndarray:
 
 def swing_mask(df: pd.DataFrame) -> np.ndarray:
     """Ticks with a swing leg (non-blank ``swing_leg``)."""
-    if "swing_leg" not in df:
-        return np.zeros(len(df), dtype=bool)
-    leg = df["swing_leg"]
+    leg = df["swing_leg"] if "swing_leg" in df else pd.Series([None] * len(df), dtype=object)
     return (leg.notna() & leg.astype(str).str.strip().ne("")).to_numpy()
 
 
@@ -171,9 +169,11 @@ def cone_metrics(df: pd.DataFrame) -> dict[str, Any]:
         out[f"cone_max_{kind}_push"] = finite_max(np.concatenate(pushed))
         out[f"cone_max_{kind}_foot"] = {f: finite_max(v) for f, v in per_foot.items()}
         out[f"cone_p99_{kind}_foot"] = {f: finite_p99(v) for f, v in per_foot.items()}
-        if kind == "measured":
+        if kind == "measured":  # a sliding contact is at its cone's edge, 1 to round-off
             finite = pooled[np.isfinite(pooled)]
-            out["cone_over_fraction"] = float(np.mean(finite > 1.0)) if finite.size else None
+            for key, beyond in (("over", finite > 1.0 + ROUND_OFF_REL),
+                                ("edge", finite >= 1.0 - ROUND_OFF_REL)):
+                out[f"cone_{key}_fraction"] = float(np.mean(beyond)) if finite.size else None
     return out
 
 

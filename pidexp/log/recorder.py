@@ -95,7 +95,8 @@ class RunFiles:
     def _tick_contacts(self) -> FootContacts:
         """MuJoCo's foot contacts of the tick just recorded, from the log's copy (the
         scene's; `record` gathers them first)."""
-        return FootContacts(*self.log.contacts.last(), self.sim.world.friction)
+        in_contact, force, frame, several = self.log.contacts.last()
+        return FootContacts(in_contact, force, frame, self.sim.world.friction, several)
 
     def _write_block(self, rows, derived, texts, first) -> None:
         table = timeseries_table(self.log, rows, derived, texts, self.sim.joint_names,

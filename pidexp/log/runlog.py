@@ -52,7 +52,7 @@ def run_groups(joint_names: Sequence[str], push_bodies: Sequence[str], controlle
             Signal("frame", (nf, 3, 3), "", "the contact frame at each foot, rows t1, t2, n "
                    "(the first of its contacts; identity without contact)"),
             Signal("cone", (nf,), "", "measured friction-cone usage |f_t| / (mu f_n) "
-                   "(from grf and frame, a block at a time)"),
+                   "(a block at a time; several contacts: the largest of theirs)"),
         )),
         Group("reference", (
             Signal("torso_pos", (3,), "m", "torso position reference"),
@@ -181,7 +181,7 @@ class RunLog:
         self.log.flush()
 
     def _write_block(self, rows: np.ndarray, first: int) -> None:
-        in_contact, force, frame = self.contacts.take()
+        in_contact, force, frame, several_usage = self.contacts.take()
         n, slot, view = len(rows), self.log.slot, self.log.view
         pos, vel = self.feet(view(rows, "state", "q"), view(rows, "state", "v"),
                              view(rows, "reference", "normal"))
@@ -190,7 +190,7 @@ class RunLog:
         rows[:, slot("contact", "in_contact").columns] = in_contact
         rows[:, slot("contact", "grf").columns] = force.reshape(n, -1)
         rows[:, slot("contact", "frame").columns] = frame.reshape(n, -1)
-        measured_cone_usages(self.log, rows, self.friction)
+        measured_cone_usages(self.log, rows, self.friction, several_usage)
         texts = {name: self._texts[name] for name in self.text_columns}
         for name in self.text_columns:
             self._all_texts[name] += texts[name]
@@ -213,11 +213,15 @@ class RunLog:
         return rows, self._derived[0], dict(self._all_texts)
 
 
-def measured_cone_usages(log: TickLog, rows: np.ndarray, friction: float) -> None:
-    """Fill the block's measured cone usages (`contact.cone`, NaN without contact) from
-    its measured forces and contact frames (`pidexp.sim.world.cone_usages_of`)."""
+def measured_cone_usages(log: TickLog, rows: np.ndarray, friction: float,
+                         several_usage: np.ndarray) -> None:
+    """Fill the block's measured cone usages (`contact.cone`, NaN without contact): a foot
+    with one contact, from its measured force in its contact frame
+    (`pidexp.sim.world.cone_usages_of`); a foot with several, the largest of its contacts'
+    own (`several_usage`, `pidexp.sim.contacts.own_frame_usages`)."""
     usage = cone_usages_of(log.view(rows, "contact", "grf"), log.view(rows, "contact", "frame"),
                            friction)
+    usage = np.where(np.isnan(several_usage), usage, several_usage)
     in_contact = log.view(rows, "contact", "in_contact") > 0.5
     rows[:, log.slot("contact", "cone").columns] = np.where(in_contact, usage, np.nan)
 

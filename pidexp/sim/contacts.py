@@ -16,6 +16,8 @@ product and each foot's sum as the tick-by-tick form computes them).
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit
 
@@ -125,19 +127,49 @@ def block_foot_sums(world_force, frames, legs, flipped, bounds):
     return in_contact, force, axes
 
 
+def own_frame_usages(local: np.ndarray, legs: np.ndarray, bounds: np.ndarray,
+                     friction: float) -> np.ndarray:
+    """(n, 4), tick i's contacts at bounds[i]..bounds[i + 1] - 1: for a foot with two or
+    more contacts, the largest friction-cone usage |f_t| / (mu f_n) among those that carry
+    a force, each in its own contact frame (inf where f_n <= 1e-9 N and f_t is not zero);
+    NaN for a foot with fewer contacts, or none carrying a force. A foot touching two faces
+    (a block's top and its edge) slides where one of its contacts is at its cone's edge; the
+    sum of its forces in its first contact's frame says neither that nor how far."""
+    n = bounds.shape[0] - 1
+    tick = np.repeat(np.arange(n), np.diff(bounds))
+    fn, ft = local[:, 0], np.hypot(local[:, 1], local[:, 2])
+    usage = np.divide(ft, friction * fn, out=np.full(fn.shape, np.inf), where=fn > 1e-9)
+    count = np.zeros((n, 4), dtype=np.intp)
+    np.add.at(count, (tick, legs), 1)
+    loaded = (fn > 1e-9) | (ft > 1e-9)
+    largest = np.full((n, 4), -np.inf)
+    np.maximum.at(largest, (tick[loaded], legs[loaded]), usage[loaded])
+    return np.where((count >= 2) & (largest > -np.inf), largest, np.nan)
+
+
 def world_forces(frames: np.ndarray, local: np.ndarray) -> np.ndarray:
     """Each contact's force on geom2 in the world frame, R^T f (m, 3), by numpy's
     stacked matrix product."""
     return (frames.transpose(0, 2, 1) @ local[:, :3, None])[:, :, 0]
 
 
+class BlockContacts(NamedTuple):
+    """A block's foot contacts (rows: ticks; feet in FEET order)."""
+
+    in_contact: np.ndarray  # (n, 4) bool
+    force: np.ndarray  # (n, 4, 3) [N] the sum of each foot's contact forces, world
+    frame: np.ndarray  # (n, 4, 3, 3) each foot's first contact's frame, rows t1, t2, n
+    several_usage: np.ndarray  # (n, 4) `own_frame_usages` (NaN: one contact or none)
+
+
 class FootContactBlock:
     """The feet's contacts of the ticks of one block: `gather` each tick (after its
     physics steps), `take` the block's per-foot arrays when it is written."""
 
-    def __init__(self, data, leg_index: np.ndarray, capacity: int = 2048):
+    def __init__(self, data, leg_index: np.ndarray, friction: float, capacity: int = 2048):
         self.data = data  # MuJoCo's MjData (its contact arrays are read at each gather)
         self.leg_index = leg_index
+        self.friction = friction  # of the cone usages of feet with several contacts
         self._grow(capacity)
         self._bounds = [0]  # each gathered tick's first row, then the end
 
@@ -164,20 +196,25 @@ class FootContactBlock:
             end = got
         self._bounds.append(end)
 
-    def last(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def last(self) -> BlockContacts:
         """The tick gathered last: in contact (4,), forces (4, 3) [N], first contact
-        frames (4, 3, 3), as `take` gives that tick's (and `World.foot_contacts` gave it
-        then: the same contacts in the same order, the same products and sums)."""
+        frames (4, 3, 3), several contacts' usages (4,), as `take` gives that tick's (and
+        `World.foot_contacts` gave it then: the same contacts in the same order, the same
+        products and sums)."""
         a, b = self._bounds[-2], self._bounds[-1]
         frames, local, legs, flipped = (buf[a:b] for buf in self._buffers)
-        return foot_sums(world_forces(frames, local), frames, legs, flipped)
+        several = own_frame_usages(local, legs, np.array([0, b - a]), self.friction)[0]
+        return BlockContacts(*foot_sums(world_forces(frames, local), frames, legs, flipped),
+                             several)
 
-    def take(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def take(self) -> BlockContacts:
         """The gathered ticks' in contact (n, 4), forces (n, 4, 3) [N] and first contact
-        frames (n, 4, 3, 3) (`foot_sums` of each), and a new block begun."""
+        frames (n, 4, 3, 3) (`foot_sums` of each), the cone usages of feet with several
+        contacts (n, 4) (`own_frame_usages`), and a new block begun."""
         end = self._bounds[-1]
         frames, local, legs, flipped = (b[:end] for b in self._buffers)
-        sums = block_foot_sums(world_forces(frames, local), frames, legs, flipped,
-                               np.array(self._bounds, dtype=np.intp))
+        bounds = np.array(self._bounds, dtype=np.intp)
+        sums = block_foot_sums(world_forces(frames, local), frames, legs, flipped, bounds)
+        several = own_frame_usages(local, legs, bounds, self.friction)
         self._bounds = [0]
-        return sums
+        return BlockContacts(*sums, several)

@@ -14,7 +14,9 @@ import mujoco
 import numpy as np
 
 from pidexp.model.robot import FEET, PinocchioRobot, mujoco_robot_spec
-from pidexp.sim.contacts import FootContactBlock, foot_contact_rows, foot_sums, world_forces
+from pidexp.sim.contacts import (
+    FootContactBlock, foot_contact_rows, foot_sums, own_frame_usages, world_forces,
+)
 from pidexp.sim.mjwarnings import WarningCounters
 from pidexp.sim.terrain import Terrain
 from pidexp.model.state import StateMap
@@ -73,11 +75,12 @@ class FootContacts(Mapping):
     tick log computes them for a whole block at once, `cone_usages_of`)."""
 
     def __init__(self, in_contact: np.ndarray, force: np.ndarray, frame: np.ndarray,
-                 friction: float):
+                 friction: float, several_usage: np.ndarray | None = None):
         self.in_contact = in_contact  # (4,) bool
         self.force = force  # (4, 3) [N], world, on the robot (zero without contact)
         self.frame = frame  # (4, 3, 3) rows t1, t2, n (identity without contact)
         self.friction = friction
+        self.several_usage = several_usage  # (4,) `contacts.own_frame_usages`, NaN: one
         self._cone: np.ndarray | None = None
 
     @property
@@ -85,6 +88,8 @@ class FootContacts(Mapping):
         """(4,) |f_t| / (mu f_n) (nan without contact, inf for f_n <= 1e-9 N)."""
         if self._cone is None:
             usage = cone_usages_of(self.force, self.frame, self.friction)
+            if self.several_usage is not None:  # a foot with several contacts: their largest
+                usage = np.where(np.isnan(self.several_usage), usage, self.several_usage)
             self._cone = np.where(self.in_contact, usage, np.nan)
         return self._cone
 
@@ -254,12 +259,13 @@ class World:
         frames, local, legs, flipped = foot_contact_rows(
             c.geom, c.frame, c.efc_address, c.dim, data.efc_force, self._leg_index)
         f = world_forces(frames, local)  # on geom2, world
-        return FootContacts(*foot_sums(f, frames, legs, flipped), self.friction)
+        several = own_frame_usages(local, legs, np.array([0, len(legs)]), self.friction)[0]
+        return FootContacts(*foot_sums(f, frames, legs, flipped), self.friction, several)
 
     def foot_contact_block(self) -> FootContactBlock:
         """`foot_contacts` of many ticks, gathered tick by tick and summed a block at a
         time (the tick log's)."""
-        return FootContactBlock(self.data, self._leg_index)
+        return FootContactBlock(self.data, self._leg_index, self.friction)
 
     def _foot_contact_rows(self, geom: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The feet's places in MuJoCo's contacts, in the order the contacts come (geom2
