@@ -321,3 +321,31 @@ def test_a_value_beyond_float32_is_absent_from_its_message_not_a_null():
     assert [sorted(m) for m in messages] == [["t", "v", "x"], ["t"]]
     assert messages[0]["t"] == 1e39 and messages[1]["t"] == 0.25  # float64 fields keep it
     assert b"null" not in orjson.dumps(messages, option=orjson.OPT_SERIALIZE_NUMPY)
+
+
+def test_a_foot_without_a_value_leaves_the_other_feet_in_the_message():
+    """A per-foot signal is one key per foot (`<name>_<foot>`): the swing foot's NaN row
+    leaves only that foot's key out; a per-foot flag reads as booleans."""
+    import orjson
+
+    from pidexp.control.interface import Signal
+    from pidexp.log.columns import flag
+    from pidexp.log.messages import MessageLayout, signal_fields
+
+    force = Signal("contact_force", (4, 3), "N", "predicted contact force")
+    stance = flag("stance", "stance foot", (4,))
+    layout = MessageLayout("pidexp.Test", "test", signal_fields(force, 0)
+                           + signal_fields(stance, 12))
+    values = np.arange(16, dtype=float)[None].repeat(2, axis=0)
+    values[1, 3:6] = np.nan  # RF in the air on the second tick
+    values[1, 12:16] = [1, 0, 1, 1]
+    first, second = layout.messages(values)
+    assert sorted(first) == sorted(f"{k}_{leg}" for k in ("contact_force", "stance")
+                                   for leg in ("LF", "RF", "LH", "RH"))
+    assert set(first) - set(second) == {"contact_force_RF"}
+    assert second["contact_force_LH"].tolist() == [6.0, 7.0, 8.0]
+    assert (second["stance_LF"], second["stance_RF"]) == (True, False)
+    assert b"null" not in orjson.dumps(second, option=orjson.OPT_SERIALIZE_NUMPY)
+    schema = layout.schema()["properties"]
+    assert schema["contact_force_RF"]["type"] == "array"
+    assert schema["stance_RF"]["type"] == "boolean"
