@@ -349,3 +349,22 @@ def test_a_foot_without_a_value_leaves_the_other_feet_in_the_message():
     schema = layout.schema()["properties"]
     assert schema["contact_force_RF"]["type"] == "array"
     assert schema["stance_RF"]["type"] == "boolean"
+
+
+def test_a_run_leaves_the_cyclic_collector_as_it_found_it(tmp_path):
+    """RunFiles pauses Python's cyclic collector while a run's files are open: on again
+    after a run, and after a run whose files cannot be opened."""
+    import gc
+
+    from pidexp.log.recorder import RunFiles
+    from pidexp.orchestration.runner import Simulation
+
+    assert gc.isenabled()
+    result = run_variant(_push_cfg(0.05), tmp_path / "short")
+    assert result.status == "complete" and gc.isenabled()
+    blocked = tmp_path / "file"
+    blocked.write_text("not a folder")
+    with pytest.raises(OSError):
+        with RunFiles(Simulation(_push_cfg(0.05)), blocked / "run", ()):
+            pass
+    assert gc.isenabled()

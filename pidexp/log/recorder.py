@@ -59,6 +59,14 @@ class RunFiles:
         # simulated second, collected once the files close)
         self._collector = gc.isenabled()
         gc.disable()
+        try:
+            self._open()
+        except BaseException:
+            self.close()  # (what was opened, and the collector on again)
+            raise
+        return self
+
+    def _open(self) -> None:
         self.run_dir.mkdir(parents=True, exist_ok=True)
         cfg = self.sim.cfg
         self.csv = TimeseriesWriter(self.run_dir / CSV_NAME)
@@ -68,7 +76,6 @@ class RunFiles:
         self.mcap = RunMcap(self.run_dir / MCAP_NAME, viewer_urdf(), metadata)
         self.scene = FoxgloveScene(self.sim, self.mcap.context, self.rates,
                                    contacts=self._tick_contacts)
-        return self
 
     def __exit__(self, *exc) -> None:
         self.close()
