@@ -49,6 +49,9 @@ from pidexp.sim.terrain import Terrain
 # to about 9 mm at touch-down on Fig. 9's terrains, is not a slide off its edge)
 RESTEP_SLIP = SLIP_EVENT
 SEARCH_DROP_SHARE = 0.2  # the torso drops behind a searching foot by at most this share
+_STANCE_WITHOUT = {swing: tuple(leg for leg in FEET if leg != swing) for swing in FEET}
+_TOUCHDOWN_KEYS = tuple((leg, f"touchdown_{leg}") for leg in FEET)  # tick_columns' keys
+_LEG_KEYS = tuple((leg, f"knee_{leg}", f"reach_{leg}") for leg in FEET)
 
 
 @register_scenario("walk")
@@ -325,7 +328,7 @@ class WalkScenario:
         if phase.kind == "swing":
             swing_leg = phase.leg
             swing = self._swing_reference(t - phase.t_start)
-            stance = tuple(leg for leg in FEET if leg != swing_leg)
+            stance = _STANCE_WITHOUT[swing_leg]
         return References(
             stance=stance, torso=torso, swing_leg=swing_leg, swing=swing, normals=self.normals,
             gravity_scale=self.cfg.controller.gravity_comp.scale(t),
@@ -342,17 +345,19 @@ class WalkScenario:
         """Gait columns of this tick's CSV row (the same keys every tick)."""
         phase = self.phase
         td = self._tick_touchdown
-        row = {"gait_phase": phase.kind, "gait_step": phase.step, "swing_verr": self._verr,
-               "torso_des_yaw": self._torso_yaw}
-        for leg in FEET:
-            row[f"touchdown_{leg}"] = td.kind if td is not None and td.leg == leg else ""
+        touched = td.leg if td is not None else None
         planned = self.swing.foothold if self.swing is not None else (None, None, None)
-        row.update(zip(("foothold_x", "foothold_y", "foothold_z"), planned))
-        row["foothold_pulled"] = int(self.foothold.pulled) if self.foothold is not None else None
-        row["restep"] = self._tick_restep
         bends = self.legs.bends(self._q)
         reach = self.legs.reach_margins(bends)
-        for leg in FEET:
-            row[f"knee_{leg}"] = bends[leg]
-            row[f"reach_{leg}"] = reach[leg]
+        row = {"gait_phase": phase.kind, "gait_step": phase.step, "swing_verr": self._verr,
+               "torso_des_yaw": self._torso_yaw}
+        for leg, key in _TOUCHDOWN_KEYS:
+            row[key] = td.kind if leg == touched else ""
+        row["foothold_x"], row["foothold_y"], row["foothold_z"] = planned
+        row["foothold_pulled"] = int(self.foothold.pulled) if self.foothold is not None else None
+        row["restep"] = self._tick_restep
+        for leg, knee, margin in _LEG_KEYS:
+            row[knee] = bends[leg]
+            row[margin] = reach[leg]
         return row
+

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -44,13 +45,25 @@ def quintic(
     p0: float, v0: float, p1: float, v1: float, T: float, t: float
 ) -> tuple[float, float, float]:
     """Quintic on [0, T] from (p0, v0, acc 0) to (p1, v1, acc 0): value, rate, acceleration at t."""
-    t = min(max(t, 0.0), T)
-    # p(t) = c0 + c1 t + c3 t^3 + c4 t^4 + c5 t^5 (c2 = 0: zero initial acceleration)
+    return quintic_at(quintic_rest_coefficients(p0, v0, p1, v1, T), T, t)
+
+
+def quintic_rest_coefficients(p0: float, v0: float, p1: float, v1: float, T: float
+                              ) -> tuple[float, float, float, float, float]:
+    """(c0, c1, c3, c4, c5) of `quintic`: p(t) = c0 + c1 t + c3 t^3 + c4 t^4 + c5 t^5 (c2 = 0:
+    zero initial acceleration)."""
     d = p1 - p0 - v0 * T
     dv = v1 - v0
     c3 = (10 * d - 4 * dv * T) / T**3
     c4 = (-15 * d + 7 * dv * T) / T**4
     c5 = (6 * d - 3 * dv * T) / T**5
+    return p0, v0, c3, c4, c5
+
+
+def quintic_at(c: tuple, T: float, t: float) -> tuple[float, float, float]:
+    """Value, rate, acceleration at t of the quintic c (`quintic_rest_coefficients`) on [0, T]."""
+    p0, v0, c3, c4, c5 = c
+    t = min(max(t, 0.0), T)
     p = p0 + v0 * t + c3 * t**3 + c4 * t**4 + c5 * t**5
     v = v0 + 3 * c3 * t**2 + 4 * c4 * t**3 + 5 * c5 * t**4
     a = 6 * c3 * t + 12 * c4 * t**2 + 20 * c5 * t**3
@@ -89,32 +102,39 @@ class SwingTrajectory:
         return duration_for(float(np.linalg.norm(foothold[:2] - start[:2])), apex - start[2],
                             apex - foothold[2], acceleration)
 
+    @cached_property
+    def _plan(self) -> tuple:
+        """What `reference` needs of this swing, made once: its points as floats, the windows'
+        bounds [s] and the two vertical quintics' coefficients."""
+        T = self.duration
+        x0, y0, z0 = np.asarray(self.start, dtype=float).tolist()
+        x1, y1, z1 = np.asarray(self.foothold, dtype=float).tolist()
+        apex = self.apex_z
+        a, b = ACROSS[0] * T, ACROSS[1] * T
+        T_up, T_down = (UP[1] - UP[0]) * T, (DOWN[1] - DOWN[0]) * T
+        up = quintic_rest_coefficients(0.0, 0.0, apex - z0, 0.0, T_up)
+        down = quintic_rest_coefficients(0.0, 0.0, z1 - apex, -self.touchdown_speed, T_down)
+        return (T, x0, y0, z0, x1, y1, z1, a, b, x1 - x0, y1 - y0, up, T_up, UP[0] * T, down,
+                T_down, DOWN[0] * T)
+
     def reference(self, tau: float) -> TaskReference:
         """Position [m], velocity [m/s], acceleration [m/s^2] at tau [s] after lift-off."""
-        T = self.duration
-        pos, vel, acc = np.empty(3), np.zeros(3), np.zeros(3)
+        (T, x0, y0, z0, x1, y1, z1, a, b, dx, dy, up, T_up, t_up, down, T_down,
+         t_down) = self._plan
         if tau >= T:
-            pos[:2] = self.foothold[:2]
-            pos[2] = self.foothold[2] - self.touchdown_speed * (tau - T)
-            vel[2] = -self.touchdown_speed
-            return TaskReference(pos=pos, vel=vel, acc=acc)
+            v_td = self.touchdown_speed
+            return TaskReference(pos=np.array([x1, y1, z1 - v_td * (tau - T)]),
+                                 vel=np.array([0.0, 0.0, -v_td]), acc=np.zeros(3))
         tau = max(tau, 0.0)
-        a, b = ACROSS[0] * T, ACROSS[1] * T
         s = min(max((tau - a) / (b - a), 0.0), 1.0)
         blend = 10 * s**3 - 15 * s**4 + 6 * s**5
         dblend = (30 * s**2 - 60 * s**3 + 30 * s**4) / (b - a)
         ddblend = (60 * s - 180 * s**2 + 120 * s**3) / (b - a) ** 2
-        step = self.foothold[:2] - self.start[:2]
-        pos[:2] = self.start[:2] + blend * step
-        vel[:2] = dblend * step
-        acc[:2] = ddblend * step
-        z_up, v_up, a_up = quintic(0.0, 0.0, self.apex_z - self.start[2], 0.0,
-                                   (UP[1] - UP[0]) * T, tau - UP[0] * T)
-        z_dn, v_dn, a_dn = quintic(0.0, 0.0, self.foothold[2] - self.apex_z,
-                                   -self.touchdown_speed, (DOWN[1] - DOWN[0]) * T,
-                                   tau - DOWN[0] * T)
-        pos[2], vel[2], acc[2] = self.start[2] + z_up + z_dn, v_up + v_dn, a_up + a_dn
-        return TaskReference(pos=pos, vel=vel, acc=acc)
+        z_up, v_up, a_up = quintic_at(up, T_up, tau - t_up)
+        z_dn, v_dn, a_dn = quintic_at(down, T_down, tau - t_down)
+        return TaskReference(pos=np.array([x0 + blend * dx, y0 + blend * dy, z0 + z_up + z_dn]),
+                             vel=np.array([dblend * dx, dblend * dy, v_up + v_dn]),
+                             acc=np.array([ddblend * dx, ddblend * dy, a_up + a_dn]))
 
     def depth_below_plan(self, z: float) -> float:
         """[m] how far below the planned foothold height z is (negative: above)."""

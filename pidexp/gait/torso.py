@@ -47,16 +47,26 @@ def quintic_coefficients(p0, v0, a0, p1, v1, T: float) -> np.ndarray:
 
 def evaluate(c: np.ndarray, T: float, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Value, rate, acceleration at t [s] of the quintic c on [0, T]; past T it coasts."""
+    return evaluate_all((c,), T, t)[0]
+
+
+def evaluate_all(cs: tuple, T: float, t: float) -> list[tuple]:
+    """`evaluate` of each quintic of `cs` on one [0, T] at one t [s]: t's powers (and the
+    coast's decay) made once for all of them."""
     tau = min(max(t, 0.0), T)
     powers = tau ** _POWERS
-    p = powers @ c
-    v = (_RATE * powers[:5]) @ c[1:]
-    a = (_ACC * powers[:4]) @ c[2:]
-    if t > T:
+    rate, acc = _RATE * powers[:5], _ACC * powers[:4]
+    coast = t > T
+    if coast:
         decay = np.exp(-(t - T) / COAST)
-        p = p + v * COAST * (1 - decay)
-        v, a = v * decay, -v * decay / COAST
-    return p, v, a
+    out = []
+    for c in cs:  # ndarray.dot: matmul's BLAS product (the same bits), with less overhead
+        p, v, a = powers.dot(c), rate.dot(c[1:]), acc.dot(c[2:])
+        if coast:
+            p = p + v * COAST * (1 - decay)
+            v, a = v * decay, -v * decay / COAST
+        out.append((p, v, a))
+    return out
 
 
 def min_jerk(s: float) -> tuple[float, float, float]:
@@ -128,10 +138,9 @@ class TorsoSegment:
     def _state(self, t: float) -> tuple[TorsoState, tuple[float, float, float]]:
         """The state at t and the tilt's blend (s, ds, dds) at t."""
         tau = t - self.t0
-        p, v, a = evaluate(self.c_pos, self.T, tau)
-        y, dy, ddy = evaluate(self.c_yaw, self.T, tau)
+        (p, v, a), (y, dy, ddy) = evaluate_all((self.c_pos, self.c_yaw), self.T, tau)
         blend = min_jerk(tau / self.T)
-        A = pin.exp3(blend[0] * self.phi) @ self.A0
+        A = pin.exp3(blend[0] * self.phi).dot(self.A0)
         return TorsoState(p, v, a, float(y[0]), float(dy[0]), float(ddy[0]), A), blend
 
     def reference(self, t: float) -> TaskReference:
@@ -142,10 +151,10 @@ class TorsoSegment:
         """The state and the reference (`reference`) at t [s], from one evaluation."""
         st, (s, ds, dds) = self._state(t)
         w_tilt = ds / self.T * self.phi
-        z = st.tilt @ UP
+        z = st.tilt.dot(UP)
         omega = w_tilt + st.yaw_rate * z
         alpha = dds / self.T**2 * self.phi + st.yaw_rate * cross3(w_tilt, z) + st.yaw_acc * z
-        R = st.tilt @ yaw_rotation(st.yaw)
+        R = st.tilt.dot(yaw_rotation(st.yaw))
         return st, TaskReference(pos=(st.pos, R), vel=np.concatenate([st.vel, omega]),
                                  acc=np.concatenate([st.acc, alpha]))
 

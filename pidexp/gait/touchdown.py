@@ -25,6 +25,7 @@ push on the foot is not a touch-down.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -43,7 +44,8 @@ class Touchdown(NamedTuple):
 
 def velocity_error(v_actual: np.ndarray, v_desired: np.ndarray) -> float:
     """|v - v_des| [m/s] of the swing foot's contact point."""
-    return float(np.linalg.norm(np.asarray(v_actual) - np.asarray(v_desired)))
+    e = np.asarray(v_actual) - np.asarray(v_desired)
+    return math.sqrt(e.dot(e))  # numpy.linalg.norm's arithmetic, without its checks
 
 
 def classify(height_error: float, tolerance: float) -> str:
@@ -72,9 +74,9 @@ class TouchdownDetector:
         foothold height [m]; `armed`: the swing is in its descending half; `searching`: past
         the end of its trajectory.
         """
-        err = velocity_error(v_actual, v_desired)
-        height_error = float(pos[2] - planned_z)
         e = np.asarray(v_actual, dtype=float) - np.asarray(v_desired, dtype=float)
+        err = math.sqrt(e.dot(e))  # velocity_error
+        height_error = float(pos[2] - planned_z)
         held_up = e[2] > self.threshold / 2 and e[2] >= float(np.hypot(e[0], e[1]))
         if armed and err > self.threshold and held_up:
             return Touchdown(leg, t, classify(height_error, self.tolerance), height_error, err)

@@ -182,26 +182,28 @@ class World:
         self._state = None
         self.map.joint_torques_to_ctrl(tau_joints, self.data.ctrl)
         data = self.data
-        if not self._pushed and not self._push_within(pushes, n_steps):
+        near = self._pushes_within(pushes, n_steps)
+        if not self._pushed and not near:
             t0 = data.time
             mujoco.mj_step(self.model, data, nstep=n_steps)
             self.warnings.check(t0, n_steps)
             return
         for _ in range(n_steps):
-            self._apply_pushes(pushes)
+            self._apply_pushes(near)
             t0 = data.time
             mujoco.mj_step(self.model, data)
             self.warnings.check(t0, 1)
 
-    def _push_within(self, pushes: list[Push], n_steps: int) -> bool:
-        """Whether a push may act during the next n_steps physics steps (one step of
-        margin either side, so float rounding of the step times cannot hide one)."""
+    def _pushes_within(self, pushes: list[Push], n_steps: int) -> list[Push]:
+        """The pushes that may act during the next n_steps physics steps (one step of
+        margin either side, so float rounding of the step times cannot hide one): the
+        only ones `_apply_pushes` need look at in these steps."""
         if not pushes:
-            return False
+            return []
         dt = self.dt
         t0 = self.data.time - dt
         t1 = self.data.time + (n_steps + 1) * dt
-        return any(p.start <= t1 and p.start + p.duration > t0 for p in pushes)
+        return [p for p in pushes if p.start <= t1 and p.start + p.duration > t0]
 
     def applied_wrench(self, pushes: list[Push], t: float | None = None) -> np.ndarray:
         """Sum of the active pushes' forces and torques [N, Nm], world (ground truth)."""
@@ -224,7 +226,7 @@ class World:
         self._pushed = bool(active)
         for push in active:  # force at the point: torque + (point - CoM) x force
             bid = self._body_id(push.body)
-            point = xpos[bid] + xmat[bid].reshape(3, 3) @ push.offset
+            point = xpos[bid] + xmat[bid].reshape(3, 3).dot(push.offset)  # matmul's bits
             lx, ly, lz = (point - xipos[bid]).tolist()
             s = push.scale(t)
             fx, fy, fz = (s * push.force).tolist()
