@@ -68,7 +68,7 @@ class StateMap:
         q = qpos[self.q_from_qpos]  # position, quaternion as x y z w, joints
         mujoco.mju_quat2Mat(R, qpos[fq + 3 : fq + 7])  # `quat_wxyz_to_matrix`, in place
         v = np.empty(18)
-        v[:3] = R.reshape(3, 3).T @ qvel[fv : fv + 3]
+        v[:3] = R.reshape(3, 3).T.dot(qvel[fv : fv + 3])  # matmul's BLAS call, less dispatch
         v[3:] = qvel[self.v_from_qvel]  # base angular rate, joint rates
         return q, v
 

@@ -210,7 +210,7 @@ class World:
         t = self.time if t is None else t
         total = np.zeros(6)
         for push in pushes:
-            if push.active(t):
+            if push.start <= t < push.start + push.duration:  # push.active(t), inlined
                 s = push.scale(t)
                 total[:3] += s * push.force
                 total[3:] += s * push.torque
