@@ -13,7 +13,7 @@ from experiments.walking import RESTEP_SLIP
 from pidexp.config import load_config_dict
 from pidexp.gait.metrics import text_column
 from pidexp.gait.schedule import GaitPhase, GaitSchedule
-from pidexp.gait.swing import ACROSS, DOWN, UP, SwingTrajectory, duration_for
+from pidexp.gait.swing import ACROSS, DOWN, UP, SwingTrajectory, duration_for, quintic
 from pidexp.gait.touchdown import TouchdownDetector, classify
 from pidexp.model.robot import FEET
 from pidexp.orchestration.runner import Simulation, run_variant
@@ -137,6 +137,38 @@ def test_swing_duration_keeps_the_blends_within_the_acceleration():
 
     assert peak(T) == pytest.approx(budget, rel=0.02)
     assert peak(0.9 * T) > 1.1 * budget
+
+
+def test_swing_reference_is_the_vector_formulas_to_the_bit():
+    """The swing's per-tick form (its points and quintics made once, each component in
+    floats) gives the bits of the plain form: start + blend (foothold - start) in numpy
+    and the two vertical quintics of `quintic`."""
+    rng = np.random.default_rng(5)
+    for _ in range(100):
+        start = rng.normal(size=3)
+        traj = swing(tuple(start), tuple(start + 0.2 * rng.normal(size=3)))
+        T = traj.duration
+        for tau in np.append(rng.uniform(-0.1, 1.2 * T, size=10), [0.0, T]):
+            tau = float(tau)
+            ref = traj.reference(tau)
+            if tau >= T:
+                assert ref.pos.tolist() == [traj.foothold[0], traj.foothold[1],
+                                            traj.foothold[2] - traj.touchdown_speed * (tau - T)]
+                continue
+            t = max(tau, 0.0)
+            a, b = ACROSS[0] * T, ACROSS[1] * T
+            s = min(max((t - a) / (b - a), 0.0), 1.0)
+            step = traj.foothold[:2] - traj.start[:2]
+            up = quintic(0.0, 0.0, traj.apex_z - traj.start[2], 0.0, (UP[1] - UP[0]) * T,
+                         t - UP[0] * T)
+            down = quintic(0.0, 0.0, traj.foothold[2] - traj.apex_z, -traj.touchdown_speed,
+                           (DOWN[1] - DOWN[0]) * T, t - DOWN[0] * T)
+            np.testing.assert_array_equal(ref.pos[:2], traj.start[:2] + (
+                10 * s**3 - 15 * s**4 + 6 * s**5) * step)
+            np.testing.assert_array_equal(ref.vel[:2], (
+                30 * s**2 - 60 * s**3 + 30 * s**4) / (b - a) * step)
+            assert ref.pos[2] == traj.start[2] + up[0] + down[0]
+            assert (ref.vel[2], ref.acc[2]) == (up[1] + down[1], up[2] + down[2])
 
 
 def test_swing_searches_down_after_its_end():

@@ -28,7 +28,7 @@ from pidexp.gait.posture import (
 from pidexp.gait.support import SupportRegion, margin_of, support_polygon
 from pidexp.gait.timing import GaitTiming, start_ramp, timing_law, transfer_time, transfers
 from pidexp.gait.swing import duration_for
-from pidexp.gait.torso import TorsoSegment, TorsoState
+from pidexp.gait.torso import _POWERS, TorsoSegment, TorsoState, evaluate_all
 from pidexp.gait.workspace import KNEE_MARGIN, leg_geometries, pull_back, reachable
 from pidexp.model.robot import FEET, STANDING_JOINTS
 from pidexp.orchestration.runner import robot_model
@@ -414,3 +414,37 @@ def test_torso_segment_meets_its_ends_and_its_rates_agree():
         for a, b in ((ref.pos[0], mid.pos[0]), (ref.pos[1], mid.pos[1]), (ref.vel, mid.vel),
                      (ref.acc, mid.acc)):
             np.testing.assert_array_equal(a, b)
+
+
+def test_torso_sample_is_the_vector_formulas_to_the_bit():
+    """The per-tick forms (powers shared by the quintics, ndarray.dot, omega and alpha in
+    floats) give the bits of the plain vector formulas: tau^i @ c per quintic, and
+    omega = w + psi' z, alpha = dds / T^2 phi + psi' (w x z) + psi'' z in numpy."""
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        start = TorsoState(rng.normal(size=3), rng.normal(size=3), rng.normal(size=3),
+                           float(rng.normal()), float(rng.normal()), float(rng.normal()),
+                           pin.exp3(0.2 * rng.normal(size=3)))
+        seg = TorsoSegment.plan(1.0, float(rng.uniform(0.2, 2.0)), start, rng.normal(size=3),
+                                rng.normal(size=3), float(rng.normal()), float(rng.normal()),
+                                pin.exp3(0.2 * rng.normal(size=3)))
+        for t in rng.uniform(0.9, 1.2 + seg.T, size=4):  # before, inside and past the end
+            tau = float(t) - seg.t0
+            powers = min(max(tau, 0.0), seg.T) ** _POWERS
+            for c, (p, v, a) in zip((seg.c_pos, seg.c_yaw),
+                                    evaluate_all((seg.c_pos, seg.c_yaw), seg.T, tau)):
+                p0, v0 = powers @ c, (np.arange(1, 6) * powers[:5]) @ c[1:]
+                a0 = (np.arange(2, 6) * np.arange(1, 5) * powers[:4]) @ c[2:]
+                if tau > seg.T:
+                    decay = np.exp(-(tau - seg.T) / 0.1)
+                    p0, v0, a0 = p0 + v0 * 0.1 * (1 - decay), v0 * decay, -v0 * decay / 0.1
+                for x, y in ((p, p0), (v, v0), (a, a0)):
+                    np.testing.assert_array_equal(x, y)
+            st, (_, ds, dds) = seg._state(float(t))
+            w = ds / seg.T * seg.phi
+            z = st.tilt @ np.array([0.0, 0.0, 1.0])
+            omega = w + st.yaw_rate * z
+            alpha = dds / seg.T**2 * seg.phi + st.yaw_rate * np.cross(w, z) + st.yaw_acc * z
+            ref = seg.reference(float(t))
+            np.testing.assert_array_equal(ref.vel, np.concatenate([st.vel, omega]))
+            np.testing.assert_array_equal(ref.acc, np.concatenate([st.acc, alpha]))
