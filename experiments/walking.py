@@ -243,7 +243,7 @@ class WalkScenario:
         """Integrate the newest stance foot's sliding velocity (its material point's, so a foot
         that rolls as its leg turns over it does not count: `FeetKinematics.slip_velocity`)."""
         leg = self._newest[0]
-        slip = self._kinematics.slip_velocity(self._q, self._v, leg, self.normals[leg])
+        slip = self._kinematics.slip_velocity(self._q, self._v, leg, self.normals)
         self._slide = self._slide + dt * slip
         self._slide_speed = float(np.linalg.norm(slip))
 

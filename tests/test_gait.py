@@ -329,13 +329,43 @@ def test_slip_velocity_is_the_material_points_not_the_lowest_points():
     rolling = np.cross(omega, robot.foot_radius * n)
     np.testing.assert_allclose(vel["LF"], rolling, atol=1e-12)  # the lowest point moves
     assert np.linalg.norm(rolling) > 0.02
-    slip = scenario._kinematics.slip_velocity(q, v, "LF", n)
+    slip = scenario._kinematics.slip_velocity(q, v, "LF", normals)
     np.testing.assert_allclose(slip, 0.0, atol=1e-12)  # the material point does not
     v = np.zeros(robot.model.nv)
     v[:3] = R.T @ np.array([0.05, -0.02, 0.3])
     for leg in FEET:
-        np.testing.assert_allclose(scenario._kinematics.slip_velocity(q, v, leg, n),
+        np.testing.assert_allclose(scenario._kinematics.slip_velocity(q, v, leg, normals),
                                    [0.05, -0.02, 0.0], atol=1e-12)
+
+
+def test_slip_velocity_matches_pinocchios_frame_velocity():
+    """The slip velocity (from the TermsComputer's compiled contact kinematics) is, at a
+    random state and tilted normals, pinocchio's own: the foot frame's velocity (LOCAL_WORLD_
+    ALIGNED, at the sphere centre) plus omega x d to the point d = -r n, less its part along n."""
+    import pinocchio as pin
+
+    sim = Simulation(walk_config(1.0))
+    scenario, robot = sim.scenario, sim.robot
+    rng = np.random.default_rng(3)
+    q = scenario.q0.copy()
+    q[7:] += rng.normal(0.0, 0.1, 12)
+    v = rng.normal(0.0, 0.5, robot.model.nv)
+    normals = {}
+    for leg in FEET:
+        n = np.array([0.0, 0.0, 1.0]) + rng.normal(0.0, 0.2, 3)
+        normals[leg] = n / np.linalg.norm(n)
+    data = robot.model.createData()
+    pin.forwardKinematics(robot.model, data, q, v)
+    pin.updateFramePlacements(robot.model, data)
+    for leg in FEET:
+        twist = pin.getFrameVelocity(robot.model, data, robot.foot_frames[leg],
+                                     pin.LOCAL_WORLD_ALIGNED)
+        n = normals[leg]
+        point = twist.linear + np.cross(twist.angular, -robot.foot_radius * n)
+        expected = point - (point @ n) * n
+        assert np.linalg.norm(expected) > 0.05
+        np.testing.assert_allclose(scenario._kinematics.slip_velocity(q, v, leg, normals),
+                                   expected, atol=1e-12)
 
 
 @pytest.mark.parametrize("speed", [0.3, 0.05])

@@ -9,16 +9,16 @@ the derivative of the position the swing trajectory prescribes; the material poi
 at the bottom of a rotating foot moves by omega x d more (about 0.09 m/s in a swing),
 which is not a departure from the trajectory.
 
-`FeetKinematics(robot).slip_velocity(q, v, leg, normal)` is the other velocity: that of
+`FeetKinematics(robot).slip_velocity(q, v, leg, normals)` is the other velocity: that of
 the material point at the bottom of one foot (omega x d included), tangential to the
 ground, the foot's sliding velocity: zero for a foot that rolls or stands, whatever its
-lowest point does.
+lowest point does (the same TermsComputer's `contact_kinematics`: no pinocchio data of its
+own, no second forward kinematics).
 """
 
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 
 from pidexp.control.fast.terms import TermsComputer
 from pidexp.model.robot import FEET, PinocchioRobot
@@ -27,8 +27,6 @@ from pidexp.model.robot import FEET, PinocchioRobot
 class FeetKinematics:
     def __init__(self, robot: PinocchioRobot):
         self.radius = robot.foot_radius
-        self.robot = robot
-        self._data = robot.model.createData()
         self._terms = TermsComputer(robot)
         self._normals: dict | None = None  # the normals self._offsets were made for
         self._offsets = np.zeros((4, 3))
@@ -42,13 +40,12 @@ class FeetKinematics:
             self._normals = normals
         return dict(zip(FEET, state[:4] + self._offsets)), dict(zip(FEET, state[4:]))
 
-    def slip_velocity(self, q: np.ndarray, v: np.ndarray, leg: str, normal: np.ndarray
-                      ) -> np.ndarray:
+    def slip_velocity(self, q: np.ndarray, v: np.ndarray, leg: str,
+                      normals: dict[str, np.ndarray]) -> np.ndarray:
         """(3,) [m/s] the velocity of the material point of `leg`'s foot sphere at its lowest
-        point along `normal`, less its normal part: how fast the foot slides on the ground."""
-        model, data = self.robot.model, self._data
-        pin.forwardKinematics(model, data, q, v)
-        twist = pin.getFrameVelocity(model, data, self.robot.foot_frames[leg],
-                                     pin.LOCAL_WORLD_ALIGNED)  # at the sphere's centre
-        point = twist.linear + np.cross(twist.angular, -self.radius * normal)
+        point along its normal in `normals`, less its normal part: how fast the foot slides on
+        the ground (`TermsComputer.contact_kinematics`, omega x d included)."""
+        _, velocities, _, _ = self._terms.contact_kinematics(q, v, normals)
+        normal = normals[leg]
+        point = velocities[FEET.index(leg)]
         return point - (point @ normal) * normal
