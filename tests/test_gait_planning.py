@@ -417,8 +417,8 @@ def test_torso_segment_meets_its_ends_and_its_rates_agree():
 
 
 def test_torso_sample_is_the_vector_formulas_to_the_bit():
-    """The per-tick forms (powers shared by the quintics, ndarray.dot, omega and alpha in
-    floats) give the bits of the plain vector formulas: tau^i @ c per quintic, and
+    """The per-tick forms (powers shared by the quintics, ndarray.dot) give the bits of
+    the plain vector formulas: tau^i @ c per quintic, and
     omega = w + psi' z, alpha = dds / T^2 phi + psi' (w x z) + psi'' z in numpy."""
     rng = np.random.default_rng(7)
     for _ in range(200):

@@ -148,22 +148,18 @@ class TorsoSegment:
         return self.sample(t)[1]
 
     def sample(self, t: float) -> tuple[TorsoState, TaskReference]:
-        """The state and the reference (`reference`) at t [s], from one evaluation.
-
-        omega = w + psi' z and alpha = dds / T^2 phi + psi' (w x z) + psi'' z with
-        w = ds / T phi, z = A e_z, component by component in floats: numpy's elementwise
-        arithmetic gives the same bits, at a microsecond per operation on 3-vectors."""
+        """The state and the reference (`reference`) at t [s], from one evaluation."""
         st, (s, ds, dds) = self._state(t)
-        k1, k2 = ds / self.T, dds / self.T**2
-        f0, f1, f2 = self.phi.tolist()
-        z0, z1, z2 = st.tilt.dot(UP).tolist()
-        w0, w1, w2 = k1 * f0, k1 * f1, k1 * f2
-        c0, c1, c2 = w1 * z2 - w2 * z1, w2 * z0 - w0 * z2, w0 * z1 - w1 * z0  # w x z
-        yr, ya = st.yaw_rate, st.yaw_acc
-        vx, vy, vz = st.vel.tolist()
-        ax, ay, az = st.acc.tolist()
-        vel = np.array([vx, vy, vz, w0 + yr * z0, w1 + yr * z1, w2 + yr * z2])
-        acc = np.array([ax, ay, az, k2 * f0 + yr * c0 + ya * z0, k2 * f1 + yr * c1 + ya * z1,
-                        k2 * f2 + yr * c2 + ya * z2])
+        w_tilt = ds / self.T * self.phi
+        z = st.tilt.dot(UP)
+        omega = w_tilt + st.yaw_rate * z
+        alpha = dds / self.T**2 * self.phi + st.yaw_rate * cross3(w_tilt, z) + st.yaw_acc * z
         R = st.tilt.dot(yaw_rotation(st.yaw))
-        return st, TaskReference(pos=(st.pos, R), vel=vel, acc=acc)
+        return st, TaskReference(pos=(st.pos, R), vel=np.concatenate([st.vel, omega]),
+                                 acc=np.concatenate([st.acc, alpha]))
+
+
+def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b of two (3,) vectors: numpy.cross's arithmetic, without its generality's cost."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])

@@ -215,7 +215,7 @@ class World:
         t = self.time if t is None else t
         total = np.zeros(6)
         for push in pushes:
-            if push.start <= t < push.start + push.duration:  # push.active(t), inlined
+            if push.active(t):
                 s = push.scale(t)
                 total[:3] += s * push.force
                 total[3:] += s * push.torque
