@@ -4,24 +4,39 @@
 ``submit(fn, *args) -> future``, ``as_completed(futures)`` and ``cancel(futures)``.
 `execute_run` is what a worker runs; `run_metrics` reads its future (a worker's
 exception fails that run only). `pidexp run --workers` and `pidexp sweep` share them.
+
+The local pool forks its workers from this process (`start_method`): they begin with its
+modules imported and numba's compiled code loaded (`load_compiled`), where a spawned
+worker imports everything again (~4 s of CPU) and loads numba's cache (2-4 s) before its
+first run. A fork copies the process, so it is used only where that is safe: on Linux,
+with no other Python thread alive (a progress bar's, which could hold a lock) and no
+config that renders (its OpenGL context was opened here to check it). Elsewhere the
+pool spawns. Forked workers drop the parent's stop request and locks
+(`pidexp.orchestration.interrupt`, `pidexp.orchestration.lock`); a run in either kind of
+worker gives the same results as inline (tests/test_executor.py).
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
-from collections.abc import Callable, Iterator
+import sys
+import threading
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any, Optional
 
 from pidexp.analysis.metrics import load_metrics
-from pidexp.config import load_config_dict, parse_yaml
+from pidexp.config import ExperimentConfig, load_config_dict, parse_yaml
 from pidexp.errors import ExperimentError
 from pidexp.orchestration import runner
+from pidexp.sim.mjwarnings import mujoco_messages
 
 BACKENDS = ("local", "dask")
 SINGLE_THREAD = {k: "1" for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
-"""One BLAS thread per pool worker: `--workers N` runs N processes, not N times the cores."""
+"""One BLAS thread per spawned worker: `--workers N` runs N processes, not N times the
+cores. (A forked worker keeps this process's BLAS, as an inline run does; pidexp's
+matrices are too small for BLAS to use its threads.)"""
 
 
 def execute_run(config_text: str, run_dir: str) -> dict[str, Any]:
@@ -40,10 +55,33 @@ def run_metrics(future: Any) -> dict[str, Any]:
         return {"status": "failed", "reason": " ".join(f"{exc!r}".split())}
 
 
+def start_method(configs: Sequence[ExperimentConfig]) -> str:
+    """``fork`` where forking this process is safe (module docstring), else ``spawn``."""
+    if not sys.platform.startswith("linux") or threading.active_count() > 1:
+        return "spawn"
+    return "spawn" if any(cfg.render.enabled for cfg in configs) else "fork"
+
+
+def load_compiled(configs: Sequence[ExperimentConfig]) -> None:
+    """Load numba's compiled code for these runs into this process, before it forks its
+    workers: one control tick of a throwaway `runner.Simulation` for each kind of run
+    (controller kind and scenario). What a run loads later (the log's block writes) each
+    worker loads itself. A config that cannot tick is left to fail in its run, with the
+    reason there."""
+    kinds: dict[tuple[str, str], ExperimentConfig] = {}
+    for cfg in configs:
+        kinds.setdefault((cfg.controller.kind, cfg.scenario), cfg)
+    for cfg in kinds.values():
+        with contextlib.suppress(Exception), mujoco_messages():
+            runner.Simulation(cfg).tick()
+
+
 @contextlib.contextmanager
-def open_executor(backend: str, workers: int, scheduler: Optional[str]) -> Iterator[Any]:
+def open_executor(backend: str, workers: int, scheduler: Optional[str],
+                  configs: Sequence[ExperimentConfig] = ()) -> Iterator[Any]:
     """A pool for `backend` (`--workers` processes, or a Dask client), or None for one local
-    worker (run inline)."""
+    worker (run inline). `configs`: the runs the pool is for (the local pool's
+    `start_method` and `load_compiled`)."""
     if backend == "dask":
         try:
             from distributed import Client
@@ -67,9 +105,15 @@ def open_executor(backend: str, workers: int, scheduler: Optional[str]) -> Itera
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
+    method = start_method(configs)
+    if method == "fork":
+        load_compiled(configs)
     saved = {k: os.environ.get(k) for k in SINGLE_THREAD}
     os.environ.update(SINGLE_THREAD)  # read by each spawned worker's BLAS at import
-    pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
+    pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context(method))
+    if method == "fork":
+        pool.submit(os.getpid)  # a fork pool forks all its workers at its first job: now,
+        # while this process has one thread (the pool's own starts after the forks)
     try:
         yield _LocalPool(pool)
     finally:

@@ -306,7 +306,7 @@ def run_experiments(
         jobs.sort(key=lambda job: -job[0])
         waiting = [len(names) for names in run_now]
         results: list = [None] * len(plans)
-        with open_executor("local", workers, None) as pool:
+        with open_executor("local", workers, None, [job[3] for job in jobs]) as pool:
             if pool is None:
                 raise ExperimentError("run_experiments needs workers >= 2")
             futures = {}

@@ -6,11 +6,16 @@ stops, closes the MCAP and CSV and writes metrics.json with ``status:
 interrupted``. A second signal raises ``KeyboardInterrupt`` (the files are still
 closed, but no metrics.json is written). SIGKILL cannot be caught: it leaves a
 run folder without metrics.json, which every tool reads as "did not finish".
+
+A process forked inside the block (a pool worker, `pidexp.orchestration.executor`)
+starts as it would outside it: no stop request, the handlers from before the block;
+its own runs catch the signals again.
 """
 
 from __future__ import annotations
 
 import contextlib
+import os
 import signal
 import threading
 from collections.abc import Iterator
@@ -34,6 +39,20 @@ class StopRequest:
 
 
 _active: StopRequest | None = None
+_previous: dict = {}  # the handlers the active block replaced
+
+
+def _forget_in_child() -> None:
+    """In a forked child: drop the parent's stop request and put its handlers back."""
+    global _active
+    if _active is not None:
+        _active = None
+        for s, old in _previous.items():
+            signal.signal(s, old)
+        _previous.clear()
+
+
+os.register_at_fork(after_in_child=_forget_in_child)
 
 
 @contextlib.contextmanager
@@ -57,11 +76,12 @@ def catch_stop_signals() -> Iterator[StopRequest]:
             raise KeyboardInterrupt
         stop.signum = signum
 
-    previous = {s: signal.signal(s, handler) for s in STOP_SIGNALS}
+    _previous.update((s, signal.signal(s, handler)) for s in STOP_SIGNALS)
     _active = stop
     try:
         yield stop
     finally:
         _active = None
-        for s, old in previous.items():
+        for s, old in _previous.items():
             signal.signal(s, old)
+        _previous.clear()

@@ -2,7 +2,9 @@
 
 The lock is ``flock`` on the file, which the kernel releases when the holder
 exits for any reason (SIGKILL included), so a lock left by a dead run is never
-in the way: the file's pid is only there to name the holder in the error.
+in the way: the file's pid is only there to name the holder in the error. A forked
+child (a pool worker, `pidexp.orchestration.executor`) closes its copies of the
+parent's lock files: the lock ends with the process that took it, as with a spawned one.
 """
 
 from __future__ import annotations
@@ -16,6 +18,17 @@ from pathlib import Path
 from pidexp.errors import ExperimentError
 
 LOCK_NAME = ".lock"
+_held: set[int] = set()  # the descriptors of the locks this process holds
+
+
+def _close_inherited() -> None:
+    """In a forked child: close the parent's lock descriptors (the lock stays the parent's)."""
+    for fd in _held:
+        os.close(fd)
+    _held.clear()
+
+
+os.register_at_fork(after_in_child=_close_inherited)
 
 
 def _holder(fd: int) -> str:
@@ -50,10 +63,12 @@ def lock_output(folder: str | Path) -> Iterator[Path]:
         if same:
             break
         os.close(fd)  # the holder removed the file between our open and flock: retry
+    _held.add(fd)
     try:
         os.ftruncate(fd, 0)
         os.write(fd, f"{os.getpid()}\n".encode())
         yield path
     finally:
         path.unlink(missing_ok=True)
+        _held.discard(fd)
         os.close(fd)

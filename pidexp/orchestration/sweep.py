@@ -329,9 +329,11 @@ def run_sweep(
             if progress is not None:
                 progress(done, failed, len(todo))
 
-        if progress is not None:
-            progress(0, 0, len(todo))
-        with open_executor(backend, workers, scheduler) as pool:
+        # the pool first: it forks its workers before the progress bar starts its thread
+        with open_executor(backend, workers, scheduler,
+                           [plan.runs[i].cfg for i in todo]) as pool:
+            if progress is not None:
+                progress(0, 0, len(todo))
             if pool is None:
                 for i in todo:
                     if stop.requested:
