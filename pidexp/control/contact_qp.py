@@ -17,10 +17,9 @@ from __future__ import annotations
 
 import math
 import time
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
-import qpsolvers
 from numba import njit
 
 from pidexp.control.fast.linalg import OPTS
@@ -32,6 +31,9 @@ from pidexp.control.qp_solvers import (
     make_backend,
     qp_residuals,
 )
+
+if TYPE_CHECKING:
+    import qpsolvers
 
 
 class ConeSpec(NamedTuple):
@@ -178,6 +180,8 @@ class ContactQP:
     @property
     def problem(self) -> qpsolvers.Problem:
         """The QP in qpsolvers' form (views of this tick's arrays)."""
+        import qpsolvers  # lazy: keeps a run's start-up light (tests and the bench use it)
+
         return qpsolvers.Problem(P=self.H, q=self.q, G=self.G, h=self.h, lb=self.lb)
 
 

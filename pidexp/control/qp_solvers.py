@@ -21,7 +21,6 @@ from typing import NamedTuple
 import daqp
 import numpy as np
 import piqp
-import qpsolvers
 from numba import njit
 
 from pidexp.control.fast.linalg import OPTS
@@ -49,9 +48,14 @@ class QPResult(NamedTuple):
     iterations: int
 
 
+class SolverError(Exception):
+    """qpsolvers' SolverError, raised again by `QpsolversBackend` (qpsolvers, which imports
+    every solver it knows, is imported only when one of its solvers is chosen)."""
+
+
 # What a solver raises for a problem it cannot take (bad scaling, a singular Hessian):
 # `solve_contact_qp` counts it as no answer (a fallback), not a crash.
-SOLVER_ERRORS = (ValueError, RuntimeError, ArithmeticError, qpsolvers.SolverError)
+SOLVER_ERRORS = (ValueError, RuntimeError, ArithmeticError, SolverError)
 
 
 def failed_result(n: int, m: int, status: str) -> QPResult:
@@ -218,13 +222,20 @@ class QpsolversBackend:
     """Any solver of qpsolvers, through `solve_problem`, from the last solution."""
 
     def __init__(self, name: str):
+        import qpsolvers  # lazy: keeps a run's start-up light (~0.7 s of CPU)
+
+        self._qpsolvers = qpsolvers
         self.name = name
         self._last: np.ndarray | None = None
 
     def solve(self, H, q, G, h, lb) -> QPResult:
+        qpsolvers = self._qpsolvers
         problem = qpsolvers.Problem(P=H, q=q, G=G, h=h, lb=lb)
         initvals = self._last if self._last is not None and self._last.shape == q.shape else None
-        sol = qpsolvers.solve_problem(problem, solver=self.name, initvals=initvals)
+        try:
+            sol = qpsolvers.solve_problem(problem, solver=self.name, initvals=initvals)
+        except qpsolvers.SolverError as exc:
+            raise SolverError(str(exc)) from exc
         n, m = H.shape[0], G.shape[0]
         x = sol.x if sol.x is not None else np.full(n, np.nan)
         ok = bool(sol.found) and bool(np.isfinite(x).all())
@@ -242,6 +253,8 @@ BACKENDS = {"daqp": DaqpBackend, "piqp": PiqpBackend, "proxqp": ProxqpBackend,
 
 def available_solvers() -> list[str]:
     """Solver names `make_backend` accepts here."""
+    import qpsolvers  # lazy: keeps a run's start-up light
+
     return sorted(qpsolvers.available_solvers)
 
 
@@ -249,6 +262,6 @@ def make_backend(name: str):
     """A fresh back end for `name` (its own solver, no warm start yet)."""
     if name in BACKENDS:
         return BACKENDS[name]()
-    if name in qpsolvers.available_solvers:
+    if name in available_solvers():
         return QpsolversBackend(name)
     raise ValueError(f"QP solver {name!r}: must be one of {', '.join(available_solvers())}")

@@ -9,13 +9,15 @@ the answer by the paper's contact QP's tolerances (`QPTolerance`).
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
-import qpsolvers
 
 from pidexp.control.contact_qp import ConeSpec, cone_rows
 from pidexp.control.qp_solvers import QPTolerance
+
+if TYPE_CHECKING:
+    import qpsolvers
 
 
 class WBQPWeights(NamedTuple):
@@ -109,6 +111,8 @@ def build_wbqp(
     G[:, n : n + k] = G_F
     lb = np.concatenate([np.full(n + k, -np.inf), -tau_limit])
     ub = np.concatenate([np.full(n + k, np.inf), tau_limit])
+    import qpsolvers  # lazy: only the wbqp baseline needs it (it imports every solver it knows)
+
     return WholeBodyQP(qpsolvers.Problem(P=P, q=q, G=G, h=g, A=A, b=b, lb=lb, ub=ub), n, k)
 
 
@@ -116,6 +120,8 @@ def solve_wbqp(qp: WholeBodyQP, solver: str, initvals: np.ndarray | None,
                tolerance: QPTolerance = QPTolerance()) -> WBQPSolution:
     """Solve `qp` with `solver` through qpsolvers, from `initvals` (the last tick's
     solution, when its shape fits), and judge qpsolvers' residuals of the answer."""
+    import qpsolvers  # lazy: see build_wbqp
+
     problem = qp.problem
     if initvals is not None and initvals.shape != problem.q.shape:
         initvals = None
