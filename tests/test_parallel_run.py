@@ -1,6 +1,6 @@
 """`pidexp run CONFIG... --workers 2`: the same runs, verdicts and figures as one worker.
 
-Real runs through the CLI in a process pool (spawned workers); the metrics agree
+Real runs through the CLI in a process pool (forked workers); the metrics agree
 exactly apart from TIMING_KEYS, since every run is deterministic.
 """
 
