@@ -48,6 +48,8 @@ def _result(run_dir: Path) -> tuple[dict, pd.DataFrame]:
     import json
 
     metrics = without_timing(json.loads((run_dir / "metrics.json").read_text()))
+    # the config's digest; not the code's commit, which each process reads for itself
+    metrics["identity"] = metrics["identity"]["config_sha256"]
     frame = pd.read_csv(run_dir / "timeseries.csv")
     return metrics, frame[[c for c in frame if not c.endswith(TIMING_COLUMN_SUFFIX)]]
 
