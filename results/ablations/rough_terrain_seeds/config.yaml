@@ -149,6 +149,7 @@ expect:
   known_failure: null
   description: the robot crosses the field without falling
   after: null
+  whole_run: false
 - metric: walk_distance
   variant: null
   op: '>='
@@ -157,6 +158,7 @@ expect:
   known_failure: null
   description: it walks at least 2 m through the blocks
   after: null
+  whole_run: false
 - metric: walk_speed_mean
   variant: null
   op: '>='
@@ -165,6 +167,7 @@ expect:
   known_failure: null
   description: at a measured 0.10 m/s or more
   after: null
+  whole_run: false
 - metric: block_strikes_missed
   variant: null
   op: ==
@@ -173,6 +176,7 @@ expect:
   known_failure: null
   description: every strike on a block is detected within 25 ms
   after: null
+  whole_run: false
 - metric: slipping_stance_phases
   variant: null
   op: ==
@@ -181,6 +185,7 @@ expect:
   known_failure: null
   description: no stance phase slides more than 1 cm
   after: null
+  whole_run: false
 - metric: knee_min
   variant: null
   op: '>='
@@ -189,6 +194,7 @@ expect:
   known_failure: null
   description: no knee within 0.5 rad of straight
   after: null
+  whole_run: false
 variants: {}
 ci:
   duration: 3.0
