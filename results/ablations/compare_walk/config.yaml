@@ -150,6 +150,7 @@ expect:
   known_failure: null
   description: the robot crosses the field without falling
   after: null
+  whole_run: false
 - metric: walk_distance
   variant: null
   op: '>='
@@ -158,6 +159,7 @@ expect:
   known_failure: null
   description: it walks at least 2 m through the blocks
   after: null
+  whole_run: false
 - metric: slipping_stance_phases
   variant: null
   op: ==
@@ -166,6 +168,7 @@ expect:
   known_failure: null
   description: no stance foot slides more than 1 cm within a stance phase
   after: null
+  whole_run: false
 variants: {}
 ci:
   duration: 1.5
