@@ -88,3 +88,35 @@ def test_ctrl_c_stops_every_worker_and_marks_its_run_interrupted(tmp_path):
     statuses = [json.loads(p.read_text())["status"]
                 for p in tmp_path.glob("results/*/*/metrics.json")]
     assert "interrupted" in statuses and set(statuses) <= {"interrupted", "complete"}
+
+
+def test_ctrl_c_while_the_pool_starts_runs_nothing(tmp_path):
+    """SIGINT to the process group as soon as the output folders are locked, while the
+    pool starts (the parent loads numba's code before it forks its workers): no run may
+    then start and complete; exit code 130, no traceback."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "pidexp.cli", "run", *map(str, CONFIGS), "--workers", "2"],
+        cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        start_new_session=True,
+    )
+    try:
+        deadline = time.monotonic() + 120
+        while len(list(tmp_path.glob("results/*/.lock"))) < len(CONFIGS):
+            assert proc.poll() is None, proc.communicate()
+            assert time.monotonic() < deadline, "no output folder locked"
+            time.sleep(0.02)
+        os.killpg(proc.pid, signal.SIGINT)
+        stdout, stderr = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 130, stderr
+    assert "Traceback" not in stderr and "interrupted by SIGINT" in stderr
+    statuses = [json.loads(p.read_text())["status"]
+                for p in tmp_path.glob("results/*/*/metrics.json")]
+    assert "complete" not in statuses, (statuses, stdout)

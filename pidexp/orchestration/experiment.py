@@ -311,6 +311,8 @@ def run_experiments(
                 raise ExperimentError("run_experiments needs workers >= 2")
             futures = {}
             for _, i, name, c in jobs:
+                if stop.requested:  # a stop while the pool started (numba's code loading)
+                    break
                 run_dir = str(variant_dirs[i][name])
                 futures[pool.submit(execute_run, dump_config(c), run_dir)] = ("run", i, name)
             pending = set(futures)
@@ -325,9 +327,10 @@ def run_experiments(
                 m = run_metrics(future)
                 echo(f"{cfg.name}/{name}: {m.get('status', '?')}"
                      + (f" ({m['wall_s']:.1f} s)" if "wall_s" in m else ""))
-                if stop.requested:
+                if stop.requested:  # the waiting runs dropped; those running end, each echoed
                     pool.cancel(list(pending))
-                    break
+                    pending = {f for f in pending if not f.cancelled()}
+                    continue
                 waiting[i] -= 1
                 if waiting[i] == 0:
                     done = pool.submit(_finish_in_worker, dump_config(cfg), str(out_dir),
