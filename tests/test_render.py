@@ -243,3 +243,7 @@ def test_inspect_reads_a_cut_mcap_up_to_its_cut(plain, tmp_path):
     (tmp_path / "junk.mcap").write_bytes(b"not an mcap" * 10)
     junk = CliRunner().invoke(app, ["inspect", str(tmp_path / "junk.mcap")])
     assert junk.exit_code == 2 and "not an MCAP file" in junk.output
+    for size in (20, 6):  # cut inside its header; shorter than the magic bytes
+        (tmp_path / "head.mcap").write_bytes(whole[:size])
+        head = CliRunner().invoke(app, ["inspect", str(tmp_path / "head.mcap")])
+        assert head.exit_code == 2 and "not an MCAP file" in head.output, head.output

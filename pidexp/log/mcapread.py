@@ -8,6 +8,7 @@ FileDescriptorSet (then as dicts, field names as declared). CRCs are validated.
 from __future__ import annotations
 
 import json
+import struct
 from dataclasses import dataclass, field
 from pathlib import Path
 from collections.abc import Iterator
@@ -59,7 +60,8 @@ def cut_records(path: str | Path) -> Iterator[Any]:
     with open(path, "rb") as f:
         try:
             yield from StreamReader(f, validate_crcs=True).records
-        except (McapError, EOFError, ValueError):  # the cut: the records before it stand
+        except (McapError, EOFError, ValueError, struct.error):  # the cut: the records before
+            # it stand (struct.error: a file cut inside its header)
             return
 
 
