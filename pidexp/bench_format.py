@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 from pidexp.bench import LOOP_PARTS, PARTS
 from pidexp.bench_qp import format_bench_qp
 from pidexp.tools.bench_loop import format_data_path
@@ -26,7 +28,9 @@ def format_bench(result: dict) -> str:
     for name, stance in result["tick"].items():
         for path in ("reference", "fast"):
             r = stance[path]
-            parts = " ".join(f"{r['parts'][k]['median_us']:9.1f}" for k in (*PARTS, "other"))
+            parts = " ".join(f"{r['parts'][k]['median_us']:9.1f}"  # NaN: timed within tasks
+                             if math.isfinite(r['parts'][k]['median_us']) else f"{'in tasks':>9s}"
+                             for k in (*PARTS, "other"))
             lines.append(f"  {name:18s} {path:9s} {r['median_us']:8.1f} {r['p90_us']:8.1f}  "
                          f"{parts}  {r['qp_status']}")
             if "kernel_us" in r:

@@ -85,7 +85,7 @@ def qp_active_state():
 @pytest.mark.parametrize("solver", ["daqp", "piqp"])
 def test_the_fast_path_solves_the_qp_in_its_tick_with_daqp_only(qp_active_state, solver):
     """With daqp the compiled tick builds and solves the QP (no Python build: qp_build_us
-    0); with piqp the Python solve stays. Either way solved, with the same residual
+    NaN, its time in tasks_us); with piqp the Python solve stays. Either way solved, with the same residual
     checks, tau_c and lambda the reference's; with daqp F_c too, to 1e-6 N. (F_c is not
     unique: piqp's F_c in the two paths, both optimal to 2e-11, differ by ~15 N, as on
     main before the compiled solve.)"""
@@ -96,7 +96,7 @@ def test_the_fast_path_solves_the_qp_in_its_tick_with_daqp_only(qp_active_state,
     for _ in range(3):
         a, b = fast.step(q, v, ref), slow.step(q, v, ref)
         assert a.label("qp_status") == b.label("qp_status") == "solved"
-        assert (a.signal("qp_build_us").item() == 0.0) == (solver == "daqp")
+        assert np.isnan(a.signal("qp_build_us").item()) == (solver == "daqp")
         tol = settings.qp_tolerance
         assert a.signal("qp_primal_residual").item() <= tol.primal
         assert a.signal("qp_dual_residual").item() <= tol.dual

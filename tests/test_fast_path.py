@@ -28,6 +28,7 @@ from pidexp.config import load_config_dict
 from pidexp.control.contact_qp import contact_frame
 from pidexp.control.fast.controller import FastHierarchicalController
 from pidexp.control.interface import ControlOutput
+from pidexp.control.outputs import TIMING
 from pidexp.control.qp_solvers import PiqpBackend
 from pidexp.control.registry import controller_settings, make_controller
 from pidexp.model.robot import FEET
@@ -89,6 +90,8 @@ def assert_same(a_out, b_out, settings, refs) -> None:
     """Reference output a and fast output b of one tick (settings and refs of both)."""
     assert type(b_out) is ControlOutput and b_out.layout.signals == a_out.layout.signals
     nan_a, nan_b = np.isnan(a_out.values), np.isnan(b_out.values)
+    for name in TIMING:  # the fast path leaves blank what it does not time apart
+        nan_a[a_out.layout.slices[name]] = nan_b[b_out.layout.slices[name]] = False
     np.testing.assert_array_equal(nan_b, nan_a)  # the same signals absent
     a, b = Fields(a_out, refs), Fields(b_out, refs)
     for name in ("tau_u", "eta", "F_2", "fext_hat", "gravity_norm", "F_1", "fext_hat_swing"):

@@ -92,7 +92,8 @@ def timeseries_table(log: RunLog, rows: np.ndarray, derived: Derived,
     status = ctrl.get("qp_status")
     out["qp_status"] = (_labels(view("controller", "qp_status"), status.labels)
                         if status is not None else np.full(n, "off", dtype=object))
-    out["qp_us"] = signal("qp_build_us", ()) + signal("qp_solve_us", ())
+    out["qp_us"] = (np.nan_to_num(signal("qp_build_us", ()))  # NaN: a build timed in tasks_us
+                    + signal("qp_solve_us", ()))
     out["tick_us"] = signal("tick_us", ())
     for s in log.controller_signals:  # the controller's other scalars, under their names
         if s.shape == () and s.name not in out:

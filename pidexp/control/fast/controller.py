@@ -242,10 +242,10 @@ class FastHierarchicalController(HierarchicalController):
         dyn, tasks, est, build, solve, total = self._timing
         values[dyn] = (t1 - t0) * 1e6  # pinocchio; the compiled rest is in tasks_us
         values[tasks] = (t2 - t1) * 1e6  # with the estimate and the force prediction
-        values[est] = 0.0
+        values[est] = np.nan  # not timed apart: in tasks_us (a 0 would say it took none)
         if in_tick:  # the compiled build in tasks_us; qp_solve_us by DAQP's timer (the tick's)
             values[tasks] -= values[solve]
-            values[build] = 0.0
+            values[build] = np.nan
         else:
             values[build] = (t3 - t2) * 1e6
             values[solve] = (t4 - t3) * 1e6
