@@ -8,6 +8,10 @@ from __future__ import annotations
 
 import json
 import os
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 from typer.testing import CliRunner
@@ -58,14 +62,9 @@ def test_two_workers_match_one(tmp_path):
     assert "fig07_hierarchical_push: figure" in out
 
 
-def test_ctrl_c_stops_every_worker_and_marks_its_run_interrupted(tmp_path):
-    """SIGINT to the process group (what Ctrl-C sends): the runs in the workers end as
-    interrupted, with their metrics.json; exit code 130, no traceback."""
-    import signal
-    import subprocess
-    import sys
-    import time
-
+def _ctrl_c_when(tmp_path: Path, ready, what: str, poll: float) -> tuple[int, str, str]:
+    """`pidexp run CONFIGS --workers 2` in its own process group, SIGINT to the group (what
+    Ctrl-C sends) once `ready()`; (exit code, stdout, stderr)."""
     proc = subprocess.Popen(
         [sys.executable, "-m", "pidexp.cli", "run", *map(str, CONFIGS), "--workers", "2"],
         cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
@@ -73,20 +72,32 @@ def test_ctrl_c_stops_every_worker_and_marks_its_run_interrupted(tmp_path):
     )
     try:
         deadline = time.monotonic() + 120
-        while len([p for p in tmp_path.glob("results/*/*/timeseries.csv")
-                   if p.stat().st_size > 100_000]) < 2:
+        while not ready():
             assert proc.poll() is None, proc.communicate()
-            assert time.monotonic() < deadline, "no rows written"
-            time.sleep(0.2)
+            assert time.monotonic() < deadline, f"no {what}"
+            time.sleep(poll)
         os.killpg(proc.pid, signal.SIGINT)
-        _, stderr = proc.communicate(timeout=60)
+        stdout, stderr = proc.communicate(timeout=120)
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
-    assert proc.returncode == 130, stderr
+    return proc.returncode, stdout, stderr
+
+
+def _statuses(tmp_path: Path) -> list[str]:
+    return [json.loads(p.read_text())["status"]
+            for p in tmp_path.glob("results/*/*/metrics.json")]
+
+
+def test_ctrl_c_stops_every_worker_and_marks_its_run_interrupted(tmp_path):
+    """SIGINT to the process group (what Ctrl-C sends): the runs in the workers end as
+    interrupted, with their metrics.json; exit code 130, no traceback."""
+    rc, _, stderr = _ctrl_c_when(tmp_path, lambda: len([
+        p for p in tmp_path.glob("results/*/*/timeseries.csv") if p.stat().st_size > 100_000
+    ]) >= 2, "rows written", 0.2)
+    assert rc == 130, stderr
     assert "Traceback" not in stderr and "interrupted by SIGINT" in stderr
-    statuses = [json.loads(p.read_text())["status"]
-                for p in tmp_path.glob("results/*/*/metrics.json")]
+    statuses = _statuses(tmp_path)
     assert "interrupted" in statuses and set(statuses) <= {"interrupted", "complete"}
 
 
@@ -94,29 +105,9 @@ def test_ctrl_c_while_the_pool_starts_runs_nothing(tmp_path):
     """SIGINT to the process group as soon as the output folders are locked, while the
     pool starts (the parent loads numba's code before it forks its workers): no run may
     then start and complete; exit code 130, no traceback."""
-    import signal
-    import subprocess
-    import sys
-    import time
-
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "pidexp.cli", "run", *map(str, CONFIGS), "--workers", "2"],
-        cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-        start_new_session=True,
-    )
-    try:
-        deadline = time.monotonic() + 120
-        while len(list(tmp_path.glob("results/*/.lock"))) < len(CONFIGS):
-            assert proc.poll() is None, proc.communicate()
-            assert time.monotonic() < deadline, "no output folder locked"
-            time.sleep(0.02)
-        os.killpg(proc.pid, signal.SIGINT)
-        stdout, stderr = proc.communicate(timeout=120)
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-    assert proc.returncode == 130, stderr
+    rc, stdout, stderr = _ctrl_c_when(
+        tmp_path, lambda: len(list(tmp_path.glob("results/*/.lock"))) >= len(CONFIGS),
+        "output folder locked", 0.02)
+    assert rc == 130, stderr
     assert "Traceback" not in stderr and "interrupted by SIGINT" in stderr
-    statuses = [json.loads(p.read_text())["status"]
-                for p in tmp_path.glob("results/*/*/metrics.json")]
-    assert "complete" not in statuses, (statuses, stdout)
+    assert "complete" not in _statuses(tmp_path), (_statuses(tmp_path), stdout)
