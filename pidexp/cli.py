@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import errno
+import json
 import os
 import sys
 from collections.abc import Iterator
@@ -271,13 +272,17 @@ def sweep(
 def report(
     results: Path = typer.Argument(Path("results"), help="Results folder."),
     embed: bool = typer.Option(False, "--embed", help="Inline the images (one HTML file)."),
+    check: bool = typer.Option(False, "--check", help="Exit 2 if a results file is unreadable."),
 ) -> None:
     """Write RESULTS/REPORT.md and RESULTS/report.html: figures, claims, verdicts, sweeps."""
     from pidexp.tools.report import write_report
 
     with _errors():
-        md, page = write_report(results, embed)
+        md, page, unreadable = write_report(results, embed)
     typer.echo(f"{md}\n{page}")
+    for bad in unreadable:  # also in its section; a failed run is a result (exit 0)
+        typer.echo(f"error: {_one_line(bad.line())}", err=True)
+    raise typer.Exit(2 if check and unreadable else 0)
 
 
 @app.command()
@@ -368,8 +373,6 @@ def bench(
 ) -> None:
     """Time the control tick (reference and fast path, placo's QP), the contact QP's
     solvers, scaling and the loop."""
-    import json
-
     from pidexp.bench import run_bench
     from pidexp.bench_format import format_bench
 
@@ -386,8 +389,6 @@ def inspect_command(
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
 ) -> None:
     """Channels, schemas, message counts, time range and each channel's fields of an MCAP."""
-    import json
-
     from pidexp.tools.inspect import format_report, inspect_mcap
 
     with _errors():

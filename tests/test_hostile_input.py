@@ -223,9 +223,9 @@ def test_malformed_result_files_are_one_line_naming_the_file(finished, monkeypat
     metrics.write_text(good)
     verdict = finished / "verdict.json"
     verdict.write_text(verdict.read_text()[:25])  # truncated
-    refused(invoke("report", finished.parent), str(verdict), "unreadable")
-    verdict.write_text("[1, 2]")
-    refused(invoke("report", finished.parent), str(verdict), "not a JSON object")
+    refused(invoke("report", finished.parent, "--check"), str(verdict), "unreadable")
+    verdict.write_text("[1, 2]")  # without --check: the page, the line, exit 0
+    refused(invoke("report", finished.parent), str(verdict), "not a JSON object", code=0)
     monkeypatch.undo()  # the real figures: plot reads the CSV
     csv = finished / "default" / "timeseries.csv"
     csv.write_bytes(bytes(range(256)) * 16)  # garbage: 16 newlines (random bytes once

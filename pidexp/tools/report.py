@@ -10,21 +10,21 @@ file with the images inlined as base64).
 
 from __future__ import annotations
 
-import base64
-import html
 import json
 import math
 from pathlib import Path
-from typing import Any, NamedTuple, Optional
+from typing import Any
 
 from pidexp.analysis.metrics import load_metrics
 from pidexp.analysis.region_files import REGIONS_JSON
 from pidexp.errors import ExperimentError, PidexpError
-from pidexp.io import read_csv_rows, write_text_atomic
+from pidexp.io import write_text_atomic
 from pidexp.orchestration.rundir import STALE, checked_metrics, load_run_dir
 from pidexp.tools.comparison_report import INTRO as COMPARISON_INTRO
 from pidexp.tools.comparison_report import TITLE as COMPARISON_TITLE
 from pidexp.tools.comparison_report import Study, comparison_studies
+from pidexp.tools.report_render import Section, Table, render_html, render_markdown
+from pidexp.tools.result_files import Unreadable, read_json_object, read_sweep_rows
 
 REPORT_MD = "REPORT.md"
 REPORT_HTML = "report.html"
@@ -34,26 +34,6 @@ FIGURE_METRICS = (
 )
 SWEEP_COLUMNS = ("status", "verdict", "holds", "cone_max_measured", "slip_max", "fall",
                  "wall_s")
-VERDICT_TEXT = {"reproduced": "reproduced", "not reproduced": "not reproduced",
-                "failed": "failed", "no expectations": "no expectations",
-                "stale": "stale: rerun", "incomplete": "incomplete: rerun"}
-
-
-class Table(NamedTuple):
-    header: list[str]
-    rows: list[list[str]]
-
-
-class Section(NamedTuple):
-    title: str
-    kind: str  # figure | sweep | comparison
-    image: Optional[Path]  # relative to the results folder
-    verdict: Optional[str]
-    paragraphs: list[str]
-    tables: list[tuple[str, Table]]  # (caption, table)
-    maps: tuple[Path, ...] = ()  # the region plots of the figure's claim maps, beside its image
-    regions: tuple[str, ...] = ()  # one line per slice of its maps
-    images: tuple[tuple[str, Path], ...] = ()  # (caption, image) shown side by side
 
 
 def fmt(value: Any) -> str:
@@ -70,17 +50,6 @@ def fmt(value: Any) -> str:
             return value
         return fmt(number) if any(c in value for c in ".eE") else value
     return str(value)
-
-
-def _read_json(path: Path) -> dict:
-    """A JSON object from a results file; ExperimentError naming the file otherwise."""
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:  # ValueError: bad JSON (a truncated file), bad UTF-8
-        raise ExperimentError(f"{path}: unreadable: {' '.join(str(exc).split())}") from None
-    if not isinstance(data, dict):
-        raise ExperimentError(f"{path}: not a JSON object")
-    return data
 
 
 def _variant_metrics(exp_dir: Path) -> tuple[dict[str, dict], list[str]]:
@@ -100,7 +69,9 @@ def figure_section(results: Path, exp_dir: Path) -> Section:
     """An experiment folder: figure, claims with outcomes, verdict, key metrics; a variant
     whose results are not from the experiment's config is shown as stale."""
     unfinished = not (exp_dir / "verdict.json").is_file()  # a run killed (or still running)
-    verdict = {"label": "incomplete"} if unfinished else _read_json(exp_dir / "verdict.json")
+    verdict = {"label": "incomplete"} if unfinished else read_json_object(exp_dir / "verdict.json")
+    bad = [verdict] if isinstance(verdict, Unreadable) else []
+    verdict = {"label": "unreadable"} if bad else verdict
     name = verdict.get("experiment", exp_dir.name)
     description = _description(exp_dir)
     claims = Table(["variant", "claim (paper)", "metric", "measured", "op", "target", "outcome"],
@@ -130,20 +101,24 @@ def figure_section(results: Path, exp_dir: Path) -> Section:
     paragraphs += checks + [f"Stale — {reason}" for reason in stale.values()]
     paragraphs += [f"Interrupted — {v}: {m.get('reason')}; its metrics are of the part that ran."
                    for v, m in by_variant.items() if m.get("status") == "interrupted"]
-    paragraphs += [f"Unreadable — {v}: {m.get('reason')}"
-                   for v, m in by_variant.items() if m.get("status") == "unreadable"]
+    paragraphs += [f"Unreadable — {u.line()}" for u in bad]  # verdict.json
+    for v, m in by_variant.items():  # load_metrics' reason: "<path>: <why>"
+        if m.get("status") == "unreadable":
+            bad.append(Unreadable(*m["reason"].partition(": ")[::2]))
+            paragraphs.append(f"Unreadable — {v}: {bad[-1].line()}")
     if unfinished:
         paragraphs.append("Incomplete — no verdict.json: its last run did not finish; rerun it.")
     tables = [("The paper's claims", claims)]
     if metrics.rows:
         tables.append(("Key metrics", metrics))
-    label = "stale" if stale else verdict.get("label")  # its verdict.json is not of this config
+    label = ("unreadable" if bad else "stale" if stale  # stale: its verdict.json is not
+             else verdict.get("label"))                  # of this config
     found = verdict.get("regions") or []
     maps = tuple(dict.fromkeys(Path(r["plot"]) for r in found
                                if r.get("plot") and (results / r["plot"]).is_file()))
     lines = tuple(f"{r.get('map')}, {r.get('slice')}: {r.get('line')}" for r in found)
     return Section(name, "figure", image.relative_to(results) if image.is_file() else None,
-                   label, paragraphs, tables, maps, lines)
+                   label, paragraphs, tables, maps, lines, unreadable=tuple(bad))
 
 
 def sweep_section(results: Path, sweep_dir: Path) -> Section:
@@ -151,10 +126,9 @@ def sweep_section(results: Path, sweep_dir: Path) -> Section:
     its region lines and a table of its slices instead, the runs are in its sweep.csv)."""
     if (sweep_dir / REGIONS_JSON).is_file():
         return map_section(results, sweep_dir)
-    try:
-        rows = read_csv_rows(sweep_dir / "sweep.csv")
-    except (OSError, ValueError) as exc:  # ValueError: bad UTF-8, a malformed row
-        raise ExperimentError(f"{sweep_dir / 'sweep.csv'}: unreadable: {exc}") from None
+    rows = read_sweep_rows(sweep_dir / "sweep.csv")
+    if isinstance(rows, Unreadable):
+        return _unreadable_section(results, sweep_dir, rows)
     fixed = {"point", "variant", "reason", "run_dir"} | set(SWEEP_COLUMNS)
     metric_like = {"completed", "fall_time", "cone_max_pred", "torso_dev_max",
                    "fext_hat_error_rms"}
@@ -182,7 +156,9 @@ def sweep_section(results: Path, sweep_dir: Path) -> Section:
 
 def map_section(results: Path, map_dir: Path) -> Section:
     """A claim map's folder: its region plot, one line per slice, where it was computed."""
-    data = json.loads((map_dir / REGIONS_JSON).read_text(encoding="utf-8"))
+    data = read_json_object(map_dir / REGIONS_JSON)
+    if isinstance(data, Unreadable):
+        return _unreadable_section(results, map_dir, data)
     table = Table(["slice", "points", "every claim holds", "did not complete"], [
         [s.get("slice", ""), fmt(s.get("points")), fmt(s.get("holding")), fmt(s.get("missing"))]
         for s in data.get("slices", [])])
@@ -193,6 +169,15 @@ def map_section(results: Path, map_dir: Path) -> Section:
     image = map_dir / (data.get("plot") or f"{map_dir.name}.png")
     return Section(map_dir.name, "sweep", image.relative_to(results) if image.is_file() else None,
                    None, paragraphs, [("Slices", table)], regions=lines)
+
+
+def _unreadable_section(results: Path, folder: Path, bad: Unreadable) -> Section:
+    """A sweep or map whose file cannot be read: what it is, which file and why; no table."""
+    image = folder / f"{folder.name}.png"
+    paragraphs = [p for p in (_description(folder),) if p] + [
+        f"Unreadable — {bad.line()}; nothing of it is shown (its plot may be older)."]
+    return Section(folder.name, "sweep", image.relative_to(results) if image.is_file() else None,
+                   "unreadable", paragraphs, [], unreadable=(bad,))
 
 
 def _number(text: Any) -> float:
@@ -241,7 +226,8 @@ def collect(results: Path) -> list[Section]:
                      and ((d / "verdict.json").is_file() or _has_variant_folders(d)))
     sweeps = sorted(p.parent for p in results.rglob("sweep.csv"))
     sections = _distinct_titles([figure_section(results, d) for d in figures], figures, results)
-    studies = comparison_studies(results, sweeps)
+    studies = comparison_studies(results, [d for d in sweeps if not isinstance(
+        read_sweep_rows(d / "sweep.csv"), Unreadable)])  # an unreadable one: a sweep section
     if studies:
         sections.append(comparison_section(studies))
     compared = {s.name for s in studies}
@@ -278,123 +264,14 @@ def _has_variant_folders(folder: Path) -> bool:
         (d / "config.yaml").is_file() for d in folder.iterdir() if d.is_dir())
 
 
-def render_markdown(sections: list[Section]) -> str:
-    lines = ["# pidexp report", "",
-             "Generated by `pidexp report` from the results folder: each paper figure with its "
-             "claims, verdict and key metrics, then each sweep.", ""]
-    lines += ["| | verdict |", "|---|---|"]
-    lines += [f"| [{s.title}](#{_anchor(s.title)}) | {s.verdict or _KIND_TEXT[s.kind]} |"
-              for s in sections]
-    lines.append("")
-    for s in sections:
-        heading = f"## {s.title}" + (f" — {s.verdict}" if s.verdict else _KIND_HEAD[s.kind])
-        lines += [f'<a id="{_anchor(s.title)}"></a>', "", heading, ""]
-        if s.image is not None:
-            lines += [f"![{s.title}]({s.image.as_posix()})", ""]
-        lines += [f"![claim map of {s.title}]({m.as_posix()})" for m in s.maps] + (
-            [""] if s.maps else [])
-        if s.regions:
-            lines += ["**Where every claim holds** (claim maps):", ""]
-            lines += [f"- {_md_escape(r)}" for r in s.regions] + [""]
-        if s.images:  # side by side: one table row of images
-            lines += ["| " + " | ".join(c for c, _ in s.images) + " |",
-                      "|" + "---|" * len(s.images),
-                      "| " + " | ".join(f"![{c}]({p.as_posix()})" for c, p in s.images) + " |",
-                      ""]
-        for p in s.paragraphs:
-            lines += [_md_escape(p), ""]
-        for caption, table in s.tables:
-            lines += [f"**{caption}**", "", _md_table(table), ""]
-    return "\n".join(lines)
-
-
-_KIND_TEXT = {"figure": "", "sweep": "sweep", "comparison": "comparison"}
-_KIND_HEAD = {"figure": "", "sweep": " (sweep)", "comparison": ""}
-
-
-def _anchor(title: str) -> str:
-    return "".join(c if c.isalnum() else "-" for c in title.lower())
-
-
-def _md_escape(text: str) -> str:
-    return text.replace("|", "\\|").replace("\n", " ")
-
-
-def _md_table(table: Table) -> str:
-    out = ["| " + " | ".join(table.header) + " |", "|" + "---|" * len(table.header)]
-    out += ["| " + " | ".join(_md_escape(str(c)) for c in row) + " |" for row in table.rows]
-    return "\n".join(out)
-
-
-CSS = """body{font-family:system-ui,sans-serif;max-width:1200px;margin:2em auto;padding:0 1em}
-table{border-collapse:collapse;margin:.5em 0 1.5em;font-size:.85em}
-td,th{border:1px solid #ccc;padding:.25em .5em;text-align:left}th{background:#f2f2f2}
-img{max-width:100%;border:1px solid #ddd}.v{padding:.1em .5em;border-radius:.3em}
-.reproduced{background:#c8efc8}.not-reproduced{background:#fde8b0}.failed{background:#f6c0c0}
-.no-expectations{background:#e0e0e0}.stale,.incomplete{background:#f6c0c0}
-.beside{display:flex;gap:1em;align-items:flex-start}.beside img{max-width:50%}
-.holds{background:#c8efc8}.fails{background:#f6c0c0}.missing{background:#e0e0e0}
-.side{display:grid;grid-template-columns:1fr 1fr;gap:1em}figure{margin:0}
-figcaption{font-size:.85em;text-align:center}"""
-
-
-def render_html(sections: list[Section], results: Path, embed: bool) -> str:
-    e = html.escape
-    parts = ["<!DOCTYPE html><html><head><meta charset='utf-8'><title>pidexp report</title>",
-             f"<style>{CSS}</style></head><body><h1>pidexp report</h1>",
-             "<p>Each paper figure with its claims, verdict and key metrics, then each sweep."
-             "</p><table><tr><th></th><th>verdict</th></tr>"]
-    for s in sections:
-        parts.append(f"<tr><td><a href='#{_anchor(s.title)}'>{e(s.title)}</a></td>"
-                     f"<td>{_badge(s.verdict) if s.verdict else _KIND_TEXT[s.kind]}</td></tr>")
-    parts.append("</table>")
-    for s in sections:
-        parts.append(f"<h2 id='{_anchor(s.title)}'>{e(s.title)} "
-                     f"{_badge(s.verdict) if s.verdict else _KIND_HEAD[s.kind]}</h2>")
-        images = ([(s.image, s.title)] if s.image is not None else []) + [
-            (m, f"claim map of {s.title}") for m in s.maps]
-        if images:
-            cls = " class='beside'" if len(images) > 1 else ""
-            parts.append(f"<div{cls}>" + "".join(
-                f"<img src='{e(_src(results, path, embed))}' alt='{e(alt)}'>"
-                for path, alt in images) + "</div>")
-        if s.regions:
-            parts.append("<p><b>Where every claim holds</b> (claim maps):</p><ul>"
-                         + "".join(f"<li>{e(r)}</li>" for r in s.regions) + "</ul>")
-        if s.images:
-            parts.append("<div class='side'>" + "".join(
-                f"<figure><img src='{e(_src(results, p, embed))}' alt='{e(c)}'>"
-                f"<figcaption>{e(c)}</figcaption></figure>" for c, p in s.images) + "</div>")
-        parts += [f"<p>{e(p)}</p>" for p in s.paragraphs]
-        for caption, table in s.tables:
-            parts.append(f"<p><b>{e(caption)}</b></p><table><tr>"
-                         + "".join(f"<th>{e(h)}</th>" for h in table.header) + "</tr>")
-            parts += ["<tr>" + "".join(f"<td>{e(str(c))}</td>" for c in row) + "</tr>"
-                      for row in table.rows]
-            parts.append("</table>")
-    parts.append("</body></html>")
-    return "\n".join(parts)
-
-
-def _src(results: Path, image: Path, embed: bool) -> str:
-    """An image's link, or its bytes as a data URL when the page embeds them."""
-    if not embed:
-        return image.as_posix()
-    return f"data:image/png;base64,{base64.b64encode((results / image).read_bytes()).decode()}"
-
-
-def _badge(label: str) -> str:
-    css = "failed" if label.startswith("interrupted") else label.rsplit(": ", 1)[-1].replace(
-        " ", "-")  # a baseline's "wbqp: holds" -> holds; "interrupted (...)": as failed
-    return f"<span class='v {css}'>{html.escape(VERDICT_TEXT.get(label, label))}</span>"
-
-
-def write_report(results: str | Path = "results", embed: bool = False) -> tuple[Path, Path]:
-    """Write ``<results>/REPORT.md`` and ``<results>/report.html``; returns both paths."""
+def write_report(results: str | Path = "results", embed: bool = False
+                 ) -> tuple[Path, Path, list[Unreadable]]:
+    """Write ``<results>/REPORT.md`` and ``<results>/report.html``; returns both paths and
+    the files that could not be read (each shown as unreadable in its section)."""
     results = Path(results)
     sections = collect(results)
     md, page = results / REPORT_MD, results / REPORT_HTML
     for path, text in ((md, render_markdown(sections)),
                        (page, render_html(sections, results, embed))):
         write_text_atomic(path, text)
-    return md, page
+    return md, page, [u for s in sections for u in s.unreadable]

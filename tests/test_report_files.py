@@ -1,0 +1,102 @@
+"""`pidexp report` over results files that are cut or corrupt: each unreadable file is
+named, with why, in its section and in one stderr line; `--check` exits 2; nothing of
+an unreadable file is shown as if it were whole.
+
+The folders are copies of the committed results (real files of real runs), damaged as a
+killed copy, a full disk or another program would damage them. No run is made.
+"""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from pidexp.cli import app
+
+ROOT = Path(__file__).resolve().parents[1]
+COPIED = {"fig05_gravity_ramp": "results/fig05_gravity_ramp",
+          "model_error": "results/ablations/model_error",
+          "fig10_map": "results/ablations/fig10_map",
+          "compare_push": "results/ablations/compare_push"}
+HEADINGS = {"fig05_gravity_ramp": "## fig05_gravity_ramp — ", "model_error": "## model_error (",
+            "fig10_map": "## fig10_map (", "compare_push": "compare_push — "}  # a comparison
+
+
+@pytest.fixture
+def results(tmp_path: Path) -> Path:
+    out = tmp_path / "results"
+    for name, source in COPIED.items():
+        shutil.copytree(ROOT / source, out / name)
+    return out
+
+
+def report(results: Path, *extra: str):
+    return CliRunner().invoke(app, ["report", str(results), *extra])
+
+
+def test_an_intact_folder_reports_without_a_line_on_stderr(results: Path) -> None:
+    result = report(results, "--check")
+    assert result.exit_code == 0, result.output
+    assert result.stderr == ""
+    md = (results / "REPORT.md").read_text()
+    assert "Unreadable" not in md and "## fig05_gravity_ramp — reproduced" in md
+    assert "15 runs over controller.model.mass_scale" in md
+
+
+def _cut_mid_row(path: Path) -> None:
+    text = path.read_text()
+    path.write_text(text[:text.index("\n", 1500) - 40])  # inside a row, not at its end
+
+
+def _cut_last_field(path: Path) -> None:
+    path.write_text(path.read_text()[:-1])  # only the last line end: every field is there
+
+
+def _extra_field(path: Path) -> None:
+    lines = path.read_text().splitlines(keepends=True)
+    lines[3] = lines[3].replace(",", ",,", 1)
+    path.write_text("".join(lines))
+
+
+def _not_utf8(path: Path) -> None:
+    path.write_bytes(path.read_bytes() + b"\xff\xfe,\n")
+
+
+def _truncate_json(path: Path) -> None:
+    path.write_text(path.read_text()[:200])
+
+
+@pytest.mark.parametrize("file, damage, why", [
+    ("model_error/sweep.csv", _cut_mid_row, "cut: its last line has no line end"),
+    ("model_error/sweep.csv", _cut_last_field, "cut: its last line has no line end"),
+    ("model_error/sweep.csv", _extra_field, "line 4 has 18 fields, the header 17"),
+    ("compare_push/sweep.csv", _not_utf8, "not UTF-8 text"),
+    ("fig10_map/regions.json", _truncate_json, "bad JSON"),
+    ("fig05_gravity_ramp/verdict.json", _truncate_json, "bad JSON"),
+    ("fig05_gravity_ramp/default/metrics.json", _truncate_json, "Expecting"),
+])
+def test_an_unreadable_file_is_named_in_the_report_and_on_stderr(results, file, damage, why):
+    path = results / file
+    damage(path)
+    result = report(results)
+    assert result.exit_code == 0, result.output  # a page was written: the others are shown
+    assert "Traceback" not in result.output and "internal error" not in result.output
+    lines = result.stderr.splitlines()
+    assert lines == [lines[0]] and lines[0].startswith(f"error: {path}: unreadable: ")
+    assert why in lines[0]
+    md = (results / "REPORT.md").read_text()
+    variant = "default: " * (path.name == "metrics.json")  # names the variant too
+    assert f"Unreadable — {variant}{path}: unreadable: " in md
+    assert f"- **Unreadable: {path}: unreadable: " in md  # above the summary table
+    section = md.split(f"## {path.relative_to(results).parts[0]} — ", 1)[1]
+    assert section.startswith("unreadable")  # its heading: not reproduced, not a sweep
+    assert str(path) in (results / "report.html").read_text()
+    others = [h for n, h in HEADINGS.items() if n != path.relative_to(results).parts[0]]
+    assert all(h in md for h in others), others
+    if file.endswith("sweep.csv"):  # none of its rows is shown as if it were the study
+        assert "runs over" not in section.split("\n## ", 1)[0]
+    checked = report(results, "--check")
+    assert checked.exit_code == 2 and checked.stderr == result.stderr
