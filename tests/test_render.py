@@ -14,6 +14,7 @@ import sys
 import numpy as np
 import pytest
 from google.protobuf.timestamp_pb2 import Timestamp
+from mcap.reader import make_reader
 from PIL import Image
 from typer.testing import CliRunner
 
@@ -247,3 +248,35 @@ def test_inspect_reads_a_cut_mcap_up_to_its_cut(plain, tmp_path):
         (tmp_path / "head.mcap").write_bytes(whole[:size])
         head = CliRunner().invoke(app, ["inspect", str(tmp_path / "head.mcap")])
         assert head.exit_code == 2 and "not an MCAP file" in head.output, head.output
+
+
+def test_inspect_lists_every_declared_tick_key_and_the_messages_holding_it(plain):
+    """/tick's keys vary per tick (an absent value is a key left out): inspect lists the
+    schema's properties, each with how many messages hold it, counted here again from the
+    messages as the mcap library decodes them and from the schema record itself."""
+    path = plain / "run.mcap"
+    out = CliRunner().invoke(app, ["inspect", str(path), "--json"])
+    assert out.exit_code == 0, out.output
+    tick = next(c for c in json.loads(out.output)["channels"] if c["topic"] == "/tick")
+    with open(path, "rb") as f:
+        schemas = make_reader(f).get_summary().schemas.values()
+    (schema,) = [s for s in schemas if s.name == "pidexp.Tick"]
+    declared = list(json.loads(schema.data)["properties"])
+    messages = [m for _, m in read_mcap(path)["/tick"]]
+    counts = {p["name"]: p["messages"] for p in tick["properties"]}
+    assert list(counts) == declared
+    assert counts == {k: sum(k in m for m in messages) for k in declared}
+    assert tick["undeclared"] == {}
+    assert counts["t"] == len(messages) == tick["messages"]
+    some = [k for k, n in counts.items() if 0 < n < len(messages)]
+    none = [k for k, n in counts.items() if n == 0]
+    assert "qp_primal_residual" in some  # the QP solves only while the push acts
+    assert "swing_des" in none  # four feet stand throughout: never a swing reference
+    assert not set(some) <= set(messages[0])  # the first message holds none of these
+    text = CliRunner().invoke(app, ["inspect", str(path)]).output
+    (line,) = [x for x in text.splitlines() if x.startswith("/tick (pidexp.Tick): ")]
+    assert (f"{len(declared)} declared: {len(declared) - len(some) - len(none)} in every "
+            f"message, {len(some)} in some, {len(none)} in none") in line
+    listed = text.split("in some (messages holding it): ", 1)[1]
+    assert f"qp_primal_residual {counts['qp_primal_residual']}" in listed
+    assert "swing_des" in text.split("in none (declared, never logged): ", 1)[1]

@@ -2,9 +2,12 @@
 
 `inspect_mcap` reads the file once: the summary section for the channels and counts
 (`pidexp.log.mcapread.mcap_summary`), then every message for its size and time, decoding
-only each channel's first message to describe its fields. A file without its summary (a
-run killed mid-write) is read record by record up to its cut, CRCs validated, and the
-report says it is unfinished.
+each protobuf channel's first message to describe its fields. A JSON channel whose
+schema declares its properties (`/tick`: a value absent in a tick is a key left out of
+that message) is described by its schema: every declared property and how many messages
+hold it (every message decoded), so a key that appears in some ticks only, or never, is
+listed too. A file without its summary (a run killed mid-write) is read record by record
+up to its cut, CRCs validated, and the report says it is unfinished.
 """
 
 from __future__ import annotations
@@ -15,12 +18,23 @@ from pathlib import Path
 from typing import Any
 
 from google.protobuf.json_format import MessageToDict
+import orjson
 from mcap.reader import make_reader
 from mcap.records import Channel, Message, Schema
 from mcap_protobuf.decoder import DecoderFactory
 
 from pidexp.errors import ExperimentError
 from pidexp.log.mcapread import cut_records, mcap_summary
+
+
+@dataclass
+class PropertyCount:
+    """A property declared by a channel's JSON schema and the messages that hold it."""
+
+    name: str
+    type: str  # the schema's type: number, boolean, string, array
+    messages: int = 0
+    length: int | None = None  # an array's length in the first message holding it
 
 
 @dataclass
@@ -32,7 +46,38 @@ class ChannelReport:
     start_ns: int = 0
     end_ns: int = 0
     bytes: int = 0
-    fields: str = ""  # the first message's layout, one line
+    fields: str = ""  # the first message's layout (a declared schema: its counts), one line
+    properties: list[PropertyCount] | None = None  # a JSON schema's declared properties
+    undeclared: dict[str, int] = field(default_factory=dict)  # keys the schema lacks: count
+    undecodable: int = 0  # messages of a declared schema that are no JSON object
+
+    def count_keys(self, data: bytes) -> None:
+        """Count which declared properties one JSON message holds."""
+        try:
+            message = orjson.loads(data)
+        except orjson.JSONDecodeError:
+            message = None
+        if not isinstance(message, dict):
+            self.undecodable += 1
+            return
+        declared = {p.name: p for p in self.properties or ()}
+        for key, value in message.items():
+            prop = declared.get(key)
+            if prop is None:
+                self.undeclared[key] = self.undeclared.get(key, 0) + 1
+                continue
+            prop.messages += 1
+            if prop.length is None and isinstance(value, list):
+                prop.length = len(value)
+
+    def property_summary(self) -> str:
+        """``99 declared: 80 in every message, 15 in some, 4 in none``."""
+        props = self.properties or []
+        every = sum(p.messages == self.messages for p in props)
+        none = sum(p.messages == 0 for p in props)
+        text = (f"{len(props)} declared: {every} in every message, "
+                f"{len(props) - every - none} in some, {none} in none")
+        return text + (f", {len(self.undeclared)} undeclared" if self.undeclared else "")
 
     @property
     def rate_hz(self) -> float | None:
@@ -72,6 +117,20 @@ def _suffix(value: Any, depth: int) -> str:
     if isinstance(value, dict):
         return describe(value, depth + 1)
     return ""
+
+
+def declared_properties(schema: Schema | None) -> list[PropertyCount] | None:
+    """The properties of a JSON schema record (pidexp's channels declare theirs), or None."""
+    if schema is None or schema.encoding != "jsonschema":
+        return None
+    try:
+        props = json.loads(schema.data).get("properties")
+    except (ValueError, AttributeError):
+        return None
+    if not isinstance(props, dict):
+        return None
+    return [PropertyCount(name, str(p.get("type", "?")) if isinstance(p, dict) else "?")
+            for name, p in props.items()]
 
 
 def describe_foxglove(schema: str, message: dict) -> str:
@@ -118,9 +177,14 @@ def inspect_mcap(path: str | Path) -> McapReport:
             if not report.fields:
                 report.start_ns = report.end_ns = message.log_time
                 report.fields = _fields(report, message.data, schema, protobuf)
+            if report.properties is not None:
+                report.count_keys(message.data)
             report.start_ns = min(report.start_ns, message.log_time)
             report.end_ns = max(report.end_ns, message.log_time)
             report.bytes += len(message.data)
+    for report in reports.values():
+        if report.properties is not None:
+            report.fields = report.property_summary()
     return McapReport(str(path), path.stat().st_size, summary.message_count, summary.start_ns,
                       summary.end_ns, list(reports.values()))
 
@@ -149,12 +213,17 @@ def _inspect_cut(path: Path) -> McapReport | None:
                 report.start_ns = report.end_ns = record.log_time
                 report.fields = _fields(report, record.data, schemas.get(channel.schema_id),
                                         protobuf)
+            if report.properties is not None:
+                report.count_keys(record.data)
             report.messages += 1
             report.start_ns = min(report.start_ns, record.log_time)
             report.end_ns = max(report.end_ns, record.log_time)
             report.bytes += len(record.data)
     if not reports:
         return None
+    for report in reports.values():
+        if report.properties is not None:
+            report.fields = report.property_summary()
     timed = [r for r in reports.values() if r.messages]
     return McapReport(str(path), path.stat().st_size, sum(r.messages for r in timed),
                       min((r.start_ns for r in timed), default=0),
@@ -163,7 +232,9 @@ def _inspect_cut(path: Path) -> McapReport | None:
 
 
 def _fields(report: ChannelReport, data: bytes, schema, protobuf: DecoderFactory) -> str:
-    """The first message's layout, decoded by its channel's schema."""
+    """The first message's layout, decoded by its channel's schema; a JSON schema that
+    declares its properties: those (`report.properties`, counted message by message)."""
+    report.properties = declared_properties(schema)
     decoder = protobuf.decoder_for(report.encoding, schema)
     if decoder is not None:
         message = MessageToDict(decoder(data), preserving_proto_field_name=True)
@@ -198,4 +269,42 @@ def format_report(report: McapReport) -> str:
     widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]) - 1)]
     for r in rows:
         lines.append("  ".join(v.ljust(w) for v, w in zip(r, widths)) + "  " + r[-1])
+    for c in report.channels:
+        if c.properties is not None:
+            lines += property_lines(c)
     return "\n".join(lines)
+
+
+def property_lines(c: ChannelReport) -> list[str]:
+    """A declared channel's properties: those in every message, in some (with how many
+    hold each), in none, and keys its messages hold that the schema does not declare."""
+    def name(p: PropertyCount) -> str:
+        return p.name + (f"[{p.length}]" if p.length is not None else "")
+
+    props = c.properties or []
+    groups = [
+        (f"in every message ({c.messages})", [name(p) for p in props if p.messages == c.messages]),
+        ("in some (messages holding it)", [f"{name(p)} {p.messages}" for p in props
+                                           if 0 < p.messages < c.messages]),
+        ("in none (declared, never logged)", [p.name for p in props if p.messages == 0]),
+        ("undeclared (messages holding it)", [f"{k} {n}" for k, n in c.undeclared.items()]),
+    ]
+    lines = [f"{c.topic} ({c.schema}): {c.property_summary()}"
+             + (f"; {c.undecodable} messages not a JSON object" if c.undecodable else "")]
+    for label, names in groups:
+        if names:
+            lines += _packed(f"  {label}: ", names)
+    return lines
+
+
+def _packed(first: str, items: list[str], width: int = 100) -> list[str]:
+    """``first`` then the items, comma-separated, in lines of about `width` characters;
+    an item is never split."""
+    lines, line = [], first
+    for i, item in enumerate(items):
+        text = item + ("," if i < len(items) - 1 else "")
+        if len(line) + len(text) + 1 > width and line.strip():
+            lines.append(line.rstrip())
+            line = "    "
+        line += text + " "
+    return lines + [line.rstrip()]
