@@ -28,8 +28,12 @@ terrain:
 sweep:
   grid:
     terrain.seed: [1, 2, 3, 4, 5]
+  # a seed holds when it does not fall and every claim below holds (the standing
+  # studies' slip < 3 mm is no claim of a walk over blocks)
+  holds: claims
   plot: {kind: lines, x: terrain.seed,
-         metrics: [walk_distance, walk_speed_mean, slipping_stance_phases, knee_min]}
+         metrics: [walk_distance, walk_speed_mean, slipping_stance_phases,
+                   block_strikes_missed, knee_min]}
 expect:
   - {metric: falls, op: "==", value: 0, description: "the robot crosses the field without falling"}
   - {metric: walk_distance, op: ">=", value: 2.0, description: "it walks at least 2 m through the blocks"}

@@ -249,6 +249,8 @@ class SweepConfig(_Model):
     grid: dict[StrictStr, _one_of((GridList, "<list>"), (RangeGrid, "<range>"),
                                   (PolarGrid, "<polar>"))] = Field(default_factory=dict)
     plot: Optional[SweepPlotConfig] = None
+    # when a run holds (sweep.csv's `holds`, the plot): pidexp.analysis.holds.RULES
+    holds: Literal["standing", "claims"] = "standing"
     slices: Annotated[dict[StrictStr, SliceConfig], Field(max_length=MAX_VARIANTS)] = Field(
         default_factory=dict)
     # a second pass at the midpoints between x-neighbours whose claims differ

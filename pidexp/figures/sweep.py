@@ -1,12 +1,16 @@
 """The plot of a sweep, drawn from its sweep.csv rows (`sweep.plot` of the study config).
 
+Whether a run holds is sweep.csv's `holds`, by the study's rule (`sweep.holds`,
+`pidexp.analysis.holds`: ``standing`` or ``claims``); the captions say which.
+
 - ``polar``: a force-vector key as direction (angle) and magnitude (radius); colour
-  the first metric, marker the survival (dot: stands, cross: falls or fails);
+  the first metric, marker the survival (dot: holds, cross: it does not);
   one polar panel per value of ``facet``.
-- ``lines``: each metric against ``x``, one line per value of ``y``; a row per ``facet``.
-- ``region``: ``x`` against ``y``, green where the robot holds (complete, no fall,
-  slip < HOLD_SLIP), red where not, the first metric written in each cell; a panel
-  per ``facet``;
+- ``lines``: each metric against ``x``, one line per value of ``y``; a row per ``facet``;
+  a red cross where the run does not hold (by the ``claims`` rule: where it fails this
+  panel's metric's claim, falls or did not complete; a red ring where it fails another);
+- ``region``: ``x`` against ``y``, green where the robot holds, red where not, the first
+  metric written in each cell; a panel per ``facet``;
 - ``held_polar``, ``pairs``, ``bars``: the controller comparisons (pidexp.figures.comparison).
 """
 
@@ -21,6 +25,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from pidexp.analysis.comparison import incomplete, number
+from pidexp.analysis.holds import RULE_TEXT, failed_claim_metrics
 from pidexp.figures import comparison
 from pidexp.figures.claim_map import plot_map
 from pidexp.figures.panels import DPI, STYLE
@@ -44,9 +49,12 @@ def plot_sweep(path: Path, plan: Any, rows: list[dict[str, Any]]) -> Path:
     rest = [k for k in rest if k != y]
     facet = spec.facet if spec is not None and spec.facet else (rest[0] if rest else None)
     metrics = list(spec.metrics) if spec is not None else ["cone_max_measured"]
-    draw = {"polar": _polar, "lines": _lines, "region": _region, **comparison.DRAW}[kind]
     with plt.rc_context(STYLE):
-        fig = draw(rows, x, y, facet, metrics)
+        if kind in comparison.DRAW:
+            fig = comparison.DRAW[kind](rows, x, y, facet, metrics)
+        else:
+            draw = {"polar": _polar, "lines": _lines, "region": _region}[kind]
+            fig = draw(rows, x, y, facet, metrics, plan.cfg.sweep.holds, plan.cfg.expect)
         if kind == "lines":
             _claim_lines(fig, metrics, plan.cfg.expect)
         title = plan.cfg.name + (f" — {plan.cfg.description}" if plan.cfg.description else "")
@@ -96,7 +104,7 @@ def _short(v: Any) -> str:
     return json.dumps(v) if isinstance(v, list) else str(v)
 
 
-def _polar(rows, x, y, facet, metrics) -> plt.Figure:
+def _polar(rows, x, y, facet, metrics, rule, expect) -> plt.Figure:
     groups = _groups(rows, facet)
     metric = metrics[0]
     fig, axes = plt.subplots(1, len(groups), figsize=(5.2 * len(groups) + 1.5, 5.6),
@@ -124,12 +132,12 @@ def _polar(rows, x, y, facet, metrics) -> plt.Figure:
         ax.set_rlim(0, 1.15 * max(radii, default=1.0) or 1.0)
     if scatter is not None:
         fig.colorbar(scatter, ax=axes[0].tolist(), shrink=0.75, label=f"{metric} [-]")
-    fig.supxlabel("dot: the robot holds   red cross: it falls, slides > 3 mm or the run fails;"
-                  "  numbers: " + metric, fontsize=9)
+    fig.supxlabel(f"dot: the run holds ({RULE_TEXT[rule]})   red cross: it does not (or the "
+                  "run fails);  numbers: " + metric, fontsize=9)
     return fig
 
 
-def _lines(rows, x, y, facet, metrics) -> plt.Figure:
+def _lines(rows, x, y, facet, metrics, rule, expect) -> plt.Figure:
     groups = _groups(rows, facet)
     fig, axes = plt.subplots(len(groups), len(metrics), figsize=(4.8 * len(metrics) + 1.8,
                              3.6 * len(groups) + 0.6), squeeze=False, layout="constrained")
@@ -144,8 +152,16 @@ def _lines(rows, x, y, facet, metrics) -> plt.Figure:
                 ys = [number(r, metric) for r in rs]
                 line, = ax.plot(xs, ys, marker="o", label=f"{y} = {name}" if y else None)
                 for xv, yv, r in zip(xs, ys, rs):
-                    if not holds(r):
-                        ax.plot([xv], [yv], "X", color="red", ms=9)
+                    if holds(r):
+                        continue
+                    here = (rule != "claims" or holds(r) is None or number(r, "fall") > 0
+                            or metric in failed_claim_metrics(r, expect))
+                    ax.plot([xv], [yv], "X" if here else "o", ms=9 if here else 12,
+                            color="red", mfc="red" if here else "none", mew=1.5)
+            grid = sorted({v for v in map(_numeric, (value(r, x) for r in group))
+                           if math.isfinite(v)})
+            if grid and all(v.is_integer() for v in grid) and len(grid) <= 12:
+                ax.set_xticks(grid)  # seeds, counts: no ticks between them
             ax.set_xlabel(x or "")
             ax.set_ylabel(metric + (" [m]" if metric.startswith("slip_") else ""))
             ax.set_title(label if len(groups) > 1 else metric, fontsize=10)
@@ -153,9 +169,16 @@ def _lines(rows, x, y, facet, metrics) -> plt.Figure:
                 ax.axhline(1.0, color="black", ls=":", lw=1.2)
             if y:
                 ax.legend(fontsize=8)
-    fig.supxlabel("red cross: the robot does not hold (falls, slides > 3 mm or the run fails)",
-                  fontsize=9)
+    fig.supxlabel(_lines_caption(rule), fontsize=9)
     return fig
+
+
+def _lines_caption(rule: str) -> str:
+    if rule == "claims":
+        return ("the study's claims (dashed lines): a red cross where the run fails this "
+                "panel's claim, falls or does not complete; a red ring where it fails "
+                "another of its claims; no mark: it holds (every claim)")
+    return f"red cross: the run does not hold ({RULE_TEXT[rule]}) or fails"
 
 
 def _claim_lines(fig: plt.Figure, metrics: list[str], expect) -> None:
@@ -169,7 +192,7 @@ def _claim_lines(fig: plt.Figure, metrics: list[str], expect) -> None:
                         va="bottom", fontsize=8, color="tab:red")
 
 
-def _region(rows, x, y, facet, metrics) -> plt.Figure:
+def _region(rows, x, y, facet, metrics, rule, expect) -> plt.Figure:
     groups = _groups(rows, facet)
     metric = metrics[0]
     fig, axes = plt.subplots(1, len(groups), figsize=(4.8 * len(groups) + 1.0, 4.6),
@@ -181,7 +204,8 @@ def _region(rows, x, y, facet, metrics) -> plt.Figure:
             i, j = xs.index(_short(value(r, x))), ys.index(_short(value(r, y)))
             ax.add_patch(plt.Rectangle((i - 0.5, j - 0.5), 1, 1, color=HOLD_COLORS[holds(r)]))
             c = number(r, metric)
-            text = "holds" if holds(r) else "falls" if number(r, "fall") > 0 else "slides"
+            text = ("holds" if holds(r) else "falls" if number(r, "fall") > 0
+                    else "slides" if rule == "standing" else "fails a claim")
             if r.get("status") not in ("complete", None):
                 text = str(r.get("status"))
             if math.isfinite(c):
@@ -195,7 +219,7 @@ def _region(rows, x, y, facet, metrics) -> plt.Figure:
         ax.set_ylabel(y or "")
         ax.grid(False)
         ax.set_title(label, fontsize=10)
-    fig.supxlabel(f"green: the robot holds (no fall, slip < 3 mm); cell text: {metric}",
+    fig.supxlabel(f"green: the run holds ({RULE_TEXT[rule]}); cell text: {metric}",
                   fontsize=9)
     return fig
 

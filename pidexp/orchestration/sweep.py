@@ -31,6 +31,7 @@ from typing import Any, NamedTuple, Optional
 
 from pidexp.analysis import regions
 from pidexp.analysis import verdict as verdicts
+from pidexp.analysis.holds import run_holds
 from pidexp.analysis.metrics import load_metrics
 from pidexp.config import (
     ExperimentConfig,
@@ -66,7 +67,6 @@ KEY_METRICS = (
     "completed", "fall", "fall_time", "cone_max_measured", "cone_max_pred", "slip_max",
     "torso_dev_max", "fext_hat_error_rms",
 )
-HOLD_SLIP = 0.003  # [m] a run "holds" when it completes, does not fall and slides less
 SWEEP_CSV = "sweep.csv"
 MAX_RUNS = 2000  # runs of one plan without --max-runs (the shipped studies have < 200)
 
@@ -256,9 +256,7 @@ def _row(plan: SweepPlan, run: SweepRun, metrics: dict, verdict_label: str,
     row.update((key, value_text(value)) for key, value in plan.points[run.point])
     status = metrics.get("status", "pending")
     row.update(status=status, verdict=verdict_label, **claims, wall_s=metrics.get("wall_s"))
-    row["holds"] = None if status != "complete" else bool(
-        metrics.get("completed") and not metrics.get("fall")
-        and (metrics.get("slip_max") or 0.0) < HOLD_SLIP)
+    row["holds"] = run_holds(plan.cfg.sweep.holds, metrics, claims)  # the study's rule
     row.update((key, metrics.get(key)) for key in KEY_METRICS)
     plot = plan.cfg.sweep.plot  # the metrics the study claims or plots, beyond the key ones
     for key in [e.metric for e in plan.cfg.expect] + list(plot.metrics if plot else ()):

@@ -15,6 +15,7 @@ import math
 from pathlib import Path
 from typing import Any
 
+from pidexp.analysis.holds import RULE_TEXT
 from pidexp.analysis.metrics import load_metrics
 from pidexp.analysis.region_files import REGIONS_JSON
 from pidexp.errors import ExperimentError, PidexpError
@@ -146,8 +147,9 @@ def sweep_section(results: Path, sweep_dir: Path) -> Section:
     name = sweep_dir.name
     description = _description(sweep_dir)
     paragraphs = ([description] if description else []) + [
-        f"{len(rows)} runs over {', '.join(keys) or 'no grid keys'}: {complete} complete, "
-        f"the robot holds (no fall, slip < 3 mm) in {holding}; {wall:.0f} s of run time."
+        f"{len(rows)} runs over {', '.join(_grid_keys(sweep_dir, keys)) or 'no grid keys'}: "
+        f"{complete} complete, "
+        f"it holds ({RULE_TEXT[_hold_rule(sweep_dir)]}) in {holding}; {wall:.0f} s of run time."
     ]
     image = sweep_dir / f"{name}.png"
     return Section(name, "sweep", image.relative_to(results) if image.is_file() else None, None,
@@ -188,17 +190,36 @@ def _number(text: Any) -> float:
     return value if math.isfinite(value) else 0.0
 
 
-def _description(folder: Path) -> str:
-    """The `description` of the folder's config.yaml (read as plain YAML: an older run's
-    config may not validate against today's schema)."""
+def _plain_config(folder: Path) -> dict:
+    """The folder's config.yaml as plain YAML (an older run's config may not validate
+    against today's schema); {} when there is none."""
     import yaml
 
     try:
         data = yaml.safe_load((folder / "config.yaml").read_text(encoding="utf-8"))
     except (OSError, yaml.YAMLError):
-        return ""
-    text = data.get("description") if isinstance(data, dict) else None
+        return {}
+    return data if isinstance(data, dict) else {}
+
+
+def _description(folder: Path) -> str:
+    text = _plain_config(folder).get("description")
     return text if isinstance(text, str) else ""
+
+
+def _grid_keys(folder: Path, columns: list[str]) -> list[str]:
+    """The columns that are the study's grid keys (its config.yaml's `sweep.grid`); all
+    of `columns` when the config does not say."""
+    sweep = _plain_config(folder).get("sweep")
+    grid = sweep.get("grid") if isinstance(sweep, dict) else None
+    return [k for k in columns if k in grid] if isinstance(grid, dict) and grid else columns
+
+
+def _hold_rule(folder: Path) -> str:
+    """The study's `sweep.holds` (pidexp.analysis.holds), ``standing`` by default."""
+    sweep = _plain_config(folder).get("sweep")
+    rule = sweep.get("holds") if isinstance(sweep, dict) else None
+    return rule if rule in RULE_TEXT else "standing"
 
 
 def _grid_cell(text: str) -> str:

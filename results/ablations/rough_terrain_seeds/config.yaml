@@ -234,7 +234,9 @@ sweep:
     - walk_distance
     - walk_speed_mean
     - slipping_stance_phases
+    - block_strikes_missed
     - knee_min
+  holds: claims
   slices: {}
   refine: false
   figure: null
