@@ -8,6 +8,7 @@ contact QP's solver table (`pidexp.bench_qp`); `pidexp.bench_format` prints it.
 
 from __future__ import annotations
 
+import math
 import os
 import platform
 import tempfile
@@ -30,7 +31,7 @@ from pidexp.control.registry import build_controller, controller_settings
 from pidexp.control.tasks import TaskReference
 from pidexp.model.robot import FEET
 from pidexp.orchestration.runner import Simulation, run_variant
-from pidexp.tools.bench_loop import bench_data_path
+from pidexp.tools.bench_loop import WARMUP_S, bench_data_path, first_use, loaded_state, warm_up
 
 PARTS = {  # bench key -> the controller's timing signals summed
     "dynamics": ("dynamics_us",),
@@ -105,7 +106,8 @@ def time_path(sim: Simulation, cls: type, q: np.ndarray, v: np.ndarray, refs: Re
         timing = {name: result.signal(name).item() for names in PARTS.values() for name in names}
         for key, names in PARTS.items():
             parts[key].append(sum(timing[n] for n in names))
-        parts["other"].append(result.signal("tick_us").item() - sum(timing.values()))
+        timed = [x for x in timing.values() if math.isfinite(x)]  # NaN: timed within tasks
+        parts["other"].append(result.signal("tick_us").item() - sum(timed))
     return {
         **_stats(total),
         "qp_status": result.label("qp_status"),
@@ -269,13 +271,18 @@ def bench_sweep(runs: int, duration: float, workers: tuple[int, ...] = (1, 2)) -
 LOOP_PARTS = ("physics", "controller", "logging", "other")  # runner.LoopTiming's split
 
 
-def bench_loop(data: dict, fast: bool, duration: float | None = None) -> dict:
+def bench_loop(data: dict, fast: bool, duration: float | None = None, warm: bool = True
+               ) -> dict:
     """Real-time factors of a full run with logging (CSV + MCAP) and metrics: of the tick
     loop alone (physics, controller, logging; `RunResult.loop`) and of the whole
-    `run_variant` (setup, loop, metrics), and the loop's split per tick [µs]."""
+    `run_variant` (setup, loop, metrics), and the loop's split per tick [µs]; after an
+    untimed run of the same config (`warm`), and what the timed run still loaded."""
     if duration is not None:
         data = {**data, "duration": duration}
     cfg = load_config_dict(data, "bench_loop", [f"controller.fast={str(fast).lower()}"])
+    if warm:  # untimed: a process's first run loads or compiles code (not steady state)
+        warm_up(cfg)
+    before = loaded_state()
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
         result = run_variant(cfg, Path(tmp))
@@ -292,6 +299,8 @@ def bench_loop(data: dict, fast: bool, duration: float | None = None) -> dict:
         "loop_us": {k: loop[f"{k}_us"] for k in LOOP_PARTS},
         "status": result.status,
         "ticks": loop["ticks"],
+        "warmup_s": min(WARMUP_S, cfg.duration) if warm else 0.0,
+        "first_use_while_timed": first_use(before),
     }
 
 

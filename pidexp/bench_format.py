@@ -6,11 +6,21 @@ import math
 
 from pidexp.bench import LOOP_PARTS, PARTS
 from pidexp.bench_qp import format_bench_qp
-from pidexp.tools.bench_loop import format_data_path
+from pidexp.tools.bench_loop import WARMUP_S, first_use_line, format_data_path
+
+NOISE = "~0 (noise)"  # a difference of timings below zero: within the timers' noise
+
+
+def _us(x: float, width: int) -> str:
+    """A timing [us] in `width` characters: ``in tasks`` when not timed apart (NaN), ``~0
+    (noise)`` when it is a difference below zero (the tick less its parts, a stage)."""
+    if not math.isfinite(x):
+        return f"{'in tasks':>{width}s}"
+    return f"{NOISE:>{width}s}" if x < 0 else f"{x:{width}.1f}"
 
 
 def _loop_line(name: str, path: str, r: dict) -> str:
-    split = " ".join(f"{r['loop_us'][k]:10.1f}" for k in LOOP_PARTS)
+    split = " ".join(_us(r['loop_us'][k], 10) for k in LOOP_PARTS)
     return (f"  {name:18s} {path:9s} {r['loop_realtime_factor']:6.2f}x {r['realtime_factor']:6.2f}x"
             f"  {split}  ({r['simulated_s']:g} s, {r['status']})")
 
@@ -20,17 +30,16 @@ def format_bench(result: dict) -> str:
     m = result["machine"]
     load = f", load average {m['load_average_1m']:.2f} at start" if "load_average_1m" in m else ""
     lines = [f"machine: {m['processor']}, {m['cpus']} cpus, python {m['python']}{load}",
-             f"control tick [us] ({result['ticks']} ticks)"]
+             f"control tick [us] ({result['ticks']} ticks after an untimed one; other: the tick "
+             f"less its timed parts, {NOISE} below zero)"]
     header = f"  {'stance':18s} {'path':9s} {'median':>8s} {'p90':>8s}  " + " ".join(
-        f"{k:>9s}" for k in (*PARTS, "other")
-    ) + "  qp"
+        f"{k:>9s}" for k in PARTS) + f" {'other':>10s}  qp"
     lines.append(header)
     for name, stance in result["tick"].items():
         for path in ("reference", "fast"):
             r = stance[path]
-            parts = " ".join(f"{r['parts'][k]['median_us']:9.1f}"  # NaN: timed within tasks
-                             if math.isfinite(r['parts'][k]['median_us']) else f"{'in tasks':>9s}"
-                             for k in (*PARTS, "other"))
+            parts = " ".join(_us(r['parts'][k]['median_us'], 9) for k in PARTS)  # NaN: in tasks
+            parts += " " + _us(r["parts"]["other"]["median_us"], 10)
             lines.append(f"  {name:18s} {path:9s} {r['median_us']:8.1f} {r['p90_us']:8.1f}  "
                          f"{parts}  {r['qp_status']}")
             if "kernel_us" in r:
@@ -40,7 +49,9 @@ def format_bench(result: dict) -> str:
                 lines.append(f"  {'':18s} {'':9s} stages: {stages}")
         for kind, r in stance.get("baselines", {}).items():  # pidexp.control.baselines
             parts = " ".join(f"{r['parts'][k]['median_us']:9.1f}" if k in r["parts"]
-                             else f"{'–':>9s}" for k in (*PARTS, "other"))
+                             else f"{'–':>9s}" for k in PARTS)
+            parts += " " + (_us(r["parts"]["other"]["median_us"], 10) if "other" in r["parts"]
+                            else f"{'–':>10s}")
             lines.append(f"  {name:18s} {kind:9s} {r['median_us']:8.1f} {r['p90_us']:8.1f}  "
                          f"{parts}  {r['qp_status']}")
         if "placo" in stance:
@@ -85,12 +96,16 @@ def format_bench(result: dict) -> str:
         lines += format_bench_qp(result["qp"])
     if "loop" in result:
         lines.append("loop with logging: real-time factor (simulated / wall) of the tick loop "
-                     "and of the run (setup, loop, metrics); the loop per tick [us]")
+                     "and of the run (setup, loop, metrics); the loop per tick [us]; each row "
+                     f"after an untimed {WARMUP_S:g}-s run of the same case and path (steady "
+                     "state: first-use loading and compilation excluded)")
         lines.append(f"  {'run':18s} {'path':9s} {'loop':>7s} {'run':>7s}  "
                      + " ".join(f"{k:>10s}" for k in LOOP_PARTS))
         for name, paths in result["loop"].items():
             for path, r in paths.items():
                 lines.append(_loop_line(name, path, r))
+        lines.append(first_use_line({f"{n} {p}": r for n, paths in result["loop"].items()
+                                     for p, r in paths.items()}))
         lines += format_data_path(result["data_path"])
         rpm = result["runs_per_minute"]
         for r in (rpm, rpm["walking"]):

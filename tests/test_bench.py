@@ -8,6 +8,8 @@ import math
 import os
 import re
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -16,10 +18,12 @@ import pytest
 from typer.testing import CliRunner
 
 from pidexp import bench, bench_placo, bench_qp
+from pidexp.bench_format import format_bench
 from pidexp.cli import app
 from pidexp.control.fast import tick as kernel
 from pidexp.model.robot import FEET, load_pinocchio
 
+ROOT = Path(__file__).resolve().parents[1]
 PATHS = ("reference", "fast")
 PARTS = ("dynamics", "tasks", "estimate", "qp_build", "qp_solve", "other")
 SHORT = ["--ticks", "20", "--loop-duration", "0.05",
@@ -57,6 +61,8 @@ def test_bench_json_keys(monkeypatch):
             for part in stance[path]["parts"].values():
                 assert set(part) == {"median_us", "p90_us"}
     assert data["tick"]["three_feet_swing"]["stance_feet"] == 3
+    for stance in data["tick"].values():  # the tick less its timed parts: a number, the
+        assert math.isfinite(stance["fast"]["parts"]["other"]["median_us"])  # NaN parts as 0
     for stance in data["tick"].values():  # the baselines' ticks at the same states
         baselines = stance["baselines"]
         assert set(baselines) == {"wbqp", "joint_pd"}
@@ -77,6 +83,7 @@ def test_bench_json_keys(monkeypatch):
     for paths in data["loop"].values():
         for path in PATHS:
             assert {"realtime_factor", "wall_s", "simulated_s", "status"} <= set(paths[path])
+            assert paths[path]["warmup_s"] == 0.05  # the whole (short) run, untimed, first
     assert {"runs_per_minute", "wall_s", "experiment"} <= set(data["runs_per_minute"])
     qp = data["qp"]  # the contact QP's solvers on the controller's own QPs
     assert set(qp["runs"]) == {*bench_qp.QP_RUNS, "3_feet_swing (one state)"}
@@ -192,3 +199,40 @@ def test_peer_script_is_standalone():
     """benchmarks/placo_peer.py runs in a venv of its own: it never imports pidexp."""
     text = Path(bench_placo.PEER_SCRIPT).read_text()
     assert not re.search(r"^\s*(import|from)\s+pidexp", text, re.M)
+
+
+FIRST_LOOP = """
+import json
+from pidexp import bench
+row = bench.bench_loop(bench.LOOPS["standing_2s"], False, 0.3, warm={warm})
+print(json.dumps(row["first_use_while_timed"]))
+"""
+
+
+@pytest.mark.parametrize("warm", [False, True])
+def test_a_process_first_loop_is_timed_after_its_first_use_costs(warm):
+    """In a fresh process (as `pidexp bench`'s first loop row: reference path, standing),
+    the timed run imports no module and loads no compiled code once the untimed warm-up
+    ran; without it, the first run does both (what the lead saw as 3212 us of logging
+    per tick against 155-190 in the other rows)."""
+    out = subprocess.run([sys.executable, "-c", FIRST_LOOP.format(warm=warm)],
+                         capture_output=True, text=True, timeout=600, cwd=ROOT)
+    assert out.returncode == 0, out.stderr
+    late = json.loads(out.stdout.splitlines()[-1])
+    if warm:
+        assert late == {"modules": [], "compiled": []}
+    else:
+        assert "pidexp.sim.contacts.gather_foot_contacts" in late["compiled"]
+        assert any(m.startswith("experiments") for m in late["modules"])
+
+
+def test_other_below_zero_prints_as_noise_like_a_stage(monkeypatch):
+    """`other` is the tick less its timed parts (a difference): below zero it is noise."""
+    monkeypatch.delenv(bench_placo.PLACO_ENV, raising=False)
+    result = CliRunner().invoke(app, ["bench", "--json", "--no-loops", "--no-scaling",
+                                      "--no-qp", "--ticks", "5"])
+    data = json.loads(result.output)
+    data["tick"]["four_feet"]["fast"]["parts"]["other"]["median_us"] = -1.5
+    line = next(x for x in format_bench(data).splitlines()
+                if x.split()[:2] == ["four_feet", "fast"])
+    assert line.split()[-3:] == ["~0", "(noise)", "skipped"], line

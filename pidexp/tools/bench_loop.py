@@ -9,19 +9,30 @@ For each case (standing, a raised foot, the walk), in alternating rounds:
   recording MuJoCo's state before each tick's steps;
 - bare ``mj_step(model, data, nstep)`` from each of those states (qpos, qvel, ctrl and
   the solver's warm start), i.e. the physics alone on the same states.
+
+Before a case's (or a loop row's) first timed run, `warm_up` runs it once untimed for
+`WARMUP_S` (a 256-tick block written and the files closed): a process's first run pays
+one-off costs (loading numba's cached code, or compiling it after a change; the log's
+libraries' first use) that are not the loop's steady state. They used to count as the
+first row's logging (3212 µs per tick against 155-190 for the others, measured by the
+lead on main 8098345). `first_use` says what a timed run still imported or loaded
+(modules, pidexp's compiled functions): nothing, when the warm-up did its job.
 """
 
 from __future__ import annotations
 
 import statistics
+import sys
 import tempfile
 import time
 from pathlib import Path
 
 import mujoco
 
-from pidexp.config import load_config_dict
+from pidexp.config import load_config_dict, with_duration
 from pidexp.orchestration.runner import Simulation, run_variant
+
+WARMUP_S = 0.7  # [s] simulated by the untimed warm-up run: one 256-tick block (0.64 s) and more
 
 CASES = {
     "standing": {"duration": 2.0},
@@ -29,6 +40,34 @@ CASES = {
                     "stance": {"swing_leg": "LF", "swing_start": 0.5, "swing_time": 1.0}},
     "walking": {"scenario": "walk", "duration": 3.0},
 }
+
+
+def loaded_state() -> tuple[frozenset[str], dict[str, int]]:
+    """The modules imported, and the overloads loaded of each of pidexp's compiled
+    functions (numba dispatchers, found by their ``overloads`` and ``py_func``)."""
+    compiled = {}
+    for name, module in list(sys.modules.items()):
+        if name.startswith("pidexp") and module is not None:
+            for attr, obj in list(vars(module).items()):
+                if hasattr(obj, "py_func") and isinstance(getattr(obj, "overloads", None), dict):
+                    compiled[f"{name}.{attr}"] = len(obj.overloads)
+    return frozenset(sys.modules), compiled
+
+
+def first_use(before: tuple[frozenset[str], dict[str, int]]) -> dict[str, list[str]]:
+    """What was imported or compiled / loaded from numba's cache since `before`."""
+    modules, compiled = loaded_state()
+    return {"modules": sorted(modules - before[0]),
+            "compiled": sorted(k for k, n in compiled.items() if n > before[1].get(k, 0))}
+
+
+def warm_up(cfg) -> None:
+    """Run `cfg` once for `WARMUP_S`, untimed, with its logs, and the bare loop: first-use
+    costs (compiled code loaded, libraries' first calls) are paid before anything is timed."""
+    short = with_duration(cfg, min(WARMUP_S, cfg.duration))
+    with tempfile.TemporaryDirectory() as tmp:
+        run_variant(short, Path(tmp))
+    bare_loop(short)
 
 
 def bare_loop(cfg) -> tuple[float, list[tuple]]:
@@ -78,6 +117,8 @@ def bench_case(data: dict, rounds: int = 3, duration: float | None = None) -> di
     if duration is not None:
         data = {**data, "duration": duration}
     cfg = load_config_dict(data, "bench_loop")
+    warm_up(cfg)
+    before = loaded_state()
     full, bare, physics, mcap = [], [], [], []
     for _ in range(rounds):
         with tempfile.TemporaryDirectory() as tmp:
@@ -104,6 +145,8 @@ def bench_case(data: dict, rounds: int = 3, duration: float | None = None) -> di
         "alone_realtime_factor": cfg.control.dt * 1e6 / alone,
         "mcap_mb_per_s": med(mcap) / 1e6 / simulated,
         "rounds": rounds,
+        "warmup_s": min(WARMUP_S, cfg.duration),
+        "first_use_while_timed": first_use(before),
     }
 
 
@@ -112,9 +155,10 @@ def bench_data_path(duration: float | None = None, rounds: int = 3) -> dict:
 
 
 def format_data_path(result: dict) -> list[str]:
-    lines = ["data path per tick [us] (medians of alternating rounds): the full loop and its "
-             "logging; physics + controller alone on the same ticks; bare mj_step on the "
-             "same states",
+    lines = ["data path per tick [us] (medians of alternating rounds, after an untimed "
+             f"{WARMUP_S:g}-s run of each case: steady state, first-use costs excluded): the "
+             "full loop and its logging; physics + controller alone on the same ticks; bare "
+             "mj_step on the same states",
              f"  {'case':12s} {'loop':>7s} {'logging':>8s} {'physics':>8s} {'ctrl':>7s} "
              f"{'alone':>7s} {'mj_step':>8s} {'loop/alone':>10s} {'phys/mj':>8s} "
              f"{'RTF loop':>9s} {'RTF alone':>9s} {'MCAP MB/s':>9s}"]
@@ -127,5 +171,16 @@ def format_data_path(result: dict) -> list[str]:
             f"{r['alone_realtime_factor']:8.2f}x {r['mcap_mb_per_s']:9.3f}")
     lines.append("  targets: logging <= 60 us, loop/alone <= 1.4x, phys/mj <= 1.2x, "
                  "MCAP <= 0.5 MB per simulated second")
-    return lines
+    return lines + [first_use_line(result)]
+
+
+def first_use_line(rows: dict[str, dict]) -> str:
+    """Whether a timed run imported a module or loaded compiled code (not steady state)."""
+    late = {name: r["first_use_while_timed"] for name, r in rows.items()
+            if any(r.get("first_use_while_timed", {}).values())}
+    if not late:
+        return "  while timed: no module imported, no compiled code loaded (steady state)"
+    return "  NOT steady state: while timed " + "; ".join(
+        f"{name} imported {len(u['modules'])} modules, loaded {', '.join(u['compiled']) or '-'}"
+        for name, u in late.items())
 
