@@ -96,7 +96,8 @@ def test_an_unreadable_file_is_named_in_the_report_and_on_stderr(results, file, 
     assert str(path) in (results / "report.html").read_text()
     others = [h for n, h in HEADINGS.items() if n != path.relative_to(results).parts[0]]
     assert all(h in md for h in others), others
-    if file.endswith("sweep.csv"):  # none of its rows is shown as if it were the study
-        assert "runs over" not in section.split("\n## ", 1)[0]
+    if not file.startswith("fig05"):  # none of its rows, nor its plot, is shown
+        own = section.split("\n## ", 1)[0]
+        assert "runs over" not in own and "![" not in own and "| point" not in own
     checked = report(results, "--check")
     assert checked.exit_code == 2 and checked.stderr == result.stderr

@@ -105,7 +105,8 @@ def figure_section(results: Path, exp_dir: Path) -> Section:
     paragraphs += [f"Unreadable — {u.line()}" for u in bad]  # verdict.json
     for v, m in by_variant.items():  # load_metrics' reason: "<path>: <why>"
         if m.get("status") == "unreadable":
-            bad.append(Unreadable(*m["reason"].partition(": ")[::2]))
+            where, _, why = m["reason"].partition(": ")
+            bad.append(Unreadable(Path(where), why))
             paragraphs.append(f"Unreadable — {v}: {bad[-1].line()}")
     if unfinished:
         paragraphs.append("Incomplete — no verdict.json: its last run did not finish; rerun it.")
@@ -174,12 +175,11 @@ def map_section(results: Path, map_dir: Path) -> Section:
 
 
 def _unreadable_section(results: Path, folder: Path, bad: Unreadable) -> Section:
-    """A sweep or map whose file cannot be read: what it is, which file and why; no table."""
-    image = folder / f"{folder.name}.png"
+    """A sweep or map whose file cannot be read: what it is, which file and why; neither
+    its table nor its plot (drawn from the file before it was damaged, or not)."""
     paragraphs = [p for p in (_description(folder),) if p] + [
-        f"Unreadable — {bad.line()}; nothing of it is shown (its plot may be older)."]
-    return Section(folder.name, "sweep", image.relative_to(results) if image.is_file() else None,
-                   "unreadable", paragraphs, [], unreadable=(bad,))
+        f"Unreadable — {bad.line()}; nothing of it is shown, its plot neither."]
+    return Section(folder.name, "sweep", None, "unreadable", paragraphs, [], unreadable=(bad,))
 
 
 def _number(text: Any) -> float:
