@@ -447,6 +447,18 @@ def test_mutated_configs_load_or_raise_config_error(data):
         assert isinstance(resolved, ExperimentConfig)
 
 
+@pytest.mark.parametrize("data, place", [
+    ({"scenario": "stand", "<": None}, "'<'"),
+    ({"scenario": "stand", "controller": {"<x": 1}}, "controller.'<x'"),
+])
+def test_an_unknown_key_that_reads_like_a_validator_tag_is_named(data, place):
+    """pydantic's own location tags look like ``<...>``; a user's key of that form is still
+    the key the one-line error names (it raised IndexError: hypothesis found '<')."""
+    with pytest.raises(ConfigError) as info:
+        load_config_dict(data, "x.yaml")
+    assert str(info.value).startswith(f"x.yaml: {place}: unknown key")
+
+
 def test_solver_names_are_checked_without_importing_qpsolvers():
     """The solvers pidexp drives directly are checked by finding their modules (loading a
     config must not import qpsolvers and every solver it knows); any other name still

@@ -9,7 +9,7 @@ import difflib
 import re
 import types
 import typing
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from typing import Annotated, Any
 
 from pydantic import BaseModel, ValidationError
@@ -101,17 +101,24 @@ def _show(value: Any) -> str:
     return _one_line(repr(value), 60)
 
 
+def _places(loc: Sequence[Any]) -> tuple:
+    """The keys and indices of a pydantic error location, without its own tags
+    (``[key]``, ``<...>`` validator names)."""
+    return tuple(p for p in loc if p != "[key]" and not str(p).startswith("<"))
+
+
 def _format(source: str, err: Mapping[str, Any], prefix: tuple = ()) -> str:
-    loc = tuple(p for p in err["loc"] if p != "[key]" and not str(p).startswith("<"))
+    loc = _places(err["loc"])
     kind, ctx = err["type"], err.get("ctx") or {}
     exc = ctx.get("error")
     if isinstance(exc, _Problem):
         parts = exc.path if isinstance(exc.path, tuple) else tuple(exc.path.split("."))
         path = _dotted(prefix + loc + parts)
         return f"{source}: {path}: {_show(exc.value)}: {exc.allowed}"
+    if kind == "extra_forbidden":  # the last place is the user's key, whatever its text
+        key, parent = err["loc"][-1], _places(err["loc"][:-1])
+        return f"{source}: {_dotted(prefix + parent + (key,))}: {_unknown_key(key, _schema_at(parent))}"
     path = _dotted(prefix + loc) or "<top level>"
-    if kind == "extra_forbidden":
-        return f"{source}: {path}: {_unknown_key(loc[-1], _schema_at(loc[:-1]))}"
     if kind == "missing":
         return f"{source}: {path}: missing: required key"
     if kind == "value_error":
