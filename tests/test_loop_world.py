@@ -113,7 +113,7 @@ def test_foot_contacts_on_block_edges_match_too():
         sim.tick()
         block.gather()
         per_tick.append(sim.world.foot_contacts())
-        last = block.last()  # the tick just gathered (the Foxglove scene's): the same bits
+        last = block.last()  # the tick just gathered: the same bits
         assert [a.tobytes() for a in last] == [a.tobytes() for a in (
             per_tick[-1].in_contact, per_tick[-1].force, per_tick[-1].frame,
             per_tick[-1].several_usage)]

@@ -30,6 +30,8 @@ from foxglove.messages import (
 )
 
 from pidexp.log.overlays import foot_overlays, push_arrows
+from pidexp.model.robot import FEET
+from pidexp.sim.world import FootContact
 from pidexp.log.primitives import (
     arrow, cone, entity, geom_primitives, sphere, stamp, vec,
 )
@@ -41,6 +43,20 @@ TOPIC_FORCES = "/scene/forces"
 WORLD = "world"
 FORCE_SCALE = 0.003  # [m/N] contact-force arrows
 PUSH_SCALE = 0.006  # [m/N] push arrows
+
+
+class SceneBlock(NamedTuple):
+    """What the scene messages show of a block of the tick log (rows: ticks, feet in
+    FEET order): the references and MuJoCo's foot contacts of each tick."""
+
+    stance: np.ndarray  # (n, 4) bool: a stance foot
+    swing_leg: list  # (n,) the swing leg's name, None without one
+    swing_target: np.ndarray  # (n, 3) [m] the swing-foot reference (NaN without one)
+    torso_target: np.ndarray  # (n, 3) [m] the torso position reference
+    in_contact: np.ndarray  # (n, 4) bool
+    force: np.ndarray  # (n, 4, 3) [N] measured, world
+    frame: np.ndarray  # (n, 4, 3, 3) first contact's frame, rows t1, t2, n
+    cone: np.ndarray  # (n, 4) measured cone usage (NaN without contact)
 
 
 class SceneRates(NamedTuple):
@@ -105,12 +121,8 @@ class KinematicTree:
 class FoxgloveScene:
     """The /tf, /joint_states and /scene/* messages of a `Simulation`'s ticks."""
 
-    def __init__(self, sim, context: foxglove.Context, rates: SceneRates = SceneRates(),
-                 contacts=None):
+    def __init__(self, sim, context: foxglove.Context, rates: SceneRates = SceneRates()):
         self.sim = sim
-        # () -> MuJoCo's foot contacts after the tick's steps (`FootContacts`): the run
-        # log's gathered copy of them (`RunFiles`), else the world's own
-        self.contacts = contacts if contacts is not None else sim.world.foot_contacts
         self.rates = rates
         self.model = model = sim.world.model
         self.data = mujoco.MjData(model)
@@ -137,41 +149,46 @@ class FoxgloveScene:
         self.forces_channel = SceneUpdateChannel(TOPIC_FORCES, context=context)
 
     def log_block(self, times: list[float], q: np.ndarray, v: np.ndarray,
-                  tau_joints: np.ndarray) -> None:
-        """/tf and /joint_states of the ticks of a block that are due (times [s]; the
-        block's states (n, nq), (n, nv) in pinocchio's convention, torques (n, 12))."""
-        due = []
+                  tau_joints: np.ndarray, scene: SceneBlock) -> None:
+        """Every 3D message due in a block of the tick log (times [s]; the block's states
+        (n, nq), (n, nv) in pinocchio's convention, torques (n, 12), what its scenes
+        show): /tf and /joint_states, /scene/forces and /scene/robot, each at its rate,
+        from the block's rows while their code and data are in cache (a tick of the loop
+        does none of it)."""
+        rates = self.rates
+        tf, forces, robot = [], [], []
         for i, t in enumerate(times):
-            if t + 1e-9 >= self.next_tf:
-                due.append(i)
-                self.next_tf += self.rates.tf_period
-        if not due:
+            due = t + 1e-9
+            if due >= self.next_tf:
+                tf.append(i)
+                self.next_tf += rates.tf_period
+            if due >= self.next_forces:
+                forces.append(i)
+                self.next_forces += rates.forces_period
+            if due >= self.next_robot:
+                robot.append(i)
+                self.next_robot += rates.robot_period
+        if not (tf or forces or robot):
             return
-        qpos = np.empty((len(due), self.model.nq))
-        qpos[:, self.sim.world.map.q_from_qpos] = q[due]
-        positions, quats = self.tree.poses(qpos)
-        for k, i in enumerate(due):
+        scenes = sorted({*tf, *forces})
+        qpos = np.empty((len(scenes), self.model.nq))  # MuJoCo's qpos: q's entries, permuted
+        qpos[:, self.sim.world.map.q_from_qpos] = q[scenes]
+        at = dict(zip(scenes, qpos))
+        if tf:
+            positions, quats = self.tree.poses(qpos[[scenes.index(i) for i in tf]])
+            for k, i in enumerate(tf):
+                t = times[i]
+                ns = int(round(t * 1e9))
+                self.tf.log(self.transforms(t, positions[k], quats[k]), log_time=ns)
+                self.joints.log(self.joint_states(t, q[i], v[i], tau_joints[i]), log_time=ns)
+        for i in forces:
             t = times[i]
-            ns = int(round(t * 1e9))
-            self.tf.log(self.transforms(t, positions[k], quats[k]), log_time=ns)
-            self.joints.log(self.joint_states(t, q[i], v[i], tau_joints[i]), log_time=ns)
-
-    def log_tick(self, t: float, ref) -> None:
-        """Log the scenes due at tick time `t` [s] (the state `sim.qpos_at_tick`; MuJoCo's
-        contacts after the tick's steps, read when the forces are due)."""
-        due = 1e-9 + t
-        if due < self.next_forces and due < self.next_robot:
-            return
-        ns = int(round(t * 1e9))
-        if due >= self.next_forces:
-            self.data.qpos[:] = self.sim.qpos_at_tick
+            self.data.qpos[:] = at[i]
             mujoco.mj_kinematics(self.model, self.data)  # positions only: qvel is not read
-            contacts = self.contacts()
-            self.forces_channel.log(self.forces(t, ref, contacts), log_time=ns)
-            self.next_forces += self.rates.forces_period
-        if due >= self.next_robot:
-            self.robot.log(self.static_scene(t), log_time=ns)
-            self.next_robot += self.rates.robot_period
+            self.forces_channel.log(self.forces(t, scene, i), log_time=int(round(t * 1e9)))
+        for i in robot:
+            t = times[i]
+            self.robot.log(self.static_scene(t), log_time=int(round(t * 1e9)))
 
     def transforms(self, t: float, positions: np.ndarray, quats: np.ndarray) -> FrameTransforms:
         """The kinematic tree from each body's pose in its parent's frame (`KinematicTree`)."""
@@ -221,9 +238,18 @@ class FoxgloveScene:
             entities.append((name, f"robot/{name}", prims))
         return entities
 
-    def forces(self, t: float, ref, contacts) -> SceneUpdate:
+    def forces(self, t: float, scene: SceneBlock, i: int) -> SceneUpdate:
+        """The feet's contact forces and cones, the swing foot, the torso and the pushes
+        of tick `i` of a block (the state in `self.data`, kinematics done)."""
+        contacts = {leg: FootContact(bool(scene.in_contact[i, k]), scene.force[i, k],
+                                     scene.frame[i, k], float(scene.cone[i, k]))
+                    for k, leg in enumerate(FEET)}
+        swing_leg = scene.swing_leg[i]
+        target = scene.swing_target[i]
+        stance = [leg for leg, on in zip(FEET, scene.stance[i].tolist()) if on]
         arrows, cylinders, spheres = [], [], []
-        for foot in foot_overlays(self.sim, self.data, self.foot_geom, ref, contacts):
+        for foot in foot_overlays(self.sim, self.data, self.foot_geom, stance, swing_leg,
+                                  target if np.isfinite(target).all() else None, contacts):
             if foot.stance:
                 cylinders.append(cone(foot.point, foot.normal, self.mu, foot.usage))
                 if foot.force is not None:
@@ -235,11 +261,11 @@ class FoxgloveScene:
                 if foot.target is not None:
                     spheres.append(sphere(foot.target, 0.036, DESIRED_RGBA))
         spheres.append(sphere(self.data.xpos[self.base_id], 0.06, ACTUAL_RGBA))
-        spheres.append(sphere(ref.torso.pos[0], 0.06, DESIRED_RGBA))
-        for at, force in push_arrows(self.sim, self.data, t, self.push_body):
+        spheres.append(sphere(scene.torso_target[i], 0.06, DESIRED_RGBA))
+        pushes = self.sim.pushes_during(swing_leg)
+        for at, force in push_arrows(self.sim, self.data, t, self.push_body, pushes):
             a = arrow(at - PUSH_SCALE * force, PUSH_SCALE * force, PUSH_RGBA, 0.03)
             if a is not None:
                 arrows.append(a)
         return SceneUpdate(entities=[entity(t, WORLD, "forces", arrows=arrows,
                                             cylinders=cylinders, spheres=spheres)])
-

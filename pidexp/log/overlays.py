@@ -31,30 +31,36 @@ def usage_color(usage: float) -> tuple[float, float, float]:
     return min(1.0, 2 * u), min(1.0, 2 * (1 - u)), 0.0
 
 
-def foot_overlays(sim, data, foot_geom: dict[str, int], ref, contacts) -> list[FootOverlay]:
-    """Each foot at the state in `data`: its contact point, cone and force, swing target."""
+def foot_overlays(sim, data, foot_geom: dict[str, int], stance, swing_leg: str | None,
+                  swing_target, contacts) -> list[FootOverlay]:
+    """Each foot at the state in `data`: its contact point, cone and force, swing target
+    (`stance`: the stance legs; `swing_target`: the swing-foot reference position [m],
+    None without one; `contacts`: leg -> `pidexp.sim.world.FootContact`)."""
     radius = sim.robot.foot_radius
     out = []
     for leg in FEET:
         centre = data.geom_xpos[foot_geom[leg]]
         normal = sim.terrain.normal(centre[0], centre[1])
         contact = contacts[leg]
-        swing = leg == ref.swing_leg
+        swing = leg == swing_leg
         out.append(FootOverlay(
             leg=leg, centre=centre, point=centre - radius * normal, normal=normal,
-            stance=leg in ref.stance,
+            stance=leg in stance,
             usage=contact.cone_usage if contact.in_contact else float("nan"),
             force=np.asarray(contact.force) if contact.in_contact else None,
             swing=swing,
-            target=np.asarray(ref.swing.pos, float) if swing and ref.swing is not None else None,
+            target=np.asarray(swing_target, float) if swing and swing_target is not None
+            else None,
         ))
     return out
 
 
-def push_arrows(sim, data, t: float, body_id: dict[str, int]) -> list[tuple[np.ndarray, np.ndarray]]:
-    """(application point [m], force [N]) of each push acting at t with a force."""
+def push_arrows(sim, data, t: float, body_id: dict[str, int], pushes=None
+                ) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(application point [m], force [N]) of each push acting at t with a force (among
+    `pushes`, default `sim.pushes`: those of the tick just simulated)."""
     out = []
-    for push in sim.pushes:
+    for push in sim.pushes if pushes is None else pushes:
         if push.scale(t) > 0.0 and np.any(push.force):
             bid = body_id[push.body]
             point = data.xpos[bid] + data.xmat[bid].reshape(3, 3) @ push.offset

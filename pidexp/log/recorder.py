@@ -16,12 +16,11 @@ import pandas as pd
 
 from pidexp.log.csvfile import CSV_NAME, TimeseriesWriter, timeseries_table, to_frame
 from pidexp.log.description import viewer_urdf
-from pidexp.log.foxglove import FoxgloveScene, SceneRates
+from pidexp.log.foxglove import FoxgloveScene, SceneBlock, SceneRates
 from pidexp.log.mcapfile import (
     MCAP_NAME, TOPIC_TICK, RunMcap, block_values, tick_layout, time_ns,
 )
-from pidexp.log.runlog import RunLog, run_groups
-from pidexp.sim.world import FootContacts
+from pidexp.log.runlog import SWING_LABELS, RunLog, run_groups
 
 
 def scenario_kinds(row: dict | None) -> tuple[list[str], list[str]]:
@@ -74,8 +73,7 @@ class RunFiles:
                     "scenario": cfg.scenario, "duration_s": repr(cfg.duration),
                     "control_dt_s": repr(cfg.control.dt), "sim_dt_s": repr(cfg.sim.dt)}
         self.mcap = RunMcap(self.run_dir / MCAP_NAME, viewer_urdf(), metadata)
-        self.scene = FoxgloveScene(self.sim, self.mcap.context, self.rates,
-                                   contacts=self._tick_contacts)
+        self.scene = FoxgloveScene(self.sim, self.mcap.context, self.rates)
 
     def __exit__(self, *exc) -> None:
         self.close()
@@ -104,22 +102,23 @@ class RunFiles:
             self._declare(scenario_row)
         q, v = sim.state_at_tick
         self.log.record(t, q, v, ref, wrench, sim.pushes, values, scenario_row)
-        self.scene.log_tick(t, ref)
-
-    def _tick_contacts(self) -> FootContacts:
-        """MuJoCo's foot contacts of the tick just recorded, from the log's copy (the
-        scene's; `record` gathers them first)."""
-        in_contact, force, frame, several = self.log.contacts.last()
-        return FootContacts(in_contact, force, frame, self.sim.world.friction, several)
 
     def _write_block(self, rows, derived, texts, first) -> None:
         table = timeseries_table(self.log, rows, derived, texts, self.sim.joint_names,
                                  self.scenario_keys)
         self.csv.write(table)
         times = [time_ns(t) for t in table["t"].tolist()]
-        view = self.log.view
-        self.scene.log_block(table["t"].tolist(), view(rows, "state", "q"),
-                             view(rows, "state", "v"), view(rows, "controller", "tau_joints"))
+        view = lambda group, name: self.log.view(rows, group, name)  # noqa: E731
+        codes = view("reference", "swing_leg").astype(int).tolist()
+        scene = SceneBlock(
+            stance=view("reference", "stance") > 0.5,
+            swing_leg=[None if c == 0 else SWING_LABELS[c] for c in codes],
+            swing_target=view("reference", "swing_pos"),
+            torso_target=view("reference", "torso_pos"),
+            in_contact=view("contact", "in_contact") > 0.5, force=view("contact", "grf"),
+            frame=view("contact", "frame"), cone=view("contact", "cone"))
+        self.scene.log_block(table["t"].tolist(), view("state", "q"), view("state", "v"),
+                             view("controller", "tau_joints"), scene)
         self.mcap.write_block(block_values(rows, derived), times,
                               [texts[k] for k in self.text_keys])
 

@@ -157,12 +157,11 @@ class Simulation:
         t = self.world.time
         q, v = self.world.state()
         self.state_at_tick = (q, v)  # the state this tick's control was computed at
-        self.qpos_at_tick = self.world.data.qpos.copy()  # the same, as MuJoCo's qpos
         t0 = clock()
         ref = self.scenario.references(t, q, v)
         out = self.controller.step(q, v, ref, t)
         if self._swing_pushes:  # the pushes acting this tick: the swing leg's among them
-            self.pushes = self._fixed_pushes + self._swing_pushes.get(ref.swing_leg, [])
+            self.pushes = self.pushes_during(ref.swing_leg)
         t1 = clock()
         self.world.step(out.tau_joints, self.substeps, self.pushes)
         t2 = clock()
@@ -174,6 +173,13 @@ class Simulation:
         timing.physics += t2 - t1
         timing.logging += clock() - t3
         return t, ref, out, contacts, wrench
+
+    def pushes_during(self, swing_leg: str | None) -> list[Push]:
+        """The pushes that can act in a tick with this swing leg: the fixed ones and the
+        swing leg's copies of those on `swing` (`tick` sets them as `self.pushes`)."""
+        if not self._swing_pushes:
+            return self.pushes
+        return self._fixed_pushes + self._swing_pushes.get(swing_leg, [])
 
     def check_state(self) -> None:
         """Raise SimulationDiverged when the state is non-finite or faster than MAX_SPEED."""

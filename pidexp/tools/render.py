@@ -305,7 +305,9 @@ class RunRenderer:
 
     def draw_overlays(self, t, ref, contacts, base: np.ndarray) -> None:
         draw = Overlay(self.scene)
-        for foot in foot_overlays(self.sim, self.data, self.foot_geom, ref, contacts):
+        swing_target = ref.swing.pos if ref.swing is not None else None
+        for foot in foot_overlays(self.sim, self.data, self.foot_geom, ref.stance,
+                                  ref.swing_leg, swing_target, contacts):
             if foot.stance:
                 draw.cone(foot.point, foot.normal, self.mu, usage_rgba(foot.usage))
                 if foot.force is not None:
