@@ -342,13 +342,12 @@ class WalkScenario:
         return self.swing.reference(tau)
 
     def tick_columns(self) -> dict:
-        """Gait columns of this tick's CSV row (the same keys every tick)."""
+        """Gait columns of this tick's CSV row (the same keys every tick; the knees'
+        bends and reach margins, functions of the state, are `block_columns`)."""
         phase = self.phase
         td = self._tick_touchdown
         touched = td.leg if td is not None else None
         planned = self.swing.foothold if self.swing is not None else (None, None, None)
-        bends = self.legs.bends(self._q)
-        reach = self.legs.reach_margins(bends)
         row = {"gait_phase": phase.kind, "gait_step": phase.step, "swing_verr": self._verr,
                "torso_des_yaw": self._torso_yaw}
         for leg, key in _TOUCHDOWN_KEYS:
@@ -356,8 +355,18 @@ class WalkScenario:
         row["foothold_x"], row["foothold_y"], row["foothold_z"] = planned
         row["foothold_pulled"] = int(self.foothold.pulled) if self.foothold is not None else None
         row["restep"] = self._tick_restep
-        for leg, knee, margin in _LEG_KEYS:
-            row[knee] = bends[leg]
-            row[margin] = reach[leg]
         return row
+
+    BLOCK_COLUMNS = tuple(key for _, knee, reach in _LEG_KEYS for key in (knee, reach))
+    """`block_columns`' keys, after `tick_columns`' in the log."""
+
+    def block_columns(self, q: np.ndarray) -> np.ndarray:
+        """Each leg's knee bend [rad] and reach margin [m] (`BLOCK_COLUMNS`' order) at
+        the states q (n, nq) (pinocchio) of a block of the run's log: (n, 8)."""
+        out = np.empty((len(q), len(self.BLOCK_COLUMNS)))
+        for i, qi in enumerate(q):
+            bends = self.legs.bends(qi)
+            reach = self.legs.reach_margins(bends)
+            out[i] = [x for leg in FEET for x in (bends[leg], reach[leg])]
+        return out
 

@@ -81,12 +81,17 @@ class RunFiles:
     def _declare(self, scenario_row: dict | None) -> None:
         sim = self.sim
         self.scenario_keys, self.text_keys = scenario_kinds(scenario_row)
-        numbers = [k for k in self.scenario_keys if k not in self.text_keys]
+        block = getattr(sim.scenario, "block_columns", None)  # the state's functions
+        block_keys = list(sim.scenario.BLOCK_COLUMNS) if block is not None else []
+        numbers = [k for k in self.scenario_keys if k not in self.text_keys] + block_keys
+        self.scenario_keys += block_keys
         groups = run_groups(sim.joint_names, sim.push_bodies, self.controller_signals,
                             numbers)
         self.log = RunLog(groups, sim.cfg.controller.mu, sim.world.friction,
                           sim.world.foot_contact_block(),
-                          sim.kinematics.contact_kinematics_of, sinks=[self._write_block], text_columns=self.text_keys)
+                          sim.kinematics.contact_kinematics_of, sinks=[self._write_block],
+                          text_columns=self.text_keys, block_columns=block,
+                          block_keys=block_keys)
         self.mcap.add_layout(TOPIC_TICK, tick_layout(self.log, self.scenario_keys,
                                                      self.text_keys))
 

@@ -101,7 +101,8 @@ class RunLog:
 
     def __init__(self, groups: Sequence[Group], mu: float, friction: float, contacts,
                  feet: Callable, sinks: Sequence[Callable] = (),
-                 text_columns: Sequence[str] = ()):
+                 text_columns: Sequence[str] = (), block_columns: Callable | None = None,
+                 block_keys: Sequence[str] = ()):
         self.log = TickLog(groups, sinks=[self._write_block])
         self.contacts = contacts  # pidexp.sim.contacts.FootContactBlock of the world
         # (q, v, normals) of a block -> its feet's contact points and velocities (n, 4, 3)
@@ -117,9 +118,16 @@ class RunLog:
         s = self.log.slots
         self.controller_signals = tuple(g for g in groups if g.name == "controller")[0].signals
         self._at = {key: slot.columns for key, slot in s.items()}
+        # the scenario's block columns (q (n, nq) of a block -> (n, len(block_keys)),
+        # filled when the block is written) sit after its tick columns in the group
+        self.block_columns = block_columns
+        self._block_keys = tuple(block_keys)
+        self._block_at = (slice(s[("scenario", block_keys[0])].columns.start,
+                                s[("scenario", block_keys[-1])].columns.stop)
+                          if block_keys else slice(0, 0))
         self._scenario = [(name, s[("scenario", name)].columns.start)
                           for g in groups if g.name == "scenario" for name in
-                          (sig.name for sig in g.signals)]
+                          (sig.name for sig in g.signals) if name not in self._block_keys]
         # the scenario's scalar columns, side by side in the row (a group's signals are)
         starts = [i for _, i in self._scenario]
         self._scenario_columns = slice(starts[0], starts[-1] + 1) if starts else slice(0, 0)
@@ -190,6 +198,8 @@ class RunLog:
         rows[:, slot("contact", "in_contact").columns] = in_contact
         rows[:, slot("contact", "grf").columns] = force.reshape(n, -1)
         rows[:, slot("contact", "frame").columns] = frame.reshape(n, -1)
+        if self.block_columns is not None:
+            rows[:, self._block_at] = self.block_columns(view(rows, "state", "q"))
         measured_cone_usages(self.log, rows, self.friction, several_usage)
         texts = {name: self._texts[name] for name in self.text_columns}
         for name in self.text_columns:
