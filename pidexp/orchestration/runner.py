@@ -43,6 +43,9 @@ from pidexp.model.state import roll_pitch_of_quat_xyzw
 # whip past the actuators' 15 rad/s are physics (a robot losing its footing), not divergence:
 # they end as falls.
 MAX_SPEED = 1000.0
+# [s] of simulated time between a run's progress reports (the bar shows hundredths; a
+# report per tick cost rich's update, ~2 us of the loop's thread, 400 times a second)
+PROGRESS_PERIOD = 0.01
 
 
 class RunResult(NamedTuple):
@@ -262,6 +265,7 @@ def _run_variant(
     clock, timing = time.perf_counter, sim.timing
     failure = RunFailure(lambda: sim.world.time)
     files, loop0, stopped = RunFiles(sim, out_dir, sim.controller.layout.signals), clock(), False
+    next_progress = 0.0  # [s] simulated time of the next progress report
     with catch_stop_signals() as stop, failure, files:
         loop0 = clock()
         for _ in range(sim.ticks):
@@ -281,10 +285,13 @@ def _run_variant(
             timing.ticks += 1
             if renderer is not None:
                 renderer.after_tick(t, ref, contacts)
-            if progress is not None:
+            if progress is not None and t + 1e-9 >= next_progress:  # the bar's resolution
                 progress(t + cfg.control.dt)
+                next_progress = t + PROGRESS_PERIOD
             if fell:
                 break
+        if progress is not None and timing.ticks:  # the bar at the last tick's end
+            progress(t + cfg.control.dt)
         log0 = clock()
         files.flush()  # the last block
         timing.logging += clock() - log0
