@@ -43,6 +43,9 @@ from pidexp.model.state import roll_pitch_of_quat_xyzw
 # whip past the actuators' 15 rad/s are physics (a robot losing its footing), not divergence:
 # they end as falls.
 MAX_SPEED = 1000.0
+# [s] of simulated time between a run's progress reports (the bar shows hundredths; a
+# report per tick cost rich's update, ~2 us of the loop's thread, 400 times a second)
+PROGRESS_PERIOD = 0.01
 
 
 class RunResult(NamedTuple):
@@ -157,12 +160,11 @@ class Simulation:
         t = self.world.time
         q, v = self.world.state()
         self.state_at_tick = (q, v)  # the state this tick's control was computed at
-        self.qpos_at_tick = self.world.data.qpos.copy()  # the same, as MuJoCo's qpos
         t0 = clock()
         ref = self.scenario.references(t, q, v)
         out = self.controller.step(q, v, ref, t)
         if self._swing_pushes:  # the pushes acting this tick: the swing leg's among them
-            self.pushes = self._fixed_pushes + self._swing_pushes.get(ref.swing_leg, [])
+            self.pushes = self.pushes_during(ref.swing_leg)
         t1 = clock()
         self.world.step(out.tau_joints, self.substeps, self.pushes)
         t2 = clock()
@@ -174,6 +176,13 @@ class Simulation:
         timing.physics += t2 - t1
         timing.logging += clock() - t3
         return t, ref, out, contacts, wrench
+
+    def pushes_during(self, swing_leg: str | None) -> list[Push]:
+        """The pushes that can act in a tick with this swing leg: the fixed ones and the
+        swing leg's copies of those on `swing` (`tick` sets them as `self.pushes`)."""
+        if not self._swing_pushes:
+            return self.pushes
+        return self._fixed_pushes + self._swing_pushes.get(swing_leg, [])
 
     def check_state(self) -> None:
         """Raise SimulationDiverged when the state is non-finite or faster than MAX_SPEED."""
@@ -256,6 +265,7 @@ def _run_variant(
     clock, timing = time.perf_counter, sim.timing
     failure = RunFailure(lambda: sim.world.time)
     files, loop0, stopped = RunFiles(sim, out_dir, sim.controller.layout.signals), clock(), False
+    next_progress = 0.0  # [s] simulated time of the next progress report
     with catch_stop_signals() as stop, failure, files:
         loop0 = clock()
         for _ in range(sim.ticks):
@@ -275,10 +285,13 @@ def _run_variant(
             timing.ticks += 1
             if renderer is not None:
                 renderer.after_tick(t, ref, contacts)
-            if progress is not None:
+            if progress is not None and t + 1e-9 >= next_progress:  # the bar's resolution
                 progress(t + cfg.control.dt)
+                next_progress = t + PROGRESS_PERIOD
             if fell:
                 break
+        if progress is not None and timing.ticks:  # the bar at the last tick's end
+            progress(t + cfg.control.dt)
         log0 = clock()
         files.flush()  # the last block
         timing.logging += clock() - log0
