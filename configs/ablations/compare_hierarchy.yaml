@@ -35,6 +35,9 @@ sweep:
   grid:
     disturbances.0.force: {magnitude: [10.0, 20.0, 30.0, 42.4, 50.0, 60.0], direction_deg: [45]}
     controller.kind: [hierarchical, wbqp, joint_pd]
+  # a run holds when every claim below holds (the swing foot within 5 mm, no fall): the
+  # standing studies' slip < 3 mm is no claim of this study
+  holds: claims
   plot: {kind: pairs, x: disturbances.0.force, facet: controller.kind,
          metrics: [torso_dev_max_push, swing_dev_max_push]}
 ci:

@@ -37,6 +37,9 @@ sweep:
   grid:
     terrain.seed: [1, 2, 3, 4, 5]
     controller.kind: [hierarchical, wbqp, joint_pd]
+  # a run holds when it does not fall and every claim below holds: the standing studies'
+  # slip < 3 mm is no claim of a walk over blocks (its stance feet slide 1-13 cm by design)
+  holds: claims
   plot: {kind: bars, x: terrain.seed, facet: controller.kind,
          metrics: [walk_distance, falls, slip_max, slipping_stance_phases, touchdowns.early,
                    touchdowns.none]}

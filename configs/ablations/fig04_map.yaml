@@ -33,6 +33,7 @@ controller: {mu: null, mu_fraction: 0.9}
 render: null
 duration: 5.0
 sweep:
+  holds: claims  # a run holds where every claim of the figure holds at its point
   figure: fig04_push
   refine: true
   axes:

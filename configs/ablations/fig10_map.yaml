@@ -24,6 +24,7 @@ extends: ../fig10_slope_stand.yaml
 description: "Fig. 10's claims over floor friction x slope (QP mu = 0.9 x floor friction)"
 controller: {mu: null, mu_fraction: 0.9}
 sweep:
+  holds: claims  # a run holds where every claim of the figure holds at its point
   figure: fig10_slope_stand
   refine: true
   axes:

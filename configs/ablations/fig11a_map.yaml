@@ -44,6 +44,7 @@ expect:
 ci:
   duration: 1.5
 sweep:
+  holds: claims  # a run holds where every claim of the figure holds at its point
   figure: fig11_slope_interaction
   refine: true
   axes:

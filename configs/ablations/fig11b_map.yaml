@@ -39,6 +39,7 @@ description: "Fig. 11(b)'s claims over support margin (torso shift) x floor fric
 controller: {mu: null, mu_fraction: 0.9}
 render: null
 sweep:
+  holds: claims  # a run holds where every claim of the figure holds at its point
   figure: fig11_slope_walk
   refine: true
   axes:

@@ -27,6 +27,9 @@ sweep:
   grid:
     controller.model.mass_scale: [0.8, 0.9, 1.0, 1.1, 1.2]
     controller.gravity_comp.end: [1.0, 0.5, 0.0]
+  # a run holds when every claim below holds: the standing rule (no fall, slip < 3 mm)
+  # and the cone claim besides
+  holds: claims
   plot: {kind: lines, x: controller.model.mass_scale, y: controller.gravity_comp.end,
          metrics: [cone_max_measured, slip_max]}
 ci:

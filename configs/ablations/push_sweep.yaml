@@ -21,6 +21,9 @@ sweep:
   grid:
     disturbances.0.force: {magnitude: [40.0, 80.0, 120.0], direction_deg: [0, 45, 90, 135, 180, 225, 270, 315]}
     controller.use_fext_hat: [true, false]
+  # a run holds when it does not fall and every foot stays inside its cone (the claims
+  # below), not by the standing studies' slip < 3 mm, which is no claim here
+  holds: claims
   plot: {kind: polar, x: disturbances.0.force, facet: controller.use_fext_hat, metrics: [cone_max_measured]}
 ci:
   duration: 1.0

@@ -17,7 +17,6 @@ KIND_KEY = "controller.kind"
 ORDER = ("hierarchical", "wbqp", "joint_pd")
 NAMES = {"hierarchical": "paper (hierarchical)", "wbqp": "wbqp", "joint_pd": "joint_pd"}
 FX_VARIANTS = {"with_fx": " + F̂", "without_fx": " (no F̂)"}  # variants that switch use_fext_hat
-HOLD_SLIP_MM = 3.0  # a run holds: complete, no fall, slip < 3 mm (pidexp.orchestration.sweep)
 UNITS = {"slip_max": ("mm", 1e3), "torso_dev_max_push": ("mm", 1e3),
          "swing_dev_max_push": ("mm", 1e3), "walk_distance": ("m", 1.0),
          "torso_dev_max": ("mm", 1e3), "swing_dev_max": ("mm", 1e3)}  # metric -> shown as
@@ -65,16 +64,26 @@ def incomplete(rows: list[dict[str, Any]]) -> str:
 
 
 def holds(row: dict[str, Any]) -> bool:
+    """sweep.csv's `holds`: by the study's rule (`sweep.holds`, pidexp.analysis.holds)."""
     v = row.get("holds")
     return v in (True, "1", "True", 1)
 
 
-def why_not(row: dict[str, Any]) -> str:
-    """What kept a run from holding: it failed, fell, or a stance foot slid (how far)."""
+def why_not(row: dict[str, Any], rule: str = "standing") -> str:
+    """What kept a run from holding by the study's `rule`: it failed, fell, a stance foot
+    slid (how far: ``standing``) or which of its claims fail (``claims``)."""
     if row.get("status") != "complete":
         return "the run failed"
     if number(row, "fall") > 0:
         return "falls"
+    if rule == "claims":
+        failed = (row.get("claims_failed") or "").split()
+        unjudged = (row.get("claims_missing") or "").split()
+        return "; ".join(part for part in (
+            f"claim{'s' * (len(failed) > 1)} {', '.join(failed)} fail{'s' * (len(failed) == 1)}"
+            if failed else "",
+            f"claim{'s' * (len(unjudged) > 1)} {', '.join(unjudged)} not judged"
+            if unjudged else "") if part) or "no claim judged"
     return f"a stance foot slides {_f(1e3 * number(row, 'slip_max'), 1)} mm"
 
 
@@ -227,7 +236,8 @@ def _cells(cells: list, x: str, y: str) -> str:
     return ", ".join(f"({a:g}, {b:g})" for a, b in cells) + f" ({x}, {y})"
 
 
-def read_pairs(rows: list[dict[str, Any]], metrics: tuple[str, ...], x: str) -> str:
+def read_pairs(rows: list[dict[str, Any]], metrics: tuple[str, ...], x: str,
+               rule: str = "standing") -> str:
     """Two metrics per controller at the largest value of the grid key `x`."""
     parts = []
     for label, group in by_controller(rows).items():
@@ -237,7 +247,7 @@ def read_pairs(rows: list[dict[str, Any]], metrics: tuple[str, ...], x: str) -> 
             name, scale = shown(m)
             cells.append(f"{name} {_f(scale * number(top, m), 1)}")
         parts.append(f"{label}: {', '.join(cells)}" + ("" if holds(top) else
-                                                        f" (does not hold: {why_not(top)})"))
+                                                        f" (does not hold: {why_not(top, rule)})"))
     top = max(_magnitude(cell(r, x)) for r in rows)
     text = _sentence(f"At the largest {x} (magnitude {_f(top)})", parts)
     groups = by_controller(rows)
@@ -279,8 +289,9 @@ def read_bars(rows: list[dict[str, Any]], metrics: tuple[str, ...], x: str) -> s
 
 
 def reading(kind: str, rows: list[dict[str, Any]], x: str | None, y: str | None,
-            metrics: tuple[str, ...]) -> str:
-    """The one-paragraph reading of a comparison study drawn as `kind` (its plot kind)."""
+            metrics: tuple[str, ...], rule: str = "standing") -> str:
+    """The one-paragraph reading of a comparison study drawn as `kind` (its plot kind);
+    `rule`: the study's `sweep.holds`, what its `holds` column says."""
     if not rows:
         return "No runs yet."
     if kind == "held_polar" and x:
@@ -288,7 +299,7 @@ def reading(kind: str, rows: list[dict[str, Any]], x: str | None, y: str | None,
     if kind == "region" and x and y:
         return read_region(rows, x, y)
     if kind == "pairs" and x:
-        return read_pairs(rows, metrics, x)
+        return read_pairs(rows, metrics, x, rule)
     if kind == "bars" and x:
         return read_bars(rows, metrics, x)
     return ""

@@ -17,6 +17,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from pidexp.analysis import comparison as C
+from pidexp.analysis.holds import RULE_TEXT
 
 COLORS = {"hierarchical": "#1f77b4", "wbqp": "#d62728", "joint_pd": "#2ca02c"}
 
@@ -40,7 +41,7 @@ def _scaled(metric: str) -> tuple[str, float]:
     return C.shown(metric)
 
 
-def held_polar(rows, x, y, facet, metrics) -> plt.Figure:
+def held_polar(rows, x, y, facet, metrics, rule: str = "standing") -> plt.Figure:
     rows = C.ran(rows)  # a run not ended (pending) is no result
     fig = plt.figure(figsize=(13.0, 5.8), layout="constrained")
     ax = fig.add_subplot(1, 2, 1, projection="polar")
@@ -71,7 +72,7 @@ def held_polar(rows, x, y, facet, metrics) -> plt.Figure:
     ax.set_rlim(0, 1.08 * top)
     ax.set_rlabel_position(112)
     ax.set_title("(a) pushes held: per direction the largest magnitude [N]\n"
-                 "with every smaller one held (no fall, slip < 3 mm)", fontsize=10, pad=18)
+                 f"with every smaller one held ({RULE_TEXT[rule]})", fontsize=10, pad=18)
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.07), ncols=2, fontsize=8)
     bx.axhline(1.0, color="black", ls=":", lw=1.2)
     bx.set_xlabel("push magnitude [N]")
@@ -82,7 +83,7 @@ def held_polar(rows, x, y, facet, metrics) -> plt.Figure:
     return fig
 
 
-def pairs(rows, x, y, facet, metrics) -> plt.Figure:
+def pairs(rows, x, y, facet, metrics, rule: str = "standing") -> plt.Figure:
     rows = C.ran(rows)  # a run not ended (pending) is no result
     a, b = metrics[:2]
     (xl, xs), (yl, ys) = _scaled(a), _scaled(b)
@@ -101,12 +102,12 @@ def pairs(rows, x, y, facet, metrics) -> plt.Figure:
     ax.set_xlabel(xl)
     ax.set_ylabel(yl)
     ax.set_title(f"{b} against {a} (point labels: push magnitude [N]; X: the run does "
-                 "not hold: falls or a foot slides 3 mm)", fontsize=10)
+                 f"not hold: {RULE_TEXT[rule]})", fontsize=10)
     ax.legend(fontsize=8)
     return fig
 
 
-def bars(rows, x, y, facet, metrics) -> plt.Figure:
+def bars(rows, x, y, facet, metrics, rule: str = "standing") -> plt.Figure:
     rows = C.ran(rows)  # a run not ended (pending) is no result
     groups = C.by_controller(rows)
     values = sorted({json_key(C.cell(r, x)) for r in rows})
@@ -128,8 +129,9 @@ def bars(rows, x, y, facet, metrics) -> plt.Figure:
                    hatch="//" if style["ls"] == "--" else None, alpha=0.85,
                    label=label if ax is axes.flat[0] else None)
             for p, v in zip(pos, values):
-                if v in at and not C.holds(at[v]) and C.number(at[v], "fall") > 0:
-                    ax.text(p, 0, "fall", rotation=90, ha="center", va="bottom", fontsize=7)
+                if v in at and not C.holds(at[v]):
+                    ax.text(p, 0, "fall" if C.number(at[v], "fall") > 0 else "X", rotation=90,
+                            ha="center", va="bottom", fontsize=7)
         if not any(C.number(r, metric) for r in rows):
             ax.set_ylim(0, 1)  # every value zero: the axis starts at it
         ax.set_xticks(range(len(values)), values)
@@ -137,6 +139,8 @@ def bars(rows, x, y, facet, metrics) -> plt.Figure:
         ax.set_ylabel(label_text)
         ax.set_title(metric, fontsize=10)
     fig.legend(loc="outside lower center", ncols=max(len(groups), 1), fontsize=8)
+    fig.supxlabel(f"at a bar's foot: fall, or X: the run does not hold ({RULE_TEXT[rule]})",
+                  fontsize=9)
     return fig
 
 

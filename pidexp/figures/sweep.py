@@ -51,7 +51,7 @@ def plot_sweep(path: Path, plan: Any, rows: list[dict[str, Any]]) -> Path:
     metrics = list(spec.metrics) if spec is not None else ["cone_max_measured"]
     with plt.rc_context(STYLE):
         if kind in comparison.DRAW:
-            fig = comparison.DRAW[kind](rows, x, y, facet, metrics)
+            fig = comparison.DRAW[kind](rows, x, y, facet, metrics, plan.cfg.sweep.holds)
         else:
             draw = {"polar": _polar, "lines": _lines, "region": _region}[kind]
             fig = draw(rows, x, y, facet, metrics, plan.cfg.sweep.holds, plan.cfg.expect)

@@ -23,6 +23,7 @@ from typing import Any, NamedTuple, Optional
 
 from pidexp.analysis import regions
 from pidexp.analysis import verdict as verdicts
+from pidexp.analysis.holds import run_holds
 from pidexp.analysis.metrics import clean
 from pidexp.analysis.region_files import REGIONS_JSON
 from pidexp.analysis.threshold import ROUND_OFF_REL
@@ -79,7 +80,8 @@ def recompute_map(plan: SweepPlan) -> Recomputed:
                            f"{claims['claims_failed'] or 'none'}")
         for r, row in zip(runs, own):
             if r.same_as is None:
-                row.update(verdict=result.label, **{k: str(v) for k, v in claims.items()})
+                row.update(verdict=result.label, **{k: str(v) for k, v in claims.items()},
+                           holds=run_holds(cfg.sweep.holds, _metrics(row), claims))
         if (out / name).is_dir():
             verdicts.write_verdict(out / name / "verdict.json", result)
     write_csv_atomic(csv_path, rows)

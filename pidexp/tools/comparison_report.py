@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any, NamedTuple, Optional
 
 from pidexp.analysis import comparison as C
+from pidexp.analysis.holds import RULE_TEXT, RULES
 from pidexp.io import read_csv_rows
 
 TITLE = "Comparison with baseline controllers"
@@ -20,8 +21,8 @@ INTRO = (
     "forces and torques (TSID / placo's formulation), and joint_pd, joint-space PD with "
     "gravity compensation on inverse-kinematics targets. All three get the same references, "
     "the same closed-loop stiffness and damping (the one gain rule), the same friction "
-    "pyramid where they have one, and the same physics and metrics. A run holds when it "
-    "completes, the robot does not fall and no stance foot slides 3 mm."
+    "pyramid where they have one, and the same physics and metrics. Whether a run holds "
+    "is its study's rule (`sweep.holds`), named with each study."
 )
 
 
@@ -111,7 +112,9 @@ def comparison_studies(results: Path, sweep_dirs: list[Path]) -> list[Study]:
         metrics = tuple(plot.get("metrics") or ("cone_max_measured",))
         every = read_csv_rows(d / "sweep.csv")
         rows, note = C.ran(every), C.incomplete(every)
-        text = C.reading(kind, rows, x, y, metrics)
+        rule = spec.get("holds") if spec.get("holds") in RULES else "standing"
+        text = C.reading(kind, rows, x, y, metrics, rule)
+        text = f"A run holds here when it completes: {RULE_TEXT[rule]}. " + text
         if note and rows:
             text = (f"The study is {note}; the numbers are of the runs done (a push "
                     "direction whose larger magnitudes did not run holds at least what is "
