@@ -215,6 +215,7 @@ sweep:
     - slipping_stance_phases
     - touchdowns.early
     - touchdowns.none
+  holds: claims
   slices: {}
   refine: false
   figure: null
