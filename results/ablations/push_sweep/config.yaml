@@ -29,7 +29,9 @@ terrain:
     - -0.6
     - 0.6
 controller:
+  kind: hierarchical
   mu: 0.45
+  mu_fraction: null
   friction_margin: 0.0
   pyramid: inscribed
   epsilon: 1.0e-10
@@ -40,7 +42,7 @@ controller:
   constrained_space: true
   nullspace: consistent
   contact_prediction: consistent
-  solver: piqp
+  solver: daqp
   fast: true
   torso:
     stiffness:
@@ -95,18 +97,23 @@ stance:
   torso_shift: 1.0
 walk:
   velocity:
-  - 0.05
+  - 0.1
   - 0.0
+  yaw_rate: 0.0
   sequence:
   - LH
   - LF
   - RH
   - RF
   start: 0.5
-  shift_time: 0.6
-  swing_time: 0.6
-  load_time: 0.2
-  torso_shift: 1.0
+  stride: 0.45
+  swing_acceleration: 12.0
+  sway_acceleration: 1.5
+  load_time: 0.1
+  support_margin: 0.05
+  knee_margin: 0.6
+  height: null
+  leash: 0.1
   apex_height: 0.08
   touchdown_speed: 0.15
   touchdown_threshold: 0.1
@@ -128,6 +135,8 @@ disturbances:
   - 0.0
   - 0.0
   - 0.0
+  rise: 0.0
+  fall: 0.0
 random_pushes:
   seed: 0
   count: 0
@@ -147,6 +156,7 @@ random_pushes:
     - 0.0
     - 0.0
     - 0.0
+    scale: 1.0
 expect:
 - metric: fall
   variant: null
@@ -155,6 +165,8 @@ expect:
   other: null
   known_failure: null
   description: the robot keeps standing
+  after: null
+  whole_run: false
 - metric: cone_max_measured
   variant: null
   op: <
@@ -162,6 +174,8 @@ expect:
   other: null
   known_failure: null
   description: every stance foot stays inside its friction cone
+  after: null
+  whole_run: false
 variants: {}
 ci:
   duration: 1.0
@@ -180,6 +194,10 @@ render:
     - -0.22
   video: none
   fps: 20.0
+log:
+  tf_rate: 100.0
+  forces_rate: 25.0
+  robot_rate: 1.0
 sweep:
   grid:
     disturbances.0.force:
@@ -207,3 +225,8 @@ sweep:
     facet: controller.use_fext_hat
     metrics:
     - cone_max_measured
+  holds: claims
+  slices: {}
+  refine: false
+  figure: null
+  axes: {}
