@@ -101,8 +101,8 @@ def pairs(rows, x, y, facet, metrics, rule: str = "standing") -> plt.Figure:
                 ax.plot([u], [v], "X", ms=9, color=style["color"], mec="black", mew=0.6)
     ax.set_xlabel(xl)
     ax.set_ylabel(yl)
-    ax.set_title(f"{b} against {a} (point labels: push magnitude [N]; X: the run does "
-                 f"not hold: {RULE_TEXT[rule]})", fontsize=10)
+    ax.set_title(f"{b} against {a} (point labels: push magnitude [N])\nX: the run does "
+                 f"not hold (a run holds with {RULE_TEXT[rule]})", fontsize=10)
     ax.legend(fontsize=8)
     return fig
 

@@ -176,8 +176,8 @@ def _lines(rows, x, y, facet, metrics, rule, expect) -> plt.Figure:
 def _lines_caption(rule: str) -> str:
     if rule == "claims":
         return ("the study's claims (dashed lines): a red cross where the run fails this "
-                "panel's claim, falls or does not complete; a red ring where it fails "
-                "another of its claims; no mark: it holds (every claim)")
+                "panel's claim, falls or does not complete;\na red ring where it fails "
+                "another of its claims; no mark: it holds (every claim)")  # two lines: 2 panels
     return f"red cross: the run does not hold ({RULE_TEXT[rule]}) or fails"
 
 

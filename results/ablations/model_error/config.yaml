@@ -30,7 +30,9 @@ terrain:
     - -0.6
     - 0.6
 controller:
+  kind: hierarchical
   mu: 0.45
+  mu_fraction: null
   friction_margin: 0.0
   pyramid: inscribed
   epsilon: 1.0e-10
@@ -41,7 +43,7 @@ controller:
   constrained_space: true
   nullspace: consistent
   contact_prediction: consistent
-  solver: piqp
+  solver: daqp
   fast: true
   torso:
     stiffness:
@@ -96,18 +98,23 @@ stance:
   torso_shift: 1.0
 walk:
   velocity:
-  - 0.05
+  - 0.1
   - 0.0
+  yaw_rate: 0.0
   sequence:
   - LH
   - LF
   - RH
   - RF
   start: 0.5
-  shift_time: 0.6
-  swing_time: 0.6
-  load_time: 0.2
-  torso_shift: 1.0
+  stride: 0.45
+  swing_acceleration: 12.0
+  sway_acceleration: 1.5
+  load_time: 0.1
+  support_margin: 0.05
+  knee_margin: 0.6
+  height: null
+  leash: 0.1
   apex_height: 0.08
   touchdown_speed: 0.15
   touchdown_threshold: 0.1
@@ -133,6 +140,7 @@ random_pushes:
     - 0.0
     - 0.0
     - 0.0
+    scale: 1.0
 expect:
 - metric: fall
   variant: null
@@ -141,6 +149,8 @@ expect:
   other: null
   known_failure: null
   description: the robot keeps standing
+  after: null
+  whole_run: false
 - metric: cone_max_measured
   variant: null
   op: <
@@ -148,6 +158,8 @@ expect:
   other: null
   known_failure: null
   description: every stance foot stays inside its friction cone
+  after: null
+  whole_run: false
 - metric: slip_max
   variant: null
   op: <
@@ -155,6 +167,8 @@ expect:
   other: null
   known_failure: null
   description: no stance foot slides more than 3 mm
+  after: null
+  whole_run: false
 variants: {}
 ci:
   duration: 1.0
@@ -173,6 +187,10 @@ render:
     - -0.22
   video: none
   fps: 20.0
+log:
+  tf_rate: 100.0
+  forces_rate: 25.0
+  robot_rate: 1.0
 sweep:
   grid:
     controller.model.mass_scale:
@@ -193,3 +211,8 @@ sweep:
     metrics:
     - cone_max_measured
     - slip_max
+  holds: claims
+  slices: {}
+  refine: false
+  figure: null
+  axes: {}
