@@ -186,6 +186,7 @@ extends: ../tinyfig.yaml
 description: "where the feet stay inside 60 % of their cone"
 controller: {mu: null, mu_fraction: 0.9}
 sweep:
+  holds: claims
   figure: tinyfig
   refine: true
   axes: {sim.friction: {label: floor friction}}
@@ -212,6 +213,7 @@ def test_a_small_map_end_to_end(tmp_path: Path, monkeypatch: pytest.MonkeyPatch)
     rows = read_csv_rows(out / "sweep.csv")
     assert [(r["sim.friction"], r["refined"], r["claims_failed"]) for r in rows] == [
         ("0.4", "false", "1"), ("0.7", "false", ""), ("0.55", "true", "1")]  # the midpoint
+    assert [r["holds"] for r in rows] == ["0", "1", "0"]  # the map's rule: every claim holds
     assert all(float(r["cone_max_measured"]) > 0.6 for r in rows if r["claims_failed"])
     line = ("holds for floor friction 0.7 (floor friction 0.4–0.7, terrain.slope_deg 5, 3 "
             "points, floor friction refined to half a step at the boundaries)")
@@ -257,6 +259,7 @@ def test_a_small_map_end_to_end(tmp_path: Path, monkeypatch: pytest.MonkeyPatch)
     judged = read_csv_rows(out / "sweep.csv")
     assert [(r["sim.friction"], r["claims_failed"], r["verdict"]) for r in judged] == [
         ("0.4", "1", "failed"), ("0.7", "1", "failed"), ("0.55", "1", "failed")]
+    assert [r["holds"] for r in judged] == ["0", "0", "0"]  # rewritten by the map's rule
     nowhere = ("holds nowhere in the map (floor friction 0.4–0.7, terrain.slope_deg 5, 3 "
                "points, floor friction refined to half a step at the boundaries)")
     recomputed = json.loads((out / "regions.json").read_text())
