@@ -174,10 +174,10 @@ def _lines(rows, x, y, facet, metrics, rule, expect) -> plt.Figure:
 
 
 def _lines_caption(rule: str) -> str:
-    if rule == "claims":
+    if rule == "claims":  # in two lines: a plot of two panels is narrower than one
         return ("the study's claims (dashed lines): a red cross where the run fails this "
                 "panel's claim, falls or does not complete;\na red ring where it fails "
-                "another of its claims; no mark: it holds (every claim)")  # two lines: 2 panels
+                "another of its claims; no mark: it holds (every claim)")
     return f"red cross: the run does not hold ({RULE_TEXT[rule]}) or fails"
 
 
