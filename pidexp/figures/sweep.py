@@ -51,7 +51,7 @@ def plot_sweep(path: Path, plan: Any, rows: list[dict[str, Any]]) -> Path:
     metrics = list(spec.metrics) if spec is not None else ["cone_max_measured"]
     with plt.rc_context(STYLE):
         if kind in comparison.DRAW:
-            fig = comparison.DRAW[kind](rows, x, y, facet, metrics)
+            fig = comparison.DRAW[kind](rows, x, y, facet, metrics, plan.cfg.sweep.holds)
         else:
             draw = {"polar": _polar, "lines": _lines, "region": _region}[kind]
             fig = draw(rows, x, y, facet, metrics, plan.cfg.sweep.holds, plan.cfg.expect)
@@ -174,9 +174,9 @@ def _lines(rows, x, y, facet, metrics, rule, expect) -> plt.Figure:
 
 
 def _lines_caption(rule: str) -> str:
-    if rule == "claims":
+    if rule == "claims":  # in two lines: a plot of two panels is narrower than one
         return ("the study's claims (dashed lines): a red cross where the run fails this "
-                "panel's claim, falls or does not complete; a red ring where it fails "
+                "panel's claim, falls or does not complete;\na red ring where it fails "
                 "another of its claims; no mark: it holds (every claim)")
     return f"red cross: the run does not hold ({RULE_TEXT[rule]}) or fails"
 
