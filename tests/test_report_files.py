@@ -61,6 +61,12 @@ def _extra_field(path: Path) -> None:
     path.write_text("".join(lines))
 
 
+def _one_field_more(path: Path) -> str:
+    """What `_extra_field` makes of the committed file's line 4 (its header's count + 1)."""
+    n = len(path.read_text().splitlines()[0].split(","))
+    return f"line 4 has {n + 1} fields, the header {n}"
+
+
 def _not_utf8(path: Path) -> None:
     path.write_bytes(path.read_bytes() + b"\xff\xfe,\n")
 
@@ -72,7 +78,7 @@ def _truncate_json(path: Path) -> None:
 @pytest.mark.parametrize("file, damage, why", [
     ("model_error/sweep.csv", _cut_mid_row, "cut: its last line has no line end"),
     ("model_error/sweep.csv", _cut_last_field, "cut: its last line has no line end"),
-    ("model_error/sweep.csv", _extra_field, "line 4 has 18 fields, the header 17"),
+    ("model_error/sweep.csv", _extra_field, _one_field_more),
     ("compare_push/sweep.csv", _not_utf8, "not UTF-8 text"),
     ("fig10_map/regions.json", _truncate_json, "bad JSON"),
     ("fig05_gravity_ramp/verdict.json", _truncate_json, "bad JSON"),
@@ -80,6 +86,7 @@ def _truncate_json(path: Path) -> None:
 ])
 def test_an_unreadable_file_is_named_in_the_report_and_on_stderr(results, file, damage, why):
     path = results / file
+    why = why(path) if callable(why) else why  # (from the file as committed)
     damage(path)
     result = report(results)
     assert result.exit_code == 0, result.output  # a page was written: the others are shown
