@@ -9,14 +9,23 @@ from pidexp.bench_qp import format_bench_qp
 from pidexp.tools.bench_loop import WARMUP_S, first_use_line, format_data_path
 
 NOISE = "~0 (noise)"  # a difference of timings below zero: within the timers' noise
+NOISE_US = 5.0  # [us] below zero by more than this a difference is printed as it is: a part
+# timed twice, not the timers' noise
 
 
 def _us(x: float, width: int) -> str:
     """A timing [us] in `width` characters: ``in tasks`` when not timed apart (NaN), ``~0
-    (noise)`` when it is a difference below zero (the tick less its parts, a stage)."""
+    (noise)`` when it is a difference (the tick less its parts, a stage) less than
+    `NOISE_US` below zero; further below, the number itself."""
     if not math.isfinite(x):
         return f"{'in tasks':>{width}s}"
-    return f"{NOISE:>{width}s}" if x < 0 else f"{x:{width}.1f}"
+    return f"{NOISE:>{width}s}" if -NOISE_US < x < 0 else f"{x:{width}.1f}"
+
+
+def _warmups(loop: dict) -> str:
+    """The warm-up runs' lengths [s] of the loop rows (`WARMUP_S`, or a shorter run's own)."""
+    return "/".join(f"{w:g}" for w in sorted({r.get("warmup_s", WARMUP_S) for paths
+                                              in loop.values() for r in paths.values()}))
 
 
 def _loop_line(name: str, path: str, r: dict) -> str:
@@ -31,7 +40,7 @@ def format_bench(result: dict) -> str:
     load = f", load average {m['load_average_1m']:.2f} at start" if "load_average_1m" in m else ""
     lines = [f"machine: {m['processor']}, {m['cpus']} cpus, python {m['python']}{load}",
              f"control tick [us] ({result['ticks']} ticks after an untimed one; other: the tick "
-             f"less its timed parts, {NOISE} below zero)"]
+             f"less its timed parts, {NOISE} within {NOISE_US:g} us below zero)"]
     header = f"  {'stance':18s} {'path':9s} {'median':>8s} {'p90':>8s}  " + " ".join(
         f"{k:>9s}" for k in PARTS) + f" {'other':>10s}  qp"
     lines.append(header)
@@ -97,7 +106,7 @@ def format_bench(result: dict) -> str:
     if "loop" in result:
         lines.append("loop with logging: real-time factor (simulated / wall) of the tick loop "
                      "and of the run (setup, loop, metrics); the loop per tick [us]; each row "
-                     f"after an untimed {WARMUP_S:g}-s run of the same case and path (steady "
+                     f"after an untimed {_warmups(result['loop'])}-s run of the same case and path (steady "
                      "state: first-use loading and compilation excluded)")
         lines.append(f"  {'run':18s} {'path':9s} {'loop':>7s} {'run':>7s}  "
                      + " ".join(f"{k:>10s}" for k in LOOP_PARTS))

@@ -236,3 +236,14 @@ def test_other_below_zero_prints_as_noise_like_a_stage(monkeypatch):
     line = next(x for x in format_bench(data).splitlines()
                 if x.split()[:2] == ["four_feet", "fast"])
     assert line.split()[-3:] == ["~0", "(noise)", "skipped"], line
+
+
+def test_a_timing_difference_reads_as_noise_only_just_below_zero():
+    """A part's difference of medians a few us below zero is the timers' noise; one far
+    below zero (a part timed twice) is printed as the number it is, not hidden."""
+    from pidexp.bench_format import NOISE, NOISE_US, _us
+
+    assert _us(-0.5 * NOISE_US, 12).strip() == NOISE
+    assert _us(-10 * NOISE_US, 12).strip() == f"{-10 * NOISE_US:.1f}"
+    assert _us(float("nan"), 12).strip() == "in tasks"
+    assert _us(3.25, 12).strip() == "3.2"

@@ -67,6 +67,21 @@ def _one_field_more(path: Path) -> str:
     return f"line 4 has {n + 1} fields, the header {n}"
 
 
+def _remove(path: Path) -> None:
+    path.unlink()
+
+
+def _cut_before_sweep(path: Path) -> None:
+    text = path.read_text()
+    path.write_text(text[:text.index("\nsweep:") + 1])  # cut at a line end: still YAML
+
+
+def _unknown_hold_rule(path: Path) -> None:
+    text = path.read_text()
+    path.write_text(text.replace("\nsweep:\n", "\nsweep:\n  holds: clams\n", 1)
+                    if "holds:" not in text else text.replace("holds: claims", "holds: clams"))
+
+
 def _not_utf8(path: Path) -> None:
     path.write_bytes(path.read_bytes() + b"\xff\xfe,\n")
 
@@ -80,6 +95,11 @@ def _truncate_json(path: Path) -> None:
     ("model_error/sweep.csv", _cut_last_field, "cut: its last line has no line end"),
     ("model_error/sweep.csv", _extra_field, _one_field_more),
     ("compare_push/sweep.csv", _not_utf8, "not UTF-8 text"),
+    # a study's config says its hold rule, grid and description: never guessed
+    ("model_error/config.yaml", _remove, "No such file or directory"),
+    ("model_error/config.yaml", _cut_before_sweep, "no sweep block"),
+    ("model_error/config.yaml", _unknown_hold_rule, "'clams' is not a hold rule"),
+    ("compare_push/config.yaml", _unknown_hold_rule, "'clams' is not a hold rule"),
     ("fig10_map/regions.json", _truncate_json, "bad JSON"),
     ("fig05_gravity_ramp/verdict.json", _truncate_json, "bad JSON"),
     ("fig05_gravity_ramp/default/metrics.json", _truncate_json, "Expecting"),

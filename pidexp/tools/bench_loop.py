@@ -155,8 +155,9 @@ def bench_data_path(duration: float | None = None, rounds: int = 3) -> dict:
 
 
 def format_data_path(result: dict) -> list[str]:
+    warmups = "/".join(f"{w:g}" for w in sorted({r["warmup_s"] for r in result.values()}))
     lines = ["data path per tick [us] (medians of alternating rounds, after an untimed "
-             f"{WARMUP_S:g}-s run of each case: steady state, first-use costs excluded): the "
+             f"{warmups}-s run of each case: steady state, first-use costs excluded): the "
              "full loop and its logging; physics + controller alone on the same ticks; bare "
              "mj_step on the same states",
              f"  {'case':12s} {'loop':>7s} {'logging':>8s} {'physics':>8s} {'ctrl':>7s} "

@@ -44,11 +44,13 @@ def _plain_yaml(path: Path) -> dict:
 
 
 def comparison_spec(sweep_dir: Path) -> Optional[dict[str, Any]]:
-    """The ``sweep`` block of a comparison study's config.yaml, or None for another sweep."""
+    """The ``sweep`` block of a comparison study's config.yaml, or None for another sweep
+    (and for a config that cannot be read whole or names no hold rule: its sweep section
+    says it is unreadable)."""
     sweep = _plain_yaml(sweep_dir / "config.yaml").get("sweep")
     if not isinstance(sweep, dict) or not C.is_comparison(sweep.get("grid") or {}):
         return None
-    return sweep
+    return sweep if sweep.get("holds", "standing") in RULES else None
 
 
 def _fmt(value: float, digits: int = 0) -> str:
@@ -112,7 +114,7 @@ def comparison_studies(results: Path, sweep_dirs: list[Path]) -> list[Study]:
         metrics = tuple(plot.get("metrics") or ("cone_max_measured",))
         every = read_csv_rows(d / "sweep.csv")
         rows, note = C.ran(every), C.incomplete(every)
-        rule = spec.get("holds") if spec.get("holds") in RULES else "standing"
+        rule = spec.get("holds", "standing")
         text = C.reading(kind, rows, x, y, metrics, rule)
         text = f"A run holds here when it completes: {RULE_TEXT[rule]}. " + text
         if note and rows:

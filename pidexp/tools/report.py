@@ -25,7 +25,8 @@ from pidexp.tools.comparison_report import INTRO as COMPARISON_INTRO
 from pidexp.tools.comparison_report import TITLE as COMPARISON_TITLE
 from pidexp.tools.comparison_report import Study, comparison_studies
 from pidexp.tools.report_render import Section, Table, render_html, render_markdown
-from pidexp.tools.result_files import Unreadable, read_json_object, read_sweep_rows
+from pidexp.tools.result_files import (Unreadable, read_json_object, read_study_config,
+                                       read_sweep_rows)
 
 REPORT_MD = "REPORT.md"
 REPORT_HTML = "report.html"
@@ -131,6 +132,10 @@ def sweep_section(results: Path, sweep_dir: Path) -> Section:
     rows = read_sweep_rows(sweep_dir / "sweep.csv")
     if isinstance(rows, Unreadable):
         return _unreadable_section(results, sweep_dir, rows)
+    config = read_study_config(sweep_dir)
+    rule = config if isinstance(config, Unreadable) else _hold_rule(config, sweep_dir)
+    if isinstance(rule, Unreadable):
+        return _unreadable_section(results, sweep_dir, rule)
     fixed = {"point", "variant", "reason", "run_dir"} | set(SWEEP_COLUMNS)
     metric_like = {"completed", "fall_time", "cone_max_pred", "torso_dev_max",
                    "fext_hat_error_rms"}
@@ -146,11 +151,11 @@ def sweep_section(results: Path, sweep_dir: Path) -> Section:
     complete = sum(r.get("status") == "complete" for r in rows)
     wall = sum(_number(r.get("wall_s")) for r in rows)
     name = sweep_dir.name
-    description = _description(sweep_dir)
-    paragraphs = ([description] if description else []) + [
-        f"{len(rows)} runs over {', '.join(_grid_keys(sweep_dir, keys)) or 'no grid keys'}: "
+    description = config.get("description")
+    paragraphs = ([description] if isinstance(description, str) and description else []) + [
+        f"{len(rows)} runs over {', '.join(_grid_keys(config, keys)) or 'no grid keys'}: "
         f"{complete} complete, "
-        f"it holds ({RULE_TEXT[_hold_rule(sweep_dir)]}) in {holding}; {wall:.0f} s of run time."
+        f"it holds ({RULE_TEXT[rule]}) in {holding}; {wall:.0f} s of run time."
     ]
     image = sweep_dir / f"{name}.png"
     return Section(name, "sweep", image.relative_to(results) if image.is_file() else None, None,
@@ -207,19 +212,21 @@ def _description(folder: Path) -> str:
     return text if isinstance(text, str) else ""
 
 
-def _grid_keys(folder: Path, columns: list[str]) -> list[str]:
-    """The columns that are the study's grid keys (its config.yaml's `sweep.grid`); all
-    of `columns` when the config does not say."""
-    sweep = _plain_config(folder).get("sweep")
-    grid = sweep.get("grid") if isinstance(sweep, dict) else None
+def _grid_keys(config: dict, columns: list[str]) -> list[str]:
+    """The columns that are the study's grid keys (its config's `sweep.grid`); all of
+    `columns` when the config does not say."""
+    grid = config["sweep"].get("grid")
     return [k for k in columns if k in grid] if isinstance(grid, dict) and grid else columns
 
 
-def _hold_rule(folder: Path) -> str:
-    """The study's `sweep.holds` (pidexp.analysis.holds), ``standing`` by default."""
-    sweep = _plain_config(folder).get("sweep")
-    rule = sweep.get("holds") if isinstance(sweep, dict) else None
-    return rule if rule in RULE_TEXT else "standing"
+def _hold_rule(config: dict, folder: Path) -> str | Unreadable:
+    """The study's `sweep.holds` (pidexp.analysis.holds); absent: the default, ``standing``
+    (a study written before the key existed); another value: its config is unreadable."""
+    rule = config["sweep"].get("holds", "standing")
+    if rule in RULE_TEXT:
+        return rule
+    return Unreadable(folder / "config.yaml", f"sweep.holds {rule!r} is not a hold rule "
+                                               f"({', '.join(RULE_TEXT)})")
 
 
 def _grid_cell(text: str) -> str:

@@ -77,3 +77,25 @@ def read_sweep_rows(path: Path) -> list[dict[str, str]] | Unreadable:
             return Unreadable(path, f"line {number} has {len(row)} fields, the header "
                                     f"{len(header)}")
     return [dict(zip(header, row)) for row in body]
+
+
+def read_study_config(folder: Path) -> dict | Unreadable:
+    """A study's config.yaml as plain YAML (an older run's config may not validate against
+    today's schema), or why not: its `sweep` block says the study's hold rule, grid and
+    plot, so a file without one (cut, or not a study's config) is unreadable, not a study
+    with the default rule."""
+    import yaml  # lazy: `pidexp report` only
+
+    path = folder / "config.yaml"
+    text = read_text(path)
+    if isinstance(text, Unreadable):
+        return text
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        return Unreadable(path, f"bad YAML: {_one_line(exc)}")
+    if not isinstance(data, dict):
+        return Unreadable(path, "not a mapping")
+    if not isinstance(data.get("sweep"), dict):
+        return Unreadable(path, "no sweep block (cut, or not a study's config)")
+    return data

@@ -229,6 +229,7 @@ log:
   robot_rate: 1.0
 sweep:
   grid: {}
+  holds: claims
   plot: null
   slices:
     direction_consistent:

@@ -215,6 +215,7 @@ log:
   robot_rate: 1.0
 sweep:
   grid: {}
+  holds: claims
   plot: null
   slices:
     friction_slope:

@@ -203,6 +203,7 @@ log:
   robot_rate: 1.0
 sweep:
   grid: {}
+  holds: claims
   plot: null
   slices:
     uphill:

@@ -228,6 +228,7 @@ log:
   robot_rate: 1.0
 sweep:
   grid: {}
+  holds: claims
   plot: null
   slices:
     margin_friction:
