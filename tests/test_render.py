@@ -244,6 +244,12 @@ def test_inspect_reads_a_cut_mcap_up_to_its_cut(plain, tmp_path):
     (tmp_path / "junk.mcap").write_bytes(b"not an mcap" * 10)
     junk = CliRunner().invoke(app, ["inspect", str(tmp_path / "junk.mcap")])
     assert junk.exit_code == 2 and "not an MCAP file" in junk.output
+    with open(plain / "run.mcap", "rb") as f:  # killed before its first chunk was whole:
+        first = make_reader(f).get_summary().chunk_indexes[0].chunk_start_offset
+    (tmp_path / "early.mcap").write_bytes(whole[: first + 100])  # header, no channel yet
+    early = json.loads(CliRunner().invoke(app, ["inspect", str(tmp_path / "early.mcap"),
+                                                "--json"]).output)
+    assert early["unfinished"] is True and early["message_count"] == 0
     for size in (20, 6):  # cut inside its header; shorter than the magic bytes
         (tmp_path / "head.mcap").write_bytes(whole[:size])
         head = CliRunner().invoke(app, ["inspect", str(tmp_path / "head.mcap")])

@@ -20,7 +20,7 @@ from typing import Any
 from google.protobuf.json_format import MessageToDict
 import orjson
 from mcap.reader import make_reader
-from mcap.records import Channel, Message, Schema
+from mcap.records import Channel, Header, Message, Schema
 from mcap_protobuf.decoder import DecoderFactory
 
 from pidexp.errors import ExperimentError
@@ -191,12 +191,15 @@ def inspect_mcap(path: str | Path) -> McapReport:
 
 def _inspect_cut(path: Path) -> McapReport | None:
     """The report of an MCAP file read record by record up to its cut (no summary: the
-    writer was killed); None when not even its header and one channel read."""
+    writer was killed); None when not even its header reads (a header and no channel:
+    the writer stopped before its first chunk was written whole)."""
+    header = False
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
     reports: dict[str, ChannelReport] = {}
     protobuf = DecoderFactory()
     for record in cut_records(path):
+        header = header or isinstance(record, Header)
         if isinstance(record, Schema):
             schemas[record.id] = record
         elif isinstance(record, Channel):
@@ -219,7 +222,7 @@ def _inspect_cut(path: Path) -> McapReport | None:
             report.start_ns = min(report.start_ns, record.log_time)
             report.end_ns = max(report.end_ns, record.log_time)
             report.bytes += len(record.data)
-    if not reports:
+    if not header:
         return None
     for report in reports.values():
         if report.properties is not None:
