@@ -12,6 +12,7 @@ import os
 import signal
 import sys
 import threading
+import time
 from pathlib import Path
 
 import pandas as pd
@@ -100,9 +101,9 @@ def _worker_state(lock_fd: int, lock_path: Path) -> dict:
         lock_open = os.fstat(lock_fd).st_ino == os.stat(lock_path).st_ino
     except OSError:
         lock_open = False
+    handlers = {signal.getsignal(s) for s in interrupt.STOP_SIGNALS}
     return {"stop": interrupt._active is not None, "lock_open": lock_open,
-            "sigint": signal.getsignal(signal.SIGINT) is signal.default_int_handler,
-            "sigterm": signal.getsignal(signal.SIGTERM) == signal.SIG_DFL}
+            "handlers": sorted(getattr(h, "__qualname__", repr(h)) for h in handlers)}
 
 
 def test_a_forked_worker_drops_the_parents_stop_request_handlers_and_lock(tmp_path, forking):
@@ -114,4 +115,37 @@ def test_a_forked_worker_drops_the_parents_stop_request_handlers_and_lock(tmp_pa
         with open_executor("local", 2, None, [_config("fig04_push.yaml", 0.05)]) as pool:
             state = pool.submit(_worker_state, fd, path).result()
         assert os.fstat(fd).st_ino == os.stat(path).st_ino  # the parent still holds it
-    assert state == {"stop": False, "lock_open": False, "sigint": True, "sigterm": True}
+    # not the parent's handlers: the worker's own, which record a stop between runs
+    assert state == {"stop": False, "lock_open": False,
+                     "handlers": ["_start_worker.<locals>.handler"]}
+
+
+@pytest.mark.parametrize("method", ["fork", "spawn"])
+def test_after_a_stop_a_worker_starts_no_run(tmp_path, monkeypatch, method, forking):
+    """A stop in the parent sets the pool's shared flag at once (from its signal handler);
+    a job a worker takes after it (one already handed to it, which cannot be cancelled)
+    starts no run: `not started`, its folder never made. So does a stop signal a worker
+    receives between runs. Both kinds of worker share the flag."""
+    monkeypatch.setattr(executor, "start_method", lambda configs: method)
+    cfg = _config("fig04_push.yaml", 0.05)
+    text = dump_config(cfg)
+    with interrupt.catch_stop_signals() as stop:
+        with open_executor("local", 1, None, [cfg], stop) as pool:  # 1: the local pool
+            assert pool is None  # runs inline: no pool, nothing to refuse
+        with open_executor("local", 2, None, [cfg], stop) as pool:
+            assert pool.submit(execute_run, text, str(tmp_path / "before")).result()[
+                "status"] == "complete"
+            worker = pool.submit(os.getpid).result()
+            os.kill(worker, signal.SIGINT)  # a worker between runs: recorded, not killed
+            deadline = time.monotonic() + 30
+            while pool.submit(executor._flag_value).result() != signal.SIGINT:
+                assert time.monotonic() < deadline
+            assert not stop.requested  # the worker's signal is not the parent's
+        with open_executor("local", 2, None, [cfg], stop) as pool:
+            assert pool.submit(os.getpid).result()
+            os.kill(os.getpid(), signal.SIGTERM)  # the parent's stop
+            assert stop.signum == signal.SIGTERM
+            assert pool.submit(execute_run, text, str(tmp_path / "after")).result() == {
+                "status": "not started", "reason": "SIGTERM before it started"}
+    assert (tmp_path / "before" / "metrics.json").is_file()
+    assert not (tmp_path / "after").exists()

@@ -65,10 +65,10 @@ def test_two_workers_match_one(tmp_path):
 def _ctrl_c_when(tmp_path: Path, ready, what: str, poll: float) -> tuple[int, str, str]:
     """`pidexp run CONFIGS --workers 2` in its own process group, SIGINT to the group (what
     Ctrl-C sends) once `ready()`; (exit code, stdout, stderr)."""
-    proc = subprocess.Popen(
+    proc = subprocess.Popen(  # this checkout's pidexp, not the installed one, from tmp_path
         [sys.executable, "-m", "pidexp.cli", "run", *map(str, CONFIGS), "--workers", "2"],
         cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-        start_new_session=True,
+        start_new_session=True, env={**os.environ, "PYTHONPATH": str(ROOT)},
     )
     try:
         deadline = time.monotonic() + 120
@@ -89,16 +89,20 @@ def _statuses(tmp_path: Path) -> list[str]:
             for p in tmp_path.glob("results/*/*/metrics.json")]
 
 
-def test_ctrl_c_stops_every_worker_and_marks_its_run_interrupted(tmp_path):
-    """SIGINT to the process group (what Ctrl-C sends): the runs in the workers end as
-    interrupted, with their metrics.json; exit code 130, no traceback."""
-    rc, _, stderr = _ctrl_c_when(tmp_path, lambda: len([
+def test_ctrl_c_stops_every_worker_and_starts_no_run_after_it(tmp_path):
+    """SIGINT to the process group (what Ctrl-C sends) while fig04's two runs are in the
+    two workers: they end as interrupted, with their metrics.json; fig07's run, which the
+    pool had already handed to a worker (it cannot be cancelled), is refused there: not
+    started, no folder; exit code 130, no traceback."""
+    rc, stdout, stderr = _ctrl_c_when(tmp_path, lambda: len([
         p for p in tmp_path.glob("results/*/*/timeseries.csv") if p.stat().st_size > 100_000
     ]) >= 2, "rows written", 0.2)
     assert rc == 130, stderr
     assert "Traceback" not in stderr and "interrupted by SIGINT" in stderr
-    statuses = _statuses(tmp_path)
-    assert "interrupted" in statuses and set(statuses) <= {"interrupted", "complete"}
+    assert sorted(_statuses(tmp_path)) == ["interrupted", "interrupted"], stdout
+    assert "fig07_hierarchical_push/default: not started (SIGINT before it started)" in stdout
+    assert "fig07_hierarchical_push: not run: default" in stderr
+    assert not (tmp_path / "results" / "fig07_hierarchical_push" / "default").exists()
 
 
 def test_ctrl_c_while_the_pool_starts_runs_nothing(tmp_path):

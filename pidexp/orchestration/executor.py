@@ -14,12 +14,22 @@ config that renders (its OpenGL context was opened here to check it). Elsewhere 
 pool spawns. Forked workers drop the parent's stop request and locks
 (`pidexp.orchestration.interrupt`, `pidexp.orchestration.lock`); a run in either kind of
 worker gives the same results as inline (tests/test_executor.py).
+
+After a stop no run starts. The pool hands a few jobs ahead to its workers, and those can
+no longer be cancelled; so the local pool shares a stop flag with its workers (shared
+memory, inherited by a forked worker, handed to a spawned one at its start): the parent's
+signal handler sets it (`open_executor`'s `stop`), and so does a stop signal a worker
+receives between runs (`_start_worker`). `execute_run` reads it before it starts a run and,
+when set, returns `not_started` without touching the run's folder. Dask's workers share no
+memory with this process: there the runs not yet started are cancelled when the next run
+finishes, and one a worker had already taken may still start (a documented limit).
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
+import signal
 import sys
 import threading
 from collections.abc import Callable, Iterator, Sequence
@@ -30,6 +40,7 @@ from pidexp.analysis.metrics import load_metrics
 from pidexp.config import ExperimentConfig, load_config_dict, parse_yaml
 from pidexp.errors import ExperimentError
 from pidexp.orchestration import runner
+from pidexp.orchestration.interrupt import STOP_SIGNALS, StopRequest
 from pidexp.sim.mjwarnings import mujoco_messages
 
 BACKENDS = ("local", "dask")
@@ -39,8 +50,40 @@ cores. (A forked worker keeps this process's BLAS, as an inline run does; pidexp
 matrices are too small for BLAS to use its threads.)"""
 
 
+NOT_STARTED = "not started"  # the status `execute_run` returns for a run a stop refused
+_stop_flag: Any = None  # in a local pool's worker: the pool's shared stop flag (a signal number)
+
+
+def _start_worker(flag: Any) -> None:
+    """A local pool worker's start: keep the pool's stop flag, and make a stop signal that
+    arrives between runs set it (a run catches the signals itself, `runner.run_variant`),
+    rather than kill the worker."""
+    global _stop_flag
+    _stop_flag = flag
+
+    def handler(signum: int, frame: object) -> None:
+        flag.value = signum
+
+    for s in STOP_SIGNALS:
+        signal.signal(s, handler)
+
+
+def _flag_value() -> int:
+    """The stop flag as this worker sees it (0: no stop); for tests."""
+    return _stop_flag.value if _stop_flag is not None else 0
+
+
+def not_started(signum: int) -> dict[str, Any]:
+    """What `execute_run` returns for a run it refused to start after the stop `signum`."""
+    return {"status": NOT_STARTED,
+            "reason": f"{signal.Signals(signum).name} before it started"}
+
+
 def execute_run(config_text: str, run_dir: str) -> dict[str, Any]:
-    """Simulate one run in this process (a pool or Dask worker); returns its metrics."""
+    """Simulate one run in this process (a pool or Dask worker); returns its metrics, or
+    `not_started` (nothing written) when the pool was stopped before it began."""
+    if _stop_flag is not None and _stop_flag.value:
+        return not_started(_stop_flag.value)
     cfg = load_config_dict(parse_yaml(config_text, run_dir), run_dir)
     result = runner.run_variant(cfg, Path(run_dir))
     return load_metrics(result.run_dir)
@@ -78,10 +121,12 @@ def load_compiled(configs: Sequence[ExperimentConfig]) -> None:
 
 @contextlib.contextmanager
 def open_executor(backend: str, workers: int, scheduler: Optional[str],
-                  configs: Sequence[ExperimentConfig] = ()) -> Iterator[Any]:
+                  configs: Sequence[ExperimentConfig] = (),
+                  stop: Optional[StopRequest] = None) -> Iterator[Any]:
     """A pool for `backend` (`--workers` processes, or a Dask client), or None for one local
     worker (run inline). `configs`: the runs the pool is for (the local pool's
-    `start_method` and `load_compiled`)."""
+    `start_method` and `load_compiled`); `stop`: the caller's stop request, which sets the
+    local pool's stop flag (module docstring)."""
     if backend == "dask":
         try:
             from distributed import Client
@@ -108,9 +153,13 @@ def open_executor(backend: str, workers: int, scheduler: Optional[str],
     method = start_method(configs)
     if method == "fork":
         load_compiled(configs)
+    context = multiprocessing.get_context(method)
+    flag = context.Value("i", 0, lock=False)  # a signal number once stopped; set in a handler
+    forget = stop.on_stop(lambda signum: setattr(flag, "value", signum)) if stop else None
     saved = {k: os.environ.get(k) for k in SINGLE_THREAD}
     os.environ.update(SINGLE_THREAD)  # read by each spawned worker's BLAS at import
-    pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context(method))
+    pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_start_worker,
+                               initargs=(flag,))
     if method == "fork":
         pool.submit(os.getpid)  # a fork pool forks all its workers at its first job: now,
         # while this process has one thread (the pool's own starts after the forks)
@@ -118,6 +167,8 @@ def open_executor(backend: str, workers: int, scheduler: Optional[str],
         yield _LocalPool(pool)
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
+        if forget is not None:
+            forget()
         for k, v in saved.items():
             if v is None:
                 os.environ.pop(k, None)

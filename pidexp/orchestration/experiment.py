@@ -46,7 +46,7 @@ from pidexp.analysis.metrics import load_metrics
 from pidexp.errors import ExperimentError, RunInterrupted
 from pidexp.io import write_text_atomic
 from pidexp.orchestration import runner
-from pidexp.orchestration.executor import execute_run, open_executor, run_metrics
+from pidexp.orchestration.executor import NOT_STARTED, execute_run, open_executor, run_metrics
 from pidexp.orchestration.identity import stale_reason
 from pidexp.orchestration.interrupt import catch_stop_signals
 from pidexp.orchestration.lock import lock_output
@@ -282,8 +282,8 @@ def run_experiments(
     Every variant of every experiment is one job, longest simulated time first; an
     experiment's verdict and figure are one more job once its variants are done.
     `echo` gets one line per finished run. SIGINT / SIGTERM to the process group (Ctrl-C):
-    the running jobs end their runs as interrupted, the waiting ones are dropped, then
-    RunInterrupted. A signal to this process alone is not passed on (the workers would
+    the running jobs end their runs as interrupted, the waiting ones are dropped (one a
+    worker had already taken is refused there, `not started`), then RunInterrupted. A signal to this process alone is not passed on (the workers would
     take a second one from the group as "stop now, no metrics"): their runs finish first.
     """
     with contextlib.ExitStack() as stack:
@@ -306,7 +306,7 @@ def run_experiments(
         jobs.sort(key=lambda job: -job[0])
         waiting = [len(names) for names in run_now]
         results: list = [None] * len(plans)
-        with open_executor("local", workers, None, [job[3] for job in jobs]) as pool:
+        with open_executor("local", workers, None, [job[3] for job in jobs], stop) as pool:
             if pool is None:
                 raise ExperimentError("run_experiments needs workers >= 2")
             futures = {}
@@ -326,7 +326,8 @@ def run_experiments(
                     continue
                 m = run_metrics(future)
                 echo(f"{cfg.name}/{name}: {m.get('status', '?')}"
-                     + (f" ({m['wall_s']:.1f} s)" if "wall_s" in m else ""))
+                     + (f" ({m['wall_s']:.1f} s)" if "wall_s" in m else "")
+                     + (f" ({m['reason']})" if m.get("status") == NOT_STARTED else ""))
                 if stop.requested:  # the waiting runs dropped; those running end, each echoed
                     pool.cancel(list(pending))
                     pending = {f for f in pending if not f.cancelled()}

@@ -3,13 +3,14 @@
 Inside :func:`catch_stop_signals` the first SIGINT or SIGTERM only records the
 signal; the run loop checks :attr:`StopRequest.requested` every control tick,
 stops, closes the MCAP and CSV and writes metrics.json with ``status:
-interrupted``. A second signal raises ``KeyboardInterrupt`` (the files are still
+interrupted``. A second signal raises `StopNow`, a ``KeyboardInterrupt`` (the files are still
 closed, but no metrics.json is written). SIGKILL cannot be caught: it leaves a
 run folder without metrics.json, which every tool reads as "did not finish".
 
 A process forked inside the block (a pool worker, `pidexp.orchestration.executor`)
 starts as it would outside it: no stop request, the handlers from before the block;
-its own runs catch the signals again.
+its own runs catch the signals again. `StopRequest.on_stop` tells others at once, from
+the handler (the pool's shared stop flag, which its workers read before a run starts).
 """
 
 from __future__ import annotations
@@ -18,9 +19,18 @@ import contextlib
 import os
 import signal
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+class StopNow(KeyboardInterrupt):
+    """A stop signal that ends the command at once (a second one inside
+    :func:`catch_stop_signals`, or one where nothing records it): ``signum`` says which."""
+
+    def __init__(self, signum: int = signal.SIGINT):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
 
 
 class StopRequest:
@@ -28,6 +38,21 @@ class StopRequest:
 
     def __init__(self) -> None:
         self.signum: int | None = None
+        self._listeners: list[Callable[[int], None]] = []
+
+    def on_stop(self, listener: Callable[[int], None]) -> Callable[[], None]:
+        """Call ``listener(signum)`` when the stop arrives (in the signal handler: it must
+        only set a flag), or now if it has; returns what removes the listener."""
+        self._listeners.append(listener)
+        if self.signum is not None:
+            listener(self.signum)
+        return lambda: self._listeners.remove(listener) if listener in self._listeners else None
+
+    def record(self, signum: int) -> None:
+        """The stop `signum` arrived: remember it and tell the listeners."""
+        self.signum = signum
+        for listener in list(self._listeners):
+            listener(signum)
 
     @property
     def requested(self) -> bool:
@@ -73,8 +98,8 @@ def catch_stop_signals() -> Iterator[StopRequest]:
 
     def handler(signum: int, frame: object) -> None:
         if stop.requested:
-            raise KeyboardInterrupt
-        stop.signum = signum
+            raise StopNow(signum)
+        stop.record(signum)
 
     _previous.update((s, signal.signal(s, handler)) for s in STOP_SIGNALS)
     _active = stop

@@ -30,7 +30,6 @@ from pathlib import Path
 from typing import Any, NamedTuple, Optional
 
 from pidexp.analysis import regions
-from pidexp.analysis import verdict as verdicts
 from pidexp.analysis.metrics import load_metrics
 from pidexp.config import (
     ExperimentConfig,
@@ -49,7 +48,13 @@ from pidexp.errors import ConfigError, ExperimentError, RunInterrupted
 from pidexp.figures.sweep import plot_sweep
 from pidexp.io import write_csv_atomic, write_text_atomic
 from pidexp.orchestration import runner
-from pidexp.orchestration.executor import BACKENDS, execute_run, open_executor, run_metrics
+from pidexp.orchestration.executor import (
+    BACKENDS,
+    NOT_STARTED,
+    execute_run,
+    open_executor,
+    run_metrics,
+)
 from pidexp.orchestration.grid import (
     check_key,
     grid_values,
@@ -61,12 +66,8 @@ from pidexp.orchestration.identity import stale_reason
 from pidexp.orchestration.interrupt import catch_stop_signals
 from pidexp.orchestration.lock import lock_output
 from pidexp.orchestration.outdir import check_output_folder
+from pidexp.orchestration.sweep_rows import names_text, sweep_rows
 
-KEY_METRICS = (
-    "completed", "fall", "fall_time", "cone_max_measured", "cone_max_pred", "slip_max",
-    "torso_dev_max", "fext_hat_error_rms",
-)
-HOLD_SLIP = 0.003  # [m] a run "holds" when it completes, does not fall and slides less
 SWEEP_CSV = "sweep.csv"
 MAX_RUNS = 2000  # runs of one plan without --max-runs (the shipped studies have < 200)
 
@@ -250,23 +251,6 @@ def previous_state(run: SweepRun) -> str:
     return status if stale_reason(run.run_dir, run.cfg, metrics) is None else "stale"
 
 
-def _row(plan: SweepPlan, run: SweepRun, metrics: dict, verdict_label: str,
-         claims: dict[str, Any]) -> dict[str, Any]:
-    row: dict[str, Any] = {"point": run.point, "variant": run.variant}
-    row.update((key, value_text(value)) for key, value in plan.points[run.point])
-    status = metrics.get("status", "pending")
-    row.update(status=status, verdict=verdict_label, **claims, wall_s=metrics.get("wall_s"))
-    row["holds"] = None if status != "complete" else bool(
-        metrics.get("completed") and not metrics.get("fall")
-        and (metrics.get("slip_max") or 0.0) < HOLD_SLIP)
-    row.update((key, metrics.get(key)) for key in KEY_METRICS)
-    plot = plan.cfg.sweep.plot  # the metrics the study claims or plots, beyond the key ones
-    for key in [e.metric for e in plan.cfg.expect] + list(plot.metrics if plot else ()):
-        row.setdefault(key, verdicts.lookup(metrics, key))  # dotted: touchdowns.early
-    row["reason"] = metrics.get("reason")
-    return row
-
-
 def run_sweep(
     plan: SweepPlan,
     workers: int = 1,
@@ -313,7 +297,7 @@ def run_sweep(
         judged: dict[str, tuple[str, dict[str, Any]]] = {}
 
         def flush() -> list[dict[str, Any]]:
-            rows = _rows(plan, metrics, verdicts, judged)
+            rows = sweep_rows(plan, metrics, judged)
             write_csv_atomic(csv_path, rows)
             return rows
 
@@ -331,7 +315,7 @@ def run_sweep(
 
         # the pool first: it forks its workers before the progress bar starts its thread
         with open_executor(backend, workers, scheduler,
-                           [plan.runs[i].cfg for i in todo]) as pool:
+                           [plan.runs[i].cfg for i in todo], stop) as pool:
             if progress is not None:
                 progress(0, 0, len(todo))
             if pool is None:
@@ -343,43 +327,35 @@ def run_sweep(
             else:
                 futures = {}
                 for i in todo:
+                    if stop.requested:  # a stop while the pool started
+                        break
                     run = plan.runs[i]
                     futures[pool.submit(execute_run, dump_config(run.cfg), str(run.run_dir))] = i
-                for future in pool.as_completed(list(futures)):
-                    finished(futures[future], run_metrics(future))
+                pending = set(futures)
+                while pending:  # after a stop: the waiting runs dropped, those running echoed
+                    future = next(iter(pool.as_completed(list(pending))))
+                    pending.discard(future)
+                    m = run_metrics(future)
+                    if m.get("status") != NOT_STARTED:
+                        finished(futures[future], m)
                     if stop.requested:
-                        pool.cancel(list(futures))
-                        break
+                        pool.cancel(list(pending))
+                        pending = {f for f in pending if not f.cancelled()}
         rows = flush()
         if stop.requested:
+            left = [f"{plan.runs[i].point}/{plan.runs[i].variant}" for i in todo
+                    if i not in metrics]
+            interrupted = [f"{plan.runs[i].point}/{plan.runs[i].variant}" for i in todo
+                           if metrics.get(i, {}).get("status") == "interrupted"]
             raise RunInterrupted(
-                f"{out}: interrupted by {stop.name} after {done} of {len(todo)} runs; "
-                f"finished runs are in {csv_path}; start the sweep again to resume",
+                f"{out}: interrupted by {stop.name} after {done - len(interrupted)} of "
+                f"{len(todo)} runs"
+                + (f"; runs marked interrupted: {names_text(interrupted)}" if interrupted else "")
+                + (f"; not started: {names_text(left)}" if left else "")
+                + f"; finished runs are in {csv_path}; start the sweep again to resume",
                 stop.signum,
             )
         plot = None
         if plan.cfg.sweep.plot is not None or plan.grid or plan.cfg.sweep.slices:
             plot = plot_sweep(out / f"{plan.cfg.name}.png", plan, rows)
     return SweepResult(rows, csv_path, plot, done, skipped)
-
-
-def _rows(plan: SweepPlan, metrics: dict[int, dict], verdicts: Any,
-          judged: dict[str, tuple[str, dict[str, Any]]]) -> list[dict[str, Any]]:
-    """One row per run; a point whose runs all finished gets its verdict (and verdict.json),
-    once: `judged` (point -> label, claim columns) keeps them between calls of one sweep."""
-    metrics = {**metrics, **{i: metrics[r.same_as] for i, r in enumerate(plan.runs)
-                             if r.same_as is not None and r.same_as in metrics}}
-    runs_of: dict[str, list[int]] = {}
-    for i, r in enumerate(plan.runs):
-        runs_of.setdefault(r.point, []).append(i)
-    for name, point_cfg in plan.point_configs.items():
-        indices = runs_of.get(name, [])
-        if name not in judged and all(i in metrics for i in indices):
-            by_variant = {plan.runs[i].variant: metrics[i] for i in indices}
-            result = verdicts.evaluate(point_cfg, by_variant)
-            verdicts.write_verdict(plan.out_dir / name / "verdict.json", result)
-            judged[name] = result.label, result.claim_columns()
-    pending = ("", {"claims": None, "claims_failed": None, "claims_missing": None,
-                    "claims_unexpected_pass": None})
-    return [_row(plan, run, metrics.get(i, {"status": "pending"}), *judged.get(run.point, pending))
-            for i, run in enumerate(plan.runs) if run.same_as is None]
