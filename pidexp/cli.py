@@ -2,93 +2,21 @@
 
 from __future__ import annotations
 
-import contextlib
 import functools
-import errno
-import os
-import sys
-from collections.abc import Iterator
 from pathlib import Path
-from typing import Any, NoReturn, Optional
+from typing import Optional
 
 import typer
-from typer.core import TyperGroup
 
+from pidexp.cli_errors import OneLineErrors, errors, fail, written_since
 from pidexp.errors import ConfigError, ExperimentError, PidexpError, RunInterrupted
 
-# OS errors that say the input (a path, a name) is at fault: exit 2, as for bad input
-INPUT_ERRNOS = {errno.ENOENT, errno.ENOTDIR, errno.EISDIR, errno.EEXIST, errno.EACCES,
-                errno.EPERM, errno.EROFS, errno.ENAMETOOLONG, errno.ELOOP, errno.EINVAL}
-
-
-def _one_line(text: Any) -> str:
-    return " ".join(str(text).split())
-
-
-class _OneLineErrors(TyperGroup):
-    """Usage errors (an unknown option, a missing argument) as one line ``error: ...`` and
-    exit 2, not a box; any other error escaping a command as one line too (exit 1;
-    ``PIDEXP_TRACEBACK=1`` shows the traceback instead).
-
-    Click's exceptions are recognised by what they have (``format_message``, an integer
-    ``exit_code``): typer >= 0.20 raises those of its own copy of click."""
-
-    def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True,
-             **extra):
-        if not standalone_mode:
-            return super().main(args, prog_name, complete_var, standalone_mode, **extra)
-        try:
-            code = super().main(args, prog_name, complete_var, False, **extra)
-        except Exception as exc:  # noqa: BLE001 (never a traceback on the command line)
-            if type(exc).__name__ == "NoArgsIsHelpError":
-                exc.show()  # `pidexp` alone: the help
-                sys.exit(exc.exit_code)
-            if callable(getattr(exc, "format_message", None)) and isinstance(
-                getattr(exc, "exit_code", None), int
-            ):
-                ctx = getattr(exc, "ctx", None)
-                hint = f" ({ctx.command_path} --help)" if ctx is not None else ""
-                typer.echo(f"error: {_one_line(exc.format_message())}{hint}", err=True)
-                sys.exit(exc.exit_code)
-            if type(exc).__name__ == "Abort":
-                typer.echo("error: aborted", err=True)
-                sys.exit(1)
-            if os.environ.get("PIDEXP_TRACEBACK"):
-                raise
-            typer.echo(f"error: internal error: {type(exc).__name__}: {_one_line(exc)} "
-                       "(PIDEXP_TRACEBACK=1 shows where)", err=True)
-            sys.exit(1)
-        sys.exit(code or 0)
-
-
 app = typer.Typer(
-    cls=_OneLineErrors,
+    cls=OneLineErrors,
     help="Reproduce Xin et al. (ICRA 2018) projected-inverse-dynamics experiments in MuJoCo.",
     add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
     rich_markup_mode=None,  # help text as written: units in brackets ("[s]") stay visible
 )
-
-
-def _fail(exc: PidexpError | OSError) -> NoReturn:
-    """Print ``error: <message>`` on stderr; exit 2 for bad input (an OS error about a
-    path or name included), 128 + signal when interrupted, 1 otherwise."""
-    if isinstance(exc, OSError):
-        where = f"{exc.filename}: " if exc.filename else ""
-        typer.echo(f"error: {where}{_one_line(exc.strerror or exc)}", err=True)
-        raise typer.Exit(2 if exc.errno in INPUT_ERRNOS else 1)
-    typer.echo(f"error: {_one_line(exc)}", err=True)
-    if isinstance(exc, RunInterrupted):
-        raise typer.Exit(exc.exit_code)
-    raise typer.Exit(2 if isinstance(exc, (ConfigError, ExperimentError)) else 1)
-
-
-@contextlib.contextmanager
-def _errors() -> Iterator[None]:
-    """A pidexp or OS error inside the block: one line and the exit code of `_fail`."""
-    try:
-        yield
-    except (PidexpError, OSError) as exc:
-        _fail(exc)
 
 
 def _out_folder(out: Optional[str]) -> Optional[Path]:
@@ -96,7 +24,7 @@ def _out_folder(out: Optional[str]) -> Optional[Path]:
     if out is None:
         return None
     if not out.strip():
-        _fail(ConfigError(f"--out {out!r}: empty: give a folder for the results"))
+        fail(ConfigError(f"--out {out!r}: empty: give a folder for the results"))
     return Path(out)
 
 
@@ -128,7 +56,7 @@ def list_configs(
     from pidexp.config import load_config
 
     if not configs.is_dir():
-        _fail(ExperimentError(f"{configs}: no such folder"))
+        fail(ExperimentError(f"{configs}: no such folder"))
     files = sorted(p for p in configs.rglob("*") if p.suffix in (".yaml", ".yml") and p.is_file())
     loaded, bad = [], False
     for path in files:
@@ -160,32 +88,29 @@ def run(
     ),
 ) -> None:
     """Simulate experiments, draw their figures and judge their expectations."""
-    from pidexp.orchestration.experiment import plan_experiments, run_experiment, run_experiments
+    from pidexp.orchestration.batch import run_experiments, run_in_turn
+    from pidexp.orchestration.experiment import plan_experiments
+    from pidexp.orchestration.interrupt import reported_at_end
 
     if render:
         overrides = [*overrides, "render.enabled=true"]
-    with _errors():
+    with errors():
         if short and duration is not None:
             raise ConfigError("--quick and --duration exclude each other")
         plans = plan_experiments(configs, _out_folder(out), overrides, variant, duration, short)
     for note in (note for plan in plans for note in plan.notes):
         typer.echo(f"note: {note}")
     code = 0
-    if workers > 1:
-        with _errors():
-            done = run_experiments(plans, workers, typer.echo)
-    for i, plan in enumerate(plans):
-        cfg = plan.cfg
-        with _errors():
-            if workers > 1:
-                verdict, paths = done[i]
-            else:
-                with _sim_bars() as factory:
-                    verdict, paths = run_experiment(cfg, plan.exp_dir, factory, plan.only)
-        typer.echo(f"{cfg.name}: figure {paths.figure}, verdict {paths.verdict}")
-        for line in verdict.summary_lines():
-            typer.echo(f"  {line}")
-        code = max(code, verdict.exit_code, _report_unfinished(paths.variant_dirs, "  "))
+    dirs = ", ".join(str(plan.exp_dir) for plan in plans)
+    with errors(), reported_at_end(lambda: f"every run had ended: figures, verdicts in {dirs}"):
+        finished = (iter(run_experiments(plans, workers, typer.echo)) if workers > 1
+                    else run_in_turn(plans, _sim_bars))
+        for i, (verdict, paths) in enumerate(finished):  # to its end: the stop handlers go
+            cfg = plans[i].cfg
+            typer.echo(f"{cfg.name}: figure {paths.figure}, verdict {paths.verdict}")
+            for line in verdict.summary_lines():
+                typer.echo(f"  {line}")
+            code = max(code, verdict.exit_code, _report_unfinished(paths.variant_dirs, "  "))
     raise typer.Exit(code)
 
 
@@ -194,7 +119,7 @@ def plot(run_dir: Path = typer.Argument(..., help="Experiment folder of a finish
     """Re-draw an experiment's figure from its CSVs, without simulating."""
     from pidexp.orchestration.rundir import plot_run_dir
 
-    with _errors():
+    with errors():
         typer.echo(str(plot_run_dir(run_dir)))
 
 
@@ -206,7 +131,7 @@ def check(run_dir: Path = typer.Argument(..., help="Experiment folder of a finis
     (stale) counts as not run."""
     from pidexp.orchestration.rundir import check_run_dir, unfinished_runs
 
-    with _errors():
+    with errors():
         checked = check_run_dir(run_dir)
     for line in checked.verdict.summary_lines():
         typer.echo(line)
@@ -241,10 +166,11 @@ def sweep(
     """Run the Cartesian product of a grid of config keys; one row per run in sweep.csv.
     A claim map (sweep.slices) runs its slices, then states where every claim holds."""
     from pidexp.orchestration.claim_map import run_map, sweep_lines
+    from pidexp.orchestration.interrupt import leaving, reported_at_end
     from pidexp.orchestration.sweep import BACKENDS, MAX_RUNS, describe_plan, plan_sweep, run_sweep
 
     mapped = None
-    with _errors():
+    with errors():
         if backend not in BACKENDS:  # before the plan is printed: bad input is one line
             raise ExperimentError(f"--backend {backend!r}: must be one of {', '.join(BACKENDS)}")
         planned = functools.partial(plan_sweep, config, grid, _out_folder(out), variant, short,
@@ -252,17 +178,22 @@ def sweep(
         if recompute:
             from pidexp.orchestration.map_recompute import recompute_lines  # lazy: start-up
 
-            typer.echo("\n".join(recompute_lines(planned, bool(
-                grid or overrides or variant or short or duration is not None or retry_failed))))
+            with leaving(written_since([], Path(out) if out else Path("results") / "ablations")):
+                typer.echo("\n".join(recompute_lines(planned, bool(
+                    grid or overrides or variant or short or duration is not None
+                    or retry_failed))))
             raise typer.Exit(0)
         plan = planned()
         typer.echo(describe_plan(plan))
-        if plan.cfg.sweep.slices:
-            mapped = run_map(plan, workers, backend, scheduler, retry_failed, _run_bar)
-            result = mapped.sweep
-        else:
-            with _run_bar(plan.cfg.name) as bar:
-                result = run_sweep(plan, workers, backend, scheduler, retry_failed, bar)
+        with reported_at_end(lambda: f"every run had ended: {plan.out_dir} written"), leaving(
+                lambda: f"{plan.out_dir}: sweep.csv holds the runs finished before; those in "
+                "progress have no metrics.json (not results); start the sweep again to resume"):
+            if plan.cfg.sweep.slices:
+                mapped = run_map(plan, workers, backend, scheduler, retry_failed, _run_bar)
+                result = mapped.sweep
+            else:
+                with _run_bar(plan.cfg.name) as bar:
+                    result = run_sweep(plan, workers, backend, scheduler, retry_failed, bar)
     typer.echo("\n".join(sweep_lines(plan.cfg.name, result, mapped)))
     raise typer.Exit(1 if any(row["status"] != "complete" for row in result.rows) else 0)
 
@@ -273,9 +204,10 @@ def report(
     embed: bool = typer.Option(False, "--embed", help="Inline the images (one HTML file)."),
 ) -> None:
     """Write RESULTS/REPORT.md and RESULTS/report.html: figures, claims, verdicts, sweeps."""
+    from pidexp.orchestration.interrupt import leaving
     from pidexp.tools.report import write_report
 
-    with _errors():
+    with errors(), leaving(written_since([results / "REPORT.md", results / "report.html"])):
         md, page = write_report(results, embed)
     typer.echo(f"{md}\n{page}")
 
@@ -296,18 +228,26 @@ def verdicts(
 ) -> None:
     """Run the figure configs with --quick; write or check their verdicts (exit 1: changed)."""
     from pidexp.orchestration import regression
+    from pidexp.orchestration.interrupt import leaving, reported_at_end
 
-    with _errors():
+    with errors():
         if write == check:
             raise ConfigError("give exactly one of --write and --check")
         if full and write:
             raise ConfigError("--full checks the committed verdict.json / sweep.csv: use --check")
         paths = regression.figure_configs(configs)
-        if full:
-            raise typer.Exit(_full_check(paths, maps, out or regression.FULL_OUT, workers))
-        out = out or regression.QUICK_OUT
-        with _sim_bars() as factory:
-            entries = regression.quick_verdicts(paths, out, factory, typer.echo)
+        out = out or (regression.FULL_OUT if full else regression.QUICK_OUT)
+        untouched = ("nothing compared with the committed results" if full
+                     else f"{reference} neither checked nor written")
+        try:
+            with reported_at_end(lambda: f"every figure had run into {out}"), leaving(
+                    written_since([], out)):
+                if full:  # no progress bars: their thread would make the pool spawn
+                    raise typer.Exit(_full_check(paths, maps, out, workers))
+                with _sim_bars() as factory:
+                    entries = regression.quick_verdicts(paths, out, factory, typer.echo)
+        except RunInterrupted as exc:
+            raise RunInterrupted(f"{exc}; {untouched}", exc.signum) from None
         every = configs == regression.FIGURE_GLOB
         if write:  # a subset of the configs: their entries merged into the reference
             typer.echo(f"wrote {regression.write_reference(entries, reference, not every)}"
@@ -371,9 +311,12 @@ def bench(
     import json
 
     from pidexp.bench import run_bench
+    from pidexp.orchestration.interrupt import leaving, stop_at_once
     from pidexp.bench_format import format_bench
 
-    with _errors():  # a --placo-python that is no Python: one line before anything is timed
+    # a --placo-python that is no Python: one line before anything is timed; a stop ends
+    # it at once (its runs are in temporary folders, the timings so far are dropped)
+    with errors(), stop_at_once(), leaving(lambda: "nothing written (no timings printed)"):
         result = run_bench(ticks=ticks, loops=loops, loop_duration=loop_duration,
                            placo_python=placo_python or None, scaling=scaling,
                            sweep_runs=sweep_runs, sweep_duration=sweep_duration, qp=qp)
@@ -390,7 +333,7 @@ def inspect_command(
 
     from pidexp.tools.inspect import format_report, inspect_mcap
 
-    with _errors():
+    with errors():
         report = inspect_mcap(mcap)
     typer.echo(json.dumps(report.to_dict()) if as_json else format_report(report))
 

@@ -21,7 +21,6 @@ folder of the first of them (`variant_folders`).
 
 from __future__ import annotations
 
-import contextlib
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any, NamedTuple, Optional
@@ -33,9 +32,7 @@ from pidexp.config import (
     ExperimentConfig,
     dump_config,
     load_config,
-    load_config_dict,
-    parse_yaml,
-    quick,
+        quick,
     restrict_variants,
     shared_runs,
     variant_configs,
@@ -46,7 +43,6 @@ from pidexp.analysis.metrics import load_metrics
 from pidexp.errors import ExperimentError, RunInterrupted
 from pidexp.io import write_text_atomic
 from pidexp.orchestration import runner
-from pidexp.orchestration.executor import NOT_STARTED, execute_run, open_executor, run_metrics
 from pidexp.orchestration.identity import stale_reason
 from pidexp.orchestration.interrupt import catch_stop_signals
 from pidexp.orchestration.lock import lock_output
@@ -180,7 +176,7 @@ def run_experiment(
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     with lock_output(out_dir), catch_stop_signals() as stop:
-        cfg, run_now = _start_experiment(cfg, out_dir, only)
+        cfg, run_now = start_experiment(cfg, out_dir, only)
         configs = variant_configs(cfg, cfg.name)
         folders = variant_folders(out_dir, configs)
         variant_dirs = {n: d for n, d in folders.items() if d.name not in run_now}
@@ -193,16 +189,16 @@ def run_experiment(
             if stop.requested:
                 break
         if stop.requested:
-            verdict_path = _judge(cfg, out_dir, variant_dirs)[1]
+            verdict_path = judge(cfg, out_dir, variant_dirs)[1]
             raise RunInterrupted(
                 f"{out_dir}: interrupted by {stop.name}; "
-                f"{_stopped_runs(variant_dirs, run_now)}; verdict {verdict_path}",
+                f"{stopped_runs(variant_dirs, run_now)}; verdict {verdict_path}",
                 stop.signum,
             )
         return finish_experiment(cfg, out_dir, {n: folders[n] for n in configs})
 
 
-def _start_experiment(
+def start_experiment(
     cfg: ExperimentConfig, out_dir: Path, only: Optional[Sequence[str]] = None
 ) -> tuple[ExperimentConfig, list[str]]:
     """Remove what the rerun makes stale (module docstring), write the experiment's
@@ -234,7 +230,7 @@ def _start_experiment(
     return cfg, run_now
 
 
-def _stopped_runs(variant_dirs: dict[str, Path], run_now: Sequence[str]) -> str:
+def stopped_runs(variant_dirs: dict[str, Path], run_now: Sequence[str]) -> str:
     """What a stop signal left, from the runs' metrics.json: ``runs marked interrupted: a;
     not run: b`` (or that every run had finished)."""
     status = {name: load_metrics(variant_dirs[name]).get("status")
@@ -249,7 +245,7 @@ def _stopped_runs(variant_dirs: dict[str, Path], run_now: Sequence[str]) -> str:
     return "; ".join(parts) or "every run had finished (figure not drawn)"
 
 
-def _judge(cfg: ExperimentConfig, out_dir: Path, variant_dirs: dict[str, Path]) -> tuple[Any, Path]:
+def judge(cfg: ExperimentConfig, out_dir: Path, variant_dirs: dict[str, Path]) -> tuple[Any, Path]:
     result = verdict.evaluate(cfg, read_metrics(variant_dirs))
     found = regions_for(out_dir.parent, cfg.name)  # the claim maps beside the figure's folder
     return result, Path(verdict.write_verdict(out_dir / "verdict.json", result, found,
@@ -260,94 +256,6 @@ def finish_experiment(
     cfg: ExperimentConfig, out_dir: Path, variant_dirs: dict[str, Path]
 ) -> tuple[Any, ExperimentPaths]:
     """The verdict and the figure of an experiment whose variants have run."""
-    result, verdict_path = _judge(cfg, out_dir, variant_dirs)
+    result, verdict_path = judge(cfg, out_dir, variant_dirs)
     figure = figures.plot_experiment(out_dir, cfg, variant_dirs, verdict=result)
     return result, ExperimentPaths(out_dir, variant_dirs, Path(figure), verdict_path)
-
-
-def _finish_in_worker(config_text: str, out_dir: str, variants: list[str]) -> tuple[Any, Any]:
-    """`finish_experiment` in a pool worker, from the config's YAML text."""
-    cfg = load_config_dict(parse_yaml(config_text, out_dir), out_dir)
-    folders = variant_folders(Path(out_dir), variant_configs(cfg, out_dir))
-    return finish_experiment(cfg, Path(out_dir), {name: folders[name] for name in variants})
-
-
-def run_experiments(
-    plans: Sequence[ExperimentPlan],
-    workers: int,
-    echo: Callable[[str], None] = print,
-) -> list[tuple[Any, ExperimentPaths]]:
-    """`run_experiment` for every plan on `workers` processes.
-
-    Every variant of every experiment is one job, longest simulated time first; an
-    experiment's verdict and figure are one more job once its variants are done.
-    `echo` gets one line per finished run. SIGINT / SIGTERM to the process group (Ctrl-C):
-    the running jobs end their runs as interrupted, the waiting ones are dropped (one a
-    worker had already taken is refused there, `not started`), then RunInterrupted. A signal to this process alone is not passed on (the workers would
-    take a second one from the group as "stop now, no metrics"): their runs finish first.
-    """
-    with contextlib.ExitStack() as stack:
-        for plan in plans:
-            Path(plan.exp_dir).mkdir(parents=True, exist_ok=True)
-            stack.enter_context(lock_output(Path(plan.exp_dir)))
-        stop = stack.enter_context(catch_stop_signals())
-        jobs = []  # (simulated seconds, plan index, variant name, variant config)
-        variant_dirs: list[dict[str, Path]] = []
-        experiments: list[tuple[ExperimentConfig, Path]] = []  # as the folders now hold them
-        run_now: list[list[str]] = []
-        for i, plan in enumerate(plans):
-            out_dir = Path(plan.exp_dir)
-            cfg, names = _start_experiment(plan.cfg, out_dir, plan.only)
-            configs = variant_configs(cfg, cfg.name)
-            experiments.append((cfg, out_dir))
-            run_now.append(names)
-            variant_dirs.append(variant_folders(out_dir, configs))
-            jobs += [(configs[name].duration, i, name, configs[name]) for name in names]
-        jobs.sort(key=lambda job: -job[0])
-        waiting = [len(names) for names in run_now]
-        results: list = [None] * len(plans)
-        with open_executor("local", workers, None, [job[3] for job in jobs], stop) as pool:
-            if pool is None:
-                raise ExperimentError("run_experiments needs workers >= 2")
-            futures = {}
-            for _, i, name, c in jobs:
-                if stop.requested:  # a stop while the pool started (numba's code loading)
-                    break
-                run_dir = str(variant_dirs[i][name])
-                futures[pool.submit(execute_run, dump_config(c), run_dir)] = ("run", i, name)
-            pending = set(futures)
-            while pending:
-                future = next(iter(pool.as_completed(list(pending))))
-                pending.discard(future)
-                kind, i, name = futures[future]
-                cfg, out_dir = experiments[i]
-                if kind == "finish":
-                    results[i] = future.result()
-                    continue
-                m = run_metrics(future)
-                echo(f"{cfg.name}/{name}: {m.get('status', '?')}"
-                     + (f" ({m['wall_s']:.1f} s)" if "wall_s" in m else "")
-                     + (f" ({m['reason']})" if m.get("status") == NOT_STARTED else ""))
-                if stop.requested:  # the waiting runs dropped; those running end, each echoed
-                    pool.cancel(list(pending))
-                    pending = {f for f in pending if not f.cancelled()}
-                    continue
-                waiting[i] -= 1
-                if waiting[i] == 0:
-                    done = pool.submit(_finish_in_worker, dump_config(cfg), str(out_dir),
-                                       list(variant_dirs[i]))
-                    futures[done] = ("finish", i, None)
-                    pending.add(done)
-        if stop.requested:
-            left = []
-            for i, (cfg, out_dir) in enumerate(experiments):
-                if results[i] is None:
-                    done = {n: d for n, d in variant_dirs[i].items()  # kept, or run (now ended)
-                            if n not in run_now[i] or (d / "metrics.json").is_file()}
-                    _judge(cfg, out_dir, done)
-                    left.append(f"{cfg.name}: {_stopped_runs(done, run_now[i])}")
-            raise RunInterrupted(
-                f"interrupted by {stop.name}; {'; '.join(left) or 'every experiment finished'}"
-                "; verdicts written", stop.signum,
-            )
-    return results

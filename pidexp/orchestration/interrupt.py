@@ -21,6 +21,8 @@ import signal
 import threading
 from collections.abc import Callable, Iterator
 
+from pidexp.errors import RunInterrupted
+
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
@@ -65,11 +67,13 @@ class StopRequest:
 
 _active: StopRequest | None = None
 _previous: dict = {}  # the handlers the active block replaced
+_at_once = False  # inside `stop_at_once`: the blocks catch nothing
 
 
 def _forget_in_child() -> None:
     """In a forked child: drop the parent's stop request and put its handlers back."""
-    global _active
+    global _active, _at_once
+    _at_once = False
     if _active is not None:
         _active = None
         for s, old in _previous.items():
@@ -84,15 +88,15 @@ os.register_at_fork(after_in_child=_forget_in_child)
 def catch_stop_signals() -> Iterator[StopRequest]:
     """Record SIGINT / SIGTERM instead of dying; nested blocks share one request.
 
-    Signal handlers can only be installed from the main thread: elsewhere the
-    request never fires and the signals keep their previous handlers.
+    Signal handlers can only be installed from the main thread: elsewhere (and inside
+    `stop_at_once`) the request never fires and the signals keep their previous handlers.
     """
     global _active
     if _active is not None:
         yield _active
         return
     stop = StopRequest()
-    if threading.current_thread() is not threading.main_thread():
+    if _at_once or threading.current_thread() is not threading.main_thread():
         yield stop
         return
 
@@ -110,3 +114,41 @@ def catch_stop_signals() -> Iterator[StopRequest]:
         for s, old in _previous.items():
             signal.signal(s, old)
         _previous.clear()
+
+
+@contextlib.contextmanager
+def leaving(describe: Callable[[], str]) -> Iterator[None]:
+    """A stop that ends the block at once is reported with ``describe()``: what the
+    command leaves on disk (an inner block's description wins)."""
+    try:
+        yield
+    except KeyboardInterrupt as exc:
+        if getattr(exc, "left", None) is None:
+            exc.left = describe()  # type: ignore[attr-defined]
+        raise
+
+
+@contextlib.contextmanager
+def stop_at_once() -> Iterator[None]:
+    """Inside the block a stop signal ends everything at once (the runs inside catch
+    nothing): for a command whose runs are not results (`pidexp bench` times them in
+    temporary folders), so that a stop does not leave it timing on. A process forked
+    inside starts without it."""
+    global _at_once
+    _at_once, before = True, _at_once
+    try:
+        yield
+    finally:
+        _at_once = before
+
+
+@contextlib.contextmanager
+def reported_at_end(what: Callable[[], str]) -> Iterator[StopRequest]:
+    """Record a stop inside the block (the runs inside end as it says) and, if the block
+    ends without saying so itself, raise RunInterrupted ``interrupted by <signal> after
+    <what()>`` at its end: a stop while the last figure is drawn or the results are
+    printed is still reported."""
+    with catch_stop_signals() as stop:
+        yield stop
+    if stop.signum is not None:
+        raise RunInterrupted(f"interrupted by {stop.name} after {what()}", stop.signum)

@@ -15,6 +15,7 @@ outcomes.
 
 from __future__ import annotations
 
+import contextlib
 import json
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -25,7 +26,8 @@ from pidexp.analysis.metrics import clean
 from pidexp.config import load_config
 from pidexp.errors import ExperimentError
 from pidexp.io import read_csv_rows, write_json_atomic
-from pidexp.orchestration.experiment import plan_experiments, run_experiment, run_experiments
+from pidexp.orchestration.batch import run_experiments, run_in_turn
+from pidexp.orchestration.experiment import plan_experiments
 from pidexp.orchestration.sweep import add_points, map_specs, plan_sweep, run_sweep
 
 REFERENCE = Path("results") / "verdicts.json"
@@ -64,13 +66,14 @@ def quick_verdicts(
     log: Callable[[str], None] = lambda line: None,
 ) -> dict[str, dict[str, Any]]:
     """Run every config with --quick into ``out/<name>`` (figures included); name -> entry."""
-    plans = plan_experiments(paths, None, (), None, None, True)
+    plans = [plan._replace(exp_dir=out / plan.cfg.name)
+             for plan in plan_experiments(paths, None, (), None, None, True)]
     entries = {}
-    for path, plan in zip(paths, plans):
+    bars = (lambda: contextlib.nullcontext(progress_factory)) if progress_factory else None
+    for (verdict, written), path, plan in zip(run_in_turn(plans, bars), paths, plans):  # to its end
         cfg = plan.cfg
-        verdict, paths_written = run_experiment(cfg, out / cfg.name, progress_factory)
         entries[cfg.name] = verdict_entry(path, cfg.duration, verdict)
-        log(f"{cfg.name}: verdict at {cfg.duration:g} s: {verdict.label} ({paths_written.figure})")
+        log(f"{cfg.name}: verdict at {cfg.duration:g} s: {verdict.label} ({written.figure})")
     return entries
 
 
@@ -148,12 +151,9 @@ def full_verdicts(
 ) -> dict[str, dict[str, Any]]:
     """Run every config at full length into ``out/<name>``; name -> entry."""
     plans = [plan._replace(exp_dir=out / plan.cfg.name) for plan in plan_experiments(paths)]
-    if workers > 1:
-        results = run_experiments(plans, workers, log)
-    else:
-        results = [run_experiment(plan.cfg, plan.exp_dir) for plan in plans]
+    results = run_experiments(plans, workers, log) if workers > 1 else run_in_turn(plans)
     entries = {}
-    for path, plan, (verdict, written) in zip(paths, plans, results):
+    for (verdict, written), path, plan in zip(results, paths, plans):
         cfg = plan.cfg
         entries[cfg.name] = verdict_entry(path, None, verdict)
         log(f"{cfg.name}: verdict at full length: {verdict.label} ({written.figure})")

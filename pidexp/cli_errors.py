@@ -1,0 +1,150 @@
+"""How a command ends when it cannot finish: one line on stderr and an exit code.
+
+- bad input (a pidexp error, an OS error about a path or name): ``error: <what>``, exit 2;
+- a stop (SIGINT / SIGTERM): ``error: <what was interrupted>; <what is left on disk>``, exit
+  128 + signal. A command whose runs catch the stop (`pidexp.orchestration.interrupt`)
+  ends them first and raises `RunInterrupted`, which names them. A stop that ends the
+  command at once (a second Ctrl-C, or one where no run catches it: while configs load,
+  a report is written, the bench times) says what the innermost
+  `pidexp.orchestration.interrupt.leaving` block describes, else ``nothing written``
+  (typer alone would exit 130 without a word);
+- anything else: ``error: internal error: <type>: <text>``, exit 1 (``PIDEXP_TRACEBACK=1``
+  shows the traceback instead).
+
+A Ctrl-C in the first fraction of a second, while Python imports this module and typer,
+is Python's own (a traceback).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+import os
+import signal
+import sys
+import threading
+from collections.abc import Callable, Iterable, Iterator
+from pathlib import Path
+from typing import Any, NoReturn, Optional
+
+import typer
+from typer.core import TyperGroup
+
+from pidexp.errors import ConfigError, ExperimentError, PidexpError, RunInterrupted
+from pidexp.orchestration.interrupt import StopNow
+
+# OS errors that say the input (a path, a name) is at fault: exit 2, as for bad input
+INPUT_ERRNOS = {errno.ENOENT, errno.ENOTDIR, errno.EISDIR, errno.EEXIST, errno.EACCES,
+                errno.EPERM, errno.EROFS, errno.ENAMETOOLONG, errno.ELOOP, errno.EINVAL}
+
+
+def one_line(text: Any) -> str:
+    return " ".join(str(text).split())
+
+
+class OneLineErrors(TyperGroup):
+    """Usage errors (an unknown option, a missing argument) as one line ``error: ...`` and
+    exit 2, not a box; any other error escaping a command as one line too (exit 1;
+    ``PIDEXP_TRACEBACK=1`` shows the traceback instead).
+
+    Click's exceptions are recognised by what they have (``format_message``, an integer
+    ``exit_code``): typer >= 0.20 raises those of its own copy of click."""
+
+    def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True,
+             **extra):
+        if not standalone_mode:
+            return super().main(args, prog_name, complete_var, standalone_mode, **extra)
+        try:
+            code = super().main(args, prog_name, complete_var, False, **extra)
+        except Exception as exc:  # noqa: BLE001 (never a traceback on the command line)
+            if type(exc).__name__ == "NoArgsIsHelpError":
+                exc.show()  # `pidexp` alone: the help
+                sys.exit(exc.exit_code)
+            if callable(getattr(exc, "format_message", None)) and isinstance(
+                getattr(exc, "exit_code", None), int
+            ):
+                ctx = getattr(exc, "ctx", None)
+                hint = f" ({ctx.command_path} --help)" if ctx is not None else ""
+                typer.echo(f"error: {one_line(exc.format_message())}{hint}", err=True)
+                sys.exit(exc.exit_code)
+            if type(exc).__name__ == "Abort":
+                typer.echo("error: aborted", err=True)
+                sys.exit(1)
+            if os.environ.get("PIDEXP_TRACEBACK"):
+                raise
+            typer.echo(f"error: internal error: {type(exc).__name__}: {one_line(exc)} "
+                       "(PIDEXP_TRACEBACK=1 shows where)", err=True)
+            sys.exit(1)
+        sys.exit(code or 0)
+
+    def invoke(self, ctx: Any) -> Any:
+        """The command, with a stop that ends it at once reported in one line (module
+        docstring); SIGTERM outside a run is such a stop too, not a silent death."""
+        main = threading.current_thread() is threading.main_thread()  # where handlers go
+        previous = signal.signal(signal.SIGTERM, _stop_now) if main else None
+        try:
+            return super().invoke(ctx)
+        except KeyboardInterrupt as exc:
+            signum = getattr(exc, "signum", signal.SIGINT)
+            left = getattr(exc, "left", None) or "nothing written"
+            typer.echo(f"error: pidexp {ctx.invoked_subcommand}: interrupted by "
+                       f"{signal.Signals(signum).name}; {one_line(left)}", err=True)
+            raise typer.Exit(128 + signum) from None
+        finally:
+            if main:
+                signal.signal(signal.SIGTERM, previous)
+
+
+def _stop_now(signum: int, frame: object) -> None:
+    raise StopNow(signum)
+
+
+def fail(exc: PidexpError | OSError) -> NoReturn:
+    """Print ``error: <message>`` on stderr; exit 2 for bad input (an OS error about a
+    path or name included), 128 + signal when interrupted, 1 otherwise."""
+    if isinstance(exc, OSError):
+        where = f"{exc.filename}: " if exc.filename else ""
+        typer.echo(f"error: {where}{one_line(exc.strerror or exc)}", err=True)
+        raise typer.Exit(2 if exc.errno in INPUT_ERRNOS else 1)
+    typer.echo(f"error: {one_line(exc)}", err=True)
+    if isinstance(exc, RunInterrupted):
+        raise typer.Exit(exc.exit_code)
+    raise typer.Exit(2 if isinstance(exc, (ConfigError, ExperimentError)) else 1)
+
+
+@contextlib.contextmanager
+def errors() -> Iterator[None]:
+    """A pidexp or OS error inside the block: one line and the exit code of `fail`."""
+    try:
+        yield
+    except (PidexpError, OSError) as exc:
+        fail(exc)
+
+
+def written_since(paths: Iterable[Path], folder: Optional[Path] = None) -> Callable[[], str]:
+    """What describes, when called, which of `paths` (and of the files below `folder`) were
+    written since now (a new inode or modification time): ``wrote a, b; c as before`` or
+    ``nothing written``. For a command stopped at once (`leaving`)."""
+    def snapshot() -> dict[Path, tuple[int, int]]:
+        found = list(paths) + (sorted(p for p in folder.rglob("*") if p.is_file())
+                               if folder is not None and folder.is_dir() else [])
+        seen = {}
+        for path in found:
+            with contextlib.suppress(OSError):
+                st = path.stat()
+                seen[path] = (st.st_ino, st.st_mtime_ns)
+        return seen
+
+    before = snapshot()
+
+    def describe() -> str:
+        now = snapshot()
+        wrote = [str(p) for p, key in now.items() if before.get(p) != key]
+        if not wrote:
+            return "nothing written"
+        more = f" and {len(wrote) - 5} more" if len(wrote) > 5 else ""
+        kept = [str(p) for p in paths if str(p) not in wrote]
+        return (f"wrote {', '.join(wrote[:5])}{more}"
+                + (f"; {', '.join(kept)} as before" if kept else ""))
+
+    return describe
