@@ -1,5 +1,5 @@
 """``python -m pidexp``: the same command line as ``pidexp``."""
 
-from pidexp.cli import app
+from pidexp.cli import main
 
-app(prog_name="pidexp")
+main(prog_name="pidexp")

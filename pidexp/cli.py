@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import functools
+import signal
 from pathlib import Path
 from typing import Optional
 
 import typer
 
 from pidexp.cli_errors import OneLineErrors, errors, fail, written_since
+from pidexp.orchestration.interrupt import STOP_SIGNALS
 from pidexp.errors import ConfigError, ExperimentError, PidexpError, RunInterrupted
 
 app = typer.Typer(
@@ -338,5 +340,15 @@ def inspect_command(
     typer.echo(json.dumps(report.to_dict()) if as_json else format_report(report))
 
 
+def main(prog_name: Optional[str] = None) -> None:
+    """The program: `app`, then stop signals ignored while Python shuts down (the command
+    has printed its last line and set its exit code; a Ctrl-C now would only lose it)."""
+    try:
+        app(prog_name=prog_name)
+    finally:
+        for signum in STOP_SIGNALS:
+            signal.signal(signum, signal.SIG_IGN)
+
+
 if __name__ == "__main__":
-    app()
+    main()

@@ -31,7 +31,7 @@ import typer
 from typer.core import TyperGroup
 
 from pidexp.errors import ConfigError, ExperimentError, PidexpError, RunInterrupted
-from pidexp.orchestration.interrupt import StopNow
+from pidexp.orchestration.interrupt import STOP_SIGNALS, StopNow, stop_seen
 
 # OS errors that say the input (a path, a name) is at fault: exit 2, as for bad input
 INPUT_ERRNOS = {errno.ENOENT, errno.ENOTDIR, errno.EISDIR, errno.EEXIST, errno.EACCES,
@@ -79,29 +79,56 @@ class OneLineErrors(TyperGroup):
 
     def invoke(self, ctx: Any) -> Any:
         """The command, with a stop that ends it at once reported in one line (module
-        docstring); SIGTERM outside a run is such a stop too, not a silent death."""
+        docstring). SIGINT and SIGTERM outside a run raise `StopNow` (SIGTERM would kill
+        the process without a word); an error that follows a stop is reported as it."""
         main = threading.current_thread() is threading.main_thread()  # where handlers go
-        previous = signal.signal(signal.SIGTERM, _stop_now) if main else None
+        previous = {s: signal.signal(s, _stop_now) for s in STOP_SIGNALS} if main else {}
+        stop_seen(forget=True)
         try:
             return super().invoke(ctx)
         except KeyboardInterrupt as exc:
-            signum = getattr(exc, "signum", signal.SIGINT)
-            left = getattr(exc, "left", None) or "nothing written"
-            typer.echo(f"error: pidexp {ctx.invoked_subcommand}: interrupted by "
-                       f"{signal.Signals(signum).name}; {one_line(left)}", err=True)
-            raise typer.Exit(128 + signum) from None
+            cause = exc.__context__  # a stop while a RunInterrupted unwound: report that one
+            while cause is not None and not isinstance(cause, RunInterrupted):
+                cause = cause.__context__
+            if cause is not None:
+                fail(cause)
+            self._interrupted(ctx, getattr(exc, "signum", signal.SIGINT), exc)
+        except Exception as exc:  # noqa: BLE001 (an error after a stop: see below)
+            signum = stop_seen()
+            if signum is None or hasattr(exc, "exit_code"):  # not after a stop; an exit code
+                raise
+            # a stop that landed inside a library (say, in a finaliser, which Python
+            # reports and ignores) can leave it half-done and fail later: the stop's doing
+            self._interrupted(ctx, signum, exc, f" (then {type(exc).__name__}: {one_line(exc)})")
         finally:
-            if main:
-                signal.signal(signal.SIGTERM, previous)
+            for s, handler in previous.items():
+                signal.signal(s, handler)
+
+    @staticmethod
+    def _interrupted(ctx: Any, signum: int, exc: BaseException, then: str = "") -> NoReturn:
+        _last_line()
+        left = getattr(exc, "left", None) or "nothing written"
+        typer.echo(f"error: pidexp {ctx.invoked_subcommand}: interrupted by "
+                   f"{signal.Signals(signum).name}; {one_line(left)}{then}", err=True)
+        raise typer.Exit(128 + signum) from None
 
 
 def _stop_now(signum: int, frame: object) -> None:
     raise StopNow(signum)
 
 
+def _last_line() -> None:
+    """The line about to be printed is the command's last: no stop now adds another
+    (`OneLineErrors.invoke` puts the handlers back)."""
+    if threading.current_thread() is threading.main_thread():
+        for signum in STOP_SIGNALS:
+            signal.signal(signum, signal.SIG_IGN)
+
+
 def fail(exc: PidexpError | OSError) -> NoReturn:
     """Print ``error: <message>`` on stderr; exit 2 for bad input (an OS error about a
     path or name included), 128 + signal when interrupted, 1 otherwise."""
+    _last_line()
     if isinstance(exc, OSError):
         where = f"{exc.filename}: " if exc.filename else ""
         typer.echo(f"error: {where}{one_line(exc.strerror or exc)}", err=True)

@@ -66,6 +66,7 @@ def _start_worker(flag: Any) -> None:
 
     for s in STOP_SIGNALS:
         signal.signal(s, handler)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)  # blocked while it started
 
 
 def _flag_value() -> int:
@@ -160,9 +161,16 @@ def open_executor(backend: str, workers: int, scheduler: Optional[str],
     os.environ.update(SINGLE_THREAD)  # read by each spawned worker's BLAS at import
     pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_start_worker,
                                initargs=(flag,))
-    if method == "fork":
-        pool.submit(os.getpid)  # a fork pool forks all its workers at its first job: now,
-        # while this process has one thread (the pool's own starts after the forks)
+    # every worker starts now (a fork pool forks them all at its first job, while this
+    # process has one thread: the pool's own starts after the forks; a spawn pool one per
+    # job while none is idle), with the stop signals blocked: one that arrives while a
+    # worker imports waits for `_start_worker`'s handlers (and this process gets it after)
+    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
+    try:
+        for _ in range(1 if method == "fork" else workers):
+            pool.submit(os.getpid)
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
     try:
         yield _LocalPool(pool)
     finally:

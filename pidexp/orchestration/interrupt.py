@@ -33,6 +33,7 @@ class StopNow(KeyboardInterrupt):
     def __init__(self, signum: int = signal.SIGINT):
         super().__init__(signal.Signals(signum).name)
         self.signum = signum
+        note_stop(signum)
 
 
 class StopRequest:
@@ -53,6 +54,7 @@ class StopRequest:
     def record(self, signum: int) -> None:
         """The stop `signum` arrived: remember it and tell the listeners."""
         self.signum = signum
+        note_stop(signum)
         for listener in list(self._listeners):
             listener(signum)
 
@@ -68,12 +70,30 @@ class StopRequest:
 _active: StopRequest | None = None
 _previous: dict = {}  # the handlers the active block replaced
 _at_once = False  # inside `stop_at_once`: the blocks catch nothing
+_seen: int | None = None  # the first stop signal this process received (`note_stop`)
+
+
+def note_stop(signum: int) -> None:
+    """Remember that the stop `signum` arrived (the first one is kept)."""
+    global _seen
+    if _seen is None:
+        _seen = signum
+
+
+def stop_seen(forget: bool = False) -> int | None:
+    """The first stop signal received since the last ``stop_seen(forget=True)``, if any.
+    An error that follows a stop may be its consequence (a library stopped half-way)."""
+    global _seen
+    seen = _seen
+    if forget:
+        _seen = None
+    return seen
 
 
 def _forget_in_child() -> None:
     """In a forked child: drop the parent's stop request and put its handlers back."""
-    global _active, _at_once
-    _at_once = False
+    global _active, _at_once, _seen
+    _at_once, _seen = False, None
     if _active is not None:
         _active = None
         for s, old in _previous.items():
@@ -122,9 +142,10 @@ def leaving(describe: Callable[[], str]) -> Iterator[None]:
     command leaves on disk (an inner block's description wins)."""
     try:
         yield
-    except KeyboardInterrupt as exc:
-        if getattr(exc, "left", None) is None:
-            exc.left = describe()  # type: ignore[attr-defined]
+    except (KeyboardInterrupt, Exception) as exc:
+        if getattr(exc, "left", None) is None and (
+                isinstance(exc, KeyboardInterrupt) or stop_seen() is not None):
+            exc.left = describe()  # type: ignore[attr-defined]  (an error after a stop too)
         raise
 
 

@@ -1,0 +1,156 @@
+"""A stop (Ctrl-C: SIGINT to the process group; SIGTERM) at any moment of a command ends
+it with ONE line naming what was interrupted and what is on disk, exit 128 + signal, no
+traceback (`pidexp.cli_errors`). Real commands in their own process groups, real signals.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+FIG04, FIG07 = ROOT / "configs" / "fig04_push.yaml", ROOT / "configs" / "fig07_hierarchical_push.yaml"
+
+
+def _stop(cwd: Path, args: list, ready, signals=(signal.SIGINT,), gap: float = 0.1
+          ) -> tuple[int, str, str]:
+    """`pidexp ARGS` in `cwd` (this checkout's pidexp), in its own process group; once
+    `ready(pid)`, each of `signals` to the group, `gap` [s] apart; (code, stdout, stderr)."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "pidexp.cli", *map(str, args)], cwd=cwd,
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+    )
+    try:
+        deadline = time.monotonic() + 120
+        while not ready(proc.pid):
+            assert proc.poll() is None, proc.communicate()
+            assert time.monotonic() < deadline, "never ready"
+            time.sleep(0.02)
+        for i, signum in enumerate(signals):
+            time.sleep(gap if i else 0.0)
+            os.killpg(proc.pid, signum)
+        stdout, stderr = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    return proc.returncode, stdout, stderr
+
+
+def _last_line(code: int, stderr: str, signum: int = signal.SIGINT) -> str:
+    """The one line a stop ends with (checked: exit code, no traceback)."""
+    assert code == 128 + signum, stderr
+    assert "Traceback" not in stderr, stderr
+    line = stderr.strip().splitlines()[-1]
+    assert line.startswith("error: ") and f"interrupted by {signal.Signals(signum).name}" in line
+    return line
+
+
+def _mapped(name: str):
+    """Ready once the process has loaded a library whose path holds `name` (MuJoCo: the
+    command is past its imports, loading its configs)."""
+    return lambda pid: name in Path(f"/proc/{pid}/maps").read_text()
+
+
+def _rows(folder: Path, count: int = 1, size: int = 50_000):
+    """Ready once `count` timeseries.csv below `folder` hold `size` bytes (runs logging)."""
+    return lambda pid: len([p for p in folder.glob("**/timeseries.csv")
+                            if p.stat().st_size > size]) >= count
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_a_stop_while_the_configs_load_writes_nothing_and_says_so(tmp_path, signum):
+    """Every figure config is loaded and checked (seconds) before the first run: a stop
+    then used to exit 130 without a word (typer), or die of SIGTERM silently."""
+    configs = sorted((ROOT / "configs").glob("*.yaml"))
+    code, _, stderr = _stop(tmp_path, ["run", *configs], _mapped("mujoco"), (signum,))
+    line = _last_line(code, stderr, signum)
+    # (a stop inside an import can fail it: "(then ImportError: ...)" follows)
+    assert line.startswith("error: pidexp run: ") and "; nothing written" in line
+    assert not (tmp_path / "results").exists()
+
+
+def test_a_second_ctrl_c_names_the_runs_left_without_metrics(tmp_path):
+    """A second Ctrl-C (2 ms after the first) ends the run at once, without metrics.json,
+    or, if the first had already ended it, is ignored; either way the one line says what
+    is on disk, and the experiment never started."""
+    out = tmp_path / "results" / "fig04_push"
+    code, _, stderr = _stop(tmp_path, ["run", FIG04, FIG07, "--duration", "3"], _rows(out),
+                            (signal.SIGINT, signal.SIGINT), gap=0.002)
+    line = _last_line(code, stderr)
+    assert line.endswith("; not started: fig07_hierarchical_push"), line
+    assert len(stderr.strip().splitlines()) <= 2, stderr  # with the progress bar's
+    if "no metrics.json" in line:  # ended at once
+        assert line.startswith("error: pidexp run: interrupted by SIGINT; results/fig04_push: ")
+        assert "no metrics.json (not a result): without_fx" in line
+        assert not list(out.glob("*/metrics.json"))
+    else:
+        assert "runs marked interrupted: without_fx" in line
+    assert not (tmp_path / "results" / "fig07_hierarchical_push").exists()
+
+
+def test_ctrl_c_in_the_first_of_two_experiments_names_the_second(tmp_path):
+    code, _, stderr = _stop(tmp_path, ["run", FIG04, FIG07, "--duration", "3"],
+                            _rows(tmp_path / "results" / "fig04_push"))
+    line = _last_line(code, stderr)
+    assert line.startswith("error: results/fig04_push: interrupted by SIGINT; runs marked "
+                           "interrupted: without_fx")
+    assert line.endswith("; not started: fig07_hierarchical_push")
+    assert not (tmp_path / "results" / "fig07_hierarchical_push").exists()
+
+
+def test_sweep_after_a_stop_records_the_runs_in_progress_and_starts_none(tmp_path):
+    """Two workers, four runs: the two running end interrupted and sweep.csv says so (it
+    used to stop reading after the first); the two queued never start."""
+    study = tmp_path / "tiny.yaml"
+    study.write_text("name: tiny\nduration: 4.0\nsweep:\n  grid:\n"
+                     "    controller.mu: [0.4, 0.6]\n    controller.use_fext_hat: [true, false]\n")
+    out = tmp_path / "sweep"
+    code, _, stderr = _stop(tmp_path, ["sweep", study, "--workers", "2", "--out", out],
+                            _rows(out, 2))
+    line = _last_line(code, stderr)
+    with open(out / "sweep.csv", newline="") as f:
+        status = sorted(row["status"] for row in csv.DictReader(f))
+    assert status == ["interrupted", "interrupted", "pending", "pending"], line
+    assert "after 0 of 4 runs; runs marked interrupted: " in line and "; not started: " in line
+    assert len(list(out.glob("*/default/metrics.json"))) == 2
+
+
+def test_report_stopped_at_once_leaves_the_old_report(tmp_path):
+    results = tmp_path / "results"
+    shutil.copytree(ROOT / "results", results)
+    (results / "REPORT.md").write_text("old\n")
+    code, _, stderr = _stop(tmp_path, ["report", results], _mapped("_multiarray_umath"))
+    line = _last_line(code, stderr)
+    assert line.startswith("error: pidexp report: interrupted by SIGINT; nothing written")
+    assert (results / "REPORT.md").read_text() == "old\n"
+
+
+def test_bench_stops_at_once_and_prints_no_timings(tmp_path):
+    """A Ctrl-C while the bench times a logged run: the run stops with the bench (not only
+    the run, the bench timing on), and no timings of an interrupted run are printed."""
+    code, stdout, stderr = _stop(
+        tmp_path, ["bench", "--ticks", "20", "--no-scaling", "--no-qp", "--loop-duration", "30"],
+        _writing_csv)
+    line = _last_line(code, stderr)
+    assert line == "error: pidexp bench: interrupted by SIGINT; nothing written (no timings printed)"
+    assert stdout == ""
+
+
+def _writing_csv(pid: int) -> bool:
+    """The process has a run's timeseries.csv open (it times a logged run)."""
+    for fd in Path(f"/proc/{pid}/fd").iterdir():
+        try:
+            if os.readlink(fd).endswith("timeseries.csv"):
+                return True
+        except OSError:  # closed meanwhile
+            continue
+    return False
