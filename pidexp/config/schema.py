@@ -24,6 +24,7 @@ from pydantic import (
     model_validator,
 )
 
+from pidexp.config.limits import check_limits
 from pidexp.control.config import ControllerConfig
 from pidexp.fields import (
     DT_TOL,
@@ -376,6 +377,7 @@ class ExperimentConfig(_Model):
             if value < self.control.dt:  # the gait divides by them: shorter is no motion
                 allowed = f"must be at least one control period (control.dt = {self.control.dt})"
                 raise _Problem(key, value, allowed)
+        check_limits(self)
         for i, push in enumerate(self.disturbances):
             if push.start >= self.duration:
                 raise _Problem(

@@ -66,11 +66,21 @@ def with_duration(cfg: ExperimentConfig, duration: float) -> ExperimentConfig:
         claim["after"] = min(starts) if starts else None
     data["duration"] = duration
     data["disturbances"] = keep(data["disturbances"])
+    data["render"]["times"] = kept_times(cfg.render.times, duration)  # snapshots beyond it
     for overrides in data["variants"].values():
         overrides.pop("duration", None)
         if "disturbances" in overrides:
             overrides["disturbances"] = keep(overrides["disturbances"])
+        render = overrides.get("render")
+        if isinstance(render, dict) and isinstance(render.get("times"), list):
+            render["times"] = kept_times(render["times"], duration)
     return load_config_dict(data, f"{cfg.name} (duration {duration})")
+
+
+def kept_times(times: Sequence[Any], horizon: float) -> list[Any]:
+    """The snapshot times [s] a run of `horizon` reaches (the others are dropped, and said:
+    `pidexp.orchestration.experiment.horizon_notes`)."""
+    return [t for t in times if not (isinstance(t, (int, float)) and t > horizon * (1 + 1e-9))]
 
 
 def dropped_pushes(cfg: ExperimentConfig, horizon: float) -> dict[str, list[float]]:

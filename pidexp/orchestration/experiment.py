@@ -84,6 +84,10 @@ def horizon_notes(full: ExperimentConfig, run: ExperimentConfig) -> tuple[str, .
             "judged on this horizon")
     if unjudged:
         note += f", {unjudged} of {len(run.expect)} about events beyond it are not judged"
+    snapshots = len(full.render.times) - len(run.render.times) if run.render.enabled else 0
+    if snapshots:
+        note += (f"; {snapshots} snapshot{'s' * (snapshots > 1)} (render.times) after "
+                 f"{run.duration:g} s not taken")
     counts = sorted(set(dropped.values()))
     if counts:
         text = (f"{counts[0]}" if len(counts) == 1 else
@@ -91,6 +95,20 @@ def horizon_notes(full: ExperimentConfig, run: ExperimentConfig) -> tuple[str, .
         note += (f"; {text} push{'es' if counts[-1] > 1 else ''} starting at or after "
                  f"{run.duration:g} s dropped")
     return (note,)
+
+
+def tick_notes(cfg: ExperimentConfig) -> tuple[str, ...]:
+    """A note when a run's duration is not a whole number of control periods: it runs the
+    nearest number of ticks (`runner.Simulation`; metrics.json: ``ticks``, ``t_end``)."""
+    notes = []
+    for dt, duration in dict.fromkeys((v.control.dt, v.duration)
+                                      for v in variant_configs(cfg).values()):
+        periods = duration / dt
+        if abs(periods - round(periods)) > 1e-6 * periods:
+            notes.append(f"{cfg.name}: duration {duration:g} s is {periods:.6g} control periods "
+                         f"(control.dt = {dt:g} s): it runs {round(periods)} ticks "
+                         f"({round(periods) * dt:g} s)")
+    return tuple(notes)
 
 
 def plan_experiments(
@@ -127,7 +145,7 @@ def plan_experiments(
             cfg = with_duration(cfg, duration)
         judged = restrict_variants(cfg, only) if only else cfg  # the claims --variant keeps
         plans.append(ExperimentPlan(cfg, out if out is not None else default_folder(cfg), only,
-                                    horizon_notes(full, judged)))
+                                    horizon_notes(full, judged) + tick_notes(judged)))
     for path, plan in zip(config_paths, plans):
         for name, variant_cfg in variant_configs(plan.cfg, str(path)).items():
             if plan.only is not None and name not in plan.only:

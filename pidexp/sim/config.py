@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, Literal
 
 from pydantic import Field, Strict, StrictInt, StrictStr, model_validator
@@ -111,6 +112,11 @@ class RandomPushesConfig(_Model):
                 raise _Problem(key, [lo, hi], "must be [min, max] with min <= max")
         if self.window[1] == self.window[0] and self.count:
             raise _Problem("window", list(self.window), "must have end > start")
+        slot = (self.window[1] - self.window[0]) / self.count if self.count else math.inf
+        if self.duration[1] > slot:  # each push lies in its own slot: longer ones do not fit
+            raise _Problem("duration", list(self.duration),
+                           f"the longest must fit one slot of the window (window / count = "
+                           f"{slot:g} s)")
         if not self.targets:
             raise _Problem("targets", [], "needs at least one target")
         return self
