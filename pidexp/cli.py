@@ -119,9 +119,10 @@ def run(
 @app.command()
 def plot(run_dir: Path = typer.Argument(..., help="Experiment folder of a finished run.")) -> None:
     """Re-draw an experiment's figure from its CSVs, without simulating."""
+    from pidexp.orchestration.interrupt import leaving
     from pidexp.orchestration.rundir import plot_run_dir
 
-    with errors():
+    with errors(), leaving(written_since([], run_dir)):
         typer.echo(str(plot_run_dir(run_dir)))
 
 
@@ -131,9 +132,10 @@ def check(run_dir: Path = typer.Argument(..., help="Experiment folder of a finis
 
     A variant folder whose results were made by another config than the experiment's
     (stale) counts as not run."""
+    from pidexp.orchestration.interrupt import leaving
     from pidexp.orchestration.rundir import check_run_dir, unfinished_runs
 
-    with errors():
+    with errors(), leaving(written_since([], run_dir)):
         checked = check_run_dir(run_dir)
     for line in checked.verdict.summary_lines():
         typer.echo(line)

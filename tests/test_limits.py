@@ -25,9 +25,10 @@ FIG04 = ROOT / "configs" / "fig04_push.yaml"
     (["control.dt=0.01", "log.forces_rate=150"], "log.forces_rate: 150.0: must be <= the "
                                                  "control rate 1 / control.dt = 100 Hz"),
     # a video of more frames per second than ticks would play faster than the run
-    (["render.video=gif", "control.dt=0.01", "render.fps=150"],
+    (["render.enabled=true", "render.video=gif", "control.dt=0.01", "render.fps=150"],
      "render.fps: 150.0: must be <= the control rate 1 / control.dt = 100 Hz"),
-    (["render.times=[1.0, 7.0]"], "render.times.1: 7.0: must be <= duration (6 s)"),
+    (["render.enabled=true", "render.times=[1.0, 7.0]"],
+     "render.times.1: 7.0: must be <= duration (6 s)"),
     # each random push lies in its own slot of the window: 4 s / 8 = 0.5 s
     (["random_pushes.count=8", "random_pushes.window=[1.0, 5.0]"],
      "random_pushes.duration: [0.3, 0.6]: the longest must fit one slot of the window "
@@ -43,9 +44,11 @@ def test_a_value_the_run_cannot_honour_is_refused_in_one_line(tmp_path, sets, ex
 
 
 def test_the_highest_rates_the_run_can_honour_are_accepted():
-    cfg = load_config(FIG04, ["log.tf_rate=100", "render.video=mp4", "control.dt=0.01",
-                              "render.fps=100", "render.times=[6.0]"])
+    cfg = load_config(FIG04, ["log.tf_rate=100", "render.enabled=true", "render.video=mp4",
+                              "control.dt=0.01", "render.fps=100", "render.times=[6.0]"])
     assert (cfg.log.tf_rate, cfg.render.fps, cfg.render.times) == (100.0, 100.0, (6.0,))
+    # without rendering its times and rate mean nothing: a shorter --set duration is fine
+    assert load_config(FIG04, ["duration=1.2"]).render.times == (3.5,)
 
 
 def test_a_shorter_horizon_drops_the_snapshots_after_it_and_says_so():

@@ -17,7 +17,8 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-FIG04, FIG07 = ROOT / "configs" / "fig04_push.yaml", ROOT / "configs" / "fig07_hierarchical_push.yaml"
+FIG04 = ROOT / "configs" / "fig04_push.yaml"
+FIG07 = ROOT / "configs" / "fig07_hierarchical_push.yaml"
 
 
 def _stop(cwd: Path, args: list, ready, signals=(signal.SIGINT,), gap: float = 0.1
@@ -141,7 +142,8 @@ def test_bench_stops_at_once_and_prints_no_timings(tmp_path):
         tmp_path, ["bench", "--ticks", "20", "--no-scaling", "--no-qp", "--loop-duration", "30"],
         _writing_csv)
     line = _last_line(code, stderr)
-    assert line == "error: pidexp bench: interrupted by SIGINT; nothing written (no timings printed)"
+    assert line == ("error: pidexp bench: interrupted by SIGINT; nothing written "
+                    "(no timings printed)")
     assert stdout == ""
 
 

@@ -96,8 +96,9 @@ def run_experiments(
     experiment's verdict and figure are one more job once its variants are done.
     `echo` gets one line per finished run. SIGINT / SIGTERM to the process group (Ctrl-C):
     the running jobs end their runs as interrupted, the waiting ones are dropped (one a
-    worker had already taken is refused there, `not started`), then RunInterrupted. A signal to this process alone is not passed on (the workers would
-    take a second one from the group as "stop now, no metrics"): their runs finish first.
+    worker had already taken is refused there, `not started`), then RunInterrupted. A
+    signal to this process alone is not passed on (the workers would take a second one
+    from the group as "stop now, no metrics"): the runs in progress finish, none starts.
     """
     with leaving(lambda: "; ".join(left_in(p) for p in plans)), contextlib.ExitStack() as stack:
         for plan in plans:
