@@ -156,3 +156,19 @@ def _writing_csv(pid: int) -> bool:
         except OSError:  # closed meanwhile
             continue
     return False
+
+
+def test_ctrl_c_of_a_dask_sweep_ends_in_one_line_without_a_hang(tmp_path):
+    """The local Dask cluster's processes are in the process group: Ctrl-C killed them and
+    the sweep then waited for their runs forever. They now ignore it; the sweep cancels
+    what has not finished and says so."""
+    pytest.importorskip("distributed")
+    study = tmp_path / "tiny.yaml"
+    study.write_text("name: tiny\nduration: 4.0\nsweep:\n  grid:\n"
+                     "    controller.mu: [0.4, 0.6]\n    controller.use_fext_hat: [true, false]\n")
+    out = tmp_path / "sweep"
+    code, _, stderr = _stop(tmp_path, ["sweep", study, "--workers", "2", "--backend", "dask",
+                                       "--out", out], _rows(out, 1, 20_000))
+    line = _last_line(code, stderr)
+    assert "; cancelled (no result): " in line and line.endswith("start the sweep again to resume")
+    assert len(stderr.strip().splitlines()) <= 2, stderr  # with the progress bar's

@@ -22,12 +22,16 @@ signal handler sets it (`open_executor`'s `stop`), and so does a stop signal a w
 receives between runs (`_start_worker`). `execute_run` reads it before it starts a run and,
 when set, returns `not_started` without touching the run's folder. Dask's workers share no
 memory with this process: there the runs not yet started are cancelled when the next run
-finishes, and one a worker had already taken may still start (a documented limit).
+finishes, and one a worker had already taken may still start (a documented limit). The
+local Dask cluster's processes ignore the stop signals (a Ctrl-C to the process group
+used to kill them, and `pidexp sweep` then waited for their runs forever): the runs in
+progress there finish; a stop while that cluster starts (a few seconds) is ignored.
 """
 
 from __future__ import annotations
 
 import contextlib
+import logging
 import os
 import signal
 import sys
@@ -137,9 +141,17 @@ def open_executor(backend: str, workers: int, scheduler: Optional[str],
                 "--backend dask needs the dask extra: python -m pip install -e '.[dask]'"
             ) from None
         try:
-            client = Client(scheduler, timeout=30) if scheduler else Client(
-                n_workers=workers, threads_per_worker=1
-            )
+            if scheduler:
+                client = Client(scheduler, timeout=30)
+            else:  # its processes start ignoring the stop signals: a Ctrl-C to the group
+                # killed them (and this process then waited for their runs forever)
+                handlers = {s: signal.signal(s, signal.SIG_IGN) for s in STOP_SIGNALS}
+                try:
+                    client = Client(n_workers=workers, threads_per_worker=1,
+                                    silence_logs=logging.ERROR)  # not a cancelled run's
+                finally:
+                    for s, handler in handlers.items():
+                        signal.signal(s, handler)
         except (OSError, TimeoutError) as exc:
             raise ExperimentError(f"--scheduler {scheduler}: cannot connect: {exc}") from None
         with client:

@@ -351,7 +351,8 @@ def run_sweep(
                 f"{out}: interrupted by {stop.name} after {done - len(interrupted)} of "
                 f"{len(todo)} runs"
                 + (f"; runs marked interrupted: {names_text(interrupted)}" if interrupted else "")
-                + (f"; not started: {names_text(left)}" if left else "")
+                + (f"; {'not started' if backend != 'dask' else 'cancelled (no result)'}: "
+                   f"{names_text(left)}" if left else "")
                 + f"; finished runs are in {csv_path}; start the sweep again to resume",
                 stop.signum,
             )
