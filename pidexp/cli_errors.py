@@ -101,6 +101,8 @@ class OneLineErrors(TyperGroup):
             # reports and ignores) can leave it half-done and fail later: the stop's doing
             self._interrupted(ctx, signum, exc, f" (then {type(exc).__name__}: {one_line(exc)})")
         finally:
+            if main:
+                _no_more_stops()
             for s, handler in previous.items():
                 signal.signal(s, handler)
 
@@ -113,14 +115,38 @@ class OneLineErrors(TyperGroup):
         raise typer.Exit(128 + signum) from None
 
 
+AGAIN = 1.0  # [s] a stop that ends a command at once is raised again after this, until
+# it ends it: Python drops an exception raised in a finaliser ("Exception ignored in"), and
+# a library may catch it; the command must not carry on as if nothing had happened
+
+
 def _stop_now(signum: int, frame: object) -> None:
+    if signal.getsignal(signal.SIGALRM) is not _stop_again:
+        _alarm_before[:] = [signal.signal(signal.SIGALRM, _stop_again)]
+    signal.setitimer(signal.ITIMER_REAL, AGAIN)
     raise StopNow(signum)
+
+
+def _stop_again(signum: int, frame: object) -> None:
+    signal.setitimer(signal.ITIMER_REAL, AGAIN)
+    raise StopNow(stop_seen() or signal.SIGINT)
+
+
+_alarm_before: list = []  # the SIGALRM handler `_stop_now` replaced
+
+
+def _no_more_stops() -> None:
+    """Cancel `_stop_again` (the stop reached the top) and put SIGALRM's handler back."""
+    signal.setitimer(signal.ITIMER_REAL, 0)
+    if _alarm_before:
+        signal.signal(signal.SIGALRM, _alarm_before.pop())
 
 
 def _last_line() -> None:
     """The line about to be printed is the command's last: no stop now adds another
     (`OneLineErrors.invoke` puts the handlers back)."""
     if threading.current_thread() is threading.main_thread():
+        _no_more_stops()
         for signum in STOP_SIGNALS:
             signal.signal(signum, signal.SIG_IGN)
 
