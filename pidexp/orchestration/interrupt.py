@@ -3,13 +3,14 @@
 Inside :func:`catch_stop_signals` the first SIGINT or SIGTERM only records the
 signal; the run loop checks :attr:`StopRequest.requested` every control tick,
 stops, closes the MCAP and CSV and writes metrics.json with ``status:
-interrupted``. A second signal raises ``KeyboardInterrupt`` (the files are still
+interrupted``. A second signal raises `StopNow`, a ``KeyboardInterrupt`` (the files are still
 closed, but no metrics.json is written). SIGKILL cannot be caught: it leaves a
 run folder without metrics.json, which every tool reads as "did not finish".
 
 A process forked inside the block (a pool worker, `pidexp.orchestration.executor`)
 starts as it would outside it: no stop request, the handlers from before the block;
-its own runs catch the signals again.
+its own runs catch the signals again. `StopRequest.on_stop` tells others at once, from
+the handler (the pool's shared stop flag, which its workers read before a run starts).
 """
 
 from __future__ import annotations
@@ -18,9 +19,21 @@ import contextlib
 import os
 import signal
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
+
+from pidexp.errors import RunInterrupted
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+class StopNow(KeyboardInterrupt):
+    """A stop signal that ends the command at once (a second one inside
+    :func:`catch_stop_signals`, or one where nothing records it): ``signum`` says which."""
+
+    def __init__(self, signum: int = signal.SIGINT):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+        note_stop(signum)
 
 
 class StopRequest:
@@ -28,6 +41,22 @@ class StopRequest:
 
     def __init__(self) -> None:
         self.signum: int | None = None
+        self._listeners: list[Callable[[int], None]] = []
+
+    def on_stop(self, listener: Callable[[int], None]) -> Callable[[], None]:
+        """Call ``listener(signum)`` when the stop arrives (in the signal handler: it must
+        only set a flag), or now if it has; returns what removes the listener."""
+        self._listeners.append(listener)
+        if self.signum is not None:
+            listener(self.signum)
+        return lambda: self._listeners.remove(listener) if listener in self._listeners else None
+
+    def record(self, signum: int) -> None:
+        """The stop `signum` arrived: remember it and tell the listeners."""
+        self.signum = signum
+        note_stop(signum)
+        for listener in list(self._listeners):
+            listener(signum)
 
     @property
     def requested(self) -> bool:
@@ -40,11 +69,31 @@ class StopRequest:
 
 _active: StopRequest | None = None
 _previous: dict = {}  # the handlers the active block replaced
+_at_once = False  # inside `stop_at_once`: the blocks catch nothing
+_seen: int | None = None  # the first stop signal this process received (`note_stop`)
+
+
+def note_stop(signum: int) -> None:
+    """Remember that the stop `signum` arrived (the first one is kept)."""
+    global _seen
+    if _seen is None:
+        _seen = signum
+
+
+def stop_seen(forget: bool = False) -> int | None:
+    """The first stop signal received since the last ``stop_seen(forget=True)``, if any.
+    An error that follows a stop may be its consequence (a library stopped half-way)."""
+    global _seen
+    seen = _seen
+    if forget:
+        _seen = None
+    return seen
 
 
 def _forget_in_child() -> None:
     """In a forked child: drop the parent's stop request and put its handlers back."""
-    global _active
+    global _active, _at_once, _seen
+    _at_once, _seen = False, None
     if _active is not None:
         _active = None
         for s, old in _previous.items():
@@ -59,22 +108,22 @@ os.register_at_fork(after_in_child=_forget_in_child)
 def catch_stop_signals() -> Iterator[StopRequest]:
     """Record SIGINT / SIGTERM instead of dying; nested blocks share one request.
 
-    Signal handlers can only be installed from the main thread: elsewhere the
-    request never fires and the signals keep their previous handlers.
+    Signal handlers can only be installed from the main thread: elsewhere (and inside
+    `stop_at_once`) the request never fires and the signals keep their previous handlers.
     """
     global _active
     if _active is not None:
         yield _active
         return
     stop = StopRequest()
-    if threading.current_thread() is not threading.main_thread():
+    if _at_once or threading.current_thread() is not threading.main_thread():
         yield stop
         return
 
     def handler(signum: int, frame: object) -> None:
         if stop.requested:
-            raise KeyboardInterrupt
-        stop.signum = signum
+            raise StopNow(signum)
+        stop.record(signum)
 
     _previous.update((s, signal.signal(s, handler)) for s in STOP_SIGNALS)
     _active = stop
@@ -85,3 +134,42 @@ def catch_stop_signals() -> Iterator[StopRequest]:
         for s, old in _previous.items():
             signal.signal(s, old)
         _previous.clear()
+
+
+@contextlib.contextmanager
+def leaving(describe: Callable[[], str]) -> Iterator[None]:
+    """A stop that ends the block at once is reported with ``describe()``: what the
+    command leaves on disk (an inner block's description wins)."""
+    try:
+        yield
+    except (KeyboardInterrupt, Exception) as exc:
+        if getattr(exc, "left", None) is None and (
+                isinstance(exc, KeyboardInterrupt) or stop_seen() is not None):
+            exc.left = describe()  # type: ignore[attr-defined]  (an error after a stop too)
+        raise
+
+
+@contextlib.contextmanager
+def stop_at_once() -> Iterator[None]:
+    """Inside the block a stop signal ends everything at once (the runs inside catch
+    nothing): for a command whose runs are not results (`pidexp bench` times them in
+    temporary folders), so that a stop does not leave it timing on. A process forked
+    inside starts without it."""
+    global _at_once
+    _at_once, before = True, _at_once
+    try:
+        yield
+    finally:
+        _at_once = before
+
+
+@contextlib.contextmanager
+def reported_at_end(what: Callable[[], str]) -> Iterator[StopRequest]:
+    """Record a stop inside the block (the runs inside end as it says) and, if the block
+    ends without saying so itself, raise RunInterrupted ``interrupted by <signal> after
+    <what()>`` at its end: a stop while the last figure is drawn or the results are
+    printed is still reported."""
+    with catch_stop_signals() as stop:
+        yield stop
+    if stop.signum is not None:
+        raise RunInterrupted(f"interrupted by {stop.name} after {what()}", stop.signum)
