@@ -36,7 +36,7 @@ HOLD_COLORS = {True: "#9fd89f", False: "#f4a6a6", None: "0.85"}
 
 
 def plot_sweep(path: Path, plan: Any, rows: list[dict[str, Any]]) -> Path:
-    """Draw the study's plot into `path` (PNG) from run rows (`pidexp.orchestration.sweep._row`);
+    """Draw the study's plot into `path` (PNG) from run rows (`pidexp.orchestration.sweep_rows._row`);
     a claim map's is `pidexp.figures.claim_map.plot_map`."""
     if plan.cfg.sweep.slices:
         return plot_map(path, plan.cfg, rows)
