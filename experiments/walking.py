@@ -357,6 +357,15 @@ class WalkScenario:
         row["restep"] = self._tick_restep
         return row
 
+    def run_metrics(self) -> dict[str, float]:
+        """What the gait planned of the commanded body velocity (metrics.json): the crawl's
+        stride is capped at `walk.stride` and its cycle by the timing law, so a faster
+        command is scaled down (`CrawlPlanner.speed_share`), never silently."""
+        planned = self.planner.command
+        return {"walk_speed_share": float(self.planner.speed_share),
+                "walk_speed_planned": float(np.linalg.norm(planned.velocity)),
+                "walk_yaw_rate_planned": float(planned.yaw_rate)}
+
     BLOCK_COLUMNS = tuple(key for _, knee, reach in _LEG_KEYS for key in (knee, reach))
     """`block_columns`' keys, after `tick_columns`' in the log."""
 

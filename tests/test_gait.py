@@ -271,6 +271,22 @@ def test_short_walk_on_flat_ground(tmp_path):
     assert set(df["gait_phase"]) == {"stand", "shift", "swing", "load"}
 
 
+def test_a_command_beyond_the_stride_cap_is_scaled_and_reported(tmp_path):
+    """The crawl's stride is capped (`walk.stride`): a command faster than the gait can
+    plan is scaled down, and metrics.json says by how much beside the command; the walk
+    that follows keeps to the plan, not to the command."""
+    cfg = load_config_dict({"name": "fast_walk", "scenario": "walk", "duration": 0.05,
+                            "walk": {"velocity": [0.3, 0.0]}}, "fast_walk.yaml")
+    m = run_variant(cfg, tmp_path).metrics
+    assert m["walk_speed_cmd"] == pytest.approx(0.3)
+    assert 0.0 < m["walk_speed_share"] < 0.5  # the stride cap binds
+    assert m["walk_speed_planned"] == pytest.approx(m["walk_speed_share"] * 0.3)
+    slow = load_config_dict({"scenario": "walk", "duration": 0.05,
+                             "walk": {"velocity": [0.05, 0.0]}}, "slow_walk.yaml")
+    planned = Simulation(slow).scenario.run_metrics()
+    assert planned["walk_speed_share"] == 1.0 and planned["walk_speed_planned"] == 0.05
+
+
 def test_references_take_the_velocity_in_both_scenarios():
     for scenario in ("stand", "walk"):
         sim = Simulation(load_config_dict({"scenario": scenario, "duration": 0.1}, "x.yaml"))

@@ -6,6 +6,7 @@
 | `walk_distance` | [m] torso displacement along the command (horizontal), `walk.start` to the end |
 | `walk_speed_mean` | [m/s] walk_distance / the time it took |
 | `walk_speed_cmd` | [m/s] the commanded speed |
+| `walk_speed_planned`, `walk_yaw_rate_planned`, `walk_speed_share` | [m/s], [rad/s], [-] what the gait plans of the command: the crawl's stride is capped at `walk.stride`, so a faster command is scaled by the share (< 1); from the scenario (`WalkScenario.run_metrics`) |
 | `falls` | 1 when the run ended in a fall, else 0 |
 | `steps_completed` | touch-downs (each ends one step) |
 | `touchdowns` | per kind: planned, early, late, none |

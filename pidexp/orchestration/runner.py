@@ -311,6 +311,7 @@ def _run_variant(
     if stopped and status == "complete":
         status, reason = "interrupted", f"{stop.name} at t = {sim.world.time:.4f} s"
     metrics.update(sim.controller.run_metrics())
+    metrics.update(getattr(sim.scenario, "run_metrics", dict)())  # e.g. the walk's plan
     metrics["mujoco_warnings"] = sim.world.warnings.summary()
     metrics["mujoco_messages"] = list(mujoco_messages)
     metrics[IDENTITY_KEY] = run_identity(config_text)
