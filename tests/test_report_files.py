@@ -102,7 +102,7 @@ def _truncate_json(path: Path) -> None:
     ("compare_push/config.yaml", _unknown_hold_rule, "'clams' is not a hold rule"),
     ("fig10_map/regions.json", _truncate_json, "bad JSON"),
     ("fig05_gravity_ramp/verdict.json", _truncate_json, "bad JSON"),
-    ("fig05_gravity_ramp/default/metrics.json", _truncate_json, "Expecting"),
+    ("fig05_gravity_ramp/default/metrics.json", _truncate_json, "bad JSON: Expecting"),
 ])
 def test_an_unreadable_file_is_named_in_the_report_and_on_stderr(results, file, damage, why):
     path = results / file
@@ -123,6 +123,8 @@ def test_an_unreadable_file_is_named_in_the_report_and_on_stderr(results, file, 
     assert str(path) in (results / "report.html").read_text()
     others = [h for n, h in HEADINGS.items() if n != path.relative_to(results).parts[0]]
     assert all(h in md for h in others), others
+    if file.endswith("verdict.json"):  # no claims table: an empty one reads "no claims"
+        assert "The paper's claims" not in section.split("\n## ", 1)[0]
     if not file.startswith("fig05"):  # none of its rows, nor its plot, is shown
         own = section.split("\n## ", 1)[0]
         assert "runs over" not in own and "![" not in own and "| point" not in own

@@ -395,5 +395,5 @@ def load_metrics(run_dir: str | Path) -> dict[str, Any]:
         data = json.loads(path.read_text(encoding="utf-8"))
         problem = None if isinstance(data, dict) else "not a JSON object"
     except (OSError, ValueError) as exc:  # ValueError: bad JSON, bad UTF-8
-        problem = " ".join(str(exc).split())
+        problem = "bad JSON: " * isinstance(exc, json.JSONDecodeError) + " ".join(str(exc).split())
     return data if problem is None else {"status": "unreadable", "reason": f"{path}: {problem}"}

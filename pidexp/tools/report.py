@@ -73,6 +73,7 @@ def figure_section(results: Path, exp_dir: Path) -> Section:
     unfinished = not (exp_dir / "verdict.json").is_file()  # a run killed (or still running)
     verdict = {"label": "incomplete"} if unfinished else read_json_object(exp_dir / "verdict.json")
     bad = [verdict] if isinstance(verdict, Unreadable) else []
+    judged = not (unfinished or bad)  # its claims table says what the verdict holds
     verdict = {"label": "unreadable"} if bad else verdict
     name = verdict.get("experiment", exp_dir.name)
     description = _description(exp_dir)
@@ -111,7 +112,7 @@ def figure_section(results: Path, exp_dir: Path) -> Section:
             paragraphs.append(f"Unreadable — {v}: {bad[-1].line()}")
     if unfinished:
         paragraphs.append("Incomplete — no verdict.json: its last run did not finish; rerun it.")
-    tables = [("The paper's claims", claims)]
+    tables = [("The paper's claims", claims)] if judged or claims.rows else []
     if metrics.rows:
         tables.append(("Key metrics", metrics))
     label = ("unreadable" if bad else "stale" if stale  # stale: its verdict.json is not
