@@ -67,6 +67,10 @@ def _one_field_more(path: Path) -> str:
     return f"line 4 has {n + 1} fields, the header {n}"
 
 
+def _header_only(path: Path) -> None:
+    path.write_text(path.read_text().split("\n", 1)[0] + "\n")  # cut at its first line end
+
+
 def _remove(path: Path) -> None:
     path.unlink()
 
@@ -95,6 +99,8 @@ def _truncate_json(path: Path) -> None:
     ("model_error/sweep.csv", _cut_last_field, "cut: its last line has no line end"),
     ("model_error/sweep.csv", _extra_field, _one_field_more),
     ("compare_push/sweep.csv", _not_utf8, "not UTF-8 text"),
+    ("compare_push/sweep.csv", _header_only, "no rows: cut after its header"),
+    ("model_error/sweep.csv", _header_only, "no rows: cut after its header"),
     # a study's config says its hold rule, grid and description: never guessed
     ("model_error/config.yaml", _remove, "No such file or directory"),
     ("model_error/config.yaml", _cut_before_sweep, "no sweep block"),

@@ -72,6 +72,8 @@ def read_sweep_rows(path: Path) -> list[dict[str, str]] | Unreadable:
     missing = [c for c in SWEEP_REQUIRED if c not in header]
     if missing:
         return Unreadable(path, f"no column {', '.join(missing)} in its header")
+    if not body:  # pidexp writes every run of the plan, pending ones too, from the start
+        return Unreadable(path, "no rows: cut after its header")
     for number, row in enumerate(body, 2):
         if len(row) != len(header):
             return Unreadable(path, f"line {number} has {len(row)} fields, the header "
