@@ -139,7 +139,8 @@ def bars(rows, x, y, facet, metrics, rule: str = "standing") -> plt.Figure:
         ax.set_ylabel(label_text)
         ax.set_title(metric, fontsize=10)
     fig.legend(loc="outside lower center", ncols=max(len(groups), 1), fontsize=8,
-               title=f"at a bar's foot: fall, or X: the run does not hold ({RULE_TEXT[rule]})",
+               title=f"at a bar's foot: fall, or X: the run does not hold (a run holds with "
+                     f"{RULE_TEXT[rule]})",
                title_fontsize=8)
     return fig
 
