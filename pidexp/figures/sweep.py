@@ -178,7 +178,7 @@ def _lines_caption(rule: str) -> str:
         return ("the study's claims (dashed lines): a red cross where the run fails this "
                 "panel's claim, falls or does not complete;\na red ring where it fails "
                 "another of its claims; no mark: it holds (every claim)")
-    return f"red cross: the run does not hold ({RULE_TEXT[rule]}) or fails"
+    return f"red cross: the run fails or does not hold (a run holds with {RULE_TEXT[rule]})"
 
 
 def _claim_lines(fig: plt.Figure, metrics: list[str], expect) -> None:
