@@ -13,6 +13,7 @@ from typing import Any, NamedTuple, Optional
 from pidexp.analysis import comparison as C
 from pidexp.analysis.holds import RULE_TEXT, RULES
 from pidexp.io import read_csv_rows
+from pidexp.tools.result_files import plain_config
 
 TITLE = "Comparison with baseline controllers"
 INTRO = (
@@ -33,21 +34,11 @@ class Study(NamedTuple):
     table: tuple[list[str], list[list[str]]]  # header, rows
 
 
-def _plain_yaml(path: Path) -> dict:
-    import yaml  # lazy: `pidexp report` only
-
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except (OSError, yaml.YAMLError):
-        return {}
-    return data if isinstance(data, dict) else {}
-
-
 def comparison_spec(sweep_dir: Path) -> Optional[dict[str, Any]]:
     """The ``sweep`` block of a comparison study's config.yaml, or None for another sweep
     (and for a config that cannot be read whole or names no hold rule: its sweep section
     says it is unreadable)."""
-    sweep = _plain_yaml(sweep_dir / "config.yaml").get("sweep")
+    sweep = plain_config(sweep_dir).get("sweep")
     if not isinstance(sweep, dict) or not C.is_comparison(sweep.get("grid") or {}):
         return None
     return sweep if sweep.get("holds", "standing") in RULES else None

@@ -25,8 +25,8 @@ from pidexp.tools.comparison_report import INTRO as COMPARISON_INTRO
 from pidexp.tools.comparison_report import TITLE as COMPARISON_TITLE
 from pidexp.tools.comparison_report import Study, comparison_studies
 from pidexp.tools.report_render import Section, Table, render_html, render_markdown
-from pidexp.tools.result_files import (Unreadable, read_json_object, read_study_config,
-                                       read_sweep_rows)
+from pidexp.tools.result_files import (Unreadable, plain_config, read_json_object,
+                                       read_study_config, read_sweep_rows)
 
 REPORT_MD = "REPORT.md"
 REPORT_HTML = "report.html"
@@ -196,20 +196,8 @@ def _number(text: Any) -> float:
     return value if math.isfinite(value) else 0.0
 
 
-def _plain_config(folder: Path) -> dict:
-    """The folder's config.yaml as plain YAML (an older run's config may not validate
-    against today's schema); {} when there is none."""
-    import yaml
-
-    try:
-        data = yaml.safe_load((folder / "config.yaml").read_text(encoding="utf-8"))
-    except (OSError, yaml.YAMLError):
-        return {}
-    return data if isinstance(data, dict) else {}
-
-
 def _description(folder: Path) -> str:
-    text = _plain_config(folder).get("description")
+    text = plain_config(folder).get("description")
     return text if isinstance(text, str) else ""
 
 

@@ -81,11 +81,9 @@ def read_sweep_rows(path: Path) -> list[dict[str, str]] | Unreadable:
     return [dict(zip(header, row)) for row in body]
 
 
-def read_study_config(folder: Path) -> dict | Unreadable:
-    """A study's config.yaml as plain YAML (an older run's config may not validate against
-    today's schema), or why not: its `sweep` block says the study's hold rule, grid and
-    plot, so a file without one (cut, or not a study's config) is unreadable, not a study
-    with the default rule."""
+def read_config(folder: Path) -> dict | Unreadable:
+    """A results folder's config.yaml as plain YAML (an older run's config may not validate
+    against today's schema), or why not."""
     import yaml  # lazy: `pidexp report` only
 
     path = folder / "config.yaml"
@@ -96,8 +94,21 @@ def read_study_config(folder: Path) -> dict | Unreadable:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         return Unreadable(path, f"bad YAML: {_one_line(exc)}")
-    if not isinstance(data, dict):
-        return Unreadable(path, "not a mapping")
-    if not isinstance(data.get("sweep"), dict):
-        return Unreadable(path, "no sweep block (cut, or not a study's config)")
-    return data
+    return data if isinstance(data, dict) else Unreadable(path, "not a mapping")
+
+
+def plain_config(folder: Path) -> dict:
+    """`read_config`, {} when there is none or it cannot be read (what only describes a
+    folder: its description, a comparison's grid)."""
+    data = read_config(folder)
+    return {} if isinstance(data, Unreadable) else data
+
+
+def read_study_config(folder: Path) -> dict | Unreadable:
+    """A study's `read_config`, or why not: its `sweep` block says the study's hold rule,
+    grid and plot, so a file without one (cut, or not a study's config) is unreadable, not
+    a study with the default rule."""
+    data = read_config(folder)
+    if isinstance(data, Unreadable) or isinstance(data.get("sweep"), dict):
+        return data
+    return Unreadable(folder / "config.yaml", "no sweep block (cut, or not a study's config)")
