@@ -6,7 +6,7 @@ import math
 
 from pidexp.bench import LOOP_PARTS, PARTS
 from pidexp.bench_qp import format_bench_qp
-from pidexp.tools.bench_loop import WARMUP_S, first_use_line, format_data_path
+from pidexp.tools.bench_loop import first_use_line, format_data_path, warmup_text
 
 NOISE = "~0 (noise)"  # a difference of timings below zero: within the timers' noise
 NOISE_US = 5.0  # [us] below zero by more than this a difference is printed as it is: a part
@@ -20,12 +20,6 @@ def _us(x: float, width: int) -> str:
     if not math.isfinite(x):
         return f"{'in tasks':>{width}s}"
     return f"{NOISE:>{width}s}" if -NOISE_US < x < 0 else f"{x:{width}.1f}"
-
-
-def _warmups(loop: dict) -> str:
-    """The warm-up runs' lengths [s] of the loop rows (`WARMUP_S`, or a shorter run's own)."""
-    return "/".join(f"{w:g}" for w in sorted({r.get("warmup_s", WARMUP_S) for paths
-                                              in loop.values() for r in paths.values()}))
 
 
 def _loop_line(name: str, path: str, r: dict) -> str:
@@ -104,10 +98,11 @@ def format_bench(result: dict) -> str:
     if "qp" in result:
         lines += format_bench_qp(result["qp"])
     if "loop" in result:
+        rows = [r for paths in result["loop"].values() for r in paths.values()]
         lines.append("loop with logging: real-time factor (simulated / wall) of the tick loop "
                      "and of the run (setup, loop, metrics); the loop per tick [us]; each row "
-                     f"after an untimed {_warmups(result['loop'])}-s run of the same case and path (steady "
-                     "state: first-use loading and compilation excluded)")
+                     f"after an untimed {warmup_text(rows)}-s run of the same case and path "
+                     "(steady state: first-use loading and compilation excluded)")
         lines.append(f"  {'run':18s} {'path':9s} {'loop':>7s} {'run':>7s}  "
                      + " ".join(f"{k:>10s}" for k in LOOP_PARTS))
         for name, paths in result["loop"].items():

@@ -154,10 +154,15 @@ def bench_data_path(duration: float | None = None, rounds: int = 3) -> dict:
     return {name: bench_case(data, rounds, duration) for name, data in CASES.items()}
 
 
+def warmup_text(rows) -> str:
+    """The warm-up runs' lengths [s] of timed rows (`WARMUP_S`, or a shorter run's own)."""
+    return "/".join(f"{w:g}" for w in sorted({r.get("warmup_s", WARMUP_S) for r in rows}))
+
+
 def format_data_path(result: dict) -> list[str]:
-    warmups = "/".join(f"{w:g}" for w in sorted({r["warmup_s"] for r in result.values()}))
     lines = ["data path per tick [us] (medians of alternating rounds, after an untimed "
-             f"{warmups}-s run of each case: steady state, first-use costs excluded): the "
+             f"{warmup_text(result.values())}-s run of each case: steady state, first-use "
+             "costs excluded): the "
              "full loop and its logging; physics + controller alone on the same ticks; bare "
              "mj_step on the same states",
              f"  {'case':12s} {'loop':>7s} {'logging':>8s} {'physics':>8s} {'ctrl':>7s} "
