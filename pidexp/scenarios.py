@@ -7,7 +7,9 @@ columns of a tick), ``BLOCK_COLUMNS`` with ``block_columns(q)`` (extra numeric c
 are functions of the state: an (n, len(BLOCK_COLUMNS)) array for a block of the log's
 states q (n, nq), logged after the tick columns) and ``metrics``: a sequence of ``metric(df, cfg, fell) -> dict`` that
 `pidexp.analysis.metrics.compute_metrics` adds to the run's metrics.json (the
-walk declares `pidexp.gait.metrics.walking_metrics`).
+walk declares `pidexp.gait.metrics.walking_metrics`), and ``run_metrics()``: what the
+scenario itself knows of the run (the walk: the speed its gait planned of the command),
+added to metrics.json as the controller's ``run_metrics()`` is.
 
 A scenario registers itself with the decorator::
 
