@@ -92,6 +92,7 @@ def test_run_bad_input_is_one_line_exit_2_no_folder(cli, experiment, tmp_path, a
         ("[1, 2]\n", "top level is list"),
         ("sim: {dt: [\n", "not valid YAML"),
         ("control: {dt: 0.0011}\n", "control.dt: 0.0011: must be a whole multiple of sim.dt"),
+        ("sim: {dt: 0.0003}\n", "sim.dt: 0.0003: must be 1 / a whole number of steps per second"),
         ("controller: {torso: {stiffness: [1, 2]}}\n", "controller.torso.stiffness"),
     ],
 )

@@ -59,13 +59,15 @@ def reference_foot_contacts(world) -> dict:
 
 
 def reference_step(world, tau, n_steps, pushes) -> None:
-    """Pushes set before every physics step, with numpy arithmetic throughout."""
+    """Pushes set before every physics step, with numpy arithmetic throughout; the time
+    the world's count of steps over its rate."""
     data = world.data
     world.map.joint_torques_to_ctrl(tau, data.ctrl)
     for _ in range(n_steps):
+        t = world.steps / world.rate
         data.xfrc_applied[:] = 0.0
         for push in pushes:
-            if not push.active(data.time):
+            if not push.active(t):
                 continue
             bid = mujoco.mj_name2id(world.model, mujoco.mjtObj.mjOBJ_BODY, push.body)
             point = data.xpos[bid] + data.xmat[bid].reshape(3, 3) @ push.offset
@@ -75,6 +77,8 @@ def reference_step(world, tau, n_steps, pushes) -> None:
             data.xfrc_applied[bid, 3:] += push.torque + np.array(
                 [ly * fz - lz * fy, lz * fx - lx * fz, lx * fy - ly * fx])
         mujoco.mj_step(world.model, data)
+        world.steps += 1
+        data.time = world.steps / world.rate
 
 
 @pytest.fixture(scope="module")
@@ -151,8 +155,9 @@ def test_step_matches_pushes_set_every_physics_step():
     for _ in range(fast.ticks):
         fast.world.step(tau, fast.substeps, fast.pushes)
         reference_step(slow.world, tau, slow.substeps, slow.pushes)
-        for name in ("qpos", "qvel", "xfrc_applied"):
-            assert getattr(fast.world.data, name).tobytes() == getattr(slow.world.data, name).tobytes()
+        for name in ("qpos", "qvel", "xfrc_applied", "time"):
+            assert np.asarray(getattr(fast.world.data, name)).tobytes() \
+                == np.asarray(getattr(slow.world.data, name)).tobytes()
 
 
 def test_state_is_converted_after_each_step_and_returned_as_copies():

@@ -237,9 +237,9 @@ def test_mujoco_reset_is_a_failed_run_and_writes_nothing_outside(tmp_path, monke
     assert m["status"] == "failed"
     assert m["reason"] == ("simulation diverged at t = 0.0500 s: MuJoCo found a non-finite or "
                            "huge acceleration (dof 0) and reset the simulation")
-    assert m["fail_time"] == pytest.approx(0.05)
+    assert m["fail_time"] == 0.05  # the physics step starting at 0.05 s: step 100 / 2000
     assert m["mujoco_warnings"]["badqacc"]["count"] >= 1
-    assert m["mujoco_warnings"]["badqacc"]["first_time"] == pytest.approx(0.05)
+    assert m["mujoco_warnings"]["badqacc"]["first_time"] == 0.05
     assert any("QACC" in text for text in m["mujoco_messages"])
     t = [float(line.split(",")[0]) for line in
          (tmp_path / "OUT" / "default" / "timeseries.csv").read_text().splitlines()[1:]]

@@ -8,6 +8,7 @@ from typing import Annotated, Literal
 from pydantic import Field, Strict, StrictInt, StrictStr, model_validator
 
 from pidexp.fields import (
+    DT_TOL,
     MAX_ITEMS,
     Seed,
     Fraction,
@@ -22,10 +23,26 @@ from pidexp.fields import (
 
 
 class SimConfig(_Model):
-    dt: PosReal = 0.0005  # [s] physics step
+    """The physics: its step (a whole number of steps per second: the run's time is its
+    count of steps over that `rate`), friction and MuJoCo's solver settings."""
+
+    dt: PosReal = 0.0005  # [s] physics step, 1 / an integer
     friction: PosReal = 0.8  # simulated Coulomb friction
     noslip_iterations: Annotated[StrictInt, Field(ge=0, le=1000)] = 20
     impratio: Annotated[float, Strict(), Field(ge=1)] = 10.0
+
+    @model_validator(mode="after")
+    def _whole_rate(self) -> SimConfig:
+        per_second = 1.0 / self.dt
+        if round(per_second) < 1 or abs(per_second - round(per_second)) > DT_TOL * per_second:
+            raise _Problem("dt", self.dt, "must be 1 / a whole number of steps per second "
+                                          "(e.g. 0.0005 = 1 / 2000)")
+        return self
+
+    @property
+    def rate(self) -> int:
+        """Physics steps per second [1/s] (1 / dt, an integer)."""
+        return round(1.0 / self.dt)
 
 
 class ControlConfig(_Model):

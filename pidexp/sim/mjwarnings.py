@@ -38,8 +38,9 @@ class WarningCounters:
     `check` is the per-step call: one comparison of the 7 counters' bytes with the last
     ones seen when nothing new happened (the common case, well under a microsecond)."""
 
-    def __init__(self, data: mujoco.MjData, dt: float):
-        self._data, self._dt = data, dt  # dt [s]: the physics step
+    def __init__(self, data: mujoco.MjData, rate: int):
+        self._data, self._rate = data, rate  # physics steps per second
+        self._dt = 1.0 / rate  # [s] the physics step
         self._number = data.warning.number  # (7,) view of MuJoCo's counters
         self._seen = np.zeros_like(self._number)
         self._seen_bytes = self._seen.tobytes()
@@ -52,9 +53,10 @@ class WarningCounters:
         self._seen[:] = 0
         self._seen_bytes = self._seen.tobytes()
 
-    def check(self, t0: float, n_steps: int) -> None:
-        """After n_steps physics steps from time t0 [s]: record what MuJoCo counted anew;
-        raise SimulationReset for a FATAL kind (with the time of the step that reset)."""
+    def check(self, first: int, n_steps: int) -> None:
+        """After n_steps physics steps from step `first` (its time first / rate), before
+        anything sets `data.time`: record what MuJoCo counted anew; raise SimulationReset for
+        a FATAL kind (with the time of the step that reset)."""
         if self._number.tobytes() == self._seen_bytes:
             return
         number = self._number.copy()
@@ -66,7 +68,7 @@ class WarningCounters:
             new = now - before if now > before else now  # a reset cleared the counters
             self.counts[kind] += new
             self.last_info[kind] = int(self._data.warning.lastinfo[i])
-            t = self._step_time(t0, n_steps) if kind in FATAL else t0
+            t = self._step_time(first, n_steps) if kind in FATAL else first / self._rate
             self.first_time.setdefault(kind, t)
             if kind in FATAL and fatal is None:
                 fatal = kind
@@ -83,12 +85,13 @@ class WarningCounters:
                 time=t,
             )
 
-    def _step_time(self, t0: float, n_steps: int) -> float:
-        """Start of the step that reset: MuJoCo set the time to 0 and went on stepping, so
-        the time now counts the steps after it (a bad control resets nothing: t0)."""
+    def _step_time(self, first: int, n_steps: int) -> float:
+        """[s] Start of the step that reset: MuJoCo set its time to 0 and went on stepping,
+        so its time now counts the steps after it (a bad control resets nothing: the first
+        step's time)."""
         after = round(float(self._data.time) / self._dt)
         k = min(max(n_steps - after, 0), n_steps - 1)
-        return t0 + k * self._dt
+        return (first + k) / self._rate
 
     def summary(self) -> dict[str, dict]:
         """Every kind MuJoCo counted: ``{kind: {count, first_time, last_info}}`` (metrics.json)."""

@@ -3,6 +3,11 @@
 Elliptic friction cones with noslip iterations (MuJoCo's pyramidal cone is an L1
 cone and let standing feet creep; docs/DERIVATIONS.md §10), torques held over the physics
 steps of one control tick, pushes applied as body wrenches at a point.
+
+The time is the count of physics steps over the rate (steps per second, `SimConfig.rate`),
+not MuJoCo's running sum of the step (8 s of 0.5 ms steps sum to 1.7e-12 s off, and a
+push declared at 4.0 s would start one step late); `data.time` is set to it after every
+`mj_step` call (nothing in the model reads it).
 """
 
 from __future__ import annotations
@@ -124,8 +129,9 @@ class World:
         spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
-        self.dt = float(self.model.opt.timestep)  # [s] (model.opt builds a struct per access)
-        self.warnings = WarningCounters(self.data, sim_cfg.dt)  # checked after every step
+        self.rate = sim_cfg.rate  # physics steps per second (1 / dt, an integer)
+        self.steps = 0  # physics steps since the reset: the time is steps / rate
+        self.warnings = WarningCounters(self.data, self.rate)  # checked after every step
         self.terrain = terrain
         self.friction = sim_cfg.friction
         self.map = StateMap.build(robot.model, self.model)
@@ -146,10 +152,12 @@ class World:
 
     @property
     def time(self) -> float:
-        return float(self.data.time)
+        """[s] the physics steps taken since the reset over the rate (`data.time` too)."""
+        return self.steps / self.rate
 
     def reset(self, q: np.ndarray, v: np.ndarray) -> None:
-        mujoco.mj_resetData(self.model, self.data)
+        mujoco.mj_resetData(self.model, self.data)  # data.time = 0
+        self.steps = 0
         self.warnings.restart()
         self._pushed = False
         self._state = None
@@ -182,22 +190,28 @@ class World:
 
         Without a push acting in these steps (and none left in xfrc_applied) MuJoCo
         takes all n_steps in one call; otherwise the pushes are set step by step. MuJoCo's
-        warning counters are read after each call: a reset raises
+        warning counters are read after each call (before `data.time` is set to the step
+        count's time: a reset shows there as MuJoCo's time from 0): a reset raises
         `pidexp.sim.mjwarnings.SimulationReset` (a SimulationDiverged)."""
         self._state = None
         self.map.joint_torques_to_ctrl(tau_joints, self.data.ctrl)
-        data = self.data
         near = self._pushes_within(pushes, n_steps)
         if not self._pushed and not near:
-            t0 = data.time
-            mujoco.mj_step(self.model, data, nstep=n_steps)
-            self.warnings.check(t0, n_steps)
+            self._advance(n_steps)
             return
         for _ in range(n_steps):
             self._apply_pushes(near)
-            t0 = data.time
-            mujoco.mj_step(self.model, data)
-            self.warnings.check(t0, 1)
+            self._advance(1)
+
+    def _advance(self, n_steps: int) -> None:
+        """n_steps physics steps in one `mj_step` call, counted; MuJoCo's warnings checked."""
+        first = self.steps
+        mujoco.mj_step(self.model, self.data, nstep=n_steps)
+        self.steps = first + n_steps
+        try:
+            self.warnings.check(first, n_steps)
+        finally:
+            self.data.time = self.steps / self.rate
 
     def _pushes_within(self, pushes: list[Push], n_steps: int) -> list[Push]:
         """The pushes that may act during the next n_steps physics steps (one step of
@@ -205,9 +219,8 @@ class World:
         only ones `_apply_pushes` need look at in these steps."""
         if not pushes:
             return []
-        dt = self.dt
-        t0 = self.data.time - dt
-        t1 = self.data.time + (n_steps + 1) * dt
+        t0 = (self.steps - 1) / self.rate
+        t1 = (self.steps + n_steps + 1) / self.rate
         return [p for p in pushes if p.start <= t1 and p.start + p.duration > t0]
 
     def applied_wrench(self, pushes: list[Push], t: float | None = None) -> np.ndarray:
@@ -222,7 +235,7 @@ class World:
         return total
 
     def _apply_pushes(self, pushes: list[Push]) -> None:
-        t = self.data.time
+        t = self.time
         active = [push for push in pushes if push.active(t)]
         if not active and not self._pushed:
             return

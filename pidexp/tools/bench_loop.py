@@ -85,7 +85,7 @@ def bare_loop(cfg) -> tuple[float, list[tuple]]:
         ref = sim.scenario.references(t, q, v)
         out = sim.controller.step(q, v, ref, t)
         t1 = clock()
-        before = (data.qpos.copy(), data.qvel.copy(), data.qacc_warmstart.copy(), data.time)
+        before = (data.qpos.copy(), data.qvel.copy(), data.qacc_warmstart.copy(), world.time)
         t2 = clock()
         world.step(out.tau_joints, sim.substeps, sim.pushes)
         total += (t1 - t0) + (clock() - t2)
@@ -105,7 +105,7 @@ def bare_physics(cfg, states: list[tuple], substeps: int) -> float:
     for qpos, qvel, ctrl, warm, t in states:
         data.qpos[:], data.qvel[:], data.ctrl[:] = qpos, qvel, ctrl
         data.qacc_warmstart[:] = warm
-        data.time = t
+        data.time = t  # as in the run: the world's step count over its rate
         t0 = time.perf_counter()
         mujoco.mj_step(model, data, nstep=substeps)
         total += time.perf_counter() - t0
