@@ -66,13 +66,13 @@ expect:
     known_failure: >-
       the downhill 50 N push (t = 3 s) needs more tangential force than the QP's cones allow on
       the slope (mu 0.45 inscribed: 0.318 per axis, the slope alone takes 0.268); the front feet
-      reach their cone edge, slide (1.0 m) and the robot tips over at t = 3.58 s
+      reach their cone edge, slide (0.9 m) and the robot tips over at t = 3.68 s
   - metric: slip_max
     variant: push_50N
     op: "<"
     value: 0.003
     description: "50 N pushes: no stance foot slides more than 3 mm"
-    known_failure: "same cause: the feet slide 1.0 m before the fall"
+    known_failure: "same cause: the feet slide 0.9 m before the fall"
 ci:
   duration: 1.5
 # `pidexp run --render`: a snapshot during the downhill push (the 50 N feet are sliding), from the side.
