@@ -169,6 +169,8 @@ expect:
     for a few ticks and RH reaches 0.98
   description: with F-hat_x every stance foot stays inside its cone, with margin (MuJoCo's
     measured forces)
+  after: 4.0
+  whole_run: false
 - metric: cone_max_measured
   variant: without_fx
   op: '>='
@@ -178,6 +180,8 @@ expect:
     the push is already in tau_u, so leaving F-hat_x out changes eta little; here
     it errs on the safe side (max 0.86)
   description: without F-hat_x a foot's force reaches the edge of its cone
+  after: 4.0
+  whole_run: false
 - metric: cone_max_measured
   variant: without_fx
   op: '>'
@@ -186,6 +190,8 @@ expect:
   known_failure: 'same cause: without F-hat_x the max is 0.86, with it 0.98 (at the
     push''s release)'
   description: leaving F-hat_x out of the QP uses more of the friction cone
+  after: 4.0
+  whole_run: false
 - metric: slip_max
   variant: with_fx
   op: <
@@ -193,6 +199,8 @@ expect:
   other: null
   known_failure: null
   description: with F-hat_x no stance foot slides more than 3 mm
+  after: null
+  whole_run: false
 - metric: fall
   variant: with_fx
   op: ==
@@ -200,6 +208,8 @@ expect:
   other: null
   known_failure: null
   description: the robot keeps standing
+  after: null
+  whole_run: false
 variants:
   without_fx:
     controller:
@@ -232,6 +242,7 @@ log:
 sweep:
   grid: {}
   plot: null
+  holds: standing
   slices: {}
   refine: false
   figure: null

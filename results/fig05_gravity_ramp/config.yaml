@@ -150,6 +150,8 @@ expect:
   known_failure: null
   description: at 0 % compensation the estimate has absorbed most of the missing weight
     (> 80 % of m g = 299 N)
+  after: 6.0
+  whole_run: false
 - metric: fext_hat_norm_initial
   variant: null
   op: <
@@ -157,6 +159,8 @@ expect:
   other: null
   known_failure: null
   description: at 100 % compensation the estimate is small (< 10 % of m g)
+  after: null
+  whole_run: false
 - metric: cone_max_measured
   variant: null
   op: <
@@ -165,6 +169,8 @@ expect:
   known_failure: null
   description: every stance foot's measured contact force stays inside its cone, at
     0 % too
+  after: 6.0
+  whole_run: false
 - metric: slip_max
   variant: null
   op: <
@@ -172,6 +178,8 @@ expect:
   other: null
   known_failure: null
   description: no stance foot slides more than 3 mm
+  after: null
+  whole_run: false
 - metric: fall
   variant: null
   op: ==
@@ -179,11 +187,13 @@ expect:
   other: null
   known_failure: null
   description: the robot keeps standing
+  after: null
+  whole_run: false
 variants: {}
 ci:
   duration: 1.5
 render:
-  enabled: false
+  enabled: true
   times: []
   width: 640
   height: 480
@@ -204,6 +214,7 @@ log:
 sweep:
   grid: {}
   plot: null
+  holds: standing
   slices: {}
   refine: false
   figure: null

@@ -165,6 +165,8 @@ expect:
   other: null
   known_failure: null
   description: the torso yields to the push (more than 1 cm)
+  after: null
+  whole_run: false
 - metric: swing_dev_max_push
   variant: null
   op: <
@@ -173,6 +175,8 @@ expect:
   known_failure: null
   description: the swing foot keeps tracking its target during the push (within 5
     mm)
+  after: null
+  whole_run: false
 - metric: swing_scrape_ticks
   variant: null
   op: ==
@@ -180,6 +184,8 @@ expect:
   other: null
   known_failure: null
   description: the raised foot never touches the ground
+  after: null
+  whole_run: false
 - metric: cone_max_measured
   variant: null
   op: <
@@ -187,6 +193,8 @@ expect:
   other: null
   known_failure: null
   description: the stance feet's measured contact forces stay inside their cones
+  after: null
+  whole_run: false
 - metric: slip_max
   variant: null
   op: <
@@ -194,6 +202,8 @@ expect:
   other: null
   known_failure: null
   description: no stance foot slides more than 3 mm
+  after: null
+  whole_run: false
 - metric: fall
   variant: null
   op: ==
@@ -201,11 +211,13 @@ expect:
   other: null
   known_failure: null
   description: the robot keeps standing
+  after: null
+  whole_run: false
 variants: {}
 ci:
   duration: 1.5
 render:
-  enabled: false
+  enabled: true
   times: []
   width: 640
   height: 480
@@ -226,6 +238,7 @@ log:
 sweep:
   grid: {}
   plot: null
+  holds: standing
   slices: {}
   refine: false
   figure: null

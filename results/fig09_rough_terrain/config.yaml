@@ -206,7 +206,7 @@ expect:
     it) and slides 9.7 mm in its load, under the 1 cm re-step threshold, so it stays;
     when RH lifts off (18.8 s) it is RH''s diagonal foot at about 21 N, slides off
     the edge sideways and within 0.1 s drops 3 cm onto a lower neighbouring block
-    (4.0 cm in the stance phase). The footholds are blind: a foot sphere landing within
+    (3.9 cm in the stance phase). The footholds are blind: a foot sphere landing within
     a radius of a block''s edge can slide off it; a foot that slides 1 cm while it
     takes its load swings again, one that slides off later, under another leg''s swing,
     cannot be lifted without the support it gives'
@@ -260,6 +260,7 @@ log:
 sweep:
   grid: {}
   plot: null
+  holds: standing
   slices: {}
   refine: false
   figure: null

@@ -165,6 +165,8 @@ expect:
   other: isotropic
   known_failure: null
   description: the coronal (y) deflection shrinks with the shaped ellipsoid
+  after: null
+  whole_run: false
 - metric: torso_dev_ratio_yx
   variant: isotropic
   op: '>'
@@ -173,6 +175,8 @@ expect:
   known_failure: null
   description: 'isotropic: sagittal and coronal deflections have about the same size
     (y/x > 2/3)'
+  after: null
+  whole_run: false
 - metric: torso_dev_ratio_yx
   variant: coronal_stiff
   op: <
@@ -181,6 +185,8 @@ expect:
   known_failure: null
   description: 'coronal_stiff: the coronal deflection is less than half the sagittal
     one (K ratio 3)'
+  after: null
+  whole_run: false
 - metric: torso_dev_max_axis.x
   variant: coronal_stiff
   op: '>'
@@ -189,6 +195,8 @@ expect:
   known_failure: null
   description: 'coronal_stiff: the sagittal deflection is not reduced (still > 2 cm,
     as F / K_x = 2.7 cm)'
+  after: null
+  whole_run: false
 - metric: cone_max_measured
   variant: coronal_stiff
   op: <
@@ -196,6 +204,8 @@ expect:
   other: null
   known_failure: null
   description: measured contact forces stay inside the cones
+  after: null
+  whole_run: false
 - metric: cone_max_measured
   variant: isotropic
   op: <
@@ -203,6 +213,8 @@ expect:
   other: null
   known_failure: null
   description: measured contact forces stay inside the cones
+  after: null
+  whole_run: false
 - metric: slip_max
   variant: coronal_stiff
   op: <
@@ -210,6 +222,8 @@ expect:
   other: null
   known_failure: null
   description: no stance foot slides more than 3 mm
+  after: null
+  whole_run: false
 - metric: slip_max
   variant: isotropic
   op: <
@@ -217,6 +231,8 @@ expect:
   other: null
   known_failure: null
   description: no stance foot slides more than 3 mm
+  after: null
+  whole_run: false
 - metric: fall
   variant: isotropic
   op: ==
@@ -224,6 +240,8 @@ expect:
   other: null
   known_failure: null
   description: the robot keeps standing
+  after: null
+  whole_run: false
 - metric: fall
   variant: coronal_stiff
   op: ==
@@ -231,11 +249,13 @@ expect:
   other: null
   known_failure: null
   description: the robot keeps standing
+  after: null
+  whole_run: false
 variants: {}
 ci:
   duration: 1.5
 render:
-  enabled: false
+  enabled: true
   times: []
   width: 640
   height: 480
@@ -256,6 +276,7 @@ log:
 sweep:
   grid: {}
   plot: null
+  holds: standing
   slices: {}
   refine: false
   figure: null

@@ -154,6 +154,8 @@ expect:
   other: null
   known_failure: null
   description: the robot keeps its stance
+  after: null
+  whole_run: false
 - metric: slip_max
   variant: null
   op: <
@@ -161,6 +163,8 @@ expect:
   other: null
   known_failure: null
   description: no stance foot slides more than 3 mm
+  after: null
+  whole_run: false
 - metric: cone_max_measured
   variant: null
   op: <
@@ -168,6 +172,8 @@ expect:
   other: null
   known_failure: null
   description: the stance feet's measured contact forces stay inside their cones
+  after: null
+  whole_run: false
 - metric: swing_scrape_ticks
   variant: null
   op: ==
@@ -175,6 +181,8 @@ expect:
   other: null
   known_failure: null
   description: the raised foot is not pushed into the ground
+  after: null
+  whole_run: false
 - metric: fext_hat_rel_error_torso
   variant: null
   op: <
@@ -183,6 +191,8 @@ expect:
   known_failure: null
   description: the torso estimate F-hat_x follows the pushes on the torso (relative
     rms error < 0.5)
+  after: null
+  whole_run: false
 - metric: fext_hat_rel_error_swing
   variant: null
   op: <
@@ -191,11 +201,13 @@ expect:
   known_failure: null
   description: the swing-foot estimate follows the pushes on the swing foot (relative
     rms error < 0.5)
+  after: null
+  whole_run: false
 variants: {}
 ci:
   duration: 3.0
 render:
-  enabled: false
+  enabled: true
   times: []
   width: 640
   height: 480
@@ -216,6 +228,7 @@ log:
 sweep:
   grid: {}
   plot: null
+  holds: standing
   slices: {}
   refine: false
   figure: null

@@ -150,6 +150,7 @@ expect:
   description: without tau_c a foot's measured contact force reaches its friction
     cone's edge (MuJoCo's force cannot leave it)
   after: null
+  whole_run: false
 - metric: slip_max
   variant: without_constrained
   op: '>'
@@ -159,6 +160,7 @@ expect:
   description: without tau_c the feet slide on the slope (more than 3 mm) or the robot
     falls
   after: null
+  whole_run: false
 - metric: cone_max_measured
   variant: without_constrained
   op: '>'
@@ -168,6 +170,7 @@ expect:
   description: without tau_c the most loaded foot uses more of its cone than with
     it
   after: null
+  whole_run: false
 - metric: cone_max_measured
   variant: with_constrained
   op: <
@@ -176,6 +179,7 @@ expect:
   known_failure: null
   description: with tau_c every stance foot's measured force stays inside its cone
   after: null
+  whole_run: false
 - metric: slip_max
   variant: with_constrained
   op: <
@@ -184,6 +188,7 @@ expect:
   known_failure: null
   description: with tau_c no stance foot slides more than 3 mm
   after: null
+  whole_run: false
 - metric: fall
   variant: with_constrained
   op: ==
@@ -192,6 +197,7 @@ expect:
   known_failure: null
   description: with tau_c the robot keeps standing
   after: null
+  whole_run: false
 variants: {}
 ci:
   duration: 1.0
@@ -218,6 +224,7 @@ log:
 sweep:
   grid: {}
   plot: null
+  holds: standing
   slices: {}
   refine: false
   figure: null

@@ -243,8 +243,8 @@ expect:
   other: null
   known_failure: 'the downhill 50 N push (t = 3 s) needs more tangential force than
     the QP''s cones allow on the slope (mu 0.45 inscribed: 0.318 per axis, the slope
-    alone takes 0.268); the front feet reach their cone edge, slide (1.0 m) and the
-    robot tips over at t = 3.58 s'
+    alone takes 0.268); the front feet reach their cone edge, slide (0.9 m) and the
+    robot tips over at t = 3.68 s'
   description: '50 N pushes: the robot keeps standing'
   after: null
   whole_run: false
@@ -253,7 +253,7 @@ expect:
   op: <
   value: 0.003
   other: null
-  known_failure: 'same cause: the feet slide 1.0 m before the fall'
+  known_failure: 'same cause: the feet slide 0.9 m before the fall'
   description: '50 N pushes: no stance foot slides more than 3 mm'
   after: null
   whole_run: false
@@ -283,6 +283,7 @@ log:
 sweep:
   grid: {}
   plot: null
+  holds: standing
   slices: {}
   refine: false
   figure: null

@@ -149,6 +149,7 @@ expect:
   known_failure: null
   description: the robot walks up the slope without falling
   after: null
+  whole_run: true
 - metric: walk_distance
   variant: null
   op: '>='
@@ -156,7 +157,8 @@ expect:
   other: null
   known_failure: null
   description: it climbs at least 1.5 m along the slope's x (horizontal)
-  after: 32.0
+  after: null
+  whole_run: true
 - metric: walk_speed_mean
   variant: null
   op: '>='
@@ -164,7 +166,8 @@ expect:
   other: null
   known_failure: null
   description: at a measured 0.05 m/s or more (distance / time walking)
-  after: 32.0
+  after: null
+  whole_run: true
 - metric: slip_max
   variant: null
   op: <
@@ -173,6 +176,7 @@ expect:
   known_failure: null
   description: no stance foot slides more than 3 mm (as in Fig. 11(a))
   after: null
+  whole_run: false
 - metric: cone_max_measured_settled
   variant: null
   op: <
@@ -182,6 +186,7 @@ expect:
   description: the stance feet's measured contact forces stay inside their cones outside
     the 10 ticks (25 ms) after each touch-down's impact
   after: null
+  whole_run: false
 - metric: cone_max_measured
   variant: null
   op: <
@@ -195,6 +200,7 @@ expect:
     of their cones while a front leg swings (the slope''s friction budget)'
   description: '... and at every tick'
   after: 11.28
+  whole_run: false
 - metric: knee_min
   variant: null
   op: '>='
@@ -203,6 +209,7 @@ expect:
   known_failure: null
   description: no knee comes within 0.5 rad of straight (its singularity)
   after: null
+  whole_run: false
 - metric: tau_max
   variant: null
   op: <
@@ -211,6 +218,7 @@ expect:
   known_failure: null
   description: no joint torque reaches ANYmal's 80 Nm actuator limit
   after: null
+  whole_run: false
 variants: {}
 ci:
   duration: 4.0
@@ -240,6 +248,7 @@ log:
 sweep:
   grid: {}
   plot: null
+  holds: standing
   slices: {}
   refine: false
   figure: null
