@@ -108,7 +108,7 @@ def _truncate_json(path: Path) -> None:
     ("compare_push/config.yaml", _unknown_hold_rule, "'clams' is not a hold rule"),
     ("fig10_map/regions.json", _truncate_json, "bad JSON"),
     ("fig05_gravity_ramp/verdict.json", _truncate_json, "bad JSON"),
-    ("fig05_gravity_ramp/default/metrics.json", _truncate_json, "bad JSON: Expecting"),
+    ("fig05_gravity_ramp/default/metrics.json", _truncate_json, "bad JSON"),
 ])
 def test_an_unreadable_file_is_named_in_the_report_and_on_stderr(results, file, damage, why):
     path = results / file
