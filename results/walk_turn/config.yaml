@@ -149,6 +149,7 @@ expect:
   known_failure: null
   description: the robot turns without falling
   after: null
+  whole_run: true
 - metric: walk_yaw_deg
   variant: null
   op: '>='
@@ -157,6 +158,7 @@ expect:
   known_failure: null
   description: the torso turns 90° (at least 80°) ...
   after: null
+  whole_run: true
 - metric: walk_yaw_deg
   variant: null
   op: <=
@@ -165,6 +167,7 @@ expect:
   known_failure: null
   description: '... and at most 100°'
   after: null
+  whole_run: true
 - metric: walk_feet_yaw_deg
   variant: null
   op: '>='
@@ -173,6 +176,7 @@ expect:
   known_failure: null
   description: the feet turn with it (at least 80°) ...
   after: null
+  whole_run: true
 - metric: walk_feet_yaw_deg
   variant: null
   op: <=
@@ -181,6 +185,7 @@ expect:
   known_failure: null
   description: '... and at most 100°'
   after: null
+  whole_run: true
 - metric: slipping_stance_phases
   variant: null
   op: ==
@@ -189,6 +194,7 @@ expect:
   known_failure: null
   description: no stance phase slides more than 1 cm
   after: null
+  whole_run: false
 - metric: knee_min
   variant: null
   op: '>='
@@ -197,6 +203,7 @@ expect:
   known_failure: null
   description: no knee within 0.5 rad of straight
   after: null
+  whole_run: false
 variants: {}
 ci:
   duration: 3.0
@@ -225,6 +232,7 @@ log:
 sweep:
   grid: {}
   plot: null
+  holds: standing
   slices: {}
   refine: false
   figure: null

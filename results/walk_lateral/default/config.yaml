@@ -149,6 +149,7 @@ expect:
   known_failure: null
   description: the robot walks sideways without falling
   after: null
+  whole_run: true
 - metric: walk_distance
   variant: null
   op: '>='
@@ -157,6 +158,7 @@ expect:
   known_failure: null
   description: it walks at least 0.5 m to its left in 20 s
   after: null
+  whole_run: true
 - metric: slipping_stance_phases
   variant: null
   op: ==
@@ -165,6 +167,7 @@ expect:
   known_failure: null
   description: no stance phase slides more than 1 cm
   after: null
+  whole_run: false
 - metric: knee_min
   variant: null
   op: '>='
@@ -173,6 +176,7 @@ expect:
   known_failure: null
   description: no knee within 0.5 rad of straight
   after: null
+  whole_run: false
 variants: {}
 ci:
   duration: 3.0
@@ -201,6 +205,7 @@ log:
 sweep:
   grid: {}
   plot: null
+  holds: standing
   slices: {}
   refine: false
   figure: null

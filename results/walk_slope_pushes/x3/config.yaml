@@ -157,6 +157,7 @@ expect:
   description: '15 N on the torso, 10 N on the swing foot: the robot walks up without
     falling'
   after: null
+  whole_run: true
 - metric: walk_distance
   variant: x1
   op: '>='
@@ -165,6 +166,7 @@ expect:
   known_failure: null
   description: and climbs at least 1.2 m (1.5 m without pushes)
   after: null
+  whole_run: true
 - metric: fext_hat_rel_error_torso
   variant: x1
   op: <
@@ -174,6 +176,7 @@ expect:
   description: the torso estimate F-hat_x follows the pushes on the torso (relative
     rms error < 0.5, as Fig. 8)
   after: null
+  whole_run: false
 - metric: fext_hat_rel_error_swing_walk
   variant: x1
   op: <
@@ -183,6 +186,7 @@ expect:
   description: the swing-foot estimate follows the pushes on the swing foot (relative
     rms error < 0.5, as Fig. 8)
   after: null
+  whole_run: false
 - metric: knee_min
   variant: x1
   op: '>='
@@ -191,6 +195,7 @@ expect:
   known_failure: null
   description: no knee within 0.5 rad of straight
   after: null
+  whole_run: false
 variants: {}
 ci:
   duration: 3.3
@@ -218,6 +223,7 @@ log:
 sweep:
   grid: {}
   plot: null
+  holds: standing
   slices: {}
   refine: false
   figure: null
