@@ -38,6 +38,7 @@ from pidexp.gait.swing import DOWN, SwingTrajectory
 from pidexp.gait.timing import transfer_time
 from pidexp.gait.torso import TorsoSegment, TorsoState, search_drop
 from pidexp.gait.touchdown import Touchdown, TouchdownDetector, velocity_error
+from pidexp.gait.wedge import WedgeWatch
 from pidexp.gait.workspace import LegState
 from pidexp.model.robot import FEET, PinocchioRobot
 from pidexp.scenarios import register_scenario
@@ -119,6 +120,7 @@ class WalkScenario:
         self._tick_restep = ""
         self._stepping_again = False  # the current swing places a foot again
         self._landed: TorsoState | None = None  # the reference at a touch-down, while planning
+        self._wedges = WedgeWatch()  # stance feet turning in place against a block's face
 
     def initial_state(self) -> tuple[np.ndarray, np.ndarray]:
         return self.q0.copy(), np.zeros(self.robot.model.nv)
@@ -135,7 +137,8 @@ class WalkScenario:
         com_offset = self.planner.com_offset(self._q)
         self.planner.follow(t, self._feet_now)
         target = self.planner.torso_target(t_end, support, stance, self.plane, com_offset,
-                                           anchor=(start.pos + com_offset)[:2])
+                                           anchor=(start.pos + com_offset)[:2],
+                                           held=self._held(t))
         self.segment = TorsoSegment.plan(t, t_end - t, start, target.pos, target.vel,
                                          target.yaw, target.yaw_rate, target.tilt)
 
@@ -148,7 +151,8 @@ class WalkScenario:
         com_offset = self.planner.com_offset(self._q)
         path = self.planner.path
         target = self.planner.torso_target(t + window, support, stance, self.plane, com_offset,
-                                           anchor=(start.pos + com_offset)[:2])
+                                           anchor=(start.pos + com_offset)[:2],
+                                           held=self._held(t))
         drift = path.pose(t + window)[0] - path.pose(t)[0]
         drift = np.append(drift, self.plane.slope @ drift)  # along the plane
         stray = np.linalg.norm(target.pos - start.pos - drift)
@@ -204,6 +208,11 @@ class WalkScenario:
         self._t_last = t
         if phase.kind == "load" and self._newest is not None:
             self._track_slide(dt)
+        if phase.kind != "stand":
+            self._wedges.update(dt, self._kinematics.slip_velocities(self._q, self._v,
+                                                                     self.normals), vel,
+                                phase.leg if phase.kind == "swing" else None,
+                                phase.leg if phase.kind == "load" else None)
         if phase.kind == "swing":
             tau = t - phase.t_start
             ref = self.swing.reference(tau)
@@ -232,6 +241,20 @@ class WalkScenario:
             self._step_again(t, feet)
         elif t >= phase.t_end - 1e-9:
             self._enter(self.schedule.next_phase(phase, t, self._shift), phase, feet, t)
+
+    def _held(self, t: float):
+        """The direction the torso should not move in at t (over a foot wedged against a
+        block's face: `pidexp.gait.wedge`), or None. Only a foot on the side of the coming
+        swing counts (it lifts before the torso crosses to the other side), and never in a
+        shift that crosses (held there, the torso reaches the coming hind swing at the
+        back edge of its triangle)."""
+        phase = self.phase
+        coming = self.schedule.leg(phase.step + 1) if phase.kind == "load" else phase.leg
+        if coming is None or (phase.kind == "load" and self.schedule.transfer(phase.step + 1)):
+            return None
+        side = [leg for leg in FEET if leg[0] == coming[0] and not (
+            phase.kind == "swing" and leg == coming)]  # a swing leg stands no longer
+        return self._wedges.wedged(self.planner.path.velocity(t)[0], side)
 
     def _descending(self, tau: float, ref) -> bool:
         """Whether a touch-down may be detected: the swing is in its down blend and its

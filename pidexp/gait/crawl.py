@@ -28,6 +28,7 @@ from pidexp.gait.posture import StancePlane, ground_height, torso_orientation, t
 from pidexp.gait.support import SupportRegion, support_polygon
 from pidexp.gait.swing import SwingTrajectory
 from pidexp.gait.timing import GaitTiming, start_ramp, timing_law
+from pidexp.gait.wedge import held_point
 from pidexp.gait.workspace import LegGeometry, foot_in_base, leg_geometries
 from pidexp.model.robot import FEET, PinocchioRobot
 
@@ -87,15 +88,21 @@ class CrawlPlanner:
     def torso_target(self, t_end: float, support: list[list[np.ndarray]],
                      stance: dict[str, np.ndarray], plane: StancePlane,
                      com_offset: np.ndarray, moving: bool = True,
-                     anchor: np.ndarray | None = None) -> TorsoTarget:
+                     anchor: np.ndarray | None = None,
+                     held: np.ndarray | None = None) -> TorsoTarget:
         """The torso target at t_end [s] (module docstring): `support` are sets of contact
         points [m] whose polygons must all hold the centre of mass (with the margin; the
         first alone if they cannot), `stance` the legs' contact points to keep in reach;
         `moving`: end with the nominal velocity (else at rest). `anchor`: where the centre
         of mass stands now (x, y) [m]; when no torso height down to MIN_HEIGHT_SHARE lets
         every stance leg reach its foot from the support point, the point moves back
-        towards the anchor (inside the region) until one does (`_reachable_point`)."""
+        towards the anchor (inside the region) until one does (`_reachable_point`).
+        `held`: a unit direction (2,) the torso should not move in (over a wedged foot,
+        `pidexp.gait.wedge`): the path's point loses its lead over the anchor along it (by
+        at most `walk.leash`) and the end velocity its component along it."""
         xy, yaw = self.path.pose(t_end)
+        if held is not None and anchor is not None:
+            xy = held_point(xy, anchor, held, self.walk.leash)
         polygons = [support_polygon(points) for points in support]
         region = SupportRegion(polygons[0], self.margin, *polygons[1:])
         if region.empty and len(polygons) > 1:
@@ -112,6 +119,8 @@ class CrawlPlanner:
         yaw_rate = 0.0
         if moving:
             vxy, yaw_rate = self.path.velocity(t_end)
+            if held is not None:
+                vxy = vxy - max(float(vxy @ held), 0.0) * held
             vel = np.array([vxy[0], vxy[1], plane.slope @ vxy])
         return TorsoTarget(pos, vel, yaw, yaw_rate, tilt, point, height)
 

@@ -45,7 +45,14 @@ class FeetKinematics:
         """(3,) [m/s] the velocity of the material point of `leg`'s foot sphere at its lowest
         point along its normal in `normals`, less its normal part: how fast the foot slides on
         the ground (`TermsComputer.contact_kinematics`, omega x d included)."""
+        return self.slip_velocities(q, v, normals)[leg]
+
+    def slip_velocities(self, q: np.ndarray, v: np.ndarray, normals: dict[str, np.ndarray]
+                        ) -> dict[str, np.ndarray]:
+        """{leg: `slip_velocity`} of every foot, from one call."""
         _, velocities, _, _ = self._terms.contact_kinematics(q, v, normals)
-        normal = normals[leg]
-        point = velocities[FEET.index(leg)]
-        return point - (point @ normal) * normal
+        out = {}
+        for k, leg in enumerate(FEET):
+            point, normal = velocities[k], normals[leg]
+            out[leg] = point - (point @ normal) * normal
+        return out
