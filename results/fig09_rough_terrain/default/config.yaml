@@ -149,6 +149,7 @@ expect:
   known_failure: null
   description: the robot crosses the field without falling
   after: null
+  whole_run: true
 - metric: walk_distance
   variant: null
   op: '>='
@@ -156,7 +157,8 @@ expect:
   other: null
   known_failure: null
   description: it walks at least 2 m through the blocks
-  after: 24.0
+  after: null
+  whole_run: true
 - metric: walk_speed_mean
   variant: null
   op: '>='
@@ -164,7 +166,8 @@ expect:
   other: null
   known_failure: null
   description: at a measured 0.10 m/s or more (distance / time walking)
-  after: 24.0
+  after: null
+  whole_run: true
 - metric: touchdowns.early
   variant: null
   op: '>='
@@ -173,6 +176,7 @@ expect:
   known_failure: null
   description: early touch-downs on blocks are detected
   after: null
+  whole_run: false
 - metric: block_strikes_missed
   variant: null
   op: ==
@@ -182,6 +186,7 @@ expect:
   description: every strike of a swing foot on a block (MuJoCo's contacts) is detected
     within 25 ms
   after: null
+  whole_run: false
 - metric: touchdowns.none
   variant: null
   op: ==
@@ -190,19 +195,24 @@ expect:
   known_failure: null
   description: every swing ends in a detected touch-down
   after: null
+  whole_run: false
 - metric: slipping_stance_phases
   variant: null
   op: ==
   value: 0.0
   other: null
-  known_failure: '1 stance phase slides more than 1 cm: LF lands on the edge of a
-    9.5 cm block (18.3 s) and creeps 4.0 cm off it while RH swings (18.3-19.0 s).
-    The footholds are blind: a foot sphere landing within a radius of a block''s edge
-    slides off under load; a foot that slides while it takes its load swings again,
-    one that creeps later, under another leg''s swing, cannot be lifted without the
-    support it gives'
+  known_failure: '1 stance phase slides more than 1 cm: LF lands early (18.27 s) on
+    the corner of a 9.5 cm block''s side edge (the sphere''s centre 0.55 cm beyond
+    it) and slides 9.7 mm in its load, under the 1 cm re-step threshold, so it stays;
+    when RH lifts off (18.8 s) it is RH''s diagonal foot at about 21 N, slides off
+    the edge sideways and within 0.1 s drops 3 cm onto a lower neighbouring block
+    (4.0 cm in the stance phase). The footholds are blind: a foot sphere landing within
+    a radius of a block''s edge can slide off it; a foot that slides 1 cm while it
+    takes its load swings again, one that slides off later, under another leg''s swing,
+    cannot be lifted without the support it gives'
   description: no stance foot slides more than 1 cm within a stance phase
-  after: 24.0
+  after: null
+  whole_run: true
 - metric: knee_min
   variant: null
   op: '>='
@@ -211,6 +221,7 @@ expect:
   known_failure: null
   description: no knee comes within 0.5 rad of straight (its singularity)
   after: null
+  whole_run: false
 - metric: tau_max
   variant: null
   op: <
@@ -219,6 +230,7 @@ expect:
   known_failure: null
   description: stance-set changes need no torque beyond ANYmal's 80 Nm actuator limit
   after: null
+  whole_run: false
 variants: {}
 ci:
   duration: 3.0
@@ -248,6 +260,7 @@ log:
 sweep:
   grid: {}
   plot: null
+  holds: standing
   slices: {}
   refine: false
   figure: null
