@@ -206,12 +206,11 @@ class WalkScenario:
         phase = self.phase
         dt = 0.0 if self._t_last is None else t - self._t_last
         self._t_last = t
-        if phase.kind == "load" and self._newest is not None:
-            self._track_slide(dt)
-        if phase.kind != "stand":
-            self._wedges.update(dt, self._kinematics.slip_velocities(self._q, self._v,
-                                                                     self.normals), vel,
-                                phase.leg if phase.kind == "swing" else None,
+        if phase.kind != "stand":  # the feet's sliding velocities (the material points')
+            slips = self._kinematics.slip_velocities(self._q, self._v, self.normals)
+            if phase.kind == "load" and self._newest is not None:
+                self._track_slide(dt, slips[self._newest[0]])
+            self._wedges.update(dt, slips, vel, phase.leg if phase.kind == "swing" else None,
                                 phase.leg if phase.kind == "load" else None)
         if phase.kind == "swing":
             tau = t - phase.t_start
@@ -265,11 +264,10 @@ class WalkScenario:
         return (tau >= DOWN[0] * self.phase.duration
                 and float(ref.vel[2]) <= -0.5 * self.walk.touchdown_speed)
 
-    def _track_slide(self, dt: float) -> None:
-        """Integrate the newest stance foot's sliding velocity (its material point's, so a foot
-        that rolls as its leg turns over it does not count: `FeetKinematics.slip_velocity`)."""
-        leg = self._newest[0]
-        slip = self._kinematics.slip_velocity(self._q, self._v, leg, self.normals)
+    def _track_slide(self, dt: float, slip: np.ndarray) -> None:
+        """Integrate the newest stance foot's sliding velocity `slip` [m/s] (its material
+        point's, so a foot that rolls as its leg turns over it does not count:
+        `FeetKinematics.slip_velocity`)."""
         self._slide = self._slide + dt * slip
         self._slide_speed = float(np.linalg.norm(slip))
 

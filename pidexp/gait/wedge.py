@@ -54,7 +54,8 @@ class WedgeWatch:
             if leg != loading and centre < IN_PLACE * float(np.linalg.norm(slip)):
                 self.slide[leg] = self.slide[leg] + dt * slip
 
-    def wedged(self, motion: np.ndarray, legs=FEET) -> np.ndarray | None:
+    def wedged(self, motion: np.ndarray, legs: tuple[str, ...] | list[str] = FEET
+               ) -> np.ndarray | None:
         """(2,) the unit direction in which the torso's motion turns the most wedged foot
         of `legs` (against its slide), or None if none has turned in place more than
         WEDGE_SLIDE against `motion` (2,) [m/s], the walk's horizontal velocity."""
