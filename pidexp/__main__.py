@@ -1,5 +1,5 @@
-"""``python -m pidexp``: the same command line as ``pidexp``."""
+"""``python -m pidexp``: the same program as ``pidexp`` (`pidexp.entry`)."""
 
-from pidexp.cli import main
+from pidexp.entry import main
 
-main(prog_name="pidexp")
+main()

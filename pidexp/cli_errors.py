@@ -11,8 +11,9 @@
 - anything else: ``error: internal error: <type>: <text>``, exit 1 (``PIDEXP_TRACEBACK=1``
   shows the traceback instead).
 
-A Ctrl-C in the first fraction of a second, while Python imports this module and typer,
-is Python's own (a traceback).
+A stop before the command begins (while Python imports this module and typer, typer
+parses the arguments) is `pidexp.entry`'s: one line too, exit 128 + signal; once the
+command has ended, stops are ignored (it has printed its last line and set its exit code).
 """
 
 from __future__ import annotations
@@ -31,7 +32,8 @@ import typer
 from typer.core import TyperGroup
 
 from pidexp.errors import ConfigError, ExperimentError, PidexpError, RunInterrupted
-from pidexp.orchestration.interrupt import STOP_SIGNALS, StopNow, stop_seen
+from pidexp.orchestration.interrupt import (STOP_SIGNALS, StopNow, stop_seen,
+                                            stopped_while_starting)
 
 # OS errors that say the input (a path, a name) is at fault: exit 2, as for bad input
 INPUT_ERRNOS = {errno.ENOENT, errno.ENOTDIR, errno.EISDIR, errno.EEXIST, errno.EACCES,
@@ -103,8 +105,8 @@ class OneLineErrors(TyperGroup):
         finally:
             if main:
                 _no_more_stops()
-            for s, handler in previous.items():
-                signal.signal(s, handler)
+            for s, handler in previous.items():  # the program's (pidexp.entry): now ignored
+                signal.signal(s, signal.SIG_IGN if handler is stopped_while_starting else handler)
 
     @staticmethod
     def _interrupted(ctx: Any, signum: int, exc: BaseException, then: str = "") -> NoReturn:

@@ -12,21 +12,26 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 import pytest
+from typer.testing import CliRunner
+
+from pidexp.cli import app
+from pidexp.orchestration.interrupt import STOP_SIGNALS, stopped_while_starting
 
 ROOT = Path(__file__).resolve().parents[1]
 FIG04 = ROOT / "configs" / "fig04_push.yaml"
 FIG07 = ROOT / "configs" / "fig07_hierarchical_push.yaml"
 
 
-def _stop(cwd: Path, args: list, ready, signals=(signal.SIGINT,), gap: float = 0.1
-          ) -> tuple[int, str, str]:
+def _stop(cwd: Path, args: list, ready, signals=(signal.SIGINT,), gap: float = 0.1,
+          program: Sequence = ("-m", "pidexp.cli")) -> tuple[int, str, str]:
     """`pidexp ARGS` in `cwd` (this checkout's pidexp), in its own process group; once
     `ready(pid)`, each of `signals` to the group, `gap` [s] apart; (code, stdout, stderr)."""
     proc = subprocess.Popen(
-        [sys.executable, "-m", "pidexp.cli", *map(str, args)], cwd=cwd,
+        [sys.executable, *map(str, program), *map(str, args)], cwd=cwd,
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
         env={**os.environ, "PYTHONPATH": str(ROOT)},
     )
@@ -65,6 +70,51 @@ def _rows(folder: Path, count: int = 1, size: int = 50_000):
     """Ready once `count` timeseries.csv below `folder` hold `size` bytes (runs logging)."""
     return lambda pid: len([p for p in folder.glob("**/timeseries.csv")
                             if p.stat().st_size > size]) >= count
+
+
+# the program (pidexp.entry.main, as the `pidexp` script runs it), its import of typer
+# made 3 s longer so that the stop lands inside the imports of the command line
+SLOW_START = """
+import pathlib, sys, time
+marker = pathlib.Path(sys.argv.pop(1))
+class SlowTyper:
+    def find_spec(self, name, path=None, target=None):
+        if name == "typer":
+            marker.write_text("importing typer")
+            time.sleep(3)
+        return None
+sys.meta_path.insert(0, SlowTyper())
+sys.argv[0] = "pidexp"
+from pidexp.entry import main
+main()
+"""
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_a_stop_while_the_program_imports_its_command_line_is_one_line(tmp_path, signum):
+    """It used to be Python's traceback (KeyboardInterrupt) or a silent death (SIGTERM)."""
+    marker = tmp_path / "importing"
+    code, stdout, stderr = _stop(tmp_path, ["list"], lambda pid: marker.exists(), (signum,),
+                                 program=["-c", SLOW_START, marker])
+    assert code == 128 + signum, stderr
+    assert stderr == (f"error: pidexp: interrupted by {signal.Signals(signum).name} while "
+                      "starting; nothing written\n")
+    assert stdout == ""
+
+
+def test_once_the_command_has_ended_a_stop_is_ignored(tmp_path, monkeypatch):
+    """The program's handler (a stop while starting) is not put back after the command:
+    a stop then would replace its exit code and say that nothing was written."""
+    monkeypatch.chdir(tmp_path)
+    before = {s: signal.signal(s, stopped_while_starting) for s in STOP_SIGNALS}
+    try:
+        result = CliRunner().invoke(app, ["list", "--configs", str(ROOT / "configs")])
+        after = {s: signal.getsignal(s) for s in STOP_SIGNALS}
+    finally:
+        for s, handler in before.items():
+            signal.signal(s, handler)
+    assert result.exit_code == 0 and "fig04_push" in result.output, result.output
+    assert after == dict.fromkeys(STOP_SIGNALS, signal.SIG_IGN)
 
 
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])

@@ -26,6 +26,15 @@ from pidexp.errors import RunInterrupted
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
+def stopped_while_starting(signum: int, frame: object) -> None:
+    """The handler of a stop before a command begins (`pidexp.entry`): no command has
+    started, nothing is written; say so in one line and exit at once, 128 + signal."""
+    name = signal.Signals(signum).name
+    os.write(2, f"error: pidexp: interrupted by {name} while starting; nothing written\n"
+             .encode())
+    os._exit(128 + signum)
+
+
 class StopNow(KeyboardInterrupt):
     """A stop signal that ends the command at once (a second one inside
     :func:`catch_stop_signals`, or one where nothing records it): ``signum`` says which."""
