@@ -366,6 +366,20 @@ class WalkScenario:
                 "walk_speed_planned": float(np.linalg.norm(planned.velocity)),
                 "walk_yaw_rate_planned": float(planned.yaw_rate)}
 
+    def plan_notes(self) -> tuple[str, ...]:
+        """What the reader should know before the run (`pidexp run` prints it): that the
+        gait plans less than the command (`run_metrics`' walk_speed_share < 1)."""
+        share, timing = self.planner.speed_share, self.planner.timing
+        if share >= 1.0:
+            return ()
+        asked, planned = self.planner.commanded, self.planner.command
+        turn = (f", {planned.yaw_rate:.3g} rad/s of walk.yaw_rate = {asked.yaw_rate:g} rad/s"
+                if asked.yaw_rate else "")
+        return (f"the gait plans {share:.0%} of the command (walk_speed_share {share:.3g}): "
+                f"{np.linalg.norm(planned.velocity):.3g} m/s of walk.velocity = "
+                f"{list(map(float, asked.velocity))} m/s{turn}; a foot steps at most "
+                f"walk.stride = {self.walk.stride:g} m per {timing.cycle:.3g}-s cycle",)
+
     BLOCK_COLUMNS = tuple(key for _, knee, reach in _LEG_KEYS for key in (knee, reach))
     """`block_columns`' keys, after `tick_columns`' in the log."""
 

@@ -9,7 +9,9 @@ states q (n, nq), logged after the tick columns) and ``metrics``: a sequence of 
 `pidexp.analysis.metrics.compute_metrics` adds to the run's metrics.json (the
 walk declares `pidexp.gait.metrics.walking_metrics`), and ``run_metrics()``: what the
 scenario itself knows of the run (the walk: the speed its gait planned of the command),
-added to metrics.json as the controller's ``run_metrics()`` is.
+added to metrics.json as the controller's ``run_metrics()`` is, and ``plan_notes()``:
+lines the reader should see before the run (`pidexp run` prints them as ``note:``; the
+walk: that its gait plans less than the command).
 
 A scenario registers itself with the decorator::
 

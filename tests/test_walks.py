@@ -20,6 +20,7 @@ from pidexp.config import load_config, load_config_dict, quick, variant_configs
 from pidexp.figures.walk_panels import FALL_VIEW, view_end
 from pidexp.gait.metrics import text_column
 from pidexp.model.robot import FEET
+from pidexp.orchestration.experiment import plan_experiments
 from pidexp.orchestration.runner import run_variant
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -115,3 +116,29 @@ def test_full_walk_reproduces_committed_verdict(name: str, tmp_path: Path) -> No
     assert fresh["label"] == committed["label"]
     outcomes = [(i["variant"], i["metric"], i["outcome"]) for i in fresh["items"]]
     assert outcomes == [(i["variant"], i["metric"], i["outcome"]) for i in committed["items"]]
+
+
+def test_a_command_faster_than_the_gait_is_said_before_the_run(tmp_path, monkeypatch) -> None:
+    """The stride cap scales a fast command down (metrics.json's walk_speed_share): `pidexp
+    run` says so in a note before the run's time is spent, with the share the run records;
+    the shipped walks plan their whole command (no such note)."""
+    monkeypatch.chdir(tmp_path)
+    result = CliRunner().invoke(app, ["run", str(ROOT / "configs" / "walk_turn.yaml"), "--set",
+                                      "walk.velocity=[0.6, 0.0]", "--duration", "0.2",
+                                      "--out", "fast"])
+    assert result.exit_code == 0, result.output
+    lines = result.output.splitlines()
+    said = [line for line in lines if "the gait plans" in line]
+    assert len(said) == 1, result.output
+    assert lines.index(said[0]) < lines.index(next(x for x in lines if "figure" in x))
+    m = json.loads((tmp_path / "fast" / "default" / "metrics.json").read_text())
+    share = m["walk_speed_share"]
+    assert 0 < share < 0.2  # 0.6 m/s asked, at most a 0.45 m stride per ~6 s cycle
+    assert said[0].startswith(
+        f"note: walk_turn: the gait plans {share:.0%} of the command (walk_speed_share "
+        f"{share:.3g}): {m['walk_speed_planned']:.3g} m/s of walk.velocity = [0.6, 0.0] m/s, "
+        f"{m['walk_yaw_rate_planned']:.3g} rad/s of walk.yaw_rate = 0.1 rad/s; a foot steps "
+        "at most walk.stride = 0.45 m per "), said[0]
+    plans = plan_experiments([ROOT / "configs" / f"{name}.yaml" for name in WALKS], short=True)
+    assert [plan.cfg.name for plan in plans] == WALKS
+    assert not [note for plan in plans for note in plan.notes if "the gait plans" in note]

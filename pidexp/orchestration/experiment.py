@@ -146,15 +146,19 @@ def plan_experiments(
         judged = restrict_variants(cfg, only) if only else cfg  # the claims --variant keeps
         plans.append(ExperimentPlan(cfg, out if out is not None else default_folder(cfg), only,
                                     horizon_notes(full, judged) + tick_notes(judged)))
-    for path, plan in zip(config_paths, plans):
+    for i, (path, plan) in enumerate(zip(config_paths, plans)):
+        notes = []
         for name, variant_cfg in variant_configs(plan.cfg, str(path)).items():
             if plan.only is not None and name not in plan.only:
                 continue
             try:
-                runner.check_runnable(variant_cfg)
+                said = runner.check_runnable(variant_cfg)
             except ExperimentError as exc:
                 where = f"variants.{name}." if plan.cfg.variants else ""
                 raise ExperimentError(f"{path}: {where}{exc}") from None
+            run = f"{plan.cfg.name}/{name}" if plan.cfg.variants else plan.cfg.name
+            notes += [f"{run}: {note}" for note in said]  # e.g. the walk plans less
+        plans[i] = plan._replace(notes=plan.notes + tuple(notes))
     dirs = [str(plan.exp_dir.resolve()) for plan in plans]
     for plan in plans:
         if dirs.count(str(plan.exp_dir.resolve())) > 1:

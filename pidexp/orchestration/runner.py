@@ -212,13 +212,14 @@ class Simulation:
         return z - self.terrain.height(x, y) < FALL_HEIGHT
 
 
-def check_runnable(cfg: ExperimentConfig) -> None:
+def check_runnable(cfg: ExperimentConfig) -> tuple[str, ...]:
     """Raise ExperimentError ``<key>: <value>: <allowed>`` for what only the simulation
     knows (the scenario registry, the robot's bodies), before anything is written; any
-    other error building the simulation is an ExperimentError too (one line)."""
+    other error building the simulation is an ExperimentError too (one line). Returns the
+    scenario's notes for the reader before the run (``plan_notes()``: the walk's plan)."""
     try:
         with mujoco_messages():
-            Simulation(cfg)
+            sim = Simulation(cfg)
     except ExperimentError:
         raise
     except Exception as exc:  # noqa: BLE001 (a config the simulation cannot be built from)
@@ -227,6 +228,7 @@ def check_runnable(cfg: ExperimentConfig) -> None:
         from pidexp.tools.render import require_gl
 
         require_gl(cfg.render)
+    return tuple(getattr(sim.scenario, "plan_notes", tuple)())
 
 
 def run_variant(
