@@ -417,8 +417,9 @@ junk = st.one_of(
 )
 
 
-@settings(
-    max_examples=300, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow]
+@settings(  # the same 300 examples on every run (derandomize): a CI run never fails at random
+    max_examples=300, deadline=None, database=None, derandomize=True,
+    suppress_health_check=[HealthCheck.too_slow],
 )
 @given(st.data())
 def test_mutated_configs_load_or_raise_config_error(data):

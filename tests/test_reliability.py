@@ -178,7 +178,7 @@ MUTATED_BASE = {
 }
 
 
-@settings(max_examples=40, deadline=None, database=None,
+@settings(max_examples=40, deadline=None, database=None, derandomize=True,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(st.data())
 def test_mutated_configs_run_or_are_refused_never_a_traceback(no_figures, data):

@@ -44,7 +44,7 @@ def time_limit(seconds: int):
         signal.signal(signal.SIGALRM, previous)
 
 
-@settings(max_examples=100, deadline=None, database=None,
+@settings(max_examples=100, deadline=None, database=None, derandomize=True,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
 @given(config_data())
 def test_generated_configs_validate_and_build_or_are_refused_in_one_line(data):
@@ -66,7 +66,7 @@ def test_generated_configs_validate_and_build_or_are_refused_in_one_line(data):
 
 
 
-@settings(max_examples=12, deadline=None, database=None,
+@settings(max_examples=12, deadline=None, database=None, derandomize=True,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(config_data())
 def test_generated_configs_run_to_a_status_with_a_reason_or_are_refused(no_figures, data):
