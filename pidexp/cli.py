@@ -123,7 +123,7 @@ def plot(run_dir: Path = typer.Argument(..., help="Experiment folder of a finish
     from pidexp.orchestration.interrupt import leaving
     from pidexp.orchestration.rundir import plot_run_dir
 
-    with errors(), leaving(written_since([], run_dir)):
+    with errors(), leaving(written_since([], run_dir, below=False)):
         typer.echo(str(plot_run_dir(run_dir)))
 
 
@@ -136,7 +136,7 @@ def check(run_dir: Path = typer.Argument(..., help="Experiment folder of a finis
     from pidexp.orchestration.interrupt import leaving
     from pidexp.orchestration.rundir import check_run_dir, unfinished_runs
 
-    with errors(), leaving(written_since([], run_dir)):
+    with errors(), leaving(written_since([], run_dir, below=False)):
         checked = check_run_dir(run_dir)
     for line in checked.verdict.summary_lines():
         typer.echo(line)

@@ -176,13 +176,26 @@ def errors() -> Iterator[None]:
         fail(exc)
 
 
-def written_since(paths: Iterable[Path], folder: Optional[Path] = None) -> Callable[[], str]:
-    """What describes, when called, which of `paths` (and of the files below `folder`) were
-    written since now (a new inode or modification time): ``wrote a, b; c as before`` or
-    ``nothing written``. For a command stopped at once (`leaving`)."""
+def written_since(paths: Iterable[Path], folder: Optional[Path] = None,
+                  below: bool = True) -> Callable[[], str]:
+    """What describes, when called, which of `paths` (and of the files in `folder`, and
+    `below` it) were written since now (a new inode or modification time): ``wrote a, b; c
+    as before`` or ``nothing written``. For a command stopped at once (`leaving`). Folders
+    that cannot be listed are passed over; `below=False` for a command that writes only
+    into `folder` itself (`plot`, `check`: a folder given by mistake, say ``/``, is then not
+    walked before it is refused)."""
+    def files() -> list[Path]:
+        if folder is None:
+            return []
+        found = []
+        for top, dirs, names in os.walk(folder):  # (errors ignored: an unlistable folder)
+            found += [Path(top) / name for name in names]
+            if not below:
+                break
+        return sorted(found)
+
     def snapshot() -> dict[Path, tuple[int, int]]:
-        found = list(paths) + (sorted(p for p in folder.rglob("*") if p.is_file())
-                               if folder is not None and folder.is_dir() else [])
+        found = list(paths) + files()
         seen = {}
         for path in found:
             with contextlib.suppress(OSError):

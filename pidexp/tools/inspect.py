@@ -159,7 +159,11 @@ def inspect_mcap(path: str | Path) -> McapReport:
     """Channels (schema, encoding, messages, time range, bytes) and each one's field layout."""
     path = Path(path)
     if not path.is_file():
-        raise ExperimentError(f"{path}: no such file")
+        what = ("is a folder, not an MCAP file (a run folder holds run.mcap)" if path.is_dir()
+                else "not a regular file" if path.exists() else "no such file")
+        raise ExperimentError(f"{path}: {what}")
+    if path.stat().st_size == 0:
+        raise ExperimentError(f"{path}: empty, not an MCAP file")
     try:
         summary = mcap_summary(path)
     except Exception as exc:  # not an MCAP, or an unfinished one
