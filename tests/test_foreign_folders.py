@@ -65,3 +65,16 @@ def test_inspect_names_what_it_was_given_instead_of_an_mcap(tmp_path):
                        (tmp_path / "empty.mcap", "empty, not an MCAP file"),
                        (tmp_path / "nope.mcap", "no such file")]:
         refused(invoke("inspect", path), f"error: {path}: {what}")
+
+
+@pytest.mark.parametrize("override, line", [
+    ("variants={}", "expect.0.variant: 'with_fx': names a variant, but there are none"),
+    ("variants={a: {}}", "expect.0.variant: 'with_fx': must be one of ['a']"),
+])
+def test_claims_about_variants_the_config_no_longer_has_are_refused(tmp_path, override, line):
+    """`--set variants={}` used to run the one default run and fail its verdict: every claim
+    about a variant 'missing: variant with_fx has no metrics (not run)', exit 1."""
+    config = Path(__file__).resolve().parents[1] / "configs" / "fig04_push.yaml"
+    result = invoke("run", config, "--set", override, "--out", tmp_path / "out")
+    refused(result, f"error: {config}: {line}")
+    assert not (tmp_path / "out").exists()

@@ -392,5 +392,9 @@ class ExperimentConfig(_Model):
                     raise _Problem(f"expect.{i}.variant", e.variant, f"must be one of {names}")
                 if e.other is not None and e.other not in self.variants:
                     raise _Problem(f"expect.{i}.other", e.other, f"must be one of {names}")
+        elif self.variant is None:  # not one variant of a config: a claim about one is unjudged
+            for i, key, name in ((i, k, getattr(e, k)) for i, e in enumerate(self.expect)
+                                 for k in ("variant", "other") if getattr(e, k) is not None):
+                raise _Problem(f"expect.{i}.{key}", name, "names a variant, but there are none")
         return self
 
