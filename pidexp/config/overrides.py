@@ -41,6 +41,9 @@ def apply_overrides(data: dict, overrides: Iterable[str]) -> dict:
     data = copy.deepcopy(data)
     for item in overrides:
         parts, value = _parse_override(item)
+        if parts[0] == "variant":  # a resolved variant's own name (`variant_configs`)
+            raise ConfigError(f"--set {item}: variant: set for each of the config's variants; "
+                              "run one of them with --variant NAME")
         node: Any = data
         for i, part in enumerate(parts):
             here = ".".join(parts[:i]) or "<top level>"

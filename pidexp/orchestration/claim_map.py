@@ -114,7 +114,8 @@ def sweep_lines(name: str, result: SweepResult, mapped: Optional[MapResult]) -> 
     """What `pidexp sweep` prints when done: the runs, then a map's regions."""
     failed = sum(row["status"] != "complete" for row in result.rows)
     ran = mapped.ran if mapped else result.ran
-    lines = [f"{name}: {len(result.rows)} runs ({ran} run now, {len(result.rows) - ran} "
+    rows = len(result.rows)
+    lines = [f"{name}: {rows} run{'s' * (rows != 1)} ({ran} run now, {len(result.rows) - ran} "
              f"already done, {failed} not complete), {result.csv}"
              + (f", plot {result.plot}" if result.plot else "")]
     if mapped is not None:

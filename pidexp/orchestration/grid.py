@@ -58,8 +58,20 @@ def point_name(overrides: Sequence[tuple[str, Any]]) -> str:
     return name
 
 
+NOT_GRID_KEYS = {
+    "variants": "every grid point runs the study's variants (variants.NAME.KEY is a key)",
+    "sweep": "the grid is the sweep's",
+}
+"""Keys (with those below them) no grid varies: their points' runs would not be what
+sweep.csv's rows say (variant: `apply_overrides` refuses it)."""
+
+
 def check_key(key: str, values: list, data: dict) -> None:
-    """Refuse a key that is not in the schema (the message of apply_overrides, as --grid)."""
+    """Refuse a key that is not in the schema (the message of apply_overrides, as --grid),
+    or one of `NOT_GRID_KEYS`."""
+    top = key.split(".")[0]
+    if top in NOT_GRID_KEYS and (top == "sweep" or key == top):
+        raise ConfigError(f"--grid {key}: not a grid key: {NOT_GRID_KEYS[top]}")
     try:
         apply_overrides(data, [f"{key}={value_text(values[0])}"])
     except ConfigError as exc:

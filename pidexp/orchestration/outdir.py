@@ -49,9 +49,41 @@ def check_experiment_folder(folder: str | Path, name: str) -> None:
     """Raise ExperimentError (one line) when `folder` holds the results of another
     experiment than `name` (its config.yaml names another): a folder never mixes two
     experiments' runs. A sweep's folder (with its sweep.csv) is refused too."""
+    held = _held(folder)
+    if held is None:
+        return
+    if (Path(folder) / "sweep.csv").is_file():
+        raise ExperimentError(f"{folder}: holds the results of the sweep '{held}' (sweep.csv), "
+                              f"not of the experiment '{name}'; give another --out folder or "
+                              "remove it")
+    if held != name:
+        raise ExperimentError(f"{folder}: holds the results of experiment '{held}', not of "
+                              f"'{name}'; give another --out folder or remove it")
+
+
+def check_sweep_folder(folder: str | Path, name: str) -> None:
+    """Raise ExperimentError (one line) when `folder` holds the results of an experiment
+    (`pidexp run`: its verdict.json) or of another study than `name` (its config.yaml names
+    another): a sweep's folder never mixes them with its own (the sweep would write its
+    config.yaml over theirs and leave their folders beside its points)."""
+    held = _held(folder)
+    if held is None:
+        return
+    if (Path(folder) / "verdict.json").is_file():
+        raise ExperimentError(f"{folder}: holds the results of the experiment '{held}' "
+                              f"(verdict.json), not of the sweep '{name}'; give another --out "
+                              "folder or remove it")
+    if held != name:
+        raise ExperimentError(f"{folder}: holds the results of the sweep '{held}', not of "
+                              f"'{name}'; give another --out folder or remove it")
+
+
+def _held(folder: str | Path) -> str | None:
+    """The name in `folder`'s config.yaml (None: it has none); ExperimentError if that
+    config.yaml is not an experiment's or a study's."""
     path = Path(folder) / "config.yaml"
     if not path.is_file():
-        return
+        return None
     try:
         data = parse_yaml(path.read_text(encoding="utf-8"), str(path))
     except (OSError, UnicodeDecodeError, ConfigError):
@@ -60,11 +92,7 @@ def check_experiment_folder(folder: str | Path, name: str) -> None:
     if not isinstance(held, str):
         raise ExperimentError(f"{folder}: holds a config.yaml that is not an experiment's; "
                               "give another --out folder or remove it")
-    sweep = (Path(folder) / "sweep.csv").is_file()
-    if held != name or sweep:
-        what = "a sweep" if sweep else "experiment"
-        raise ExperimentError(f"{folder}: holds the results of {what} '{held}', not of "
-                              f"'{name}'; give another --out folder or remove it")
+    return held
 
 
 def _pathconf(path: Path, name: str, default: int) -> int:

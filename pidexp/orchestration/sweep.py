@@ -65,7 +65,7 @@ from pidexp.orchestration.grid import (
 from pidexp.orchestration.identity import stale_reason
 from pidexp.orchestration.interrupt import catch_stop_signals
 from pidexp.orchestration.lock import lock_output
-from pidexp.orchestration.outdir import check_output_folder
+from pidexp.orchestration.outdir import check_output_folder, check_sweep_folder
 from pidexp.orchestration.sweep_rows import names_text, sweep_rows
 
 SWEEP_CSV = "sweep.csv"
@@ -151,6 +151,7 @@ def plan_sweep(
     base_data["sweep"] = {}  # a run's config does not depend on the rest of the grid
     out_dir = Path(out) if out is not None else Path("results") / "ablations" / cfg.name
     check_output_folder(out_dir)
+    check_sweep_folder(out_dir, cfg.name)
     if cfg.sweep.slices and extra:
         raise ConfigError(f"--grid: {source} is a claim map: its axes are its sweep.slices")
     if not (grid or cfg.sweep.slices):

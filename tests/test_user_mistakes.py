@@ -1,6 +1,7 @@
-"""A new user's mistakes with folders and files: `check`, `plot`, `inspect` given something
-that is not what they read (the file system's root, a sweep, a folder, an empty file) end
-in one line naming what it is, exit 2, at once, and write nothing.
+"""A new user's mistakes: `check`, `plot`, `inspect` given something that is not what they
+read (the file system's root, a sweep, a folder, an empty file), results written into a
+folder of other results, config keys that are no parameters of a run. Each ends in one
+line naming what it is, exit 2, at once, and writes nothing.
 
 Every case goes through the command line (typer's runner, in this process); the only
 runs are a few ticks long.
@@ -78,3 +79,57 @@ def test_claims_about_variants_the_config_no_longer_has_are_refused(tmp_path, ov
     result = invoke("run", config, "--set", override, "--out", tmp_path / "out")
     refused(result, f"error: {config}: {line}")
     assert not (tmp_path / "out").exists()
+
+
+@pytest.fixture
+def two_folders(tmp_path, monkeypatch, no_figures):
+    """An experiment's folder (exp: `pidexp run`) and a sweep's (sw), of the study s."""
+    monkeypatch.chdir(tmp_path)
+    Path("s.yaml").write_text("name: s\nduration: 0.0025\n"
+                              "variants: {a: {}, b: {controller: {use_fext_hat: false}}}\n")
+    assert invoke("run", "s.yaml", "--out", "exp").exit_code == 0
+    assert invoke("sweep", "s.yaml", "--grid", "controller.mu=0.4", "--out", "sw").exit_code == 0
+    return tmp_path
+
+
+def test_results_are_never_written_into_a_folder_of_other_results(two_folders):
+    """A sweep used to write into an experiment's folder (its config.yaml over the
+    experiment's, its points beside the variants), and a sweep of another study into a
+    sweep's folder (the first study's points and plot left beside the second's)."""
+    Path("t.yaml").write_text("name: t\nduration: 0.0025\n")
+    before = sorted(p for p in two_folders.rglob("*") if p.suffix != ".yaml" or p.parent.name)
+    refused(invoke("sweep", "s.yaml", "--grid", "controller.mu=0.5", "--out", "exp"),
+            "error: exp: holds the results of the experiment 's' (verdict.json), not of the "
+            "sweep 's'; give another --out folder or remove it")
+    refused(invoke("sweep", "t.yaml", "--grid", "controller.mu=0.5", "--out", "sw"),
+            "error: sw: holds the results of the sweep 's', not of 't'; give another --out "
+            "folder or remove it")
+    refused(invoke("run", "s.yaml", "--out", "sw"),
+            "error: sw: holds the results of the sweep 's' (sweep.csv), not of the experiment "
+            "'s'; give another --out folder or remove it")
+    assert sorted(p for p in two_folders.rglob("*") if p.suffix != ".yaml" or p.parent.name
+                  ) == before
+    again = invoke("sweep", "s.yaml", "--grid", "controller.mu=0.4", "--out", "sw")
+    assert again.exit_code == 0 and "2 runs (0 run now, 2 already done" in again.output
+
+
+@pytest.mark.parametrize("args, line", [
+    (["--grid", "variant=a,b"], "--grid variant=\"a\": variant: set for each of the config's "
+     "variants; run one of them with --variant NAME"),
+    (["--grid", "variants={a: {}},{b: {}}"], "--grid variants: not a grid key: every grid "
+     "point runs the study's variants (variants.NAME.KEY is a key)"),
+    (["--grid", "sweep.grid={}"], "--grid sweep.grid: not a grid key: the grid is the sweep's"),
+])
+def test_keys_that_are_no_parameter_of_a_run_are_no_grid_keys(two_folders, args, line):
+    """A grid over `variant` used to plan one point of two runs, both rows of sweep.csv
+    named variant '"a"' (the grid's column over the row's); one over `variants` left out the
+    runs its points share."""
+    refused(invoke("sweep", "s.yaml", *args, "--out", "new"), f"error: {line}")
+    assert not Path("new").exists()
+
+
+def test_set_variant_is_refused(two_folders):
+    refused(invoke("run", "s.yaml", "--set", "variant=a", "--out", "new"),
+            "error: --set variant=a: variant: set for each of the config's variants; run one "
+            "of them with --variant NAME")
+    assert not Path("new").exists()
