@@ -59,7 +59,8 @@ def list_configs(
     from pidexp.config import load_config
 
     if not configs.is_dir():
-        fail(ExperimentError(f"{configs}: no such folder"))
+        fail(ExperimentError(f"{configs}: " + ("not a folder" if configs.exists() else
+                                               "no such folder")))
     files = sorted(p for p in configs.rglob("*") if p.suffix in (".yaml", ".yml") and p.is_file())
     loaded, bad = [], False
     for path in files:
@@ -238,6 +239,7 @@ def verdicts(
     """Run the figure configs with --quick; write or check their verdicts (exit 1: changed)."""
     from pidexp.orchestration import regression
     from pidexp.orchestration.interrupt import leaving, reported_at_end
+    from pidexp.orchestration.outdir import check_output_folder
 
     with errors():
         if write == check:
@@ -245,6 +247,10 @@ def verdicts(
         if full and write:
             raise ConfigError("--full checks the committed verdict.json / sweep.csv: use --check")
         paths = regression.figure_configs(configs)
+        if check and not full:  # missing or unreadable: one line before anything runs
+            regression.load_reference(reference)
+        elif write:  # a reference that cannot be written: the same
+            check_output_folder(reference.parent)
         out = out or (regression.FULL_OUT if full else regression.QUICK_OUT)
         untouched = ("nothing compared with the committed results" if full
                      else f"{reference} neither checked nor written")
@@ -272,7 +278,8 @@ def verdicts(
     elif notes:
         typer.echo(f"update the reference: pidexp verdicts --write, and commit {reference}")
     else:
-        typer.echo(f"{len(entries)} figures: verdicts as in {reference}")
+        count = len(entries)
+        typer.echo(f"{count} figure{'s' * (count != 1)}: verdicts as in {reference}")
     raise typer.Exit(1 if problems else 0)
 
 

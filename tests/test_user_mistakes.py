@@ -19,6 +19,7 @@ from typer.testing import CliRunner
 from pidexp.cli import app
 
 QUICK = 5.0  # [s] of CPU time: a refusal takes less
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 
 
 def invoke(*args):
@@ -75,7 +76,7 @@ def test_inspect_names_what_it_was_given_instead_of_an_mcap(tmp_path):
 def test_claims_about_variants_the_config_no_longer_has_are_refused(tmp_path, override, line):
     """`--set variants={}` used to run the one default run and fail its verdict: every claim
     about a variant 'missing: variant with_fx has no metrics (not run)', exit 1."""
-    config = Path(__file__).resolve().parents[1] / "configs" / "fig04_push.yaml"
+    config = CONFIGS / "fig04_push.yaml"
     result = invoke("run", config, "--set", override, "--out", tmp_path / "out")
     refused(result, f"error: {config}: {line}")
     assert not (tmp_path / "out").exists()
@@ -133,3 +134,40 @@ def test_set_variant_is_refused(two_folders):
             "error: --set variant=a: variant: set for each of the config's variants; run one "
             "of them with --variant NAME")
     assert not Path("new").exists()
+
+
+@pytest.mark.parametrize("text, what", [
+    (None, "missing; create it with `pidexp verdicts --write`"),
+    ("{trunc", "unreadable: Expecting property name enclosed in double quotes: line 1 column 2 "
+     "(char 1)"),
+    ("[1]", "not a verdicts reference (a JSON object whose 'figures' maps each figure to its "
+     "verdict)"),
+    ('{"figures": {"fig04_push": {"label": "x", "items": [{"metric": "m"}]}}}',
+     "figures.fig04_push: not a figure's verdict (a label and items of metric, op, outcome, "
+     "variant)"),
+])
+def test_verdicts_check_refuses_a_bad_reference_before_it_runs_the_figures(tmp_path, text,
+                                                                           what):
+    """A missing reference was found after every figure had run; a list or an entry
+    without a label or items was an internal error (TypeError, KeyError) after the run."""
+    reference = tmp_path / "verdicts.json"
+    if text is not None:
+        reference.write_text(text)
+    c0 = time.thread_time()
+    refused(invoke("verdicts", "--check", "--configs", CONFIGS / "fig04_push.yaml",
+                   "--reference", reference, "--out", tmp_path / "out"),
+            f"error: {reference}: {what}")
+    assert time.thread_time() - c0 < QUICK and not (tmp_path / "out").exists()
+
+
+def test_verdicts_write_refuses_a_reference_it_cannot_write_before_it_runs(tmp_path):
+    (tmp_path / "file").write_text("")
+    refused(invoke("verdicts", "--write", "--configs", CONFIGS / "fig04_push.yaml",
+                   "--reference", tmp_path / "file" / "verdicts.json", "--out", tmp_path / "out"),
+            f"error: {tmp_path / 'file'}: exists and is not a folder")
+    assert not (tmp_path / "out").exists()
+
+
+def test_list_names_a_file_given_as_its_folder():
+    refused(invoke("list", "--configs", CONFIGS / "fig04_push.yaml"),
+            f"error: {CONFIGS / 'fig04_push.yaml'}: not a folder")

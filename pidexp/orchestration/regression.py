@@ -81,7 +81,8 @@ def write_reference(entries: dict[str, dict], path: Path = REFERENCE,
                     merge: bool = False) -> Path:
     """Write the reference; with `merge` (a subset of the configs was run) the entries
     replace only their own figures' in the reference as it is (none yet: just them)."""
-    figures = {**(load_reference(path) if merge and path.is_file() else {}), **entries}
+    figures = {**(load_reference(path, checked=False) if merge and path.is_file() else {}),
+               **entries}
     return write_json_atomic(path, clean({"horizon": "quick (ci.duration)",
                                           "figures": dict(sorted(figures.items()))}))
 
@@ -124,15 +125,32 @@ def compare(
     return problems, notes
 
 
-def load_reference(path: Path = REFERENCE) -> dict[str, dict]:
+def load_reference(path: Path = REFERENCE, checked: bool = True) -> dict[str, dict]:
+    """The reference's figures; ExperimentError (one line) when it is missing, unreadable
+    or not a reference (``{"figures": {name: {...}}}``), or (`checked`: to compare with)
+    an entry is not a figure's verdict."""
     try:
-        return json.loads(path.read_text(encoding="utf-8"))["figures"]
+        data = json.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise ExperimentError(
             f"{path}: missing; create it with `pidexp verdicts --write`"
         ) from None
-    except (OSError, ValueError, KeyError) as exc:
-        raise ExperimentError(f"{path}: unreadable: {exc}") from None
+    except (OSError, ValueError) as exc:
+        raise ExperimentError(f"{path}: unreadable: {' '.join(str(exc).split())}") from None
+    figures = data.get("figures") if isinstance(data, dict) else None
+    if not isinstance(figures, dict):
+        raise ExperimentError(f"{path}: not a verdicts reference (a JSON object whose "
+                              "'figures' maps each figure to its verdict)")
+    for name, entry in figures.items() if checked else ():
+        items = entry.get("items") if isinstance(entry, dict) else None
+        if not (isinstance(items, list) and isinstance(entry.get("label"), str) and all(
+                isinstance(i, dict) and ITEM_KEYS <= i.keys() for i in items)):
+            raise ExperimentError(f"{path}: figures.{name}: not a figure's verdict (a label "
+                                  f"and items of {', '.join(sorted(ITEM_KEYS))})")
+    return figures
+
+
+ITEM_KEYS = {"variant", "metric", "op", "outcome"}  # of an expectation in the reference
 
 
 def check(
