@@ -149,3 +149,12 @@ def test_after_a_stop_a_worker_starts_no_run(tmp_path, monkeypatch, method, fork
                 "status": "not started", "reason": "SIGTERM before it started"}
     assert (tmp_path / "before" / "metrics.json").is_file()
     assert not (tmp_path / "after").exists()
+
+
+def test_the_pool_starts_no_more_workers_than_runs(forking):
+    """`--workers 1000` for two runs forked 1000 processes (23 s of system time)."""
+    configs = [_config("fig04_push.yaml", 0.05)] * 2
+    with open_executor("local", 1000, None, configs) as pool:
+        pids = {f.result() for f in [pool.submit(os.getpid) for _ in range(40)]}
+        started = len(pool.pool._processes)
+    assert started == 2 and len(pids) <= 2, (started, pids)

@@ -131,7 +131,10 @@ def open_executor(backend: str, workers: int, scheduler: Optional[str],
     """A pool for `backend` (`--workers` processes, or a Dask client), or None for one local
     worker (run inline). `configs`: the runs the pool is for (the local pool's
     `start_method` and `load_compiled`); `stop`: the caller's stop request, which sets the
-    local pool's stop flag (module docstring)."""
+    local pool's stop flag (module docstring). No more workers than `configs`, when given
+    (a fork pool forks them all at its first job: ``--workers 1000`` forked 1000)."""
+    if configs:
+        workers = min(workers, max(len(configs), 2))  # (2: a pool for one run is asked for)
     if backend == "dask":
         try:
             from distributed import Client
