@@ -171,3 +171,12 @@ def test_verdicts_write_refuses_a_reference_it_cannot_write_before_it_runs(tmp_p
 def test_list_names_a_file_given_as_its_folder():
     refused(invoke("list", "--configs", CONFIGS / "fig04_push.yaml"),
             f"error: {CONFIGS / 'fig04_push.yaml'}: not a folder")
+
+
+def test_a_folder_where_a_result_file_goes_is_named_not_the_temporary(two_folders):
+    """`check` writes verdict.json through a temporary beside it: the line named that
+    ('exp/.verdict.json.1dab87e5726c.tmp: Is a directory'); it is gone either way."""
+    (two_folders / "exp" / "verdict.json").unlink()
+    (two_folders / "exp" / "verdict.json").mkdir()
+    refused(invoke("check", "exp"), "error: exp/verdict.json: Is a directory")
+    assert not list((two_folders / "exp").glob(".*.tmp"))
