@@ -11,8 +11,9 @@
 - anything else: ``error: internal error: <type>: <text>``, exit 1 (``PIDEXP_TRACEBACK=1``
   shows the traceback instead).
 
-A Ctrl-C in the first fraction of a second, while Python imports this module and typer,
-is Python's own (a traceback).
+A stop before the command begins (while Python imports this module and typer, typer
+parses the arguments) is `pidexp.entry`'s: one line too, exit 128 + signal; once the
+command has ended, stops are ignored (it has printed its last line and set its exit code).
 """
 
 from __future__ import annotations
@@ -31,7 +32,8 @@ import typer
 from typer.core import TyperGroup
 
 from pidexp.errors import ConfigError, ExperimentError, PidexpError, RunInterrupted
-from pidexp.orchestration.interrupt import STOP_SIGNALS, StopNow, stop_seen
+from pidexp.orchestration.interrupt import (STOP_SIGNALS, StopNow, stop_seen,
+                                            stopped_while_starting)
 
 # OS errors that say the input (a path, a name) is at fault: exit 2, as for bad input
 INPUT_ERRNOS = {errno.ENOENT, errno.ENOTDIR, errno.EISDIR, errno.EEXIST, errno.EACCES,
@@ -103,8 +105,8 @@ class OneLineErrors(TyperGroup):
         finally:
             if main:
                 _no_more_stops()
-            for s, handler in previous.items():
-                signal.signal(s, handler)
+            for s, handler in previous.items():  # the program's (pidexp.entry): now ignored
+                signal.signal(s, signal.SIG_IGN if handler is stopped_while_starting else handler)
 
     @staticmethod
     def _interrupted(ctx: Any, signum: int, exc: BaseException, then: str = "") -> NoReturn:
@@ -174,13 +176,26 @@ def errors() -> Iterator[None]:
         fail(exc)
 
 
-def written_since(paths: Iterable[Path], folder: Optional[Path] = None) -> Callable[[], str]:
-    """What describes, when called, which of `paths` (and of the files below `folder`) were
-    written since now (a new inode or modification time): ``wrote a, b; c as before`` or
-    ``nothing written``. For a command stopped at once (`leaving`)."""
+def written_since(paths: Iterable[Path], folder: Optional[Path] = None,
+                  below: bool = True) -> Callable[[], str]:
+    """What describes, when called, which of `paths` (and of the files in `folder`, and
+    `below` it) were written since now (a new inode or modification time): ``wrote a, b; c
+    as before`` or ``nothing written``. For a command stopped at once (`leaving`). Folders
+    that cannot be listed are passed over; `below=False` for a command that writes only
+    into `folder` itself (`plot`, `check`: a folder given by mistake, say ``/``, is then not
+    walked before it is refused)."""
+    def files() -> list[Path]:
+        if folder is None:
+            return []
+        found = []
+        for top, dirs, names in os.walk(folder):  # (errors ignored: an unlistable folder)
+            found += [Path(top) / name for name in names]
+            if not below:
+                break
+        return sorted(found)
+
     def snapshot() -> dict[Path, tuple[int, int]]:
-        found = list(paths) + (sorted(p for p in folder.rglob("*") if p.is_file())
-                               if folder is not None and folder.is_dir() else [])
+        found = list(paths) + files()
         seen = {}
         for path in found:
             with contextlib.suppress(OSError):
