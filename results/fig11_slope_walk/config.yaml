@@ -193,11 +193,11 @@ expect:
   value: 1.0
   other: null
   known_failure: 'when a front foot strikes the slope (LF at 11.29 s and 18.16 s)
-    the hind stance foot RH reaches its cone edge (1 - 2e-16, 1 - 3e-16) for a tick:
-    the swing foot meets the ground 5 ticks before its touch-down is detected, while
-    the controller still takes it for a swing foot; within round-off of 1 is at the
-    edge, where "<" does not hold. Outside those ticks the hind feet use up to 0.98
-    of their cones while a front leg swings (the slope''s friction budget)'
+    the hind stance foot RH reaches its cone edge (1 - 1e-16, 1.0) for a tick: the
+    swing foot meets the ground 5 ticks before its touch-down is detected, while the
+    controller still takes it for a swing foot; within round-off of 1 is at the edge,
+    where "<" does not hold. Outside those ticks the hind feet use up to 0.98 of their
+    cones while a front leg swings (the slope''s friction budget)'
   description: '... and at every tick'
   after: 11.28
   whole_run: false
