@@ -138,6 +138,10 @@ class TimeseriesWriter:
         self._wait()
         self._pending = self._pool.submit(self._write, table)
 
+    def settle(self) -> None:
+        """Wait until every block handed over is on disk (its error raised here)."""
+        self._wait()
+
     def _wait(self) -> None:
         if self._pending is not None:
             pending, self._pending = self._pending, None

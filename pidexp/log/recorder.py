@@ -2,9 +2,11 @@
 
 `RunFiles(sim, run_dir)` (a context manager) declares the run's signals at its first
 tick (the controller's declared signals and the scenario's `tick_columns` keys are
-known then), records each tick into the `RunLog` and the Foxglove scene, and writes
-every finished block to ``timeseries.csv`` (pyarrow) and ``run.mcap`` (foxglove-sdk).
-`frame()` gives the documented table of the whole run from memory, for its metrics.
+known then), records each tick into the `RunLog`, and hands every finished block to its
+files: ``timeseries.csv`` (pyarrow) and ``run.mcap`` (foxglove-sdk), written by
+`pidexp.log.blockfiles.BlockFiles` in a writer process of the run (``log.writer:
+process``, `pidexp.log.writer`) or in the run's own (``inline``). `frame()` gives the
+documented table of the whole run from memory, for its metrics.
 """
 
 from __future__ import annotations
@@ -14,13 +16,9 @@ from pathlib import Path
 
 import pandas as pd
 
-from pidexp.log.csvfile import CSV_NAME, TimeseriesWriter, timeseries_table, to_frame
-from pidexp.log.description import viewer_urdf
-from pidexp.log.foxglove import FoxgloveScene, SceneBlock, SceneRates
-from pidexp.log.mcapfile import (
-    MCAP_NAME, TOPIC_TICK, RunMcap, block_values, tick_layout, time_ns,
-)
-from pidexp.log.runlog import SWING_LABELS, RunLog, run_groups
+from pidexp.log.blockfiles import BlockFiles, Declaration
+from pidexp.log.csvfile import timeseries_table, to_frame
+from pidexp.log.runlog import RunLog, run_groups
 
 
 def scenario_kinds(row: dict | None) -> tuple[list[str], list[str]]:
@@ -39,12 +37,9 @@ class RunFiles:
         self.sim = sim
         self.controller_signals = tuple(controller_signals)  # what the controller declares
         self.run_dir = Path(run_dir)
-        rates = sim.cfg.log
-        self.rates = SceneRates(1 / rates.tf_rate, 1 / rates.forces_rate, 1 / rates.robot_rate)
+        self.writer = sim.cfg.log.writer  # process | inline
         self.log: RunLog | None = None
-        self.csv: TimeseriesWriter | None = None
-        self.mcap: RunMcap | None = None
-        self.scene: FoxgloveScene | None = None
+        self.files = None  # BlockFiles, or a WriterProcess that feeds one
         self.scenario_keys: list[str] = []
         self.text_keys: list[str] = []
         self._columns = getattr(sim.scenario, "tick_columns", None)
@@ -59,24 +54,25 @@ class RunFiles:
         self._collector = gc.isenabled()
         gc.disable()
         try:
-            self._open()
+            if self.writer == "process":
+                from pidexp.log.writer import WriterProcess
+
+                self.files = WriterProcess(self.sim, self.run_dir)
+            else:
+                self.files = BlockFiles(self.sim, self.run_dir)
         except BaseException:
-            self.close()  # (what was opened, and the collector on again)
+            self.close()  # (the collector on again)
             raise
         return self
 
-    def _open(self) -> None:
-        self.run_dir.mkdir(parents=True, exist_ok=True)
-        cfg = self.sim.cfg
-        self.csv = TimeseriesWriter(self.run_dir / CSV_NAME)
-        metadata = {"config": cfg.name, "variant": cfg.variant or "default",
-                    "scenario": cfg.scenario, "duration_s": repr(cfg.duration),
-                    "control_dt_s": repr(cfg.control.dt), "sim_dt_s": repr(cfg.sim.dt)}
-        self.mcap = RunMcap(self.run_dir / MCAP_NAME, viewer_urdf(), metadata)
-        self.scene = FoxgloveScene(self.sim, self.mcap.context, self.rates)
-
     def __exit__(self, *exc) -> None:
         self.close()
+
+    @property
+    def writer_cpu_s(self) -> float | None:
+        """The writer process's CPU time [s] (user + system, all its threads), once
+        closed; None inline."""
+        return getattr(self.files, "cpu_s", None)
 
     def _declare(self, scenario_row: dict | None) -> None:
         sim = self.sim
@@ -87,13 +83,13 @@ class RunFiles:
         self.scenario_keys += block_keys
         groups = run_groups(sim.joint_names, sim.push_bodies, self.controller_signals,
                             numbers)
-        self.log = RunLog(groups, sim.cfg.controller.mu, sim.world.friction,
-                          sim.world.foot_contact_block(),
-                          sim.kinematics.contact_kinematics_of, sinks=[self._write_block],
-                          text_columns=self.text_keys, block_columns=block,
-                          block_keys=block_keys)
-        self.mcap.add_layout(TOPIC_TICK, tick_layout(self.log, self.scenario_keys,
-                                                     self.text_keys))
+        mu, friction = sim.cfg.controller.mu, sim.world.friction
+        self.log = RunLog(groups, mu, friction, sim.world.foot_contact_block(),
+                          sim.kinematics.contact_kinematics_of,
+                          sinks=[self.files.write_block], text_columns=self.text_keys,
+                          block_columns=block, block_keys=block_keys)
+        self.files.declare(Declaration(tuple(groups), mu, friction, tuple(self.scenario_keys),
+                                       tuple(self.text_keys), tuple(block_keys)))
 
     def record(self, t, ref, values, tau_joints, wrench) -> None:
         """Log one tick: the state it was computed at (`sim.state_at_tick`; the feet's
@@ -108,25 +104,6 @@ class RunFiles:
         q, v = sim.state_at_tick
         self.log.record(t, q, v, ref, wrench, sim.pushes, values, scenario_row)
 
-    def _write_block(self, rows, derived, texts, first) -> None:
-        table = timeseries_table(self.log, rows, derived, texts, self.sim.joint_names,
-                                 self.scenario_keys)
-        self.csv.write(table)
-        times = [time_ns(t) for t in table["t"].tolist()]
-        view = lambda group, name: self.log.view(rows, group, name)  # noqa: E731
-        codes = view("reference", "swing_leg").astype(int).tolist()
-        scene = SceneBlock(
-            stance=view("reference", "stance") > 0.5,
-            swing_leg=[None if c == 0 else SWING_LABELS[c] for c in codes],
-            swing_target=view("reference", "swing_pos"),
-            torso_target=view("reference", "torso_pos"),
-            in_contact=view("contact", "in_contact") > 0.5, force=view("contact", "grf"),
-            frame=view("contact", "frame"), cone=view("contact", "cone"))
-        self.scene.log_block(table["t"].tolist(), view("state", "q"), view("state", "v"),
-                             view("controller", "tau_joints"), scene)
-        self.mcap.write_block(block_values(rows, derived), times,
-                              [texts[k] for k in self.text_keys])
-
     def flush(self) -> None:
         """Write the open block (the run's last)."""
         if self.log is not None:
@@ -137,10 +114,8 @@ class RunFiles:
             self.flush()
         finally:
             try:
-                if self.csv is not None:
-                    self.csv.close()
-                if self.mcap is not None:
-                    self.mcap.close()
+                if self.files is not None:
+                    self.files.close()
             finally:
                 if self._collector:
                     self._collector = False

@@ -66,13 +66,16 @@ class LoopTiming:
     - logging: the measured foot contacts, the applied wrench, the tick's row in the tick
       log, the Foxglove scenes and the block writes of the CSV and MCAP;
     - other: the rest of the loop (state conversions, fall and divergence checks,
-      progress, rendering).
+      progress, rendering);
+    - writer_cpu: the writer process's CPU time (user + system, its threads), on
+      another core than the loop's (None inline).
     """
 
     def __init__(self) -> None:
         self.controller = self.physics = self.logging = 0.0
         self.loop = 0.0
         self.ticks = 0
+        self.writer_cpu: float | None = None
 
     def summary(self, control_dt: float) -> dict:
         n = max(self.ticks, 1)
@@ -87,6 +90,7 @@ class LoopTiming:
             "loop_realtime_factor": simulated / self.loop if self.loop > 0 else None,
             **{f"{k}_us": 1e6 * v / n for k, v in parts.items()},
             "other_us": 1e6 * other / n,
+            "writer_cpu_us": None if self.writer_cpu is None else 1e6 * self.writer_cpu / n,
         }
 
 
@@ -294,8 +298,10 @@ def _run_variant(
             progress(t + cfg.control.dt)
         log0 = clock()
         files.flush()  # the last block
+        files.close()  # both files finished (a writer process: once it says so)
         timing.logging += clock() - log0
-    timing.loop = clock() - loop0  # with the files' close
+    timing.loop = clock() - loop0
+    timing.writer_cpu = files.writer_cpu_s
     if renderer is not None:
         with failure:
             renderer.close()

@@ -1,0 +1,235 @@
+"""The run's writer process (``log.writer: process``): the block writes off the loop.
+
+`WriterProcess(sim, run_dir)` forks the run's process when its files open (a plain
+``os.fork`` and two pipes: it works in the local pool's forked workers and in Dask's
+alike) and gives the `BlockFiles` interface: `declare`, `write_block`, `close`. The
+child creates its own `BlockFiles` (its foxglove-sdk and pyarrow writers are its own; the
+parent has none) and does what the inline sink does, message by message, in order:
+
+- data pipe (parent -> child): pickled ``("declare", Declaration)``, ``("block", rows,
+  derived, texts, first)``, ``("close",)``; the pipe holds 1 MiB (a 256-tick block is
+  ~0.5-1 MB), so a hand-off only copies, unless the writer has fallen behind by a
+  block: then the loop waits on the pipe until it has read the previous one;
+- status pipe (child -> parent): ``("opened",)`` once its files are open (the parent
+  waits for it: a folder that cannot be written fails at open, as inline),
+  ``("closed",)`` once both files are finished (a run is complete only after it), or
+  ``("error", exception)``: the first error of a write (its one line, e.g. ``writing
+  run.mcap failed: ...``), raised in the parent at its next hand-off or at `close`.
+
+The child ignores SIGINT and SIGTERM (Ctrl-C reaches the whole process group: the
+parent decides, and closes the files with ``("close",)`` as inline), and leaves by
+``os._exit``. The parent killed (SIGKILL): the child reads EOF, waits for the CSV's last
+block, writes nothing more (no MCAP summary: both files read back to their last block)
+and exits. `close` reaps the child in every case (no zombie) and keeps its CPU time
+(`cpu_s`, user + system of all its threads, from ``os.wait4``).
+"""
+
+from __future__ import annotations
+
+import fcntl
+import os
+import pickle
+import select
+import signal
+from pathlib import Path
+
+from pidexp.log.blockfiles import BlockFiles, Declaration
+
+PIPE_BYTES = 1 << 20  # the data pipe's capacity (Linux's default limit for a user)
+STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
+_F_SETPIPE_SZ = getattr(fcntl, "F_SETPIPE_SZ", 1031)  # (Linux)
+_live: set[int] = set()  # this process's writers' data pipes: a new writer closes them
+
+
+class WriterProcess:
+    """A `BlockFiles` in a child process, fed over a pipe."""
+
+    def __init__(self, sim, run_dir: str | Path):
+        self.run_dir = Path(run_dir)
+        self.cpu_s: float | None = None  # the child's CPU time [s], once reaped
+        self.pid = 0
+        self._error: BaseException | None = None  # the child's, once raised
+        data_r, data_w = os.pipe()
+        status_r, status_w = os.pipe()
+        try:
+            fcntl.fcntl(data_w, _F_SETPIPE_SZ, PIPE_BYTES)
+        except OSError:  # a lower limit (/proc/sys/fs/pipe-max-size): the default 64 KiB
+            pass
+        # no stop signal between the fork and the child's SIG_IGN (pending ones reach the
+        # parent when it unblocks them)
+        signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
+        try:
+            self.pid = os.fork()
+            if self.pid == 0:
+                _child(sim, self.run_dir, data_r, status_w, (data_w, status_r, *_live))
+        finally:
+            if self.pid != 0:
+                signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
+        os.close(data_r)
+        os.close(status_w)
+        self._data, self._status = data_w, status_r
+        _live.add(data_w)
+        try:
+            self._expect("opened")
+        except BaseException:
+            self._reap()
+            raise
+
+    # ------------------------------------------------------------------ the parent's side
+
+    def declare(self, declaration: Declaration) -> None:
+        self._send(("declare", declaration))
+
+    def write_block(self, rows, derived, texts, first) -> None:
+        """Hand a finished block to the writer (a write error of an earlier block raised
+        here)."""
+        self._raise_reported()
+        self._send(("block", rows, derived, texts, first))
+
+    def close(self) -> None:
+        """Finish both files and wait until the writer says they are; the writer reaped
+        (also after an error, raised once)."""
+        if self._data is None:
+            return
+        try:
+            if self._error is None:
+                self._send(("close",))
+                self._expect("closed")
+        finally:
+            self._reap()
+
+    def _send(self, message) -> None:
+        data = memoryview(pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL))
+        sent, interrupted = 0, None
+        while sent < len(data):
+            try:
+                sent += os.write(self._data, data[sent:])
+            except BrokenPipeError:  # the writer has ended: its error, if it said one
+                self._fail(self._status_message(wait=True))
+            except KeyboardInterrupt as exc:  # (a second stop) the message finished first:
+                interrupted = exc  # the writer never reads half a block
+        if interrupted is not None:
+            raise interrupted
+
+    def _raise_reported(self) -> None:
+        if self._error is None:
+            message = self._status_message(wait=False)
+            if message is not None:
+                self._fail(message)
+
+    def _expect(self, word: str) -> None:
+        message = self._status_message(wait=True)
+        if message != (word,):
+            self._fail(message)
+
+    def _fail(self, message) -> None:
+        if message is not None and message[0] == "error":
+            exc = message[1]
+        else:
+            exc = OSError(f"writing {self.run_dir.name}'s timeseries.csv and run.mcap "
+                          f"failed: the writer process (pid {self.pid}) ended without "
+                          "finishing them")
+        self._error = exc
+        raise exc
+
+    def _status_message(self, wait: bool):
+        """The writer's next status message (None: none yet, or the pipe closed)."""
+        if not wait and not select.select([self._status], [], [], 0)[0]:
+            return None
+        data = bytearray()
+        while True:
+            chunk = os.read(self._status, 1 << 16)
+            if not chunk:
+                return pickle.loads(data) if data else None
+            data += chunk
+            try:
+                return pickle.loads(data)
+            except (EOFError, pickle.UnpicklingError):
+                continue  # (a message longer than one read)
+
+    def _reap(self) -> None:
+        """Close the pipes (the writer reads EOF) and wait for the writer to exit."""
+        for fd in (self._data, self._status):
+            if fd is not None:
+                os.close(fd)
+        _live.discard(self._data)
+        self._data = self._status = None
+        interrupted = None
+        while True:
+            try:
+                _, _, usage = os.wait4(self.pid, 0)
+                break
+            except ChildProcessError:  # (reaped elsewhere)
+                usage = None
+                break
+            except KeyboardInterrupt as exc:  # the writer is finishing: wait for it
+                interrupted = exc
+        if usage is not None:
+            self.cpu_s = usage.ru_utime + usage.ru_stime
+        if interrupted is not None:
+            raise interrupted
+
+
+# ---------------------------------------------------------------------- the child's side
+
+def _child(sim, run_dir: Path, data_r: int, status_w: int, others) -> None:
+    """The writer process's life; it never returns into the parent's code."""
+    code = 1
+    try:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
+        for fd in others:  # the parent's ends and other writers' pipes: EOF means EOF
+            try:
+                os.close(fd)
+            except OSError:
+                pass
+        code = _serve(sim, run_dir, os.fdopen(data_r, "rb", buffering=PIPE_BYTES), status_w)
+    finally:
+        os._exit(code)
+
+
+def _serve(sim, run_dir: Path, source, status_w: int) -> int:
+    files = None
+    try:
+        files = BlockFiles(sim, run_dir)
+        _tell(status_w, ("opened",))
+        while True:
+            try:
+                message = pickle.load(source)
+            except (EOFError, pickle.UnpicklingError):  # the run's process is gone
+                files.settle()  # the last block handed over is on disk, nothing more
+                return 0
+            kind = message[0]
+            if kind == "block":
+                files.write_block(*message[1:])
+            elif kind == "declare":
+                files.declare(message[1])
+            elif kind == "close":
+                files.close()
+                _tell(status_w, ("closed",))
+                return 0
+    except BaseException as exc:  # noqa: BLE001 (told to the parent, which fails the run)
+        if files is not None:
+            try:
+                files.close()  # as inline: the files closed after a failed write
+            except BaseException:  # noqa: BLE001 (the first error is the run's reason)
+                pass
+        _tell(status_w, ("error", _portable(exc)))
+        return 1
+
+
+def _portable(exc: BaseException) -> BaseException:
+    """The exception, or an OSError with its text where it does not pickle."""
+    try:
+        pickle.loads(pickle.dumps(exc))
+        return exc
+    except Exception:  # noqa: BLE001
+        return OSError(f"{type(exc).__name__}: {exc}")
+
+
+def _tell(status_w: int, message) -> None:
+    try:
+        os.write(status_w, pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL))
+    except OSError:  # the parent is gone
+        pass
