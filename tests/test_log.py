@@ -141,11 +141,20 @@ def test_csv_decodes_to_the_columns_in_memory_and_metrics_agree(runs):
 
 
 def test_rerun_gives_the_same_csv_and_decoded_messages_apart_from_timings(runs, tmp_path):
+    """The rerun inline (``log.writer: inline``, the run's thread writes) against the first
+    run's writer process: the same CSV text and the same decoded MCAP messages."""
     cfg, first = runs["push"]
-    second = run_variant(cfg, tmp_path / "again")
-    a = pd.read_csv(first.run_dir / "timeseries.csv")
-    b = pd.read_csv(second.run_dir / "timeseries.csv")
+    assert cfg.log.writer == "process"
+    inline = with_duration(select_variant(load_config(
+        ROOT / "configs" / "fig04_push.yaml", ["log.writer=inline"]), "with_fx"), cfg.duration)
+    second = run_variant(inline, tmp_path / "again")
+    assert first.status == second.status == "complete"
+    assert first.loop["writer_cpu_us"] > 0 and second.loop["writer_cpu_us"] is None
+    text = lambda r: pd.read_csv(r.run_dir / "timeseries.csv", dtype=str,  # noqa: E731
+                                 keep_default_na=False)
+    a, b = text(first), text(second)
     timing = [c for c in a.columns if c.endswith("_us")]
+    assert list(a.columns) == list(b.columns) and len(a) == len(b) == first.metrics["ticks"]
     pd.testing.assert_frame_equal(a.drop(columns=timing), b.drop(columns=timing))
     ma, mb = read_mcap(first.run_dir / "run.mcap"), read_mcap(second.run_dir / "run.mcap")
     assert ma.keys() == mb.keys()
@@ -177,14 +186,25 @@ def test_a_killed_run_reads_back_to_its_last_block(tmp_path):
         else:
             pytest.fail("the run wrote no two blocks in time")
     finally:
+        writers = children(proc.pid)  # the run's writer process (log.writer: process)
         proc.send_signal(signal.SIGKILL)
         proc.wait()
+    assert len(writers) == 1
+    # the writer reads EOF, finishes the block it holds, writes nothing more and exits
+    deadline = time.monotonic() + 30
+    while any(alive(pid) for pid in writers):
+        assert time.monotonic() < deadline, f"writer {writers} still running"
+        time.sleep(0.05)
     text = csv.read_text()
     complete = text[: text.rfind("\n") + 1]  # a line cut by the kill is not a row
     rows = pd.read_csv(pd.io.common.StringIO(complete))
+    assert complete == text  # the writer's CSV ends at a block
     assert len(rows) >= 2 * BLOCK_TICKS and not (out / "default" / "metrics.json").exists()
-    ticks = read_cut_mcap(out / "default" / "run.mcap")["/tick"]
+    mcap = out / "default" / "run.mcap"
+    assert not mcap.read_bytes().endswith(MCAP_MAGIC)  # no summary or footer written
+    ticks = read_cut_mcap(mcap)["/tick"]
     assert len(ticks) % BLOCK_TICKS == 0 and len(ticks) >= BLOCK_TICKS
+    assert len(ticks) == len(rows)  # the block in the writer's hands went to both files
     whole = run_variant(load_config_dict({"duration": len(ticks) * 0.0025 + 0.01}, "long"),
                         tmp_path / "whole")
     reference = pd.read_csv(whole.run_dir / "timeseries.csv")
@@ -194,6 +214,26 @@ def test_a_killed_run_reads_back_to_its_last_block(tmp_path):
                                   reference.iloc[:n].drop(columns=timing))
     decoded = [json.loads(data) for _, data in ticks]
     assert [m["t"] for m in decoded] == reference["t"].tolist()[: len(decoded)]
+
+
+MCAP_MAGIC = b"\x89MCAP0\r\n"  # an MCAP file's first and last bytes
+
+
+def children(pid: int) -> list[int]:
+    """The processes `pid` has forked (Linux's /proc/<pid>/task/*/children)."""
+    found = []
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        found += [int(x) for x in (task / "children").read_text().split()]
+    return found
+
+
+def alive(pid: int) -> bool:
+    """Running (not gone, not a zombie waiting for its new parent to reap it)."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return False
+    return stat[stat.rfind(")") + 2] != "Z"
 
 
 @pytest.mark.skipif(shutil.which("rerun") is None, reason="rerun-sdk's CLI is not installed")

@@ -99,9 +99,20 @@ def test_a_second_ctrl_c_names_the_runs_left_without_metrics(tmp_path):
 
 
 def test_ctrl_c_in_the_first_of_two_experiments_names_the_second(tmp_path):
-    code, _, stderr = _stop(tmp_path, ["run", FIG04, FIG07, "--duration", "3"],
-                            _rows(tmp_path / "results" / "fig04_push"))
+    """The run's files are closed by its writer process (which ignores the group's
+    SIGINT: the run decides) and the writer is gone with the command."""
+    writers: list[int] = []
+    rows = _rows(tmp_path / "results" / "fig04_push")
+
+    def ready(pid: int) -> bool:
+        writers[:] = [c for c in _children(pid) if "pidexp" in _cmdline(c)]
+        return rows(pid) and bool(writers)
+
+    code, _, stderr = _stop(tmp_path, ["run", FIG04, FIG07, "--duration", "3"], ready)
     line = _last_line(code, stderr)
+    assert writers and not any(_alive(pid) for pid in writers)
+    mcap = tmp_path / "results" / "fig04_push" / "without_fx" / "run.mcap"
+    assert mcap.read_bytes().endswith(b"\x89MCAP0\r\n")  # finished: summary and footer
     assert line.startswith("error: results/fig04_push: interrupted by SIGINT; runs marked "
                            "interrupted: without_fx")
     assert line.endswith("; not started: fig07_hierarchical_push")
@@ -148,14 +159,47 @@ def test_bench_stops_at_once_and_prints_no_timings(tmp_path):
 
 
 def _writing_csv(pid: int) -> bool:
-    """The process has a run's timeseries.csv open (it times a logged run)."""
-    for fd in Path(f"/proc/{pid}/fd").iterdir():
+    """The process, or its writer process (`pidexp.log.writer`), has a run's
+    timeseries.csv open (it times a logged run)."""
+    for each in (pid, *_children(pid)):
         try:
-            if os.readlink(fd).endswith("timeseries.csv"):
-                return True
-        except OSError:  # closed meanwhile
+            fds = list(Path(f"/proc/{each}/fd").iterdir())
+        except OSError:  # ended meanwhile
             continue
+        for fd in fds:
+            try:
+                if os.readlink(fd).endswith("timeseries.csv"):
+                    return True
+            except OSError:  # closed meanwhile
+                continue
     return False
+
+
+def _cmdline(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_text()
+    except OSError:
+        return ""
+
+
+def _children(pid: int) -> list[int]:
+    """The processes `pid` has forked (/proc/<pid>/task/*/children)."""
+    found = []
+    try:
+        for task in Path(f"/proc/{pid}/task").iterdir():
+            found += [int(x) for x in (task / "children").read_text().split()]
+    except OSError:  # ended meanwhile
+        pass
+    return found
+
+
+def _alive(pid: int) -> bool:
+    """Running: neither gone nor a zombie."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return False
+    return stat[stat.rfind(")") + 2] != "Z"
 
 
 def test_ctrl_c_of_a_dask_sweep_ends_in_one_line_without_a_hang(tmp_path):

@@ -148,6 +148,12 @@ class TimeseriesWriter:
             pending.result()  # the block's error, if any, raised here
 
     def _write(self, table: dict[str, np.ndarray]) -> None:
+        try:
+            self._append(table)
+        except OSError as exc:  # (a full disk: the OS's error names no file)
+            raise OSError(f"writing {self.path.name} failed: {exc}") from exc
+
+    def _append(self, table: dict[str, np.ndarray]) -> None:
         data = _arrow(table)
         if self._writer is None:
             self._schema = data.schema
@@ -157,15 +163,23 @@ class TimeseriesWriter:
         self._file.flush()
 
     def close(self) -> None:
+        """Wait for the last block, then close the file (the first error raised)."""
+        error = None
         try:
             self._wait()
-        finally:
-            self._pool.shutdown()
+        except BaseException as exc:  # noqa: BLE001 (raised below, after the close)
+            error = exc
+        self._pool.shutdown()
+        try:
             if self._writer is not None:
-                self._writer.close()
-                self._writer = None
+                writer, self._writer = self._writer, None
+                writer.close()
             if not self._file.closed:
                 self._file.close()
+        except OSError as exc:
+            error = error or OSError(f"writing {self.path.name} failed: {exc}")
+        if error is not None:
+            raise error
 
 
 def read_timeseries(path: str | Path) -> pd.DataFrame:

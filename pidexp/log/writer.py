@@ -6,7 +6,7 @@ alike) and gives the `BlockFiles` interface: `declare`, `write_block`, `close`. 
 child creates its own `BlockFiles` (its foxglove-sdk and pyarrow writers are its own; the
 parent has none) and does what the inline sink does, message by message, in order:
 
-- data pipe (parent -> child): pickled ``("declare", Declaration)``, ``("block", rows,
+- data pipe (parent -> child): each message's length, then its pickle: ``("declare", Declaration)``, ``("block", rows,
   derived, texts, first)``, ``("close",)``; the pipe holds 1 MiB (a 256-tick block is
   ~0.5-1 MB), so a hand-off only copies, unless the writer has fallen behind by a
   block: then the loop waits on the pipe until it has read the previous one;
@@ -31,6 +31,7 @@ import os
 import pickle
 import select
 import signal
+import struct
 from pathlib import Path
 
 from pidexp.log.blockfiles import BlockFiles, Declaration
@@ -99,15 +100,18 @@ class WriterProcess:
             self._reap()
 
     def _send(self, message) -> None:
-        data = memoryview(pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL))
-        sent, interrupted = 0, None
-        while sent < len(data):
-            try:
-                sent += os.write(self._data, data[sent:])
-            except BrokenPipeError:  # the writer has ended: its error, if it said one
-                self._fail(self._status_message(wait=True))
-            except KeyboardInterrupt as exc:  # (a second stop) the message finished first:
-                interrupted = exc  # the writer never reads half a block
+        """One message: its length (8 bytes), then its pickle (numpy's arrays in place)."""
+        payload = pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL)
+        interrupted = None
+        for part in (struct.pack("<Q", len(payload)), payload):
+            view, sent = memoryview(part), 0
+            while sent < len(view):
+                try:
+                    sent += os.write(self._data, view[sent:])
+                except BrokenPipeError:  # the writer has ended: its error, if it said one
+                    self._fail(self._status_message(wait=True))
+                except KeyboardInterrupt as exc:  # (a second stop) the message finished
+                    interrupted = exc  # first: the writer never reads half a block
         if interrupted is not None:
             raise interrupted
 
@@ -174,7 +178,6 @@ class WriterProcess:
 
 def _child(sim, run_dir: Path, data_r: int, status_w: int, others) -> None:
     """The writer process's life; it never returns into the parent's code."""
-    code = 1
     try:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
@@ -184,22 +187,25 @@ def _child(sim, run_dir: Path, data_r: int, status_w: int, others) -> None:
                 os.close(fd)
             except OSError:
                 pass
-        code = _serve(sim, run_dir, os.fdopen(data_r, "rb", buffering=PIPE_BYTES), status_w)
+        _serve(sim, run_dir, os.fdopen(data_r, "rb", buffering=PIPE_BYTES), status_w)
     finally:
-        os._exit(code)
+        os._exit(1)  # (`_serve` exits itself)
 
 
-def _serve(sim, run_dir: Path, source, status_w: int) -> int:
-    files = None
+def _serve(sim, run_dir: Path, source, status_w: int) -> None:
+    """Serve the parent's messages, then ``os._exit`` with the files still referenced:
+    returning would drop the MCAP writer, and foxglove-sdk finishes (a summary and
+    footer) a writer it drops."""
+    files, code = None, 1
     try:
         files = BlockFiles(sim, run_dir)
         _tell(status_w, ("opened",))
         while True:
-            try:
-                message = pickle.load(source)
-            except (EOFError, pickle.UnpicklingError):  # the run's process is gone
+            message = _receive(source)
+            if message is None:  # the run's process is gone (EOF, maybe mid-message)
                 files.settle()  # the last block handed over is on disk, nothing more
-                return 0
+                code = 0
+                break
             kind = message[0]
             if kind == "block":
                 files.write_block(*message[1:])
@@ -208,7 +214,8 @@ def _serve(sim, run_dir: Path, source, status_w: int) -> int:
             elif kind == "close":
                 files.close()
                 _tell(status_w, ("closed",))
-                return 0
+                code = 0
+                break
     except BaseException as exc:  # noqa: BLE001 (told to the parent, which fails the run)
         if files is not None:
             try:
@@ -216,7 +223,18 @@ def _serve(sim, run_dir: Path, source, status_w: int) -> int:
             except BaseException:  # noqa: BLE001 (the first error is the run's reason)
                 pass
         _tell(status_w, ("error", _portable(exc)))
-        return 1
+    finally:
+        os._exit(code)
+
+
+def _receive(source):
+    """The next whole message, None at EOF (before or inside a message)."""
+    head = source.read(8)
+    if len(head) < 8:
+        return None
+    (size,) = struct.unpack("<Q", head)
+    payload = source.read(size)
+    return pickle.loads(payload) if len(payload) == size else None
 
 
 def _portable(exc: BaseException) -> BaseException:
