@@ -103,8 +103,13 @@ class BlockFiles:
         if self.csv is not None:
             self.csv.settle()
 
+    def finish(self) -> None:
+        """`close` (inline, the files are finished at once)."""
+        self.close()
+
     def close(self) -> None:
-        """Finish both files (the CSV's last block, the MCAP's summary and footer)."""
+        """Finish both files (the CSV's last block, the MCAP's summary and footer);
+        again: nothing."""
         try:
             if self.csv is not None:
                 self.csv.close()

@@ -65,8 +65,11 @@ class RunFiles:
             raise
         return self
 
-    def __exit__(self, *exc) -> None:
-        self.close()
+    def __exit__(self, kind, exc, tb) -> None:
+        if kind is None:
+            self.finish()  # (the run waits for them with `close`)
+        else:
+            self.close()
 
     @property
     def writer_cpu_s(self) -> float | None:
@@ -109,7 +112,20 @@ class RunFiles:
         if self.log is not None:
             self.log.flush()
 
+    def finish(self) -> None:
+        """Write the open block and ask for the files' close: inline, they are closed now;
+        a writer process closes them while the run goes on, and `close` waits for it."""
+        try:
+            self.flush()
+            if self.files is not None:
+                self.files.finish()
+        except BaseException:
+            self.close()  # (the writer reaped; its error is the one raised)
+            raise
+
     def close(self) -> None:
+        """The files finished (a writer process: once it says so; its error raised here)
+        and the collector on again; again: nothing."""
         try:
             self.flush()
         finally:

@@ -2,14 +2,16 @@
 
 `WriterProcess(sim, run_dir)` forks the run's process when its files open (a plain
 ``os.fork`` and two pipes: it works in the local pool's forked workers and in Dask's
-alike) and gives the `BlockFiles` interface: `declare`, `write_block`, `close`. The
-child creates its own `BlockFiles` (its foxglove-sdk and pyarrow writers are its own; the
-parent has none) and does what the inline sink does, message by message, in order:
+alike) and gives the `BlockFiles` interface: `declare`, `write_block`, `finish` (ask
+for the close), `close` (wait for it). The child creates its own `BlockFiles` (its
+foxglove-sdk and pyarrow writers are its own; the parent has none) and does what the
+inline sink does, message by message, in order:
 
-- data pipe (parent -> child): each message's length, then its pickle: ``("declare", Declaration)``, ``("block", rows,
-  derived, texts, first)``, ``("close",)``; the pipe holds 1 MiB (a 256-tick block is
-  ~0.5-1 MB), so a hand-off only copies, unless the writer has fallen behind by a
-  block: then the loop waits on the pipe until it has read the previous one;
+- data pipe (parent -> child): each message's length, then its pickle: ``("declare",
+  Declaration)``, ``("block", rows, derived, texts, first)``, ``("close",)``; the pipe
+  holds 1 MiB (a 256-tick block is ~0.6-0.9 MB), so a hand-off only copies, unless the
+  writer has fallen behind by a block: then the loop waits on the pipe until the writer
+  has read the previous one;
 - status pipe (child -> parent): ``("opened",)`` once its files are open (the parent
   waits for it: a folder that cannot be written fails at open, as inline),
   ``("closed",)`` once both files are finished (a run is complete only after it), or
@@ -50,6 +52,8 @@ class WriterProcess:
         self.cpu_s: float | None = None  # the child's CPU time [s], once reaped
         self.pid = 0
         self._error: BaseException | None = None  # the child's, once raised
+        self._closing = False  # ("close",) sent
+        self._data = self._status = None
         data_r, data_w = os.pipe()
         status_r, status_w = os.pipe()
         try:
@@ -87,6 +91,14 @@ class WriterProcess:
         self._raise_reported()
         self._send(("block", rows, derived, texts, first))
 
+    def finish(self) -> None:
+        """Ask the writer to finish both files (after the blocks handed over), without
+        waiting: the run computes its metrics meanwhile, then `close` waits."""
+        if self._data is not None and not self._closing:
+            self._raise_reported()
+            self._closing = True
+            self._send(("close",))
+
     def close(self) -> None:
         """Finish both files and wait until the writer says they are; the writer reaped
         (also after an error, raised once)."""
@@ -94,7 +106,9 @@ class WriterProcess:
             return
         try:
             if self._error is None:
-                self._send(("close",))
+                if not self._closing:
+                    self._closing = True
+                    self._send(("close",))
                 self._expect("closed")
         finally:
             self._reap()

@@ -68,7 +68,9 @@ class LoopTiming:
     - other: the rest of the loop (state conversions, fall and divergence checks,
       progress, rendering);
     - writer_cpu: the writer process's CPU time (user + system, its threads), on
-      another core than the loop's (None inline).
+      another core than the loop's (None inline);
+    - writer_wait: after the loop and the metrics, the wait for the writer's word that
+      both files are finished (0 inline).
     """
 
     def __init__(self) -> None:
@@ -76,6 +78,7 @@ class LoopTiming:
         self.loop = 0.0
         self.ticks = 0
         self.writer_cpu: float | None = None
+        self.writer_wait = 0.0
 
     def summary(self, control_dt: float) -> dict:
         n = max(self.ticks, 1)
@@ -91,6 +94,7 @@ class LoopTiming:
             **{f"{k}_us": 1e6 * v / n for k, v in parts.items()},
             "other_us": 1e6 * other / n,
             "writer_cpu_us": None if self.writer_cpu is None else 1e6 * self.writer_cpu / n,
+            "writer_wait_us": 1e6 * self.writer_wait / n,
         }
 
 
@@ -270,48 +274,55 @@ def _run_variant(
     failure = RunFailure(lambda: sim.world.time)
     files, loop0, stopped = RunFiles(sim, out_dir, sim.controller.layout.signals), clock(), False
     next_progress = 0.0  # [s] simulated time of the next progress report
-    with catch_stop_signals() as stop, failure, files:
-        loop0 = clock()
-        for _ in range(sim.ticks):
-            if stop.requested:
-                stopped = True  # a signal after the last tick leaves the run complete
-                break
-            fell = sim.fallen()  # on the state this tick's row logs, so metrics see the fall
-            try:
-                t, ref, out, contacts, wrench = sim.tick(contacts=renderer is not None)
-            except SimulationDiverged as exc:
-                fail_time = exc.time if exc.time is not None else sim.world.time
-                status, reason = "failed", str(exc)
-                break
-            log0 = clock()
-            files.record(t, ref, out.values, out.tau_joints, wrench)
-            timing.logging += clock() - log0
-            timing.ticks += 1
-            if renderer is not None:
-                renderer.after_tick(t, ref, contacts)
-            if progress is not None and t + 1e-9 >= next_progress:  # the bar's resolution
+    try:
+        with catch_stop_signals() as stop, failure, files:
+            loop0 = clock()
+            for _ in range(sim.ticks):
+                if stop.requested:
+                    stopped = True  # a signal after the last tick leaves the run complete
+                    break
+                fell = sim.fallen()  # on the state this tick's row logs, so metrics see the fall
+                try:
+                    t, ref, out, contacts, wrench = sim.tick(contacts=renderer is not None)
+                except SimulationDiverged as exc:
+                    fail_time = exc.time if exc.time is not None else sim.world.time
+                    status, reason = "failed", str(exc)
+                    break
+                log0 = clock()
+                files.record(t, ref, out.values, out.tau_joints, wrench)
+                timing.logging += clock() - log0
+                timing.ticks += 1
+                if renderer is not None:
+                    renderer.after_tick(t, ref, contacts)
+                if progress is not None and t + 1e-9 >= next_progress:  # the bar's resolution
+                    progress(t + cfg.control.dt)
+                    next_progress = t + PROGRESS_PERIOD
+                if fell:
+                    break
+            if progress is not None and timing.ticks:  # the bar at the last tick's end
                 progress(t + cfg.control.dt)
-                next_progress = t + PROGRESS_PERIOD
-            if fell:
-                break
-        if progress is not None and timing.ticks:  # the bar at the last tick's end
-            progress(t + cfg.control.dt)
-        log0 = clock()
-        files.flush()  # the last block
-        files.close()  # both files finished (a writer process: once it says so)
-        timing.logging += clock() - log0
-    timing.loop = clock() - loop0
-    timing.writer_cpu = files.writer_cpu_s
-    if renderer is not None:
+            log0 = clock()
+            files.flush()  # the last block
+            timing.logging += clock() - log0
+        # (leaving the block: the files' close asked for, not waited for; inline: done)
+        timing.loop = clock() - loop0
+        if renderer is not None:
+            with failure:
+                renderer.close()
+        df, metrics = pd.DataFrame(), {}
+        with failure:  # the run's columns, from memory
+            if files.ticks and not failure.failed:
+                df = files.frame()
         with failure:
-            renderer.close()
-    df, metrics = pd.DataFrame(), {}
-    with failure:  # the run's columns, from memory
-        if files.ticks and not failure.failed:
-            df = files.frame()
-    with failure:
-        metrics = compute_metrics(df, cfg, fall_height=FALL_HEIGHT, fall_tilt_deg=FALL_TILT_DEG,
-                                  extra=scenario_metrics(cfg.scenario))
+            metrics = compute_metrics(df, cfg, fall_height=FALL_HEIGHT, fall_tilt_deg=FALL_TILT_DEG,
+                                      extra=scenario_metrics(cfg.scenario))
+        with failure:  # the writer's word that both files are finished: only then complete
+            wait0 = clock()
+            files.close()
+            timing.writer_wait = clock() - wait0
+        timing.writer_cpu = files.writer_cpu_s
+    finally:
+        files.close()  # (an exception on the way: the writer reaped all the same)
     if failure.failed and status == "complete":
         status, reason, fail_time = "failed", failure.reason, failure.time
     if stopped and status == "complete":

@@ -4,7 +4,10 @@ physics + controller alone, the loop's physics against bare MuJoCo, MCAP size.
 For each case (standing, a raised foot, the walk), in alternating rounds:
 
 - the full loop (`run_variant`: references, controller, physics, the tick log with its
-  CSV and MCAP block writes, metrics): its split per tick (`RunResult.loop`);
+  CSV and MCAP block writes, metrics): its split per tick (`RunResult.loop`), with the
+  writer process (``log.writer: process``, the default: the loop thread's logging is the
+  tick's row and each block's hand-off; the writer's own CPU time per tick beside it,
+  spent on another core) and the same run inline (``inline``: the loop's thread writes);
 - the same ticks with nothing but references, controller and physics (`bare_loop`),
   recording MuJoCo's state before each tick's steps;
 - bare ``mj_step(model, data, nstep)`` from each of those states (qpos, qvel, ctrl and
@@ -119,12 +122,17 @@ def bench_case(data: dict, rounds: int = 3, duration: float | None = None) -> di
     cfg = load_config_dict(data, "bench_loop")
     warm_up(cfg)
     before = loaded_state()
-    full, bare, physics, mcap = [], [], [], []
-    for _ in range(rounds):
-        with tempfile.TemporaryDirectory() as tmp:
-            result = run_variant(cfg, Path(tmp))
-            mcap.append((Path(tmp) / "run.mcap").stat().st_size)
-        full.append(result.loop)
+    inline_cfg = load_config_dict(data, "bench_loop", ["log.writer=inline"])
+    with tempfile.TemporaryDirectory() as tmp:  # (the inline writers' first use)
+        run_variant(with_duration(inline_cfg, min(WARMUP_S, cfg.duration)), Path(tmp))
+    full, inline, bare, physics, mcap = [], [], [], [], []
+    for k in range(rounds):
+        for c in ((cfg, inline_cfg) if k % 2 == 0 else (inline_cfg, cfg)):
+            with tempfile.TemporaryDirectory() as tmp:
+                result = run_variant(c, Path(tmp))
+                if c is cfg:
+                    mcap.append((Path(tmp) / "run.mcap").stat().st_size)
+            (full if c is cfg else inline).append(result.loop)
         per_tick, states = bare_loop(cfg)
         bare.append(1e6 * per_tick)
         physics.append(1e6 * bare_physics(cfg, states, int(round(cfg.control.dt / cfg.sim.dt))))
@@ -133,15 +141,21 @@ def bench_case(data: dict, rounds: int = 3, duration: float | None = None) -> di
     parts = {k: med([r[f"{k}_us"] for r in full])
              for k in ("physics", "controller", "logging", "other")}
     alone, mj = med(bare), med(physics)
+    inline_loop_us = med([1e6 * r["loop_wall_s"] / r["ticks"] for r in inline])
     simulated = full[0]["simulated_s"]
     return {
         "simulated_s": simulated,
+        "writer": cfg.log.writer,
         "loop_us": loop_us, **{f"{k}_us": v for k, v in parts.items()},
+        "writer_cpu_us": med([r["writer_cpu_us"] for r in full]),
+        "inline_loop_us": inline_loop_us,
+        "inline_logging_us": med([r["logging_us"] for r in inline]),
         "physics_controller_alone_us": alone,
         "bare_mj_step_us": mj,
         "loop_over_alone": loop_us / alone,
         "physics_over_bare": parts["physics"] / mj,
         "loop_realtime_factor": cfg.control.dt * 1e6 / loop_us,
+        "inline_loop_realtime_factor": cfg.control.dt * 1e6 / inline_loop_us,
         "alone_realtime_factor": cfg.control.dt * 1e6 / alone,
         "mcap_mb_per_s": med(mcap) / 1e6 / simulated,
         "rounds": rounds,
@@ -162,21 +176,30 @@ def warmup_text(rows) -> str:
 def format_data_path(result: dict) -> list[str]:
     lines = ["data path per tick [us] (medians of alternating rounds, after an untimed "
              f"{warmup_text(result.values())}-s run of each case: steady state, first-use "
-             "costs excluded): the "
-             "full loop and its logging; physics + controller alone on the same ticks; bare "
-             "mj_step on the same states",
-             f"  {'case':12s} {'loop':>7s} {'logging':>8s} {'physics':>8s} {'ctrl':>7s} "
-             f"{'alone':>7s} {'mj_step':>8s} {'loop/alone':>10s} {'phys/mj':>8s} "
-             f"{'RTF loop':>9s} {'RTF alone':>9s} {'MCAP MB/s':>9s}"]
+             "costs excluded): the full loop and its logging; physics + controller alone "
+             "on the same ticks; bare mj_step on the same states",
+             "  logging: the loop thread's (the tick's row, each block's hand-off to the "
+             "writer process, the wait for its close); writer: that process's CPU time, "
+             "on another core (moved, not removed: no gain for a sweep with as many "
+             "workers as cores); inline: the same run with log.writer=inline, the loop "
+             "thread writing the files (rounds side by side)",
+             f"  {'case':12s} {'loop':>7s} {'logging':>8s} {'writer':>7s} {'physics':>8s} "
+             f"{'ctrl':>7s} {'alone':>7s} {'mj_step':>8s} {'loop/alone':>10s} "
+             f"{'phys/mj':>8s} {'RTF loop':>9s} {'RTF alone':>9s} {'MCAP MB/s':>9s} "
+             f"{'inline: loop':>12s} {'logging':>8s} {'RTF':>6s}"]
     for name, r in result.items():
+        writer = r.get("writer_cpu_us")
         lines.append(
-            f"  {name:12s} {r['loop_us']:7.1f} {r['logging_us']:8.1f} {r['physics_us']:8.1f} "
+            f"  {name:12s} {r['loop_us']:7.1f} {r['logging_us']:8.1f} "
+            f"{'-' if writer is None else f'{writer:.1f}':>7s} {r['physics_us']:8.1f} "
             f"{r['controller_us']:7.1f} {r['physics_controller_alone_us']:7.1f} "
             f"{r['bare_mj_step_us']:8.1f} {r['loop_over_alone']:9.2f}x "
             f"{r['physics_over_bare']:7.2f}x {r['loop_realtime_factor']:8.2f}x "
-            f"{r['alone_realtime_factor']:8.2f}x {r['mcap_mb_per_s']:9.3f}")
-    lines.append("  targets: logging <= 60 us, loop/alone <= 1.4x, phys/mj <= 1.2x, "
-                 "MCAP <= 0.5 MB per simulated second")
+            f"{r['alone_realtime_factor']:8.2f}x {r['mcap_mb_per_s']:9.3f} "
+            f"{r['inline_loop_us']:12.1f} {r['inline_logging_us']:8.1f} "
+            f"{r['inline_loop_realtime_factor']:5.2f}x")
+    lines.append("  targets: logging (the loop thread's) <= 60 us, loop/alone <= 1.4x, "
+                 "phys/mj <= 1.2x, MCAP <= 0.5 MB per simulated second")
     return lines + [first_use_line(result)]
 
 
