@@ -211,6 +211,21 @@ def test_a_folder_of_another_experiment_is_refused_before_anything_runs(first_ru
     assert sorted(p.relative_to(out) for p in out.rglob("*")) == before
 
 
+def test_a_variant_written_inline_is_the_same_run(first_run):
+    """``log.writer`` says which process writes the files, not what they hold: a folder
+    written inline is a result of the experiment that writes in a writer process."""
+    config, out = first_run
+    other = out.parent / "inline"
+    assert invoke("run", config, "--out", other, "--set", "log.writer=inline",
+                  "--variant", "b").exit_code == 0
+    assert "writer: inline" in (other / "b" / "config.yaml").read_text()
+    for name in ("config.yaml", "metrics.json", "timeseries.csv", "run.mcap"):
+        (out / "b" / name).write_bytes((other / "b" / name).read_bytes())
+    check = invoke("check", out)
+    assert check.exit_code == 0 and "HOLDS" in check.stdout, check.output
+    assert "stale" not in check.stdout
+
+
 def test_check_notes_variants_made_by_different_code(first_run):
     _, out = first_run
     m = metrics(out / "a")

@@ -77,10 +77,12 @@ def check_kind_keys(data: Any, overrides: Sequence[str], source: str) -> None:
 
 def run_keys(cfg: ExperimentConfig, ignore: Sequence[str] = ()) -> dict[str, Any]:
     """The resolved config's keys a run of it depends on: all but its variant name, the
-    controller keys that mean nothing for its kind and the top-level keys `ignore`."""
+    controller keys that mean nothing for its kind, ``log.writer`` (which process writes
+    the files, not what they hold) and the top-level keys `ignore`."""
     data = cfg.model_dump(mode="json")
     for key in ("variant", *ignore):
         data.pop(key, None)
+    data["log"].pop("writer", None)
     keep = meaningful_keys(cfg.controller.kind)
     data["controller"] = {k: v for k, v in data["controller"].items() if k in keep}
     return data
