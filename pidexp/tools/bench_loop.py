@@ -148,6 +148,7 @@ def bench_case(data: dict, rounds: int = 3, duration: float | None = None) -> di
         "writer": cfg.log.writer,
         "loop_us": loop_us, **{f"{k}_us": v for k, v in parts.items()},
         "writer_cpu_us": med([r["writer_cpu_us"] for r in full]),
+        "writer_wait_us": med([r["writer_wait_us"] for r in full]),
         "inline_loop_us": inline_loop_us,
         "inline_logging_us": med([r["logging_us"] for r in inline]),
         "physics_controller_alone_us": alone,
@@ -164,7 +165,7 @@ def bench_case(data: dict, rounds: int = 3, duration: float | None = None) -> di
     }
 
 
-def bench_data_path(duration: float | None = None, rounds: int = 3) -> dict:
+def bench_data_path(duration: float | None = None, rounds: int = 4) -> dict:
     return {name: bench_case(data, rounds, duration) for name, data in CASES.items()}
 
 
@@ -179,11 +180,13 @@ def format_data_path(result: dict) -> list[str]:
              "costs excluded): the full loop and its logging; physics + controller alone "
              "on the same ticks; bare mj_step on the same states",
              "  logging: the loop thread's (the tick's row, each block's hand-off to the "
-             "writer process, the wait for its close); writer: that process's CPU time, "
-             "on another core (moved, not removed: no gain for a sweep with as many "
-             "workers as cores); inline: the same run with log.writer=inline, the loop "
-             "thread writing the files (rounds side by side)",
-             f"  {'case':12s} {'loop':>7s} {'logging':>8s} {'writer':>7s} {'physics':>8s} "
+             "writer process, the last one with the files' close asked for); writer: that "
+             "process's CPU time, on another core (moved, not removed: no gain for a sweep "
+             "with as many workers as cores); wait: after the metrics, for the writer's "
+             "word that the files are finished; inline: the same run with "
+             "log.writer=inline, the loop thread writing the files (rounds side by side)",
+             f"  {'case':12s} {'loop':>7s} {'logging':>8s} {'writer':>7s} {'wait':>5s} "
+             f"{'physics':>8s} "
              f"{'ctrl':>7s} {'alone':>7s} {'mj_step':>8s} {'loop/alone':>10s} "
              f"{'phys/mj':>8s} {'RTF loop':>9s} {'RTF alone':>9s} {'MCAP MB/s':>9s} "
              f"{'inline: loop':>12s} {'logging':>8s} {'RTF':>6s}"]
@@ -191,7 +194,8 @@ def format_data_path(result: dict) -> list[str]:
         writer = r.get("writer_cpu_us")
         lines.append(
             f"  {name:12s} {r['loop_us']:7.1f} {r['logging_us']:8.1f} "
-            f"{'-' if writer is None else f'{writer:.1f}':>7s} {r['physics_us']:8.1f} "
+            f"{'-' if writer is None else f'{writer:.1f}':>7s} {r['writer_wait_us']:5.1f} "
+            f"{r['physics_us']:8.1f} "
             f"{r['controller_us']:7.1f} {r['physics_controller_alone_us']:7.1f} "
             f"{r['bare_mj_step_us']:8.1f} {r['loop_over_alone']:9.2f}x "
             f"{r['physics_over_bare']:7.2f}x {r['loop_realtime_factor']:8.2f}x "
