@@ -38,6 +38,7 @@ from pathlib import Path
 
 from pidexp.log.blockfiles import BlockFiles, Declaration
 
+ANSWER_S = 300.0  # [s] the longest the run waits for the writer to open or close the files
 PIPE_BYTES = 1 << 20  # the data pipe's capacity (Linux's default limit for a user)
 STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
 _F_SETPIPE_SZ = getattr(fcntl, "F_SETPIPE_SZ", 1031)  # (Linux)
@@ -151,9 +152,16 @@ class WriterProcess:
         raise exc
 
     def _status_message(self, wait: bool):
-        """The writer's next status message (None: none yet, or the pipe closed)."""
-        if not wait and not select.select([self._status], [], [], 0)[0]:
-            return None
+        """The writer's next status message (None: none yet, or the pipe closed). A
+        writer silent for `ANSWER_S` (stuck: e.g. a lock another thread of the parent
+        held when it forked) is killed: the run fails, it does not hang."""
+        if not select.select([self._status], [], [], ANSWER_S if wait else 0)[0]:
+            if not wait:
+                return None
+            os.kill(self.pid, signal.SIGKILL)
+            return ("error", OSError(f"writing {self.run_dir.name}'s timeseries.csv and "
+                                     f"run.mcap failed: the writer process (pid {self.pid}) "
+                                     f"did not answer in {ANSWER_S:g} s and was killed"))
         data = bytearray()
         while True:
             chunk = os.read(self._status, 1 << 16)
