@@ -298,9 +298,10 @@ def test_a_full_disk_fails_the_run_with_its_reason_and_marks_nothing_complete(
 def test_a_full_disk_under_the_csv_fails_the_run_with_one_line_naming_it(
     tmp_path, no_figures, writer
 ):
-    """The CSV's write fails (its first block, at the run's end): the run fails with the
-    file's name in its reason, from the writer process as inline, and no writer is left."""
-    (tmp_path / "r.yaml").write_text(f"duration: 0.05\nlog: {{writer: {writer}}}\n")
+    """The CSV's write fails (its first block, mid-run: two blocks): the run fails with
+    the file's name in its reason, from the writer process as inline, and no writer is
+    left."""
+    (tmp_path / "r.yaml").write_text(f"duration: 0.8\nlog: {{writer: {writer}}}\n")
     run_dir = tmp_path / "out" / "default"
     run_dir.mkdir(parents=True)
     (run_dir / "timeseries.csv").symlink_to("/dev/full")
