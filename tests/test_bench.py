@@ -100,8 +100,10 @@ def test_bench_json_keys(monkeypatch):
     for case in data["data_path"].values():  # the data path's numbers, measured in one run
         for key in ("loop_us", "logging_us", "physics_us", "physics_controller_alone_us",
                     "bare_mj_step_us", "loop_over_alone", "physics_over_bare",
-                    "loop_realtime_factor", "alone_realtime_factor", "mcap_mb_per_s"):
+                    "loop_realtime_factor", "alone_realtime_factor", "mcap_mb_per_s",
+                    "writer_cpu_us", "inline_loop_us", "inline_logging_us"):
             assert _positive(case[key]), key
+        assert case["writer"] == "process" and case["writer_wait_us"] >= 0
 
 
 def test_bench_scaling(monkeypatch):
