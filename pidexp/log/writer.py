@@ -63,14 +63,17 @@ class WriterProcess:
             pass
         # no stop signal between the fork and the child's SIG_IGN (pending ones reach the
         # parent when it unblocks them)
-        signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
+        mask = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
         try:
             self.pid = os.fork()
-            if self.pid == 0:
-                _child(sim, self.run_dir, data_r, status_w, (data_w, status_r, *_live))
-        finally:
-            if self.pid != 0:
-                signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
+        except BaseException:  # (no process: EAGAIN, ENOMEM)
+            signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+            for fd in (data_r, data_w, status_r, status_w):
+                os.close(fd)
+            raise
+        if self.pid == 0:
+            _child(sim, self.run_dir, data_r, status_w, (data_w, status_r, *_live), mask)
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
         os.close(data_r)
         os.close(status_w)
         self._data, self._status = data_w, status_r
@@ -198,12 +201,12 @@ class WriterProcess:
 
 # ---------------------------------------------------------------------- the child's side
 
-def _child(sim, run_dir: Path, data_r: int, status_w: int, others) -> None:
+def _child(sim, run_dir: Path, data_r: int, status_w: int, others, mask) -> None:
     """The writer process's life; it never returns into the parent's code."""
     try:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
-        signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
         for fd in others:  # the parent's ends and other writers' pipes: EOF means EOF
             try:
                 os.close(fd)
