@@ -82,9 +82,11 @@ def test_a_stop_while_the_configs_load_writes_nothing_and_says_so(tmp_path, sign
 def test_a_second_ctrl_c_names_the_runs_left_without_metrics(tmp_path):
     """A second Ctrl-C (2 ms after the first) ends the run at once, without metrics.json,
     or, if the first had already ended it, is ignored; either way the one line says what
-    is on disk, and the experiment never started."""
+    is on disk, and the experiment never started. (10 s: the run is stopped long before;
+    at 3 s the CSV, written by the writer process a block behind the loop, could pass
+    `_rows`' size only as the run ended.)"""
     out = tmp_path / "results" / "fig04_push"
-    code, _, stderr = _stop(tmp_path, ["run", FIG04, FIG07, "--duration", "3"], _rows(out),
+    code, _, stderr = _stop(tmp_path, ["run", FIG04, FIG07, "--duration", "10"], _rows(out),
                             (signal.SIGINT, signal.SIGINT), gap=0.002)
     line = _last_line(code, stderr)
     assert line.endswith("; not started: fig07_hierarchical_push"), line
@@ -108,7 +110,7 @@ def test_ctrl_c_in_the_first_of_two_experiments_names_the_second(tmp_path):
         writers[:] = [c for c in _children(pid) if "pidexp" in _cmdline(c)]
         return rows(pid) and bool(writers)
 
-    code, _, stderr = _stop(tmp_path, ["run", FIG04, FIG07, "--duration", "3"], ready)
+    code, _, stderr = _stop(tmp_path, ["run", FIG04, FIG07, "--duration", "10"], ready)
     line = _last_line(code, stderr)
     assert writers and not any(_alive(pid) for pid in writers)
     mcap = tmp_path / "results" / "fig04_push" / "without_fx" / "run.mcap"
