@@ -316,6 +316,31 @@ def test_a_full_disk_under_the_csv_fails_the_run_with_one_line_naming_it(
     assert _children() <= before  # the writer reaped
 
 
+def test_a_writer_that_stops_answering_fails_the_run_without_a_hang(tmp_path, monkeypatch,
+                                                                    no_figures):
+    """The writer process stopped (SIGSTOP) before it closes the files: the run waits
+    `ANSWER_S`, kills it, and fails with one line; nothing hangs, nothing is left."""
+    from pidexp.log import writer
+
+    monkeypatch.setattr(writer, "ANSWER_S", 1.0)
+    finish = writer.WriterProcess.finish
+
+    def stop_then_finish(self):
+        os.kill(self.pid, signal.SIGSTOP)
+        finish(self)
+
+    monkeypatch.setattr(writer.WriterProcess, "finish", stop_then_finish)
+    (tmp_path / "r.yaml").write_text("duration: 0.05\n")
+    before = _children()
+    result = invoke("run", tmp_path / "r.yaml", "--out", tmp_path / "out")
+    assert result.exit_code == 1, result.output
+    m = metrics(tmp_path / "out" / "default")
+    assert m["status"] == "failed" and "did not answer in 1 s and was killed" in m["reason"]
+    assert m["reason"].startswith("OSError: writing timeseries.csv and run.mcap failed: "
+                                  "the writer process (pid "), m["reason"]
+    assert _children() <= before
+
+
 def _children() -> set[str]:
     """This process's children (Linux's /proc/self/task/*/children)."""
     return {pid for task in Path("/proc/self/task").iterdir()

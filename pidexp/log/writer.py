@@ -37,11 +37,14 @@ import struct
 from pathlib import Path
 
 from pidexp.log.blockfiles import BlockFiles, Declaration
+from pidexp.log.csvfile import CSV_NAME
+from pidexp.log.mcapfile import MCAP_NAME
 
 ANSWER_S = 300.0  # [s] the longest the run waits for the writer to open or close the files
 PIPE_BYTES = 1 << 20  # the data pipe's capacity (Linux's default limit for a user)
 STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
 _F_SETPIPE_SZ = getattr(fcntl, "F_SETPIPE_SZ", 1031)  # (Linux)
+FILES = f"{CSV_NAME} and {MCAP_NAME}"
 _live: set[int] = set()  # this process's writers' data pipes: a new writer closes them
 
 
@@ -148,9 +151,8 @@ class WriterProcess:
         if message is not None and message[0] == "error":
             exc = message[1]
         else:
-            exc = OSError(f"writing {self.run_dir.name}'s timeseries.csv and run.mcap "
-                          f"failed: the writer process (pid {self.pid}) ended without "
-                          "finishing them")
+            exc = OSError(f"writing {FILES} failed: the writer process (pid {self.pid}) "
+                          "ended without finishing them")
         self._error = exc
         raise exc
 
@@ -162,9 +164,9 @@ class WriterProcess:
             if not wait:
                 return None
             os.kill(self.pid, signal.SIGKILL)
-            return ("error", OSError(f"writing {self.run_dir.name}'s timeseries.csv and "
-                                     f"run.mcap failed: the writer process (pid {self.pid}) "
-                                     f"did not answer in {ANSWER_S:g} s and was killed"))
+            return ("error", OSError(f"writing {FILES} failed: the writer process (pid "
+                                     f"{self.pid}) did not answer in {ANSWER_S:g} s and was "
+                                     "killed"))
         data = bytearray()
         while True:
             chunk = os.read(self._status, 1 << 16)
