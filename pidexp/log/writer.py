@@ -1,0 +1,280 @@
+"""The run's writer process (``log.writer: process``): the block writes off the loop.
+
+`WriterProcess(sim, run_dir)` forks the run's process when its files open (a plain
+``os.fork`` and two pipes: it works in the local pool's forked workers and in Dask's
+alike) and gives the `BlockFiles` interface: `declare`, `write_block`, `finish` (ask
+for the close), `close` (wait for it). The child creates its own `BlockFiles` (its
+foxglove-sdk and pyarrow writers are its own; the parent has none) and does what the
+inline sink does, message by message, in order:
+
+- data pipe (parent -> child): each message's length, then its pickle: ``("declare",
+  Declaration)``, ``("block", rows, derived, texts, first)``, ``("close",)``; the pipe
+  holds 1 MiB (a 256-tick block is ~0.6-0.9 MB), so a hand-off only copies, unless the
+  writer has fallen behind by a block: then the loop waits on the pipe until the writer
+  has read the previous one;
+- status pipe (child -> parent): ``("opened",)`` once its files are open (the parent
+  waits for it: a folder that cannot be written fails at open, as inline),
+  ``("closed",)`` once both files are finished (a run is complete only after it), or
+  ``("error", exception)``: the first error of a write (its one line, e.g. ``writing
+  run.mcap failed: ...``), raised in the parent at its next hand-off or at `close`.
+
+The child ignores SIGINT and SIGTERM (Ctrl-C reaches the whole process group: the
+parent decides, and closes the files with ``("close",)`` as inline), and leaves by
+``os._exit``. The parent killed (SIGKILL): the child reads EOF, waits for the CSV's last
+block, writes nothing more (no MCAP summary: both files read back to their last block)
+and exits. `close` reaps the child in every case (no zombie) and keeps its CPU time
+(`cpu_s`, user + system of all its threads, from ``os.wait4``).
+"""
+
+from __future__ import annotations
+
+import fcntl
+import os
+import pickle
+import select
+import signal
+import struct
+from pathlib import Path
+
+from pidexp.log.blockfiles import BlockFiles, Declaration
+from pidexp.log.csvfile import CSV_NAME
+from pidexp.log.mcapfile import MCAP_NAME
+
+ANSWER_S = 300.0  # [s] the longest the run waits for the writer to open or close the files
+PIPE_BYTES = 1 << 20  # the data pipe's capacity (Linux's default limit for a user)
+STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
+_F_SETPIPE_SZ = getattr(fcntl, "F_SETPIPE_SZ", 1031)  # (Linux)
+FILES = f"{CSV_NAME} and {MCAP_NAME}"
+_live: set[int] = set()  # this process's writers' data pipes: a new writer closes them
+
+
+class WriterProcess:
+    """A `BlockFiles` in a child process, fed over a pipe."""
+
+    def __init__(self, sim, run_dir: str | Path):
+        self.run_dir = Path(run_dir)
+        self.cpu_s: float | None = None  # the child's CPU time [s], once reaped
+        self.pid = 0
+        self._error: BaseException | None = None  # the child's, once raised
+        self._closing = False  # ("close",) sent
+        self._data = self._status = None
+        data_r, data_w = os.pipe()
+        status_r, status_w = os.pipe()
+        try:
+            fcntl.fcntl(data_w, _F_SETPIPE_SZ, PIPE_BYTES)
+        except OSError:  # a lower limit (/proc/sys/fs/pipe-max-size): the default 64 KiB
+            pass
+        # no stop signal between the fork and the child's SIG_IGN (pending ones reach the
+        # parent when it unblocks them)
+        mask = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
+        try:
+            self.pid = os.fork()
+        except BaseException:  # (no process: EAGAIN, ENOMEM)
+            signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+            for fd in (data_r, data_w, status_r, status_w):
+                os.close(fd)
+            raise
+        if self.pid == 0:
+            _child(sim, self.run_dir, data_r, status_w, (data_w, status_r, *_live), mask)
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+        os.close(data_r)
+        os.close(status_w)
+        self._data, self._status = data_w, status_r
+        _live.add(data_w)
+        try:
+            self._expect("opened")
+        except BaseException:
+            self._reap()
+            raise
+
+    # ------------------------------------------------------------------ the parent's side
+
+    def declare(self, declaration: Declaration) -> None:
+        self._send(("declare", declaration))
+
+    def write_block(self, rows, derived, texts, first) -> None:
+        """Hand a finished block to the writer (a write error of an earlier block raised
+        here)."""
+        self._raise_reported()
+        self._send(("block", rows, derived, texts, first))
+
+    def finish(self) -> None:
+        """Ask the writer to finish both files (after the blocks handed over), without
+        waiting: the run computes its metrics meanwhile, then `close` waits."""
+        if self._data is not None and not self._closing:
+            self._raise_reported()
+            self._closing = True
+            self._send(("close",))
+
+    def close(self) -> None:
+        """Finish both files and wait until the writer says they are; the writer reaped
+        (also after an error, raised once)."""
+        if self._data is None:
+            return
+        try:
+            if self._error is None:
+                if not self._closing:
+                    self._closing = True
+                    self._send(("close",))
+                self._expect("closed")
+        finally:
+            self._reap()
+
+    def _send(self, message) -> None:
+        """One message: its length (8 bytes), then its pickle (numpy's arrays in place)."""
+        payload = pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL)
+        interrupted = None
+        for part in (struct.pack("<Q", len(payload)), payload):
+            view, sent = memoryview(part), 0
+            while sent < len(view):
+                try:
+                    sent += os.write(self._data, view[sent:])
+                except BrokenPipeError:  # the writer has ended: its error, if it said one
+                    self._fail(self._status_message(wait=True))
+                except KeyboardInterrupt as exc:  # (a second stop) the message finished
+                    interrupted = exc  # first: the writer never reads half a block
+        if interrupted is not None:
+            raise interrupted
+
+    def _raise_reported(self) -> None:
+        if self._error is None:
+            message = self._status_message(wait=False)
+            if message is not None:
+                self._fail(message)
+
+    def _expect(self, word: str) -> None:
+        message = self._status_message(wait=True)
+        if message != (word,):
+            self._fail(message)
+
+    def _fail(self, message) -> None:
+        if message is not None and message[0] == "error":
+            exc = message[1]
+        else:
+            exc = OSError(f"writing {FILES} failed: the writer process (pid {self.pid}) "
+                          "ended without finishing them")
+        self._error = exc
+        raise exc
+
+    def _status_message(self, wait: bool):
+        """The writer's next status message (None: none yet, or the pipe closed). A
+        writer silent for `ANSWER_S` (stuck: e.g. a lock another thread of the parent
+        held when it forked) is killed: the run fails, it does not hang."""
+        if not select.select([self._status], [], [], ANSWER_S if wait else 0)[0]:
+            if not wait:
+                return None
+            os.kill(self.pid, signal.SIGKILL)
+            return ("error", OSError(f"writing {FILES} failed: the writer process (pid "
+                                     f"{self.pid}) did not answer in {ANSWER_S:g} s and was "
+                                     "killed"))
+        data = bytearray()
+        while True:
+            chunk = os.read(self._status, 1 << 16)
+            if not chunk:
+                return pickle.loads(data) if data else None
+            data += chunk
+            try:
+                return pickle.loads(data)
+            except (EOFError, pickle.UnpicklingError):
+                continue  # (a message longer than one read)
+
+    def _reap(self) -> None:
+        """Close the pipes (the writer reads EOF) and wait for the writer to exit."""
+        for fd in (self._data, self._status):
+            if fd is not None:
+                os.close(fd)
+        _live.discard(self._data)
+        self._data = self._status = None
+        interrupted = None
+        while True:
+            try:
+                _, _, usage = os.wait4(self.pid, 0)
+                break
+            except ChildProcessError:  # (reaped elsewhere)
+                usage = None
+                break
+            except KeyboardInterrupt as exc:  # the writer is finishing: wait for it
+                interrupted = exc
+        if usage is not None:
+            self.cpu_s = usage.ru_utime + usage.ru_stime
+        if interrupted is not None:
+            raise interrupted
+
+
+# ---------------------------------------------------------------------- the child's side
+
+def _child(sim, run_dir: Path, data_r: int, status_w: int, others, mask) -> None:
+    """The writer process's life; it never returns into the parent's code."""
+    try:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+        for fd in others:  # the parent's ends and other writers' pipes: EOF means EOF
+            try:
+                os.close(fd)
+            except OSError:
+                pass
+        _serve(sim, run_dir, os.fdopen(data_r, "rb", buffering=PIPE_BYTES), status_w)
+    finally:
+        os._exit(1)  # (`_serve` exits itself)
+
+
+def _serve(sim, run_dir: Path, source, status_w: int) -> None:
+    """Serve the parent's messages, then ``os._exit`` with the files still referenced:
+    returning would drop the MCAP writer, and foxglove-sdk finishes (a summary and
+    footer) a writer it drops."""
+    files, code = None, 1
+    try:
+        files = BlockFiles(sim, run_dir)
+        _tell(status_w, ("opened",))
+        while True:
+            message = _receive(source)
+            if message is None:  # the run's process is gone (EOF, maybe mid-message)
+                files.settle()  # the last block handed over is on disk, nothing more
+                code = 0
+                break
+            kind = message[0]
+            if kind == "block":
+                files.write_block(*message[1:])
+            elif kind == "declare":
+                files.declare(message[1])
+            elif kind == "close":
+                files.close()
+                _tell(status_w, ("closed",))
+                code = 0
+                break
+    except BaseException as exc:  # noqa: BLE001 (told to the parent, which fails the run)
+        if files is not None:
+            try:
+                files.close()  # as inline: the files closed after a failed write
+            except BaseException:  # noqa: BLE001 (the first error is the run's reason)
+                pass
+        _tell(status_w, ("error", _portable(exc)))
+    finally:
+        os._exit(code)
+
+
+def _receive(source):
+    """The next whole message, None at EOF (before or inside a message)."""
+    head = source.read(8)
+    if len(head) < 8:
+        return None
+    (size,) = struct.unpack("<Q", head)
+    payload = source.read(size)
+    return pickle.loads(payload) if len(payload) == size else None
+
+
+def _portable(exc: BaseException) -> BaseException:
+    """The exception, or an OSError with its text where it does not pickle."""
+    try:
+        pickle.loads(pickle.dumps(exc))
+        return exc
+    except Exception:  # noqa: BLE001
+        return OSError(f"{type(exc).__name__}: {exc}")
+
+
+def _tell(status_w: int, message) -> None:
+    try:
+        os.write(status_w, pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL))
+    except OSError:  # the parent is gone
+        pass
