@@ -121,7 +121,10 @@ def test_killed_rerun_leaves_no_result_of_the_first_config(processes):
     proc.wait()
     assert not (out / "b" / "metrics.json").exists()  # removed before the first run started
     assert not (out / "verdict.json").exists() and not (out / "s.png").exists()
-    assert yaml.safe_load((out / "b" / "config.yaml").read_text())["controller"]["mu"] == 0.5
+    # killed between a's end and b's start (b's folder still the first config's) or while
+    # b ran (its config.yaml already the rerun's): the 20-ms poll cannot tell which
+    assert yaml.safe_load((out / "b" / "config.yaml").read_text())["controller"]["mu"] in (0.5,
+                                                                                          0.05)
     line = one_error_line(invoke("check", out))
     assert "b/metrics.json" in line and "did not finish" in line
     assert metrics(out / "a")["duration_planned"] == 0.3
