@@ -11,7 +11,6 @@ so M_pin = T^T M_mj T and h_pin = T^T (qfrc_bias + M_mj T-dot v), where
 T-dot v has R (omega x v_local) in its first three rows.
 """
 
-from types import SimpleNamespace
 
 import mujoco
 import numpy as np
@@ -20,6 +19,7 @@ import pytest
 
 from pidexp.control.dynamics import ModelErrors, TermsComputer, perturbed_model
 from pidexp.model.robot import FEET, JOINTS, load_pinocchio
+from pidexp.sim.config import SimConfig
 from pidexp.sim.terrain import Terrain
 from pidexp.sim.world import World
 
@@ -39,7 +39,7 @@ def robot():
 
 @pytest.fixture(scope="module")
 def world(robot):
-    sim = SimpleNamespace(friction=0.8, dt=0.0005, noslip_iterations=10, impratio=10.0)
+    sim = SimConfig(friction=0.8, dt=0.0005, noslip_iterations=10, impratio=10.0)
     return World(robot, Terrain(), sim)
 
 
