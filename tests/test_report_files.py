@@ -136,3 +136,28 @@ def test_an_unreadable_file_is_named_in_the_report_and_on_stderr(results, file, 
         assert "runs over" not in own and "![" not in own and "| point" not in own
     checked = report(results, "--check")
     assert checked.exit_code == 2 and checked.stderr == result.stderr
+
+
+def test_report_reads_a_results_folder_and_nothing_deeper(results: Path, tmp_path: Path) -> None:
+    """A folder's own experiment and sweep folders and its `ablations/` studies are the
+    report; a sweep deeper than that is not; a folder with no result is refused, unwritten."""
+    ablations = results / "ablations"
+    shutil.move(results / "model_error", ablations / "model_error")
+    buried = results / "old" / "copy" / "push_sweep"  # not a study of this folder
+    shutil.copytree(ROOT / "results/ablations/push_sweep", buried)
+    result = report(results, "--check")
+    assert result.exit_code == 0, result.output
+    md = (results / "REPORT.md").read_text()
+    assert all(h in md for h in HEADINGS.values()), md[:400]
+    assert "![model_error](ablations/model_error/model_error.png)" in md
+    assert "push_sweep" not in md
+    for folder, why in ((results / "old", "not a results folder: no experiment folder"),
+                        (results / "fig05_gravity_ramp", "holds verdict.json: an experiment "
+                                                         "or sweep folder"),
+                        (ablations / "model_error", "holds sweep.csv: an experiment or sweep")):
+        before = sorted(p.name for p in folder.iterdir())
+        refused = report(folder)
+        assert refused.exit_code == 2, refused.output
+        assert refused.output.startswith(f"error: {folder}: {why}")
+        assert refused.output.count("\n") == 1 and "nothing written" in refused.output
+        assert sorted(p.name for p in folder.iterdir()) == before

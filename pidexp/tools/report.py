@@ -2,10 +2,11 @@
 
 For each experiment folder (``<results>/<name>/verdict.json``): its figure, the
 paper's claims (the expectations' descriptions) with their outcomes, the verdict
-and the key metrics of each variant. For each sweep folder (``sweep.csv``
-anywhere below): its plot and a summary table of its runs. The pages open from
-the file (relative image links, or ``embed=True`` for one self-contained HTML
-file with the images inlined as base64).
+and the key metrics of each variant. For each sweep folder
+(``<results>/<name>/sweep.csv`` or ``<results>/ablations/<name>/sweep.csv``, nothing
+deeper): its plot and a summary table of its runs. The pages open from the file
+(relative image links, or ``embed=True`` for one self-contained HTML file with the
+images inlined as base64).
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from pidexp.tools.result_files import (Unreadable, plain_config, read_json_objec
 
 REPORT_MD = "REPORT.md"
 REPORT_HTML = "report.html"
+RESULT_FILES = ("verdict.json", "sweep.csv")  # in the folder given: not a results folder
 FIGURE_METRICS = (
     "cone_max_measured", "cone_max_pred", "slip_max", "fall", "torso_dev_max",
     "swing_dev_max", "fext_hat_error_rms",
@@ -236,12 +238,9 @@ def _sweep_cell(column: str, text: str) -> str:
 
 
 def collect(results: Path) -> list[Section]:
-    """Sections for every experiment folder, then every sweep folder, by name."""
-    if not results.is_dir():
-        raise ExperimentError(f"{results}: no such results folder")
-    figures = sorted(d for d in results.iterdir() if d.is_dir() and not (d / "sweep.csv").is_file()
-                     and ((d / "verdict.json").is_file() or _has_variant_folders(d)))
-    sweeps = sorted(p.parent for p in results.rglob("sweep.csv"))
+    """Sections for every experiment folder, then every sweep folder, by name: the folder's
+    own children and its `ablations/` studies (`results_folders`); nothing deeper."""
+    figures, sweeps = results_folders(results)
     sections = _distinct_titles([figure_section(results, d) for d in figures], figures, results)
     studies = comparison_studies(results, [d for d in sweeps if not isinstance(
         read_sweep_rows(d / "sweep.csv"), Unreadable)])  # an unreadable one: a sweep section
@@ -249,11 +248,33 @@ def collect(results: Path) -> list[Section]:
         sections.append(comparison_section(studies))
     compared = {s.name for s in studies}
     sections += [sweep_section(results, d) for d in sweeps if d.name not in compared]
-    if not sections:
-        raise ExperimentError(
-            f"{results}: no experiment folders (verdict.json) or sweeps (sweep.csv) to report"
-        )
     return sections
+
+
+def results_folders(results: Path) -> tuple[list[Path], list[Path]]:
+    """The experiment folders (``<name>/verdict.json``, or a run's config with a variant
+    folder) and sweep folders (``<name>/sweep.csv``, ``ablations/<name>/sweep.csv``) of a
+    results folder, each sorted; a folder with neither, or one that is itself an experiment
+    or sweep folder, is refused (the report is written into `results`)."""
+    if not results.is_dir():
+        raise ExperimentError(f"{results}: " + ("not a folder" if results.exists()
+                                                else "no such results folder"))
+    own = [n for n in RESULT_FILES if _is_file(results / n)]
+    if own:
+        raise ExperimentError(f"{results}: holds {own[0]}: an experiment or sweep folder, not a "
+                              "results folder: give the folder that holds it; nothing written")
+    children = sorted(d for d in results.iterdir() if _is_folder(d))
+    ablations = results / "ablations"
+    studies = sorted(d for d in ablations.iterdir() if _is_folder(d)) if _is_folder(
+        ablations) else []
+    sweeps = [d for d in children + studies if _is_file(d / "sweep.csv")]
+    figures = [d for d in children if d not in sweeps and (
+        _is_file(d / "verdict.json") or _has_variant_folders(d))]
+    if not figures and not sweeps:
+        raise ExperimentError(
+            f"{results}: not a results folder: no experiment folder (<name>/verdict.json) or "
+            "sweep (<name>/sweep.csv, ablations/<name>/sweep.csv) in it; nothing written")
+    return figures, sweeps
 
 
 def _distinct_titles(sections: list[Section], folders: list[Path], results: Path
@@ -277,8 +298,23 @@ def comparison_section(studies: list[Study]) -> Section:
 
 def _has_variant_folders(folder: Path) -> bool:
     """An experiment folder whose run has not written its verdict (yet)."""
-    return (folder / "config.yaml").is_file() and any(
-        (d / "config.yaml").is_file() for d in folder.iterdir() if d.is_dir())
+    return _is_file(folder / "config.yaml") and any(
+        _is_file(d / "config.yaml") for d in folder.iterdir() if _is_folder(d))
+
+
+def _is_file(path: Path) -> bool:
+    """A file that can be looked at (an unreadable folder's entry is no result)."""
+    try:
+        return path.is_file()
+    except OSError:
+        return False
+
+
+def _is_folder(path: Path) -> bool:
+    try:
+        return path.is_dir()
+    except OSError:
+        return False
 
 
 def write_report(results: str | Path = "results", embed: bool = False
