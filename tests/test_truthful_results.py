@@ -93,6 +93,8 @@ def processes(tmp_path_factory):
                         "variants.b.duration=60"), kill_out, old_a),
         "int": (_rerun(int_config, int_out, "variants.a.duration=60",
                        "variants.b.controller.mu=0.05"), int_out, None),
+        "first": (_rerun(int_config, int_out.parent / "FIRST", "variants.a.duration=60"),
+                  int_out.parent / "FIRST", None),
     }
     yield procs
     for proc, _, _ in procs.values():
@@ -144,9 +146,31 @@ def test_interrupted_rerun_reports_the_variants_it_did_not_run(processes):
     assert "not run" in verdict["items"][0]["reason"]
     check = invoke("check", out)
     assert "HOLDS" not in check.output
-    assert "b/metrics.json" in one_error_line(check)
-    line = one_error_line(invoke("plot", out))  # an interrupted run is not drawn as a result
-    assert str(out / "a") in line and "interrupted" in line and "SIGINT" in line
+    assert one_error_line(check) == (  # b's folder: the first run's config.yaml only
+        f"error: {out}: the run was interrupted (its verdict.json says so); there: a "
+        f"(interrupted: {metrics(out / 'a')['reason']}); not run: b; rerun it")
+    assert one_error_line(invoke("plot", out)) == one_error_line(check)
+
+
+def test_check_and_plot_of_a_first_run_interrupted_say_so_and_what_is_there(processes):
+    """It used to be 'variant folders missing: b' (the run stopped while a ran)."""
+    proc, out, _ = processes["first"]
+    _wait_for(proc, lambda: (out / "a" / "timeseries.csv").is_file(), "a's rows")
+    proc.send_signal(signal.SIGINT)
+    assert proc.communicate(timeout=60) and proc.returncode == 130
+    assert not (out / "b").exists()
+    before = sorted(out.rglob("*"))
+    reason = metrics(out / "a")["reason"]
+    assert reason.startswith("SIGINT at t = ")
+    for command in ("check", "plot"):
+        assert one_error_line(invoke(command, out)) == (
+            f"error: {out}: the run was interrupted (its verdict.json says so); there: a "
+            f"(interrupted: {reason}); not run: b; rerun it")
+    assert sorted(out.rglob("*")) == before
+    (out / "verdict.json").unlink()  # as a SIGKILL leaves it
+    assert one_error_line(invoke("check", out)) == (
+        f"error: {out}: the run did not finish (no verdict.json: killed, or still running); "
+        f"there: a (interrupted: {reason}); not run: b; rerun it")
 
 
 def test_variant_rerun_keeps_the_others_only_while_they_match(first_run):

@@ -57,9 +57,9 @@ def load_run_dir(run_dir: str | Path) -> tuple[ExperimentConfig, dict[str, Path]
     if (run_dir / "config.yaml").is_file():
         cfg = load_config(run_dir / "config.yaml")
         shared = shared_runs(variant_configs(cfg))  # variants that are one run share its folder
-        missing = sorted({shared[n] for n in shared} - set(found))
-        if missing:
-            raise ExperimentError(f"{run_dir}: variant folders missing: {', '.join(missing)}")
+        not_run = _not_run(run_dir, sorted(set(shared.values())), found)
+        if not_run is not None:
+            raise not_run
         return cfg, {n: found[shared[n]] for n in shared}
     nested = [n for n, d in found.items() if (d / "verdict.json").is_file()]
     if nested:  # e.g. results/: it holds experiment folders, it is not one
@@ -70,6 +70,42 @@ def load_run_dir(run_dir: str | Path) -> tuple[ExperimentConfig, dict[str, Path]
     data["variant"] = None
     data["variants"] = {} if list(found) == ["default"] else {n: {} for n in found}
     return load_config_dict(data, str(run_dir)), found
+
+
+def _not_run(run_dir: Path, runs: list[str], found: dict[str, Path]) -> ExperimentError | None:
+    """An experiment folder without some of its runs' folders, or one whose verdict.json
+    says its run was interrupted and some of its runs have no metrics.json: what the run
+    was (its verdict.json's label), what is there and what was not run."""
+    try:
+        data: Any = json.loads((run_dir / "verdict.json").read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        data = None
+    except (OSError, ValueError):
+        data = "unreadable"
+    label = data.get("label") if isinstance(data, dict) else None
+    interrupted = isinstance(label, str) and label.startswith("interrupted")
+    missing = [n for n in runs if n not in found
+               or interrupted and not (found[n] / "metrics.json").is_file()]
+    if not missing:
+        return None
+    ran = [f"{n} ({_run_status(found[n])})" for n in runs if n not in missing]
+    if interrupted:
+        head = "the run was interrupted (its verdict.json says so)"
+    elif data is None:
+        head = "the run did not finish (no verdict.json: killed, or still running)"
+    else:
+        head = (f"variant folders missing (verdict.json: "
+                f"{label if isinstance(label, str) else 'unreadable'})")
+    return ExperimentError(f"{run_dir}: {head}; there: {', '.join(ran) or 'no run'}; "
+                           f"not run: {', '.join(missing)}; rerun it")
+
+
+def _run_status(run_dir: Path) -> str:
+    """``<status>: <reason>`` of a run folder's metrics.json (``complete`` alone)."""
+    m = load_metrics(run_dir)
+    if m.get("status") == "missing":
+        return "no metrics.json: it did not finish"
+    return str(m.get("status")) + (f": {m['reason']}" if m.get("reason") else "")
 
 
 def clear_run_folder(run_dir: Path) -> None:
