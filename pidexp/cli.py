@@ -96,11 +96,15 @@ def run(
     from pidexp.orchestration.experiment import plan_experiments
     from pidexp.orchestration.interrupt import reported_at_end
 
-    if render:
-        overrides = [*overrides, "render.enabled=true"]
     with errors():
         if short and duration is not None:
             raise ConfigError("--quick and --duration exclude each other")
+        if render:  # it is render.enabled=true: with a --set of it, which counts is unclear
+            given = [o for o in overrides if o.partition("=")[0].strip() in ("render",
+                                                                             "render.enabled")]
+            if given:
+                raise ConfigError(f"--render and --set {given[0]}: give one of them")
+            overrides = [*overrides, "render.enabled=true"]
         plans = plan_experiments(configs, _out_folder(out), overrides, variant, duration, short)
     for note in (note for plan in plans for note in plan.notes):
         typer.echo(f"note: {note}")

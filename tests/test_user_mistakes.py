@@ -136,6 +136,32 @@ def test_set_variant_is_refused(two_folders):
     assert not Path("new").exists()
 
 
+TWICE = [
+    (["--set", "controller.mu=0.3", "--set", "controller.mu=0.4"],
+     "--set controller.mu: given twice (controller.mu=0.3, controller.mu=0.4)"),
+    (["--set", "variants.b.controller.mu=0.3", "--set", "variants.b={controller: {mu: 0.2}}"],
+     "--set variants.b.controller.mu: inside --set variants.b, which is also given "
+     "(variants.b.controller.mu=0.3, variants.b={controller: {mu: 0.2}}): give one of them"),
+]
+GRID = ["--grid", "duration=0.0025"]
+
+
+@pytest.mark.parametrize("command, args, line", [
+    *(("run", args, line) for args, line in TWICE),
+    *(("sweep", [*args, *GRID], line) for args, line in TWICE),
+    ("run", ["--render", "--set", "render.enabled=false"],
+     "--render and --set render.enabled=false: give one of them"),
+])
+def test_a_key_set_twice_is_refused(two_folders, command, args, line):
+    """The last --set of a key used to count, silently (as --grid given twice is refused)."""
+    refused(invoke(command, "s.yaml", *args, "--out", "new"), f"error: {line}")
+    assert not Path("new").exists()
+    distinct = invoke(command, "s.yaml", "--set", "controller.mu=0.3", "--set",
+                      "variants.b.controller.mu=0.4", *GRID * (command == "sweep"),
+                      "--out", "new")
+    assert distinct.exit_code == 0, distinct.output  # a variant's key is another key
+
+
 @pytest.mark.parametrize("text, what", [
     (None, "missing; create it with `pidexp verdicts --write`"),
     ("{trunc", "unreadable: Expecting property name enclosed in double quotes: line 1 column 2 "

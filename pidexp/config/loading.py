@@ -12,7 +12,7 @@ from typing import Any
 import yaml
 
 from pidexp.config.kinds import check_kind_keys
-from pidexp.config.overrides import apply_overrides
+from pidexp.config.overrides import apply_overrides, check_distinct_keys
 from pidexp.config.parsing import _one_line, _validate, parse_yaml
 from pidexp.config.schema import _NAME, ExperimentConfig
 from pidexp.config.yamltext import MAX_CHARS
@@ -49,7 +49,7 @@ def _blame_override(exc: ConfigError, source: str, overrides: list[str]) -> Conf
     if not text.startswith(head):
         return exc
     rest = text[len(head):]
-    for item in reversed(overrides):  # the last --set of a key is the one that counts
+    for item in overrides:  # each key at most once (`check_distinct_keys`)
         key = item.partition("=")[0].strip()
         if rest.startswith((f"{key}:", f"{key}.")):
             return ConfigError(f"--set {item}: {rest}")
@@ -64,6 +64,7 @@ def load_config(path: str | Path, overrides: Iterable[str] = (), check_kinds: bo
     path = Path(path)
     data = _read_extended(path, ())
     overrides = list(overrides)
+    check_distinct_keys(overrides)
     if check_kinds:
         check_kind_keys(data, overrides, str(path))
     return load_config_dict(data, str(path), overrides)

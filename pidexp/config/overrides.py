@@ -31,6 +31,22 @@ def _parse_override(item: str) -> tuple[list[str], Any]:
     return parts, parse_yaml(text, f"--set {key}")
 
 
+def check_distinct_keys(overrides: Iterable[str]) -> None:
+    """Refuse two ``--set`` of one key, or of a key and a key inside it (``controller=...``
+    and ``controller.mu=...``): which one counts would depend on their order."""
+    seen: dict[tuple[str, ...], str] = {}
+    for item in overrides:
+        parts = tuple(_parse_override(item)[0])
+        for other, earlier in seen.items():
+            if other == parts:
+                raise ConfigError(f"--set {'.'.join(parts)}: given twice ({earlier}, {item})")
+            short, long = sorted((other, parts), key=len)
+            if long[:len(short)] == short:
+                raise ConfigError(f"--set {'.'.join(long)}: inside --set {'.'.join(short)}, "
+                                  f"which is also given ({earlier}, {item}): give one of them")
+        seen[parts] = item
+
+
 def apply_overrides(data: dict, overrides: Iterable[str]) -> dict:
     """Apply ``dotted.key=value`` overrides (values parsed as YAML) to a copy of data.
 
