@@ -162,6 +162,24 @@ def test_a_key_set_twice_is_refused(two_folders, command, args, line):
     assert distinct.exit_code == 0, distinct.output  # a variant's key is another key
 
 
+@pytest.mark.parametrize("command, option", [("run", "--set"), ("sweep", "--set"),
+                                             ("sweep", "--grid")])
+def test_a_variant_the_config_has_not_is_refused(two_folders, command, option):
+    """`--set variants.<typo>.controller.mu=0.4` used to run the typo as a third variant
+    (and leave the variant meant as it was); `--grid` so, in some points only."""
+    grid = ["--grid", "duration=0.0025"] * (command == "sweep" and option == "--set")
+    refused(invoke(command, "s.yaml", option, "variants.bb.controller.mu=0.4", *grid,
+                   "--out", "new"),
+            f"error: {option} variants.bb.controller.mu=0.4: variants.bb: not a variant of the "
+            "config (its variants: a, b; did you mean 'b'?); a new variant is given in the "
+            "YAML or by --set variants={...}")
+    assert not Path("new").exists()
+    whole = invoke(command, "s.yaml", "--set", "variants={a: {}, c: {controller: {mu: 0.4}}}",
+                   *(["--grid", "duration=0.0025"] * (command == "sweep")), "--out", "new")
+    assert whole.exit_code == 0, whole.output
+    assert {p.parent.name for p in Path("new").rglob("metrics.json")} == {"a", "c"}
+
+
 @pytest.mark.parametrize("text, what", [
     (None, "missing; create it with `pidexp verdicts --write`"),
     ("{trunc", "unreadable: Expecting property name enclosed in double quotes: line 1 column 2 "

@@ -14,7 +14,7 @@ This package re-exports the public names of all of them.
 
 from pidexp.config.kinds import check_kind_keys, run_identity, shared_runs
 from pidexp.config.loading import dump_config, load_config, load_config_dict, variant_configs
-from pidexp.config.overrides import apply_overrides
+from pidexp.config.overrides import apply_overrides, check_variant_names
 from pidexp.config.parsing import parse_yaml
 from pidexp.config.schema import (
     AxisLabel,
@@ -62,7 +62,7 @@ __all__ = [
     "ImpedanceConfig", "ModelErrorConfig", "PolarGrid", "PushTarget", "RandomPushesConfig",
     "RenderConfig", "SimConfig", "StanceConfig", "SweepConfig", "SweepPlotConfig",
     "SwingImpedance", "TerrainConfig", "TorsoImpedance", "WalkConfig", "apply_overrides",
-    "check_kind_keys", "dump_config", "load_config", "load_config_dict", "parse_yaml", "quick",
+    "check_kind_keys", "check_variant_names", "dump_config", "load_config", "load_config_dict", "parse_yaml", "quick",
     "restrict_variants", "run_identity", "select_variant", "shared_runs", "variant_configs",
     "with_duration",
 ]

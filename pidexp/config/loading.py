@@ -12,7 +12,7 @@ from typing import Any
 import yaml
 
 from pidexp.config.kinds import check_kind_keys
-from pidexp.config.overrides import apply_overrides, check_distinct_keys
+from pidexp.config.overrides import apply_overrides, check_distinct_keys, check_variant_names
 from pidexp.config.parsing import _one_line, _validate, parse_yaml
 from pidexp.config.schema import _NAME, ExperimentConfig
 from pidexp.config.yamltext import MAX_CHARS
@@ -65,6 +65,7 @@ def load_config(path: str | Path, overrides: Iterable[str] = (), check_kinds: bo
     data = _read_extended(path, ())
     overrides = list(overrides)
     check_distinct_keys(overrides)
+    check_variant_names(data, overrides)
     if check_kinds:
         check_kind_keys(data, overrides, str(path))
     return load_config_dict(data, str(path), overrides)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import difflib
 import typing
 from collections.abc import Iterable
 from typing import Any
@@ -45,6 +46,24 @@ def check_distinct_keys(overrides: Iterable[str]) -> None:
                 raise ConfigError(f"--set {'.'.join(long)}: inside --set {'.'.join(short)}, "
                                   f"which is also given ({earlier}, {item}): give one of them")
         seen[parts] = item
+
+
+def check_variant_names(data: Any, overrides: Iterable[str]) -> None:
+    """Refuse a ``--set variants.<name>...`` of a variant the config (`data`, the file's
+    mapping) does not have: `apply_overrides` would add it, and a misspelt name would run
+    as a new variant beside the one meant. A new variant is given in the YAML, or with
+    the whole mapping (``--set variants={...}``)."""
+    variants = data.get("variants") if isinstance(data, dict) else None
+    names = [str(n) for n in variants] if isinstance(variants, dict) else []
+    for item in overrides:
+        parts = _parse_override(item)[0]
+        if len(parts) < 2 or parts[0] != "variants" or parts[1] in names:
+            continue
+        close = difflib.get_close_matches(parts[1], names, n=1)
+        raise ConfigError(
+            f"--set {item}: variants.{parts[1]}: not a variant of the config (its variants: "
+            f"{', '.join(names) or 'none'}{f'; did you mean {close[0]!r}?' if close else ''}); "
+            "a new variant is given in the YAML or by --set variants={...}")
 
 
 def apply_overrides(data: dict, overrides: Iterable[str]) -> dict:

@@ -10,7 +10,8 @@ import re
 from collections.abc import Sequence
 from typing import Any
 
-from pidexp.config import PolarGrid, RangeGrid, apply_overrides, parse_yaml
+from pidexp.config import (PolarGrid, RangeGrid, apply_overrides, check_variant_names,
+                           parse_yaml)
 from pidexp.errors import ConfigError
 
 MAX_NAME = 120  # characters of a point's folder name before it is shortened with a hash
@@ -73,6 +74,7 @@ def check_key(key: str, values: list, data: dict) -> None:
     if top in NOT_GRID_KEYS and (top == "sweep" or key == top):
         raise ConfigError(f"--grid {key}: not a grid key: {NOT_GRID_KEYS[top]}")
     try:
+        check_variant_names(data, [f"{key}={value_text(values[0])}"])
         apply_overrides(data, [f"{key}={value_text(values[0])}"])
     except ConfigError as exc:
         raise ConfigError(str(exc).replace("--set ", "--grid ", 1)) from None
