@@ -161,3 +161,16 @@ def test_report_reads_a_results_folder_and_nothing_deeper(results: Path, tmp_pat
         assert refused.output.startswith(f"error: {folder}: {why}")
         assert refused.output.count("\n") == 1 and "nothing written" in refused.output
         assert sorted(p.name for p in folder.iterdir()) == before
+
+
+@pytest.mark.parametrize("command", ["check", "plot"])
+def test_a_committed_study_folder_is_named_a_sweep(results: Path, command: str) -> None:
+    """Its points' folders are not committed: it used to be 'no variant folders'. Its
+    config.yaml holds walk keys of an older schema (walk.shift_time): nothing validates it."""
+    folder = results / "compare_push"
+    assert "shift_time" in (folder / "config.yaml").read_text()
+    result = CliRunner().invoke(app, [command, str(folder)])
+    assert result.exit_code == 2, result.output
+    assert result.stderr == (f"error: {folder}: not an experiment folder (a sweep: sweep.csv; "
+                             "its points' folders are not here: pidexp report reads its "
+                             "sweep.csv)\n")

@@ -49,11 +49,12 @@ def load_run_dir(run_dir: str | Path) -> tuple[ExperimentConfig, dict[str, Path]
     if not run_dir.is_dir():
         raise ExperimentError(f"{run_dir}: no such run folder")
     found = {d.name: d for d in sorted(run_dir.iterdir()) if (d / "config.yaml").is_file()}
+    if (run_dir / "sweep.csv").is_file():  # its points are experiment folders, it is not one
+        raise ExperimentError(f"{run_dir}: not an experiment folder (a sweep: sweep.csv; " + (
+            f"its points are, e.g. {next(iter(found.values()))}: give one of them)" if found
+            else "its points' folders are not here: pidexp report reads its sweep.csv)"))
     if not found:
         raise ExperimentError(f"{run_dir}: no variant folders (subfolders with config.yaml)")
-    if (run_dir / "sweep.csv").is_file():  # its points are experiment folders, it is not one
-        raise ExperimentError(f"{run_dir}: not an experiment folder (a sweep: sweep.csv; its "
-                              f"points are, e.g. {next(iter(found.values()))}: give one of them)")
     if (run_dir / "config.yaml").is_file():
         cfg = load_config(run_dir / "config.yaml")
         shared = shared_runs(variant_configs(cfg))  # variants that are one run share its folder
