@@ -32,6 +32,7 @@ terrain:
 controller:
   kind: hierarchical
   mu: 0.45
+  mu_fraction: null
   friction_margin: 0.0
   pyramid: inscribed
   epsilon: 1.0e-10
@@ -82,15 +83,6 @@ controller:
   estimator:
     cutoff_hz: 30.0
     use_acceleration: true
-  wbqp:
-    swing_weight: 1000.0
-    torso_weight: 1.0
-    acceleration_weight: 1.0e-06
-    force_weight: 1.0e-05
-    torque_weight: 1.0e-06
-  joint_pd:
-    ik_iterations: 20
-    ik_tolerance: 1.0e-06
 stance:
   swing_leg: null
   swing_lift:
@@ -106,18 +98,23 @@ stance:
   torso_shift: 1.0
 walk:
   velocity:
-  - 0.05
+  - 0.1
   - 0.0
+  yaw_rate: 0.0
   sequence:
   - LH
   - LF
   - RH
   - RF
   start: 0.5
-  shift_time: 0.6
-  swing_time: 0.6
-  load_time: 0.2
-  torso_shift: 1.0
+  stride: 0.45
+  swing_acceleration: 12.0
+  sway_acceleration: 1.5
+  load_time: 0.1
+  support_margin: 0.05
+  knee_margin: 0.6
+  height: null
+  leash: 0.1
   apex_height: 0.08
   touchdown_speed: 0.15
   touchdown_threshold: 0.1
@@ -139,6 +136,8 @@ disturbances:
   - 0.0
   - 0.0
   - 0.0
+  rise: 0.0
+  fall: 0.0
 random_pushes:
   seed: 0
   count: 0
@@ -158,6 +157,7 @@ random_pushes:
     - 0.0
     - 0.0
     - 0.0
+    scale: 1.0
 expect:
 - metric: fall
   variant: with_fx
@@ -166,6 +166,8 @@ expect:
   other: null
   known_failure: null
   description: the robot keeps standing
+  after: null
+  whole_run: false
 - metric: slip_max
   variant: with_fx
   op: <
@@ -173,6 +175,8 @@ expect:
   other: null
   known_failure: null
   description: no stance foot slides 3 mm
+  after: null
+  whole_run: false
 - metric: fall
   variant: without_fx
   op: ==
@@ -180,6 +184,8 @@ expect:
   other: null
   known_failure: null
   description: the robot keeps standing
+  after: null
+  whole_run: false
 - metric: slip_max
   variant: without_fx
   op: <
@@ -187,6 +193,8 @@ expect:
   other: null
   known_failure: null
   description: no stance foot slides 3 mm
+  after: null
+  whole_run: false
 variants:
   with_fx:
     controller:
@@ -211,6 +219,11 @@ render:
     - -0.22
   video: none
   fps: 20.0
+log:
+  tf_rate: 100.0
+  forces_rate: 25.0
+  robot_rate: 1.0
+  writer: process
 sweep:
   grid:
     disturbances.0.force:
@@ -244,3 +257,8 @@ sweep:
     facet: controller.kind
     metrics:
     - cone_max_measured
+  holds: standing
+  slices: {}
+  refine: false
+  figure: null
+  axes: {}

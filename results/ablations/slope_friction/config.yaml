@@ -30,6 +30,7 @@ terrain:
     - -0.6
     - 0.6
 controller:
+  kind: hierarchical
   mu_fraction: 0.9
   friction_margin: 0.0
   pyramid: inscribed
@@ -41,7 +42,7 @@ controller:
   constrained_space: true
   nullspace: consistent
   contact_prediction: consistent
-  solver: piqp
+  solver: daqp
   fast: true
   torso:
     stiffness:
@@ -96,18 +97,23 @@ stance:
   torso_shift: 1.0
 walk:
   velocity:
-  - 0.05
+  - 0.1
   - 0.0
+  yaw_rate: 0.0
   sequence:
   - LH
   - LF
   - RH
   - RF
   start: 0.5
-  shift_time: 0.6
-  swing_time: 0.6
-  load_time: 0.2
-  torso_shift: 1.0
+  stride: 0.45
+  swing_acceleration: 12.0
+  sway_acceleration: 1.5
+  load_time: 0.1
+  support_margin: 0.05
+  knee_margin: 0.6
+  height: null
+  leash: 0.1
   apex_height: 0.08
   touchdown_speed: 0.15
   touchdown_threshold: 0.1
@@ -133,6 +139,7 @@ random_pushes:
     - 0.0
     - 0.0
     - 0.0
+    scale: 1.0
 expect:
 - metric: fall
   variant: null
@@ -141,6 +148,8 @@ expect:
   other: null
   known_failure: null
   description: the robot keeps standing
+  after: null
+  whole_run: false
 - metric: slip_max
   variant: null
   op: <
@@ -148,6 +157,8 @@ expect:
   other: null
   known_failure: null
   description: no stance foot slides more than 3 mm
+  after: null
+  whole_run: false
 variants: {}
 ci:
   duration: 1.0
@@ -166,6 +177,11 @@ render:
     - -0.22
   video: none
   fps: 20.0
+log:
+  tf_rate: 100.0
+  forces_rate: 25.0
+  robot_rate: 1.0
+  writer: process
 sweep:
   grid:
     terrain.slope_deg:
@@ -187,6 +203,7 @@ sweep:
     facet: controller.constrained_space
     metrics:
     - cone_max_measured
+  holds: standing
   slices: {}
   refine: false
   figure: null
