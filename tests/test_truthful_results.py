@@ -297,59 +297,6 @@ def test_a_full_disk_fails_the_run_with_its_reason_and_marks_nothing_complete(
     assert [i["outcome"] for i in verdict["items"]] == ["missing"]
 
 
-@pytest.mark.parametrize("writer", ["process", "inline"])
-def test_a_full_disk_under_the_csv_fails_the_run_with_one_line_naming_it(
-    tmp_path, no_figures, writer
-):
-    """The CSV's write fails (its first block, mid-run: two blocks): the run fails with
-    the file's name in its reason, from the writer process as inline, and no writer is
-    left."""
-    (tmp_path / "r.yaml").write_text(f"duration: 0.8\nlog: {{writer: {writer}}}\n")
-    run_dir = tmp_path / "out" / "default"
-    run_dir.mkdir(parents=True)
-    (run_dir / "timeseries.csv").symlink_to("/dev/full")
-    before = _children()
-    result = invoke("run", tmp_path / "r.yaml", "--out", tmp_path / "out")
-    assert result.exit_code == 1, result.output
-    assert "Traceback" not in result.output
-    m = metrics(run_dir)
-    assert m["status"] == "failed"
-    assert m["reason"].startswith("OSError: writing timeseries.csv failed: [Errno 28]"), m
-    assert "default: failed: OSError: writing timeseries.csv failed" in result.stdout
-    assert _children() <= before  # the writer reaped
-
-
-def test_a_writer_that_stops_answering_fails_the_run_without_a_hang(tmp_path, monkeypatch,
-                                                                    no_figures):
-    """The writer process stopped (SIGSTOP) before it closes the files: the run waits
-    `ANSWER_S`, kills it, and fails with one line; nothing hangs, nothing is left."""
-    from pidexp.log import writer
-
-    monkeypatch.setattr(writer, "ANSWER_S", 1.0)
-    finish = writer.WriterProcess.finish
-
-    def stop_then_finish(self):
-        os.kill(self.pid, signal.SIGSTOP)
-        finish(self)
-
-    monkeypatch.setattr(writer.WriterProcess, "finish", stop_then_finish)
-    (tmp_path / "r.yaml").write_text("duration: 0.05\n")
-    before = _children()
-    result = invoke("run", tmp_path / "r.yaml", "--out", tmp_path / "out")
-    assert result.exit_code == 1, result.output
-    m = metrics(tmp_path / "out" / "default")
-    assert m["status"] == "failed" and "did not answer in 1 s and was killed" in m["reason"]
-    assert m["reason"].startswith("OSError: writing timeseries.csv and run.mcap failed: "
-                                  "the writer process (pid "), m["reason"]
-    assert _children() <= before
-
-
-def _children() -> set[str]:
-    """This process's children (Linux's /proc/self/task/*/children)."""
-    return {pid for task in Path("/proc/self/task").iterdir()
-            for pid in (task / "children").read_text().split()}
-
-
 def test_a_stop_signal_after_the_last_run_does_not_claim_interrupted_runs(
     tmp_path, monkeypatch, no_figures
 ):

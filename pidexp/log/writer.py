@@ -20,7 +20,10 @@ inline sink does, message by message, in order:
 
 The child ignores SIGINT and SIGTERM (Ctrl-C reaches the whole process group: the
 parent decides, and closes the files with ``("close",)`` as inline), and leaves by
-``os._exit``. The parent killed (SIGKILL): the child reads EOF, waits for the CSV's last
+``os._exit``. A writer that reads nothing, says nothing or does not exit for
+`ANSWER_S` (stuck or stopped: at open, mid-run with the pipe full, at close) is killed
+and the run fails with one line; after a stop that ends the command at once (a second
+Ctrl-C) it gets `STOP_ANSWER_S` more. The parent killed (SIGKILL): the child reads EOF, waits for the CSV's last
 block, writes nothing more (no MCAP summary: both files read back to their last block)
 and exits. `close` reaps the child in every case (no zombie) and keeps its CPU time
 (`cpu_s`, user + system of all its threads, from ``os.wait4``).
@@ -34,13 +37,15 @@ import pickle
 import select
 import signal
 import struct
+import time
 from pathlib import Path
 
 from pidexp.log.blockfiles import BlockFiles, Declaration
 from pidexp.log.csvfile import CSV_NAME
 from pidexp.log.mcapfile import MCAP_NAME
 
-ANSWER_S = 300.0  # [s] the longest the run waits for the writer to open or close the files
+ANSWER_S = 300.0  # [s] the longest the run waits for the writer (to open, read, close)
+STOP_ANSWER_S = 5.0  # [s] the longest it waits more once a stop ends the command
 PIPE_BYTES = 1 << 20  # the data pipe's capacity (Linux's default limit for a user)
 STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
 _F_SETPIPE_SZ = getattr(fcntl, "F_SETPIPE_SZ", 1031)  # (Linux)
@@ -79,6 +84,7 @@ class WriterProcess:
         signal.pthread_sigmask(signal.SIG_SETMASK, mask)
         os.close(data_r)
         os.close(status_w)
+        os.set_blocking(data_w, False)  # a hand-off waits in `select`, never unbounded
         self._data, self._status = data_w, status_r
         _live.add(data_w)
         try:
@@ -121,18 +127,34 @@ class WriterProcess:
             self._reap()
 
     def _send(self, message) -> None:
-        """One message: its length (8 bytes), then its pickle (numpy's arrays in place)."""
+        """One message: its length (8 bytes), then its pickle (numpy's arrays in place).
+        The pipe full, the loop waits for the writer to read, `ANSWER_S` at most (then
+        the writer is killed and the run fails)."""
         payload = pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL)
         interrupted = None
+        deadline = time.monotonic() + ANSWER_S
         for part in (struct.pack("<Q", len(payload)), payload):
             view, sent = memoryview(part), 0
             while sent < len(view):
                 try:
-                    sent += os.write(self._data, view[sent:])
-                except BrokenPipeError:  # the writer has ended: its error, if it said one
-                    self._fail(self._status_message(wait=True))
+                    try:
+                        sent += os.write(self._data, view[sent:])
+                        deadline = time.monotonic() + (STOP_ANSWER_S if interrupted
+                                                       else ANSWER_S)  # it reads
+                    except BlockingIOError:  # the pipe full: until the writer reads
+                        left = deadline - time.monotonic()
+                        if left <= 0:
+                            self._fail(self._silenced())
+                        select.select([], [self._data], [], left)
+                    except BrokenPipeError:  # the writer has ended: its error, if it said one
+                        self._fail(self._status_message(wait=True))
                 except KeyboardInterrupt as exc:  # (a second stop) the message finished
                     interrupted = exc  # first: the writer never reads half a block
+                    deadline = min(deadline, time.monotonic() + STOP_ANSWER_S)
+                except OSError:  # the writer failed or was killed: a stop goes first
+                    if interrupted is not None:
+                        raise interrupted from None
+                    raise
         if interrupted is not None:
             raise interrupted
 
@@ -163,10 +185,7 @@ class WriterProcess:
         if not select.select([self._status], [], [], ANSWER_S if wait else 0)[0]:
             if not wait:
                 return None
-            os.kill(self.pid, signal.SIGKILL)
-            return ("error", OSError(f"writing {FILES} failed: the writer process (pid "
-                                     f"{self.pid}) did not answer in {ANSWER_S:g} s and was "
-                                     "killed"))
+            return self._silenced()
         data = bytearray()
         while True:
             chunk = os.read(self._status, 1 << 16)
@@ -178,6 +197,13 @@ class WriterProcess:
             except (EOFError, pickle.UnpicklingError):
                 continue  # (a message longer than one read)
 
+    def _silenced(self):
+        """Kill the writer that did not answer in time; the run's error message."""
+        os.kill(self.pid, signal.SIGKILL)
+        return ("error", OSError(f"writing {FILES} failed: the writer process (pid "
+                                 f"{self.pid}) did not answer in {ANSWER_S:g} s and was "
+                                 "killed"))
+
     def _reap(self) -> None:
         """Close the pipes (the writer reads EOF) and wait for the writer to exit."""
         for fd in (self._data, self._status):
@@ -185,16 +211,24 @@ class WriterProcess:
                 os.close(fd)
         _live.discard(self._data)
         self._data = self._status = None
-        interrupted = None
-        while True:
+        interrupted, usage = None, None
+        deadline, pause = time.monotonic() + ANSWER_S, 0.0005
+        while True:  # polled: a writer that does not exit in time is killed
             try:
-                _, _, usage = os.wait4(self.pid, 0)
-                break
+                pid, _, usage = os.wait4(self.pid, os.WNOHANG)
+                if pid:
+                    break
+                if time.monotonic() > deadline:
+                    os.kill(self.pid, signal.SIGKILL)
+                    deadline = float("inf")
+                time.sleep(pause)
+                pause = min(2 * pause, 0.05)
             except ChildProcessError:  # (reaped elsewhere)
                 usage = None
                 break
-            except KeyboardInterrupt as exc:  # the writer is finishing: wait for it
+            except KeyboardInterrupt as exc:  # the writer is finishing: wait for it, briefly
                 interrupted = exc
+                deadline = min(deadline, time.monotonic() + STOP_ANSWER_S)
         if usage is not None:
             self.cpu_s = usage.ru_utime + usage.ru_stime
         if interrupted is not None:

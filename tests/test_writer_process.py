@@ -1,0 +1,114 @@
+"""The run's writer process (``log.writer: process``, `pidexp.log.writer`) when it fails:
+a full disk under its CSV, a writer that stops answering at the close or mid-run (the
+pipe full). Each run fails with one line, nothing hangs, no writer is left. Real runs
+through the CLI (0.05-3 s simulated), figures as placeholders."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import time
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from pidexp.cli import app
+
+RUNNER = CliRunner()
+
+
+def invoke(*args):
+    return RUNNER.invoke(app, [str(a) for a in args])
+
+
+def metrics(run_dir: Path) -> dict:
+    return json.loads((run_dir / "metrics.json").read_text())
+
+
+@pytest.mark.parametrize("writer", ["process", "inline"])
+def test_a_full_disk_under_the_csv_fails_the_run_with_one_line_naming_it(
+    tmp_path, no_figures, writer
+):
+    """The CSV's write fails (its first block, mid-run: two blocks): the run fails with
+    the file's name in its reason, from the writer process as inline, and no writer is
+    left."""
+    (tmp_path / "r.yaml").write_text(f"duration: 0.8\nlog: {{writer: {writer}}}\n")
+    run_dir = tmp_path / "out" / "default"
+    run_dir.mkdir(parents=True)
+    (run_dir / "timeseries.csv").symlink_to("/dev/full")
+    before = _children()
+    result = invoke("run", tmp_path / "r.yaml", "--out", tmp_path / "out")
+    assert result.exit_code == 1, result.output
+    assert "Traceback" not in result.output
+    m = metrics(run_dir)
+    assert m["status"] == "failed"
+    assert m["reason"].startswith("OSError: writing timeseries.csv failed: [Errno 28]"), m
+    assert "default: failed: OSError: writing timeseries.csv failed" in result.stdout
+    assert _children() <= before  # the writer reaped
+
+
+def test_a_writer_that_stops_answering_fails_the_run_without_a_hang(tmp_path, monkeypatch,
+                                                                    no_figures):
+    """The writer process stopped (SIGSTOP) before it closes the files: the run waits
+    `ANSWER_S`, kills it, and fails with one line; nothing hangs, nothing is left."""
+    from pidexp.log import writer
+
+    monkeypatch.setattr(writer, "ANSWER_S", 1.0)
+    finish = writer.WriterProcess.finish
+
+    def stop_then_finish(self):
+        os.kill(self.pid, signal.SIGSTOP)
+        finish(self)
+
+    monkeypatch.setattr(writer.WriterProcess, "finish", stop_then_finish)
+    (tmp_path / "r.yaml").write_text("duration: 0.05\n")
+    before = _children()
+    result = invoke("run", tmp_path / "r.yaml", "--out", tmp_path / "out")
+    assert result.exit_code == 1, result.output
+    m = metrics(tmp_path / "out" / "default")
+    assert m["status"] == "failed" and "did not answer in 1 s and was killed" in m["reason"]
+    assert m["reason"].startswith("OSError: writing timeseries.csv and run.mcap failed: "
+                                  "the writer process (pid "), m["reason"]
+    assert _children() <= before
+
+
+def _children() -> set[str]:
+    """This process's children (Linux's /proc/self/task/*/children)."""
+    return {pid for task in Path("/proc/self/task").iterdir()
+            for pid in (task / "children").read_text().split()}
+
+
+def test_a_writer_stopped_mid_run_fails_the_run_without_a_hang(tmp_path, monkeypatch,
+                                                               no_figures):
+    """The writer stopped (SIGSTOP) at its first block: the pipe fills (1 MiB, a block
+    ~0.6-0.9 MB) and the loop's hand-off waits for it to read, `ANSWER_S` at most; then the
+    writer is killed and the run fails with one line. (The hand-off used to wait in a
+    blocking write for ever, a second Ctrl-C caught there and the write tried again.)"""
+    from pidexp.log import writer
+
+    monkeypatch.setattr(writer, "ANSWER_S", 1.0)
+    write_block = writer.WriterProcess.write_block
+
+    def stop_at_the_first(self, *block):
+        if not getattr(self, "stopped", False):
+            self.stopped = True
+            os.kill(self.pid, signal.SIGSTOP)
+        write_block(self, *block)
+
+    monkeypatch.setattr(writer.WriterProcess, "write_block", stop_at_the_first)
+    (tmp_path / "r.yaml").write_text("duration: 3.0\n")  # 4-5 blocks: the pipe fills
+    before = _children()
+    start = time.monotonic()
+    result = invoke("run", tmp_path / "r.yaml", "--out", tmp_path / "out")
+    assert result.exit_code == 1, result.output
+    m = metrics(tmp_path / "out" / "default")
+    assert m["status"] == "failed", m
+    assert m["reason"].startswith("OSError: writing timeseries.csv and run.mcap failed: "
+                                  "the writer process (pid "), m["reason"]
+    assert "did not answer in 1 s and was killed (at t = " in m["reason"]
+    assert 0.0 < m["fail_time"] < 3.0  # mid-run, at a hand-off
+    assert "default: failed: OSError: writing timeseries.csv and run.mcap" in result.stdout
+    assert time.monotonic() - start < 60
+    assert _children() <= before
