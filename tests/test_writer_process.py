@@ -5,10 +5,13 @@ through the CLI (0.05-3 s simulated), figures as placeholders."""
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 import signal
+import threading
 import time
+import types
 from pathlib import Path
 
 import pytest
@@ -112,3 +115,59 @@ def test_a_writer_stopped_mid_run_fails_the_run_without_a_hang(tmp_path, monkeyp
     assert "default: failed: OSError: writing timeseries.csv and run.mcap" in result.stdout
     assert time.monotonic() - start < 60
     assert _children() <= before
+
+
+def test_two_writers_forked_from_two_threads_hold_none_of_each_others_data_pipes(tmp_path):
+    """Two runs in two threads of one process (a Dask worker with threads): a writer
+    forked while the other had made its pipes but not forked used to inherit the other's
+    data pipe (then that writer reads no EOF while it lives: the run's process killed,
+    both can wait for each other for ever). The first writer's pipes are held open 0.5 s
+    before its fork here; the second must wait for it."""
+    from pidexp.config import load_config_dict
+    from pidexp.log import writer
+    from pidexp.orchestration.runner import Simulation
+
+    sim = Simulation(load_config_dict({"duration": 0.05}, "t"))
+    made = threading.Event()
+
+    def slow_first(fd, *args):  # the first writer's pipes made, its fork 0.5 s away
+        if not made.is_set():
+            made.set()
+            time.sleep(0.5)
+        return fcntl.fcntl(fd, *args)
+
+    writers = {}
+    opening = types.SimpleNamespace(fcntl=slow_first, F_SETPIPE_SZ=fcntl.F_SETPIPE_SZ)
+    real = writer.fcntl
+    writer.fcntl = opening
+    try:
+        first = threading.Thread(target=lambda: writers.update(
+            a=writer.WriterProcess(sim, tmp_path / "a")))
+        first.start()
+        assert made.wait(10)
+        writers["b"] = writer.WriterProcess(sim, tmp_path / "b")  # inside a's window
+        first.join()
+    finally:
+        writer.fcntl = real
+    try:
+        for name, other in (("a", "b"), ("b", "a")):
+            own = _pipe_ends(writers[name].pid)
+            data = os.readlink(f"/proc/self/fd/{writers[other]._data}")
+            assert (data, "w") not in own, f"writer {name} holds {other}'s data pipe"
+            assert (os.readlink(f"/proc/self/fd/{writers[name]._data}"), "r") in own
+    finally:
+        for w in writers.values():
+            w.close()
+    assert all(w.cpu_s is not None for w in writers.values())  # both reaped
+
+
+def _pipe_ends(pid: int) -> set[tuple[str, str]]:
+    """The pipes a process holds: (``pipe:[inode]``, ``r`` or ``w``)."""
+    ends = set()
+    for fd in Path(f"/proc/{pid}/fd").iterdir():
+        target = os.readlink(fd)
+        if target.startswith("pipe:"):
+            flags = (Path(f"/proc/{pid}/fdinfo/{fd.name}").read_text()
+                     .split("flags:")[1].split()[0])
+            ends.add((target, "w" if int(flags, 8) & os.O_WRONLY else "r"))
+    return ends

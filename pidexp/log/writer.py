@@ -37,6 +37,7 @@ import pickle
 import select
 import signal
 import struct
+import threading
 import time
 from pathlib import Path
 
@@ -51,6 +52,7 @@ STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
 _F_SETPIPE_SZ = getattr(fcntl, "F_SETPIPE_SZ", 1031)  # (Linux)
 FILES = f"{CSV_NAME} and {MCAP_NAME}"
 _live: set[int] = set()  # this process's writers' data pipes: a new writer closes them
+_forking = threading.Lock()
 
 
 class WriterProcess:
@@ -63,6 +65,18 @@ class WriterProcess:
         self._error: BaseException | None = None  # the child's, once raised
         self._closing = False  # ("close",) sent
         self._data = self._status = None
+        try:
+            with _forking:  # one writer's pipes and fork at a time (runs in threads)
+                self._fork(sim)
+            self._expect("opened")
+        except BaseException:
+            self._reap()
+            raise
+
+    def _fork(self, sim) -> None:
+        """The pipes and the child; its pipes' parent ends in `_live` before another
+        thread's writer forks (else that child would hold this one's data pipe, and this
+        writer never read EOF while it lives)."""
         data_r, data_w = os.pipe()
         status_r, status_w = os.pipe()
         try:
@@ -81,17 +95,12 @@ class WriterProcess:
             raise
         if self.pid == 0:
             _child(sim, self.run_dir, data_r, status_w, (data_w, status_r, *_live), mask)
-        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
-        os.close(data_r)
+        os.close(data_r)  # (the stops still blocked in this thread)
         os.close(status_w)
         os.set_blocking(data_w, False)  # a hand-off waits in `select`, never unbounded
         self._data, self._status = data_w, status_r
         _live.add(data_w)
-        try:
-            self._expect("opened")
-        except BaseException:
-            self._reap()
-            raise
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
 
     # ------------------------------------------------------------------ the parent's side
 
@@ -211,6 +220,8 @@ class WriterProcess:
                 os.close(fd)
         _live.discard(self._data)
         self._data = self._status = None
+        if not self.pid:  # (no child: the fork failed)
+            return
         interrupted, usage = None, None
         deadline, pause = time.monotonic() + ANSWER_S, 0.0005
         while True:  # polled: a writer that does not exit in time is killed
