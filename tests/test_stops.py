@@ -171,6 +171,33 @@ def test_ctrl_c_in_the_first_of_two_experiments_names_the_second(tmp_path):
     assert not (tmp_path / "results" / "fig07_hierarchical_push").exists()
 
 
+def test_a_second_ctrl_c_ends_a_run_whose_writer_reads_nothing(tmp_path):
+    """The writer stopped (SIGSTOP) mid-run, the loop waiting on the full pipe: Ctrl-C
+    twice ends the command in one line within seconds (the writer killed after
+    `STOP_ANSWER_S`), nothing left. It used to wait for ever, the second Ctrl-C caught
+    in the hand-off and the write tried again."""
+    (tmp_path / "r.yaml").write_text("duration: 20\n")
+    writers: list[int] = []
+    rows = _rows(tmp_path / "out")
+
+    def ready(pid: int) -> bool:
+        if not writers:
+            writers[:] = [c for c in _children(pid) if "pidexp" in _cmdline(c)]
+        if not (writers and rows(pid)):
+            return False
+        os.kill(writers[0], signal.SIGSTOP)
+        time.sleep(3)  # the pipe (1 MiB) fills within two blocks (1.3 s simulated)
+        return True
+
+    start = time.monotonic()
+    code, _, stderr = _stop(tmp_path, ["run", "r.yaml", "--out", "out"], ready,
+                            (signal.SIGINT, signal.SIGINT), gap=0.2)
+    assert time.monotonic() - start < 90
+    line = _last_line(code, stderr)
+    assert line.endswith("no metrics.json (not a result): default"), line
+    assert writers and not any(_alive(pid) for pid in writers)
+
+
 def test_sweep_after_a_stop_records_the_runs_in_progress_and_starts_none(tmp_path):
     """Two workers, four runs: the two running end interrupted and sweep.csv says so (it
     used to stop reading after the first); the two queued never start."""
