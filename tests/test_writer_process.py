@@ -171,3 +171,23 @@ def _pipe_ends(pid: int) -> set[tuple[str, str]]:
                      .split("flags:")[1].split()[0])
             ends.add((target, "w" if int(flags, 8) & os.O_WRONLY else "r"))
     return ends
+
+
+def test_a_process_with_many_files_open_runs_with_a_writer(tmp_path, no_figures):
+    """The writer's pipes numbered past 1024 (a process with many files or sockets open;
+    the soft limit here allows it): `select` refused them (``ValueError: filedescriptor
+    out of range in select()``) and every run failed at its start; `poll` takes them."""
+    import resource
+
+    if resource.getrlimit(resource.RLIMIT_NOFILE)[0] < 1200:
+        pytest.skip("the soft limit of open files is below 1200")
+    held = [os.open(os.devnull, os.O_RDONLY) for _ in range(1100)]
+    try:
+        assert max(held) >= 1024
+        (tmp_path / "r.yaml").write_text("duration: 0.05\n")
+        result = invoke("run", tmp_path / "r.yaml", "--out", tmp_path / "out")
+    finally:
+        for fd in held:
+            os.close(fd)
+    assert result.exit_code == 0, result.output
+    assert metrics(tmp_path / "out" / "default")["status"] == "complete"

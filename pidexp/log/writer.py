@@ -97,7 +97,7 @@ class WriterProcess:
             _child(sim, self.run_dir, data_r, status_w, (data_w, status_r, *_live), mask)
         os.close(data_r)  # (the stops still blocked in this thread)
         os.close(status_w)
-        os.set_blocking(data_w, False)  # a hand-off waits in `select`, never unbounded
+        os.set_blocking(data_w, False)  # a hand-off waits in `_ready`, never unbounded
         self._data, self._status = data_w, status_r
         _live.add(data_w)
         signal.pthread_sigmask(signal.SIG_SETMASK, mask)
@@ -154,7 +154,7 @@ class WriterProcess:
                         left = deadline - time.monotonic()
                         if left <= 0:
                             self._fail(self._silenced())
-                        select.select([], [self._data], [], left)
+                        _ready(self._data, select.POLLOUT, left)
                     except BrokenPipeError:  # the writer has ended: its error, if it said one
                         self._fail(self._status_message(wait=True))
                 except KeyboardInterrupt as exc:  # (a second stop) the message finished
@@ -191,7 +191,7 @@ class WriterProcess:
         """The writer's next status message (None: none yet, or the pipe closed). A
         writer silent for `ANSWER_S` (stuck: e.g. a lock another thread of the parent
         held when it forked) is killed: the run fails, it does not hang."""
-        if not select.select([self._status], [], [], ANSWER_S if wait else 0)[0]:
+        if not _ready(self._status, select.POLLIN, ANSWER_S if wait else 0.0):
             if not wait:
                 return None
             return self._silenced()
@@ -244,6 +244,15 @@ class WriterProcess:
             self.cpu_s = usage.ru_utime + usage.ru_stime
         if interrupted is not None:
             raise interrupted
+
+
+def _ready(fd: int, events: int, timeout: float) -> bool:
+    """Whether `fd` is ready for `events` (``select.POLLIN``, ``POLLOUT``; its end closed
+    counts) within `timeout` [s]: `poll`, which takes any descriptor (``select`` refuses
+    those from 1024 on: a process with many files open failed every run)."""
+    poller = select.poll()
+    poller.register(fd, events)
+    return bool(poller.poll(1000.0 * max(timeout, 0.0)))
 
 
 # ---------------------------------------------------------------------- the child's side
