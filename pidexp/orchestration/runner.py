@@ -157,6 +157,7 @@ class Simulation:
         self._q0_tilt = roll_pitch_of_quat_xyzw(*self.scenario.q0[3:7].tolist())
         self._ground_top = self.terrain.top()  # the fall check's bound on the ground height
         self.timing = LoopTiming()
+        self.fell = False  # the state after the last tick's steps has fallen (`check_state`)
         self.world.reset(*self.scenario.initial_state())
 
     def tick(self, contacts: bool = True
@@ -176,7 +177,7 @@ class Simulation:
         t1 = clock()
         self.world.step(out.tau_joints, self.substeps, self.pushes)
         t2 = clock()
-        self.check_state()
+        self.fell = self.check_state()
         t3 = clock()
         contacts = self.world.foot_contacts() if contacts else None
         wrench = self.world.applied_wrench(self.pushes, t)
@@ -192,13 +193,15 @@ class Simulation:
             return self.pushes
         return self._fixed_pushes + self._swing_pushes.get(swing_leg, [])
 
-    def check_state(self) -> None:
-        """Raise SimulationDiverged when the state is non-finite or faster than MAX_SPEED."""
+    def check_state(self) -> bool:
+        """Raise SimulationDiverged when the state is non-finite or faster than MAX_SPEED;
+        else whether the robot has fallen (`fallen`), from the same read of the state (the
+        loop's check after a tick's steps: `fell` is then that of the next tick's state)."""
         qn, vn = self.world.peek_state()
-        speeds = vn.tolist()
-        total = sum(qn.tolist()) + sum(speeds)  # finite when every value is (or it overflowed)
+        positions, speeds = qn.tolist(), vn.tolist()
+        total = sum(positions) + sum(speeds)  # finite when every value is (or it overflowed)
         if total - total == 0.0 and max(map(abs, speeds)) <= MAX_SPEED:  # the common case
-            return
+            return self._fallen(positions[:7])
         speed = np.abs(vn)
         at = f"simulation diverged at t = {self.world.time:.4f} s"
         if not (np.all(np.isfinite(qn)) and np.all(np.isfinite(vn))):
@@ -206,10 +209,17 @@ class Simulation:
         i = int(np.argmax(speed))
         if abs(vn[i]) > MAX_SPEED:
             raise SimulationDiverged(f"{at}: |v[{i}]| = {abs(vn[i]):.3g} > {MAX_SPEED:g}")
+        return self._fallen(positions[:7])  # (finite values whose sum overflowed)
 
     def fallen(self) -> bool:
+        """Whether the base has tilted more than FALL_TILT_DEG from its initial roll and
+        pitch or come within FALL_HEIGHT of the ground under it."""
         q, _ = self.world.peek_state()
-        x, y, z, *quat = q[:7].tolist()
+        return self._fallen(q[:7].tolist())
+
+    def _fallen(self, base: list[float]) -> bool:
+        """`fallen` of the base's position and quaternion (x y z w) [m, -]."""
+        x, y, z, *quat = base
         roll, pitch = roll_pitch_of_quat_xyzw(*quat)
         roll0, pitch0 = self._q0_tilt
         tilt = math.degrees(max(abs(roll - roll0), abs(pitch - pitch0)))
@@ -279,11 +289,11 @@ def _run_variant(
     try:
         with catch_stop_signals() as stop, failure, files:
             loop0 = clock()
+            fell = sim.fallen()  # on the state this tick's row logs, so metrics see the fall
             for _ in range(sim.ticks):
                 if stop.requested:
                     stopped = True  # a signal after the last tick leaves the run complete
                     break
-                fell = sim.fallen()  # on the state this tick's row logs, so metrics see the fall
                 try:
                     t, ref, out, contacts, wrench = sim.tick(contacts=renderer is not None)
                 except SimulationDiverged as exc:
@@ -301,6 +311,7 @@ def _run_variant(
                     next_progress = t + PROGRESS_PERIOD
                 if fell:
                     break
+                fell = sim.fell  # of the state after the steps (`check_state`): the next row's
             if progress is not None and timing.ticks:  # the bar at the last tick's end
                 progress(t + cfg.control.dt)
             log0 = clock()
