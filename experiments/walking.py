@@ -28,7 +28,7 @@ from experiments.standing import standing_configuration
 from pidexp.control.controller import References
 from pidexp.control.tasks import TaskReference
 from pidexp.gait.crawl import CrawlPlanner
-from pidexp.gait.feet import FeetKinematics
+from pidexp.gait.feet import FeetKinematics, FeetState
 from pidexp.gait.metrics import SLIP_EVENT, walking_metrics
 from pidexp.gait.posture import fit_plane, lowest_plane, tilt, yaw_of
 from pidexp.gait.schedule import GaitPhase, GaitSchedule
@@ -200,17 +200,19 @@ class WalkScenario:
             support = [[feet[leg] for leg in FEET if leg != phase.leg]]
             self._plan_torso(t, phase.t_end, support, dict(feet))
 
-    def _advance(self, t: float, feet: dict, vel: dict) -> None:
-        """Move the gait on to the phase of time t [s] (at most one phase change per tick)."""
+    def _advance(self, t: float, now: FeetState) -> None:
+        """Move the gait on to the phase of time t [s] (at most one phase change per tick),
+        the feet as `now` has them."""
+        feet, vel = dict(zip(FEET, now.pos)), dict(zip(FEET, now.vel))
         self._tick_touchdown, self._verr, self._tick_restep = None, None, ""
         phase = self.phase
         dt = 0.0 if self._t_last is None else t - self._t_last
         self._t_last = t
         if phase.kind != "stand":  # the feet's sliding velocities (the material points')
-            slips = self._kinematics.slip_velocities(self._q, self._v, self.normals)
             if phase.kind == "load" and self._newest is not None:
-                self._track_slide(dt, slips[self._newest[0]])
-            self._wedges.update(dt, slips, vel, phase.leg if phase.kind == "swing" else None,
+                self._track_slide(dt, now.slip[FEET.index(self._newest[0])])
+            self._wedges.update(dt, now.slip, now.vel,
+                                phase.leg if phase.kind == "swing" else None,
                                 phase.leg if phase.kind == "load" else None)
         if phase.kind == "swing":
             tau = t - phase.t_start
@@ -334,8 +336,7 @@ class WalkScenario:
         if v is None:
             v = np.zeros(self.robot.model.nv)
         self._q, self._v = q, v
-        feet, vel = self._feet(q, v)
-        self._advance(t, feet, vel)
+        self._advance(t, self._kinematics.feet(q, v, self.normals))
         phase = self.phase
         torso_state, torso = self.segment.sample(t)
         drop, rate, acc = self._search_drop(t)

@@ -416,6 +416,32 @@ def test_slip_velocity_matches_pinocchios_frame_velocity():
                                    expected, atol=1e-12)
 
 
+def test_the_walks_one_feet_call_gives_contacts_and_slips_as_their_own_calls():
+    """`FeetKinematics.feet` (the walk's per tick: one computeJointJacobians) gives, at
+    random states and tilted normals, exactly what `contacts` and `slip_velocities` give
+    (the same floats: the walk's log must not change)."""
+    sim = Simulation(walk_config(1.0))
+    scenario, robot = sim.scenario, sim.robot
+    kinematics = scenario._kinematics
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        q = scenario.q0.copy()
+        q[7:] += rng.normal(0.0, 0.2, 12)
+        v = rng.normal(0.0, 0.5, robot.model.nv)
+        normals = {}
+        for leg in FEET:
+            n = np.array([0.0, 0.0, 1.0]) + rng.normal(0.0, 0.3, 3)
+            normals[leg] = n / np.linalg.norm(n)
+        now = kinematics.feet(q, v, normals)
+        pos, vel = kinematics.contacts(q, v, normals)
+        slips = kinematics.slip_velocities(q, v, normals)
+        for k, leg in enumerate(FEET):
+            assert now.pos[k].tolist() == pos[leg].tolist()
+            assert now.vel[k].tolist() == vel[leg].tolist()
+            assert now.slip[k].tolist() == slips[leg].tolist()
+        assert np.linalg.norm(now.slip - now.vel) > 0.01  # two different velocities
+
+
 @pytest.mark.parametrize("speed", [0.3, 0.05])
 def test_a_foot_sliding_off_fast_steps_again_wherever_the_torso_stands(speed):
     """The newest foot (LF) slides during its load with the centre of mass standing centred

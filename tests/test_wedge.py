@@ -27,6 +27,7 @@ ROOT = Path(__file__).resolve().parents[1]
 DT = 0.0025  # [s] a control tick
 OMEGA = 0.8  # [rad/s] the shank's turn, forward (about +y)
 FORWARD = np.array([0.1, 0.0])  # [m/s] the walk's motion
+LF = FEET.index("LF")
 
 
 @pytest.fixture(scope="module")
@@ -37,7 +38,7 @@ def walk():
 
 
 def turning(scenario, about: np.ndarray, omega=(0.0, OMEGA, 0.0), shift=(0.0, 0.0, 0.0)):
-    """(slips, centres) of the feet when the whole robot turns at `omega` [rad/s] about the
+    """(slips, centres) (4, 3) of the feet when the whole robot turns at `omega` [rad/s] about the
     world point `about` and translates at `shift` [m/s] (pinocchio's real kinematics)."""
     q = scenario.q0.copy()
     R = pin.Quaternion(q[3:7]).toRotationMatrix()
@@ -45,8 +46,8 @@ def turning(scenario, about: np.ndarray, omega=(0.0, OMEGA, 0.0), shift=(0.0, 0.
     v = np.zeros(scenario.robot.model.nv)
     v[:3] = R.T @ (np.cross(omega, q[:3] - about) + shift)  # base-frame twist
     v[3:6] = R.T @ omega
-    _, centres = scenario._feet(q, v)
-    return scenario._kinematics.slip_velocities(q, v, scenario.normals), centres
+    now = scenario._kinematics.feet(q, v, scenario.normals)  # (4, 3) each, FEET order
+    return now.slip, now.vel
 
 
 def watched(slips, centres, seconds: float, loading=None) -> WedgeWatch:
@@ -66,11 +67,11 @@ def test_a_foot_turning_in_place_is_wedged_a_rolling_or_sliding_one_is_not(walk)
     centre = feet["LF"] + walk.robot.foot_radius * n
     slips, centres = turning(walk, centre)
     rate = OMEGA * walk.robot.foot_radius  # [m/s] the material point's slide
-    np.testing.assert_allclose(slips["LF"][:2], [-rate, 0.0], atol=1e-12)
-    np.testing.assert_allclose(centres["LF"], 0.0, atol=1e-12)
+    np.testing.assert_allclose(slips[LF][:2], [-rate, 0.0], atol=1e-12)
+    np.testing.assert_allclose(centres[LF], 0.0, atol=1e-12)
     # the whole robot turns: every foot's centre moves vertically and each turns in place;
     # LF's own slide alone below
-    slips = {leg: slips[leg] if leg == "LF" else np.zeros(3) for leg in FEET}
+    slips = np.where((np.arange(len(FEET)) == LF)[:, None], slips, 0.0)
     early = 0.9 * WEDGE_SLIDE / rate  # [s] before it has slid WEDGE_SLIDE
     assert watched(slips, centres, early).wedged(FORWARD) is None
     late = watched(slips, centres, 1.2 * WEDGE_SLIDE / rate)
@@ -81,13 +82,13 @@ def test_a_foot_turning_in_place_is_wedged_a_rolling_or_sliding_one_is_not(walk)
     ticks = round(1.2 * WEDGE_SLIDE / rate / DT)
     loading = watched(slips, centres, ticks * DT, loading="LF")
     assert loading.wedged(FORWARD) is None
-    assert np.linalg.norm(loading.stance["LF"]) == pytest.approx(ticks * DT * rate)
+    assert np.linalg.norm(loading.stance[LF]) == pytest.approx(ticks * DT * rate)
     # past the slip claim's limit nothing is left to save: no hold
     assert watched(slips, centres, 1.1 * SLIP_EVENT / rate).wedged(FORWARD) is None
     late.update(DT, slips, centres, "LF", None)  # it lifts: its watch starts again
     assert late.wedged(FORWARD) is None
     rolling = turning(walk, feet["LF"])
-    np.testing.assert_allclose(rolling[0]["LF"], 0.0, atol=1e-12)
+    np.testing.assert_allclose(rolling[0][LF], 0.0, atol=1e-12)
     assert watched(*rolling, 1.0).wedged(FORWARD) is None
     sliding = turning(walk, centre, omega=(0.0, 0.0, 0.0), shift=(-rate, 0.0, 0.0))
     assert watched(*sliding, 1.0).wedged(FORWARD) is None

@@ -14,14 +14,28 @@ the material point at the bottom of one foot (omega x d included), tangential to
 ground, the foot's sliding velocity: zero for a foot that rolls or stands, whatever its
 lowest point does (the same TermsComputer's `contact_kinematics`: no pinocchio data of its
 own, no second forward kinematics).
+
+`FeetKinematics(robot).feet(q, v, normals)` gives both, the walk's per-tick call: the
+contact points, their velocities and the sliding velocities (FEET order, (4, 3) each),
+from one `computeJointJacobians` (`TermsComputer.feet_kinematics`).
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import numpy as np
 
 from pidexp.control.fast.terms import TermsComputer
 from pidexp.model.robot import FEET, PinocchioRobot
+
+
+class FeetState(NamedTuple):
+    """The feet at one state, FEET order."""
+
+    pos: np.ndarray  # (4, 3) [m] contact points (`FeetKinematics.contacts`)
+    vel: np.ndarray  # (4, 3) [m/s] their velocities as geometric points (the centres')
+    slip: np.ndarray  # (4, 3) [m/s] sliding velocities (`FeetKinematics.slip_velocity`)
 
 
 class FeetKinematics:
@@ -30,15 +44,30 @@ class FeetKinematics:
         self._terms = TermsComputer(robot)
         self._normals: dict | None = None  # the normals self._offsets were made for
         self._offsets = np.zeros((4, 3))
+        self._normal_rows = np.zeros((4, 3))  # (4, 3) those normals, FEET order
 
     def contacts(self, q: np.ndarray, v: np.ndarray, normals: dict[str, np.ndarray]
                  ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
         """({leg: contact point}, {leg: its velocity}) at (q, v) (pinocchio convention)."""
         state = self._terms.foot_centres(q, v)
-        if self._normals is not normals:  # d = -r n per foot, made once per normals
-            self._offsets = -self.radius * np.array([normals[leg] for leg in FEET])
+        offsets = self._offsets_of(normals)
+        return dict(zip(FEET, state[:4] + offsets)), dict(zip(FEET, state[4:]))
+
+    def _offsets_of(self, normals: dict[str, np.ndarray]) -> np.ndarray:
+        """(4, 3) d = -r n per foot (read-only), made once per normals."""
+        if self._normals is not normals:
+            self._normal_rows = np.array([normals[leg] for leg in FEET], dtype=float)
+            self._offsets = -self.radius * self._normal_rows
+            self._offsets.setflags(write=False)
             self._normals = normals
-        return dict(zip(FEET, state[:4] + self._offsets)), dict(zip(FEET, state[4:]))
+        return self._offsets
+
+    def feet(self, q: np.ndarray, v: np.ndarray, normals: dict[str, np.ndarray]) -> FeetState:
+        """`contacts` and `slip_velocities` at (q, v), as arrays (FEET order), from one
+        `computeJointJacobians`."""
+        offsets = self._offsets_of(normals)
+        state, points = self._terms.feet_kinematics(q, v, offsets)
+        return FeetState(state[:4] + offsets, state[4:], tangential(points, self._normal_rows))
 
     def slip_velocity(self, q: np.ndarray, v: np.ndarray, leg: str,
                       normals: dict[str, np.ndarray]) -> np.ndarray:
@@ -56,3 +85,8 @@ class FeetKinematics:
             point, normal = velocities[k], normals[leg]
             out[leg] = point - (point @ normal) * normal
         return out
+
+
+def tangential(vectors: np.ndarray, normals: np.ndarray) -> np.ndarray:
+    """(k, 3) each vector less its part along its unit normal: u - (u . n) n."""
+    return vectors - np.sum(vectors * normals, axis=1, keepdims=True) * normals

@@ -32,27 +32,30 @@ IN_PLACE = 0.5  # a foot turns in place when its centre moves < this share of it
 
 
 class WedgeWatch:
-    """Each stance foot's slide [m] while turning in place since its load, and its whole
-    slide since its touch-down (`update`)."""
+    """Each stance foot's slide [m] while turning in place since its load (`slide`), and its
+    whole slide since its touch-down (`stance`), (4, 2) each, FEET order (`update`)."""
 
     def __init__(self) -> None:
-        self.slide = {leg: np.zeros(2) for leg in FEET}
-        self.stance = {leg: np.zeros(2) for leg in FEET}
+        self.slide = np.zeros((len(FEET), 2))
+        self.stance = np.zeros((len(FEET), 2))
 
-    def update(self, dt: float, slips: dict[str, np.ndarray], centres: dict[str, np.ndarray],
+    def update(self, dt: float, slips: np.ndarray, centres: np.ndarray,
                swinging: str | None, loading: str | None) -> None:
-        """Over dt [s]: `slips` each foot's sliding velocity [m/s], `centres` its lowest
-        point's velocity [m/s] (a geometric point's); the swing leg's slide is reset and
-        the loading foot's (its landing's own settling) not counted."""
-        for leg in FEET:
-            if leg == swinging:
-                self.slide[leg], self.stance[leg] = np.zeros(2), np.zeros(2)
-                continue
-            slip = np.asarray(slips[leg], dtype=float)[:2]
-            self.stance[leg] = self.stance[leg] + dt * slip
-            centre = float(np.linalg.norm(np.asarray(centres[leg], dtype=float)[:2]))
-            if leg != loading and centre < IN_PLACE * float(np.linalg.norm(slip)):
-                self.slide[leg] = self.slide[leg] + dt * slip
+        """Over dt [s]: `slips` (4, 3) each foot's sliding velocity [m/s], `centres` (4, 3)
+        its lowest point's velocity [m/s] (a geometric point's), FEET order; the swing
+        leg's slide is reset and the loading foot's (its landing's own settling) not
+        counted."""
+        slip = slips[:, :2]
+        self.stance = self.stance + dt * slip
+        centre = centres[:, :2]
+        turning = (np.sqrt(np.sum(centre * centre, axis=1))
+                   < IN_PLACE * np.sqrt(np.sum(slip * slip, axis=1)))  # (4,) in place
+        if loading is not None:
+            turning[FEET.index(loading)] = False
+        self.slide = np.where(turning[:, None], self.slide + dt * slip, self.slide)
+        if swinging is not None:
+            k = FEET.index(swinging)
+            self.slide[k], self.stance[k] = 0.0, 0.0
 
     def wedged(self, motion: np.ndarray, legs: tuple[str, ...] | list[str] = FEET
                ) -> np.ndarray | None:
@@ -61,9 +64,10 @@ class WedgeWatch:
         WEDGE_SLIDE against `motion` (2,) [m/s], the walk's horizontal velocity."""
         worst, direction = WEDGE_SLIDE, None
         for leg in legs:
-            slide = self.slide[leg]
+            k = FEET.index(leg)
+            slide = self.slide[k]
             size = float(np.linalg.norm(slide))
-            if float(np.linalg.norm(self.stance[leg])) > SLIP_EVENT:
+            if float(np.linalg.norm(self.stance[k])) > SLIP_EVENT:
                 continue
             if size > worst and float(slide @ motion) < 0.0:
                 worst, direction = size, -slide / size

@@ -260,6 +260,18 @@ class TermsComputer:
                                          self.offsets(normals))
         return out[:4], out[4:8], out[8], out[9:12]
 
+    def feet_kinematics(self, q: np.ndarray, v: np.ndarray, offsets: np.ndarray
+                        ) -> tuple[np.ndarray, np.ndarray]:
+        """`foot_centres` (8, 3) and the velocities (4, 3) [m/s] of the material points at
+        `offsets` (4, 3) [m] from the foot centres (`contact_kinematics`' velocities with
+        offsets = d = -r n, read-only), world, at (q, v): from one `computeJointJacobians`
+        (a compiled call each)."""
+        pin.computeJointJacobians(self.model, self._data, q)
+        centres = compute_contact_kinematics(self.addresses, v, self.local, self.masks,
+                                             self._no_offsets)[:8]
+        points = compute_contact_kinematics(self.addresses, v, self.local, self.masks, offsets)
+        return centres, points[4:8]
+
     def contact_kinematics_of(self, q: np.ndarray, v: np.ndarray, normals: np.ndarray
                               ) -> tuple[np.ndarray, np.ndarray]:
         """`contact_kinematics`' contact points (n, 4, 3) [m] and velocities (n, 4, 3)
