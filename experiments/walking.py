@@ -40,6 +40,7 @@ from pidexp.gait.torso import TorsoSegment, TorsoState, search_drop
 from pidexp.gait.touchdown import Touchdown, TouchdownDetector, velocity_error
 from pidexp.gait.wedge import WedgeWatch
 from pidexp.gait.workspace import LegState
+from pidexp.log.columns import ScenarioColumns
 from pidexp.model.robot import FEET, PinocchioRobot
 from pidexp.scenarios import register_scenario
 from pidexp.sim.terrain import Terrain
@@ -51,7 +52,11 @@ from pidexp.sim.terrain import Terrain
 RESTEP_SLIP = SLIP_EVENT
 SEARCH_DROP_SHARE = 0.2  # the torso drops behind a searching foot by at most this share
 _STANCE_WITHOUT = {swing: tuple(leg for leg in FEET if leg != swing) for swing in FEET}
-_TOUCHDOWN_KEYS = tuple((leg, f"touchdown_{leg}") for leg in FEET)  # tick_columns' keys
+_TEXT_KEYS = ("gait_phase", *(f"touchdown_{leg}" for leg in FEET), "restep")
+_TICK_KEYS = ("gait_phase", "gait_step", "swing_verr", "torso_des_yaw",
+              *(f"touchdown_{leg}" for leg in FEET), "foothold_x", "foothold_y", "foothold_z",
+              "foothold_pulled", "restep")  # `columns`' keys, in the log's order
+_PHASE_KEYS = ("gait_step", "foothold_x", "foothold_y", "foothold_z", "foothold_pulled")
 _LEG_KEYS = tuple((leg, f"knee_{leg}", f"reach_{leg}") for leg in FEET)
 
 
@@ -121,6 +126,9 @@ class WalkScenario:
         self._stepping_again = False  # the current swing places a foot again
         self._landed: TorsoState | None = None  # the reference at a touch-down, while planning
         self._wedges = WedgeWatch()  # stance feet turning in place against a block's face
+        self.columns = ScenarioColumns(_TICK_KEYS, _TEXT_KEYS)  # (`_show_columns`)
+        self._phase_shown: GaitPhase | None = None  # the phase `columns` show
+        self._event_shown = False  # they show a touch-down or a re-step
 
     def initial_state(self) -> tuple[np.ndarray, np.ndarray]:
         return self.q0.copy(), np.zeros(self.robot.model.nv)
@@ -346,6 +354,7 @@ class WalkScenario:
                                   vel=torso.vel - [0, 0, rate, 0, 0, 0],
                                   acc=torso.acc - [0, 0, acc, 0, 0, 0])
         self._torso_yaw = torso_state.yaw
+        self._show_columns()
         swing_leg, swing, stance = None, None, FEET
         if phase.kind == "swing":
             swing_leg = phase.leg
@@ -363,21 +372,27 @@ class WalkScenario:
             return ref
         return self.swing.reference(tau)
 
-    def tick_columns(self) -> dict:
-        """Gait columns of this tick's CSV row (the same keys every tick; the knees'
-        bends and reach margins, functions of the state, are `block_columns`)."""
-        phase = self.phase
-        td = self._tick_touchdown
+    def _show_columns(self) -> None:
+        """This tick's gait columns in `columns` (the CSV's and /tick's): the phase's kind,
+        step and swing foothold when a phase begins (`_enter`), the swing's velocity error
+        and the torso's heading every tick, a touch-down's and a re-step's on their tick
+        (blank again on the next)."""
+        c, phase, td = self.columns, self.phase, self._tick_touchdown
+        event = td is not None or bool(self._tick_restep)
+        c.set_number("swing_verr", self._verr)
+        c.set_number("torso_des_yaw", self._torso_yaw)
+        if phase is not self._phase_shown:
+            self._phase_shown = phase
+            planned = self.swing.foothold if self.swing is not None else (None, None, None)
+            pulled = int(self.foothold.pulled) if self.foothold is not None else None
+            for key, x in zip(_PHASE_KEYS, (phase.step, *planned, pulled)):
+                c.set_number(key, x)
+        elif not (event or self._event_shown):  # the texts as they were
+            return
         touched = td.leg if td is not None else None
-        planned = self.swing.foothold if self.swing is not None else (None, None, None)
-        row = {"gait_phase": phase.kind, "gait_step": phase.step, "swing_verr": self._verr,
-               "torso_des_yaw": self._torso_yaw}
-        for leg, key in _TOUCHDOWN_KEYS:
-            row[key] = td.kind if leg == touched else ""
-        row["foothold_x"], row["foothold_y"], row["foothold_z"] = planned
-        row["foothold_pulled"] = int(self.foothold.pulled) if self.foothold is not None else None
-        row["restep"] = self._tick_restep
-        return row
+        c.text = (phase.kind, *(td.kind if leg == touched else "" for leg in FEET),
+                  self._tick_restep)
+        self._event_shown = event
 
     def run_metrics(self) -> dict[str, float]:
         """What the gait planned of the commanded body velocity (metrics.json): the crawl's
@@ -403,7 +418,7 @@ class WalkScenario:
                 f"walk.stride = {self.walk.stride:g} m per {timing.cycle:.3g}-s cycle",)
 
     BLOCK_COLUMNS = tuple(key for _, knee, reach in _LEG_KEYS for key in (knee, reach))
-    """`block_columns`' keys, after `tick_columns`' in the log."""
+    """`block_columns`' keys, after `columns`' in the log."""
 
     def block_columns(self, q: np.ndarray) -> np.ndarray:
         """Each leg's knee bend [rad] and reach margin [m] (`BLOCK_COLUMNS`' order) at

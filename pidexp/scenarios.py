@@ -2,8 +2,9 @@
 
 A scenario is a class built as ``Scenario(cfg, robot, terrain)`` that gives the
 initial state (``q0``, ``initial_state()``) and the controller's references each
-tick (``references(t, q, v)``); optionally ``tick_columns()`` (extra logged
-columns of a tick), ``BLOCK_COLUMNS`` with ``block_columns(q)`` (extra numeric columns that
+tick (``references(t, q, v)``); optionally ``columns``, a
+`pidexp.log.columns.ScenarioColumns` the scenario keeps current (extra logged columns of
+a tick, declared once: the log copies their values each tick), ``BLOCK_COLUMNS`` with ``block_columns(q)`` (extra numeric columns that
 are functions of the state: an (n, len(BLOCK_COLUMNS)) array for a block of the log's
 states q (n, nq), logged after the tick columns) and ``metrics``: a sequence of ``metric(df, cfg, fell) -> dict`` that
 `pidexp.analysis.metrics.compute_metrics` adds to the run's metrics.json (the

@@ -236,7 +236,7 @@ def test_scripted_block_under_the_swing_foot_is_an_early_touchdown():
     assert td.height_error == pytest.approx(0.04, abs=0.01)
     assert td.t < liftoff + planned.duration  # before the plan
     assert "LH" in ref.stance and ref.swing_leg is None  # a stance foot from the detecting tick
-    assert scenario.tick_columns()["touchdown_LH"] == "early"
+    assert scenario.columns.value("touchdown_LH") == "early"
     for _ in range(int(0.5 / cfg.control.dt)):  # it carries weight on the block
         _, ref, _, contacts, _ = sim.tick()
     assert contacts["LH"].in_contact and contacts["LH"].force[2] > 30.0

@@ -142,3 +142,27 @@ class TickLog:
         if len(self._done) > 1:
             self._done = [np.concatenate(self._done)]
         return self._done[0]
+
+
+class ScenarioColumns:
+    """A scenario's own per-tick columns, declared once: `keys` in their order, of which
+    `text_keys` hold text. The scenario keeps `numbers` (the other keys', in order; NaN:
+    absent) and `text` (a tuple, "" blank) current, in place as its state changes; the
+    log copies both each tick (one vector copy, one tuple kept)."""
+
+    def __init__(self, keys: Sequence[str], text_keys: Sequence[str] = ()):
+        self.keys = tuple(keys)
+        self.text_keys = tuple(k for k in self.keys if k in text_keys)
+        self.number_keys = tuple(k for k in self.keys if k not in text_keys)
+        self.numbers = np.full(len(self.number_keys), np.nan)
+        self.text = ("",) * len(self.text_keys)
+        self._at = {k: i for i, k in enumerate(self.number_keys)}
+
+    def set_number(self, key: str, value: float | None) -> None:
+        self.numbers[self._at[key]] = math.nan if value is None else value
+
+    def value(self, key: str) -> float | str:
+        """The current value of `key` (a number, or a text)."""
+        if key in self._at:
+            return float(self.numbers[self._at[key]])
+        return self.text[self.text_keys.index(key)]

@@ -1,8 +1,7 @@
 """A run's recorder: the tick log and the files written from it, block by block.
 
 `RunFiles(sim, run_dir)` (a context manager) declares the run's signals at its first
-tick (the controller's declared signals and the scenario's `tick_columns` keys are
-known then), records each tick into the `RunLog`, and hands every finished block to its
+tick (the controller's declared signals and the scenario's `columns`), records each tick into the `RunLog`, and hands every finished block to its
 files: ``timeseries.csv`` (pyarrow) and ``run.mcap`` (foxglove-sdk), written by
 `pidexp.log.blockfiles.BlockFiles` in a writer process of the run (``log.writer:
 process``, `pidexp.log.writer`) or in the run's own (``inline``). `frame()` gives the
@@ -21,15 +20,6 @@ from pidexp.log.csvfile import timeseries_table, to_frame
 from pidexp.log.runlog import RunLog, run_groups
 
 
-def scenario_kinds(row: dict | None) -> tuple[list[str], list[str]]:
-    """The scenario's tick-column keys in order and those of them holding text (a key
-    holds text or numbers, None standing for an absent number, on every tick)."""
-    if not row:
-        return [], []
-    keys = list(row)
-    return keys, [k for k in keys if isinstance(row[k], str)]
-
-
 class RunFiles:
     """The tick log of a `Simulation` and its CSV and MCAP, written a block at a time."""
 
@@ -42,7 +32,7 @@ class RunFiles:
         self.files = None  # BlockFiles, or a WriterProcess that feeds one
         self.scenario_keys: list[str] = []
         self.text_keys: list[str] = []
-        self._columns = getattr(sim.scenario, "tick_columns", None)
+        self._columns = getattr(sim.scenario, "columns", None)  # its ScenarioColumns
         self._collector = False  # the cyclic collector was on at `__enter__`
 
     def __enter__(self) -> "RunFiles":
@@ -77,9 +67,10 @@ class RunFiles:
         closed; None inline."""
         return getattr(self.files, "cpu_s", None)
 
-    def _declare(self, scenario_row: dict | None) -> None:
-        sim = self.sim
-        self.scenario_keys, self.text_keys = scenario_kinds(scenario_row)
+    def _declare(self) -> None:
+        sim, columns = self.sim, self._columns
+        self.scenario_keys = list(columns.keys) if columns is not None else []
+        self.text_keys = list(columns.text_keys) if columns is not None else []
         block = getattr(sim.scenario, "block_columns", None)  # the state's functions
         block_keys = list(sim.scenario.BLOCK_COLUMNS) if block is not None else []
         numbers = [k for k in self.scenario_keys if k not in self.text_keys] + block_keys
@@ -101,11 +92,10 @@ class RunFiles:
         torques applied, the applied wrench, and MuJoCo's contacts after its steps (read
         here: call it right after the tick)."""
         sim = self.sim
-        scenario_row = self._columns() if self._columns is not None else None
         if self.log is None:
-            self._declare(scenario_row)
+            self._declare()
         q, v = sim.state_at_tick
-        self.log.record(t, q, v, ref, wrench, sim.pushes, values, scenario_row)
+        self.log.record(t, q, v, ref, wrench, sim.pushes, values, self._columns)
 
     def flush(self) -> None:
         """Write the open block (the run's last)."""

@@ -29,7 +29,7 @@ SWING_LABELS = (NO_SWING, *FEET)
 def run_groups(joint_names: Sequence[str], push_bodies: Sequence[str], controller: Sequence,
                scenario_numbers: Sequence[str] = ()) -> list[Group]:
     """The run's groups. `controller`: the controller's declared signals (its layout);
-    `scenario_numbers`: the numeric keys of the scenario's `tick_columns`."""
+    `scenario_numbers`: the numeric keys of the scenario's `columns`."""
     nj = len(joint_names)
     nq, nv = 7 + nj, 6 + nj
     nf = len(FEET)
@@ -112,7 +112,7 @@ class RunLog:
         self.friction = friction  # the world's (measured cone usage)
         self.sinks = list(sinks)
         self.text_columns = tuple(text_columns)  # the scenario's text tick columns
-        self._texts: dict[str, list] = {name: [] for name in self.text_columns}
+        self._text_rows: list[tuple] = []  # the open block's text tuples, a tick each
         self._all_texts: dict[str, list] = {name: [] for name in self.text_columns}
         self._derived: list[Derived] = []
         s = self.log.slots
@@ -145,11 +145,12 @@ class RunLog:
     def ticks(self) -> int:
         return self.log.ticks
 
-    def record(self, t, q, v, ref, wrench, pushes, values, scenario_row=None) -> None:
+    def record(self, t, q, v, ref, wrench, pushes, values, scenario=None) -> None:
         """Copy one tick into the log (vectors in their declared shapes; `values`: the
         controller's declared signals, flat), and gather MuJoCo's foot contacts after
         the tick's steps (summed per foot when the block is written, as the feet's
-        kinematics at (q, v) are computed then)."""
+        kinematics at (q, v) are computed then); `scenario`: the scenario's
+        `ScenarioColumns`, their values now."""
         at = self._at
         row = self.log.next_row()  # (a full block is written first)
         self.contacts.gather()
@@ -178,12 +179,9 @@ class RunLog:
                 if p.active(t):  # (a ramp's share of the push)
                     row[self._body_of[p.body]] += p.scale(t) * p.force
         row[self._controller] = values
-        if scenario_row is not None:
-            if self._scenario:  # the numeric columns, side by side: one assignment
-                row[self._scenario_columns] = [np.nan if (x := scenario_row[name]) is None
-                                               else x for name, _ in self._scenario]
-            for name in self.text_columns:
-                self._texts[name].append(scenario_row[name] or None)
+        if scenario is not None:
+            row[self._scenario_columns] = scenario.numbers  # side by side: one assignment
+            self._text_rows.append(scenario.text)
 
     def flush(self) -> None:
         self.log.flush()
@@ -201,10 +199,12 @@ class RunLog:
         if self.block_columns is not None:
             rows[:, self._block_at] = self.block_columns(view(rows, "state", "q"))
         measured_cone_usages(self.log, rows, self.friction, several_usage)
-        texts = {name: self._texts[name] for name in self.text_columns}
+        by_column = list(zip(*self._text_rows)) or [()] * len(self.text_columns)
+        texts = {name: [x or None for x in by_column[i]]
+                 for i, name in enumerate(self.text_columns)}
         for name in self.text_columns:
             self._all_texts[name] += texts[name]
-            self._texts[name] = []
+        self._text_rows = []
         derived = derive(self.log, rows, self.mu)
         self._derived.append(derived)
         for sink in self.sinks:
