@@ -237,6 +237,9 @@ def test_scripted_block_under_the_swing_foot_is_an_early_touchdown():
     assert td.t < liftoff + planned.duration  # before the plan
     assert "LH" in ref.stance and ref.swing_leg is None  # a stance foot from the detecting tick
     assert scenario.columns.value("touchdown_LH") == "early"
+    assert scenario.columns.value("gait_phase") == scenario.phase.kind
+    sim.tick()
+    assert scenario.columns.value("touchdown_LH") == ""  # on its own tick only
     for _ in range(int(0.5 / cfg.control.dt)):  # it carries weight on the block
         _, ref, _, contacts, _ = sim.tick()
     assert contacts["LH"].in_contact and contacts["LH"].force[2] > 30.0
@@ -463,9 +466,12 @@ def test_a_foot_sliding_off_fast_steps_again_wherever_the_torso_stands(speed):
     scenario._newest = ("LF", feet["LF"].copy(), 1)
     scenario._slide, scenario._t_last = np.zeros(3), t0
     scenario._q, scenario._v = q, v
+    # the feet where they stand (their centres at rest), sliding at v
+    still = scenario._kinematics.feet(q, np.zeros(nv), scenario.normals)
+    now = still._replace(slip=scenario._kinematics.feet(q, v, scenario.normals).slip)
     ticks = 0
     for k in range(1, 101):  # 2.5 ms ticks
-        scenario._advance(t0 + k * 0.0025, feet, vel)
+        scenario._advance(t0 + k * 0.0025, now)
         ticks = k
         if scenario.phase.kind != "load":
             break
