@@ -1,8 +1,9 @@
 """A run's recorder: the tick log and the files written from it, block by block.
 
 `RunFiles(sim, run_dir)` (a context manager) declares the run's signals at its first
-tick (the controller's declared signals and the scenario's `columns`), records each tick into the `RunLog`, and hands every finished block to its
-files: ``timeseries.csv`` (pyarrow) and ``run.mcap`` (foxglove-sdk), written by
+tick (the controller's declared signals and the scenario's `columns`), records each
+tick into the `RunLog`, and hands every finished block to its files:
+``timeseries.csv`` (pyarrow) and ``run.mcap`` (foxglove-sdk), written by
 `pidexp.log.blockfiles.BlockFiles` in a writer process of the run (``log.writer:
 process``, `pidexp.log.writer`) or in the run's own (``inline``). `frame()` gives the
 documented table of the whole run from memory, for its metrics.
