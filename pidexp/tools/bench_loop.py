@@ -9,7 +9,12 @@ For each case (standing, a raised foot, the walk), in alternating rounds:
   tick's row and each block's hand-off; the writer's own CPU time per tick beside it,
   spent on another core) and the same run inline (``inline``: the loop's thread writes);
 - the same ticks with nothing but references, controller and physics (`bare_loop`),
-  recording MuJoCo's state before each tick's steps;
+  recording MuJoCo's state before each tick's steps; the conversion of MuJoCo's state
+  into pinocchio's after the steps (`World.peek_state`, which the controller's next
+  tick reads) is timed there as in the loop (the loop's "other": its divergence check
+  converts it). It used to be left to the untimed fall check: 15-25 µs per tick of
+  the loop's "other" had no counterpart in "alone" (measured 15:30 by CPU time,
+  load 1.6-1.8: standing 207 -> 222 µs, walking 360 -> 385);
 - bare ``mj_step(model, data, nstep)`` from each of those states (qpos, qvel, ctrl and
   the solver's warm start), i.e. the physics alone on the same states.
 
@@ -74,8 +79,9 @@ def warm_up(cfg) -> None:
 
 
 def bare_loop(cfg) -> tuple[float, list[tuple]]:
-    """Wall time [s] per tick of references + controller + physics, and MuJoCo's state
-    before each tick's physics steps."""
+    """Wall time [s] per tick of references + controller + physics (the state's
+    conversion after the steps included), and MuJoCo's state before each tick's physics
+    steps."""
     sim = Simulation(cfg)
     world, data = sim.world, sim.world.data
     states = []
@@ -91,6 +97,7 @@ def bare_loop(cfg) -> tuple[float, list[tuple]]:
         before = (data.qpos.copy(), data.qvel.copy(), data.qacc_warmstart.copy(), world.time)
         t2 = clock()
         world.step(out.tau_joints, sim.substeps, sim.pushes)
+        world.peek_state()  # the state converted after the steps, timed as in the loop
         total += (t1 - t0) + (clock() - t2)
         qpos, qvel, warm, t = before
         states.append((qpos, qvel, data.ctrl.copy(), warm, t))  # ctrl: what the step held
