@@ -22,6 +22,8 @@ the remedy is to move the torso less over it.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from pidexp.gait.metrics import SLIP_EVENT
@@ -33,11 +35,12 @@ IN_PLACE = 0.5  # a foot turns in place when its centre moves < this share of it
 
 class WedgeWatch:
     """Each stance foot's slide [m] while turning in place since its load (`slide`), and its
-    whole slide since its touch-down (`stance`), (4, 2) each, FEET order (`update`)."""
+    whole slide since its touch-down (`stance`): [x, y] per foot, FEET order (`update`;
+    floats: four feet a tick cost less so than as numpy's small arrays)."""
 
     def __init__(self) -> None:
-        self.slide = np.zeros((len(FEET), 2))
-        self.stance = np.zeros((len(FEET), 2))
+        self.slide = [[0.0, 0.0] for _ in FEET]
+        self.stance = [[0.0, 0.0] for _ in FEET]
 
     def update(self, dt: float, slips: np.ndarray, centres: np.ndarray,
                swinging: str | None, loading: str | None) -> None:
@@ -45,17 +48,17 @@ class WedgeWatch:
         its lowest point's velocity [m/s] (a geometric point's), FEET order; the swing
         leg's slide is reset and the loading foot's (its landing's own settling) not
         counted."""
-        slip = slips[:, :2]
-        self.stance = self.stance + dt * slip
-        centre = centres[:, :2]
-        turning = (np.sqrt(np.sum(centre * centre, axis=1))
-                   < IN_PLACE * np.sqrt(np.sum(slip * slip, axis=1)))  # (4,) in place
-        if loading is not None:
-            turning[FEET.index(loading)] = False
-        self.slide = np.where(turning[:, None], self.slide + dt * slip, self.slide)
-        if swinging is not None:
-            k = FEET.index(swinging)
-            self.slide[k], self.stance[k] = 0.0, 0.0
+        for k, (leg, (sx, sy, _), (cx, cy, _)) in enumerate(
+                zip(FEET, slips.tolist(), centres.tolist())):
+            if leg == swinging:
+                self.slide[k], self.stance[k] = [0.0, 0.0], [0.0, 0.0]
+                continue
+            x, y = self.stance[k]
+            self.stance[k] = [x + dt * sx, y + dt * sy]
+            centre = math.sqrt(cx * cx + cy * cy)  # |centre velocity| horizontally
+            if leg != loading and centre < IN_PLACE * math.sqrt(sx * sx + sy * sy):
+                x, y = self.slide[k]
+                self.slide[k] = [x + dt * sx, y + dt * sy]
 
     def wedged(self, motion: np.ndarray, legs: tuple[str, ...] | list[str] = FEET
                ) -> np.ndarray | None:
@@ -65,7 +68,7 @@ class WedgeWatch:
         worst, direction = WEDGE_SLIDE, None
         for leg in legs:
             k = FEET.index(leg)
-            slide = self.slide[k]
+            slide = np.array(self.slide[k])
             size = float(np.linalg.norm(slide))
             if float(np.linalg.norm(self.stance[k])) > SLIP_EVENT:
                 continue
