@@ -44,7 +44,7 @@ class FeetKinematics:
         self._terms = TermsComputer(robot)
         self._normals: dict | None = None  # the normals self._offsets were made for
         self._offsets = np.zeros((4, 3))
-        self._normal_rows = np.zeros((4, 3))  # (4, 3) those normals, FEET order
+        self._normal_rows: list = []  # those normals, FEET order, as floats
 
     def contacts(self, q: np.ndarray, v: np.ndarray, normals: dict[str, np.ndarray]
                  ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
@@ -56,8 +56,9 @@ class FeetKinematics:
     def _offsets_of(self, normals: dict[str, np.ndarray]) -> np.ndarray:
         """(4, 3) d = -r n per foot (read-only), made once per normals."""
         if self._normals is not normals:
-            self._normal_rows = np.array([normals[leg] for leg in FEET], dtype=float)
-            self._offsets = -self.radius * self._normal_rows
+            rows = np.array([normals[leg] for leg in FEET], dtype=float)
+            self._normal_rows = rows.tolist()
+            self._offsets = -self.radius * rows
             self._offsets.setflags(write=False)
             self._normals = normals
         return self._offsets
@@ -87,6 +88,13 @@ class FeetKinematics:
         return out
 
 
-def tangential(vectors: np.ndarray, normals: np.ndarray) -> np.ndarray:
-    """(k, 3) each vector less its part along its unit normal: u - (u . n) n."""
-    return vectors - np.sum(vectors * normals, axis=1, keepdims=True) * normals
+def tangential(vectors: np.ndarray, normals: list) -> np.ndarray:
+    """(k, 3) each vector (k, 3) less its part along its unit normal (k rows of 3 floats):
+    u - (u . n) n. On floats: for four feet a tick, numpy's reduction and small-array
+    operations cost ~20 µs more right after the physics steps (the same IEEE operations
+    in the same order as numpy's row sums)."""
+    out = []
+    for (x, y, z), (a, b, c) in zip(vectors.tolist(), normals):
+        d = x * a + y * b + z * c
+        out.append((x - d * a, y - d * b, z - d * c))
+    return np.array(out)
