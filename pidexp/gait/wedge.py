@@ -22,6 +22,8 @@ the remedy is to move the torso less over it.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from pidexp.gait.metrics import SLIP_EVENT
@@ -32,27 +34,31 @@ IN_PLACE = 0.5  # a foot turns in place when its centre moves < this share of it
 
 
 class WedgeWatch:
-    """Each stance foot's slide [m] while turning in place since its load, and its whole
-    slide since its touch-down (`update`)."""
+    """Each stance foot's slide [m] while turning in place since its load (`slide`), and its
+    whole slide since its touch-down (`stance`): [x, y] per foot, FEET order (`update`;
+    floats: four feet a tick cost less so than as numpy's small arrays)."""
 
     def __init__(self) -> None:
-        self.slide = {leg: np.zeros(2) for leg in FEET}
-        self.stance = {leg: np.zeros(2) for leg in FEET}
+        self.slide = [[0.0, 0.0] for _ in FEET]
+        self.stance = [[0.0, 0.0] for _ in FEET]
 
-    def update(self, dt: float, slips: dict[str, np.ndarray], centres: dict[str, np.ndarray],
+    def update(self, dt: float, slips: np.ndarray, centres: np.ndarray,
                swinging: str | None, loading: str | None) -> None:
-        """Over dt [s]: `slips` each foot's sliding velocity [m/s], `centres` its lowest
-        point's velocity [m/s] (a geometric point's); the swing leg's slide is reset and
-        the loading foot's (its landing's own settling) not counted."""
-        for leg in FEET:
+        """Over dt [s]: `slips` (4, 3) each foot's sliding velocity [m/s], `centres` (4, 3)
+        its lowest point's velocity [m/s] (a geometric point's), FEET order; the swing
+        leg's slide is reset and the loading foot's (its landing's own settling) not
+        counted."""
+        for k, (leg, (sx, sy, _), (cx, cy, _)) in enumerate(
+                zip(FEET, slips.tolist(), centres.tolist())):
             if leg == swinging:
-                self.slide[leg], self.stance[leg] = np.zeros(2), np.zeros(2)
+                self.slide[k], self.stance[k] = [0.0, 0.0], [0.0, 0.0]
                 continue
-            slip = np.asarray(slips[leg], dtype=float)[:2]
-            self.stance[leg] = self.stance[leg] + dt * slip
-            centre = float(np.linalg.norm(np.asarray(centres[leg], dtype=float)[:2]))
-            if leg != loading and centre < IN_PLACE * float(np.linalg.norm(slip)):
-                self.slide[leg] = self.slide[leg] + dt * slip
+            x, y = self.stance[k]
+            self.stance[k] = [x + dt * sx, y + dt * sy]
+            centre = math.sqrt(cx * cx + cy * cy)  # |centre velocity| horizontally
+            if leg != loading and centre < IN_PLACE * math.sqrt(sx * sx + sy * sy):
+                x, y = self.slide[k]
+                self.slide[k] = [x + dt * sx, y + dt * sy]
 
     def wedged(self, motion: np.ndarray, legs: tuple[str, ...] | list[str] = FEET
                ) -> np.ndarray | None:
@@ -61,9 +67,10 @@ class WedgeWatch:
         WEDGE_SLIDE against `motion` (2,) [m/s], the walk's horizontal velocity."""
         worst, direction = WEDGE_SLIDE, None
         for leg in legs:
-            slide = self.slide[leg]
+            k = FEET.index(leg)
+            slide = np.array(self.slide[k])
             size = float(np.linalg.norm(slide))
-            if float(np.linalg.norm(self.stance[leg])) > SLIP_EVENT:
+            if float(np.linalg.norm(self.stance[k])) > SLIP_EVENT:
                 continue
             if size > worst and float(slide @ motion) < 0.0:
                 worst, direction = size, -slide / size
