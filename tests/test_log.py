@@ -223,7 +223,10 @@ def children(pid: int) -> list[int]:
     """The processes `pid` has forked (Linux's /proc/<pid>/task/*/children)."""
     found = []
     for task in Path(f"/proc/{pid}/task").iterdir():
-        found += [int(x) for x in (task / "children").read_text().split()]
+        try:
+            found += [int(x) for x in (task / "children").read_text().split()]
+        except FileNotFoundError:  # a thread ended meanwhile
+            pass
     return found
 
 

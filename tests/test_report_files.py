@@ -8,6 +8,7 @@ killed copy, a full disk or another program would damage them. No run is made.
 
 from __future__ import annotations
 
+import re
 import shutil
 from pathlib import Path
 
@@ -83,7 +84,7 @@ def _cut_before_sweep(path: Path) -> None:
 def _unknown_hold_rule(path: Path) -> None:
     text = path.read_text()
     path.write_text(text.replace("\nsweep:\n", "\nsweep:\n  holds: clams\n", 1)
-                    if "holds:" not in text else text.replace("holds: claims", "holds: clams"))
+                    if "holds:" not in text else re.sub(r"holds: \w+", "holds: clams", text))
 
 
 def _not_utf8(path: Path) -> None:
@@ -165,10 +166,8 @@ def test_report_reads_a_results_folder_and_nothing_deeper(results: Path, tmp_pat
 
 @pytest.mark.parametrize("command", ["check", "plot"])
 def test_a_committed_study_folder_is_named_a_sweep(results: Path, command: str) -> None:
-    """Its points' folders are not committed: it used to be 'no variant folders'. Its
-    config.yaml holds walk keys of an older schema (walk.shift_time): nothing validates it."""
+    """Its points' folders are not committed: it used to be 'no variant folders'."""
     folder = results / "compare_push"
-    assert "shift_time" in (folder / "config.yaml").read_text()
     result = CliRunner().invoke(app, [command, str(folder)])
     assert result.exit_code == 2, result.output
     assert result.stderr == (f"error: {folder}: not an experiment folder (a sweep: sweep.csv; "

@@ -79,8 +79,13 @@ def test_a_writer_that_stops_answering_fails_the_run_without_a_hang(tmp_path, mo
 
 def _children() -> set[str]:
     """This process's children (Linux's /proc/self/task/*/children)."""
-    return {pid for task in Path("/proc/self/task").iterdir()
-            for pid in (task / "children").read_text().split()}
+    found: set[str] = set()
+    for task in Path("/proc/self/task").iterdir():
+        try:
+            found.update((task / "children").read_text().split())
+        except FileNotFoundError:  # a thread (the progress bar's, pyarrow's) ended meanwhile
+            pass
+    return found
 
 
 def test_a_writer_stopped_mid_run_fails_the_run_without_a_hang(tmp_path, monkeypatch,
