@@ -49,6 +49,8 @@ def test_a_full_disk_under_the_csv_fails_the_run_with_one_line_naming_it(
     assert m["status"] == "failed"
     assert m["reason"].startswith("OSError: writing timeseries.csv failed: [Errno 28]"), m
     assert "default: failed: OSError: writing timeseries.csv failed" in result.stdout
+    # what it simulated before the failure, in both modes (inline used to say 0 ticks)
+    assert m["ticks"] >= 256 and m["duration"] >= 256 * 0.0025 - 1e-9, m
     assert _children() <= before  # the writer reaped
 
 

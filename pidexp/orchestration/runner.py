@@ -323,8 +323,8 @@ def _run_variant(
             with failure:
                 renderer.close()
         df, metrics = pd.DataFrame(), {}
-        with failure:  # the run's columns, from memory
-            if files.ticks and not failure.failed:
+        with failure:  # the run's columns, from memory (a failed run's too: its metrics
+            if files.ticks:  # say what it simulated; a second error keeps the first reason)
                 df = files.frame()
         with failure:
             metrics = compute_metrics(df, cfg, fall_height=FALL_HEIGHT, fall_tilt_deg=FALL_TILT_DEG,
