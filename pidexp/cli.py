@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import json
+import math
 import signal
 from pathlib import Path
 from typing import Optional
@@ -49,6 +50,13 @@ def _report_unfinished(variant_dirs: dict[str, Path], indent: str = "") -> int:
     for name, what in unfinished.items():
         typer.echo(f"{indent}{name}: {what}")
     return 1 if unfinished else 0
+
+
+def _check_duration(duration: Optional[float]) -> None:
+    """--duration names itself when it is not a horizon (the config's own check says
+    `duration:` as for a key in the YAML)."""
+    if duration is not None and not (math.isfinite(duration) and duration > 0):
+        raise ConfigError(f"--duration {duration:g}: must be a finite number of seconds > 0")
 
 
 @app.command("list")
@@ -99,6 +107,7 @@ def run(
     with errors():
         if short and duration is not None:
             raise ConfigError("--quick and --duration exclude each other")
+        _check_duration(duration)
         if render:  # it is render.enabled=true: with a --set of it, which counts is unclear
             given = [o for o in overrides if o.partition("=")[0].strip() in ("render",
                                                                              "render.enabled")]
@@ -181,6 +190,7 @@ def sweep(
 
     mapped = None
     with errors():
+        _check_duration(duration)
         if backend not in BACKENDS:  # before the plan is printed: bad input is one line
             raise ExperimentError(f"--backend {backend!r}: must be one of {', '.join(BACKENDS)}")
         planned = functools.partial(plan_sweep, config, grid, _out_folder(out), variant, short,

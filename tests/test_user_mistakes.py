@@ -224,3 +224,15 @@ def test_a_folder_where_a_result_file_goes_is_named_not_the_temporary(two_folder
     (two_folders / "exp" / "verdict.json").mkdir()
     refused(invoke("check", "exp"), "error: exp/verdict.json: Is a directory")
     assert not list((two_folders / "exp").glob(".*.tmp"))
+
+
+@pytest.mark.parametrize("command, config", [("run", "fig05_gravity_ramp.yaml"),
+                                             ("sweep", "ablations/slope_friction.yaml")])
+@pytest.mark.parametrize("value", ["-1", "0", "nan", "inf"])
+def test_a_duration_that_is_no_horizon_names_the_option(tmp_path, command, config, value):
+    """It said `duration: -1.0: ...`, the config key's name, for the option's value."""
+    out = tmp_path / "out"
+    result = invoke(command, CONFIGS / config, "--duration", value, "--out", out)
+    refused(result, f"error: --duration {float(value):g}: must be a finite number of "
+                    "seconds > 0")
+    assert not out.exists()
