@@ -389,6 +389,18 @@ def test_slip_velocity_is_the_material_points_not_the_lowest_points():
                                    [0.05, -0.02, 0.0], atol=1e-12)
 
 
+def _random_state(scenario, robot, rng, joint_sd: float, normal_sd: float):
+    """q (the walk's start with its joints moved by N(0, joint_sd) rad), v ~ N(0, 0.5) and
+    a unit terrain normal per foot tilted by N(0, normal_sd) per component."""
+    q = scenario.q0.copy()
+    q[7:] += rng.normal(0.0, joint_sd, 12)
+    v = rng.normal(0.0, 0.5, robot.model.nv)
+    normals = {}
+    for leg in FEET:
+        n = np.array([0.0, 0.0, 1.0]) + rng.normal(0.0, normal_sd, 3)
+        normals[leg] = n / np.linalg.norm(n)
+    return q, v, normals
+
 def test_slip_velocity_matches_pinocchios_frame_velocity():
     """The slip velocity (from the TermsComputer's compiled contact kinematics) is, at a
     random state and tilted normals, pinocchio's own: the foot frame's velocity (LOCAL_WORLD_
@@ -397,14 +409,7 @@ def test_slip_velocity_matches_pinocchios_frame_velocity():
 
     sim = Simulation(walk_config(1.0))
     scenario, robot = sim.scenario, sim.robot
-    rng = np.random.default_rng(3)
-    q = scenario.q0.copy()
-    q[7:] += rng.normal(0.0, 0.1, 12)
-    v = rng.normal(0.0, 0.5, robot.model.nv)
-    normals = {}
-    for leg in FEET:
-        n = np.array([0.0, 0.0, 1.0]) + rng.normal(0.0, 0.2, 3)
-        normals[leg] = n / np.linalg.norm(n)
+    q, v, normals = _random_state(scenario, robot, np.random.default_rng(3), 0.1, 0.2)
     data = robot.model.createData()
     pin.forwardKinematics(robot.model, data, q, v)
     pin.updateFramePlacements(robot.model, data)
@@ -428,13 +433,7 @@ def test_the_walks_one_feet_call_gives_contacts_and_slips_as_their_own_calls():
     kinematics = scenario._kinematics
     rng = np.random.default_rng(5)
     for _ in range(20):
-        q = scenario.q0.copy()
-        q[7:] += rng.normal(0.0, 0.2, 12)
-        v = rng.normal(0.0, 0.5, robot.model.nv)
-        normals = {}
-        for leg in FEET:
-            n = np.array([0.0, 0.0, 1.0]) + rng.normal(0.0, 0.3, 3)
-            normals[leg] = n / np.linalg.norm(n)
+        q, v, normals = _random_state(scenario, robot, rng, 0.2, 0.3)
         now = kinematics.feet(q, v, normals)
         pos, vel = kinematics.contacts(q, v, normals)
         slips = kinematics.slip_velocities(q, v, normals)

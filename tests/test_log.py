@@ -22,6 +22,7 @@ import pytest
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from mcap.reader import make_reader
 
+from _processes import alive, children
 from pidexp.analysis.metrics import TIMING_KEYS, compute_metrics, without_timing
 from pidexp.config import load_config, load_config_dict, select_variant, with_duration
 from pidexp.log.columns import BLOCK_TICKS
@@ -219,24 +220,6 @@ def test_a_killed_run_reads_back_to_its_last_block(tmp_path):
 MCAP_MAGIC = b"\x89MCAP0\r\n"  # an MCAP file's first and last bytes
 
 
-def children(pid: int) -> list[int]:
-    """The processes `pid` has forked (Linux's /proc/<pid>/task/*/children)."""
-    found = []
-    for task in Path(f"/proc/{pid}/task").iterdir():
-        try:
-            found += [int(x) for x in (task / "children").read_text().split()]
-        except FileNotFoundError:  # a thread ended meanwhile
-            pass
-    return found
-
-
-def alive(pid: int) -> bool:
-    """Running (not gone, not a zombie waiting for its new parent to reap it)."""
-    try:
-        stat = Path(f"/proc/{pid}/stat").read_text()
-    except OSError:
-        return False
-    return stat[stat.rfind(")") + 2] != "Z"
 
 
 @pytest.mark.skipif(shutil.which("rerun") is None, reason="rerun-sdk's CLI is not installed")

@@ -18,6 +18,7 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
+from _processes import alive, children
 from pidexp.cli import app
 from pidexp.orchestration.interrupt import STOP_SIGNALS, stopped_while_starting
 
@@ -157,12 +158,12 @@ def test_ctrl_c_in_the_first_of_two_experiments_names_the_second(tmp_path):
     rows = _rows(tmp_path / "results" / "fig04_push")
 
     def ready(pid: int) -> bool:
-        writers[:] = [c for c in _children(pid) if "pidexp" in _cmdline(c)]
+        writers[:] = [c for c in children(pid) if "pidexp" in _cmdline(c)]
         return rows(pid) and bool(writers)
 
     code, _, stderr = _stop(tmp_path, ["run", FIG04, FIG07, "--duration", "10"], ready)
     line = _last_line(code, stderr)
-    assert writers and not any(_alive(pid) for pid in writers)
+    assert writers and not any(alive(pid) for pid in writers)
     mcap = tmp_path / "results" / "fig04_push" / "without_fx" / "run.mcap"
     assert mcap.read_bytes().endswith(b"\x89MCAP0\r\n")  # finished: summary and footer
     assert line.startswith("error: results/fig04_push: interrupted by SIGINT; runs marked "
@@ -182,7 +183,7 @@ def test_a_second_ctrl_c_ends_a_run_whose_writer_reads_nothing(tmp_path):
 
     def ready(pid: int) -> bool:
         if not writers:
-            writers[:] = [c for c in _children(pid) if "pidexp" in _cmdline(c)]
+            writers[:] = [c for c in children(pid) if "pidexp" in _cmdline(c)]
         if not (writers and rows(pid)):
             return False
         os.kill(writers[0], signal.SIGSTOP)
@@ -195,7 +196,7 @@ def test_a_second_ctrl_c_ends_a_run_whose_writer_reads_nothing(tmp_path):
     assert time.monotonic() - start < 90
     line = _last_line(code, stderr)
     assert line.endswith("no metrics.json (not a result): default"), line
-    assert writers and not any(_alive(pid) for pid in writers)
+    assert writers and not any(alive(pid) for pid in writers)
 
 
 def test_sweep_after_a_stop_records_the_runs_in_progress_and_starts_none(tmp_path):
@@ -240,7 +241,7 @@ def test_bench_stops_at_once_and_prints_no_timings(tmp_path):
 def _writing_csv(pid: int) -> bool:
     """The process, or its writer process (`pidexp.log.writer`), has a run's
     timeseries.csv open (it times a logged run)."""
-    for each in (pid, *_children(pid)):
+    for each in (pid, *children(pid)):
         try:
             fds = list(Path(f"/proc/{each}/fd").iterdir())
         except OSError:  # ended meanwhile
@@ -261,24 +262,6 @@ def _cmdline(pid: int) -> str:
         return ""
 
 
-def _children(pid: int) -> list[int]:
-    """The processes `pid` has forked (/proc/<pid>/task/*/children)."""
-    found = []
-    try:
-        for task in Path(f"/proc/{pid}/task").iterdir():
-            found += [int(x) for x in (task / "children").read_text().split()]
-    except OSError:  # ended meanwhile
-        pass
-    return found
-
-
-def _alive(pid: int) -> bool:
-    """Running: neither gone nor a zombie."""
-    try:
-        stat = Path(f"/proc/{pid}/stat").read_text()
-    except OSError:
-        return False
-    return stat[stat.rfind(")") + 2] != "Z"
 
 
 def test_ctrl_c_of_a_dask_sweep_ends_in_one_line_without_a_hang(tmp_path):

@@ -17,6 +17,7 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
+from _processes import children
 from pidexp.cli import app
 
 RUNNER = CliRunner()
@@ -41,7 +42,7 @@ def test_a_full_disk_under_the_csv_fails_the_run_with_one_line_naming_it(
     run_dir = tmp_path / "out" / "default"
     run_dir.mkdir(parents=True)
     (run_dir / "timeseries.csv").symlink_to("/dev/full")
-    before = _children()
+    before = set(children(os.getpid()))
     result = invoke("run", tmp_path / "r.yaml", "--out", tmp_path / "out")
     assert result.exit_code == 1, result.output
     assert "Traceback" not in result.output
@@ -51,7 +52,7 @@ def test_a_full_disk_under_the_csv_fails_the_run_with_one_line_naming_it(
     assert "default: failed: OSError: writing timeseries.csv failed" in result.stdout
     # what it simulated before the failure, in both modes (inline used to say 0 ticks)
     assert m["ticks"] >= 256 and m["duration"] >= 256 * 0.0025 - 1e-9, m
-    assert _children() <= before  # the writer reaped
+    assert set(children(os.getpid())) <= before  # the writer reaped
 
 
 def test_a_writer_that_stops_answering_fails_the_run_without_a_hang(tmp_path, monkeypatch,
@@ -69,25 +70,15 @@ def test_a_writer_that_stops_answering_fails_the_run_without_a_hang(tmp_path, mo
 
     monkeypatch.setattr(writer.WriterProcess, "finish", stop_then_finish)
     (tmp_path / "r.yaml").write_text("duration: 0.05\n")
-    before = _children()
+    before = set(children(os.getpid()))
     result = invoke("run", tmp_path / "r.yaml", "--out", tmp_path / "out")
     assert result.exit_code == 1, result.output
     m = metrics(tmp_path / "out" / "default")
     assert m["status"] == "failed" and "did not answer in 1 s and was killed" in m["reason"]
     assert m["reason"].startswith("OSError: writing timeseries.csv and run.mcap failed: "
                                   "the writer process (pid "), m["reason"]
-    assert _children() <= before
+    assert set(children(os.getpid())) <= before
 
-
-def _children() -> set[str]:
-    """This process's children (Linux's /proc/self/task/*/children)."""
-    found: set[str] = set()
-    for task in Path("/proc/self/task").iterdir():
-        try:
-            found.update((task / "children").read_text().split())
-        except FileNotFoundError:  # a thread (the progress bar's, pyarrow's) ended meanwhile
-            pass
-    return found
 
 
 def test_a_writer_stopped_mid_run_fails_the_run_without_a_hang(tmp_path, monkeypatch,
@@ -109,7 +100,7 @@ def test_a_writer_stopped_mid_run_fails_the_run_without_a_hang(tmp_path, monkeyp
 
     monkeypatch.setattr(writer.WriterProcess, "write_block", stop_at_the_first)
     (tmp_path / "r.yaml").write_text("duration: 3.0\n")  # 4-5 blocks: the pipe fills
-    before = _children()
+    before = set(children(os.getpid()))
     start = time.monotonic()
     result = invoke("run", tmp_path / "r.yaml", "--out", tmp_path / "out")
     assert result.exit_code == 1, result.output
@@ -121,7 +112,7 @@ def test_a_writer_stopped_mid_run_fails_the_run_without_a_hang(tmp_path, monkeyp
     assert 0.0 < m["fail_time"] < 3.0  # mid-run, at a hand-off
     assert "default: failed: OSError: writing timeseries.csv and run.mcap" in result.stdout
     assert time.monotonic() - start < 60
-    assert _children() <= before
+    assert set(children(os.getpid())) <= before
 
 
 def test_two_writers_forked_from_two_threads_hold_none_of_each_others_data_pipes(tmp_path):
