@@ -49,16 +49,7 @@ def check_experiment_folder(folder: str | Path, name: str) -> None:
     """Raise ExperimentError (one line) when `folder` holds the results of another
     experiment than `name` (its config.yaml names another): a folder never mixes two
     experiments' runs. A sweep's folder (with its sweep.csv) is refused too."""
-    held = _held(folder)
-    if held is None:
-        return
-    if (Path(folder) / "sweep.csv").is_file():
-        raise ExperimentError(f"{folder}: holds the results of the sweep '{held}' (sweep.csv), "
-                              f"not of the experiment '{name}'; give another --out folder or "
-                              "remove it")
-    if held != name:
-        raise ExperimentError(f"{folder}: holds the results of experiment '{held}', not of "
-                              f"'{name}'; give another --out folder or remove it")
+    _check_folder(folder, name, "experiment", foreign=("sweep", "sweep.csv"))
 
 
 def check_sweep_folder(folder: str | Path, name: str) -> None:
@@ -66,16 +57,25 @@ def check_sweep_folder(folder: str | Path, name: str) -> None:
     (`pidexp run`: its verdict.json) or of another study than `name` (its config.yaml names
     another): a sweep's folder never mixes them with its own (the sweep would write its
     config.yaml over theirs and leave their folders beside its points)."""
+    _check_folder(folder, name, "sweep", foreign=("experiment", "verdict.json"))
+
+
+def _check_folder(folder: str | Path, name: str, kind: str, foreign: tuple[str, str]) -> None:
+    """`folder` may hold results of the `kind` ('experiment' or 'sweep') named `name`
+    only: not of another of its kind, not of the other kind (`foreign`: its kind and the
+    file that marks its folder)."""
     held = _held(folder)
     if held is None:
         return
-    if (Path(folder) / "verdict.json").is_file():
-        raise ExperimentError(f"{folder}: holds the results of the experiment '{held}' "
-                              f"(verdict.json), not of the sweep '{name}'; give another --out "
-                              "folder or remove it")
+    other, marker = foreign
+    if (Path(folder) / marker).is_file():
+        raise ExperimentError(f"{folder}: holds the results of the {other} '{held}' ({marker}), "
+                              f"not of the {kind} '{name}'; give another --out folder or "
+                              "remove it")
     if held != name:
-        raise ExperimentError(f"{folder}: holds the results of the sweep '{held}', not of "
-                              f"'{name}'; give another --out folder or remove it")
+        article = "" if kind == "experiment" else "the "
+        raise ExperimentError(f"{folder}: holds the results of {article}{kind} '{held}', not "
+                              f"of '{name}'; give another --out folder or remove it")
 
 
 def _held(folder: str | Path) -> str | None:
