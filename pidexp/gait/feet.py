@@ -81,11 +81,8 @@ class FeetKinematics:
                         ) -> dict[str, np.ndarray]:
         """{leg: `slip_velocity`} of every foot, from one call."""
         _, velocities, _, _ = self._terms.contact_kinematics(q, v, normals)
-        out = {}
-        for k, leg in enumerate(FEET):
-            point, normal = velocities[k], normals[leg]
-            out[leg] = point - (point @ normal) * normal
-        return out
+        rows = [np.asarray(normals[leg], dtype=float).tolist() for leg in FEET]
+        return dict(zip(FEET, tangential(np.asarray(velocities[:len(FEET)]), rows)))
 
 
 def tangential(vectors: np.ndarray, normals: list) -> np.ndarray:
