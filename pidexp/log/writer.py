@@ -12,8 +12,8 @@ inline sink does, message by message, in order:
   holds 1 MiB (a 256-tick block is ~0.6-0.9 MB), so a hand-off only copies, unless the
   writer has fallen behind by a block: then the loop waits on the pipe until the writer
   has read the previous one;
-- status pipe (child -> parent): ``("opened",)`` once its files are open (the parent
-  waits for it: a folder that cannot be written fails at open, as inline),
+- status pipe (child -> parent), framed alike: ``("opened",)`` once its files are open
+  (the parent waits for it: a folder that cannot be written fails at open, as inline),
   ``("closed",)`` once both files are finished (a run is complete only after it), or
   ``("error", exception)``: the first error of a write (its one line, e.g. ``writing
   run.mcap failed: ...``), raised in the parent at its next hand-off or at `close`.
@@ -139,10 +139,9 @@ class WriterProcess:
         """One message: its length (8 bytes), then its pickle (numpy's arrays in place).
         The pipe full, the loop waits for the writer to read, `ANSWER_S` at most (then
         the writer is killed and the run fails)."""
-        payload = pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL)
         interrupted = None
         deadline = time.monotonic() + ANSWER_S
-        for part in (struct.pack("<Q", len(payload)), payload):
+        for part in _frame(message):
             view, sent = memoryview(part), 0
             while sent < len(view):
                 try:
@@ -195,16 +194,7 @@ class WriterProcess:
             if not wait:
                 return None
             return self._silenced()
-        data = bytearray()
-        while True:
-            chunk = os.read(self._status, 1 << 16)
-            if not chunk:
-                return pickle.loads(data) if data else None
-            data += chunk
-            try:
-                return pickle.loads(data)
-            except (EOFError, pickle.UnpicklingError):
-                continue  # (a message longer than one read)
+        return _receive(lambda n: _read(self._status, n))
 
     def _silenced(self):
         """Kill the writer that did not answer in time; the run's error message."""
@@ -282,7 +272,7 @@ def _serve(sim, run_dir: Path, source, status_w: int) -> None:
         files = BlockFiles(sim, run_dir)
         _tell(status_w, ("opened",))
         while True:
-            message = _receive(source)
+            message = _receive(source.read)
             if message is None:  # the run's process is gone (EOF, maybe mid-message)
                 files.settle()  # the last block handed over is on disk, nothing more
                 code = 0
@@ -308,14 +298,34 @@ def _serve(sim, run_dir: Path, source, status_w: int) -> None:
         os._exit(code)
 
 
-def _receive(source):
-    """The next whole message, None at EOF (before or inside a message)."""
-    head = source.read(8)
+def _frame(message) -> tuple[bytes, bytes]:
+    """A message as both pipes carry it: its pickle's length (8 bytes), then its pickle
+    (numpy's arrays in place)."""
+    payload = pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL)
+    return struct.pack("<Q", len(payload)), payload
+
+
+def _receive(read):
+    """The next whole message from `read(n)` (up to n bytes, fewer only at EOF), None at
+    EOF (before or inside a message)."""
+    head = read(8)
     if len(head) < 8:
         return None
     (size,) = struct.unpack("<Q", head)
-    payload = source.read(size)
+    payload = read(size)
     return pickle.loads(payload) if len(payload) == size else None
+
+
+def _read(fd: int, n: int) -> bytes:
+    """n bytes from the pipe `fd` (a blocking read: its writer has said something), fewer
+    only at EOF."""
+    data = bytearray()
+    while len(data) < n:
+        chunk = os.read(fd, n - len(data))
+        if not chunk:
+            break
+        data += chunk
+    return bytes(data)
 
 
 def _portable(exc: BaseException) -> BaseException:
@@ -329,6 +339,9 @@ def _portable(exc: BaseException) -> BaseException:
 
 def _tell(status_w: int, message) -> None:
     try:
-        os.write(status_w, pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL))
+        for part in _frame(message):
+            view = memoryview(part)
+            while view:
+                view = view[os.write(status_w, view):]
     except OSError:  # the parent is gone
         pass
