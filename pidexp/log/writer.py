@@ -23,9 +23,9 @@ parent decides, and closes the files with ``("close",)`` as inline), and leaves 
 ``os._exit``. A writer that reads nothing, says nothing or does not exit for
 `ANSWER_S` (stuck or stopped: at open, mid-run with the pipe full, at close) is killed
 and the run fails with one line; after a stop that ends the command at once (a second
-Ctrl-C) it gets `STOP_ANSWER_S` more. The parent killed (SIGKILL): the child reads EOF, waits for the CSV's last
-block, writes nothing more (no MCAP summary: both files read back to their last block)
-and exits. `close` reaps the child in every case (no zombie) and keeps its CPU time
+Ctrl-C) it gets `STOP_ANSWER_S` more. The parent killed (SIGKILL): the child reads EOF,
+waits for the CSV's last block, writes nothing more (no MCAP summary: both files read
+back to their last block) and exits. `close` reaps the child in every case (no zombie) and keeps its CPU time
 (`cpu_s`, user + system of all its threads, from ``os.wait4``).
 """
 
