@@ -168,6 +168,8 @@ expect:
     for a few ticks and RH reaches 0.98
   description: with F-hat_x every stance foot stays inside its cone, with margin (MuJoCo's
     measured forces)
+  after: 4.0
+  whole_run: false
 - metric: cone_max_measured
   variant: without_fx
   op: '>='
@@ -177,6 +179,8 @@ expect:
     the push is already in tau_u, so leaving F-hat_x out changes eta little; here
     it errs on the safe side (max 0.86)
   description: without F-hat_x a foot's force reaches the edge of its cone
+  after: 4.0
+  whole_run: false
 - metric: cone_max_measured
   variant: without_fx
   op: '>'
@@ -185,6 +189,8 @@ expect:
   known_failure: 'same cause: without F-hat_x the max is 0.86, with it 0.98 (at the
     push''s release)'
   description: leaving F-hat_x out of the QP uses more of the friction cone
+  after: 4.0
+  whole_run: false
 - metric: slip_max
   variant: with_fx
   op: <
@@ -192,6 +198,8 @@ expect:
   other: null
   known_failure: null
   description: with F-hat_x no stance foot slides more than 3 mm
+  after: null
+  whole_run: false
 - metric: fall
   variant: with_fx
   op: ==
@@ -199,6 +207,8 @@ expect:
   other: null
   known_failure: null
   description: the robot keeps standing
+  after: null
+  whole_run: false
 variants:
   without_fx:
     controller:
@@ -227,10 +237,11 @@ log:
   tf_rate: 100.0
   forces_rate: 25.0
   robot_rate: 1.0
+  writer: process
 sweep:
   grid: {}
-  holds: claims
   plot: null
+  holds: claims
   slices:
     direction_consistent:
       title: 'consistent prediction: step push 1-4 s, magnitude x direction'
