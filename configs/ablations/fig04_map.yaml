@@ -18,8 +18,9 @@
 # push fell at 120 N, so the claims change inside 20-120 N.
 # A first pass of 108 points (216 runs), then a refinement pass: nothing holds anywhere,
 # so it runs the magnitude midpoint between neighbours whose failing claims differ
-# (where each claim flips, to 10 N): 272 runs, 32 min on two workers at a load of 8-13
-# (a 5-s run takes ~5 s on an idle machine), on main 5faa3a3's code.
+# (where each claim flips, to 10 N): 272 runs, first 32 min on two workers at a load of
+# 8-13 on main 5faa3a3's code; regenerated on step-count time (pushes from their declared
+# tick) at 8d0d3cb in 8.5 min (load 4-6): every region as before.
 # Found: every claim holds nowhere with the consistent prediction; with the printed
 # Eq. (24) at 80 N along +-x (step) and for a 60 N ramp at 45 deg (docs/DERIVATIONS.md,
 # section 9). The figure's own point (64 N at 45 deg, consistent) stays where it was.
