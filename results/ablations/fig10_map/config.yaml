@@ -142,11 +142,14 @@ random_pushes:
 expect:
 - metric: cone_max_measured
   variant: without_constrained
-  op: '>'
+  op: '>='
   value: 1.0
   other: null
   known_failure: null
-  description: without tau_c a foot's measured contact force leaves its friction cone
+  description: without tau_c a foot's measured contact force reaches its friction
+    cone's edge (MuJoCo's force cannot leave it)
+  after: null
+  whole_run: false
 - metric: slip_max
   variant: without_constrained
   op: '>'
@@ -155,6 +158,8 @@ expect:
   known_failure: null
   description: without tau_c the feet slide on the slope (more than 3 mm) or the robot
     falls
+  after: null
+  whole_run: false
 - metric: cone_max_measured
   variant: without_constrained
   op: '>'
@@ -163,6 +168,8 @@ expect:
   known_failure: null
   description: without tau_c the most loaded foot uses more of its cone than with
     it
+  after: null
+  whole_run: false
 - metric: cone_max_measured
   variant: with_constrained
   op: <
@@ -170,6 +177,8 @@ expect:
   other: null
   known_failure: null
   description: with tau_c every stance foot's measured force stays inside its cone
+  after: null
+  whole_run: false
 - metric: slip_max
   variant: with_constrained
   op: <
@@ -177,6 +186,8 @@ expect:
   other: null
   known_failure: null
   description: with tau_c no stance foot slides more than 3 mm
+  after: null
+  whole_run: false
 - metric: fall
   variant: with_constrained
   op: ==
@@ -184,6 +195,8 @@ expect:
   other: null
   known_failure: null
   description: with tau_c the robot keeps standing
+  after: null
+  whole_run: false
 variants:
   without_constrained:
     controller:
@@ -213,10 +226,11 @@ log:
   tf_rate: 100.0
   forces_rate: 25.0
   robot_rate: 1.0
+  writer: process
 sweep:
   grid: {}
-  holds: claims
   plot: null
+  holds: claims
   slices:
     friction_slope:
       title: floor friction x slope (QP mu = 0.9 x floor friction)
