@@ -165,6 +165,8 @@ expect:
   other: null
   known_failure: null
   description: every stance foot's measured contact force stays inside its cone
+  after: null
+  whole_run: false
 - metric: slip_max
   variant: null
   op: <
@@ -172,6 +174,8 @@ expect:
   other: null
   known_failure: null
   description: no stance foot slides more than 3 mm
+  after: null
+  whole_run: false
 - metric: fall
   variant: null
   op: ==
@@ -179,6 +183,8 @@ expect:
   other: null
   known_failure: null
   description: the robot keeps standing
+  after: null
+  whole_run: false
 variants: {}
 ci:
   duration: 1.5
@@ -201,10 +207,11 @@ log:
   tf_rate: 100.0
   forces_rate: 25.0
   robot_rate: 1.0
+  writer: process
 sweep:
   grid: {}
-  holds: claims
   plot: null
+  holds: claims
   slices:
     uphill:
       title: push up the slope (+x)
