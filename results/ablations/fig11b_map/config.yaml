@@ -148,6 +148,8 @@ expect:
   other: null
   known_failure: null
   description: the robot walks up the slope without falling
+  after: null
+  whole_run: true
 - metric: walk_distance
   variant: null
   op: '>='
@@ -155,6 +157,8 @@ expect:
   other: null
   known_failure: null
   description: it climbs at least 1.5 m along the slope's x (horizontal)
+  after: null
+  whole_run: true
 - metric: walk_speed_mean
   variant: null
   op: '>='
@@ -162,6 +166,8 @@ expect:
   other: null
   known_failure: null
   description: at a measured 0.05 m/s or more (distance / time walking)
+  after: null
+  whole_run: true
 - metric: slip_max
   variant: null
   op: <
@@ -169,6 +175,8 @@ expect:
   other: null
   known_failure: null
   description: no stance foot slides more than 3 mm (as in Fig. 11(a))
+  after: null
+  whole_run: false
 - metric: cone_max_measured_settled
   variant: null
   op: <
@@ -177,19 +185,22 @@ expect:
   known_failure: null
   description: the stance feet's measured contact forces stay inside their cones outside
     the 10 ticks (25 ms) after each touch-down's impact
+  after: null
+  whole_run: false
 - metric: cone_max_measured
   variant: null
   op: <
   value: 1.0
   other: null
-  known_failure: 'when a front foot strikes the slope (LF at 11.28 s and 18.15 s)
-    the hind stance foot RH reaches its cone edge (1 - 1e-16, 1 - 4e-16) for a tick:
-    the swing foot meets the ground 5 ticks before its touch-down is detected, while
-    the controller still takes it for a swing foot. That "<" then holds by round-off
-    only (an unexpected pass of a cone at its edge, not a margin). Outside those ticks
-    the hind feet use up to 0.98 of their cones while a front leg swings (the slope''s
-    friction budget)'
+  known_failure: 'when a front foot strikes the slope (LF at 11.29 s and 18.16 s)
+    the hind stance foot RH reaches its cone edge (1 - 1e-16, 1.0) for a tick: the
+    swing foot meets the ground 5 ticks before its touch-down is detected, while the
+    controller still takes it for a swing foot; within round-off of 1 is at the edge,
+    where "<" does not hold. Outside those ticks the hind feet use up to 0.98 of their
+    cones while a front leg swings (the slope''s friction budget)'
   description: '... and at every tick'
+  after: 11.28
+  whole_run: false
 - metric: knee_min
   variant: null
   op: '>='
@@ -197,6 +208,8 @@ expect:
   other: null
   known_failure: null
   description: no knee comes within 0.5 rad of straight (its singularity)
+  after: null
+  whole_run: false
 - metric: tau_max
   variant: null
   op: <
@@ -204,6 +217,8 @@ expect:
   other: null
   known_failure: null
   description: no joint torque reaches ANYmal's 80 Nm actuator limit
+  after: null
+  whole_run: false
 variants: {}
 ci:
   duration: 4.0
@@ -226,10 +241,11 @@ log:
   tf_rate: 100.0
   forces_rate: 25.0
   robot_rate: 1.0
+  writer: process
 sweep:
   grid: {}
-  holds: claims
   plot: null
+  holds: claims
   slices:
     margin_friction:
       title: support margin of the torso's shift into each support triangle x floor
