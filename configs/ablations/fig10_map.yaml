@@ -17,6 +17,8 @@
 # within 1e-9 of its threshold is at it; `pidexp sweep --recompute`, no run): at 15 deg
 # friction 0.36-0.41 as before; at 14 deg 0.34-0.40 (was 0.33-0.40: at 0.33 tau_c's feet
 # reached 0.9999999999999999, their cone's edge, and "< 1.0" had held by the last bit).
+# Regenerated on step-count time (8d0d3cb, 244 runs, 6.6 min at load 4-6): every point's
+# outcome and failing claims as before (peak cone within 8e-6 relative).
 #
 # Run (one command; resumes, and rewrites results/fig10_slope_stand/verdict.json's regions):
 #   pidexp sweep configs/ablations/fig10_map.yaml --workers 2

@@ -16,6 +16,9 @@
 # began to take a value within round-off (1e-9) of its threshold as at it: one point moved,
 # across the slope at friction 0.5, 65 N (peak cone 0.9999999999999999, the edge: "< 1.0"
 # had held by the last bit), so across at 0.5 holds to 60 N (was 65 N).
+# Regenerated on step-count time (85983d1, the code of 8d0d3cb; 180 runs, 5.0 min at load
+# 4-6): every region as before; uphill 50 N at friction 0.35 (failing anyway: its feet
+# slide 1.06 m) no longer falls by the end (it did at 2.86 s), peak cone within 5e-5.
 #
 # Run (one command; resumes, and rewrites results/fig11_slope_interaction/verdict.json's
 # regions):

@@ -31,6 +31,10 @@
 # cm fall, and every margin at friction 0.4 (the QP's pyramid at 0.9 x 0.4 allows 0.255
 # per axis, less than tan 15 deg = 0.268). The first map (on main 5faa3a3's gait, before
 # the shorter start ramp) held only at 5 cm on friction 0.7.
+# Regenerated on step-count time (85983d1, the code of 8d0d3cb): 14 walks in 60 s (load
+# 4-6), the same region (5 cm at 0.7 only, peak cone 0.992); 5 cm at 0.5 and 0.6 now reach
+# 1.0; the refinement runs only at 0.7 (where a point holds), so the 4 midpoints at 0.5
+# and 0.6 of the 18-walk map (refined before the round-off rule) are not run.
 #
 # Run (one command; resumes, and rewrites results/fig11_slope_walk/verdict.json's regions):
 #   pidexp sweep configs/ablations/fig11b_map.yaml --workers 2
