@@ -199,10 +199,30 @@ def refinement(sweep: SweepConfig, rows: Sequence[dict[str, Any]]) -> list[MapPo
                 if MISSING in (a.state, b.state) or (
                         a.state == b.state if anywhere else a.failed == b.failed):
                     continue
-                mid = round((a.x + b.x) / 2, 9) + 0.0
-                coords = tuple((k, mid if k == spec.x else v) for k, v in a.point.coords)
-                out.append(MapPoint(name, coords, refined=True))
+                out.append(_midpoint(a.point, spec.x, a.x, b.x))
     return out
+
+
+def refinement_candidates(sweep: SweepConfig) -> list[MapPoint]:
+    """Every point `refinement` may add: the midpoint of every two x-neighbours of every
+    slice with a numeric x axis (a map's folder may hold them from an earlier pass)."""
+    out = []
+    for point in map_points(sweep):
+        spec = sweep.slices[point.slice]
+        x_axis = next(a for a in slice_axes(spec.grid, sweep.axes) if a.name == spec.x)
+        if not x_axis.numeric:
+            continue
+        xs, x = sorted(x_axis.values), dict(point.coords)[spec.x]
+        if x != xs[-1]:
+            out.append(_midpoint(point, spec.x, x, xs[xs.index(x) + 1]))
+    return out
+
+
+def _midpoint(point: MapPoint, x_name: str, x_a: Any, x_b: Any) -> MapPoint:
+    """The refinement point halfway between `point` (at x `x_a`) and its neighbour `x_b`."""
+    mid = round((x_a + x_b) / 2, 9) + 0.0
+    return MapPoint(point.slice, tuple((k, mid if k == x_name else v) for k, v in point.coords),
+                    refined=True)
 
 
 # ----------------------------------------------------------------------------- regions

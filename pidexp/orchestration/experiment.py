@@ -11,7 +11,8 @@ Folder layout (docs/INTERFACES.md)::
 A folder never mixes runs of two configs: before the first run starts, every result
 the rerun makes stale is removed (the verdict, the figure, the metrics.json of every
 variant about to run, and every file of every other variant whose folder is not a run
-of the new config, `pidexp.orchestration.identity`, `rundir.clear_run_folder`). With
+of the new config, `pidexp.orchestration.identity`, `rundir.clear_run_folder`, or of a
+variant it no longer has). With
 ``--variant`` the other variants that are still results of the new config are kept, and
 stay part of the experiment. A folder holding another experiment is refused before
 anything runs (`outdir.check_experiment_folder`). Variants
@@ -245,6 +246,9 @@ def start_experiment(
                 clear_run_folder(run_dir)  # a stale run left out of the experiment
             continue
         metrics_path.unlink(missing_ok=True)
+    for folder in out_dir.iterdir():  # a variant the config no longer has (or shares a run)
+        if folder.is_dir() and folder.name[:1] != "." and folder.name not in shared.values():
+            clear_run_folder(folder)
     if only is not None and cfg.variants:
         cfg = restrict_variants(cfg, [name for name in configs
                                       if shared[name] in run_now + kept])

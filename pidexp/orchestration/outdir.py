@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import json
 import os
+from collections.abc import Collection, Mapping
 from pathlib import Path
+from typing import Any
 
 from pidexp.config.yamltext import parse_yaml
 from pidexp.errors import ConfigError, ExperimentError
@@ -58,6 +61,57 @@ def check_sweep_folder(folder: str | Path, name: str) -> None:
     another): a sweep's folder never mixes them with its own (the sweep would write its
     config.yaml over theirs and leave their folders beside its points)."""
     _check_folder(folder, name, "sweep", foreign=("experiment", "verdict.json"))
+
+
+def check_sweep_points(folder: str | Path, points: Mapping[str, Collection[str]],
+                       sweep_now: Mapping[str, Any]) -> None:
+    """Raise ExperimentError (one line) when a study's `folder` holds a grid point that is
+    not one of `points` (point -> the variant folders it may hold), or a variant folder
+    one of them may not hold: the folder would mix two studies (sweep.csv lists the new
+    one's runs only). `sweep_now`: the study's sweep block as planned, which says what
+    differs from the folder's config.yaml."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        return
+    extra = []
+    for child in sorted(p for p in folder.iterdir() if p.is_dir() and p.name[:1] != "."):
+        if child.name not in points:
+            extra.append(child.name)
+            continue
+        extra += [f"{child.name}/{d.name}" for d in sorted(child.iterdir())
+                  if d.is_dir() and d.name not in points[child.name]]
+    if not extra:
+        return
+    count = len(extra)
+    names = ", ".join(extra[:3]) + (f" and {count - 3} more" if count > 3 else "")
+    differs = _sweep_changes(folder, sweep_now)
+    raise ExperimentError(
+        f"{folder}: holds {count} run folder{'s' * (count != 1)} this sweep does not have "
+        f"({names}){': ' + differs if differs else ''}; a folder never mixes two studies: "
+        "give another --out folder or remove it")
+
+
+def _sweep_changes(folder: Path, now: Mapping[str, Any]) -> str:
+    """``sweep.grid.k [1, 2] before, [3] now; ...``: how the sweep block of `folder`'s
+    config.yaml differs from `now` ('' when it is unreadable or the same)."""
+    try:
+        before = parse_yaml((folder / "config.yaml").read_text(encoding="utf-8"), str(folder))
+    except (OSError, UnicodeDecodeError, ConfigError):
+        return ""
+    before = (before.get("sweep") if isinstance(before, dict) else None) or {}
+    changes = []
+    for part in ("grid", "slices"):
+        old, new = before.get(part) or {}, now.get(part) or {}
+        for key in [*old, *(k for k in new if k not in old)]:
+            if old.get(key) != new.get(key):
+                text = "changed" if part == "slices" and key in old and key in new else (
+                    f"{_value(old.get(key))} before, {_value(new.get(key))} now")
+                changes.append(f"sweep.{part}.{key} {text}")
+    return "; ".join(changes)
+
+
+def _value(value: Any) -> str:
+    return "absent" if value is None else json.dumps(value, separators=(", ", ": "))[:60]
 
 
 def _check_folder(folder: str | Path, name: str, kind: str, foreign: tuple[str, str]) -> None:

@@ -14,7 +14,9 @@ same grid always lands in the same folders: a sweep started again skips every ru
 metrics.json says ``complete`` and is a run of the same resolved config
 (`pidexp.orchestration.identity`), and retries runs that ``failed`` only when asked to.
 Before the first run starts, the results of every run to do (metrics.json, its point's
-verdict.json) and the study's plot are removed.
+verdict.json) and the study's plot are removed. A folder that holds a point (or a point a
+variant folder) the study does not have, from another grid or config, is refused before
+anything is written (`outdir.check_sweep_points`): it would mix two studies.
 
 A plan of more than `MAX_RUNS` runs is refused unless ``--max-runs`` allows it; its size is
 known (and shown) before any run's config is built.
@@ -65,7 +67,8 @@ from pidexp.orchestration.grid import (
 from pidexp.orchestration.identity import stale_reason
 from pidexp.orchestration.interrupt import catch_stop_signals
 from pidexp.orchestration.lock import lock_output
-from pidexp.orchestration.outdir import check_output_folder, check_sweep_folder
+from pidexp.orchestration.outdir import (check_output_folder, check_sweep_folder,
+                                         check_sweep_points)
 from pidexp.orchestration.sweep_rows import names_text, sweep_rows
 
 SWEEP_CSV = "sweep.csv"
@@ -167,7 +170,8 @@ def plan_sweep(
 
     plan = SweepPlan(cfg, source, out_dir, grid, {}, {}, [], base_data)
     if map_points is not None:
-        return add_points(plan, map_specs(cfg, map_points))
+        plan = add_points(plan, map_specs(cfg, map_points))
+        return _checked_points(plan, regions.refinement_candidates(cfg.sweep))
     specs: list[PointSpec] = []
     for combo in itertools.product(*grid.values()):
         overrides = tuple(zip(grid, combo))
@@ -175,7 +179,17 @@ def plan_sweep(
         if name in {spec.name for spec in specs}:
             name = f"{name}_{hashlib.sha1(repr(overrides).encode()).hexdigest()[:10]}"
         specs.append(PointSpec(name, overrides, [f"{k}={value_text(v)}" for k, v in overrides]))
-    return add_points(plan, specs)
+    return _checked_points(add_points(plan, specs), [])
+
+
+def _checked_points(plan: SweepPlan, refined: Sequence[regions.MapPoint]) -> SweepPlan:
+    """The plan, once its folder holds no run of another study (`check_sweep_points`): its
+    points, a claim map's possible refinement points (`refined`), each with the study's
+    variants (those --variant leaves out stay results of the study, as for `pidexp run`)."""
+    variants = {*variant_configs(plan.cfg, plan.source), *(r.variant for r in plan.runs)}
+    allowed = dict.fromkeys([*plan.points, *map(regions.point_folder, refined)], variants)
+    check_sweep_points(plan.out_dir, allowed, plan.cfg.model_dump(mode="json")["sweep"])
+    return plan
 
 
 class PointSpec(NamedTuple):
