@@ -8,6 +8,8 @@
   a report is written, the bench times) says what the innermost
   `pidexp.orchestration.interrupt.leaving` block describes, else ``nothing written``
   (typer alone would exit 130 without a word);
+- a reader that closed standard output (``pidexp list | head -1``): the rest of the
+  output goes nowhere and the command ends with its own exit code (`QuietClosedPipe`);
 - anything else: ``error: internal error: <type>: <text>``, exit 1 (``PIDEXP_TRACEBACK=1``
   shows the traceback instead).
 
@@ -22,6 +24,7 @@ import contextlib
 import errno
 import os
 import signal
+import stat
 import sys
 import threading
 from collections.abc import Callable, Iterable, Iterator
@@ -56,6 +59,8 @@ class OneLineErrors(TyperGroup):
              **extra):
         if not standalone_mode:
             return super().main(args, prog_name, complete_var, standalone_mode, **extra)
+        if not isinstance(sys.stdout, QuietClosedPipe) and _is_pipe(sys.stdout):
+            sys.stdout = QuietClosedPipe(sys.stdout)  # type: ignore[assignment]
         try:
             code = super().main(args, prog_name, complete_var, False, **extra)
         except Exception as exc:  # noqa: BLE001 (never a traceback on the command line)
@@ -115,6 +120,53 @@ class OneLineErrors(TyperGroup):
         typer.echo(f"error: pidexp {ctx.invoked_subcommand}: interrupted by "
                    f"{signal.Signals(signum).name}; {one_line(left)}{then}", err=True)
         raise typer.Exit(128 + signum) from None
+
+
+class QuietClosedPipe:
+    """Standard output that a reader closed (``pidexp list | head -1``): what is still
+    written goes nowhere, and the command carries on to its own exit code, as if its
+    reader had read it all. Click would exit 1 at the first write; an error writing
+    anything else (a full disk, /dev/full) stays an error. Wraps the text stream and its
+    binary buffer (click may write through that)."""
+
+    def __init__(self, stream: Any):
+        self._stream = stream
+
+    def write(self, data: Any) -> int:
+        try:
+            return self._stream.write(data)
+        except BrokenPipeError:
+            self._to_nowhere()
+            return len(data)
+
+    def flush(self) -> None:
+        try:
+            self._stream.flush()
+        except BrokenPipeError:
+            self._to_nowhere()
+
+    @property
+    def buffer(self) -> "QuietClosedPipe":
+        return QuietClosedPipe(self._stream.buffer)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._stream, name)
+
+    def _to_nowhere(self) -> None:
+        """Standard output's descriptor onto /dev/null: Python's flush at exit, and any
+        later write, then succeed."""
+        nowhere = os.open(os.devnull, os.O_WRONLY)
+        try:
+            os.dup2(nowhere, self._stream.fileno())
+        finally:
+            os.close(nowhere)
+
+
+def _is_pipe(stream: Any) -> bool:
+    try:
+        return stat.S_ISFIFO(os.fstat(stream.fileno()).st_mode)
+    except (AttributeError, OSError, ValueError):  # not a file (click's runner, a test)
+        return False
 
 
 AGAIN = 1.0  # [s] a stop that ends a command at once is raised again after this, until

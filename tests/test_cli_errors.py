@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import importlib
 import json
+import os
+import subprocess
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -13,6 +16,8 @@ from typer.testing import CliRunner
 
 import pidexp
 from pidexp.cli import app
+
+ROOT = Path(__file__).resolve().parents[1]
 
 EXPERIMENT = """\
 description: two variants of a push
@@ -134,6 +139,32 @@ def test_list_reports_invalid_configs(cli, tmp_path):
 
 def test_list_missing_folder(cli, tmp_path):
     assert_bad_input(cli("list", "--configs", tmp_path / "nowhere"), "no such folder")
+
+
+def _closed_stdout(args: list, cwd: Path) -> tuple[int, str]:
+    """`python -m pidexp.cli ARGS` whose reader closed its output before it wrote a line
+    (``| head -0``); (exit code, stderr)."""
+    proc = subprocess.Popen([sys.executable, "-m", "pidexp.cli", *map(str, args)], cwd=cwd,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, "PYTHONPATH": str(ROOT)})
+    proc.stdout.close()
+    stderr = proc.stderr.read()
+    return proc.wait(timeout=120), stderr
+
+
+def test_a_closed_output_ends_a_command_quietly_with_its_own_exit_code(tmp_path):
+    assert _closed_stdout(["list"], ROOT) == (0, "")
+    assert _closed_stdout(["--help"], ROOT) == (0, "")
+    assert _closed_stdout(["list", "--configs", ROOT / "configs" / "ablations"], ROOT) == (0, "")
+    (tmp_path / "a.yaml").write_text("name: a\n")
+    (tmp_path / "b.yaml").write_text("name: b\nduration: -1\n")
+    code, stderr = _closed_stdout(["list", "--configs", tmp_path], ROOT)  # a real error stays
+    assert code == 2 and stderr.startswith("error: ") and "duration" in stderr
+    with open("/dev/full", "w") as full:  # a full disk is no closed reader: an error
+        code = subprocess.run([sys.executable, "-m", "pidexp.cli", "list"], cwd=ROOT,
+                              stdout=full, stderr=subprocess.DEVNULL,
+                              env={**os.environ, "PYTHONPATH": str(ROOT)}).returncode
+    assert code == 1
 
 
 def test_default_configs_folder_is_relative_to_cwd(cli, tmp_path):
