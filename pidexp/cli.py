@@ -2,7 +2,14 @@
 
 from __future__ import annotations
 
-import functools
+if __name__ == "__main__":  # `python -m pidexp.cli`: the program as `pidexp` starts it (its
+    # handler of a stop while typer and the commands import, `pidexp.entry`), which imports
+    # this module again as pidexp.cli and exits; only these lines run here
+    from pidexp.entry import main as _program
+
+    _program(prog_name=None)  # (None: usage says "python -m pidexp.cli")
+
+import functools  # noqa: E402
 import json
 import math
 import signal
@@ -373,6 +380,3 @@ def main(prog_name: Optional[str] = None) -> None:
         for signum in STOP_SIGNALS:
             signal.signal(signum, signal.SIG_IGN)
 
-
-if __name__ == "__main__":
-    main()

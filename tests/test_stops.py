@@ -86,17 +86,21 @@ class SlowTyper:
         return None
 sys.meta_path.insert(0, SlowTyper())
 sys.argv[0] = "pidexp"
-from pidexp.entry import main
-main()
+%s
 """
+ENTRY = "from pidexp.entry import main\nmain()"
+MODULE = "import runpy\nrunpy.run_module('pidexp.cli', run_name='__main__', alter_sys=True)"
 
 
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
-def test_a_stop_while_the_program_imports_its_command_line_is_one_line(tmp_path, signum):
-    """It used to be Python's traceback (KeyboardInterrupt) or a silent death (SIGTERM)."""
+@pytest.mark.parametrize("start", [ENTRY, MODULE], ids=["pidexp", "python -m pidexp.cli"])
+def test_a_stop_while_the_program_imports_its_command_line_is_one_line(tmp_path, signum,
+                                                                       start):
+    """It used to be Python's traceback (KeyboardInterrupt) or a silent death (SIGTERM);
+    `python -m pidexp.cli` starts as `pidexp` does."""
     marker = tmp_path / "importing"
     code, stdout, stderr = _stop(tmp_path, ["list"], lambda pid: marker.exists(), (signum,),
-                                 program=["-c", SLOW_START, marker])
+                                 program=["-c", SLOW_START % start, marker])
     assert code == 128 + signum, stderr
     assert stderr == (f"error: pidexp: interrupted by {signal.Signals(signum).name} while "
                       "starting; nothing written\n")
