@@ -1,15 +1,14 @@
 """The ``pidexp`` command line: argument handling only (see pidexp.orchestration.experiment)."""
 
+# ruff: noqa: E402  (the start-up handler of `python -m pidexp.cli` before the imports)
 from __future__ import annotations
 
-if __name__ == "__main__":  # `python -m pidexp.cli`: the program as `pidexp` starts it (its
-    # handler of a stop while typer and the commands import, `pidexp.entry`), which imports
-    # this module again as pidexp.cli and exits; only these lines run here
-    from pidexp.entry import main as _program
+from pidexp.orchestration.interrupt import STOP_SIGNALS, catch_start
 
-    _program(prog_name=None)  # (None: usage says "python -m pidexp.cli")
+if __name__ == "__main__":  # `python -m pidexp.cli`: a stop while typer and the commands
+    catch_start()  # import is one line, as for `pidexp` (`pidexp.entry`)
 
-import functools  # noqa: E402
+import functools
 import json
 import math
 import signal
@@ -19,7 +18,6 @@ from typing import Optional
 import typer
 
 from pidexp.cli_errors import OneLineErrors, errors, fail, one_line, written_since
-from pidexp.orchestration.interrupt import STOP_SIGNALS
 from pidexp.errors import ConfigError, ExperimentError, PidexpError, RunInterrupted
 
 app = typer.Typer(
@@ -380,3 +378,6 @@ def main(prog_name: Optional[str] = None) -> None:
         for signum in STOP_SIGNALS:
             signal.signal(signum, signal.SIG_IGN)
 
+
+if __name__ == "__main__":
+    main()

@@ -35,6 +35,13 @@ def stopped_while_starting(signum: int, frame: object) -> None:
     os._exit(128 + signum)
 
 
+def catch_start() -> None:
+    """Install `stopped_while_starting` for the stop signals (`pidexp.entry`, and the
+    first lines of ``python -m pidexp.cli``)."""
+    for signum in STOP_SIGNALS:
+        signal.signal(signum, stopped_while_starting)
+
+
 class StopNow(KeyboardInterrupt):
     """A stop signal that ends the command at once (a second one inside
     :func:`catch_stop_signals`, or one where nothing records it): ``signum`` says which."""
