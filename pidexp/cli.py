@@ -191,7 +191,8 @@ def sweep(
     A claim map (sweep.slices) runs its slices, then states where every claim holds."""
     from pidexp.orchestration.claim_map import run_map, sweep_lines
     from pidexp.orchestration.interrupt import leaving, reported_at_end
-    from pidexp.orchestration.sweep import BACKENDS, MAX_RUNS, describe_plan, plan_sweep, run_sweep
+    from pidexp.orchestration.sweep import (BACKENDS, MAX_RUNS, describe_plan, plan_notes,
+                                            plan_sweep, run_sweep)
 
     mapped = None
     with errors():
@@ -210,6 +211,8 @@ def sweep(
             raise typer.Exit(0)
         plan = planned()
         typer.echo(describe_plan(plan))
+        for note in plan_notes(plan):
+            typer.echo(f"note: {note}")
         with reported_at_end(lambda: f"every run had ended: {plan.out_dir} written"), leaving(
                 lambda: f"{plan.out_dir}: sweep.csv holds the runs finished before; those in "
                 "progress have no metrics.json (not results); start the sweep again to resume"):

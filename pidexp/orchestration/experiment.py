@@ -148,7 +148,7 @@ def plan_experiments(
         plans.append(ExperimentPlan(cfg, out if out is not None else default_folder(cfg), only,
                                     horizon_notes(full, judged) + tick_notes(judged)))
     for i, (path, plan) in enumerate(zip(config_paths, plans)):
-        notes = []
+        notes: dict[str, list[str]] = {}  # note -> the runs it is about (each note once)
         for name, variant_cfg in variant_configs(plan.cfg, str(path)).items():
             if plan.only is not None and name not in plan.only:
                 continue
@@ -158,8 +158,10 @@ def plan_experiments(
                 where = f"variants.{name}." if plan.cfg.variants else ""
                 raise ExperimentError(f"{path}: {where}{exc}") from None
             run = f"{plan.cfg.name}/{name}" if plan.cfg.variants else plan.cfg.name
-            notes += [f"{run}: {note}" for note in said]  # e.g. the walk plans less
-        plans[i] = plan._replace(notes=plan.notes + tuple(notes))
+            for note in said:  # e.g. the walk plans less
+                notes.setdefault(note, []).append(run)
+        plans[i] = plan._replace(notes=plan.notes + tuple(
+            f"{', '.join(runs)}: {note}" for note, runs in notes.items()))
     dirs = [str(plan.exp_dir.resolve()) for plan in plans]
     for plan in plans:
         if dirs.count(str(plan.exp_dir.resolve())) > 1:

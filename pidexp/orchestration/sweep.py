@@ -97,6 +97,9 @@ class SweepPlan(NamedTuple):
     point_configs: dict[str, ExperimentConfig]
     runs: list[SweepRun]
     base: dict[str, Any]  # the resolved study config (no sweep block) each point overrides
+    # what the reader should know before the runs (`runner.check_runnable`: a walk that
+    # plans less than its command): note -> the runs ("point/variant") it is about
+    notes: dict[str, tuple[str, ...]] = {}
 
 
 class SweepResult(NamedTuple):
@@ -208,6 +211,7 @@ def add_points(plan: SweepPlan, specs: Sequence[PointSpec]) -> SweepPlan:
     """The plan with these points (and their runs) added; points it has are kept as they are.
     Every new run is validated before anything is written."""
     points, point_configs, runs = dict(plan.points), dict(plan.point_configs), list(plan.runs)
+    notes = dict(plan.notes)
     seen = {run_identity(r.cfg): (r.point, i) for i, r in enumerate(runs) if r.same_as is None}
     # a claim map's slices each need all their points (a point of two slices runs twice)
     share_points = not plan.cfg.sweep.slices
@@ -233,14 +237,16 @@ def add_points(plan: SweepPlan, specs: Sequence[PointSpec]) -> SweepPlan:
                 continue
             seen[identity] = spec.name, len(runs) + len(new)
             try:
-                runner.check_runnable(vcfg)
+                said = runner.check_runnable(vcfg)
             except ExperimentError as exc:
                 raise ExperimentError(f"{plan.source} ({label}): {exc}") from None
+            run = f"{spec.name}/{vname}" if plan.cfg.variants else spec.name
+            notes.update((note, (*notes.get(note, ()), run)) for note in said)
             new.append(SweepRun(spec.name, vname, vcfg, plan.out_dir / spec.name / vname))
         if new:
             points[spec.name], point_configs[spec.name] = spec.columns, point_cfg
             runs += new
-    return plan._replace(points=points, point_configs=point_configs, runs=runs)
+    return plan._replace(points=points, point_configs=point_configs, runs=runs, notes=notes)
 
 
 def _size(runs: int, points: int, variants: int) -> str:
@@ -249,9 +255,25 @@ def _size(runs: int, points: int, variants: int) -> str:
 
 
 def describe_plan(plan: SweepPlan) -> str:
-    """``<name>: 12 runs (6 grid points x 2 variants) into <folder>``."""
-    size = _size(len(plan.runs), len(plan.points), len(plan.runs) // max(len(plan.points), 1))
+    """``<name>: 12 runs (6 grid points x 2 variants) into <folder>``; variants that are
+    one run (`add_points`) count once, named once: ``(...; variants a and b are one run)``."""
+    runs = sum(run.same_as is None for run in plan.runs)
+    size = _size(runs, len(plan.points), len(plan.runs) // max(len(plan.points), 1))
+    groups: dict[str, dict[str, None]] = {}  # variant -> those that are its run
+    for run in (run for run in plan.runs if run.same_as is not None):  # (dict: in order, once)
+        groups.setdefault(plan.runs[run.same_as].variant, {})[run.variant] = None
+    shared = [f"variants {', '.join([first, *others][:-1])} and {[*others][-1]} are one run"
+              for first, others in groups.items()]
+    if shared:
+        size = f"{size[:-1]}; {'; '.join(shared)})"
     return f"{plan.cfg.name}: {size} into {plan.out_dir}"
+
+
+def plan_notes(plan: SweepPlan) -> list[str]:
+    """Each distinct note of the plan's runs once, with the runs it is about:
+    ``<name> <point>/<variant>, ...: <note>``."""
+    return [f"{plan.cfg.name} {names_text(list(runs), 3)}: {note}"
+            for note, runs in plan.notes.items()]
 
 
 # ----------------------------------------------------------------------------- running
