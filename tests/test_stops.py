@@ -6,6 +6,7 @@ traceback (`pidexp.cli_errors`). Real commands in their own process groups, real
 from __future__ import annotations
 
 import csv
+import json
 import os
 import shutil
 import signal
@@ -270,8 +271,9 @@ def _cmdline(pid: int) -> str:
 
 def test_ctrl_c_of_a_dask_sweep_ends_in_one_line_without_a_hang(tmp_path):
     """The local Dask cluster's processes are in the process group: Ctrl-C killed them and
-    the sweep then waited for their runs forever. They now ignore it; the sweep cancels
-    what has not finished and says so."""
+    the sweep then waited for their runs forever. They now ignore it; after the stop no run
+    starts (not one a worker had taken), those running end interrupted, and the line says
+    which were interrupted and which never started."""
     pytest.importorskip("distributed")
     study = tmp_path / "tiny.yaml"
     study.write_text("name: tiny\nduration: 4.0\nsweep:\n  grid:\n"
@@ -280,5 +282,16 @@ def test_ctrl_c_of_a_dask_sweep_ends_in_one_line_without_a_hang(tmp_path):
     code, _, stderr = _stop(tmp_path, ["sweep", study, "--workers", "2", "--backend", "dask",
                                        "--out", out], _rows(out, 1, 20_000))
     line = _last_line(code, stderr)
-    assert "; cancelled (no result): " in line and line.endswith("start the sweep again to resume")
+    assert line.endswith("start the sweep again to resume")
     assert len(stderr.strip().splitlines()) <= 2, stderr  # with the progress bar's
+    interrupted = line.split("runs marked interrupted: ")[1].split(";")[0].split(", ")
+    never = line.split("not started: ")[1].split(";")[0].split(", ")
+    assert len(interrupted) == 2 and len(never) == 2, line  # 2 workers, 4 runs of 4 s
+    for name in interrupted:
+        metrics = json.loads((out / name / "metrics.json").read_text())
+        assert metrics["status"] == "interrupted" and metrics["reason"].startswith("SIGINT at")
+    for name in never:  # not even its config.yaml
+        assert not (out / name).exists() or not any((out / name).iterdir()), name
+    rows = {r["point"] + "/" + r["variant"]: r["status"] for r in csv.DictReader(
+        (out / "sweep.csv").open())}
+    assert sorted(rows.values()) == ["interrupted", "interrupted", "pending", "pending"], rows

@@ -131,7 +131,7 @@ def run_experiments(
                 futures[pool.submit(execute_run, dump_config(c), run_dir)] = ("run", i, name)
             pending = set(futures)
             while pending:
-                future = next(iter(pool.as_completed(list(pending))))
+                future = pool.first_done(list(pending), None)
                 pending.discard(future)
                 kind, i, name = futures[future]
                 cfg, out_dir = experiments[i]
@@ -143,7 +143,7 @@ def run_experiments(
                      + (f" ({m['wall_s']:.1f} s)" if "wall_s" in m else "")
                      + (f" ({m['reason']})" if m.get("status") == NOT_STARTED else ""))
                 if stop.requested:  # the waiting runs dropped; those running end, each echoed
-                    pool.cancel(list(pending))
+                    pool.stop(stop.signum, list(pending))
                     pending = {f for f in pending if not f.cancelled()}
                     continue
                 waiting[i] -= 1

@@ -1,7 +1,8 @@
 """Where runs execute: inline, a local process pool, or a Dask cluster.
 
 `open_executor` yields None (run inline, in this process) or a pool with
-``submit(fn, *args) -> future``, ``as_completed(futures)`` and ``cancel(futures)``.
+``submit(fn, *args) -> future``, ``first_done(futures, timeout)`` and ``stop(signum,
+futures)`` (`_LocalPool`).
 `execute_run` is what a worker runs; `run_metrics` reads its future (a worker's
 exception fails that run only). `pidexp run --workers` and `pidexp sweep` share them.
 
@@ -21,11 +22,13 @@ memory, inherited by a forked worker, handed to a spawned one at its start): the
 signal handler sets it (`open_executor`'s `stop`), and so does a stop signal a worker
 receives between runs (`_start_worker`). `execute_run` reads it before it starts a run and,
 when set, returns `not_started` without touching the run's folder. Dask's workers share no
-memory with this process: there the runs not yet started are cancelled when the next run
-finishes, and one a worker had already taken may still start (a documented limit). The
-local Dask cluster's processes ignore the stop signals (a Ctrl-C to the process group
-used to kill them, and `pidexp sweep` then waited for their runs forever): the runs in
-progress there finish; a stop while that cluster starts (a few seconds) is ignored.
+memory with this process: there the stop is a Dask `Variable` of the pool's (0 until the
+sweep's loop, which wakes every `POLL_S`, sets the signal number): `execute_run` reads it
+before it starts a run (a run a worker had already taken does not start either) and, while
+a run is in progress, every `POLL_S` (`interrupt.stop_from_outside`): that run ends as an
+interrupted one. The local Dask cluster's processes ignore the stop signals (a Ctrl-C to
+the process group used to kill them, and `pidexp sweep` then waited for their runs
+forever); a stop while that cluster starts (a few seconds) is ignored.
 """
 
 from __future__ import annotations
@@ -44,7 +47,7 @@ from pidexp.analysis.metrics import load_metrics
 from pidexp.config import ExperimentConfig, load_config_dict, parse_yaml
 from pidexp.errors import ExperimentError
 from pidexp.orchestration import runner
-from pidexp.orchestration.interrupt import STOP_SIGNALS, StopRequest
+from pidexp.orchestration.interrupt import STOP_SIGNALS, StopRequest, stop_from_outside
 from pidexp.sim.mjwarnings import mujoco_messages
 
 BACKENDS = ("local", "dask")
@@ -54,6 +57,7 @@ cores. (A forked worker keeps this process's BLAS, as an inline run does; pidexp
 matrices are too small for BLAS to use its threads.)"""
 
 
+POLL_S = 0.25  # [s] how often the sweep's loop and a Dask run look for a stop
 NOT_STARTED = "not started"  # the status `execute_run` returns for a run a stop refused
 _stop_flag: Any = None  # in a local pool's worker: the pool's shared stop flag (a signal number)
 
@@ -84,14 +88,37 @@ def not_started(signum: int) -> dict[str, Any]:
             "reason": f"{signal.Signals(signum).name} before it started"}
 
 
-def execute_run(config_text: str, run_dir: str) -> dict[str, Any]:
+def execute_run(config_text: str, run_dir: str,
+                dask_stop: Optional[str] = None) -> dict[str, Any]:
     """Simulate one run in this process (a pool or Dask worker); returns its metrics, or
-    `not_started` (nothing written) when the pool was stopped before it began."""
+    `not_started` (nothing written) when the pool was stopped before it began. `dask_stop`:
+    the name of a Dask pool's stop `Variable` (module docstring)."""
     if _stop_flag is not None and _stop_flag.value:
         return not_started(_stop_flag.value)
+    poll = _dask_poll(dask_stop) if dask_stop else None
+    signum = poll() if poll is not None else 0
+    if signum:
+        return not_started(signum)
     cfg = load_config_dict(parse_yaml(config_text, run_dir), run_dir)
-    result = runner.run_variant(cfg, Path(run_dir))
+    with stop_from_outside(poll, POLL_S) if poll else contextlib.nullcontext():
+        result = runner.run_variant(cfg, Path(run_dir))
     return load_metrics(result.run_dir)
+
+
+def _dask_poll(name: str) -> Callable[[], int]:
+    """What reads a Dask pool's stop `Variable` `name` from a task (0: no stop, nor when
+    the scheduler does not answer within a second)."""
+    from distributed import Variable, get_client
+
+    variable = Variable(name, client=get_client())
+
+    def poll() -> int:
+        try:
+            return int(variable.get(timeout=1.0))
+        except Exception:  # noqa: BLE001 (no answer: carry on, as without the variable)
+            return 0
+
+    return poll
 
 
 def run_metrics(future: Any) -> dict[str, Any]:
@@ -138,7 +165,6 @@ def open_executor(backend: str, workers: int, scheduler: Optional[str],
     if backend == "dask":
         try:
             from distributed import Client
-            from distributed import as_completed as dask_completed
         except ImportError:
             raise ExperimentError(
                 "--backend dask needs the dask extra: python -m pip install -e '.[dask]'"
@@ -158,7 +184,7 @@ def open_executor(backend: str, workers: int, scheduler: Optional[str],
         except (OSError, TimeoutError) as exc:
             raise ExperimentError(f"--scheduler {scheduler}: cannot connect: {exc}") from None
         with client:
-            yield _DaskPool(client, dask_completed)
+            yield _DaskPool(client)
         return
     if workers <= 1:
         yield None
@@ -200,31 +226,53 @@ def open_executor(backend: str, workers: int, scheduler: Optional[str],
 
 
 class _LocalPool:
+    """``submit(fn, *args)``; ``first_done(futures, timeout)``: a finished one, or None
+    after `timeout` [s]; ``stop(signum, futures)``: no run of them starts (the stop flag
+    did it already: the jobs not handed to a worker are cancelled)."""
+
     def __init__(self, pool: Any):
         self.pool = pool
 
     def submit(self, fn: Callable, *args: Any) -> Any:
         return self.pool.submit(fn, *args)
 
-    def as_completed(self, futures: list) -> Iterator[Any]:
-        from concurrent.futures import as_completed
+    def first_done(self, futures: Sequence, timeout: float) -> Any:
+        from concurrent.futures import FIRST_COMPLETED, wait
 
-        return as_completed(futures)
+        return next(iter(wait(futures, timeout, FIRST_COMPLETED).done), None)
 
-    def cancel(self, futures: list) -> None:
+    def stop(self, signum: int, futures: Sequence) -> None:
         for f in futures:
             f.cancel()
 
 
 class _DaskPool:
-    def __init__(self, client: Any, as_completed: Callable):
-        self.client, self._as_completed = client, as_completed
+    """As `_LocalPool`; `submit`'s `fn` takes ``dask_stop`` (`execute_run`): the name of
+    the pool's stop `Variable`, which `stop` sets (the runs return at once or end
+    interrupted: none is cancelled, each says what it did)."""
+
+    def __init__(self, client: Any):
+        import uuid
+
+        from distributed import Variable
+
+        self.client, self.name = client, f"pidexp-stop-{uuid.uuid4().hex}"
+        self._stop = Variable(self.name, client=client)
+        self._stop.set(0)
+        self._stopped = False
 
     def submit(self, fn: Callable, *args: Any) -> Any:
-        return self.client.submit(fn, *args, pure=False)
+        return self.client.submit(fn, *args, dask_stop=self.name, pure=False)
 
-    def as_completed(self, futures: list) -> Iterator[Any]:
-        return self._as_completed(futures)
+    def first_done(self, futures: Sequence, timeout: float) -> Any:
+        from distributed import wait
 
-    def cancel(self, futures: list) -> None:
-        self.client.cancel(futures)
+        try:
+            return next(iter(wait(list(futures), timeout, "FIRST_COMPLETED").done), None)
+        except TimeoutError:
+            return None
+
+    def stop(self, signum: int, futures: Sequence) -> None:
+        if not self._stopped:
+            self._stop.set(signum)
+            self._stopped = True

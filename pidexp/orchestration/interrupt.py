@@ -133,7 +133,7 @@ def catch_stop_signals() -> Iterator[StopRequest]:
         return
     stop = StopRequest()
     if _at_once or threading.current_thread() is not threading.main_thread():
-        yield stop
+        yield getattr(_outside, "request", None) or stop  # (`stop_from_outside`'s, if any)
         return
 
     def handler(signum: int, frame: object) -> None:
@@ -150,6 +150,36 @@ def catch_stop_signals() -> Iterator[StopRequest]:
         for s, old in _previous.items():
             signal.signal(s, old)
         _previous.clear()
+
+
+_outside = threading.local()  # `stop_from_outside`'s request, in the thread it serves
+
+
+@contextlib.contextmanager
+def stop_from_outside(poll: Callable[[], int], every: float) -> Iterator[StopRequest]:
+    """For a thread that no signal reaches (a Dask worker's, whose cluster shares no memory
+    with the sweep): inside the block, `catch_stop_signals` in this thread yields a request
+    that a watcher records once ``poll()`` (asked every `every` [s]) returns a signal
+    number, not 0; the run inside then ends as after a Ctrl-C (interrupted)."""
+    stop = StopRequest()
+    ended = threading.Event()
+
+    def watch() -> None:
+        while not ended.wait(every):
+            signum = poll()
+            if signum:
+                stop.record(signum)
+                return
+
+    watcher = threading.Thread(target=watch, name="pidexp-stop-watch", daemon=True)
+    _outside.request = stop
+    watcher.start()
+    try:
+        yield stop
+    finally:
+        ended.set()
+        _outside.request = None
+        watcher.join()
 
 
 @contextlib.contextmanager

@@ -53,6 +53,7 @@ from pidexp.orchestration import runner
 from pidexp.orchestration.executor import (
     BACKENDS,
     NOT_STARTED,
+    POLL_S,
     execute_run,
     open_executor,
     run_metrics,
@@ -369,14 +370,15 @@ def run_sweep(
                     run = plan.runs[i]
                     futures[pool.submit(execute_run, dump_config(run.cfg), str(run.run_dir))] = i
                 pending = set(futures)
-                while pending:  # after a stop: the waiting runs dropped, those running echoed
-                    future = next(iter(pool.as_completed(list(pending))))
-                    pending.discard(future)
-                    m = run_metrics(future)
-                    if m.get("status") != NOT_STARTED:
-                        finished(futures[future], m)
+                while pending:  # after a stop: no run starts, those running end interrupted
+                    future = pool.first_done(pending, POLL_S)
+                    if future is not None:
+                        pending.discard(future)
+                        m = run_metrics(future)
+                        if m.get("status") != NOT_STARTED:
+                            finished(futures[future], m)
                     if stop.requested:
-                        pool.cancel(list(pending))
+                        pool.stop(stop.signum, list(pending))
                         pending = {f for f in pending if not f.cancelled()}
         rows = flush()
         if stop.requested:
@@ -388,8 +390,7 @@ def run_sweep(
                 f"{out}: interrupted by {stop.name} after {done - len(interrupted)} of "
                 f"{len(todo)} runs"
                 + (f"; runs marked interrupted: {names_text(interrupted)}" if interrupted else "")
-                + (f"; {'not started' if backend != 'dask' else 'cancelled (no result)'}: "
-                   f"{names_text(left)}" if left else "")
+                + (f"; not started: {names_text(left)}" if left else "")
                 + f"; finished runs are in {csv_path}; start the sweep again to resume",
                 stop.signum,
             )
