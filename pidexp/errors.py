@@ -51,6 +51,12 @@ class QPFailure(PidexpError):
         self.solution = solution
 
 
+class FilesCut(PidexpError):
+    """After a stop, a run's writer process had not finished its files in the time a
+    healthy one needs (`pidexp.log.writer.STOPPED_S`) and was killed: they end at their
+    last written block; the run is interrupted, not failed."""
+
+
 class RunInterrupted(PidexpError):
     """SIGINT / SIGTERM stopped a run; its logs are finished and marked ``interrupted``.
 

@@ -115,6 +115,49 @@ def test_a_writer_stopped_mid_run_fails_the_run_without_a_hang(tmp_path, monkeyp
     assert set(children(os.getpid())) <= before
 
 
+def test_a_first_stop_with_a_stuck_writer_ends_the_run_promptly_interrupted(
+    tmp_path, monkeypatch, no_figures
+):
+    """A first Ctrl-C while the writer is stuck (stopped after its second block): the run
+    waits `STOPPED_S` (it used to wait `ANSWER_S`, 300 s), kills the writer and ends
+    interrupted, not failed; the CSV and the MCAP read back to their last written block."""
+    from pidexp.log import writer
+
+    monkeypatch.setattr(writer, "STOPPED_S", 2.0)
+    write_block = writer.WriterProcess.write_block
+    handed = []
+
+    def stuck_then_stop(self, *block):
+        write_block(self, *block)
+        handed.append(len(block[0]))
+        if len(handed) == 2:
+            time.sleep(1.0)  # both blocks on disk
+            os.kill(self.pid, signal.SIGSTOP)
+            os.kill(os.getpid(), signal.SIGINT)  # the first Ctrl-C
+
+    monkeypatch.setattr(writer.WriterProcess, "write_block", stuck_then_stop)
+    (tmp_path / "r.yaml").write_text("duration: 3.0\n")
+    before = set(children(os.getpid()))
+    start = time.monotonic()
+    result = invoke("run", tmp_path / "r.yaml", "--out", tmp_path / "out")
+    elapsed = time.monotonic() - start
+    assert result.exit_code == 130, result.output
+    run_dir = tmp_path / "out" / "default"
+    m = metrics(run_dir)
+    assert m["status"] == "interrupted", m
+    assert m["reason"].startswith("SIGINT at t = ") and (
+        "had not finished timeseries.csv and run.mcap 2 s after the stop and was killed: "
+        "they end at their last written block") in m["reason"], m["reason"]
+    assert elapsed < 60, elapsed  # (ANSWER_S is 300 s)
+    rows = (run_dir / "timeseries.csv").read_text().count("\n") - 1
+    assert rows >= 2 * 256 and rows % 256 == 0, rows  # whole blocks, at least the two
+    inspected = invoke("inspect", run_dir / "run.mcap", "--json")
+    assert inspected.exit_code == 0, inspected.output
+    report = json.loads(inspected.output)  # no summary (killed), its two blocks read
+    assert report["unfinished"] and report["end_ns"] >= (2 * 256 - 1) * 2_500_000, report
+    assert set(children(os.getpid())) <= before
+
+
 def test_two_writers_forked_from_two_threads_hold_none_of_each_others_data_pipes(tmp_path):
     """Two runs in two threads of one process (a Dask worker with threads): a writer
     forked while the other had made its pipes but not forked used to inherit the other's

@@ -12,6 +12,7 @@ documented table of the whole run from memory, for its metrics.
 from __future__ import annotations
 
 import gc
+from collections.abc import Callable
 from pathlib import Path
 
 import pandas as pd
@@ -24,8 +25,10 @@ from pidexp.log.runlog import RunLog, run_groups
 class RunFiles:
     """The tick log of a `Simulation` and its CSV and MCAP, written a block at a time."""
 
-    def __init__(self, sim, run_dir: str | Path, controller_signals):
+    def __init__(self, sim, run_dir: str | Path, controller_signals,
+                 stopped: Callable[[], bool] = lambda: False):
         self.sim = sim
+        self.stopped = stopped  # whether the run was stopped (its writer waits less)
         self.controller_signals = tuple(controller_signals)  # what the controller declares
         self.run_dir = Path(run_dir)
         self.writer = sim.cfg.log.writer  # process | inline
@@ -48,7 +51,7 @@ class RunFiles:
             if self.writer == "process":
                 from pidexp.log.writer import WriterProcess
 
-                self.files = WriterProcess(self.sim, self.run_dir)
+                self.files = WriterProcess(self.sim, self.run_dir, self.stopped)
             else:
                 self.files = BlockFiles(self.sim, self.run_dir)
         except BaseException:

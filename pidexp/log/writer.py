@@ -22,7 +22,10 @@ The child ignores SIGINT and SIGTERM (Ctrl-C reaches the whole process group: th
 parent decides, and closes the files with ``("close",)`` as inline), and leaves by
 ``os._exit``. A writer that reads nothing, says nothing or does not exit for
 `ANSWER_S` (stuck or stopped: at open, mid-run with the pipe full, at close) is killed
-and the run fails with one line; after a stop that ends the command at once (a second
+and the run fails with one line; once the run is stopped (a first Ctrl-C: the caller's
+``stopped()``) it gets `STOPPED_S` from then, the time a healthy writer needs to finish
+its queued blocks, and is then killed (`FilesCut`: the run is interrupted, its files end
+at their last written block); after a stop that ends the command at once (a second
 Ctrl-C) it gets `STOP_ANSWER_S` more. The parent killed (SIGKILL): the child reads EOF,
 waits for the CSV's last block, writes nothing more (no MCAP summary: both files read
 back to their last block) and exits. `close` reaps the child in every case (no zombie) and keeps its CPU time
@@ -39,14 +42,20 @@ import signal
 import struct
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 
+from pidexp.errors import FilesCut
 from pidexp.log.blockfiles import BlockFiles, Declaration
 from pidexp.log.csvfile import CSV_NAME
 from pidexp.log.mcapfile import MCAP_NAME
 
 ANSWER_S = 300.0  # [s] the longest the run waits for the writer (to open, read, close)
+STOPPED_S = 5.0  # [s] the longest it waits once the run is stopped (a first Ctrl-C): a
+# healthy writer finished its queued blocks and closed a full-length fig11b run's files in
+# 0.16-0.27 s after a stop (docs/RELIABILITY.md); a stuck one is then killed (`FilesCut`)
 STOP_ANSWER_S = 5.0  # [s] the longest it waits more once a stop ends the command
+SLICE_S = 0.25  # [s] a wait looks whether the run was stopped this often
 PIPE_BYTES = 1 << 20  # the data pipe's capacity (Linux's default limit for a user)
 STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
 _F_SETPIPE_SZ = getattr(fcntl, "F_SETPIPE_SZ", 1031)  # (Linux)
@@ -58,8 +67,10 @@ _forking = threading.Lock()
 class WriterProcess:
     """A `BlockFiles` in a child process, fed over a pipe."""
 
-    def __init__(self, sim, run_dir: str | Path):
+    def __init__(self, sim, run_dir: str | Path, stopped: Callable[[], bool] = lambda: False):
         self.run_dir = Path(run_dir)
+        self._stopped = stopped  # whether the run was stopped: its waits are `STOPPED_S`
+        self._stop_seen: float | None = None  # (monotonic) when a wait here first saw it
         self.cpu_s: float | None = None  # the child's CPU time [s], once reaped
         self.pid = 0
         self._error: BaseException | None = None  # the child's, once raised
@@ -150,10 +161,8 @@ class WriterProcess:
                         deadline = time.monotonic() + (STOP_ANSWER_S if interrupted
                                                        else ANSWER_S)  # it reads
                     except BlockingIOError:  # the pipe full: until the writer reads
-                        left = deadline - time.monotonic()
-                        if left <= 0:
+                        if not self._wait(self._data, select.POLLOUT, deadline):
                             self._fail(self._silenced())
-                        _ready(self._data, select.POLLOUT, left)
                     except BrokenPipeError:  # the writer has ended: its error, if it said one
                         self._fail(self._status_message(wait=True))
                 except KeyboardInterrupt as exc:  # (a second stop) the message finished
@@ -190,15 +199,40 @@ class WriterProcess:
         """The writer's next status message (None: none yet, or the pipe closed). A
         writer silent for `ANSWER_S` (stuck: e.g. a lock another thread of the parent
         held when it forked) is killed: the run fails, it does not hang."""
-        if not _ready(self._status, select.POLLIN, ANSWER_S if wait else 0.0):
-            if not wait:
+        if not wait:
+            if not _ready(self._status, select.POLLIN, 0.0):
                 return None
+        elif not self._wait(self._status, select.POLLIN, time.monotonic() + ANSWER_S):
             return self._silenced()
         return _receive(lambda n: _read(self._status, n))
 
+    def _bound(self, deadline: float) -> float:
+        """`deadline` (monotonic), or once the run is stopped, `STOPPED_S` after a wait
+        here first saw it if that is sooner."""
+        if self._stop_seen is None and self._stopped():
+            self._stop_seen = time.monotonic()
+        return deadline if self._stop_seen is None else min(deadline,
+                                                             self._stop_seen + STOPPED_S)
+
+    def _wait(self, fd: int, events: int, deadline: float) -> bool:
+        """Whether `fd` is ready for `events` by `deadline`, bounded by `_bound` (looked
+        at every `SLICE_S`: a stop while it waits shortens the wait)."""
+        while True:
+            left = self._bound(deadline) - time.monotonic()
+            if _ready(fd, events, min(max(left, 0.0), SLICE_S)):
+                return True
+            if left <= SLICE_S and time.monotonic() >= self._bound(deadline):
+                return False
+
     def _silenced(self):
-        """Kill the writer that did not answer in time; the run's error message."""
+        """Kill the writer that did not answer in time; the run's error message (after
+        a stop: `FilesCut`, the run is interrupted)."""
         os.kill(self.pid, signal.SIGKILL)
+        if self._stop_seen is not None and time.monotonic() >= self._stop_seen + STOPPED_S:
+            return ("error", FilesCut(
+                f"the writer process (pid {self.pid}) had not finished {FILES} "
+                f"{STOPPED_S:g} s after the stop and was killed: they end at their last "
+                "written block"))
         return ("error", OSError(f"writing {FILES} failed: the writer process (pid "
                                  f"{self.pid}) did not answer in {ANSWER_S:g} s and was "
                                  "killed"))
@@ -212,16 +246,16 @@ class WriterProcess:
         self._data = self._status = None
         if not self.pid:  # (no child: the fork failed)
             return
-        interrupted, usage = None, None
+        interrupted, usage, killed = None, None, False
         deadline, pause = time.monotonic() + ANSWER_S, 0.0005
         while True:  # polled: a writer that does not exit in time is killed
             try:
                 pid, _, usage = os.wait4(self.pid, os.WNOHANG)
                 if pid:
                     break
-                if time.monotonic() > deadline:
+                if not killed and time.monotonic() > self._bound(deadline):
                     os.kill(self.pid, signal.SIGKILL)
-                    deadline = float("inf")
+                    killed = True
                 time.sleep(pause)
                 pause = min(2 * pause, 0.05)
             except ChildProcessError:  # (reaped elsewhere)

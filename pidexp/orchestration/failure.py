@@ -27,6 +27,7 @@ class RunFailure:
         self._clock = clock  # the run's simulated time [s]
         self.reason: Optional[str] = None
         self.time: Optional[float] = None
+        self.error: Optional[Exception] = None  # the exception of `reason`
 
     @property
     def failed(self) -> bool:
@@ -44,5 +45,5 @@ class RunFailure:
             reason = describe(exc)
             if not isinstance(exc, SimulationDiverged):
                 reason = f"{reason} (at t = {self.time:.4f} s)"
-            self.reason = reason
+            self.reason, self.error = reason, exc
         return True

@@ -23,7 +23,7 @@ from pidexp.config import ExperimentConfig, dump_config
 from pidexp.control.fast.terms import TermsComputer
 from pidexp.control.interface import ControlOutput, References
 from pidexp.control.registry import build_controller
-from pidexp.errors import ExperimentError, SimulationDiverged
+from pidexp.errors import ExperimentError, FilesCut, SimulationDiverged
 from pidexp.io import write_text_atomic
 from pidexp.orchestration.failure import RunFailure, describe
 from pidexp.orchestration.identity import IDENTITY_KEY, run_identity
@@ -284,7 +284,9 @@ def _run_variant(
     status, reason, fail_time = "complete", None, None
     clock, timing = time.perf_counter, sim.timing
     failure = RunFailure(lambda: sim.world.time)
-    files, loop0, stopped = RunFiles(sim, out_dir, sim.controller.layout.signals), clock(), False
+    # (`stop` is bound by the `with` below before the files open)
+    files = RunFiles(sim, out_dir, sim.controller.layout.signals, lambda: stop.requested)
+    loop0, stopped = clock(), False
     next_progress = 0.0  # [s] simulated time of the next progress report
     try:
         with catch_stop_signals() as stop, failure, files:
@@ -336,7 +338,10 @@ def _run_variant(
         timing.writer_cpu = files.writer_cpu_s
     finally:
         files.close()  # (an exception on the way: the writer reaped all the same)
-    if failure.failed and status == "complete":
+    if isinstance(failure.error, FilesCut) and status == "complete":  # a stop cut them
+        status = "interrupted"
+        reason = f"{stop.name} at t = {sim.world.time:.4f} s; {failure.reason}"
+    elif failure.failed and status == "complete":
         status, reason, fail_time = "failed", failure.reason, failure.time
     if stopped and status == "complete":
         status, reason = "interrupted", f"{stop.name} at t = {sim.world.time:.4f} s"
