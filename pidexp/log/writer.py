@@ -168,7 +168,7 @@ class WriterProcess:
                 except KeyboardInterrupt as exc:  # (a second stop) the message finished
                     interrupted = exc  # first: the writer never reads half a block
                     deadline = min(deadline, time.monotonic() + STOP_ANSWER_S)
-                except OSError:  # the writer failed or was killed: a stop goes first
+                except (OSError, FilesCut):  # the writer failed or was killed: a stop first
                     if interrupted is not None:
                         raise interrupted from None
                     raise
