@@ -148,6 +148,7 @@ def test_a_first_stop_with_a_stuck_writer_ends_the_run_promptly_interrupted(
     assert m["reason"].startswith("SIGINT at t = ") and (
         "had not finished timeseries.csv and run.mcap 2 s after the stop and was killed: "
         "they end at their last written block") in m["reason"], m["reason"]
+    assert m["reason"].count(" at t = ") == 1, m["reason"]
     assert elapsed < 60, elapsed  # (ANSWER_S is 300 s)
     rows = (run_dir / "timeseries.csv").read_text().count("\n") - 1
     assert rows >= 2 * 256 and rows % 256 == 0, rows  # whole blocks, at least the two

@@ -340,7 +340,7 @@ def _run_variant(
         files.close()  # (an exception on the way: the writer reaped all the same)
     if isinstance(failure.error, FilesCut) and status == "complete":  # a stop cut them
         status = "interrupted"
-        reason = f"{stop.name} at t = {sim.world.time:.4f} s; {failure.reason}"
+        reason = f"{stop.name} at t = {sim.world.time:.4f} s; {describe(failure.error)}"
     elif failure.failed and status == "complete":
         status, reason, fail_time = "failed", failure.reason, failure.time
     if stopped and status == "complete":
