@@ -1,5 +1,5 @@
 """The local process pool (`pidexp.orchestration.executor`): when it forks, and what a
-forked worker starts with.
+forked worker starts with; after a stop no run starts there, nor on a Dask worker.
 
 Real runs: a standing push and a walk, each inline, in a forked worker (after the
 parent loaded the compiled code) and in a spawned one; their metrics and timeseries
@@ -158,3 +158,29 @@ def test_the_pool_starts_no_more_workers_than_runs(forking):
         pids = {f.result() for f in [pool.submit(os.getpid) for _ in range(40)]}
         started = len(pool.pool._processes)
     assert started == 2 and len(pids) <= 2, (started, pids)
+
+
+def test_after_a_stop_a_dask_worker_starts_no_run_and_ends_the_one_running(tmp_path):
+    """Dask's workers share no memory: once the pool's stop (its Dask Variable) is set, a
+    job a worker already holds starts no run (`not started`, its folder never made), and
+    the run in progress reads it within `POLL_S` and ends interrupted."""
+    distributed = pytest.importorskip("distributed")
+    from pidexp.orchestration.executor import run_metrics
+
+    text = dump_config(_config("fig04_push.yaml", 6.0))
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        with open_executor("dask", 1, cluster.scheduler_address) as pool:
+            running = pool.submit(execute_run, text, str(tmp_path / "running"))
+            taken = pool.submit(execute_run, text, str(tmp_path / "taken"))
+            csv = tmp_path / "running" / "timeseries.csv"
+            deadline = time.monotonic() + 60
+            while not (csv.is_file() and csv.stat().st_size > 0):
+                assert time.monotonic() < deadline and not running.done()
+                time.sleep(0.02)
+            pool.stop(signal.SIGINT, [running, taken])
+            stopped, refused = run_metrics(running), run_metrics(taken)
+    assert stopped["status"] == "interrupted", stopped
+    assert stopped["reason"].startswith("SIGINT at t = ") and stopped["t_end"] < 6.0
+    assert refused == {"status": "not started", "reason": "SIGINT before it started"}
+    assert not (tmp_path / "taken").exists()
