@@ -14,9 +14,9 @@ same grid always lands in the same folders: a sweep started again skips every ru
 metrics.json says ``complete`` and is a run of the same resolved config
 (`pidexp.orchestration.identity`), and retries runs that ``failed`` only when asked to.
 Before the first run starts, the results of every run to do (metrics.json, its point's
-verdict.json) and the study's plot are removed. A folder that holds a point (or a point a
-variant folder) the study does not have, from another grid or config, is refused before
-anything is written (`outdir.check_sweep_points`): it would mix two studies.
+verdict.json) and the study's plot are removed. A folder that holds a point the study does
+not have (or a variant folder its point does not have), from another grid or config, is
+refused before anything is written (`outdir.check_sweep_points`): it would mix two studies.
 
 A plan of more than `MAX_RUNS` runs is refused unless ``--max-runs`` allows it; its size is
 known (and shown) before any run's config is built.
