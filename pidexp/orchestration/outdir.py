@@ -104,8 +104,9 @@ def _sweep_changes(folder: Path, now: Mapping[str, Any]) -> str:
         old, new = before.get(part) or {}, now.get(part) or {}
         for key in [*old, *(k for k in new if k not in old)]:
             if old.get(key) != new.get(key):
-                text = "changed" if part == "slices" and key in old and key in new else (
-                    f"{_value(old.get(key))} before, {_value(new.get(key))} now")
+                text = (f"{_value(old.get(key))} before, {_value(new.get(key))} now"
+                        if part == "grid" else "added" if key not in old
+                        else "removed" if key not in new else "changed")
                 changes.append(f"sweep.{part}.{key} {text}")
     return "; ".join(changes)
 
