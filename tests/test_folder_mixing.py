@@ -114,3 +114,38 @@ def test_a_figure_rerun_with_other_variants_keeps_only_its_own(tmp_path: Path,
     assert third.exit_code == 0, third.output
     assert sorted(p.name for p in out.iterdir() if p.is_dir()) == ["a", "b"]
     assert not (out / "c").exists() and [p.name for p in (out / "b").iterdir()] == ["notes.txt"]
+
+
+MAP = """\
+name: tinymixmap
+duration: 0.05
+expect:
+  - {metric: fall, op: "==", value: 0}
+sweep:
+  refine: true
+  slices:
+    friction:
+      grid: {sim.friction: [0.4, 0.7]}
+      x: sim.friction
+"""
+
+
+def test_a_claim_map_keeps_its_refinement_points_and_refuses_another_maps(tmp_path) -> None:
+    """A map's folder may hold the midpoints its refinement pass adds (not in its first
+    plan); a point of another map (another slice, another grid) is refused, named."""
+    study, out = tmp_path / "map.yaml", tmp_path / "out"
+    study.write_text(MAP)
+    (out / "friction__sim.friction-0.55" / "default").mkdir(parents=True)  # a midpoint
+    result = CliRunner().invoke(app, ["sweep", str(study), "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    assert sorted(p.name for p in out.iterdir() if p.is_dir()) == [
+        "friction__sim.friction-0.4", "friction__sim.friction-0.55", "friction__sim.friction-0.7"]
+
+    study.write_text(MAP.replace("friction:\n      grid", "floor:\n      grid"))
+    before = files(out)
+    refused = CliRunner().invoke(app, ["sweep", str(study), "--out", str(out)])
+    assert refused.exit_code == 2
+    assert refused.output.startswith(f"error: {out}: holds 3 run folders this sweep does not "
+                                     "have (friction__sim.friction-0.4, ")
+    assert "sweep.slices.friction removed; sweep.slices.floor added; a folder" in refused.output
+    assert files(out) == before
