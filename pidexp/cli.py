@@ -1,6 +1,12 @@
 """The ``pidexp`` command line: argument handling only (see pidexp.orchestration.experiment)."""
 
+# ruff: noqa: E402  (the start-up handler of `python -m pidexp.cli` before the imports)
 from __future__ import annotations
+
+from pidexp.orchestration.interrupt import STOP_SIGNALS, catch_start
+
+if __name__ == "__main__":  # `python -m pidexp.cli`: a stop while typer and the commands
+    catch_start()  # import is one line, as for `pidexp` (`pidexp.entry`)
 
 import functools
 import json
@@ -12,7 +18,6 @@ from typing import Optional
 import typer
 
 from pidexp.cli_errors import OneLineErrors, errors, fail, one_line, written_since
-from pidexp.orchestration.interrupt import STOP_SIGNALS
 from pidexp.errors import ConfigError, ExperimentError, PidexpError, RunInterrupted
 
 app = typer.Typer(
@@ -186,7 +191,8 @@ def sweep(
     A claim map (sweep.slices) runs its slices, then states where every claim holds."""
     from pidexp.orchestration.claim_map import run_map, sweep_lines
     from pidexp.orchestration.interrupt import leaving, reported_at_end
-    from pidexp.orchestration.sweep import BACKENDS, MAX_RUNS, describe_plan, plan_sweep, run_sweep
+    from pidexp.orchestration.sweep import (BACKENDS, MAX_RUNS, describe_plan, plan_notes,
+                                            plan_sweep, run_sweep)
 
     mapped = None
     with errors():
@@ -205,6 +211,8 @@ def sweep(
             raise typer.Exit(0)
         plan = planned()
         typer.echo(describe_plan(plan))
+        for note in plan_notes(plan):
+            typer.echo(f"note: {note}")
         with reported_at_end(lambda: f"every run had ended: {plan.out_dir} written"), leaving(
                 lambda: f"{plan.out_dir}: sweep.csv holds the runs finished before; those in "
                 "progress have no metrics.json (not results); start the sweep again to resume"):

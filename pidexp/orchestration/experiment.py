@@ -11,7 +11,8 @@ Folder layout (docs/INTERFACES.md)::
 A folder never mixes runs of two configs: before the first run starts, every result
 the rerun makes stale is removed (the verdict, the figure, the metrics.json of every
 variant about to run, and every file of every other variant whose folder is not a run
-of the new config, `pidexp.orchestration.identity`, `rundir.clear_run_folder`). With
+of the new config, `pidexp.orchestration.identity`, `rundir.clear_run_folder`, or of a
+variant it no longer has). With
 ``--variant`` the other variants that are still results of the new config are kept, and
 stay part of the experiment. A folder holding another experiment is refused before
 anything runs (`outdir.check_experiment_folder`). Variants
@@ -147,7 +148,7 @@ def plan_experiments(
         plans.append(ExperimentPlan(cfg, out if out is not None else default_folder(cfg), only,
                                     horizon_notes(full, judged) + tick_notes(judged)))
     for i, (path, plan) in enumerate(zip(config_paths, plans)):
-        notes = []
+        notes: dict[str, list[str]] = {}  # note -> the runs it is about (each note once)
         for name, variant_cfg in variant_configs(plan.cfg, str(path)).items():
             if plan.only is not None and name not in plan.only:
                 continue
@@ -157,8 +158,10 @@ def plan_experiments(
                 where = f"variants.{name}." if plan.cfg.variants else ""
                 raise ExperimentError(f"{path}: {where}{exc}") from None
             run = f"{plan.cfg.name}/{name}" if plan.cfg.variants else plan.cfg.name
-            notes += [f"{run}: {note}" for note in said]  # e.g. the walk plans less
-        plans[i] = plan._replace(notes=plan.notes + tuple(notes))
+            for note in said:  # e.g. the walk plans less
+                notes.setdefault(note, []).append(run)
+        plans[i] = plan._replace(notes=plan.notes + tuple(
+            f"{', '.join(runs)}: {note}" for note, runs in notes.items()))
     dirs = [str(plan.exp_dir.resolve()) for plan in plans]
     for plan in plans:
         if dirs.count(str(plan.exp_dir.resolve())) > 1:
@@ -245,6 +248,9 @@ def start_experiment(
                 clear_run_folder(run_dir)  # a stale run left out of the experiment
             continue
         metrics_path.unlink(missing_ok=True)
+    for folder in out_dir.iterdir():  # a variant the config no longer has (or shares a run)
+        if folder.is_dir() and folder.name[:1] != "." and folder.name not in shared.values():
+            clear_run_folder(folder)
     if only is not None and cfg.variants:
         cfg = restrict_variants(cfg, [name for name in configs
                                       if shared[name] in run_now + kept])

@@ -14,7 +14,9 @@ same grid always lands in the same folders: a sweep started again skips every ru
 metrics.json says ``complete`` and is a run of the same resolved config
 (`pidexp.orchestration.identity`), and retries runs that ``failed`` only when asked to.
 Before the first run starts, the results of every run to do (metrics.json, its point's
-verdict.json) and the study's plot are removed.
+verdict.json) and the study's plot are removed. A folder that holds a point the study does
+not have (or a variant folder its point does not have), from another grid or config, is
+refused before anything is written (`outdir.check_sweep_points`): it would mix two studies.
 
 A plan of more than `MAX_RUNS` runs is refused unless ``--max-runs`` allows it; its size is
 known (and shown) before any run's config is built.
@@ -51,6 +53,7 @@ from pidexp.orchestration import runner
 from pidexp.orchestration.executor import (
     BACKENDS,
     NOT_STARTED,
+    POLL_S,
     execute_run,
     open_executor,
     run_metrics,
@@ -65,7 +68,8 @@ from pidexp.orchestration.grid import (
 from pidexp.orchestration.identity import stale_reason
 from pidexp.orchestration.interrupt import catch_stop_signals
 from pidexp.orchestration.lock import lock_output
-from pidexp.orchestration.outdir import check_output_folder, check_sweep_folder
+from pidexp.orchestration.outdir import (check_output_folder, check_sweep_folder,
+                                         check_sweep_points)
 from pidexp.orchestration.sweep_rows import names_text, sweep_rows
 
 SWEEP_CSV = "sweep.csv"
@@ -94,6 +98,9 @@ class SweepPlan(NamedTuple):
     point_configs: dict[str, ExperimentConfig]
     runs: list[SweepRun]
     base: dict[str, Any]  # the resolved study config (no sweep block) each point overrides
+    # what the reader should know before the runs (`runner.check_runnable`: a walk that
+    # plans less than its command): note -> the runs ("point/variant") it is about
+    notes: dict[str, tuple[str, ...]] = {}
 
 
 class SweepResult(NamedTuple):
@@ -167,7 +174,8 @@ def plan_sweep(
 
     plan = SweepPlan(cfg, source, out_dir, grid, {}, {}, [], base_data)
     if map_points is not None:
-        return add_points(plan, map_specs(cfg, map_points))
+        plan = add_points(plan, map_specs(cfg, map_points))
+        return _checked_points(plan, regions.refinement_candidates(cfg.sweep))
     specs: list[PointSpec] = []
     for combo in itertools.product(*grid.values()):
         overrides = tuple(zip(grid, combo))
@@ -175,7 +183,17 @@ def plan_sweep(
         if name in {spec.name for spec in specs}:
             name = f"{name}_{hashlib.sha1(repr(overrides).encode()).hexdigest()[:10]}"
         specs.append(PointSpec(name, overrides, [f"{k}={value_text(v)}" for k, v in overrides]))
-    return add_points(plan, specs)
+    return _checked_points(add_points(plan, specs), [])
+
+
+def _checked_points(plan: SweepPlan, refined: Sequence[regions.MapPoint]) -> SweepPlan:
+    """The plan, once its folder holds no run of another study (`check_sweep_points`): its
+    points, a claim map's possible refinement points (`refined`), each with the study's
+    variants (those --variant leaves out stay results of the study, as for `pidexp run`)."""
+    variants = {*variant_configs(plan.cfg, plan.source), *(r.variant for r in plan.runs)}
+    allowed = dict.fromkeys([*plan.points, *map(regions.point_folder, refined)], variants)
+    check_sweep_points(plan.out_dir, allowed, plan.cfg.model_dump(mode="json")["sweep"])
+    return plan
 
 
 class PointSpec(NamedTuple):
@@ -194,6 +212,7 @@ def add_points(plan: SweepPlan, specs: Sequence[PointSpec]) -> SweepPlan:
     """The plan with these points (and their runs) added; points it has are kept as they are.
     Every new run is validated before anything is written."""
     points, point_configs, runs = dict(plan.points), dict(plan.point_configs), list(plan.runs)
+    notes = dict(plan.notes)
     seen = {run_identity(r.cfg): (r.point, i) for i, r in enumerate(runs) if r.same_as is None}
     # a claim map's slices each need all their points (a point of two slices runs twice)
     share_points = not plan.cfg.sweep.slices
@@ -219,14 +238,16 @@ def add_points(plan: SweepPlan, specs: Sequence[PointSpec]) -> SweepPlan:
                 continue
             seen[identity] = spec.name, len(runs) + len(new)
             try:
-                runner.check_runnable(vcfg)
+                said = runner.check_runnable(vcfg)
             except ExperimentError as exc:
                 raise ExperimentError(f"{plan.source} ({label}): {exc}") from None
+            run = f"{spec.name}/{vname}" if plan.cfg.variants else spec.name
+            notes.update((note, (*notes.get(note, ()), run)) for note in said)
             new.append(SweepRun(spec.name, vname, vcfg, plan.out_dir / spec.name / vname))
         if new:
             points[spec.name], point_configs[spec.name] = spec.columns, point_cfg
             runs += new
-    return plan._replace(points=points, point_configs=point_configs, runs=runs)
+    return plan._replace(points=points, point_configs=point_configs, runs=runs, notes=notes)
 
 
 def _size(runs: int, points: int, variants: int) -> str:
@@ -235,9 +256,25 @@ def _size(runs: int, points: int, variants: int) -> str:
 
 
 def describe_plan(plan: SweepPlan) -> str:
-    """``<name>: 12 runs (6 grid points x 2 variants) into <folder>``."""
-    size = _size(len(plan.runs), len(plan.points), len(plan.runs) // max(len(plan.points), 1))
+    """``<name>: 12 runs (6 grid points x 2 variants) into <folder>``; variants that are
+    one run (`add_points`) count once, named once: ``(...; variants a and b are one run)``."""
+    runs = sum(run.same_as is None for run in plan.runs)
+    size = _size(runs, len(plan.points), len(plan.runs) // max(len(plan.points), 1))
+    groups: dict[str, dict[str, None]] = {}  # variant -> those that are its run
+    for run in (run for run in plan.runs if run.same_as is not None):  # (dict: in order, once)
+        groups.setdefault(plan.runs[run.same_as].variant, {})[run.variant] = None
+    shared = [f"variants {', '.join([first, *others][:-1])} and {[*others][-1]} are one run"
+              for first, others in groups.items()]
+    if shared:
+        size = f"{size[:-1]}; {'; '.join(shared)})"
     return f"{plan.cfg.name}: {size} into {plan.out_dir}"
+
+
+def plan_notes(plan: SweepPlan) -> list[str]:
+    """Each distinct note of the plan's runs once, with the runs it is about:
+    ``<name> <point>/<variant>, ...: <note>``."""
+    return [f"{plan.cfg.name} {names_text(list(runs), 3)}: {note}"
+            for note, runs in plan.notes.items()]
 
 
 # ----------------------------------------------------------------------------- running
@@ -333,14 +370,15 @@ def run_sweep(
                     run = plan.runs[i]
                     futures[pool.submit(execute_run, dump_config(run.cfg), str(run.run_dir))] = i
                 pending = set(futures)
-                while pending:  # after a stop: the waiting runs dropped, those running echoed
-                    future = next(iter(pool.as_completed(list(pending))))
-                    pending.discard(future)
-                    m = run_metrics(future)
-                    if m.get("status") != NOT_STARTED:
-                        finished(futures[future], m)
+                while pending:  # after a stop: no run starts, those running end interrupted
+                    future = pool.first_done(pending, POLL_S)
+                    if future is not None:
+                        pending.discard(future)
+                        m = run_metrics(future)
+                        if m.get("status") != NOT_STARTED:
+                            finished(futures[future], m)
                     if stop.requested:
-                        pool.cancel(list(pending))
+                        pool.stop(stop.signum, list(pending))
                         pending = {f for f in pending if not f.cancelled()}
         rows = flush()
         if stop.requested:
@@ -352,8 +390,7 @@ def run_sweep(
                 f"{out}: interrupted by {stop.name} after {done - len(interrupted)} of "
                 f"{len(todo)} runs"
                 + (f"; runs marked interrupted: {names_text(interrupted)}" if interrupted else "")
-                + (f"; {'not started' if backend != 'dask' else 'cancelled (no result)'}: "
-                   f"{names_text(left)}" if left else "")
+                + (f"; not started: {names_text(left)}" if left else "")
                 + f"; finished runs are in {csv_path}; start the sweep again to resume",
                 stop.signum,
             )
