@@ -8,7 +8,8 @@ pidexp.gait.swing's trajectory under the swing-foot impedance (primary task) whi
 the torso goes on inside that triangle (secondary task); the leg becomes a stance
 foot at the tick its touch-down is detected from its velocity error
 (pidexp.gait.touchdown); four feet then carry the robot while the new foot takes its
-load, and the torso is already on its way to the next triangle.
+load, and the torso is already on its way to the next triangle. A new foot that slides
+off where it landed steps again (pidexp.gait.restep).
 
 The torso's reference is a chain of segments (pidexp.gait.torso), each planned at the
 start of a swing (to its end) or at a touch-down (to the end of the next shift) by
@@ -29,11 +30,11 @@ from pidexp.control.controller import References
 from pidexp.control.tasks import TaskReference
 from pidexp.gait.crawl import CrawlPlanner
 from pidexp.gait.feet import FeetKinematics, FeetState
-from pidexp.gait.metrics import SLIP_EVENT, walking_metrics
+from pidexp.gait.metrics import walking_metrics
 from pidexp.gait.posture import fit_plane, lowest_plane, tilt, yaw_of
+from pidexp.gait.restep import RestepWatch
 from pidexp.gait.schedule import GaitPhase, GaitSchedule
 from pidexp.gait.strikes import block_strike_metrics
-from pidexp.gait.support import margin_of, support_polygon
 from pidexp.gait.swing import DOWN, SwingTrajectory
 from pidexp.gait.timing import transfer_time
 from pidexp.gait.torso import TorsoSegment, TorsoState, search_drop
@@ -46,10 +47,6 @@ from pidexp.scenarios import register_scenario
 from pidexp.sim.terrain import Terrain
 
 
-# [m] a new stance foot that has slid this far since its touch-down slid off: step again (the
-# slip claim's SLIP_EVENT, pidexp.gait.metrics: a landing's own slide on a block's top, up
-# to about 9 mm at touch-down on Fig. 9's terrains, is not a slide off its edge)
-RESTEP_SLIP = SLIP_EVENT
 SEARCH_DROP_SHARE = 0.2  # the torso drops behind a searching foot by at most this share
 _STANCE_WITHOUT = {swing: tuple(leg for leg in FEET if leg != swing) for swing in FEET}
 _TEXT_KEYS = ("gait_phase", *(f"touchdown_{leg}" for leg in FEET), "restep")
@@ -116,14 +113,11 @@ class WalkScenario:
         self._v = np.zeros(robot.model.nv)
         self._torso_yaw = 0.0  # [rad] the torso reference's heading this tick
         self._shift: float | None = None  # [s] the coming shift's duration, set at the load
-        self._newest: tuple | None = None  # (leg, touch-down point, step) of the newest foot
-        self._slide = np.zeros(3)  # [m] how far the newest foot has slid since its touch-down
-        self._slide_speed = 0.0  # [m/s] how fast it slides this tick
+        # the newest stance foot, and whether it slid off where it landed
+        self._resteps = RestepWatch(walk.touchdown_threshold, walk.support_margin)
         self._t_last: float | None = None  # [s] the previous tick's time
         self._restep: np.ndarray | None = None  # the slide's direction while it steps again
-        self.resteps: list[tuple[str, float]] = []  # (leg, t) of every foot stepping again
         self._tick_restep = ""
-        self._stepping_again = False  # the current swing places a foot again
         self._landed: TorsoState | None = None  # the reference at a touch-down, while planning
         self._wedges = WedgeWatch()  # stance feet turning in place against a block's face
         self.columns = ScenarioColumns(_TICK_KEYS, _TEXT_KEYS)  # (`_show_columns`)
@@ -217,8 +211,9 @@ class WalkScenario:
         dt = 0.0 if self._t_last is None else t - self._t_last
         self._t_last = t
         if phase.kind != "stand":  # the feet's sliding velocities (the material points')
-            if phase.kind == "load" and self._newest is not None:
-                self._track_slide(dt, now.slip[FEET.index(self._newest[0])])
+            newest = self._resteps.newest
+            if phase.kind == "load" and newest is not None:
+                self._resteps.track(dt, now.slip[FEET.index(newest[0])])
             self._wedges.update(dt, now.slip, now.vel,
                                 phase.leg if phase.kind == "swing" else None,
                                 phase.leg if phase.kind == "load" else None)
@@ -236,17 +231,12 @@ class WalkScenario:
             if touchdown is not None:
                 self.touchdowns.append(touchdown)
                 self._tick_touchdown = touchdown
-                # a foot placed again is not placed a third time: it stays where it lands
-                self._newest = None if self._stepping_again else (leg, feet[leg].copy(),
-                                                                  phase.step)
-                self._slide, self._slide_speed = np.zeros(3), 0.0
-                self._stepping_again = False
+                self._resteps.land(leg, feet[leg], phase.step)
                 # the next segment starts from the reference as it is, a search's drop in it
                 self._landed = self._torso_state(t)
                 self._enter(self.schedule.next_phase(phase, t), phase, feet, t)
                 self._landed = None
-        elif phase.kind == "load" and self._newest is not None and self._slid() and (
-                self._sliding_off() or self._held_by_the_others(feet)):
+        elif phase.kind == "load" and self._resteps.due(feet, self._com):
             self._step_again(t, feet)
         elif t >= phase.t_end - 1e-9:
             self._enter(self.schedule.next_phase(phase, t, self._shift), phase, feet, t)
@@ -274,48 +264,16 @@ class WalkScenario:
         return (tau >= DOWN[0] * self.phase.duration
                 and float(ref.vel[2]) <= -0.5 * self.walk.touchdown_speed)
 
-    def _track_slide(self, dt: float, slip: np.ndarray) -> None:
-        """Integrate the newest stance foot's sliding velocity `slip` [m/s] (its material
-        point's, so a foot that rolls as its leg turns over it does not count:
-        `FeetKinematics.slip_velocity`)."""
-        self._slide = self._slide + dt * slip
-        self._slide_speed = float(np.linalg.norm(slip))
-
-    def _slid(self) -> bool:
-        """Whether the newest stance foot has slid RESTEP_SLIP since its touch-down."""
-        return float(np.linalg.norm(self._slide)) > RESTEP_SLIP
-
-    def _sliding_off(self) -> bool:
-        """Whether the newest stance foot slides faster than `walk.touchdown_threshold`: the
-        speed at which a swing foot counts as stopped by the ground. A foot sliding faster
-        holds nothing (it is dropping off a block's edge): it is lifted at once, wherever
-        the centre of mass stands (left on the ground, the controller's stance constraint
-        on a foot that falls away makes its forces diverge)."""
-        return self._slide_speed > self.walk.touchdown_threshold
-
-    def _held_by_the_others(self, feet: dict) -> bool:
-        """Whether the centre of mass stands inside the triangle of the three feet other
-        than the newest one, `walk.support_margin` in: only then can that foot swing again
-        at once (the load's torso segment is on its way into the next step's triangle,
-        and a swing with the centre of mass near an edge of its triangle tips the robot
-        over it and unloads the opposite foot)."""
-        leg = self._newest[0]
-        com = self._q[:3] + self.planner.com_offset(self._q)
-        triangle = support_polygon([feet[other] for other in FEET if other != leg])
-        return margin_of(triangle, com) >= self.walk.support_margin
+    def _com(self) -> np.ndarray:
+        """[m] the centre of mass of this tick's state."""
+        return self._q[:3] + self.planner.com_offset(self._q)
 
     def _step_again(self, t: float, feet: dict) -> None:
         """The newest foot slid off where it landed (a block's edge) while the new foot takes
-        its load: the torso is still over the other three feet (or the foot slides off too
-        fast to hold anything), so the foot swings again at once, on from where it slid to
+        its load (`pidexp.gait.restep`): it swings again at once, on from where it slid to
         in the direction it slid (away from the edge)."""
-        leg, _, step = self._newest
-        self._newest = None
-        slide = self._slide[:2]
-        self._restep = slide / max(float(np.linalg.norm(slide)), 1e-9)
-        self.resteps.append((leg, t))
+        leg, step, self._restep = self._resteps.step_again(t)
         self._tick_restep = leg
-        self._stepping_again = True
         self._enter(GaitPhase("swing", step, leg, t, self.schedule.swing_time), self.phase,
                     feet, t)
 

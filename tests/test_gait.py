@@ -1,7 +1,8 @@
 """The static walk (pidexp.gait, experiments.walking): gait schedule, swing trajectory,
 touch-down detection (unit and with a scripted block under a swing foot), and a short
 walk on flat ground. The planner's rules (posture, support, reach, timing law, torso
-segments, footholds) are in test_gait_planning.py; the shipped walks in test_walks.py."""
+segments, footholds) are in test_gait_planning.py, a foot stepping again in
+test_restep.py; the shipped walks in test_walks.py."""
 
 from __future__ import annotations
 
@@ -9,7 +10,6 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from experiments.walking import RESTEP_SLIP
 from pidexp.config import load_config_dict
 from pidexp.gait.metrics import text_column
 from pidexp.gait.schedule import GaitPhase, GaitSchedule
@@ -338,26 +338,6 @@ def test_walk_feet_match_pinocchio_frames():
             np.testing.assert_allclose(vel[leg], twist.linear, rtol=0, atol=1e-12)
 
 
-def test_a_slid_foot_steps_again_only_while_the_other_three_hold_the_torso():
-    """The newest foot (LF) slid: it may swing again only while the centre of mass stands
-    the support margin inside the triangle of RF, LH and RH. Standing centred, the centre
-    of mass lies on that triangle's RF-LH diagonal (no margin); moved 0.1 m back and 0.05 m
-    right, it stands about 9 cm inside."""
-    sim = Simulation(walk_config(1.0))
-    scenario = sim.scenario
-    q = scenario.q0.copy()
-    feet, _ = scenario._feet(q, np.zeros(sim.robot.model.nv))
-    scenario._newest = ("LF", feet["LF"].copy(), 1)
-    scenario._q = q
-    assert not scenario._held_by_the_others(feet)
-    moved = q.copy()
-    moved[:2] += [-0.1, -0.05]
-    scenario._q = moved
-    assert scenario._held_by_the_others(feet)
-    scenario._newest = ("RH", feet["RH"].copy(), 1)  # the same point, RH's own corner
-    assert not scenario._held_by_the_others(feet)
-
-
 def test_slip_velocity_is_the_material_points_not_the_lowest_points():
     """A foot that rolls does not slide: the whole robot turning about LF's contact point
     (about a horizontal axis, as a foot sphere rolls) moves LF's lowest point by
@@ -442,44 +422,3 @@ def test_the_walks_one_feet_call_gives_contacts_and_slips_as_their_own_calls():
             assert now.vel[k].tolist() == vel[leg].tolist()
             assert now.slip[k].tolist() == slips[leg].tolist()
         assert np.linalg.norm(now.slip - now.vel) > 0.01  # two different velocities
-
-
-@pytest.mark.parametrize("speed", [0.3, 0.05])
-def test_a_foot_sliding_off_fast_steps_again_wherever_the_torso_stands(speed):
-    """The newest foot (LF) slides during its load with the centre of mass standing centred
-    (on the RF-LH diagonal: the other three do not hold it). Sliding faster than the
-    touch-down threshold (0.1 m/s) it holds nothing and swings again at once; sliding
-    slowly it stays until the others hold the torso. Its
-    slide is the material point's, integrated over the load's ticks from its touch-down."""
-    import pinocchio as pin
-
-    sim = Simulation(walk_config(1.0))
-    scenario, nv = sim.scenario, sim.robot.model.nv
-    q = scenario.q0.copy()
-    feet, vel = scenario._feet(q, np.zeros(nv))
-    R = pin.Quaternion(q[3:7]).toRotationMatrix()
-    v = np.zeros(nv)
-    v[:3] = R.T @ np.array([speed, 0.0, 0.0])  # the whole robot slides forward
-    t0 = 2.0
-    scenario.phase = GaitPhase("load", 1, "LF", t0, 0.5)
-    scenario._newest = ("LF", feet["LF"].copy(), 1)
-    scenario._slide, scenario._t_last = np.zeros(3), t0
-    scenario._q, scenario._v = q, v
-    # the feet where they stand (their centres at rest), sliding at v
-    still = scenario._kinematics.feet(q, np.zeros(nv), scenario.normals)
-    now = still._replace(slip=scenario._kinematics.feet(q, v, scenario.normals).slip)
-    ticks = 0
-    for k in range(1, 101):  # 2.5 ms ticks
-        scenario._advance(t0 + k * 0.0025, now)
-        ticks = k
-        if scenario.phase.kind != "load":
-            break
-    if speed > scenario.walk.touchdown_threshold:
-        assert scenario.phase.kind == "swing" and scenario.phase.leg == "LF"
-        assert scenario.resteps == [("LF", pytest.approx(t0 + ticks * 0.0025))]
-        assert speed * ticks * 0.0025 > RESTEP_SLIP >= speed * (ticks - 1) * 0.0025
-        step = scenario.foothold.point - feet["LF"]  # on from where it stood, forward
-        assert step[0] > 0.03 and abs(step[1]) < 0.01
-    else:
-        assert scenario.phase.kind == "load" and not scenario.resteps
-        assert np.linalg.norm(scenario._slide) > RESTEP_SLIP  # it slid, but is held back
