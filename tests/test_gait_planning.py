@@ -276,9 +276,9 @@ def test_footholds_lie_on_the_ground_plane_under_the_hips(robot):
 
 
 def test_a_restep_foothold_is_corrected_for_reach(robot):
-    """A foot stepping again goes RESTEP_DISTANCE on in the direction it slid, and like every
-    foothold it is pulled back into the leg's reach (a slide towards the leg's limit does not
-    straighten the knee at the next touch-down)."""
+    """A foot stepping again goes RESTEP_DISTANCE from where it is along its direction, and
+    like every foothold it is pulled back into the leg's reach (a slide towards the leg's
+    limit does not straighten the knee at the next touch-down)."""
     cfg = load_config_dict({"scenario": "walk"}, "x.yaml")
     feet = feet_on(lambda x, y: 0.0)
     planner = CrawlPlanner(cfg.walk, robot, feet, np.zeros(3), 0.49)

@@ -33,7 +33,7 @@ from pidexp.gait.workspace import LegGeometry, foot_in_base, leg_geometries
 from pidexp.model.robot import FEET, PinocchioRobot
 
 MIN_HEIGHT_SHARE = 0.8  # the reach correction lowers the torso to no less than this share
-RESTEP_DISTANCE = 0.06  # [m] a foot stepping again lands this far on in the direction it slid
+RESTEP_DISTANCE = 0.06  # [m] a foot stepping again lands this far from where it slid to
 
 
 class TorsoTarget(NamedTuple):
@@ -164,12 +164,13 @@ class CrawlPlanner:
         return lo
 
     def restep(self, leg: str, t_liftoff: float, feet: dict[str, np.ndarray],
-               slide: np.ndarray, com_offset: np.ndarray) -> tuple[Foothold, float]:
+               direction: np.ndarray, com_offset: np.ndarray) -> tuple[Foothold, float]:
         """The foothold of a foot stepping again after it slid off where it landed, and its
-        swing time [s]: RESTEP_DISTANCE on from where it is in the (horizontal) direction it
-        slid (away from the edge it slid off), at the ground's height as the feet tell it,
-        pulled back into the leg's reach as every foothold is (`plan_foothold`)."""
-        xy = feet[leg][:2] + RESTEP_DISTANCE * np.asarray(slide, dtype=float)[:2]
+        swing time [s]: RESTEP_DISTANCE from where it is along the unit horizontal
+        `direction` (away from the edge it slides off: `pidexp.gait.restep.Restep`), at the
+        ground's height as the feet tell it, pulled back into the leg's reach as every
+        foothold is (`plan_foothold`)."""
+        xy = feet[leg][:2] + RESTEP_DISTANCE * np.asarray(direction, dtype=float)[:2]
         return self.foothold(leg, t_liftoff, feet, com_offset, target_xy=xy)
 
     def foothold(self, leg: str, t_liftoff: float, feet: dict[str, np.ndarray],

@@ -4,8 +4,10 @@ The footholds are blind: a foot sphere that lands within a radius of a block's e
 off it (docs/WALKING.md, "What limits it"). While the new foot takes its load, the walk
 watches how far its material point has slid since its touch-down (the controller's own
 contact kinematics, `FeetKinematics.slip_velocity`: a foot that rolls as its leg turns
-over it does not slide). Past RESTEP_SLIP the foot slid off and swings again, on from
-where it slid to in the direction it slid (away from the edge: `CrawlPlanner.restep`):
+over it does not slide). Past RESTEP_SLIP the foot slid off; past SETTLED_SLIP too once
+the strike's skid has settled (SKID_WINDOW after the touch-down) if it still slides faster
+than STILL_SLIDING. Either way it swings again, on from where it slid to in the direction
+it slid (away from the edge: `CrawlPlanner.restep`):
 
 - at once if it slides faster than the touch-down threshold (it holds nothing; left on
   the ground, the stance constraint on a foot that falls away makes the controller's
@@ -17,8 +19,8 @@ where it slid to in the direction it slid (away from the edge: `CrawlPlanner.res
 A foot already placed again is not placed a third time: it stays where it lands (a third
 step from a block's corner cascades onto the next edge).
 
-- `RestepWatch.land(leg, point, step)`: a touch-down; `.track(dt, slip)`: a load tick.
-- `.due(feet, com)`: whether the newest foot steps again now.
+- `RestepWatch.land(leg, point, step, t)`: a touch-down; `.track(dt, slip)`: a load tick.
+- `.due(t, feet, com)`: whether the newest foot steps again now.
 - `.step_again(t)`: that it does: its `Restep` (leg, step, direction).
 """
 
@@ -37,6 +39,12 @@ from pidexp.model.robot import FEET
 # slip claim's SLIP_EVENT, pidexp.gait.metrics: a landing's own slide on a block's top, up
 # to about 9 mm at touch-down on Fig. 9's terrains, is not a slide off its edge)
 RESTEP_SLIP = SLIP_EVENT
+# A front foot that strikes fast skids up to about 1 cm in the 25-50 ms before its load
+# settles, on the floor as on an edge (docs/WALKING.md); one still sliding after that slides
+# off an edge, and is lifted before its slide reaches the claim's 1 cm
+SKID_WINDOW = 0.0375  # [s] after its touch-down, a foot's skid has settled
+SETTLED_SLIP = 0.007  # [m] a foot that has slid this far and still slides after the skid...
+STILL_SLIDING = 0.04  # [m/s] ...faster than this slid off
 
 
 class Restep(NamedTuple):
@@ -61,14 +69,15 @@ class RestepWatch:
         self.newest: tuple[str, np.ndarray, int] | None = None  # (leg, touch-down point, step)
         self.slide = np.zeros(3)  # [m] how far the newest foot has slid since its touch-down
         self.speed = 0.0  # [m/s] how fast it slides this tick
+        self.landed_at = 0.0  # [s] its touch-down's time
         self.again = False  # the current swing places a foot again
         self.resteps: list[tuple[str, float]] = []  # (leg, t) of every foot stepping again
 
-    def land(self, leg: str, point: np.ndarray, step: int) -> None:
-        """`leg` touched down at `point` (3,) [m] in gait step `step`: it is the newest stance
-        foot, unless this swing placed it again (then it stays where it lands)."""
+    def land(self, leg: str, point: np.ndarray, step: int, t: float) -> None:
+        """`leg` touched down at `point` (3,) [m] in gait step `step` at t [s]: it is the
+        newest stance foot, unless this swing placed it again (then it stays where it lands)."""
         self.newest = None if self.again else (leg, np.array(point, dtype=float), step)
-        self.slide, self.speed = np.zeros(3), 0.0
+        self.slide, self.speed, self.landed_at = np.zeros(3), 0.0, t
         self.again = False
 
     def track(self, dt: float, slip: np.ndarray) -> None:
@@ -77,9 +86,16 @@ class RestepWatch:
         self.slide = self.slide + dt * slip
         self.speed = float(np.linalg.norm(slip))
 
-    def slid(self) -> bool:
-        """Whether the newest stance foot has slid RESTEP_SLIP since its touch-down."""
-        return self.newest is not None and float(np.linalg.norm(self.slide)) > RESTEP_SLIP
+    def slid(self, t: float) -> bool:
+        """Whether the newest stance foot has slid off by t [s]: RESTEP_SLIP since its
+        touch-down, or SETTLED_SLIP and still sliding faster than STILL_SLIDING once its
+        skid has settled (SKID_WINDOW after the touch-down)."""
+        if self.newest is None:
+            return False
+        slide = float(np.linalg.norm(self.slide))
+        settled = t - self.landed_at >= SKID_WINDOW - 1e-9
+        return slide > RESTEP_SLIP or (settled and slide > SETTLED_SLIP
+                                       and self.speed > STILL_SLIDING)
 
     def sliding_off(self) -> bool:
         """Whether the newest stance foot slides faster than `threshold`: it holds nothing
@@ -96,11 +112,12 @@ class RestepWatch:
         triangle = support_polygon([feet[other] for other in FEET if other != leg])
         return margin_of(triangle, com) >= self.margin
 
-    def due(self, feet: dict[str, np.ndarray], com: Callable[[], np.ndarray]) -> bool:
-        """Whether the newest foot steps again now (in its load): it slid, and it slides off
-        fast or the other three hold the torso. `com()` gives the centre of mass [m], asked
-        only when the rule needs it."""
-        return self.slid() and (self.sliding_off() or self.held_by_the_others(feet, com()))
+    def due(self, t: float, feet: dict[str, np.ndarray], com: Callable[[], np.ndarray]
+            ) -> bool:
+        """Whether the newest foot steps again at t [s] (in its load): it slid off, and it
+        slides fast or the other three hold the torso. `com()` gives the centre of mass [m],
+        asked only when the rule needs it."""
+        return self.slid(t) and (self.sliding_off() or self.held_by_the_others(feet, com()))
 
     def step_again(self, t: float) -> Restep:
         """The newest foot steps again at t [s]: its `Restep`; the next touch-down is that
@@ -109,6 +126,8 @@ class RestepWatch:
         self.newest = None
         slide = self.slide[:2]
         direction = slide / max(float(np.linalg.norm(slide)), 1e-9)
+        if not self.sliding_off():  # still on the top it struck: back onto it
+            direction = -direction
         self.resteps.append((leg, t))
         self.again = True
         return Restep(leg, step, direction)
