@@ -6,15 +6,15 @@ watches how far its material point has slid since its touch-down (the controller
 contact kinematics, `FeetKinematics.slip_velocity`: a foot that rolls as its leg turns
 over it does not slide). Past RESTEP_SLIP the foot slid off; past SETTLED_SLIP too once
 the strike's skid has settled (SKID_WINDOW after the touch-down) if it still slides faster
-than STILL_SLIDING. Either way it swings again, on from where it slid to in the direction
-it slid (away from the edge: `CrawlPlanner.restep`):
+than STILL_SLIDING. Either way it swings again (`CrawlPlanner.restep`):
 
 - at once if it slides faster than the touch-down threshold (it holds nothing; left on
   the ground, the stance constraint on a foot that falls away makes the controller's
-  forces diverge), wherever the centre of mass stands;
+  forces diverge), wherever the centre of mass stands; it is dropping off the edge and
+  steps on from where it slid to in the direction it slid, to the ground below;
 - else only while the centre of mass stands the support margin inside the triangle of
   the other three feet (a swing with it near an edge of its triangle tips the robot over
-  that edge).
+  that edge); it still stands on what it struck and steps back, against its slide.
 
 A foot already placed again is not placed a third time: it stays where it lands (a third
 step from a block's corner cascades onto the next edge).
@@ -49,7 +49,7 @@ STILL_SLIDING = 0.04  # [m/s] ...faster than this slid off
 
 class Restep(NamedTuple):
     """A foot stepping again: its leg, the gait step it belongs to and the unit horizontal
-    direction (2,) it slid in (its new foothold lies on that way)."""
+    direction (2,) of its new foothold from where it is (the way it slid, or back)."""
 
     leg: str
     step: int
@@ -126,7 +126,7 @@ class RestepWatch:
         self.newest = None
         slide = self.slide[:2]
         direction = slide / max(float(np.linalg.norm(slide)), 1e-9)
-        if not self.sliding_off():  # still on the top it struck: back onto it
+        if not self.sliding_off():  # slow: it still stands on what it struck: back
             direction = -direction
         self.resteps.append((leg, t))
         self.again = True
