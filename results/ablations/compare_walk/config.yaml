@@ -191,6 +191,7 @@ log:
   tf_rate: 100.0
   forces_rate: 25.0
   robot_rate: 1.0
+  writer: process
 sweep:
   grid:
     terrain.seed:
