@@ -14,7 +14,6 @@ from pidexp.config import load_config_dict
 from pidexp.gait.restep import (RESTEP_SLIP, SETTLED_SLIP, SKID_WINDOW, STILL_SLIDING,
                                  RestepWatch)
 from pidexp.gait.schedule import GaitPhase
-from pidexp.model.robot import FEET
 from pidexp.orchestration.runner import Simulation
 
 DT = 0.0025  # [s] a control tick
