@@ -158,23 +158,46 @@ def swing_push_metrics(df: pd.DataFrame) -> dict[str, Any]:
             "fext_hat_rel_error_swing_walk": rms / size if rms is not None and size else None}
 
 
+def touchdown_windows(df: pd.DataFrame) -> np.ndarray:
+    """Ticks right after a touch-down (of any foot), as a mask: from the foot's impact (the
+    first tick of MuJoCo's contact that the detection ends) to AFTER_TOUCHDOWN ticks after
+    it (or after the detection, if later). A swing foot's contact still running at the
+    log's last tick with no detection yet (the detection takes a few ticks; the horizon or
+    a fall cut it short) is an impact in progress: its window runs from the contact's
+    first tick to the end, as a detected one's would."""
+    after = np.zeros(len(df), dtype=bool)
+    if not len(df):
+        return after
+    legs = text_column(df, "swing_leg")
+    for foot in FEET:
+        if f"touchdown_{foot}" not in df:
+            continue
+        kinds = text_column(df, f"touchdown_{foot}")
+        contact = flag(df, f"contact_{foot}")
+        ticks = list(np.flatnonzero(kinds != ""))
+        last = len(df) - 1
+        if (legs[last] == foot and contact[last]
+                and not (kinds[contact_start(contact, last):] != "").any()):
+            ticks.append(last)  # an impact in progress: as if detected at the last tick
+        for tick in ticks:
+            impact = contact_start(contact, tick)
+            after[impact:max(tick, impact + AFTER_TOUCHDOWN) + 1] = True
+    return after
+
+
+def contact_start(contact: np.ndarray, tick: int) -> int:
+    """The first tick of the contact running at `tick` (`tick` itself without one)."""
+    start = tick
+    while start > 0 and contact[start - 1]:
+        start -= 1
+    return start
+
+
 def settled_cone_max(df: pd.DataFrame) -> float | None:
     """The measured cone usage's maximum over stance-and-contact ticks outside the ticks
-    right after each touch-down (of any foot): from the foot's impact (the first tick of
-    MuJoCo's contact that the detection ends) to AFTER_TOUCHDOWN ticks after it (or after
-    the detection, if later). What the contact forces do once an impact has passed."""
-    after = np.zeros(len(df), dtype=bool)
-    for foot in FEET:
-        name = f"touchdown_{foot}"
-        if name not in df:
-            continue
-        kinds = df[name].astype(object).where(df[name].notna(), "").astype(str).str.strip()
-        contact = flag(df, f"contact_{foot}")
-        for tick in np.flatnonzero(kinds.to_numpy() != ""):
-            impact = tick
-            while impact > 0 and contact[impact - 1]:
-                impact -= 1
-            after[impact:max(tick, impact + AFTER_TOUCHDOWN) + 1] = True
+    right after each touch-down (`touchdown_windows`, an impact cut off by the log's end
+    included). What the contact forces do once an impact has passed."""
+    after = touchdown_windows(df)
     values = [column(df, f"cone_{f}")[loaded_mask(df, f) & ~after] for f in FEET]
     return finite_max(np.concatenate(values)) if values else None
 

@@ -1,0 +1,66 @@
+"""The settled cone peak of a walk (pidexp.gait.metrics.settled_cone_max) on hand-made
+timeseries with the log's column names: an LF touch-down detected a few ticks after its
+impact, and the same touch-down cut off by the log's end before its detection (an impact
+in progress all the same). The other three feet stand at usage 0.5; RH's cone spikes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from pidexp.gait.metrics import AFTER_TOUCHDOWN, settled_cone_max, touchdown_windows
+from pidexp.model.robot import FEET
+
+DETECTION = 3  # ticks from LF's impact to its detection
+
+
+def walk_rows(n: int, impact: int, detected: bool) -> pd.DataFrame:
+    """n ticks: LF swings and meets the ground at tick `impact` (MuJoCo's contact from then
+    on); detected DETECTION ticks later (if `detected` and within the n ticks), LF is a
+    stance foot from that tick on and the swing ends."""
+    rows: dict[str, list] = {"t": [0.0025 * k for k in range(n)]}
+    found = impact + DETECTION if detected and impact + DETECTION < n else None
+    for foot in FEET:
+        rows[f"stance_{foot}"] = [1] * n
+        rows[f"contact_{foot}"] = [1] * n
+        rows[f"cone_{foot}"] = [0.5] * n
+        rows[f"touchdown_{foot}"] = [""] * n
+    rows["swing_leg"] = ["LF" if found is None or k < found else "" for k in range(n)]
+    for k in range(n):
+        swinging = found is None or k < found
+        rows["stance_LF"][k] = 0 if swinging else 1
+        rows["contact_LF"][k] = 1 if k >= impact else 0
+        rows["cone_LF"][k] = np.nan if k < impact else 0.7  # blank without contact
+    if found is not None:
+        rows["touchdown_LF"][found] = "planned"
+    return pd.DataFrame(rows)
+
+
+def test_a_detected_touchdown_leaves_out_its_impacts_ticks():
+    df = walk_rows(60, impact=30, detected=True)
+    window = np.flatnonzero(touchdown_windows(df))
+    assert list(window) == list(range(30, 30 + AFTER_TOUCHDOWN + 1))
+    df.loc[30 + 2, "cone_RH"] = 0.98  # RH's spike at the impact: left out
+    assert settled_cone_max(df) == 0.7  # LF's own settled stance counts
+    df.loc[30 + AFTER_TOUCHDOWN + 1, "cone_RH"] = 0.9  # once the window has passed: counts
+    assert settled_cone_max(df) == 0.9
+
+
+def test_a_touchdown_cut_off_by_the_logs_end_is_an_impact_in_progress():
+    df = walk_rows(32, impact=30, detected=True)  # detection due at 33, after the end
+    assert (df["touchdown_LF"] == "").all() and df["swing_leg"].iloc[-1] == "LF"
+    assert list(np.flatnonzero(touchdown_windows(df))) == [30, 31]
+    df.loc[31, "cone_RH"] = 0.98  # RH's spike at the last tick: part of the impact
+    assert settled_cone_max(df) == 0.5
+    df.loc[29, "cone_RH"] = 0.9  # the tick before LF's contact: settled, counts
+    assert settled_cone_max(df) == 0.9
+
+
+def test_a_swing_without_contact_at_the_end_or_a_stance_foot_opens_no_window():
+    free = walk_rows(32, impact=40, detected=True)  # LF still in the air at the end
+    assert not touchdown_windows(free).any()
+    free.loc[31, "cone_RH"] = 0.98
+    assert settled_cone_max(free) == 0.98
+    landed = walk_rows(60, impact=30, detected=True).iloc[:50]  # ends long after detection
+    assert list(np.flatnonzero(touchdown_windows(landed))) == list(
+        range(30, 30 + AFTER_TOUCHDOWN + 1))
