@@ -35,6 +35,10 @@
 # 4-6), the same region (5 cm at 0.7 only, peak cone 0.992); 5 cm at 0.5 and 0.6 now reach
 # 1.0; the refinement runs only at 0.7 (where a point holds), so the 4 midpoints at 0.5
 # and 0.6 of the 18-walk map (refined before the round-off rule) are not run.
+# Regenerated again (b3b68f9) when the settled cone peak learned to leave out an impact
+# the walk's end cuts off before its detection: at 5 cm / 0.7 LF lands 4 ticks before the
+# end and RH's spike at the last tick (0.984) was the peak; now 0.907. 14 walks in 81 s
+# (load ~4); every other value and the region as before.
 #
 # Run (one command; resumes, and rewrites results/fig11_slope_walk/verdict.json's regions):
 #   pidexp sweep configs/ablations/fig11b_map.yaml --workers 2
