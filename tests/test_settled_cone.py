@@ -1,15 +1,19 @@
 """The settled cone peak of a walk (pidexp.gait.metrics.settled_cone_max) on hand-made
 timeseries with the log's column names: an LF touch-down detected a few ticks after its
 impact, and the same touch-down cut off by the log's end before its detection (an impact
-in progress all the same). The other three feet stand at usage 0.5; RH's cone spikes."""
+in progress all the same). The other three feet stand at usage 0.5; RH's cone spikes.
+Then a real walk's log cut between a touch-down's impact and its detection."""
 
 from __future__ import annotations
 
 import numpy as np
 import pandas as pd
 
-from pidexp.gait.metrics import AFTER_TOUCHDOWN, settled_cone_max, touchdown_windows
+from pidexp.config import load_config_dict
+from pidexp.gait.metrics import (AFTER_TOUCHDOWN, contact_start, settled_cone_max,
+                                 text_column, touchdown_windows)
 from pidexp.model.robot import FEET
+from pidexp.orchestration.runner import run_variant
 
 DETECTION = 3  # ticks from LF's impact to its detection
 
@@ -64,3 +68,21 @@ def test_a_swing_without_contact_at_the_end_or_a_stance_foot_opens_no_window():
     landed = walk_rows(60, impact=30, detected=True).iloc[:50]  # ends long after detection
     assert list(np.flatnonzero(touchdown_windows(landed))) == list(
         range(30, 30 + AFTER_TOUCHDOWN + 1))
+
+
+def test_a_real_walk_cut_before_a_detection_leaves_out_what_the_whole_log_does(tmp_path):
+    """The first steps of a flat-ground walk: its log cut at every tick from LH's first
+    impact (MuJoCo's contact) to just before its detection leaves out the same ticks as the
+    whole log does, up to the cut."""
+    cfg = load_config_dict({"name": "walk_test", "scenario": "walk", "duration": 3.0},
+                           "walk_test.yaml")
+    assert run_variant(cfg, tmp_path).status == "complete"
+    df = pd.read_csv(tmp_path / "timeseries.csv", low_memory=False)
+    found = int(np.flatnonzero(text_column(df, "touchdown_LH") != "")[0])
+    impact = contact_start(df["contact_LH"].to_numpy() > 0.5, found)
+    assert 0 < impact < found  # the detection comes a few ticks after the impact
+    whole = touchdown_windows(df)
+    for end in range(impact, found):
+        cut = df.iloc[:end + 1]
+        assert text_column(cut, "swing_leg")[-1] == "LH"
+        np.testing.assert_array_equal(touchdown_windows(cut), whole[:end + 1])
