@@ -126,6 +126,7 @@ class WalkScenario:
         self._stepping_again = False  # the current swing places a foot again
         self._landed: TorsoState | None = None  # the reference at a touch-down, while planning
         self._wedges = WedgeWatch()  # stance feet turning in place against a block's face
+        self.tick_feet: tuple | None = None  # the feet at the last `references`' state
         self.columns = ScenarioColumns(_TICK_KEYS, _TEXT_KEYS)  # (`_show_columns`)
         self._phase_shown: GaitPhase | None = None  # the phase `columns` show
         self._event_shown = False  # they show a touch-down or a re-step
@@ -344,7 +345,9 @@ class WalkScenario:
         if v is None:
             v = np.zeros(self.robot.model.nv)
         self._q, self._v = q, v
-        self._advance(t, self._kinematics.feet(q, v, self.normals))
+        now = self._kinematics.feet(q, v, self.normals)
+        self.tick_feet = (q, self.normals, now.pos, now.material)  # (pidexp.scenarios)
+        self._advance(t, now)
         phase = self.phase
         torso_state, torso = self.segment.sample(t)
         drop, rate, acc = self._search_drop(t)
@@ -423,10 +426,5 @@ class WalkScenario:
     def block_columns(self, q: np.ndarray) -> np.ndarray:
         """Each leg's knee bend [rad] and reach margin [m] (`BLOCK_COLUMNS`' order) at
         the states q (n, nq) (pinocchio) of a block of the run's log: (n, 8)."""
-        out = np.empty((len(q), len(self.BLOCK_COLUMNS)))
-        for i, qi in enumerate(q):
-            bends = self.legs.bends(qi)
-            reach = self.legs.reach_margins(bends)
-            out[i] = [x for leg in FEET for x in (bends[leg], reach[leg])]
-        return out
+        return self.legs.bends_and_margins(q)
 

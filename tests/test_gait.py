@@ -442,6 +442,37 @@ def test_the_walks_one_feet_call_gives_contacts_and_slips_as_their_own_calls():
             assert now.vel[k].tolist() == vel[leg].tolist()
             assert now.slip[k].tolist() == slips[leg].tolist()
         assert np.linalg.norm(now.slip - now.vel) > 0.01  # two different velocities
+        # the log's feet (contact points, material points' velocities): the same floats
+        points, velocities, _, _ = kinematics._terms.contact_kinematics(q, v, normals)
+        assert now.pos.tolist() == points.tolist()
+        assert now.material.tolist() == velocities.tolist()
+
+
+def test_a_walks_log_copies_the_feet_its_references_computed(tmp_path):
+    """The walk's tick log takes each tick's contact points and velocities from the walk's
+    own feet call (`tick_feet`, at the logged state), and they equal what the log computes
+    a block at a time from the logged states (`contact_kinematics_of`)."""
+    from pidexp.log.recorder import RunFiles
+
+    cfg = load_config_dict({"scenario": "walk", "duration": 1.2, "log": {"writer": "inline"}},
+                           "walk_log_feet")
+    sim = Simulation(cfg)
+    with RunFiles(sim, tmp_path, sim.controller.layout.signals) as files:
+        for i in range(sim.ticks):
+            t, ref, out, _, wrench = sim.tick(contacts=False)
+            files.record(t, ref, out.values, out.tau_joints, wrench)
+            if i == 0:  # in the row at its tick, before any block is written
+                pos = files.log.log.slot("feet", "pos").columns
+                assert sim.scenario.tick_feet[0] is sim.state_at_tick[0]
+                assert np.isfinite(files.log.log._block[0, pos]).all()
+        files.flush()
+        rows, _, _ = files.log.all_rows()
+    view = files.log.view
+    assert {"stand", "shift", "swing"} <= set(files.log._all_texts["gait_phase"])
+    pos, vel = sim.kinematics.contact_kinematics_of(
+        view(rows, "state", "q"), view(rows, "state", "v"), view(rows, "reference", "normal"))
+    assert view(rows, "feet", "pos").tolist() == pos.tolist()
+    assert view(rows, "feet", "vel").tolist() == vel.tolist()
 
 
 @pytest.mark.parametrize("speed", [0.3, 0.05])

@@ -16,8 +16,11 @@ lowest point does (the same TermsComputer's `contact_kinematics`: no pinocchio d
 own, no second forward kinematics).
 
 `FeetKinematics(robot).feet(q, v, normals)` gives both, the walk's per-tick call: the
-contact points, their velocities and the sliding velocities (FEET order, (4, 3) each),
-from one `computeJointJacobians` (`TermsComputer.feet_kinematics`).
+contact points, their velocities, the material points' velocities and the sliding
+velocities (FEET order, (4, 3) each), from one `computeJointJacobians`
+(`TermsComputer.feet_kinematics`). The contact points and the material points'
+velocities are the floats `TermsComputer.contact_kinematics` gives at that state: the
+run's log copies them (`WalkScenario.tick_feet`) instead of computing them again.
 """
 
 from __future__ import annotations
@@ -36,6 +39,8 @@ class FeetState(NamedTuple):
     pos: np.ndarray  # (4, 3) [m] contact points (`FeetKinematics.contacts`)
     vel: np.ndarray  # (4, 3) [m/s] their velocities as geometric points (the centres')
     slip: np.ndarray  # (4, 3) [m/s] sliding velocities (`FeetKinematics.slip_velocity`)
+    material: np.ndarray  # (4, 3) [m/s] the material points' velocities, `slip` with its
+    # normal part (`TermsComputer.contact_kinematics`' velocities: the log's feet.vel)
 
 
 class FeetKinematics:
@@ -68,7 +73,8 @@ class FeetKinematics:
         `computeJointJacobians`."""
         offsets = self._offsets_of(normals)
         state, points = self._terms.feet_kinematics(q, v, offsets)
-        return FeetState(state[:4] + offsets, state[4:], tangential(points, self._normal_rows))
+        return FeetState(state[:4] + offsets, state[4:], tangential(points, self._normal_rows),
+                         points)
 
     def slip_velocity(self, q: np.ndarray, v: np.ndarray, leg: str,
                       normals: dict[str, np.ndarray]) -> np.ndarray:

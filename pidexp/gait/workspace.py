@@ -114,6 +114,20 @@ class LegState:
     def reach_margins(self, bends: dict[str, float]) -> dict[str, float]:
         return {leg: self.legs[leg].length - self.legs[leg].reach(b) for leg, b in bends.items()}
 
+    def bends_and_margins(self, q: np.ndarray) -> np.ndarray:
+        """`bends` and `reach_margins` of n configurations q (n, nq) at once: (n, 8), each
+        leg's bend [rad] then margin [m], FEET order (the floats of the per-state calls:
+        the same operations in the same order, the cosine by `math.cos`)."""
+        out = np.empty((len(q), 2 * len(FEET)))
+        for k, leg in enumerate(FEET):
+            g = self.legs[leg]
+            bend = np.abs(q[:, g.knee_index] - g.knee_straight)
+            cos = np.array([math.cos(b) for b in bend.tolist()])
+            l1, l2 = g.thigh, g.shank
+            out[:, 2 * k] = bend
+            out[:, 2 * k + 1] = g.length - np.sqrt(l1 * l1 + l2 * l2 + 2 * l1 * l2 * cos)
+        return out
+
 
 def foot_in_base(base_pos: np.ndarray, base_rot: np.ndarray, contact: np.ndarray,
                  radius: float, normal: np.ndarray) -> np.ndarray:

@@ -96,7 +96,11 @@ class RunFiles:
         if self.log is None:
             self._declare()
         q, v = sim.state_at_tick
-        self.log.record(t, q, v, ref, wrench, sim.pushes, values, self._columns)
+        feet = getattr(sim.scenario, "tick_feet", None)  # (pidexp.scenarios)
+        if feet is not None and not (feet[0] is q and feet[1] is ref.normals):
+            feet = None  # not this state's, or not with these normals
+        self.log.record(t, q, v, ref, wrench, sim.pushes, values, self._columns,
+                        None if feet is None else feet[2:])
 
     def flush(self) -> None:
         """Write the open block (the run's last)."""

@@ -140,17 +140,19 @@ class RunLog:
         self._bodies = (slice(self._body_columns[0][1].start, self._body_columns[-1][1].stop)
                         if self._body_columns else slice(0, 0))  # every body's columns
         self._stance_flags: dict[tuple, np.ndarray] = {}  # stance legs -> 0/1 per foot
+        self._feet_pos, self._feet_vel = s[("feet", "pos")].columns, s[("feet", "vel")].columns
 
     @property
     def ticks(self) -> int:
         return self.log.ticks
 
-    def record(self, t, q, v, ref, wrench, pushes, values, scenario=None) -> None:
+    def record(self, t, q, v, ref, wrench, pushes, values, scenario=None, feet=None) -> None:
         """Copy one tick into the log (vectors in their declared shapes; `values`: the
         controller's declared signals, flat), and gather MuJoCo's foot contacts after
-        the tick's steps (summed per foot when the block is written, as the feet's
-        kinematics at (q, v) are computed then); `scenario`: the scenario's
-        `ScenarioColumns`, their values now."""
+        the tick's steps (summed per foot when the block is written); `scenario`: the
+        scenario's `ScenarioColumns`, their values now; `feet`: the feet's contact points
+        and velocities (4, 3) at (q, v) with the references' normals, if the tick has
+        computed them (else they are computed when the block is written, `feet`)."""
         at = self._at
         row = self.log.next_row()  # (a full block is written first)
         self.contacts.gather()
@@ -179,6 +181,10 @@ class RunLog:
                 if p.active(t):  # (a ramp's share of the push)
                     row[self._body_of[p.body]] += p.scale(t) * p.force
         row[self._controller] = values
+        if feet is not None:
+            pos, vel = feet
+            row[self._feet_pos] = pos.reshape(-1)
+            row[self._feet_vel] = vel.reshape(-1)
         if scenario is not None:
             row[self._scenario_columns] = scenario.numbers  # side by side: one assignment
             self._text_rows.append(scenario.text)
@@ -189,10 +195,12 @@ class RunLog:
     def _write_block(self, rows: np.ndarray, first: int) -> None:
         in_contact, force, frame, several_usage = self.contacts.take()
         n, slot, view = len(rows), self.log.slot, self.log.view
-        pos, vel = self.feet(view(rows, "state", "q"), view(rows, "state", "v"),
-                             view(rows, "reference", "normal"))
-        rows[:, slot("feet", "pos").columns] = pos.reshape(n, -1)
-        rows[:, slot("feet", "vel").columns] = vel.reshape(n, -1)
+        todo = np.flatnonzero(np.isnan(rows[:, self._feet_pos.start]))  # not recorded
+        if len(todo):
+            pos, vel = self.feet(view(rows, "state", "q")[todo], view(rows, "state", "v")[todo],
+                                 view(rows, "reference", "normal")[todo])
+            rows[todo, self._feet_pos] = pos.reshape(len(todo), -1)
+            rows[todo, self._feet_vel] = vel.reshape(len(todo), -1)
         rows[:, slot("contact", "in_contact").columns] = in_contact
         rows[:, slot("contact", "grf").columns] = force.reshape(n, -1)
         rows[:, slot("contact", "frame").columns] = frame.reshape(n, -1)

@@ -281,14 +281,15 @@ class TermsComputer:
         n = len(q)
         out = np.empty((n, 8, 3))
         q, v = np.ascontiguousarray(q), np.ascontiguousarray(v)
-        key, offsets = None, self._no_offsets
-        for i in range(n):
-            if key is None or not np.array_equal(normals[i], key):
-                key = normals[i]
-                offsets = _read_only(-self.robot.foot_radius * np.array(key, dtype=float))
-            pin.computeJointJacobians(self.model, self._data, q[i])
-            out[i] = compute_contact_kinematics(self.addresses, v[i], self.local, self.masks,
-                                                offsets)[:8]
+        model, data, addresses, local, masks = (self.model, self._data, self.addresses,
+                                                self.local, self.masks)
+        changes = np.flatnonzero((normals[1:] != normals[:-1]).any(axis=(1, 2))) + 1
+        bounds = [0, *changes.tolist(), n] if n else [0]  # the runs of equal normals
+        for a, b in zip(bounds[:-1], bounds[1:]):
+            offsets = _read_only(-self.robot.foot_radius * np.array(normals[a], dtype=float))
+            for i in range(a, b):
+                pin.computeJointJacobians(model, data, q[i])
+                out[i] = compute_contact_kinematics(addresses, v[i], local, masks, offsets)[:8]
         return out[:, :4], out[:, 4:]
 
     def compute(
