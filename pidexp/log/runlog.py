@@ -23,6 +23,7 @@ from pidexp.model.robot import FEET
 from pidexp.sim.world import cone_usages_of
 
 NO_SWING = "none"  # the swing_leg label without a swing foot
+_F0, _F1, _F2, _F3 = FEET
 SWING_LABELS = (NO_SWING, *FEET)
 
 
@@ -131,7 +132,6 @@ class RunLog:
         # the scenario's scalar columns, side by side in the row (a group's signals are)
         starts = [i for _, i in self._scenario]
         self._scenario_columns = slice(starts[0], starts[-1] + 1) if starts else slice(0, 0)
-        self._swing_code = {leg: float(SWING_LABELS.index(leg)) for leg in FEET}
         slots = [s[("controller", x.name)].columns for x in self.controller_signals]
         self._controller = slice(slots[0].start, slots[-1].stop) if slots else slice(0, 0)
         self._body_columns = [(name[len("force_"):], slot.columns) for (group, name), slot
@@ -139,8 +139,9 @@ class RunLog:
         self._body_of = dict(self._body_columns)
         self._bodies = (slice(self._body_columns[0][1].start, self._body_columns[-1][1].stop)
                         if self._body_columns else slice(0, 0))  # every body's columns
-        self._stance_flags: dict[tuple, np.ndarray] = {}  # stance legs -> 0/1 per foot
         self._feet_pos, self._feet_vel = s[("feet", "pos")].columns, s[("feet", "vel")].columns
+        self._t = s[("state", "t")].columns.start
+        self.references = ReferenceColumns(self.log)
 
     @property
     def ticks(self) -> int:
@@ -156,24 +157,11 @@ class RunLog:
         at = self._at
         row = self.log.next_row()  # (a full block is written first)
         self.contacts.gather()
-        row[at["state", "t"]] = t
+        row[self._t] = t
         row[at["state", "q"]] = q
         row[at["state", "v"]] = v
-        row[at["reference", "torso_pos"]] = ref.torso.pos[0]
-        if ref.swing_leg is not None:
-            row[at["reference", "swing_leg"]] = self._swing_code[ref.swing_leg]
-            if ref.swing is not None:
-                row[at["reference", "swing_pos"]] = ref.swing.pos
-        else:
-            row[at["reference", "swing_leg"]] = 0.0
-        flags = self._stance_flags.get(ref.stance)
-        if flags is None:  # each stance seen once per run: its flags kept
-            flags = self._stance_flags[ref.stance] = np.array(
-                [leg in ref.stance for leg in FEET], dtype=float)
-        row[at["reference", "stance"]] = flags
-        row[at["reference", "gravity_comp"]] = ref.gravity_scale
-        normals = ref.normals
-        row[at["reference", "normal"]] = np.concatenate([normals[leg] for leg in FEET])
+        references = self.references
+        row[references.columns] = references.now(ref)
         row[at["disturbance", "wrench"]] = wrench
         if self._body_columns:
             row[self._bodies] = 0.0  # no push on the body at t
@@ -229,6 +217,53 @@ class RunLog:
         if len(self._derived) > 1:
             self._derived = [Derived(*(np.concatenate(parts) for parts in zip(*self._derived)))]
         return rows, self._derived[0], dict(self._all_texts)
+
+
+class ReferenceColumns:
+    """The reference group's values of the current tick, side by side as in the row (one
+    copy per tick): the torso's (and a swing foot's) position every tick, the swing leg,
+    the stance flags, the gravity share and the normals only when they change (the
+    normals: another dict or array, as the fast controller tells them apart)."""
+
+    def __init__(self, log: TickLog):
+        at = {name: log.slot("reference", name).columns
+              for name in ("torso_pos", "swing_leg", "swing_pos", "stance", "gravity_comp",
+                           "normal")}
+        self.columns = slice(min(c.start for c in at.values()), max(c.stop for c in at.values()))
+        if self.columns.stop - self.columns.start != sum(c.stop - c.start for c in at.values()):
+            raise ValueError("the reference group's columns are not side by side")
+        o = self.columns.start
+        self._at = {name: slice(c.start - o, c.stop - o) for name, c in at.items()}
+        self._leg, self._gravity = at["swing_leg"].start - o, at["gravity_comp"].start - o
+        self.values = np.full(self.columns.stop - o, np.nan)
+        self._swing_code = {None: 0.0, **{leg: float(SWING_LABELS.index(leg)) for leg in FEET}}
+        self._swing_shown = False  # the values hold a swing position
+        self._stance: tuple | None = None  # the stance, normals and arrays the values show
+        self._normals: tuple = (None,) * (1 + len(FEET))
+
+    def now(self, ref) -> np.ndarray:
+        """The values of the tick of references `ref` (the same vector, updated)."""
+        values, at = self.values, self._at
+        values[at["torso_pos"]] = ref.torso.pos[0]
+        swing = ref.swing if ref.swing_leg is not None else None
+        if swing is not None:
+            values[at["swing_pos"]] = swing.pos
+            self._swing_shown = True
+        elif self._swing_shown:
+            values[at["swing_pos"]] = np.nan
+            self._swing_shown = False
+        values[self._leg] = self._swing_code[ref.swing_leg]
+        values[self._gravity] = ref.gravity_scale
+        if ref.stance != self._stance:
+            self._stance = ref.stance
+            values[at["stance"]] = [float(leg in ref.stance) for leg in FEET]
+        normals, (seen, a0, a1, a2, a3) = ref.normals, self._normals
+        if not (normals is seen and normals[_F0] is a0 and normals[_F1] is a1
+                and normals[_F2] is a2 and normals[_F3] is a3):
+            arrays = [normals[leg] for leg in FEET]
+            self._normals = (normals, *arrays)
+            values[at["normal"]] = np.concatenate(arrays)
+        return values
 
 
 def measured_cone_usages(log: TickLog, rows: np.ndarray, friction: float,
