@@ -191,6 +191,7 @@ def sweep(
     A claim map (sweep.slices) runs its slices, then states where every claim holds."""
     from pidexp.orchestration.claim_map import run_map, sweep_lines
     from pidexp.orchestration.interrupt import leaving, reported_at_end
+    from pidexp.orchestration.resume import other_code_text
     from pidexp.orchestration.sweep import (BACKENDS, MAX_RUNS, describe_plan, plan_notes,
                                             plan_sweep, run_sweep)
 
@@ -210,7 +211,7 @@ def sweep(
                     or retry_failed))))
             raise typer.Exit(0)
         plan = planned()
-        typer.echo(describe_plan(plan))
+        typer.echo(describe_plan(plan) + other_code_text(plan))
         for note in plan_notes(plan):
             typer.echo(f"note: {note}")
         with reported_at_end(lambda: f"every run had ended: {plan.out_dir} written"), leaving(

@@ -12,6 +12,7 @@ from typer.testing import CliRunner
 
 from pidexp.cli import app
 from pidexp.io import read_csv_rows
+from pidexp.orchestration.identity import code_digest
 from pidexp.orchestration.sweep import plan_sweep, point_name, run_sweep
 
 TINY = """\
@@ -136,8 +137,9 @@ def test_resume_skips_complete_runs_and_retries_failed_only_when_asked(
     metrics_path.write_text(json.dumps(metrics))
     assert run_sweep(plan).ran == 1
 
-    failed = plan.runs[1].run_dir / "metrics.json"
-    failed.write_text(json.dumps({"status": "failed", "reason": "test"}))
+    failed = plan.runs[1].run_dir / "metrics.json"  # a failed run of this code
+    identity = json.loads(failed.read_text())["identity"]
+    failed.write_text(json.dumps({"status": "failed", "reason": "test", "identity": identity}))
     (plan.runs[2].run_dir / "metrics.json").unlink()  # a run killed before it finished
     result = run_sweep(plan)
     assert result.ran == 1 and [r["status"] for r in result.rows].count("failed") == 1
@@ -146,6 +148,48 @@ def test_resume_skips_complete_runs_and_retries_failed_only_when_asked(
 
     changed = plan_sweep(study, (), out, overrides=["sim.friction=0.6"])  # other configs: run again
     assert run_sweep(changed).ran == 4
+
+
+def test_a_resume_runs_again_the_runs_of_other_code_only(study: Path, tmp_path: Path) -> None:
+    out = tmp_path / "tiny"
+    sweep = ["sweep", str(study), "--quick", "--out", str(out)]
+    first = CliRunner().invoke(app, sweep)
+    assert first.exit_code == 0, first.output
+    runs = plan_sweep(study, (), out, short=True).runs
+    paths = [run.run_dir / "metrics.json" for run in runs]
+    metrics = [json.loads(path.read_text()) for path in paths]
+    assert {m["identity"]["code_sha256"] for m in metrics} == {code_digest()}
+    # a complete run of other code, a failed one of other code, one older than digests
+    metrics[0]["identity"]["code_sha256"] = "0" * 64
+    metrics[1].update(status="failed", reason="a fall (by other code)")
+    metrics[1]["identity"]["code_sha256"] = "1" * 64
+    del metrics[2]["identity"]["code_sha256"]
+    for path, m in zip(paths[:3], metrics[:3]):
+        path.write_text(json.dumps(m))
+    kept = paths[3].stat().st_mtime_ns
+
+    check = CliRunner().invoke(app, ["check", str(runs[0].run_dir.parent)])
+    assert check.exit_code == 0, check.output  # a result of other code is judged as it is
+    assert "stale" not in check.output
+
+    again = CliRunner().invoke(app, sweep)
+    assert again.exit_code == 0, again.output
+    plan_line = again.output.splitlines()[0]
+    assert "; 3 runs of other code run again (made by pidexp" in plan_line
+    assert ", code 00000000; " in plan_line and ", code 11111111; " in plan_line
+    assert f"; 1 more; this is pidexp" in plan_line and plan_line.endswith(
+        f", code {code_digest()[:8]})")
+    assert "(3 run now, 1 already done, 0 not complete)" in again.output
+    fresh = [json.loads(path.read_text()) for path in paths]
+    assert [m["status"] for m in fresh] == ["complete"] * 4
+    assert {m["identity"]["code_sha256"] for m in fresh} == {code_digest()}
+    assert paths[3].stat().st_mtime_ns == kept  # the run of this code was not run again
+    rows = read_csv_rows(out / "sweep.csv")
+    assert [float(r["wall_s"]) for r in rows] == pytest.approx([m["wall_s"] for m in fresh])
+
+    third = CliRunner().invoke(app, sweep)
+    assert third.exit_code == 0, third.output
+    assert "other code" not in third.output and "(0 run now, 4 already done" in third.output
 
 
 def test_dask_backend_on_a_local_cluster(study: Path, tmp_path: Path) -> None:

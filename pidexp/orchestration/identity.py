@@ -2,9 +2,10 @@
 folder's results belong to the experiment whose folder holds them.
 
 A run's identity is the SHA-256 of the resolved config it ran (the exact text of its
-``config.yaml``), the package version and, when pidexp runs from a git checkout, the
-commit (and whether its code, `CODE_PATHS`, had uncommitted changes). A variant
-folder's results are a result of the experiment when
+``config.yaml``), the digest of the code that ran it (``code_sha256``, `code_digest`), the
+package version and, when pidexp runs from a git checkout, the commit (and whether its
+code, `CODE_PATHS`, had uncommitted changes). A variant folder's results are a result of
+the experiment when
 
 1. its ``config.yaml``, read with today's schema, equals the experiment's resolution of
    that variant in every key the run depends on (keys added to the schema since, with
@@ -17,7 +18,17 @@ folder's results are a result of the experiment when
 A folder that fails either is *stale*: `pidexp check`, `plot`, `report` and a sweep's
 resume do not take it for a result, and a rerun removes its metrics.json before the first
 run starts. metrics.json without an identity (written before pidexp recorded one) is
-checked by (1) only. Code identities are compared only to be shown (`code_label`).
+checked by (1) only.
+
+"The same code" is the same `code_digest`: the bytes of every file of `CODE_PATHS`
+(the sources of pidexp and experiments, and pyproject.toml with its dependency pins),
+whatever the commit says (a docs commit changes no run; an uncommitted edit of a source
+does). A sweep resumes (skips) a run only when it is a result of the same config by (1)
+and (2) *and* its identity records this code's digest (`other_code`); a run of other
+code, or one without a digest (older), runs again (`pidexp.orchestration.resume`).
+`pidexp check`, `plot` and `report` judge a result of the same config whatever code made
+it (committed results were made by earlier commits): they show its code (`code_label`)
+and `check` notes variants made by different code.
 """
 
 from __future__ import annotations
@@ -41,17 +52,36 @@ _PACKAGE_DIR = Path(__file__).resolve().parents[1]  # .../pidexp
 CODE_PATHS = ("pidexp", "experiments", "pyproject.toml")
 """What a run's results depend on besides its config (which its config.yaml records in
 full): `git_dirty` says whether these had uncommitted changes, so that editing a config
-or a result beside the code does not mark the code as changed."""
+or a result beside the code does not mark the code as changed; `code_digest` hashes
+their files."""
+CODE_KEY = "code_sha256"
 
 
 def config_sha256(config_text: str) -> str:
     return hashlib.sha256(config_text.encode("utf-8")).hexdigest()
 
 
+def code_digest(root: Path = _PACKAGE_DIR.parent) -> str:
+    """SHA-256 of the relative path and bytes of every file of `CODE_PATHS` under `root`
+    (those it has), in sorted order, without ``__pycache__`` folders and dot files."""
+    digest = hashlib.sha256()
+    for top in CODE_PATHS:
+        start = root / top
+        files = sorted(start.rglob("*")) if start.is_dir() else [start]
+        for path in files:
+            parts = path.relative_to(root).parts
+            if (not path.is_file() or "__pycache__" in parts
+                    or any(part.startswith(".") for part in parts)):
+                continue
+            digest.update(path.relative_to(root).as_posix().encode() + b"\0")
+            digest.update(hashlib.sha256(path.read_bytes()).digest())
+    return digest.hexdigest()
+
+
 @functools.lru_cache(maxsize=1)
 def code_identity() -> dict[str, Any]:
-    """``{pidexp_version, git_commit, git_dirty}`` of the running code (once per process;
-    the git keys are None unless pidexp runs from its own git checkout)."""
+    """``{code_sha256, pidexp_version, git_commit, git_dirty}`` of the running code (once
+    per process; the git keys are None unless pidexp runs from its own git checkout)."""
     try:
         version: Optional[str] = importlib.metadata.version("pidexp")
     except importlib.metadata.PackageNotFoundError:
@@ -63,7 +93,8 @@ def code_identity() -> dict[str, Any]:
         status = _git("status", "--porcelain", "--untracked-files=no", "--",
                       *(f":(top){path}" for path in CODE_PATHS))
         dirty = None if status is None else bool(status)
-    return {"pidexp_version": version, "git_commit": commit, "git_dirty": dirty}
+    return {CODE_KEY: code_digest(), "pidexp_version": version, "git_commit": commit,
+            "git_dirty": dirty}
 
 
 def _git(*args: str) -> Optional[str]:
@@ -81,7 +112,8 @@ def run_identity(config_text: str) -> dict[str, Any]:
 
 
 def code_label(identity: Any) -> str:
-    """``pidexp 0.1.0 at 1a2b3c4d (with uncommitted changes)`` or ``unknown code``."""
+    """``pidexp 0.1.0 at 1a2b3c4d (with uncommitted changes), code 0f1e2d3c`` or
+    ``unknown code``."""
     if not isinstance(identity, dict):
         return "unknown code (no identity)"
     text = f"pidexp {identity.get('pidexp_version') or '?'}"
@@ -89,7 +121,20 @@ def code_label(identity: Any) -> str:
         text += f" at {str(identity['git_commit'])[:10]}"
         if identity.get("git_dirty"):
             text += " (with uncommitted changes)"
+    if isinstance(identity.get(CODE_KEY), str):
+        text += f", code {identity[CODE_KEY][:8]}"
     return text
+
+
+def other_code(metrics: dict) -> Optional[str]:
+    """None when metrics.json's identity records the running code's digest, else the code
+    that made it (`code_label`; without a digest: older than digests, not comparable)."""
+    identity = metrics.get(IDENTITY_KEY)
+    if isinstance(identity, dict) and identity.get(CODE_KEY) == code_identity()[CODE_KEY]:
+        return None
+    if isinstance(identity, dict) and isinstance(identity.get(CODE_KEY), str):
+        return code_label(identity)
+    return f"{code_label(identity)}, no code digest"
 
 
 def stale_reason(

@@ -11,8 +11,8 @@ Folder layout::
 
 A point's folder name is built from its overrides (``key-value`` joined by ``__``), so the
 same grid always lands in the same folders: a sweep started again skips every run whose
-metrics.json says ``complete`` and is a run of the same resolved config
-(`pidexp.orchestration.identity`), and retries runs that ``failed`` only when asked to.
+metrics.json says ``complete`` and is a run of the same resolved config by the same code
+(`pidexp.orchestration.resume`), and retries runs that ``failed`` only when asked to.
 Before the first run starts, the results of every run to do (metrics.json, its point's
 verdict.json) and the study's plot are removed. A folder that holds a point the study does
 not have (or a variant folder its point does not have), from another grid or config, is
@@ -65,11 +65,11 @@ from pidexp.orchestration.grid import (
     point_name,
     value_text,
 )
-from pidexp.orchestration.identity import stale_reason
 from pidexp.orchestration.interrupt import catch_stop_signals
 from pidexp.orchestration.lock import lock_output
 from pidexp.orchestration.outdir import (check_output_folder, check_sweep_folder,
                                          check_sweep_points)
+from pidexp.orchestration.resume import previous_state
 from pidexp.orchestration.sweep_rows import names_text, sweep_rows
 
 SWEEP_CSV = "sweep.csv"
@@ -278,15 +278,6 @@ def plan_notes(plan: SweepPlan) -> list[str]:
 
 
 # ----------------------------------------------------------------------------- running
-
-
-def previous_state(run: SweepRun) -> str:
-    """``complete`` / ``failed`` / ``interrupted`` / ``missing`` / ``stale`` (other config)."""
-    metrics = load_metrics(run.run_dir)
-    status = metrics.get("status")
-    if status not in ("complete", "failed", "interrupted"):
-        return "missing"
-    return status if stale_reason(run.run_dir, run.cfg, metrics) is None else "stale"
 
 
 def run_sweep(
