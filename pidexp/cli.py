@@ -211,7 +211,8 @@ def sweep(
                     or retry_failed))))
             raise typer.Exit(0)
         plan = planned()
-        typer.echo(describe_plan(plan) + other_code_text(plan))
+        typer.echo(describe_plan(plan) + other_code_text(
+            run.run_dir for run in plan.runs if run.same_as is None))
         for note in plan_notes(plan):
             typer.echo(f"note: {note}")
         with reported_at_end(lambda: f"every run had ended: {plan.out_dir} written"), leaving(

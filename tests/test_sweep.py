@@ -177,7 +177,7 @@ def test_a_resume_runs_again_the_runs_of_other_code_only(study: Path, tmp_path: 
     plan_line = again.output.splitlines()[0]
     assert "; 3 runs of other code run again (made by pidexp" in plan_line
     assert ", code 00000000; " in plan_line and ", code 11111111; " in plan_line
-    assert f"; 1 more; this is pidexp" in plan_line and plan_line.endswith(
+    assert "; 1 more; this is pidexp" in plan_line and plan_line.endswith(
         f", code {code_digest()[:8]})")
     assert "(3 run now, 1 already done, 0 not complete)" in again.output
     fresh = [json.loads(path.read_text()) for path in paths]

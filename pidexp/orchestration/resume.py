@@ -10,40 +10,38 @@ many (`other_code_text`).
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from collections.abc import Iterable
+from pathlib import Path
 
 from pidexp.analysis.metrics import load_metrics
+from pidexp.config import ExperimentConfig
 from pidexp.orchestration.identity import code_identity, code_label, other_code, stale_reason
-
-if TYPE_CHECKING:
-    from pidexp.orchestration.sweep import SweepPlan, SweepRun
 
 RESULTS = ("complete", "failed")  # what a resume may keep (failed: without --retry-failed)
 OTHER_CODE = "other code"
 
 
-def previous_state(run: SweepRun) -> str:
-    """``complete`` / ``failed`` / ``interrupted`` / ``missing`` / ``stale`` (other config)
-    / `OTHER_CODE` (a result of the same config made by other code)."""
-    metrics = load_metrics(run.run_dir)
+def previous_state(run_dir: Path, cfg: ExperimentConfig) -> str:
+    """What run_dir holds of the run of `cfg` (resolved): ``complete`` / ``failed`` /
+    ``interrupted`` / ``missing`` / ``stale`` (other config) / `OTHER_CODE` (a result of
+    the same config made by other code)."""
+    metrics = load_metrics(run_dir)
     status = metrics.get("status")
     if status not in (*RESULTS, "interrupted"):
         return "missing"
-    if stale_reason(run.run_dir, run.cfg, metrics) is not None:
+    if stale_reason(run_dir, cfg, metrics) is not None:
         return "stale"
     return OTHER_CODE if status in RESULTS and other_code(metrics) is not None else status
 
 
-def other_code_text(plan: SweepPlan, shown: int = 2) -> str:
-    """``; 3 runs of other code run again (made by <code>, ...; this is <code>)`` for the
-    plan's runs whose metrics.json is a result (complete or failed) of other code, else
-    ``""``. Read from metrics.json only (the config check is the run's, later), so that
-    the plan line costs no config loads."""
+def other_code_text(run_dirs: Iterable[Path], shown: int = 2) -> str:
+    """``; 3 runs of other code run again (made by <code>; ...; this is <code>)`` for the
+    run folders (a plan's runs) whose metrics.json is a result (complete or failed) of
+    other code, else ``""``. Read from metrics.json only (the config check is the run's,
+    later), so that the plan line costs no config loads."""
     made: dict[str, int] = {}
-    for run in plan.runs:
-        if run.same_as is not None:
-            continue
-        metrics = load_metrics(run.run_dir)
+    for run_dir in run_dirs:
+        metrics = load_metrics(run_dir)
         if metrics.get("status") in RESULTS:
             label = other_code(metrics)
             if label is not None:

@@ -310,7 +310,7 @@ def run_sweep(
         for i, run in enumerate(plan.runs):
             if run.same_as is not None:  # its metrics are those of the run it is
                 continue
-            state = previous_state(run)
+            state = previous_state(run.run_dir, run.cfg)
             if state == "complete" or (state == "failed" and not retry_failed):
                 metrics[i] = load_metrics(run.run_dir)
             else:
