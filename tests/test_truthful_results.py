@@ -24,6 +24,7 @@ from typer.testing import CliRunner
 from pidexp import figures
 from pidexp.cli import app
 from pidexp.orchestration import runner
+from pidexp.orchestration.identity import code_digest
 
 RUNNER = CliRunner()
 
@@ -295,7 +296,9 @@ def test_a_quiet_run_records_no_mujoco_warning(first_run):
     _, out = first_run
     m = metrics(out / "a")
     assert m["mujoco_warnings"] == {} and m["mujoco_messages"] == []
-    assert set(m["identity"]) == {"config_sha256", "pidexp_version", "git_commit", "git_dirty"}
+    assert set(m["identity"]) == {"config_sha256", "code_sha256", "pidexp_version",
+                                  "git_commit", "git_dirty"}
+    assert m["identity"]["code_sha256"] == code_digest()
 
 
 # ----------------------------------------------------------------------------- faults in a run
