@@ -171,6 +171,8 @@ def test_a_resume_runs_again_the_runs_of_other_code_only(study: Path, tmp_path: 
     check = CliRunner().invoke(app, ["check", str(runs[0].run_dir.parent)])
     assert check.exit_code == 0, check.output  # a result of other code is judged as it is
     assert "stale" not in check.output
+    plot = CliRunner().invoke(app, ["plot", str(runs[0].run_dir.parent)])
+    assert plot.exit_code == 0, plot.output  # and drawn
 
     again = CliRunner().invoke(app, sweep)
     assert again.exit_code == 0, again.output
