@@ -194,6 +194,24 @@ def test_a_resume_runs_again_the_runs_of_other_code_only(study: Path, tmp_path: 
     assert "other code" not in third.output and "(0 run now, 4 already done" in third.output
 
 
+def test_the_code_digest_is_of_the_sources_bytes_only(tmp_path: Path) -> None:
+    (tmp_path / "pidexp" / "__pycache__").mkdir(parents=True)
+    (tmp_path / "pidexp" / "a.py").write_text("x = 1\n")
+    (tmp_path / "pyproject.toml").write_text("[project]\n")
+    (tmp_path / "tests").mkdir()
+    first = code_digest(tmp_path)
+    (tmp_path / "pidexp" / "__pycache__" / "a.cpython-311.pyc").write_bytes(b"\0")
+    (tmp_path / "pidexp" / ".a.py.swp").write_bytes(b"\0")
+    (tmp_path / "tests" / "test_a.py").write_text("")  # not a run's code
+    assert code_digest(tmp_path) == first
+    (tmp_path / "pidexp" / "a.py").write_text("x = 2\n")
+    assert code_digest(tmp_path) != first
+    (tmp_path / "pidexp" / "a.py").write_text("x = 1\n")
+    (tmp_path / "experiments").mkdir()
+    (tmp_path / "experiments" / "walk.py").write_text("")
+    assert code_digest(tmp_path) != first
+
+
 def test_dask_backend_on_a_local_cluster(study: Path, tmp_path: Path) -> None:
     distributed = pytest.importorskip("distributed")
     plan = plan_sweep(study, ["controller.use_fext_hat=true"], tmp_path / "tiny")
