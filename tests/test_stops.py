@@ -204,6 +204,36 @@ def test_a_second_ctrl_c_ends_a_run_whose_writer_reads_nothing(tmp_path):
     assert writers and not any(alive(pid) for pid in writers)
 
 
+SHORT_STOP = """\
+name: short_stop
+duration: 120.0
+variants:
+  a: {controller: {mu: 0.4}}
+  b: {controller: {mu: 0.45}}
+expect:
+  - {metric: fall, variant: a, op: "==", value: 0.0, after: 100.0}
+  - {metric: cone_max_measured, variant: b, op: "<", other: a, after: 100.0}
+"""
+
+
+def test_a_stop_of_a_shortened_run_is_interrupted_not_too_short(tmp_path):
+    """Every claim lies beyond `--duration`; Ctrl-C in the first run: its claims are
+    missing (one run interrupted, the other not run) and the verdict is not ok. It used to
+    be `run too short: 2 of 2 claims not judged`, ok, exit_code 0."""
+    (tmp_path / "s.yaml").write_text(SHORT_STOP)
+    out = tmp_path / "out"
+    code, _, stderr = _stop(tmp_path, ["run", "s.yaml", "--duration", "60", "--out", out],
+                            _rows(out))
+    line = _last_line(code, stderr)
+    verdict = json.loads((out / "verdict.json").read_text())
+    assert verdict["label"].startswith("interrupted ("), (line, verdict["label"])
+    assert (verdict["ok"], verdict["exit_code"]) == (False, 1)
+    reasons = [i["reason"] for i in verdict["items"] if i["outcome"] == "missing"]
+    assert len(reasons) == 2 and not any("horizon" in r for r in reasons), verdict["items"]
+    check = CliRunner().invoke(app, ["check", str(out)])  # b has no folder: refused
+    assert check.exit_code == 2 and "the run was interrupted" in check.output, check.output
+
+
 def test_sweep_after_a_stop_records_the_runs_in_progress_and_starts_none(tmp_path):
     """Two workers, four runs: the two running end interrupted and sweep.csv says so (it
     used to stop reading after the first); the two queued never start."""

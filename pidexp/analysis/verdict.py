@@ -215,7 +215,7 @@ def evaluate_one(expect: Any, metrics_by_variant: dict[str, dict], baseline: boo
     """Outcome of one expectation (attributes as in ``cfg.expect[i]``); `baseline`: its
     variant ran a baseline controller (no known failures apply); `horizon` [s]: the
     simulated time its runs were given (a claim whose ``after`` lies beyond it is not
-    judged)."""
+    judged, unless a run it reads did not complete: then it is missing)."""
     if expect.op not in OPS:
         raise ValueError(
             f"expectation on {expect.metric}: unknown op {expect.op!r}, use one of {list(OPS)}"
@@ -226,12 +226,14 @@ def evaluate_one(expect: Any, metrics_by_variant: dict[str, dict], baseline: boo
     common = dict(metric=expect.metric, variant=variant, op=expect.op, other=other,
                   description=getattr(expect, "description", "") or "", known_failure=known)
 
-    after = getattr(expect, "after", None)
-    if after is not None and horizon is not None and beyond_horizon(after, horizon):
+    problem = _variant_problem(variant, metrics_by_variant.get(variant))
+    unfinished = problem or (other and _variant_problem(other, metrics_by_variant.get(other)))
+    after = getattr(expect, "after", None)  # a run that did not complete: missing, not short
+    if not unfinished and after is not None and horizon is not None and beyond_horizon(
+            after, horizon):
         reason = horizon_reason(horizon, after, getattr(expect, "whole_run", False))
         return ExpectationResult(measured=None, target=getattr(expect, "value", None),
                                  outcome=NOT_JUDGED, reason=reason, **common)
-    problem = _variant_problem(variant, metrics_by_variant.get(variant))
     measured = None if problem else lookup(metrics_by_variant[variant], expect.metric)
     if problem is None and not usable(measured):
         problem = f"{variant} has no value for {expect.metric}"
