@@ -236,7 +236,8 @@ def test_a_stop_of_a_shortened_run_is_interrupted_not_too_short(tmp_path):
 
 def test_sweep_after_a_stop_records_the_runs_in_progress_and_starts_none(tmp_path):
     """Two workers, four runs: the two running end interrupted and sweep.csv says so (it
-    used to stop reading after the first); the two queued never start."""
+    used to stop reading after the first); the two queued never start, and sweep.csv says
+    `not started` as the last line does (it said `pending`)."""
     study = tmp_path / "tiny.yaml"
     study.write_text("name: tiny\nduration: 4.0\nsweep:\n  grid:\n"
                      "    controller.mu: [0.4, 0.6]\n    controller.use_fext_hat: [true, false]\n")
@@ -246,7 +247,7 @@ def test_sweep_after_a_stop_records_the_runs_in_progress_and_starts_none(tmp_pat
     line = _last_line(code, stderr)
     with open(out / "sweep.csv", newline="") as f:
         status = sorted(row["status"] for row in csv.DictReader(f))
-    assert status == ["interrupted", "interrupted", "pending", "pending"], line
+    assert status == ["interrupted", "interrupted", "not started", "not started"], line
     assert "after 0 of 4 runs; runs marked interrupted: " in line and "; not started: " in line
     assert len(list(out.glob("*/default/metrics.json"))) == 2
 
@@ -324,4 +325,4 @@ def test_ctrl_c_of_a_dask_sweep_ends_in_one_line_without_a_hang(tmp_path):
         assert not (out / name).exists() or not any((out / name).iterdir()), name
     rows = {r["point"] + "/" + r["variant"]: r["status"] for r in csv.DictReader(
         (out / "sweep.csv").open())}
-    assert sorted(rows.values()) == ["interrupted", "interrupted", "pending", "pending"], rows
+    assert sorted(rows.values()) == ["interrupted"] * 2 + ["not started"] * 2, rows

@@ -334,8 +334,8 @@ def run_sweep(
 
         judged: dict[str, tuple[str, dict[str, Any]]] = {}
 
-        def flush() -> list[dict[str, Any]]:
-            rows = sweep_rows(plan, metrics, judged)
+        def flush(absent: str = "pending") -> list[dict[str, Any]]:
+            rows = sweep_rows(plan, metrics, judged, absent)
             write_csv_atomic(csv_path, rows)
             return rows
 
@@ -380,7 +380,7 @@ def run_sweep(
                     if stop.requested:
                         pool.stop(stop.signum, list(pending))
                         pending = {f for f in pending if not f.cancelled()}
-        rows = flush()
+        rows = flush(NOT_STARTED if stop.requested else "pending")  # the end line's words
         if stop.requested:
             left = [f"{plan.runs[i].point}/{plan.runs[i].variant}" for i in todo
                     if i not in metrics]

@@ -36,9 +36,12 @@ def names_text(names: list[str], most: int = 5) -> str:
 
 
 def sweep_rows(plan: Any, metrics: dict[int, dict],
-               judged: dict[str, tuple[str, dict[str, Any]]]) -> list[dict[str, Any]]:
+               judged: dict[str, tuple[str, dict[str, Any]]],
+               absent: str = "pending") -> list[dict[str, Any]]:
     """One row per run; a point whose runs all finished gets its verdict (and verdict.json),
-    once: `judged` (point -> label, claim columns) keeps them between calls of one sweep."""
+    once: `judged` (point -> label, claim columns) keeps them between calls of one sweep.
+    A run without metrics has the status `absent` (``pending``; after a stop, ``not
+    started``, as the sweep's last line says)."""
     metrics = {**metrics, **{i: metrics[r.same_as] for i, r in enumerate(plan.runs)
                              if r.same_as is not None and r.same_as in metrics}}
     runs_of: dict[str, list[int]] = {}
@@ -53,5 +56,5 @@ def sweep_rows(plan: Any, metrics: dict[int, dict],
             judged[name] = result.label, result.claim_columns()
     pending = ("", {"claims": None, "claims_failed": None, "claims_missing": None,
                     "claims_unexpected_pass": None})
-    return [_row(plan, run, metrics.get(i, {"status": "pending"}), *judged.get(run.point, pending))
+    return [_row(plan, run, metrics.get(i, {"status": absent}), *judged.get(run.point, pending))
             for i, run in enumerate(plan.runs) if run.same_as is None]
