@@ -93,6 +93,21 @@ def test_a_sweep_folder_with_a_variant_the_study_lacks_is_refused(swept, tmp_pat
     assert "holds 1 run folder this sweep does not have (controller.mu-0.4/b)" in result.output
 
 
+@pytest.mark.parametrize("folder", ["controller.mu-0.4", "extra"])
+def test_a_run_into_a_folder_of_a_sweep_is_refused_and_writes_nothing(swept, folder) -> None:
+    """`pidexp run` of the study's config into a grid point's folder (or a new one beside
+    them) used to replace the point's run with one of another config (the default mu)
+    under a sweep.csv that still described the point's."""
+    study, out = swept
+    before = files(out)
+    result = CliRunner().invoke(app, ["run", str(study), "--out", str(out / folder)])
+    assert result.exit_code == 2
+    assert result.output == (f"error: {out / folder}: is inside the sweep folder {out} "
+                             "(sweep.csv), whose runs are the sweep's; give another --out "
+                             "folder\n")
+    assert files(out) == before
+
+
 def test_a_figure_rerun_with_other_variants_keeps_only_its_own(tmp_path: Path,
                                                                 no_figures) -> None:
     config, out = tmp_path / "fig.yaml", tmp_path / "fig"

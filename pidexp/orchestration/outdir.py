@@ -51,8 +51,13 @@ def check_output_folder(folder: str | Path) -> None:
 def check_experiment_folder(folder: str | Path, name: str) -> None:
     """Raise ExperimentError (one line) when `folder` holds the results of another
     experiment than `name` (its config.yaml names another): a folder never mixes two
-    experiments' runs. A sweep's folder (with its sweep.csv) is refused too."""
+    experiments' runs. A sweep's folder (with its sweep.csv) is refused too, and a folder
+    in one (a grid point's: its runs are the sweep's, which its sweep.csv describes)."""
     _check_folder(folder, name, "experiment", foreign=("sweep", "sweep.csv"))
+    parent = Path(folder).absolute().parent
+    if (parent / "sweep.csv").is_file():
+        raise ExperimentError(f"{folder}: is inside the sweep folder {parent} (sweep.csv), "
+                              "whose runs are the sweep's; give another --out folder")
 
 
 def check_sweep_folder(folder: str | Path, name: str) -> None:
