@@ -93,7 +93,8 @@ def test_ctrl_c_stops_every_worker_and_starts_no_run_after_it(tmp_path):
     """SIGINT to the process group (what Ctrl-C sends) while fig04's two runs are in the
     two workers: they end as interrupted, with their metrics.json; fig07's run, which the
     pool had already handed to a worker (it cannot be cancelled), is refused there: not
-    started, no folder; exit code 130, no traceback."""
+    started, no folder (not its experiment's either: its verdict.json said `failed`);
+    exit code 130, no traceback."""
     rc, stdout, stderr = _ctrl_c_when(tmp_path, lambda: len([
         p for p in tmp_path.glob("results/*/*/timeseries.csv") if p.stat().st_size > 100_000
     ]) >= 2, "rows written", 0.2)
@@ -102,7 +103,9 @@ def test_ctrl_c_stops_every_worker_and_starts_no_run_after_it(tmp_path):
     assert sorted(_statuses(tmp_path)) == ["interrupted", "interrupted"], stdout
     assert "fig07_hierarchical_push/default: not started (SIGINT before it started)" in stdout
     assert "fig07_hierarchical_push: not run: default" in stderr
-    assert not (tmp_path / "results" / "fig07_hierarchical_push" / "default").exists()
+    assert not (tmp_path / "results" / "fig07_hierarchical_push").exists()
+    verdict = json.loads((tmp_path / "results" / "fig04_push" / "verdict.json").read_text())
+    assert verdict["label"].startswith("interrupted (") and verdict["exit_code"] == 1
 
 
 def test_ctrl_c_while_the_pool_starts_runs_nothing(tmp_path):

@@ -152,16 +152,24 @@ def run_experiments(
                                        list(variant_dirs[i]))
                     futures[done] = ("finish", i, None)
                     pending.add(done)
-        if stop.requested:
-            left = []
-            for i, (cfg, out_dir) in enumerate(experiments):
-                if results[i] is None:
-                    done = {n: d for n, d in variant_dirs[i].items()  # kept, or run (now ended)
-                            if n not in run_now[i] or (d / "metrics.json").is_file()}
+        left: list[str] = []
+        unstarted: list[Path] = []  # nothing ran or was kept: no verdict, no folder
+        for i, (cfg, out_dir) in enumerate(experiments if stop.requested else ()):
+            if results[i] is None:
+                done = {n: d for n, d in variant_dirs[i].items()  # kept, or run (now ended)
+                        if n not in run_now[i] or (d / "metrics.json").is_file()}
+                if done:
                     judge(cfg, out_dir, done)
-                    left.append(f"{cfg.name}: {stopped_runs(done, run_now[i])}")
-            raise RunInterrupted(
-                f"interrupted by {stop.name}; {'; '.join(left) or 'every experiment finished'}"
-                "; verdicts written", stop.signum,
-            )
+                else:  # as in turn, where it never starts (a verdict said `failed`)
+                    unstarted.append(out_dir)
+                left.append(f"{cfg.name}: {stopped_runs(done, run_now[i])}")
+    for out_dir in unstarted:  # its locks released; a folder holding more is kept
+        (out_dir / "config.yaml").unlink(missing_ok=True)
+        with contextlib.suppress(OSError):
+            out_dir.rmdir()
+    if stop.requested:
+        raise RunInterrupted(
+            f"interrupted by {stop.name}; {'; '.join(left) or 'every experiment finished'}"
+            "; verdicts written", stop.signum,
+        )
     return results
