@@ -10,6 +10,7 @@ runs are a few ticks long.
 from __future__ import annotations
 
 import os
+import shutil
 import time
 from pathlib import Path
 
@@ -112,6 +113,19 @@ def test_results_are_never_written_into_a_folder_of_other_results(two_folders):
                   ) == before
     again = invoke("sweep", "s.yaml", "--grid", "controller.mu=0.4", "--out", "sw")
     assert again.exit_code == 0 and "2 runs (0 run now, 2 already done" in again.output
+
+
+def test_a_run_folder_copied_into_an_experiments_folder_is_named(two_folders):
+    """A run folder of another experiment copied in beside the variants (here `sw`'s
+    point's `a`, as `c`) used to be ignored by `check` and `plot` (exit 0, a verdict from
+    the other folders); a file given as the folder was 'no such run folder'."""
+    shutil.copytree("sw/controller.mu-0.4/a", "exp/c")
+    for command in ("check", "plot"):
+        refused(invoke(command, "exp"), "error: exp: holds run folders of no variant of s: "
+                "c (its runs: a, b); remove them or rerun it")
+    assert invoke("run", "s.yaml", "--out", "exp").exit_code == 0  # the rerun removes it
+    assert not Path("exp/c").exists() and invoke("check", "exp").exit_code == 0
+    refused(invoke("check", "s.yaml"), "error: s.yaml: is a file, not a run folder")
 
 
 @pytest.mark.parametrize("args, line", [

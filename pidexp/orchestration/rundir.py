@@ -47,7 +47,8 @@ def load_run_dir(run_dir: str | Path) -> tuple[ExperimentConfig, dict[str, Path]
     """
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
-        raise ExperimentError(f"{run_dir}: no such run folder")
+        raise ExperimentError(f"{run_dir}: " + (
+            "is a file, not a run folder" if run_dir.exists() else "no such run folder"))
     found = {d.name: d for d in sorted(run_dir.iterdir()) if (d / "config.yaml").is_file()}
     if (run_dir / "sweep.csv").is_file():  # its points are experiment folders, it is not one
         raise ExperimentError(f"{run_dir}: not an experiment folder (a sweep: sweep.csv; " + (
@@ -61,6 +62,12 @@ def load_run_dir(run_dir: str | Path) -> tuple[ExperimentConfig, dict[str, Path]
         not_run = _not_run(run_dir, sorted(set(shared.values())), found)
         if not_run is not None:
             raise not_run
+        stray = [n for n in found if n not in shared.values()]  # copied in: not its runs
+        if stray:
+            raise ExperimentError(
+                f"{run_dir}: holds run folders of no variant of {cfg.name}: "
+                f"{', '.join(stray)} (its runs: {', '.join(sorted(set(shared.values())))}); "
+                "remove them or rerun it")
         return cfg, {n: found[shared[n]] for n in shared}
     nested = [n for n, d in found.items() if (d / "verdict.json").is_file()]
     if nested:  # e.g. results/: it holds experiment folders, it is not one
