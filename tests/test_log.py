@@ -215,6 +215,9 @@ def test_a_killed_run_reads_back_to_its_last_block(tmp_path):
                                   reference.iloc[:n].drop(columns=timing))
     decoded = [json.loads(data) for _, data in ticks]
     assert [m["t"] for m in decoded] == reference["t"].tolist()[: len(decoded)]
+    read = read_mcap(mcap)  # the documented reader, up to the cut (it raised mcap's error)
+    assert [m for _, m in read["/tick"]] == decoded
+    assert {len(read[t]) for t in ("/tf", "/joint_states")} == {len(ticks) // 4}
 
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"  # an MCAP file's first and last bytes

@@ -40,7 +40,11 @@ class _JsonDecoders:
 
 def read_mcap(path: str | Path) -> dict[str, list[tuple[int, dict]]]:
     """Every message of an MCAP file, decoded: topic -> [(log_time [ns], dict), ...] in
-    log-time order (every channel listed). CRCs are validated."""
+    log-time order (every channel listed). CRCs are validated. A file without its footer
+    (a killed run's) is read up to its last complete record (`cut_records`); mcap's
+    reader ends in an error there (it seeks the summary from the footer)."""
+    if not _finished(path):
+        return _read_cut_decoded(path)
     out: dict[str, list[tuple[int, dict]]] = {}
     with open(path, "rb") as f:
         reader = make_reader(f, validate_crcs=True,
@@ -51,6 +55,42 @@ def read_mcap(path: str | Path) -> dict[str, list[tuple[int, dict]]]:
                 out.setdefault(channel.topic, [])
         for _, channel, message, decoded in reader.iter_decoded_messages(log_time_order=True):
             out.setdefault(channel.topic, []).append((message.log_time, _as_dict(decoded)))
+    return out
+
+
+MAGIC = b"\x89MCAP0\r\n"  # an MCAP file's first and last bytes
+
+
+def _finished(path: str | Path) -> bool:
+    """The file ends with the magic after its footer (a writer that closed it)."""
+    with open(path, "rb") as f:
+        if f.seek(0, 2) < 2 * len(MAGIC):
+            return False
+        f.seek(-len(MAGIC), 2)
+        return f.read() == MAGIC
+
+
+def _read_cut_decoded(path: str | Path) -> dict[str, list[tuple[int, dict]]]:
+    """`read_mcap` of a file that may end mid-record: its records up to the cut, decoded
+    by the same decoders."""
+    factories = (_JsonDecoders(), DecoderFactory())
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, tuple[str, Any]] = {}  # id -> (topic, decoder)
+    out: dict[str, list[tuple[int, dict]]] = {}
+    for record in cut_records(path):
+        if isinstance(record, Schema):
+            schemas[record.id] = record
+        elif isinstance(record, Channel):
+            schema = schemas.get(record.schema_id)
+            decoder = next(d for d in (f.decoder_for(record.message_encoding, schema)
+                                       for f in factories) if d is not None)
+            channels[record.id] = (record.topic, decoder)
+            out.setdefault(record.topic, [])
+        elif isinstance(record, Message):
+            topic, decoder = channels[record.channel_id]
+            out[topic].append((record.log_time, _as_dict(decoder(record.data))))
+    for messages in out.values():
+        messages.sort(key=lambda m: m[0])  # log-time order, as the summary's index gives
     return out
 
 
