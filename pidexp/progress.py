@@ -47,11 +47,12 @@ def sim_bars() -> Iterator:
 
 @contextlib.contextmanager
 def run_bar(label: str) -> Iterator:
-    """A bar over a sweep's runs on stderr: done / failed / remaining, elapsed and ETA
-    (the ``progress(done, failed, total)`` of `pidexp.orchestration.sweep.run_sweep`)."""
+    """A bar over a sweep's runs on stderr: done / not complete (failed or interrupted) /
+    remaining, elapsed and ETA (the ``progress(done, failed, total)`` of
+    `pidexp.orchestration.sweep.run_sweep`, whose `failed` counts every run not complete)."""
     bar = Progress(
         TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-        TextColumn("runs, {task.fields[failed]} failed, {task.fields[remaining]} remaining"),
+        TextColumn("runs, {task.fields[failed]} not complete, {task.fields[remaining]} remaining"),
         TimeElapsedColumn(), TextColumn("eta"), TimeRemainingColumn(),
         console=Console(stderr=True),
     )

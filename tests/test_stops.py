@@ -248,6 +248,8 @@ def test_sweep_after_a_stop_records_the_runs_in_progress_and_starts_none(tmp_pat
     with open(out / "sweep.csv", newline="") as f:
         status = sorted(row["status"] for row in csv.DictReader(f))
     assert status == ["interrupted", "interrupted", "not started", "not started"], line
+    bar = [text for text in stderr.splitlines() if " runs, " in text]  # the bar's last state
+    assert bar and "2 not complete" in bar[-1] and "failed" not in bar[-1], stderr
     assert "after 0 of 4 runs; runs marked interrupted: " in line and "; not started: " in line
     assert len(list(out.glob("*/default/metrics.json"))) == 2
 
