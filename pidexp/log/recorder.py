@@ -91,7 +91,8 @@ class RunFiles:
 
     def record(self, t, ref, values, tau_joints, wrench) -> None:
         """Log one tick: the state it was computed at (`sim.state_at_tick`; the feet's
-        contact points and velocities there are computed a block at a time,
+        contact points and velocities there copied from the scenario's `tick_feet` when
+        they are of this state and these normals, else computed a block at a time,
         `sim.kinematics`), the controller's declared signals (`values`, flat), the joint
         torques applied, the applied wrench, and MuJoCo's contacts after its steps (read
         here: call it right after the tick)."""
