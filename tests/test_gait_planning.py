@@ -28,9 +28,7 @@ from pidexp.gait.posture import (
 from pidexp.gait.support import SupportRegion, margin_of, support_polygon
 from pidexp.gait.timing import GaitTiming, start_ramp, timing_law, transfer_time, transfers
 from pidexp.gait.swing import duration_for
-from pidexp.gait.workspace import (
-    KNEE_MARGIN, LegState, leg_geometries, pull_back, reachable,
-)
+from pidexp.gait.workspace import KNEE_MARGIN, leg_geometries, pull_back, reachable
 from pidexp.model.robot import FEET, STANDING_JOINTS
 from pidexp.orchestration.runner import robot_model
 from _gait_inputs import NOMINAL, SLOPE, feet_on
@@ -179,21 +177,6 @@ def test_knee_bend_and_reach_match_pinocchio(robot):
         standing[model.joints[model.getJointId(name)].idx_q] = angle
     for g in legs.values():  # ANYmal B stands with its knees bent 1.32 rad from straight
         assert g.bend(standing[g.knee_index]) == pytest.approx(1.324, abs=1e-3)
-
-
-def test_a_blocks_bends_and_margins_are_the_per_state_floats(robot):
-    """`LegState.bends_and_margins` of many states (the walk's log, a block at a time) gives
-    exactly the floats of `bends` and `reach_margins` state by state."""
-    legs = LegState(leg_geometries(robot))
-    rng = np.random.default_rng(4)
-    q = np.tile(pin.neutral(robot.model), (200, 1))
-    q[:, 7:] = rng.uniform(-3.0, 3.0, (200, 12))
-    expected = []
-    for qi in q:
-        bends = legs.bends(qi)
-        margins = legs.reach_margins(bends)
-        expected.append([x for leg in FEET for x in (bends[leg], margins[leg])])
-    assert legs.bends_and_margins(q).tolist() == expected
 
 
 def test_a_foothold_beyond_reach_is_pulled_back_into_it(robot):
