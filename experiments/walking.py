@@ -116,7 +116,7 @@ class WalkScenario:
         # the newest stance foot, and whether it slid off where it landed
         self._resteps = RestepWatch(walk.touchdown_threshold, walk.support_margin)
         self._t_last: float | None = None  # [s] the previous tick's time
-        self._restep: np.ndarray | None = None  # the slide's direction while it steps again
+        self._restep: np.ndarray | None = None  # `Restep.direction` while it steps again
         self._tick_restep = ""
         self._landed: TorsoState | None = None  # the reference at a touch-down, while planning
         self._wedges = WedgeWatch()  # stance feet turning in place against a block's face
@@ -271,8 +271,9 @@ class WalkScenario:
 
     def _step_again(self, t: float, feet: dict) -> None:
         """The newest foot slid off where it landed (a block's edge) while the new foot takes
-        its load (`pidexp.gait.restep`): it swings again at once, on from where it slid to
-        in the direction it slid (away from the edge)."""
+        its load (`pidexp.gait.restep`): it swings again at once, along its `Restep`'s
+        direction from where it is (on the way it slid when it slides fast, back when slowly:
+        away from the edge either way)."""
         leg, step, self._restep = self._resteps.step_again(t)
         self._tick_restep = leg
         self._enter(GaitPhase("swing", step, leg, t, self.schedule.swing_time), self.phase,
