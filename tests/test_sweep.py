@@ -146,7 +146,8 @@ def test_resume_skips_complete_runs_and_retries_failed_only_when_asked(
     result = run_sweep(plan, retry_failed=True)
     assert result.ran == 1 and {r["status"] for r in result.rows} == {"complete"}
 
-    changed = plan_sweep(study, (), out, overrides=["sim.friction=0.6"])  # other configs: run again
+    # other configs: run again
+    changed = plan_sweep(study, (), out, overrides=["sim.friction=0.6"])
     assert run_sweep(changed).ran == 4
 
 

@@ -16,7 +16,7 @@
 | `walk_scrape_ticks` | swing-foot contact, target > SCRAPE_CLEARANCE off lift-off and plan |
 | `walk_yaw_rate_cmd` | [rad/s] the commanded yaw rate |
 | `walk_yaw_deg`, `walk_feet_yaw_deg` | [deg] the torso's yaw turned, and the feet's footprint's |
-| `cone_max_measured_settled` | measured cone usage's max outside AFTER_TOUCHDOWN ticks after each impact (`touchdown_windows`: one still undetected at the log's end included) |
+| `cone_max_measured_settled` | measured cone usage's max outside every `touchdown_windows` |
 | `knee_min`, `knee_min_foot` | [rad] least knee bend from straight (the singularity), all ticks |
 | `reach_margin_min`, `..._foot` | [m] least reach margin (l1 + l2 - HFE-foot distance) |
 | `footholds_pulled` | swings whose foothold the reach correction moved |
