@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 from pidexp.config import ExperimentConfig, dump_config, load_config_dict, variant_configs
 from pidexp.errors import ConfigError
-from _trees import key_paths
+from _trees import mutate
 from _configs import FULL, load, error_of
 
 
@@ -122,12 +122,6 @@ def test_psd_matrix_within_tolerance_is_accepted():
 # ----------------------------------------------------------------------------- property
 
 
-def _at(node, path):
-    for part in path:
-        node = node[part]
-    return node
-
-
 junk = st.one_of(
     st.none(), st.booleans(), st.integers(-10**6, 10**6), st.integers(),
     st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=8),
@@ -145,19 +139,7 @@ junk = st.one_of(
 @given(st.data())
 def test_mutated_configs_load_or_raise_config_error(data):
     config = copy.deepcopy(FULL)
-    for _ in range(data.draw(st.integers(1, 4))):
-        paths = list(key_paths(config))
-        if not paths:
-            break
-        parent, key = data.draw(st.sampled_from(paths))
-        container = _at(config, parent)
-        action = data.draw(st.sampled_from(["drop", "unknown", "junk"]))
-        if action == "drop":
-            del container[key]
-        elif action == "unknown" and isinstance(container, dict):
-            container[data.draw(st.text(min_size=1, max_size=8))] = data.draw(junk)
-        else:
-            container[key] = data.draw(junk)
+    mutate(config, data, junk, steps=4, key_size=8)
     try:
         cfg = load_config_dict(config, "mutated.yaml")
     except ConfigError as exc:

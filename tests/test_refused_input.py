@@ -13,7 +13,7 @@ import yaml
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
-from _trees import key_paths
+from _trees import mutate
 from _run_checks import invoke, assert_clean_refusal, all_paths, assert_logs_agree
 
 
@@ -113,18 +113,7 @@ MUTATED_BASE = {
 @given(st.data())
 def test_mutated_configs_run_or_are_refused_never_a_traceback(no_figures, data):
     config = copy.deepcopy(MUTATED_BASE)
-    for _ in range(data.draw(st.integers(1, 3))):
-        parent, key = data.draw(st.sampled_from(list(key_paths(config))))
-        container = config
-        for part in parent:
-            container = container[part]
-        action = data.draw(st.sampled_from(["drop", "unknown", "junk"]))
-        if action == "drop":
-            del container[key]
-        elif action == "unknown" and isinstance(container, dict):
-            container[data.draw(st.text(min_size=1, max_size=6))] = data.draw(small_junk)
-        else:
-            container[key] = data.draw(small_junk)
+    mutate(config, data, small_junk, steps=3, key_size=6)
     with tempfile.TemporaryDirectory() as tmp:
         path, out = Path(tmp) / "mutated.yaml", Path(tmp) / "out"
         path.write_text(yaml.safe_dump(config))
