@@ -12,7 +12,7 @@ from typer.testing import CliRunner
 
 from pidexp.cli import app
 from pidexp.io import read_csv_rows
-from pidexp.orchestration.identity import code_digest
+from pidexp.orchestration.identity import code_digest, code_identity, code_label, other_code
 from pidexp.orchestration.sweep import plan_sweep, point_name, run_sweep
 
 TINY = """\
@@ -211,6 +211,20 @@ def test_the_code_digest_is_of_the_sources_bytes_only(tmp_path: Path) -> None:
     (tmp_path / "experiments").mkdir()
     (tmp_path / "experiments" / "walk.py").write_text("")
     assert code_digest(tmp_path) != first
+
+
+def test_other_code_names_the_code_that_made_a_result_once() -> None:
+    """A result of this code: None; of other code: its label; an identity without a digest
+    (older): its label and that it has none; no identity: that alone, said once."""
+    this = code_identity()
+    assert other_code({"identity": dict(this)}) is None
+    other = dict(this, code_sha256="ab" * 32)
+    assert other_code({"identity": other}) == code_label(other)
+    assert code_label(other).endswith(", code abababab")
+    older = {k: v for k, v in this.items() if k != "code_sha256"}
+    assert other_code({"identity": older}) == f"{code_label(older)}, no code digest"
+    assert other_code({}) == "unknown code (no identity)"
+    assert other_code({"identity": "junk"}) == "unknown code (no identity)"
 
 
 def test_dask_backend_on_a_local_cluster(study: Path, tmp_path: Path) -> None:

@@ -113,7 +113,7 @@ def run_identity(config_text: str) -> dict[str, Any]:
 
 def code_label(identity: Any) -> str:
     """``pidexp 0.1.0 at 1a2b3c4d (with uncommitted changes), code 0f1e2d3c`` or
-    ``unknown code``."""
+    ``unknown code (no identity)``."""
     if not isinstance(identity, dict):
         return "unknown code (no identity)"
     text = f"pidexp {identity.get('pidexp_version') or '?'}"
@@ -132,7 +132,7 @@ def other_code(metrics: dict) -> Optional[str]:
     identity = metrics.get(IDENTITY_KEY)
     if isinstance(identity, dict) and identity.get(CODE_KEY) == code_identity()[CODE_KEY]:
         return None
-    if isinstance(identity, dict) and isinstance(identity.get(CODE_KEY), str):
+    if not isinstance(identity, dict) or isinstance(identity.get(CODE_KEY), str):
         return code_label(identity)
     return f"{code_label(identity)}, no code digest"
 
