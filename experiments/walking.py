@@ -305,7 +305,7 @@ class WalkScenario:
             v = np.zeros(self.robot.model.nv)
         self._q, self._v = q, v
         now = self._kinematics.feet(q, v, self.normals)
-        self.tick_feet = (q, self.normals, now.pos, now.material)  # (pidexp.scenarios)
+        self.tick_feet = (q, v, self.normals, now.pos, now.material)  # (pidexp.scenarios)
         self._advance(t, now)
         phase = self.phase
         torso_state, torso = self.segment.sample(t)

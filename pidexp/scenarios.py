@@ -12,11 +12,12 @@ walk declares `pidexp.gait.metrics.walking_metrics`), and ``run_metrics()``: wha
 scenario itself knows of the run (the walk: the speed its gait planned of the command),
 added to metrics.json as the controller's ``run_metrics()`` is, and ``plan_notes()``:
 lines the reader should see before the run (`pidexp run` prints them as ``note:``; the
-walk: that its gait plans less than the command), and ``tick_feet``: ``(q, normals, pos,
-vel)`` of its last ``references(t, q, v)`` call, the feet's contact points and their
+walk: that its gait plans less than the command), and ``tick_feet``: ``(q, v, normals,
+pos, vel)`` of its last ``references(t, q, v)`` call, the feet's contact points and their
 material points' velocities (4, 3) at that state with those normals (the walk computes
-them for its gait): the log copies them when ``q`` is the state it logs and ``normals``
-the references' (`pidexp.log.runlog.RunLog.record`), instead of computing them again.
+them for its gait): the log copies them when ``q`` and ``v`` are the state it logs
+(the same arrays) and ``normals`` the references' (`pidexp.log.recorder.RunFiles.record`),
+instead of computing them again.
 
 A scenario registers itself with the decorator::
 

@@ -1,6 +1,7 @@
 """The walk's log, tick by tick, gives the floats of the per-state calls it stands in for:
-`ReferenceColumns` (the reference group, updated only at its events) and
-`LegState.bends_and_margins` (the knee / reach block columns, one numpy pass per leg)."""
+`ReferenceColumns` (the reference group, updated only at its events),
+`LegState.bends_and_margins` (the knee / reach block columns, one numpy pass per leg) and
+the feet the walk computed (`tick_feet`), copied only when they are of the logged state."""
 
 from __future__ import annotations
 
@@ -11,10 +12,12 @@ import pytest
 from pidexp.control.interface import References
 from pidexp.control.tasks import TaskReference
 from pidexp.gait.workspace import LegState, leg_geometries
+from pidexp.config import load_config_dict
 from pidexp.log.columns import TickLog
+from pidexp.log.recorder import RunFiles
 from pidexp.log.runlog import SWING_LABELS, ReferenceColumns, run_groups
 from pidexp.model.robot import FEET
-from pidexp.orchestration.runner import robot_model
+from pidexp.orchestration.runner import Simulation, robot_model
 
 
 @pytest.fixture(scope="module")
@@ -80,3 +83,32 @@ def test_a_blocks_bends_and_margins_are_the_per_state_floats(robot):
         margins = legs.reach_margins(bends)
         expected.append([x for leg in FEET for x in (bends[leg], margins[leg])])
     assert legs.bends_and_margins(q).tolist() == expected
+
+
+def test_the_walks_feet_are_copied_only_when_they_are_of_the_logged_state(tmp_path):
+    """A tick whose walk computed its feet last at another velocity than the state logged
+    (the same q, another v) leaves the row's feet to the block's computation (it used to
+    copy those of the other v); the next tick's, at the logged state, is copied. Both
+    equal what the block computes from the rows."""
+    cfg = load_config_dict({"scenario": "walk", "duration": 0.1, "log": {"writer": "inline"}},
+                           "walk_log_feet")
+    sim = Simulation(cfg)
+    with RunFiles(sim, tmp_path, sim.controller.layout.signals) as files:
+        pos = None
+        for i in range(2):
+            t, ref, out, _, wrench = sim.tick(contacts=False)
+            if i == 0:
+                q, v = sim.state_at_tick
+                sim.scenario.references(t, q, v + 0.1)  # its feet at another v
+            files.record(t, ref, out.values, out.tau_joints, wrench)
+            pos = files.log.log.slot("feet", "pos").columns
+        block = files.log.log._block
+        assert np.isnan(block[0, pos]).all() and np.isfinite(block[1, pos]).all()
+        files.flush()
+        rows, _, _ = files.log.all_rows()
+    files.close()
+    view = files.log.view
+    pos, vel = sim.kinematics.contact_kinematics_of(
+        view(rows, "state", "q"), view(rows, "state", "v"), view(rows, "reference", "normal"))
+    assert view(rows, "feet", "pos").tolist() == pos.tolist()
+    assert view(rows, "feet", "vel").tolist() == vel.tolist()

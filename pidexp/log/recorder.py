@@ -101,10 +101,10 @@ class RunFiles:
             self._declare()
         q, v = sim.state_at_tick
         feet = getattr(sim.scenario, "tick_feet", None)  # (pidexp.scenarios)
-        if feet is not None and not (feet[0] is q and feet[1] is ref.normals):
+        if feet is not None and not (feet[0] is q and feet[1] is v and feet[2] is ref.normals):
             feet = None  # not this state's, or not with these normals
         self.log.record(t, q, v, ref, wrench, sim.pushes, values, self._columns,
-                        None if feet is None else feet[2:])
+                        None if feet is None else feet[3:])
 
     def flush(self) -> None:
         """Write the open block (the run's last)."""
