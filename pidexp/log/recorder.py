@@ -91,7 +91,8 @@ class RunFiles:
 
     def record(self, t, ref, values, tau_joints, wrench) -> None:
         """Log one tick: the state it was computed at (`sim.state_at_tick`; the feet's
-        contact points and velocities there are computed a block at a time,
+        contact points and velocities there copied from the scenario's `tick_feet` when
+        they are of this state and these normals, else computed a block at a time,
         `sim.kinematics`), the controller's declared signals (`values`, flat), the joint
         torques applied, the applied wrench, and MuJoCo's contacts after its steps (read
         here: call it right after the tick)."""
@@ -100,10 +101,10 @@ class RunFiles:
             self._declare()
         q, v = sim.state_at_tick
         feet = getattr(sim.scenario, "tick_feet", None)  # (pidexp.scenarios)
-        if feet is not None and not (feet[0] is q and feet[1] is ref.normals):
+        if feet is not None and not (feet[0] is q and feet[1] is v and feet[2] is ref.normals):
             feet = None  # not this state's, or not with these normals
         self.log.record(t, q, v, ref, wrench, sim.pushes, values, self._columns,
-                        None if feet is None else feet[2:])
+                        None if feet is None else feet[3:])
 
     def flush(self) -> None:
         """Write the open block (the run's last)."""
