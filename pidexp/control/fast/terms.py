@@ -193,6 +193,35 @@ def compute_contact_kinematics(addresses, v, local, masks, offsets):
     return out
 
 
+@njit(**OPTS)
+def _velocity_at(twist, p, out):
+    """out (3,) = the velocity [m/s] at the point p (3,) [m] of the twist (u at the world
+    origin, omega; six scalars, `_chain_twist`): u + omega x p."""
+    u0, u1, u2, w0, w1, w2 = twist
+    out[0] = u0 + (w1 * p[2] - w2 * p[1])
+    out[1] = u1 + (w2 * p[0] - w0 * p[2])
+    out[2] = u2 + (w0 * p[1] - w1 * p[0])
+
+
+@njit(**OPTS)
+def compute_feet_kinematics(addresses, v, local, masks, offsets):
+    """`compute_contact_kinematics` of the foot centres (zero offsets) and of the material
+    points at `offsets` (4, 3) [m] from them, in one pass (each foot's chain twist made
+    once): the centres' positions (4, 3) [m] and velocities (4, 3) [m/s], then the points'
+    velocities (4, 3) [m/s], world. One (12, 3) result."""
+    n = v.shape[0]
+    _, J, _, _, _, rots, trans = pinocchio_arrays(addresses, n)
+    out = np.empty((12, 3))
+    zero = np.zeros(3)
+    for f in range(4):
+        c = mv(rots[f], local[f]) + trans[f]
+        twist = _chain_twist(J, v, masks[f])
+        out[f] = c + zero
+        _velocity_at(twist, c + zero, out[4 + f])
+        _velocity_at(twist, c + offsets[f], out[8 + f])
+    return out
+
+
 class TermsComputer:
     """`pidexp.control.dynamics.TermsComputer` with the compiled `compute_robot_terms`;
     holds the pinocchio data it reads (and that data's addresses)."""
@@ -265,12 +294,10 @@ class TermsComputer:
         """`foot_centres` (8, 3) and the velocities (4, 3) [m/s] of the material points at
         `offsets` (4, 3) [m] from the foot centres (`contact_kinematics`' velocities with
         offsets = d = -r n, read-only), world, at (q, v): from one `computeJointJacobians`
-        (a compiled call each)."""
+        (one compiled call, `compute_feet_kinematics`)."""
         pin.computeJointJacobians(self.model, self._data, q)
-        centres = compute_contact_kinematics(self.addresses, v, self.local, self.masks,
-                                             self._no_offsets)[:8]
-        points = compute_contact_kinematics(self.addresses, v, self.local, self.masks, offsets)
-        return centres, points[4:8]
+        out = compute_feet_kinematics(self.addresses, v, self.local, self.masks, offsets)
+        return out[:8], out[8:]
 
     def contact_kinematics_of(self, q: np.ndarray, v: np.ndarray, normals: np.ndarray
                               ) -> tuple[np.ndarray, np.ndarray]:
