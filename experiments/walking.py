@@ -38,7 +38,7 @@ from pidexp.gait.strikes import block_strike_metrics
 from pidexp.gait.swing import DOWN, SwingTrajectory
 from pidexp.gait.timing import transfer_time
 from pidexp.gait.torso import TorsoSegment, TorsoState, search_drop
-from pidexp.gait.touchdown import Touchdown, TouchdownDetector, velocity_error
+from pidexp.gait.touchdown import Touchdown, TouchdownDetector, velocity_departure
 from pidexp.gait.wedge import WedgeWatch
 from pidexp.gait.workspace import LegState
 from pidexp.log.columns import ScenarioColumns
@@ -206,7 +206,6 @@ class WalkScenario:
     def _advance(self, t: float, now: FeetState) -> None:
         """Move the gait on to the phase of time t [s] (at most one phase change per tick),
         the feet as `now` has them."""
-        feet, vel = dict(zip(FEET, now.pos)), dict(zip(FEET, now.vel))
         self._tick_touchdown, self._verr, self._tick_restep = None, None, ""
         phase = self.phase
         dt = 0.0 if self._t_last is None else t - self._t_last
@@ -223,13 +222,14 @@ class WalkScenario:
             ref = self.swing.reference(tau)
             self._swing_ref = (self.swing, tau, ref)
             leg = phase.leg
-            self._verr = velocity_error(vel[leg], ref.vel)
-            touchdown = self.detector.check(
-                leg, t, armed=self._descending(tau, ref), pos=feet[leg], v_actual=vel[leg],
-                z_desired=float(ref.pos[2]), v_desired=ref.vel,
-                planned_z=float(self.swing.foothold[2]), searching=tau >= phase.duration,
+            k = FEET.index(leg)
+            error, self._verr = velocity_departure(now.vel[k], ref.vel)
+            touchdown = self.detector.judge(
+                leg, t, self._descending(tau, ref), now.pos[k], error, self._verr,
+                float(ref.pos[2]), float(self.swing.foothold[2]), tau >= phase.duration,
             )
             if touchdown is not None:
+                feet = dict(zip(FEET, now.pos))
                 self.touchdowns.append(touchdown)
                 self._tick_touchdown = touchdown
                 self._resteps.land(leg, feet[leg], phase.step, t)
@@ -237,10 +237,12 @@ class WalkScenario:
                 self._landed = self._torso_state(t)
                 self._enter(self.schedule.next_phase(phase, t), phase, feet, t)
                 self._landed = None
-        elif phase.kind == "load" and self._resteps.due(t, feet, self._com):
+        elif phase.kind == "load" and self._resteps.due(t, feet := dict(zip(FEET, now.pos)),
+                                                        self._com):
             self._step_again(t, feet)
         elif t >= phase.t_end - 1e-9:
-            self._enter(self.schedule.next_phase(phase, t, self._shift), phase, feet, t)
+            self._enter(self.schedule.next_phase(phase, t, self._shift), phase,
+                        dict(zip(FEET, now.pos)), t)
 
     def _held(self, t: float):
         """The direction the torso should not move in at t (over a foot wedged against a

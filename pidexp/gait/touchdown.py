@@ -44,8 +44,14 @@ class Touchdown(NamedTuple):
 
 def velocity_error(v_actual: np.ndarray, v_desired: np.ndarray) -> float:
     """|v - v_des| [m/s] of the swing foot's contact point."""
-    e = np.asarray(v_actual) - np.asarray(v_desired)
-    return math.sqrt(e.dot(e))  # numpy.linalg.norm's arithmetic, without its checks
+    return velocity_departure(v_actual, v_desired)[1]
+
+
+def velocity_departure(v_actual: np.ndarray, v_desired: np.ndarray
+                       ) -> tuple[np.ndarray, float]:
+    """e = v - v_des (3,) [m/s] of the swing foot's contact point and its size |e| [m/s]."""
+    e = np.asarray(v_actual, dtype=float) - np.asarray(v_desired, dtype=float)
+    return e, math.sqrt(e.dot(e))  # numpy.linalg.norm's arithmetic, without its checks
 
 
 def classify(height_error: float, tolerance: float) -> str:
@@ -74,8 +80,14 @@ class TouchdownDetector:
         foothold height [m]; `armed`: the swing is in its descending half; `searching`: past
         the end of its trajectory.
         """
-        e = np.asarray(v_actual, dtype=float) - np.asarray(v_desired, dtype=float)
-        err = math.sqrt(e.dot(e))  # velocity_error
+        e, err = velocity_departure(v_actual, v_desired)
+        return self.judge(leg, t, armed, pos, e, err, z_desired, planned_z, searching)
+
+    def judge(self, leg: str, t: float, armed: bool, pos: np.ndarray, e: np.ndarray,
+              err: float, z_desired: float, planned_z: float, searching: bool
+              ) -> Touchdown | None:
+        """`check` from the velocity's departure e (3,) [m/s] and its size err [m/s]
+        (`velocity_departure`), when the caller has it already (the walk logs err)."""
         height_error = float(pos[2] - planned_z)
         held_up = e[2] > self.threshold / 2 and e[2] >= float(np.hypot(e[0], e[1]))
         if armed and err > self.threshold and held_up:
