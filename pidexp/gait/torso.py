@@ -30,9 +30,12 @@ from pidexp.gait.posture import yaw_rotation
 COAST = 0.1  # [s] time constant of the velocity's decay past a segment's end
 SEARCH_ONSET = 0.05  # [s] the torso's drop behind a searching foot builds up this fast
 UP = np.array([0.0, 0.0, 1.0])
-_POWERS = np.arange(6)  # t^i of a quintic's value
-_RATE = np.arange(1, 6)  # i of its rate's terms
-_ACC = np.arange(2, 6) * np.arange(1, 5)  # i (i - 1) of its acceleration's terms
+# as floats: an int array's ufunc casts it to floats each call (the same values, exact)
+_POWERS = np.arange(6.0)  # t^i of a quintic's value
+_RATE = np.arange(1.0, 6.0)  # i of its rate's terms
+_ACC = np.arange(2.0, 6.0) * np.arange(1.0, 5.0)  # i (i - 1) of its acceleration's terms
+for _row in (_POWERS, _RATE, _ACC):
+    _row.setflags(write=False)
 
 
 def quintic_coefficients(p0, v0, a0, p1, v1, T: float) -> np.ndarray:
@@ -160,6 +163,7 @@ class TorsoSegment:
 
 
 def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b of two (3,) vectors: numpy.cross's arithmetic, without its generality's cost."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                     a[0] * b[1] - a[1] * b[0]])
+    """a x b of two (3,) vectors: numpy.cross's arithmetic, without its generality's cost
+    (on floats: numpy's scalars cost more than the arithmetic)."""
+    (a0, a1, a2), (b0, b1, b2) = a.tolist(), b.tolist()
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
