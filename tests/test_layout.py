@@ -18,11 +18,6 @@ import yaml
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "pidexp"
 MAX_LINES = 400
-OWNED_ELSEWHERE = {
-    # Over MAX_LINES, split by the engineers who rewrite them next (issue 16):
-    "pidexp/bench.py": "kernel: the QP benchmarks (item 6)",
-    "pidexp/orchestration/runner.py": "kernel: the Controller interface (item 3)",
-}
 
 
 def module_name(path: Path) -> str:
@@ -143,13 +138,17 @@ def test_pidexp_does_not_import_experiments():
 
 
 def test_modules_stay_under_the_size_limit():
+    """Every Python file of the project (the package, the experiments, the tests) stays
+    within MAX_LINES: a longer one holds two concepts, split by what each is about."""
+    files = [*MODULES.values(), *(ROOT / "experiments").rglob("*.py"),
+             *(ROOT / "tests").rglob("*.py")]
+    assert len(files) > len(MODULES)
     big = {
         str(p.relative_to(ROOT)): n
-        for p in MODULES.values()
+        for p in files
         if (n := len(p.read_text(encoding="utf-8").splitlines())) > MAX_LINES
     }
-    unexpected = {path: n for path, n in big.items() if path not in OWNED_ELSEWHERE}
-    assert not unexpected, f"modules over {MAX_LINES} lines: {unexpected}"
+    assert not big, f"files over {MAX_LINES} lines: {big}"
 
 
 def shipped_configs() -> list[dict]:
