@@ -24,7 +24,7 @@ import pinocchio as pin
 
 from pidexp.gait.command import BodyCommand, NominalPath, footprint
 from pidexp.gait.footholds import Foothold, plan_foothold
-from pidexp.gait.posture import StancePlane, ground_height, torso_orientation, torso_position
+from pidexp.gait.posture import StancePlane, torso_orientation, torso_position
 from pidexp.gait.support import SupportRegion, support_polygon
 from pidexp.gait.swing import SwingTrajectory
 from pidexp.gait.timing import GaitTiming, start_ramp, timing_law
