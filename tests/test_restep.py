@@ -134,6 +134,25 @@ def test_a_slid_foot_is_due_when_it_slides_off_or_the_others_hold_the_torso(stan
     assert watch.due(t, feet, com_of(com)) and not asked
 
 
+def test_an_early_re_step_waits_for_the_others_however_fast_it_slides(standing):
+    """Past SETTLED_SLIP after the skid, sliding faster than the touch-down threshold, the
+    foot still holds some load: it steps again only once the other three hold the torso;
+    past RESTEP_SLIP at that speed it steps again wherever the torso stands."""
+    _, feet, com = standing
+    held = com + [-0.1, -0.05, 0.0]
+    watch = landed(feet, "LF")
+    t = T0 + SKID_WINDOW
+    watch.track(SKID_WINDOW, np.array([0.8 * RESTEP_SLIP / SKID_WINDOW, 0.0, 0.0]))  # 8 mm
+    watch.track(DT, np.array([2 * THRESHOLD, 0.0, 0.0]))  # then fast: 8.5 mm at 0.2 m/s
+    assert SETTLED_SLIP < watch.slide[0] <= RESTEP_SLIP and watch.sliding_off()
+    assert watch.slid_early(t) and watch.slid(t)
+    assert not watch.due(t, feet, lambda: com)  # the torso on the diagonal: it stays
+    assert watch.due(t, feet, lambda: held)
+    watch.track(4 * DT, np.array([2 * THRESHOLD, 0.0, 0.0]))  # 10.5 mm: the 1 cm rule
+    assert not watch.slid_early(t) and watch.slid(t)
+    assert watch.due(t, feet, lambda: com)
+
+
 def test_stepping_again_goes_on_when_fast_back_when_slow_and_only_once(standing):
     """A foot sliding faster than the threshold drops off the edge: it steps on the way it
     slid; one sliding slower still stands on the top it struck: it steps back onto it."""

@@ -8,13 +8,16 @@ over it does not slide). Past RESTEP_SLIP the foot slid off; past SETTLED_SLIP t
 the strike's skid has settled (SKID_WINDOW after the touch-down) if it still slides faster
 than STILL_SLIDING. Either way it swings again (`CrawlPlanner.restep`):
 
-- at once if it slides faster than the touch-down threshold (it holds nothing; left on
-  the ground, the stance constraint on a foot that falls away makes the controller's
-  forces diverge), wherever the centre of mass stands; it is dropping off the edge and
-  steps on from where it slid to in the direction it slid, to the ground below;
-- else only while the centre of mass stands the support margin inside the triangle of
+- at once if it slid RESTEP_SLIP and slides faster than the touch-down threshold (it holds
+  nothing; left on the ground, the stance constraint on a foot that falls away makes the
+  controller's forces diverge), wherever the centre of mass stands;
+- else, and always for an early one (SETTLED_SLIP: it still holds some load), only while the centre of mass stands the support margin inside the triangle of
   the other three feet (a swing with it near an edge of its triangle tips the robot over
-  that edge); it still stands on what it struck and steps back, against its slide.
+  that edge).
+
+A foot sliding faster than the touch-down threshold when it lifts is dropping off the edge
+and steps on from where it slid to in the direction it slid, to the ground below; a slower
+one still stands on what it struck and steps back, against its slide.
 
 A foot already placed again is not placed a third time: it stays where it lands (a third
 step from a block's corner cascades onto the next edge).
@@ -88,14 +91,21 @@ class RestepWatch:
 
     def slid(self, t: float) -> bool:
         """Whether the newest stance foot has slid off by t [s]: RESTEP_SLIP since its
-        touch-down, or SETTLED_SLIP and still sliding faster than STILL_SLIDING once its
-        skid has settled (SKID_WINDOW after the touch-down)."""
+        touch-down, or early (`slid_early`)."""
+        if self.newest is None:
+            return False
+        return float(np.linalg.norm(self.slide)) > RESTEP_SLIP or self.slid_early(t)
+
+    def slid_early(self, t: float) -> bool:
+        """Whether the newest stance foot has slid SETTLED_SLIP but not RESTEP_SLIP and
+        still slides faster than STILL_SLIDING once its skid has settled (SKID_WINDOW after
+        the touch-down)."""
         if self.newest is None:
             return False
         slide = float(np.linalg.norm(self.slide))
         settled = t - self.landed_at >= SKID_WINDOW - 1e-9
-        return slide > RESTEP_SLIP or (settled and slide > SETTLED_SLIP
-                                       and self.speed > STILL_SLIDING)
+        return (settled and SETTLED_SLIP < slide <= RESTEP_SLIP
+                and self.speed > STILL_SLIDING)
 
     def sliding_off(self) -> bool:
         """Whether the newest stance foot slides faster than `threshold`: it holds nothing
@@ -115,9 +125,13 @@ class RestepWatch:
     def due(self, t: float, feet: dict[str, np.ndarray], com: Callable[[], np.ndarray]
             ) -> bool:
         """Whether the newest foot steps again at t [s] (in its load): it slid off, and it
-        slides fast or the other three hold the torso. `com()` gives the centre of mass [m],
-        asked only when the rule needs it."""
-        return self.slid(t) and (self.sliding_off() or self.held_by_the_others(feet, com()))
+        slides fast or the other three hold the torso; an early one (`slid_early`) only once
+        the other three hold the torso, however fast it slides (at 7 mm it still holds some
+        load). `com()` gives the centre of mass [m], asked only when the rule needs it."""
+        if not self.slid(t):
+            return False
+        fast = self.sliding_off() and not self.slid_early(t)
+        return fast or self.held_by_the_others(feet, com())
 
     def step_again(self, t: float) -> Restep:
         """The newest foot steps again at t [s]: its `Restep`; the next touch-down is that
