@@ -232,12 +232,12 @@ class WalkScenario:
             if touchdown is not None:
                 self.touchdowns.append(touchdown)
                 self._tick_touchdown = touchdown
-                self._resteps.land(leg, feet[leg], phase.step, t)
+                self._resteps.land(leg, feet[leg], phase.step)
                 # the next segment starts from the reference as it is, a search's drop in it
                 self._landed = self._torso_state(t)
                 self._enter(self.schedule.next_phase(phase, t), phase, feet, t)
                 self._landed = None
-        elif phase.kind == "load" and self._resteps.due(t, feet, self._com):
+        elif phase.kind == "load" and self._resteps.due(feet, self._com):
             self._step_again(t, feet)
         elif t >= phase.t_end - 1e-9:
             self._enter(self.schedule.next_phase(phase, t, self._shift), phase, feet, t)

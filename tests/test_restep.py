@@ -1,8 +1,7 @@
 """A new stance foot that slides off where it landed (pidexp.gait.restep): the watch's slide
 and its rules on synthetic slides (the feet from the walk's start through pinocchio's real
-kinematics: past 1 cm, or past SETTLED_SLIP and still sliding once the skid has settled; on
-the way it slid when it slides fast, back when slowly), and the walk stepping a foot again
-that slides in its load."""
+kinematics: past 1 cm, at once when it slides fast, else once the other three hold the
+torso; on the way it slid), and the walk stepping a foot again that slides in its load."""
 
 from __future__ import annotations
 
@@ -11,8 +10,7 @@ import pinocchio as pin
 import pytest
 
 from pidexp.config import load_config_dict
-from pidexp.gait.restep import (RESTEP_SLIP, SETTLED_SLIP, SKID_WINDOW, STILL_SLIDING,
-                                 RestepWatch)
+from pidexp.gait.restep import RESTEP_SLIP, RestepWatch
 from pidexp.gait.schedule import GaitPhase
 from pidexp.orchestration.runner import Simulation
 
@@ -44,7 +42,7 @@ T0 = 3.0  # [s] the touch-down's time in the synthetic slides
 
 def landed(feet, leg="LF", step=1) -> RestepWatch:
     watch = RestepWatch(THRESHOLD, MARGIN)
-    watch.land(leg, feet[leg], step, T0)
+    watch.land(leg, feet[leg], step)
     return watch
 
 
@@ -58,35 +56,30 @@ def test_the_slide_is_the_integral_of_the_sliding_velocity_since_the_touch_down(
     watch = landed(feet)
     slip = np.array([0.03, -0.04, 0.0])  # 0.05 m/s
     ticks = 0
-    while not watch.slid(T0 + ticks * DT):
+    while not watch.slid():
         watch.track(DT, slip)
         ticks += 1
     np.testing.assert_allclose(watch.slide, ticks * DT * slip, atol=1e-15)
-    # still sliding at 0.05 m/s, it slid off once past SETTLED_SLIP after the skid window
-    assert ticks * DT >= SKID_WINDOW
-    assert SETTLED_SLIP < ticks * DT * 0.05 <= SETTLED_SLIP + DT * 0.05 + 1e-12
+    # slid off once past RESTEP_SLIP, not a tick before
+    assert RESTEP_SLIP < ticks * DT * 0.05 <= RESTEP_SLIP + DT * 0.05 + 1e-12
     assert watch.speed == pytest.approx(0.05)
-    watch.land("LF", feet["LF"], 2, 9.0)  # a new touch-down starts it again
-    assert not watch.slid(9.5) and watch.speed == 0.0 and not watch.slide.any()
+    watch.land("LF", feet["LF"], 2)  # a new touch-down starts it again
+    assert not watch.slid() and watch.speed == 0.0 and not watch.slide.any()
 
 
-def test_a_skid_settles_a_slide_past_1_cm_slid_off_whenever(standing):
-    """Inside the skid window a slide under RESTEP_SLIP is the strike's skid; after it, one
-    past SETTLED_SLIP slid off if the foot still slides faster than STILL_SLIDING (a foot
-    that has stopped has settled, wherever it is); past RESTEP_SLIP it slid off at any time."""
+def test_a_slide_under_1_cm_stays_however_fast_or_late(standing):
+    """9 mm still sliding at 0.2 m/s after the strike's skid (the early re-step taken out in
+    session 9) is not a slide off; 1 cm is, at once or later."""
     _, feet, _ = standing
     watch = landed(feet)
-    watch.track(0.5 * SKID_WINDOW, np.array([(SETTLED_SLIP + RESTEP_SLIP) / SKID_WINDOW, 0, 0]))
-    assert watch.speed > STILL_SLIDING and SETTLED_SLIP < watch.slide[0] < RESTEP_SLIP
-    assert not watch.slid(T0 + 0.5 * SKID_WINDOW)  # skidding
-    assert watch.slid(T0 + SKID_WINDOW)  # still sliding after the skid
-    watch.track(DT, np.array([0.9 * STILL_SLIDING, 0.0, 0.0]))
-    assert not watch.slid(T0 + 2 * SKID_WINDOW)  # settled under 1 cm: it stays
-    watch.track(1.0, np.array([0.0, RESTEP_SLIP, 0.0]))  # slowly past 1 cm
-    assert watch.slid(T0 + 1.0)
+    watch.track(0.045, np.array([0.2, 0.0, 0.0]))  # 9 mm over 45 ms, at 0.2 m/s
+    assert watch.sliding_off() and 0.0089 < watch.slide[0] < RESTEP_SLIP
+    assert not watch.slid()
+    watch.track(0.01, np.array([0.2, 0.0, 0.0]))  # 11 mm
+    assert watch.slid()
     early = landed(feet)
     early.track(DT, np.array([1.1 * RESTEP_SLIP / DT, 0.0, 0.0]))
-    assert early.slid(T0 + DT)  # past 1 cm within the skid window
+    assert early.slid()  # past 1 cm within a tick of its landing
 
 
 def test_a_foot_sliding_faster_than_the_threshold_slides_off(standing):
@@ -123,56 +116,36 @@ def test_a_slid_foot_is_due_when_it_slides_off_or_the_others_hold_the_torso(stan
         return ask
 
     watch = landed(feet, "LF")
-    t = T0 + 1.0
-    watch.track(0.9 * RESTEP_SLIP / 0.02, np.array([0.02, 0.0, 0.0]))  # settled, 9 mm
-    assert not watch.due(t, feet, com_of(held)) and not asked  # not slid: nothing asked
+    watch.track(0.9 * RESTEP_SLIP / 0.02, np.array([0.02, 0.0, 0.0]))  # 9 mm
+    assert not watch.due(feet, com_of(held)) and not asked  # not slid: nothing asked
     watch.track(0.2 * RESTEP_SLIP / 0.02, np.array([0.02, 0.0, 0.0]))  # slid, slowly
-    assert not watch.due(t, feet, com_of(com))  # the torso on the diagonal
-    assert watch.due(t, feet, com_of(held))
+    assert not watch.due(feet, com_of(com))  # the torso on the diagonal
+    assert watch.due(feet, com_of(held))
     watch.track(DT, np.array([0.2, 0.0, 0.0]))  # fast: due wherever the torso stands
     asked.clear()
-    assert watch.due(t, feet, com_of(com)) and not asked
+    assert watch.due(feet, com_of(com)) and not asked
 
 
-def test_an_early_re_step_waits_for_the_others_however_fast_it_slides(standing):
-    """Past SETTLED_SLIP after the skid, sliding faster than the touch-down threshold, the
-    foot still holds some load: it steps again only once the other three hold the torso;
-    past RESTEP_SLIP at that speed it steps again wherever the torso stands."""
-    _, feet, com = standing
-    held = com + [-0.1, -0.05, 0.0]
-    watch = landed(feet, "LF")
-    t = T0 + SKID_WINDOW
-    watch.track(SKID_WINDOW, np.array([0.8 * RESTEP_SLIP / SKID_WINDOW, 0.0, 0.0]))  # 8 mm
-    watch.track(DT, np.array([2 * THRESHOLD, 0.0, 0.0]))  # then fast: 8.5 mm at 0.2 m/s
-    assert SETTLED_SLIP < watch.slide[0] <= RESTEP_SLIP and watch.sliding_off()
-    assert watch.slid_early(t) and watch.slid(t)
-    assert not watch.due(t, feet, lambda: com)  # the torso on the diagonal: it stays
-    assert watch.due(t, feet, lambda: held)
-    watch.track(4 * DT, np.array([2 * THRESHOLD, 0.0, 0.0]))  # 10.5 mm: the 1 cm rule
-    assert not watch.slid_early(t) and watch.slid(t)
-    assert watch.due(t, feet, lambda: com)
-
-
-def test_stepping_again_goes_on_when_fast_back_when_slow_and_only_once(standing):
-    """A foot sliding faster than the threshold drops off the edge: it steps on the way it
-    slid; one sliding slower still stands on the top it struck: it steps back onto it."""
+def test_stepping_again_goes_on_the_way_it_slid_and_only_once(standing):
+    """A foot stepping again steps on the way it slid, fast or slowly (away from the edge),
+    and a foot placed again is not placed a third time."""
     _, feet, _ = standing
     watch = landed(feet, "LF", step=5)
     watch.track(0.05, np.array([0.18, 0.24, 0.01]))  # 1.5 cm at 0.3 m/s, partly along n
-    assert watch.slid(T0 + 0.05) and watch.sliding_off()
+    assert watch.slid() and watch.sliding_off()
     restep = watch.step_again(7.25)
     assert (restep.leg, restep.step) == ("LF", 5)
     np.testing.assert_allclose(restep.direction, [0.6, 0.8], atol=1e-12)
     assert watch.resteps == [("LF", 7.25)] and watch.newest is None
-    watch.land("LF", feet["LF"] + [0.05, 0.0, 0.0], 5, 7.8)  # placed again: not newest
+    watch.land("LF", feet["LF"] + [0.05, 0.0, 0.0], 5)  # placed again: not newest
     watch.track(0.5, np.array([0.5, 0.0, 0.0]))
-    assert watch.newest is None and not watch.slid(8.5)
-    assert not watch.due(8.5, feet, lambda: None)
-    watch.land("RH", feet["RH"], 6, 9.0)  # the next step's foot is watched again
+    assert watch.newest is None and not watch.slid()
+    assert not watch.due(feet, lambda: None)
+    watch.land("RH", feet["RH"], 6)  # the next step's foot is watched again
     assert watch.newest[0] == "RH" and not watch.again
-    watch.track(0.1, np.array([-0.06, 0.08, 0.0]))  # 1 cm at 0.1 m/s: slowly
-    assert watch.slid(9.1) and not watch.sliding_off()
-    np.testing.assert_allclose(watch.step_again(9.1).direction, [0.6, -0.8], atol=1e-12)
+    watch.track(0.11, np.array([-0.06, 0.08, 0.0]))  # 1.1 cm at 0.1 m/s: slowly
+    assert watch.slid() and not watch.sliding_off()
+    np.testing.assert_allclose(watch.step_again(9.1).direction, [-0.6, 0.8], atol=1e-12)
 
 
 @pytest.mark.parametrize("speed", [0.3, 0.05])
@@ -192,7 +165,7 @@ def test_a_foot_sliding_off_fast_steps_again_wherever_the_torso_stands(speed):
     v[:3] = R.T @ np.array([speed, 0.0, 0.0])  # the whole robot slides forward
     t0 = 2.0
     scenario.phase = GaitPhase("load", 1, "LF", t0, 0.5)
-    scenario._resteps.land("LF", feet["LF"], 1, t0)
+    scenario._resteps.land("LF", feet["LF"], 1)
     scenario._t_last = t0
     scenario._q, scenario._v = q, v
     # the feet where they stand (their centres at rest), sliding at v
@@ -215,34 +188,3 @@ def test_a_foot_sliding_off_fast_steps_again_wherever_the_torso_stands(speed):
     else:
         assert scenario.phase.kind == "load" and not resteps
         assert np.linalg.norm(scenario._resteps.slide) > RESTEP_SLIP  # slid, but held back
-
-
-@pytest.mark.slow
-def test_fig9s_front_foot_on_a_blocks_corner_steps_back_and_holds(tmp_path) -> None:
-    """Fig. 9 (configs/fig09_rough_terrain.yaml): LF strikes a 9.5 cm block's side edge
-    early (18.27 s, 0.1 cm beyond it) and still slides after its skid (8.8 mm, under 0.1
-    m/s). Left there (session 8) it slid off as RH's diagonal foot (3.9 cm); now it steps
-    back at once, lands on the block's rear edge and its stance holds under 1 cm."""
-    from pathlib import Path
-
-    import pandas as pd
-
-    from pidexp.analysis.metrics import runs, stance_mask, stance_slide
-    from pidexp.config import load_config
-    from pidexp.gait.metrics import text_column
-    from pidexp.orchestration.runner import run_variant
-
-    root = Path(__file__).resolve().parents[1]
-    cfg = load_config(root / "configs" / "fig09_rough_terrain.yaml", ["duration=21.0"])
-    result = run_variant(cfg, tmp_path)
-    assert result.status == "complete" and not result.metrics["fall"]
-    df = pd.read_csv(tmp_path / "timeseries.csv", low_memory=False)
-    t = df["t"].to_numpy()
-    restep = np.flatnonzero(text_column(df, "restep") == "LF")
-    assert len(restep) == 1 and abs(t[restep[0]] - 18.31) < 0.01
-    k = restep[0]
-    assert df["foothold_x"].iloc[k] < df["foot_LF_x"].iloc[k] - 0.03  # back, not on
-    slide = stance_slide(df, "LF")
-    later = [(a, b) for a, b in runs(stance_mask(df, "LF")) if t[a] > 18.0]
-    assert len(later) == 2 and t[later[1][1] - 1] == t[-1]  # the stance it steps back to
-    assert max(float(np.nanmax(slide[a:b])) for a, b in later) < RESTEP_SLIP

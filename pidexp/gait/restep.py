@@ -4,26 +4,24 @@ The footholds are blind: a foot sphere that lands within a radius of a block's e
 off it (docs/WALKING.md, "What limits it"). While the new foot takes its load, the walk
 watches how far its material point has slid since its touch-down (the controller's own
 contact kinematics, `FeetKinematics.slip_velocity`: a foot that rolls as its leg turns
-over it does not slide). Past RESTEP_SLIP the foot slid off; past SETTLED_SLIP too once
-the strike's skid has settled (SKID_WINDOW after the touch-down) if it still slides faster
-than STILL_SLIDING. Either way it swings again (`CrawlPlanner.restep`):
+over it does not slide). Past RESTEP_SLIP it slid off and swings again
+(`CrawlPlanner.restep`), on from where it slid to in the direction it slid (away from the
+edge, to the ground below):
 
-- at once if it slid RESTEP_SLIP and slides faster than the touch-down threshold (it holds
-  nothing; left on the ground, the stance constraint on a foot that falls away makes the
-  controller's forces diverge), wherever the centre of mass stands;
-- else, and always for an early one (SETTLED_SLIP: it still holds some load), only while the centre of mass stands the support margin inside the triangle of
+- at once if it slides faster than the touch-down threshold (it holds nothing; left on
+  the ground, the stance constraint on a foot that falls away makes the controller's
+  forces diverge), wherever the centre of mass stands;
+- else only while the centre of mass stands the support margin inside the triangle of
   the other three feet (a swing with it near an edge of its triangle tips the robot over
   that edge).
 
-A foot sliding faster than the touch-down threshold when it lifts is dropping off the edge
-and steps on from where it slid to in the direction it slid, to the ground below; a slower
-one still stands on what it struck and steps back, against its slide.
-
 A foot already placed again is not placed a third time: it stays where it lands (a third
-step from a block's corner cascades onto the next edge).
+step from a block's corner cascades onto the next edge). An earlier re-step, once the
+strike's skid has settled, was tried and taken out on out-of-sample seeds (docs/WALKING.md,
+session 9).
 
-- `RestepWatch.land(leg, point, step, t)`: a touch-down; `.track(dt, slip)`: a load tick.
-- `.due(t, feet, com)`: whether the newest foot steps again now.
+- `RestepWatch.land(leg, point, step)`: a touch-down; `.track(dt, slip)`: a load tick.
+- `.due(feet, com)`: whether the newest foot steps again now.
 - `.step_again(t)`: that it does: its `Restep` (leg, step, direction).
 """
 
@@ -42,17 +40,11 @@ from pidexp.model.robot import FEET
 # slip claim's SLIP_EVENT, pidexp.gait.metrics: a landing's own slide on a block's top, up
 # to about 9 mm at touch-down on Fig. 9's terrains, is not a slide off its edge)
 RESTEP_SLIP = SLIP_EVENT
-# A front foot that strikes fast skids up to about 1 cm in the 25-50 ms before its load
-# settles, on the floor as on an edge (docs/WALKING.md); one still sliding after that slides
-# off an edge, and is lifted before its slide reaches the claim's 1 cm
-SKID_WINDOW = 0.0375  # [s] after its touch-down, a foot's skid has settled
-SETTLED_SLIP = 0.007  # [m] a foot that has slid this far and still slides after the skid...
-STILL_SLIDING = 0.04  # [m/s] ...faster than this slid off
 
 
 class Restep(NamedTuple):
     """A foot stepping again: its leg, the gait step it belongs to and the unit horizontal
-    direction (2,) of its new foothold from where it is (the way it slid, or back)."""
+    direction (2,) it slid, the way its new foothold lies from where it is."""
 
     leg: str
     step: int
@@ -72,15 +64,14 @@ class RestepWatch:
         self.newest: tuple[str, np.ndarray, int] | None = None  # (leg, touch-down point, step)
         self.slide = np.zeros(3)  # [m] how far the newest foot has slid since its touch-down
         self.speed = 0.0  # [m/s] how fast it slides this tick
-        self.landed_at = 0.0  # [s] its touch-down's time
         self.again = False  # the current swing places a foot again
         self.resteps: list[tuple[str, float]] = []  # (leg, t) of every foot stepping again
 
-    def land(self, leg: str, point: np.ndarray, step: int, t: float) -> None:
-        """`leg` touched down at `point` (3,) [m] in gait step `step` at t [s]: it is the
-        newest stance foot, unless this swing placed it again (then it stays where it lands)."""
+    def land(self, leg: str, point: np.ndarray, step: int) -> None:
+        """`leg` touched down at `point` (3,) [m] in gait step `step`: it is the newest
+        stance foot, unless this swing placed it again (then it stays where it lands)."""
         self.newest = None if self.again else (leg, np.array(point, dtype=float), step)
-        self.slide, self.speed, self.landed_at = np.zeros(3), 0.0, t
+        self.slide, self.speed = np.zeros(3), 0.0
         self.again = False
 
     def track(self, dt: float, slip: np.ndarray) -> None:
@@ -89,23 +80,9 @@ class RestepWatch:
         self.slide = self.slide + dt * slip
         self.speed = float(np.linalg.norm(slip))
 
-    def slid(self, t: float) -> bool:
-        """Whether the newest stance foot has slid off by t [s]: RESTEP_SLIP since its
-        touch-down, or early (`slid_early`)."""
-        if self.newest is None:
-            return False
-        return float(np.linalg.norm(self.slide)) > RESTEP_SLIP or self.slid_early(t)
-
-    def slid_early(self, t: float) -> bool:
-        """Whether the newest stance foot has slid SETTLED_SLIP but not RESTEP_SLIP and
-        still slides faster than STILL_SLIDING once its skid has settled (SKID_WINDOW after
-        the touch-down)."""
-        if self.newest is None:
-            return False
-        slide = float(np.linalg.norm(self.slide))
-        settled = t - self.landed_at >= SKID_WINDOW - 1e-9
-        return (settled and SETTLED_SLIP < slide <= RESTEP_SLIP
-                and self.speed > STILL_SLIDING)
+    def slid(self) -> bool:
+        """Whether the newest stance foot has slid off: RESTEP_SLIP since its touch-down."""
+        return self.newest is not None and float(np.linalg.norm(self.slide)) > RESTEP_SLIP
 
     def sliding_off(self) -> bool:
         """Whether the newest stance foot slides faster than `threshold`: it holds nothing
@@ -122,16 +99,11 @@ class RestepWatch:
         triangle = support_polygon([feet[other] for other in FEET if other != leg])
         return margin_of(triangle, com) >= self.margin
 
-    def due(self, t: float, feet: dict[str, np.ndarray], com: Callable[[], np.ndarray]
-            ) -> bool:
-        """Whether the newest foot steps again at t [s] (in its load): it slid off, and it
-        slides fast or the other three hold the torso; an early one (`slid_early`) only once
-        the other three hold the torso, however fast it slides (at 7 mm it still holds some
-        load). `com()` gives the centre of mass [m], asked only when the rule needs it."""
-        if not self.slid(t):
-            return False
-        fast = self.sliding_off() and not self.slid_early(t)
-        return fast or self.held_by_the_others(feet, com())
+    def due(self, feet: dict[str, np.ndarray], com: Callable[[], np.ndarray]) -> bool:
+        """Whether the newest foot steps again now (in its load): it slid off, and it slides
+        fast or the other three hold the torso. `com()` gives the centre of mass [m], asked
+        only when the rule needs it."""
+        return self.slid() and (self.sliding_off() or self.held_by_the_others(feet, com()))
 
     def step_again(self, t: float) -> Restep:
         """The newest foot steps again at t [s]: its `Restep`; the next touch-down is that
@@ -139,9 +111,6 @@ class RestepWatch:
         leg, _, step = self.newest
         self.newest = None
         slide = self.slide[:2]
-        direction = slide / max(float(np.linalg.norm(slide)), 1e-9)
-        if not self.sliding_off():  # slow: it still stands on what it struck: back
-            direction = -direction
         self.resteps.append((leg, t))
         self.again = True
-        return Restep(leg, step, direction)
+        return Restep(leg, step, slide / max(float(np.linalg.norm(slide)), 1e-9))
