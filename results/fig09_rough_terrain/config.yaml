@@ -201,7 +201,15 @@ expect:
   op: ==
   value: 0.0
   other: null
-  known_failure: null
+  known_failure: '1 stance phase slides more than 1 cm: LF lands early (18.27 s) on
+    the corner of a 9.5 cm block''s side edge (the sphere''s centre 0.55 cm beyond
+    it) and slides 9.7 mm in its load, under the 1 cm re-step threshold, so it stays;
+    when RH lifts off (18.8 s) it is RH''s diagonal foot at about 21 N, slides off
+    the edge sideways and within 0.1 s drops 3 cm onto a lower neighbouring block
+    (3.9 cm in the stance phase). The footholds are blind: a foot sphere landing within
+    a radius of a block''s edge can slide off it; a foot that slides 1 cm while it
+    takes its load swings again, one that slides off later, under another leg''s swing,
+    cannot be lifted without the support it gives'
   description: no stance foot slides more than 1 cm within a stance phase
   after: null
   whole_run: true
