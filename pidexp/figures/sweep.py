@@ -31,7 +31,6 @@ from pidexp.figures.claim_map import plot_map
 from pidexp.figures.panels import DPI, STYLE
 
 CONE_CMAP = "viridis"
-CONE_RANGE = (0.0, 1.2)  # colour scale of cone usage: beyond 1 a foot left its cone
 HOLD_COLORS = {True: "#9fd89f", False: "#f4a6a6", None: "0.85"}
 
 
@@ -40,6 +39,15 @@ def plot_sweep(path: Path, plan: Any, rows: list[dict[str, Any]]) -> Path:
     a claim map's is `pidexp.figures.claim_map.plot_map`."""
     if plan.cfg.sweep.slices:
         return plot_map(path, plan.cfg, rows)
+    with plt.rc_context(STYLE):
+        fig = sweep_figure(plan, rows)
+        fig.savefig(path, dpi=DPI)
+        plt.close(fig)
+    return path
+
+
+def sweep_figure(plan: Any, rows: list[dict[str, Any]]) -> plt.Figure:
+    """The study's plot (not a claim map's) as a figure, not saved."""
     spec = plan.cfg.sweep.plot
     keys = list(plan.grid)
     kind = spec.kind if spec is not None else ("region" if len(keys) >= 2 else "lines")
@@ -49,21 +57,28 @@ def plot_sweep(path: Path, plan: Any, rows: list[dict[str, Any]]) -> Path:
     rest = [k for k in rest if k != y]
     facet = spec.facet if spec is not None and spec.facet else (rest[0] if rest else None)
     metrics = list(spec.metrics) if spec is not None else ["cone_max_measured"]
-    with plt.rc_context(STYLE):
-        if kind in comparison.DRAW:
-            fig = comparison.DRAW[kind](rows, x, y, facet, metrics, plan.cfg.sweep.holds)
-        else:
-            draw = {"polar": _polar, "lines": _lines, "region": _region}[kind]
-            fig = draw(rows, x, y, facet, metrics, plan.cfg.sweep.holds, plan.cfg.expect)
-        if kind == "lines":
-            _claim_lines(fig, metrics, plan.cfg.expect)
-        title = plan.cfg.name + (f" — {plan.cfg.description}" if plan.cfg.description else "")
-        if incomplete(rows):
-            title += f"\n({incomplete(rows)}: drawn from the runs done)"
-        fig.suptitle(title, fontsize=12, fontweight="bold")
-        fig.savefig(path, dpi=DPI)
-        plt.close(fig)
-    return path
+    if kind in comparison.DRAW:
+        fig = comparison.DRAW[kind](rows, x, y, facet, metrics, plan.cfg.sweep.holds)
+    else:
+        draw = {"polar": _polar, "lines": _lines, "region": _region}[kind]
+        fig = draw(rows, x, y, facet, metrics, plan.cfg.sweep.holds, plan.cfg.expect)
+    if kind == "lines":
+        _claim_lines(fig, metrics, plan.cfg.expect)
+    what = _what_ran(plan)
+    title = plan.cfg.name + (f" — {what}" if what else "")
+    if incomplete(rows):
+        title += f"\n({incomplete(rows)}: drawn from the runs done)"
+    fig.suptitle(title, fontsize=12, fontweight="bold")
+    return fig
+
+
+def _what_ran(plan: Any) -> str:
+    """The study's description, or, where ``--grid`` replaced or added keys, the grid
+    that ran (the description tells of the study file's own grid)."""
+    if not plan.grid_given:
+        return plan.cfg.description or ""
+    return "run over " + "; ".join(f"{k} = {', '.join(_short(v) for v in values)}"
+                                   for k, values in plan.grid.items()) + " (--grid)"
 
 
 def value(row: dict[str, Any], key: str | None) -> Any:
@@ -111,6 +126,7 @@ def _polar(rows, x, y, facet, metrics, rule, expect) -> plt.Figure:
                              subplot_kw={"projection": "polar"}, squeeze=False,
                              layout="constrained")
     scatter = None
+    vmin, vmax = color_range(rows, metric, expect)
     for ax, (label, group) in zip(axes[0], groups.items()):
         for r in group:
             vec = value(r, x)
@@ -120,7 +136,7 @@ def _polar(rows, x, y, facet, metrics, rule, expect) -> plt.Figure:
             ok = holds(r) and not number(r, "fall") > 0
             c = number(r, metric)
             scatter = ax.scatter([angle], [radius], c=[c if math.isfinite(c) else np.nan],
-                                 cmap=CONE_CMAP, vmin=CONE_RANGE[0], vmax=CONE_RANGE[1],
+                                 cmap=CONE_CMAP, vmin=vmin, vmax=vmax,
                                  s=170 if ok else 130, marker="o" if ok else "X",
                                  edgecolors="black" if ok else "red", linewidths=1.0)
             if math.isfinite(c):
@@ -135,6 +151,17 @@ def _polar(rows, x, y, facet, metrics, rule, expect) -> plt.Figure:
     fig.supxlabel(f"dot: the run holds ({RULE_TEXT[rule]})   red cross: it does not (or the "
                   "run fails);  numbers: " + metric, fontsize=9)
     return fig
+
+
+def color_range(rows: list[dict[str, Any]], metric: str, expect) -> tuple[float, float]:
+    """The colour scale of `metric`: from 0 to the larger of its largest value and its
+    claims' thresholds (a cone usage at most 1 and a claim "< 1.0": 0 to 1.0)."""
+    values = [number(r, metric) for r in rows]
+    top = [v for v in values if math.isfinite(v)]
+    top += [float(e.value) for e in expect or () if e.metric == metric
+            and isinstance(e.value, (int, float)) and not isinstance(e.value, bool)]
+    vmax = max(top, default=1.0)
+    return 0.0, vmax if vmax > 0.0 else 1.0
 
 
 def _lines(rows, x, y, facet, metrics, rule, expect) -> plt.Figure:

@@ -101,6 +101,7 @@ class SweepPlan(NamedTuple):
     # what the reader should know before the runs (`runner.check_runnable`: a walk that
     # plans less than its command): note -> the runs ("point/variant") it is about
     notes: dict[str, tuple[str, ...]] = {}
+    grid_given: tuple[str, ...] = ()  # the keys --grid gave (the study's own grid otherwise)
 
 
 class SweepResult(NamedTuple):
@@ -172,7 +173,7 @@ def plan_sweep(
         raise ConfigError(f"{source}: {size}: more than --max-runs {max_runs}; give "
                           "--max-runs N to run a plan this large")
 
-    plan = SweepPlan(cfg, source, out_dir, grid, {}, {}, [], base_data)
+    plan = SweepPlan(cfg, source, out_dir, grid, {}, {}, [], base_data, grid_given=tuple(extra))
     if map_points is not None:
         plan = add_points(plan, map_specs(cfg, map_points))
         return _checked_points(plan, regions.refinement_candidates(cfg.sweep))
