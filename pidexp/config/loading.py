@@ -7,7 +7,7 @@ import os
 import stat
 from collections.abc import Iterable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, Optional
 
 import yaml
 
@@ -69,6 +69,13 @@ def load_config(path: str | Path, overrides: Iterable[str] = (), check_kinds: bo
     if check_kinds:
         check_kind_keys(data, overrides, str(path))
     return load_config_dict(data, str(path), overrides)
+
+
+def extended_path(path: str | Path) -> Optional[Path]:
+    """The file a config file `extends` (resolved), or None when it extends none."""
+    data = _read_yaml(Path(path))
+    ref = data.get("extends") if isinstance(data, dict) else None
+    return (Path(path).parent / ref).resolve() if isinstance(ref, str) and ref else None
 
 
 def _read_yaml(path: Path) -> Any:

@@ -5,7 +5,8 @@ all around the robot):
 each grid point is a cell, green where every claim of the figure holds, orange to red as
 more claims fail (the numbers in a cell are the failing claims, listed under the
 panels), grey where a run did not complete. Refinement points split their neighbours'
-cells. A star marks the figure config's own point when it lies in a slice.
+cells. A star marks each of the figure config's own points (per variant, per push) that lies
+in a slice; the legend says when none does.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from matplotlib import colormaps
 from matplotlib.patches import Patch, Rectangle
 
 from pidexp.analysis.regions import HOLDS, MISSING, Axis, Sample, samples, slice_axes
+from pidexp.config import ExperimentConfig
 from pidexp.figures.panels import DPI, STYLE
 
 HOLD_COLOR = "#6cc46c"
@@ -27,9 +29,23 @@ MISSING_COLOR = "0.8"
 FAIL_CMAP = colormaps["OrRd"]
 
 
-def plot_map(path: Path, cfg: Any, rows: list[dict[str, Any]]) -> Path:
-    """Draw the map's region plot into `path` (PNG)."""
+def plot_map(path: Path, cfg: Any, rows: list[dict[str, Any]],
+             figures: Optional[list[ExperimentConfig]] = None) -> Path:
+    """Draw the map's region plot into `path` (PNG); the stars at the points of
+    `figures` (the figure's config per variant; the map's own config without them)."""
+    with plt.rc_context(STYLE):
+        fig = map_figure(cfg, rows, figures)
+        fig.savefig(path, dpi=DPI)
+        plt.close(fig)
+    return path
+
+
+def map_figure(cfg: Any, rows: list[dict[str, Any]],
+               figures: Optional[list[ExperimentConfig]] = None) -> plt.Figure:
+    """The map's region plot as a figure, not saved (`plot_map`)."""
     sweep = cfg.sweep
+    own = [f.model_dump(mode="json") for f in figures or [cfg]]
+    starred = []  # stars per panel
     names = list(sweep.slices)
     ncols = min(2, len(names))
     nrows = math.ceil(len(names) / ncols)
@@ -37,49 +53,49 @@ def plot_map(path: Path, cfg: Any, rows: list[dict[str, Any]]) -> Path:
               f"({e.metric} {e.op} {e.other if e.other else e.value})"
               for i, e in enumerate(cfg.expect, 1)]
     legend_h = 0.22 * sum(len(textwrap.wrap(c, 150)) for c in claims) + 0.9
-    with plt.rc_context(STYLE):
-        fig = plt.figure(figsize=(max(6.4 * ncols, 10.0), 4.9 * nrows + legend_h),
-                         layout="constrained")
-        grid = fig.add_gridspec(nrows + 1, ncols, height_ratios=[4.9] * nrows + [legend_h])
-        for k, name in enumerate(names):
-            spec = sweep.slices[name]
-            axes = {a.name: a for a in slice_axes(spec.grid, sweep.axes)}
-            x, y = axes[spec.x], axes.get(spec.y) if spec.y else None
-            found = samples(sweep, rows, name)
-            # a polar panel for a push's magnitude x direction all around; over a half-plane
-            # (a symmetric robot) a grid in magnitude and direction reads better
-            polar = y is not None and {x.part, y.part} == {"magnitude", "direction"} \
-                and x.key == y.key and _span_deg(x if x.part == "direction" else y) > 180
-            ax = fig.add_subplot(grid[k // ncols, k % ncols], projection="polar" if polar else None)
-            star = _figure_point(cfg, spec, axes)
-            if polar:
-                radius = x if x.part == "magnitude" else y
-                at = None if star is None else (star[f"{radius.key}@magnitude"],
-                                                 star[f"{radius.key}@direction"])
-                _polar(ax, found, radius, len(claims), at)
-            else:
-                at = None if star is None else (star[x.name], star.get(y.name) if y else None)
-                _cartesian(ax, found, x, y, len(claims), at)
-            held = sum(s.state == HOLDS for s in found)
-            ax.set_title(f"{spec.title or name}\nevery claim holds at {held} of {len(found)} "
-                         "points", fontsize=10)
-        legend = fig.add_subplot(grid[nrows, :])
-        legend.axis("off")
-        handles = [Patch(color=HOLD_COLOR, label="every claim holds"),
-                   Patch(color=FAIL_CMAP(0.3), label="one claim fails"),
-                   Patch(color=FAIL_CMAP(0.85), label="more claims fail (darker: more; darkest: all)"),
-                   Patch(color=MISSING_COLOR, label="a run did not complete")]
-        legend.legend(handles=handles, loc="upper left", ncols=4, frameon=False, fontsize=8.5)
-        text = "\n".join(line for c in claims for line in textwrap.wrap(c, 150,
-                                                                        subsequent_indent="    "))
-        legend.text(0.0, 0.72, "claims of the figure (cell numbers: the ones that fail there; "
-                    "the star: the figure's own point):\n" + text, transform=legend.transAxes,
-                    va="top", fontsize=8)
-        title = cfg.name + (f" — {cfg.description}" if cfg.description else "")
-        fig.suptitle(title, fontsize=12, fontweight="bold")
-        fig.savefig(path, dpi=DPI)
-        plt.close(fig)
-    return path
+    fig = plt.figure(figsize=(max(6.4 * ncols, 10.0), 4.9 * nrows + legend_h),
+                     layout="constrained")
+    grid = fig.add_gridspec(nrows + 1, ncols, height_ratios=[4.9] * nrows + [legend_h])
+    for k, name in enumerate(names):
+        spec = sweep.slices[name]
+        axes = {a.name: a for a in slice_axes(spec.grid, sweep.axes)}
+        x, y = axes[spec.x], axes.get(spec.y) if spec.y else None
+        found = samples(sweep, rows, name)
+        # a polar panel for a push's magnitude x direction all around; over a half-plane
+        # (a symmetric robot) a grid in magnitude and direction reads better
+        polar = y is not None and {x.part, y.part} == {"magnitude", "direction"} \
+            and x.key == y.key and _span_deg(x if x.part == "direction" else y) > 180
+        ax = fig.add_subplot(grid[k // ncols, k % ncols], projection="polar" if polar else None)
+        stars = figure_points(own, spec, axes)
+        starred.append(len(stars))
+        if polar:
+            radius = x if x.part == "magnitude" else y
+            _polar(ax, found, radius, len(claims),
+                   [(p[f"{radius.key}@magnitude"], p[f"{radius.key}@direction"]) for p in stars])
+        else:
+            _cartesian(ax, found, x, y, len(claims),
+                       [(p[x.name], p.get(y.name) if y else None) for p in stars])
+        held = sum(s.state == HOLDS for s in found)
+        ax.set_title(f"{spec.title or name}\nevery claim holds at {held} of {len(found)} "
+                     "points", fontsize=10)
+    legend = fig.add_subplot(grid[nrows, :])
+    legend.axis("off")
+    handles = [Patch(color=HOLD_COLOR, label="every claim holds"),
+               Patch(color=FAIL_CMAP(0.3), label="one claim fails"),
+               Patch(color=FAIL_CMAP(0.85), label="more claims fail (darker: more; darkest: all)"),
+               Patch(color=MISSING_COLOR, label="a run did not complete")]
+    legend.legend(handles=handles, loc="upper left", ncols=4, frameon=False, fontsize=8.5)
+    text = "\n".join(line for c in claims for line in textwrap.wrap(c, 150,
+                                                                    subsequent_indent="    "))
+    star_text = ("the stars: the figure's own points (its variants' or pushes')"
+                 if max(starred) > 1 else "the star: the figure's own point" if any(starred)
+                 else "no star: the figure's own point lies outside the map's axes")
+    legend.text(0.0, 0.72, "claims of the figure (cell numbers: the ones that fail there; "
+                f"{star_text}):\n" + text, transform=legend.transAxes,
+                va="top", fontsize=8)
+    title = cfg.name + (f" — {cfg.description}" if cfg.description else "")
+    fig.suptitle(title, fontsize=12, fontweight="bold")
+    return fig
 
 
 def _color(s: Sample, n_claims: int) -> Any:
@@ -108,7 +124,7 @@ def _bounds(centres: list[float], half: float) -> list[tuple[float, float]]:
 
 
 def _cartesian(ax, found: list[Sample], x: Axis, y: Optional[Axis], n_claims: int,
-               star: Optional[tuple]) -> None:
+               stars: list[tuple]) -> None:
     xs_all = sorted(set(_positions(x, list(x.values))))
     x_half = (xs_all[1] - xs_all[0]) / 2 if len(xs_all) > 1 else 0.5
     ys_grid = sorted(set(_positions(y, list(y.values)))) if y is not None else [0.0]
@@ -128,8 +144,7 @@ def _cartesian(ax, found: list[Sample], x: Axis, y: Optional[Axis], n_claims: in
                                    edgecolor="white", lw=0.6))
             ax.text(xc, (y0 + y1) / 2, _label(s), ha="center", va="center", fontsize=small,
                     rotation=90 if s.refined and len(_label(s)) > 1 else 0)
-    if star is not None:
-        sx, sy = star
+    for sx, sy in stars:
         ax.plot(_positions(x, [sx]), _positions(y, [sy]) if y is not None else [0.0], marker="*",
                 ms=15, color="black", mec="white", ls="none")
     ax.set_xlim(xs_all[0] - x_half, xs_all[-1] + x_half)
@@ -148,7 +163,7 @@ def _cartesian(ax, found: list[Sample], x: Axis, y: Optional[Axis], n_claims: in
             ax.set_yticks(range(len(y.values)), [str(v) for v in y.values])
 
 
-def _polar(ax, found: list[Sample], radius: Axis, n_claims: int, star: Optional[tuple]) -> None:
+def _polar(ax, found: list[Sample], radius: Axis, n_claims: int, stars: list[tuple]) -> None:
     for s in found:
         coords = dict(s.point.coords)
         m = coords[f"{radius.key}@magnitude"]
@@ -158,8 +173,7 @@ def _polar(ax, found: list[Sample], radius: Axis, n_claims: int, star: Optional[
         if _label(s):
             ax.annotate(_label(s), (a, m), xytext=(0, 8), textcoords="offset points",
                         ha="center", fontsize=6.5)
-    if star is not None:
-        m, a = star
+    for m, a in stars:
         ax.plot([math.radians(a)], [m], marker="*", ms=15, color="black", mec="white", zorder=4)
     ax.set_rlim(0, 1.12 * max(radius.values))
     ax.set_rticks(sorted(radius.values))  # the grid's magnitudes
@@ -190,27 +204,60 @@ def _axis_label(axis: Axis) -> str:
     return axis.label + (f" [{axis.unit}]" if axis.unit else "")
 
 
-def _figure_point(cfg: Any, spec: Any, axes: dict[str, Axis]) -> Optional[dict[str, float]]:
-    """The study's base values on the slice's axes (the figure's own point, as the map
-    extends the figure's config), when the slice's `set` keeps every other key there and
-    the point lies inside the slice's ranges."""
-    data = cfg.model_dump(mode="json")
+def figure_points(figures: list[dict[str, Any]], spec: Any,
+                  axes: dict[str, Axis]) -> list[dict[str, float]]:
+    """Where the figure's own configs (`figures`: one resolved config per variant, as
+    data) lie in a slice: their values on the slice's x and y axes, for each config whose
+    values on the slice's other numeric axes and `set` keys are the slice's. A map that
+    runs one push (``disturbances.<i>``) where the figure runs several takes each of the
+    figure's pushes in its place. Points outside the slice's ranges are left out."""
+    out: list[dict[str, float]] = []
+    for data in figures:
+        for view in _push_views(data, axes):
+            point = _figure_point(view, spec, axes)
+            if point is not None and point not in out:
+                out.append(point)
+    return out
+
+
+def _push_views(data: dict[str, Any], axes: dict[str, Axis]) -> list[dict[str, Any]]:
+    pushes = data.get("disturbances") or []
+    keys = {a.key for a in axes.values()}
+    slots = sorted({int(k.split(".")[1]) for k in keys
+                    if k.startswith("disturbances.") and k.split(".")[1].isdigit()})
+    if len(slots) != 1 or len(pushes) < 2 or slots[0] >= len(pushes):
+        return [data]
+    views = []
+    for push in pushes:
+        view = dict(data, disturbances=list(pushes))
+        view["disturbances"][slots[0]] = push
+        views.append(view)
+    return views
+
+
+def _figure_point(data: dict[str, Any], spec: Any,
+                  axes: dict[str, Axis]) -> Optional[dict[str, float]]:
+    """A config's values on the slice's axes, when it has the slice's `set` values and
+    every numeric axis's value lies inside the slice's range."""
     if any(_get(data, key) != value for key, value in spec.set.items()):
         return None
     out = {}
-    for name in (spec.x, spec.y):
-        if name is None:
-            continue
-        axis = axes[name]
+    for name, axis in axes.items():
+        shown = name in (spec.x, spec.y)
         value = _get(data, axis.key)
         if axis.part in ("magnitude", "direction") and isinstance(value, list):
             value = math.hypot(value[0], value[1]) if axis.part == "magnitude" else \
                 math.degrees(math.atan2(value[1], value[0])) % 360
-        if not axis.numeric or not isinstance(value, (int, float)) or isinstance(value, bool):
+        if not axis.numeric:
+            if shown:
+                return None
+            continue
+        if not isinstance(value, (int, float)) or isinstance(value, bool):
             return None
         if not min(axis.values) - 1e-9 <= value <= max(axis.values) + 1e-9:
             return None
-        out[name] = float(value)
+        if shown:
+            out[name] = float(value)
     return out
 
 

@@ -26,6 +26,7 @@ import numpy as np
 
 from pidexp.analysis.comparison import incomplete, number
 from pidexp.analysis.holds import RULE_TEXT, failed_claim_metrics
+from pidexp.config.loading import extended_path, load_config, variant_configs
 from pidexp.figures import comparison
 from pidexp.figures.claim_map import plot_map
 from pidexp.figures.panels import DPI, STYLE
@@ -38,12 +39,19 @@ def plot_sweep(path: Path, plan: Any, rows: list[dict[str, Any]]) -> Path:
     """Draw the study's plot into `path` (PNG) from run rows (`pidexp.orchestration.sweep_rows._row`);
     a claim map's is `pidexp.figures.claim_map.plot_map`."""
     if plan.cfg.sweep.slices:
-        return plot_map(path, plan.cfg, rows)
+        return plot_map(path, plan.cfg, rows, figure_configs(plan.source))
     with plt.rc_context(STYLE):
         fig = sweep_figure(plan, rows)
         fig.savefig(path, dpi=DPI)
         plt.close(fig)
     return path
+
+
+def figure_configs(source: str) -> list | None:
+    """A claim map's figure: the config per variant of the file the map `extends` (its
+    own point), or None when the map extends no file."""
+    base = Path(source).is_file() and extended_path(source)
+    return list(variant_configs(load_config(base)).values()) if base else None
 
 
 def sweep_figure(plan: Any, rows: list[dict[str, Any]]) -> plt.Figure:
