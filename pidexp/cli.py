@@ -119,7 +119,8 @@ def run(
             if given:
                 raise ConfigError(f"--render and --set {given[0]}: give one of them")
             overrides = [*overrides, "render.enabled=true"]
-        plans = plan_experiments(configs, _out_folder(out), overrides, variant, duration, short)
+        plans = plan_experiments(configs, _out_folder(out), overrides, variant, duration, short,
+                                 workers)
     for note in (note for plan in plans for note in plan.notes):
         typer.echo(f"note: {note}")
     code = 0

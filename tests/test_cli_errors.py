@@ -220,7 +220,7 @@ def fakes(monkeypatch):
 
     modules = {
         "pidexp.orchestration.runner": {"run_variant": run_variant,
-                                        "check_runnable": lambda cfg: ()},
+                                        "check_runnable": lambda cfg, peaks=None: ()},
         "pidexp.figures": {"plot_experiment": plot_experiment},
         "pidexp.analysis.verdict": {"evaluate": evaluate, "write_verdict": write_verdict},
     }

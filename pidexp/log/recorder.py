@@ -22,6 +22,19 @@ from pidexp.log.csvfile import timeseries_table, to_frame
 from pidexp.log.runlog import RunLog, run_groups
 
 
+def declared_groups(sim, controller_signals):
+    """The run's groups (`run_groups`), the scenario's keys (its tick columns, then its
+    block columns), its text keys and its block keys."""
+    columns = getattr(sim.scenario, "columns", None)  # its ScenarioColumns
+    scenario_keys = list(columns.keys) if columns is not None else []
+    text_keys = list(columns.text_keys) if columns is not None else []
+    block = getattr(sim.scenario, "block_columns", None)  # the state's functions
+    block_keys = list(sim.scenario.BLOCK_COLUMNS) if block is not None else []
+    numbers = [k for k in scenario_keys if k not in text_keys] + block_keys
+    groups = run_groups(sim.joint_names, sim.push_bodies, tuple(controller_signals), numbers)
+    return groups, scenario_keys + block_keys, text_keys, block_keys
+
+
 class RunFiles:
     """The tick log of a `Simulation` and its CSV and MCAP, written a block at a time."""
 
@@ -72,15 +85,10 @@ class RunFiles:
         return getattr(self.files, "cpu_s", None)
 
     def _declare(self) -> None:
-        sim, columns = self.sim, self._columns
-        self.scenario_keys = list(columns.keys) if columns is not None else []
-        self.text_keys = list(columns.text_keys) if columns is not None else []
+        sim = self.sim
+        groups, self.scenario_keys, self.text_keys, block_keys = declared_groups(
+            sim, self.controller_signals)
         block = getattr(sim.scenario, "block_columns", None)  # the state's functions
-        block_keys = list(sim.scenario.BLOCK_COLUMNS) if block is not None else []
-        numbers = [k for k in self.scenario_keys if k not in self.text_keys] + block_keys
-        self.scenario_keys += block_keys
-        groups = run_groups(sim.joint_names, sim.push_bodies, self.controller_signals,
-                            numbers)
         mu, friction = sim.cfg.controller.mu, sim.world.friction
         self.log = RunLog(groups, mu, friction, sim.world.foot_contact_block(),
                           sim.kinematics.contact_kinematics_of,

@@ -47,6 +47,7 @@ from pidexp.orchestration import runner
 from pidexp.orchestration.identity import stale_reason
 from pidexp.orchestration.interrupt import catch_stop_signals
 from pidexp.orchestration.lock import lock_output
+from pidexp.orchestration.memory import check_memory
 from pidexp.orchestration.outdir import check_experiment_folder, check_output_folder
 from pidexp.orchestration.rundir import clear_run_folder, read_metrics
 
@@ -119,11 +120,13 @@ def plan_experiments(
     variant: Optional[str] = None,
     duration: Optional[float] = None,
     short: bool = False,
+    workers: int = 1,
 ) -> list[ExperimentPlan]:
     """Load and check every config and output folder before anything is simulated or
     written.
 
-    Returns one plan per config: ``exp_dir`` is ``out`` when given (one config only),
+    Runs whose estimated peak memory, `workers` at a time, exceeds the available memory
+    are refused (`pidexp.orchestration.memory.check_memory`). Returns one plan per config: ``exp_dir`` is ``out`` when given (one config only),
     else ``results/<name>`` relative to the working directory
     (``results/baselines/<kind>/<name>`` for a baseline controller: the paper's results
     stay where they are).
@@ -147,13 +150,14 @@ def plan_experiments(
         judged = restrict_variants(cfg, only) if only else cfg  # the claims --variant keeps
         plans.append(ExperimentPlan(cfg, out if out is not None else default_folder(cfg), only,
                                     horizon_notes(full, judged) + tick_notes(judged)))
+    peaks: list[int] = []  # every run's estimated peak memory [bytes]
     for i, (path, plan) in enumerate(zip(config_paths, plans)):
         notes: dict[str, list[str]] = {}  # note -> the runs it is about (each note once)
         for name, variant_cfg in variant_configs(plan.cfg, str(path)).items():
             if plan.only is not None and name not in plan.only:
                 continue
             try:
-                said = runner.check_runnable(variant_cfg)
+                said = runner.check_runnable(variant_cfg, peaks)
             except ExperimentError as exc:
                 where = f"variants.{name}." if plan.cfg.variants else ""
                 raise ExperimentError(f"{path}: {where}{exc}") from None
@@ -162,6 +166,7 @@ def plan_experiments(
                 notes.setdefault(note, []).append(run)
         plans[i] = plan._replace(notes=plan.notes + tuple(
             f"{', '.join(runs)}: {note}" for note, runs in notes.items()))
+    check_memory(peaks, workers)
     dirs = [str(plan.exp_dir.resolve()) for plan in plans]
     for plan in plans:
         if dirs.count(str(plan.exp_dir.resolve())) > 1:

@@ -31,6 +31,7 @@ from pidexp.orchestration.interrupt import catch_stop_signals
 from pidexp.orchestration.rundir import RUN_PICTURES
 from pidexp.analysis.metrics import FALL_HEIGHT, FALL_TILT_DEG, compute_metrics, write_metrics
 from pidexp.log.recorder import RunFiles
+from pidexp.orchestration.memory import peak_bytes
 from pidexp.model.robot import FEET, PinocchioRobot, load_pinocchio
 from pidexp.scenarios import get_scenario, scenario_metrics
 from pidexp.sim.mjwarnings import mujoco_messages
@@ -230,11 +231,13 @@ class Simulation:
         return z - self.terrain.height(x, y) < FALL_HEIGHT
 
 
-def check_runnable(cfg: ExperimentConfig) -> tuple[str, ...]:
+def check_runnable(cfg: ExperimentConfig, peaks: list[int] | None = None) -> tuple[str, ...]:
     """Raise ExperimentError ``<key>: <value>: <allowed>`` for what only the simulation
     knows (the scenario registry, the robot's bodies), before anything is written; any
     other error building the simulation is an ExperimentError too (one line). Returns the
-    scenario's notes for the reader before the run (``plan_notes()``: the walk's plan)."""
+    scenario's notes for the reader before the run (``plan_notes()``: the walk's plan);
+    appends the run's estimated peak memory [bytes] to `peaks` if given
+    (`pidexp.orchestration.memory.peak_bytes`)."""
     try:
         with mujoco_messages():
             sim = Simulation(cfg)
@@ -246,6 +249,8 @@ def check_runnable(cfg: ExperimentConfig) -> tuple[str, ...]:
         from pidexp.tools.render import require_gl
 
         require_gl(cfg.render)
+    if peaks is not None:
+        peaks.append(peak_bytes(sim))
     return tuple(getattr(sim.scenario, "plan_notes", tuple)())
 
 

@@ -1,0 +1,55 @@
+"""A run whose tick log would not fit: refused before it starts, in one line naming
+--duration / --workers; the estimate follows the run's ticks and row width."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from pidexp.config import load_config
+from pidexp.config.variants import with_duration
+from pidexp.orchestration.memory import ROW_FACTOR, available_bytes, peak_bytes, row_width
+from pidexp.orchestration.runner import Simulation
+
+ROOT = Path(__file__).resolve().parents[1]
+FIG07 = ROOT / "configs" / "fig07_hierarchical_push.yaml"
+LONGEST = 3600.0  # [s] the longest --duration a config accepts
+
+
+def test_estimate_grows_with_the_ticks_by_the_row():
+    cfg = load_config(FIG07)
+    sim = Simulation(cfg)
+    width = row_width(sim, sim.controller.layout.signals)
+    assert width > 200  # (287 on fig07: q, v, feet, contacts, references, controller)
+    longer = Simulation(with_duration(cfg, 2 * cfg.duration))
+    assert longer.ticks == 2 * sim.ticks
+    grown = peak_bytes(longer) - peak_bytes(sim)
+    assert abs(grown - ROW_FACTOR * 8 * width * sim.ticks) <= 1
+
+
+def test_cli_refuses_runs_that_do_not_fit_at_once(tmp_path):
+    available = available_bytes()
+    assert available is not None
+    sim = Simulation(with_duration(load_config(FIG07), LONGEST))
+    runs = math.ceil(available / peak_bytes(sim)) + 1  # more than fit, all at once
+    variants = "".join(f"  m{i}: {{controller: {{mu: {0.5 + 0.01 * i}}}}}\n"
+                       for i in range(runs))
+    config = tmp_path / "long.yaml"
+    config.write_text("description: a long stand\nduration: 5.0\nexpect:\n"
+                      "  - {metric: fall, variant: m0, op: '==', value: 0}\n"
+                      f"variants:\n{variants}")
+    out = tmp_path / "out"
+    t0 = time.monotonic()
+    done = subprocess.run(
+        [sys.executable, "-m", "pidexp.cli", "run", str(config), "--duration", str(LONGEST),
+         "--workers", str(runs), "--out", str(out)],
+        cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 2, done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), done.stderr
+    assert "--duration" in lines[0] and "--workers" in lines[0] and "GB" in lines[0]
+    assert not out.exists()  # nothing started, nothing written
+    assert time.monotonic() - t0 < 30 + 5 * runs  # the plan's checks only, no simulation
