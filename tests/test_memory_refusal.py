@@ -30,11 +30,24 @@ def test_estimate_grows_with_the_ticks_by_the_row():
     assert abs(grown - ROW_FACTOR * 8 * width * sim.ticks) <= 1
 
 
-def test_cli_refuses_runs_that_do_not_fit_at_once(tmp_path):
+def runs_too_many() -> int:
+    """More runs of the longest stand than fit in the available memory at once."""
     available = available_bytes()
     assert available is not None
     sim = Simulation(with_duration(load_config(FIG07), LONGEST))
-    runs = math.ceil(available / peak_bytes(sim)) + 1  # more than fit, all at once
+    return math.ceil(available / peak_bytes(sim)) + 1
+
+
+def assert_refused(done, out: Path) -> None:
+    assert done.returncode == 2, done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), done.stderr
+    assert "--duration" in lines[0] and "--workers" in lines[0] and "GB" in lines[0]
+    assert not out.exists()  # nothing started, nothing written
+
+
+def test_cli_refuses_runs_that_do_not_fit_at_once(tmp_path):
+    runs = runs_too_many()
     variants = "".join(f"  m{i}: {{controller: {{mu: {0.5 + 0.01 * i}}}}}\n"
                        for i in range(runs))
     config = tmp_path / "long.yaml"
@@ -47,9 +60,16 @@ def test_cli_refuses_runs_that_do_not_fit_at_once(tmp_path):
         [sys.executable, "-m", "pidexp.cli", "run", str(config), "--duration", str(LONGEST),
          "--workers", str(runs), "--out", str(out)],
         cwd=ROOT, capture_output=True, text=True, timeout=300)
-    assert done.returncode == 2, done.stderr
-    lines = done.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("error: "), done.stderr
-    assert "--duration" in lines[0] and "--workers" in lines[0] and "GB" in lines[0]
-    assert not out.exists()  # nothing started, nothing written
+    assert_refused(done, out)
     assert time.monotonic() - t0 < 30 + 5 * runs  # the plan's checks only, no simulation
+
+
+def test_cli_refuses_a_sweep_that_does_not_fit_at_once(tmp_path):
+    runs = runs_too_many()
+    out = tmp_path / "sweep"
+    values = ",".join(f"{0.5 + 0.01 * i:g}" for i in range(runs))
+    done = subprocess.run(
+        [sys.executable, "-m", "pidexp.cli", "sweep", str(FIG07), "--grid",
+         f"controller.mu={values}", "--duration", str(LONGEST), "--workers", str(runs),
+         "--out", str(out)], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert_refused(done, out)

@@ -67,6 +67,7 @@ from pidexp.orchestration.grid import (
 )
 from pidexp.orchestration.interrupt import catch_stop_signals
 from pidexp.orchestration.lock import lock_output
+from pidexp.orchestration.memory import check_memory
 from pidexp.orchestration.outdir import (check_output_folder, check_sweep_folder,
                                          check_sweep_points)
 from pidexp.orchestration.resume import previous_state
@@ -87,6 +88,7 @@ class SweepRun(NamedTuple):
     # the index in `SweepPlan.runs` of the run this one is (a variant of the same point that
     # differs only in keys that mean nothing for its controller): not run, no row of its own
     same_as: Optional[int] = None
+    peak: int = 0  # its estimated peak memory [bytes] (`pidexp.orchestration.memory`)
 
 
 class SweepPlan(NamedTuple):
@@ -237,13 +239,15 @@ def add_points(plan: SweepPlan, specs: Sequence[PointSpec]) -> SweepPlan:
                                         same_as=j))
                 continue
             seen[identity] = spec.name, len(runs) + len(new)
+            peaks: list[int] = []
             try:
-                said = runner.check_runnable(vcfg)
+                said = runner.check_runnable(vcfg, peaks)
             except ExperimentError as exc:
                 raise ExperimentError(f"{plan.source} ({label}): {exc}") from None
             run = f"{spec.name}/{vname}" if plan.cfg.variants else spec.name
             notes.update((note, (*notes.get(note, ()), run)) for note in said)
-            new.append(SweepRun(spec.name, vname, vcfg, plan.out_dir / spec.name / vname))
+            new.append(SweepRun(spec.name, vname, vcfg, plan.out_dir / spec.name / vname,
+                                peak=peaks[0]))
         if new:
             points[spec.name], point_configs[spec.name] = spec.columns, point_cfg
             runs += new
@@ -298,6 +302,8 @@ def run_sweep(
         raise ExperimentError(f"--backend {backend!r}: must be one of {', '.join(BACKENDS)}")
     if backend != "dask" and scheduler:
         raise ExperimentError("--scheduler needs --backend dask")
+    if backend == "local":  # (a Dask cluster's workers have their own memory)
+        check_memory([r.peak for r in plan.runs if r.same_as is None], workers)
     out = plan.out_dir
     out.mkdir(parents=True, exist_ok=True)
     with lock_output(out), catch_stop_signals() as stop:
