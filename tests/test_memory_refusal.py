@@ -9,7 +9,10 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 from pidexp.config import load_config
+from pidexp.log.columns import Group, Signal, TickLog
 from pidexp.config.variants import with_duration
 from pidexp.orchestration.memory import ROW_FACTOR, available_bytes, peak_bytes, row_width
 from pidexp.orchestration.runner import Simulation
@@ -73,3 +76,31 @@ def test_cli_refuses_a_sweep_that_does_not_fit_at_once(tmp_path):
          f"controller.mu={values}", "--duration", str(LONGEST), "--workers", str(runs),
          "--out", str(out)], cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert_refused(done, out)
+
+
+def test_tick_log_in_one_array_keeps_what_blocks_kept():
+    """The run's rows in one preallocated array (no copy at the end) are the rows the
+    block copies held, also past its capacity, and the sinks saw the same blocks."""
+    groups = [Group("g", (Signal("x", (3,), "", "a vector"), Signal("y", (), "", "a number")))]
+    seen = {0: [], 10: [], 25: []}
+    logs = {c: TickLog(groups, block_ticks=4, capacity=c,
+                       sinks=[lambda rows, first, c=c: seen[c].append((first, rows.copy()))])
+            for c in seen}
+    rng = np.random.default_rng(3)
+    for tick in range(17):
+        values = rng.normal(size=4)
+        for log in logs.values():
+            log.next_row()[:] = values
+        if tick == 9:  # the log read mid-run, then filled on
+            for log in logs.values():
+                log.flush()
+                assert log.columns().shape == (10, 4)
+    for log in logs.values():
+        log.flush()
+    full = logs[0].columns()
+    assert full.shape == (17, 4) and np.isfinite(full).all()
+    for c in (10, 25):
+        np.testing.assert_array_equal(logs[c].columns(), full)
+        assert [f for f, _ in seen[c]] == [f for f, _ in seen[0]]
+        for (_, a), (_, b) in zip(seen[c], seen[0]):
+            np.testing.assert_array_equal(a, b)

@@ -76,7 +76,7 @@ class TickLog:
     the end; a full block is handed on by the next `next_row`)."""
 
     def __init__(self, groups: Sequence[Group], block_ticks: int = BLOCK_TICKS,
-                 sinks: Sequence[Callable[[np.ndarray, int], None]] = ()):
+                 sinks: Sequence[Callable[[np.ndarray, int], None]] = (), capacity: int = 0):
         self.groups = tuple(groups)
         self.slots: dict[tuple[str, str], Slot] = {}
         start = 0
@@ -94,7 +94,11 @@ class TickLog:
         self._block = np.full((block_ticks, self.width), np.nan)
         self._filled = 0  # rows of the open block in use
         self._first = 0  # tick index of the open block's first row
-        self._done: list[np.ndarray] = []  # finished blocks (copies), in order
+        # the run's finished rows, in one array of `capacity` ticks (its pages touched as
+        # the blocks fill it: no copy of the whole log at its end); rows beyond it (or
+        # without one) as copies in `_done`, in order
+        self._all = np.empty((capacity, self.width)) if capacity else None
+        self._done: list[np.ndarray] = []
 
     @property
     def ticks(self) -> int:
@@ -125,9 +129,13 @@ class TickLog:
         them), keep them, and start a new block."""
         if not self._filled:
             return
-        rows = self._block[: self._filled].copy()
         first = self._first
-        self._done.append(rows)
+        if self._all is not None and not self._done and first + self._filled <= len(self._all):
+            rows = self._all[first : first + self._filled]
+            rows[:] = self._block[: self._filled]
+        else:
+            rows = self._block[: self._filled].copy()
+            self._done.append(rows)
         self._first += self._filled
         self._filled = 0
         self._block.fill(np.nan)
@@ -137,6 +145,11 @@ class TickLog:
 
     def columns(self) -> np.ndarray:
         """Every finished row so far, (ticks, width) (call `flush` first for all)."""
+        if self._all is not None:
+            kept = self._all[: self._first - sum(len(d) for d in self._done)]
+            if not self._done:
+                return kept
+            self._all, self._done = None, [kept, *self._done]
         if not self._done:
             return np.empty((0, self.width))
         if len(self._done) > 1:

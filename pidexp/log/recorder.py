@@ -93,7 +93,8 @@ class RunFiles:
         self.log = RunLog(groups, mu, friction, sim.world.foot_contact_block(),
                           sim.kinematics.contact_kinematics_of,
                           sinks=[self.files.write_block], text_columns=self.text_keys,
-                          block_columns=block, block_keys=block_keys)
+                          block_columns=block, block_keys=block_keys,
+                          capacity=sim.ticks)  # (the run's rows in one array)
         self.files.declare(Declaration(tuple(groups), mu, friction, tuple(self.scenario_keys),
                                        tuple(self.text_keys), tuple(block_keys)))
 

@@ -103,8 +103,8 @@ class RunLog:
     def __init__(self, groups: Sequence[Group], mu: float, friction: float, contacts,
                  feet: Callable, sinks: Sequence[Callable] = (),
                  text_columns: Sequence[str] = (), block_columns: Callable | None = None,
-                 block_keys: Sequence[str] = ()):
-        self.log = TickLog(groups, sinks=[self._write_block])
+                 block_keys: Sequence[str] = (), capacity: int = 0):
+        self.log = TickLog(groups, sinks=[self._write_block], capacity=capacity)
         self.contacts = contacts  # pidexp.sim.contacts.FootContactBlock of the world
         # (q, v, normals) of a block -> its feet's contact points and velocities (n, 4, 3)
         # (pidexp.control.fast.terms.TermsComputer.contact_kinematics_of)
