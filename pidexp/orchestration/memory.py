@@ -5,8 +5,9 @@ A run keeps its whole tick log in memory (a float64 row of `row_width` columns p
 tick), and after the loop builds the metrics' frame and the figure from it; its peak
 resident size grows by `ROW_FACTOR` times the row's bytes per tick over a fixed part.
 Measured on fig07 (width 287, 400 ticks/s; peak RSS of ``run --duration 10`` and ``30``,
-session 9): 445 -> 528 MB inline, 432 -> 514 MB with the writer process, whose own peak
-stayed 189-190 MB: 10.1-10.4 kB per tick = 4.4-4.5 row bytes (docs/MEMORY.md).
+session 9, the rows in one array): 440 -> 505 MB inline, 432 -> 498 MB with the writer
+process, whose own peak stayed 189 MB: 8.1-8.3 kB per tick = 3.5-3.6 row bytes
+(docs/MEMORY.md).
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import os
 
 from pidexp.errors import ExperimentError
 
-ROW_FACTOR = 4.6  # peak bytes per tick / row bytes per tick (measured 4.4-4.5, rounded up)
+ROW_FACTOR = 4.0  # peak bytes per tick / row bytes per tick (measured 3.5-3.6, rounded up)
 BASE_BYTES = 410 * 2**20  # a run's process before its first tick, and its figure's share
 WRITER_BYTES = 200 * 2**20  # a writer process (``log.writer: process``), flat in the ticks
 
