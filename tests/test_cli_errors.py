@@ -16,6 +16,7 @@ from typer.testing import CliRunner
 
 import pidexp
 from pidexp.cli import app
+from pidexp.orchestration.runner import Runnable
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -220,7 +221,7 @@ def fakes(monkeypatch):
 
     modules = {
         "pidexp.orchestration.runner": {"run_variant": run_variant,
-                                        "check_runnable": lambda cfg, peaks=None: ()},
+                                        "check_runnable": lambda cfg: Runnable((), 0)},
         "pidexp.figures": {"plot_experiment": plot_experiment},
         "pidexp.analysis.verdict": {"evaluate": evaluate, "write_verdict": write_verdict},
     }

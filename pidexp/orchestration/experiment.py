@@ -126,8 +126,9 @@ def plan_experiments(
     written.
 
     Runs whose estimated peak memory, `workers` at a time, exceeds the available memory
-    are refused (`pidexp.orchestration.memory.check_memory`). Returns one plan per config: ``exp_dir`` is ``out`` when given (one config only),
-    else ``results/<name>`` relative to the working directory
+    are refused (`pidexp.orchestration.memory.check_memory`). Returns one plan per
+    config: ``exp_dir`` is ``out`` when given (one config only), else ``results/<name>``
+    relative to the working directory
     (``results/baselines/<kind>/<name>`` for a baseline controller: the paper's results
     stay where they are).
     """
@@ -157,10 +158,11 @@ def plan_experiments(
             if plan.only is not None and name not in plan.only:
                 continue
             try:
-                said = runner.check_runnable(variant_cfg, peaks)
+                said, peak = runner.check_runnable(variant_cfg)
             except ExperimentError as exc:
                 where = f"variants.{name}." if plan.cfg.variants else ""
                 raise ExperimentError(f"{path}: {where}{exc}") from None
+            peaks.append(peak)
             run = f"{plan.cfg.name}/{name}" if plan.cfg.variants else plan.cfg.name
             for note in said:  # e.g. the walk plans less
                 notes.setdefault(note, []).append(run)

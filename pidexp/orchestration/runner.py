@@ -231,13 +231,18 @@ class Simulation:
         return z - self.terrain.height(x, y) < FALL_HEIGHT
 
 
-def check_runnable(cfg: ExperimentConfig, peaks: list[int] | None = None) -> tuple[str, ...]:
+class Runnable(NamedTuple):
+    """What `check_runnable` learns from building a run's simulation."""
+
+    notes: tuple[str, ...]  # for the reader before the run (the scenario's ``plan_notes()``)
+    peak: int  # the run's estimated peak memory [bytes] (`memory.peak_bytes`)
+
+
+def check_runnable(cfg: ExperimentConfig) -> Runnable:
     """Raise ExperimentError ``<key>: <value>: <allowed>`` for what only the simulation
     knows (the scenario registry, the robot's bodies), before anything is written; any
     other error building the simulation is an ExperimentError too (one line). Returns the
-    scenario's notes for the reader before the run (``plan_notes()``: the walk's plan);
-    appends the run's estimated peak memory [bytes] to `peaks` if given
-    (`pidexp.orchestration.memory.peak_bytes`)."""
+    scenario's notes (the walk's plan) and the run's estimated peak memory."""
     try:
         with mujoco_messages():
             sim = Simulation(cfg)
@@ -249,9 +254,7 @@ def check_runnable(cfg: ExperimentConfig, peaks: list[int] | None = None) -> tup
         from pidexp.tools.render import require_gl
 
         require_gl(cfg.render)
-    if peaks is not None:
-        peaks.append(peak_bytes(sim))
-    return tuple(getattr(sim.scenario, "plan_notes", tuple)())
+    return Runnable(tuple(getattr(sim.scenario, "plan_notes", tuple)()), peak_bytes(sim))
 
 
 def run_variant(

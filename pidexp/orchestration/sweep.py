@@ -240,15 +240,14 @@ def add_points(plan: SweepPlan, specs: Sequence[PointSpec]) -> SweepPlan:
                                         same_as=j))
                 continue
             seen[identity] = spec.name, len(runs) + len(new)
-            peaks: list[int] = []
             try:
-                said = runner.check_runnable(vcfg, peaks)
+                said, peak = runner.check_runnable(vcfg)
             except ExperimentError as exc:
                 raise ExperimentError(f"{plan.source} ({label}): {exc}") from None
             run = f"{spec.name}/{vname}" if plan.cfg.variants else spec.name
             notes.update((note, (*notes.get(note, ()), run)) for note in said)
             new.append(SweepRun(spec.name, vname, vcfg, plan.out_dir / spec.name / vname,
-                                peak=peaks[0]))
+                                peak=peak))
         if new:
             points[spec.name], point_configs[spec.name] = spec.columns, point_cfg
             runs += new
