@@ -22,13 +22,17 @@ ROUND_OFF_REL = 1e-9  # a value this close (relative) to its threshold is at the
 ROUND_OFF_ABS = 1e-12  # ... or this close (absolute), for a threshold of 0
 
 
-def lookup(metrics: dict[str, Any], dotted: str) -> Any:
-    """Value at a dotted key path (``slip_foot.LF``); None when any part is absent."""
-    value: Any = metrics
+def lookup(data: Any, dotted: str) -> Any:
+    """Value at a dotted key path (``slip_foot.LF``; a digit part indexes a list:
+    ``disturbances.0.force``); None when any part is absent."""
+    value: Any = data
     for key in dotted.split("."):
-        if not isinstance(value, dict) or key not in value:
+        if isinstance(value, list) and key.isdigit() and int(key) < len(value):
+            value = value[int(key)]
+        elif isinstance(value, dict) and key in value:
+            value = value[key]
+        else:
             return None
-        value = value[key]
     return value
 
 

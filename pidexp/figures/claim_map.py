@@ -21,6 +21,7 @@ from matplotlib import colormaps
 from matplotlib.patches import Patch, Rectangle
 
 from pidexp.analysis.regions import HOLDS, MISSING, Axis, Sample, samples, slice_axes
+from pidexp.analysis.threshold import lookup
 from pidexp.config import ExperimentConfig
 from pidexp.figures.panels import DPI, STYLE
 
@@ -239,12 +240,12 @@ def _figure_point(data: dict[str, Any], spec: Any,
                   axes: dict[str, Axis]) -> Optional[dict[str, float]]:
     """A config's values on the slice's axes, when it has the slice's `set` values and
     every numeric axis's value lies inside the slice's range."""
-    if any(_get(data, key) != value for key, value in spec.set.items()):
+    if any(lookup(data, key) != value for key, value in spec.set.items()):
         return None
     out = {}
     for name, axis in axes.items():
         shown = name in (spec.x, spec.y)
-        value = _get(data, axis.key)
+        value = lookup(data, axis.key)
         if axis.part in ("magnitude", "direction") and isinstance(value, list):
             value = math.hypot(value[0], value[1]) if axis.part == "magnitude" else \
                 math.degrees(math.atan2(value[1], value[0])) % 360
@@ -259,15 +260,3 @@ def _figure_point(data: dict[str, Any], spec: Any,
         if shown:
             out[name] = float(value)
     return out
-
-
-def _get(data: Any, dotted: str) -> Any:
-    node = data
-    for part in dotted.split("."):
-        if isinstance(node, list) and part.isdigit() and int(part) < len(node):
-            node = node[int(part)]
-        elif isinstance(node, dict) and part in node:
-            node = node[part]
-        else:
-            return None
-    return node
